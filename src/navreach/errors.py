@@ -1,0 +1,48 @@
+"""Errors that navreach reports to users as one-line messages.
+
+Every error a user can cause (bad scenario, unreadable result file, bad query) is a
+`NavreachError`; the CLI prints ``str(error)`` and exits with code 1.  Anything else that
+escapes is a bug.
+"""
+
+from __future__ import annotations
+
+__all__ = ["NavreachError", "ScenarioError", "GeometryError", "FormatError", "QueryError"]
+
+
+class NavreachError(Exception):
+    """Base class of every error navreach reports to the user."""
+
+
+class ScenarioError(NavreachError):
+    """A scenario file that cannot be read or does not validate.
+
+    Parameters
+    ----------
+    source
+        The file the scenario came from (or ``"<string>"``).
+    key
+        The key path inside the file, for example ``"hopper.apex_height"`` or
+        ``"task.obstacle[0][1]"``; empty for problems with the file as a whole.
+    problem
+        What is wrong, as a short phrase.
+    """
+
+    def __init__(self, source: str, key: str, problem: str) -> None:
+        self.source = source
+        self.key = key
+        self.problem = problem
+        where = f"{source}: {key}" if key else source
+        super().__init__(f"{where}: {problem}")
+
+
+class GeometryError(NavreachError):
+    """A set operation that cannot be carried out (for example an unbounded set)."""
+
+
+class FormatError(NavreachError):
+    """A result file that is not a navreach file, is damaged, or is of a newer version."""
+
+
+class QueryError(NavreachError):
+    """A state or a points file given to ``query`` that cannot be used."""

@@ -1,0 +1,29 @@
+"""The geometry engine: convex polytopes, unions of them, and affine pre-images.
+
+This package is the only one that imports cdd (in :mod:`.enumeration`).
+"""
+
+from .affine import AffineSystem, preimage, preimage_union
+from .arithmetic import EXACT, FLOAT, Arithmetic, arithmetic, to_rational
+from .polytope import Polytope
+from .union import Union, keep_piece, difference, disjoint_union, intersect_unions, merge_pieces, subtract, try_merge
+
+__all__ = [
+    "Arithmetic",
+    "FLOAT",
+    "EXACT",
+    "arithmetic",
+    "to_rational",
+    "Polytope",
+    "Union",
+    "AffineSystem",
+    "preimage",
+    "preimage_union",
+    "keep_piece",
+    "difference",
+    "subtract",
+    "disjoint_union",
+    "intersect_unions",
+    "merge_pieces",
+    "try_merge",
+]

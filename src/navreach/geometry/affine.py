@@ -1,0 +1,96 @@
+"""Affine maps ``q+ = A q + B u + c`` and the pre-image of sets under them."""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import numpy as np
+
+from .arithmetic import FLOAT, Arithmetic
+from .enumeration import v_to_h
+from .polytope import Polytope
+from .union import keep_piece, disjoint_union, merge_pieces
+
+__all__ = ["AffineSystem", "preimage", "preimage_union"]
+
+
+class AffineSystem:
+    """The control system ``q+ = A q + B u + c`` (the paper's ``f``; math names as there).
+
+    Parameters
+    ----------
+    A, B, c
+        System matrices: *A* is n x n, *B* n x m and *c* has n entries.
+    arith
+        The arithmetic mode of the matrices.
+    """
+
+    __slots__ = ("A", "B", "c", "arith")
+
+    def __init__(self, A: Any, B: Any, c: Any, arith: Arithmetic = FLOAT) -> None:
+        self.arith = arith
+        self.A = arith.array(A)
+        self.B = arith.array(B)
+        self.c = arith.array(c).reshape(-1)
+        n = self.A.shape[0]
+        if self.A.shape != (n, n) or self.B.ndim != 2 or self.B.shape[0] != n or self.c.shape != (n,):
+            raise ValueError(f"system shapes do not fit: A {self.A.shape}, B {self.B.shape}, c {self.c.shape}")
+
+    @property
+    def n(self) -> int:
+        """State dimension."""
+        return int(self.A.shape[0])
+
+    @property
+    def m(self) -> int:
+        """Control dimension."""
+        return int(self.B.shape[1])
+
+    def step(self, q: Any, u: Any) -> np.ndarray:
+        """``A q + B u + c`` for one state and control (or rows of states and controls)."""
+        q = np.asarray(q)
+        u = np.asarray(u)
+        return (self.A.dot(q.T) + self.B.dot(u.T)).T + self.c
+
+    def to(self, arith: Arithmetic) -> "AffineSystem":
+        if arith == self.arith:
+            return self
+        conv = (lambda a: a) if arith.exact else (lambda a: a.astype(np.float64))
+        return AffineSystem(conv(self.A), conv(self.B), conv(self.c), arith)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, AffineSystem):
+            return NotImplemented
+        return self.arith == other.arith and all(
+            x.shape == y.shape and bool(np.all(x == y))
+            for x, y in ((self.A, other.A), (self.B, other.B), (self.c, other.c))
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+def preimage(target: Polytope, system: AffineSystem, controls: Polytope, domain: Polytope) -> Polytope | None:
+    """``Pre(target, U) n D = {q in D : A q + B u + c in target for some u in U}``.
+
+    Since ``A q + B u + c in T`` exactly when ``A q + c in T + (-B U)`` (Minkowski sum), the
+    pre-image is the halfspace description ``H (A q + c) <= h`` of that sum, whose vertices
+    are the sums of vertices (halfspace enumeration by cdd).  This holds for any A, also a
+    singular one.  Returns None when the pre-image has empty interior within D.
+
+    A later bounded additive disturbance enters here, as a Pontryagin difference of the
+    target, without touching the recursion.
+    """
+    arith = target.arith
+    shifts = -(system.B.dot(controls.vertices.T)).T  # -B w for each vertex w of U
+    pts = (target.vertices[:, None, :] + shifts[None, :, :]).reshape(-1, system.n)
+    H, h, full = v_to_h(arith, pts)
+    if not full:
+        return None
+    pre = Polytope(np.vstack([H.dot(system.A), domain.A]), np.concatenate([h - H.dot(system.c), domain.b]), arith)
+    return keep_piece(pre)
+
+
+def preimage_union(targets: Sequence[Polytope], system: AffineSystem, controls: Polytope, domain: Polytope) -> list[Polytope]:
+    """Interior-disjoint pieces of ``Pre(u targets, U) n D``, merged."""
+    pres = [p for p in (preimage(t, system, controls, domain) for t in targets) if p is not None]
+    return merge_pieces(disjoint_union(merge_pieces(pres, disjoint=False)))

@@ -1,0 +1,97 @@
+"""The two arithmetic modes of the geometry engine.
+
+``float`` works in IEEE double precision and decides predicates up to the named
+tolerances of :mod:`navreach.tolerances`.  ``exact`` works in GMP rationals (cdd's
+``cdd.gmp`` module, Python :class:`fractions.Fraction` on our side) and decides every
+predicate exactly: it is the same code with every tolerance equal to zero.
+
+Input numbers are converted to exact rationals by :func:`to_rational`: a float becomes the
+rational with the shortest decimal expansion that rounds to it (``0.65`` becomes
+``13/20``, the number the user wrote), so that exact mode computes exactly what the scenario
+file says.  Irrational inputs (the square roots of Section 4) are first rounded to the
+nearest double, then converted the same way.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Any
+
+import numpy as np
+
+from .. import tolerances
+
+__all__ = ["Arithmetic", "FLOAT", "EXACT", "arithmetic", "to_rational"]
+
+
+def to_rational(value: Any) -> Fraction:
+    """Convert a number to an exact rational (shortest decimal that rounds to a float)."""
+    if isinstance(value, Fraction):
+        return value
+    if isinstance(value, (int, np.integer)):
+        return Fraction(int(value))
+    number = float(value)
+    if not np.isfinite(number):
+        raise ValueError(f"cannot convert {value!r} to a rational")
+    return Fraction(repr(number))
+
+
+@dataclass(frozen=True)
+class Arithmetic:
+    """One arithmetic mode: how numbers are stored and how predicates are decided.
+
+    Attributes
+    ----------
+    name
+        ``"float"`` or ``"exact"``.
+    exact
+        Whether predicates are decided exactly (every tolerance is zero).
+    """
+
+    name: str
+    exact: bool
+
+    @property
+    def interior_tol(self) -> float:
+        return 0.0 if self.exact else tolerances.INTERIOR_TOL
+
+    @property
+    def contains_tol(self) -> float:
+        return 0.0 if self.exact else tolerances.CONTAINS_TOL
+
+    @property
+    def dtype(self) -> Any:
+        return object if self.exact else np.float64
+
+    def array(self, values: Any) -> np.ndarray:
+        """An array of this mode's numbers (float64, or object array of Fractions)."""
+        if not self.exact:
+            return np.array(values, dtype=np.float64)
+        raw = np.array(values, dtype=object)
+        flat = [to_rational(v) for v in raw.ravel()]
+        out = np.empty(raw.shape, dtype=object)
+        out.ravel()[:] = flat
+        return out
+
+    def zeros(self, shape: Any) -> np.ndarray:
+        if not self.exact:
+            return np.zeros(shape)
+        out = np.empty(shape, dtype=object)
+        out.fill(Fraction(0))
+        return out
+
+
+FLOAT = Arithmetic("float", exact=False)
+EXACT = Arithmetic("exact", exact=True)
+
+
+def arithmetic(name: str | Arithmetic) -> Arithmetic:
+    """The arithmetic mode called *name* (``"float"`` or ``"exact"``)."""
+    if isinstance(name, Arithmetic):
+        return name
+    if name == "float":
+        return FLOAT
+    if name == "exact":
+        return EXACT
+    raise ValueError(f"unknown arithmetic {name!r}; expected 'float' or 'exact'")

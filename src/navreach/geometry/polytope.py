@@ -1,0 +1,289 @@
+"""Convex polytopes in H-representation with their vertices (V-representation)."""
+
+from __future__ import annotations
+
+from fractions import Fraction
+from typing import Any, Sequence
+
+import numpy as np
+
+from ..errors import GeometryError
+from .arithmetic import FLOAT, Arithmetic
+from .enumeration import chebyshev_ball, h_to_v, v_to_h
+
+__all__ = ["Polytope", "boxes_overlap", "BOX_SLACK"]
+
+#: Relative slack of the bounding-box pre-screens.  A box test only ever skips work when the
+#: boxes are apart by more than this, so it never changes a result, in either mode.
+BOX_SLACK = 1e-9
+
+
+class Polytope:
+    """A bounded convex polytope ``{x : A x <= b}``.
+
+    Parameters
+    ----------
+    A, b
+        The halfspaces (rows of *A* need not be normalized or irredundant).
+    arith
+        The arithmetic mode; in exact mode *A* and *b* are converted to Fractions.
+
+    Notes
+    -----
+    The vertices are computed on first use (vertex enumeration by cdd) and cached, as
+    are the float bounding box and the volume.  Equality (``==``) is structural: the same
+    mode and the same arrays.  Use :meth:`same_set` to compare the sets.
+    """
+
+    __slots__ = ("A", "b", "arith", "_vertices", "_box", "_volume", "_minimal")
+
+    def __init__(self, A: Any, b: Any, arith: Arithmetic = FLOAT, *, _minimal: bool = False) -> None:
+        self.arith = arith
+        self.A = arith.array(A)
+        self.b = arith.array(b).reshape(-1)
+        if self.A.ndim != 2 or self.A.shape[0] != self.b.shape[0]:
+            raise GeometryError(f"halfspace shapes do not fit: A is {self.A.shape}, b is {self.b.shape}")
+        if not arith.exact and len(self.b):
+            # Unit-norm rows, so that slacks are distances and tolerances are lengths.
+            norms = np.linalg.norm(self.A, axis=1)
+            norms[norms == 0] = 1.0
+            self.A = self.A / norms[:, None]
+            self.b = self.b / norms
+        self._vertices: np.ndarray | None = None
+        self._box: tuple[np.ndarray, np.ndarray] | None = None
+        self._volume: float | None = None
+        self._minimal = _minimal
+
+    # -- construction ----------------------------------------------------------------
+    @classmethod
+    def from_box(cls, lower: Sequence[Any], upper: Sequence[Any], arith: Arithmetic = FLOAT) -> "Polytope":
+        """The box ``lower <= x <= upper``."""
+        lo = arith.array(lower).reshape(-1)
+        hi = arith.array(upper).reshape(-1)
+        n = lo.shape[0]
+        eye = arith.array(np.eye(n, dtype=int))
+        return cls(np.vstack([eye, -eye]), np.concatenate([hi, -lo]), arith)
+
+    @classmethod
+    def from_vertices(cls, V: Any, arith: Arithmetic = FLOAT) -> "Polytope":
+        """The convex hull of the points *V* (one per row)."""
+        pts = arith.array(V)
+        A, b, full = v_to_h(arith, pts)
+        if not full:
+            raise GeometryError("the convex hull of these points has empty interior")
+        p = cls(A, b, arith, _minimal=True)
+        return p
+
+    # -- basic properties ------------------------------------------------------------
+    @property
+    def dim(self) -> int:
+        return int(self.A.shape[1])
+
+    @property
+    def vertices(self) -> np.ndarray:
+        """The vertices, one per row (2-D: in counter-clockwise order)."""
+        if self._vertices is None:
+            V = h_to_v(self.arith, self.A, self.b)
+            if self.dim == 2 and len(V) > 2:
+                V = _counter_clockwise(V)
+            self._vertices = V
+        return self._vertices
+
+    @property
+    def box(self) -> tuple[np.ndarray, np.ndarray]:
+        """Float bounding box ``(lower, upper)`` of the vertices."""
+        if self._box is None:
+            V = self.vertices.astype(np.float64)
+            if len(V) == 0:
+                self._box = (np.full(self.dim, np.inf), np.full(self.dim, -np.inf))
+            else:
+                self._box = (V.min(axis=0), V.max(axis=0))
+        return self._box
+
+    def chebyshev(self) -> tuple[Any, np.ndarray | None]:
+        """The largest inscribed ball ``(radius, center)``, radius capped at 1."""
+        return chebyshev_ball(self.arith, self.A, self.b)
+
+    def has_interior(self) -> bool:
+        """Whether the polytope is a set in navreach's sense (see :mod:`navreach.tolerances`).
+
+        A piece counts only if it contains a ball of radius above ``INTERIOR_TOL`` (float)
+        or of positive radius (exact).  Empty sets, points, segments and other slivers do
+        not.
+        """
+        radius, _ = self.chebyshev()
+        return bool(radius > self.arith.interior_tol)
+
+    def reduced(self) -> "Polytope":
+        """The same set described by its facets only (redundant rows removed).
+
+        A row is a facet when the vertices on its hyperplane span a hyperplane (affine
+        rank n - 1); rows with the same such vertices are the same facet, kept once.  Rows
+        are then scaled to unit length (float) or to a largest entry of 1 (exact), so that
+        equal hyperplanes have equal rows.
+        """
+        if self._minimal:
+            return self
+        V = self.vertices
+        if len(V) <= self.dim:
+            raise GeometryError("the polytope has empty interior")
+        keep = _facet_rows(self.slack(V), V, self.arith)
+        A, b = self.A[keep], self.b[keep]
+        if self.arith.exact:
+            scale = np.array([max(abs(v) for v in row) for row in A], dtype=object)
+            A, b = A / scale[:, None], b / scale
+        p = Polytope(A, b, self.arith, _minimal=True)
+        p._vertices = V
+        p._box = self._box
+        return p
+
+    def volume(self) -> float:
+        """Volume (area in 2-D), as a float."""
+        if self._volume is None:
+            self._volume = _volume(self.vertices)
+        return self._volume
+
+    # -- predicates ------------------------------------------------------------------
+    def slack(self, X: np.ndarray) -> np.ndarray:
+        """``b - A x`` for each point (row) of *X*; unit-norm rows in float mode."""
+        X = np.asarray(X)
+        if self.arith.exact:
+            return self.b[:, None] - self.A.dot(X.T)
+        return self.b[:, None] - self.A @ X.T.astype(np.float64)
+
+    def contains_points(self, X: Any, tol: float | None = None) -> np.ndarray:
+        """Whether each point (row of *X*) lies in the closed polytope.
+
+        Float mode allows a distance of ``CONTAINS_TOL`` (or *tol*) outside each facet.
+        """
+        if self.arith.exact:
+            pts = self.arith.array(X)
+            pts = pts.reshape(-1, self.dim)
+            s = self.b[:, None] - self.A.dot(pts.T)
+            return np.array([all(v >= 0 for v in col) for col in s.T], dtype=bool)
+        pts = np.asarray(X, dtype=np.float64).reshape(-1, self.dim)
+        t = self.arith.contains_tol if tol is None else tol
+        return np.all(self.slack(pts) >= -t, axis=0)
+
+    def contains(self, other: "Polytope") -> bool:
+        """Whether *other* is a subset of this polytope (all its vertices are inside)."""
+        if len(other.vertices) == 0:
+            return True
+        return bool(np.all(self.contains_points(other.vertices)))
+
+    def intersect(self, other: "Polytope") -> "Polytope":
+        """The intersection (rows stacked, not reduced)."""
+        return Polytope(np.vstack([self.A, other.A]), np.concatenate([self.b, other.b]), self.arith)
+
+    def same_set(self, other: "Polytope") -> bool:
+        """Whether both describe the same set (mutual containment)."""
+        return self.contains(other) and other.contains(self)
+
+    def to(self, arith: Arithmetic) -> "Polytope":
+        """This polytope in another arithmetic mode."""
+        if arith == self.arith:
+            return self
+        if arith.exact:
+            return Polytope(self.A, self.b, arith)
+        return Polytope(self.A.astype(np.float64), self.b.astype(np.float64), arith)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Polytope):
+            return NotImplemented
+        return (
+            self.arith == other.arith
+            and self.A.shape == other.A.shape
+            and bool(np.all(self.A == other.A))
+            and bool(np.all(self.b == other.b))
+        )
+
+    def __hash__(self) -> int:  # pragma: no cover - mutable-looking arrays, identity hash
+        return id(self)
+
+    def __repr__(self) -> str:
+        return f"Polytope(dim={self.dim}, halfspaces={len(self.b)}, arith={self.arith.name})"
+
+
+def boxes_overlap(p: Polytope, q: Polytope) -> bool:
+    """False only when the bounding boxes are apart (by more than ``BOX_SLACK``)."""
+    plo, phi = p.box
+    qlo, qhi = q.box
+    scale = 1.0 + np.maximum(np.abs(phi), np.abs(qhi)) + np.maximum(np.abs(plo), np.abs(qlo))
+    slack = BOX_SLACK * scale
+    return bool(np.all(plo <= qhi + slack) and np.all(qlo <= phi + slack))
+
+
+def _facet_rows(S: np.ndarray, V: np.ndarray, arith: Arithmetic) -> list[int]:
+    """Indices of the rows whose tight vertices (``S[i] <= tol``) span a facet, once each."""
+    n = V.shape[1]
+    tight_matrix = np.asarray(S <= arith.contains_tol, dtype=bool)
+    seen: set[frozenset[int]] = set()
+    keep: list[int] = []
+    for i, row in enumerate(tight_matrix):
+        tight = frozenset(np.flatnonzero(row).tolist())
+        if len(tight) < n or tight in seen:
+            continue
+        # In the plane two distinct vertices always span a line; above, check the rank.
+        if n <= 2 or _affine_rank(V[sorted(tight)], arith) == n - 1:
+            seen.add(tight)
+            keep.append(i)
+    return keep
+
+
+def _affine_rank(P: np.ndarray, arith: Arithmetic) -> int:
+    """Affine rank of the points *P* (exact Gaussian elimination in exact mode)."""
+    D = P[1:] - P[0]
+    n = P.shape[1]
+    if len(D) == 0:
+        return 0
+    if n <= 1:
+        return int(any(v != 0 for v in D.ravel()))
+    if not arith.exact:
+        F = D.astype(np.float64)
+        scale = max(1.0, float(np.abs(F).max()))
+        return int(np.linalg.matrix_rank(F, tol=arith.contains_tol * scale))
+    M = [list(r) for r in D]
+    rank, col = 0, 0
+    while rank < len(M) and col < n:
+        pivot = next((r for r in range(rank, len(M)) if M[r][col] != 0), None)
+        if pivot is None:
+            col += 1
+            continue
+        M[rank], M[pivot] = M[pivot], M[rank]
+        for r in range(rank + 1, len(M)):
+            f = M[r][col] / M[rank][col]
+            M[r] = [a - f * c for a, c in zip(M[r], M[rank])]
+        rank += 1
+        col += 1
+    return rank
+
+
+def _counter_clockwise(V: np.ndarray) -> np.ndarray:
+    F = V.astype(np.float64)
+    c = F.mean(axis=0)
+    order = np.argsort(np.arctan2(F[:, 1] - c[1], F[:, 0] - c[0]), kind="stable")
+    return V[order]
+
+
+def _volume(V: np.ndarray) -> float:
+    n = V.shape[1] if V.ndim == 2 else 0
+    if len(V) <= n:
+        return 0.0
+    F = V.astype(np.float64)
+    if n == 1:
+        return float(F.max() - F.min())
+    if n == 2:
+        x, y = F[:, 0], F[:, 1]
+        return float(abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))) / 2.0)
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        return float(ConvexHull(F).volume)
+    except QhullError:
+        return 0.0
+
+
+def fraction_strings(values: np.ndarray) -> np.ndarray:
+    """Exact numbers as ``"p/q"`` strings (the HDF5 exact encoding)."""
+    flat = [str(Fraction(v)) for v in values.ravel()]
+    return np.array(flat, dtype=object).reshape(values.shape)

@@ -1,0 +1,271 @@
+"""Finite unions of convex polytopes, and the set operations the recursion needs.
+
+A :class:`Union` holds interior-disjoint pieces (every operation here that returns a union
+keeps them so, which makes volumes sums).  Pieces with empty interior are never kept: a
+piece is dropped exactly when :meth:`Polytope.has_interior` says so.
+"""
+
+from __future__ import annotations
+
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from ..errors import GeometryError
+from .arithmetic import FLOAT, Arithmetic
+from .polytope import Polytope, boxes_overlap
+
+__all__ = ["Union", "keep_piece", "difference", "subtract", "disjoint_union", "merge_pieces", "intersect_unions"]
+
+
+class Union:
+    """A finite union of interior-disjoint convex polytopes.
+
+    Parameters
+    ----------
+    pieces
+        The convex pieces (already interior-disjoint, each with non-empty interior).
+    arith
+        The arithmetic mode of the pieces.
+    dim
+        The dimension, needed only for an empty union.
+    """
+
+    __slots__ = ("pieces", "arith", "dim")
+
+    def __init__(self, pieces: Iterable[Polytope], arith: Arithmetic = FLOAT, dim: int | None = None) -> None:
+        self.pieces: tuple[Polytope, ...] = tuple(pieces)
+        self.arith = arith
+        if dim is None:
+            if not self.pieces:
+                raise ValueError("an empty Union needs its dimension")
+            dim = self.pieces[0].dim
+        self.dim = dim
+
+    def __len__(self) -> int:
+        return len(self.pieces)
+
+    def __iter__(self):
+        return iter(self.pieces)
+
+    def is_empty(self) -> bool:
+        return not self.pieces
+
+    def volume(self) -> float:
+        """Total volume (area in 2-D); the pieces are interior-disjoint."""
+        return float(sum(p.volume() for p in self.pieces))
+
+    def contains_points(self, X: np.ndarray) -> np.ndarray:
+        """Whether each point (row of *X*) lies in some piece (closed sets)."""
+        X = np.asarray(X).reshape(-1, self.dim)
+        inside = np.zeros(len(X), dtype=bool)
+        for p in self.pieces:
+            inside |= p.contains_points(X)
+        return inside
+
+    def difference(self, other: "Union") -> "Union":
+        """``self \\ other`` (closure), merged."""
+        return Union(merge_pieces(subtract(list(self.pieces), other.pieces)), self.arith, self.dim)
+
+    def intersect(self, other: "Union") -> "Union":
+        """``self n other``, merged."""
+        return Union(merge_pieces(intersect_unions(self.pieces, other.pieces)), self.arith, self.dim)
+
+    def issubset(self, other: "Union") -> bool:
+        """Whether every piece lies in *other* (up to sets without interior)."""
+        return not subtract(list(self.pieces), other.pieces)
+
+    def same_set(self, other: "Union") -> bool:
+        """Mutual containment (up to sets without interior)."""
+        return self.issubset(other) and other.issubset(self)
+
+    def to(self, arith: Arithmetic) -> "Union":
+        return Union([p.to(arith) for p in self.pieces], arith, self.dim)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Union):
+            return NotImplemented
+        return self.arith == other.arith and self.dim == other.dim and self.pieces == other.pieces
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        return f"Union(pieces={len(self.pieces)}, dim={self.dim}, arith={self.arith.name})"
+
+
+def keep_piece(p: Polytope) -> Polytope | None:
+    """The reduced piece if it has interior, else None: the sliver rule.
+
+    Every piece an operation produces goes through here, so a set with empty interior
+    (see :meth:`Polytope.has_interior`) is never kept, in either arithmetic mode.
+    """
+    if not p.has_interior():
+        return None
+    return p.reduced()
+
+
+def difference(P: Polytope, Q: Polytope) -> list[Polytope]:
+    """``P \\ Q`` for convex P and Q, as interior-disjoint pieces (region difference).
+
+    The pieces are ``P n {a_1 x >= b_1}``, ``P n {a_1 x <= b_1, a_2 x >= b_2}``, ... over
+    the facets of Q that cut P; pieces without interior are dropped.
+    """
+    if not boxes_overlap(P, Q):
+        return [P]
+    S = Q.slack(P.vertices)  # rows of Q by vertices of P
+    tol = P.arith.contains_tol
+    inside_rows = np.array([bool(np.all(row >= -tol)) for row in S])  # P within row's halfspace
+    if inside_rows.all():
+        return []  # P is a subset of Q
+    if any(bool(np.all(row <= tol)) for row in S):
+        return [P]  # a facet of Q separates P from Q's interior
+    if not P.intersect(Q).has_interior():
+        return [P]
+    return difference_rows(P, Q, [int(i) for i in np.flatnonzero(~inside_rows)])
+
+
+def subtract(pieces: list[Polytope], others: Sequence[Polytope]) -> list[Polytope]:
+    """The pieces of ``(u pieces) \\ (u others)``, interior-disjoint if *pieces* are."""
+    result = list(pieces)
+    for Q in others:
+        nxt: list[Polytope] = []
+        for P in result:
+            nxt.extend(difference(P, Q))
+        result = nxt
+        if not result:
+            break
+    return result
+
+
+def disjoint_union(polytopes: Iterable[Polytope]) -> list[Polytope]:
+    """Interior-disjoint pieces whose union is the union of possibly overlapping *polytopes*."""
+    result: list[Polytope] = []
+    for Q in polytopes:
+        result.extend(subtract([Q], result))
+    return result
+
+
+def intersect_unions(first: Sequence[Polytope], second: Sequence[Polytope]) -> list[Polytope]:
+    """Pieces of ``(u first) n (u second)``; interior-disjoint if both inputs are."""
+    out: list[Polytope] = []
+    for P in first:
+        for Q in second:
+            if not boxes_overlap(P, Q):
+                continue
+            if Q.contains(P):
+                out.append(P)
+                continue
+            if P.contains(Q):
+                out.append(Q)
+                continue
+            piece = keep_piece(P.intersect(Q))
+            if piece is not None:
+                out.append(piece)
+    return out
+
+
+def _envelope(P: Polytope, Q: Polytope) -> tuple[Polytope, list[int], list[int]] | None:
+    """The envelope of P and Q (Bemporad, Fukuda and Torrisi, 2001).
+
+    The rows of P valid for all of Q and the rows of Q valid for all of P.  It contains the
+    convex hull of P u Q, and equals P u Q exactly when that union is convex.  Returns the
+    envelope and the indices of the rows of P and Q it left out.
+    """
+    tol = P.arith.contains_tol
+    sp = P.slack(Q.vertices)  # rows of P at vertices of Q
+    sq = Q.slack(P.vertices)
+    keep_p = [i for i, row in enumerate(sp) if bool(np.all(row >= -tol))]
+    keep_q = [i for i, row in enumerate(sq) if bool(np.all(row >= -tol))]
+    if len(keep_p) + len(keep_q) <= P.dim:
+        return None  # cannot be bounded
+    A = np.vstack([P.A[keep_p], Q.A[keep_q]])
+    b = np.concatenate([P.b[keep_p], Q.b[keep_q]])
+    drop_p = [i for i in range(len(P.b)) if i not in keep_p]
+    drop_q = [i for i in range(len(Q.b)) if i not in keep_q]
+    return Polytope(A, b, P.arith), drop_p, drop_q
+
+
+def try_merge(P: Polytope, Q: Polytope) -> Polytope | None:
+    """``P u Q`` as one polytope when that union is convex, else None."""
+    if not boxes_overlap(P, Q):
+        return None
+    env = _envelope(P, Q)
+    if env is None:
+        return None
+    E, drop_p, drop_q = env
+    try:
+        E.vertices
+    except GeometryError:
+        return None  # an unbounded envelope exceeds the bounded union
+    # E \ P lies in the rows of P that E left out; check E \ P \ Q has no interior.
+    for piece in difference_rows(E, P, drop_p):
+        if subtract([piece], [Q]):
+            return None
+    return E.reduced()
+
+
+def difference_rows(E: Polytope, P: Polytope, rows: Sequence[int]) -> list[Polytope]:
+    """``E \\ P`` when E already lies within every row of P except *rows*.
+
+    The pieces ``E n {a_r1 x >= b_r1}``, ``E n {a_r1 x <= b_r1, a_r2 x >= b_r2}``, ...
+    are interior-disjoint; pieces without interior are dropped.
+    """
+    pieces: list[Polytope] = []
+    acc_A = [E.A]
+    acc_b = [E.b]
+    for i in rows:
+        a, beta = P.A[i : i + 1], P.b[i : i + 1]
+        piece = keep_piece(Polytope(np.vstack(acc_A + [-a]), np.concatenate(acc_b + [-beta]), E.arith))
+        if piece is not None:
+            pieces.append(piece)
+        acc_A.append(a)
+        acc_b.append(beta)
+    return pieces
+
+
+def _share_facet(P: Polytope, Q: Polytope) -> bool:
+    """Whether some facet of P lies on a facet hyperplane of Q, facing the other way.
+
+    Two interior-disjoint convex pieces can have a convex union only if so: the union is
+    then split by one hyperplane that carries a facet of each.  Rows are canonical
+    (:meth:`Polytope.reduced`), so the test compares rows directly.
+    """
+    tol = P.arith.contains_tol
+    P, Q = P.reduced(), Q.reduced()
+    if P.arith.exact:
+        return any(
+            all(a == -c for a, c in zip(P.A[i], Q.A[j])) and P.b[i] == -Q.b[j]
+            for i in range(len(P.b))
+            for j in range(len(Q.b))
+        )
+    dA = np.abs(P.A[:, None, :] + Q.A[None, :, :]).max(axis=2)
+    db = np.abs(P.b[:, None] + Q.b[None, :])
+    return bool(np.any((dA <= tol) & (db <= tol)))
+
+
+def merge_pieces(pieces: list[Polytope], disjoint: bool = True) -> list[Polytope]:
+    """Greedily merge pairs of pieces whose union is convex, until none is left.
+
+    The result covers the same set with at most as many pieces.  With *disjoint* (the
+    pieces are interior-disjoint) only pairs that share a facet hyperplane are tried.
+    It is a heuristic: three pieces with a convex union but no convex pair stay three.
+    """
+    pieces = list(pieces)
+    i = 0
+    while i < len(pieces):
+        j = i + 1
+        merged_any = False
+        while j < len(pieces):
+            P, Q = pieces[i], pieces[j]
+            merged = None
+            if not disjoint or _share_facet(P, Q):
+                merged = try_merge(P, Q)
+            if merged is not None:
+                pieces[i] = merged
+                del pieces[j]
+                merged_any = True
+                j = i + 1  # the grown piece may now merge with earlier candidates
+            else:
+                j += 1
+        i = 0 if merged_any and i > 0 else i + 1
+    return pieces

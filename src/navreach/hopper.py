@@ -1,0 +1,90 @@
+"""The paper's sagittal hopper (Section 4): the apex map of Equation 2 and the LBA sets.
+
+For a constant apex height ``y`` the apex state is ``q = (x, xdot)`` and the control is the
+average horizontal stance acceleration ``u``.  Names follow the paper: ``y`` apex height,
+``y_TD`` touchdown (and lift-off) height, ``u_T`` stance time, ``g`` gravity, ``sigma`` the
+crossing direction, and for segment ``i`` the endpoints ``(x1, y1) < (x2, y2)``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .geometry import AffineSystem, Arithmetic, Polytope, to_rational
+from .scenario import HopperModel
+
+__all__ = ["apex_map", "goal_halfspaces", "obstacle_halfspaces", "fall_time", "goal_polytope", "obstacle_polytopes"]
+
+
+def fall_time(model: HopperModel, height: float) -> float:
+    """``sqrt(2/g (y - height))``: the time to fall from the apex to *height*."""
+    return math.sqrt(2.0 / model.gravity * (model.apex_height - height))
+
+
+def apex_map(model: HopperModel, arith: Arithmetic) -> AffineSystem:
+    """Equation 2 as ``q+ = A q + B u``.
+
+    ``x+ = x + u_T xdot + (2 xdot + u u_T) s + (u_T^2 / 2) u`` and ``xdot+ = xdot + u u_T``
+    with ``s = sqrt(2/g (y - y_TD))``, the flight time from apex to touchdown.
+    """
+    s = fall_time(model, model.touchdown_height)
+    uT = model.stance_time
+    if arith.exact:
+        s, uT = to_rational(s), to_rational(uT)
+    A = [[1, uT + 2 * s], [0, 1]]
+    B = [[uT * s + uT * uT / 2], [uT]]
+    return AffineSystem(A, B, [0, 0], arith)
+
+
+def goal_halfspaces(model: HopperModel) -> tuple[list[list[float]], list[float]]:
+    """The goal set G of Section 4 as ``A q <= b`` (closed), four rows per segment.
+
+    Row by row, for each segment: ``x + sigma s1 xdot >= x1``, ``-x + sigma s1 xdot >= -x1``
+    and the same with ``s2, x2``: the orbit passes over both endpoints, in direction sigma.
+    """
+    sigma = model.direction
+    A: list[list[float]] = []
+    b: list[float] = []
+    for seg in model.obstacle:
+        for (xe, ye) in (seg.start, seg.end):
+            s = fall_time(model, ye)
+            # a . q >= beta  becomes  -a . q <= -beta
+            A += [[-1.0, -sigma * s], [1.0, -sigma * s]]
+            b += [-xe, xe]
+    return A, b
+
+
+def obstacle_halfspaces(model: HopperModel) -> list[tuple[list[list[float]], list[float]]]:
+    """The six polyhedra ``O_i`` of Section 4 for each segment, as ``A q <= b`` pairs.
+
+    The first four are the orbits that cross the segment (either way, before or after the
+    apex), the last two those that have already passed an endpoint in direction sigma.
+    """
+    sigma = model.direction
+    out: list[tuple[list[list[float]], list[float]]] = []
+    for seg in model.obstacle:
+        (x1, y1), (x2, y2) = seg.start, seg.end
+        s1, s2 = fall_time(model, y1), fall_time(model, y2)
+        # Each entry: rows a and bounds beta of "a . q >= beta".
+        geq = [
+            ([[1, s1], [-1, -s2]], [x1, -x2]),
+            ([[-1, -s1], [1, s2]], [-x1, x2]),
+            ([[-1, s1], [1, -s2]], [-x1, x2]),
+            ([[1, -s1], [-1, s2]], [x1, -x2]),
+            ([[sigma, -sigma * s1]], [sigma * x1]),
+            ([[sigma, -sigma * s2]], [sigma * x2]),
+        ]
+        for rows, beta in geq:
+            out.append(([[-float(v) for v in r] for r in rows], [-float(v) for v in beta]))
+    return out
+
+
+def goal_polytope(model: HopperModel, arith: Arithmetic) -> Polytope:
+    """G as a (possibly unbounded) polyhedron in *arith*; intersect with D before use."""
+    A, b = goal_halfspaces(model)
+    return Polytope(A, b, arith)
+
+
+def obstacle_polytopes(model: HopperModel, arith: Arithmetic) -> list[Polytope]:
+    """The polyhedra whose union is O (unbounded; intersect with D before use)."""
+    return [Polytope(A, b, arith) for A, b in obstacle_halfspaces(model)]

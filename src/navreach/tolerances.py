@@ -1,0 +1,37 @@
+"""Every numerical tolerance navreach uses, in one place.
+
+Float mode decides geometric predicates up to these tolerances; exact mode (GMP rationals)
+decides them exactly, which is the same rule with every tolerance set to zero.  All values
+are in the units of the state (metres and metres per second for the hopper) and are
+absolute: the bundled scenarios live within a few units of the origin.
+
+INTERIOR_TOL
+    A convex piece is a set only if it contains a ball of radius larger than this
+    (Euclidean norm in float mode; in exact mode the radius, measured in the 1-norm of the
+    constraint rows, must be positive).  Thinner pieces (slivers, facets, points) are
+    dropped.  This is the rule that removes the lower-dimensional by-products of set
+    differences.
+CONTAINS_TOL
+    A point is in a closed polytope ``A x <= b`` if ``A x <= b + CONTAINS_TOL`` holds row by
+    row with unit-norm rows, i.e. if it lies within this distance of every facet.
+CDD_ZERO
+    A halfspace normal that cdd's float arithmetic returns with every entry below this in
+    magnitude is the trivial row ``1 >= 0`` with rounding noise, and is dropped.
+MERGE_TOL
+    Two pieces are merged when the convex hull of their union exceeds the union by no piece
+    whose inscribed radius exceeds INTERIOR_TOL; this is the same threshold, named for the
+    documentation.
+AGREEMENT_TOL
+    Float and exact results are compared on sample states: a state may be classified
+    differently only if it lies within this distance of a boundary of one of the sets.
+"""
+
+from __future__ import annotations
+
+INTERIOR_TOL: float = 1e-9
+CONTAINS_TOL: float = 1e-9
+CDD_ZERO: float = 1e-12
+MERGE_TOL: float = INTERIOR_TOL
+AGREEMENT_TOL: float = 1e-6
+
+__all__ = ["INTERIOR_TOL", "CONTAINS_TOL", "CDD_ZERO", "MERGE_TOL", "AGREEMENT_TOL"]
