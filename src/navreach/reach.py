@@ -103,9 +103,9 @@ def reach_sets(
         t0 = time.perf_counter()
         pre = preimage_union(R[-1].pieces, problem.system, problem.controls, problem.domain)
         Rk = Union(merge_pieces(intersect_unions(pre, free)), arith, n)
-        # P_k = R_k \ (R_0 u ... u R_{k-1}): subtracting the few large R_j pieces, newest
+        # P_k = R_k \ (R_0 u ... u R_{k-1}): subtracting the few large R_j pieces, largest
         # first, fragments less than subtracting the partition built so far.
-        earlier = [p for Rj in reversed(R) for p in Rj.pieces]
+        earlier = [p for Rj in sorted(R, key=Union.volume, reverse=True) for p in Rj.pieces]
         Pk = Union(merge_pieces(subtract(list(Rk.pieces), earlier)), arith, n)
         if Rk.is_empty():
             fixed = True

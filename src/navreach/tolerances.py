@@ -14,6 +14,10 @@ INTERIOR_TOL
 CONTAINS_TOL
     A point is in a closed polytope ``A x <= b`` if ``A x <= b + CONTAINS_TOL`` holds row by
     row with unit-norm rows, i.e. if it lies within this distance of every facet.
+CLIP_TOL
+    When a polygon is clipped by a halfplane (float mode, in the plane), a vertex within
+    this distance of the line is taken to lie on it, so that clipping never creates two
+    vertices closer than this.
 CDD_ZERO
     A halfspace normal that cdd's float arithmetic returns with every entry below this in
     magnitude is the trivial row ``1 >= 0`` with rounding noise, and is dropped.
@@ -30,8 +34,9 @@ from __future__ import annotations
 
 INTERIOR_TOL: float = 1e-9
 CONTAINS_TOL: float = 1e-9
+CLIP_TOL: float = 1e-12
 CDD_ZERO: float = 1e-12
 MERGE_TOL: float = INTERIOR_TOL
 AGREEMENT_TOL: float = 1e-6
 
-__all__ = ["INTERIOR_TOL", "CONTAINS_TOL", "CDD_ZERO", "MERGE_TOL", "AGREEMENT_TOL"]
+__all__ = ["INTERIOR_TOL", "CONTAINS_TOL", "CLIP_TOL", "CDD_ZERO", "MERGE_TOL", "AGREEMENT_TOL"]

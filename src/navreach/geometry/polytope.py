@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from fractions import Fraction
+import math
 from typing import Any, Sequence
 
 import numpy as np
 
+from .. import tolerances
 from ..errors import GeometryError
 from .arithmetic import FLOAT, Arithmetic
 from .enumeration import chebyshev_ball, h_to_v, v_to_h
@@ -65,6 +66,20 @@ class Polytope:
         return cls(np.vstack([eye, -eye]), np.concatenate([hi, -lo]), arith)
 
     @classmethod
+    def from_arrays(
+        cls, A: np.ndarray, b: np.ndarray, arith: Arithmetic, vertices: np.ndarray | None = None, minimal: bool = False
+    ) -> "Polytope":
+        """A polytope from arrays taken as they are (no row scaling), e.g. read from a file.
+
+        *A* and *b* must already be in *arith*'s number type; *vertices*, when given, are
+        trusted to be the vertices of ``A x <= b``.
+        """
+        p = cls.__new__(cls)
+        p.arith, p.A, p.b = arith, A, b.reshape(-1)
+        p._vertices, p._box, p._volume, p._minimal = vertices, None, None, minimal
+        return p
+
+    @classmethod
     def from_vertices(cls, V: Any, arith: Arithmetic = FLOAT) -> "Polytope":
         """The convex hull of the points *V* (one per row)."""
         pts = arith.array(V)
@@ -111,6 +126,10 @@ class Polytope:
         or of positive radius (exact).  Empty sets, points, segments and other slivers do
         not.
         """
+        if self.dim == 2 and self._vertices is not None:
+            decided = _polygon_has_interior(self._vertices, self.arith)
+            if decided is not None:
+                return decided
         radius, _ = self.chebyshev()
         return bool(radius > self.arith.interior_tol)
 
@@ -173,7 +192,24 @@ class Polytope:
 
     def intersect(self, other: "Polytope") -> "Polytope":
         """The intersection (rows stacked, not reduced)."""
-        return Polytope(np.vstack([self.A, other.A]), np.concatenate([self.b, other.b]), self.arith)
+        return self.clip(other.A, other.b)
+
+    def clip(self, A: np.ndarray, b: np.ndarray) -> "Polytope":
+        """``self n {x : A x <= b}`` (rows stacked, not reduced).
+
+        *A* and *b* must be in this mode's number type with rows as this mode keeps them
+        (unit norm in float mode), e.g. rows of another polytope.  In the plane, when the
+        vertices are known, the new vertices come from clipping the polygon by each
+        halfplane (Sutherland-Hodgman), which is exact with rationals and spares a vertex
+        enumeration.
+        """
+        p = Polytope.from_arrays(np.vstack([self.A, A]), np.concatenate([self.b, b]), self.arith)
+        if self.dim == 2 and self._vertices is not None:
+            V = self._vertices
+            for a, beta in zip(A, b):
+                V = _clip_polygon(V, a, beta, self.arith)
+            p._vertices = V
+        return p
 
     def same_set(self, other: "Polytope") -> bool:
         """Whether both describe the same set (mutual containment)."""
@@ -208,15 +244,24 @@ def boxes_overlap(p: Polytope, q: Polytope) -> bool:
     """False only when the bounding boxes are apart (by more than ``BOX_SLACK``)."""
     plo, phi = p.box
     qlo, qhi = q.box
-    scale = 1.0 + np.maximum(np.abs(phi), np.abs(qhi)) + np.maximum(np.abs(plo), np.abs(qlo))
-    slack = BOX_SLACK * scale
-    return bool(np.all(plo <= qhi + slack) and np.all(qlo <= phi + slack))
+    for a, b, c, d in zip(plo.tolist(), phi.tolist(), qlo.tolist(), qhi.tolist()):
+        slack = BOX_SLACK * (1.0 + abs(a) + abs(b) + abs(c) + abs(d))
+        if a > d + slack or c > b + slack:
+            return False
+    return True
 
 
 def _facet_rows(S: np.ndarray, V: np.ndarray, arith: Arithmetic) -> list[int]:
     """Indices of the rows whose tight vertices (``S[i] <= tol``) span a facet, once each."""
     n = V.shape[1]
     tight_matrix = np.asarray(S <= arith.contains_tol, dtype=bool)
+    if n == 2 and len(V) >= 3:
+        # Counter-clockwise polygon: each edge's facet is the first row tight at both ends.
+        on_edge = tight_matrix & np.roll(tight_matrix, -1, axis=1)
+        has = on_edge.any(axis=0)
+        first = np.argmax(on_edge, axis=0)[has]
+        _, where = np.unique(first, return_index=True)
+        return first[np.sort(where)].tolist()
     seen: set[frozenset[int]] = set()
     keep: list[int] = []
     for i, row in enumerate(tight_matrix):
@@ -258,6 +303,63 @@ def _affine_rank(P: np.ndarray, arith: Arithmetic) -> int:
     return rank
 
 
+def _clip_polygon(V: np.ndarray, a: np.ndarray, beta: Any, arith: Arithmetic) -> np.ndarray:
+    """The vertices (counter-clockwise) of the polygon *V* cut by ``a . x <= beta``."""
+    if len(V) == 0:
+        return V
+    pts = V.tolist()
+    a0, a1 = a.tolist() if hasattr(a, "tolist") else a
+    s = [beta - (a0 * x + a1 * y) for x, y in pts]
+    if not arith.exact:
+        # A vertex this close to the line is on it: no near-duplicate vertex is created.
+        s = [0.0 if abs(v) <= tolerances.CLIP_TOL else float(v) for v in s]
+    if all(v >= 0 for v in s):
+        return V
+    out = []
+    m = len(pts)
+    for i in range(m):
+        p, sp = pts[i], s[i]
+        q, sq = pts[(i + 1) % m], s[(i + 1) % m]
+        if sp >= 0:
+            out.append(p)
+        if (sp > 0 > sq) or (sp < 0 < sq):
+            t = sp / (sp - sq)
+            out.append([p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])])
+    if not out:
+        return arith.zeros((0, 2))
+    if arith.exact:
+        arr = np.empty((len(out), 2), dtype=object)
+        arr[:, :] = out
+        return arr
+    return np.array(out, dtype=np.float64)
+
+
+def _polygon_has_interior(V: np.ndarray, arith: Arithmetic) -> bool | None:
+    """The sliver rule decided from a polygon's vertices, or None when undecided.
+
+    Exact: interior iff the area is positive.  Float: the inradius r of a convex polygon
+    with area A and perimeter L satisfies ``A / L <= r <= 2 A / L``, so the rule
+    ``r > INTERIOR_TOL`` is decided here except in that band, where the caller solves
+    the Chebyshev LP.
+    """
+    if len(V) < 3:
+        return False
+    if arith.exact:
+        pts = V.tolist()
+        twice = sum(p[0] * q[1] - q[0] * p[1] for p, q in zip(pts, pts[1:] + pts[:1]))
+        return twice != 0
+    pts = V.tolist()
+    nxt = pts[1:] + pts[:1]
+    twice = abs(sum(p[0] * q[1] - q[0] * p[1] for p, q in zip(pts, nxt)))
+    perimeter = sum(math.hypot(q[0] - p[0], q[1] - p[1]) for p, q in zip(pts, nxt))
+    tol = arith.interior_tol
+    if twice <= tol * perimeter:  # 2A/L <= tol
+        return False
+    if twice > 2.0 * tol * perimeter:  # A/L > tol
+        return True
+    return None
+
+
 def _counter_clockwise(V: np.ndarray) -> np.ndarray:
     F = V.astype(np.float64)
     c = F.mean(axis=0)
@@ -282,8 +384,3 @@ def _volume(V: np.ndarray) -> float:
     except QhullError:
         return 0.0
 
-
-def fraction_strings(values: np.ndarray) -> np.ndarray:
-    """Exact numbers as ``"p/q"`` strings (the HDF5 exact encoding)."""
-    flat = [str(Fraction(v)) for v in values.ravel()]
-    return np.array(flat, dtype=object).reshape(values.shape)

@@ -114,14 +114,15 @@ def difference(P: Polytope, Q: Polytope) -> list[Polytope]:
         return [P]
     S = Q.slack(P.vertices)  # rows of Q by vertices of P
     tol = P.arith.contains_tol
-    inside_rows = np.array([bool(np.all(row >= -tol)) for row in S])  # P within row's halfspace
+    inside_rows = np.all(S >= -tol, axis=1)  # P within the row's halfspace
     if inside_rows.all():
         return []  # P is a subset of Q
-    if any(bool(np.all(row <= tol)) for row in S):
+    if np.any(np.all(S <= tol, axis=1)):
         return [P]  # a facet of Q separates P from Q's interior
-    if not P.intersect(Q).has_interior():
-        return [P]
-    return difference_rows(P, Q, [int(i) for i in np.flatnonzero(~inside_rows)])
+    pieces, rest = _cut(P, Q, np.flatnonzero(~inside_rows).tolist())
+    if not rest.has_interior():
+        return [P]  # P n Q is a sliver: P is not cut
+    return pieces
 
 
 def subtract(pieces: list[Polytope], others: Sequence[Polytope]) -> list[Polytope]:
@@ -174,8 +175,8 @@ def _envelope(P: Polytope, Q: Polytope) -> tuple[Polytope, list[int], list[int]]
     tol = P.arith.contains_tol
     sp = P.slack(Q.vertices)  # rows of P at vertices of Q
     sq = Q.slack(P.vertices)
-    keep_p = [i for i, row in enumerate(sp) if bool(np.all(row >= -tol))]
-    keep_q = [i for i, row in enumerate(sq) if bool(np.all(row >= -tol))]
+    keep_p = np.flatnonzero(np.all(sp >= -tol, axis=1)).tolist()
+    keep_q = np.flatnonzero(np.all(sq >= -tol, axis=1)).tolist()
     if len(keep_p) + len(keep_q) <= P.dim:
         return None  # cannot be bounded
     A = np.vstack([P.A[keep_p], Q.A[keep_q]])
@@ -210,17 +211,20 @@ def difference_rows(E: Polytope, P: Polytope, rows: Sequence[int]) -> list[Polyt
     The pieces ``E n {a_r1 x >= b_r1}``, ``E n {a_r1 x <= b_r1, a_r2 x >= b_r2}``, ...
     are interior-disjoint; pieces without interior are dropped.
     """
+    return _cut(E, P, rows)[0]
+
+
+def _cut(E: Polytope, P: Polytope, rows: Sequence[int]) -> tuple[list[Polytope], Polytope]:
+    """The pieces of :func:`difference_rows` and what is left, ``E n {rows of P}``."""
     pieces: list[Polytope] = []
-    acc_A = [E.A]
-    acc_b = [E.b]
+    rest = E
     for i in rows:
         a, beta = P.A[i : i + 1], P.b[i : i + 1]
-        piece = keep_piece(Polytope(np.vstack(acc_A + [-a]), np.concatenate(acc_b + [-beta]), E.arith))
+        piece = keep_piece(rest.clip(-a, -beta))
         if piece is not None:
             pieces.append(piece)
-        acc_A.append(a)
-        acc_b.append(beta)
-    return pieces
+        rest = rest.clip(a, beta)
+    return pieces, rest
 
 
 def _share_facet(P: Polytope, Q: Polytope) -> bool:
