@@ -1,0 +1,778 @@
+"""Scenario files: YAML text to validated, immutable scenario objects.
+
+This module is the only place in navreach that knows the YAML keys.  A scenario is either
+the paper's sagittal hopper (``kind: hopper``, the default; Section 4 of Duperret &
+Koditschek) or a general affine system ``q+ = A q + B u + c`` with polytopic controls,
+domain, goal and obstacles (``kind: affine``).  Everything a user can get wrong in a file is
+reported as a `ScenarioError` that names the file, the key path (``task.obstacle[0][1]``)
+and the problem on one line.
+
+The objects hold numbers exactly as the YAML parser produced them (``int`` or ``float``) in
+tuples, so that they are hashable and compare by value.  The field names of `HopperModel`
+and `AffineModel` follow the paper where it names the quantity (``sigma`` is
+`HopperModel.direction`, ``u_T`` is `HopperModel.stance_time`, ``A``, ``B`` and so on).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import math
+import os
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, NoReturn
+
+import numpy as np
+import yaml
+
+from navreach.errors import GeometryError, ScenarioError
+from navreach.geometry.arithmetic import FLOAT
+from navreach.geometry.enumeration import chebyshev_ball, h_to_v
+from navreach.tolerances import CONTAINS_TOL, INTERIOR_TOL
+
+__all__ = [
+    "Halfspaces",
+    "Segment",
+    "HopperModel",
+    "AffineModel",
+    "Scenario",
+    "load_scenario",
+    "parse_scenario",
+    "DEFAULT_GRAVITY",
+]
+
+#: Gravitational acceleration g (m/s^2) used when a hopper scenario does not give one.
+DEFAULT_GRAVITY: float = 9.81
+
+_KINDS = ("hopper", "affine")
+_COMMON_KEYS = ("kind", "name", "description")
+_HOPPER_STATE_NAMES = ("x", "xdot")
+_HOPPER_CONTROL_NAMES = ("u",)
+_HOPPER_UNITS = ("m", "m/s")
+_BARE_EXPONENT = re.compile(r"[-+]?[0-9]+[eE][-+]?[0-9]+")
+
+
+# --------------------------------------------------------------------------------------
+# Data classes
+# --------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Halfspaces:
+    """The polytope ``{x : A x <= b}`` as plain tuples.
+
+    Lists given to the constructor are converted to tuples.  At least one halfspace is
+    required and every row of `A` must have the same length.
+
+    Attributes
+    ----------
+    A
+        The constraint rows, one tuple per halfspace.
+    b
+        The right-hand sides, one per row of `A`.
+    """
+
+    A: tuple[tuple[float, ...], ...]
+    b: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        A = tuple(tuple(row) for row in self.A)
+        b = tuple(self.b)
+        if not A or not A[0]:
+            raise ValueError("a polytope needs at least one halfspace in at least one dimension")
+        if any(len(row) != len(A[0]) for row in A):
+            raise ValueError("every row of A must have the same length")
+        if len(b) != len(A):
+            raise ValueError(f"b has {len(b)} entries but A has {len(A)} rows")
+        object.__setattr__(self, "A", A)
+        object.__setattr__(self, "b", b)
+
+    @property
+    def dim(self) -> int:
+        """The dimension of the space the polytope lives in (columns of `A`)."""
+        return len(self.A[0])
+
+    @classmethod
+    def box(cls, lower: Sequence[float], upper: Sequence[float]) -> Halfspaces:
+        """The box ``lower <= x <= upper``.
+
+        Parameters
+        ----------
+        lower, upper
+            The bounds, one per coordinate.
+
+        Returns
+        -------
+        Halfspaces
+            For each coordinate ``i`` in order, the row ``+e_i x <= upper[i]`` followed by
+            the row ``-e_i x <= -lower[i]``.
+        """
+        if len(lower) != len(upper):
+            raise ValueError(f"lower has {len(lower)} entries but upper has {len(upper)}")
+        n = len(lower)
+        rows: list[tuple[float, ...]] = []
+        rhs: list[float] = []
+        for i in range(n):
+            unit = tuple(1.0 if j == i else 0.0 for j in range(n))
+            rows.append(unit)
+            rhs.append(upper[i])
+            rows.append(tuple(-v if v else 0.0 for v in unit))
+            # 0 - lower keeps a lower bound of 0.0 from turning into -0.0.
+            rhs.append(0 - lower[i])
+        return cls(tuple(rows), tuple(rhs))
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One obstacle line segment ``L(x_O1, x_O2)`` in the sagittal ``(x, y)`` plane.
+
+    Attributes
+    ----------
+    start
+        The endpoint ``x_O1``; lexicographically smaller than `end` (the paper's convention).
+    end
+        The endpoint ``x_O2``.
+    """
+
+    start: tuple[float, float]
+    end: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class HopperModel:
+    """The sagittal hopper of Section 4 with its linear apex map (Equation 2).
+
+    Attributes
+    ----------
+    apex_height
+        The constant ballistic apex height ``y`` (m).
+    touchdown_height
+        The touchdown and liftoff height ``y_TD`` (m), below `apex_height`.
+    stance_time
+        The stance duration ``u_T`` (s), positive.
+    accel_limits
+        ``(u_min, u_max)``: the interval of average horizontal stance accelerations
+        (m/s^2); it contains 0.
+    gravity
+        The gravitational acceleration ``g`` (m/s^2), positive.
+    direction
+        ``sigma``: +1 to cross the obstacle forwards in x, -1 to cross it backwards.
+    obstacle
+        The ``p >= 1`` line segments that encode the obstacle; every endpoint lies below
+        `apex_height`.
+    domain
+        ``((x_lo, x_hi), (xdot_lo, xdot_hi))``: the box of apex states considered.
+    terrain
+        The terrain profile as ``(x, y)`` points, for figures only, or None.
+    """
+
+    apex_height: float
+    touchdown_height: float
+    stance_time: float
+    accel_limits: tuple[float, float]
+    gravity: float
+    direction: int
+    obstacle: tuple[Segment, ...]
+    domain: tuple[tuple[float, float], tuple[float, float]]
+    terrain: tuple[tuple[float, float], ...] | None
+
+
+@dataclass(frozen=True)
+class AffineModel:
+    """A discrete-time affine control system ``q+ = A q + B u + c`` with polytopic sets.
+
+    Attributes
+    ----------
+    A
+        The ``n x n`` state matrix.
+    B
+        The ``n x m`` input matrix.
+    c
+        The constant term, ``n`` entries.
+    controls
+        The bounded, non-empty control set ``U`` in ``R^m``.
+    domain
+        The bounded state domain ``D`` in ``R^n``, with non-empty interior.
+    goal
+        The goal set ``G`` as a union of polytopes, each with non-empty interior.
+    obstacles
+        The obstacle set ``O`` as a union of polytopes (possibly none), each with non-empty
+        interior.
+    """
+
+    A: tuple[tuple[float, ...], ...]
+    B: tuple[tuple[float, ...], ...]
+    c: tuple[float, ...]
+    controls: Halfspaces
+    domain: Halfspaces
+    goal: tuple[Halfspaces, ...]
+    obstacles: tuple[Halfspaces, ...]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario file.
+
+    Attributes
+    ----------
+    name
+        The scenario's name (the file stem when the file does not give one).
+    description
+        Free text, possibly empty.
+    kind
+        ``"hopper"`` or ``"affine"``.
+    max_steps
+        ``K``, the largest number of steps the reach recursion computes.
+    state_names
+        One name per state component (``("x", "xdot")`` for the hopper).
+    control_names
+        One name per control component (``("u",)`` for the hopper).
+    units
+        One unit per state component (``("m", "m/s")`` for the hopper; may be empty
+        strings for an affine system).
+    hopper
+        The hopper model when `kind` is ``"hopper"``, else None.
+    affine
+        The affine model when `kind` is ``"affine"``, else None.
+    start
+        A documented start state, one number per state component, or None.
+    metric
+        Positive per-component scales of the state space (all 1.0 unless given).
+    source
+        Where the text came from (the path as given, or ``"<string>"``), for messages.
+    text
+        The exact text that was parsed.
+    sha256
+        The hex SHA-256 digest of `text` encoded as UTF-8.
+    warnings
+        One-line notices about things the parser fixed (for example reordered endpoints).
+    """
+
+    name: str
+    description: str
+    kind: str
+    max_steps: int
+    state_names: tuple[str, ...]
+    control_names: tuple[str, ...]
+    units: tuple[str, ...]
+    hopper: HopperModel | None
+    affine: AffineModel | None
+    start: tuple[float, ...] | None
+    metric: tuple[float, ...]
+    source: str
+    text: str
+    sha256: str
+    warnings: tuple[str, ...]
+
+    def with_max_steps(self, k: int) -> Scenario:
+        """Return a copy with another step bound ``K``.
+
+        `text` and `sha256` still describe the file that was read.
+
+        Parameters
+        ----------
+        k
+            The new bound, an integer of at least 1.
+
+        Raises
+        ------
+        ScenarioError
+            If `k` is not an integer of at least 1 (key ``max_steps``).
+        """
+        _Reader(self.source).max_steps(k, "max_steps")
+        return dataclasses.replace(self, max_steps=k)
+
+
+# --------------------------------------------------------------------------------------
+# Public entry points
+# --------------------------------------------------------------------------------------
+
+
+def load_scenario(path: str | os.PathLike[str]) -> Scenario:
+    """Read and validate a scenario file.
+
+    Parameters
+    ----------
+    path
+        The YAML file, read as UTF-8 (byte for byte: line endings are kept, so
+        `Scenario.sha256` is the digest of the file).
+
+    Returns
+    -------
+    Scenario
+        The validated scenario, with `Scenario.source` set to ``str(path)``.
+
+    Raises
+    ------
+    ScenarioError
+        If the file cannot be read or does not validate.
+    """
+    source = str(path)
+    try:
+        text = Path(path).read_bytes().decode("utf-8")
+    except OSError as exc:
+        raise ScenarioError(source, "", f"cannot read file: {exc.strerror or exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(source, "", f"cannot read file: not UTF-8 text ({exc.reason} at byte {exc.start})") from exc
+    return parse_scenario(text, source)
+
+
+def parse_scenario(text: str, source: str = "<string>") -> Scenario:
+    """Validate scenario text.
+
+    Parameters
+    ----------
+    text
+        The YAML document.
+    source
+        Where the text came from, used in messages and for the default name.
+
+    Returns
+    -------
+    Scenario
+        The validated scenario.
+
+    Raises
+    ------
+    ScenarioError
+        On a YAML syntax error or any invalid or missing value.
+    """
+    reader = _Reader(source)
+    top = reader.load_yaml(text)
+    kind = top.get("kind", "hopper")
+    if not isinstance(kind, str) or kind not in _KINDS:
+        reader.fail("kind", f"must be one of: {', '.join(_KINDS)}")
+    if kind == "hopper":
+        fields = _parse_hopper(reader, top)
+    else:
+        fields = _parse_affine(reader, top)
+    default_name = "scenario" if source == "<string>" else Path(source).stem
+    name = reader.string(top.get("name", default_name), "name", allow_empty=False)
+    description = reader.string(top.get("description", ""), "description")
+    return Scenario(
+        name=name,
+        description=description,
+        kind=kind,
+        source=source,
+        text=text,
+        sha256=hashlib.sha256(text.encode("utf-8")).hexdigest(),
+        warnings=tuple(reader.warnings),
+        **fields,
+    )
+
+
+# --------------------------------------------------------------------------------------
+# The two kinds
+# --------------------------------------------------------------------------------------
+
+
+def _parse_hopper(r: _Reader, top: dict[Any, Any]) -> dict[str, Any]:
+    """Read the keys of a hopper scenario (Section 4 of the paper)."""
+    r.check_keys(top, "", ("hopper", "task"), _COMMON_KEYS + ("gravity", "terrain", "start", "metric"))
+    gravity = r.positive(top["gravity"], "gravity") if "gravity" in top else DEFAULT_GRAVITY
+
+    hop = r.mapping(top["hopper"], "hopper", ("apex_height", "touchdown_height", "stance_time", "accel_limits"))
+    apex = r.number(hop["apex_height"], "hopper.apex_height")
+    touchdown = r.number(hop["touchdown_height"], "hopper.touchdown_height")
+    if not touchdown < apex:
+        r.fail("hopper.touchdown_height", f"must be below apex_height ({apex})")
+    stance_time = r.positive(hop["stance_time"], "hopper.stance_time")
+    u_min, u_max = r.numbers(hop["accel_limits"], "hopper.accel_limits", 2, "[u_min, u_max]")
+    if u_min > u_max:
+        r.fail("hopper.accel_limits", f"empty range: u_min = {u_min} is above u_max = {u_max}")
+    if not u_min <= 0 <= u_max:
+        # Section 4: the stance acceleration ranges over a closed interval containing zero.
+        r.fail("hopper.accel_limits", f"must contain 0 (got [{u_min}, {u_max}])")
+
+    task = r.mapping(top["task"], "task", ("direction", "obstacle", "domain", "max_steps"))
+    direction = task["direction"]
+    if type(direction) is not int or direction not in (1, -1):
+        r.fail("task.direction", f"must be 1 (forwards in x) or -1 (backwards), got {_describe(direction)}")
+    obstacle = _parse_obstacle(r, task["obstacle"], "task.obstacle")
+    # Section 4 restricts apex heights to y > max(y_O1, y_O2) so that g_q^- and g_q^+ exist.
+    highest, top_y = max(enumerate(max(s.start[1], s.end[1]) for s in obstacle), key=lambda item: item[1])
+    if not apex > top_y:
+        r.fail(
+            "hopper.apex_height",
+            f"must be above every obstacle endpoint (task.obstacle[{highest}] reaches y = {top_y})",
+        )
+    dom = r.mapping(task["domain"], "task.domain", _HOPPER_STATE_NAMES)
+    domain = (r.interval(dom["x"], "task.domain.x"), r.interval(dom["xdot"], "task.domain.xdot"))
+    max_steps = r.max_steps(task["max_steps"], "task.max_steps")
+
+    terrain = _parse_terrain(r, top["terrain"], "terrain") if "terrain" in top else None
+    start = None
+    if "start" in top:
+        given = r.mapping(top["start"], "start", _HOPPER_STATE_NAMES)
+        start = tuple(r.number(given[name], f"start.{name}") for name in _HOPPER_STATE_NAMES)
+        for name, value, (lo, hi) in zip(_HOPPER_STATE_NAMES, start, domain):
+            if not lo <= value <= hi:
+                r.fail(f"start.{name}", f"{value} is outside task.domain.{name} [{lo}, {hi}]")
+    model = HopperModel(
+        apex_height=apex,
+        touchdown_height=touchdown,
+        stance_time=stance_time,
+        accel_limits=(u_min, u_max),
+        gravity=gravity,
+        direction=direction,
+        obstacle=obstacle,
+        domain=domain,
+        terrain=terrain,
+    )
+    return {
+        "max_steps": max_steps,
+        "state_names": _HOPPER_STATE_NAMES,
+        "control_names": _HOPPER_CONTROL_NAMES,
+        "units": _HOPPER_UNITS,
+        "hopper": model,
+        "affine": None,
+        "start": start,
+        "metric": _parse_metric(r, top, len(_HOPPER_STATE_NAMES)),
+    }
+
+
+def _parse_affine(r: _Reader, top: dict[Any, Any]) -> dict[str, Any]:
+    """Read the keys of an affine scenario ``q+ = A q + B u + c``."""
+    optional = _COMMON_KEYS + ("obstacles", "state_names", "control_names", "units", "start", "metric")
+    r.check_keys(top, "", ("system", "controls", "domain", "goal", "max_steps"), optional)
+
+    system = r.mapping(top["system"], "system", ("A", "B"), ("c",))
+    A = r.matrix(system["A"], "system.A")
+    n = len(A)
+    if len(A[0]) != n:
+        r.fail("system.A", f"must be square, got {n} x {len(A[0])}")
+    B = r.matrix(system["B"], "system.B", rows=n)
+    m = len(B[0])
+    c = r.numbers(system["c"], "system.c", n) if "c" in system else (0.0,) * n
+
+    controls = _parse_polytope(r, top["controls"], "controls", m, strict_box=False)
+    _check_polytope(r, controls, "controls", bounded=True, interior=False)
+    domain = _parse_polytope(r, top["domain"], "domain", n, strict_box=True)
+    _check_polytope(r, domain, "domain", bounded=True, interior=True)
+    goal = _parse_polytopes(r, top["goal"], "goal", n, min_len=1)
+    obstacles = _parse_polytopes(r, top.get("obstacles", []), "obstacles", n, min_len=0)
+
+    state_names = tuple(f"q{i + 1}" for i in range(n))
+    if "state_names" in top:
+        state_names = r.names(top["state_names"], "state_names", n)
+    control_names = tuple(f"u{i + 1}" for i in range(m))
+    if "control_names" in top:
+        control_names = r.names(top["control_names"], "control_names", m)
+    units = r.strings(top["units"], "units", n) if "units" in top else ("",) * n
+
+    start = None
+    if "start" in top:
+        start = r.numbers(top["start"], "start", n)
+        if not _contains(domain, start):
+            r.fail("start", f"{list(start)} is outside the domain")
+    model = AffineModel(A=A, B=B, c=c, controls=controls, domain=domain, goal=goal, obstacles=obstacles)
+    return {
+        "max_steps": r.max_steps(top["max_steps"], "max_steps"),
+        "state_names": state_names,
+        "control_names": control_names,
+        "units": units,
+        "hopper": None,
+        "affine": model,
+        "start": start,
+        "metric": _parse_metric(r, top, n),
+    }
+
+
+# --------------------------------------------------------------------------------------
+# Pieces shared by the kinds
+# --------------------------------------------------------------------------------------
+
+
+def _parse_obstacle(r: _Reader, value: Any, key: str) -> tuple[Segment, ...]:
+    """Read the hopper's obstacle segments, putting each pair of endpoints in order."""
+    items = r.sequence(value, key, "a non-empty list of segments [[x1, y1], [x2, y2]]", min_len=1)
+    segments = []
+    for i, item in enumerate(items):
+        here = f"{key}[{i}]"
+        if not isinstance(item, list) or len(item) != 2:
+            r.fail(here, f"must be a segment [[x1, y1], [x2, y2]], got {_describe(item)}")
+        first = r.point(item[0], f"{here}[0]")
+        second = r.point(item[1], f"{here}[1]")
+        if first == second:
+            r.fail(here, f"has zero length (both endpoints are [{first[0]}, {first[1]}])")
+        if second < first:
+            # The paper's convention: x_O1 < x_O2 lexicographically.
+            first, second = second, first
+            r.warn(
+                f"{here}: endpoints were not in lexicographic order; reordered to "
+                f"[[{first[0]}, {first[1]}], [{second[0]}, {second[1]}]]"
+            )
+        segments.append(Segment(start=first, end=second))
+    return tuple(segments)
+
+
+def _parse_terrain(r: _Reader, value: Any, key: str) -> tuple[tuple[float, float], ...]:
+    """Read the terrain profile: at least two points ``[x, y]``."""
+    items = r.sequence(value, key, "a list of at least 2 points [x, y]", min_len=2)
+    return tuple(r.point(item, f"{key}[{i}]") for i, item in enumerate(items))
+
+
+def _parse_metric(r: _Reader, top: dict[Any, Any], n: int) -> tuple[float, ...]:
+    """Read the optional per-component scales (default all 1.0)."""
+    if "metric" not in top:
+        return (1.0,) * n
+    scales = r.numbers(top["metric"], "metric", n)
+    for i, scale in enumerate(scales):
+        if scale <= 0:
+            r.fail(f"metric[{i}]", f"must be positive, got {scale}")
+    return scales
+
+
+def _parse_polytopes(r: _Reader, value: Any, key: str, dim: int, min_len: int) -> tuple[Halfspaces, ...]:
+    """Read a union of polytopes, each with non-empty interior."""
+    what = "a list of polytopes" if min_len == 0 else "a non-empty list of polytopes"
+    pieces = []
+    for i, item in enumerate(r.sequence(value, key, what, min_len=min_len)):
+        piece = _parse_polytope(r, item, f"{key}[{i}]", dim, strict_box=True)
+        _check_polytope(r, piece, f"{key}[{i}]", bounded=False, interior=True)
+        pieces.append(piece)
+    return tuple(pieces)
+
+
+def _parse_polytope(r: _Reader, value: Any, key: str, dim: int, strict_box: bool) -> Halfspaces:
+    """Read ``{A: [[..]], b: [..]}`` (meaning ``A x <= b``) or ``{lower: [..], upper: [..]}``.
+
+    With `strict_box` a box needs ``lower < upper`` in every coordinate, else only
+    ``lower <= upper``.
+    """
+    given = r.mapping(value, key, (), ("A", "b", "lower", "upper"))
+    halfspace_form = "A" in given or "b" in given
+    box_form = "lower" in given or "upper" in given
+    if halfspace_form and box_form:
+        r.fail(key, "give either A and b or lower and upper, not both")
+    if not halfspace_form and not box_form:
+        r.fail(key, "must be a polytope {A: [[...]], b: [...]} or a box {lower: [...], upper: [...]}")
+    if halfspace_form:
+        r.check_keys(given, key, ("A", "b"), ())
+        A = r.matrix(given["A"], f"{key}.A", cols=dim)
+        b = r.numbers(given["b"], f"{key}.b", len(A))
+        for i, row in enumerate(A):
+            if not any(row):
+                r.fail(f"{key}.A[{i}]", "is all zero, which is not a halfspace")
+        return Halfspaces(A, b)
+    r.check_keys(given, key, ("lower", "upper"), ())
+    lower = r.numbers(given["lower"], f"{key}.lower", dim)
+    upper = r.numbers(given["upper"], f"{key}.upper", dim)
+    for i, (lo, hi) in enumerate(zip(lower, upper)):
+        if lo > hi or (strict_box and lo == hi):
+            relation = "above" if lo > hi else "equal to"
+            r.fail(key, f"empty interval in coordinate {i}: lower {lo} is {relation} upper {hi}")
+    return Halfspaces.box(lower, upper)
+
+
+def _check_polytope(r: _Reader, poly: Halfspaces, key: str, bounded: bool, interior: bool) -> None:
+    """Check by linear programming that `poly` is non-empty (and bounded, with interior)."""
+    radius = _chebyshev_radius(poly)
+    if radius is None:
+        r.fail(key, "is empty")
+    if interior and radius <= INTERIOR_TOL:
+        r.fail(key, "has empty interior")
+    if bounded and not _is_bounded(poly):
+        r.fail(key, "is unbounded")
+
+
+def _chebyshev_radius(poly: Halfspaces) -> float | None:
+    """The radius of the largest ball in `poly` (capped at 1), or None if it is empty.
+
+    The geometry engine's Chebyshev LP; only ``radius > INTERIOR_TOL`` matters here.
+    """
+    radius, _ = chebyshev_ball(FLOAT, np.array(poly.A, dtype=float), np.array(poly.b, dtype=float))
+    return None if radius < 0 else float(radius)
+
+
+def _is_bounded(poly: Halfspaces) -> bool:
+    """Whether the non-empty `poly` is bounded (cdd finds no rays)."""
+    try:
+        h_to_v(FLOAT, np.array(poly.A, dtype=float), np.array(poly.b, dtype=float))
+    except GeometryError:
+        return False
+    return True
+
+
+def _contains(poly: Halfspaces, point: Sequence[float]) -> bool:
+    """Whether `point` lies within CONTAINS_TOL of every facet of `poly` (unit-norm rows)."""
+    A = np.array(poly.A, dtype=float)
+    slack = (A @ np.array(point, dtype=float) - np.array(poly.b, dtype=float)) / np.linalg.norm(A, axis=1)
+    return bool(np.all(slack <= CONTAINS_TOL))
+
+
+# --------------------------------------------------------------------------------------
+# Reading values at a key path
+# --------------------------------------------------------------------------------------
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, except that a repeated mapping key is an error.
+
+    Plain ``yaml.safe_load`` keeps the last of two equal keys without a word, which would
+    let a typo-free but duplicated ``apex_height`` silently win.
+    """
+
+
+def _construct_unique_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+    loader.flatten_mapping(node)
+    seen: set[Any] = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        try:
+            duplicate = key in seen
+        except TypeError:  # an unhashable key; construct_mapping reports it
+            continue
+        if duplicate:
+            raise yaml.constructor.ConstructorError(None, None, f"duplicate key {key!r}", key_node.start_mark)
+        seen.add(key)
+    return loader.construct_mapping(node, deep=deep)
+
+
+_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_unique_mapping)
+
+
+def _describe(value: Any) -> str:
+    """A short phrase for a YAML value of the wrong kind, for messages."""
+    if value is None:
+        return "nothing (null)"
+    if isinstance(value, bool):
+        return f"the boolean {str(value).lower()}"
+    if isinstance(value, str):
+        return f"the text {value!r}"
+    if isinstance(value, list):
+        return f"a list of {_count(len(value), 'item')}"
+    if isinstance(value, dict):
+        return "a mapping"
+    return f"{value!r}"
+
+
+def _count(n: int, noun: str) -> str:
+    """``"1 number"``, ``"2 numbers"``."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
+def _join(parent: str, child: Any) -> str:
+    return f"{parent}.{child}" if parent else str(child)
+
+
+class _Reader:
+    """Reads values at key paths of one source, raising `ScenarioError` on bad input."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+        self.warnings: list[str] = []
+
+    def fail(self, key: str, problem: str) -> NoReturn:
+        raise ScenarioError(self.source, key, problem)
+
+    def warn(self, notice: str) -> None:
+        self.warnings.append(notice)
+
+    def load_yaml(self, text: str) -> dict[Any, Any]:
+        try:
+            data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+        except yaml.MarkedYAMLError as exc:
+            mark = exc.problem_mark or exc.context_mark
+            where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+            problem = " ".join(str(exc.problem or exc.context or "syntax error").split())
+            self.fail("", f"invalid YAML{where}: {problem}")
+        except yaml.YAMLError as exc:
+            self.fail("", f"invalid YAML: {' '.join(str(exc).split())}")
+        if not isinstance(data, dict):
+            self.fail("", f"the top level must be a mapping of keys, got {_describe(data)}")
+        return data
+
+    def check_keys(self, given: dict[Any, Any], key: str, required: Sequence[str], optional: Sequence[str]) -> None:
+        allowed = tuple(required) + tuple(optional)
+        for name in given:
+            if name not in allowed or not isinstance(name, str):
+                self.fail(_join(key, name), f"unknown key; expected one of: {', '.join(allowed)}")
+        for name in required:
+            if name not in given:
+                self.fail(_join(key, name), "missing required key")
+
+    def mapping(self, value: Any, key: str, required: Sequence[str], optional: Sequence[str] = ()) -> dict[Any, Any]:
+        if not isinstance(value, dict):
+            self.fail(key, f"must be a mapping, got {_describe(value)}")
+        self.check_keys(value, key, required, optional)
+        return value
+
+    def sequence(self, value: Any, key: str, what: str, min_len: int = 0) -> list[Any]:
+        if not isinstance(value, list) or len(value) < min_len:
+            self.fail(key, f"must be {what}, got {_describe(value)}")
+        return value
+
+    def number(self, value: Any, key: str) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            hint = ""
+            if isinstance(value, str) and _BARE_EXPONENT.fullmatch(value.strip()):
+                # PyYAML follows YAML 1.1, whose floats need a decimal point.
+                hint = " (YAML reads an exponent number without a decimal point as text; write 1.0e-3, not 1e-3)"
+            self.fail(key, f"must be a number, got {_describe(value)}{hint}")
+        if not math.isfinite(value):
+            self.fail(key, f"must be finite, got {value}")
+        return value
+
+    def positive(self, value: Any, key: str) -> float:
+        number = self.number(value, key)
+        if number <= 0:
+            self.fail(key, f"must be positive, got {number}")
+        return number
+
+    def numbers(self, value: Any, key: str, length: int, form: str = "") -> tuple[float, ...]:
+        if not isinstance(value, list) or len(value) != length:
+            shape = f" {form}" if form else ""
+            self.fail(key, f"must be a list of {_count(length, 'number')}{shape}, got {_describe(value)}")
+        return tuple(self.number(item, f"{key}[{i}]") for i, item in enumerate(value))
+
+    def point(self, value: Any, key: str) -> tuple[float, float]:
+        return self.numbers(value, key, 2, "[x, y]")  # type: ignore[return-value]
+
+    def interval(self, value: Any, key: str) -> tuple[float, float]:
+        lo, hi = self.numbers(value, key, 2, "[lo, hi]")
+        if not lo < hi:
+            self.fail(key, f"empty interval: lo = {lo} is not below hi = {hi}")
+        return lo, hi
+
+    def matrix(
+        self, value: Any, key: str, rows: int | None = None, cols: int | None = None
+    ) -> tuple[tuple[float, ...], ...]:
+        if not isinstance(value, list) or not value:
+            self.fail(key, f"must be a non-empty list of rows, got {_describe(value)}")
+        if rows is not None and len(value) != rows:
+            self.fail(key, f"must have {rows} rows (one per state), got {len(value)}")
+        first = value[0]
+        width = cols if cols is not None else (len(first) if isinstance(first, list) else 0)
+        if width == 0:
+            self.fail(f"{key}[0]", f"must be a non-empty list of numbers, got {_describe(first)}")
+        return tuple(self.numbers(row, f"{key}[{i}]", width) for i, row in enumerate(value))
+
+    def max_steps(self, value: Any, key: str) -> int:
+        if type(value) is not int or value < 1:
+            self.fail(key, f"must be an integer >= 1, got {_describe(value)}")
+        return value
+
+    def string(self, value: Any, key: str, allow_empty: bool = True) -> str:
+        if not isinstance(value, str):
+            self.fail(key, f"must be a string, got {_describe(value)}")
+        if not allow_empty and not value.strip():
+            self.fail(key, "must not be empty")
+        return value
+
+    def strings(self, value: Any, key: str, length: int) -> tuple[str, ...]:
+        if not isinstance(value, list) or len(value) != length:
+            self.fail(key, f"must be a list of {_count(length, 'string')}, got {_describe(value)}")
+        return tuple(self.string(item, f"{key}[{i}]") for i, item in enumerate(value))
+
+    def names(self, value: Any, key: str, length: int) -> tuple[str, ...]:
+        names = self.strings(value, key, length)
+        for i, name in enumerate(names):
+            if not name.strip():
+                self.fail(f"{key}[{i}]", "must not be empty")
+            if name in names[:i]:
+                self.fail(f"{key}[{i}]", f"duplicate name {name!r}")
+        return names
