@@ -11,6 +11,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable
 
+from . import tolerances
 from .geometry import Polytope, Union, intersect_unions, merge_pieces, preimage_union, subtract
 from .problem import NavigationProblem
 
@@ -66,7 +67,7 @@ def _find_repeat(R: list[Union], new: Union) -> int | None:
     vol = new.volume()
     for j in range(1, len(R)):
         old = R[j]
-        if abs(old.volume() - vol) > 1e-9 * (1.0 + vol):
+        if abs(old.volume() - vol) > tolerances.VOLUME_SCREEN_TOL * (1.0 + vol):
             continue
         if old.same_set(new):
             return j

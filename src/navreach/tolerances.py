@@ -25,6 +25,11 @@ MERGE_TOL
     Two pieces are merged when the convex hull of their union exceeds the union by no piece
     whose inscribed radius exceeds INTERIOR_TOL; this is the same threshold, named for the
     documentation.
+VOLUME_SCREEN_TOL
+    Before two unions are compared as sets (the fixed-point test of the recursion), their
+    float volumes are compared; volumes that differ by more than this, relative to
+    ``1 + volume``, prove the sets differ.  It only skips work: equal volumes still go
+    through the exact (or tolerance-based) set comparison.
 AGREEMENT_TOL
     Float and exact results are compared on sample states: a state may be classified
     differently only if it lies within this distance of a boundary of one of the sets.
@@ -37,6 +42,7 @@ CONTAINS_TOL: float = 1e-9
 CLIP_TOL: float = 1e-12
 CDD_ZERO: float = 1e-12
 MERGE_TOL: float = INTERIOR_TOL
+VOLUME_SCREEN_TOL: float = 1e-9
 AGREEMENT_TOL: float = 1e-6
 
-__all__ = ["INTERIOR_TOL", "CONTAINS_TOL", "CLIP_TOL", "CDD_ZERO", "MERGE_TOL", "AGREEMENT_TOL"]
+__all__ = ["INTERIOR_TOL", "CONTAINS_TOL", "CLIP_TOL", "CDD_ZERO", "MERGE_TOL", "VOLUME_SCREEN_TOL", "AGREEMENT_TOL"]

@@ -1,0 +1,57 @@
+"""navreach: exact reachable sets and reactive control for transitional legged maneuvers.
+
+The package implements the discrete navigation problem of Duperret and Koditschek,
+"Towards Reactive Control of Transitional Legged Robot Maneuvers": the sets ``R_k`` of
+states that first complete a task in ``k`` steps, the minimum-step partition ``P_k``, and
+the queries a controller needs.  Math names (``A``, ``B``, ``R_k``, ``sigma``) follow the
+paper.
+
+Typical use::
+
+    import navreach
+    scenario = navreach.load_scenario("scenarios/gap.yaml")
+    result = navreach.compute_reach(scenario, arithmetic="exact")
+    navreach.write_result(result, "gap.h5")
+    print(navreach.query_states(result, [[-0.5, 0.3]]))
+"""
+
+from __future__ import annotations
+
+__version__ = "0.1.0"
+
+from .errors import FormatError, GeometryError, NavreachError, QueryError, ScenarioError
+from .geometry import EXACT, FLOAT, AffineSystem, Polytope, Union
+from .problem import NavigationProblem, build_problem
+from .reach import ReachSets, StepReport, reach_sets
+from .result import ReachResult, compute_reach
+from .scenario import Scenario, load_scenario, parse_scenario
+from .store import read_result, write_result
+from .query import StateReport, query_states
+
+__all__ = [
+    "__version__",
+    "NavreachError",
+    "ScenarioError",
+    "GeometryError",
+    "FormatError",
+    "QueryError",
+    "FLOAT",
+    "EXACT",
+    "Polytope",
+    "Union",
+    "AffineSystem",
+    "NavigationProblem",
+    "build_problem",
+    "ReachSets",
+    "StepReport",
+    "reach_sets",
+    "ReachResult",
+    "compute_reach",
+    "Scenario",
+    "load_scenario",
+    "parse_scenario",
+    "read_result",
+    "write_result",
+    "StateReport",
+    "query_states",
+]

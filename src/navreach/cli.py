@@ -1,0 +1,222 @@
+"""The ``navreach`` command line: parse arguments, call one library function, report.
+
+Every :class:`~navreach.errors.NavreachError` becomes a one-line message on stderr and
+exit code 1; usage errors exit with 2 (typer's convention).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from enum import Enum
+from pathlib import Path
+from typing import Callable, List, Optional
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from . import __version__
+from .errors import NavreachError, QueryError
+
+app = typer.Typer(
+    name="navreach",
+    help="Exact reachable sets for discrete navigation problems (Duperret & Koditschek).",
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+)
+out = Console(highlight=False, soft_wrap=True)
+err = Console(stderr=True, highlight=False, soft_wrap=True)
+
+
+class ArithmeticChoice(str, Enum):
+    float = "float"
+    exact = "exact"
+
+
+def _fail(message: str) -> None:
+    err.print(f"navreach: error: {message}", markup=False)
+    raise typer.Exit(1)
+
+
+def _run(action: Callable[[], None]) -> None:
+    try:
+        action()
+    except NavreachError as exc:
+        _fail(str(exc))
+
+
+def _version(value: bool) -> None:
+    if value:
+        out.print(f"navreach {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def main(
+    version: bool = typer.Option(False, "--version", callback=_version, is_eager=True, help="Print the version and exit."),
+) -> None:
+    """Exact R_k sets of discrete navigation problems, for legged-robot maneuvers."""
+
+
+def _outputs(scenarios: List[Path], output: Optional[Path]) -> List[Path]:
+    if output is not None and output.is_dir():
+        return [output / f"{s.stem}.h5" for s in scenarios]
+    if output is not None:
+        if len(scenarios) > 1:
+            raise typer.BadParameter("names one file; with several scenarios give a folder or leave it out", param_hint="-o/--output")
+        return [output]
+    return [Path.cwd() / f"{s.stem}.h5" for s in scenarios]
+
+
+@app.command()
+def compute(
+    scenarios: List[Path] = typer.Argument(..., help="Scenario YAML files, computed in turn."),
+    output: Optional[Path] = typer.Option(
+        None, "-o", "--output", help="Result file (one scenario) or an existing folder. Default: <stem>.h5 here."
+    ),
+    arithmetic: ArithmeticChoice = typer.Option(ArithmeticChoice.float, "--arithmetic", help="float or exact (GMP rationals)."),
+    max_steps: Optional[int] = typer.Option(None, "--max-steps", min=1, help="Override the scenario's max_steps (K)."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar and no summary."),
+) -> None:
+    """Compute R_0..R_K and the minimum-step partition, and write them to HDF5."""
+    from .result import compute_reach
+    from .scenario import load_scenario
+    from .store import write_result
+
+    targets = _outputs(scenarios, output)
+
+    def action() -> None:
+        loaded = [load_scenario(s) for s in scenarios]  # every file validated before any work
+        if max_steps is not None:
+            loaded = [s.with_max_steps(max_steps) for s in loaded]
+        for scenario, target in zip(loaded, targets):
+            for warning in scenario.warnings:
+                err.print(f"navreach: warning: {scenario.source}: {warning}", markup=False)
+            result = _compute_with_progress(compute_reach, scenario, arithmetic.value, quiet)
+            write_result(result, target)
+            if not quiet:
+                _print_summary(result, target)
+
+    _run(action)
+
+
+def _compute_with_progress(compute_reach, scenario, arithmetic: str, quiet: bool):
+    if quiet or not err.is_terminal:
+        return compute_reach(scenario, arithmetic)
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    with Progress(
+        TextColumn(f"{scenario.name} [{arithmetic}]"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=err, transient=True
+    ) as bar:
+        task = bar.add_task("k", total=scenario.max_steps)
+        return compute_reach(scenario, arithmetic, progress=lambda report: bar.update(task, completed=report.k))
+
+
+def _stop_reason(result) -> str:
+    sets = result.sets
+    if sets.fixed_point and sets.R[-1].is_empty():
+        return f"stopped at k = {sets.K}: R_{sets.K} is empty, so every later R_k is empty (fixed point)"
+    if sets.fixed_point:
+        return f"stopped at k = {sets.K}: R_{sets.K} = R_{sets.repeats}, so no new R_k can appear (fixed point)"
+    return f"computed up to K = {sets.K} (max_steps) without reaching a fixed point"
+
+
+def _sets_table(result) -> Table:
+    table = Table(box=None, pad_edge=False)
+    measure = "area" if result.problem.system.n == 2 else "volume"
+    for col in ("k", "R pieces", f"R {measure}", "P pieces", f"P {measure}", "P vertices"):
+        table.add_column(col, justify="right")
+    for k, (Rk, Pk) in enumerate(zip(result.R, result.P)):
+        verts = sum(len(p.vertices) for p in Pk.pieces)
+        table.add_row(str(k), str(len(Rk)), f"{Rk.volume():.6g}", str(len(Pk)), f"{Pk.volume():.6g}", str(verts))
+    return table
+
+
+def _print_summary(result, target: Path) -> None:
+    out.print(f"{result.scenario.name}: {result.scenario.source} -> {target}", markup=False)
+    out.print(_sets_table(result))
+    out.print(f"{_stop_reason(result)}; {result.arithmetic} arithmetic, {result.seconds:.3f} s", markup=False)
+
+
+@app.command()
+def info(result_file: Path = typer.Argument(..., help="A result file written by navreach compute.")) -> None:
+    """Print the sets per k and the provenance of a result file."""
+    from .store import read_result
+
+    def action() -> None:
+        result = read_result(result_file)
+        sc = result.scenario
+        out.print(_sets_table(result))
+        out.print(_stop_reason(result), markup=False)
+        pb = result.problem
+        rows = [
+            ("scenario", f"{sc.name} ({sc.kind}) from {sc.source}"),
+            ("description", sc.description or "-"),
+            ("scenario sha256", sc.sha256),
+            ("arithmetic", result.arithmetic),
+            ("max_steps", str(result.max_steps)),
+            ("state", ", ".join(f"{n} [{u}]" if u else n for n, u in zip(sc.state_names, sc.units))),
+            ("controls", ", ".join(sc.control_names)),
+            ("G, O pieces", f"{len(pb.goal)}, {len(pb.obstacle)}"),
+            ("computed by", f"navreach {result.navreach_version} in {result.seconds:.3f} s"),
+        ]
+        for key, value in rows:
+            out.print(f"{key}: {value}", markup=False)
+
+    _run(action)
+
+
+@app.command()
+def validate(scenarios: List[Path] = typer.Argument(..., help="Scenario YAML files to check.")) -> None:
+    """Check scenario files without computing anything."""
+    from .scenario import load_scenario
+
+    def action() -> None:
+        for path in scenarios:
+            scenario = load_scenario(path)
+            for warning in scenario.warnings:
+                err.print(f"navreach: warning: {scenario.source}: {warning}", markup=False)
+            out.print(f"{path}: ok ({scenario.kind} scenario {scenario.name!r}, K = {scenario.max_steps})", markup=False)
+
+    _run(action)
+
+
+@app.command(context_settings={"ignore_unknown_options": True})
+def query(
+    result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
+    state: Optional[List[str]] = typer.Argument(None, help="One state, its components in order (x xdot for the hopper)."),
+    points: Optional[Path] = typer.Option(None, "--points", help="CSV file of states, with a header naming the components."),
+) -> None:
+    """Region, minimum steps and control relation of states, one JSON object per line."""
+    from .query import query_states, read_points_csv
+    from .store import read_result
+
+    if state and points is not None:
+        raise typer.BadParameter("give a state or --points, not both", param_hint="STATE")
+    if not state and points is None:
+        raise typer.BadParameter("give a state (its components) or --points FILE.csv", param_hint="STATE")
+
+    def action() -> None:
+        result = read_result(result_file)
+        names = result.scenario.state_names
+        if points is not None:
+            states = read_points_csv(points, names)
+        else:
+            assert state is not None
+            if len(state) != len(names):
+                raise QueryError(f"a state has {len(names)} numbers ({' '.join(names)}); got {len(state)}")
+            try:
+                states = [[float(v) for v in state]]
+            except ValueError:
+                raise QueryError(f"state components must be numbers; got {' '.join(state)}") from None
+        for report in query_states(result, states):
+            sys.stdout.write(json.dumps(report.to_json()) + "\n")
+
+    _run(action)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    app()

@@ -1,0 +1,84 @@
+"""Computing a scenario end to end: the :class:`ReachResult` every other command reads."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+from .geometry import arithmetic as _arithmetic
+from .problem import NavigationProblem, build_problem
+from .reach import ReachSets, StepReport, reach_sets
+from .scenario import Scenario
+
+__all__ = ["ReachResult", "compute_reach"]
+
+
+@dataclass(eq=True)
+class ReachResult:
+    """Everything computed for one scenario, with its provenance.
+
+    Attributes
+    ----------
+    scenario
+        The validated scenario (its text and SHA-256 are the provenance).
+    arithmetic
+        ``"float"`` or ``"exact"``.
+    problem
+        The discrete navigation problem: f, U, D, G and O.
+    sets
+        ``R_0 .. R_K`` and ``P_0 .. P_K``, and whether a fixed point was reached.
+    max_steps
+        The K that was asked for (the recursion may have stopped earlier).
+    seconds
+        Wall-clock time of the computation.
+    navreach_version
+        The navreach version that computed it.
+    """
+
+    scenario: Scenario
+    arithmetic: str
+    problem: NavigationProblem
+    sets: ReachSets
+    max_steps: int
+    seconds: float
+    navreach_version: str
+
+    @property
+    def R(self):
+        return self.sets.R
+
+    @property
+    def P(self):
+        return self.sets.P
+
+
+def compute_reach(
+    scenario: Scenario,
+    arithmetic: str = "float",
+    max_steps: int | None = None,
+    progress: Callable[[StepReport], None] | None = None,
+) -> ReachResult:
+    """Build the discrete navigation problem of *scenario* and compute its sets.
+
+    Parameters
+    ----------
+    scenario
+        A scenario from :func:`navreach.load_scenario`.
+    arithmetic
+        ``"float"`` (double precision with the tolerances of :mod:`navreach.tolerances`)
+        or ``"exact"`` (GMP rationals).
+    max_steps
+        Overrides the scenario's ``max_steps`` (K) when given.
+    progress
+        Called after each step with a :class:`~navreach.reach.StepReport`.
+    """
+    from . import __version__
+
+    if max_steps is not None:
+        scenario = scenario.with_max_steps(max_steps)
+    arith = _arithmetic(arithmetic)
+    t0 = time.perf_counter()
+    problem: NavigationProblem = build_problem(scenario, arith)
+    sets: ReachSets = reach_sets(problem, scenario.max_steps, progress)
+    return ReachResult(scenario, arith.name, problem, sets, scenario.max_steps, time.perf_counter() - t0, __version__)
