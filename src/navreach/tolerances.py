@@ -1,16 +1,21 @@
 """Every numerical tolerance navreach uses, in one place.
 
 Float mode decides geometric predicates up to these tolerances; exact mode (GMP rationals)
-decides them exactly, which is the same rule with every tolerance set to zero.  All values
+decides them exactly, which is the same rule with the containment tolerances set to zero.
+The sliver rule (INTERIOR_TOL) is the same in both modes.  All values
 are in the units of the state (metres and metres per second for the hopper) and are
 absolute: the bundled scenarios live within a few units of the origin.
 
 INTERIOR_TOL
-    A convex piece is a set only if it contains a ball of radius larger than this
-    (Euclidean norm in float mode; in exact mode the radius, measured in the 1-norm of the
-    constraint rows, must be positive).  Thinner pieces (slivers, facets, points) are
-    dropped.  This is the rule that removes the lower-dimensional by-products of set
-    differences.
+    The sliver rule.  A convex piece is a set only if it contains an axis-aligned cube of
+    half-width larger than this (the Chebyshev LP with 1-norm row weights; the largest
+    inscribed Euclidean ball then has a radius at least this).  Thinner pieces (empty
+    sets, facets, points, slivers) are dropped after every operation, in both modes:
+    the sets navreach computes are unions of pieces at least 2 INTERIOR_TOL thick.  The
+    rule is part of the problem, not of the arithmetic, so exact mode applies it too
+    (and decides it exactly); that is what lets the two modes agree.  1e-6 (a micrometre
+    of apex position) sits well above the resolution of cdd's float arithmetic, which
+    merges vertices closer than about 1e-7, and well below anything a robot resolves.
 CONTAINS_TOL
     A point is in a closed polytope ``A x <= b`` if ``A x <= b + CONTAINS_TOL`` holds row by
     row with unit-norm rows, i.e. if it lies within this distance of every facet.
@@ -20,11 +25,9 @@ CLIP_TOL
     vertices closer than this.
 CDD_ZERO
     A halfspace normal that cdd's float arithmetic returns with every entry below this in
-    magnitude is the trivial row ``1 >= 0`` with rounding noise, and is dropped.
-MERGE_TOL
-    Two pieces are merged when the convex hull of their union exceeds the union by no piece
-    whose inscribed radius exceeds INTERIOR_TOL; this is the same threshold, named for the
-    documentation.
+    magnitude is the trivial row ``1 >= 0`` with rounding noise, and is dropped.  In a
+    pre-image ``H A`` under a singular ``A``, a row shorter than this relative to its
+    inputs is rounding noise too, and is taken to be zero.
 VOLUME_SCREEN_TOL
     Before two unions are compared as sets (the fixed-point test of the recursion), their
     float volumes are compared; volumes that differ by more than this, relative to
@@ -37,12 +40,11 @@ AGREEMENT_TOL
 
 from __future__ import annotations
 
-INTERIOR_TOL: float = 1e-9
+INTERIOR_TOL: float = 1e-6
 CONTAINS_TOL: float = 1e-9
 CLIP_TOL: float = 1e-12
 CDD_ZERO: float = 1e-12
-MERGE_TOL: float = INTERIOR_TOL
 VOLUME_SCREEN_TOL: float = 1e-9
 AGREEMENT_TOL: float = 1e-6
 
-__all__ = ["INTERIOR_TOL", "CONTAINS_TOL", "CLIP_TOL", "CDD_ZERO", "MERGE_TOL", "VOLUME_SCREEN_TOL", "AGREEMENT_TOL"]
+__all__ = ["INTERIOR_TOL", "CONTAINS_TOL", "CLIP_TOL", "CDD_ZERO", "VOLUME_SCREEN_TOL", "AGREEMENT_TOL"]

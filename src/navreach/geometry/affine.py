@@ -6,6 +6,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from .. import tolerances
 from .arithmetic import FLOAT, Arithmetic
 from .enumeration import v_to_h
 from .polytope import Polytope
@@ -86,7 +87,13 @@ def preimage(target: Polytope, system: AffineSystem, controls: Polytope, domain:
     H, h, full = v_to_h(arith, pts)
     if not full:
         return None
-    pre = Polytope(np.vstack([H.dot(system.A), domain.A]), np.concatenate([h - H.dot(system.c), domain.b]), arith)
+    HA = H.dot(system.A)
+    if not arith.exact:
+        # A singular A leaves rows of pure rounding noise; they are 0 q <= h' and are zeroed
+        # so that the constructor does not scale the noise up to a unit normal.
+        size = float(np.abs(system.A).max()) or 1.0
+        HA[np.linalg.norm(HA, axis=1) <= tolerances.CDD_ZERO * size * np.linalg.norm(H, axis=1)] = 0.0
+    pre = Polytope(np.vstack([HA, domain.A]), np.concatenate([h - H.dot(system.c), domain.b]), arith)
     return keep_piece(pre)
 
 

@@ -3,7 +3,10 @@
 ``float`` works in IEEE double precision and decides predicates up to the named
 tolerances of :mod:`navreach.tolerances`.  ``exact`` works in GMP rationals (cdd's
 ``cdd.gmp`` module, Python :class:`fractions.Fraction` on our side) and decides every
-predicate exactly: it is the same code with every tolerance equal to zero.
+predicate exactly: it is the same code with the containment tolerances equal to zero.
+The one threshold both modes share is the sliver rule (``INTERIOR_TOL``): it defines
+which pieces are sets, so it is part of the problem, not of the arithmetic, and keeping
+it the same is what makes the two modes compute the same sets.
 
 Input numbers are converted to exact rationals by :func:`to_rational`: a float becomes the
 rational with the shortest decimal expansion that rounds to it (``0.65`` becomes
@@ -53,8 +56,13 @@ class Arithmetic:
     exact: bool
 
     @property
-    def interior_tol(self) -> float:
-        return 0.0 if self.exact else tolerances.INTERIOR_TOL
+    def interior_tol(self) -> Any:
+        """The sliver threshold, the same in both modes (see :mod:`navreach.tolerances`).
+
+        Exact mode compares with the rational the constant is written as (``1/10**6``),
+        not with the binary double nearest to it.
+        """
+        return _INTERIOR_TOL_EXACT if self.exact else tolerances.INTERIOR_TOL
 
     @property
     def contains_tol(self) -> float:
@@ -81,6 +89,8 @@ class Arithmetic:
         out.fill(Fraction(0))
         return out
 
+
+_INTERIOR_TOL_EXACT = to_rational(tolerances.INTERIOR_TOL)
 
 FLOAT = Arithmetic("float", exact=False)
 EXACT = Arithmetic("exact", exact=True)

@@ -92,19 +92,21 @@ def v_to_h(arith: Arithmetic, V: np.ndarray) -> tuple[np.ndarray, np.ndarray, bo
 
 
 def chebyshev_ball(arith: Arithmetic, A: np.ndarray, b: np.ndarray, cap: float = 1.0) -> tuple[object, np.ndarray | None]:
-    """Largest ball inside ``A x <= b``: ``(radius, center)``, radius capped at *cap*.
+    """Largest axis-aligned cube inside ``A x <= b``: ``(half_width, center)``, capped at *cap*.
 
     The LP maximizes ``t`` subject to ``A_i x + w_i t <= b_i`` and ``t <= cap`` with
-    ``w_i`` the Euclidean norm of row ``i`` in float mode and its 1-norm in exact mode
-    (rational, and positive exactly when the Euclidean one is).  The radius is negative
-    or the LP infeasible when the set is empty; ``center`` is None then.
+    ``w_i = ||A_i||_1``: the cube ``center + [-t, t]^n`` lies in the halfspace exactly
+    then.  The 1-norm is rational, so both modes solve the same LP and the sliver rule is
+    one rule (the largest inscribed Euclidean ball has a radius between ``t`` and
+    ``sqrt(n) t``).  ``t`` is negative, or the LP infeasible, when the set is empty;
+    ``center`` is None then.
     """
     mod = _module(arith)
     m, n = A.shape
     if arith.exact:
         w = [sum((abs(v) for v in row), Fraction(0)) for row in A]
     else:
-        w = np.linalg.norm(A, axis=1).tolist()
+        w = np.abs(A).sum(axis=1).tolist()
     # LP rows are [b_i, -A_i, -w_i] meaning b_i - A_i x - w_i t >= 0; last row t <= cap.
     rows = [[b[i], *(-A[i]).tolist(), -w[i]] for i in range(m)]
     rows.append([Fraction(cap) if arith.exact else cap] + [0] * n + [-1])

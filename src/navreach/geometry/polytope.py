@@ -44,6 +44,11 @@ class Polytope:
         self.b = arith.array(b).reshape(-1)
         if self.A.ndim != 2 or self.A.shape[0] != self.b.shape[0]:
             raise GeometryError(f"halfspace shapes do not fit: A is {self.A.shape}, b is {self.b.shape}")
+        zero = np.asarray(np.all(self.A == 0, axis=1), dtype=bool)
+        if zero.any():
+            # 0 x <= b holds everywhere when b >= 0 (up to the tolerance): drop the row.
+            trivial = zero & np.asarray(self.b >= -arith.contains_tol, dtype=bool)
+            self.A, self.b = self.A[~trivial], self.b[~trivial]
         if not arith.exact and len(self.b):
             # Unit-norm rows, so that slacks are distances and tolerances are lengths.
             norms = np.linalg.norm(self.A, axis=1)
@@ -122,9 +127,9 @@ class Polytope:
     def has_interior(self) -> bool:
         """Whether the polytope is a set in navreach's sense (see :mod:`navreach.tolerances`).
 
-        A piece counts only if it contains a ball of radius above ``INTERIOR_TOL`` (float)
-        or of positive radius (exact).  Empty sets, points, segments and other slivers do
-        not.
+        A piece counts only if it contains an axis-aligned cube of half-width above
+        ``INTERIOR_TOL``, in both modes (exact mode decides it exactly).  Empty sets,
+        points, segments and other slivers do not.
         """
         if self.dim == 2 and self._vertices is not None:
             decided = _polygon_has_interior(self._vertices, self.arith)
@@ -146,7 +151,7 @@ class Polytope:
         V = self.vertices
         if len(V) <= self.dim:
             raise GeometryError("the polytope has empty interior")
-        keep = _facet_rows(self.slack(V), V, self.arith)
+        keep = _facet_rows(self.A, self.slack(V), V, self.arith)
         A, b = self.A[keep], self.b[keep]
         if self.arith.exact:
             scale = np.array([max(abs(v) for v in row) for row in A], dtype=object)
@@ -251,13 +256,15 @@ def boxes_overlap(p: Polytope, q: Polytope) -> bool:
     return True
 
 
-def _facet_rows(S: np.ndarray, V: np.ndarray, arith: Arithmetic) -> list[int]:
+def _facet_rows(A: np.ndarray, S: np.ndarray, V: np.ndarray, arith: Arithmetic) -> list[int]:
     """Indices of the rows whose tight vertices (``S[i] <= tol``) span a facet, once each."""
     n = V.shape[1]
     tight_matrix = np.asarray(S <= arith.contains_tol, dtype=bool)
+    # A row with a zero normal (0 x <= b, e.g. from a singular map) is no facet.
+    tight_matrix &= np.asarray(np.any(A != 0, axis=1), dtype=bool)[:, None]
     if n == 2 and len(V) >= 3:
         # Counter-clockwise polygon: each edge's facet is the first row tight at both ends.
-        on_edge = tight_matrix & np.roll(tight_matrix, -1, axis=1)
+        on_edge = tight_matrix & np.concatenate([tight_matrix[:, 1:], tight_matrix[:, :1]], axis=1)
         has = on_edge.any(axis=0)
         first = np.argmax(on_edge, axis=0)[has]
         _, where = np.unique(first, return_index=True)
@@ -337,27 +344,28 @@ def _clip_polygon(V: np.ndarray, a: np.ndarray, beta: Any, arith: Arithmetic) ->
 def _polygon_has_interior(V: np.ndarray, arith: Arithmetic) -> bool | None:
     """The sliver rule decided from a polygon's vertices, or None when undecided.
 
-    Exact: interior iff the area is positive.  Float: the inradius r of a convex polygon
-    with area A and perimeter L satisfies ``A / L <= r <= 2 A / L``, so the rule
-    ``r > INTERIOR_TOL`` is decided here except in that band, where the caller solves
-    the Chebyshev LP.
+    A convex polygon with area A and perimeter L has an inscribed Euclidean radius r with
+    ``A / L <= r <= 2 A / L``, and the half-width t of its largest inscribed square obeys
+    ``r / sqrt(2) <= t <= r``.  So ``t > INTERIOR_TOL`` is decided here, with a relative
+    margin far above the rounding of these float sums, except in the band between, where
+    the caller solves the LP (exactly, in exact mode).
     """
     if len(V) < 3:
         return False
-    if arith.exact:
-        pts = V.tolist()
-        twice = sum(p[0] * q[1] - q[0] * p[1] for p, q in zip(pts, pts[1:] + pts[:1]))
-        return twice != 0
-    pts = V.tolist()
+    pts = np.asarray(V, dtype=np.float64).tolist()
     nxt = pts[1:] + pts[:1]
     twice = abs(sum(p[0] * q[1] - q[0] * p[1] for p, q in zip(pts, nxt)))
     perimeter = sum(math.hypot(q[0] - p[0], q[1] - p[1]) for p, q in zip(pts, nxt))
-    tol = arith.interior_tol
-    if twice <= tol * perimeter:  # 2A/L <= tol
+    tol = float(arith.interior_tol)
+    if twice <= tol * perimeter * (1.0 - _BAND_MARGIN):  # t <= r <= 2A/L <= tol
         return False
-    if twice > 2.0 * tol * perimeter:  # A/L > tol
+    if twice > 2.0 * math.sqrt(2.0) * tol * perimeter * (1.0 + _BAND_MARGIN):  # t >= A/(sqrt(2) L) > tol
         return True
     return None
+
+
+#: Relative margin that keeps the polygon shortcut of the sliver rule clear of rounding.
+_BAND_MARGIN = 1e-6
 
 
 def _counter_clockwise(V: np.ndarray) -> np.ndarray:
