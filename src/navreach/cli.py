@@ -62,13 +62,15 @@ def main(
 
 
 def _outputs(scenarios: List[Path], output: Optional[Path]) -> List[Path]:
-    if output is not None and output.is_dir():
-        return [output / f"{s.stem}.h5" for s in scenarios]
-    if output is not None:
+    if output is not None and not output.is_dir():
         if len(scenarios) > 1:
             raise typer.BadParameter("names one file; with several scenarios give a folder or leave it out", param_hint="-o/--output")
         return [output]
-    return [Path.cwd() / f"{s.stem}.h5" for s in scenarios]
+    folder = output if output is not None else Path.cwd()
+    targets = [folder / f"{s.stem}.h5" for s in scenarios]
+    if len(set(targets)) < len(targets):
+        raise typer.BadParameter("two scenario files have the same name and would write the same result file", param_hint="SCENARIOS")
+    return targets
 
 
 @app.command()
@@ -82,6 +84,7 @@ def compute(
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar and no summary."),
 ) -> None:
     """Compute R_0..R_K and the minimum-step partition, and write them to HDF5."""
+    from .problem import check_problem
     from .result import compute_reach
     from .scenario import load_scenario
     from .store import write_result
@@ -92,6 +95,8 @@ def compute(
         loaded = [load_scenario(s) for s in scenarios]  # every file validated before any work
         if max_steps is not None:
             loaded = [s.with_max_steps(max_steps) for s in loaded]
+        for scenario in loaded:
+            check_problem(scenario)
         for scenario, target in zip(loaded, targets):
             for warning in scenario.warnings:
                 err.print(f"navreach: warning: {scenario.source}: {warning}", markup=False)
@@ -172,11 +177,13 @@ def info(result_file: Path = typer.Argument(..., help="A result file written by 
 @app.command()
 def validate(scenarios: List[Path] = typer.Argument(..., help="Scenario YAML files to check.")) -> None:
     """Check scenario files without computing anything."""
+    from .problem import check_problem
     from .scenario import load_scenario
 
     def action() -> None:
         for path in scenarios:
             scenario = load_scenario(path)
+            check_problem(scenario)
             for warning in scenario.warnings:
                 err.print(f"navreach: warning: {scenario.source}: {warning}", markup=False)
             out.print(f"{path}: ok ({scenario.kind} scenario {scenario.name!r}, K = {scenario.max_steps})", markup=False)
@@ -194,6 +201,9 @@ def query(
     from .query import query_states, read_points_csv
     from .store import read_result
 
+    for token in state or []:
+        if token.startswith("-") and not _is_number(token):
+            raise typer.BadParameter(f"no such option: {token}", param_hint="STATE")
     if state and points is not None:
         raise typer.BadParameter("give a state or --points, not both", param_hint="STATE")
     if not state and points is None:
@@ -216,6 +226,14 @@ def query(
             sys.stdout.write(json.dumps(report.to_json()) + "\n")
 
     _run(action)
+
+
+def _is_number(token: str) -> bool:
+    try:
+        float(token)
+    except ValueError:
+        return False
+    return True
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -12,10 +12,10 @@ from dataclasses import dataclass
 
 from . import hopper
 from .errors import ScenarioError
-from .geometry import AffineSystem, Arithmetic, Polytope, Union, disjoint_union, keep_piece, merge_pieces
+from .geometry import FLOAT, AffineSystem, Arithmetic, Polytope, Union, disjoint_union, keep_piece, merge_pieces
 from .scenario import Halfspaces, Scenario
 
-__all__ = ["NavigationProblem", "build_problem"]
+__all__ = ["NavigationProblem", "build_problem", "check_problem"]
 
 
 @dataclass(eq=True)
@@ -89,3 +89,14 @@ def build_problem(scenario: Scenario, arith: Arithmetic) -> NavigationProblem:
     obstacle = _within(domain, obstacles)
     n = system.n
     return NavigationProblem(system, controls, domain, Union(goal, arith, n), Union(obstacle, arith, n))
+
+
+def check_problem(scenario: Scenario) -> None:
+    """Check what only the geometry can tell (G meets D), without computing any R_k.
+
+    Raises
+    ------
+    ScenarioError
+        As :func:`build_problem` does.
+    """
+    build_problem(scenario, FLOAT)

@@ -17,7 +17,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from .errors import QueryError
-from .geometry import Polytope, keep_piece, to_rational
+from .geometry import Polytope, to_rational
 from .result import ReachResult
 
 __all__ = ["StateReport", "query_states", "classify_state", "control_relation", "read_points_csv", "REGIONS"]
@@ -100,25 +100,43 @@ def control_relation(result: ReachResult, q: Sequence[float], k: int) -> list:
 
     For each piece ``H x <= h`` of R_{k-1} the admissible controls are
     ``(H B) u <= h - H (A q + c)``: an interval for a scalar u, a polytope otherwise.
-    Float mode allows the containment tolerance on each row, as ``contains_points``
-    does, so that a state classified in R_k always gets a non-empty relation.
+    Float mode widens each row by half the containment tolerance, so that every
+    reported control, the interval ends included, maps within ``CONTAINS_TOL`` of
+    R_{k-1} despite rounding.  A state that is in R_k only within the tolerance can have
+    an empty relation at that width; it then gets the relation widened by the full
+    tolerance (scaled by the size of the map), the controls that reach R_{k-1} up to
+    the tolerance.
     """
+    if result.problem.arith.exact:
+        return _relation(result, q, k, 0)
+    tol = result.problem.arith.contains_tol
+    controls = _relation(result, q, k, tol / 2)
+    if not controls:
+        scale = 1.0 + float(np.abs(result.problem.system.A.astype(np.float64)).sum(axis=1).max())
+        controls = _relation(result, q, k, tol * scale)
+    return controls
+
+
+def _relation(result: ReachResult, q: Sequence[float], k: int, widen: float) -> list:
+    """U_{q,k} with every row of R_{k-1} widened by *widen*."""
     pb = result.problem
     arith = pb.arith
     x = _point(result, q)
     base = pb.system.A.dot(x) + pb.system.c
-    tol = arith.contains_tol
     U = pb.controls
     pieces = []
     for piece in result.R[k - 1].pieces:
         coef = piece.A.dot(pb.system.B)
-        rhs = piece.b - piece.A.dot(base) + tol
+        rhs = piece.b - piece.A.dot(base) + widen
         pieces.append((coef, rhs))
     if pb.system.m != 1:
+        # A vector relation may be flat (a segment of U) on a boundary: kept, unreduced.
         polys = []
         for coef, rhs in pieces:
-            p = keep_piece(Polytope(np.vstack([coef, U.A]), np.concatenate([rhs, U.b]), arith))
-            if p is not None:
+            p = Polytope(np.vstack([coef, U.A]), np.concatenate([rhs, U.b]), arith)
+            if p.has_interior():
+                polys.append(_polytope_json(p.reduced()))
+            elif p.chebyshev()[0] >= 0:
                 polys.append(_polytope_json(p))
         return polys
     Uv = U.vertices
@@ -136,7 +154,7 @@ def control_relation(result: ReachResult, q: Sequence[float], k: int) -> list:
                 feasible = False
         if feasible and lo <= hi:
             intervals.append((lo, hi))
-    return [[float(lo), float(hi)] for lo, hi in _merge_intervals(intervals, tol)]
+    return [[float(lo), float(hi)] for lo, hi in _merge_intervals(intervals, widen)]
 
 
 def _merge_intervals(intervals: list[tuple[Any, Any]], tol: float) -> list[tuple[Any, Any]]:
