@@ -1,0 +1,121 @@
+"""Shared fixtures: a tiny hopper scenario and the hypothesis settings of the suite."""
+
+from __future__ import annotations
+
+import functools
+import os
+from typing import Callable
+
+import pytest
+from hypothesis import HealthCheck, settings
+
+from navreach.geometry import EXACT, FLOAT, Arithmetic
+from navreach.problem import NavigationProblem, build_problem
+from navreach.reach import ReachSets, reach_sets
+from navreach.scenario import Scenario, parse_scenario
+
+# "ci" keeps the whole geometry/hopper/reach suite well under a minute and a half on two
+# cores; "thorough" is for a local hunt (HYPOTHESIS_PROFILE=thorough).
+settings.register_profile(
+    "ci",
+    max_examples=30,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+settings.register_profile("thorough", max_examples=500, deadline=None)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+
+#: The gap of Figure 6(b) with a short step bound: every test that needs a real hopper
+#: problem uses this one, so that its sets are computed once per mode.
+TINY_YAML = """\
+name: tiny
+hopper: {apex_height: 0.65, touchdown_height: 0.32, stance_time: 0.2, accel_limits: [-0.5, 0.5]}
+task:
+  direction: 1
+  obstacle: [[[1.0, 0.32], [1.3, 0.32]]]
+  domain: {x: [-1.0, 2.0], xdot: [-1.5, 1.5]}
+  max_steps: 3
+"""
+
+MODES = {"float": FLOAT, "exact": EXACT}
+
+
+@functools.lru_cache(maxsize=None)
+def cached_problem(text: str, mode: str) -> NavigationProblem:
+    """The navigation problem of scenario *text* in arithmetic *mode*, built once."""
+    return build_problem(parse_scenario(text), MODES[mode])
+
+
+@functools.lru_cache(maxsize=None)
+def cached_reach(text: str, mode: str, max_steps: int) -> ReachSets:
+    """``reach_sets`` of scenario *text*, computed once per mode and step bound."""
+    return reach_sets(cached_problem(text, mode), max_steps)
+
+
+@pytest.fixture
+def tiny_yaml() -> str:
+    return TINY_YAML
+
+
+@pytest.fixture
+def tiny_scenario() -> Scenario:
+    return parse_scenario(TINY_YAML)
+
+
+@pytest.fixture(params=["float", "exact"])
+def arith(request: pytest.FixtureRequest) -> Arithmetic:
+    """Each arithmetic mode in turn."""
+    return MODES[request.param]
+
+
+@pytest.fixture
+def problem_of() -> Callable[[str, str], NavigationProblem]:
+    """``problem_of(yaml_text, "float" | "exact")``, cached across tests."""
+    return cached_problem
+
+
+@pytest.fixture
+def reach_of() -> Callable[[str, str, int], ReachSets]:
+    """``reach_of(yaml_text, "float" | "exact", max_steps)``, cached across tests."""
+    return cached_reach
+
+
+@pytest.fixture
+def tiny_problem(arith: Arithmetic) -> NavigationProblem:
+    """The tiny scenario's problem, in each arithmetic mode."""
+    return cached_problem(TINY_YAML, arith.name)
+
+
+@pytest.fixture
+def tiny_reach(arith: Arithmetic) -> tuple[NavigationProblem, ReachSets]:
+    """The tiny scenario's problem and its sets up to its ``max_steps``, in each mode."""
+    scenario = parse_scenario(TINY_YAML)
+    return cached_problem(TINY_YAML, arith.name), cached_reach(TINY_YAML, arith.name, scenario.max_steps)
+
+
+# --------------------------------------------------------------------------------------
+# Whole results (ReachResult) built from the cached sets, for the query and CLI tests.
+
+from navreach import __version__  # noqa: E402
+from navreach.result import ReachResult  # noqa: E402
+
+
+@functools.lru_cache(maxsize=None)
+def cached_result(text: str, mode: str) -> ReachResult:
+    """The ``ReachResult`` of scenario *text* up to its ``max_steps``, from the cached sets."""
+    scenario = parse_scenario(text)
+    sets = cached_reach(text, mode, scenario.max_steps)
+    seconds = float(sum(sets.step_seconds))
+    return ReachResult(scenario, mode, cached_problem(text, mode), sets, scenario.max_steps, seconds, __version__)
+
+
+@pytest.fixture(scope="module")
+def result_of() -> Callable[[str, str], ReachResult]:
+    """``result_of(yaml_text, "float" | "exact")``: a ``ReachResult``, cached across tests."""
+    return cached_result
+
+
+@pytest.fixture(scope="module")
+def tiny_results() -> dict[str, ReachResult]:
+    """The tiny scenario's ``ReachResult`` in each mode, keyed ``"float"`` and ``"exact"``."""
+    return {mode: cached_result(TINY_YAML, mode) for mode in MODES}

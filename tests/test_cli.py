@@ -1,0 +1,683 @@
+"""Tests of the ``navreach`` command line (navreach.cli), through typer's CliRunner.
+
+The runner keeps stdout and stderr apart (``result.stdout``, ``result.stderr``), so every
+test says on which stream a message appears.  Errors a user can cause end with exit code 1
+and one line ``navreach: error: ...`` on stderr; usage errors with exit code 2.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import re
+import shutil
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+import pytest
+from rich.console import Console
+from typer.testing import CliRunner, Result
+
+from navreach import __version__, cli
+from navreach.cli import app
+from navreach.query import query_states
+from navreach.result import ReachResult
+from navreach.store import read_result
+
+SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+
+#: R_3 = R_2 here (the slider of test_query): the recursion stops at a fixed point.
+SLIDER_YAML = """\
+kind: affine
+name: slider
+system: {A: [[1, 0], [0, 1]], B: [[1], [0]]}
+controls: {lower: [-1], upper: [1]}
+domain: {lower: [-2, -1], upper: [2, 1]}
+goal:
+  - {lower: [-0.8, -0.5], upper: [-0.4, 0.5]}
+  - {lower: [0.4, -0.5], upper: [0.6, 0.5]}
+  - {lower: [0.6, -0.1], upper: [0.8, 0.1]}
+obstacles:
+  - {lower: [1.5, -1], upper: [2, 1]}
+max_steps: 6
+"""
+
+#: B = 0: no state ever moves, so R_1 = Pre(G) \ G is empty.
+FROZEN_YAML = """\
+kind: affine
+name: frozen
+system: {A: [[1, 0], [0, 1]], B: [[0], [0]]}
+controls: {lower: [-1], upper: [1]}
+domain: {lower: [-1, -1], upper: [1, 1]}
+goal:
+  - {lower: [-0.5, -0.5], upper: [0.5, 0.5]}
+max_steps: 4
+"""
+
+#: Valid YAML, but the goal box lies outside D: the problem cannot be built.
+NOGOAL_YAML = FROZEN_YAML.replace("{lower: [-0.5, -0.5], upper: [0.5, 0.5]}", "{lower: [5, 5], upper: [6, 6]}")
+assert NOGOAL_YAML != FROZEN_YAML
+
+runner = CliRunner()
+
+
+def invoke(*args: Any) -> Result:
+    return runner.invoke(app, [str(a) for a in args])
+
+
+def plain(text: str) -> str:
+    """*text* without rich's box drawing and with runs of white space made one space."""
+    return " ".join(re.sub(r"[│╭╮╰╯─]", " ", text).split())
+
+
+def assert_error(result: Result, *fragments: str) -> str:
+    """Exit code 1, nothing on stdout, one line ``navreach: error: ...`` on stderr."""
+    assert result.exit_code == 1, (result.stdout, result.stderr, result.exception)
+    # A NavreachError ends as typer.Exit (SystemExit); anything else would be a bug.
+    assert isinstance(result.exception, SystemExit), result.exception
+    assert result.stdout == ""
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1, result.stderr
+    line = lines[0]
+    assert line.startswith("navreach: error: ")
+    assert "Traceback" not in result.stderr
+    for fragment in fragments:
+        assert fragment in line, (fragment, line)
+    return line
+
+
+def assert_usage_error(result: Result, *fragments: str) -> None:
+    assert result.exit_code == 2, (result.stdout, result.stderr)
+    assert result.stdout == ""
+    text = plain(result.stderr)
+    assert "Usage: navreach" in text
+    for fragment in fragments:
+        assert fragment in text, (fragment, text)
+
+
+def h5_files(folder: Path) -> list[str]:
+    """Result files and temporary files left in *folder*."""
+    return sorted(p.name for p in folder.iterdir() if p.suffix in (".h5", ".tmp"))
+
+
+@pytest.fixture(scope="module")
+def tiny_text(tiny_results: dict[str, ReachResult]) -> str:
+    """The tiny scenario of conftest (K = 3), as YAML text."""
+    return tiny_results["float"].scenario.text
+
+
+@pytest.fixture
+def tiny_file(tmp_path: Path, tiny_text: str) -> Path:
+    path = tmp_path / "tiny.yaml"
+    path.write_text(tiny_text, encoding="utf-8")
+    return path
+
+
+@pytest.fixture(scope="module")
+def tiny_h5(tmp_path_factory: pytest.TempPathFactory, tiny_text: str) -> Path:
+    """The tiny scenario computed once by ``navreach compute`` (float)."""
+    folder = tmp_path_factory.mktemp("tiny")
+    scenario = folder / "tiny.yaml"
+    scenario.write_text(tiny_text, encoding="utf-8")
+    target = folder / "tiny.h5"
+    result = invoke("compute", scenario, "-o", target, "--quiet")
+    assert result.exit_code == 0, result.stderr
+    return target
+
+
+@pytest.fixture(scope="module")
+def tiny_read(tiny_h5: Path) -> ReachResult:
+    return read_result(tiny_h5)
+
+
+@pytest.fixture(scope="module")
+def affine_h5(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """scenarios/double_integrator.yaml with K = 3 (state p, v)."""
+    target = tmp_path_factory.mktemp("affine") / "di.h5"
+    result = invoke("compute", SCENARIOS / "double_integrator.yaml", "--max-steps", 3, "-o", target, "-q")
+    assert result.exit_code == 0, result.stderr
+    return target
+
+
+def reachable_state(result: ReachResult, k: int = 1) -> list[float]:
+    """The Chebyshev center of the largest piece of P_k: a state with min J_q = k."""
+    piece = max(result.P[k].pieces, key=lambda p: p.volume())
+    _, center = piece.chebyshev()
+    return center.astype(np.float64).tolist()
+
+
+# --------------------------------------------------------------------------------------
+# Version and help
+# --------------------------------------------------------------------------------------
+
+
+def test_version() -> None:
+    result = invoke("--version")
+    assert result.exit_code == 0
+    assert result.stdout.strip() == f"navreach {__version__}"
+
+
+@pytest.mark.parametrize("command", [[], ["compute"], ["validate"], ["info"], ["query"]])
+def test_help(command: list[str]) -> None:
+    result = invoke(*command, "--help")
+    assert result.exit_code == 0, result.stderr
+    assert "Usage: navreach" in plain(result.stdout)
+    if not command:
+        for name in ("compute", "validate", "info", "query"):
+            assert name in result.stdout
+
+
+# --------------------------------------------------------------------------------------
+# compute
+# --------------------------------------------------------------------------------------
+
+
+def test_compute_one_scenario_with_output(tmp_path: Path, tiny_file: Path) -> None:
+    target = tmp_path / "out.h5"
+    result = invoke("compute", tiny_file, "-o", target)
+    assert result.exit_code == 0, result.stderr
+    assert result.stderr == ""
+    stored = read_result(target)
+    assert stored.sets.K == 3 and stored.max_steps == 3
+    assert stored.arithmetic == "float"
+    assert stored.scenario.text == tiny_file.read_text(encoding="utf-8")
+    assert h5_files(tmp_path) == ["out.h5"]
+    # The summary: where it went, the k table, the stop reason and the arithmetic.
+    lines = result.stdout.splitlines()
+    assert lines[0] == f"tiny: {tiny_file} -> {target}"
+    assert lines[1].split() == ["k", "R", "pieces", "R", "area", "P", "pieces", "P", "area", "P", "vertices"]
+    rows = [line.split() for line in lines[2:6]]
+    assert [row[0] for row in rows] == ["0", "1", "2", "3"]
+    for k, row in enumerate(rows):
+        assert int(row[1]) == len(stored.R[k]) and int(row[3]) == len(stored.P[k])
+        assert float(row[2]) == pytest.approx(stored.R[k].volume(), rel=1e-5)
+    assert "computed up to K = 3 (max_steps) without reaching a fixed point; float arithmetic" in lines[6]
+    assert len(lines) == 7
+
+
+def test_compute_default_output_is_stem_h5_here(tmp_path: Path, tiny_file: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    result = invoke("compute", "tiny.yaml")
+    assert result.exit_code == 0, result.stderr
+    assert h5_files(tmp_path) == ["tiny.h5"]
+    assert read_result(tmp_path / "tiny.h5").sets.K == 3
+    assert f"-> {tmp_path / 'tiny.h5'}" in result.stdout
+
+
+def test_compute_several_scenarios_into_a_folder(tmp_path: Path, tiny_file: Path) -> None:
+    other = tmp_path / "slider.yaml"
+    other.write_text(SLIDER_YAML, encoding="utf-8")
+    out = tmp_path / "out"
+    out.mkdir()
+    result = invoke("compute", tiny_file, other, "-o", out)
+    assert result.exit_code == 0, result.stderr
+    assert h5_files(out) == ["slider.h5", "tiny.h5"]
+    assert read_result(out / "tiny.h5").scenario.name == "tiny"
+    assert read_result(out / "slider.h5").scenario.name == "slider"
+    assert f"tiny: {tiny_file} -> {out / 'tiny.h5'}" in result.stdout
+    assert f"slider: {other} -> {out / 'slider.h5'}" in result.stdout
+
+
+def test_compute_one_scenario_into_a_folder(tmp_path: Path, tiny_file: Path) -> None:
+    out = tmp_path / "out"
+    out.mkdir()
+    result = invoke("compute", tiny_file, "-o", out, "-q")
+    assert result.exit_code == 0, result.stderr
+    assert h5_files(out) == ["tiny.h5"]
+
+
+def test_compute_several_scenarios_without_output(tmp_path: Path, tiny_file: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    (tmp_path / "slider.yaml").write_text(SLIDER_YAML, encoding="utf-8")
+    monkeypatch.chdir(tmp_path)
+    result = invoke("compute", "tiny.yaml", "slider.yaml")
+    assert result.exit_code == 0, result.stderr
+    assert h5_files(tmp_path) == ["slider.h5", "tiny.h5"]
+
+
+def test_compute_one_output_file_for_several_scenarios_is_a_usage_error(tmp_path: Path, tiny_file: Path) -> None:
+    other = tmp_path / "slider.yaml"
+    other.write_text(SLIDER_YAML, encoding="utf-8")
+    result = invoke("compute", tiny_file, other, "-o", tmp_path / "file.h5")
+    assert_usage_error(result, "Invalid value for -o/--output", "names one file")
+    assert h5_files(tmp_path) == []
+
+
+def test_compute_exact(tmp_path: Path, tiny_file: Path) -> None:
+    target = tmp_path / "exact.h5"
+    result = invoke("compute", tiny_file, "--arithmetic", "exact", "-o", target)
+    assert result.exit_code == 0, result.stderr
+    assert read_result(target).arithmetic == "exact"
+    assert "; exact arithmetic, " in result.stdout
+
+
+def test_compute_unknown_arithmetic_is_a_usage_error(tmp_path: Path, tiny_file: Path) -> None:
+    result = invoke("compute", tiny_file, "--arithmetic", "double", "-o", tmp_path / "x.h5")
+    assert_usage_error(result, "--arithmetic")
+    assert h5_files(tmp_path) == []
+
+
+def test_compute_max_steps(tmp_path: Path, tiny_file: Path) -> None:
+    target = tmp_path / "two.h5"
+    result = invoke("compute", tiny_file, "--max-steps", 2, "-o", target)
+    assert result.exit_code == 0, result.stderr
+    stored = read_result(target)
+    assert stored.sets.K <= 2 and stored.max_steps == 2
+    assert "computed up to K = 2 (max_steps)" in result.stdout
+
+
+@pytest.mark.parametrize("value", ["0", "-1", "two"])
+def test_compute_bad_max_steps_is_a_usage_error(tmp_path: Path, tiny_file: Path, value: str) -> None:
+    result = invoke("compute", tiny_file, f"--max-steps={value}", "-o", tmp_path / "x.h5")
+    assert_usage_error(result, "--max-steps")
+    assert h5_files(tmp_path) == []
+
+
+@pytest.mark.parametrize("flag", ["--quiet", "-q"])
+def test_compute_quiet_prints_nothing(tmp_path: Path, tiny_file: Path, flag: str) -> None:
+    result = invoke("compute", tiny_file, flag, "-o", tmp_path / "q.h5")
+    assert result.exit_code == 0, result.stderr
+    assert result.stdout == "" and result.stderr == ""
+    assert read_result(tmp_path / "q.h5").sets.K == 3
+
+
+def test_compute_stop_reasons(tmp_path: Path) -> None:
+    slider = tmp_path / "slider.yaml"
+    slider.write_text(SLIDER_YAML, encoding="utf-8")
+    frozen = tmp_path / "frozen.yaml"
+    frozen.write_text(FROZEN_YAML, encoding="utf-8")
+    result = invoke("compute", slider, frozen, "-o", tmp_path)
+    assert result.exit_code == 0, result.stderr
+    assert "stopped at k = 3: R_3 = R_2, so no new R_k can appear (fixed point); float arithmetic" in result.stdout
+    assert "stopped at k = 1: R_1 is empty, so every later R_k is empty (fixed point); float arithmetic" in result.stdout
+    assert read_result(tmp_path / "slider.h5").sets.K == 3
+    assert read_result(tmp_path / "frozen.h5").sets.K == 1
+
+
+def test_compute_with_a_progress_bar(tmp_path: Path, tiny_file: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """On a terminal the progress bar (on stderr) must not change the result."""
+    screen = io.StringIO()
+    monkeypatch.setattr(cli, "err", Console(file=screen, force_terminal=True, width=80))
+    result = invoke("compute", tiny_file, "-o", tmp_path / "bar.h5")
+    assert result.exit_code == 0, screen.getvalue()
+    assert read_result(tmp_path / "bar.h5").sets.K == 3
+    assert "computed up to K = 3" in result.stdout
+
+
+def test_compute_full_gap_scenario(tmp_path: Path) -> None:
+    """The bundled gap scenario, all 20 steps, and its documented start state."""
+    target = tmp_path / "gap.h5"
+    result = invoke("compute", SCENARIOS / "gap.yaml", "-o", target)
+    assert result.exit_code == 0, result.stderr
+    assert "computed up to K = 20 (max_steps) without reaching a fixed point; float arithmetic" in result.stdout
+    stored = read_result(target)
+    assert stored.sets.K == 20
+    start = list(stored.scenario.start)
+    assert start == [-0.5, 0.3]
+    answer = invoke("query", target, *start)
+    assert answer.exit_code == 0, answer.stderr
+    report = json.loads(answer.stdout)
+    J = [k for k in range(1, 21) if stored.R[k].contains_points(np.array([start]))[0]]
+    assert report["region"] == "reachable" and report["steps"] == min(J)
+    assert report["controls"]
+
+
+# --------------------------------------------------------------------------------------
+# compute and validate: bad scenario files
+# --------------------------------------------------------------------------------------
+
+#: (id, edit of the tiny scenario text, fragments of the message after "<file>: ").
+BAD = [
+    ("unknown-key", lambda t: t + "colour: red\n", ["colour: unknown key; expected one of: "]),
+    (
+        "apex-below-obstacle",
+        lambda t: t.replace("[[[1.0, 0.32], [1.3, 0.32]]]", "[[[1.0, 0.32], [1.3, 0.7]]]"),
+        ["hopper.apex_height: must be above every obstacle endpoint (task.obstacle[0] reaches y = 0.7)"],
+    ),
+    (
+        "non-finite",
+        lambda t: t.replace("x: [-1.0, 2.0]", "x: [-1.0, .inf]"),
+        ["task.domain.x[1]: must be finite, got inf"],
+    ),
+    ("max-steps-0", lambda t: t.replace("max_steps: 3", "max_steps: 0"), ["task.max_steps: must be an integer >= 1, got 0"]),
+    ("yaml-syntax", lambda t: t.replace("accel_limits: [-0.5, 0.5]}", "accel_limits: [-0.5, 0.5]"), ["invalid YAML at line"]),
+]
+
+
+def _write_bad(folder: Path, tiny_text: str, edit: Any) -> Path:
+    path = folder / "bad.yaml"
+    text = edit(tiny_text)
+    assert text != tiny_text
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize("edit, fragments", [b[1:] for b in BAD], ids=[b[0] for b in BAD])
+def test_compute_bad_scenario(tmp_path: Path, tiny_text: str, monkeypatch: pytest.MonkeyPatch, edit: Any, fragments: list[str]) -> None:
+    _write_bad(tmp_path, tiny_text, edit)
+    monkeypatch.chdir(tmp_path)
+    line = assert_error(invoke("compute", "bad.yaml"), *fragments)
+    assert line.startswith("navreach: error: bad.yaml: ")
+    assert h5_files(tmp_path) == []
+    # The same file given with -o, and to validate.
+    assert_error(invoke("compute", "bad.yaml", "-o", "out.h5"), *fragments)
+    assert h5_files(tmp_path) == []
+    assert_error(invoke("validate", "bad.yaml"), *fragments)
+
+
+def test_compute_missing_scenario_file(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    line = assert_error(invoke("compute", "nofile.yaml"), "cannot read file")
+    assert line.startswith("navreach: error: nofile.yaml: cannot read file: ")
+    assert h5_files(tmp_path) == []
+    assert_error(invoke("validate", "nofile.yaml"), "nofile.yaml: cannot read file")
+
+
+def test_compute_scenario_that_is_not_utf8(tmp_path: Path) -> None:
+    path = tmp_path / "latin1.yaml"
+    path.write_bytes("name: caf\u00e9\n".encode("latin-1"))
+    assert_error(invoke("compute", path, "-o", tmp_path / "x.h5"), f"{path}: cannot read file: not UTF-8 text")
+    assert h5_files(tmp_path) == []
+
+
+@pytest.mark.parametrize("edit, fragments", [b[1:] for b in BAD], ids=[b[0] for b in BAD])
+def test_compute_validates_every_scenario_before_computing_any(
+    tmp_path: Path, tiny_file: Path, tiny_text: str, edit: Any, fragments: list[str]
+) -> None:
+    bad = _write_bad(tmp_path, tiny_text, edit)
+    assert_error(invoke("compute", tiny_file, bad, "-o", tmp_path), f"{bad}: ", *fragments)
+    assert h5_files(tmp_path) == []
+
+
+def test_compute_scenario_whose_goal_misses_the_domain_writes_nothing(tmp_path: Path, tiny_file: Path) -> None:
+    """A goal outside D is a scenario error ("nothing to reach"): it too must stop the run
+    before any result file is written."""
+    bad = tmp_path / "nogoal.yaml"
+    bad.write_text(NOGOAL_YAML, encoding="utf-8")
+    assert_error(invoke("compute", bad, "-o", tmp_path / "x.h5"), f"{bad}: goal: the goal set G does not meet the domain D")
+    assert h5_files(tmp_path) == []
+    result = invoke("compute", tiny_file, bad, "-o", tmp_path)
+    assert result.exit_code == 1
+    assert h5_files(tmp_path) == [], "the first scenario was written although the second is invalid"
+    assert_error(result, f"{bad}: goal: ")
+
+
+def test_validate_scenario_whose_goal_misses_the_domain(tmp_path: Path) -> None:
+    """``validate`` must reject what ``compute`` rejects as a scenario error."""
+    bad = tmp_path / "nogoal.yaml"
+    bad.write_text(NOGOAL_YAML, encoding="utf-8")
+    assert_error(invoke("validate", bad), f"{bad}: goal: the goal set G does not meet the domain D")
+
+
+def test_compute_failure_leaves_an_existing_output_alone(tmp_path: Path, tiny_file: Path, tiny_text: str) -> None:
+    target = tmp_path / "out.h5"
+    target.write_bytes(b"precious")
+    bad = _write_bad(tmp_path, tiny_text, BAD[0][1])
+    assert_error(invoke("compute", bad, "-o", target))
+    assert target.read_bytes() == b"precious"
+
+
+def test_compute_output_in_missing_folder(tmp_path: Path, tiny_file: Path) -> None:
+    target = tmp_path / "nope" / "x.h5"
+    assert_error(invoke("compute", tiny_file, "-o", target), f"{target}: cannot write: folder")
+    assert not (tmp_path / "nope").exists()
+
+
+def test_endpoints_out_of_order_warn_and_go_on(tmp_path: Path, tiny_text: str) -> None:
+    path = tmp_path / "reversed.yaml"
+    path.write_text(tiny_text.replace("[[[1.0, 0.32], [1.3, 0.32]]]", "[[[1.3, 0.32], [1.0, 0.32]]]"), encoding="utf-8")
+    warning = (
+        f"navreach: warning: {path}: task.obstacle[0]: endpoints were not in lexicographic order; "
+        "reordered to [[1.0, 0.32], [1.3, 0.32]]"
+    )
+    result = invoke("compute", path, "-o", tmp_path / "r.h5")
+    assert result.exit_code == 0, result.stderr
+    assert result.stderr.splitlines() == [warning]
+    assert "computed up to K = 3" in result.stdout
+    assert read_result(tmp_path / "r.h5").sets.K == 3
+    quiet = invoke("compute", path, "-o", tmp_path / "r.h5", "-q")
+    assert quiet.exit_code == 0 and quiet.stdout == ""
+    assert quiet.stderr.splitlines() == [warning]
+    checked = invoke("validate", path)
+    assert checked.exit_code == 0
+    assert checked.stderr.splitlines() == [warning]
+
+
+# --------------------------------------------------------------------------------------
+# validate
+# --------------------------------------------------------------------------------------
+
+
+def test_validate_ok(tmp_path: Path, tiny_file: Path) -> None:
+    result = invoke("validate", tiny_file, SCENARIOS / "double_integrator.yaml")
+    assert result.exit_code == 0, result.stderr
+    assert result.stderr == ""
+    assert result.stdout.splitlines() == [
+        f"{tiny_file}: ok (hopper scenario 'tiny', K = 3)",
+        f"{SCENARIOS / 'double_integrator.yaml'}: ok (affine scenario 'double-integrator', K = 10)",
+    ]
+    assert h5_files(tmp_path) == []
+
+
+def test_validate_bad_file(tmp_path: Path, tiny_file: Path, tiny_text: str) -> None:
+    bad = _write_bad(tmp_path, tiny_text, BAD[3][1])
+    result = invoke("validate", tiny_file, bad)
+    assert result.exit_code == 1
+    assert result.stdout.splitlines() == [f"{tiny_file}: ok (hopper scenario 'tiny', K = 3)"]
+    assert result.stderr.splitlines() == [f"navreach: error: {bad}: task.max_steps: must be an integer >= 1, got 0"]
+
+
+def test_validate_without_files_is_a_usage_error() -> None:
+    assert_usage_error(invoke("validate"), "Missing argument")
+
+
+# --------------------------------------------------------------------------------------
+# info
+# --------------------------------------------------------------------------------------
+
+
+def test_info(tiny_h5: Path, tiny_text: str, tiny_read: ReachResult) -> None:
+    result = invoke("info", tiny_h5)
+    assert result.exit_code == 0, result.stderr
+    assert result.stderr == ""
+    lines = result.stdout.splitlines()
+    assert lines[0].split()[:3] == ["k", "R", "pieces"]
+    assert [line.split()[0] for line in lines[1:5]] == ["0", "1", "2", "3"]
+    assert lines[5] == "computed up to K = 3 (max_steps) without reaching a fixed point"
+    fields = dict(line.split(": ", 1) for line in lines[6:])
+    assert fields["scenario sha256"] == hashlib.sha256(tiny_text.encode("utf-8")).hexdigest()
+    assert fields["arithmetic"] == "float"
+    assert fields["max_steps"] == "3"
+    assert fields["state"] == "x [m], xdot [m/s]"
+    assert fields["controls"] == "u"
+    assert fields["scenario"].startswith("tiny (hopper) from ")
+    assert fields["G, O pieces"] == f"{len(tiny_read.problem.goal)}, {len(tiny_read.problem.obstacle)}"
+    assert fields["computed by"].startswith(f"navreach {__version__} in ")
+
+
+def test_info_exact_and_affine(tmp_path: Path, affine_h5: Path, tiny_file: Path) -> None:
+    result = invoke("info", affine_h5)
+    assert result.exit_code == 0, result.stderr
+    assert "state: p [m], v [m/s]" in result.stdout and "controls: a" in result.stdout
+    target = tmp_path / "exact.h5"
+    assert invoke("compute", tiny_file, "--arithmetic", "exact", "-o", target, "-q").exit_code == 0
+    assert "arithmetic: exact" in invoke("info", target).stdout.splitlines()
+
+
+def test_info_on_a_text_file(tmp_path: Path) -> None:
+    path = tmp_path / "x.h5"
+    path.write_text("not a result\n", encoding="utf-8")
+    assert_error(invoke("info", path), f"{path}: not an HDF5 file")
+
+
+def test_info_on_a_foreign_hdf5_file(tmp_path: Path) -> None:
+    path = tmp_path / "foreign.h5"
+    with h5py.File(path, "w") as f:
+        f.create_dataset("data", data=np.arange(3))
+    assert_error(invoke("info", path), f"{path}: not a navreach result file")
+
+
+def test_info_on_a_missing_file(tmp_path: Path) -> None:
+    path = tmp_path / "missing.h5"
+    assert_error(invoke("info", path), f"{path}: no such file")
+
+
+# --------------------------------------------------------------------------------------
+# query
+# --------------------------------------------------------------------------------------
+
+
+def _one_report(result: Result) -> dict:
+    assert result.exit_code == 0, (result.stderr, result.exception)
+    assert result.stderr == ""
+    lines = result.stdout.splitlines()
+    assert len(lines) == 1
+    report = json.loads(lines[0])
+    assert list(report) == ["state", "region", "steps", "controls", "u"]
+    return report
+
+
+def test_query_one_state(tiny_h5: Path, tiny_read: ReachResult) -> None:
+    q = reachable_state(tiny_read, 2)
+    report = _one_report(invoke("query", tiny_h5, *[repr(v) for v in q]))
+    assert report["state"] == q
+    assert report["region"] == "reachable" and report["steps"] == 2
+    assert report["controls"] and report["u"] is None
+    assert report == query_states(tiny_read, [q])[0].to_json()
+
+
+@pytest.mark.parametrize(
+    "args",
+    [["--", "-0.5", "0.3"], ["-0.5", "0.3"], ["-.5", ".3"], ["-5e-1", "3e-1"]],
+    ids=["double-dash", "bare-negative", "no-leading-zero", "exponent"],
+)
+def test_query_negative_components(tiny_h5: Path, tiny_read: ReachResult, args: list[str]) -> None:
+    report = _one_report(invoke("query", tiny_h5, *args))
+    assert report["state"] == [-0.5, 0.3]
+    assert report == query_states(tiny_read, [[-0.5, 0.3]])[0].to_json()
+
+
+def test_query_both_components_negative(tiny_h5: Path, tiny_read: ReachResult) -> None:
+    report = _one_report(invoke("query", tiny_h5, "-0.2", "-1.0"))
+    assert report == query_states(tiny_read, [[-0.2, -1.0]])[0].to_json()
+
+
+def test_query_regions(tiny_h5: Path, tiny_read: ReachResult) -> None:
+    _, goal = tiny_read.problem.goal.pieces[0].chebyshev()
+    cases = {
+        "goal": goal.astype(float).tolist(),
+        "outside": [3.0, 0.0],
+        "reachable": reachable_state(tiny_read, 1),
+    }
+    for region, q in cases.items():
+        report = _one_report(invoke("query", tiny_h5, *[repr(v) for v in q]))
+        assert report["region"] == region, q
+    outside = _one_report(invoke("query", tiny_h5, "3.0", "0.0"))
+    assert outside["controls"] is None and outside["steps"] is None
+
+
+def test_query_points_file(tmp_path: Path, tiny_h5: Path, tiny_read: ReachResult) -> None:
+    states = [reachable_state(tiny_read, 1), [-0.5, 0.3], [3.0, 0.0]]
+    path = tmp_path / "points.csv"
+    path.write_text("x,xdot\n" + "".join(f"{a!r},{b!r}\n" for a, b in states), encoding="utf-8")
+    result = invoke("query", tiny_h5, "--points", path)
+    assert result.exit_code == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert [json.loads(line) for line in lines] == [r.to_json() for r in query_states(tiny_read, states)]
+    assert [json.loads(line)["region"] for line in lines] == ["reachable", "lost", "outside"]
+
+
+def test_query_points_file_with_header_only(tmp_path: Path, tiny_h5: Path) -> None:
+    path = tmp_path / "points.csv"
+    path.write_text("x,xdot\n", encoding="utf-8")
+    result = invoke("query", tiny_h5, "--points", path)
+    assert result.exit_code == 0, result.stderr
+    assert result.stdout == ""
+
+
+@pytest.mark.parametrize(
+    "state, message",
+    [
+        (["0.1"], "a state has 2 numbers (x xdot); got 1"),
+        (["0.1", "0.2", "0.3"], "a state has 2 numbers (x xdot); got 3"),
+        (["abc", "0.3"], "state components must be numbers; got abc 0.3"),
+        (["0.1", "1,5"], "state components must be numbers"),
+        (["nan", "0.3"], "state components must be finite numbers"),
+        (["0.1", "inf"], "state components must be finite numbers"),
+        (["-inf", "0.3"], "state components must be finite numbers"),
+    ],
+)
+def test_query_bad_state(tiny_h5: Path, state: list[str], message: str) -> None:
+    assert_error(invoke("query", tiny_h5, *state), message)
+
+
+def test_query_state_and_points_is_a_usage_error(tmp_path: Path, tiny_h5: Path) -> None:
+    path = tmp_path / "points.csv"
+    path.write_text("x,xdot\n0,0\n", encoding="utf-8")
+    assert_usage_error(invoke("query", tiny_h5, "0.1", "0.2", "--points", path), "give a state or --points, not both")
+    assert_usage_error(invoke("query", tiny_h5, "--points", path, "--", "-0.1", "0.2"), "not both")
+
+
+def test_query_without_state_is_a_usage_error(tiny_h5: Path) -> None:
+    assert_usage_error(invoke("query", tiny_h5), "give a state (its components) or --points FILE.csv")
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("a,b\n0,0\n", "line 1: header must be x,xdot; got a,b"),
+        ("x,xdot\n0,0\n0.1,zero\n", "line 3: not a number: 0.1,zero"),
+        ("x,xdot\n0,0,0\n", "line 2: expected 2 values, got 3"),
+        ("x,xdot\nnan,0\n", "line 2: values must be finite"),
+        ("", "empty points file"),
+    ],
+    ids=["header", "value", "columns", "nan", "empty"],
+)
+def test_query_bad_points_file(tmp_path: Path, tiny_h5: Path, text: str, message: str) -> None:
+    path = tmp_path / "points.csv"
+    path.write_text(text, encoding="utf-8")
+    assert_error(invoke("query", tiny_h5, "--points", path), f"{path}: {message}")
+
+
+def test_query_missing_points_file(tmp_path: Path, tiny_h5: Path) -> None:
+    path = tmp_path / "none.csv"
+    assert_error(invoke("query", tiny_h5, "--points", path), f"{path}: cannot read points file")
+
+
+def test_query_missing_or_foreign_result_file(tmp_path: Path) -> None:
+    missing = tmp_path / "R.h5"
+    assert_error(invoke("query", missing, "0", "0"), f"{missing}: no such file")
+    missing.write_text("x\n", encoding="utf-8")
+    assert_error(invoke("query", missing, "0", "0"), f"{missing}: not an HDF5 file")
+
+
+def test_query_exact_result(tmp_path: Path, tiny_file: Path, tiny_results: dict) -> None:
+    target = tmp_path / "exact.h5"
+    assert invoke("compute", tiny_file, "--arithmetic", "exact", "-o", target, "-q").exit_code == 0
+    stored = read_result(target)
+    q = reachable_state(stored, 1)
+    report = _one_report(invoke("query", target, *[repr(v) for v in q]))
+    assert report == query_states(stored, [q])[0].to_json()
+    assert report["region"] == "reachable" and report["steps"] == 1
+    assert all(type(v) is float for interval in report["controls"] for v in interval)
+
+
+def test_query_affine_scenario(tmp_path: Path, affine_h5: Path) -> None:
+    stored = read_result(affine_h5)
+    assert stored.sets.K == 3 and stored.scenario.state_names == ("p", "v")
+    report = _one_report(invoke("query", affine_h5, "0.6", "0"))
+    assert report == query_states(stored, [[0.6, 0.0]])[0].to_json()
+    assert report["region"] == "reachable" and report["steps"] == 1
+    # p+ = p + v + a/2 in [-0.5, 0.5] and v+ = v + a in [-0.5, 0.5] from (0.6, 0): a in [-0.5, -0.2].
+    assert np.allclose(report["controls"], [[-0.5, -0.2]], atol=1e-8)
+    assert _one_report(invoke("query", affine_h5, "--", "-4", "-1.5"))["state"] == [-4.0, -1.5]
+    assert_error(invoke("query", affine_h5, "0.6", "0", "1"), "a state has 2 numbers (p v); got 3")
+    points = tmp_path / "pv.csv"
+    points.write_text("p,v\n0.6,0\n0,0\n", encoding="utf-8")
+    result = invoke("query", affine_h5, "--points", points)
+    assert result.exit_code == 0, result.stderr
+    assert [json.loads(line)["region"] for line in result.stdout.splitlines()] == ["reachable", "goal"]
+    points.write_text("x,xdot\n0,0\n", encoding="utf-8")
+    assert_error(invoke("query", affine_h5, "--points", points), f"{points}: line 1: header must be p,v; got x,xdot")

@@ -1,0 +1,693 @@
+"""Tests of navreach.geometry: polytopes, unions of them and affine pre-images.
+
+Hand-computed reference values, order-insensitive round trips (vertices -> halfspaces ->
+vertices) and hypothesis properties of the region difference, in both arithmetic modes.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from fractions import Fraction
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from scipy.optimize import linprog
+
+from navreach.errors import GeometryError
+from navreach.geometry import (
+    EXACT,
+    FLOAT,
+    AffineSystem,
+    Polytope,
+    Union,
+    difference,
+    disjoint_union,
+    intersect_unions,
+    keep_piece,
+    merge_pieces,
+    preimage,
+    preimage_union,
+    subtract,
+    to_rational,
+    try_merge,
+)
+from navreach.tolerances import INTERIOR_TOL
+
+MODES = [FLOAT, EXACT]
+mode_ids = [m.name for m in MODES]
+by_mode = pytest.mark.parametrize("arith", MODES, ids=mode_ids)
+
+#: How close (in state units) a float result must be to a hand value.
+CLOSE = 1e-9
+
+
+# -- helpers -------------------------------------------------------------------------------
+
+
+def point_set(V: np.ndarray, arith) -> set[tuple]:
+    """The rows of *V* as a set: exact Fractions in exact mode, rounded floats otherwise."""
+    if arith.exact:
+        return {tuple(Fraction(v) for v in row) for row in V}
+    return {tuple(round(float(v), 9) + 0.0 for v in row) for row in V}
+
+
+def expected_set(points, arith) -> set[tuple]:
+    return point_set(np.array([[Fraction(str(v)) for v in p] for p in points], dtype=object), arith)
+
+
+def signed_area(V: np.ndarray) -> float:
+    x, y = V[:, 0].astype(float), V[:, 1].astype(float)
+    return float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))) / 2.0
+
+
+def box(lo, hi, arith) -> Polytope:
+    return Polytope.from_box(lo, hi, arith)
+
+
+def unit_rows(P: Polytope) -> set[tuple]:
+    """The rows ``a . x <= b`` of *P* scaled to unit ``|a|``, rounded, as a set."""
+    A = P.A.astype(float)
+    b = P.b.astype(float)
+    norms = np.linalg.norm(A, axis=1)
+    return {tuple(np.round(np.append(a / n, beta / n), 9) + 0.0) for a, beta, n in zip(A, b, norms)}
+
+
+def chebyshev_center(P: Polytope) -> tuple[float, np.ndarray]:
+    """Largest inscribed ball of *P*, by scipy's LP (independent of the engine's cdd LP)."""
+    A = P.A.astype(float)
+    b = P.b.astype(float)
+    norms = np.linalg.norm(A, axis=1)
+    n = A.shape[1]
+    res = linprog(
+        np.r_[np.zeros(n), -1.0],
+        A_ub=np.c_[A, norms],
+        b_ub=b,
+        bounds=[(None, None)] * n + [(0, None)],
+        method="highs",
+    )
+    assert res.status == 0
+    return float(res.x[-1]), res.x[:n]
+
+
+def min_slack(P: Polytope, x: np.ndarray) -> float:
+    """``min_i (b_i - a_i x) / |a_i|``: positive exactly when *x* is in P's interior."""
+    A = P.A.astype(float)
+    b = P.b.astype(float)
+    norms = np.linalg.norm(A, axis=1)
+    return float(np.min((b - A @ np.asarray(x, dtype=float)) / norms))
+
+
+def interior_disjoint(pieces: list[Polytope]) -> bool:
+    return all(not P.intersect(Q).has_interior() for P, Q in itertools.combinations(pieces, 2))
+
+
+def total_volume(pieces) -> float:
+    return float(sum(p.volume() for p in pieces))
+
+
+# -- hand values ---------------------------------------------------------------------------
+
+
+@by_mode
+def test_unit_square_vertices_are_its_corners_counter_clockwise(arith) -> None:
+    P = box([0, 0], [1, 1], arith)
+    V = P.vertices
+    assert point_set(V, arith) == expected_set([(0, 0), (1, 0), (1, 1), (0, 1)], arith)
+    assert len(V) == 4
+    # A cyclic counter-clockwise order is the only order with signed area +1.
+    assert signed_area(V) == pytest.approx(1.0, abs=1e-12)
+    if arith.exact:
+        assert all(isinstance(v, Fraction) for v in V.ravel())
+        assert all(isinstance(v, Fraction) for v in P.A.ravel())
+
+
+@by_mode
+def test_triangle_area_from_vertices_and_from_halfspaces(arith) -> None:
+    corners = [(0, 0), (4, 0), (1, 3)]
+    from_v = Polytope.from_vertices(corners, arith)
+    # By hand: y >= 0, y <= 3x (the edge (0,0)-(1,3)) and x + y <= 4 (the edge (4,0)-(1,3)).
+    from_h = Polytope([[0, -1], [-3, 1], [1, 1]], [0, 0, 4], arith)
+    for P in (from_v, from_h):
+        assert P.volume() == pytest.approx(6.0, abs=1e-12)
+        assert point_set(P.vertices, arith) == expected_set(corners, arith)
+        assert signed_area(P.vertices) > 0
+    assert from_v.same_set(from_h)
+
+
+@by_mode
+def test_simplex_volume_in_three_dimensions(arith) -> None:
+    corners = [(0, 0, 0), (1, 0, 0), (0, 1, 0), (0, 0, 1)]
+    P = Polytope.from_vertices(corners, arith)
+    assert P.volume() == pytest.approx(1.0 / 6.0, abs=1e-12)
+    assert point_set(Polytope(P.A, P.b, arith).vertices, arith) == expected_set(corners, arith)
+
+
+HULLS = {
+    "triangle": ([(0, 0), (4, 0), (1, 3)], []),
+    "hexagon": ([(2, 0), (1, 1.5), (-1, 1.5), (-2, 0), (-1, -1.5), (1, -1.5)], [(0, 0), (0.5, 0.5)]),
+    "rational-pentagon": ([(0, 0), (0.75, -0.25), (1.5, 0.5), (0.5, 1.25), (-0.25, 0.5)], [(0.5, 0.5)]),
+    "thin-quad": ([(0, 0), (3, 0.125), (3, 0.25), (0, 0.125)], [(1.5, 0.125)]),
+}
+
+
+@by_mode
+@pytest.mark.parametrize("name", sorted(HULLS))
+def test_round_trip_vertices_halfspaces_vertices_is_order_insensitive(arith, name: str) -> None:
+    corners, inner = HULLS[name]
+    rng = np.random.default_rng(7)
+    given_pts = corners + inner + corners[:2]  # interior and repeated points are not vertices
+    order = rng.permutation(len(given_pts))
+    P = Polytope.from_vertices([given_pts[i] for i in order], arith)
+    again = Polytope(P.A, P.b, arith)  # halfspaces only, vertices enumerated afresh
+    assert point_set(again.vertices, arith) == expected_set(corners, arith)
+    assert len(again.vertices) == len(corners)
+    assert signed_area(again.vertices) > 0
+    # and back: the facets of the hull are the facets of the re-enumerated polytope
+    assert unit_rows(P.reduced()) == unit_rows(Polytope.from_vertices(again.vertices, arith).reduced())
+    assert len(P.reduced().b) == len(corners)
+
+
+@by_mode
+def test_round_trip_halfspaces_vertices_halfspaces_keeps_the_facets(arith) -> None:
+    # The rational pentagon as halfspaces, rows shuffled and scaled by positive numbers.
+    P = Polytope.from_vertices(HULLS["rational-pentagon"][0], arith)
+    rows = list(zip(P.A.tolist(), P.b.tolist()))
+    rng = np.random.default_rng(3)
+    scaled = [([3 * v for v in a], 3 * beta) if i % 2 else (a, beta) for i, (a, beta) in enumerate(rows)]
+    shuffled = [scaled[i] for i in rng.permutation(len(scaled))]
+    Q = Polytope([a for a, _ in shuffled], [beta for _, beta in shuffled], arith)
+    R = Polytope.from_vertices(Q.vertices, arith)
+    assert unit_rows(R) == unit_rows(P)
+
+
+@by_mode
+def test_reduced_drops_a_redundant_a_touching_and_duplicate_rows(arith) -> None:
+    A = [
+        [1, 0],  # x <= 1
+        [-1, 0],  # x >= 0
+        [0, 1],  # y <= 1
+        [0, -1],  # y >= 0
+        [1, 1],  # x + y <= 5: redundant
+        [1, 1],  # x + y <= 2: touches the square at the corner (1, 1) only
+        [2, 0],  # 2x <= 2: a scaled duplicate of x <= 1
+        [0, 1],  # y <= 1 again
+    ]
+    b = [1, 0, 1, 0, 5, 2, 2, 1]
+    P = Polytope(A, b, arith)
+    R = P.reduced()
+    assert len(R.b) == 4
+    assert R.same_set(P) and R.same_set(box([0, 0], [1, 1], arith))
+    assert unit_rows(R) == {(1.0, 0.0, 1.0), (-1.0, 0.0, 0.0), (0.0, 1.0, 1.0), (0.0, -1.0, 0.0)}
+
+
+@by_mode
+@pytest.mark.parametrize("where", ["first", "last"])
+def test_reduced_drops_a_trivial_zero_row(arith, where: str) -> None:
+    """``0 x <= 0`` holds everywhere; it is no facet.  Pre-images under a singular A
+    produce such rows (a row of H with ``H A = 0``)."""
+    square_A = [[1, 0], [-1, 0], [0, 1], [0, -1]]
+    square_b = [1, 0, 1, 0]
+    if where == "first":
+        A, b = [[0, 0]] + square_A, [0] + square_b
+    else:
+        A, b = square_A + [[0, 0]], square_b + [0]
+    R = Polytope(A, b, arith).reduced()
+    assert not R.contains_points([[5.0, 5.0]])[0]
+    assert len(R.b) == 4
+    assert unit_rows(R) == {(1.0, 0.0, 1.0), (-1.0, 0.0, 0.0), (0.0, 1.0, 1.0), (0.0, -1.0, 0.0)}
+
+
+@by_mode
+def test_has_interior_is_false_for_a_segment_a_point_and_empty_sets(arith) -> None:
+    assert not box([0, 0], [1, 0], arith).has_interior()  # the segment [0,1] x [0,0]
+    assert not box([0.5, 0.5], [0.5, 0.5], arith).has_interior()  # a point
+    assert not Polytope([[1, 0], [-1, 0], [0, 1], [0, -1]], [0, -1, 1, 0], arith).has_interior()  # x<=0, x>=1
+    assert not box([0, 0], [1, 1], arith).intersect(box([2, 2], [3, 3], arith)).has_interior()
+    assert box([0, 0], [1, 1], arith).has_interior()
+
+
+@pytest.mark.parametrize("arith", [FLOAT, EXACT], ids=["float", "exact"])
+def test_sliver_rule_is_the_same_in_both_modes(arith) -> None:
+    """The documented rule: a piece counts when its largest inscribed axis-aligned square has
+    a half-side above INTERIOR_TOL, in both modes.  A box 1e-12 wide is no set in either;
+    exact mode decides the threshold itself exactly."""
+    assert not box([0, 0], [1e-12, 1], arith).has_interior()
+    assert keep_piece(box([0, 0], [1e-12, 1], arith)) is None
+    exactly_at = Fraction(2) * to_rational(INTERIOR_TOL)
+    assert not box([0, 0], [exactly_at, 1], EXACT).has_interior()
+    assert box([0, 0], [exactly_at * (1 + Fraction(1, 10**6)), 1], EXACT).has_interior()
+    assert keep_piece(box([0, 0], [4 * INTERIOR_TOL, 1], arith)) is not None
+
+
+def test_has_interior_float_threshold_is_the_inscribed_radius() -> None:
+    # radius = width / 2: above INTERIOR_TOL counts, below does not
+    assert box([0, 0], [4 * INTERIOR_TOL, 1], FLOAT).has_interior()
+    assert not box([0, 0], [INTERIOR_TOL, 1], FLOAT).has_interior()
+    # a thin triangle: inradius well below the tolerance although it is 10 long
+    assert not Polytope.from_vertices([(0, 0), (10, 0), (5, 1e-10)], EXACT).to(FLOAT).has_interior()
+
+
+def thin_box(width: float) -> tuple[Polytope, float, float]:
+    """[0, width] x [0, 1]: inscribed radius (and largest inscribed square's half-side)
+    width / 2, area width."""
+    return box([0, 0], [width, 1], FLOAT), width / 2, width
+
+
+def thin_triangle(h: float) -> tuple[Polytope, float, float]:
+    """(0, 0), (1, 0), (1/2, h) by hand: inradius 2A/L = h / (1 + sqrt(1 + 4 h^2)), area h/2."""
+    P = Polytope([[0, -1], [-h, 0.5], [h, 0.5]], [0, 0, h], FLOAT)
+    return P, h / (1 + math.sqrt(1 + 4 * h * h)), h / 2
+
+
+TOL = INTERIOR_TOL
+
+
+@pytest.mark.parametrize(
+    "shape",
+    [
+        pytest.param(thin_box(1.0 * TOL), id="box-radius-0.5tol"),
+        pytest.param(thin_box(1.9 * TOL), id="box-radius-0.95tol"),
+        pytest.param(thin_box(2.2 * TOL), id="box-radius-1.1tol"),
+        pytest.param(thin_box(4.0 * TOL), id="box-radius-2tol"),
+        pytest.param(thin_box(100 * TOL), id="box-radius-50tol"),
+        # triangles far from the threshold: the inscribed square's half-side is between
+        # radius / sqrt(2) and radius, so both ways of measuring agree
+        pytest.param(thin_triangle(0.6 * TOL), id="triangle-radius-0.3tol"),
+        pytest.param(thin_triangle(40 * TOL), id="triangle-radius-20tol"),
+    ],
+)
+def test_float_sliver_rule_is_the_same_whatever_is_known(shape) -> None:
+    """A piece is a set when its inscribed radius exceeds INTERIOR_TOL, whether or not its
+    vertices were enumerated before, and keep_piece keeps exactly those, with their area.
+
+    (With INTERIOR_TOL = 1e-9 this failed: cdd's float vertex enumeration merges vertices
+    closer than about 1e-7, and its Chebyshev LP returns 0 for inradii of 1e-8.)"""
+    P, radius, area = shape
+    expected = radius > INTERIOR_TOL
+    fresh = Polytope(P.A, P.b, FLOAT)
+    assert fresh.has_interior() == expected
+    known = Polytope(P.A, P.b, FLOAT)
+    known.vertices  # enumerate first
+    assert known.has_interior() == expected
+    kept = keep_piece(Polytope(P.A, P.b, FLOAT))
+    assert (kept is not None) == expected
+    if kept is not None:
+        assert kept.volume() == pytest.approx(area, rel=1e-6)
+
+
+def strip_preimage(width: float, arith) -> Polytope | None:
+    """q+ = q + (u, 0), u in [-1, 1], target [11 - w, 12 - w] x [-1, 1]: the pre-image
+    starts at x = 10 - w, so within D = [-10, 10]^2 it is a strip *width* wide."""
+    f = AffineSystem([[1, 0], [0, 1]], [[1], [0]], [0, 0], arith)
+    x0 = 11 - width
+    return preimage(box([x0, -1], [x0 + 1, 1], arith), f, box([-1], [1], arith), box([-10, -10], [10, 10], arith))
+
+
+@by_mode
+def test_preimage_that_overlaps_the_domain_by_a_thin_strip(arith) -> None:
+    width = 20 * INTERIOR_TOL
+    pre = strip_preimage(width, arith)
+    assert pre is not None
+    assert pre.volume() == pytest.approx(2 * width, rel=1e-6)
+    assert pre.contains_points([[10 - width / 2, 0.0], [10 - 2 * width, 0.0]]).tolist() == [True, False]
+
+
+def test_preimage_that_overlaps_the_domain_by_a_sliver_is_none_in_float() -> None:
+    assert strip_preimage(INTERIOR_TOL, FLOAT) is None
+
+
+@by_mode
+def test_unbounded_polyhedron_has_no_vertex_list(arith) -> None:
+    half_plane = Polytope([[1, 0]], [1], arith)
+    assert half_plane.has_interior()
+    with pytest.raises(GeometryError):
+        half_plane.vertices
+
+
+@by_mode
+def test_intersection_of_two_squares(arith) -> None:
+    P, Q = box([0, 0], [2, 2], arith), box([1, 1], [3, 3], arith)
+    I = P.intersect(Q)
+    assert point_set(I.vertices, arith) == expected_set([(1, 1), (2, 1), (2, 2), (1, 2)], arith)
+    assert I.volume() == pytest.approx(1.0, abs=1e-12)
+    assert I.same_set(box([1, 1], [2, 2], arith))
+    assert P.contains(I) and Q.contains(I) and not I.contains(P)
+    touching = box([0, 0], [1, 1], arith).intersect(box([1, 0], [2, 1], arith))
+    assert not touching.has_interior()
+
+
+@by_mode
+def test_contains_points_is_closed(arith) -> None:
+    P = box([0, 0], [1, 1], arith)
+    pts = [[0, 0], [1, 0.5], [0.5, 0.5], [1.5, 0.5], [0.5, -1e-6]]
+    assert P.contains_points(pts).tolist() == [True, True, True, False, False]
+
+
+@by_mode
+def test_difference_of_a_square_and_a_concentric_smaller_square(arith) -> None:
+    P, Q = box([0, 0], [1, 1], arith), box([0.25, 0.25], [0.75, 0.75], arith)
+    pieces = difference(P, Q)
+    assert total_volume(pieces) == pytest.approx(1 - 0.25, abs=1e-12)
+    assert all(p.has_interior() for p in pieces)
+    assert interior_disjoint(pieces)
+    assert not any(p.contains_points([[0.5, 0.5]])[0] for p in pieces)
+    assert all(P.contains(p) for p in pieces)
+    assert all(not p.intersect(Q).has_interior() for p in pieces)
+    # the pieces and Q cover P
+    g = np.linspace(0.01, 0.99, 15)
+    grid = np.array([(x, y) for x in g for y in g])
+    covered = Q.contains_points(grid)
+    for p in pieces:
+        covered |= p.contains_points(grid)
+    assert covered.all()
+
+
+@by_mode
+def test_difference_with_a_disjoint_or_touching_set_is_the_set(arith) -> None:
+    P = box([0, 0], [1, 1], arith)
+    for Q in (box([2, 2], [3, 3], arith), box([1, 0], [2, 1], arith), box([0.5, 1], [0.7, 2], arith)):
+        pieces = difference(P, Q)
+        assert len(pieces) == 1 and pieces[0].same_set(P)
+
+
+@by_mode
+def test_difference_with_a_superset_is_empty(arith) -> None:
+    P = box([0, 0], [1, 1], arith)
+    assert difference(P, box([-1, -1], [2, 2], arith)) == []
+    assert difference(P, box([0, 0], [1, 1], arith)) == []
+    assert subtract([P], [box([0, 0], [0.5, 1], arith), box([0.5, 0], [1, 1], arith)]) == []
+
+
+@by_mode
+def test_two_halves_of_a_square_merge_into_the_square(arith) -> None:
+    left, right = box([0, 0], [0.5, 1], arith), box([0.5, 0], [1, 1], arith)
+    square = box([0, 0], [1, 1], arith)
+    for disjoint in (True, False):
+        merged = merge_pieces([left, right], disjoint=disjoint)
+        assert len(merged) == 1 and merged[0].same_set(square)
+    joined = try_merge(left, right)
+    assert joined is not None and joined.same_set(square)
+    assert len(joined.b) == 4
+
+
+@by_mode
+def test_try_merge_refuses_non_convex_and_separate_pairs(arith) -> None:
+    P = box([0, 0], [1, 1], arith)
+    assert try_merge(P, box([1, 0], [2, 2], arith)) is None  # an L: not convex
+    assert try_merge(P, box([2, 0], [3, 1], arith)) is None  # apart
+    assert try_merge(P, box([1, 1], [2, 2], arith)) is None  # corner to corner
+
+
+@by_mode
+def test_merging_an_l_shape_keeps_at_most_two_pieces_and_the_area(arith) -> None:
+    squares = [box([0, 0], [1, 1], arith), box([1, 0], [2, 1], arith), box([0, 1], [1, 2], arith)]
+    merged = merge_pieces(list(squares))
+    assert 1 <= len(merged) <= 2
+    assert total_volume(merged) == pytest.approx(3.0, abs=1e-12)
+    assert interior_disjoint(merged)
+    assert Union(merged, arith).same_set(Union(squares, arith))
+    assert not Union(merged, arith).contains_points([[1.5, 1.5]])[0]
+
+
+@by_mode
+def test_disjoint_union_of_overlapping_squares(arith) -> None:
+    P, Q = box([0, 0], [2, 2], arith), box([1, 1], [3, 3], arith)
+    pieces = disjoint_union([P, Q])
+    assert interior_disjoint(pieces)
+    assert total_volume(pieces) == pytest.approx(4 + 4 - 1, abs=1e-12)
+    assert Union(pieces, arith).same_set(Union([P, Q], arith))
+    both = Union(pieces, arith)
+    assert both.contains_points([[0.5, 0.5], [2.5, 2.5], [1.5, 1.5], [0.5, 2.5]]).tolist() == [True, True, True, False]
+
+
+@by_mode
+def test_union_set_operations_by_hand(arith) -> None:
+    two = Union([box([0, 0], [1, 1], arith), box([1, 0], [2, 1], arith)], arith)  # [0,2] x [0,1]
+    other = Union([box([1, 0], [3, 1], arith)], arith)  # [1,3] x [0,1]
+    assert two.volume() == pytest.approx(2.0, abs=1e-12)
+    assert two.difference(other).same_set(Union([box([0, 0], [1, 1], arith)], arith))
+    assert two.intersect(other).same_set(Union([box([1, 0], [2, 1], arith)], arith))
+    assert two.intersect(other).volume() == pytest.approx(1.0, abs=1e-12)
+    assert Union([box([0.2, 0.2], [1.8, 0.8], arith)], arith).issubset(two)
+    assert not other.issubset(two)
+    assert two.same_set(Union([box([0, 0], [2, 1], arith)], arith))
+    assert not two.same_set(other)
+    empty = Union([], arith, 2)
+    assert empty.is_empty() and empty.volume() == 0.0 and empty.issubset(two)
+    assert not empty.contains_points([[0.5, 0.5]])[0]
+    assert two.difference(Union([box([-1, -1], [4, 4], arith)], arith)).is_empty()
+    pieces = intersect_unions(two.pieces, other.pieces)
+    assert total_volume(pieces) == pytest.approx(1.0, abs=1e-12)
+
+
+def test_modes_convert_both_ways() -> None:
+    P = Polytope.from_vertices(HULLS["hexagon"][0], FLOAT)
+    E = P.to(EXACT)
+    assert E.arith == EXACT and all(isinstance(v, Fraction) for v in E.b)
+    assert E.volume() == pytest.approx(P.volume(), abs=1e-12)
+    assert E.to(FLOAT).same_set(P)
+    assert P.to(FLOAT) is P
+
+
+@by_mode
+def test_affine_step_by_hand(arith) -> None:
+    f = AffineSystem([[1, 1], [0, 1]], [[0.5], [1]], [0.1, -0.2], arith)
+    out = f.step(arith.array([1, 2]), arith.array([3]))
+    assert [float(v) for v in out] == pytest.approx([4.6, 4.8], abs=1e-12)
+    if arith.exact:
+        assert list(out) == [Fraction(23, 5), Fraction(24, 5)]
+    rows = f.step(arith.array([[1, 2], [0, 0]]), arith.array([[3], [0]]))
+    assert np.asarray(rows, dtype=float) == pytest.approx(np.array([[4.6, 4.8], [0.1, -0.2]]), abs=1e-12)
+
+
+# -- pre-images against a hand-derived interval --------------------------------------------
+
+
+def hand_control_interval(x: np.ndarray, v: np.ndarray, c: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """``{u in [-1, 1] : A q + B u + c in [0,1]^2}`` for A = [[1,1],[0,1]], B = [[0.5],[1]].
+
+    With ``x+ = x + v + u/2 + c1`` and ``v+ = v + u + c2`` the four rows of the target read
+    ``u <= 2 (1 - x - v - c1)``, ``u >= -2 (x + v + c1)``, ``u <= 1 - v - c2`` and
+    ``u >= -v - c2``.  Returns the interval ends (lo, hi); it is empty when lo > hi.
+    """
+    c1, c2 = c
+    lo = np.maximum.reduce([np.full_like(x, -1.0), -2 * (x + v + c1), -v - c2])
+    hi = np.minimum.reduce([np.full_like(x, 1.0), 2 * (1 - x - v - c1), 1 - v - c2])
+    return lo, hi
+
+
+DOUBLE_INTEGRATOR = ([[1, 1], [0, 1]], [[0.5], [1]])
+
+
+@pytest.mark.parametrize("c", [(0.0, 0.0), (0.25, -0.1)], ids=["c=0", "c=(0.25,-0.1)"])
+@by_mode
+def test_preimage_matches_the_hand_interval_on_a_grid(arith, c) -> None:
+    A, B = DOUBLE_INTEGRATOR
+    f = AffineSystem(A, B, list(c), arith)
+    U = box([-1], [1], arith)
+    target = box([0, 0], [1, 1], arith)
+    domain = box([-10, -10], [10, 10], arith)
+    pre = preimage(target, f, U, domain)
+    assert pre is not None
+    g1, g2 = np.linspace(-3, 3, 49), np.linspace(-2.5, 2.5, 41)
+    X = np.array([(x, v) for x in g1 for v in g2])
+    lo, hi = hand_control_interval(X[:, 0], X[:, 1], c)
+    far = np.abs(hi - lo) > 1e-7  # the interval length is the distance to the boundary in u
+    expected = (lo <= hi)[far]
+    assert expected.sum() > 100 and (~expected).sum() > 100
+    assert pre.contains_points(X[far]).tolist() == expected.tolist()
+    if c == (0.0, 0.0):
+        # By hand, in (s, v) = (x + v, v): -1/2 <= s <= 3/2, -1 <= v <= 2, 2s - 2 <= v <= 1 + 2s.
+        assert pre.volume() == pytest.approx(4.0, abs=1e-9)
+
+
+def test_preimage_exact_and_float_agree() -> None:
+    A, B = DOUBLE_INTEGRATOR
+    pres = {}
+    for arith in MODES:
+        f = AffineSystem(A, B, [0.25, -0.1], arith)
+        pres[arith.name] = preimage(box([0, 0], [1, 1], arith), f, box([-1], [1], arith), box([-10, -10], [10, 10], arith))
+    assert pres["float"].same_set(pres["exact"].to(FLOAT))
+    assert pres["float"].volume() == pytest.approx(pres["exact"].volume(), abs=1e-9)
+
+
+@by_mode
+def test_preimage_outside_the_domain_is_none(arith) -> None:
+    A, B = DOUBLE_INTEGRATOR
+    f = AffineSystem(A, B, [0, 0], arith)
+    assert preimage(box([0, 0], [1, 1], arith), f, box([-1], [1], arith), box([50, 50], [60, 60], arith)) is None
+
+
+@by_mode
+def test_preimage_under_a_singular_map_matches_the_hand_set(arith) -> None:
+    """``x+ = x + u``, ``v+ = 0``: Pre([0,1]^2) = {-1 <= x <= 2} (any v) within D.
+
+    The Minkowski-sum row ``-v+ <= 0`` pulls back to the trivial row ``0 q <= 0``."""
+    f = AffineSystem([[1, 0], [0, 0]], [[1], [0]], [0, 0], arith)
+    pre = preimage(box([0, 0], [1, 1], arith), f, box([-1], [1], arith), box([-5, -5], [5, 5], arith))
+    assert pre is not None
+    assert pre.volume() == pytest.approx(3 * 10, abs=1e-9)
+    g = np.linspace(-4.9, 4.9, 50)
+    X = np.array([(x, v) for x in g for v in g])
+    assert pre.contains_points(X).tolist() == ((X[:, 0] >= -1) & (X[:, 0] <= 2)).tolist()
+
+
+
+
+@pytest.mark.parametrize("arith", [FLOAT, EXACT], ids=["float", "exact"])
+def test_preimage_under_a_rank_one_map_computed_in_floating_point(arith) -> None:
+    """A = [[0.1, 0.7], [3 * 0.1, 3 * 0.7]] (the second row three times the first, in
+    floating point) and B = [[0.3], [0.9]]: with s = 0.1 q1 + 0.7 q2 the next state is
+    (t, 3 t) with t = s + 0.3 u, which is in [0, 1]^2 iff 0 <= t <= 1/3.  Some u in [-1, 1]
+    does it iff -0.3 <= s <= 1/3 + 0.3: a strip of area 40/3 within D = [-5, 5]^2."""
+    f = AffineSystem([[0.1, 0.7], [3 * 0.1, 3 * 0.7]], [[0.3], [0.9]], [0, 0], arith)
+    pre = preimage(box([0, 0], [1, 1], arith), f, box([-1], [1], arith), box([-5, -5], [5, 5], arith))
+    assert pre is not None
+    assert pre.volume() == pytest.approx(40 / 3, abs=1e-6)
+    g = np.linspace(-4.9, 4.9, 41)
+    X = np.array([(x, v) for x in g for v in g])
+    s = 0.1 * X[:, 0] + 0.7 * X[:, 1]
+    far = (np.abs(s + 0.3) > 1e-6) & (np.abs(s - (1 / 3 + 0.3)) > 1e-6)
+    assert pre.contains_points(X[far]).tolist() == ((s >= -0.3) & (s <= 1 / 3 + 0.3))[far].tolist()
+
+
+@by_mode
+def test_preimage_union_of_overlapping_targets(arith) -> None:
+    A, B = DOUBLE_INTEGRATOR
+    f = AffineSystem(A, B, [0, 0], arith)
+    U, D = box([-1], [1], arith), box([-10, -10], [10, 10], arith)
+    targets = [box([0, 0], [1, 1], arith), box([0.5, 0.5], [1.5, 1.5], arith)]
+    pieces = preimage_union(targets, f, U, D)
+    assert interior_disjoint(pieces)
+    singles = [preimage(t, f, U, D) for t in targets]
+    assert Union(pieces, arith).same_set(Union(disjoint_union(singles), arith))
+    g = np.linspace(-3, 3, 31)
+    X = np.array([(x, v) for x in g for v in g])
+    lo0, hi0 = hand_control_interval(X[:, 0], X[:, 1], (0.0, 0.0))
+    lo1, hi1 = hand_control_interval(X[:, 0], X[:, 1], (-0.5, -0.5))  # the shifted target
+    far = (np.abs(hi0 - lo0) > 1e-7) & (np.abs(hi1 - lo1) > 1e-7)
+    expected = ((lo0 <= hi0) | (lo1 <= hi1))[far]
+    assert Union(pieces, arith).contains_points(X[far]).tolist() == expected.tolist()
+
+
+# -- properties ----------------------------------------------------------------------------
+
+quarter = st.integers(-12, 12).map(lambda i: i / 4)
+
+
+@st.composite
+def boxes(draw) -> list[tuple[float, float]]:
+    x0, y0 = draw(quarter), draw(quarter)
+    w, h = draw(st.integers(1, 12)) / 4, draw(st.integers(1, 12)) / 4
+    return [(x0, y0), (x0 + w, y0), (x0 + w, y0 + h), (x0, y0 + h)]
+
+
+@st.composite
+def triangles(draw) -> list[tuple[float, float]]:
+    pts = [(draw(quarter), draw(quarter)) for _ in range(3)]
+    (ax, ay), (bx, by), (cx, cy) = pts
+    cross = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    if abs(cross) < 0.25:
+        pts = [(ax, ay), (ax + 1.5, ay), (ax, ay + 1.0)]
+    return pts
+
+
+def hull_area(pts) -> float:
+    """Area of the convex hull of *pts* (monotone chain), 0 when they are collinear."""
+    pts = sorted(set(pts))
+    if len(pts) < 3:
+        return 0.0
+
+    def half(points):
+        out: list[tuple[float, float]] = []
+        for p in points:
+            while len(out) >= 2 and (out[-1][0] - out[-2][0]) * (p[1] - out[-2][1]) - (out[-1][1] - out[-2][1]) * (p[0] - out[-2][0]) <= 0:
+                out.pop()
+            out.append(p)
+        return out
+
+    ring = half(pts)[:-1] + half(pts[::-1])[:-1]
+    return abs(signed_area(np.array(ring, dtype=float)))
+
+
+#: Hulls of a few points on a 1/25 grid: general edge directions, rational vertices.
+hulls = st.lists(
+    st.tuples(st.integers(-75, 75).map(lambda i: i / 25), st.integers(-75, 75).map(lambda i: i / 25)),
+    min_size=3,
+    max_size=6,
+).filter(lambda pts: hull_area(pts) > 0.05)
+
+polygons = st.one_of(boxes(), triangles())
+any_polygons = st.one_of(boxes(), triangles(), hulls)
+
+
+def intersection_volume(P: Polytope, Q: Polytope) -> float:
+    piece = keep_piece(P.intersect(Q))
+    return 0.0 if piece is None else piece.volume()
+
+
+@given(any_polygons, any_polygons, st.sampled_from(MODES))
+def test_difference_and_intersection_split_the_volume(p, q, arith) -> None:
+    P, Q = Polytope.from_vertices(p, arith), Polytope.from_vertices(q, arith)
+    pieces = difference(P, Q)
+    assert abs(total_volume(pieces) + intersection_volume(P, Q) - P.volume()) <= 1e-9
+
+
+@given(any_polygons, any_polygons, st.sampled_from(MODES))
+def test_difference_pieces_lie_in_p_and_avoid_q_interior(p, q, arith) -> None:
+    P, Q = Polytope.from_vertices(p, arith), Polytope.from_vertices(q, arith)
+    pieces = difference(P, Q)
+    assert interior_disjoint(pieces)
+    rng = np.random.default_rng(0)
+    for piece in pieces:
+        assert P.contains(piece)
+        radius, center = chebyshev_center(piece)
+        assert radius > 1e-7  # grid inputs make no slivers
+        assert min_slack(Q, center) <= 1e-9  # not in Q's interior
+        # random convex combinations of the vertices
+        V = piece.vertices.astype(float)
+        W = rng.dirichlet(np.ones(len(V)), size=20)
+        for x in W @ V:
+            assert min_slack(Q, x) <= 1e-9
+
+
+@given(any_polygons, any_polygons)
+def test_exact_and_float_differences_have_the_same_volumes(p, q) -> None:
+    vols = {}
+    for arith in MODES:
+        P, Q = Polytope.from_vertices(p, arith), Polytope.from_vertices(q, arith)
+        vols[arith.name] = (total_volume(difference(P, Q)), intersection_volume(P, Q), P.volume())
+    assert vols["float"] == pytest.approx(vols["exact"], abs=1e-9)
+
+
+@given(any_polygons, any_polygons, st.sampled_from(MODES))
+def test_disjoint_union_and_merge_follow_inclusion_exclusion(p, q, arith) -> None:
+    P, Q = Polytope.from_vertices(p, arith), Polytope.from_vertices(q, arith)
+    expected = P.volume() + Q.volume() - intersection_volume(P, Q)
+    pieces = disjoint_union([P, Q])
+    assert interior_disjoint(pieces)
+    assert abs(total_volume(pieces) - expected) <= 1e-9
+    merged = merge_pieces(pieces)
+    assert len(merged) <= len(pieces)
+    assert abs(total_volume(merged) - expected) <= 1e-9
+    assert Union(merged, arith).same_set(Union(pieces, arith))
+    joined = try_merge(P, Q)
+    if joined is not None:  # only when P u Q is convex
+        assert abs(joined.volume() - expected) <= 1e-9
+        assert joined.contains(P) and joined.contains(Q)
+
+
+@given(any_polygons, any_polygons, st.sampled_from(MODES))
+def test_intersection_is_the_same_with_or_without_known_vertices(p, q, arith) -> None:
+    P, Q = Polytope.from_vertices(p, arith), Polytope.from_vertices(q, arith)
+    P.vertices  # known vertices: the intersection may clip them
+    clipped = P.intersect(Q)
+    enumerated = Polytope(np.vstack([P.A, Q.A]), np.concatenate([P.b, Q.b]), arith)
+    assert clipped.has_interior() == enumerated.has_interior()
+    assert abs(clipped.volume() - enumerated.volume()) <= 1e-9
+    if enumerated.has_interior():
+        assert point_set(clipped.reduced().vertices, arith) == point_set(enumerated.reduced().vertices, arith)
+        assert unit_rows(clipped.reduced()) == unit_rows(enumerated.reduced())
