@@ -94,14 +94,14 @@ class Union:
 
 
 def keep_piece(p: Polytope) -> Polytope | None:
-    """The reduced piece if it has interior, else None: the sliver rule.
+    """*p* if it has interior, else None: the sliver rule.
 
     Every piece an operation produces goes through here, so a set with empty interior
-    (see :meth:`Polytope.has_interior`) is never kept, in either arithmetic mode.
+    (see :meth:`Polytope.has_interior`) is never kept, in either arithmetic mode.  The
+    piece is not reduced here: fragments are often cut again or merged first, and
+    :func:`merge_pieces`, which every result goes through, reduces what is left.
     """
-    if not p.has_interior():
-        return None
-    return p.reduced()
+    return p if p.has_interior() else None
 
 
 def difference(P: Polytope, Q: Polytope) -> list[Polytope]:
@@ -254,7 +254,7 @@ def merge_pieces(pieces: list[Polytope], disjoint: bool = True) -> list[Polytope
     pieces are interior-disjoint) only pairs that share a facet hyperplane are tried.
     It is a heuristic: three pieces with a convex union but no convex pair stay three.
     """
-    pieces = list(pieces)
+    pieces = [p.reduced() for p in pieces]
     i = 0
     while i < len(pieces):
         j = i + 1
