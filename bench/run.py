@@ -1,0 +1,98 @@
+"""`make bench`: compute time per bundled scenario, navreach float and exact next to the
+plain reference implementation with the `polytope` package, in one run, as ratios.
+
+Times are wall-clock medians over repeated runs (this machine is shared, so the median
+is the figure to quote).  The reference solves the same problem with the same K; the
+areas per k of both are compared as a sanity check.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+import reference_polytope as ref  # noqa: E402
+
+import navreach  # noqa: E402
+
+
+def _time(fn, repeat: int) -> tuple[float, object]:
+    times, out = [], None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), out
+
+
+def _reference_inputs(result: navreach.ReachResult):
+    """The problem as (H, h) arrays: the hopper from Section 4 by the reference's own
+    builder, an affine scenario from its file's matrices."""
+    sc = result.scenario
+    if sc.hopper is not None:
+        m = sc.hopper
+        segs = tuple((seg.start, seg.end) for seg in m.obstacle)
+        return ref.hopper_problem(
+            m.apex_height, m.touchdown_height, m.stance_time, m.accel_limits, m.gravity, m.direction, segs, m.domain
+        )
+    a = sc.affine
+    pair = lambda h: (np.array(h.A, float), np.array(h.b, float))  # noqa: E731
+    return (np.array(a.A, float), np.array(a.B, float), np.array(a.c, float), pair(a.controls), pair(a.domain),
+            [pair(g) for g in a.goal], [pair(o) for o in a.obstacles])
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("scenarios", nargs="*", type=Path, default=sorted((HERE.parent / "scenarios").glob("*.yaml")))
+    parser.add_argument("--repeat", type=int, default=7, help="runs of navreach float per scenario (median)")
+    parser.add_argument("--repeat-slow", type=int, default=3, help="runs of exact mode and of the reference")
+    parser.add_argument(
+        "--full-reference",
+        action="store_true",
+        help="also time the reference with its minimum-step partition (about 9 minutes for the gap)",
+    )
+    args = parser.parse_args(argv)
+
+    cols = f"{'scenario':<18}{'K':>4}{'navreach float':>16}{'navreach exact':>16}{'polytope R_k':>14}{'ratio float':>13}{'ratio exact':>13}{'max area diff':>15}"
+    print("navreach computes R_k and P_k; 'polytope R_k' is the reference computing the R_k only")
+    print(cols)
+    print("-" * len(cols))
+    full_rows = []
+    for path in args.scenarios:
+        scenario = navreach.load_scenario(path)
+        t_float, res = _time(lambda: navreach.compute_reach(scenario, "float"), args.repeat)
+        t_exact, _ = _time(lambda: navreach.compute_reach(scenario, "exact"), args.repeat_slow)
+        K = res.sets.K  # the reference has no fixed-point test: give it the same K
+        inputs = _reference_inputs(res)
+        t_ref, out = _time(lambda: ref.compute_reference(*inputs, K, partition=False), args.repeat_slow)
+        diff = max(abs(ref.region_volume(r) - ours.volume()) for r, ours in zip(out["R"], res.R))
+        print(
+            f"{scenario.name:<18}{K:>4}{t_float * 1e3:>13.1f} ms{t_exact * 1e3:>13.1f} ms{t_ref:>12.2f} s"
+            f"{t_ref / t_float:>12.1f}x{t_ref / t_exact:>12.2f}x{diff:>15.2e}"
+        )
+        if args.full_reference:
+            t_full, full = _time(lambda: ref.compute_reference(*inputs, K), 1)
+            pdiff = max(abs(ref.region_volume(p) - ours.volume()) for p, ours in zip(full["P"], res.P))
+            full_rows.append((scenario.name, K, t_float, t_exact, t_full, pdiff))
+    if full_rows:
+        print("\nwith the reference computing R_k and P_k, as navreach does (one run):")
+        for name, K, t_float, t_exact, t_full, pdiff in full_rows:
+            print(
+                f"{name:<18}{K:>4}{t_float * 1e3:>13.1f} ms{t_exact * 1e3:>13.1f} ms{t_full:>12.1f} s"
+                f"{t_full / t_float:>12.0f}x{t_full / t_exact:>12.1f}x{pdiff:>15.2e}"
+            )
+    print("\nwall-clock medians; 'ratio' is the reference's time over navreach's; 'max area diff'")
+    print("compares the areas of R_k (and P_k) computed by navreach and by the reference")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
