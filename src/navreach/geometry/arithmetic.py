@@ -66,7 +66,9 @@ class Arithmetic:
 
     @property
     def contains_tol(self) -> float:
-        return 0.0 if self.exact else tolerances.CONTAINS_TOL
+        # Exact mode compares with the integer 0: a Fraction compared with a float is
+        # converted on every comparison.
+        return 0 if self.exact else tolerances.CONTAINS_TOL
 
     @property
     def dtype(self) -> Any:

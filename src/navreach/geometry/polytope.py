@@ -36,7 +36,7 @@ class Polytope:
     mode and the same arrays.  Use :meth:`same_set` to compare the sets.
     """
 
-    __slots__ = ("A", "b", "arith", "_vertices", "_box", "_volume", "_minimal")
+    __slots__ = ("A", "b", "arith", "_vertices", "_box", "_intervals", "_volume", "_minimal")
 
     def __init__(self, A: Any, b: Any, arith: Arithmetic = FLOAT, *, _minimal: bool = False) -> None:
         self.arith = arith
@@ -57,6 +57,7 @@ class Polytope:
             self.b = self.b / norms
         self._vertices: np.ndarray | None = None
         self._box: tuple[np.ndarray, np.ndarray] | None = None
+        self._intervals: list[tuple[float, float]] | None = None
         self._volume: float | None = None
         self._minimal = _minimal
 
@@ -81,7 +82,7 @@ class Polytope:
         """
         p = cls.__new__(cls)
         p.arith, p.A, p.b = arith, A, b.reshape(-1)
-        p._vertices, p._box, p._volume, p._minimal = vertices, None, None, minimal
+        p._vertices, p._box, p._intervals, p._volume, p._minimal = vertices, None, None, None, minimal
         return p
 
     @classmethod
@@ -119,6 +120,14 @@ class Polytope:
             else:
                 self._box = (V.min(axis=0), V.max(axis=0))
         return self._box
+
+    @property
+    def box_intervals(self) -> list[tuple[float, float]]:
+        """The bounding box as ``(lower, upper)`` per coordinate, Python floats (cached)."""
+        if self._intervals is None:
+            lo, hi = self.box
+            self._intervals = list(zip(lo.tolist(), hi.tolist()))
+        return self._intervals
 
     def chebyshev(self) -> tuple[Any, np.ndarray | None]:
         """The largest inscribed ball ``(radius, center)``, radius capped at 1."""
@@ -247,9 +256,7 @@ class Polytope:
 
 def boxes_overlap(p: Polytope, q: Polytope) -> bool:
     """False only when the bounding boxes are apart (by more than ``BOX_SLACK``)."""
-    plo, phi = p.box
-    qlo, qhi = q.box
-    for a, b, c, d in zip(plo.tolist(), phi.tolist(), qlo.tolist(), qhi.tolist()):
+    for (a, b), (c, d) in zip(p.box_intervals, q.box_intervals):
         slack = BOX_SLACK * (1.0 + abs(a) + abs(b) + abs(c) + abs(d))
         if a > d + slack or c > b + slack:
             return False
