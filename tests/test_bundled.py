@@ -1,0 +1,70 @@
+"""The bundled scenarios: exact and float agree, and a forward search confirms the sets.
+
+The forward search never uses the backward recursion: from sample states it tries every
+sequence of controls from a grid and stops at the first that reaches G while staying in
+D and out of O u G.  Such a sequence is an admissible plan, so by Corollary 1 its length is
+in J_q and ``min J_q`` from the sets can be no larger.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from navreach import compute_reach, load_scenario
+from navreach.tolerances import AGREEMENT_TOL
+from test_reach import NEAR, boundary_distance, forward_search, min_steps, sample_states, task_of
+
+SCENARIOS = sorted((Path(__file__).resolve().parent.parent / "scenarios").glob("*.yaml"))
+NAMES = [p.stem for p in SCENARIOS]
+
+
+@pytest.fixture(scope="module")
+def results() -> dict:
+    cache: dict = {}
+
+    def get(name: str, mode: str, max_steps: int | None = None):
+        key = (name, mode, max_steps)
+        if key not in cache:
+            path = next(p for p in SCENARIOS if p.stem == name)
+            cache[key] = compute_reach(load_scenario(path), mode, max_steps=max_steps)
+        return cache[key]
+
+    return get
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_exact_and_float_agree_on_the_bundled_scenario(name, results) -> None:
+    f, e = results(name, "float"), results(name, "exact")
+    assert f.sets.K == e.sets.K and f.sets.fixed_point == e.sets.fixed_point
+    for Rf, Re in zip(f.R, e.R):
+        assert Rf.volume() == pytest.approx(Re.volume(), abs=1e-9)
+    task = task_of(f.scenario.text)
+    X = sample_states(task, f.R, 300, seed=3)
+    far = boundary_distance(f.R + e.R + [f.problem.goal, f.problem.obstacle], X) > AGREEMENT_TOL
+    assert far.mean() > 0.9
+    X = X[far]
+    assert min_steps(f.R, X).tolist() == min_steps(e.R, X).tolist()
+    assert (min_steps(f.R, X) >= 1).sum() > 30
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_forward_search_never_beats_the_sets(name, results) -> None:
+    """A grid plan of k steps from q means q in R_k, and so min J_q <= k."""
+    K = 5  # the R_k for k <= 5 do not depend on max_steps; the search tree stays small
+    res = results(name, "float", K)
+    task = task_of(res.scenario.text)
+    controls = np.linspace(task.u_lo, task.u_hi, 5)
+    X = sample_states(task, res.R, 60, seed=11)
+    X = X[boundary_distance(res.R, X) > NEAR]
+    found = 0
+    for q in X:
+        k_grid = forward_search(task, q, controls, res.sets.K)
+        if k_grid is None:
+            continue
+        found += 1
+        assert res.R[k_grid].contains_points(q[None, :])[0], (q, k_grid)
+        assert 1 <= min_steps(res.R, q[None, :])[0] <= k_grid
+    assert found >= 10
