@@ -110,31 +110,54 @@ def difference(P: Polytope, Q: Polytope) -> list[Polytope]:
     The pieces are ``P n {a_1 x >= b_1}``, ``P n {a_1 x <= b_1, a_2 x >= b_2}``, ... over
     the facets of Q that cut P; pieces without interior are dropped.
     """
-    if not boxes_overlap(P, Q):
-        return [P]
-    S = Q.slack(P.vertices)  # rows of Q by vertices of P
-    tol = P.arith.contains_tol
-    inside_rows = np.all(S >= -tol, axis=1)  # P within the row's halfspace
-    if inside_rows.all():
-        return []  # P is a subset of Q
-    if np.any(np.all(S <= tol, axis=1)):
-        return [P]  # a facet of Q separates P from Q's interior
-    pieces, rest = _cut(P, Q, np.flatnonzero(~inside_rows).tolist())
-    if not rest.has_interior():
-        return [P]  # P n Q is a sliver: P is not cut
-    return pieces
+    return subtract([P], [Q])
 
 
 def subtract(pieces: list[Polytope], others: Sequence[Polytope]) -> list[Polytope]:
-    """The pieces of ``(u pieces) \\ (u others)``, interior-disjoint if *pieces* are."""
-    result = list(pieces)
-    for Q in others:
-        nxt: list[Polytope] = []
-        for P in result:
-            nxt.extend(difference(P, Q))
-        result = nxt
-        if not result:
+    """The pieces of ``(u pieces) \\ (u others)``, interior-disjoint if *pieces* are.
+
+    Each piece is tested against all of *others* at once, from the slacks of its vertices
+    in every row: a Q that contains it removes it, a Q with a row that leaves all its
+    vertices outside is apart from it, and the first remaining Q cuts it (region
+    difference); the cut pieces go on with the Q after that one.
+    """
+    others = list(others)
+    if not others or not pieces:
+        return list(pieces)
+    arith = pieces[0].arith
+    A_all = np.vstack([Q.A for Q in others])
+    b_all = np.concatenate([Q.b for Q in others])
+    starts = np.cumsum([0] + [len(Q.b) for Q in others[:-1]])
+    tol = arith.contains_tol
+    result: list[Polytope] = []
+    todo = [(P, 0) for P in reversed(pieces)]
+    while todo:
+        P, first = todo.pop()
+        V = P.vertices
+        if len(V) == 0:
+            continue
+        if arith.exact:
+            S = b_all[:, None] - A_all.dot(V.T)
+        else:
+            S = b_all[:, None] - A_all @ V.T
+        row_in = np.asarray(np.all(S >= -tol, axis=1), dtype=bool)  # P within the row
+        row_out = np.asarray(np.all(S <= tol, axis=1), dtype=bool)  # P outside the row
+        contained = np.logical_and.reduceat(row_in, starts)
+        apart = np.logical_or.reduceat(row_out, starts)
+        if contained[first:].any():
+            continue  # P lies in some Q: nothing of it is left
+        for j in range(first, len(others)):
+            if apart[j]:
+                continue
+            Q = others[j]
+            rows = np.flatnonzero(~row_in[starts[j] : starts[j] + len(Q.b)]).tolist()
+            cut, rest = _cut(P, Q, rows)
+            if not rest.has_interior():
+                continue  # P n Q is a sliver: Q does not cut P
+            todo.extend((piece, j + 1) for piece in reversed(cut))
             break
+        else:
+            result.append(P)
     return result
 
 
