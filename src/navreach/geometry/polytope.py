@@ -12,7 +12,7 @@ from ..errors import GeometryError
 from .arithmetic import FLOAT, Arithmetic
 from .enumeration import chebyshev_ball, h_to_v, v_to_h
 
-__all__ = ["Polytope", "boxes_overlap", "BOX_SLACK"]
+__all__ = ["Polytope", "boxes_overlap", "convex_hull_2d", "polygon_area", "BOX_SLACK"]
 
 #: Relative slack of the bounding-box pre-screens.  A box test only ever skips work when the
 #: boxes are apart by more than this, so it never changes a result, in either mode.
@@ -264,16 +264,19 @@ def boxes_overlap(p: Polytope, q: Polytope) -> bool:
 
 
 def _facet_rows(A: np.ndarray, S: np.ndarray, V: np.ndarray, arith: Arithmetic) -> list[int]:
-    """Indices of the rows whose tight vertices (``S[i] <= tol``) span a facet, once each."""
+    """Indices of the rows whose tight vertices (``|S[i]| <= tol``) span a facet, once each."""
     n = V.shape[1]
-    tight_matrix = np.asarray(S <= arith.contains_tol, dtype=bool)
+    tol = arith.contains_tol
+    tight_matrix = np.asarray((S <= tol) & (S >= -tol), dtype=bool)
     # A row with a zero normal (0 x <= b, e.g. from a singular map) is no facet.
     tight_matrix &= np.asarray(np.any(A != 0, axis=1), dtype=bool)[:, None]
     if n == 2 and len(V) >= 3:
         # Counter-clockwise polygon: each edge's facet is the first row tight at both ends.
         on_edge = tight_matrix & np.concatenate([tight_matrix[:, 1:], tight_matrix[:, :1]], axis=1)
         has = on_edge.any(axis=0)
-        first = np.argmax(on_edge, axis=0)[has]
+        if not has.all():
+            raise GeometryError("an edge of the polygon lies on none of its halfspaces")
+        first = np.argmax(on_edge, axis=0)
         _, where = np.unique(first, return_index=True)
         return first[np.sort(where)].tolist()
     seen: set[frozenset[int]] = set()
@@ -315,6 +318,41 @@ def _affine_rank(P: np.ndarray, arith: Arithmetic) -> int:
         rank += 1
         col += 1
     return rank
+
+
+def convex_hull_2d(points: np.ndarray, arith: Arithmetic) -> np.ndarray:
+    """Vertices of the convex hull of plane points, counter-clockwise (monotone chain).
+
+    Exact with rationals.  Points on a hull edge are left out.
+    """
+    pts = sorted(set(map(tuple, points.tolist())))
+
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    chain: list = []
+    for seq in (pts, pts[::-1]):
+        part: list = []
+        for p in seq:
+            while len(part) >= 2 and cross(part[-2], part[-1], p) <= 0:
+                part.pop()
+            part.append(p)
+        chain += part[:-1]
+    if arith.exact:
+        out = np.empty((len(chain), 2), dtype=object)
+        for i, pt in enumerate(chain):
+            out[i, :] = pt
+        return out
+    return np.array(chain, dtype=np.float64).reshape(-1, 2)
+
+
+def polygon_area(V: np.ndarray, arith: Arithmetic) -> Any:
+    """Area of the polygon with counter-clockwise vertices *V* (a Fraction in exact mode)."""
+    pts = V.tolist()
+    if len(pts) < 3:
+        return 0
+    twice = sum(p[0] * q[1] - q[0] * p[1] for p, q in zip(pts, pts[1:] + pts[:1]))
+    return twice / 2
 
 
 def _clip_polygon(V: np.ndarray, a: np.ndarray, beta: Any, arith: Arithmetic) -> np.ndarray:

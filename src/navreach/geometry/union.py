@@ -13,7 +13,7 @@ import numpy as np
 
 from ..errors import GeometryError
 from .arithmetic import FLOAT, Arithmetic
-from .polytope import Polytope, boxes_overlap
+from .polytope import Polytope, boxes_overlap, convex_hull_2d, polygon_area
 
 __all__ = ["Union", "keep_piece", "difference", "subtract", "disjoint_union", "merge_pieces", "intersect_unions"]
 
@@ -209,10 +209,20 @@ def _envelope(P: Polytope, Q: Polytope) -> tuple[Polytope, list[int], list[int]]
     return Polytope(A, b, P.arith), drop_p, drop_q
 
 
-def try_merge(P: Polytope, Q: Polytope) -> Polytope | None:
-    """``P u Q`` as one polytope when that union is convex, else None."""
+def try_merge(P: Polytope, Q: Polytope, disjoint: bool = False) -> Polytope | None:
+    """``P u Q`` as one polytope when that union is convex, else None.
+
+    In general: the envelope of Bemporad, Fukuda and Torrisi minus P minus Q has no
+    interior (the sliver rule).  For interior-disjoint polygons (*disjoint*): the convex
+    hull of their vertices (monotone chain) exceeds their areas by less than
+    ``(2 INTERIOR_TOL)^2``.  A region that small holds no square of half-side
+    INTERIOR_TOL, so the hull minus the union is slivers only, and the areas are exact
+    sums in exact mode.
+    """
     if not boxes_overlap(P, Q):
         return None
+    if disjoint and P.dim == 2:
+        return _merge_polygons(P, Q)
     env = _envelope(P, Q)
     if env is None:
         return None
@@ -226,6 +236,19 @@ def try_merge(P: Polytope, Q: Polytope) -> Polytope | None:
         if subtract([piece], [Q]):
             return None
     return E.reduced()
+
+
+def _merge_polygons(P: Polytope, Q: Polytope) -> Polytope | None:
+    arith = P.arith
+    hull = convex_hull_2d(np.vstack([P.vertices, Q.vertices]), arith)
+    excess = polygon_area(hull, arith) - polygon_area(P.vertices, arith) - polygon_area(Q.vertices, arith)
+    if excess > 4 * arith.interior_tol**2:
+        return None
+    merged = Polytope.from_arrays(np.vstack([P.A, Q.A]), np.concatenate([P.b, Q.b]), arith, vertices=hull)
+    try:
+        return merged.reduced()
+    except GeometryError:  # a hull edge on no facet of P or Q: not a merge
+        return None
 
 
 def difference_rows(E: Polytope, P: Polytope, rows: Sequence[int]) -> list[Polytope]:
@@ -286,7 +309,7 @@ def merge_pieces(pieces: list[Polytope], disjoint: bool = True) -> list[Polytope
             P, Q = pieces[i], pieces[j]
             merged = None
             if not disjoint or _share_facet(P, Q):
-                merged = try_merge(P, Q)
+                merged = try_merge(P, Q, disjoint)
             if merged is not None:
                 pieces[i] = merged
                 del pieces[j]
