@@ -49,6 +49,12 @@ def _reference_inputs(result: navreach.ReachResult):
             [pair(g) for g in a.goal], [pair(o) for o in a.obstacles])
 
 
+#: Scenarios computed with fewer steps than their max_steps in the bench, by both navreach and
+#: the reference: the reference needs about 90 s for 3 steps of the double integrator, whose
+#: R_k have several pieces each, and far longer for all 7.
+BENCH_STEPS = {"double_integrator": 3}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("scenarios", nargs="*", type=Path, default=sorted((HERE.parent / "scenarios").glob("*.yaml")))
@@ -68,6 +74,8 @@ def main(argv: list[str] | None = None) -> int:
     full_rows = []
     for path in args.scenarios:
         scenario = navreach.load_scenario(path)
+        if path.stem in BENCH_STEPS:
+            scenario = scenario.with_max_steps(BENCH_STEPS[path.stem])
         t_float, res = _time(lambda: navreach.compute_reach(scenario, "float"), args.repeat)
         t_exact, _ = _time(lambda: navreach.compute_reach(scenario, "exact"), args.repeat_slow)
         K = res.sets.K  # the reference has no fixed-point test: give it the same K
