@@ -273,6 +273,9 @@ def _facet_rows(A: np.ndarray, S: np.ndarray, V: np.ndarray, arith: Arithmetic) 
     if n == 2 and len(V) >= 3:
         # Counter-clockwise polygon: each edge's facet is the first row tight at both ends.
         on_edge = tight_matrix & np.concatenate([tight_matrix[:, 1:], tight_matrix[:, :1]], axis=1)
+        F = V.astype(np.float64)
+        proper = np.hypot(*(np.roll(F, -1, axis=0) - F).T) > tol  # a near-zero edge has no facet of its own
+        on_edge = on_edge[:, proper]
         has = on_edge.any(axis=0)
         if not has.all():
             raise GeometryError("an edge of the polygon lies on none of its halfspaces")
@@ -323,9 +326,17 @@ def _affine_rank(P: np.ndarray, arith: Arithmetic) -> int:
 def convex_hull_2d(points: np.ndarray, arith: Arithmetic) -> np.ndarray:
     """Vertices of the convex hull of plane points, counter-clockwise (monotone chain).
 
-    Exact with rationals.  Points on a hull edge are left out.
+    Exact with rationals; points on a hull edge are left out.  In float mode points within
+    ``CLIP_TOL`` of each other are first taken as one, as clipping does, so that the hull
+    has no edge shorter than that; the turn test itself is exact on the given numbers.
     """
     pts = sorted(set(map(tuple, points.tolist())))
+    if not arith.exact:
+        kept: list = []
+        for p in pts:
+            if all(math.hypot(p[0] - q[0], p[1] - q[1]) > tolerances.CLIP_TOL for q in kept):
+                kept.append(p)
+        pts = kept
 
     def cross(o, a, b):
         return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])

@@ -242,8 +242,8 @@ def _merge_polygons(P: Polytope, Q: Polytope) -> Polytope | None:
     arith = P.arith
     hull = convex_hull_2d(np.vstack([P.vertices, Q.vertices]), arith)
     excess = polygon_area(hull, arith) - polygon_area(P.vertices, arith) - polygon_area(Q.vertices, arith)
-    if excess > 4 * arith.interior_tol**2:
-        return None
+    if abs(excess) > 4 * arith.interior_tol**2:
+        return None  # the hull exceeds the union (a hull below it would be a bug: refused too)
     merged = Polytope.from_arrays(np.vstack([P.A, Q.A]), np.concatenate([P.b, Q.b]), arith, vertices=hull)
     try:
         return merged.reduced()
