@@ -219,7 +219,8 @@ def test_region_of_constructed_states(results: dict, mode: str) -> None:
         assert (report.region, report.steps) == (region, steps), q
         assert classify_state(r, q.tolist()) == (region, steps)
         assert report.state == tuple(float(v) for v in q)
-        assert report.u is None
+        # The robust choice (navreach.control) for reachable states only.
+        assert (report.u is None) == (region != "reachable")
 
 
 @pytest.mark.parametrize("mode", MODES)
@@ -509,7 +510,10 @@ def test_to_json_is_plain_json_with_floats(results: dict, mode: str) -> None:
             assert all(type(v) is float for v in obj["state"])
             assert obj["region"] in REGIONS
             assert obj["steps"] is None or type(obj["steps"]) is int
-            assert obj["u"] is None
+            if obj["region"] == "reachable":
+                assert type(obj["u"]) is float and any(lo <= obj["u"] <= hi for lo, hi in obj["controls"])
+            else:
+                assert obj["u"] is None
             if obj["controls"] is not None:
                 assert all(type(v) is float for interval in obj["controls"] for v in interval)
             regions.add(obj["region"])

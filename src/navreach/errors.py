@@ -45,4 +45,4 @@ class FormatError(NavreachError):
 
 
 class QueryError(NavreachError):
-    """A state or a points file given to ``query`` that cannot be used."""
+    """A state, a points file or a run option given to ``query`` or ``simulate`` that cannot be used."""

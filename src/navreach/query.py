@@ -44,7 +44,8 @@ class StateReport:
         (J_q is empty, Equation 1); None outside D.  For a scalar control: sorted
         disjoint intervals ``(lo, hi)``; for a vector control: polytopes ``{"A", "b"}``.
     u
-        The chosen control (None until a controller fills it in).
+        For reachable states the robust choice of :func:`navreach.control.robust_control`
+        (a float for a scalar control, a list of floats otherwise); None for the others.
     """
 
     state: tuple[float, ...]
@@ -55,7 +56,8 @@ class StateReport:
 
     def to_json(self) -> dict:
         """The JSON object ``navreach query`` prints."""
-        return {"state": list(self.state), "region": self.region, "steps": self.steps, "controls": self.controls, "u": self.u}
+        u = list(self.u) if isinstance(self.u, tuple) else self.u
+        return {"state": list(self.state), "region": self.region, "steps": self.steps, "controls": self.controls, "u": u}
 
 
 def _point(result: ReachResult, q: Sequence[float]) -> np.ndarray:
@@ -169,7 +171,7 @@ def _merge_intervals(intervals: list[tuple[Any, Any]], tol: float) -> list[tuple
 
 
 def query_states(result: ReachResult, states: Any) -> list[StateReport]:
-    """Classify each state (row of *states*) and give its control relation.
+    """Classify each state (row of *states*) and give its control relation and robust u.
 
     Raises
     ------
@@ -184,17 +186,23 @@ def query_states(result: ReachResult, states: Any) -> list[StateReport]:
         raise QueryError(f"a state has {n} numbers ({', '.join(result.scenario.state_names)}); got {rows.shape[-1]}")
     if not np.all(np.isfinite(rows)):
         raise QueryError("state components must be finite numbers")
+    # control.py builds on this module, so it is imported here, not at the top.
+    from .control import choose_control
+
     reports = []
     for q in rows.tolist():
         region, steps = classify_state(result, q)
+        u = None
         if region == "outside":
             controls = None
         elif region == "reachable":
             assert steps is not None
             controls = control_relation(result, q, steps)
+            if controls:
+                u = choose_control(result, q, steps, controls).u
         else:
             controls = _whole_u(result)
-        reports.append(StateReport(tuple(q), region, steps, controls))
+        reports.append(StateReport(tuple(q), region, steps, controls, u))
     return reports
 
 

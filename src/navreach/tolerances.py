@@ -36,6 +36,39 @@ VOLUME_SCREEN_TOL
 AGREEMENT_TOL
     Float and exact results are compared on sample states: a state may be classified
     differently only if it lies within this distance of a boundary of one of the sets.
+SHARED_FACET_TOL
+    The boundary of a union of planar pieces (the robust controller): an edge of one piece
+    and an oppositely oriented edge of another are the same shared facet, inside the union,
+    where the other edge's ends lie within this distance of the first edge's line; leftover
+    bits of boundary shorter than this are dropped.  A gap this thin between two pieces is
+    far below the sliver rule (INTERIOR_TOL) and is not part of any set navreach computes,
+    yet 1e-7 is above the disagreement of two float pieces about a facet they share.
+ROBUST_TOL
+    The robust choice of u maximizes the margin of the next state (its distance to the
+    boundary of R_{k-1}, in the scenario's metric).  For planar states and a scalar control
+    the chosen u has a margin within this distance of the maximum (the maximum is found
+    exactly; margins within ROBUST_TOL / 2 of the best are ties, broken towards u = 0, and
+    the other half covers floating-point rounding).  In the units of the metric (metres for
+    the hopper's default metric).
+CANDIDATE_SLACK
+    The robust controller collects the controls where the margin can be largest (see
+    navreach.control); relative to the numbers involved, it keeps roots up to this far
+    outside the range where they apply, treats smaller leading coefficients and negative
+    discriminants as zero, and keeps boundary segments up to this much beyond the pruning
+    bound.  Each of these can only add candidates, all of which are evaluated, so the
+    slack never makes the choice worse; it keeps rounding from losing a real one.
+RELATION_INSET
+    ``navreach simulate --policy relation-random`` draws its controls from the relation
+    but draws again when the next state would lie within this distance (in the metric) of
+    the boundary of R_{k-1}.  Every control of the relation keeps the task on track in
+    exact arithmetic; in floating point a state in the rounding layer of the sets (within
+    CONTAINS_TOL of a boundary) gets a relation widened by the tolerance, which the map
+    amplifies stride after stride until the state falls outside every R_k.  A random
+    choice drifts towards the boundary (each stride can cut the margin by a random
+    factor), and in the narrowest funnels of the hopper's sets even the best margin then
+    halves every stride.  1e-5 (ten micrometres of apex position) leaves room for more
+    than a dozen such strides above CONTAINS_TOL; on 5580 random runs of gap.yaml and
+    ledge.yaml it lost none, where 1e-7 lost 15.
 """
 
 from __future__ import annotations
@@ -46,5 +79,9 @@ CLIP_TOL: float = 1e-12
 CDD_ZERO: float = 1e-12
 VOLUME_SCREEN_TOL: float = 1e-9
 AGREEMENT_TOL: float = 1e-6
+SHARED_FACET_TOL: float = 1e-7
+ROBUST_TOL: float = 1e-9
+RELATION_INSET: float = 1e-5
+CANDIDATE_SLACK: float = 1e-9
 
-__all__ = ["INTERIOR_TOL", "CONTAINS_TOL", "CLIP_TOL", "CDD_ZERO", "VOLUME_SCREEN_TOL", "AGREEMENT_TOL"]
+__all__ = ["INTERIOR_TOL", "CONTAINS_TOL", "CLIP_TOL", "CDD_ZERO", "VOLUME_SCREEN_TOL", "AGREEMENT_TOL", "SHARED_FACET_TOL", "ROBUST_TOL", "RELATION_INSET", "CANDIDATE_SLACK"]

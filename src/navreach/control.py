@@ -1,0 +1,509 @@
+"""The reactive controller: Theorem 1's control relation and the robust choice of u.
+
+Section 3 of the paper: for a state q, ``J_q = {k >= 1 : q in R_k}`` and the control
+relation (Equation 1) is ``U_{q,k} = {u in U : f(q, u) in R_{k-1}}`` with ``k = min J_q``,
+or all of U when J_q is empty.  Every control in the relation solves the task in the
+minimum number of steps.  Section 5 picks one of them: the forward acceleration "that
+maximizes the distance of the next apex state to the boundary of the relevant R_k set".
+
+The margin of a control u is ``m(u) = dist(f(q, u), boundary of R_{k-1})``, measured in the
+scaled coordinates ``z = q / metric`` (component-wise; the scenario's ``metric`` key, since
+x is in metres and xdot in metres per second).  The boundary is that of the union R_{k-1}:
+a facet shared by two of its pieces is inside the set, not on its boundary.  The margin is
+signed (negative outside R_{k-1}), which matters only in float mode for a state that is in
+R_k within the containment tolerance but not exactly: its relation is widened by the
+tolerance (:func:`navreach.query.control_relation`) and may map only just outside R_{k-1};
+the choice is then the control that violates a piece of R_{k-1} least.
+
+How the maximum is found:
+
+* Planar states, scalar control (the hopper, and every 2-D affine scenario with one
+  control): exactly.  Along the line ``z(u) = z0 + w u`` the squared distance to a boundary
+  segment is piecewise quadratic in u (three pieces: before, along and beyond the
+  segment), and ``m`` is the lower envelope of these convex functions.  On a stretch of u
+  where one function is the lowest, ``m`` is convex, so its maximum there is at an end of
+  the stretch: an end of a relation interval or a crossing of two of the functions.
+  navreach solves every crossing in closed form (a quadratic equation per pair of pieces)
+  and evaluates ``m`` at all of these candidates, so the optimum is among them; the chosen
+  u is within ``ROBUST_TOL`` of it (see :mod:`navreach.tolerances`).
+* Other dimensions, or vector controls: a documented lower bound.  The margin maximized is
+  the distance to the boundary of the *piece* of R_{k-1} that contains f(q, u) (for a
+  point in a convex polytope, the smallest facet slack), a lower bound on the distance to
+  the union's boundary and equal to it when R_{k-1} is convex.  Per piece this is a linear
+  program, solved with scipy's HiGHS; the optimum holds up to the solver's feasibility
+  tolerance (about 1e-7), not to ``ROBUST_TOL``.
+
+Ties: of the candidate controls whose margin is within ``ROBUST_TOL / 2`` of the best,
+navreach takes the one closest to 0 and, of two as close, the smaller.  The candidates
+include u = 0 and both ends of any stretch of u on which the margin stays at its maximum,
+so for exact ties this is the maximizer closest to 0.  For vector controls: the smallest
+1-norm among the controls within ``ROBUST_TOL / 2`` of the LP optimum, as the solver
+returns it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+from .errors import QueryError
+from .query import _whole_u, classify_state
+from .query import control_relation as _relation_at
+from .result import ReachResult
+from .tolerances import CANDIDATE_SLACK, ROBUST_TOL, SHARED_FACET_TOL
+
+__all__ = ["ControlChoice", "control_relation", "robust_control", "choose_control", "boundary_segments", "boundary_distance"]
+
+
+@dataclass(frozen=True)
+class ControlChoice:
+    """The robust choice of u for one state.
+
+    Attributes
+    ----------
+    u
+        The chosen control: a float for a scalar control, a tuple of floats otherwise.
+    k
+        ``min J_q``: f(q, u) lies in R_{k-1}.
+    margin
+        The distance of f(q, u) to the boundary of R_{k-1} in the scaled coordinates
+        ``z = q / metric``: to the boundary of the union for planar states, to the boundary
+        of the piece containing it otherwise (a lower bound).  Negative only for a state
+        in R_k within the float tolerance alone (see the module docstring).
+    relation
+        ``U_{q,k}`` as :func:`control_relation` gives it.
+    """
+
+    u: Any
+    k: int
+    margin: float
+    relation: list
+
+
+def control_relation(result: ReachResult, q: Sequence[float]) -> tuple[int | None, list | None]:
+    """Equation 1: ``(k, U_{q,k})`` with ``k = min J_q``, or ``(None, U)`` when J_q is empty.
+
+    Parameters
+    ----------
+    result
+        The computed sets.
+    q
+        The state, one number per component.
+
+    Returns
+    -------
+    tuple
+        ``k`` (None when J_q is empty) and the relation: sorted disjoint intervals
+        ``[lo, hi]`` for a scalar control, polytopes ``{"A", "b"}`` (meaning ``A u <= b``)
+        for a vector control.  For a state outside D the relation is None (Theorem 1 is
+        about states in D).
+    """
+    region, steps = classify_state(result, q)
+    if region == "outside":
+        return None, None
+    if region != "reachable":
+        return None, _whole_u(result)
+    assert steps is not None
+    return steps, _relation_at(result, q, steps)
+
+
+def robust_control(result: ReachResult, q: Sequence[float]) -> ControlChoice:
+    """The control of the relation that keeps f(q, u) farthest inside R_{k-1}.
+
+    See the module docstring for the margin, how it is maximized, and the tie rule.
+
+    Raises
+    ------
+    QueryError
+        When q is not a reachable state (the relation is then all of U, or undefined, and
+        there is no R_{k-1} to stay inside), or when no control maps q into R_{k-1}.
+    """
+    region, steps = classify_state(result, q)
+    if region != "reachable":
+        raise QueryError(f"no robust control for a state in region {region!r}: it needs a reachable state (in some R_k)")
+    assert steps is not None
+    return choose_control(result, q, steps, _relation_at(result, q, steps))
+
+
+def choose_control(result: ReachResult, q: Sequence[float], k: int, relation: list) -> ControlChoice:
+    """The robust choice for a state q with ``min J_q = k``, given its relation ``U_{q,k}``.
+
+    :func:`robust_control` without the classification, for callers that already have
+    *k* and the relation (``navreach query``, :func:`navreach.simulate.simulate`).
+
+    Raises
+    ------
+    QueryError
+        When the relation is empty.
+    """
+    if not relation:
+        raise QueryError(f"no control maps {list(q)} into R_{k - 1}: it lies on the boundary of R_{k} within rounding")
+    pb = result.problem
+    if pb.system.m == 1 and pb.system.n == 2:
+        u, margin = _planar_choice(result, q, k, relation)
+        return ControlChoice(float(u), k, float(margin), relation)
+    u_vec = _piece_choice(result, q, k)
+    y = _next_state(result, q, u_vec)
+    margin = float(boundary_distance(result, k - 1, y[None, :])[0])
+    u: Any = float(u_vec[0]) if pb.system.m == 1 else tuple(float(v) for v in u_vec)
+    return ControlChoice(u, k, margin, relation)
+
+
+# --------------------------------------------------------------------------------------
+# The boundary of a union of planar pieces
+# --------------------------------------------------------------------------------------
+
+#: Exposed boundaries per (result, k); the result itself is kept so that ids stay valid.
+_BOUNDARIES: OrderedDict[tuple[int, int], tuple[ReachResult, np.ndarray]] = OrderedDict()
+_BOUNDARY_CACHE_SIZE = 256
+
+
+def boundary_segments(result: ReachResult, k: int) -> np.ndarray:
+    """The boundary of the union R_k as segments, shape ``(N, 2, 2)``, in state coordinates.
+
+    Each piece's edges minus the parts that coincide with an oppositely oriented edge of
+    another piece (the pieces are interior-disjoint and their vertices counter-clockwise,
+    so such a part has the set on both sides).  Two edges coincide when the other's ends
+    lie within ``SHARED_FACET_TOL`` of the line; leftover bits shorter than that are
+    dropped.  Only for planar states; computed once per result and k.
+    """
+    if result.problem.system.n != 2:
+        raise ValueError("boundary_segments is for planar states (n = 2)")
+    key = (id(result), k)
+    hit = _BOUNDARIES.get(key)
+    if hit is not None and hit[0] is result:
+        _BOUNDARIES.move_to_end(key)
+        return hit[1]
+    segments = _exposed_edges([p.vertices.astype(np.float64) for p in result.R[k].pieces])
+    _BOUNDARIES[key] = (result, segments)
+    while len(_BOUNDARIES) > _BOUNDARY_CACHE_SIZE:
+        _BOUNDARIES.popitem(last=False)
+    return segments
+
+
+def _exposed_edges(polygons: list[np.ndarray]) -> np.ndarray:
+    edges = []  # (start, end, owner)
+    for owner, V in enumerate(polygons):
+        if len(V) < 3:
+            continue
+        for i in range(len(V)):
+            a, b = V[i], V[(i + 1) % len(V)]
+            if np.linalg.norm(b - a) > SHARED_FACET_TOL:
+                edges.append((a, b, owner))
+    out = []
+    for a, b, owner in edges:
+        d = b - a
+        length = float(np.linalg.norm(d))
+        unit = d / length
+        normal = np.array([-unit[1], unit[0]])
+        covered = []  # parameter intervals along [a, b], in units of length
+        for c, e, other in edges:
+            if other == owner or np.dot(e - c, d) >= 0:
+                continue
+            if abs(np.dot(c - a, normal)) > SHARED_FACET_TOL or abs(np.dot(e - a, normal)) > SHARED_FACET_TOL:
+                continue
+            t0, t1 = sorted((float(np.dot(c - a, unit)), float(np.dot(e - a, unit))))
+            lo, hi = max(t0, 0.0), min(t1, length)
+            if hi > lo:
+                covered.append((lo, hi))
+        t = 0.0
+        for lo, hi in sorted(covered):
+            if lo > t + SHARED_FACET_TOL:
+                out.append((a + t * unit, a + lo * unit))
+            t = max(t, hi)
+        if length > t + SHARED_FACET_TOL:
+            out.append((a + t * unit, b))
+    return np.array(out, dtype=np.float64).reshape(-1, 2, 2)
+
+
+def _metric(result: ReachResult) -> np.ndarray:
+    return np.asarray(result.scenario.metric, dtype=np.float64)
+
+
+def boundary_distance(result: ReachResult, k: int, points: Any) -> np.ndarray:
+    """The signed distance of each point (row) to the boundary of R_k, in ``z = q / metric``.
+
+    Positive inside R_k, negative outside.  For planar states the boundary is that of the
+    union R_k (see :func:`boundary_segments`) and the value is exact.  Otherwise it is the
+    largest over the pieces of R_k of the smallest facet slack: inside, the distance to the
+    boundary of the piece containing the point (a lower bound on the distance to the
+    union's boundary); outside, a negative number.
+    """
+    X = np.asarray(points, dtype=np.float64).reshape(-1, result.problem.system.n)
+    metric = _metric(result)
+    if result.problem.system.n == 2:
+        seg = boundary_segments(result, k) / metric
+        d = _segment_distances(X / metric, seg[:, 0], seg[:, 1]).min(axis=1, initial=math.inf)
+        return np.where(_inside(result, k, X, d), d, -d)
+    best = np.full(len(X), -math.inf)
+    for piece in result.R[k].pieces:
+        H, h = _scaled_rows(piece, metric)
+        slack = (h[None, :] - (X / metric) @ H.T).min(axis=1)
+        best = np.maximum(best, slack)
+    return best
+
+
+def _inside(result: ReachResult, k: int, X: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Whether each point lies in the union R_k, without a tolerance at its boundary.
+
+    Near the boundary (within ``SHARED_FACET_TOL``, by *d*) a point must lie in a closed
+    piece exactly; elsewhere within ``SHARED_FACET_TOL`` of one, which takes in the
+    rounding gaps along facets that two pieces share.
+    """
+    pieces = result.R[k].pieces
+    strict = np.zeros(len(X), dtype=bool)
+    loose = np.zeros(len(X), dtype=bool)
+    for p in pieces:
+        strict |= p.contains_points(X, tol=0.0)
+        loose |= p.contains_points(X, tol=SHARED_FACET_TOL)
+    return strict | (loose & (d > SHARED_FACET_TOL))
+
+
+def _segment_distances(Z: np.ndarray, A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """``dist(Z[i], segment A[j] B[j])`` as a ``(len(Z), len(A))`` array."""
+    E = B - A
+    ee = np.einsum("ij,ij->i", E, E)
+    R = Z[:, None, :] - A[None, :, :]
+    # A segment of length 0 (a point) has its start as nearest point.
+    safe = np.where(ee > 0, ee, 1.0)
+    t = np.clip(np.einsum("pij,ij->pi", R, E) / safe[None, :], 0.0, 1.0)
+    D = R - t[:, :, None] * E[None, :, :]
+    return np.sqrt(np.einsum("pij,pij->pi", D, D))
+
+
+# --------------------------------------------------------------------------------------
+# Planar states, scalar control: the exact maximum of the lower envelope
+# --------------------------------------------------------------------------------------
+
+
+def _line(result: ReachResult, q: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+    """``z(u) = z0 + w u``: the next state in scaled coordinates as a function of u."""
+    system = result.problem.system
+    A, B, c = (x.astype(np.float64) for x in (system.A, system.B, system.c))
+    metric = _metric(result)
+    z0 = (A @ np.asarray(q, dtype=np.float64) + c) / metric
+    w = B[:, 0] / metric
+    return z0, w
+
+
+def _planar_choice(result: ReachResult, q: Sequence[float], k: int, relation: list) -> tuple[Any, float]:
+    z0, w = _line(result, q)
+    metric = _metric(result)
+    seg = boundary_segments(result, k - 1) / metric
+    P0, P1 = seg[:, 0], seg[:, 1]
+    us = np.concatenate([_interval_candidates(z0, w, P0, P1, float(lo), float(hi)) for lo, hi in relation])
+    margins = boundary_distance(result, k - 1, (z0[None, :] + us[:, None] * w[None, :]) * metric)
+    best = float(margins.max())
+    if best <= 0:
+        # q is in R_k only within the tolerance: no candidate is inside R_{k-1}.  Take the
+        # control that violates a piece of R_{k-1} least (the LP of the general case).
+        u = float(_piece_choice(result, q, k)[0])
+        y = (z0 + u * w) * metric
+        return u, float(boundary_distance(result, k - 1, y[None, :])[0])
+    ties = [(abs(u), u, m) for m, u in zip(margins.tolist(), us.tolist()) if m >= best - ROBUST_TOL / 2]
+    _, u, m = min(ties)
+    return u, m
+
+
+def _interval_candidates(z0: np.ndarray, w: np.ndarray, P0: np.ndarray, P1: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """Every u in [lo, hi] where the margin can have its maximum (and 0, for the tie rule)."""
+    fixed = [lo, hi] + ([0.0] if lo <= 0.0 <= hi else [])
+    if hi <= lo or len(P0) < 2:
+        return np.array(fixed)
+    P0, P1 = _relevant_segments(z0, w, P0, P1, lo, hi)
+    coef, ranges = _squared_distance_pieces(z0, w, P0, P1)
+    owner = np.repeat(np.arange(len(P0)), 3)
+    # Crossings of every two pieces of different segments: d_i^2(u) = d_j^2(u).
+    i, j = np.triu_indices(len(coef), k=1)
+    keep = owner[i] != owner[j]
+    i, j = i[keep], j[keep]
+    roots = _quadratic_roots(coef[i] - coef[j])
+    span = max(hi - lo, 1.0)
+    slack = CANDIDATE_SLACK * span
+    ok = np.isfinite(roots)
+    for idx in (i, j):
+        ok &= (roots >= ranges[idx, 0, None] - slack) & (roots <= ranges[idx, 1, None] + slack)
+    crossings = roots[ok]
+    # The breakpoints of each segment's pieces (harmless extra candidates).
+    breaks = ranges[np.isfinite(ranges)]
+    us = np.concatenate([np.array(fixed), crossings, breaks])
+    us = us[(us >= lo) & (us <= hi)]
+    return np.unique(us)
+
+
+def _relevant_segments(
+    z0: np.ndarray, w: np.ndarray, P0: np.ndarray, P1: np.ndarray, lo: float, hi: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The segments that can be nearest for some u in [lo, hi].
+
+    For every u, ``m(u) <= min_j max(d_j(lo), d_j(hi))`` (each d_j is convex); a segment
+    whose distance to the whole path ``z([lo, hi])`` exceeds that bound is never nearest.
+    """
+    ends = np.array([z0 + lo * w, z0 + hi * w])
+    d_ends = _segment_distances(ends, P0, P1)
+    bound = d_ends.max(axis=0).min()
+    near = _segment_segment_distances(ends[0], ends[1], P0, P1) <= bound * (1 + CANDIDATE_SLACK) + CANDIDATE_SLACK * CANDIDATE_SLACK
+    return P0[near], P1[near]
+
+
+def _segment_segment_distances(a: np.ndarray, b: np.ndarray, P0: np.ndarray, P1: np.ndarray) -> np.ndarray:
+    """``dist(segment a b, segment P0[j] P1[j])`` for every j (planar)."""
+    d = np.minimum(_segment_distances(np.array([a, b]), P0, P1).min(axis=0), _point_to_path(P0, P1, a, b))
+
+    def cross(o: np.ndarray, p: np.ndarray, r: np.ndarray) -> np.ndarray:
+        return (p[..., 0] - o[..., 0]) * (r[..., 1] - o[..., 1]) - (p[..., 1] - o[..., 1]) * (r[..., 0] - o[..., 0])
+
+    s1, s2 = cross(a, b, P0), cross(a, b, P1)
+    s3, s4 = cross(P0, P1, a[None, :]), cross(P0, P1, b[None, :])
+    crossing = (s1 * s2 <= 0) & (s3 * s4 <= 0)
+    return np.where(crossing, 0.0, d)
+
+
+def _point_to_path(P0: np.ndarray, P1: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The distance of each segment end to the segment a b."""
+    both = _segment_distances(np.vstack([P0, P1]), a[None, :], b[None, :])[:, 0]
+    return np.minimum(both[: len(P0)], both[len(P0) :])
+
+
+def _squared_distance_pieces(z0: np.ndarray, w: np.ndarray, P0: np.ndarray, P1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``d_j(u)^2`` as three quadratics per segment, with the u-range where each holds.
+
+    Returns ``coef`` of shape ``(3 N, 3)`` (``a u^2 + b u + c``) and ``ranges`` of shape
+    ``(3 N, 2)``: for segment j, rows ``3 j`` (nearest point the start P0), ``3 j + 1``
+    (the foot of the perpendicular) and ``3 j + 2`` (the end P1).
+    """
+    E = P1 - P0
+    ee = np.einsum("ij,ij->i", E, E)
+    length = np.sqrt(ee)
+    R0 = z0[None, :] - P0  # z(u) - P0 = R0 + w u
+    ww = float(w @ w)
+    # t(u) = (R0 . E + (w . E) u) / ee is where the foot of the perpendicular falls.
+    t0 = np.einsum("ij,ij->i", R0, E) / ee
+    t1 = (E @ w) / ee
+
+    def to_point(R: np.ndarray) -> np.ndarray:
+        return np.stack([np.full(len(R), ww), 2 * (R @ w), np.einsum("ij,ij->i", R, R)], axis=1)
+
+    c1 = (E[:, 0] * w[1] - E[:, 1] * w[0]) / length
+    c0 = (E[:, 0] * R0[:, 1] - E[:, 1] * R0[:, 0]) / length
+    perpendicular = np.stack([c1 * c1, 2 * c0 * c1, c0 * c0], axis=1)
+    coef = np.stack([to_point(R0), perpendicular, to_point(R0 - E)], axis=1).reshape(-1, 3)
+    inf = math.inf
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ua = -t0 / t1  # where t = 0
+        ub = (1 - t0) / t1  # where t = 1
+    up = t1 > 0
+    ranges = np.stack(
+        [
+            np.stack([np.where(up, -inf, ua), np.where(up, ua, inf)], axis=1),  # t <= 0
+            np.stack([np.minimum(ua, ub), np.maximum(ua, ub)], axis=1),  # 0 <= t <= 1
+            np.stack([np.where(up, ub, -inf), np.where(up, inf, ub)], axis=1),  # t >= 1
+        ],
+        axis=1,
+    )
+    # t constant in u (w orthogonal to the segment): one piece holds for every u.
+    flat = np.flatnonzero(t1 == 0)
+    ranges[flat] = (inf, -inf)
+    which = np.where(t0[flat] < 0, 0, np.where(t0[flat] > 1, 2, 1))
+    ranges[flat, which] = (-inf, inf)
+    return coef, ranges.reshape(-1, 2)
+
+
+def _quadratic_roots(coef: np.ndarray) -> np.ndarray:
+    """The real roots of ``a u^2 + b u + c`` per row, shape ``(rows, 2)``, NaN where none.
+
+    The coefficients are scaled to a largest magnitude of 1.  A leading coefficient below
+    ``CANDIDATE_SLACK`` makes the equation linear (the dropped root is far outside any
+    interval of U), and a slightly negative discriminant (rounding, near a tangency)
+    counts as zero: a spurious root only adds a candidate, and a missed tangency is never
+    a maximum of the envelope (the two functions do not swap order there).
+    """
+    a, b, c = coef[:, 0], coef[:, 1], coef[:, 2]
+    scale = np.maximum.reduce([np.abs(a), np.abs(b), np.abs(c), np.full(len(a), np.finfo(np.float64).tiny)])
+    a, b, c = a / scale, b / scale, c / scale
+    out = np.full((len(a), 2), np.nan)
+    quad = np.abs(a) > CANDIDATE_SLACK
+    disc = b * b - 4 * a * c
+    disc = np.where((disc < 0) & (disc > -CANDIDATE_SLACK), 0.0, disc)
+    real = quad & (disc >= 0)
+    sq = np.sqrt(np.where(real, disc, 0.0))
+    # The stable form: q = -(b + sign(b) sqrt(disc)) / 2, roots q / a and c / q.
+    qq = -0.5 * (b + np.where(b >= 0, sq, -sq))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r1 = np.where(real, qq / np.where(quad, a, 1.0), np.nan)
+        r2 = np.where(real & (qq != 0), c / np.where(qq != 0, qq, 1.0), r1)
+    out[:, 0], out[:, 1] = r1, r2
+    lin = ~quad & (np.abs(b) > CANDIDATE_SLACK)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out[lin, 0] = -c[lin] / b[lin]
+    return out
+
+
+# --------------------------------------------------------------------------------------
+# Other dimensions or vector controls: the distance to the boundary of one piece, by LP
+# --------------------------------------------------------------------------------------
+
+
+def _scaled_rows(piece: Any, metric: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The rows of ``H q <= h`` as ``H' z <= h'`` with unit-norm rows in ``z = q / metric``."""
+    H = piece.A.astype(np.float64) * metric[None, :]
+    h = piece.b.astype(np.float64)
+    norms = np.linalg.norm(H, axis=1)
+    return H / norms[:, None], h / norms
+
+
+def _next_state(result: ReachResult, q: Sequence[float], u: Sequence[float]) -> np.ndarray:
+    system = result.problem.system
+    A, B, c = (x.astype(np.float64) for x in (system.A, system.B, system.c))
+    return A @ np.asarray(q, dtype=np.float64) + B @ np.asarray(u, dtype=np.float64) + c
+
+
+def _piece_choice(result: ReachResult, q: Sequence[float], k: int) -> np.ndarray:
+    """The u maximizing the smallest facet slack of f(q, u) in some piece of R_{k-1}.
+
+    Two LPs per piece of R_{k-1}, in the variables (u, t): maximize t subject to
+    ``H' z(u) + t <= h'`` and ``u in U``; then, with ``t >= t* - ROBUST_TOL / 2``,
+    minimize the 1-norm of u (the tie rule).  The best piece wins; ties between pieces go
+    to the smaller 1-norm, then to the lexicographically smaller u.
+    """
+    from scipy.optimize import linprog
+
+    pb = result.problem
+    system = pb.system
+    metric = _metric(result)
+    A, B, c = (x.astype(np.float64) for x in (system.A, system.B, system.c))
+    z0 = (A @ np.asarray(q, dtype=np.float64) + c) / metric
+    W = B / metric[:, None]
+    m = system.m
+    UA, Ub = pb.controls.A.astype(np.float64), pb.controls.b.astype(np.float64)
+    found: list[tuple[float, np.ndarray]] = []
+    for piece in result.R[k - 1].pieces:
+        H, h = _scaled_rows(piece, metric)
+        # Variables (u, t): H W u + t <= h - H z0 and U_A u <= U_b; maximize t.
+        G = np.vstack([np.hstack([H @ W, np.ones((len(H), 1))]), np.hstack([UA, np.zeros((len(UA), 1))])])
+        g = np.concatenate([h - H @ z0, Ub])
+        first = linprog(np.r_[np.zeros(m), -1.0], A_ub=G, b_ub=g, bounds=[(None, None)] * (m + 1), method="highs")
+        if first.status != 0:
+            continue
+        t_star = -float(first.fun)
+        # Variables (u, s): minimize sum(s) with -s <= u <= s, keeping t >= t* - ROBUST_TOL / 2.
+        G2 = np.vstack(
+            [
+                np.hstack([H @ W, np.zeros((len(H), m))]),
+                np.hstack([UA, np.zeros((len(UA), m))]),
+                np.hstack([np.eye(m), -np.eye(m)]),
+                np.hstack([-np.eye(m), -np.eye(m)]),
+            ]
+        )
+        g2 = np.concatenate([h - H @ z0 - (t_star - ROBUST_TOL / 2), Ub, np.zeros(2 * m)])
+        second = linprog(np.r_[np.zeros(m), np.ones(m)], A_ub=G2, b_ub=g2, bounds=[(None, None)] * (2 * m), method="highs")
+        found.append((t_star, second.x[:m] if second.status == 0 else first.x[:m]))
+    if not found:
+        raise QueryError(f"no control maps {list(q)} into R_{k - 1}")
+    top = max(t for t, _ in found)
+    ties = [(float(np.abs(u).sum()), tuple(float(v) for v in u)) for t, u in found if t >= top - ROBUST_TOL / 2]
+    return np.array(min(ties)[1])
