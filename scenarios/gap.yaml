@@ -3,6 +3,10 @@
 # span the gap's horizontal width and to sit one leg length (0.32 m, the touchdown height)
 # above the ground at the gap's rims (y = 0), so that the leg clears the edges in flight.
 # The robot parameters are those of every experiment in Section 5.
+#
+# From the documented start state at the end (x = -0.5 m, 1.5 m before the obstacle, at
+# 0.3 m/s, min J_q = 5), `navreach simulate gap.h5 --start=-0.5,0.3` reaches G after
+# 5 strides; `--policy max-accel` enters O after 4 (the failing trajectory of Figure 6(b)).
 name: gap
 description: Leap a 0.3 m gap from a running start
 gravity: 9.81                    # optional, m/s^2, must be > 0
@@ -18,4 +22,4 @@ task:
   domain: {x: [-1.0, 2.0], xdot: [-1.5, 1.5]}
   max_steps: 20                  # K
 terrain: [[-1.5, 0.0], [1.0, 0.0], [1.0, -0.6], [1.3, -0.6], [1.3, 0.0], [2.5, 0.0]]   # optional, figures only
-start: {x: -0.5, xdot: 0.3}      # a documented start state (apex x in m, xdot in m/s)
+start: {x: -0.5, xdot: 0.3}      # navreach reaches G in 5 strides; max-accel enters O

@@ -7,6 +7,10 @@
 # mass center stays above 0.57 m for sqrt(2 * 0.08 / 9.81) = 0.128 s either side of the
 # apex, so passing over both 0.1 m apart endpoints needs a forward apex speed of at least
 # 0.1 / (2 * 0.128) = 0.39 m/s.
+#
+# From the documented start state at the end (x = -0.5 m, 1.5 m before the obstacle, at
+# 0.3 m/s, min J_q = 5), `navreach simulate hurdle.h5 --start=-0.5,0.3` reaches G after
+# 5 strides; `--policy max-accel` enters O after 4 (the failing trajectory of Figure 6(c)).
 name: hurdle
 description: Leap a 0.1 m wide, 0.25 m tall hurdle from a running start
 gravity: 9.81
@@ -22,4 +26,4 @@ task:
   domain: {x: [-1.0, 2.0], xdot: [-1.5, 1.5]}
   max_steps: 20                  # K
 terrain: [[-1.5, 0.0], [1.0, 0.0], [1.0, 0.25], [1.1, 0.25], [1.1, 0.0], [2.5, 0.0]]
-start: {x: -0.5, xdot: 0.3}
+start: {x: -0.5, xdot: 0.3}      # navreach reaches G in 5 strides; max-accel enters O

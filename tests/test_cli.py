@@ -544,7 +544,8 @@ def test_query_one_state(tiny_h5: Path, tiny_read: ReachResult) -> None:
     report = _one_report(invoke("query", tiny_h5, *[repr(v) for v in q]))
     assert report["state"] == q
     assert report["region"] == "reachable" and report["steps"] == 2
-    assert report["controls"] and report["u"] is None
+    assert report["controls"] and type(report["u"]) is float
+    assert any(lo <= report["u"] <= hi for lo, hi in report["controls"])
     assert report == query_states(tiny_read, [q])[0].to_json()
 
 

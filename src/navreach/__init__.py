@@ -13,6 +13,8 @@ Typical use::
     result = navreach.compute_reach(scenario, arithmetic="exact")
     navreach.write_result(result, "gap.h5")
     print(navreach.query_states(result, [[-0.5, 0.3]]))
+    print(navreach.robust_control(result, [-0.5, 0.3]).u)
+    print(navreach.simulate(result, [-0.5, 0.3]).outcome)
 """
 
 from __future__ import annotations
@@ -27,6 +29,8 @@ from .result import ReachResult, compute_reach
 from .scenario import Scenario, load_scenario, parse_scenario
 from .store import read_result, write_result
 from .query import StateReport, query_states
+from .control import ControlChoice, boundary_distance, control_relation, robust_control
+from .simulate import Run, Stride, simulate, write_run
 
 __all__ = [
     "__version__",
@@ -54,4 +58,12 @@ __all__ = [
     "write_result",
     "StateReport",
     "query_states",
+    "ControlChoice",
+    "control_relation",
+    "robust_control",
+    "boundary_distance",
+    "Run",
+    "Stride",
+    "simulate",
+    "write_run",
 ]

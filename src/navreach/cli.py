@@ -7,6 +7,7 @@ exit code 1; usage errors exit with 2 (typer's convention).
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
 from enum import Enum
@@ -228,12 +229,102 @@ def query(
     _run(action)
 
 
+class PolicyChoice(str, Enum):
+    navreach = "navreach"
+    max_accel = "max-accel"
+    max_decel = "max-decel"
+    relation_random = "relation-random"
+
+
+@app.command()
+def simulate(
+    result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
+    start: str = typer.Option(..., "--start", help="The start apex state, comma-separated (X,XDOT for the hopper)."),
+    policy: PolicyChoice = typer.Option(PolicyChoice.navreach, "--policy", help="How u is chosen each stride."),
+    steps: Optional[int] = typer.Option(None, "--steps", min=0, help="The most strides to take. Default: K + 10."),
+    noise: Optional[str] = typer.Option(None, "--noise", help="Uniform apex noise half-widths, comma-separated (SX,SXDOT)."),
+    seed: int = typer.Option(0, "--seed", min=0, help="Seed of the noise and of relation-random."),
+    output: Optional[Path] = typer.Option(None, "-o", "--output", help="Write the run as JSON to this file."),
+) -> None:
+    """Run the closed loop apex to apex from a start state, one line per stride."""
+    from .simulate import simulate as run_closed_loop
+    from .simulate import write_run
+    from .store import read_result
+
+    def action() -> None:
+        result = read_result(result_file)
+        names = result.scenario.state_names
+        q = _numbers(start, "--start", names)
+        amplitude = _numbers(noise, "--noise", names) if noise is not None else None
+        run = run_closed_loop(result, q, policy.value, steps, amplitude, seed)
+        if output is not None:
+            write_run(run, output)  # before any output, so that a failure prints one line only
+        for stride in run.records:
+            out.print(_stride_line(stride, names), markup=False)
+        count = f"{run.strides} stride" + ("" if run.strides == 1 else "s")
+        out.print(f"outcome: {run.outcome} after {count}", markup=False)
+
+    _run(action)
+
+
+def _numbers(text: str, option: str, names) -> List[float]:
+    """Comma-separated numbers, one per state component, finite."""
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) != len(names):
+        raise QueryError(f"{option} needs {len(names)} comma-separated numbers ({','.join(names)}); got {len(parts)}: {text}")
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        raise QueryError(f"{option} values must be numbers; got {text}") from None
+    if not all(math.isfinite(v) for v in values):
+        raise QueryError(f"{option} values must be finite numbers; got {text}")
+    return values
+
+
+def _stride_line(stride, names) -> str:
+    state = " ".join(f"{name}={value:.4f}" for name, value in zip(names, stride.state))
+    steps = "-" if stride.steps is None else str(stride.steps)
+    if stride.u is None:
+        u = "-"
+    elif isinstance(stride.u, tuple):
+        u = "(" + ", ".join(f"{v:.3f}" for v in stride.u) + ")"
+    else:
+        u = f"{stride.u:.3f}"
+    return f"stride {stride.index}: {state} region={stride.region} steps={steps} u={u}"
+
+
 def _is_number(token: str) -> bool:
     try:
         float(token)
     except ValueError:
         return False
     return True
+
+
+@app.command()
+def plot(
+    result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
+    output: Optional[Path] = typer.Option(None, "-o", "--output", help="The figure: .png, .pdf or .svg. Default: <stem>.png here."),
+    kind: Optional[str] = typer.Option(None, "--kind", help="funnel, sagittal or both. Default: both for a hopper, else funnel."),
+    runs: Optional[List[Path]] = typer.Option(None, "--run", help="A run written by navreach simulate -o, drawn on top (repeatable)."),
+    max_k: Optional[int] = typer.Option(None, "--max-k", min=1, help="Draw the bands P_k only up to this k."),
+    outlines: bool = typer.Option(False, "--outlines", help="Draw the outlines of the overlapping R_k instead of the P_k."),
+    labels: bool = typer.Option(True, "--labels/--no-labels", help="Write k inside each band."),
+    dpi: int = typer.Option(100, "--dpi", min=10, max=1200, help="Resolution of a PNG."),
+) -> None:
+    """Draw the apex-plane funnel and the sagittal-plane figure of a result."""
+    from .plotting import read_run, save_figure
+    from .store import read_result
+
+    target = output if output is not None else Path(f"{result_file.stem}.png")
+
+    def action() -> None:
+        result = read_result(result_file)
+        loaded = [read_run(path) for path in runs or []]
+        save_figure(result, target, kind, loaded, dpi, max_k=max_k, outlines=outlines, label_bands=labels)
+        out.print(f"{result.scenario.name}: {result_file} -> {target}", markup=False)
+
+    _run(action)
 
 
 if __name__ == "__main__":  # pragma: no cover
