@@ -59,7 +59,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("scenarios", nargs="*", type=Path, default=sorted((HERE.parent / "scenarios").glob("*.yaml")))
     parser.add_argument("--repeat", type=int, default=7, help="runs of navreach float per scenario (median)")
-    parser.add_argument("--repeat-slow", type=int, default=3, help="runs of exact mode and of the reference")
+    parser.add_argument("--repeat-slow", type=int, default=3, help="runs of exact mode per scenario (median)")
+    parser.add_argument("--repeat-reference", type=int, default=1, help="runs of the reference per scenario")
     parser.add_argument(
         "--full-reference",
         action="store_true",
@@ -80,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
         t_exact, _ = _time(lambda: navreach.compute_reach(scenario, "exact"), args.repeat_slow)
         K = res.sets.K  # the reference has no fixed-point test: give it the same K
         inputs = _reference_inputs(res)
-        t_ref, out = _time(lambda: ref.compute_reference(*inputs, K, partition=False), args.repeat_slow)
+        t_ref, out = _time(lambda: ref.compute_reference(*inputs, K, partition=False), args.repeat_reference)
         diff = max(abs(ref.region_volume(r) - ours.volume()) for r, ours in zip(out["R"], res.R))
         print(
             f"{scenario.name:<18}{K:>4}{t_float * 1e3:>13.1f} ms{t_exact * 1e3:>13.1f} ms{t_ref:>12.2f} s"
