@@ -1,0 +1,51 @@
+"""Figures of computed results: the apex-plane funnel and the sagittal plane (Figure 6).
+
+This is the only part of navreach that imports matplotlib; nothing else imports it, so
+``import navreach`` stays free of it and ``navreach plot`` imports it only when run.
+Figures are drawn on Agg canvases (:class:`matplotlib.figure.Figure`), never through
+pyplot.
+
+Typical use::
+
+    import navreach
+    from navreach.plotting import plot_funnel, read_run, save_figure
+
+    result = navreach.read_result("gap.h5")
+    run = navreach.simulate(result, [-0.5, 0.3])
+    save_figure(result, "gap.png", kind="both", runs=[run, read_run("gap-max-accel.json")])
+    ax = plot_funnel(result, [run], max_k=8)     # an Axes; ax.figure is its figure
+
+See ``docs/figures.md`` for what each figure shows.
+"""
+
+from __future__ import annotations
+
+from .colors import BAND_COLORMAP, GOAL_COLOR, LOST_COLOR, OBSTACLE_COLOR, OUTSIDE_COLOR, SEGMENT_COLOR, TERRAIN_COLOR, band_colors
+from .figure import FORMATS, KINDS, default_kind, draw_figure, save_figure
+from .funnel import plot_funnel
+from .runs import RunFile, check_run, parse_run, read_run
+from .sagittal import STANCE_DIP, mass_center_path, plot_sagittal
+
+__all__ = [
+    "plot_funnel",
+    "plot_sagittal",
+    "draw_figure",
+    "save_figure",
+    "default_kind",
+    "read_run",
+    "parse_run",
+    "check_run",
+    "RunFile",
+    "mass_center_path",
+    "band_colors",
+    "KINDS",
+    "FORMATS",
+    "STANCE_DIP",
+    "GOAL_COLOR",
+    "OBSTACLE_COLOR",
+    "LOST_COLOR",
+    "OUTSIDE_COLOR",
+    "TERRAIN_COLOR",
+    "SEGMENT_COLOR",
+    "BAND_COLORMAP",
+]

@@ -1,0 +1,248 @@
+"""The sagittal-plane figure (Figure 6, right column; Figure 1, left and middle).
+
+The x-y plane of the hopper: the terrain polyline in black, the encoded obstacle segments
+in red, and the mass-center path of each run, rebuilt from its apex states and controls
+with the model of Section 4 (Equation 2):
+
+- flight: from an apex ``(x_n, y)`` at speed ``xdot_n`` the mass center falls ballistically
+  to the touchdown height ``y_TD`` in ``s = sqrt(2/g (y - y_TD))``, moving ``xdot_n s``;
+- stance: for ``u_T`` with the constant horizontal acceleration ``u_n``, moving
+  ``xdot_n u_T + u_n u_T^2 / 2`` (so a braking stance can turn the hopper round);
+- flight: it lifts off at ``y_TD`` with ``xdot_n + u_n u_T`` and rises to the next apex in s.
+
+The model fixes only the touchdown and lift-off height, not the vertical motion in
+stance; the figure draws stance as a shallow dip below ``y_TD`` (a half sine of depth
+``STANCE_DIP`` times ``y - y_TD``) so that touchdown and lift-off stay apart where the
+hopper reverses.  The last apex state (no control) gets a final ballistic arc down to one
+leg length ``y_TD`` above the terrain, where the foot would meet the ground (to ``y_TD``
+where the scenario has no terrain): a leap into a gap ends in the gap.  The touchdowns of
+the controlled strides are at ``y_TD`` whatever the terrain, as in Equation 2.
+
+Each flight and stance ends where the recorded states say: the rising flight ends at the
+next recorded apex, and stance absorbs any difference from the model (apex noise of
+``navreach simulate --noise``).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.lines import Line2D
+
+from ..errors import NavreachError
+from ..result import ReachResult
+from ..scenario import HopperModel
+from .colors import SEGMENT_COLOR, TERRAIN_COLOR, policy_style
+from .funnel import run_label
+from .runs import RunFile, as_run, check_run
+
+__all__ = ["plot_sagittal", "draw_sagittal", "mass_center_path", "check_sagittal", "STANCE_DIP"]
+
+#: Depth of the drawn stance dip below y_TD, as a fraction of ``y - y_TD`` (schematic).
+STANCE_DIP = 0.15
+
+#: Points per flight or stance phase of a drawn path.
+_SAMPLES = 32
+
+
+def check_sagittal(result: ReachResult) -> None:
+    """Raise NavreachError unless *result* is of a hopper scenario (the figure needs one)."""
+    sc = result.scenario
+    if sc.hopper is None:
+        article = "an" if sc.kind[:1] in "aeiou" else "a"
+        raise NavreachError(f"the sagittal figure needs a hopper scenario; {sc.name!r} is {article} {sc.kind} scenario")
+
+
+def mass_center_path(model: HopperModel, run: RunFile) -> np.ndarray:
+    """The drawn mass-center path of *run*, shape ``(N, 2)`` (see the module docstring).
+
+    The apex states of the run lie on the path, in order.
+    """
+    g, y, y_td, uT = model.gravity, model.apex_height, model.touchdown_height, model.stance_time
+    s = float(np.sqrt(2.0 / g * (y - y_td)))
+    t = np.linspace(0.0, s, _SAMPLES)
+    tau = np.linspace(0.0, uT, _SAMPLES)
+    fall = y - g * t**2 / 2  # heights while falling from the apex, t after it
+    dip = y_td - STANCE_DIP * (y - y_td) * np.sin(np.pi * tau / uT)
+    X = run.apex_states
+    parts = []
+    for n in range(run.strides):
+        (x0, v0), (x1, v1) = X[n], X[n + 1]
+        u = float(run.controls[n][0])
+        x_td = x0 + v0 * s
+        x_lo = x1 - v1 * s
+        stance = x_td + v0 * tau + u * tau**2 / 2
+        stance += (x_lo - stance[-1]) * tau / uT  # zero for a noise-free run
+        parts.append(np.column_stack([x0 + v0 * t, fall]))
+        parts.append(np.column_stack([stance, dip]))
+        parts.append(np.column_stack([x_lo + v1 * t, fall[::-1]]))
+    parts.append(_final_fall(model, X[-1], s))
+    return np.concatenate(parts)
+
+
+def _final_fall(model: HopperModel, apex: np.ndarray, s: float) -> np.ndarray:
+    """The last apex's ballistic arc, down to y_TD above the terrain (or to y_TD)."""
+    g, y, y_td = model.gravity, model.apex_height, model.touchdown_height
+    x0, v0 = float(apex[0]), float(apex[1])
+    if not model.terrain:
+        t = np.linspace(0.0, s, _SAMPLES)
+        return np.column_stack([x0 + v0 * t, y - g * t**2 / 2])
+    T = np.asarray(model.terrain, dtype=np.float64) + [0.0, y_td]  # mass center one leg above ground
+    lowest = float(T[:, 1].min())
+    end = float(np.sqrt(2.0 / g * (y - lowest))) if lowest < y else s
+    t = np.linspace(0.0, max(end, s), 8 * _SAMPLES)
+    P = np.column_stack([x0 + v0 * t, y - g * t**2 / 2])
+    for i in range(len(P) - 1):
+        hit = _first_crossing(P[i], P[i + 1], T)
+        if hit is not None:
+            return np.vstack([P[: i + 1], hit])
+    # Beyond the terrain's ends: stop at y_TD.
+    return P[t <= s]
+
+
+def _first_crossing(a: np.ndarray, b: np.ndarray, T: np.ndarray) -> np.ndarray | None:
+    """The point nearest *a* where segment a-b crosses the polyline *T*, or None."""
+    best, point = None, None
+    d = b - a
+    for p, q in zip(T[:-1], T[1:]):
+        e = q - p
+        den = d[0] * e[1] - d[1] * e[0]
+        if den == 0:
+            continue
+        w = p - a
+        r = (w[0] * e[1] - w[1] * e[0]) / den
+        u = (w[0] * d[1] - w[1] * d[0]) / den
+        if 0 <= r <= 1 and 0 <= u <= 1 and (best is None or r < best):
+            best, point = r, a + r * d
+    return point
+
+
+def plot_sagittal(result: ReachResult, runs: Sequence[Any] = (), ax: Axes | None = None) -> Axes:
+    """Draw the sagittal plane of *result*'s hopper scenario and the mass-center path of
+    each run.
+
+    Parameters
+    ----------
+    result
+        A result of a hopper scenario.
+    runs
+        Runs to draw, as for :func:`~navreach.plotting.plot_funnel`; each policy has its
+        colour (the reactive controller's runs blue, max-accel yellow, as in the paper).
+    ax
+        The axes to draw in; a new figure (Agg canvas) when None.
+
+    Returns
+    -------
+    Axes
+        The axes drawn in.
+
+    Raises
+    ------
+    NavreachError
+        For a result that is not of a hopper scenario, or a run of another scenario.
+    """
+    check_sagittal(result)
+    plotted = [as_run(r) for r in runs]
+    for run in plotted:
+        check_run(result, run)
+    own = ax is None
+    if ax is None:
+        from .figure import new_figure
+
+        ax = new_figure((8.0, 4.0)).add_subplot()
+    handles = draw_sagittal(ax, result, plotted)
+    if own:
+        ax.figure.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=8, frameon=False)
+    else:
+        ax.legend(handles=handles, fontsize=8)
+    return ax
+
+
+def draw_sagittal(ax: Axes, result: ReachResult, runs: Sequence[RunFile], named: bool = True) -> list[Any]:
+    """Draw the sagittal plane in *ax* (the arguments checked already); return the legend
+    handles.  The title names the scenario when *named*.
+
+    The view spans the runs and the obstacle segments with some room around them (the
+    whole terrain when there are no runs), with equal scales on both axes.
+    """
+    sc = result.scenario
+    model = sc.hopper
+    assert model is not None
+    handles: list[Any] = []
+    if model.terrain:
+        T = np.asarray(model.terrain, dtype=np.float64)
+        ax.plot(T[:, 0], T[:, 1], color=TERRAIN_COLOR, linewidth=1.8, solid_joinstyle="miter", zorder=2)
+        handles.append(Line2D([], [], color=TERRAIN_COLOR, linewidth=1.8, label="terrain"))
+    segments = [np.array([seg.start, seg.end], dtype=np.float64) for seg in model.obstacle]
+    for S in segments:
+        ax.plot(S[:, 0], S[:, 1], color=SEGMENT_COLOR, linewidth=3.0, solid_capstyle="butt", zorder=3)
+    handles.append(Line2D([], [], color=SEGMENT_COLOR, linewidth=3.0, label="encoded obstacle"))
+    for height, name in ((model.apex_height, "apex height y"), (model.touchdown_height, "touchdown height $y_{TD}$")):
+        ax.axhline(height, color="0.6", linewidth=0.7, linestyle=(0, (2, 3)), zorder=1)
+        ax.annotate(name, (1.0, height), xycoords=("axes fraction", "data"), xytext=(-3, 2), textcoords="offset points",
+                    ha="right", va="bottom", fontsize=7, color="0.45")
+
+    groups: dict[str, list[RunFile]] = {}
+    for run in runs:
+        groups.setdefault(run.policy, []).append(run)
+    others: list[str] = []
+    paths: list[np.ndarray] = []
+    for policy, group in groups.items():
+        color, marker = policy_style(policy, others)
+        for run in group:
+            path = mass_center_path(model, run)
+            paths.append(path)
+            ax.plot(path[:, 0], path[:, 1], color=color, linewidth=1.5, zorder=4)
+            _direction_arrows(ax, model, run, color)
+            X = run.apex_states
+            ax.plot(X[:, 0], np.full(len(X), model.apex_height), linestyle="none", marker=marker, markersize=4,
+                    color=color, markeredgecolor="black", markeredgewidth=0.5, zorder=5)
+            ax.plot(X[0, 0], model.apex_height, linestyle="none", marker="*", markersize=12, color=color,
+                    markeredgecolor="black", markeredgewidth=0.7, zorder=6)
+        handles.append(Line2D([], [], color=color, linewidth=1.5, marker=marker, markersize=4,
+                              markeredgecolor="black", markeredgewidth=0.5, label=run_label(policy, group)))
+    if runs:
+        handles.append(Line2D([], [], linestyle="none", marker="*", markersize=10, color="0.6",
+                              markeredgecolor="black", label="start"))
+
+    # x: the runs and segments with room around them, within the terrain; y: everything.
+    focus = np.vstack(segments + paths)
+    everything = np.vstack(segments + paths + ([np.asarray(model.terrain, dtype=np.float64)] if model.terrain else []))
+    xlo, xhi = everything[:, 0].min(), everything[:, 0].max()
+    if paths:
+        room = VIEW_ROOM * (model.apex_height - model.touchdown_height) + 0.15 * (focus[:, 0].max() - focus[:, 0].min())
+        xlo, xhi = max(xlo, focus[:, 0].min() - room), min(xhi, focus[:, 0].max() + room)
+    ylo = min(everything[:, 1].min(), model.touchdown_height)
+    yhi = max(everything[:, 1].max(), model.apex_height)
+    pad = 0.05 * max(xhi - xlo, yhi - ylo)
+    ax.set_xlim(xlo - pad, xhi + pad)
+    ax.set_ylim(ylo - pad, yhi + 1.5 * pad)
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(f"{sc.name + ': ' if named else ''}sagittal plane, mass-center paths", fontsize=10)
+    return handles
+
+
+#: A flight half (apex to touchdown) that moves less than this (m) gets no direction arrow.
+STILL = 0.01
+
+#: Room left and right of the runs in the sagittal view, in units of ``y - y_TD``.
+VIEW_ROOM = 1.0
+
+
+def _direction_arrows(ax: Axes, model: HopperModel, run: RunFile, color: Any) -> None:
+    """An arrowhead half way down each flight from an apex, pointing the way the hopper
+    moves (so that a reversal shows)."""
+    g, y, y_td = model.gravity, model.apex_height, model.touchdown_height
+    s = float(np.sqrt(2.0 / g * (y - y_td)))
+    for x0, v0 in run.apex_states:
+        if abs(v0) * s < STILL:  # hopping in place: no direction to show
+            continue
+        t0, t1 = 0.45 * s, 0.55 * s
+        a = (x0 + v0 * t0, y - g * t0**2 / 2)
+        b = (x0 + v0 * t1, y - g * t1**2 / 2)
+        ax.annotate("", xy=b, xytext=a, arrowprops={"arrowstyle": "-|>", "color": color, "lw": 0, "mutation_scale": 11},
+                    zorder=5)

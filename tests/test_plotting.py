@@ -1,0 +1,516 @@
+"""Tests of navreach.plotting and ``navreach plot``: the funnel and sagittal figures.
+
+The figures are checked by what they are made of: written files by their type and size,
+rendered funnels by the colour of the pixels at known states (G green, O red, P_k its
+shade of blue, lost states white), and sagittal paths by Equation 2.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import struct
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from matplotlib.colors import to_rgba
+from typer.testing import CliRunner, Result
+
+from navreach import compute_reach, load_scenario, parse_scenario, write_result
+from navreach.cli import app
+from navreach.errors import FormatError, NavreachError
+from navreach.hopper import fall_time
+from navreach.plotting import (
+    GOAL_COLOR,
+    LOST_COLOR,
+    OBSTACLE_COLOR,
+    STANCE_DIP,
+    RunFile,
+    band_colors,
+    check_run,
+    draw_figure,
+    mass_center_path,
+    parse_run,
+    plot_funnel,
+    plot_sagittal,
+    read_run,
+    save_figure,
+)
+from navreach.query import classify_state
+from navreach.result import ReachResult
+from navreach.simulate import simulate, write_run
+
+SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+
+#: The gap's documented start: min J_q = 5; navreach reaches G, max-accel enters O.
+GAP_START = (-0.5, 0.3)
+
+#: A 3-D affine system: no funnel (it needs a planar state), no sagittal plane.
+CUBE_YAML = """\
+kind: affine
+name: cube
+system: {A: [[1, 0, 0], [0, 1, 0], [0, 0, 1]], B: [[1], [0], [0]]}
+controls: {lower: [-1], upper: [1]}
+domain: {lower: [-2, -1, -1], upper: [2, 1, 1]}
+goal:
+  - {lower: [-0.5, -0.5, -0.5], upper: [0.5, 0.5, 0.5]}
+max_steps: 1
+"""
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+runner = CliRunner()
+
+
+def _result(name: str, arithmetic: str = "float", max_steps: int = 5) -> ReachResult:
+    return compute_reach(load_scenario(SCENARIOS / f"{name}.yaml"), arithmetic, max_steps=max_steps)
+
+
+@pytest.fixture(scope="module")
+def gap() -> ReachResult:
+    return _result("gap")
+
+
+@pytest.fixture(scope="module")
+def gap_exact() -> ReachResult:
+    return _result("gap", "exact")
+
+
+@pytest.fixture(scope="module")
+def integrator() -> ReachResult:
+    return _result("double_integrator", max_steps=4)
+
+
+@pytest.fixture(scope="module")
+def gap_runs(gap: ReachResult, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """The gap's navreach and max-accel runs from the documented start, as run files."""
+    folder = tmp_path_factory.mktemp("runs")
+    files = {}
+    for policy in ("navreach", "max-accel"):
+        path = folder / f"gap-{policy}.json"
+        write_run(simulate(gap, GAP_START, policy), path)
+        files[policy] = path
+    return files
+
+
+@pytest.fixture(scope="module")
+def gap_file(gap: ReachResult, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("result") / "gap.h5"
+    write_result(gap, path)
+    return path
+
+
+def _files(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.iterdir())
+
+
+# --------------------------------------------------------------------------------------
+# Written files
+
+
+def _png_size(data: bytes) -> tuple[int, int]:
+    assert data[:8] == PNG_MAGIC and data[12:16] == b"IHDR"
+    return struct.unpack(">II", data[16:24])
+
+
+@pytest.mark.parametrize("suffix", [".png", ".pdf", ".svg"])
+def test_each_format_is_written_with_its_type(gap: ReachResult, gap_runs: dict[str, Path], tmp_path: Path, suffix: str) -> None:
+    target = tmp_path / f"gap{suffix}"
+    assert save_figure(gap, target, "both", list(gap_runs.values())) == target
+    data = target.read_bytes()
+    assert _files(tmp_path) == [target.name]  # no temporary file left behind
+    assert 10_000 < len(data) < 2_000_000
+    if suffix == ".png":
+        width, height = _png_size(data)
+        assert (width, height) == (1400, 560)  # 14 x 5.6 inches at 100 dpi
+    elif suffix == ".pdf":
+        assert data.startswith(b"%PDF-") and data.rstrip().endswith(b"%%EOF")
+    else:
+        text = data.decode("utf-8")
+        assert text.startswith("<?xml") and "<svg" in text and text.rstrip().endswith("</svg>")
+
+
+def test_png_resolution_and_kinds(gap: ReachResult, tmp_path: Path) -> None:
+    sizes = {}
+    for kind in ("funnel", "sagittal"):
+        target = tmp_path / f"{kind}.png"
+        save_figure(gap, target, kind, dpi=50)
+        sizes[kind] = _png_size(target.read_bytes())
+    assert sizes == {"funnel": (350, 300), "sagittal": (400, 210)}
+
+
+@pytest.mark.parametrize("suffix", [".pdf", ".svg"])
+def test_vector_files_repeat(gap: ReachResult, tmp_path: Path, suffix: str) -> None:
+    """No date or random id in PDF and SVG: the same figure gives the same bytes."""
+    first, second = tmp_path / f"a{suffix}", tmp_path / f"b{suffix}"
+    save_figure(gap, first, "funnel")
+    save_figure(gap, second, "funnel")
+    assert first.read_bytes() == second.read_bytes()
+
+
+# --------------------------------------------------------------------------------------
+# The colours of a rendered funnel
+
+
+def _render(ax: Any) -> np.ndarray:
+    fig = ax.figure
+    fig.canvas.draw()
+    return np.asarray(fig.canvas.buffer_rgba()).astype(float) / 255.0
+
+
+def _pixel(ax: Any, image: np.ndarray, q: Any) -> np.ndarray:
+    x, y = ax.transData.transform(np.asarray(q, dtype=float))
+    return image[int(round(image.shape[0] - y)), int(round(x))]
+
+
+def _pixels_per_unit(ax: Any) -> float:
+    (x0, y0), (x1, y1) = ax.transData.transform([[0.0, 0.0], [1.0, 1.0]])
+    return min(abs(x1 - x0), abs(y1 - y0))
+
+
+def _deep_point(ax: Any, union: Any) -> np.ndarray:
+    """The centre of the largest inscribed cube of *union*'s pieces, at least 4 pixels deep."""
+    best = max((p.chebyshev() for p in union.pieces), key=lambda rc: float(rc[0]))
+    radius, center = best
+    assert float(radius) * _pixels_per_unit(ax) > 4, "no piece is wide enough to sample"
+    return np.asarray(center).astype(float)
+
+
+def _lost_point(result: ReachResult, ax: Any) -> np.ndarray:
+    """A lost state whose neighbours 4 pixels away are lost too."""
+    step = 4 / _pixels_per_unit(ax)
+    (xlo, xhi), (vlo, vhi) = result.scenario.hopper.domain
+    for x in np.linspace(xlo + 0.05, xhi - 0.05, 31):
+        for v in np.linspace(vlo + 0.05, vhi - 0.05, 31):
+            around = [(x + dx, v + dv) for dx in (-step, 0, step) for dv in (-step, 0, step)]
+            if all(classify_state(result, q)[0] == "lost" for q in around):
+                return np.array([x, v])
+    raise AssertionError("no lost state found")
+
+
+def _same_color(pixel: np.ndarray, color: Any) -> bool:
+    return bool(np.abs(pixel - np.asarray(to_rgba(color))).max() < 2.5 / 255)
+
+
+@pytest.mark.parametrize("mode", ["float", "exact"])
+def test_funnel_colors_at_known_states(gap: ReachResult, gap_exact: ReachResult, mode: str) -> None:
+    result = gap if mode == "float" else gap_exact
+    ax = plot_funnel(result, label_bands=False)
+    image = _render(ax)
+    K = result.sets.K
+    expected = [(_deep_point(ax, result.problem.goal), GOAL_COLOR), (_deep_point(ax, result.problem.obstacle), OBSTACLE_COLOR)]
+    colors = band_colors(K)
+    for k in range(1, K + 1):
+        expected.append((_deep_point(ax, result.P[k]), colors[k - 1]))
+    expected.append((_lost_point(result, ax), LOST_COLOR))
+    for q, color in expected:
+        region, steps = classify_state(result, q.tolist())
+        assert _same_color(_pixel(ax, image, q), color), (q, region, steps, _pixel(ax, image, q), to_rgba(color))
+
+
+def test_band_shades_darken_towards_the_goal() -> None:
+    colors = np.array(band_colors(20))[:, :3]
+    luminance = colors @ [0.299, 0.587, 0.114]
+    assert np.all(np.diff(luminance) > 0)  # lighter as k grows
+    assert luminance[-1] < 0.9 and np.all(colors[:, 2] > colors[:, 0])  # still blue, never white
+    assert band_colors(1) == band_colors(5)[:1]
+
+
+def test_max_k_draws_later_bands_as_lost(gap: ReachResult) -> None:
+    ax = plot_funnel(gap, max_k=2, label_bands=False)
+    image = _render(ax)
+    assert _same_color(_pixel(ax, image, _deep_point(ax, gap.P[2])), band_colors(2)[1])
+    assert _same_color(_pixel(ax, image, _deep_point(ax, gap.P[3])), LOST_COLOR)
+    assert ax.get_title().startswith("gap: apex plane") and "k <= 2" in ax.get_title()
+
+
+def test_outlines_leave_the_sets_unfilled(gap: ReachResult) -> None:
+    ax = plot_funnel(gap, outlines=True, label_bands=False)
+    image = _render(ax)
+    assert _same_color(_pixel(ax, image, _deep_point(ax, gap.P[3])), LOST_COLOR)
+    assert _same_color(_pixel(ax, image, _deep_point(ax, gap.problem.goal)), GOAL_COLOR)
+    assert len(ax.collections) == gap.sets.K  # one outline per R_k
+
+
+def test_bands_are_labelled_with_k(gap: ReachResult) -> None:
+    ax = plot_funnel(gap)
+    labels = sorted(int(t.get_text()) for t in ax.texts)
+    assert labels and set(labels) <= set(range(1, gap.sets.K + 1)) and 1 in labels
+    assert [t for t in plot_funnel(gap, label_bands=False).texts] == []
+
+
+def test_funnel_axes_legend_and_colorbar(gap: ReachResult, gap_runs: dict[str, Path]) -> None:
+    fig = draw_figure(gap, "funnel", [gap_runs["navreach"], gap_runs["max-accel"]])
+    ax, bar = fig.axes
+    assert ax.get_xlabel() == "x [m]" and ax.get_ylabel() == r"$\dot{x}$ [m/s]"
+    assert ax.get_xlim() == (-1.0, 2.0) and ax.get_ylim() == (-1.5, 1.5)
+    assert "gap" in fig.get_suptitle()
+    assert [float(t) for t in bar.get_yticks()] == [1.0, 2.0, 3.0, 4.0, 5.0]
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert labels[:3] == ["G (goal)", "O (obstacle)", "lost (in no $R_k$)"]
+    assert "navreach: in G after 5 strides" in labels and "max-accel: in O after 4 strides" in labels
+    assert "start" in labels
+
+
+def test_a_run_is_drawn_at_its_apex_states(gap: ReachResult, gap_runs: dict[str, Path]) -> None:
+    run = read_run(gap_runs["navreach"])
+    ax = plot_funnel(gap, [run], label_bands=False)
+    line = ax.lines[0]
+    assert np.allclose(np.column_stack(line.get_data()), run.apex_states)
+    image = _render(ax)
+    start_color = line.get_color()
+    assert _same_color(_pixel(ax, image, run.start), start_color)
+
+
+def test_affine_funnel_axis_labels(integrator: ReachResult) -> None:
+    ax = plot_funnel(integrator)
+    assert ax.get_xlabel() == "p [m]" and ax.get_ylabel() == "v [m/s]"
+
+
+# --------------------------------------------------------------------------------------
+# The sagittal path (Equation 2)
+
+
+def test_mass_center_path_follows_equation_2(gap: ReachResult, gap_runs: dict[str, Path]) -> None:
+    model = gap.scenario.hopper
+    run = read_run(gap_runs["navreach"])
+    path = mass_center_path(model, run)
+    y, y_td, uT = model.apex_height, model.touchdown_height, model.stance_time
+    s = fall_time(model, y_td)
+    # Every apex state is on the path, at the apex height.
+    for x, _ in run.apex_states:
+        assert np.min(np.hypot(path[:, 0] - x, path[:, 1] - y)) < 1e-9
+    # Touchdown and lift-off at y_TD, x as Equation 2 splits it; stance dips below.
+    at_td = np.flatnonzero(np.isclose(path[:, 1], y_td))
+    for n, ((x, v), u) in enumerate(zip(run.apex_states[:-1], run.controls[:, 0])):
+        touchdown = x + v * s
+        liftoff = touchdown + v * uT + u * uT**2 / 2
+        assert np.min(np.abs(path[at_td, 0] - touchdown)) < 1e-9
+        assert np.min(np.abs(path[at_td, 0] - liftoff)) < 1e-9
+        assert np.isclose(liftoff + (v + u * uT) * s, run.apex_states[n + 1][0])
+    assert np.isclose(path[:, 1].min(), y_td - STANCE_DIP * (y - y_td), atol=1e-3)
+    assert path[:, 1].max() <= y + 1e-12
+    # The leap ends beyond the gap, one leg length above the ground.
+    assert path[-1, 0] > 1.3 and np.isclose(path[-1, 1], y_td)
+
+
+def test_the_failing_leap_ends_in_the_gap(gap: ReachResult, gap_runs: dict[str, Path]) -> None:
+    model = gap.scenario.hopper
+    path = mass_center_path(model, read_run(gap_runs["max-accel"]))
+    x, y = path[-1]
+    assert 1.0 < x < 1.3 and y < 0  # below the rims: it falls in
+    assert np.isclose(y, -0.6 + model.touchdown_height) or np.isclose(x, 1.3)
+
+
+def test_without_terrain_the_last_arc_ends_at_touchdown_height(tmp_path: Path) -> None:
+    text = (SCENARIOS / "gap.yaml").read_text(encoding="utf-8")
+    lines = [line for line in text.splitlines() if not line.startswith("terrain:")]
+    scenario = parse_scenario("\n".join(lines) + "\n").with_max_steps(5)
+    assert scenario.hopper.terrain is None
+    result = compute_reach(scenario)
+    run = parse_run(simulate(result, GAP_START, "max-accel").to_json())
+    path = mass_center_path(scenario.hopper, run)
+    assert np.isclose(path[-1, 1], scenario.hopper.touchdown_height)
+    ax = plot_sagittal(result, [run])
+    assert ax.get_xlabel() == "x [m]"
+
+
+def test_sagittal_figure_draws_terrain_segments_and_runs(gap: ReachResult, gap_runs: dict[str, Path]) -> None:
+    ax = plot_sagittal(gap, list(gap_runs.values()))
+    terrain = np.column_stack(ax.lines[0].get_data())
+    assert np.allclose(terrain, gap.scenario.hopper.terrain)
+    assert to_rgba(ax.lines[0].get_color()) == to_rgba("black")
+    segment = np.column_stack(ax.lines[1].get_data())
+    assert np.allclose(segment, [[1.0, 0.32], [1.3, 0.32]]) and to_rgba(ax.lines[1].get_color()) == to_rgba(OBSTACLE_COLOR)
+    colors = {to_rgba(line.get_color()) for line in ax.lines[2:] if len(line.get_xdata()) > 50}
+    assert len(colors) == 2  # one colour per policy
+    assert ax.get_aspect() == 1.0
+
+
+# --------------------------------------------------------------------------------------
+# Run files
+
+
+def _write(path: Path, data: Any) -> Path:
+    path.write_text(data if isinstance(data, str) else json.dumps(data), encoding="utf-8")
+    return path
+
+
+GOOD_RUN = {"policy": "navreach", "start": [0.0, 0.5], "apex_states": [[0.0, 0.5], [0.5, 0.5]], "controls": [0.0], "outcome": "max-strides", "strides": 1}
+
+
+def test_read_run_round_trip(gap_runs: dict[str, Path]) -> None:
+    run = read_run(gap_runs["navreach"])
+    data = json.loads(gap_runs["navreach"].read_text())
+    assert isinstance(run, RunFile) and run.policy == "navreach" and run.outcome == "goal"
+    assert run.strides == data["strides"] == 5 and run.controls.shape == (5, 1)
+    assert np.array_equal(run.apex_states, data["apex_states"]) and tuple(run.start) == GAP_START
+    assert run.source == str(gap_runs["navreach"])
+
+
+@pytest.mark.parametrize(
+    "content, fragment",
+    [
+        ("{not json", "not JSON"),
+        ("[1, 2]", "expected a JSON object"),
+        ({k: v for k, v in GOOD_RUN.items() if k != "controls"}, "missing 'controls'"),
+        ({**GOOD_RUN, "outcome": "won"}, "'outcome' must be one of"),
+        ({**GOOD_RUN, "controls": []}, "'controls' must be a list of 1 controls"),
+        ({**GOOD_RUN, "apex_states": [[0.0, 0.5], [0.5]]}, "every apex state must have 2 components"),
+        ({**GOOD_RUN, "start": [9.0, 0.5]}, "'start' is not the first apex state"),
+        ({**GOOD_RUN, "strides": 4}, "'strides' must be the number of controls, 1"),
+        ('{"policy": "navreach", "start": [NaN, 0.5], "apex_states": [[NaN, 0.5]], "controls": [], "outcome": "lost"}', "finite"),
+        ({**GOOD_RUN, "policy": ""}, "'policy' must be a non-empty string"),
+    ],
+)
+def test_bad_run_files(tmp_path: Path, content: Any, fragment: str) -> None:
+    path = _write(tmp_path / "run.json", content)
+    with pytest.raises(FormatError) as info:
+        read_run(path)
+    message = str(info.value)
+    assert message.startswith(f"{path}: not a navreach run file") and fragment in message and "\n" not in message
+
+
+def test_missing_run_file(tmp_path: Path) -> None:
+    with pytest.raises(FormatError, match="no such file"):
+        read_run(tmp_path / "nothing.json")
+
+
+def test_a_run_of_the_same_scenario_with_another_K_is_accepted(gap_runs: dict[str, Path]) -> None:
+    longer = _result("gap", "exact", max_steps=7)
+    for path in gap_runs.values():
+        check_run(longer, read_run(path))
+
+
+def test_runs_of_other_scenarios_are_rejected(gap: ReachResult, integrator: ReachResult, tmp_path: Path) -> None:
+    reversal = _result("reversal", max_steps=6)
+    fast = tmp_path / "reversal-max-accel.json"
+    write_run(simulate(reversal, (0.6, 0.2), "max-accel"), fast)  # u = 1.0, outside the gap's U
+    with pytest.raises(NavreachError, match=r"not a run of scenario 'gap': its control 1 at stride 0 is outside U"):
+        check_run(gap, read_run(fast))
+    slow = tmp_path / "integrator.json"
+    write_run(simulate(integrator, (4.0, 0.0), "navreach"), slow)  # ends in the integrator's G
+    with pytest.raises(NavreachError, match="not a run of scenario 'gap'"):
+        check_run(gap, read_run(slow))
+    cube = compute_reach(parse_scenario(CUBE_YAML))
+    solid = tmp_path / "cube.json"
+    write_run(simulate(cube, (1.0, 0.0, 0.0), "max-decel"), solid)
+    with pytest.raises(NavreachError, match="its states have 3 components, this scenario's 2 .x xdot."):
+        check_run(gap, read_run(solid))
+
+
+def test_a_run_that_passes_through_O_is_rejected(gap: ReachResult) -> None:
+    data = {**GOOD_RUN, "apex_states": [[0.0, 0.5], [1.5, 0.5], [0.5, 0.5]], "controls": [0.0, 0.0], "strides": 2}
+    with pytest.raises(NavreachError, match=r"stride 1 is in O, where the run would have stopped"):
+        check_run(gap, parse_run(data, "x.json"))
+    ends = {**GOOD_RUN, "outcome": "goal"}
+    with pytest.raises(NavreachError, match="it ends in G, but its last state"):
+        check_run(gap, parse_run(ends, "x.json"))
+    named = {**GOOD_RUN, "scenario": "ledge"}
+    with pytest.raises(NavreachError, match="it records scenario 'ledge'"):
+        check_run(gap, parse_run(named, "x.json"))
+
+
+# --------------------------------------------------------------------------------------
+# Errors of save_figure: one line, nothing written
+
+
+@pytest.mark.parametrize(
+    "name, kind, fragment",
+    [
+        ("f.png", "map", "unknown figure kind 'map'; expected one of: funnel, sagittal, both"),
+        ("f.jpg", "both", "suffix '.jpg'; a figure file ends in .png, .pdf, .svg"),
+        ("f", "both", "no suffix"),
+        ("missing/f.png", "both", "does not exist"),
+    ],
+)
+def test_save_figure_errors(gap: ReachResult, tmp_path: Path, name: str, kind: str, fragment: str) -> None:
+    with pytest.raises(NavreachError) as info:
+        save_figure(gap, tmp_path / name, kind)
+    assert fragment in str(info.value) and "\n" not in str(info.value)
+    assert _files(tmp_path) == []
+
+
+def test_missing_folder_is_named(gap: ReachResult, tmp_path: Path) -> None:
+    with pytest.raises(NavreachError, match=f"folder {tmp_path / 'missing'} does not exist"):
+        save_figure(gap, tmp_path / "missing" / "f.png")
+
+
+def test_a_failed_figure_leaves_an_existing_file_alone(gap: ReachResult, tmp_path: Path) -> None:
+    target = _write(tmp_path / "f.png", "old")
+    bad = parse_run({**GOOD_RUN, "outcome": "goal"}, "x.json")
+    with pytest.raises(NavreachError):
+        save_figure(gap, target, "both", [bad])
+    assert target.read_text() == "old" and _files(tmp_path) == ["f.png"]
+
+
+def test_kinds_need_the_right_scenario(integrator: ReachResult, tmp_path: Path) -> None:
+    with pytest.raises(NavreachError, match="the sagittal figure needs a hopper scenario; 'double-integrator' is an affine scenario"):
+        save_figure(integrator, tmp_path / "f.png", "sagittal")
+    with pytest.raises(NavreachError, match="sagittal figure needs a hopper"):
+        save_figure(integrator, tmp_path / "f.png", "both")
+    cube = compute_reach(parse_scenario(CUBE_YAML))
+    with pytest.raises(NavreachError, match=r"the funnel figure needs a planar state \(2 components\); scenario 'cube' has 3"):
+        save_figure(cube, tmp_path / "f.png", "funnel")
+    with pytest.raises(NavreachError, match="max_k must be an integer >= 1"):
+        save_figure(integrator, tmp_path / "f.png", "funnel", max_k=0)
+    assert _files(tmp_path) == []
+    save_figure(integrator, tmp_path / "f.png")  # the default kind of an affine result: the funnel
+    assert _files(tmp_path) == ["f.png"]
+
+
+def test_matplotlib_is_imported_lazily() -> None:
+    code = "import sys, navreach, navreach.cli; assert 'matplotlib' not in sys.modules, 'imported'"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    subprocess.run([sys.executable, "-c", code], check=True, env=env)
+
+
+# --------------------------------------------------------------------------------------
+# navreach plot
+
+
+def _invoke(*args: Any) -> Result:
+    return runner.invoke(app, [str(a) for a in args])
+
+
+def _assert_one_line_error(result: Result, *fragments: str) -> None:
+    assert result.exit_code == 1, (result.stdout, result.stderr, result.exception)
+    assert isinstance(result.exception, SystemExit)
+    assert result.stdout == ""
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("navreach: error: "), result.stderr
+    for fragment in fragments:
+        assert fragment in lines[0], (fragment, lines[0])
+
+
+def test_cli_plot_writes_the_figure(gap_file: Path, gap_runs: dict[str, Path], tmp_path: Path) -> None:
+    target = tmp_path / "gap.svg"
+    result = _invoke("plot", gap_file, "-o", target, "--kind", "funnel", "--run", gap_runs["navreach"], "--run", gap_runs["max-accel"], "--max-k", "4", "--no-labels")
+    assert result.exit_code == 0, (result.stdout, result.stderr)
+    assert result.stdout.strip() == f"gap: {gap_file} -> {target}"
+    text = target.read_text(encoding="utf-8")
+    assert "<svg" in text and len(text) > 10_000
+
+
+def test_cli_plot_default_output_is_the_stem_here(gap_file: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    result = _invoke("plot", gap_file, "--outlines", "--dpi", "40")
+    assert result.exit_code == 0, (result.stdout, result.stderr)
+    assert _png_size((tmp_path / "gap.png").read_bytes()) == (560, 224)
+
+
+def test_cli_plot_errors(gap_file: Path, gap_runs: dict[str, Path], tmp_path: Path) -> None:
+    fake = _write(tmp_path / "fake.h5", "not a result")
+    _assert_one_line_error(_invoke("plot", fake, "-o", tmp_path / "a.png"), f"{fake}: not an HDF5 file")
+    _assert_one_line_error(_invoke("plot", gap_file, "-o", tmp_path / "a.png", "--kind", "map"), "unknown figure kind 'map'")
+    other = tmp_path / "other.json"
+    write_run(simulate(_result("reversal", max_steps=6), (0.6, 0.2), "max-accel"), other)
+    _assert_one_line_error(_invoke("plot", gap_file, "-o", tmp_path / "a.png", "--run", other), f"{other}: not a run of scenario 'gap'")
+    _assert_one_line_error(_invoke("plot", gap_file, "-o", tmp_path / "a.png", "--run", fake), f"{fake}: not a navreach run file")
+    _assert_one_line_error(_invoke("plot", gap_file, "-o", tmp_path / "no" / "a.png"), f"folder {tmp_path / 'no'} does not exist")
+    _assert_one_line_error(_invoke("plot", gap_file, "-o", tmp_path / "a.gif"), "suffix '.gif'")
+    assert _files(tmp_path) == ["fake.h5", "other.json"]
