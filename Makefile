@@ -1,4 +1,5 @@
-# navreach: `make run` computes the bundled scenarios, `make test` runs the suite.
+# navreach: `make run` computes the bundled scenarios, `make test` runs the suite,
+# `make figures` draws them, `make bench` times them against a reference.
 # Both set up everything they need: cdd's and GMP's headers (Debian: apt-get), a virtual
 # environment in .venv and the package with its test extras.
 # macOS: `brew install cddlib gmp` and then, so that pycddlib finds the headers,
@@ -9,8 +10,9 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT := out
+FIGURES := figures
 
-.PHONY: all run test bench clean deps
+.PHONY: all run test bench figures clean deps
 
 all: test
 
@@ -34,6 +36,9 @@ run: $(STAMP)
 	$(BIN)/navreach compute scenarios/*.yaml -o $(OUT)
 	$(BIN)/navreach info $(OUT)/gap.h5
 	$(BIN)/navreach query $(OUT)/gap.h5 -- -0.5 0.3
+	$(BIN)/navreach simulate $(OUT)/reversal.h5 --start 0.6,0.2
+	$(BIN)/navreach simulate $(OUT)/reversal.h5 --start 0.6,0.2 --policy max-accel
+	$(BIN)/navreach plot $(OUT)/reversal.h5 -o $(OUT)/reversal.png
 
 test: $(STAMP)
 	$(BIN)/python -m pytest
@@ -41,5 +46,10 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python bench/run.py
 
+# The funnel and sagittal figures of every bundled scenario, with the navreach and
+# max-accel runs from its documented start, into figures/ (see docs/figures.md).
+figures: $(STAMP)
+	$(BIN)/python tools/figures.py $(FIGURES) scenarios/*.yaml
+
 clean:
-	rm -rf $(VENV) $(OUT) .pytest_cache .hypothesis
+	rm -rf $(VENV) $(OUT) $(FIGURES) .pytest_cache .hypothesis
