@@ -11,7 +11,6 @@ import hashlib
 import io
 import json
 import re
-import shutil
 from pathlib import Path
 from typing import Any
 

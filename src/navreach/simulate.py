@@ -36,15 +36,14 @@ from __future__ import annotations
 
 import json
 import os
-import secrets
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, Callable, Sequence
 
 import numpy as np
 
 from .control import boundary_distance, choose_control
-from .errors import NavreachError, QueryError
+from .files import atomic_output
+from .errors import QueryError
 from .geometry import FLOAT, Polytope
 from .query import classify_state, control_relation
 from .result import ReachResult
@@ -307,27 +306,6 @@ def write_run(run: Run, path: str | os.PathLike[str]) -> None:
     NavreachError
         When the folder does not exist or the file cannot be written.
     """
-    target = Path(path)
-    if not target.parent.is_dir():
-        raise NavreachError(f"{path}: cannot write: folder {target.parent} does not exist")
-    if target.is_dir():
-        raise NavreachError(f"{path}: cannot write: it is a folder")
     text = json.dumps(run.to_json(), allow_nan=False) + "\n"
-    tmp = None
-    try:
-        while True:
-            tmp = target.with_name(f".{target.name}.{secrets.token_hex(4)}.tmp")
-            try:
-                fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-                break
-            except FileExistsError:
-                continue
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, target)
-    except OSError as exc:
-        if tmp is not None:
-            tmp.unlink(missing_ok=True)
-        raise NavreachError(f"{path}: cannot write: {exc.strerror or exc}") from exc
+    with atomic_output(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")

@@ -16,15 +16,14 @@ This is the only module that imports h5py.
 from __future__ import annotations
 
 import os
-import secrets
 from fractions import Fraction
-from pathlib import Path
 from typing import Any, Callable
 
 import h5py
 import numpy as np
 
-from .errors import FormatError, NavreachError, ScenarioError
+from .files import atomic_output
+from .errors import FormatError, ScenarioError
 from .geometry import AffineSystem, Arithmetic, Polytope, Union, arithmetic
 from .problem import NavigationProblem
 from .reach import ReachSets
@@ -70,52 +69,9 @@ def write_result(result: ReachResult, path: str | os.PathLike[str]) -> None:
     NavreachError
         If the folder does not exist or the file cannot be written.
     """
-    target = Path(path)
-    parent = target.parent
-    if not parent.is_dir():
-        raise NavreachError(f"{path}: cannot write: folder {parent} does not exist")
-    if target.is_dir():
-        raise NavreachError(f"{path}: cannot write: it is a folder")
-    try:
-        tmp = _create_temp(target)
-    except OSError as exc:
-        raise NavreachError(f"{path}: cannot write: {_os_detail(exc)}") from exc
-    try:
+    with atomic_output(path) as tmp:
         with h5py.File(tmp, "w") as f:
             _write_root(f, result)
-        # Flush to disk before the rename, so a crash cannot leave a renamed empty file.
-        with open(tmp, "rb+") as raw:
-            os.fsync(raw.fileno())
-        os.replace(tmp, target)
-    except OSError as exc:
-        _remove_quietly(tmp)
-        raise NavreachError(f"{path}: cannot write: {_os_detail(exc)}") from exc
-    except BaseException:
-        _remove_quietly(tmp)
-        raise
-
-
-def _create_temp(target: Path) -> Path:
-    """Create an empty, new temporary file next to *target* and return its path.
-
-    The file is created with mode 0o666 filtered by the umask, the mode a plain new file
-    would get (``tempfile.mkstemp`` would give 0o600, which the rename would keep).
-    """
-    while True:
-        tmp = target.with_name(f".{target.name}.{secrets.token_hex(4)}.tmp")
-        try:
-            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-        except FileExistsError:
-            continue
-        os.close(fd)
-        return tmp
-
-
-def _remove_quietly(tmp: Path) -> None:
-    try:
-        os.unlink(tmp)
-    except OSError:
-        pass
 
 
 def _mark(group: h5py.Group, kind: str) -> None:

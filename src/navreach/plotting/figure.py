@@ -7,7 +7,6 @@ no global backend, nothing shown on screen.
 from __future__ import annotations
 
 import os
-import secrets
 import textwrap
 from pathlib import Path
 from typing import Any, Sequence
@@ -17,6 +16,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from ..errors import NavreachError
+from ..files import atomic_output
 from ..result import ReachResult
 from .funnel import check_funnel, draw_funnel, shown_bands
 from .runs import as_run, check_run
@@ -145,35 +145,11 @@ def save_figure(
     if fmt is None:
         given = f"suffix {target.suffix!r}" if target.suffix else "no suffix"
         raise NavreachError(f"{path}: cannot write: {given}; a figure file ends in {', '.join(FORMATS)}")
-    if not target.parent.is_dir():
-        raise NavreachError(f"{path}: cannot write: folder {target.parent} does not exist")
-    if target.is_dir():
-        raise NavreachError(f"{path}: cannot write: it is a folder")
     if not (isinstance(dpi, (int, float)) and not isinstance(dpi, bool) and 10 <= dpi <= 1200):
         raise NavreachError(f"the resolution must be between 10 and 1200 dpi, got {dpi!r}")
     fig = draw_figure(result, kind, runs, **options)
-    tmp = None
-    try:
-        while True:
-            tmp = target.with_name(f".{target.name}.{secrets.token_hex(4)}.tmp")
-            try:
-                fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-                break
-            except FileExistsError:
-                continue
-        with os.fdopen(fd, "wb") as handle:
-            # A fixed SVG id salt: the same figure gives the same file.
-            with rc_context({"svg.hashsalt": "navreach"}):
-                fig.savefig(handle, format=fmt, dpi=dpi, metadata=_NO_DATE[fmt])
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, target)
-    except OSError as exc:
-        if tmp is not None:
-            tmp.unlink(missing_ok=True)
-        raise NavreachError(f"{path}: cannot write: {exc.strerror or exc}") from exc
-    except BaseException:
-        if tmp is not None:
-            tmp.unlink(missing_ok=True)
-        raise
+    with atomic_output(target) as tmp:
+        # A fixed SVG id salt: the same figure gives the same file.
+        with rc_context({"svg.hashsalt": "navreach"}):
+            fig.savefig(tmp, format=fmt, dpi=dpi, metadata=_NO_DATE[fmt])
     return target

@@ -1,0 +1,70 @@
+"""Atomic output files: every file navreach writes appears whole or not at all."""
+
+from __future__ import annotations
+
+import os
+import secrets
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Iterator
+
+from .errors import NavreachError
+
+__all__ = ["atomic_output"]
+
+
+@contextmanager
+def atomic_output(path: str | os.PathLike) -> Iterator[Path]:
+    """A temporary path next to *path* to write to; renamed to *path* on success.
+
+    The temporary file is created empty with mode 0o666 filtered by the umask (the mode a
+    plain new file gets; ``tempfile.mkstemp`` would give 0o600, which the rename keeps).
+    After the block it is flushed to disk and renamed over *path*.  If the block raises,
+    the temporary file is removed, no file appears at *path* and a file already there is
+    left as it was.
+
+    Raises
+    ------
+    NavreachError
+        When the folder does not exist, *path* is a folder, or the file cannot be written;
+        one line naming *path*.
+    """
+    target = Path(path)
+    if not target.parent.is_dir():
+        raise NavreachError(f"{path}: cannot write: folder {target.parent} does not exist")
+    if target.is_dir():
+        raise NavreachError(f"{path}: cannot write: it is a folder")
+    tmp: Path | None = None
+    try:
+        tmp = _create_temp(target)
+        yield tmp
+        # Flush to disk before the rename, so a crash cannot leave a renamed empty file.
+        with open(tmp, "rb+") as raw:
+            os.fsync(raw.fileno())
+        os.replace(tmp, target)
+    except OSError as exc:
+        _remove_quietly(tmp)
+        raise NavreachError(f"{path}: cannot write: {exc.strerror or exc}") from exc
+    except BaseException:
+        _remove_quietly(tmp)
+        raise
+
+
+def _create_temp(target: Path) -> Path:
+    while True:
+        tmp = target.with_name(f".{target.name}.{secrets.token_hex(4)}.tmp")
+        try:
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        except FileExistsError:
+            continue
+        os.close(fd)
+        return tmp
+
+
+def _remove_quietly(tmp: Path | None) -> None:
+    if tmp is None:
+        return
+    try:
+        os.unlink(tmp)
+    except OSError:
+        pass
