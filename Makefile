@@ -44,7 +44,7 @@ test: $(STAMP)
 	$(BIN)/python -m pytest
 
 bench: $(STAMP)
-	$(BIN)/python bench/run.py
+	$(BIN)/python bench/run.py $(BENCH_ARGS)
 
 # The funnel and sagittal figures of every bundled scenario, with the navreach and
 # max-accel runs from its documented start, into figures/ (see docs/figures.md).
