@@ -25,17 +25,6 @@ settings.register_profile(
 settings.register_profile("thorough", max_examples=500, deadline=None)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
-#: The gap of Figure 6(b) with a short step bound: every test that needs a real hopper
-#: problem uses this one, so that its sets are computed once per mode.
-TINY_YAML = """\
-name: tiny
-hopper: {apex_height: 0.65, touchdown_height: 0.32, stance_time: 0.2, accel_limits: [-0.5, 0.5]}
-task:
-  direction: 1
-  obstacle: [[[1.0, 0.32], [1.3, 0.32]]]
-  domain: {x: [-1.0, 2.0], xdot: [-1.5, 1.5]}
-  max_steps: 3
-"""
 
 MODES = {"float": FLOAT, "exact": EXACT}
 
@@ -98,6 +87,7 @@ def tiny_reach(arith: Arithmetic) -> tuple[NavigationProblem, ReachSets]:
 
 from navreach import __version__  # noqa: E402
 from navreach.result import ReachResult  # noqa: E402
+from texts import TINY_YAML
 
 
 @functools.lru_cache(maxsize=None)

@@ -25,24 +25,12 @@ from navreach.cli import app
 from navreach.query import query_states
 from navreach.result import ReachResult
 from navreach.store import read_result
+from texts import SCENARIOS
+from texts import SLIDER_YAML as _SLIDER_K3
 
-SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+#: The slider with room for its fixed point at R_3 = R_2.
+SLIDER_YAML = _SLIDER_K3.replace("max_steps: 3", "max_steps: 6")
 
-#: R_3 = R_2 here (the slider of test_query): the recursion stops at a fixed point.
-SLIDER_YAML = """\
-kind: affine
-name: slider
-system: {A: [[1, 0], [0, 1]], B: [[1], [0]]}
-controls: {lower: [-1], upper: [1]}
-domain: {lower: [-2, -1], upper: [2, 1]}
-goal:
-  - {lower: [-0.8, -0.5], upper: [-0.4, 0.5]}
-  - {lower: [0.4, -0.5], upper: [0.6, 0.5]}
-  - {lower: [0.6, -0.1], upper: [0.8, 0.1]}
-obstacles:
-  - {lower: [1.5, -1], upper: [2, 1]}
-max_steps: 6
-"""
 
 #: B = 0: no state ever moves, so R_1 = Pre(G) \ G is empty.
 FROZEN_YAML = """\

@@ -8,7 +8,6 @@ the robust choice is compared with a dense search over u.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
@@ -23,25 +22,8 @@ from navreach.query import control_relation as relation_at_k
 from navreach.query import query_states
 from navreach.result import ReachResult
 from navreach.tolerances import ROBUST_TOL
+from texts import PLANE_YAML, SLIDER_YAML, bundled
 
-SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
-
-#: q+ = q + (u, 0): three goal boxes, the right two touching along x = 0.6 for |y| <= 0.1,
-#: so that G is a union whose boundary is not the pieces' edges.
-SLIDER_YAML = """\
-kind: affine
-name: slider
-system: {A: [[1, 0], [0, 1]], B: [[1], [0]]}
-controls: {lower: [-1], upper: [1]}
-domain: {lower: [-2, -1], upper: [2, 1]}
-goal:
-  - {lower: [-0.8, -0.5], upper: [-0.4, 0.5]}
-  - {lower: [0.4, -0.5], upper: [0.6, 0.5]}
-  - {lower: [0.6, -0.1], upper: [0.8, 0.1]}
-obstacles:
-  - {lower: [1.5, -1], upper: [2, 1]}
-max_steps: 3
-"""
 
 #: The slider measured with x in units of 2 (z = (x / 2, y)).
 SLIDER_METRIC_YAML = SLIDER_YAML.replace("max_steps: 3\n", "max_steps: 3\nmetric: [2.0, 1.0]\n")
@@ -59,30 +41,15 @@ goal:
 max_steps: 2
 """
 
-#: Two-dimensional controls (the lower-bound LP path).
-PLANE_YAML = """\
-kind: affine
-name: plane
-system: {A: [[1, 0], [0, 1]], B: [[1, 0], [0, 1]]}
-controls: {lower: [-0.2, -0.2], upper: [0.2, 0.2]}
-domain: {lower: [-1, -1], upper: [1, 1]}
-goal:
-  - {lower: [-0.1, -0.1], upper: [0.1, 0.1]}
-max_steps: 3
-"""
-
-
-def _bundled(name: str) -> str:
-    return (SCENARIOS / f"{name}.yaml").read_text(encoding="utf-8")
 
 
 @pytest.fixture(scope="module")
 def results(result_of: Any) -> dict[str, ReachResult]:
     """Float results, each computed once for the whole test run (conftest caches them)."""
-    out = {name: result_of(_bundled(name), "float") for name in ("gap", "reversal", "double_integrator")}
+    out = {name: result_of(bundled(name), "float") for name in ("gap", "reversal", "double_integrator")}
     out["slider"] = result_of(SLIDER_YAML, "float")
     # Position in metres, speed in units of 0.5 m/s: the margin is measured in z = q / metric.
-    out["gap-metric"] = result_of(_bundled("gap") + "metric: [1.0, 0.5]\n", "float")
+    out["gap-metric"] = result_of(bundled("gap") + "metric: [1.0, 0.5]\n", "float")
     return out
 
 

@@ -22,38 +22,9 @@ from navreach.geometry import FLOAT, Polytope, to_rational
 from navreach.query import REGIONS, StateReport, classify_state, control_relation, query_states, read_points_csv
 from navreach.result import ReachResult
 from navreach.tolerances import AGREEMENT_TOL
+from texts import PLANE_YAML, SLIDER_YAML
 
-#: A plane slider, q+ = q + (u, 0) with |u| <= 1: the goal is two strips apart (the right
-#: one made of two boxes of different heights that touch at x = 0.6), so that U_{q,k} can
-#: be two intervals, or one interval joined from two pieces.  Its sets are small enough to
-#: compute by hand (see test_slider_reference_values).
-SLIDER_YAML = """\
-kind: affine
-name: slider
-system: {A: [[1, 0], [0, 1]], B: [[1], [0]]}
-controls: {lower: [-1], upper: [1]}
-domain: {lower: [-2, -1], upper: [2, 1]}
-goal:
-  - {lower: [-0.8, -0.5], upper: [-0.4, 0.5]}
-  - {lower: [0.4, -0.5], upper: [0.6, 0.5]}
-  - {lower: [0.6, -0.1], upper: [0.8, 0.1]}
-obstacles:
-  - {lower: [1.5, -1], upper: [2, 1]}
-max_steps: 3
-"""
 
-#: q+ = q + u with a box of two-dimensional controls: U_{q,k} is a polygon, or on the
-#: boundary of R_k a segment or a single point.
-PLANE_YAML = """\
-kind: affine
-name: plane
-system: {A: [[1, 0], [0, 1]], B: [[1, 0], [0, 1]]}
-controls: {lower: [-0.2, -0.2], upper: [0.2, 0.2]}
-domain: {lower: [-1, -1], upper: [1, 1]}
-goal:
-  - {lower: [-0.1, -0.1], upper: [0.1, 0.1]}
-max_steps: 3
-"""
 
 MODES = ("float", "exact")
 SCALAR_SCENARIOS = ("tiny", "slider")

@@ -23,30 +23,15 @@ from navreach.errors import NavreachError, QueryError
 from navreach.result import ReachResult
 from navreach.simulate import OUTCOMES, POLICIES
 from navreach.store import read_result
+from texts import PLANE_YAML, SCENARIOS, bundled
 
-SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
-
-PLANE_YAML = """\
-kind: affine
-name: plane
-system: {A: [[1, 0], [0, 1]], B: [[1, 0], [0, 1]]}
-controls: {lower: [-0.2, -0.2], upper: [0.2, 0.2]}
-domain: {lower: [-1, -1], upper: [1, 1]}
-goal:
-  - {lower: [-0.1, -0.1], upper: [0.1, 0.1]}
-max_steps: 3
-"""
-
-
-def _bundled(name: str) -> str:
-    return (SCENARIOS / f"{name}.yaml").read_text(encoding="utf-8")
 
 
 @pytest.fixture(scope="module")
 def results(result_of: Any) -> dict[str, ReachResult]:
     """Float results of the bundled scenarios, each computed once (conftest caches them)."""
     names = ("gap", "ledge", "hurdle", "reversal", "double_integrator")
-    return {name: result_of(_bundled(name), "float") for name in names}
+    return {name: result_of(bundled(name), "float") for name in names}
 
 
 def _min_J(result: ReachResult, q: Any) -> int | None:

@@ -19,16 +19,8 @@ from navreach.geometry import Union
 from navreach.result import ReachResult, compute_reach
 from navreach.scenario import load_scenario
 from navreach.store import FORMAT_VERSION, read_result, write_result
+from texts import TINY_YAML as TINY
 
-TINY = """\
-name: tiny
-hopper: {apex_height: 0.65, touchdown_height: 0.32, stance_time: 0.2, accel_limits: [-0.5, 0.5]}
-task:
-  direction: 1
-  obstacle: [[[1.0, 0.32], [1.3, 0.32]]]
-  domain: {x: [-1.0, 2.0], xdot: [-1.5, 1.5]}
-  max_steps: 3
-"""
 
 GROUP_TYPES = {"result", "system", "sets", "polytope", "union", "union-sequence"}
 
