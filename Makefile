@@ -53,3 +53,27 @@ figures: $(STAMP)
 
 clean:
 	rm -rf $(VENV) $(OUT) $(FIGURES) .pytest_cache .hypothesis
+
+# Cross-compile the C export of every bundled scenario for a Cortex-M4F and print its flash
+# and RAM use from arm-none-eabi-size (see docs/firmware.md).  Debian's gcc-arm-none-eabi is
+# installed with apt-get when the cross compiler is missing.
+ARM_CC := arm-none-eabi-gcc
+ARM_FLAGS := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard -std=c99 -Wall -Wextra -Werror -pedantic -Os
+FIRMWARE := $(OUT)/firmware
+
+.PHONY: firmware-check
+firmware-check: $(STAMP)
+	@if ! command -v $(ARM_CC) >/dev/null 2>&1 && [ "$$(uname)" = Linux ]; then \
+		echo "installing the ARM cross compiler (gcc-arm-none-eabi)"; \
+		SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
+		$$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq gcc-arm-none-eabi; \
+	fi
+	mkdir -p $(FIRMWARE)
+	@set -e; for f in scenarios/*.yaml; do \
+		name=$$(basename $$f .yaml); \
+		$(BIN)/navreach compute $$f -o $(FIRMWARE)/$$name.h5 >/dev/null; \
+		$(BIN)/navreach export-firmware $(FIRMWARE)/$$name.h5 -o $(FIRMWARE)/$$name; \
+		$(ARM_CC) $(ARM_FLAGS) -c $(FIRMWARE)/$$name/navreach.c -o $(FIRMWARE)/$$name/navreach.o; \
+		arm-none-eabi-size $(FIRMWARE)/$$name/navreach.o | tail -n 1 | awk -v n=$$name \
+			'{ printf "%s: flash %d bytes (text %d + data %d), RAM %d bytes (data %d + bss %d)\n", n, $$1 + $$2, $$1, $$2, $$2 + $$3, $$2, $$3 }'; \
+	done

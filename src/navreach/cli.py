@@ -326,5 +326,29 @@ def plot(
     _run(action)
 
 
+class PrecisionChoice(str, Enum):
+    float = "float"
+    double = "double"
+
+
+@app.command("export-firmware")
+def export_firmware(
+    result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
+    output: Path = typer.Option(..., "-o", "--output", help="The folder for <prefix>.h, <prefix>.c and <prefix>_report.json."),
+    prefix: str = typer.Option("navreach", "--prefix", help="Prefix of every C symbol and file name (a lower-case C identifier)."),
+    precision: PrecisionChoice = typer.Option(PrecisionChoice.float, "--precision", help="Arithmetic of the generated C: float or double."),
+) -> None:
+    """Write the sets and the robust controller as a self-contained C99 module."""
+    from .firmware import export_firmware as _export
+    from .store import read_result
+
+    def action() -> None:
+        result = read_result(result_file)
+        done = _export(result, output, prefix=prefix, precision=precision.value)
+        out.print(f"{done.summary()} -> {output}", markup=False)
+
+    _run(action)
+
+
 if __name__ == "__main__":  # pragma: no cover
     app()
