@@ -19,7 +19,7 @@ from ..errors import NavreachError
 from ..files import atomic_output
 from ..result import ReachResult
 from .funnel import check_funnel, draw_funnel, shown_bands
-from .runs import as_run, check_run
+from .runs import checked_runs
 from .sagittal import check_sagittal, draw_sagittal
 
 __all__ = ["KINDS", "FORMATS", "new_figure", "draw_figure", "save_figure", "default_kind"]
@@ -84,9 +84,7 @@ def draw_figure(result: ReachResult, kind: str | None = None, runs: Sequence[Any
         of a scenario that is not a hopper, or a run of another scenario.
     """
     kind = _check(result, kind, options)
-    plotted = [as_run(r) for r in runs]
-    for run in plotted:
-        check_run(result, run)
+    plotted = checked_runs(result, runs)
     sc = result.scenario
     max_k, outlines, label_bands = options.get("max_k"), options.get("outlines", False), options.get("label_bands", True)
     if kind == "both":

@@ -22,7 +22,7 @@ from ..control import boundary_segments
 from ..errors import NavreachError
 from ..result import ReachResult
 from .colors import BAND_LIGHTEST, GOAL_COLOR, LOST_COLOR, OBSTACLE_COLOR, OUTLINE_LIGHTEST, OUTSIDE_COLOR, band_colors, policy_style
-from .runs import RunFile, as_run, check_run
+from .runs import RunFile, checked_runs
 
 __all__ = ["plot_funnel", "draw_funnel", "shown_bands", "check_funnel"]
 
@@ -96,9 +96,7 @@ def plot_funnel(
     """
     check_funnel(result)
     shown_bands(result, max_k)
-    plotted = [as_run(r) for r in runs]
-    for run in plotted:
-        check_run(result, run)
+    plotted = checked_runs(result, runs)
     own = ax is None
     if ax is None:
         from .figure import new_figure

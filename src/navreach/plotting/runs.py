@@ -184,6 +184,14 @@ def as_run(run: Any) -> RunFile:
     return parse_run(run)
 
 
+def checked_runs(result: ReachResult, runs: Any) -> list[RunFile]:
+    """Each of *runs* read (:func:`as_run`) and checked against *result* (:func:`check_run`)."""
+    plotted = [as_run(r) for r in runs]
+    for run in plotted:
+        check_run(result, run)
+    return plotted
+
+
 def check_run(result: ReachResult, run: RunFile) -> None:
     """Check that *run* can be a run of *result*'s scenario (see the module docstring).
 

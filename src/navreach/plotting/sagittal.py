@@ -36,7 +36,7 @@ from ..result import ReachResult
 from ..scenario import HopperModel
 from .colors import SEGMENT_COLOR, TERRAIN_COLOR, policy_style
 from .funnel import run_label
-from .runs import RunFile, as_run, check_run
+from .runs import RunFile, checked_runs
 
 __all__ = ["plot_sagittal", "draw_sagittal", "mass_center_path", "check_sagittal", "STANCE_DIP"]
 
@@ -144,9 +144,7 @@ def plot_sagittal(result: ReachResult, runs: Sequence[Any] = (), ax: Axes | None
         For a result that is not of a hopper scenario, or a run of another scenario.
     """
     check_sagittal(result)
-    plotted = [as_run(r) for r in runs]
-    for run in plotted:
-        check_run(result, run)
+    plotted = checked_runs(result, runs)
     own = ax is None
     if ax is None:
         from .figure import new_figure
