@@ -22,6 +22,7 @@ from navreach.query import control_relation as relation_at_k
 from navreach.query import query_states
 from navreach.result import ReachResult
 from navreach.tolerances import ROBUST_TOL
+from strategies import state_in_R
 from texts import PLANE_YAML, SLIDER_YAML, bundled
 
 
@@ -78,16 +79,6 @@ def _u_range(result: ReachResult) -> tuple[float, float]:
 def _min_J(result: ReachResult, q: Sequence[float]) -> int | None:
     J = [k for k in range(1, len(result.R)) if result.R[k].contains_points(np.asarray(q, float)[None, :])[0]]
     return min(J) if J else None
-
-
-@st.composite
-def _state_in_R(draw: st.DrawFn, result: ReachResult) -> list[float]:
-    """A convex combination of the vertices of a piece of some R_k, k >= 1 (interior)."""
-    pieces = [p for Rk in result.R[1:] for p in Rk.pieces]
-    piece = pieces[draw(st.integers(0, len(pieces) - 1))]
-    V = piece.vertices.astype(float)
-    w = np.array(draw(st.lists(st.floats(0.0, 1.0), min_size=len(V), max_size=len(V)))) + 1e-3
-    return (w / w.sum() @ V).tolist()
 
 
 def _reachable_states(result: ReachResult, count: int, seed: int) -> list[list[float]]:
@@ -154,7 +145,7 @@ def test_relation_maps_into_R_k_minus_1_and_nothing_just_outside_does(results: d
     """Every control of U_{q,k} maps into R_{k-1}; 1e-6 beyond an interval end (not an end
     of U, not across a narrower gap) it does not."""
     r = results[name]
-    q = data.draw(_state_in_R(r))
+    q = data.draw(state_in_R(r))
     k, relation = control_relation(r, q)
     assume(k is not None)
     ulo, uhi = _u_range(r)
@@ -283,7 +274,7 @@ def test_robust_margin_on_multi_piece_sets_is_to_the_union_boundary(results: dic
 @given(data=st.data())
 def test_robust_choice_property_on_the_gap(results: dict, data: st.DataObject) -> None:
     r = results["gap"]
-    q = data.draw(_state_in_R(r))
+    q = data.draw(state_in_R(r))
     choice = robust_control(r, q)
     assert _maps_into(r, q, [choice.u], choice.k)
     assert _dense_margin(r, q, choice.k, choice.relation, 501) <= choice.margin + ROBUST_TOL

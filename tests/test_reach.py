@@ -385,9 +385,9 @@ def forward_search(task: Task, q: np.ndarray, controls: np.ndarray, K: int, delt
     return None
 
 
-def test_forward_grid_search_never_beats_the_recursion(tiny_yaml, problem_of, reach_of) -> None:
+def test_forward_grid_search_never_beats_the_recursion(tiny_yaml, reach_of) -> None:
     """A grid path of k_grid steps is an admissible plan, so k_grid is in J_q (Corollary 1)."""
-    problem, sets = problem_of(tiny_yaml, "float"), reach_of(tiny_yaml, "float", 3)
+    sets = reach_of(tiny_yaml, "float", 3)
     task = task_of(tiny_yaml)
     K = len(sets.R) - 1
     controls = np.linspace(task.u_lo, task.u_hi, 41)
@@ -406,9 +406,9 @@ def test_forward_grid_search_never_beats_the_recursion(tiny_yaml, problem_of, re
     assert found > 40
 
 
-def test_forward_search_finds_the_minimum_step_count_of_p_k(tiny_yaml, problem_of, reach_of) -> None:
+def test_forward_search_finds_the_minimum_step_count_of_p_k(tiny_yaml, reach_of) -> None:
     """From states well inside P_k a fine control grid reaches G in exactly k steps."""
-    problem, sets = problem_of(tiny_yaml, "float"), reach_of(tiny_yaml, "float", 3)
+    sets = reach_of(tiny_yaml, "float", 3)
     task = task_of(tiny_yaml)
     controls = np.linspace(task.u_lo, task.u_hi, 81)
     rng = np.random.default_rng(5)
@@ -510,8 +510,8 @@ def test_line_reaches_its_fixed_point_by_hand(mode, problem_of, reach_of) -> Non
 
 
 @pytest.mark.parametrize("mode", ["float", "exact"])
-def test_recursion_stops_when_r_k_is_empty(mode, problem_of, reach_of) -> None:
-    problem, sets = problem_of(SHORT_DOMAIN_YAML, mode), reach_of(SHORT_DOMAIN_YAML, mode, 30)
+def test_recursion_stops_when_r_k_is_empty(mode, reach_of) -> None:
+    sets = reach_of(SHORT_DOMAIN_YAML, mode, 30)
     assert sets.fixed_point and sets.repeats is None
     assert sets.K == 4 < 30
     assert sets.R[4].is_empty() and sets.P[4].is_empty()

@@ -23,6 +23,7 @@ from navreach.errors import NavreachError, QueryError
 from navreach.result import ReachResult
 from navreach.simulate import OUTCOMES, POLICIES
 from navreach.store import read_result
+from strategies import state_in_R
 from texts import PLANE_YAML, SCENARIOS, bundled
 
 
@@ -41,16 +42,6 @@ def _min_J(result: ReachResult, q: Any) -> int | None:
 
 def _in(union: Any, q: Any) -> bool:
     return bool(union.contains_points(np.asarray(q, float)[None, :])[0])
-
-
-@st.composite
-def _state_in_R(draw: st.DrawFn, result: ReachResult) -> list[float]:
-    """A convex combination of the vertices of a piece of some R_k, k >= 1 (interior)."""
-    pieces = [p for Rk in result.R[1:] for p in Rk.pieces]
-    piece = pieces[draw(st.integers(0, len(pieces) - 1))]
-    V = piece.vertices.astype(float)
-    w = np.array(draw(st.lists(st.floats(0.0, 1.0), min_size=len(V), max_size=len(V)))) + 1e-3
-    return (w / w.sum() @ V).tolist()
 
 
 def _check_minimum_step_run(result: ReachResult, run: Run, k: int) -> None:
@@ -78,7 +69,7 @@ def _check_minimum_step_run(result: ReachResult, run: Run, k: int) -> None:
 @given(data=st.data())
 def test_set_policies_reach_G_in_exactly_min_J_q_strides(results: dict, name: str, policy: str, data: st.DataObject) -> None:
     r = results[name]
-    q = data.draw(_state_in_R(r))
+    q = data.draw(state_in_R(r))
     k = _min_J(r, q)
     if k is None or _in(r.problem.goal, q) or _in(r.problem.obstacle, q):
         return  # on the boundary of G or O: not a reachable state
