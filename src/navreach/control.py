@@ -178,7 +178,7 @@ def boundary_segments(result: ReachResult, k: int) -> np.ndarray:
     if hit is not None and hit[0] is result:
         _BOUNDARIES.move_to_end(key)
         return hit[1]
-    segments = _exposed_edges([p.vertices.astype(np.float64) for p in result.R[k].pieces])
+    segments = _exposed_edges([p.vertices.astype(np.float64) for p in result.targets[k].pieces])
     _BOUNDARIES[key] = (result, segments)
     while len(_BOUNDARIES) > _BOUNDARY_CACHE_SIZE:
         _BOUNDARIES.popitem(last=False)
@@ -240,7 +240,7 @@ def boundary_distance(result: ReachResult, k: int, points: Any) -> np.ndarray:
         d = _segment_distances(X / metric, seg[:, 0], seg[:, 1]).min(axis=1, initial=math.inf)
         return np.where(_inside(result, k, X, d), d, -d)
     best = np.full(len(X), -math.inf)
-    for piece in result.R[k].pieces:
+    for piece in result.targets[k].pieces:
         H, h = _scaled_rows(piece, metric)
         slack = (h[None, :] - (X / metric) @ H.T).min(axis=1)
         best = np.maximum(best, slack)
@@ -254,7 +254,7 @@ def _inside(result: ReachResult, k: int, X: np.ndarray, d: np.ndarray) -> np.nda
     piece exactly; elsewhere within ``SHARED_FACET_TOL`` of one, which takes in the
     rounding gaps along facets that two pieces share.
     """
-    pieces = result.R[k].pieces
+    pieces = result.targets[k].pieces
     strict = np.zeros(len(X), dtype=bool)
     loose = np.zeros(len(X), dtype=bool)
     for p in pieces:
@@ -481,7 +481,7 @@ def _piece_choice(result: ReachResult, q: Sequence[float], k: int) -> np.ndarray
     m = system.m
     UA, Ub = pb.controls.A.astype(np.float64), pb.controls.b.astype(np.float64)
     found: list[tuple[float, np.ndarray]] = []
-    for piece in result.R[k - 1].pieces:
+    for piece in result.targets[k - 1].pieces:
         H, h = _scaled_rows(piece, metric)
         # Variables (u, t): H W u + t <= h - H z0 and U_A u <= U_b; maximize t.
         G = np.vstack([np.hstack([H @ W, np.ones((len(H), 1))]), np.hstack([UA, np.zeros((len(UA), 1))])])

@@ -127,7 +127,7 @@ def _relation(result: ReachResult, q: Sequence[float], k: int, widen: float) -> 
     base = pb.system.A.dot(x) + pb.system.c
     U = pb.controls
     pieces = []
-    for piece in result.R[k - 1].pieces:
+    for piece in result.targets[k - 1].pieces:
         coef = piece.A.dot(pb.system.B)
         rhs = piece.b - piece.A.dot(base) + widen
         pieces.append((coef, rhs))

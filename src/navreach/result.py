@@ -52,6 +52,14 @@ class ReachResult:
     def P(self):
         return self.sets.P
 
+    @property
+    def targets(self):
+        """``targets[j]``: the set f(q, u) must land in from a state whose steps are ``j + 1``.
+
+        ``R_j`` here (Theorem 1's relation ``U_{q,k}`` asks for ``f(q, u) in R_{k-1}``).
+        """
+        return self.sets.R
+
 
 def compute_reach(
     scenario: Scenario,

@@ -179,7 +179,7 @@ def build_tables(result: ReachResult, precision: str = "float", grid: int = GRID
     eps_ctrl = 0.0
     for k in range(1, K + 1):
         first = len(cpieces)
-        for p in result.R[k - 1].pieces:
+        for p in result.targets[k - 1].pieces:
             start = len(crows)
             for a, b in zip(p.A.astype(np.float64), p.b.astype(np.float64)):
                 h = a @ A
