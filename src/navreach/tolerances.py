@@ -57,6 +57,15 @@ CANDIDATE_SLACK
     discriminants as zero, and keeps boundary segments up to this much beyond the pruning
     bound.  Each of these can only add candidates, all of which are evaluated, so the
     slack never makes the choice worse; it keeps rounding from losing a real one.
+EXACT_FILTER
+    Not a tolerance of any result: exact mode still decides every sign exactly.  When it
+    needs the signs of many slacks ``b - a . v`` (the region difference), it evaluates
+    them in double precision first and recomputes with rationals only those within this
+    much of zero, relative to ``|b| + |a| . |v|``.  Converting the rationals to doubles
+    and summing errs by at most about ``(n + 2) 2^-53`` of that size, far below 1e-10 for
+    any dimension n below 10^5, so every other float sign is the exact one.  Merging two
+    exact polygons is likewise refused in floats when their hull exceeds them by more than
+    the merge allows plus this much of their areas; only closer calls use the rationals.
 RELATION_INSET
     ``navreach simulate --policy relation-random`` draws its controls from the relation
     but draws again when the next state would lie within this distance (in the metric) of
@@ -83,5 +92,6 @@ SHARED_FACET_TOL: float = 1e-7
 ROBUST_TOL: float = 1e-9
 RELATION_INSET: float = 1e-5
 CANDIDATE_SLACK: float = 1e-9
+EXACT_FILTER: float = 1e-10
 
-__all__ = ["INTERIOR_TOL", "CONTAINS_TOL", "CLIP_TOL", "CDD_ZERO", "VOLUME_SCREEN_TOL", "AGREEMENT_TOL", "SHARED_FACET_TOL", "ROBUST_TOL", "RELATION_INSET", "CANDIDATE_SLACK"]
+__all__ = ["INTERIOR_TOL", "CONTAINS_TOL", "CLIP_TOL", "CDD_ZERO", "VOLUME_SCREEN_TOL", "AGREEMENT_TOL", "SHARED_FACET_TOL", "ROBUST_TOL", "RELATION_INSET", "CANDIDATE_SLACK", "EXACT_FILTER"]

@@ -11,6 +11,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
+from .. import tolerances
 from ..errors import GeometryError
 from .arithmetic import FLOAT, Arithmetic
 from .polytope import Polytope, boxes_overlap, convex_hull_2d, polygon_area
@@ -129,6 +130,8 @@ def subtract(pieces: list[Polytope], others: Sequence[Polytope]) -> list[Polytop
     b_all = np.concatenate([Q.b for Q in others])
     starts = np.cumsum([0] + [len(Q.b) for Q in others[:-1]])
     tol = arith.contains_tol
+    if arith.exact:
+        A_float, b_float = A_all.astype(np.float64), b_all.astype(np.float64)
     result: list[Polytope] = []
     todo = [(P, 0) for P in reversed(pieces)]
     while todo:
@@ -137,7 +140,7 @@ def subtract(pieces: list[Polytope], others: Sequence[Polytope]) -> list[Polytop
         if len(V) == 0:
             continue
         if arith.exact:
-            S = b_all[:, None] - A_all.dot(V.T)
+            S = _exact_signs(A_all, b_all, V, A_float, b_float)
         else:
             S = b_all[:, None] - A_all @ V.T
         row_in = np.asarray(np.all(S >= -tol, axis=1), dtype=bool)  # P within the row
@@ -159,6 +162,24 @@ def subtract(pieces: list[Polytope], others: Sequence[Polytope]) -> list[Polytop
         else:
             result.append(P)
     return result
+
+
+def _exact_signs(A: np.ndarray, b: np.ndarray, V: np.ndarray, A_float: np.ndarray, b_float: np.ndarray) -> np.ndarray:
+    """The signs (-1, 0, 1) of the slacks ``b - A v`` for every row and vertex, exactly.
+
+    A filtered predicate: the slack is first evaluated in double precision, and only
+    where it is within ``EXACT_FILTER`` (relative to the sizes of the terms) of zero is
+    it evaluated again with the rationals.  Elsewhere the float sign is provably the
+    exact one, since rounding the inputs and the sum errs by far less than that.
+    """
+    V_float = V.astype(np.float64)
+    approx = b_float[:, None] - A_float @ V_float.T
+    size = np.abs(b_float)[:, None] + np.abs(A_float) @ np.abs(V_float).T
+    signs = np.sign(approx).astype(np.int8)
+    for i, j in zip(*np.nonzero(np.abs(approx) <= tolerances.EXACT_FILTER * size)):
+        value = b[i] - sum(a * v for a, v in zip(A[i], V[j]))
+        signs[i, j] = (value > 0) - (value < 0)
+    return signs
 
 
 def disjoint_union(polytopes: Iterable[Polytope]) -> list[Polytope]:
@@ -240,6 +261,8 @@ def try_merge(P: Polytope, Q: Polytope, disjoint: bool = False) -> Polytope | No
 
 def _merge_polygons(P: Polytope, Q: Polytope) -> Polytope | None:
     arith = P.arith
+    if arith.exact and _hull_clearly_exceeds(P, Q):
+        return None
     hull = convex_hull_2d(np.vstack([P.vertices, Q.vertices]), arith)
     excess = polygon_area(hull, arith) - polygon_area(P.vertices, arith) - polygon_area(Q.vertices, arith)
     if abs(excess) > 4 * arith.interior_tol**2:
@@ -249,6 +272,20 @@ def _merge_polygons(P: Polytope, Q: Polytope) -> Polytope | None:
         return merged.reduced()
     except GeometryError:  # a hull edge on no facet of P or Q: not a merge
         return None
+
+
+def _hull_clearly_exceeds(P: Polytope, Q: Polytope) -> bool:
+    """Whether the hull of two exact polygons exceeds them by more than the merge allows.
+
+    Decided in double precision, with a margin of ``EXACT_FILTER`` relative to the areas
+    involved, far above the float hull's error (rounded vertices, and points within
+    ``CLIP_TOL`` taken as one): a True is certain, a False leaves it to the rationals.
+    """
+    Vp, Vq = P.vertices.astype(np.float64), Q.vertices.astype(np.float64)
+    hull = convex_hull_2d(np.vstack([Vp, Vq]), FLOAT)
+    areas = [float(polygon_area(V, FLOAT)) for V in (hull, Vp, Vq)]
+    margin = tolerances.EXACT_FILTER * (1.0 + sum(abs(a) for a in areas))
+    return areas[0] - areas[1] - areas[2] > 4 * P.arith.interior_tol**2 + margin
 
 
 def difference_rows(E: Polytope, P: Polytope, rows: Sequence[int]) -> list[Polytope]:
@@ -308,7 +345,8 @@ def merge_pieces(pieces: list[Polytope], disjoint: bool = True) -> list[Polytope
         while j < len(pieces):
             P, Q = pieces[i], pieces[j]
             merged = None
-            if not disjoint or _share_facet(P, Q):
+            # Pieces whose boxes do not meet cannot merge: the cheap test first.
+            if boxes_overlap(P, Q) and (not disjoint or _share_facet(P, Q)):
                 merged = try_merge(P, Q, disjoint)
             if merged is not None:
                 pieces[i] = merged
