@@ -6,6 +6,7 @@ This package is the only one that imports cdd (in :mod:`.enumeration`).
 from .affine import AffineSystem, preimage, preimage_union
 from .arithmetic import EXACT, FLOAT, Arithmetic, arithmetic, to_rational
 from .polytope import Polytope
+from .pontryagin import minkowski_sum, pontryagin_difference
 from .union import Union, keep_piece, difference, disjoint_union, intersect_unions, merge_pieces, subtract, try_merge
 
 __all__ = [
@@ -26,4 +27,6 @@ __all__ = [
     "intersect_unions",
     "merge_pieces",
     "try_merge",
+    "minkowski_sum",
+    "pontryagin_difference",
 ]
