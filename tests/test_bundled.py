@@ -3,7 +3,11 @@
 The forward search never uses the backward recursion: from sample states it tries every
 sequence of controls from a grid and stops at the first that reaches G while staying in
 D and out of O u G.  Such a sequence is an admissible plan, so by Corollary 1 its length is
-in J_q and ``min J_q`` from the sets can be no larger.
+in J_q and ``min J_q`` from the sets can be no larger.  It knows nothing of disturbances,
+so for a robust scenario it checks the scenario's nominal sets (``--nominal``).
+
+Exact mode on the robust gap takes about 20 times as long as on the nominal one; its
+agreement test stops at ``ROBUST_EXACT_STEPS``.
 """
 
 from __future__ import annotations
@@ -20,26 +24,36 @@ from test_reach import NEAR, boundary_distance, forward_search, min_steps, sampl
 SCENARIOS = sorted((Path(__file__).resolve().parent.parent / "scenarios").glob("*.yaml"))
 NAMES = [p.stem for p in SCENARIOS]
 
+#: The step bound of the exact-versus-float test on robust scenarios.
+ROBUST_EXACT_STEPS = 6
+
 
 @pytest.fixture(scope="module")
 def results() -> dict:
     cache: dict = {}
 
-    def get(name: str, mode: str, max_steps: int | None = None):
-        key = (name, mode, max_steps)
+    def get(name: str, mode: str, max_steps: int | None = None, nominal: bool = False):
+        key = (name, mode, max_steps, nominal)
         if key not in cache:
             path = next(p for p in SCENARIOS if p.stem == name)
-            cache[key] = compute_reach(load_scenario(path), mode, max_steps=max_steps)
+            cache[key] = compute_reach(load_scenario(path), mode, max_steps=max_steps, nominal=nominal)
         return cache[key]
 
     return get
 
 
+def test_a_robust_scenario_is_bundled() -> None:
+    assert any(load_scenario(p).disturbance is not None for p in SCENARIOS)
+
+
 @pytest.mark.parametrize("name", NAMES)
 def test_exact_and_float_agree_on_the_bundled_scenario(name, results) -> None:
-    f, e = results(name, "float"), results(name, "exact")
+    robust = load_scenario(next(p for p in SCENARIOS if p.stem == name)).disturbance is not None
+    K = ROBUST_EXACT_STEPS if robust else None
+    f, e = results(name, "float", K), results(name, "exact", K)
+    assert f.robust == e.robust == robust
     assert f.sets.K == e.sets.K and f.sets.fixed_point == e.sets.fixed_point
-    for Rf, Re in zip(f.R, e.R):
+    for Rf, Re in zip(f.R + f.P + list(f.targets), e.R + e.P + list(e.targets)):
         assert Rf.volume() == pytest.approx(Re.volume(), abs=1e-9)
     task = task_of(f.scenario.text)
     X = sample_states(task, f.R, 300, seed=3)
@@ -54,7 +68,7 @@ def test_exact_and_float_agree_on_the_bundled_scenario(name, results) -> None:
 def test_forward_search_never_beats_the_sets(name, results) -> None:
     """A grid plan of k steps from q means q in R_k, and so min J_q <= k."""
     K = 5  # the R_k for k <= 5 do not depend on max_steps; the search tree stays small
-    res = results(name, "float", K)
+    res = results(name, "float", K, nominal=True)
     task = task_of(res.scenario.text)
     controls = np.linspace(task.u_lo, task.u_hi, 5)
     X = sample_states(task, res.R, 60, seed=11)

@@ -559,3 +559,56 @@ def test_read_points_csv_missing_file(tmp_path: Path) -> None:
     with pytest.raises(QueryError) as info:
         read_points_csv(path, ("x", "xdot"))
     assert str(info.value).startswith(f"{path}: cannot read points file")
+
+
+# -- robust results ------------------------------------------------------------------------
+
+from texts import TINY_YAML  # noqa: E402
+
+#: The tiny gap with an apex error box W: its sets are the robust C_k.
+TINY_ROBUST_YAML = TINY_YAML.replace("max_steps: 3", "max_steps: 4") + "disturbance: {x: [-0.01, 0.01], xdot: [-0.01, 0.01]}\n"
+
+
+def _w_grid(W: Polytope, n: int = 5) -> np.ndarray:
+    V = W.vertices.astype(np.float64)
+    lo, hi = V.min(axis=0), V.max(axis=0)
+    axes = [np.linspace(a, b, n) for a, b in zip(lo, hi)]
+    return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(lo))
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_robust_query_lands_every_disturbed_successor_in_c_k_minus_1(result_of: Any, mode: str) -> None:
+    """For a state of C_k \\ C_{k-1}: steps = k, and f(q, u) + w lies in C_{k-1} for every w in W."""
+    result = result_of(TINY_ROBUST_YAML, mode)
+    assert result.robust
+    rng = np.random.default_rng(17)
+    lo, hi = np.array([-1.0, -1.5]), np.array([2.0, 1.5])
+    X = lo + (hi - lo) * rng.random((400, 2))
+    reports = query_states(result, X)
+    ws = _w_grid(result.problem.disturbance)
+    system = result.problem.system.to(FLOAT)
+    seen = 0
+    for q, report in zip(X, reports):
+        if report.region != "reachable":
+            continue
+        k = report.steps
+        assert result.R[k].contains_points(q[None, :])[0]
+        assert not result.R[k - 1].contains_points(q[None, :])[0]
+        nxt = system.step(q, np.array([report.u])) + ws
+        assert result.R[k - 1].contains_points(nxt).all(), (q.tolist(), k, report.u)
+        seen += 1
+    assert seen > 40
+
+
+def test_robust_and_nominal_steps_of_the_same_state(result_of: Any) -> None:
+    """C_k holds only states with a k-step plan, so robust steps are at least min J_q."""
+    robust = result_of(TINY_ROBUST_YAML, "float")
+    nominal = result_of(TINY_YAML.replace("max_steps: 3", "max_steps: 4"), "float")
+    rng = np.random.default_rng(3)
+    X = np.array([-1.0, -1.5]) + np.array([3.0, 3.0]) * rng.random((300, 2))
+    both = 0
+    for r, n in zip(query_states(robust, X), query_states(nominal, X)):
+        if r.region == "reachable":
+            assert n.region == "reachable" and n.steps <= r.steps
+            both += 1
+    assert both > 20

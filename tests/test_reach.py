@@ -536,3 +536,162 @@ def test_double_integrator_fixed_point_repeats(problem_of, reach_of) -> None:
     known = [p for Rk in sets.R for p in Rk.pieces]
     assert subtract(list(nxt.pieces), known) == []
     assert sets.P[K].is_empty()
+
+
+# -- robust sets: q+ = f(q, u) + w, w in W -------------------------------------------------
+
+
+def with_disturbance(text: str, key: str) -> str:
+    """*text* with a ``disturbance`` key added at the top level."""
+    return text + f"disturbance: {key}\n"
+
+
+#: The tiny gap with an apex error of 1 cm and 1 cm/s per stride.
+TINY_ROBUST = "{x: [-0.01, 0.01], xdot: [-0.01, 0.01]}"
+#: The double integrator with an error of 0.05 in p and 0.1 in v, not centred on 0 in v.
+DI_ROBUST = "{lower: [-0.05, -0.05], upper: [0.05, 0.1]}"
+
+
+def cumulative(sets, k: int, arith) -> Union:
+    return Union(disjoint_union([p for j in range(k + 1) for p in sets.R[j].pieces]), arith)
+
+
+@pytest.mark.parametrize(
+    "text,W,mode",
+    [
+        ("tiny", "{x: [0, 0], xdot: [0, 0]}", "float"),
+        ("tiny", "{x: [0, 0], xdot: [0, 0]}", "exact"),
+        ("wide", "{x: [0, 0], xdot: [0, 0]}", "float"),
+        ("double-integrator", "{lower: [0, 0], upper: [0, 0]}", "float"),
+    ],
+)
+def test_robust_sets_without_disturbance_are_the_nominal_cumulative_sets(text, W, mode, tiny_yaml, problem_of, reach_of) -> None:
+    """With W = {0}: C_k = R_0 u ... u R_k, the partitions agree and E_k = C_k."""
+    base = tiny_yaml if text == "tiny" else TEXTS[text]
+    K = min(STEP_BOUNDS[text], 8)
+    nominal = reach_of(base, mode, K)
+    robust = reach_of(with_disturbance(base, W), mode, K)
+    arith = problem_of(base, mode).arith
+    assert robust.robust and not nominal.robust
+    assert robust.K == min(nominal.K, robust.K)
+    for k in range(robust.K + 1):
+        assert robust.R[k].same_set(cumulative(nominal, k, arith)), f"C_{k}"
+        assert robust.P[k].same_set(nominal.P[k]), f"P_{k}"
+        assert robust.E[k].same_set(robust.R[k]), f"E_{k}"
+
+
+def _robust_margins(task: Task, W_lo, W_hi, target: Union, X: np.ndarray, controls: int = 161, grid: int = 9) -> np.ndarray:
+    """``max_u min_w union_margin(C, f(q, u) + w)`` over a grid of u and a grid of the box W.
+
+    An independent statement of ``q in Pre_W(C)``: if some u has ``f(q, u) + W`` within C,
+    the value is at least ``-|B| du`` (the nearest grid control is that close); if every u
+    leaves a point of W outside C, the value is at most half the diagonal of a W cell.
+    """
+    rows = piece_rows(target)
+    us = np.linspace(task.u_lo, task.u_hi, controls)
+    axes = [np.linspace(lo, hi, grid) for lo, hi in zip(W_lo, W_hi)]
+    ws = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(W_lo))
+    best = np.full(len(X), -np.inf)
+    for u in us:
+        Z = task.step(X, np.full(len(X), u))
+        pts = (Z[:, None, :] + ws[None, :, :]).reshape(-1, len(W_lo))
+        m = union_margin(rows, pts).reshape(len(X), len(ws)).min(axis=1)
+        best = np.maximum(best, m)
+    return best
+
+
+@pytest.mark.parametrize("text,W,lo,hi,mode", [
+    ("tiny", TINY_ROBUST, [-0.01, -0.01], [0.01, 0.01], "float"),
+    ("tiny", TINY_ROBUST, [-0.01, -0.01], [0.01, 0.01], "exact"),
+    ("double-integrator", DI_ROBUST, [-0.05, -0.05], [0.05, 0.1], "float"),
+])
+def test_each_robust_step_is_its_definition(text, W, lo, hi, mode, tiny_yaml, reach_of) -> None:
+    """q is in C_k \\ G exactly when q is in D \\ (O u G) and some u keeps f(q, u) + W in C_{k-1}."""
+    base = tiny_yaml if text == "tiny" else TEXTS[text]
+    task = task_of(base)
+    sets = reach_of(with_disturbance(base, W), mode, 4)
+    assert sets.robust and sets.K == 4
+    du = (task.u_hi - task.u_lo) / 160
+    reach_slack = np.linalg.norm(task.B) * du + NEAR
+    cell = 0.5 * np.linalg.norm((np.asarray(hi) - np.asarray(lo)) / 8) + NEAR
+    positives = negatives = 0
+    for k in range(1, sets.K + 1):
+        X = sample_states(task, [sets.R[k], sets.R[k - 1]], 150, seed=300 + k)
+        X = X[task.free_margin(X) > NEAR]
+        inside = sets.R[k].contains_points(X)
+        value = _robust_margins(task, lo, hi, sets.R[k - 1], X)
+        assert np.all(value[inside] >= -reach_slack), f"C_{k} holds a state that cannot keep f(q, u) + W in C_{k - 1}"
+        assert np.all(value[~inside] <= cell), f"C_{k} misses a state that keeps f(q, u) + W in C_{k - 1}"
+        positives += int(inside.sum())
+        negatives += int((~inside).sum())
+    assert positives > 100 and negatives > 100
+
+
+@pytest.mark.parametrize("mode", ["float", "exact"])
+def test_robust_sets_grow_and_stop_when_nothing_is_added(mode, tiny_yaml, problem_of, reach_of) -> None:
+    """C_{k-1} within C_k, E_k within C_k, P_k outside C_{k-1}; C_K = C_{K-1} at the fixed point."""
+    text = with_disturbance(tiny_yaml.replace("max_steps: 3", "max_steps: 30"), "{x: [-0.02, 0.02], xdot: [-0.03, 0.03]}")
+    problem = problem_of(text, mode)
+    sets = reach_of(text, mode, 30)
+    assert sets.robust and sets.fixed_point and sets.K < 30 and sets.repeats == sets.K - 1
+    assert sets.R[sets.K].same_set(sets.R[sets.K - 1]) and sets.P[sets.K].is_empty()
+    assert len(sets.E) == len(sets.R) == len(sets.P) == sets.K + 1
+    for k in range(1, sets.K + 1):
+        assert sets.R[k - 1].issubset(sets.R[k])
+        assert sets.E[k].issubset(sets.R[k])
+        assert sets.P[k].intersect(sets.R[k - 1]).is_empty()
+        assert sets.R[k].intersect(problem.obstacle).is_empty()
+        assert sets.R[k].issubset(Union([problem.domain], problem.arith))
+    # Every later set would repeat: one more step from E_K adds nothing.
+    pre = preimage_union(sets.E[sets.K].pieces, problem.system, problem.controls, problem.domain)
+    more = Union(intersect_unions(pre, free_space(problem)), problem.arith, 2)
+    assert more.issubset(sets.R[sets.K])
+
+
+def test_robust_sets_agree_in_both_modes(tiny_yaml, reach_of) -> None:
+    text = with_disturbance(tiny_yaml, TINY_ROBUST)
+    f, e = reach_of(text, "float", 4), reach_of(text, "exact", 4)
+    assert f.K == e.K
+    for name in ("R", "P", "E"):
+        for Uf, Ue in zip(getattr(f, name), getattr(e, name)):
+            assert Uf.volume() == pytest.approx(Ue.volume(), abs=1e-9), name
+    task = task_of(tiny_yaml)
+    X = sample_states(task, f.R, 300, seed=5)
+    far = boundary_distance(f.R + e.R + f.E + e.E, X) > AGREEMENT_TOL
+    assert far.mean() > 0.9
+    assert min_steps(f.R, X[far]).tolist() == min_steps(e.R, X[far]).tolist()
+
+
+#: q+ = q + (u + 0.3, 0) with |u| <= 0.01 and W = [-0.05, 0.05]^2; G is an L of two boxes
+#: that meet along x = 0.6.  By hand: E_0 = G (-) W = [0.45, 0.55] x [-0.45, 0.45] u
+#: [0.55, 0.75] x [-0.05, 0.05], and C_1 \ G = (E_0 - (0.3, 0) (+) [-0.01, 0.01] e_1) \ G
+#: = [0.14, 0.26] x [-0.45, 0.45] u [0.26, 0.4] x [-0.05, 0.05].  Eroding G piece by piece
+#: would lose the strip 0.55 < x < 0.65 of E_0, and with it the state (0.3, 0).
+SEAM_YAML = """\
+kind: affine
+name: seam
+system: {A: [[1, 0], [0, 1]], B: [[1], [0]], c: [0.3, 0]}
+controls: {lower: [-0.01], upper: [0.01]}
+domain: {lower: [-1, -1], upper: [1, 1]}
+goal:
+  - {lower: [0.4, -0.5], upper: [0.6, 0.5]}
+  - {lower: [0.6, -0.1], upper: [0.8, 0.1]}
+max_steps: 1
+disturbance: {lower: [-0.05, -0.05], upper: [0.05, 0.05]}
+"""
+
+
+@pytest.mark.parametrize("mode", ["float", "exact"])
+def test_robust_step_over_the_seam_of_a_union_by_hand(mode, problem_of, reach_of) -> None:
+    problem, sets = problem_of(SEAM_YAML, mode), reach_of(SEAM_YAML, mode, 1)
+    a = problem.arith
+
+    def boxes(*corners) -> Union:
+        # Exact mode reads the decimals as the rationals they name (0.45 -> 9/20).
+        return Union(disjoint_union([Polytope.from_box(lo, hi, a) for lo, hi in corners]), a, 2)
+
+    E0 = boxes(([0.45, -0.45], [0.55, 0.45]), ([0.55, -0.05], [0.75, 0.05]))
+    assert sets.E[0].same_set(E0)
+    assert sets.P[1].same_set(boxes(([0.14, -0.45], [0.26, 0.45]), ([0.26, -0.05], [0.4, 0.05])))
+    assert sets.P[1].volume() == pytest.approx(0.12 * 0.9 + 0.14 * 0.1, abs=1e-12)
+    assert sets.R[1].contains_points(np.array([[0.3, 0.0]]))[0]

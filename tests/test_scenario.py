@@ -202,6 +202,13 @@ HOPPER_CASES = [
     ("metric-short", changed(HOPPER, "metric", [1.0]), "metric", "must be a list of 2 numbers"),
     ("metric-zero", changed(HOPPER, "metric", [1.0, 0.0]), "metric[1]", "must be positive"),
     ("metric-negative", changed(HOPPER, "metric", [-1.0, 1.0]), "metric[0]", "must be positive"),
+    # the disturbance box W
+    ("disturbance-list", changed(HOPPER, "disturbance", [0.01, 0.01]), "disturbance", "must be a mapping"),
+    ("disturbance-missing", changed(HOPPER, "disturbance", {"x": [-0.01, 0.01]}), "disturbance.xdot", "missing required key"),
+    ("disturbance-unknown", changed(HOPPER, "disturbance", {"x": [0, 0], "xdot": [0, 0], "y": [0, 0]}), "disturbance.y", "unknown key"),
+    ("disturbance-empty", changed(HOPPER, "disturbance", {"x": [0.01, -0.01], "xdot": [0, 0]}), "disturbance.x", "empty interval"),
+    ("disturbance-scalar", changed(HOPPER, "disturbance", {"x": 0.01, "xdot": [0, 0]}), "disturbance.x", "must be a list of 2 numbers [lo, hi]"),
+    ("disturbance-text", changed(HOPPER, "disturbance", {"x": [0, 0], "xdot": [0, "big"]}), "disturbance.xdot[1]", "must be a number"),
 ]
 
 
@@ -306,6 +313,12 @@ AFFINE_CASES = [
     ("metric-zero", changed(AFFINE, "metric", [0, 1]), "metric[0]", "must be positive"),
     ("max-steps-missing", changed(AFFINE, "max_steps", DELETE), "max_steps", "missing required key"),
     ("max-steps-float", changed(AFFINE, "max_steps", 2.5), "max_steps", "must be an integer >= 1"),
+    # the disturbance polytope W
+    ("disturbance-box-empty", changed(AFFINE, "disturbance", {"lower": [0, 0.1], "upper": [0, 0]}), "disturbance", "empty interval in coordinate 1"),
+    ("disturbance-unbounded", changed(AFFINE, "disturbance", {"A": [[1, 0]], "b": [0.1]}), "disturbance", "is unbounded"),
+    ("disturbance-empty", changed(AFFINE, "disturbance", {"A": [[1, 0], [-1, 0], [0, 1], [0, -1]], "b": [-1, -1, 1, 1]}), "disturbance", "is empty"),
+    ("disturbance-dimension", changed(AFFINE, "disturbance", {"lower": [0], "upper": [0]}), "disturbance.lower", "must be a list of 2 numbers"),
+    ("disturbance-keys", changed(AFFINE, "disturbance", {"x": [0, 0]}), "disturbance.x", "unknown key"),
 ]
 
 
@@ -565,3 +578,23 @@ def test_halfspaces_converts_lists_and_checks_shapes() -> None:
         Halfspaces((), ())
     with pytest.raises(ValueError):
         Halfspaces.box([0], [1, 2])
+
+
+def test_disturbance_is_optional_and_read_as_a_box_or_polytope() -> None:
+    assert parse_scenario(changed(HOPPER, "name", "gap")).disturbance is None
+    hop = parse_scenario(changed(HOPPER, "disturbance", {"x": [-0.02, 0.02], "xdot": [0, 0.03]}))
+    assert hop.disturbance == Halfspaces.box([-0.02, 0], [0.02, 0.03])
+    point = parse_scenario(changed(HOPPER, "disturbance", {"x": [0, 0], "xdot": [0, 0]}))
+    assert point.disturbance == Halfspaces.box([0, 0], [0, 0])
+    tri = {"A": [[-1, 0], [0, -1], [1, 1]], "b": [0.1, 0.1, 0.1]}
+    aff = parse_scenario(changed(AFFINE, "disturbance", tri))
+    assert aff.disturbance == Halfspaces(((-1, 0), (0, -1), (1, 1)), (0.1, 0.1, 0.1))
+    seg = parse_scenario(changed(AFFINE, "disturbance", {"lower": [-0.1, 0], "upper": [0.1, 0]}))
+    assert seg.disturbance == Halfspaces.box([-0.1, 0], [0.1, 0])
+
+
+def test_bundled_robust_gap() -> None:
+    robust = load_scenario(SCENARIOS / "gap-robust.yaml")
+    nominal = load_scenario(SCENARIOS / "gap.yaml")
+    assert robust.disturbance == Halfspaces.box([-0.01, -0.01], [0.01, 0.01])
+    assert robust.hopper == nominal.hopper and robust.start == nominal.start

@@ -348,3 +348,76 @@ def test_scenario_text_not_matching_its_hash(written: Path) -> None:
     with h5py.File(written, "r+") as f:
         f.attrs["scenario_text"] = TINY.replace("max_steps: 3", "max_steps: 4")
     assert "does not match its SHA-256" in _format_error(written)
+
+
+# -- robust results and older formats ------------------------------------------------------
+
+FIXTURES = Path(__file__).resolve().parent / "fixtures"
+
+#: The tiny gap with an apex error box W (robust sets C_k, E_k).
+TINY_ROBUST = TINY + "disturbance: {x: [-0.01, 0.01], xdot: [-0.01, 0.02]}\n"
+
+
+@pytest.fixture(scope="module", params=["float", "exact"])
+def robust_result(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> ReachResult:
+    path = tmp_path_factory.mktemp("robust") / "tiny-robust.yaml"
+    path.write_text(TINY_ROBUST, encoding="utf-8")
+    return compute_reach(load_scenario(path), arithmetic=request.param)
+
+
+def test_robust_round_trip_is_equal(tmp_path: Path, robust_result: ReachResult) -> None:
+    path = tmp_path / "r.h5"
+    write_result(robust_result, path)
+    back = read_result(path)
+    assert back == robust_result
+    assert back.robust and back.sets.E is not None
+    assert back.problem.disturbance is not None
+    assert back.problem.disturbance.same_set(robust_result.problem.disturbance)
+    assert all(a.same_set(b) for a, b in zip(back.targets, robust_result.targets))
+
+
+def test_robust_layout_names_its_sets(tmp_path: Path, robust_result: ReachResult) -> None:
+    path = tmp_path / "r.h5"
+    write_result(robust_result, path)
+    with h5py.File(path, "r") as f:
+        assert bool(f.attrs["robust"]) is True
+        sets = f["sets"]
+        assert {"W", "C", "E", "P"} <= set(sets) and "R" not in sets
+        assert sets["W"].attrs["navreach-type"] == "polytope"
+        assert sets["C"].attrs["count"] == sets["E"].attrs["count"] == robust_result.sets.K + 1
+        W = sets["W/vertices"][()]
+    assert sorted(map(tuple, W.tolist())) == [(-0.01, -0.01), (-0.01, 0.02), (0.01, -0.01), (0.01, 0.02)]
+
+
+def test_nominal_result_of_a_robust_scenario_is_marked_nominal(tmp_path: Path) -> None:
+    path = tmp_path / "tiny-robust.yaml"
+    path.write_text(TINY_ROBUST, encoding="utf-8")
+    result = compute_reach(load_scenario(path), nominal=True)
+    assert not result.robust and result.problem.disturbance is None
+    write_result(result, tmp_path / "n.h5")
+    with h5py.File(tmp_path / "n.h5", "r") as f:
+        assert bool(f.attrs["robust"]) is False and "R" in f["sets"] and "W" not in f["sets"]
+    back = read_result(tmp_path / "n.h5")
+    assert back == result and back.scenario.disturbance is not None
+
+
+def test_robust_file_without_its_eroded_sets_is_damaged(tmp_path: Path, robust_result: ReachResult) -> None:
+    path = tmp_path / "r.h5"
+    write_result(robust_result, path)
+    with h5py.File(path, "r+") as f:
+        del f["sets/E"]
+    assert "missing group /sets/E" in _format_error(path)
+
+
+@pytest.mark.parametrize("mode", ["float", "exact"])
+def test_format_version_1_files_still_read(mode: str) -> None:
+    """Files written by navreach before robust results (format 1) read as nominal results."""
+    path = FIXTURES / f"format-v1-double-integrator-{mode}.h5"
+    with h5py.File(path, "r") as f:
+        assert f.attrs["navreach-version"] == 1 and "robust" not in f.attrs
+    back = read_result(path)
+    assert back.arithmetic == mode and not back.robust and back.problem.disturbance is None
+    assert back.sets.K == 2 and back.scenario.name == "double-integrator"
+    fresh = compute_reach(back.scenario, arithmetic=mode)
+    for old, new in zip(back.R + back.P, fresh.R + fresh.P):
+        assert old.same_set(new)

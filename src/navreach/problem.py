@@ -32,6 +32,9 @@ class NavigationProblem:
         D, a bounded polytope in state space.
     goal, obstacle
         G and O, unions of interior-disjoint pieces within D.
+    disturbance
+        W, the bounded set of an additive disturbance ``q+ = f(q, u) + w`` (issue: robust
+        reach sets), or None for the nominal problem of the paper.
     """
 
     system: AffineSystem
@@ -39,6 +42,12 @@ class NavigationProblem:
     domain: Polytope
     goal: Union
     obstacle: Union
+    disturbance: Polytope | None = None
+
+    @property
+    def robust(self) -> bool:
+        """Whether the problem has a disturbance set W (robust sets are computed)."""
+        return self.disturbance is not None
 
     @property
     def arith(self) -> Arithmetic:
@@ -88,7 +97,10 @@ def build_problem(scenario: Scenario, arith: Arithmetic) -> NavigationProblem:
         raise ScenarioError(scenario.source, goal_key, "the goal set G does not meet the domain D (nothing to reach)")
     obstacle = _within(domain, obstacles)
     n = system.n
-    return NavigationProblem(system, controls, domain, Union(goal, arith, n), Union(obstacle, arith, n))
+    # W is kept as given: it may have empty interior (a point or a segment), which
+    # reduced() is not for.
+    disturbance = None if scenario.disturbance is None else _polytope(scenario.disturbance, arith)
+    return NavigationProblem(system, controls, domain, Union(goal, arith, n), Union(obstacle, arith, n), disturbance)
 
 
 def check_problem(scenario: Scenario) -> None:

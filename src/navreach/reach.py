@@ -1,8 +1,17 @@
-"""The R_k recursion of Section 3 and the minimum-step partition.
+"""The R_k recursion of Section 3, the minimum-step partition, and the robust sets.
 
 ``R_0 = G`` and ``R_{k+1} = Pre(R_k, U) n D \\ (O u G)``: the states from which a control
 sequence first completes the task in exactly ``k`` steps.  ``P_0 = G`` and
 ``P_k = R_k \\ (R_0 u ... u R_{k-1})``: the states whose minimum number of steps is ``k``.
+
+With a bounded additive disturbance, ``q+ = f(q, u) + w`` with ``w in W``, the robust sets
+(the minimum-time sets of Mayne & Schroeder 1997 and Rakovic et al. 2007, the paper's
+references 15-17) are cumulative: ``C_0 = G`` and
+``C_{k+1} = G u (Pre_W(C_k) n D \\ O)`` with ``Pre_W(S) = Pre(S (-) W)``, the states with
+a control whose every disturbed successor lies in S.  From a state of C_k the task is
+done within k strides whatever the disturbance.  The robust partition is
+``P_k = C_k \\ C_{k-1}`` and the controls of a state in P_k must land in
+``E_{k-1} = C_{k-1} (-) W``.
 """
 
 from __future__ import annotations
@@ -12,7 +21,7 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 from . import tolerances
-from .geometry import Polytope, Union, intersect_unions, merge_pieces, preimage_union, subtract
+from .geometry import Polytope, Union, intersect_unions, merge_pieces, pontryagin_difference, preimage_union, subtract
 from .problem import NavigationProblem
 
 __all__ = ["ReachSets", "StepReport", "reach_sets", "free_space"]
@@ -35,14 +44,19 @@ class ReachSets:
     Attributes
     ----------
     R
-        ``R[k]`` for ``k = 0 .. K``, with ``R[0] = G``.
+        ``R[k]`` for ``k = 0 .. K``, with ``R[0] = G``.  For robust sets: the cumulative
+        ``C_k`` (so the first k with q in ``R[k]`` is the number of steps in both cases).
     P
-        The minimum-step partition, ``P[0] = G``.
+        The minimum-step partition, ``P[0] = G`` (robust: ``C_k \\ C_{k-1}``).
     fixed_point
         True when the recursion stopped because no new ``R_k`` can appear: ``R_K`` is empty
         or equals an earlier ``R_j`` (then the sequence repeats with period ``K - j``).
+        Robust sets only grow, so there ``C_K = C_{K-1}``.
     repeats
         That ``j`` (``None`` when R_K is empty or no fixed point was reached).
+    E
+        Robust sets only (None otherwise): ``E[k] = C_k (-) W`` for ``k = 0 .. K``, where
+        the controls of a state of ``P[k + 1]`` must land.
     """
 
     R: list[Union]
@@ -50,6 +64,12 @@ class ReachSets:
     fixed_point: bool
     repeats: int | None = None
     step_seconds: list[float] = field(default_factory=list)
+    E: list[Union] | None = None
+
+    @property
+    def robust(self) -> bool:
+        """Whether these are robust sets (with ``E``)."""
+        return self.E is not None
 
     @property
     def K(self) -> int:
@@ -85,6 +105,9 @@ def reach_sets(
     ``R_j``: from then on every ``R_k`` repeats one already computed, so the union of
     the R_k has stopped growing and the partition is complete.
 
+    A problem with a disturbance set W gets the robust sets instead (see the module
+    docstring), which stop early when ``C_k = C_{k-1}``.
+
     Parameters
     ----------
     problem
@@ -94,6 +117,8 @@ def reach_sets(
     progress
         Called once per step with a :class:`StepReport`.
     """
+    if problem.disturbance is not None:
+        return _robust_sets(problem, max_steps, progress)
     arith, n = problem.arith, problem.system.n
     free = free_space(problem)
     R = [problem.goal]
@@ -121,3 +146,40 @@ def reach_sets(
         if fixed:
             break
     return ReachSets(R, P, fixed, repeats, seconds)
+
+
+def _robust_sets(
+    problem: NavigationProblem,
+    max_steps: int,
+    progress: Callable[[StepReport], None] | None,
+) -> ReachSets:
+    """``C_0 .. C_K``, their partition and ``E_k = C_k (-) W`` (see the module docstring)."""
+    arith, n = problem.arith, problem.system.n
+    W = problem.disturbance
+    assert W is not None
+    free = free_space(problem)
+    goal = list(problem.goal.pieces)
+    C = [problem.goal]
+    P = [problem.goal]
+    E = [Union(pontryagin_difference(goal, W), arith, n)]
+    seconds: list[float] = [0.0]
+    fixed = False
+    for k in range(1, max_steps + 1):
+        t0 = time.perf_counter()
+        pre = preimage_union(E[-1].pieces, problem.system, problem.controls, problem.domain)
+        # Pre_W(C_{k-1}) n D \ O, without G: G is added whole, so the pieces stay disjoint.
+        new = merge_pieces(intersect_unions(pre, free))
+        Ck = Union(merge_pieces(goal + new), arith, n)
+        Pk = Union(merge_pieces(subtract(new, list(C[-1].pieces))), arith, n)
+        # C_k contains C_{k-1} (by induction from C_0 = G within C_1), so nothing new
+        # means C_k = C_{k-1}, and every later set repeats it.
+        fixed = Pk.is_empty() or Ck.same_set(C[-1])
+        C.append(C[-1] if fixed else Ck)
+        P.append(Pk)
+        E.append(E[-1] if fixed else Union(pontryagin_difference(Ck.pieces, W), arith, n))
+        seconds.append(time.perf_counter() - t0)
+        if progress is not None:
+            progress(StepReport(k, C[-1], Pk, seconds[-1]))
+        if fixed:
+            break
+    return ReachSets(C, P, fixed, (len(C) - 2) if fixed else None, seconds, E)

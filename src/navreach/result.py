@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from typing import Callable
@@ -53,12 +54,18 @@ class ReachResult:
         return self.sets.P
 
     @property
+    def robust(self) -> bool:
+        """Whether the sets are robust to the disturbance W of the problem."""
+        return self.sets.robust
+
+    @property
     def targets(self):
         """``targets[j]``: the set f(q, u) must land in from a state whose steps are ``j + 1``.
 
-        ``R_j`` here (Theorem 1's relation ``U_{q,k}`` asks for ``f(q, u) in R_{k-1}``).
+        Nominal: ``R_j`` (Theorem 1's relation ``U_{q,k}`` asks for ``f(q, u) in R_{k-1}``).
+        Robust: ``E_j = C_j (-) W``, so that ``f(q, u) + w`` lies in ``C_j`` for every w.
         """
-        return self.sets.R
+        return self.sets.E if self.sets.E is not None else self.sets.R
 
 
 def compute_reach(
@@ -66,6 +73,7 @@ def compute_reach(
     arithmetic: str = "float",
     max_steps: int | None = None,
     progress: Callable[[StepReport], None] | None = None,
+    nominal: bool = False,
 ) -> ReachResult:
     """Build the discrete navigation problem of *scenario* and compute its sets.
 
@@ -80,6 +88,9 @@ def compute_reach(
         Overrides the scenario's ``max_steps`` (K) when given.
     progress
         Called after each step with a :class:`~navreach.reach.StepReport`.
+    nominal
+        Ignore the scenario's ``disturbance`` and compute the nominal sets (to compare
+        them with the robust ones).  Without a disturbance the sets are nominal anyway.
     """
     from . import __version__
 
@@ -88,5 +99,7 @@ def compute_reach(
     arith = _arithmetic(arithmetic)
     t0 = time.perf_counter()
     problem: NavigationProblem = build_problem(scenario, arith)
+    if nominal:
+        problem = dataclasses.replace(problem, disturbance=None)
     sets: ReachSets = reach_sets(problem, scenario.max_steps, progress)
     return ReachResult(scenario, arith.name, problem, sets, scenario.max_steps, time.perf_counter() - t0, __version__)

@@ -241,6 +241,10 @@ class Scenario:
         A documented start state, one number per state component, or None.
     metric
         Positive per-component scales of the state space (all 1.0 unless given).
+    disturbance
+        The set W of a bounded additive disturbance on the map, ``q+ = f(q, u) + w`` with
+        ``w in W`` (the ``disturbance`` key), or None for the nominal problem.  Bounded and
+        non-empty; it may have empty interior (a point or a segment).
     source
         Where the text came from (the path as given, or ``"<string>"``), for messages.
     text
@@ -262,6 +266,7 @@ class Scenario:
     affine: AffineModel | None
     start: tuple[float, ...] | None
     metric: tuple[float, ...]
+    disturbance: Halfspaces | None
     source: str
     text: str
     sha256: str
@@ -371,7 +376,8 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
 
 def _parse_hopper(r: _Reader, top: dict[Any, Any]) -> dict[str, Any]:
     """Read the keys of a hopper scenario (Section 4 of the paper)."""
-    r.check_keys(top, "", ("hopper", "task"), _COMMON_KEYS + ("gravity", "terrain", "start", "metric"))
+    optional = _COMMON_KEYS + ("gravity", "terrain", "start", "metric", "disturbance")
+    r.check_keys(top, "", ("hopper", "task"), optional)
     gravity = r.positive(top["gravity"], "gravity") if "gravity" in top else DEFAULT_GRAVITY
 
     hop = r.mapping(top["hopper"], "hopper", ("apex_height", "touchdown_height", "stance_time", "accel_limits"))
@@ -431,12 +437,13 @@ def _parse_hopper(r: _Reader, top: dict[Any, Any]) -> dict[str, Any]:
         "affine": None,
         "start": start,
         "metric": _parse_metric(r, top, len(_HOPPER_STATE_NAMES)),
+        "disturbance": _parse_hopper_disturbance(r, top),
     }
 
 
 def _parse_affine(r: _Reader, top: dict[Any, Any]) -> dict[str, Any]:
     """Read the keys of an affine scenario ``q+ = A q + B u + c``."""
-    optional = _COMMON_KEYS + ("obstacles", "state_names", "control_names", "units", "start", "metric")
+    optional = _COMMON_KEYS + ("obstacles", "state_names", "control_names", "units", "start", "metric", "disturbance")
     r.check_keys(top, "", ("system", "controls", "domain", "goal", "max_steps"), optional)
 
     system = r.mapping(top["system"], "system", ("A", "B"), ("c",))
@@ -478,12 +485,38 @@ def _parse_affine(r: _Reader, top: dict[Any, Any]) -> dict[str, Any]:
         "affine": model,
         "start": start,
         "metric": _parse_metric(r, top, n),
+        "disturbance": _parse_affine_disturbance(r, top, n),
     }
 
 
 # --------------------------------------------------------------------------------------
 # Pieces shared by the kinds
 # --------------------------------------------------------------------------------------
+
+
+def _parse_hopper_disturbance(r: _Reader, top: dict[Any, Any]) -> Halfspaces | None:
+    """Read the hopper's disturbance box ``{x: [lo, hi], xdot: [lo, hi]}`` (m, m/s)."""
+    if "disturbance" not in top:
+        return None
+    given = r.mapping(top["disturbance"], "disturbance", _HOPPER_STATE_NAMES)
+    lower, upper = [], []
+    for name in _HOPPER_STATE_NAMES:
+        key = f"disturbance.{name}"
+        lo, hi = r.numbers(given[name], key, 2, "[lo, hi]")
+        if lo > hi:
+            r.fail(key, f"empty interval: lo = {lo} is above hi = {hi}")
+        lower.append(lo)
+        upper.append(hi)
+    return Halfspaces.box(lower, upper)
+
+
+def _parse_affine_disturbance(r: _Reader, top: dict[Any, Any], n: int) -> Halfspaces | None:
+    """Read an affine scenario's disturbance polytope W (a box or ``A w <= b``)."""
+    if "disturbance" not in top:
+        return None
+    W = _parse_polytope(r, top["disturbance"], "disturbance", n, strict_box=False)
+    _check_polytope(r, W, "disturbance", bounded=True, interior=False)
+    return W
 
 
 def _parse_obstacle(r: _Reader, value: Any, key: str) -> tuple[Segment, ...]:

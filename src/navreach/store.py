@@ -33,7 +33,9 @@ from .scenario import parse_scenario
 __all__ = ["FORMAT_VERSION", "write_result", "read_result"]
 
 #: The layout version this navreach writes; it reads every version up to this one.
-FORMAT_VERSION = 1
+#: Version 2 added robust results (``robust`` attribute, groups ``W``, ``C`` and ``E``);
+#: a nominal result is laid out as in version 1.
+FORMAT_VERSION = 2
 
 #: Attribute names every group carries (anndata's convention, with our prefix).
 TYPE_ATTR = "navreach-type"
@@ -95,6 +97,7 @@ def _write_root(f: h5py.File, result: ReachResult) -> None:
     attrs["fixed_point"] = np.bool_(sets.fixed_point)
     attrs["repeats"] = np.int64(NO_REPEAT if sets.repeats is None else sets.repeats)
     attrs["seconds"] = np.float64(result.seconds)
+    attrs["robust"] = np.bool_(sets.robust)
     for key in ("state_names", "control_names", "units"):
         attrs.create(key, np.array(list(getattr(scenario, key)), dtype=object), dtype=_STR)
 
@@ -107,7 +110,13 @@ def _write_root(f: h5py.File, result: ReachResult) -> None:
     _write_polytope(g.create_group("D"), problem.domain, exact)
     _write_union(g.create_group("G"), problem.goal, exact)
     _write_union(g.create_group("O"), problem.obstacle, exact)
-    _write_sequence(g.create_group("R"), sets.R, exact)
+    if sets.E is not None:
+        assert problem.disturbance is not None
+        _write_polytope(g.create_group("W"), problem.disturbance, exact)
+        _write_sequence(g.create_group("C"), sets.R, exact)
+        _write_sequence(g.create_group("E"), sets.E, exact)
+    else:
+        _write_sequence(g.create_group("R"), sets.R, exact)
     _write_sequence(g.create_group("P"), sets.P, exact)
     g.create_dataset("step_seconds", data=np.asarray(sets.step_seconds, dtype=np.float64).reshape(-1))
 
@@ -260,13 +269,23 @@ def _read_root(f: h5py.File, where: str) -> ReachResult:
     domain = _read_polytope(_group(sets_group, "D", "polytope"), arith)
     goal = _read_union(_group(sets_group, "G", "union"), arith)
     obstacle = _read_union(_group(sets_group, "O", "union"), arith)
-    R = _read_sequence(_group(sets_group, "R", "union-sequence"), arith)
+    # Format 1 has no robust attribute: its results are all nominal.
+    robust = _version(f) >= 2 and bool(_attr(f, "robust"))
+    disturbance, E = None, None
+    if robust:
+        disturbance = _read_polytope(_group(sets_group, "W", "polytope"), arith)
+        R = _read_sequence(_group(sets_group, "C", "union-sequence"), arith)
+        E = _read_sequence(_group(sets_group, "E", "union-sequence"), arith)
+    else:
+        R = _read_sequence(_group(sets_group, "R", "union-sequence"), arith)
     P = _read_sequence(_group(sets_group, "P", "union-sequence"), arith)
     step_seconds = np.asarray(_dataset(sets_group, "step_seconds")[()], dtype=np.float64).reshape(-1)
 
     steps = _as_int(_attr(f, "steps"))
-    if len(R) != steps + 1 or len(P) != steps + 1:
-        raise _Damaged(f"steps is {steps} but R has {len(R)} and P has {len(P)} sets")
+    name = "C" if robust else "R"
+    if len(R) != steps + 1 or len(P) != steps + 1 or (E is not None and len(E) != steps + 1):
+        counts = f"{name} has {len(R)}, P has {len(P)}" + ("" if E is None else f", E has {len(E)}")
+        raise _Damaged(f"steps is {steps} but {counts} sets")
     repeats = _as_int(_attr(f, "repeats"))
     sets = ReachSets(
         R,
@@ -274,8 +293,9 @@ def _read_root(f: h5py.File, where: str) -> ReachResult:
         bool(_attr(f, "fixed_point")),
         None if repeats == NO_REPEAT else repeats,
         [float(s) for s in step_seconds],
+        E,
     )
-    problem = NavigationProblem(system, controls, domain, goal, obstacle)
+    problem = NavigationProblem(system, controls, domain, goal, obstacle, disturbance)
     seconds = float(_attr(f, "seconds"))
     version = _as_str(_attr(f, "navreach_version"))
     return ReachResult(scenario, arith.name, problem, sets, max_steps, seconds, version)
