@@ -55,6 +55,15 @@ def _reference_inputs(result: navreach.ReachResult):
 BENCH_STEPS = {"double_integrator": 3}
 
 
+def _robust_row(scenario: navreach.Scenario, args: argparse.Namespace) -> tuple:
+    """Robust float (median of --repeat runs) and exact (one run) next to the nominal sets."""
+    t_float, res = _time(lambda: navreach.compute_reach(scenario, "float"), args.repeat)
+    t_exact, _ = _time(lambda: navreach.compute_reach(scenario, "exact"), 1)
+    t_nominal, _ = _time(lambda: navreach.compute_reach(scenario, "float", nominal=True), args.repeat)
+    pieces = sum(len(E.pieces) for E in res.targets)
+    return scenario.name, res.sets.K, t_float, t_exact, t_nominal, pieces
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("scenarios", nargs="*", type=Path, default=sorted((HERE.parent / "scenarios").glob("*.yaml")))
@@ -73,8 +82,12 @@ def main(argv: list[str] | None = None) -> int:
     print(cols)
     print("-" * len(cols))
     full_rows = []
+    robust_rows = []
     for path in args.scenarios:
         scenario = navreach.load_scenario(path)
+        if scenario.disturbance is not None:
+            robust_rows.append(_robust_row(scenario, args))
+            continue
         if path.stem in BENCH_STEPS:
             scenario = scenario.with_max_steps(BENCH_STEPS[path.stem])
         t_float, res = _time(lambda: navreach.compute_reach(scenario, "float"), args.repeat)
@@ -98,6 +111,11 @@ def main(argv: list[str] | None = None) -> int:
                 f"{name:<18}{K:>4}{t_float * 1e3:>13.1f} ms{t_exact * 1e3:>13.1f} ms{t_full:>12.1f} s"
                 f"{t_full / t_float:>12.0f}x{t_full / t_exact:>12.1f}x{pdiff:>15.2e}"
             )
+    if robust_rows:
+        print("\nrobust sets (the reference has none to compare with); 'nominal' is the same file with --nominal:")
+        print(f"{'scenario':<18}{'K':>4}{'robust float':>16}{'robust exact':>16}{'nominal float':>16}{'E pieces':>10}")
+        for name, K, t_float, t_exact, t_nominal, pieces in robust_rows:
+            print(f"{name:<18}{K:>4}{t_float * 1e3:>13.1f} ms{t_exact:>14.2f} s{t_nominal * 1e3:>13.1f} ms{pieces:>10}")
     print("\nwall-clock medians; 'ratio' is the reference's time over navreach's; 'max area diff'")
     print("compares the areas of R_k (and P_k) computed by navreach and by the reference")
     return 0
