@@ -33,8 +33,8 @@ class NavigationProblem:
     goal, obstacle
         G and O, unions of interior-disjoint pieces within D.
     disturbance
-        W, the bounded set of an additive disturbance ``q+ = f(q, u) + w`` (issue: robust
-        reach sets), or None for the nominal problem of the paper.
+        W, the bounded set of an additive disturbance ``q+ = f(q, u) + w`` (for the robust
+        sets of :mod:`navreach.reach`), or None for the nominal problem of the paper.
     """
 
     system: AffineSystem
