@@ -7,22 +7,27 @@ paper's experiments: Figure 1 (reversal.yaml) and Figure 6 (gap, ledge, hurdle).
 
 from __future__ import annotations
 
+import functools
 import json
+import re
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 from typer.testing import CliRunner, Result
 
-from navreach import Run, simulate, write_run
+from navreach import FLOAT, Polytope, Run, load_scenario, parse_scenario, simulate, write_run
 from navreach.cli import app
+from navreach.control import boundary_distance, boundary_segments
 from navreach.errors import NavreachError, QueryError
-from navreach.result import ReachResult
-from navreach.simulate import OUTCOMES, POLICIES
+from navreach.query import classify_state
+from navreach.result import ReachResult, compute_reach
+from navreach.simulate import NOISE_MODES, OUTCOMES, POLICIES, TrialSummary, simulate_trials, trial_seed, write_summary
 from navreach.store import read_result
+from navreach.tolerances import INTERIOR_TOL
 from strategies import state_in_R
 from texts import PLANE_YAML, SCENARIOS, bundled
 
@@ -382,6 +387,350 @@ def test_cli_simulate_help() -> None:
     result = invoke("simulate", "--help")
     assert result.exit_code == 0, result.stderr
     text = " ".join(result.stdout.split())
-    for option in ("--start", "--policy", "--steps", "--noise", "--seed", "--output"):
+    for option in ("--start", "--policy", "--steps", "--noise", "--noise-mode", "--seed", "--trials", "--output"):
         assert option in text
     assert "simulate" in invoke("--help").stdout
+
+
+# --------------------------------------------------------------------------------------
+# Noise sets and noise modes
+# --------------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def gap_robust() -> dict[str, ReachResult]:
+    """scenarios/gap-robust.yaml as it ships (K = 20): its robust and its nominal sets."""
+    scenario = load_scenario(SCENARIOS / "gap-robust.yaml")
+    return {"robust": compute_reach(scenario, "float"), "nominal": compute_reach(scenario, "float", nominal=True)}
+
+
+DI_TEXT = bundled("double_integrator")
+
+#: The double integrator with a diamond W (a polytope that is not a box): |w_p| + |w_v| <= 0.1.
+DI_ROBUST_YAML = DI_TEXT + "disturbance: {A: [[1, 1], [1, -1], [-1, 1], [-1, -1]], b: [0.1, 0.1, 0.1, 0.1]}\n"
+
+#: Disturbance keys for the double integrator, to sample from: a triangle, which is half
+#: of its bounding box; a diagonal segment (empty interior, not along an axis); a point.
+TRIANGLE_W = "{A: [[-1, 0], [0, -1], [1, 1]], b: [0.05, 0.05, 0]}"
+SEGMENT_W = "{A: [[1, -1], [-1, 1], [1, 0], [-1, 0]], b: [0, 0, 0.05, 0.05]}"
+POINT_W = "{lower: [0.02, -0.01], upper: [0.02, -0.01]}"
+
+#: Largest rounding error of ``next - f(q, u)`` for the small states of these scenarios:
+#: a perturbation recovered from a run is the drawn one up to this.
+RECOVERED_TOL = 1e-12
+
+
+@functools.lru_cache(maxsize=None)
+def _di_nominal(disturbance: str) -> ReachResult:
+    """The nominal sets (K = 3) of the double integrator whose scenario has *disturbance* as W."""
+    scenario = parse_scenario(DI_TEXT + f"disturbance: {disturbance}\n")
+    return compute_reach(scenario, "float", max_steps=3, nominal=True)
+
+
+def _center_of(result: ReachResult, k: int) -> list[float]:
+    """The Chebyshev center of the largest piece of P_k: a state with k steps to go."""
+    piece = max(result.P[k].pieces, key=lambda p: p.volume())
+    return piece.chebyshev()[1].astype(np.float64).tolist()
+
+
+def _perturbations(result: ReachResult, runs: list[Run]) -> np.ndarray:
+    """``q_{i+1} - f(q_i, u_i)`` for every stride of *runs*: the noise each stride drew."""
+    system = result.problem.system.to(FLOAT)
+    out = []
+    for run in runs:
+        for q, u, nxt in zip(run.apex_states, run.controls, run.apex_states[1:]):
+            out.append(np.array(nxt) - system.step(np.array(q), np.atleast_1d(np.asarray(u, dtype=float))))
+    return np.array(out).reshape(-1, result.problem.system.n)
+
+
+def _collect(result: ReachResult, start: Any, trials: int, **kwargs: Any) -> tuple[TrialSummary, list[Run]]:
+    runs: list[Run] = []
+    summary = simulate_trials(result, start, trials=trials, on_trial=lambda i, run: runs.append(run), **kwargs)
+    assert len(runs) == trials
+    return summary, runs
+
+
+def _W_of(result: ReachResult) -> Polytope:
+    W = result.scenario.disturbance
+    return Polytope(W.A, W.b, FLOAT)
+
+
+def test_uniform_noise_in_W_is_uniform_in_W_not_in_its_box() -> None:
+    r = _di_nominal(TRIANGLE_W)
+    _, runs = _collect(r, _center_of(r, 3), 120, noise="W", seed=2)
+    w = _perturbations(r, runs)
+    assert len(w) > 200
+    W = _W_of(r)
+    assert W.contains_points(w, tol=RECOVERED_TOL).all()
+    # The triangle is half of its bounding box [-0.05, 0.05]^2: a box sample would land
+    # outside about every other time, and would have mean 0 instead of the centroid.
+    centroid = W.vertices.astype(float).mean(axis=0)
+    assert np.allclose(centroid, [-1 / 60, -1 / 60])
+    assert np.allclose(w.mean(axis=0), centroid, atol=0.008), w.mean(axis=0)
+    assert len(np.unique(np.round(w, 6), axis=0)) == len(w)  # not the vertices
+
+
+def test_uniform_noise_in_a_flat_W_lies_on_it() -> None:
+    r = _di_nominal(SEGMENT_W)
+    _, runs = _collect(r, _center_of(r, 3), 40, noise="W", seed=1)
+    w = _perturbations(r, runs)
+    assert len(w) > 40
+    assert np.allclose(w[:, 0], w[:, 1], atol=INTERIOR_TOL)  # on the segment w_p = w_v
+    assert w.min() >= -0.05 - RECOVERED_TOL and w.max() <= 0.05 + RECOVERED_TOL
+    assert w[:, 0].min() < -0.03 and w[:, 0].max() > 0.03  # along all of it
+    r = _di_nominal(POINT_W)
+    _, runs = _collect(r, _center_of(r, 2), 3, noise="W", noise_mode="uniform")
+    w = _perturbations(r, runs)
+    assert len(w) > 0 and np.allclose(w, [0.02, -0.01], atol=RECOVERED_TOL)
+
+
+@pytest.mark.parametrize("noise", ["W", [0.1, 0.1]])
+def test_vertices_mode_draws_every_vertex_of_the_noise_set(noise: Any) -> None:
+    r = _di_nominal("{A: [[1, 1], [1, -1], [-1, 1], [-1, -1]], b: [0.1, 0.1, 0.1, 0.1]}")
+    corners = [[0.0, -0.1], [0.1, 0.0], [0.0, 0.1], [-0.1, 0.0]] if noise == "W" else [[-0.1, -0.1], [-0.1, 0.1], [0.1, -0.1], [0.1, 0.1]]
+    _, runs = _collect(r, _center_of(r, 3), 30, noise=noise, noise_mode="vertices")
+    w = _perturbations(r, runs)
+    nearest = np.abs(w[:, None, :] - np.array(corners)[None, :, :]).max(axis=2).min(axis=1)
+    assert np.all(nearest <= RECOVERED_TOL)
+    seen = {int(np.argmin(np.abs(v[None, :] - np.array(corners)).max(axis=1))) for v in w}
+    assert seen == {0, 1, 2, 3}
+
+
+def test_vertices_of_a_box_with_a_zero_half_width(results: dict) -> None:
+    r = results["gap"]
+    _, runs = _collect(r, [-0.5, 0.3], 10, noise=[0.002, 0.0], noise_mode="vertices")
+    w = _perturbations(r, runs)
+    assert np.allclose(np.abs(w[:, 0]), 0.002, atol=RECOVERED_TOL) and np.allclose(w[:, 1], 0.0, atol=RECOVERED_TOL)
+    assert {bool(v > 0) for v in w[:, 0]} == {True, False}
+
+
+@pytest.mark.parametrize("which", ["nominal", "robust"])
+def test_adversarial_mode_takes_the_vertex_nearest_to_leaving_R_k_minus_1(gap_robust: dict, which: str) -> None:
+    r = gap_robust[which]
+    run = simulate(r, [-0.5, 0.3], noise="W", noise_mode="adversarial")
+    assert run.strides > 0
+    system = r.problem.system.to(FLOAT)
+    V = _W_of(r).vertices.astype(float)
+    for q, u, k, nxt in zip(run.apex_states, run.controls, run.steps_to_go, run.apex_states[1:]):
+        y = system.step(np.array(q), np.array([u]))
+        d = boundary_distance(r, k - 1, y[None, :] + V, sets="R")
+        drawn = np.array(nxt) - y
+        assert np.abs(V - drawn).max(axis=1).min() <= RECOVERED_TOL
+        # The drawn vertex is one of the worst: its distance is the smallest (ties allowed).
+        mine = float(boundary_distance(r, k - 1, np.array(nxt)[None, :], sets="R")[0])
+        assert mine <= d.min() + RECOVERED_TOL, (mine, d)
+    # Deterministic policy, deterministic adversary: every trial is the same run.
+    summary = simulate_trials(r, [-0.5, 0.3], trials=3, noise="W", noise_mode="adversarial")
+    assert len(set(summary.outcomes)) == 1 and len(set(summary.strides)) == 1
+    assert summary.outcomes[0] == run.outcome and summary.strides[0] == run.strides
+
+
+def test_adversarial_mode_in_a_lost_state_draws_a_vertex(results: dict) -> None:
+    r = results["gap"]
+    lost = [0.8, 0.4]
+    a = simulate(r, lost, "max-accel", noise=[0.01, 0.01], noise_mode="adversarial", seed=1)
+    b = simulate(r, lost, "max-accel", noise=[0.01, 0.01], noise_mode="vertices", seed=1)
+    assert a.regions[0] == "lost" and a.apex_states[1] == b.apex_states[1]
+
+
+def test_boundary_distance_to_R_instead_of_targets(gap_robust: dict) -> None:
+    r, nominal = gap_robust["robust"], gap_robust["nominal"]
+    k = 3
+    lo, hi = r.problem.domain.box
+    X = np.random.default_rng(0).uniform(lo, hi, size=(4000, 2))
+    # The boundary of C_k is asked for first: a cache keyed by (result, k) alone would
+    # then give it for E_k too.
+    to_C = boundary_distance(r, k, X, sets="R")
+    to_E = boundary_distance(r, k, X)
+    in_C, in_E = r.R[k].contains_points(X), r.targets[k].contains_points(X)
+    assert in_E.any() and (in_C & ~in_E).any()
+    assert np.all((to_C > 0) == in_C) and np.all((to_E > 0) == in_E)
+    # E_k = C_k (-) W lies in C_k, farther from the outside by about the size of W.
+    assert np.all(to_C[in_E] >= to_E[in_E] - RECOVERED_TOL)
+    assert np.median(to_C[in_E] - to_E[in_E]) > 0.005
+    assert not np.array_equal(boundary_segments(r, k, "R"), boundary_segments(r, k))
+    # A nominal result: targets are R, the two are the same.
+    assert np.array_equal(boundary_distance(nominal, k, X, sets="R"), boundary_distance(nominal, k, X))
+    with pytest.raises(ValueError, match="sets must be one of"):
+        boundary_distance(r, k, X, sets="E")
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"noise_mode": "gaussian"}, "unknown noise mode 'gaussian'"),
+        ({"noise_mode": "vertices"}, "noise mode vertices needs noise"),
+        ({"noise_mode": "adversarial"}, "noise mode adversarial needs noise"),
+        ({"noise": "w"}, "noise is half-widths or 'W'"),
+        ({"noise": "W"}, "scenario 'gap' has no disturbance key"),
+    ],
+)
+def test_bad_noise(results: dict, kwargs: dict, message: str) -> None:
+    with pytest.raises(QueryError, match=re.escape(message)):
+        simulate(results["gap"], [-0.5, 0.3], **kwargs)
+    with pytest.raises(QueryError, match=re.escape(message)):
+        simulate_trials(results["gap"], [-0.5, 0.3], trials=2, **kwargs)
+
+
+# --------------------------------------------------------------------------------------
+# Monte Carlo
+# --------------------------------------------------------------------------------------
+
+
+def test_trial_summary(gap_robust: dict) -> None:
+    r = gap_robust["nominal"]
+    s = simulate_trials(r, [-0.5, 0.3], trials=30, noise="W", seed=5)
+    assert s.trials == 30 == len(s.outcomes) == len(s.strides)
+    assert list(s.counts) == list(OUTCOMES) and sum(s.counts.values()) == 30
+    assert 0 < s.counts["goal"] < 30  # the nominal controller fails some runs
+    assert s.success_rate == s.counts["goal"] / 30
+    assert sum(n for _, n in s.stride_histogram) == s.counts["goal"] == len(s.goal_strides)
+    data = s.to_json()
+    assert list(data) == ["trials", "policy", "sets", "start", "steps", "noise", "noise_mode", "seed", "outcomes", "success_rate", "strides", "worst_margin"]
+    assert data["sets"] == "nominal" and data["noise"] == "W" and data["noise_mode"] == "uniform" and data["seed"] == 5
+    assert data["start"] == [-0.5, 0.3] and data["steps"] == r.sets.K + 10 and data["policy"] == "navreach"
+    assert data["strides"] == {"min": 5, "median": 5.0, "max": 5, "histogram": [[5, s.counts["goal"]]]}
+    assert isinstance(data["worst_margin"], float) and data["worst_margin"] > 0
+    assert json.loads(json.dumps(data, allow_nan=False)) == data
+    # The worst margin is the smallest margin of the navreach choice over every stride.
+    _, runs = _collect(r, [-0.5, 0.3], 30, noise="W", seed=5)
+    assert s.worst_margin == min(rec.margin for run in runs for rec in run.records if rec.margin is not None)
+    # Policies without margins, and box noise.
+    c = simulate_trials(r, [-0.5, 0.3], "max-accel", trials=2, noise=[0.01, 0.0])
+    assert c.worst_margin is None and c.to_json()["worst_margin"] is None and c.to_json()["noise"] == [0.01, 0.0]
+    assert c.counts["obstacle"] == 2 and c.to_json()["strides"] == {"min": None, "median": None, "max": None, "histogram": []}
+
+
+def test_trials_repeat_with_the_seed_and_trial_i_does_not_depend_on_N(gap_robust: dict, results: dict) -> None:
+    r = gap_robust["nominal"]
+    few, few_runs = _collect(r, [-0.5, 0.3], 4, noise="W", seed=7)
+    many, many_runs = _collect(r, [-0.5, 0.3], 12, noise="W", seed=7)
+    assert few_runs == many_runs[:4]
+    assert few.outcomes == many.outcomes[:4] and few.strides == many.strides[:4]
+    assert simulate_trials(r, [-0.5, 0.3], trials=12, noise="W", seed=7) == many
+    other, other_runs = _collect(r, [-0.5, 0.3], 4, noise="W", seed=8)
+    assert all(a.apex_states != b.apex_states for a, b in zip(few_runs, other_runs))
+    assert len({tuple(map(tuple, run.apex_states)) for run in many_runs}) == 12  # every trial its own stream
+    # trial_seed repeats one trial alone; it is the spawned child of the seed.
+    assert simulate(r, [-0.5, 0.3], noise="W", seed=trial_seed(7, 9)) == many_runs[9]
+    child = np.random.SeedSequence(7).spawn(12)[9]
+    assert np.array_equal(trial_seed(7, 9).generate_state(4), child.generate_state(4))
+    # relation-random draws from the trial's stream too.
+    _, random_runs = _collect(results["reversal"], [0.6, 0.2], 3, policy="relation-random", seed=1)
+    assert len({tuple(run.controls) for run in random_runs}) == 3
+    assert random_runs[1] == simulate(results["reversal"], [0.6, 0.2], "relation-random", seed=trial_seed(1, 1))
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"trials": 0}, "the number of trials must be an integer >= 1, got 0"),
+        ({"trials": -3}, "got -3"),
+        ({"trials": 2.5}, "got 2.5"),
+        ({"trials": True}, "got True"),
+        ({"seed": -1}, "the seed must be an integer >= 0"),
+        ({"start": [0.1]}, "a start state has 2 numbers"),
+        ({"policy": "sideways"}, "unknown policy"),
+    ],
+)
+def test_trials_bad_input(results: dict, kwargs: dict, message: str) -> None:
+    args = {"start": [-0.5, 0.3], "trials": 2, **kwargs}
+    with pytest.raises(QueryError, match=re.escape(message)):
+        simulate_trials(results["gap"], **args)
+
+
+def test_write_summary(tmp_path: Path, results: dict) -> None:
+    s = simulate_trials(results["gap"], [-0.5, 0.3], trials=3, noise=[0.002, 0.002])
+    path = tmp_path / "trials.json"
+    write_summary(s, path)
+    assert json.loads(path.read_text(encoding="utf-8")) == s.to_json()
+    assert [p.name for p in tmp_path.iterdir()] == ["trials.json"]
+    with pytest.raises(NavreachError, match="does not exist"):
+        write_summary(s, tmp_path / "missing" / "trials.json")
+
+
+#: Trials per noise mode for the nominal-against-robust comparison (adversarial runs are
+#: deterministic, so a few do).
+COMPARISON_TRIALS = {"uniform": 40, "vertices": 20, "adversarial": 3}
+
+
+@pytest.mark.parametrize("mode", list(COMPARISON_TRIALS))
+def test_nominal_controller_fails_where_the_robust_one_never_does(gap_robust: dict, mode: str) -> None:
+    """The documented start of gap-robust.yaml under its own W: about 65 % against 100 %."""
+    N = COMPARISON_TRIALS[mode]
+    start = list(gap_robust["robust"].scenario.start)
+    assert start == [-0.5, 0.3]
+    nominal = simulate_trials(gap_robust["nominal"], start, trials=N, noise="W", noise_mode=mode)
+    robust = simulate_trials(gap_robust["robust"], start, trials=N, noise="W", noise_mode=mode)
+    assert (nominal.sets, robust.sets) == ("nominal", "robust")
+    assert nominal.counts["goal"] < N and nominal.counts["obstacle"] + nominal.counts["lost"] == N - nominal.counts["goal"]
+    if mode == "uniform":
+        assert 0.4 * N <= nominal.counts["goal"] <= 0.85 * N  # about 65 %
+    if mode == "adversarial":
+        assert nominal.counts["goal"] == 0
+    steps = classify_state(gap_robust["robust"], start)[1]
+    assert steps == 20
+    assert robust.counts["goal"] == N and max(robust.strides) <= steps
+    assert robust.worst_margin is not None and robust.worst_margin > 0
+
+
+# --------------------------------------------------------------------------------------
+# The robust promise: from C_k, within k strides whatever the disturbance in W
+# --------------------------------------------------------------------------------------
+
+#: States drawn closer than this to the boundary of C_k (in the metric) are skipped: there
+#: the relation can shrink to a point within the float tolerance, as in Theorem 1's test.
+BOUNDARY_SKIP = 1e-6
+
+
+@pytest.fixture(scope="module")
+def robust_results() -> dict[str, ReachResult]:
+    """Robust results: gap-robust with K = 6, and the double integrator with a diamond W."""
+    gap = load_scenario(SCENARIOS / "gap-robust.yaml").with_max_steps(6)
+    return {"gap-robust": compute_reach(gap, "float"), "double-integrator": compute_reach(parse_scenario(DI_ROBUST_YAML), "float")}
+
+
+@st.composite
+def state_in_C(draw: st.DrawFn, result: ReachResult) -> tuple[int, list[float]]:
+    """``(k, q)``: k in 1..K and q a convex combination of the vertices of a piece of P_k (in C_k)."""
+    ks = [k for k in range(1, len(result.P)) if not result.P[k].is_empty()]
+    k = draw(st.sampled_from(ks))
+    pieces = result.P[k].pieces
+    V = pieces[draw(st.integers(0, len(pieces) - 1))].vertices.astype(float)
+    w = np.array(draw(st.lists(st.floats(0.0, 1.0), min_size=len(V), max_size=len(V)))) + 1e-3
+    return k, (w / w.sum() @ V).tolist()
+
+
+@pytest.mark.parametrize("name", ["gap-robust", "double-integrator"])
+@given(data=st.data())
+def test_from_C_k_every_disturbance_in_W_reaches_G_within_k_strides(robust_results: dict, name: str, data: st.DataObject) -> None:
+    r = robust_results[name]
+    assert r.robust
+    k, q = data.draw(state_in_C(r))
+    assume(float(boundary_distance(r, k, np.array(q)[None, :], sets="R")[0]) >= BOUNDARY_SKIP)
+    seed = data.draw(st.integers(0, 2**31 - 1))
+    for policy in ("navreach", "relation-random"):
+        for mode in NOISE_MODES:
+            run = simulate(r, q, policy, noise="W", noise_mode=mode, seed=seed)
+            assert run.outcome == "goal" and run.strides <= k, (policy, mode, run)
+            for i, state in enumerate(run.apex_states):
+                assert not _in(r.problem.obstacle, state), (policy, mode, i, state)
+                assert _in(r.problem.domain, state)
+            # Each stride lands in C_{j-1} from a state of C_j: one step nearer at least.
+            togo = run.steps_to_go
+            assert all(b <= a - 1 for a, b in zip(togo, togo[1:])), (policy, mode, togo)
+
+
+def test_the_robust_promise_fails_for_nominal_sets() -> None:
+    """The check above can fail: the nominal sets of the same scenario break it under W."""
+    r = compute_reach(parse_scenario(DI_ROBUST_YAML), "float", nominal=True)
+    rng = np.random.default_rng(1)
+    failed = 0
+    for _ in range(40):
+        k = int(rng.integers(1, r.sets.K + 1))
+        if r.P[k].is_empty():
+            continue
+        V = r.P[k].pieces[int(rng.integers(len(r.P[k].pieces)))].vertices.astype(float)
+        w = rng.uniform(size=len(V)) + 1e-3
+        run = simulate(r, (w / w.sum() @ V).tolist(), noise="W", noise_mode="adversarial")
+        failed += not (run.outcome == "goal" and run.strides <= k)
+    assert failed > 0

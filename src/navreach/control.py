@@ -157,28 +157,48 @@ def choose_control(result: ReachResult, q: Sequence[float], k: int, relation: li
 # The boundary of a union of planar pieces
 # --------------------------------------------------------------------------------------
 
-#: Exposed boundaries per (result, k); the result itself is kept so that ids stay valid.
-_BOUNDARIES: OrderedDict[tuple[int, int], tuple[ReachResult, np.ndarray]] = OrderedDict()
+#: Exposed boundaries per (result, k, family); the result itself is kept so that ids stay valid.
+_BOUNDARIES: OrderedDict[tuple[int, int, str], tuple[ReachResult, np.ndarray]] = OrderedDict()
 _BOUNDARY_CACHE_SIZE = 256
 
+#: The families of sets whose boundary :func:`boundary_distance` measures.
+_SET_FAMILIES = ("targets", "R")
 
-def boundary_segments(result: ReachResult, k: int) -> np.ndarray:
-    """The boundary of the union R_k as segments, shape ``(N, 2, 2)``, in state coordinates.
+
+def _family(result: ReachResult, sets: str) -> tuple[str, list]:
+    """``(cache name, list of unions)`` of the family *sets* (see :func:`boundary_distance`).
+
+    For a nominal result the two families are the same list, and share one cache entry.
+    """
+    if sets not in _SET_FAMILIES:
+        raise ValueError(f"sets must be one of {_SET_FAMILIES}, got {sets!r}")
+    if sets == "R" and result.robust:
+        return "R", result.R
+    return "targets", result.targets
+
+
+def boundary_segments(result: ReachResult, k: int, sets: str = "targets") -> np.ndarray:
+    """The boundary of a planar union as segments, shape ``(N, 2, 2)``, in state coordinates.
+
+    The union is ``result.targets[k]`` (where f(q, u) must land from a state whose steps
+    are k + 1: R_k, or E_k for a robust result) or, with ``sets="R"``, ``result.R[k]``
+    (R_k, or the cumulative C_k for a robust result).
 
     Each piece's edges minus the parts that coincide with an oppositely oriented edge of
     another piece (the pieces are interior-disjoint and their vertices counter-clockwise,
     so such a part has the set on both sides).  Two edges coincide when the other's ends
     lie within ``SHARED_FACET_TOL`` of the line; leftover bits shorter than that are
-    dropped.  Only for planar states; computed once per result and k.
+    dropped.  Only for planar states; computed once per result, k and family.
     """
     if result.problem.system.n != 2:
         raise ValueError("boundary_segments is for planar states (n = 2)")
-    key = (id(result), k)
+    name, unions = _family(result, sets)
+    key = (id(result), k, name)
     hit = _BOUNDARIES.get(key)
     if hit is not None and hit[0] is result:
         _BOUNDARIES.move_to_end(key)
         return hit[1]
-    segments = _exposed_edges([p.vertices.astype(np.float64) for p in result.targets[k].pieces])
+    segments = _exposed_edges([p.vertices.astype(np.float64) for p in unions[k].pieces])
     _BOUNDARIES[key] = (result, segments)
     while len(_BOUNDARIES) > _BOUNDARY_CACHE_SIZE:
         _BOUNDARIES.popitem(last=False)
@@ -224,37 +244,44 @@ def _metric(result: ReachResult) -> np.ndarray:
     return np.asarray(result.scenario.metric, dtype=np.float64)
 
 
-def boundary_distance(result: ReachResult, k: int, points: Any) -> np.ndarray:
-    """The signed distance of each point (row) to the boundary of R_k, in ``z = q / metric``.
+def boundary_distance(result: ReachResult, k: int, points: Any, sets: str = "targets") -> np.ndarray:
+    """The signed distance of each point (row) to the boundary of a set, in ``z = q / metric``.
 
-    Positive inside R_k, negative outside.  For planar states the boundary is that of the
-    union R_k (see :func:`boundary_segments`) and the value is exact.  Otherwise it is the
-    largest over the pieces of R_k of the smallest facet slack: inside, the distance to the
+    The set S is ``result.targets[k]`` by default: R_k, or for a robust result
+    ``E_k = C_k (-) W``, where the controller makes f(q, u) land (the margin of the
+    robust choice).  With ``sets="R"`` it is ``result.R[k]`` itself: R_k, or the
+    cumulative C_k of a robust result, where the disturbed next state must lie (what
+    ``navreach simulate --noise-mode adversarial`` measures).  For a nominal result the
+    two are the same set.
+
+    Positive inside S, negative outside.  For planar states the boundary is that of the
+    union S (see :func:`boundary_segments`) and the value is exact.  Otherwise it is the
+    largest over the pieces of S of the smallest facet slack: inside, the distance to the
     boundary of the piece containing the point (a lower bound on the distance to the
     union's boundary); outside, a negative number.
     """
     X = np.asarray(points, dtype=np.float64).reshape(-1, result.problem.system.n)
     metric = _metric(result)
+    _, unions = _family(result, sets)
     if result.problem.system.n == 2:
-        seg = boundary_segments(result, k) / metric
+        seg = boundary_segments(result, k, sets) / metric
         d = _segment_distances(X / metric, seg[:, 0], seg[:, 1]).min(axis=1, initial=math.inf)
-        return np.where(_inside(result, k, X, d), d, -d)
+        return np.where(_inside(unions[k].pieces, X, d), d, -d)
     best = np.full(len(X), -math.inf)
-    for piece in result.targets[k].pieces:
+    for piece in unions[k].pieces:
         H, h = _scaled_rows(piece, metric)
         slack = (h[None, :] - (X / metric) @ H.T).min(axis=1)
         best = np.maximum(best, slack)
     return best
 
 
-def _inside(result: ReachResult, k: int, X: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """Whether each point lies in the union R_k, without a tolerance at its boundary.
+def _inside(pieces: Sequence[Any], X: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Whether each point lies in the union of *pieces*, without a tolerance at its boundary.
 
     Near the boundary (within ``SHARED_FACET_TOL``, by *d*) a point must lie in a closed
     piece exactly; elsewhere within ``SHARED_FACET_TOL`` of one, which takes in the
     rounding gaps along facets that two pieces share.
     """
-    pieces = result.targets[k].pieces
     strict = np.zeros(len(X), dtype=bool)
     loose = np.zeros(len(X), dtype=bool)
     for p in pieces:

@@ -1,13 +1,17 @@
 """Closed-loop runs, apex to apex: a policy picks u each stride and the apex map moves on.
 
 The map is the discrete system of the result, ``q+ = A q + B u + c`` (Equation 2 for the
-hopper), evaluated in double precision.  Optional uniform noise on each new apex state
-models the imperfect anchoring of the apex map seen in Figures 4 and 5 of the paper.
+hopper), evaluated in double precision.  Optional noise on each new apex state,
+``q+ = f(q, u) + w``, models the imperfect anchoring of the apex map seen in Figures 4
+and 5 of the paper, and lets a user try the robust sets (a scenario's ``disturbance``
+key, see :mod:`navreach.reach`) against the disturbance they were computed for.
 
 Policies:
 
 ``navreach``
-    The robust choice of :func:`navreach.control.robust_control`.
+    The robust choice of :func:`navreach.control.choose_control`: the control of the
+    relation that keeps f(q, u) farthest inside ``result.targets[k-1]`` (R_{k-1}, or for
+    a robust result ``E_{k-1} = C_{k-1} (-) W``, so that the margin is beyond W).
 ``max-accel``, ``max-decel``
     The largest or smallest control of U every stride, whatever the state (the paper's
     comparison in Figures 1 and 6); scalar controls only.
@@ -16,12 +20,55 @@ Policies:
     interval chosen with probability proportional to its length, then a uniform point in
     it; for vector controls a random convex combination of the vertices of a randomly
     chosen polytope), so that a user can see that every choice in the relation succeeds.
-    Draws whose next state would lie within ``RELATION_INSET`` of the boundary of R_{k-1}
-    are drawn again (up to 64 draws a stride, then the robust choice is taken): in exact
-    arithmetic every control of the relation would do, but in floating point a state
-    pushed into the rounding layer of the sets stride after stride (which a random choice
-    does, a factor at a time, in the narrow funnels of the hopper) can end up outside
-    them.  See :mod:`navreach.tolerances`.
+    Draws whose next state would lie within ``RELATION_INSET`` of the boundary of
+    ``result.targets[k-1]`` are drawn again (up to 64 draws a stride, then the robust
+    choice is taken): in exact arithmetic every control of the relation would do, but in
+    floating point a state pushed into the rounding layer of the sets stride after stride
+    (which a random choice does, a factor at a time, in the narrow funnels of the hopper)
+    can end up outside them.  See :mod:`navreach.tolerances`.
+
+Noise sets (the ``noise`` argument, ``--noise``):
+
+half-widths ``(a_1, .., a_n)``
+    The box ``[-a_1, a_1] x .. x [-a_n, a_n]`` (``--noise SX,SXDOT``).  All zero is no
+    noise.
+``"W"``
+    The scenario's disturbance set W (its ``disturbance`` key, read from
+    ``result.scenario.disturbance``, so that a nominal result computed with ``--nominal``
+    can be tried against the W of its robust twin).  A scenario without the key is an
+    error.
+
+Noise modes (``noise_mode``, ``--noise-mode``), each stride after the map:
+
+``uniform``
+    A uniform point of the noise set.  For half-widths every component is an independent
+    uniform number in ``[-a_i, a_i]``.  For W: a uniform point of W by rejection from its
+    bounding box.  A W that is flat (thinner than ``INTERIOR_TOL``, the sliver rule of
+    :mod:`navreach.tolerances`, in some direction: a point, a segment, a polygon in
+    3-D) is sampled uniformly in its affine hull instead, where it has an interior; the
+    samples are then within ``INTERIOR_TOL`` of W.
+``vertices``
+    A vertex of the noise set, each with the same probability (the box has ``2^n``
+    corners, fewer where a half-width is 0).
+``adversarial``
+    The vertex that puts the next state deepest outside, or nearest to the boundary of,
+    the set it must stay in to finish in time: from a state with ``min J_q = k`` that is
+    ``result.R[k-1]`` (``R_{k-1}`` of a nominal result, the cumulative ``C_{k-1}`` of a
+    robust one; not ``targets``), measured by the signed distance of
+    :func:`navreach.control.boundary_distance` with ``sets="R"`` (exact for planar
+    states, a lower bound by pieces otherwise).  Ties go to the first vertex in
+    lexicographic order.  Where that set is convex its signed distance is concave, so
+    its smallest value over the noise set is at a vertex and the adversary is the worst
+    case; for a union (the hopper's sets) it is the worst vertex, which need not be the
+    worst point of the noise set.  From a lost state (no k; only the constant policies
+    go on there) it takes a uniformly drawn vertex, as ``vertices`` does.  With a
+    deterministic policy every run from one start is then the same.
+
+Seeds: one ``numpy`` generator per run, seeded with *seed*, draws the noise and the
+``relation-random`` controls, so that a run repeats.  :func:`simulate_trials` gives trial
+``i`` the generator of ``numpy.random.SeedSequence(seed).spawn(N)[i]``, which does not
+depend on N: trial i is the same run whatever the number of trials, and
+``simulate(..., seed=trial_seed(seed, i))`` repeats it alone.
 
 Outcomes: each stride the current apex state is classified (:func:`navreach.query.classify_state`)
 and the run stops with ``goal`` (in G), ``obstacle`` (in O) or ``outside`` (not in D).  A
@@ -30,6 +77,15 @@ and the run stops with ``goal`` (in G), ``obstacle`` (in O) or ``outside`` (not 
 task cannot be completed within K steps.  The constant policies do not look at the sets
 and go on through lost states.  A run that reaches the stride limit ends with
 ``max-strides``.
+
+Monte Carlo (:func:`simulate_trials`, ``--trials N``): N runs from one start under the
+same noise, summarized by a :class:`TrialSummary`: the count of every outcome, the
+success rate (the fraction that reach G), the strides of the successful runs and the
+worst margin, the smallest margin of the ``navreach`` choice over every stride of every
+run (in the scenario's metric; negative only where a state lies in a set within the
+float tolerance alone, see :mod:`navreach.control`).  From a state of a robust result's
+``C_k`` every run of ``navreach`` under noise in W reaches G within k strides, whatever
+the mode; a nominal result promises nothing under noise.
 """
 
 from __future__ import annotations
@@ -37,25 +93,41 @@ from __future__ import annotations
 import json
 import os
 from dataclasses import dataclass
+from itertools import product
 from typing import Any, Callable, Sequence
 
 import numpy as np
 
 from .control import boundary_distance, choose_control
-from .files import atomic_output
 from .errors import QueryError
+from .files import atomic_output
 from .geometry import FLOAT, Polytope
 from .query import classify_state, control_relation
 from .result import ReachResult
-from .tolerances import RELATION_INSET
+from .tolerances import INTERIOR_TOL, RELATION_INSET
 
-__all__ = ["Run", "Stride", "simulate", "write_run", "POLICIES", "OUTCOMES"]
+__all__ = [
+    "Run",
+    "Stride",
+    "TrialSummary",
+    "simulate",
+    "simulate_trials",
+    "trial_seed",
+    "write_run",
+    "write_summary",
+    "POLICIES",
+    "OUTCOMES",
+    "NOISE_MODES",
+]
 
 #: The policies :func:`simulate` knows.
 POLICIES = ("navreach", "max-accel", "max-decel", "relation-random")
 
 #: The ways a run can end.
 OUTCOMES = ("goal", "obstacle", "lost", "outside", "max-strides")
+
+#: How the noise of each stride is drawn from the noise set (see the module docstring).
+NOISE_MODES = ("uniform", "vertices", "adversarial")
 
 #: Policies that read the sets, and stop in a lost state.
 _SET_POLICIES = ("navreach", "relation-random")
@@ -148,14 +220,120 @@ class Run:
         }
 
 
+@dataclass(frozen=True)
+class TrialSummary:
+    """What N closed-loop runs from one start did (see :func:`simulate_trials`).
+
+    Attributes
+    ----------
+    policy
+        The policy that chose u.
+    sets
+        ``"robust"`` (the result holds the robust sets C_k) or ``"nominal"``.
+    start
+        The start state of every run.
+    steps
+        The stride limit of each run.
+    noise
+        The noise set: its half-widths, ``"W"`` (the scenario's disturbance set), or None.
+    noise_mode
+        One of :data:`NOISE_MODES`.
+    seed
+        The seed the trials' generators are spawned from.
+    outcomes
+        The outcome of each trial, trial 0 first.
+    strides
+        The strides each trial took.
+    worst_margin
+        The smallest margin of the ``navreach`` choice over every stride of every trial;
+        None for the other policies, and when no trial took a stride.
+    """
+
+    policy: str
+    sets: str
+    start: tuple[float, ...]
+    steps: int
+    noise: tuple[float, ...] | str | None
+    noise_mode: str
+    seed: int
+    outcomes: tuple[str, ...]
+    strides: tuple[int, ...]
+    worst_margin: float | None
+
+    @property
+    def trials(self) -> int:
+        """The number of runs."""
+        return len(self.outcomes)
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """How many trials ended with each outcome, every one of :data:`OUTCOMES` included."""
+        return {name: self.outcomes.count(name) for name in OUTCOMES}
+
+    @property
+    def success_rate(self) -> float:
+        """The fraction of the trials that reached G."""
+        return self.counts["goal"] / self.trials
+
+    @property
+    def goal_strides(self) -> list[int]:
+        """The strides of each trial that reached G, in trial order."""
+        return [s for o, s in zip(self.outcomes, self.strides) if o == "goal"]
+
+    @property
+    def stride_range(self) -> tuple[int, float, int] | None:
+        """``(min, median, max)`` strides of the trials that reached G; None when none did."""
+        used = self.goal_strides
+        if not used:
+            return None
+        return min(used), float(np.median(used)), max(used)
+
+    @property
+    def stride_histogram(self) -> list[tuple[int, int]]:
+        """``(strides, trials)`` for the successful trials, by increasing strides."""
+        used = self.goal_strides
+        return [(s, used.count(s)) for s in sorted(set(used))]
+
+    def to_json(self) -> dict:
+        """The summary as JSON-ready data (see ``docs/controller.md``).
+
+        ``{"trials", "policy", "sets", "start", "steps", "noise", "noise_mode", "seed",
+        "outcomes", "success_rate", "strides", "worst_margin"}``: ``outcomes`` maps every
+        outcome to its count; ``strides`` has the ``min``, ``median`` and ``max`` strides
+        of the successful trials (None when there is none) and their ``histogram`` as
+        ``[strides, trials]`` pairs.
+        """
+        low, median, high = self.stride_range or (None, None, None)
+        return {
+            "trials": self.trials,
+            "policy": self.policy,
+            "sets": self.sets,
+            "start": list(self.start),
+            "steps": self.steps,
+            "noise": list(self.noise) if isinstance(self.noise, tuple) else self.noise,
+            "noise_mode": self.noise_mode,
+            "seed": self.seed,
+            "outcomes": self.counts,
+            "success_rate": self.success_rate,
+            "strides": {
+                "min": low,
+                "median": median,
+                "max": high,
+                "histogram": [list(pair) for pair in self.stride_histogram],
+            },
+            "worst_margin": self.worst_margin,
+        }
+
+
 def simulate(
     result: ReachResult,
     start: Sequence[float],
     policy: str = "navreach",
     steps: int | None = None,
-    noise: Sequence[float] | None = None,
-    seed: int = 0,
+    noise: Sequence[float] | str | None = None,
+    seed: int | np.random.SeedSequence = 0,
     on_stride: Callable[[Stride], None] | None = None,
+    noise_mode: str = "uniform",
 ) -> Run:
     """Run the closed loop from *start* until an outcome (see the module docstring).
 
@@ -170,77 +348,284 @@ def simulate(
     steps
         The largest number of strides; default ``K + 10``.
     noise
-        Half-widths, one per state component: after each stride every component gets an
-        independent uniform perturbation in ``[-noise_i, noise_i]``.  None for none.
+        The noise set added to each new apex state: half-widths, one per state component
+        (the box ``[-noise_i, noise_i]``), or ``"W"`` for the scenario's disturbance set.
+        None for none.
     seed
-        Seeds the noise and the ``relation-random`` draws, so that runs repeat.
+        Seeds the noise and the ``relation-random`` draws, so that runs repeat: an
+        integer, or a ``numpy.random.SeedSequence`` (:func:`trial_seed` gives that of one
+        trial of :func:`simulate_trials`).
     on_stride
         Called with each :class:`Stride` as soon as it is known (its ``u`` filled in).
+    noise_mode
+        One of :data:`NOISE_MODES`: how each stride's noise is drawn from the noise set.
 
     Raises
     ------
     QueryError
         For a start or noise with the wrong number of components or a non-finite one, a
-        negative noise, an unknown policy, a constant policy with a vector control, a
-        negative stride limit or a seed that is not an integer >= 0.
+        negative noise, noise ``"W"`` for a scenario without a disturbance, an unknown
+        policy or noise mode, a noise mode other than ``uniform`` without noise, a
+        constant policy with a vector control, a negative stride limit or a seed that is
+        not an integer >= 0.
     """
-    pb = result.problem
-    n = pb.system.n
-    names = " ".join(result.scenario.state_names)
-    q = _vector(start, n, f"a start state has {n} numbers ({names})", "start state components must be finite numbers")
-    amplitude = None
-    if noise is not None:
-        amplitude = _vector(noise, n, f"the noise has {n} numbers ({names})", "noise half-widths must be finite numbers")
-        if np.any(amplitude < 0):
-            raise QueryError("noise half-widths must not be negative")
-        if not np.any(amplitude > 0):
-            amplitude = None
-    if policy not in POLICIES:
-        raise QueryError(f"unknown policy {policy!r}; expected one of: {', '.join(POLICIES)}")
-    if policy in ("max-accel", "max-decel") and pb.system.m != 1:
-        raise QueryError(f"policy {policy} needs a scalar control; this scenario has {pb.system.m}")
-    limit = result.sets.K + 10 if steps is None else steps
-    if limit < 0:
-        raise QueryError(f"the stride limit must be >= 0, got {limit}")
+    if not isinstance(seed, np.random.SeedSequence):
+        _check_seed(seed)
+    loop = _ClosedLoop(result, start, policy, steps, noise, noise_mode)
+    return loop.run(np.random.default_rng(seed), on_stride)
+
+
+def simulate_trials(
+    result: ReachResult,
+    start: Sequence[float],
+    policy: str = "navreach",
+    trials: int = 100,
+    steps: int | None = None,
+    noise: Sequence[float] | str | None = None,
+    seed: int = 0,
+    noise_mode: str = "uniform",
+    on_trial: Callable[[int, Run], None] | None = None,
+) -> TrialSummary:
+    """Monte Carlo: *trials* closed-loop runs from *start*, summarized.
+
+    Trial ``i`` runs :func:`simulate` with the generator of ``trial_seed(seed, i)``, so it
+    is the same run whatever *trials* is (see the module docstring).
+
+    Parameters
+    ----------
+    result, start, policy, steps, noise, noise_mode
+        As for :func:`simulate`.
+    trials
+        N, the number of runs (at least 1).
+    seed
+        The integer the trials' seeds are spawned from.
+    on_trial
+        Called with the trial's index and its :class:`Run` after each trial (a progress
+        bar).
+
+    Raises
+    ------
+    QueryError
+        As :func:`simulate` does, and for a number of trials that is not an integer >= 1.
+    """
+    if isinstance(trials, bool) or not isinstance(trials, (int, np.integer)) or trials < 1:
+        raise QueryError(f"the number of trials must be an integer >= 1, got {trials!r}")
+    _check_seed(seed)
+    loop = _ClosedLoop(result, start, policy, steps, noise, noise_mode)
+    outcomes: list[str] = []
+    strides: list[int] = []
+    worst: float | None = None
+    for i, child in enumerate(np.random.SeedSequence(seed).spawn(int(trials))):
+        run = loop.run(np.random.default_rng(child))
+        outcomes.append(run.outcome)
+        strides.append(run.strides)
+        margins = [s.margin for s in run.records if s.margin is not None]
+        if margins:
+            worst = min(margins) if worst is None else min(worst, min(margins))
+        if on_trial is not None:
+            on_trial(i, run)
+    return TrialSummary(
+        policy=policy,
+        sets="robust" if result.robust else "nominal",
+        start=tuple(float(v) for v in loop.start),
+        steps=loop.limit,
+        noise=loop.noise_spec,
+        noise_mode=noise_mode,
+        seed=int(seed),
+        outcomes=tuple(outcomes),
+        strides=tuple(strides),
+        worst_margin=worst,
+    )
+
+
+def trial_seed(seed: int, i: int) -> np.random.SeedSequence:
+    """The seed of trial *i* of ``simulate_trials(..., seed=seed)``: ``SeedSequence(seed).spawn(N)[i]``."""
+    _check_seed(seed)
+    if isinstance(i, bool) or not isinstance(i, (int, np.integer)) or i < 0:
+        raise QueryError(f"a trial index is an integer >= 0, got {i!r}")
+    return np.random.SeedSequence(seed, spawn_key=(int(i),))
+
+
+def _check_seed(seed: Any) -> None:
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise QueryError(f"the seed must be an integer >= 0, got {seed!r}")
-    rng = np.random.default_rng(seed)
-    system = pb.system.to(FLOAT)
-    ulo, uhi = _u_range(result)
-    strides: list[Stride] = []
-    outcome = "max-strides"
-    state = q
-    for index in range(limit + 1):
-        region, k = classify_state(result, state.tolist())
-        here = tuple(float(v) for v in state)
-        stop = region in ("goal", "obstacle", "outside") or (region == "lost" and policy in _SET_POLICIES)
-        if stop or index == limit:
-            outcome = region if stop else "max-strides"
-            strides.append(Stride(index, here, region, k))
+
+
+class _ClosedLoop:
+    """The validated arguments of a run, and the loop itself (shared by every trial)."""
+
+    def __init__(
+        self,
+        result: ReachResult,
+        start: Sequence[float],
+        policy: str,
+        steps: int | None,
+        noise: Sequence[float] | str | None,
+        noise_mode: str,
+    ) -> None:
+        pb = result.problem
+        n = pb.system.n
+        names = " ".join(result.scenario.state_names)
+        self.result = result
+        self.start = _vector(start, n, f"a start state has {n} numbers ({names})", "start state components must be finite numbers")
+        self.noise_spec, self.noise = _noise_set(result, noise)
+        if policy not in POLICIES:
+            raise QueryError(f"unknown policy {policy!r}; expected one of: {', '.join(POLICIES)}")
+        if noise_mode not in NOISE_MODES:
+            raise QueryError(f"unknown noise mode {noise_mode!r}; expected one of: {', '.join(NOISE_MODES)}")
+        if noise_mode != "uniform" and noise is None:
+            raise QueryError(f"noise mode {noise_mode} needs noise (half-widths or W)")
+        if policy in ("max-accel", "max-decel") and pb.system.m != 1:
+            raise QueryError(f"policy {policy} needs a scalar control; this scenario has {pb.system.m}")
+        self.limit = result.sets.K + 10 if steps is None else steps
+        if self.limit < 0:
+            raise QueryError(f"the stride limit must be >= 0, got {self.limit}")
+        self.policy = policy
+        self.noise_mode = noise_mode
+        self.system = pb.system.to(FLOAT)
+        self.u_range = _u_range(result)
+
+    def run(self, rng: np.random.Generator, on_stride: Callable[[Stride], None] | None = None) -> Run:
+        result, policy = self.result, self.policy
+        strides: list[Stride] = []
+        outcome = "max-strides"
+        state = self.start
+        for index in range(self.limit + 1):
+            region, k = classify_state(result, state.tolist())
+            here = tuple(float(v) for v in state)
+            stop = region in ("goal", "obstacle", "outside") or (region == "lost" and policy in _SET_POLICIES)
+            if stop or index == self.limit:
+                outcome = region if stop else "max-strides"
+                strides.append(Stride(index, here, region, k))
+                if on_stride is not None:
+                    on_stride(strides[-1])
+                break
+            margin = None
+            if policy == "max-accel":
+                u: Any = self.u_range[1]
+            elif policy == "max-decel":
+                u = self.u_range[0]
+            else:
+                assert k is not None
+                relation = control_relation(result, here, k)
+                if policy == "navreach":
+                    choice = choose_control(result, here, k, relation)
+                    u, margin = choice.u, choice.margin
+                else:
+                    u = _random_control(result, here, k, relation, rng)
+            strides.append(Stride(index, here, region, k, u, margin))
             if on_stride is not None:
                 on_stride(strides[-1])
-            break
-        margin = None
-        if policy == "max-accel":
-            u: Any = uhi
-        elif policy == "max-decel":
-            u = ulo
+            u_vec = np.atleast_1d(np.asarray(u, dtype=np.float64))
+            state = self.system.step(state, u_vec).astype(np.float64)
+            if self.noise is not None:
+                state = state + self.noise.draw(self.noise_mode, rng, result, state, k)
+        return Run(policy, tuple(float(v) for v in self.start), tuple(strides), outcome)
+
+
+def _noise_set(result: ReachResult, noise: Sequence[float] | str | None) -> tuple[tuple[float, ...] | str | None, _NoiseSet | None]:
+    """``(noise as given, normalized; the noise set or None for no noise)``."""
+    if noise is None:
+        return None, None
+    if isinstance(noise, str):
+        if noise != "W":
+            raise QueryError(f"noise is half-widths or 'W' (the scenario's disturbance set); got {noise!r}")
+        W = result.scenario.disturbance
+        if W is None:
+            raise QueryError(f"noise W is the scenario's disturbance set, but scenario {result.scenario.name!r} has no disturbance key")
+        return "W", _NoiseSet.polytope(Polytope(W.A, W.b, FLOAT))
+    n = result.problem.system.n
+    names = " ".join(result.scenario.state_names)
+    amplitude = _vector(noise, n, f"the noise has {n} numbers ({names})", "noise half-widths must be finite numbers")
+    if np.any(amplitude < 0):
+        raise QueryError("noise half-widths must not be negative")
+    spec = tuple(float(v) for v in amplitude)
+    return spec, (_NoiseSet.box(amplitude) if np.any(amplitude > 0) else None)
+
+
+#: Points a rejection draw of a uniform point of W proposes at once (a batch, to cut the
+#: number of calls; not a tolerance).
+_PROPOSALS = 16
+
+
+class _NoiseSet:
+    """A bounded noise set: its vertices, and a uniform point of it (module docstring)."""
+
+    def __init__(self, vertices: np.ndarray, half_widths: np.ndarray | None, hull: Polytope | None, origin: np.ndarray, basis: np.ndarray) -> None:
+        # Lexicographic order, duplicates dropped: the order "vertices" draws from and
+        # "adversarial" breaks ties by.
+        self.vertices = np.unique(np.asarray(vertices, dtype=np.float64), axis=0)
+        self.half_widths = half_widths
+        self.hull = hull
+        self.origin = origin
+        self.basis = basis
+        Z = (self.vertices - origin) @ basis
+        self.low, self.high = Z.min(axis=0), Z.max(axis=0)
+
+    @classmethod
+    def box(cls, half_widths: np.ndarray) -> _NoiseSet:
+        corners = np.array(list(product(*[(-a, a) for a in half_widths.tolist()])), dtype=np.float64)
+        n = len(half_widths)
+        return cls(corners, half_widths, None, np.zeros(n), np.eye(n))
+
+    @classmethod
+    def polytope(cls, W: Polytope) -> _NoiseSet:
+        V = W.vertices.astype(np.float64)
+        origin, basis = _affine_frame(V)
+        d = basis.shape[1]
+        if d == V.shape[1]:
+            hull: Polytope | None = W
+        elif d >= 2:
+            hull = Polytope.from_vertices((V - origin) @ basis, FLOAT)
         else:
-            assert k is not None
-            relation = control_relation(result, here, k)
-            if policy == "navreach":
-                choice = choose_control(result, here, k, relation)
-                u, margin = choice.u, choice.margin
-            else:
-                u = _random_control(result, here, k, relation, rng)
-        strides.append(Stride(index, here, region, k, u, margin))
-        if on_stride is not None:
-            on_stride(strides[-1])
-        u_vec = np.atleast_1d(np.asarray(u, dtype=np.float64))
-        state = system.step(state, u_vec).astype(np.float64)
-        if amplitude is not None:
-            state = state + rng.uniform(-amplitude, amplitude)
-    return Run(policy, tuple(float(v) for v in q), tuple(strides), outcome)
+            hull = None  # a point or a segment: its bounding box in the frame is the set
+        return cls(V, None, hull, origin, basis)
+
+    def draw(self, mode: str, rng: np.random.Generator, result: ReachResult, nominal: np.ndarray, k: int | None) -> np.ndarray:
+        """The noise w of one stride, whose nominal next state is *nominal*; *k* is the current steps."""
+        if mode == "uniform":
+            return self.uniform(rng)
+        if mode == "adversarial" and k is not None:
+            # The set the next state must lie in: R[k-1], not targets (see the module docstring).
+            d = boundary_distance(result, k - 1, nominal[None, :] + self.vertices, sets="R")
+            return self.vertices[int(np.argmin(d))].copy()
+        return self.vertices[int(rng.integers(len(self.vertices)))].copy()
+
+    def uniform(self, rng: np.random.Generator) -> np.ndarray:
+        if self.half_widths is not None:
+            return rng.uniform(-self.half_widths, self.half_widths)
+        d = self.basis.shape[1]
+        if d == 0:
+            return self.origin.copy()
+        if self.hull is None:
+            z = rng.uniform(self.low, self.high)
+        else:
+            while True:
+                Z = rng.uniform(self.low, self.high, size=(_PROPOSALS, d))
+                inside = np.flatnonzero(self.hull.contains_points(Z, tol=0.0))
+                if len(inside):
+                    z = Z[inside[0]]
+                    break
+        return self.origin + self.basis @ z
+
+
+def _affine_frame(V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(origin, basis)`` of the affine hull of the points *V*: ``w = origin + basis z``.
+
+    The dimension is the smallest d whose best-fitting d-dimensional affine subspace (by
+    SVD) has every point within ``INTERIOR_TOL``; the identity frame when it is the whole
+    space, so that a full-dimensional set is sampled in its own coordinates.
+    """
+    n = V.shape[1]
+    center = V.mean(axis=0)
+    X = V - center
+    _, _, Vt = np.linalg.svd(X)
+    for d in range(n):
+        basis = Vt[:d].T
+        residual = X - (X @ basis) @ basis.T
+        if np.linalg.norm(residual, axis=1).max() <= INTERIOR_TOL:
+            return center, basis
+    return np.zeros(n), np.eye(n)
 
 
 def _vector(values: Sequence[float], n: int, count_message: str, finite_message: str) -> np.ndarray:
@@ -306,6 +691,21 @@ def write_run(run: Run, path: str | os.PathLike[str]) -> None:
     NavreachError
         When the folder does not exist or the file cannot be written.
     """
-    text = json.dumps(run.to_json(), allow_nan=False) + "\n"
+    _write_json(run.to_json(), path)
+
+
+def write_summary(summary: TrialSummary, path: str | os.PathLike[str]) -> None:
+    """Write ``summary.to_json()`` to *path* as JSON, atomically (as :func:`write_run`).
+
+    Raises
+    ------
+    NavreachError
+        When the folder does not exist or the file cannot be written.
+    """
+    _write_json(summary.to_json(), path)
+
+
+def _write_json(data: dict, path: str | os.PathLike[str]) -> None:
+    text = json.dumps(data, allow_nan=False) + "\n"
     with atomic_output(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
