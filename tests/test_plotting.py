@@ -2,7 +2,8 @@
 
 The figures are checked by what they are made of: written files by their type and size,
 rendered funnels by the colour of the pixels at known states (G green, O red, P_k its
-shade of blue, lost states white), and sagittal paths by Equation 2.
+shade of blue, lost states white, W black and to scale), and sagittal paths by
+Equation 2.  Robust results are computed with a small K, so that the suite stays quick.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from typing import Any
 import numpy as np
 import pytest
 from matplotlib.colors import to_rgba
+from matplotlib.offsetbox import AnchoredOffsetbox
 from typer.testing import CliRunner, Result
 
 from navreach import compute_reach, load_scenario, parse_scenario, write_result
@@ -25,6 +27,7 @@ from navreach.cli import app
 from navreach.errors import FormatError, NavreachError
 from navreach.hopper import fall_time
 from navreach.plotting import (
+    DISTURBANCE_COLOR,
     GOAL_COLOR,
     LOST_COLOR,
     OBSTACLE_COLOR,
@@ -32,8 +35,10 @@ from navreach.plotting import (
     RunFile,
     band_colors,
     check_run,
+    disturbance_text,
     draw_figure,
     mass_center_path,
+    panel_names,
     parse_run,
     plot_funnel,
     plot_sagittal,
@@ -102,6 +107,51 @@ def gap_file(gap: ReachResult, tmp_path_factory: pytest.TempPathFactory) -> Path
     path = tmp_path_factory.mktemp("result") / "gap.h5"
     write_result(gap, path)
     return path
+
+
+#: The seeded apex noise of the runs drawn on the robust figures: as large as gap-robust's W.
+NOISE = (0.01, 0.01)
+NOISE_SEED = 2
+
+
+@pytest.fixture(scope="module")
+def robust() -> ReachResult:
+    """gap-robust's robust sets C_0 .. C_6 (W: +-1 cm, +-1 cm/s)."""
+    return compute_reach(load_scenario(SCENARIOS / "gap-robust.yaml"), max_steps=6)
+
+
+@pytest.fixture(scope="module")
+def nominal() -> ReachResult:
+    """gap-robust's nominal sets up to K = 8: more bands than ``robust``, so that a shared
+    colour scale differs from the robust panel's own."""
+    return compute_reach(load_scenario(SCENARIOS / "gap-robust.yaml"), max_steps=8, nominal=True)
+
+
+def _write_noisy_run(run: Any, path: Path) -> Path:
+    """A run file that records its noise and seed, as ``tools/figures.py`` writes them."""
+    path.write_text(json.dumps({**run.to_json(), "noise": list(NOISE), "seed": NOISE_SEED}), encoding="utf-8")
+    return path
+
+
+@pytest.fixture(scope="module")
+def noisy_runs(nominal: ReachResult, robust: ReachResult, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """One seeded noisy navreach run on each: from the gap's start on the nominal sets, from
+    the middle of the robust P_3 on the robust sets (the gap's start needs 20 robust steps)."""
+    folder = tmp_path_factory.mktemp("noisy")
+    inner = np.asarray(max((p.chebyshev() for p in robust.P[3].pieces), key=lambda rc: float(rc[0]))[1]).astype(float)
+    return {
+        "nominal": _write_noisy_run(simulate(nominal, GAP_START, "navreach", noise=NOISE, seed=NOISE_SEED), folder / "nominal.json"),
+        "robust": _write_noisy_run(simulate(robust, inner.tolist(), "navreach", noise=NOISE, seed=NOISE_SEED), folder / "robust.json"),
+    }
+
+
+@pytest.fixture(scope="module")
+def robust_files(nominal: ReachResult, robust: ReachResult, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    folder = tmp_path_factory.mktemp("robust")
+    files = {"nominal": folder / "gap-robust-nominal.h5", "robust": folder / "gap-robust.h5"}
+    write_result(nominal, files["nominal"])
+    write_result(robust, files["robust"])
+    return files
 
 
 def _files(folder: Path) -> list[str]:
@@ -181,11 +231,15 @@ def _deep_point(ax: Any, union: Any) -> np.ndarray:
 
 
 def _lost_point(result: ReachResult, ax: Any) -> np.ndarray:
-    """A lost state whose neighbours 4 pixels away are lost too."""
+    """A lost state whose neighbours 4 pixels away are lost too, outside the box of W
+    (of a rendered robust funnel)."""
     step = 4 / _pixels_per_unit(ax)
+    boxes = [a.get_window_extent() for a in ax.artists]
     (xlo, xhi), (vlo, vhi) = result.scenario.hopper.domain
     for x in np.linspace(xlo + 0.05, xhi - 0.05, 31):
         for v in np.linspace(vlo + 0.05, vhi - 0.05, 31):
+            if any(box.expanded(1.1, 1.1).contains(*ax.transData.transform((x, v))) for box in boxes):
+                continue
             around = [(x + dx, v + dv) for dx in (-step, 0, step) for dv in (-step, 0, step)]
             if all(classify_state(result, q)[0] == "lost" for q in around):
                 return np.array([x, v])
@@ -269,6 +323,238 @@ def test_a_run_is_drawn_at_its_apex_states(gap: ReachResult, gap_runs: dict[str,
 def test_affine_funnel_axis_labels(integrator: ReachResult) -> None:
     ax = plot_funnel(integrator)
     assert ax.get_xlabel() == "p [m]" and ax.get_ylabel() == "v [m/s]"
+
+
+# --------------------------------------------------------------------------------------
+# Robust results: the sets C_k, W to scale
+
+
+def _disturbance_boxes(ax: Any) -> list[AnchoredOffsetbox]:
+    return [a for a in ax.artists if isinstance(a, AnchoredOffsetbox)]
+
+
+def _drawn_disturbance(ax: Any) -> Any:
+    """The artist that draws W (a polygon, or a line for a point or a segment)."""
+    (box,) = _disturbance_boxes(ax)
+    drawing = box.get_child().get_children()[0]  # HPacker: [W in data units, its label]
+    (artist,) = drawing.get_children()
+    return artist
+
+
+def _state_where(ax: Any, result: ReachResult, wanted: Any) -> np.ndarray:
+    """A state of D where *wanted(q)* holds, and holds 4 pixels around it too."""
+    step = 4 / _pixels_per_unit(ax)
+    (xlo, xhi), (vlo, vhi) = result.scenario.hopper.domain
+    for x in np.linspace(xlo + 0.05, xhi - 0.05, 61):
+        for v in np.linspace(vlo + 0.05, vhi - 0.05, 61):
+            if all(wanted((x + dx, v + dv)) for dx in (-step, 0, step) for dv in (-step, 0, step)):
+                return np.array([x, v])
+    raise AssertionError("no such state")
+
+
+@pytest.fixture(scope="module")
+def robust_exact() -> ReachResult:
+    return compute_reach(load_scenario(SCENARIOS / "gap-robust.yaml"), "exact", max_steps=6)
+
+
+@pytest.mark.parametrize("mode", ["float", "exact"])
+def test_robust_funnel_colors_at_known_states(robust: ReachResult, robust_exact: ReachResult, mode: str) -> None:
+    """The bands are the robust partition P_k = C_k minus C_{k-1}; white is in no C_k."""
+    result = robust if mode == "float" else robust_exact
+    assert result.robust
+    ax = plot_funnel(result, label_bands=False)
+    image = _render(ax)
+    K = result.sets.K
+    colors = band_colors(K)
+    expected = [(_deep_point(ax, result.problem.goal), GOAL_COLOR), (_deep_point(ax, result.problem.obstacle), OBSTACLE_COLOR)]
+    for k in range(1, K + 1):
+        q = _deep_point(ax, result.P[k])
+        assert classify_state(result, q.tolist()) == ("reachable", k)  # robust steps k
+        expected.append((q, colors[k - 1]))
+    expected.append((_lost_point(result, ax), LOST_COLOR))
+    for q, color in expected:
+        assert _same_color(_pixel(ax, image, q), color), (q, classify_state(result, q.tolist()), _pixel(ax, image, q), to_rgba(color))
+
+
+def test_robust_funnel_says_robust_and_states_W(robust: ReachResult, nominal: ReachResult) -> None:
+    fig = draw_figure(robust, "funnel")
+    ax, bar = fig.axes
+    assert "robust partition $P_k" in ax.get_title()
+    assert r"W: x ±0.01 m, $\dot{x}$ ±0.01 m/s" in ax.get_title()
+    assert bar.get_ylabel().startswith("k: robust steps")
+    assert [t.get_text() for t in fig.legends[0].get_texts()][:3] == ["G (goal)", "O (obstacle)", "lost (in no $C_k$)"]
+    fig = draw_figure(nominal, "funnel")
+    ax, bar = fig.axes
+    assert "W" not in ax.get_title() and "robust" not in bar.get_ylabel() and _disturbance_boxes(ax) == []
+    assert [t.get_text() for t in fig.legends[0].get_texts()][2] == "lost (in no $R_k$)"
+
+
+def test_W_is_drawn_to_scale_in_a_free_corner(robust: ReachResult) -> None:
+    ax = plot_funnel(robust, label_bands=False)
+    image = _render(ax)
+    polygon = _drawn_disturbance(ax)
+    extent = polygon.get_window_extent()
+    V = robust.problem.disturbance.vertices.astype(float)
+    (x0, y0), (x1, y1) = ax.transData.transform([V.min(axis=0), V.max(axis=0)])
+    assert abs(extent.width - (x1 - x0)) < 0.01 and abs(extent.height - (y1 - y0)) < 0.01  # data units
+    assert 2 < extent.width < 6  # 2 cm of the 3 m wide axes
+    middle = image[int(image.shape[0] - (extent.y0 + extent.y1) / 2), int((extent.x0 + extent.x1) / 2)]
+    assert _same_color(middle, DISTURBANCE_COLOR)
+    # The lower left corner of the gap's funnel is lost: W goes there, inside the axes.
+    box = ax.bbox
+    assert box.x0 < extent.x0 < box.x0 + 0.3 * box.width and box.y0 < extent.y0 < box.y0 + 0.15 * box.height
+
+
+def test_W_makes_room_for_a_run(robust: ReachResult) -> None:
+    corner = [[-0.95, -1.45], [-0.9, -1.4]]
+    run = parse_run({"policy": "navreach", "start": corner[0], "apex_states": corner, "controls": [0.0], "outcome": "lost"}, "corner.json")
+    (alone,) = _disturbance_boxes(plot_funnel(robust))
+    (beside,) = _disturbance_boxes(plot_funnel(robust, [run]))
+    assert alone.loc == AnchoredOffsetbox.codes["lower left"] and beside.loc != alone.loc
+
+
+def test_robust_outlines_are_the_boundaries_of_C_k(robust: ReachResult) -> None:
+    """Not of the eroded sets E_k = C_k (-) W that the controller aims at (0.01 inside)."""
+    from navreach.plotting.colors import OUTLINE_LIGHTEST
+
+    ax = plot_funnel(robust, outlines=True, label_bands=False)
+    K = robust.sets.K
+    colors = [to_rgba(c) for c in band_colors(K, OUTLINE_LIGHTEST)]
+    assert len(ax.collections) == K
+    ks = [colors.index(to_rgba(c.get_colors()[0])) + 1 for c in ax.collections]
+    assert ks == list(range(K, 0, -1))  # largest k first: each edge in the k where it appears
+    eps = 1e-3
+    for k, collection in zip(ks, ax.collections):
+        segments = collection.get_segments()
+        assert len(segments)
+        for a, b in segments:
+            d = (b - a) / np.linalg.norm(b - a)
+            mid, normal = (a + b) / 2, np.array([-d[1], d[0]])
+            sides = robust.R[k].contains_points(np.array([mid + eps * normal, mid - eps * normal]))
+            assert sides[0] != sides[1], (k, a, b)
+
+
+INTEGRATOR_W = {
+    "box": ("{lower: [-0.05, 0.0], upper: [0.05, 0.1]}", "W: p ±0.05 m, v [0, 0.1] m/s"),
+    "point": ("{lower: [0.05, 0.0], upper: [0.05, 0.0]}", "W: p = 0.05 m, v = 0 m/s"),
+    "triangle": ("{A: [[1, 1], [-1, 1], [0, -1]], b: [0.1, 0.1, 0]}", "W within p ±0.1 m, v [0, 0.1] m/s"),
+}
+
+
+@pytest.mark.parametrize("shape", sorted(INTEGRATOR_W))
+def test_W_of_any_shape_is_stated_and_drawn(shape: str) -> None:
+    given, text = INTEGRATOR_W[shape]
+    yaml = (SCENARIOS / "double_integrator.yaml").read_text(encoding="utf-8") + f"disturbance: {given}\n"
+    result = compute_reach(parse_scenario(yaml), max_steps=2)
+    assert result.robust and disturbance_text(result) == text
+    ax = plot_funnel(result, label_bands=False)
+    assert text in ax.get_title()
+    _render(ax)
+    artist = _drawn_disturbance(ax)
+    if shape == "point":
+        assert artist.get_marker() == "o" and len(artist.get_xdata()) == 1
+    else:
+        V = result.problem.disturbance.vertices.astype(float)
+        assert np.allclose(artist.get_xy()[: len(V)], V)
+    nominal = compute_reach(parse_scenario(yaml), max_steps=2, nominal=True)
+    assert disturbance_text(nominal) is None and _disturbance_boxes(plot_funnel(nominal)) == []
+
+
+def test_a_seeded_noisy_run_says_so(nominal: ReachResult, noisy_runs: dict[str, Path]) -> None:
+    run = read_run(noisy_runs["nominal"])
+    assert run.noise == NOISE and run.seed == NOISE_SEED
+    fig = draw_figure(nominal, "funnel", [run])
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert any(label.startswith("navreach (one run, noise ±0.01, ±0.01, seed 2): ") for label in labels), labels
+
+
+# --------------------------------------------------------------------------------------
+# Two results side by side (compare)
+
+
+def test_comparison_shares_limits_and_colours(nominal: ReachResult, robust: ReachResult, noisy_runs: dict[str, Path]) -> None:
+    # Sampled without runs, which would hide the states sampled; the runs are checked below.
+    fig = draw_figure(nominal, compare=robust, label_bands=False)
+    left, right, bar = fig.axes
+    assert left.get_xlim() == right.get_xlim() == (-1.0, 2.0) and left.get_ylim() == right.get_ylim() == (-1.5, 1.5)
+    assert left.get_title() == "nominal: minimum-step partition $P_k$\nno disturbance (the scenario's W left out)"
+    assert right.get_title().startswith("robust: partition $P_k = C_k")
+    assert right.get_title().endswith(r"against W: x ±0.01 m, $\dot{x}$ ±0.01 m/s")
+    assert fig.get_suptitle().startswith("gap-robust: ")
+    # One colour bar for both: K = 8 of the nominal result; k = 2 is not the robust panel's own shade.
+    count = nominal.sets.K
+    assert (nominal.sets.K, robust.sets.K) == (8, 6)
+    assert [float(t) for t in bar.get_yticks()] == [float(k) for k in range(1, count + 1)]
+    assert bar.get_ylabel() == "k: fewest strides to G (nominal), robust steps (robust)"
+    colors = band_colors(count)
+    assert not _same_color(np.asarray(colors[1]), band_colors(robust.sets.K)[1])
+    image = _render(left)
+    for ax, result in ((left, nominal), (right, robust)):
+        for k in range(1, result.sets.K + 1):
+            q = _deep_point(ax, result.P[k])
+            assert _same_color(_pixel(ax, image, q), colors[k - 1]), (result.robust, k, q)
+    # A state in the nominal funnel but in no C_k: blue on the left, white on the right.
+    q = _state_where(left, robust, lambda s: classify_state(nominal, s)[0] == "reachable" and classify_state(robust, s)[0] == "lost")
+    assert _same_color(_pixel(left, image, q), colors[classify_state(nominal, q.tolist())[1] - 1])
+    assert _same_color(_pixel(right, image, q), LOST_COLOR)
+    assert _disturbance_boxes(left) == [] and len(_disturbance_boxes(right)) == 1  # W on the robust panel
+    # Each panel draws and names its own run, under it.
+    fig = draw_figure(nominal, runs=[noisy_runs["nominal"]], compare=robust, compare_runs=[noisy_runs["robust"]])
+    left, right, bar = fig.axes
+    for ax, name in ((left, "nominal"), (right, "robust")):
+        (label,) = [t.get_text() for t in ax.get_legend().get_texts()]
+        run = read_run(noisy_runs[name])
+        assert label.startswith("navreach (one run, noise ±0.01, ±0.01, seed 2): ")
+        assert f"after {run.strides} stride" in label
+        assert np.allclose(np.column_stack(ax.lines[0].get_data()), run.apex_states)
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert labels == ["G (goal)", "O (obstacle)", "lost (in no $R_k$ / $C_k$)", "start"]
+
+
+def test_panel_names(gap: ReachResult, gap_exact: ReachResult, nominal: ReachResult, robust: ReachResult) -> None:
+    assert panel_names(nominal, robust) == ("nominal", "robust")
+    assert panel_names(robust, nominal) == ("robust", "nominal")
+    assert panel_names(gap, robust) == ("gap, nominal", "gap-robust, robust")
+    assert panel_names(gap, gap_exact) == ("gap (float)", "gap (exact)")
+    assert panel_names(gap, nominal) == ("gap (float)", "gap-robust (float)")
+    assert panel_names(gap, _result("gap", max_steps=3)) == ("gap (float, K = 5)", "gap (float, K = 3)")
+
+
+def test_a_comparison_of_the_same_kind(gap: ReachResult, gap_exact: ReachResult) -> None:
+    fig = draw_figure(gap, compare=gap_exact, outlines=True, max_k=3)
+    left, right, bar = fig.axes
+    assert left.get_title() == "gap (float): sets $R_k$, k <= 3\nno disturbance"
+    assert right.get_title() == "gap (exact): sets $R_k$, k <= 3\nno disturbance"
+    assert bar.get_ylabel() == "k: boundary of $R_k$" and len(left.collections) == len(right.collections) == 3
+    assert fig.get_suptitle().startswith("gap: Leap")
+    assert left.get_legend() is None and right.get_legend() is None  # no runs
+
+
+def test_comparison_errors(gap: ReachResult, integrator: ReachResult, robust: ReachResult, tmp_path: Path) -> None:
+    cases = [
+        (dict(compare=integrator), r"cannot compare 'gap' with 'double-integrator': their state spaces differ \(x \[m\], xdot \[m/s\] against p \[m\], v \[m/s\]\)"),
+        (dict(compare=compute_reach(parse_scenario(CUBE_YAML))), r"the funnel figure needs a planar state \(2 components\); scenario 'cube' has 3"),
+        (dict(compare=robust, kind="both"), "a comparison draws the two funnels only; kind 'both' cannot be compared"),
+        (dict(compare=robust, kind="sagittal"), "kind 'sagittal' cannot be compared"),
+        (dict(compare=robust, kind="map"), "unknown figure kind 'map'"),
+        (dict(compare=robust, max_k=0), "max_k must be an integer >= 1"),
+        (dict(compare_runs=[GOOD_RUN]), "runs for a second panel need a result to compare with"),
+    ]
+    for options, pattern in cases:
+        with pytest.raises(NavreachError, match=pattern):
+            save_figure(gap, tmp_path / "f.png", **options)
+    other = parse_run(simulate(_result("reversal", max_steps=6), (0.6, 0.2), "max-accel").to_json(), "reversal.json")
+    with pytest.raises(NavreachError, match="reversal.json: not a run of scenario 'gap-robust'"):
+        save_figure(gap, tmp_path / "f.png", compare=robust, compare_runs=[other])
+    assert _files(tmp_path) == []
+
+
+@pytest.mark.parametrize("suffix", [".pdf", ".svg"])
+def test_comparison_vector_files_repeat(nominal: ReachResult, robust: ReachResult, noisy_runs: dict[str, Path], tmp_path: Path, suffix: str) -> None:
+    first, second = tmp_path / f"a{suffix}", tmp_path / f"b{suffix}"
+    for target in (first, second):
+        save_figure(nominal, target, runs=[noisy_runs["nominal"]], compare=robust, compare_runs=[noisy_runs["robust"]])
+    assert first.read_bytes() == second.read_bytes() and len(first.read_bytes()) > 10_000
 
 
 # --------------------------------------------------------------------------------------
@@ -365,6 +651,10 @@ def test_read_run_round_trip(gap_runs: dict[str, Path]) -> None:
         ({**GOOD_RUN, "strides": 4}, "'strides' must be the number of controls, 1"),
         ('{"policy": "navreach", "start": [NaN, 0.5], "apex_states": [[NaN, 0.5]], "controls": [], "outcome": "lost"}', "finite"),
         ({**GOOD_RUN, "policy": ""}, "'policy' must be a non-empty string"),
+        ({**GOOD_RUN, "noise": [0.01]}, "'noise' must hold 2 half-widths >= 0"),
+        ({**GOOD_RUN, "noise": [0.01, -0.01]}, "'noise' must hold 2 half-widths >= 0"),
+        ({**GOOD_RUN, "seed": -1}, "'seed' must be an integer >= 0"),
+        ({**GOOD_RUN, "seed": "4"}, "'seed' must be an integer >= 0"),
     ],
 )
 def test_bad_run_files(tmp_path: Path, content: Any, fragment: str) -> None:
@@ -514,3 +804,48 @@ def test_cli_plot_errors(gap_file: Path, gap_runs: dict[str, Path], tmp_path: Pa
     _assert_one_line_error(_invoke("plot", gap_file, "-o", tmp_path / "no" / "a.png"), f"folder {tmp_path / 'no'} does not exist")
     _assert_one_line_error(_invoke("plot", gap_file, "-o", tmp_path / "a.gif"), "suffix '.gif'")
     assert _files(tmp_path) == ["fake.h5", "other.json"]
+
+
+def test_cli_plot_compare(robust_files: dict[str, Path], noisy_runs: dict[str, Path], tmp_path: Path) -> None:
+    target = tmp_path / "compare.png"
+    result = _invoke(
+        "plot", robust_files["nominal"], "--compare", robust_files["robust"], "-o", target, "--dpi", "50",
+        "--run", noisy_runs["nominal"], "--compare-run", noisy_runs["robust"],
+    )
+    assert result.exit_code == 0, (result.stdout, result.stderr)
+    assert result.stdout.strip() == f"gap-robust: {robust_files['nominal']} and {robust_files['robust']} -> {target}"
+    assert _png_size(target.read_bytes()) == (650, 330)  # 13 x 6.6 inches at 50 dpi
+    assert _files(tmp_path) == ["compare.png"]
+
+
+def test_cli_plot_compare_default_output(robust_files: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    result = _invoke("plot", robust_files["nominal"], "--compare", robust_files["robust"], "--kind", "funnel", "--dpi", "20")
+    assert result.exit_code == 0, (result.stdout, result.stderr)
+    assert _files(tmp_path) == ["gap-robust-nominal-vs-gap-robust.png"]
+
+
+def _assert_usage_error(result: Result, *fragments: str) -> None:
+    assert result.exit_code == 2, (result.stdout, result.stderr)
+    assert result.stdout == ""
+    text = " ".join(result.stderr.replace("│", " ").split())
+    assert "Usage: " in text
+    for fragment in fragments:
+        assert fragment in text, (fragment, text)
+
+
+def test_cli_plot_compare_errors(robust_files: dict[str, Path], gap_file: Path, noisy_runs: dict[str, Path], tmp_path: Path) -> None:
+    nominal, robust = robust_files["nominal"], robust_files["robust"]
+    target = tmp_path / "a.png"
+    _assert_usage_error(_invoke("plot", nominal, "-o", target, "--compare-run", noisy_runs["robust"]), "--compare-run", "needs --compare OTHER.h5")
+    for kind in ("both", "sagittal"):
+        _assert_usage_error(_invoke("plot", nominal, "-o", target, "--compare", robust, "--kind", kind), "--kind", f"--compare draws the two funnels only, not '{kind}'")
+    integrator = tmp_path / "integrator.h5"
+    write_result(_result("double_integrator", max_steps=2), integrator)
+    _assert_one_line_error(_invoke("plot", nominal, "-o", target, "--compare", integrator), "cannot compare 'gap-robust' with 'double-integrator': their state spaces differ")
+    _assert_one_line_error(_invoke("plot", nominal, "-o", target, "--compare", tmp_path / "none.h5"), f"{tmp_path / 'none.h5'}: no such file")
+    other = tmp_path / "other.json"
+    write_run(simulate(_result("reversal", max_steps=6), (0.6, 0.2), "max-accel"), other)
+    _assert_one_line_error(_invoke("plot", nominal, "-o", target, "--compare", robust, "--compare-run", other), f"{other}: not a run of scenario 'gap-robust'")
+    _assert_one_line_error(_invoke("plot", gap_file, "-o", target, "--compare", robust, "--kind", "map"), "unknown figure kind 'map'")
+    assert _files(tmp_path) == ["integrator.h5", "other.json"]

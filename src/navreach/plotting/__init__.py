@@ -15,14 +15,28 @@ Typical use::
     save_figure(result, "gap.png", kind="both", runs=[run, read_run("gap-max-accel.json")])
     ax = plot_funnel(result, [run], max_k=8)     # an Axes; ax.figure is its figure
 
+    robust = navreach.read_result("gap-robust.h5")           # compute: the robust sets C_k
+    nominal = navreach.read_result("gap-robust-nominal.h5")  # compute --nominal
+    save_figure(nominal, "compare.png", compare=robust)      # the two funnels side by side
+
 See ``docs/figures.md`` for what each figure shows.
 """
 
 from __future__ import annotations
 
-from .colors import BAND_COLORMAP, GOAL_COLOR, LOST_COLOR, OBSTACLE_COLOR, OUTSIDE_COLOR, SEGMENT_COLOR, TERRAIN_COLOR, band_colors
-from .figure import FORMATS, KINDS, default_kind, draw_figure, save_figure
-from .funnel import plot_funnel
+from .colors import (
+    BAND_COLORMAP,
+    DISTURBANCE_COLOR,
+    GOAL_COLOR,
+    LOST_COLOR,
+    OBSTACLE_COLOR,
+    OUTSIDE_COLOR,
+    SEGMENT_COLOR,
+    TERRAIN_COLOR,
+    band_colors,
+)
+from .figure import FORMATS, KINDS, check_same_state, default_kind, draw_figure, panel_names, save_figure
+from .funnel import disturbance_text, plot_funnel
 from .runs import RunFile, check_run, parse_run, read_run
 from .sagittal import STANCE_DIP, mass_center_path, plot_sagittal
 
@@ -32,6 +46,9 @@ __all__ = [
     "draw_figure",
     "save_figure",
     "default_kind",
+    "check_same_state",
+    "panel_names",
+    "disturbance_text",
     "read_run",
     "parse_run",
     "check_run",
@@ -47,5 +64,6 @@ __all__ = [
     "OUTSIDE_COLOR",
     "TERRAIN_COLOR",
     "SEGMENT_COLOR",
+    "DISTURBANCE_COLOR",
     "BAND_COLORMAP",
 ]

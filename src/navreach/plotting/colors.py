@@ -5,7 +5,8 @@ The apex-plane colours follow Figures 1 and 6 of the paper: the goal set G green
 obstacle set O red, the k-step sets in blue and the "as good as lost" rest of D white.
 Here each minimum-step band P_k gets its own shade of blue, dark next to G (k = 1) and
 lighter as k grows, so that the funnel into G reads at a glance; the lightest shade is
-still clearly blue, never white.
+still clearly blue, never white.  The bands of a robust result (P_k = C_k \\ C_{k-1}, the
+states whose robust steps are k) take the same shades; its disturbance set W is black.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ __all__ = [
     "OUTSIDE_COLOR",
     "TERRAIN_COLOR",
     "SEGMENT_COLOR",
+    "DISTURBANCE_COLOR",
     "BAND_COLORMAP",
     "BAND_DARKEST",
     "BAND_LIGHTEST",
@@ -40,6 +42,8 @@ OUTSIDE_COLOR = "#d9d9d9"
 TERRAIN_COLOR = "#000000"
 #: The encoded obstacle line segments of the sagittal figure.
 SEGMENT_COLOR = OBSTACLE_COLOR
+#: The disturbance set W of a robust result, drawn to scale in a corner of the funnel.
+DISTURBANCE_COLOR = "#000000"
 
 #: The colormap of the bands P_k, sampled from BAND_DARKEST (k = 1) to BAND_LIGHTEST.
 BAND_COLORMAP = "Blues"

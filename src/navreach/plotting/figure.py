@@ -1,5 +1,9 @@
 """Whole figures: the funnel, the sagittal plane or both side by side, and writing them.
 
+A comparison puts the funnels of two results side by side (the nominal and the robust
+sets of a scenario, say): the same axes limits, one colour scale of k for both panels, a
+title per panel and the runs of each on its own panel.
+
 Figures are plain :class:`matplotlib.figure.Figure` objects on an Agg canvas: no pyplot,
 no global backend, nothing shown on screen.
 """
@@ -14,15 +18,26 @@ from typing import Any, Sequence
 from matplotlib import rc_context
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
 from ..errors import NavreachError
 from ..files import atomic_output
 from ..result import ReachResult
-from .funnel import check_funnel, draw_funnel, shown_bands
+from .funnel import (
+    FunnelScale,
+    check_funnel,
+    disturbance_text,
+    domain_limits,
+    draw_band_colorbar,
+    draw_funnel,
+    lost_label,
+    sets_text,
+    shown_bands,
+)
 from .runs import checked_runs
 from .sagittal import check_sagittal, draw_sagittal
 
-__all__ = ["KINDS", "FORMATS", "new_figure", "draw_figure", "save_figure", "default_kind"]
+__all__ = ["KINDS", "FORMATS", "new_figure", "draw_figure", "save_figure", "default_kind", "check_same_state", "panel_names"]
 
 #: The figure kinds.
 KINDS = ("funnel", "sagittal", "both")
@@ -46,23 +61,134 @@ def default_kind(result: ReachResult) -> str:
     return "both" if result.scenario.hopper is not None else "funnel"
 
 
-def _check(result: ReachResult, kind: str | None, options: dict[str, Any]) -> str:
-    kind = default_kind(result) if kind is None else kind
-    if kind not in KINDS:
+def _check(result: ReachResult, kind: str | None, options: dict[str, Any], compare: ReachResult | None = None) -> str:
+    if kind is not None and kind not in KINDS:
         raise NavreachError(f"unknown figure kind {kind!r}; expected one of: {', '.join(KINDS)}")
+    unknown = set(options) - {"max_k", "outlines", "label_bands"}
+    if unknown:
+        raise TypeError(f"unknown figure options: {', '.join(sorted(unknown))}")
+    if compare is not None:
+        if kind not in (None, "funnel"):
+            raise NavreachError(f"a comparison draws the two funnels only; kind {kind!r} cannot be compared")
+        for one in (result, compare):
+            check_funnel(one)
+            shown_bands(one, options.get("max_k"))
+        check_same_state(result, compare)
+        return "funnel"
+    kind = default_kind(result) if kind is None else kind
     if kind in ("funnel", "both"):
         check_funnel(result)
         shown_bands(result, options.get("max_k"))
     if kind in ("sagittal", "both"):
         check_sagittal(result)
-    unknown = set(options) - {"max_k", "outlines", "label_bands"}
-    if unknown:
-        raise TypeError(f"unknown figure options: {', '.join(sorted(unknown))}")
     return kind
 
 
-def draw_figure(result: ReachResult, kind: str | None = None, runs: Sequence[Any] = (), **options: Any) -> Figure:
-    """Draw a figure of *result*.
+def check_same_state(first: ReachResult, second: ReachResult) -> None:
+    """Raise NavreachError unless the two results have the same state space: as many
+    components, with the same names and units (their funnels share the axes)."""
+
+    def state(result: ReachResult) -> str:
+        sc = result.scenario
+        return ", ".join(f"{n} [{u}]" if u else n for n, u in zip(sc.state_names, sc.units))
+
+    a, b = first.scenario, second.scenario
+    if (first.problem.system.n, tuple(a.state_names), tuple(a.units)) != (second.problem.system.n, tuple(b.state_names), tuple(b.units)):
+        raise NavreachError(
+            f"cannot compare {a.name!r} with {b.name!r}: their state spaces differ ({state(first)} against {state(second)})"
+        )
+
+
+def panel_names(first: ReachResult, second: ReachResult) -> tuple[str, str]:
+    """What tells the two panels of a comparison apart.
+
+    ``nominal`` and ``robust`` when one result is robust and the other not (with the
+    scenario names when those differ too); otherwise the scenario name and arithmetic,
+    ``gap (float)``, with K added when that is all that differs.
+    """
+    if first.robust != second.robust:
+        names = ["robust" if r.robust else "nominal" for r in (first, second)]
+        if first.scenario.name != second.scenario.name:
+            names = [f"{r.scenario.name}, {n}" for r, n in zip((first, second), names)]
+        return names[0], names[1]
+    names = [f"{r.scenario.name} ({r.arithmetic})" for r in (first, second)]
+    if names[0] == names[1]:
+        names = [f"{r.scenario.name} ({r.arithmetic}, K = {r.sets.K})" for r in (first, second)]
+    return names[0], names[1]
+
+
+def _panel_title(result: ReachResult, name: str, outlines: bool, max_k: int | None) -> str:
+    shown = f", k <= {shown_bands(result, max_k)}" if max_k is not None else ""
+    if result.robust:
+        second = f"against {disturbance_text(result)}"
+    elif result.scenario.disturbance is not None:
+        second = "no disturbance (the scenario's W left out)"
+    else:
+        second = "no disturbance"
+    return f"{name}: {sets_text(result, outlines, robust_word=name != 'robust')}{shown}\n{second}"
+
+
+def _draw_comparison(
+    first: ReachResult,
+    second: ReachResult,
+    runs: Sequence[Any],
+    compare_runs: Sequence[Any],
+    options: dict[str, Any],
+) -> Figure:
+    plotted = [checked_runs(first, runs), checked_runs(second, compare_runs)]
+    max_k, outlines, label_bands = options.get("max_k"), options.get("outlines", False), options.get("label_bands", True)
+    (xlo, xhi, ylo, yhi), (xlo2, xhi2, ylo2, yhi2) = domain_limits(first), domain_limits(second)
+    count = max(shown_bands(first, max_k), shown_bands(second, max_k))
+    scale = FunnelScale(count, (min(xlo, xlo2), max(xhi, xhi2), min(ylo, ylo2), max(yhi, yhi2)))
+    names = panel_names(first, second)
+    lost = lost_label([first, second])
+    fig = new_figure((13.0, 6.6))
+    panels = list(fig.subplots(1, 2))
+    shared: dict[str, Any] = {}
+    for ax, result, name, drawn in zip(panels, (first, second), names, plotted):
+        title = _panel_title(result, name, outlines, max_k)
+        handles = draw_funnel(ax, result, drawn, max_k, outlines, label_bands, scale=scale, title=title)
+        # Each panel's runs are named under it; the sets and the start marker once, below.
+        own = [h for h in handles if isinstance(h, Line2D) and h.get_label() != "start"]
+        if own:
+            ax.legend(handles=own, loc="upper center", bbox_to_anchor=(0.5, -0.1), fontsize=8, frameon=False)
+        for handle in handles:
+            if handle in own:
+                continue
+            if handle.get_label().startswith("lost ("):
+                handle.set_label(lost)  # white means lost in both panels, each by its own sets
+            shared.setdefault(handle.get_label(), handle)
+    if count:
+        draw_band_colorbar(panels, [first, second], count, outlines)
+    _figure_legend(fig, list(shared.values()))
+    a, b = first.scenario, second.scenario
+    if a.name == b.name:
+        title = f"{a.name}: {a.description}" if a.description else a.name
+    else:
+        title = f"{a.name} and {b.name}"
+    fig.suptitle(textwrap.fill(title, int(11 * fig.get_figwidth())), fontsize=11)
+    return fig
+
+
+def _figure_legend(fig: Figure, handles: list[Any], ncol: int = 4) -> None:
+    """The legend below the panels, in as many columns (at most *ncol*) as fit its width."""
+    renderer = fig.canvas.get_renderer()
+    for columns in range(min(ncol, len(handles)), 0, -1):
+        legend = fig.legend(handles=handles, loc="outside lower center", ncol=columns, fontsize=8, frameon=False)
+        if columns == 1 or legend.get_window_extent(renderer).width <= fig.bbox.width:
+            return
+        legend.remove()
+
+
+def draw_figure(
+    result: ReachResult,
+    kind: str | None = None,
+    runs: Sequence[Any] = (),
+    compare: ReachResult | None = None,
+    compare_runs: Sequence[Any] = (),
+    **options: Any,
+) -> Figure:
+    """Draw a figure of *result*, or the funnels of *result* and *compare* side by side.
 
     Parameters
     ----------
@@ -70,20 +196,34 @@ def draw_figure(result: ReachResult, kind: str | None = None, runs: Sequence[Any
         The computed sets.
     kind
         ``funnel`` (apex plane), ``sagittal`` (x-y plane) or ``both`` side by side, as in
-        a row of the paper's Figure 6; default :func:`default_kind`.
+        a row of the paper's Figure 6; default :func:`default_kind`.  A comparison draws
+        funnels only (kind None or ``funnel``).
     runs
-        Runs drawn on every panel (see :func:`~navreach.plotting.plot_funnel`).
+        Runs drawn on every panel (see :func:`~navreach.plotting.plot_funnel`); in a
+        comparison, on the first panel (that of *result*).
+    compare
+        A second result with the same state space: its funnel is drawn on the right, with
+        the same axes limits and the same colour of each k, and each panel is titled by
+        what tells the two apart (:func:`panel_names`).
+    compare_runs
+        Runs drawn on the second panel (checked against *compare*).
     **options
         ``max_k``, ``outlines`` and ``label_bands`` of
-        :func:`~navreach.plotting.plot_funnel`.
+        :func:`~navreach.plotting.plot_funnel`, for every panel.
 
     Raises
     ------
     NavreachError
         For an unknown kind, a funnel of a state that is not planar, a sagittal figure
-        of a scenario that is not a hopper, or a run of another scenario.
+        of a scenario that is not a hopper, a run of another scenario, a comparison of
+        another kind than ``funnel``, of two different state spaces, or *compare_runs*
+        without *compare*.
     """
-    kind = _check(result, kind, options)
+    if compare is None and len(compare_runs):
+        raise NavreachError("runs for a second panel need a result to compare with")
+    kind = _check(result, kind, options, compare)
+    if compare is not None:
+        return _draw_comparison(result, compare, runs, compare_runs, options)
     plotted = checked_runs(result, runs)
     sc = result.scenario
     max_k, outlines, label_bands = options.get("max_k"), options.get("outlines", False), options.get("label_bands", True)
@@ -101,7 +241,7 @@ def draw_figure(result: ReachResult, kind: str | None = None, runs: Sequence[Any
     unique: dict[str, Any] = {}
     for handle in handles:
         unique.setdefault(handle.get_label(), handle)  # runs and start appear in both panels
-    fig.legend(handles=list(unique.values()), loc="outside lower center", ncol=4, fontsize=8, frameon=False)
+    _figure_legend(fig, list(unique.values()))
     title = f"{sc.name}: {sc.description}" if sc.description else sc.name
     fig.suptitle(textwrap.fill(title, int(11 * fig.get_figwidth())), fontsize=11)
     return fig
@@ -113,9 +253,12 @@ def save_figure(
     kind: str | None = None,
     runs: Sequence[Any] = (),
     dpi: float = 100,
+    compare: ReachResult | None = None,
+    compare_runs: Sequence[Any] = (),
     **options: Any,
 ) -> Path:
-    """Draw a figure of *result* (see :func:`draw_figure`) and write it to *path*.
+    """Draw a figure of *result* (see :func:`draw_figure`; with *compare*, the funnels of
+    both side by side) and write it to *path*.
 
     The format comes from the suffix (``.png``, ``.pdf`` or ``.svg``).  The file is
     written to a temporary file in the same folder and renamed to *path* when complete:
@@ -145,7 +288,7 @@ def save_figure(
         raise NavreachError(f"{path}: cannot write: {given}; a figure file ends in {', '.join(FORMATS)}")
     if not (isinstance(dpi, (int, float)) and not isinstance(dpi, bool) and 10 <= dpi <= 1200):
         raise NavreachError(f"the resolution must be between 10 and 1200 dpi, got {dpi!r}")
-    fig = draw_figure(result, kind, runs, **options)
+    fig = draw_figure(result, kind, runs, compare, compare_runs, **options)
     with atomic_output(target) as tmp:
         # A fixed SVG id salt: the same figure gives the same file.
         with rc_context({"svg.hashsalt": "navreach"}):

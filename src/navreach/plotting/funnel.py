@@ -4,10 +4,18 @@ The state plane (x horizontal, xdot vertical for the hopper) over the box around
 goal set G, the obstacle set O, the minimum-step partition P_1 .. P_K in shades of blue
 that get lighter as k grows, and the rest of D ("as good as lost", no R_k reaches G
 within K steps) in white.  Runs are drawn on top as dots joined by lines.
+
+A robust result (a scenario with a ``disturbance`` W, see :mod:`navreach.reach`) is drawn
+the same way with its own sets: the bands are the robust partition ``P_k = C_k \\ C_{k-1}``
+(from there the task is done within k strides whatever the disturbance), white is "in D
+but in no C_k", the title states W's size and W itself is drawn to scale in a framed
+corner of the axes, so that the disturbance can be measured against the sets.
 """
 
 from __future__ import annotations
 
+import dataclasses
+from dataclasses import dataclass
 from typing import Any, Sequence
 
 import numpy as np
@@ -16,19 +24,62 @@ from matplotlib.cm import ScalarMappable
 from matplotlib.collections import LineCollection
 from matplotlib.colors import BoundaryNorm, ListedColormap, to_rgba
 from matplotlib.lines import Line2D
+from matplotlib.offsetbox import AnchoredOffsetbox, AuxTransformBox, HPacker, TextArea
 from matplotlib.patches import Patch, Polygon
 
 from ..control import boundary_segments
 from ..errors import NavreachError
 from ..result import ReachResult
-from .colors import BAND_LIGHTEST, GOAL_COLOR, LOST_COLOR, OBSTACLE_COLOR, OUTLINE_LIGHTEST, OUTSIDE_COLOR, band_colors, policy_style
+from .colors import (
+    BAND_LIGHTEST,
+    DISTURBANCE_COLOR,
+    GOAL_COLOR,
+    LOST_COLOR,
+    OBSTACLE_COLOR,
+    OUTLINE_LIGHTEST,
+    OUTSIDE_COLOR,
+    band_colors,
+    policy_style,
+)
 from .runs import RunFile, checked_runs
 
-__all__ = ["plot_funnel", "draw_funnel", "shown_bands", "check_funnel"]
+__all__ = [
+    "plot_funnel",
+    "draw_funnel",
+    "shown_bands",
+    "check_funnel",
+    "domain_limits",
+    "disturbance_text",
+    "draw_band_colorbar",
+    "FunnelScale",
+]
 
 #: A band is labelled with its k only where a disc of this radius (a fraction of the
 #: axes' width and height) fits inside its largest piece, so that labels stay inside.
 LABEL_ROOM = 0.018
+
+#: The corner region (a fraction of the axes' width and height) that the framed W box
+#: needs; W goes to the corner where this region covers the fewest sets and run states.
+W_CORNER = (0.3, 0.12)
+
+#: The corners W may go to, in the order they are preferred on a tie.
+_CORNERS = (("lower left", (0, 0)), ("upper left", (0, 1)), ("lower right", (1, 0)), ("upper right", (1, 1)))
+
+
+@dataclass(frozen=True)
+class FunnelScale:
+    """What the panels of a comparison share.
+
+    Attributes
+    ----------
+    count
+        The largest k coloured: band k has ``band_colors(count)[k - 1]`` in every panel.
+    limits
+        ``(xlo, xhi, ylo, yhi)``, the same axes limits for every panel.
+    """
+
+    count: int
+    limits: tuple[float, float, float, float]
 
 
 def check_funnel(result: ReachResult) -> None:
@@ -55,6 +106,45 @@ def shown_bands(result: ReachResult, max_k: int | None = None) -> int:
     return max(filled, default=0)
 
 
+def domain_limits(result: ReachResult) -> tuple[float, float, float, float]:
+    """``(xlo, xhi, ylo, yhi)``: the bounding box of D, the funnel's axes limits."""
+    D = _vertices(result.problem.domain)
+    (xlo, ylo), (xhi, yhi) = D.min(axis=0), D.max(axis=0)
+    return float(xlo), float(xhi), float(ylo), float(yhi)
+
+
+def disturbance_text(result: ReachResult) -> str | None:
+    """W's size as a figure states it, ``W: x ±0.01 m, xdot ±0.01 m/s``; None when nominal.
+
+    Per component: ``±h`` for an interval symmetric about 0, ``= v`` for a single value,
+    ``[lo, hi]`` otherwise (decided at the 3 significant digits shown).  A W that is not
+    a box (a point or a segment along an axis counts as one) is described by its
+    bounding box: ``W within x ..., ...``.  Names are typeset as on the axes (``xdot``
+    with a dot).
+    """
+    W = result.problem.disturbance
+    if not result.robust or W is None:
+        return None
+    sc = result.scenario
+    V = np.asarray(W.vertices).astype(np.float64).reshape(-1, W.dim)
+    lo, hi = V.min(axis=0), V.max(axis=0)
+    parts = []
+    for name, unit, a, b in zip(sc.state_names, sc.units, lo, hi):
+        if _g(a) == _g(b):
+            size = f"= {_g(a)}"
+        elif _g(-a) == _g(b):
+            size = f"±{_g(b)}"
+        else:
+            size = f"[{_g(a)}, {_g(b)}]"
+        parts.append(f"{_math_name(name)} {size}" + (f" {unit}" if unit else ""))
+    # A box has the corners of its bounding box as vertices, 2^m of them for m
+    # components that vary (compared as printed).
+    corners = {tuple(_g(v) for v in q) for q in V}
+    varying = sum(_g(a) != _g(b) for a, b in zip(lo, hi))
+    box = len(corners) == 2**varying and all(_g(v) in (_g(a), _g(b)) for q in V for v, a, b in zip(q, lo, hi))
+    return ("W: " if box else "W within ") + ", ".join(parts)
+
+
 def plot_funnel(
     result: ReachResult,
     runs: Sequence[Any] = (),
@@ -68,7 +158,8 @@ def plot_funnel(
     Parameters
     ----------
     result
-        A result with a planar state.
+        A result with a planar state.  A robust result is drawn with its robust sets C_k,
+        W's size in the title and W to scale in a corner.
     runs
         Runs to draw: :class:`~navreach.plotting.RunFile` objects, run file paths or
         :class:`navreach.simulate.Run` objects.  Each is checked against the scenario
@@ -79,8 +170,8 @@ def plot_funnel(
         Draw the bands only up to this k.  States that need more strides are then drawn
         as lost: the figure is that of the same scenario computed with ``K = max_k``.
     outlines
-        Draw the boundaries of the (overlapping) sets ``R_1 .. R_k`` instead of filling
-        the partition ``P_k``.
+        Draw the boundaries of the (overlapping) sets ``R_1 .. R_k`` (robust: the nested
+        ``C_1 .. C_k``) instead of filling the partition ``P_k``.
     label_bands
         Write k inside each band (where it fits).
 
@@ -118,26 +209,37 @@ def draw_funnel(
     outlines: bool,
     label_bands: bool,
     named: bool = True,
+    scale: FunnelScale | None = None,
+    title: str | None = None,
 ) -> list[Any]:
     """Draw the funnel in *ax* (the arguments checked already); return the legend handles.
 
-    The title names the scenario when *named* (a figure title may name it instead).
+    The title names the scenario when *named* (a figure title may name it instead);
+    *title* replaces it.  Without a *scale* the panel has its own colour bar and the
+    axes' limits are D's box; with one (a comparison) the colours and limits are the
+    scale's and the caller draws the colour bar (:func:`draw_band_colorbar`).
     """
     sc, pb = result.scenario, result.problem
     count = shown_bands(result, max_k)
-    colors = band_colors(count, OUTLINE_LIGHTEST if outlines else BAND_LIGHTEST)
+    shades = scale.count if scale is not None else count
+    colors = band_colors(shades, OUTLINE_LIGHTEST if outlines else BAND_LIGHTEST)
 
-    D = _vertices(pb.domain)
-    (xlo, ylo), (xhi, yhi) = D.min(axis=0), D.max(axis=0)
+    xlo, xhi, ylo, yhi = scale.limits if scale is not None else domain_limits(result)
     ax.set_xlim(xlo, xhi)
     ax.set_ylim(ylo, yhi)
     ax.set_facecolor(OUTSIDE_COLOR)
     # Fills are drawn without antialiasing: adjacent pieces then leave no hairline seams,
     # and every pixel inside a set has exactly the set's colour.
-    _fill(ax, [D], LOST_COLOR, 0.5)
+    _fill(ax, [_vertices(pb.domain)], LOST_COLOR, 0.5)
     if outlines:
-        for k in range(1, count + 1):
-            segments = boundary_segments(result, k)
+        # boundary_segments outlines the sets the controls land in (targets: E_k for a
+        # robust result); the figure outlines C_k, so it is asked about the sets alone.
+        sets_only = dataclasses.replace(result, sets=dataclasses.replace(result.sets, E=None)) if result.robust else result
+        # The C_k are nested and share boundary: drawn from the largest k down, each
+        # stretch of boundary shows the k at which it first appears.
+        order = range(count, 0, -1) if result.robust else range(1, count + 1)
+        for k in order:
+            segments = boundary_segments(sets_only, k)
             ax.add_collection(LineCollection(segments, colors=[colors[k - 1]], linewidths=1.3, zorder=2))
     else:
         for k in range(1, count + 1):
@@ -146,27 +248,136 @@ def draw_funnel(
     _fill(ax, [_vertices(p) for p in pb.obstacle.pieces], OBSTACLE_COLOR, 1.5)
     if label_bands and count:
         _label_bands(ax, result, count, colors, (xlo, xhi, ylo, yhi), filled=not outlines)
+    draw_disturbance(ax, result, runs, count)
 
     handles: list[Any] = [
         Patch(facecolor=GOAL_COLOR, label="G (goal)"),
         Patch(facecolor=OBSTACLE_COLOR, label="O (obstacle)"),
-        Patch(facecolor=LOST_COLOR, edgecolor="0.4", linewidth=0.6, label="lost (in no $R_k$)"),
+        Patch(facecolor=LOST_COLOR, edgecolor="0.4", linewidth=0.6, label=lost_label([result])),
     ]
     handles += draw_apex_runs(ax, runs)
 
-    if count:
-        cmap = ListedColormap(colors)
-        norm = BoundaryNorm(np.arange(0.5, count + 1.5), cmap.N)
-        step = 1 if count <= 12 else 2
-        bar = ax.figure.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, ticks=range(1, count + 1, step), fraction=0.05, pad=0.02)
-        bar.set_label("k: boundary of $R_k$" if outlines else "k: fewest strides to G (band $P_k$)")
-        bar.ax.tick_params(labelsize=8)
+    if scale is None and count:
+        draw_band_colorbar(ax, [result], count, outlines)
     ax.set_xlabel(axis_label(sc.state_names[0], sc.units[0]))
     ax.set_ylabel(axis_label(sc.state_names[1], sc.units[1]))
-    what = "sets $R_k$" if outlines else "minimum-step partition $P_k$"
-    shown = f", k <= {count}" if max_k is not None else ""
-    ax.set_title(f"{sc.name + ': ' if named else ''}apex plane, {what}{shown}", fontsize=10)
+    if title is None:
+        title = f"{sc.name + ': ' if named else ''}apex plane, {sets_text(result, outlines)}"
+        if max_k is not None:
+            title += f", k <= {count}"
+        if result.robust:
+            title += f"\nagainst {disturbance_text(result)}"
+    ax.set_title(title, fontsize=10)
     return handles
+
+
+def sets_text(result: ReachResult, outlines: bool, robust_word: bool = True) -> str:
+    """What the bands of *result* are, for a title: ``minimum-step partition $P_k$``.
+
+    A robust result's starts with "robust" unless *robust_word* is False (a panel
+    already called robust)."""
+    if result.robust:
+        text = "robust sets $C_k$" if outlines else r"robust partition $P_k = C_k \setminus C_{k-1}$"
+        return text if robust_word else text[len("robust "):]
+    return "sets $R_k$" if outlines else "minimum-step partition $P_k$"
+
+
+def lost_label(results: Sequence[ReachResult]) -> str:
+    """The legend label of the white "lost" states: in D but in no R_k (robust: no C_k)."""
+    names = []
+    for result in results:
+        name = "$C_k$" if result.robust else "$R_k$"
+        if name not in names:
+            names.append(name)
+    return f"lost (in no {' / '.join(names)})"
+
+
+def draw_band_colorbar(ax: Axes | list[Axes], results: Sequence[ReachResult], count: int, outlines: bool) -> Any:
+    """The colour bar of k for bands ``1 .. count``, beside *ax* (one axes or several)."""
+    colors = band_colors(count, OUTLINE_LIGHTEST if outlines else BAND_LIGHTEST)
+    cmap = ListedColormap(colors)
+    norm = BoundaryNorm(np.arange(0.5, count + 1.5), cmap.N)
+    step = 1 if count <= 12 else 2
+    figure = ax[0].figure if isinstance(ax, list) else ax.figure
+    bar = figure.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, ticks=range(1, count + 1, step), fraction=0.05, pad=0.02)
+    kinds = {result.robust for result in results}
+    if outlines:
+        label = {frozenset([False]): "k: boundary of $R_k$", frozenset([True]): "k: boundary of $C_k$"}.get(
+            frozenset(kinds), "k: boundary of $R_k$ (nominal) and of $C_k$ (robust)"
+        )
+    else:
+        label = {
+            frozenset([False]): "k: fewest strides to G (band $P_k$)",
+            frozenset([True]): "k: robust steps, done within k strides whatever W (band $P_k$)",
+        }.get(frozenset(kinds), "k: fewest strides to G (nominal), robust steps (robust)")
+    bar.set_label(label)
+    bar.ax.tick_params(labelsize=8)
+    return bar
+
+
+def draw_disturbance(ax: Axes, result: ReachResult, runs: Sequence[RunFile], count: int) -> AnchoredOffsetbox | None:
+    """Draw W of a robust result to scale (in data units) in a framed corner of *ax*.
+
+    The corner is the one whose region (``W_CORNER``) holds the fewest apex states of the
+    runs and then the fewest states of G, O and the bands drawn (sampled on a grid).
+    W's vertices are drawn where they are relative to each other: a polygon filled with
+    ``DISTURBANCE_COLOR``, a line for a segment, a dot for a single point.  Returns the
+    box (None for a nominal result).
+    """
+    W = result.problem.disturbance
+    if not result.robust or W is None:
+        return None
+    V = _vertices(W)
+    drawing = AuxTransformBox(ax.transData)  # children in data units, moved into the box
+    if len(V) >= 3:
+        drawing.add_artist(Polygon(V, closed=True, facecolor=DISTURBANCE_COLOR, edgecolor="none", linewidth=0, antialiased=False))
+    else:
+        drawing.add_artist(Line2D(V[:, 0], V[:, 1], color=DISTURBANCE_COLOR, linewidth=1.2, marker="o" if len(V) == 1 else "", markersize=2.5))
+    text = TextArea("W, to scale", textprops={"fontsize": 7})
+    packed = HPacker(children=[drawing, text], align="center", pad=0, sep=5)
+    corner = _free_corner(ax, result, runs, count)
+    box = AnchoredOffsetbox(loc=corner, child=packed, pad=0.35, borderpad=0.5, frameon=True)
+    box.patch.set(facecolor="white", edgecolor="0.4", linewidth=0.6)
+    box.set_zorder(6)
+    ax.add_artist(box)
+    return box
+
+
+def _free_corner(ax: Axes, result: ReachResult, runs: Sequence[RunFile], count: int) -> str:
+    """The corner of *ax* for W's box (see :func:`draw_disturbance`)."""
+    (xlo, xhi), (ylo, yhi) = ax.get_xlim(), ax.get_ylim()
+    wide, high = W_CORNER
+    pb = result.problem
+    sets = [pb.goal, pb.obstacle] + [result.R[k] for k in range(1, count + 1)]
+    states = np.concatenate([run.apex_states for run in runs]) if runs else np.empty((0, 2))
+    best, fewest = _CORNERS[0][0], None
+    for name, (cx, cy) in _CORNERS:
+        fx = np.linspace(0.0, wide, 9) if cx == 0 else np.linspace(1.0 - wide, 1.0, 9)
+        fy = np.linspace(0.0, high, 5) if cy == 0 else np.linspace(1.0 - high, 1.0, 5)
+        gx, gy = np.meshgrid(xlo + fx * (xhi - xlo), ylo + fy * (yhi - ylo))
+        X = np.column_stack([gx.ravel(), gy.ravel()])
+        covered = np.zeros(len(X), dtype=bool)
+        for union in sets:
+            covered |= union.contains_points(_points(result, X))
+        under = (
+            (states[:, 0] >= gx.min()) & (states[:, 0] <= gx.max()) & (states[:, 1] >= gy.min()) & (states[:, 1] <= gy.max())
+        )
+        # A run state under the box would hide the run: fewest of those first.
+        score = (int(under.sum()), int(covered.sum()))
+        if fewest is None or score < fewest:
+            best, fewest = name, score
+    return best
+
+
+def _points(result: ReachResult, X: np.ndarray) -> np.ndarray:
+    """Float points as the result's arithmetic wants them (exact: rationals)."""
+    if not result.problem.arith.exact:
+        return X
+    from ..geometry import to_rational
+
+    out = np.empty(X.shape, dtype=object)
+    out[:] = [[to_rational(v) for v in row] for row in X]
+    return out
 
 
 def draw_apex_runs(ax: Axes, runs: Sequence[RunFile]) -> list[Any]:
@@ -194,10 +405,17 @@ def draw_apex_runs(ax: Axes, runs: Sequence[RunFile]) -> list[Any]:
 
 
 def run_label(policy: str, group: Sequence[RunFile]) -> str:
-    """``navreach: goal in 5 strides``, or ``navreach (3 runs)`` for several runs."""
+    """``navreach: in G after 5 strides``, or ``navreach (3 runs)`` for several runs.
+
+    A run file that records its apex noise and seed says so:
+    ``navreach (one run, noise ±0.01, ±0.01, seed 4): in O after 5 strides``.
+    """
     if len(group) > 1:
         return f"{policy} ({len(group)} runs)"
     run = group[0]
+    if run.noise is not None and any(v > 0 for v in run.noise):
+        seed = f", seed {run.seed}" if run.seed is not None else ""
+        policy = f"{policy} (one run, noise {', '.join('±' + _g(v) for v in run.noise)}{seed})"
     strides = f"{run.strides} stride" + ("" if run.strides == 1 else "s")
     where = {"goal": "G", "obstacle": "O"}.get(run.outcome, run.outcome)
     if run.outcome in ("goal", "obstacle"):
@@ -209,9 +427,21 @@ def run_label(policy: str, group: Sequence[RunFile]) -> str:
 
 def axis_label(name: str, unit: str) -> str:
     """``x [m]``; a name ``<letter>dot`` (the hopper's ``xdot``) is typeset with a dot."""
-    if len(name) == 4 and name.endswith("dot") and name[0].isalpha():
-        name = rf"$\dot{{{name[0]}}}$"
+    name = _math_name(name)
     return f"{name} [{unit}]" if unit else name
+
+
+def _math_name(name: str) -> str:
+    """A state name for a figure: ``<letter>dot`` (the hopper's ``xdot``) with a dot."""
+    if len(name) == 4 and name.endswith("dot") and name[0].isalpha():
+        return rf"$\dot{{{name[0]}}}$"
+    return name
+
+
+def _g(value: float) -> str:
+    """A number as the figures print it: 3 significant digits, no minus zero."""
+    text = f"{float(value):.3g}"
+    return "0" if text == "-0" else text
 
 
 def _vertices(p: Any) -> np.ndarray:

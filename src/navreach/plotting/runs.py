@@ -18,6 +18,10 @@ state within ``AGREEMENT_TOL`` of a boundary counts as consistent either way.  A
 a scenario whose sets agree on every one of its states (the gap and the ledge share their
 approach, for instance) cannot be told apart, and is accepted.  Should a run file carry a
 ``scenario_sha256`` (or ``scenario``, the name) field, it must match the result's.
+
+A run file may also record the apex noise it was simulated with: ``"noise"`` (the
+half-widths, one per state component, as ``navreach.simulate`` takes them) and
+``"seed"``; the figures then say that the run is one seeded draw of that noise.
 """
 
 from __future__ import annotations
@@ -60,6 +64,9 @@ class RunFile:
         Where the run came from (the file name), for messages.
     scenario_sha256, scenario
         The scenario's SHA-256 and name when the file records them, else None.
+    noise, seed
+        The apex noise half-widths and the seed of the run when the file records them,
+        else None.
     """
 
     policy: str
@@ -69,6 +76,8 @@ class RunFile:
     source: str = "<run>"
     scenario_sha256: str | None = None
     scenario: str | None = None
+    noise: tuple[float, ...] | None = None
+    seed: int | None = None
 
     @property
     def start(self) -> np.ndarray:
@@ -161,6 +170,16 @@ def parse_run(data: Any, where: str = "<run>") -> RunFile:
         if value is not None and not isinstance(value, str):
             raise bad(f"{key!r} must be a string")
         extra[key] = value
+    noise = data.get("noise")
+    if noise is not None:
+        values = _numbers(noise, "'noise'", bad)
+        if len(values) != len(start) or min(values) < 0:
+            raise bad(f"'noise' must hold {len(start)} half-widths >= 0, one per state component")
+        extra["noise"] = tuple(values)
+    seed = data.get("seed")
+    if seed is not None and (not isinstance(seed, int) or isinstance(seed, bool) or seed < 0):
+        raise bad("'seed' must be an integer >= 0")
+    extra["seed"] = seed
     m = len(us[0]) if us else 0
     return RunFile(
         policy,
