@@ -481,6 +481,7 @@ def test_info(tiny_h5: Path, tiny_text: str, tiny_read: ReachResult) -> None:
     assert fields["controls"] == "u"
     assert fields["scenario"].startswith("tiny (hopper) from ")
     assert fields["G, O pieces"] == f"{len(tiny_read.problem.goal)}, {len(tiny_read.problem.obstacle)}"
+    assert fields["sets"] == "nominal (R_k)"
     assert fields["computed by"].startswith(f"navreach {__version__} in ")
 
 
@@ -669,3 +670,162 @@ def test_query_affine_scenario(tmp_path: Path, affine_h5: Path) -> None:
     assert [json.loads(line)["region"] for line in result.stdout.splitlines()] == ["reachable", "goal"]
     points.write_text("x,xdot\n0,0\n", encoding="utf-8")
     assert_error(invoke("query", affine_h5, "--points", points), f"{points}: line 1: header must be p,v; got x,xdot")
+
+
+# --------------------------------------------------------------------------------------
+# simulate --trials, --noise-mode and --noise W
+# --------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def robust_h5(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """scenarios/gap-robust.yaml with K = 6: the robust sets and, with --nominal, the nominal ones."""
+    folder = tmp_path_factory.mktemp("robust")
+    out = {}
+    for kind, extra in (("robust", []), ("nominal", ["--nominal"])):
+        target = folder / f"gap-{kind}.h5"
+        result = invoke("compute", SCENARIOS / "gap-robust.yaml", "--max-steps", 6, *extra, "-o", target, "-q")
+        assert result.exit_code == 0, result.stderr
+        out[kind] = target
+    return out
+
+
+def _start_option(q: list[float]) -> str:
+    return "--start=" + ",".join(repr(v) for v in q)
+
+
+def test_simulate_trials_prints_one_summary_block(robust_h5: dict) -> None:
+    from navreach.simulate import simulate_trials
+
+    stored = read_result(robust_h5["robust"])
+    q = reachable_state(stored, 4)
+    result = invoke("simulate", robust_h5["robust"], _start_option(q), "--noise", "W", "--noise-mode", "vertices", "--trials", 8, "--seed", 3)
+    assert result.exit_code == 0, (result.stdout, result.stderr)
+    assert result.stderr == ""
+    summary = simulate_trials(stored, q, "navreach", 8, None, "W", 3, "vertices")
+    low, median, high = summary.stride_range
+    histogram = ", ".join(f"{s}: {n}" for s, n in summary.stride_histogram)
+    assert result.stdout.splitlines() == [
+        f"trials: 8 from x={q[0]:.4f} xdot={q[1]:.4f}, policy navreach, robust sets, at most 16 strides",
+        "noise: W (the scenario's disturbance set), vertices, seed 3",
+        "outcomes: goal 8, obstacle 0, lost 0, outside 0, max-strides 0",
+        "success rate: 1.000 (8 of 8 reach G)",
+        f"strides to G: min {low}, median {median:g}, max {high} ({histogram})",
+        f"worst margin: {summary.worst_margin:.6g}",
+    ]
+    assert high <= 4
+
+
+def test_simulate_trials_writes_the_summary_json(tmp_path: Path, robust_h5: dict) -> None:
+    from navreach.simulate import simulate_trials
+
+    stored = read_result(robust_h5["nominal"])
+    assert not stored.robust and stored.scenario.disturbance is not None
+    q = reachable_state(stored, 5)
+    target = tmp_path / "trials.json"
+    result = invoke("simulate", robust_h5["nominal"], _start_option(q), "--noise", "0.01,0.01", "--trials", 12, "-o", target)
+    assert result.exit_code == 0, result.stderr
+    data = json.loads(target.read_text(encoding="utf-8"))
+    assert data == simulate_trials(stored, q, trials=12, noise=[0.01, 0.01]).to_json()
+    assert data["sets"] == "nominal" and data["noise"] == [0.01, 0.01] and data["noise_mode"] == "uniform"
+    assert sum(data["outcomes"].values()) == 12
+    lines = result.stdout.splitlines()
+    assert len(lines) == 6 and lines[1] == "noise: x +-0.01, xdot +-0.01, uniform, seed 0"
+    assert lines[2] == "outcomes: " + ", ".join(f"{k} {v}" for k, v in data["outcomes"].items())
+    assert [p.name for p in tmp_path.iterdir()] == ["trials.json"]
+    # A policy without margins.
+    lines = _ok_lines(invoke("simulate", robust_h5["nominal"], _start_option(q), "--policy", "max-accel", "--trials", 2))
+    assert lines[-1] == "worst margin: -" and lines[0].endswith("policy max-accel, nominal sets, at most 16 strides")
+
+
+def _ok_lines(result: Result) -> list[str]:
+    assert result.exit_code == 0, (result.stdout, result.stderr)
+    return result.stdout.splitlines()
+
+
+def test_simulate_noise_mode_without_trials_keeps_the_run_file(tmp_path: Path, robust_h5: dict) -> None:
+    from navreach.simulate import simulate as run_closed_loop
+
+    stored = read_result(robust_h5["robust"])
+    q = reachable_state(stored, 3)
+    target = tmp_path / "run.json"
+    lines = _ok_lines(invoke("simulate", robust_h5["robust"], _start_option(q), "--noise", "W", "--noise-mode", "adversarial", "-o", target))
+    run = run_closed_loop(stored, q, noise="W", noise_mode="adversarial")
+    data = json.loads(target.read_text(encoding="utf-8"))
+    assert list(data) == ["policy", "start", "apex_states", "controls", "outcome", "strides"]
+    assert data == run.to_json() and run.outcome == "goal" and run.strides <= 3
+    assert len(lines) == run.strides + 2 and lines[0].startswith("stride 0: x=") and lines[-1].startswith("outcome: goal after")
+
+
+def test_simulate_trials_with_a_progress_bar(robust_h5: dict, monkeypatch: pytest.MonkeyPatch) -> None:
+    """On a terminal the progress bar (on stderr) must not change the summary."""
+    q = reachable_state(read_result(robust_h5["robust"]), 2)
+    args = ["simulate", robust_h5["robust"], _start_option(q), "--noise", "W", "--trials", 5]
+    plain_lines = _ok_lines(invoke(*args))
+    screen = io.StringIO()
+    monkeypatch.setattr(cli, "err", Console(file=screen, force_terminal=True, width=80))
+    assert _ok_lines(invoke(*args)) == plain_lines
+
+
+def test_simulate_trials_errors(tmp_path: Path, robust_h5: dict, tiny_h5: Path) -> None:
+    target = tmp_path / "trials.json"
+    assert_error(
+        invoke("simulate", tiny_h5, "--start=-0.5,0.3", "--noise", "W", "--trials", 3, "-o", target),
+        "noise W is the scenario's disturbance set, but scenario 'tiny' has no disturbance key",
+    )
+    assert_error(invoke("simulate", tiny_h5, "--start=-0.5,0.3", "--noise", "W"), "has no disturbance key")
+    assert_error(invoke("simulate", tiny_h5, "--start=-0.5,0.3", "--noise-mode", "vertices", "--trials", 3), "noise mode vertices needs noise")
+    assert_error(invoke("simulate", tiny_h5, "--start=-0.5,0.3", "--noise", "w"), "--noise takes 2 comma-separated half-widths (x,xdot) or W (the scenario's disturbance set); got w")
+    assert_error(
+        invoke("simulate", robust_h5["robust"], "--start=-0.5,0.3", "--trials", 2, "-o", tmp_path / "no" / "trials.json"),
+        "does not exist",
+    )
+    assert list(tmp_path.iterdir()) == []
+    assert_usage_error(invoke("simulate", tiny_h5, "--start=-0.5,0.3", "--trials", 0), "--trials")
+    assert_usage_error(invoke("simulate", tiny_h5, "--start=-0.5,0.3", "--noise-mode", "gaussian"), "--noise-mode")
+    text = plain(invoke("simulate", "--help").stdout)
+    assert "--trials" in text and "--noise-mode" in text and "adversarial" in text
+
+
+# --------------------------------------------------------------------------------------
+# robust results: compute, --nominal, info
+# --------------------------------------------------------------------------------------
+
+
+def test_compute_robust_and_nominal_from_one_scenario(tmp_path: Path, tiny_text: str) -> None:
+    path = tmp_path / "tiny-robust.yaml"
+    path.write_text(tiny_text + "disturbance: {x: [-0.01, 0.01], xdot: [-0.01, 0.01]}\n", encoding="utf-8")
+    result = invoke("compute", path, "-o", tmp_path / "robust.h5")
+    assert result.exit_code == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert lines[1].split() == ["k", "C", "pieces", "C", "area", "P", "pieces", "P", "area", "P", "vertices", "E", "area"]
+    robust = read_result(tmp_path / "robust.h5")
+    assert robust.robust
+    for k, line in enumerate(lines[2 : 2 + robust.sets.K + 1]):
+        assert float(line.split()[-1]) == pytest.approx(robust.targets[k].volume(), rel=1e-5)
+    assert invoke("compute", path, "--nominal", "-o", tmp_path / "nominal.h5", "-q").exit_code == 0
+    nominal = read_result(tmp_path / "nominal.h5")
+    assert not nominal.robust and nominal.scenario.sha256 == robust.scenario.sha256
+    info = invoke("info", tmp_path / "robust.h5").stdout
+    assert "sets: robust (C_k) against w in W, 4 vertices, bounding box x in [-0.01, 0.01], xdot in [-0.01, 0.01]" in info
+    info = invoke("info", tmp_path / "nominal.h5").stdout
+    assert "sets: nominal (R_k; the scenario's disturbance was left out with --nominal)" in info
+
+
+def test_compute_robust_fixed_point_says_the_sets_stopped_growing(tmp_path: Path, tiny_text: str) -> None:
+    path = tmp_path / "wide-error.yaml"
+    text = tiny_text.replace("max_steps: 3", "max_steps: 30") + "disturbance: {x: [-0.02, 0.02], xdot: [-0.03, 0.03]}\n"
+    path.write_text(text, encoding="utf-8")
+    result = invoke("compute", path, "-o", tmp_path / "r.h5")
+    assert result.exit_code == 0, result.stderr
+    K = read_result(tmp_path / "r.h5").sets.K
+    assert f"stopped at k = {K}: C_{K} = C_{K - 1}, so the robust sets have stopped growing (fixed point)" in result.stdout
+
+
+def test_compute_bad_disturbance_writes_nothing(tmp_path: Path, tiny_text: str) -> None:
+    path = tmp_path / "bad.yaml"
+    path.write_text(tiny_text + "disturbance: {x: [0.01, -0.01], xdot: [0, 0]}\n", encoding="utf-8")
+    result = invoke("compute", path, "-o", tmp_path / "r.h5")
+    assert result.exit_code == 1
+    assert result.stderr.strip() == f"navreach: error: {path}: disturbance.x: empty interval: lo = 0.01 is above hi = -0.01"
+    assert h5_files(tmp_path) == []

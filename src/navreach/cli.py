@@ -81,9 +81,16 @@ def compute(
     ),
     arithmetic: ArithmeticChoice = typer.Option(ArithmeticChoice.float, "--arithmetic", help="float or exact (GMP rationals)."),
     max_steps: Optional[int] = typer.Option(None, "--max-steps", min=1, help="Override the scenario's max_steps (K)."),
+    nominal: bool = typer.Option(
+        False, "--nominal", help="Ignore the scenario's disturbance key: the nominal sets, to compare with the robust ones."
+    ),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar and no summary."),
 ) -> None:
-    """Compute R_0..R_K and the minimum-step partition, and write them to HDF5."""
+    """Compute R_0..R_K and the minimum-step partition, and write them to HDF5.
+
+    A scenario with a disturbance key gets the robust sets C_0..C_K instead (unless
+    --nominal is given).
+    """
     from .problem import check_problem
     from .result import compute_reach
     from .scenario import load_scenario
@@ -100,7 +107,7 @@ def compute(
         for scenario, target in zip(loaded, targets):
             for warning in scenario.warnings:
                 err.print(f"navreach: warning: {scenario.source}: {warning}", markup=False)
-            result = _compute_with_progress(compute_reach, scenario, arithmetic.value, quiet)
+            result = _compute_with_progress(compute_reach, scenario, arithmetic.value, quiet, nominal)
             write_result(result, target)
             if not quiet:
                 _print_summary(result, target)
@@ -108,20 +115,22 @@ def compute(
     _run(action)
 
 
-def _compute_with_progress(compute_reach, scenario, arithmetic: str, quiet: bool):
+def _compute_with_progress(compute_reach, scenario, arithmetic: str, quiet: bool, nominal: bool):
     if quiet or not err.is_terminal:
-        return compute_reach(scenario, arithmetic)
+        return compute_reach(scenario, arithmetic, nominal=nominal)
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     with Progress(
         TextColumn(f"{scenario.name} [{arithmetic}]"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=err, transient=True
     ) as bar:
         task = bar.add_task("k", total=scenario.max_steps)
-        return compute_reach(scenario, arithmetic, progress=lambda report: bar.update(task, completed=report.k))
+        return compute_reach(scenario, arithmetic, progress=lambda report: bar.update(task, completed=report.k), nominal=nominal)
 
 
 def _stop_reason(result) -> str:
     sets = result.sets
+    if sets.robust and sets.fixed_point:
+        return f"stopped at k = {sets.K}: C_{sets.K} = C_{sets.K - 1}, so the robust sets have stopped growing (fixed point)"
     if sets.fixed_point and sets.R[-1].is_empty():
         return f"stopped at k = {sets.K}: R_{sets.K} is empty, so every later R_k is empty (fixed point)"
     if sets.fixed_point:
@@ -132,11 +141,19 @@ def _stop_reason(result) -> str:
 def _sets_table(result) -> Table:
     table = Table(box=None, pad_edge=False)
     measure = "area" if result.problem.system.n == 2 else "volume"
-    for col in ("k", "R pieces", f"R {measure}", "P pieces", f"P {measure}", "P vertices"):
+    # A robust result's R holds the cumulative C_k; E_k = C_k (-) W is where controls land.
+    name = "C" if result.robust else "R"
+    columns = ["k", f"{name} pieces", f"{name} {measure}", "P pieces", f"P {measure}", "P vertices"]
+    if result.robust:
+        columns.append(f"E {measure}")
+    for col in columns:
         table.add_column(col, justify="right")
     for k, (Rk, Pk) in enumerate(zip(result.R, result.P)):
         verts = sum(len(p.vertices) for p in Pk.pieces)
-        table.add_row(str(k), str(len(Rk)), f"{Rk.volume():.6g}", str(len(Pk)), f"{Pk.volume():.6g}", str(verts))
+        row = [str(k), str(len(Rk)), f"{Rk.volume():.6g}", str(len(Pk)), f"{Pk.volume():.6g}", str(verts)]
+        if result.robust:
+            row.append(f"{result.targets[k].volume():.6g}")
+        table.add_row(*row)
     return table
 
 
@@ -144,6 +161,18 @@ def _print_summary(result, target: Path) -> None:
     out.print(f"{result.scenario.name}: {result.scenario.source} -> {target}", markup=False)
     out.print(_sets_table(result))
     out.print(f"{_stop_reason(result)}; {result.arithmetic} arithmetic, {result.seconds:.3f} s", markup=False)
+
+
+def _sets_kind(result) -> str:
+    W = result.problem.disturbance
+    if W is None:
+        if result.scenario.disturbance is not None:
+            return "nominal (R_k; the scenario's disturbance was left out with --nominal)"
+        return "nominal (R_k)"
+    V = W.vertices.astype(float)
+    names = result.scenario.state_names
+    box = ", ".join(f"{n} in [{lo:g}, {hi:g}]" for n, lo, hi in zip(names, V.min(axis=0), V.max(axis=0)))
+    return f"robust (C_k) against w in W, {len(V)} vertices, bounding box {box}"
 
 
 @app.command()
@@ -166,6 +195,7 @@ def info(result_file: Path = typer.Argument(..., help="A result file written by 
             ("state", ", ".join(f"{n} [{u}]" if u else n for n, u in zip(sc.state_names, sc.units))),
             ("controls", ", ".join(sc.control_names)),
             ("G, O pieces", f"{len(pb.goal)}, {len(pb.obstacle)}"),
+            ("sets", _sets_kind(result)),
             ("computed by", f"navreach {result.navreach_version} in {result.seconds:.3f} s"),
         ]
         for key, value in rows:
@@ -235,27 +265,51 @@ class PolicyChoice(str, Enum):
     relation_random = "relation-random"
 
 
+class NoiseModeChoice(str, Enum):
+    uniform = "uniform"
+    vertices = "vertices"
+    adversarial = "adversarial"
+
+
 @app.command()
 def simulate(
     result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
     start: str = typer.Option(..., "--start", help="The start apex state, comma-separated (X,XDOT for the hopper)."),
     policy: PolicyChoice = typer.Option(PolicyChoice.navreach, "--policy", help="How u is chosen each stride."),
     steps: Optional[int] = typer.Option(None, "--steps", min=0, help="The most strides to take. Default: K + 10."),
-    noise: Optional[str] = typer.Option(None, "--noise", help="Uniform apex noise half-widths, comma-separated (SX,SXDOT)."),
+    noise: Optional[str] = typer.Option(
+        None, "--noise", help="Apex noise: half-widths, comma-separated (SX,SXDOT), or W for the scenario's disturbance set."
+    ),
+    noise_mode: NoiseModeChoice = typer.Option(
+        NoiseModeChoice.uniform, "--noise-mode", help="uniform (in the noise set), vertices (a random vertex) or adversarial (the worst vertex)."
+    ),
     seed: int = typer.Option(0, "--seed", min=0, help="Seed of the noise and of relation-random."),
-    output: Optional[Path] = typer.Option(None, "-o", "--output", help="Write the run as JSON to this file."),
+    trials: Optional[int] = typer.Option(None, "--trials", min=1, help="Run N trials and print a Monte Carlo summary instead of the strides."),
+    output: Optional[Path] = typer.Option(
+        None, "-o", "--output", help="Write the run as JSON to this file (with --trials: the summary)."
+    ),
 ) -> None:
-    """Run the closed loop apex to apex from a start state, one line per stride."""
+    """Run the closed loop apex to apex from a start state, one line per stride.
+
+    With --trials N: N runs under the same noise, each with its own seeded stream, and a summary instead of the strides.
+    """
     from .simulate import simulate as run_closed_loop
-    from .simulate import write_run
+    from .simulate import write_run, write_summary
     from .store import read_result
 
     def action() -> None:
         result = read_result(result_file)
         names = result.scenario.state_names
         q = _numbers(start, "--start", names)
-        amplitude = _numbers(noise, "--noise", names) if noise is not None else None
-        run = run_closed_loop(result, q, policy.value, steps, amplitude, seed)
+        amplitude = _noise_option(noise, names)
+        if trials is not None:
+            summary = _trials_with_progress(result, q, policy.value, trials, steps, amplitude, seed, noise_mode.value)
+            if output is not None:
+                write_summary(summary, output)  # before any output, so that a failure prints one line only
+            for line in _summary_lines(summary, names):
+                out.print(line, markup=False)
+            return
+        run = run_closed_loop(result, q, policy.value, steps, amplitude, seed, noise_mode=noise_mode.value)
         if output is not None:
             write_run(run, output)  # before any output, so that a failure prints one line only
         for stride in run.records:
@@ -264,6 +318,57 @@ def simulate(
         out.print(f"outcome: {run.outcome} after {count}", markup=False)
 
     _run(action)
+
+
+def _noise_option(text: Optional[str], names):
+    """``--noise``: None, the literal W (the scenario's disturbance set) or half-widths."""
+    if text is None:
+        return None
+    if text.strip() == "W":
+        return "W"
+    if "," not in text and not _is_number(text.strip()):
+        raise QueryError(f"--noise takes {len(names)} comma-separated half-widths ({','.join(names)}) or W (the scenario's disturbance set); got {text}")
+    return _numbers(text, "--noise", names)
+
+
+def _trials_with_progress(result, q, policy: str, trials: int, steps, noise, seed: int, noise_mode: str):
+    from .simulate import simulate_trials
+
+    if not err.is_terminal:
+        return simulate_trials(result, q, policy, trials, steps, noise, seed, noise_mode)
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    with Progress(TextColumn("trials"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=err, transient=True) as bar:
+        task = bar.add_task("trials", total=trials)
+        return simulate_trials(result, q, policy, trials, steps, noise, seed, noise_mode, on_trial=lambda i, run: bar.update(task, completed=i + 1))
+
+
+def _summary_lines(summary, names) -> List[str]:
+    """The Monte Carlo summary block of ``navreach simulate --trials``."""
+    start = " ".join(f"{name}={value:.4f}" for name, value in zip(names, summary.start))
+    if summary.noise is None:
+        noise = "none"
+    elif summary.noise == "W":
+        noise = f"W (the scenario's disturbance set), {summary.noise_mode}"
+    else:
+        noise = ", ".join(f"{name} +-{value:g}" for name, value in zip(names, summary.noise)) + f", {summary.noise_mode}"
+    counts = ", ".join(f"{name} {count}" for name, count in summary.counts.items())
+    goal = summary.counts["goal"]
+    if summary.stride_range is not None:
+        low, median, high = summary.stride_range
+        histogram = ", ".join(f"{strides}: {count}" for strides, count in summary.stride_histogram)
+        strides = f"min {low}, median {median:g}, max {high} ({histogram})"
+    else:
+        strides = "- (no trial reached G)"
+    margin = "-" if summary.worst_margin is None else f"{summary.worst_margin:.6g}"
+    return [
+        f"trials: {summary.trials} from {start}, policy {summary.policy}, {summary.sets} sets, at most {summary.steps} strides",
+        f"noise: {noise}, seed {summary.seed}",
+        f"outcomes: {counts}",
+        f"success rate: {summary.success_rate:.3f} ({goal} of {summary.trials} reach G)",
+        f"strides to G: {strides}",
+        f"worst margin: {margin}",
+    ]
 
 
 def _numbers(text: str, option: str, names) -> List[float]:
@@ -303,25 +408,42 @@ def _is_number(token: str) -> bool:
 @app.command()
 def plot(
     result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
-    output: Optional[Path] = typer.Option(None, "-o", "--output", help="The figure: .png, .pdf or .svg. Default: <stem>.png here."),
-    kind: Optional[str] = typer.Option(None, "--kind", help="funnel, sagittal or both. Default: both for a hopper, else funnel."),
+    output: Optional[Path] = typer.Option(
+        None, "-o", "--output", help="The figure: .png, .pdf or .svg. Default: <stem>.png here (<stem>-vs-<other stem>.png with --compare)."
+    ),
+    kind: Optional[str] = typer.Option(None, "--kind", help="funnel, sagittal or both. Default: both for a hopper, else funnel; funnel only with --compare."),
     runs: Optional[List[Path]] = typer.Option(None, "--run", help="A run written by navreach simulate -o, drawn on top (repeatable)."),
+    compare: Optional[Path] = typer.Option(
+        None, "--compare", help="A second result file: its funnel beside the first, same axes and colours of k (nominal vs robust, say)."
+    ),
+    compare_runs: Optional[List[Path]] = typer.Option(
+        None, "--compare-run", help="A run drawn on the --compare panel (repeatable); --run goes on the first."
+    ),
     max_k: Optional[int] = typer.Option(None, "--max-k", min=1, help="Draw the bands P_k only up to this k."),
     outlines: bool = typer.Option(False, "--outlines", help="Draw the outlines of the overlapping R_k instead of the P_k."),
     labels: bool = typer.Option(True, "--labels/--no-labels", help="Write k inside each band."),
     dpi: int = typer.Option(100, "--dpi", min=10, max=1200, help="Resolution of a PNG."),
 ) -> None:
-    """Draw the apex-plane funnel and the sagittal-plane figure of a result."""
+    """Draw the apex-plane funnel and the sagittal-plane figure of a result, or the funnels
+    of two results side by side (--compare)."""
     from .plotting import read_run, save_figure
     from .store import read_result
 
-    target = output if output is not None else Path(f"{result_file.stem}.png")
+    if compare_runs and compare is None:
+        raise typer.BadParameter("needs --compare OTHER.h5, the result of the panel it is drawn on", param_hint="--compare-run")
+    if compare is not None and kind in ("sagittal", "both"):
+        raise typer.BadParameter(f"--compare draws the two funnels only, not {kind!r}; give --kind funnel or leave it out", param_hint="--kind")
+    default = f"{result_file.stem}-vs-{compare.stem}.png" if compare is not None else f"{result_file.stem}.png"
+    target = output if output is not None else Path(default)
 
     def action() -> None:
         result = read_result(result_file)
+        other = read_result(compare) if compare is not None else None
         loaded = [read_run(path) for path in runs or []]
-        save_figure(result, target, kind, loaded, dpi, max_k=max_k, outlines=outlines, label_bands=labels)
-        out.print(f"{result.scenario.name}: {result_file} -> {target}", markup=False)
+        loaded_other = [read_run(path) for path in compare_runs or []]
+        save_figure(result, target, kind, loaded, dpi, other, loaded_other, max_k=max_k, outlines=outlines, label_bands=labels)
+        both = f"{result_file} and {compare}" if compare is not None else f"{result_file}"
+        out.print(f"{result.scenario.name}: {both} -> {target}", markup=False)
 
     _run(action)
 
