@@ -39,6 +39,10 @@ run: $(STAMP)
 	$(BIN)/navreach simulate $(OUT)/reversal.h5 --start 0.6,0.2
 	$(BIN)/navreach simulate $(OUT)/reversal.h5 --start 0.6,0.2 --policy max-accel
 	$(BIN)/navreach plot $(OUT)/reversal.h5 -o $(OUT)/reversal.png
+	$(BIN)/navreach compute scenarios/gap-robust.yaml --nominal -o $(OUT)/gap-robust-nominal.h5 -q
+	$(BIN)/navreach simulate $(OUT)/gap-robust-nominal.h5 --start=-0.5,0.3 --noise W --trials 100
+	$(BIN)/navreach simulate $(OUT)/gap-robust.h5 --start=-0.5,0.3 --noise W --trials 100
+	$(BIN)/navreach plot $(OUT)/gap-robust-nominal.h5 --compare $(OUT)/gap-robust.h5 -o $(OUT)/gap-robust-compare.png
 
 test: $(STAMP)
 	$(BIN)/python -m pytest
@@ -47,7 +51,10 @@ bench: $(STAMP)
 	$(BIN)/python bench/run.py $(BENCH_ARGS)
 
 # The funnel and sagittal figures of every bundled scenario, with the navreach and
-# max-accel runs from its documented start, into figures/ (see docs/figures.md).
+# max-accel runs from its documented start, into figures/ (see docs/figures.md).  A
+# scenario with a disturbance (gap-robust) also gets its nominal sets and
+# figures/<stem>-compare.png: the nominal and the robust funnel side by side, with one
+# seeded noisy navreach run on each.
 figures: $(STAMP)
 	$(BIN)/python tools/figures.py $(FIGURES) scenarios/*.yaml
 
