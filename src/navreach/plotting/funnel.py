@@ -14,7 +14,6 @@ corner of the axes, so that the disturbance can be measured against the sets.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from typing import Any, Sequence
 
@@ -232,14 +231,13 @@ def draw_funnel(
     # and every pixel inside a set has exactly the set's colour.
     _fill(ax, [_vertices(pb.domain)], LOST_COLOR, 0.5)
     if outlines:
-        # boundary_segments outlines the sets the controls land in (targets: E_k for a
-        # robust result); the figure outlines C_k, so it is asked about the sets alone.
-        sets_only = dataclasses.replace(result, sets=dataclasses.replace(result.sets, E=None)) if result.robust else result
+        # The outlines are those of R_k (robust: C_k), not of the sets the controls land
+        # in (targets: E_k for a robust result).
         # The C_k are nested and share boundary: drawn from the largest k down, each
         # stretch of boundary shows the k at which it first appears.
         order = range(count, 0, -1) if result.robust else range(1, count + 1)
         for k in order:
-            segments = boundary_segments(sets_only, k)
+            segments = boundary_segments(result, k, sets="R")
             ax.add_collection(LineCollection(segments, colors=[colors[k - 1]], linewidths=1.3, zorder=2))
     else:
         for k in range(1, count + 1):
