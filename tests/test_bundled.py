@@ -5,9 +5,6 @@ sequence of controls from a grid and stops at the first that reaches G while sta
 D and out of O u G.  Such a sequence is an admissible plan, so by Corollary 1 its length is
 in J_q and ``min J_q`` from the sets can be no larger.  It knows nothing of disturbances,
 so for a robust scenario it checks the scenario's nominal sets (``--nominal``).
-
-Exact mode on the robust gap takes about 20 times as long as on the nominal one; its
-agreement test stops at ``ROBUST_EXACT_STEPS``.
 """
 
 from __future__ import annotations
@@ -23,10 +20,6 @@ from test_reach import NEAR, boundary_distance, forward_search, min_steps, sampl
 
 SCENARIOS = sorted((Path(__file__).resolve().parent.parent / "scenarios").glob("*.yaml"))
 NAMES = [p.stem for p in SCENARIOS]
-
-#: The step bound of the exact-versus-float test on robust scenarios.
-ROBUST_EXACT_STEPS = 6
-
 
 @pytest.fixture(scope="module")
 def results() -> dict:
@@ -49,14 +42,14 @@ def test_a_robust_scenario_is_bundled() -> None:
 @pytest.mark.parametrize("name", NAMES)
 def test_exact_and_float_agree_on_the_bundled_scenario(name, results) -> None:
     robust = load_scenario(next(p for p in SCENARIOS if p.stem == name)).disturbance is not None
-    K = ROBUST_EXACT_STEPS if robust else None
-    f, e = results(name, "float", K), results(name, "exact", K)
+    f, e = results(name, "float"), results(name, "exact")
     assert f.robust == e.robust == robust
     assert f.sets.K == e.sets.K and f.sets.fixed_point == e.sets.fixed_point
     for Rf, Re in zip(f.R + f.P + list(f.targets), e.R + e.P + list(e.targets)):
         assert Rf.volume() == pytest.approx(Re.volume(), abs=1e-9)
     task = task_of(f.scenario.text)
-    X = sample_states(task, f.R, 300, seed=3)
+    # Around every piece of R_k; a robust result's C_k nest, so its partition suffices.
+    X = sample_states(task, f.P if robust else f.R, 300, seed=3)
     far = boundary_distance(f.R + e.R + [f.problem.goal, f.problem.obstacle], X) > AGREEMENT_TOL
     assert far.mean() > 0.9
     X = X[far]

@@ -166,7 +166,7 @@ def _robust_sets(
     fixed = False
     for k in range(1, max_steps + 1):
         t0 = time.perf_counter()
-        pre = preimage_union(E[-1].pieces, problem.system, problem.controls, problem.domain)
+        pre = preimage_union(E[-1].pieces, problem.system, problem.controls, problem.domain, envelope_merge=False)
         # Pre_W(C_{k-1}) n D \ O, without G: G is added whole, so the pieces stay disjoint.
         new = merge_pieces(intersect_unions(pre, free))
         Ck = Union(merge_pieces(goal + new), arith, n)

@@ -97,7 +97,19 @@ def preimage(target: Polytope, system: AffineSystem, controls: Polytope, domain:
     return keep_piece(pre)
 
 
-def preimage_union(targets: Sequence[Polytope], system: AffineSystem, controls: Polytope, domain: Polytope) -> list[Polytope]:
-    """Interior-disjoint pieces of ``Pre(u targets, U) n D``, merged."""
+def preimage_union(
+    targets: Sequence[Polytope], system: AffineSystem, controls: Polytope, domain: Polytope, envelope_merge: bool = True
+) -> list[Polytope]:
+    """Interior-disjoint pieces of ``Pre(u targets, U) n D``, merged.
+
+    The pre-images of the pieces overlap.  With *envelope_merge* overlapping pre-images
+    whose union is convex are first merged by their envelopes, which leaves the fewest
+    pieces and pays for a few targets (the nominal R_k have one to three pieces); for many
+    targets (the eroded sets of the robust recursion) its test of every pair dominates,
+    and the disjoint union of the pre-images, largest first, is faster for the same set.
+    """
     pres = [p for p in (preimage(t, system, controls, domain) for t in targets) if p is not None]
-    return merge_pieces(disjoint_union(merge_pieces(pres, disjoint=False)))
+    if envelope_merge:
+        return merge_pieces(disjoint_union(merge_pieces(pres, disjoint=False)))
+    pres.sort(key=Polytope.volume, reverse=True)
+    return merge_pieces(disjoint_union(pres))

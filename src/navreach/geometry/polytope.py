@@ -190,10 +190,12 @@ class Polytope:
         Float mode allows a distance of ``CONTAINS_TOL`` (or *tol*) outside each facet.
         """
         if self.arith.exact:
-            pts = self.arith.array(X)
-            pts = pts.reshape(-1, self.dim)
-            s = self.b[:, None] - self.A.dot(pts.T)
-            return np.array([all(v >= 0 for v in col) for col in s.T], dtype=bool)
+            pts = np.asarray(X).reshape(-1, self.dim)
+            if len(self.b) == 0:
+                return np.ones(len(pts), dtype=bool)
+            A_float, b_float = self.A.astype(np.float64), self.b.astype(np.float64)
+            signs = exact_slack_signs(self.A, self.b, pts, A_float, b_float, self.arith.array)
+            return np.all(signs >= 0, axis=0)
         pts = np.asarray(X, dtype=np.float64).reshape(-1, self.dim)
         t = self.arith.contains_tol if tol is None else tol
         return np.all(self.slack(pts) >= -t, axis=0)
@@ -252,6 +254,31 @@ class Polytope:
 
     def __repr__(self) -> str:
         return f"Polytope(dim={self.dim}, halfspaces={len(self.b)}, arith={self.arith.name})"
+
+
+def exact_slack_signs(
+    A: np.ndarray, b: np.ndarray, V: np.ndarray, A_float: np.ndarray, b_float: np.ndarray, exact_point: Any = None
+) -> np.ndarray:
+    """The signs (-1, 0, 1) of the slacks ``b - A v`` for every row and point, exactly.
+
+    A filtered predicate: the slack is first evaluated in double precision, and only
+    where it is within ``EXACT_FILTER`` (relative to the sizes of the terms) of zero is
+    it evaluated again with the rationals.  Elsewhere the float sign is provably the
+    exact one, since rounding the inputs and the sum errs by far less than that.  The
+    points *V* are rows of rationals, or of floats with *exact_point* converting a row to
+    the rationals it stands for (only rows near a boundary are converted).
+    """
+    V_float = V.astype(np.float64)
+    approx = b_float[:, None] - A_float @ V_float.T
+    size = np.abs(b_float)[:, None] + np.abs(A_float) @ np.abs(V_float).T
+    signs = np.sign(approx).astype(np.int8)
+    exact_rows: dict[int, Any] = {}
+    for i, j in zip(*np.nonzero(np.abs(approx) <= tolerances.EXACT_FILTER * size)):
+        if j not in exact_rows:
+            exact_rows[j] = V[j] if exact_point is None else exact_point(V[j])
+        value = b[i] - sum(a * v for a, v in zip(A[i], exact_rows[j]))
+        signs[i, j] = (value > 0) - (value < 0)
+    return signs
 
 
 def boxes_overlap(p: Polytope, q: Polytope) -> bool:

@@ -13,7 +13,9 @@ union piece by piece::
 
 where Z is a box that contains ``S (-) W`` and X a box that contains ``Z (+) W`` (so that
 every ``z + w`` with z in Z lies in X, and ``z + w`` is outside S exactly when it lies in
-``X \\ S``).  Both boxes come from the bounding box of S and that of W.
+``X \\ S``).  Both boxes come from the bounding box of S and that of W.  Since the
+difference also lies in ``S - w`` for any one w of W, the cuts start from
+``(S - w) n Z`` rather than from Z, which leaves fewer fragments to merge.
 """
 
 from __future__ import annotations
@@ -97,7 +99,16 @@ def pontryagin_difference(pieces: Sequence[Polytope], W: Polytope) -> list[Polyt
     grown = [g for g in (minkowski_sum(c, -Wv) for c in outside) if g is not None]
     # Cutting by the largest pieces first leaves the fewest fragments.
     grown.sort(key=Polytope.volume, reverse=True)
-    return merge_pieces(subtract([Z], grown))
+    # S (-) W lies in S - w for every w of W, so the cuts start from S - w0 within Z
+    # (pieces that are mostly the answer already) rather than from all of Z.
+    w0 = Wv[0]
+    start = [q for q in (keep_piece(_translate(p, -w0).intersect(Z)) for p in pieces) if q is not None]
+    return merge_pieces(subtract(start, grown))
+
+
+def _translate(P: Polytope, shift: np.ndarray) -> Polytope:
+    """``P + shift``, its rows and vertices moved exactly (no enumeration)."""
+    return Polytope.from_arrays(P.A, P.b + P.A.dot(shift), P.arith, vertices=P.vertices + shift, minimal=P._minimal)
 
 
 def _typed(values: np.ndarray, arith: Arithmetic) -> list:

@@ -14,7 +14,7 @@ import numpy as np
 from .. import tolerances
 from ..errors import GeometryError
 from .arithmetic import FLOAT, Arithmetic
-from .polytope import Polytope, boxes_overlap, convex_hull_2d, polygon_area
+from .polytope import Polytope, boxes_overlap, convex_hull_2d, exact_slack_signs, polygon_area
 
 __all__ = ["Union", "keep_piece", "difference", "subtract", "disjoint_union", "merge_pieces", "intersect_unions"]
 
@@ -140,7 +140,7 @@ def subtract(pieces: list[Polytope], others: Sequence[Polytope]) -> list[Polytop
         if len(V) == 0:
             continue
         if arith.exact:
-            S = _exact_signs(A_all, b_all, V, A_float, b_float)
+            S = exact_slack_signs(A_all, b_all, V, A_float, b_float)
         else:
             S = b_all[:, None] - A_all @ V.T
         row_in = np.asarray(np.all(S >= -tol, axis=1), dtype=bool)  # P within the row
@@ -162,24 +162,6 @@ def subtract(pieces: list[Polytope], others: Sequence[Polytope]) -> list[Polytop
         else:
             result.append(P)
     return result
-
-
-def _exact_signs(A: np.ndarray, b: np.ndarray, V: np.ndarray, A_float: np.ndarray, b_float: np.ndarray) -> np.ndarray:
-    """The signs (-1, 0, 1) of the slacks ``b - A v`` for every row and vertex, exactly.
-
-    A filtered predicate: the slack is first evaluated in double precision, and only
-    where it is within ``EXACT_FILTER`` (relative to the sizes of the terms) of zero is
-    it evaluated again with the rationals.  Elsewhere the float sign is provably the
-    exact one, since rounding the inputs and the sum errs by far less than that.
-    """
-    V_float = V.astype(np.float64)
-    approx = b_float[:, None] - A_float @ V_float.T
-    size = np.abs(b_float)[:, None] + np.abs(A_float) @ np.abs(V_float).T
-    signs = np.sign(approx).astype(np.int8)
-    for i, j in zip(*np.nonzero(np.abs(approx) <= tolerances.EXACT_FILTER * size)):
-        value = b[i] - sum(a * v for a, v in zip(A[i], V[j]))
-        signs[i, j] = (value > 0) - (value < 0)
-    return signs
 
 
 def disjoint_union(polytopes: Iterable[Polytope]) -> list[Polytope]:
