@@ -83,4 +83,21 @@ firmware-check: $(STAMP)
 		$(ARM_CC) $(ARM_FLAGS) -c $(FIRMWARE)/$$name/navreach.c -o $(FIRMWARE)/$$name/navreach.o; \
 		arm-none-eabi-size $(FIRMWARE)/$$name/navreach.o | tail -n 1 | awk -v n=$$name \
 			'{ printf "%s: flash %d bytes (text %d + data %d), RAM %d bytes (data %d + bss %d)\n", n, $$1 + $$2, $$1, $$2, $$2 + $$3, $$2, $$3 }'; \
+		$(BIN)/python -c 'import json, sys; r = json.load(open(sys.argv[1])); print("  tables %d bytes, worst case %d rows, %d multiply-adds, %.1f us at 72 MHz (cycle model), stack %d bytes" % (r["table_bytes"], r["worst_rows"], r["worst_multiply_adds"], r["worst_microseconds"], r["stack_bytes"]))' $(FIRMWARE)/$$name/navreach_report.json; \
 	done
+
+# Run the export of every bundled scenario on an emulated Cortex-M4F (QEMU's mps2-an386
+# board, a bare-metal harness with semihosting) on a fixed list of states, and compare
+# status, steps and u bit for bit with the host build, and with navreach query (see
+# docs/firmware.md).  Debian's qemu-system-arm and gcc-arm-none-eabi are installed with
+# apt-get when missing.  `make test` runs the same test, skipped without QEMU.
+QEMU := qemu-system-arm
+
+.PHONY: firmware-emulate
+firmware-emulate: $(STAMP)
+	@if { ! command -v $(QEMU) >/dev/null 2>&1 || ! command -v $(ARM_CC) >/dev/null 2>&1; } && [ "$$(uname)" = Linux ]; then \
+		echo "installing the ARM emulator and cross compiler (qemu-system-arm gcc-arm-none-eabi)"; \
+		SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
+		$$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq qemu-system-arm gcc-arm-none-eabi; \
+	fi
+	$(BIN)/python -m pytest -q -s tests/test_firmware.py -k emulated

@@ -3,33 +3,54 @@
 Every bundled scenario is exported, compiled with ``-std=c99 -Wall -Wextra -Werror
 -pedantic`` and called on random states in D and states near the boundaries of every piece.
 The firmware must agree with :func:`navreach.query.classify_state` on every state farther
-than its documented margin from a boundary, and every control it returns for a REACHABLE
-state must map the state into R_{k-1} under the exact map.
+than its documented margin from a boundary, every control it returns for a REACHABLE state
+must map the state into the target ``result.targets[k-1]`` under the exact map, and its
+control must keep a margin within the documented ``choice_tol`` of
+:func:`navreach.control.robust_control`'s (the distance to the boundary of the union), with
+the same u wherever query's maximizer is well separated.
 """
 
 from __future__ import annotations
 
 import ctypes
 import json
+import re
 import shutil
 import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
+from texts import SLIDER_YAML
 from typer.testing import CliRunner
 
 from navreach import compute_reach, load_scenario
 from navreach.control import boundary_distance, choose_control
 from navreach.firmware import export_firmware
+from navreach.firmware.emit import read_emulation, write_emulation
 from navreach.query import classify_state, control_relation
+from navreach.scenario import parse_scenario
 
 SCENARIOS = sorted((Path(__file__).resolve().parent.parent / "scenarios").glob("*.yaml"))
 NAMES = [p.stem for p in SCENARIOS]
+#: The paper's scenarios (Figures 1 and 6): the issue's hard budget applies to them.
+PAPER = ["gap", "ledge", "hurdle", "reversal"]
+#: The other bundled scenarios take the union search; docs/firmware.md gives their estimates
+#: (about 0.5 ms and 4 ms).  These bounds catch a regression of the cycle model or tables.
+UNION_BUDGET_US = {"double_integrator": 1000.0, "gap-robust": 8000.0}
 CC = shutil.which("gcc") or shutil.which("cc")
+ARM_CC = shutil.which("arm-none-eabi-gcc")
+QEMU = shutil.which("qemu-system-arm")
+ARM_FLAGS = ["-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard"]
+#: States per scenario run on the emulated Cortex-M4.
+N_EMULATED = 400
 FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic"]
 STATUS = {0: "reachable", 1: "goal", 2: "obstacle", 3: "lost", 4: "outside", 5: "bad_input"}
 N_RANDOM, N_NEAR = 6000, 4000
+#: States per scenario whose control is compared with robust_control (each costs a query).
+N_CHOICE = 250
+#: Where query's maximizer is this well separated (in u), the firmware's u must be within it.
+U_SEPARATION = 1e-3
 
 needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler (gcc or cc) on PATH")
 
@@ -128,6 +149,60 @@ def _python_regions(result, X: np.ndarray) -> tuple[list[str], np.ndarray]:
     return list(regions), steps
 
 
+def _map(result):
+    system = result.problem.system
+    return tuple(m.astype(np.float64) for m in (system.A, system.B, system.c))
+
+
+def _assert_sound(result, X: np.ndarray, status: np.ndarray, us: np.ndarray, steps: np.ndarray) -> int:
+    """Every REACHABLE control maps its state into targets[k-1] under the exact map."""
+    A, B, c = _map(result)
+    Uv = result.problem.controls.vertices.astype(np.float64)[:, 0]
+    reach = np.flatnonzero(status == 0)
+    assert np.all((us[reach] >= Uv.min()) & (us[reach] <= Uv.max()))
+    Y = X[reach] @ A.T + us[reach, None] * B[:, 0][None, :] + c
+    for k in np.unique(steps[reach]):
+        sel = steps[reach] == k
+        assert result.targets[k - 1].contains_points(Y[sel]).all(), f"an unsound control at k={k}"
+    return len(reach)
+
+
+def _margin(result, k: int, q: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Query's margin of each control u for state q: the signed distance of f(q, u) to the
+    boundary of the union targets[k-1] in z = q / metric."""
+    A, B, c = _map(result)
+    Y = (A @ q + c)[None, :] + np.asarray(u, dtype=np.float64)[:, None] * B[:, 0][None, :]
+    return boundary_distance(result, k - 1, Y)
+
+
+def _check_choice(result, report: dict, q: np.ndarray, k: int, u_fw: float) -> bool:
+    """The firmware's u against robust_control's for one reachable state.
+
+    Its margin must be within the documented ``choice_tol`` of query's (and not above it,
+    query's being the maximum).  Where query's maximizer is well separated -- the margin
+    stays below ``m* - choice_tol`` for every u farther than U_SEPARATION from it, checked
+    on a grid with the margin's Lipschitz constant covering the gaps -- the firmware's u
+    must be that close to query's.  Returns whether the maximizer was well separated.
+    """
+    choice = choose_control(result, q.tolist(), k, control_relation(result, q.tolist(), k))
+    tol = report["choice_tol"]
+    got = float(_margin(result, k, q, [u_fw])[0])
+    assert got >= choice.margin - tol, (q.tolist(), k, u_fw, choice.u, got, choice.margin)
+    assert got <= choice.margin + 1e-9, (q.tolist(), k, u_fw, choice.u, got, choice.margin)
+    Uv = result.problem.controls.vertices.astype(np.float64)[:, 0]
+    grid = np.linspace(Uv.min(), Uv.max(), 4001)
+    _, B, _ = _map(result)
+    lipschitz = float(np.linalg.norm(B[:, 0] / np.asarray(result.scenario.metric, dtype=np.float64)))
+    slack = lipschitz * (grid[1] - grid[0]) / 2
+    far = np.abs(grid - choice.u) >= U_SEPARATION
+    sides = [v for v in (choice.u - U_SEPARATION, choice.u + U_SEPARATION) if Uv.min() <= v <= Uv.max()]
+    separated = bool(np.all(_margin(result, k, q, grid[far]) < choice.margin - tol - slack))
+    separated &= bool(np.all(_margin(result, k, q, sides) < choice.margin - tol)) if sides else True
+    if separated:
+        assert abs(u_fw - choice.u) < U_SEPARATION, (q.tolist(), k, u_fw, choice.u)
+    return separated
+
+
 @pytest.fixture(scope="module")
 def exports(tmp_path_factory) -> dict:
     if CC is None:
@@ -156,17 +231,12 @@ def test_firmware_agrees_with_query_and_is_sound(name, exports) -> None:
         region, steps = classify_state(result, X[i].tolist())
         assert (region, -1 if steps is None else steps) == (regions[i], psteps[i])
 
-    # Soundness, on every state: a REACHABLE u maps q into R_{k-1} under the exact map.
-    system = result.problem.system
-    A, B, c = (m.astype(np.float64) for m in (system.A, system.B, system.c))
+    # Soundness, on every state: a REACHABLE u maps q into targets[k-1] under the exact map.
+    assert _assert_sound(result, X, status, us, fsteps) > 500
+    # Every other status returns the control of U closest to 0.
     Uv = result.problem.controls.vertices.astype(np.float64)[:, 0]
-    reach = np.flatnonzero(status == 0)
-    assert len(reach) > 500
-    assert np.all((us[reach] >= Uv.min()) & (us[reach] <= Uv.max()))
-    Y = X[reach] @ A.T + us[reach, None] * B[:, 0][None, :] + c
-    for k in np.unique(fsteps[reach]):
-        sel = fsteps[reach] == k
-        assert result.R[k - 1].contains_points(Y[sel]).all(), f"an unsound control at k={k}"
+    rest = min(max(0.0, Uv.min()), Uv.max())
+    assert np.all(np.abs(us[status != 0] - rest) <= 1e-7)
 
     # Agreement on every state farther than the documented margin from a piece boundary.
     margin = exp.report["class_margin"]
@@ -175,34 +245,127 @@ def test_firmware_agrees_with_query_and_is_sound(name, exports) -> None:
     fw_region = np.array([STATUS[s] for s in status], dtype=object)
     mismatch = np.flatnonzero(far & ((fw_region != np.array(regions, dtype=object)) | (fsteps != psteps)))
     for i in mismatch:
-        # The only other documented difference: a reachable state whose best next state
-        # lies within the control margin of the boundary of R_{k-1}.
-        assert regions[i] == "reachable", (X[i], regions[i], fw_region[i])
+        # The only other documented difference: a reachable state whose best margin is
+        # below the control margin (LOST).
+        assert regions[i] == "reachable" and fw_region[i] == "lost", (X[i], regions[i], fw_region[i])
         k = int(psteps[i])
         choice = choose_control(result, X[i].tolist(), k, control_relation(result, X[i].tolist(), k))
         assert choice.margin <= exp.report["control_margin"], (X[i], choice.margin)
 
-    # The choice of u: within a stated tolerance of query's robust margin, where R_{k-1}
-    # is one convex piece (the documented rule is the same there).
+    # The choice of u: query's rule (the distance to the boundary of the union target).
     agree = np.flatnonzero(far & (status == 0) & (fsteps == psteps))
     rng = np.random.default_rng(7)
-    for i in rng.choice(agree, size=min(150, len(agree)), replace=False):
-        k = int(fsteps[i])
-        if len(result.R[k - 1].pieces) != 1:
-            continue
-        q = X[i].tolist()
-        best = choose_control(result, q, k, control_relation(result, q, k)).margin
-        y = A @ X[i] + us[i] * B[:, 0] + c
-        got = float(boundary_distance(result, k - 1, y[None, :])[0])
-        assert got >= best - 1e-5, (q, k, got, best)
+    separated = [_check_choice(result, exp.report, X[i], int(fsteps[i]), float(us[i])) for i in rng.choice(agree, size=min(N_CHOICE, len(agree)), replace=False)]
+    assert np.mean(separated) > 0.5, "too few states with a well-separated maximizer to compare u"
 
 
 @needs_cc
 @pytest.mark.parametrize("name", NAMES)
 def test_firmware_budget_on_the_bundled_scenario(name, exports) -> None:
     r = exports[name][0].report
-    assert r["table_bytes"] <= 32 * 1024
-    assert r["worst_microseconds"] <= 50.0, r
+    if name in PAPER:
+        assert r["table_bytes"] <= 32 * 1024
+        assert r["worst_microseconds"] <= 50.0, r
+        assert r["union_targets"] == [], "every nominal hopper target is one convex piece"
+    else:
+        # The double integrator and the robust gap: targets of several pieces, the union
+        # search, outside the paper's budget (docs/firmware.md gives their numbers).
+        assert r["union_targets"]
+        assert r["worst_microseconds"] <= UNION_BUDGET_US.get(name, 0.0), r
+
+
+#: q+ = q + (u, 0), a box goal: along y = 0 the margin min(x - 2, 4 - x, 0.5) is flat for
+#: x in [2.5, 3.5], so query's tie rule decides: the maximizer closest to 0.
+PLATEAU_YAML = """\
+kind: affine
+name: plateau
+system: {A: [[1, 0], [0, 1]], B: [[1], [0]], c: [0, 0]}
+controls: {lower: [-1], upper: [1]}
+domain: {lower: [-1, -2], upper: [5, 2]}
+goal:
+  - {lower: [2, -0.5], upper: [4, 0.5]}
+max_steps: 2
+"""
+
+#: The same with a stem on top (a T): a union of two pieces whose shared edge is not
+#: boundary; along y = 0 the margin is the same plateau, and along y = 0.9 (in the stem) it
+#: has one sharp peak at x = 3.
+T_YAML = PLATEAU_YAML.replace("name: plateau", "name: tee").replace(
+    "  - {lower: [2, -0.5], upper: [4, 0.5]}\n", "  - {lower: [2, -0.5], upper: [4, 0.5]}\n  - {lower: [2.8, 0.5], upper: [3.2, 1.5]}\n"
+)
+
+
+@needs_cc
+@pytest.mark.parametrize("text, union", [(PLATEAU_YAML, False), (T_YAML, True)], ids=["one-piece", "two-pieces"])
+def test_ties_go_to_the_maximizer_closest_to_zero(tmp_path, text, union) -> None:
+    result = compute_reach(parse_scenario(text), "float")
+    exp = export_firmware(result, tmp_path)
+    assert (0 in exp.report["union_targets"]) == union
+    fw = Firmware(_compile_library(tmp_path))
+    cases = [((1.8, 0.0), 0.7), ((4.3, 0.0), -0.8), ((1.3, 0.2), 1.0)]
+    if union:
+        cases.append(((2.6, 0.9), 0.4))  # the stem's peak, not a plateau
+    for q, expected in cases:
+        status, u, steps = fw(q)
+        assert (status, steps) == (0, 1), q
+        choice = choose_control(result, list(q), 1, control_relation(result, list(q), 1))
+        assert choice.u == pytest.approx(expected, abs=1e-9)
+        assert u == pytest.approx(expected, abs=1e-6), (q, u, expected)
+
+
+@needs_cc
+def test_union_goal_with_touching_pieces(tmp_path) -> None:
+    # The slider of the query tests: a union goal whose pieces touch, so that relations
+    # are joined from two pieces and the union's boundary is not the pieces' edges.
+    result = compute_reach(parse_scenario(SLIDER_YAML), "float")
+    exp = export_firmware(result, tmp_path)
+    assert 0 in exp.report["union_targets"]
+    fw = Firmware(_compile_library(tmp_path))
+    X = _states(result, seed=5)[:3000]
+    calls = [fw(q) for q in X.tolist()]
+    status = np.array([c[0] for c in calls])
+    us = np.array([c[1] for c in calls])
+    steps = np.array([c[2] for c in calls])
+    assert _assert_sound(result, X, status, us, steps) > 200
+    _, psteps = _python_regions(result, X)
+    far = _edge_distance(result, X) > exp.report["class_margin"]
+    reach = np.flatnonzero(far & (status == 0) & (steps == psteps))
+    for i in reach[:150]:
+        _check_choice(result, exp.report, X[i], int(steps[i]), float(us[i]))
+
+
+@needs_cc
+def test_fallback_when_the_search_is_cut_short(tmp_path) -> None:
+    # With one pass the concave search evaluates only u = rest; where rest leaves the
+    # target its margin is negative and the fallback must give the end of the relation
+    # interval nearest to rest (sound), never LOST while the relation is wider than
+    # rounding, and never an unsound control.
+    result = result_of("gap")
+    full = export_firmware(result, tmp_path / "full")
+    export_firmware(result, tmp_path / "cut")
+    src = (tmp_path / "cut" / "navreach.c").read_text()
+    src, n = re.subn(r"#define NAVREACH_MAX_ITER \d+", "#define NAVREACH_MAX_ITER 1", src)
+    assert n == 1
+    (tmp_path / "cut" / "navreach.c").write_text(src)
+    fw_full = Firmware(_compile_library(tmp_path / "full"))
+    fw_cut = Firmware(_compile_library(tmp_path / "cut"))
+    X = _states(result, seed=21)
+    a = np.array([fw_full(q) for q in X.tolist()])
+    b = np.array([fw_cut(q) for q in X.tolist()])
+    steps = b[:, 2].astype(int)
+    _assert_sound(result, X, b[:, 0], b[:, 1], steps)
+    # The same statuses, except for states whose best margin is within rounding.
+    for i in np.flatnonzero(a[:, 0] != b[:, 0]):
+        assert a[i, 0] == 0 and b[i, 0] == 3, (X[i], a[i], b[i])
+        k = int(a[i, 2])
+        choice = choose_control(result, X[i].tolist(), k, control_relation(result, X[i].tolist(), k))
+        assert choice.margin <= full.report["control_margin"]
+    # The fallback ran: many controls sit at the end of their relation (margin ~ 0).
+    ends = 0
+    for i in np.flatnonzero((b[:, 0] == 0) & (b[:, 1] != 0.0))[:400]:
+        k = int(b[i, 2])
+        ends += float(_margin(result, k, X[i], [b[i, 1]])[0]) < 1e-4
+    assert ends > 50
 
 
 @needs_cc
@@ -224,15 +387,22 @@ def test_bad_inputs_give_their_statuses(exports) -> None:
 
 
 @needs_cc
-def test_export_is_reproducible(tmp_path) -> None:
-    result = result_of("gap")
+@pytest.mark.parametrize("name", ["gap", "double_integrator"])
+def test_export_is_reproducible(tmp_path, name) -> None:
+    result = result_of(name)
     first = export_firmware(result, tmp_path / "a")
-    second = export_firmware(compute_reach(load_scenario(next(p for p in SCENARIOS if p.stem == "gap")), "float"), tmp_path / "b")
+    second = export_firmware(compute_reach(load_scenario(next(p for p in SCENARIOS if p.stem == name)), "float"), tmp_path / "b")
     for a, b in zip(first.files, second.files):
         assert a.read_bytes() == b.read_bytes()
     header = first.files[0].read_text()
-    assert result.scenario.sha256 in header and "K = 20" in header
+    assert result.scenario.sha256 in header and f"K = {len(result.R) - 1}" in header
     assert "#ifndef NAVREACH_H" in header and 'extern "C"' in header
+    source = first.files[1].read_text()
+    # No mutable global state: every object at file scope is a static const table.
+    for line in source.splitlines():
+        if re.match(r"^(static\s+)?(const\s+)?(float|double|int|unsigned)\b[^(]*[=;]\s*(\{)?$", line):
+            assert line.startswith("static const "), line
+    assert ("navreach_union" in source) == (name == "double_integrator")
 
 
 @needs_cc
@@ -266,18 +436,24 @@ def test_export_runs_clean_under_sanitizers(tmp_path) -> None:
 
 
 @needs_cc
-def test_double_precision_export_compiles_and_agrees(tmp_path) -> None:
-    result = result_of("gap")
-    exp = export_firmware(result, tmp_path, prefix="gapd", precision="double")
-    assert "typedef double gapd_real;" in exp.files[0].read_text()
-    fw = Firmware(_compile_library(tmp_path, "gapd"), ctypes.c_double, "gapd")
+@pytest.mark.parametrize("name", ["gap", "double_integrator"])
+def test_double_precision_export_compiles_and_agrees(tmp_path, name) -> None:
+    result = result_of(name)
+    exp = export_firmware(result, tmp_path, prefix="fwd", precision="double")
+    assert "typedef double fwd_real;" in exp.files[0].read_text()
+    fw = Firmware(_compile_library(tmp_path, "fwd"), ctypes.c_double, "fwd")
     X = _states(result, seed=11)[:2000]
     regions, psteps = _python_regions(result, X)
     far = _edge_distance(result, X) > exp.report["class_margin"]
-    for q, region, steps, ok in zip(X.tolist(), regions, psteps, far):
-        status, _, s = fw(q)
+    calls = [fw(q) for q in X.tolist()]
+    for (status, _, s), region, steps, ok in zip(calls, regions, psteps, far):
         if ok and region != "reachable":
             assert (STATUS[status], s) == (region, steps)
+    status = np.array([c[0] for c in calls])
+    _assert_sound(result, X, status, np.array([c[1] for c in calls]), np.array([c[2] for c in calls]))
+    reach = np.flatnonzero(far & (status == 0))
+    for i in reach[:40]:
+        _check_choice(result, exp.report, X[i], int(calls[i][2]), float(calls[i][1]))
 
 
 def test_cli_export_firmware(tmp_path) -> None:
@@ -299,8 +475,74 @@ def test_cli_export_firmware(tmp_path) -> None:
 
 
 @pytest.mark.skipif(shutil.which("arm-none-eabi-gcc") is None, reason="no arm-none-eabi-gcc (make firmware-check installs it)")
-def test_export_cross_compiles_for_cortex_m4(tmp_path) -> None:
-    export_firmware(result_of("hurdle"), tmp_path)
+@pytest.mark.parametrize("name", ["hurdle", "double_integrator"])
+def test_export_cross_compiles_for_cortex_m4(tmp_path, name) -> None:
+    export_firmware(result_of(name), tmp_path)
     flags = ["-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard", *FLAGS, "-Os"]
     done = subprocess.run(["arm-none-eabi-gcc", *flags, "-c", str(tmp_path / "navreach.c"), "-o", str(tmp_path / "navreach.o")], capture_output=True, text=True, check=False)
     assert done.returncode == 0, done.stderr
+
+
+def _run_emulated(directory: Path, states: np.ndarray) -> list[tuple[int, int, float]]:
+    """Build the export in *directory* with the emulation harness and run it in QEMU."""
+    write_emulation(directory, states)
+    objects = []
+    for src, flags in (("navreach.c", FLAGS), ("emu_main.c", ["-std=c99", "-Wall", "-Wextra", "-Werror"]), ("emu_startup.c", ["-std=c99", "-Wall", "-Wextra", "-Werror"])):
+        obj = directory / (src[:-2] + ".o")
+        cmd = [ARM_CC, *ARM_FLAGS, *flags, "-O2", "-ffreestanding", "-fno-tree-loop-distribute-patterns", "-c", str(directory / src), "-o", str(obj)]
+        done = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        assert done.returncode == 0, done.stderr
+        objects.append(str(obj))
+    elf = directory / "emu.elf"
+    done = subprocess.run([ARM_CC, *ARM_FLAGS, "-nostdlib", "-T", str(directory / "emu_link.ld"), *objects, "-lgcc", "-o", str(elf)], capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr
+    ran = subprocess.run([QEMU, "-M", "mps2-an386", "-nographic", "-semihosting", "-kernel", str(elf)], capture_output=True, text=True, timeout=300, check=False)
+    return read_emulation(ran.stdout + ran.stderr)
+
+
+@needs_cc
+@pytest.mark.skipif(QEMU is None or ARM_CC is None, reason="no qemu-system-arm or arm-none-eabi-gcc (make firmware-emulate installs them)")
+@pytest.mark.parametrize("name", NAMES)
+def test_export_runs_on_an_emulated_cortex_m4(name, exports, tmp_path) -> None:
+    # The export of every bundled scenario on QEMU's Cortex-M4F (mps2-an386): on a fixed
+    # list of states its status, steps and u must be bit-identical to the host build (both
+    # IEEE single precision, no contraction in ISO C mode), which the other tests compare
+    # with navreach query; the states far from every boundary are compared here too.
+    exp, fw = exports[name]
+    for f in exp.files[:2]:
+        shutil.copy(f, tmp_path / f.name)
+    result = result_of(name)
+    X = _states(result, seed=31)
+    X = X[np.random.default_rng(31).choice(len(X), size=N_EMULATED, replace=False)]
+    got = _run_emulated(tmp_path, X)
+    assert len(got) == len(X)
+    host = [fw(q) for q in X.tolist()]
+
+    def bits(u: float) -> int:
+        return int(np.array([u], dtype=np.float32).view(np.uint32)[0])
+
+    for q, (status, steps, u), (h_status, h_u, h_steps) in zip(X.tolist(), got, host):
+        assert (status, steps, bits(u)) == (h_status, h_steps, bits(h_u)), (q, (status, steps, u), (h_status, h_steps, h_u))
+    regions, psteps = _python_regions(result, X)
+    far = _edge_distance(result, X) > exp.report["class_margin"]
+    same = sum(1 for (status, steps, _), region, k, ok in zip(got, regions, psteps, far) if ok and (STATUS[status], steps) == (region, k))
+    assert same >= far.sum() - 2, (same, int(far.sum()))  # LOST within the control margin aside
+    print(f"{name}: {len(X)} states on the emulated Cortex-M4, status, steps and u bit-identical to the host build; "
+          f"{same} of the {int(far.sum())} far from every boundary agree with navreach query")
+
+
+@needs_cc
+def test_header_and_report_say_whether_the_sets_are_robust(exports) -> None:
+    robust = [n for n in NAMES if result_of(n).robust]
+    assert robust, "a robust scenario is bundled"
+    for name in NAMES:
+        exp, _ = exports[name]
+        header, report = exp.files[0].read_text(), exp.report
+        if name in robust:
+            assert "#define NAVREACH_ROBUST 1" in header
+            assert " * Sets: robust (C_k: done within k strides for every w in W; W has 4 vertices, box x in [-0.01, 0.01], xdot in [-0.01, 0.01])." in header
+            assert report["robust"] is True
+            assert report["disturbance_vertices"] == [[-0.01, -0.01], [-0.01, 0.01], [0.01, -0.01], [0.01, 0.01]]
+        else:
+            assert "#define NAVREACH_ROBUST 0" in header and " * Sets: nominal" in header
+            assert report["robust"] is False and report["disturbance_vertices"] is None
