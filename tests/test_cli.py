@@ -438,12 +438,13 @@ def test_endpoints_out_of_order_warn_and_go_on(tmp_path: Path, tiny_text: str) -
 
 
 def test_validate_ok(tmp_path: Path, tiny_file: Path) -> None:
-    result = invoke("validate", tiny_file, SCENARIOS / "double_integrator.yaml")
+    result = invoke("validate", tiny_file, SCENARIOS / "double_integrator.yaml", SCENARIOS / "gap-robust.yaml")
     assert result.exit_code == 0, result.stderr
     assert result.stderr == ""
     assert result.stdout.splitlines() == [
         f"{tiny_file}: ok (hopper scenario 'tiny', K = 3)",
         f"{SCENARIOS / 'double_integrator.yaml'}: ok (affine scenario 'double-integrator', K = 10)",
+        f"{SCENARIOS / 'gap-robust.yaml'}: ok (hopper scenario 'gap-robust', K = 20, robust to its disturbance W)",
     ]
     assert h5_files(tmp_path) == []
 

@@ -216,7 +216,8 @@ def validate(scenarios: List[Path] = typer.Argument(..., help="Scenario YAML fil
             check_problem(scenario)
             for warning in scenario.warnings:
                 err.print(f"navreach: warning: {scenario.source}: {warning}", markup=False)
-            out.print(f"{path}: ok ({scenario.kind} scenario {scenario.name!r}, K = {scenario.max_steps})", markup=False)
+            robust = ", robust to its disturbance W" if scenario.disturbance is not None else ""
+            out.print(f"{path}: ok ({scenario.kind} scenario {scenario.name!r}, K = {scenario.max_steps}{robust})", markup=False)
 
     _run(action)
 
