@@ -45,11 +45,6 @@ class NavigationProblem:
     disturbance: Polytope | None = None
 
     @property
-    def robust(self) -> bool:
-        """Whether the problem has a disturbance set W (robust sets are computed)."""
-        return self.disturbance is not None
-
-    @property
     def arith(self) -> Arithmetic:
         return self.domain.arith
 
