@@ -546,3 +546,78 @@ def test_header_and_report_say_whether_the_sets_are_robust(exports) -> None:
         else:
             assert "#define NAVREACH_ROBUST 0" in header and " * Sets: nominal" in header
             assert report["robust"] is False and report["disturbance_vertices"] is None
+
+
+#: Names that try to leave a C comment, splice a line, open a trigraph or a string, or define
+#: code: none of them may change what the export defines.
+HOSTILE_NAMES = [
+    "x */ int INJECTED(void){return system(0);} /*",
+    "a\nint INJECTED2(void) { return 1; }\n/*",
+    "splice \\\nint INJECTED3;",
+    "trigraph ??/\nint INJECTED4;",
+    "/* nested",
+    '"quote\' ?? ??= ??) \x01\x7f é ☃',
+    "*/*/*/",
+]
+
+
+def _hostile_slider(name: str):
+    """The slider with *name* in its name, state names and units.  Set after validation,
+    which refuses control characters: a crafted result file can carry them all the same."""
+    import dataclasses
+
+    scenario = parse_scenario(SLIDER_YAML, "hostile.yaml")
+    return dataclasses.replace(scenario, name=name, state_names=(name + " p", "*/ v"), units=(name, "m/s */ int INJECTED5;"))
+
+
+@needs_cc
+@pytest.mark.parametrize("name", HOSTILE_NAMES)
+def test_hostile_scenario_text_defines_nothing_in_the_c(tmp_path, name) -> None:
+    scenario = _hostile_slider(name)
+    exp = export_firmware(compute_reach(scenario, "float"), tmp_path)
+    header, source = (f.read_text(encoding="ascii") for f in exp.files[:2])
+    assert "??" not in header + source
+    obj = tmp_path / "navreach.o"
+    done = subprocess.run([CC, *FLAGS, "-c", str(exp.files[1]), "-o", str(obj)], capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr
+    nm = subprocess.run(["nm", str(obj)], capture_output=True, text=True, check=True).stdout.split("\n")
+    symbols = [line.split() for line in nm if line.strip()]
+    defined = {s[-1] for s in symbols if len(s) == 3}
+    undefined = {s[-1] for s in symbols if len(s) == 2}
+    # Exactly one external function, no calls out (no libc, no libm), every name prefixed.
+    assert {s[-1] for s in symbols if len(s) == 3 and s[1] == "T"} == {"navreach_control"}
+    assert undefined == set()
+    assert all(sym.startswith("navreach_") or sym.startswith(".") for sym in defined), defined
+
+
+def test_comment_text_keeps_comments_closed() -> None:
+    from navreach.firmware.ctext import comment_text
+
+    for name in HOSTILE_NAMES:
+        text = comment_text(name)
+        assert "*/" not in text and "/*" not in text and "??" not in text and "\\" not in text
+        assert all(0x20 <= ord(c) <= 0x7E for c in text)
+    assert comment_text("gap: leap 0.3 m, x [m], xdot [m/s]") == "gap: leap 0.3 m, x [m], xdot [m/s]"
+
+
+@pytest.mark.parametrize("prefix", ["_", "__x", "x_", "a__b", "Bad", "9x", "x-y", "", "é", "a" * 24, "x\n"])
+def test_prefix_must_make_safe_identifiers(prefix) -> None:
+    from navreach.errors import FirmwareError
+    from navreach.firmware.ctext import check_prefix
+
+    with pytest.raises(FirmwareError, match="prefix"):
+        check_prefix(prefix)
+
+
+def test_prefix_accepts_plain_names_and_refuses_header_names() -> None:
+    from navreach.errors import FirmwareError
+    from navreach.firmware.ctext import check_prefix
+    from navreach.firmware.emit import C_NAMES
+
+    for prefix in ("navreach", "hop2", "my_robot", "a" * 23):
+        assert check_prefix(prefix, C_NAMES) == prefix
+    assert "control" in C_NAMES and "H" in C_NAMES
+    with pytest.raises(FirmwareError, match="FLT_MAX"):
+        check_prefix("flt", ("MAX",))
+    with pytest.raises(FirmwareError, match="int8_t"):
+        check_prefix("int8", ("t",))

@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import hashlib
+import re
 from pathlib import Path
 from typing import Any
 
@@ -12,6 +13,7 @@ import pytest
 import yaml
 from hypothesis import given
 from hypothesis import strategies as st
+from texts import TINY_YAML
 
 from navreach.errors import ScenarioError
 from navreach.scenario import (
@@ -598,3 +600,24 @@ def test_bundled_robust_gap() -> None:
     nominal = load_scenario(SCENARIOS / "gap.yaml")
     assert robust.disturbance == Halfspaces.box([-0.01, -0.01], [0.01, 0.01])
     assert robust.hopper == nominal.hopper and robust.start == nominal.start
+
+
+@pytest.mark.parametrize(
+    "key, value, problem",
+    [
+        ("name", '"a\\0b"', "control character (U+0000)"),
+        ("name", '"two\\nlines"', "one line of printable text"),
+        ("name", '"\\ud800"', "surrogate (U+D800)"),
+        ("description", '"bell \\a"', "control character (U+0007)"),
+    ],
+)
+def test_text_keys_refuse_control_characters(key, value, problem) -> None:
+    text = TINY_YAML.replace("name: tiny", f"{key}: {value}" if key == "name" else f"name: tiny\n{key}: {value}")
+    with pytest.raises(ScenarioError, match=re.escape(problem)) as caught:
+        parse_scenario(text, "t.yaml")
+    assert str(caught.value).startswith(f"t.yaml: {key}: ")
+
+
+def test_description_may_span_lines() -> None:
+    text = TINY_YAML.replace("name: tiny", 'name: tiny\ndescription: "first\\n\\tsecond"')
+    assert parse_scenario(text, "t.yaml").description == "first\n\tsecond"

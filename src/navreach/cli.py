@@ -466,6 +466,7 @@ def export_firmware(
     from .store import read_result
 
     def action() -> None:
+        refuse_inputs_as_outputs([output / f"{prefix}{end}" for end in (".h", ".c", "_report.json")], [result_file])
         result = read_result(result_file)
         done = _export(result, output, prefix=prefix, precision=precision.value)
         out.print(f"{done.summary()} -> {output}", markup=False)

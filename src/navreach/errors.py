@@ -7,7 +7,7 @@ escapes is a bug.
 
 from __future__ import annotations
 
-__all__ = ["NavreachError", "ScenarioError", "GeometryError", "FormatError", "QueryError"]
+__all__ = ["NavreachError", "ScenarioError", "GeometryError", "FormatError", "QueryError", "FirmwareError"]
 
 
 class NavreachError(Exception):
@@ -46,3 +46,7 @@ class FormatError(NavreachError):
 
 class QueryError(NavreachError):
     """A state, a points file or a run option given to ``query`` or ``simulate`` that cannot be used."""
+
+
+class FirmwareError(NavreachError):
+    """A result, prefix or precision that the C emitter cannot export."""

@@ -20,6 +20,7 @@ import hashlib
 import math
 import os
 import re
+import unicodedata
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -356,7 +357,7 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
         fields = _parse_affine(reader, top)
     default_name = "scenario" if source == "<string>" else Path(source).stem
     name = reader.string(top.get("name", default_name), "name", allow_empty=False)
-    description = reader.string(top.get("description", ""), "description")
+    description = reader.string(top.get("description", ""), "description", line=False)
     return Scenario(
         name=name,
         description=description,
@@ -789,11 +790,19 @@ class _Reader:
             self.fail(key, f"must be an integer >= 1, got {_describe(value)}")
         return value
 
-    def string(self, value: Any, key: str, allow_empty: bool = True) -> str:
+    def string(self, value: Any, key: str, allow_empty: bool = True, line: bool = True) -> str:
+        """A string; *line*: one line (no control character at all), else text (tabs and
+        newlines allowed).  Either way no NUL, no other control character and no lone
+        surrogate, which no file format downstream can store."""
         if not isinstance(value, str):
             self.fail(key, f"must be a string, got {_describe(value)}")
         if not allow_empty and not value.strip():
             self.fail(key, "must not be empty")
+        for ch in value:
+            if (unicodedata.category(ch) in ("Cc", "Cs") and (line or ch not in "\t\n")):
+                what = "a surrogate" if unicodedata.category(ch) == "Cs" else "a control character"
+                kind = "one line of printable text" if line else "printable text"
+                self.fail(key, f"must be {kind}; it has {what} (U+{ord(ch):04X})")
         return value
 
     def strings(self, value: Any, key: str, length: int) -> tuple[str, ...]:

@@ -37,16 +37,18 @@ import hashlib
 import json
 import math
 import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from ..control import boundary_segments
-from ..errors import NavreachError
+from ..errors import FirmwareError
 from ..files import atomic_output
 from ..result import ReachResult
 from ..tolerances import ROBUST_TOL, SHARED_FACET_TOL
+from .ctext import check_prefix, comment_text
 from .template import (
     CONCAVE_SOURCE,
     EMU_LINKER,
@@ -55,6 +57,13 @@ from .template import (
     HEADER,
     SOURCE,
     UNION_SOURCE,
+)
+
+#: The suffixes of every identifier the templates define or use (``control`` of
+#: ``${p}_control``, ``H`` of ``${P}_H``), for :func:`~navreach.firmware.ctext.check_prefix`.
+C_NAMES = tuple(
+    sorted({name for t in (HEADER, SOURCE, CONCAVE_SOURCE, UNION_SOURCE, EMU_MAIN, EMU_STARTUP, EMU_LINKER)
+            for name in re.findall(r"\$\{[pP]\}_([A-Za-z0-9_]+)", t.template)})
 )
 
 __all__ = ["FirmwareError", "FirmwareExport", "build_tables", "export_firmware", "read_emulation", "write_emulation"]
@@ -150,10 +159,6 @@ CYCLES_PER_ENTRY = 20
 CYCLES_PER_LEVEL = 20
 CYCLES_PER_PIECE = 80
 CLOCK_HZ = 72e6
-
-
-class FirmwareError(NavreachError):
-    """A result that the C emitter cannot export."""
 
 
 @dataclass
@@ -828,8 +833,7 @@ def render(result: ReachResult, prefix: str = "navreach", precision: str = "floa
     """The header text, the source text and the report of an export."""
     from .. import __version__
 
-    if not prefix.isidentifier() or not prefix.isascii() or prefix != prefix.lower():
-        raise FirmwareError(f"prefix must be a lower-case C identifier, got {prefix!r}")
+    check_prefix(prefix, C_NAMES)
     t = build_tables(result, precision)
     report = _report(result, t, prefix)
     P, p = prefix.upper(), prefix
@@ -867,11 +871,13 @@ def render(result: ReachResult, prefix: str = "navreach", precision: str = "floa
             _array(f"{p}_zcells", "unsigned short", t["zcells"], idx),
         ]
     pieces_per_k = ", ".join(str(count) for _, count in t["sets"][3:])
+    # Scenario text (names, units) goes into comments only, and only through comment_text.
     units = ", ".join(f"{n} [{u}]" for n, u in zip(result.scenario.state_names, result.scenario.units))
+    dom = ", ".join(f"{float(a):g} <= {n} <= {float(b):g}" for n, a, b in zip(result.scenario.state_names, *result.problem.domain.box))
     subs = {
-        "P": P, "p": p, "real": real, "version": __version__, "scenario": result.scenario.name,
-        "sha": result.scenario.sha256, "K": t["K"], "precision": precision, "units": units,
-        "sets": _sets_line(result), "robust": 1 if result.robust else 0,
+        "P": P, "p": p, "real": real, "version": comment_text(__version__), "scenario": comment_text(result.scenario.name),
+        "sha": comment_text(result.scenario.sha256), "K": t["K"], "precision": precision, "units": comment_text(units),
+        "sets": comment_text(_sets_line(result)), "robust": 1 if result.robust else 0,
         "pieces_per_k": pieces_per_k, "ulo": lit(t["ulo"]), "uhi": lit(t["uhi"]),
         "lo0": lit(t["lo"][0]), "lo1": lit(t["lo"][1]), "hi0": lit(t["hi"][0]), "hi1": lit(t["hi"][1]),
         "inv0": lit(t["inv"][0]), "inv1": lit(t["inv"][1]),
@@ -887,7 +893,7 @@ def render(result: ReachResult, prefix: str = "navreach", precision: str = "floa
         "cz0": lit(t["cz"][0]), "cz1": lit(t["cz"][1]), "wz0": lit(t["wz"][0]), "wz1": lit(t["wz"][1]),
         "ww": lit(t["wz"][0] ** 2 + t["wz"][1] ** 2), "quad": lit(QUAD_FACTOR * UNIT[precision]),
         "last": f"0x{CSUB_LAST:04X}u", "terms": f"0x{CSUB_TERMS:04X}u", "none": f"0x{CSUB_NONE:04X}u",
-        "dom": ", ".join(f"{float(a):g} <= {n} <= {float(b):g}" for n, a, b in zip(result.scenario.state_names, *result.problem.domain.box)),
+        "dom": comment_text(dom),
     }
     subs["tables"] = "".join(tables)
     # Each search only when some target takes it (no unused static function).
@@ -936,8 +942,7 @@ def write_emulation(directory: str | os.PathLike[str], states, prefix: str = "na
     with ``qemu-system-arm -M mps2-an386 -nographic -semihosting -kernel``, it prints one
     line per state that :func:`read_emulation` parses.  Only for float exports.
     """
-    if not prefix.isidentifier() or not prefix.isascii() or prefix != prefix.lower():
-        raise FirmwareError(f"prefix must be a lower-case C identifier, got {prefix!r}")
+    check_prefix(prefix, C_NAMES)
     X = np.asarray(states, dtype=np.float32).reshape(-1, 2)
     if len(X) == 0 or not np.all(np.isfinite(X)):
         raise FirmwareError("the emulation needs at least one state, all finite")
