@@ -830,3 +830,71 @@ def test_compute_bad_disturbance_writes_nothing(tmp_path: Path, tiny_text: str) 
     assert result.exit_code == 1
     assert result.stderr.strip() == f"navreach: error: {path}: disturbance.x: empty interval: lo = 0.01 is above hi = -0.01"
     assert h5_files(tmp_path) == []
+
+
+# --------------------------------------------------------------------------------------
+# Outputs never replace inputs, and never replace a device or FIFO with a regular file
+
+
+def test_compute_refuses_to_write_over_its_scenario(tmp_path: Path, tiny_file: Path) -> None:
+    before = tiny_file.read_bytes()
+    assert_error(invoke("compute", tiny_file, "-o", tiny_file, "-q"), str(tiny_file), "refusing to write over an input")
+    link = tmp_path / "link.h5"
+    link.symlink_to(tiny_file)
+    assert_error(invoke("compute", tiny_file, "-o", link, "-q"), "refusing to write over an input")
+    hard = tmp_path / "hard.h5"
+    hard.hardlink_to(tiny_file)
+    assert_error(invoke("compute", tiny_file, "-o", hard, "-q"), "refusing to write over an input")
+    assert tiny_file.read_bytes() == before and link.is_symlink()
+
+
+def test_simulate_plot_and_export_refuse_to_write_over_their_inputs(tmp_path: Path, tiny_h5: Path) -> None:
+    copy = tmp_path / "tiny.h5"
+    copy.write_bytes(tiny_h5.read_bytes())
+    before = copy.read_bytes()
+    assert_error(invoke("simulate", copy, "--start=-0.5,0.3", "-o", copy), "refusing to write over an input")
+    run = tmp_path / "run.json"
+    assert invoke("simulate", copy, "--start=-0.5,0.3", "-o", run).exit_code == 0
+    run_before = run.read_bytes()
+    assert_error(invoke("plot", copy, "-o", copy), "refusing to write over an input")
+    renamed = tmp_path / "run.png"
+    renamed.write_bytes(run_before)
+    assert_error(invoke("plot", copy, "--run", renamed, "-o", renamed), "refusing to write over an input")
+    named = tmp_path / "tiny.c"
+    named.write_bytes(before)
+    assert_error(invoke("export-firmware", named, "-o", tmp_path, "--prefix", "tiny"), "refusing to write over an input")
+    assert copy.read_bytes() == before and named.read_bytes() == before and run.read_bytes() == run_before
+
+
+def test_compute_into_a_fifo_streams_and_keeps_the_fifo(tmp_path: Path, tiny_file: Path) -> None:
+    import os
+    import threading
+
+    fifo = tmp_path / "pipe.h5"
+    os.mkfifo(fifo)
+    received: list[bytes] = []
+    reader = threading.Thread(target=lambda: received.append(fifo.read_bytes()), daemon=True)
+    reader.start()
+    result = invoke("compute", tiny_file, "-o", fifo, "-q")
+    reader.join(timeout=60)
+    assert result.exit_code == 0, result.stderr
+    assert fifo.is_fifo()
+    assert received and received[0].startswith(b"\x89HDF\r\n\x1a\n")
+    copy = tmp_path / "copy.h5"
+    copy.write_bytes(received[0])
+    assert read_result(copy).max_steps == 3
+
+
+def test_compute_into_a_null_device_keeps_the_device(tmp_path: Path, tiny_file: Path) -> None:
+    import os
+    import stat
+
+    null = tmp_path / "null"
+    try:
+        os.mknod(null, 0o666 | stat.S_IFCHR, os.makedev(1, 3))  # a private /dev/null
+    except (PermissionError, OSError) as exc:
+        pytest.skip(f"cannot make a device node here: {exc}")
+    result = invoke("compute", tiny_file, "-o", null, "-q")
+    assert result.exit_code == 0, result.stderr
+    assert stat.S_ISCHR(null.stat().st_mode)
+    assert h5_files(tmp_path) == []

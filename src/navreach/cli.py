@@ -19,6 +19,7 @@ from rich.table import Table
 
 from . import __version__
 from .errors import NavreachError, QueryError
+from .files import refuse_inputs_as_outputs
 
 app = typer.Typer(
     name="navreach",
@@ -99,6 +100,7 @@ def compute(
     targets = _outputs(scenarios, output)
 
     def action() -> None:
+        refuse_inputs_as_outputs(targets, scenarios)
         loaded = [load_scenario(s) for s in scenarios]  # every file validated before any work
         if max_steps is not None:
             loaded = [s.with_max_steps(max_steps) for s in loaded]
@@ -299,6 +301,7 @@ def simulate(
     from .store import read_result
 
     def action() -> None:
+        refuse_inputs_as_outputs([output] if output is not None else [], [result_file])
         result = read_result(result_file)
         names = result.scenario.state_names
         q = _numbers(start, "--start", names)
@@ -438,6 +441,8 @@ def plot(
     target = output if output is not None else Path(default)
 
     def action() -> None:
+        inputs = [result_file, *([compare] if compare is not None else []), *(runs or []), *(compare_runs or [])]
+        refuse_inputs_as_outputs([target], inputs)
         result = read_result(result_file)
         other = read_result(compare) if compare is not None else None
         loaded = [read_run(path) for path in runs or []]
@@ -458,7 +463,7 @@ class PrecisionChoice(str, Enum):
 def export_firmware(
     result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
     output: Path = typer.Option(..., "-o", "--output", help="The folder for <prefix>.h, <prefix>.c and <prefix>_report.json."),
-    prefix: str = typer.Option("navreach", "--prefix", help="Prefix of every C symbol and file name (a lower-case C identifier)."),
+    prefix: str = typer.Option("navreach", "--prefix", help="Prefix of every C symbol and file name (lower-case letters, digits and single underscores, starting with a letter; at most 23 characters)."),
     precision: PrecisionChoice = typer.Option(PrecisionChoice.float, "--precision", help="Arithmetic of the generated C: float or double."),
 ) -> None:
     """Write the sets and the robust controller as a self-contained C99 module."""

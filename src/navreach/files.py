@@ -1,16 +1,18 @@
-"""Atomic output files: every file navreach writes appears whole or not at all."""
+"""Output files: every file navreach writes appears whole or not at all, and never over an input."""
 
 from __future__ import annotations
 
 import os
 import secrets
+import shutil
+import tempfile
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Iterator
+from typing import Iterable, Iterator
 
 from .errors import NavreachError
 
-__all__ = ["atomic_output"]
+__all__ = ["atomic_output", "refuse_inputs_as_outputs"]
 
 
 @contextmanager
@@ -34,6 +36,10 @@ def atomic_output(path: str | os.PathLike) -> Iterator[Path]:
         raise NavreachError(f"{path}: cannot write: folder {target.parent} does not exist")
     if target.is_dir():
         raise NavreachError(f"{path}: cannot write: it is a folder")
+    if target.exists() and not target.is_file():
+        with _streamed_output(target) as tmp:
+            yield tmp
+        return
     tmp: Path | None = None
     try:
         tmp = _create_temp(target)
@@ -68,3 +74,46 @@ def _remove_quietly(tmp: Path | None) -> None:
         os.unlink(tmp)
     except OSError:
         pass
+
+
+@contextmanager
+def _streamed_output(target: Path) -> Iterator[Path]:
+    """A private temporary file, copied into the device or FIFO *target* after the block."""
+    folder = Path(tempfile.mkdtemp(prefix="navreach-"))
+    tmp = folder / target.name
+    try:
+        tmp.touch()
+        yield tmp
+        with open(tmp, "rb") as src, open(target, "wb") as dst:
+            shutil.copyfileobj(src, dst)
+    except OSError as exc:
+        raise NavreachError(f"{target}: cannot write: {exc.strerror or exc}") from exc
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def refuse_inputs_as_outputs(outputs: Iterable[str | os.PathLike], inputs: Iterable[str | os.PathLike]) -> None:
+    """Raise when an output path is one of the inputs (the same file, through links too).
+
+    Writing a result over the scenario it was computed from, or a run over the result it
+    was read from, destroys the input; every command checks this before any work.
+
+    Raises
+    ------
+    NavreachError
+        One line naming the output and the input it would replace.
+
+    >>> refuse_inputs_as_outputs(["out.h5"], ["gap.yaml"])
+    """
+    sources = [Path(p) for p in inputs]
+    for out in outputs:
+        target = Path(out)
+        if not target.exists():
+            continue
+        for source in sources:
+            try:
+                same = source.exists() and os.path.samefile(target, source)
+            except OSError:
+                same = False
+            if same:
+                raise NavreachError(f"{out}: refusing to write over an input of this command ({source})")

@@ -22,7 +22,7 @@ from typing import Any, Callable
 import h5py
 import numpy as np
 
-from .files import atomic_output
+from .files import atomic_output, refuse_inputs_as_outputs
 from .errors import FormatError, ScenarioError
 from .geometry import AffineSystem, Arithmetic, Polytope, Union, arithmetic
 from .problem import NavigationProblem
@@ -71,6 +71,8 @@ def write_result(result: ReachResult, path: str | os.PathLike[str]) -> None:
     NavreachError
         If the folder does not exist or the file cannot be written.
     """
+    if result.scenario.source != "<string>":
+        refuse_inputs_as_outputs([path], [result.scenario.source])
     with atomic_output(path) as tmp:
         with h5py.File(tmp, "w") as f:
             _write_root(f, result)
