@@ -16,9 +16,8 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from navreach import boundary_distance, control_relation, robust_control
-from navreach.control import ControlChoice, boundary_segments
+from navreach.control import ControlChoice, boundary_segments, classify_state, classify_states
 from navreach.errors import QueryError
-from navreach.query import control_relation as relation_at_k
 from navreach.query import query_states
 from navreach.result import ReachResult
 from navreach.tolerances import ROBUST_TOL
@@ -134,7 +133,7 @@ def test_control_relation_is_equation_1(results: dict, name: str) -> None:
             seen.add("empty J_q")
         else:
             assert k == _min_J(r, q)
-            assert relation == relation_at_k(r, q, k)
+            assert (k, relation) == control_relation(r, q, k)
             seen.add("reachable")
     assert seen == {"outside", "empty J_q", "reachable"}
 
@@ -373,3 +372,96 @@ def test_vector_robust_control_is_in_the_relation_and_beats_a_grid(plane: ReachR
         assert choice.margin >= mine - 1e-12
         checked += 1
     assert checked >= 10
+
+
+# --------------------------------------------------------------------------------------
+# Batched classification
+
+
+def _reference_classes(result: ReachResult, X: np.ndarray) -> tuple[list[str], list[int]]:
+    """Region and steps of each state from the sets' own ``contains_points``, one state at
+    a time, in the order of Equation 1 (D, G, O, R_1 .. R_K)."""
+    pb = result.problem
+    out_regions, out_steps = [], []
+    for q in X:
+        x = _as_point(result, q)
+        if not pb.domain.contains_points(x)[0]:
+            region, steps = "outside", -1
+        elif pb.goal.contains_points(x)[0]:
+            region, steps = "goal", 0
+        elif pb.obstacle.contains_points(x)[0]:
+            region, steps = "obstacle", -1
+        else:
+            region, steps = "lost", -1
+            for k, Rk in enumerate(result.R[1:], start=1):
+                if Rk.contains_points(x)[0]:
+                    region, steps = "reachable", k
+                    break
+        out_regions.append(region)
+        out_steps.append(steps)
+    return out_regions, out_steps
+
+
+def _as_point(result: ReachResult, q: np.ndarray) -> np.ndarray:
+    from navreach.geometry import to_rational
+
+    if not result.problem.arith.exact:
+        return q[None, :]
+    out = np.empty((1, len(q)), dtype=object)
+    out[0, :] = [to_rational(float(v)) for v in q]
+    return out
+
+
+def _states_near_the_sets(result: ReachResult, count: int, seed: int) -> np.ndarray:
+    """Uniform states in a box around D, and states within 1e-12..1e-3 of piece vertices."""
+    rng = np.random.default_rng(seed)
+    lo, hi = (np.asarray(v, dtype=np.float64) for v in result.problem.domain.box)
+    span = hi - lo
+    X = rng.uniform(lo - 0.1 * span, hi + 0.1 * span, size=(count, len(lo)))
+    corners = np.vstack([p.vertices.astype(np.float64) for Rk in result.R for p in Rk.pieces])
+    pick = corners[rng.integers(len(corners), size=count)]
+    near = pick + rng.normal(size=pick.shape) * 10.0 ** rng.uniform(-12, -3, size=(count, 1))
+    return np.vstack([X, near, corners])
+
+
+@pytest.mark.parametrize("name", ["gap", "double_integrator", "slider"])
+def test_classify_states_agrees_with_the_sets_state_by_state(results: dict, name: str) -> None:
+    r = results[name]
+    X = _states_near_the_sets(r, 1500, seed=3)
+    classes = classify_states(r, X)
+    regions, steps = _reference_classes(r, X)
+    assert list(classes.regions) == regions
+    assert classes.steps.tolist() == steps
+    assert {"outside", "reachable"} <= set(regions)
+    for i in range(0, len(X), 211):
+        assert classify_state(r, X[i].tolist()) == classes[i]
+
+
+@pytest.mark.parametrize("name", ["tiny-exact", "gap-robust"])
+def test_classify_states_exact_and_robust(result_of: Any, name: str) -> None:
+    from texts import TINY_YAML
+
+    r = result_of(TINY_YAML, "exact") if name == "tiny-exact" else result_of(bundled("gap-robust").replace("max_steps: 20", "max_steps: 4"), "float")
+    X = _states_near_the_sets(r, 300, seed=5)
+    classes = classify_states(r, X)
+    regions, steps = _reference_classes(r, X)
+    assert list(classes.regions) == regions and classes.steps.tolist() == steps
+
+
+def test_classify_states_of_nothing_and_bad_batches(results: dict) -> None:
+    r = results["gap"]
+    empty = classify_states(r, np.empty((0, 2)))
+    assert len(empty) == 0 and empty.steps.shape == (0,)
+    with pytest.raises(QueryError, match="a state has 2 numbers"):
+        classify_states(r, np.zeros((3, 3)))
+    with pytest.raises(QueryError, match="finite"):
+        classify_states(r, [[0.0, math.nan]])
+
+
+def test_the_result_caches_what_readers_derive(results: dict) -> None:
+    r = results["slider"]
+    first = boundary_segments(r, 0)
+    assert boundary_segments(r, 0) is first
+    assert ("boundary", 0, "targets") in r.cache
+    classify_states(r, [[0.0, 0.0]])
+    assert ("rows", "D") in r.cache

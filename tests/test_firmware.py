@@ -2,7 +2,7 @@
 
 Every bundled scenario is exported, compiled with ``-std=c99 -Wall -Wextra -Werror
 -pedantic`` and called on random states in D and states near the boundaries of every piece.
-The firmware must agree with :func:`navreach.query.classify_state` on every state farther
+The firmware must agree with :func:`navreach.control.classify_states` on every state farther
 than its documented margin from a boundary, every control it returns for a REACHABLE state
 must map the state into the target ``result.targets[k-1]`` under the exact map, and its
 control must keep a margin within the documented ``choice_tol`` of
@@ -25,10 +25,9 @@ from texts import SLIDER_YAML
 from typer.testing import CliRunner
 
 from navreach import compute_reach, load_scenario
-from navreach.control import boundary_distance, choose_control
+from navreach.control import boundary_distance, choose_control, classify_states, control_relation
 from navreach.firmware import export_firmware
 from navreach.firmware.emit import read_emulation, write_emulation
-from navreach.query import classify_state, control_relation
 from navreach.scenario import parse_scenario
 
 SCENARIOS = sorted((Path(__file__).resolve().parent.parent / "scenarios").glob("*.yaml"))
@@ -130,23 +129,9 @@ def _states(result, seed: int) -> np.ndarray:
 
 
 def _python_regions(result, X: np.ndarray) -> tuple[list[str], np.ndarray]:
-    """``classify_state`` for many states at once (the same predicates, vectorized)."""
-    pb = result.problem
-    regions = np.full(len(X), "lost", dtype=object)
-    steps = np.full(len(X), -1)
-    todo = np.ones(len(X), dtype=bool)
-    for name, members in (("outside", ~pb.domain.contains_points(X)), ("goal", pb.goal.contains_points(X)), ("obstacle", pb.obstacle.contains_points(X))):
-        hit = todo & members
-        regions[hit] = name
-        if name == "goal":
-            steps[hit] = 0
-        todo &= ~hit
-    for k, Rk in enumerate(result.R[1:], start=1):
-        hit = todo & Rk.contains_points(X)
-        regions[hit] = "reachable"
-        steps[hit] = k
-        todo &= ~hit
-    return list(regions), steps
+    """What ``navreach query`` decides for many states: :func:`classify_states`."""
+    classes = classify_states(result, X)
+    return list(classes.regions), classes.steps
 
 
 def _map(result):
@@ -184,7 +169,7 @@ def _check_choice(result, report: dict, q: np.ndarray, k: int, u_fw: float) -> b
     on a grid with the margin's Lipschitz constant covering the gaps -- the firmware's u
     must be that close to query's.  Returns whether the maximizer was well separated.
     """
-    choice = choose_control(result, q.tolist(), k, control_relation(result, q.tolist(), k))
+    choice = choose_control(result, q.tolist(), k, control_relation(result, q.tolist(), k)[1])
     tol = report["choice_tol"]
     got = float(_margin(result, k, q, [u_fw])[0])
     assert got >= choice.margin - tol, (q.tolist(), k, u_fw, choice.u, got, choice.margin)
@@ -227,9 +212,6 @@ def test_firmware_agrees_with_query_and_is_sound(name, exports) -> None:
     us = np.array([c[1] for c in calls])
     fsteps = np.array([c[2] for c in calls])
     regions, psteps = _python_regions(result, X)
-    for i in range(0, len(X), 97):  # the vectorized classification is classify_state's
-        region, steps = classify_state(result, X[i].tolist())
-        assert (region, -1 if steps is None else steps) == (regions[i], psteps[i])
 
     # Soundness, on every state: a REACHABLE u maps q into targets[k-1] under the exact map.
     assert _assert_sound(result, X, status, us, fsteps) > 500
@@ -249,7 +231,7 @@ def test_firmware_agrees_with_query_and_is_sound(name, exports) -> None:
         # below the control margin (LOST).
         assert regions[i] == "reachable" and fw_region[i] == "lost", (X[i], regions[i], fw_region[i])
         k = int(psteps[i])
-        choice = choose_control(result, X[i].tolist(), k, control_relation(result, X[i].tolist(), k))
+        choice = choose_control(result, X[i].tolist(), k, control_relation(result, X[i].tolist(), k)[1])
         assert choice.margin <= exp.report["control_margin"], (X[i], choice.margin)
 
     # The choice of u: query's rule (the distance to the boundary of the union target).
@@ -308,7 +290,7 @@ def test_ties_go_to_the_maximizer_closest_to_zero(tmp_path, text, union) -> None
     for q, expected in cases:
         status, u, steps = fw(q)
         assert (status, steps) == (0, 1), q
-        choice = choose_control(result, list(q), 1, control_relation(result, list(q), 1))
+        choice = choose_control(result, list(q), 1, control_relation(result, list(q), 1)[1])
         assert choice.u == pytest.approx(expected, abs=1e-9)
         assert u == pytest.approx(expected, abs=1e-6), (q, u, expected)
 
@@ -358,7 +340,7 @@ def test_fallback_when_the_search_is_cut_short(tmp_path) -> None:
     for i in np.flatnonzero(a[:, 0] != b[:, 0]):
         assert a[i, 0] == 0 and b[i, 0] == 3, (X[i], a[i], b[i])
         k = int(a[i, 2])
-        choice = choose_control(result, X[i].tolist(), k, control_relation(result, X[i].tolist(), k))
+        choice = choose_control(result, X[i].tolist(), k, control_relation(result, X[i].tolist(), k)[1])
         assert choice.margin <= full.report["control_margin"]
     # The fallback ran: many controls sit at the end of their relation (margin ~ 0).
     ends = 0

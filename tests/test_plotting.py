@@ -45,7 +45,7 @@ from navreach.plotting import (
     read_run,
     save_figure,
 )
-from navreach.query import classify_state
+from navreach.control import classify_state
 from navreach.result import ReachResult
 from navreach.simulate import simulate, write_run
 

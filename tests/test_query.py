@@ -19,7 +19,8 @@ from hypothesis import strategies as st
 
 from navreach.errors import QueryError
 from navreach.geometry import FLOAT, Polytope, to_rational
-from navreach.query import REGIONS, StateReport, classify_state, control_relation, query_states, read_points_csv
+from navreach.control import REGIONS, classify_state, control_relation
+from navreach.query import StateReport, query_states, read_points_csv
 from navreach.result import ReachResult
 from navreach.tolerances import AGREEMENT_TOL
 from texts import PLANE_YAML, SLIDER_YAML
@@ -261,11 +262,11 @@ def test_control_relation_is_sound_for_every_k_in_J_q(results: dict, name: str, 
     assume(report.region == "reachable")
     assert report.steps is not None
     _check_intervals(r, report.controls)
-    assert report.controls == control_relation(r, q, report.steps)
+    assert report.controls == control_relation(r, q, report.steps)[1]
     J = [k for k in range(1, len(r.R)) if _in(r.R[k], r, q)]
     assert min(J) == report.steps
     for k in J:
-        intervals = control_relation(r, q, k)
+        intervals = control_relation(r, q, k)[1]
         _check_intervals(r, intervals)
         for lo, hi in intervals:
             if _exact(r) and hi - lo < 1e-9:

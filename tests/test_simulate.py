@@ -23,7 +23,7 @@ from navreach import FLOAT, Polytope, Run, load_scenario, parse_scenario, simula
 from navreach.cli import app
 from navreach.control import boundary_distance, boundary_segments
 from navreach.errors import NavreachError, QueryError
-from navreach.query import classify_state
+from navreach.control import classify_state
 from navreach.result import ReachResult, compute_reach
 from navreach.simulate import NOISE_MODES, OUTCOMES, POLICIES, TrialSummary, simulate_trials, trial_seed, write_summary
 from navreach.store import read_result

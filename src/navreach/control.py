@@ -44,19 +44,34 @@ returns it.
 from __future__ import annotations
 
 import math
-from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Any, Sequence
 
 import numpy as np
 
 from .errors import QueryError
-from .query import _whole_u, classify_state
-from .query import control_relation as _relation_at
+from .geometry import Polytope, to_rational
+from .geometry.planar import exposed_edges, segment_distances, segment_segment_distances, unit_rows
+from .geometry.polytope import exact_slack_signs
 from .result import ReachResult
 from .tolerances import CANDIDATE_SLACK, ROBUST_TOL, SHARED_FACET_TOL
 
-__all__ = ["ControlChoice", "control_relation", "robust_control", "choose_control", "boundary_segments", "boundary_distance"]
+__all__ = [
+    "REGIONS",
+    "Classification",
+    "ControlChoice",
+    "all_controls",
+    "boundary_distance",
+    "boundary_segments",
+    "choose_control",
+    "classify_state",
+    "classify_states",
+    "control_relation",
+    "robust_control",
+]
+
+#: The regions a state can be in, in the order they are decided.
+REGIONS = ("outside", "goal", "obstacle", "reachable", "lost")
 
 
 @dataclass(frozen=True)
@@ -84,7 +99,137 @@ class ControlChoice:
     relation: list
 
 
-def control_relation(result: ReachResult, q: Sequence[float]) -> tuple[int | None, list | None]:
+# --------------------------------------------------------------------------------------
+# Classification: J_q and min J_q
+# --------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Classification:
+    """The regions and steps of a batch of states (see :func:`classify_states`).
+
+    Attributes
+    ----------
+    regions
+        One of :data:`REGIONS` per state, as a numpy array of strings.
+    steps
+        ``min J_q`` for reachable states, 0 in G, -1 where it is not defined.
+    """
+
+    regions: np.ndarray
+    steps: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.regions)
+
+    def __getitem__(self, i: int) -> tuple[str, int | None]:
+        """``(region, steps)`` of state *i*, with None where steps is not defined."""
+        steps = int(self.steps[i])
+        return str(self.regions[i]), (steps if steps >= 0 else None)
+
+
+def classify_states(result: ReachResult, states: Any) -> Classification:
+    """The region and ``min J_q`` of every state (row of *states*), all at once.
+
+    A state is ``outside`` (not in D), ``goal`` (in G, steps 0), ``obstacle`` (in O),
+    ``reachable`` (steps ``= min J_q``, the least k >= 1 with q in R_k) or ``lost``
+    (in D, in none of the others), decided in that order.  Each set is tested against
+    every undecided state in one product of all its pieces' halfspace rows; in exact mode
+    the signs near a boundary are decided in rationals (the float states stand for the
+    rationals they are).
+
+    Raises
+    ------
+    QueryError
+        When a state has the wrong number of components or a non-finite one.
+    """
+    n = result.problem.system.n
+    X = np.asarray(states, dtype=np.float64)
+    if X.ndim == 1:
+        X = X[None, :]
+    if X.ndim != 2 or X.shape[1] != n:
+        raise QueryError(f"a state has {n} numbers ({', '.join(result.scenario.state_names)}); got {X.shape[-1]}")
+    if not np.all(np.isfinite(X)):
+        raise QueryError("state components must be finite numbers")
+    pb = result.problem
+    regions = np.full(len(X), "lost", dtype="<U9")
+    steps = np.full(len(X), -1, dtype=np.int64)
+    open_ = np.flatnonzero(_members(result, "D", pb.domain, X))
+    regions[np.setdiff1d(np.arange(len(X)), open_)] = "outside"
+    for name, union, region, k in [("G", pb.goal, "goal", 0), ("O", pb.obstacle, "obstacle", -1)] + [
+        (f"R{k}", Rk, "reachable", k) for k, Rk in enumerate(result.R[1:], start=1)
+    ]:
+        if len(open_) == 0:
+            break
+        hit = _members(result, name, union, X[open_])
+        regions[open_[hit]] = region
+        steps[open_[hit]] = k
+        open_ = open_[~hit]
+    return Classification(regions, steps)
+
+
+def classify_state(result: ReachResult, q: Sequence[float]) -> tuple[str, int | None]:
+    """``(region, steps)`` of the state *q*: :func:`classify_states` of one state."""
+    return classify_states(result, np.asarray(q, dtype=np.float64)[None, :])[0]
+
+
+def _members(result: ReachResult, name: str, union: Any, X: np.ndarray) -> np.ndarray:
+    """Whether each row of *X* lies in the union (closed pieces; float: within CONTAINS_TOL).
+
+    The rows of all pieces are stacked once per result and set (*name* keys the cache).
+    """
+    key = ("rows", name)
+    stacked = result.cache.get(key)
+    if stacked is None:
+        stacked = result.cache[key] = _stack_rows(union)
+    A, b, A_float, b_float, starts, whole = stacked
+    if whole:
+        return np.ones(len(X), dtype=bool)
+    if len(starts) == 0 or len(X) == 0:
+        return np.zeros(len(X), dtype=bool)
+    if result.problem.arith.exact:
+        signs = exact_slack_signs(A, b, X, A_float, b_float, lambda row: np.array([to_rational(v) for v in row], dtype=object))
+        return np.any(np.minimum.reduceat(signs, starts, axis=0) >= 0, axis=0)
+    # The expression of Polytope.contains_points, for every piece's rows at once.
+    slack = b_float[:, None] - A_float @ X.T
+    return np.any(np.minimum.reduceat(slack, starts, axis=0) >= -result.problem.arith.contains_tol, axis=0)
+
+
+def _stack_rows(union: Any) -> tuple:
+    """``(A, b, A as floats, b as floats, first row of each piece, whether a piece is everything)``.
+
+    *union* is a :class:`~navreach.geometry.Union` or a single polytope (the domain D).
+    """
+    pieces = list(union.pieces) if hasattr(union, "pieces") else [union]
+    if any(len(p.b) == 0 for p in pieces):
+        return None, None, None, None, np.zeros(0, dtype=np.intp), True
+    if not pieces:
+        return None, None, None, None, np.zeros(0, dtype=np.intp), False
+    A = np.concatenate([p.A for p in pieces])
+    b = np.concatenate([p.b for p in pieces])
+    starts = np.cumsum([0] + [len(p.b) for p in pieces[:-1]]).astype(np.intp)
+    return A, b, A.astype(np.float64), b.astype(np.float64), starts, False
+
+
+# --------------------------------------------------------------------------------------
+# Theorem 1's control relation
+# --------------------------------------------------------------------------------------
+
+
+def all_controls(result: ReachResult) -> list:
+    """U itself in the relation's format: ``[[lo, hi]]`` or ``[{"A", "b"}]``."""
+    U = result.problem.controls
+    if U.dim == 1:
+        V = U.vertices.astype(np.float64)
+        return [[float(V.min()), float(V.max())]]
+    return [_polytope_json(U)]
+
+
+def _polytope_json(p: Polytope) -> dict:
+    return {"A": p.A.astype(np.float64).tolist(), "b": p.b.astype(np.float64).tolist()}
+
+
+def control_relation(result: ReachResult, q: Sequence[float], k: int | None = None) -> tuple[int | None, list | None]:
     """Equation 1: ``(k, U_{q,k})`` with ``k = min J_q``, or ``(None, U)`` when J_q is empty.
 
     Parameters
@@ -93,6 +238,10 @@ def control_relation(result: ReachResult, q: Sequence[float]) -> tuple[int | Non
         The computed sets.
     q
         The state, one number per component.
+    k
+        ``min J_q`` when the caller has classified q already (k >= 1); the relation
+        ``U_{q,k} = {u in U : f(q, u) in targets[k-1]}`` is then computed without
+        classifying q again.
 
     Returns
     -------
@@ -101,14 +250,97 @@ def control_relation(result: ReachResult, q: Sequence[float]) -> tuple[int | Non
         ``[lo, hi]`` for a scalar control, polytopes ``{"A", "b"}`` (meaning ``A u <= b``)
         for a vector control.  For a state outside D the relation is None (Theorem 1 is
         about states in D).
+
+    Notes
+    -----
+    For each piece ``H x <= h`` of R_{k-1} (robust: of E_{k-1}) the admissible controls are
+    ``(H B) u <= h - H (A q + c)``: an interval for a scalar u, a polytope otherwise.  Float
+    mode widens each row by half the containment tolerance, so that every reported
+    control, the interval ends included, maps within ``CONTAINS_TOL`` of R_{k-1} despite
+    rounding.  A state that is in R_k only within the tolerance can have an empty relation
+    at that width; it then gets the relation widened by the full tolerance (scaled by the
+    size of the map), the controls that reach R_{k-1} up to the tolerance.
     """
-    region, steps = classify_state(result, q)
-    if region == "outside":
-        return None, None
-    if region != "reachable":
-        return None, _whole_u(result)
-    assert steps is not None
-    return steps, _relation_at(result, q, steps)
+    if k is None:
+        region, k = classify_state(result, q)
+        if region == "outside":
+            return None, None
+        if region != "reachable":
+            return None, all_controls(result)
+    assert k is not None and k >= 1
+    if result.problem.arith.exact:
+        return k, _relation(result, q, k, 0)
+    tol = result.problem.arith.contains_tol
+    controls = _relation(result, q, k, tol / 2)
+    if not controls:
+        scale = 1.0 + float(np.abs(result.problem.system.A.astype(np.float64)).sum(axis=1).max())
+        controls = _relation(result, q, k, tol * scale)
+    return k, controls
+
+
+def _state(result: ReachResult, q: Sequence[float]) -> np.ndarray:
+    """*q* in the result's number type (exact: the rationals the floats stand for)."""
+    if result.problem.arith.exact:
+        out = np.empty(len(q), dtype=object)
+        out[:] = [to_rational(v) for v in q]
+        return out
+    return np.asarray(q, dtype=np.float64)
+
+
+def _relation(result: ReachResult, q: Sequence[float], k: int, widen: float) -> list:
+    """U_{q,k} with every row of targets[k-1] widened by *widen*."""
+    pb = result.problem
+    arith = pb.arith
+    x = _state(result, q)
+    base = pb.system.A.dot(x) + pb.system.c
+    U = pb.controls
+    pieces = []
+    for piece in result.targets[k - 1].pieces:
+        coef = piece.A.dot(pb.system.B)
+        rhs = piece.b - piece.A.dot(base) + widen
+        pieces.append((coef, rhs))
+    if pb.system.m != 1:
+        # A vector relation may be flat (a segment of U) on a boundary: kept, unreduced.
+        polys = []
+        for coef, rhs in pieces:
+            p = Polytope(np.vstack([coef, U.A]), np.concatenate([rhs, U.b]), arith)
+            if p.has_interior():
+                polys.append(_polytope_json(p.reduced()))
+            elif p.chebyshev()[0] >= 0:
+                polys.append(_polytope_json(p))
+        return polys
+    Uv = U.vertices
+    ulo, uhi = min(Uv[:, 0]), max(Uv[:, 0])
+    intervals = []
+    for coef, rhs in pieces:
+        lo, hi = ulo, uhi
+        feasible = True
+        for a, r in zip(coef[:, 0], rhs):
+            if a > 0:
+                hi = min(hi, r / a)
+            elif a < 0:
+                lo = max(lo, r / a)
+            elif r < 0:
+                feasible = False
+        if feasible and lo <= hi:
+            intervals.append((lo, hi))
+    return [[float(lo), float(hi)] for lo, hi in _merge_intervals(intervals, widen)]
+
+
+def _merge_intervals(intervals: list[tuple[Any, Any]], tol: float) -> list[tuple[Any, Any]]:
+    """Sorted disjoint intervals covering *intervals* (touching ones are joined)."""
+    merged: list[list[Any]] = []
+    for lo, hi in sorted(intervals):
+        if merged and lo <= merged[-1][1] + tol:
+            merged[-1][1] = max(merged[-1][1], hi)
+        else:
+            merged.append([lo, hi])
+    return [(lo, hi) for lo, hi in merged]
+
+
+# --------------------------------------------------------------------------------------
+# The robust choice of Section 5
+# --------------------------------------------------------------------------------------
 
 
 def robust_control(result: ReachResult, q: Sequence[float]) -> ControlChoice:
@@ -126,7 +358,7 @@ def robust_control(result: ReachResult, q: Sequence[float]) -> ControlChoice:
     if region != "reachable":
         raise QueryError(f"no robust control for a state in region {region!r}: it needs a reachable state (in some R_k)")
     assert steps is not None
-    return choose_control(result, q, steps, _relation_at(result, q, steps))
+    return choose_control(result, q, steps, control_relation(result, q, steps)[1])
 
 
 def choose_control(result: ReachResult, q: Sequence[float], k: int, relation: list) -> ControlChoice:
@@ -157,10 +389,6 @@ def choose_control(result: ReachResult, q: Sequence[float], k: int, relation: li
 # The boundary of a union of planar pieces
 # --------------------------------------------------------------------------------------
 
-#: Exposed boundaries per (result, k, family); the result itself is kept so that ids stay valid.
-_BOUNDARIES: OrderedDict[tuple[int, int, str], tuple[ReachResult, np.ndarray]] = OrderedDict()
-_BOUNDARY_CACHE_SIZE = 256
-
 #: The families of sets whose boundary :func:`boundary_distance` measures.
 _SET_FAMILIES = ("targets", "R")
 
@@ -188,56 +416,17 @@ def boundary_segments(result: ReachResult, k: int, sets: str = "targets") -> np.
     another piece (the pieces are interior-disjoint and their vertices counter-clockwise,
     so such a part has the set on both sides).  Two edges coincide when the other's ends
     lie within ``SHARED_FACET_TOL`` of the line; leftover bits shorter than that are
-    dropped.  Only for planar states; computed once per result, k and family.
+    dropped (:func:`navreach.geometry.planar.exposed_edges`).  Only for planar states;
+    computed once per result, k and family, and kept in ``result.cache``.
     """
     if result.problem.system.n != 2:
         raise ValueError("boundary_segments is for planar states (n = 2)")
     name, unions = _family(result, sets)
-    key = (id(result), k, name)
-    hit = _BOUNDARIES.get(key)
-    if hit is not None and hit[0] is result:
-        _BOUNDARIES.move_to_end(key)
-        return hit[1]
-    segments = _exposed_edges([p.vertices.astype(np.float64) for p in unions[k].pieces])
-    _BOUNDARIES[key] = (result, segments)
-    while len(_BOUNDARIES) > _BOUNDARY_CACHE_SIZE:
-        _BOUNDARIES.popitem(last=False)
+    key = ("boundary", k, name)
+    segments = result.cache.get(key)
+    if segments is None:
+        segments = result.cache[key] = exposed_edges([p.vertices.astype(np.float64) for p in unions[k].pieces], SHARED_FACET_TOL)
     return segments
-
-
-def _exposed_edges(polygons: list[np.ndarray]) -> np.ndarray:
-    edges = []  # (start, end, owner)
-    for owner, V in enumerate(polygons):
-        if len(V) < 3:
-            continue
-        for i in range(len(V)):
-            a, b = V[i], V[(i + 1) % len(V)]
-            if np.linalg.norm(b - a) > SHARED_FACET_TOL:
-                edges.append((a, b, owner))
-    out = []
-    for a, b, owner in edges:
-        d = b - a
-        length = float(np.linalg.norm(d))
-        unit = d / length
-        normal = np.array([-unit[1], unit[0]])
-        covered = []  # parameter intervals along [a, b], in units of length
-        for c, e, other in edges:
-            if other == owner or np.dot(e - c, d) >= 0:
-                continue
-            if abs(np.dot(c - a, normal)) > SHARED_FACET_TOL or abs(np.dot(e - a, normal)) > SHARED_FACET_TOL:
-                continue
-            t0, t1 = sorted((float(np.dot(c - a, unit)), float(np.dot(e - a, unit))))
-            lo, hi = max(t0, 0.0), min(t1, length)
-            if hi > lo:
-                covered.append((lo, hi))
-        t = 0.0
-        for lo, hi in sorted(covered):
-            if lo > t + SHARED_FACET_TOL:
-                out.append((a + t * unit, a + lo * unit))
-            t = max(t, hi)
-        if length > t + SHARED_FACET_TOL:
-            out.append((a + t * unit, b))
-    return np.array(out, dtype=np.float64).reshape(-1, 2, 2)
 
 
 def _metric(result: ReachResult) -> np.ndarray:
@@ -265,11 +454,11 @@ def boundary_distance(result: ReachResult, k: int, points: Any, sets: str = "tar
     _, unions = _family(result, sets)
     if result.problem.system.n == 2:
         seg = boundary_segments(result, k, sets) / metric
-        d = _segment_distances(X / metric, seg[:, 0], seg[:, 1]).min(axis=1, initial=math.inf)
+        d = segment_distances(X / metric, seg[:, 0], seg[:, 1]).min(axis=1, initial=math.inf)
         return np.where(_inside(unions[k].pieces, X, d), d, -d)
     best = np.full(len(X), -math.inf)
     for piece in unions[k].pieces:
-        H, h = _scaled_rows(piece, metric)
+        H, h = unit_rows(piece.A, piece.b, metric)
         slack = (h[None, :] - (X / metric) @ H.T).min(axis=1)
         best = np.maximum(best, slack)
     return best
@@ -288,18 +477,6 @@ def _inside(pieces: Sequence[Any], X: np.ndarray, d: np.ndarray) -> np.ndarray:
         strict |= p.contains_points(X, tol=0.0)
         loose |= p.contains_points(X, tol=SHARED_FACET_TOL)
     return strict | (loose & (d > SHARED_FACET_TOL))
-
-
-def _segment_distances(Z: np.ndarray, A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """``dist(Z[i], segment A[j] B[j])`` as a ``(len(Z), len(A))`` array."""
-    E = B - A
-    ee = np.einsum("ij,ij->i", E, E)
-    R = Z[:, None, :] - A[None, :, :]
-    # A segment of length 0 (a point) has its start as nearest point.
-    safe = np.where(ee > 0, ee, 1.0)
-    t = np.clip(np.einsum("pij,ij->pi", R, E) / safe[None, :], 0.0, 1.0)
-    D = R - t[:, :, None] * E[None, :, :]
-    return np.sqrt(np.einsum("pij,pij->pi", D, D))
 
 
 # --------------------------------------------------------------------------------------
@@ -371,29 +548,10 @@ def _relevant_segments(
     whose distance to the whole path ``z([lo, hi])`` exceeds that bound is never nearest.
     """
     ends = np.array([z0 + lo * w, z0 + hi * w])
-    d_ends = _segment_distances(ends, P0, P1)
+    d_ends = segment_distances(ends, P0, P1)
     bound = d_ends.max(axis=0).min()
-    near = _segment_segment_distances(ends[0], ends[1], P0, P1) <= bound * (1 + CANDIDATE_SLACK) + CANDIDATE_SLACK * CANDIDATE_SLACK
+    near = segment_segment_distances(ends[0], ends[1], P0, P1) <= bound * (1 + CANDIDATE_SLACK) + CANDIDATE_SLACK * CANDIDATE_SLACK
     return P0[near], P1[near]
-
-
-def _segment_segment_distances(a: np.ndarray, b: np.ndarray, P0: np.ndarray, P1: np.ndarray) -> np.ndarray:
-    """``dist(segment a b, segment P0[j] P1[j])`` for every j (planar)."""
-    d = np.minimum(_segment_distances(np.array([a, b]), P0, P1).min(axis=0), _point_to_path(P0, P1, a, b))
-
-    def cross(o: np.ndarray, p: np.ndarray, r: np.ndarray) -> np.ndarray:
-        return (p[..., 0] - o[..., 0]) * (r[..., 1] - o[..., 1]) - (p[..., 1] - o[..., 1]) * (r[..., 0] - o[..., 0])
-
-    s1, s2 = cross(a, b, P0), cross(a, b, P1)
-    s3, s4 = cross(P0, P1, a[None, :]), cross(P0, P1, b[None, :])
-    crossing = (s1 * s2 <= 0) & (s3 * s4 <= 0)
-    return np.where(crossing, 0.0, d)
-
-
-def _point_to_path(P0: np.ndarray, P1: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """The distance of each segment end to the segment a b."""
-    both = _segment_distances(np.vstack([P0, P1]), a[None, :], b[None, :])[:, 0]
-    return np.minimum(both[: len(P0)], both[len(P0) :])
 
 
 def _squared_distance_pieces(z0: np.ndarray, w: np.ndarray, P0: np.ndarray, P1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -475,14 +633,6 @@ def _quadratic_roots(coef: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------------------
 
 
-def _scaled_rows(piece: Any, metric: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The rows of ``H q <= h`` as ``H' z <= h'`` with unit-norm rows in ``z = q / metric``."""
-    H = piece.A.astype(np.float64) * metric[None, :]
-    h = piece.b.astype(np.float64)
-    norms = np.linalg.norm(H, axis=1)
-    return H / norms[:, None], h / norms
-
-
 def _next_state(result: ReachResult, q: Sequence[float], u: Sequence[float]) -> np.ndarray:
     system = result.problem.system
     A, B, c = (x.astype(np.float64) for x in (system.A, system.B, system.c))
@@ -509,7 +659,7 @@ def _piece_choice(result: ReachResult, q: Sequence[float], k: int) -> np.ndarray
     UA, Ub = pb.controls.A.astype(np.float64), pb.controls.b.astype(np.float64)
     found: list[tuple[float, np.ndarray]] = []
     for piece in result.targets[k - 1].pieces:
-        H, h = _scaled_rows(piece, metric)
+        H, h = unit_rows(piece.A, piece.b, metric)
         # Variables (u, t): H W u + t <= h - H z0 and U_A u <= U_b; maximize t.
         G = np.vstack([np.hstack([H @ W, np.ones((len(H), 1))]), np.hstack([UA, np.zeros((len(UA), 1))])])
         g = np.concatenate([h - H @ z0, Ub])

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from dataclasses import dataclass
-from typing import Callable
+from dataclasses import dataclass, field
+from typing import Any, Callable
 
 from .geometry import arithmetic as _arithmetic
 from .problem import NavigationProblem, build_problem
@@ -35,6 +35,11 @@ class ReachResult:
         Wall-clock time of the computation.
     navreach_version
         The navreach version that computed it.
+    cache
+        What readers derive from the sets once and reuse (the stacked halfspace rows of
+        each set for :func:`navreach.control.classify_states`, the boundary segments of
+        :func:`navreach.control.boundary_segments`), keyed by its reader.  Not part of the
+        result's identity: it is neither compared nor stored.
     """
 
     scenario: Scenario
@@ -44,6 +49,7 @@ class ReachResult:
     max_steps: int
     seconds: float
     navreach_version: str
+    cache: dict[Any, Any] = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @property
     def R(self):

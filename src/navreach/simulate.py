@@ -102,7 +102,7 @@ from .control import boundary_distance, choose_control
 from .errors import QueryError
 from .files import atomic_output
 from .geometry import FLOAT, Polytope
-from .query import classify_state, control_relation
+from .control import classify_state, control_relation
 from .result import ReachResult
 from .tolerances import INTERIOR_TOL, RELATION_INSET
 
@@ -507,7 +507,7 @@ class _ClosedLoop:
                 u = self.u_range[0]
             else:
                 assert k is not None
-                relation = control_relation(result, here, k)
+                _, relation = control_relation(result, here, k)
                 if policy == "navreach":
                     choice = choose_control(result, here, k, relation)
                     u, margin = choice.u, choice.margin

@@ -11,8 +11,9 @@ from .. import tolerances
 from ..errors import GeometryError
 from .arithmetic import FLOAT, Arithmetic
 from .enumeration import chebyshev_ball, h_to_v, v_to_h
+from .planar import clip_polygon, counter_clockwise
 
-__all__ = ["Polytope", "boxes_overlap", "convex_hull_2d", "polygon_area", "BOX_SLACK"]
+__all__ = ["Polytope", "boxes_overlap", "BOX_SLACK"]
 
 #: Relative slack of the bounding-box pre-screens.  A box test only ever skips work when the
 #: boxes are apart by more than this, so it never changes a result, in either mode.
@@ -106,7 +107,7 @@ class Polytope:
         if self._vertices is None:
             V = h_to_v(self.arith, self.A, self.b)
             if self.dim == 2 and len(V) > 2:
-                V = _counter_clockwise(V)
+                V = counter_clockwise(V)
             self._vertices = V
         return self._vertices
 
@@ -223,7 +224,7 @@ class Polytope:
         if self.dim == 2 and self._vertices is not None:
             V = self._vertices
             for a, beta in zip(A, b):
-                V = _clip_polygon(V, a, beta, self.arith)
+                V = clip_polygon(V, a, beta, self.arith)
             p._vertices = V
         return p
 
@@ -350,80 +351,6 @@ def _affine_rank(P: np.ndarray, arith: Arithmetic) -> int:
     return rank
 
 
-def convex_hull_2d(points: np.ndarray, arith: Arithmetic) -> np.ndarray:
-    """Vertices of the convex hull of plane points, counter-clockwise (monotone chain).
-
-    Exact with rationals; points on a hull edge are left out.  In float mode points within
-    ``CLIP_TOL`` of each other are first taken as one, as clipping does, so that the hull
-    has no edge shorter than that; the turn test itself is exact on the given numbers.
-    """
-    pts = sorted(set(map(tuple, points.tolist())))
-    if not arith.exact:
-        kept: list = []
-        for p in pts:
-            if all(math.hypot(p[0] - q[0], p[1] - q[1]) > tolerances.CLIP_TOL for q in kept):
-                kept.append(p)
-        pts = kept
-
-    def cross(o, a, b):
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    chain: list = []
-    for seq in (pts, pts[::-1]):
-        part: list = []
-        for p in seq:
-            while len(part) >= 2 and cross(part[-2], part[-1], p) <= 0:
-                part.pop()
-            part.append(p)
-        chain += part[:-1]
-    if arith.exact:
-        out = np.empty((len(chain), 2), dtype=object)
-        for i, pt in enumerate(chain):
-            out[i, :] = pt
-        return out
-    return np.array(chain, dtype=np.float64).reshape(-1, 2)
-
-
-def polygon_area(V: np.ndarray, arith: Arithmetic) -> Any:
-    """Area of the polygon with counter-clockwise vertices *V* (a Fraction in exact mode)."""
-    pts = V.tolist()
-    if len(pts) < 3:
-        return 0
-    twice = sum(p[0] * q[1] - q[0] * p[1] for p, q in zip(pts, pts[1:] + pts[:1]))
-    return twice / 2
-
-
-def _clip_polygon(V: np.ndarray, a: np.ndarray, beta: Any, arith: Arithmetic) -> np.ndarray:
-    """The vertices (counter-clockwise) of the polygon *V* cut by ``a . x <= beta``."""
-    if len(V) == 0:
-        return V
-    pts = V.tolist()
-    a0, a1 = a.tolist() if hasattr(a, "tolist") else a
-    s = [beta - (a0 * x + a1 * y) for x, y in pts]
-    if not arith.exact:
-        # A vertex this close to the line is on it: no near-duplicate vertex is created.
-        s = [0.0 if abs(v) <= tolerances.CLIP_TOL else float(v) for v in s]
-    if all(v >= 0 for v in s):
-        return V
-    out = []
-    m = len(pts)
-    for i in range(m):
-        p, sp = pts[i], s[i]
-        q, sq = pts[(i + 1) % m], s[(i + 1) % m]
-        if sp >= 0:
-            out.append(p)
-        if (sp > 0 > sq) or (sp < 0 < sq):
-            t = sp / (sp - sq)
-            out.append([p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])])
-    if not out:
-        return arith.zeros((0, 2))
-    if arith.exact:
-        arr = np.empty((len(out), 2), dtype=object)
-        arr[:, :] = out
-        return arr
-    return np.array(out, dtype=np.float64)
-
-
 def _polygon_has_interior(V: np.ndarray, arith: Arithmetic) -> bool | None:
     """The sliver rule decided from a polygon's vertices, or None when undecided.
 
@@ -449,13 +376,6 @@ def _polygon_has_interior(V: np.ndarray, arith: Arithmetic) -> bool | None:
 
 #: Relative margin that keeps the polygon shortcut of the sliver rule clear of rounding.
 _BAND_MARGIN = 1e-6
-
-
-def _counter_clockwise(V: np.ndarray) -> np.ndarray:
-    F = V.astype(np.float64)
-    c = F.mean(axis=0)
-    order = np.argsort(np.arctan2(F[:, 1] - c[1], F[:, 0] - c[0]), kind="stable")
-    return V[order]
 
 
 def _volume(V: np.ndarray) -> float:

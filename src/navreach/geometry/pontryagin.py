@@ -26,7 +26,8 @@ import numpy as np
 
 from .arithmetic import Arithmetic
 from .enumeration import v_to_h
-from .polytope import Polytope, convex_hull_2d
+from .planar import convex_hull
+from .polytope import Polytope
 from .union import keep_piece, merge_pieces, subtract
 
 __all__ = ["minkowski_sum", "pontryagin_difference"]
@@ -42,7 +43,7 @@ def minkowski_sum(P: Polytope, points: np.ndarray) -> Polytope | None:
     arith = P.arith
     sums = (P.vertices[:, None, :] + points[None, :, :]).reshape(-1, P.dim)
     if P.dim == 2:
-        hull = convex_hull_2d(sums, arith)
+        hull = convex_hull(sums, arith)
         if len(hull) < 3:
             return None
         return keep_piece(_polygon(hull, arith))

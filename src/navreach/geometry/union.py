@@ -14,7 +14,8 @@ import numpy as np
 from .. import tolerances
 from ..errors import GeometryError
 from .arithmetic import FLOAT, Arithmetic
-from .polytope import Polytope, boxes_overlap, convex_hull_2d, exact_slack_signs, polygon_area
+from .planar import convex_hull, polygon_area
+from .polytope import Polytope, boxes_overlap, exact_slack_signs
 
 __all__ = ["Union", "keep_piece", "difference", "subtract", "disjoint_union", "merge_pieces", "intersect_unions"]
 
@@ -245,7 +246,7 @@ def _merge_polygons(P: Polytope, Q: Polytope) -> Polytope | None:
     arith = P.arith
     if arith.exact and _hull_clearly_exceeds(P, Q):
         return None
-    hull = convex_hull_2d(np.vstack([P.vertices, Q.vertices]), arith)
+    hull = convex_hull(np.vstack([P.vertices, Q.vertices]), arith)
     excess = polygon_area(hull, arith) - polygon_area(P.vertices, arith) - polygon_area(Q.vertices, arith)
     if abs(excess) > 4 * arith.interior_tol**2:
         return None  # the hull exceeds the union (a hull below it would be a bug: refused too)
@@ -264,7 +265,7 @@ def _hull_clearly_exceeds(P: Polytope, Q: Polytope) -> bool:
     ``CLIP_TOL`` taken as one): a True is certain, a False leaves it to the rationals.
     """
     Vp, Vq = P.vertices.astype(np.float64), Q.vertices.astype(np.float64)
-    hull = convex_hull_2d(np.vstack([Vp, Vq]), FLOAT)
+    hull = convex_hull(np.vstack([Vp, Vq]), FLOAT)
     areas = [float(polygon_area(V, FLOAT)) for V in (hull, Vp, Vq)]
     margin = tolerances.EXACT_FILTER * (1.0 + sum(abs(a) for a in areas))
     return areas[0] - areas[1] - areas[2] > 4 * P.arith.interior_tol**2 + margin

@@ -28,6 +28,7 @@ from matplotlib.patches import Patch, Polygon
 
 from ..control import boundary_segments
 from ..errors import NavreachError
+from ..geometry.planar import inscribed_disc
 from ..result import ReachResult
 from .colors import (
     BAND_LIGHTEST,
@@ -469,7 +470,7 @@ def _label_bands(ax: Axes, result: ReachResult, count: int, colors: list, box: t
             V = (_vertices(p) - origin) / scale
             if len(V) < 3:
                 continue
-            center, radius = _inscribed_disc(V)
+            center, radius = inscribed_disc(V)
             if best is None or radius > best[1]:
                 best = (center, radius)
         if best is None or best[1] < LABEL_ROOM:
@@ -478,21 +479,3 @@ def _label_bands(ax: Axes, result: ReachResult, count: int, colors: list, box: t
         r, g, b, _ = to_rgba(colors[k - 1])
         dark = 0.299 * r + 0.587 * g + 0.114 * b < 0.55
         ax.text(x, y, str(k), ha="center", va="center", fontsize=7, color="white" if dark and filled else "black", zorder=3)
-
-
-def _inscribed_disc(V: np.ndarray) -> tuple[np.ndarray, float]:
-    """Centre and radius of the largest disc inside the convex polygon *V* (counter-clockwise)."""
-    from scipy.optimize import linprog
-
-    E = np.roll(V, -1, axis=0) - V
-    normals = np.column_stack([E[:, 1], -E[:, 0]])  # outward for counter-clockwise vertices
-    lengths = np.linalg.norm(normals, axis=1)
-    keep = lengths > 0
-    normals, lengths, V = normals[keep], lengths[keep], V[keep]
-    # max r  s.t.  n_i . c + r |n_i| <= n_i . v_i
-    A = np.column_stack([normals, lengths])
-    b = np.einsum("ij,ij->i", normals, V)
-    res = linprog([0, 0, -1], A_ub=A, b_ub=b, bounds=[(None, None), (None, None), (0, None)], method="highs")
-    if not res.success:
-        return V.mean(axis=0), 0.0
-    return res.x[:2], float(res.x[2])

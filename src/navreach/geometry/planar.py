@@ -1,0 +1,258 @@
+"""Planar geometry: hulls, clipping, distances to segments, union boundaries, unit rows.
+
+The one home of the two-dimensional helpers that the polytopes (vertex enumeration by
+clipping, merging by hull area), the controller (margins to the boundary of a union), the
+figures (band labels) and the firmware tables (the exposed boundary, which pieces a path
+can meet) share.  Everything takes plain arrays: points are rows ``(x, y)``, a segment
+``j`` runs from ``P0[j]`` to ``P1[j]``, and a halfplane is ``a . x <= b``.  Functions that
+take an :class:`~navreach.geometry.arithmetic.Arithmetic` are exact with rationals;
+the others work in double precision.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from .. import tolerances
+from .arithmetic import Arithmetic
+
+__all__ = [
+    "clip_polygon",
+    "convex_hull",
+    "counter_clockwise",
+    "exposed_edges",
+    "inscribed_disc",
+    "polygon_area",
+    "polygon_meets",
+    "segment_distances",
+    "segment_segment_distances",
+    "unit_rows",
+]
+
+
+def _cross(o: Any, a: Any, b: Any) -> Any:
+    """``(a - o) x (b - o)``: positive when o, a, b turn left."""
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+
+def convex_hull(points: np.ndarray, arith: Arithmetic, merge_tol: float | None = None) -> np.ndarray:
+    """Vertices of the convex hull of plane points, counter-clockwise (monotone chain).
+
+    Exact with rationals; points on a hull edge are left out, and a single point has an
+    empty hull.  In float mode points within
+    *merge_tol* (default ``CLIP_TOL``, as clipping does; 0 keeps every distinct point) of
+    each other are first taken as one, so that the hull has no edge shorter than that; the
+    turn test itself is exact on the given numbers.
+
+    >>> from navreach.geometry import FLOAT
+    >>> convex_hull(np.array([[0.0, 0.0], [1.0, 0.0], [0.5, 0.2], [1.0, 1.0], [0.0, 1.0]]), FLOAT).tolist()
+    [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]
+    """
+    pts = sorted(set(map(tuple, points.tolist())))
+    tol = tolerances.CLIP_TOL if merge_tol is None else merge_tol
+    if not arith.exact and tol > 0:
+        kept: list = []
+        for p in pts:
+            if all(math.hypot(p[0] - q[0], p[1] - q[1]) > tol for q in kept):
+                kept.append(p)
+        pts = kept
+    chain: list = []
+    for seq in (pts, pts[::-1]):
+        part: list = []
+        for p in seq:
+            while len(part) >= 2 and _cross(part[-2], part[-1], p) <= 0:
+                part.pop()
+            part.append(p)
+        chain += part[:-1]
+    if arith.exact:
+        out = np.empty((len(chain), 2), dtype=object)
+        for i, pt in enumerate(chain):
+            out[i, :] = pt
+        return out
+    return np.array(chain, dtype=np.float64).reshape(-1, 2)
+
+
+def polygon_area(V: np.ndarray, arith: Arithmetic) -> Any:
+    """Area of the polygon with counter-clockwise vertices *V* (a Fraction in exact mode)."""
+    pts = V.tolist()
+    if len(pts) < 3:
+        return 0
+    twice = sum(p[0] * q[1] - q[0] * p[1] for p, q in zip(pts, pts[1:] + pts[:1]))
+    return twice / 2
+
+
+def counter_clockwise(V: np.ndarray) -> np.ndarray:
+    """The vertices of a convex polygon sorted counter-clockwise around their mean."""
+    F = V.astype(np.float64)
+    c = F.mean(axis=0)
+    order = np.argsort(np.arctan2(F[:, 1] - c[1], F[:, 0] - c[0]), kind="stable")
+    return V[order]
+
+
+def clip_polygon(V: np.ndarray, a: Any, beta: Any, arith: Arithmetic, snap: float | None = None) -> np.ndarray:
+    """The vertices (counter-clockwise) of the convex polygon *V* cut by ``a . x <= beta``.
+
+    One step of Sutherland-Hodgman.  In float mode a vertex within *snap* (default
+    ``CLIP_TOL``) of the line counts as on it, so that no near-duplicate vertex is made;
+    ``snap=0`` decides on the signs as computed.
+    """
+    if len(V) == 0:
+        return V
+    pts = V.tolist()
+    a0, a1 = a.tolist() if hasattr(a, "tolist") else a
+    s = [beta - (a0 * x + a1 * y) for x, y in pts]
+    if not arith.exact:
+        tol = tolerances.CLIP_TOL if snap is None else snap
+        s = [0.0 if abs(v) <= tol else float(v) for v in s]
+    if all(v >= 0 for v in s):
+        return V
+    out = []
+    m = len(pts)
+    for i in range(m):
+        p, sp = pts[i], s[i]
+        q, sq = pts[(i + 1) % m], s[(i + 1) % m]
+        if sp >= 0:
+            out.append(p)
+        if (sp > 0 > sq) or (sp < 0 < sq):
+            t = sp / (sp - sq)
+            out.append([p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])])
+    if not out:
+        return arith.zeros((0, 2))
+    if arith.exact:
+        arr = np.empty((len(out), 2), dtype=object)
+        arr[:, :] = out
+        return arr
+    return np.array(out, dtype=np.float64)
+
+
+def polygon_meets(V: np.ndarray, A: np.ndarray, b: np.ndarray) -> bool:
+    """Whether the convex polygon *V* meets ``{x : A x <= b}`` (float, clipped row by row).
+
+    >>> square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    >>> polygon_meets(square, np.array([[1.0, 0.0]]), np.array([-0.5]))
+    False
+    """
+    from .arithmetic import FLOAT
+
+    P = np.asarray(V, dtype=np.float64)
+    for a, beta in zip(np.asarray(A, dtype=np.float64), np.asarray(b, dtype=np.float64)):
+        P = clip_polygon(P, a, float(beta), FLOAT, snap=0.0)
+        if len(P) == 0:
+            return False
+    return True
+
+
+def unit_rows(A: Any, b: Any, scale: np.ndarray | None = None, widen: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """The rows of ``A x <= b`` as float rows ``a' . z <= b'`` with unit-norm ``a'``.
+
+    With *scale* the rows are for ``z = x / scale`` (component-wise: ``a' ~ a * scale``);
+    *widen* raises every ``b'``, a distance.  A zero row keeps its value (norm taken as 1).
+    """
+    H = np.asarray(A).astype(np.float64)
+    if scale is not None:
+        H = H * np.asarray(scale, dtype=np.float64)[None, :]
+    h = np.asarray(b).astype(np.float64)
+    norms = np.linalg.norm(H, axis=1)
+    norms[norms == 0] = 1.0
+    return H / norms[:, None], h / norms + widen
+
+
+def segment_distances(Z: np.ndarray, P0: np.ndarray, P1: np.ndarray) -> np.ndarray:
+    """``dist(Z[i], segment P0[j] P1[j])`` as a ``(len(Z), len(P0))`` array.
+
+    >>> segment_distances(np.array([[0.0, 1.0]]), np.array([[-1.0, 0.0]]), np.array([[1.0, 0.0]])).tolist()
+    [[1.0]]
+    """
+    E = P1 - P0
+    ee = np.einsum("ij,ij->i", E, E)
+    R = Z[:, None, :] - P0[None, :, :]
+    # A segment of length 0 (a point) has its start as nearest point.
+    safe = np.where(ee > 0, ee, 1.0)
+    t = np.clip(np.einsum("pij,ij->pi", R, E) / safe[None, :], 0.0, 1.0)
+    D = R - t[:, :, None] * E[None, :, :]
+    return np.sqrt(np.einsum("pij,pij->pi", D, D))
+
+
+def segment_segment_distances(a: np.ndarray, b: np.ndarray, P0: np.ndarray, P1: np.ndarray) -> np.ndarray:
+    """``dist(segment a b, segment P0[j] P1[j])`` for every j (0 where they cross)."""
+    ends = segment_distances(np.vstack([P0, P1]), a[None, :], b[None, :])[:, 0]
+    d = np.minimum(segment_distances(np.array([a, b]), P0, P1).min(axis=0), np.minimum(ends[: len(P0)], ends[len(P0) :]))
+    s1, s2 = _cross(a, b, P0.T), _cross(a, b, P1.T)
+    s3, s4 = _cross(P0.T, P1.T, a), _cross(P0.T, P1.T, b)
+    crossing = (s1 * s2 <= 0) & (s3 * s4 <= 0)
+    return np.where(crossing, 0.0, d)
+
+
+def exposed_edges(polygons: list[np.ndarray], tol: float) -> np.ndarray:
+    """The boundary of a union of interior-disjoint convex polygons, as segments ``(N, 2, 2)``.
+
+    Each polygon's edges (vertices counter-clockwise, so the set is on the left) minus the
+    parts that coincide with an oppositely oriented edge of another polygon: such a part
+    has the set on both sides.  Two edges coincide where the other's ends lie within *tol*
+    of the line; leftover bits shorter than *tol* are dropped, and so are edges shorter
+    than it.
+
+    >>> left = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    >>> len(exposed_edges([left, left + [1.0, 0.0]], 1e-9))
+    6
+    """
+    edges = []  # (start, end, owner)
+    for owner, V in enumerate(polygons):
+        if len(V) < 3:
+            continue
+        for i in range(len(V)):
+            a, b = V[i], V[(i + 1) % len(V)]
+            if np.linalg.norm(b - a) > tol:
+                edges.append((a, b, owner))
+    out = []
+    for a, b, owner in edges:
+        d = b - a
+        length = float(np.linalg.norm(d))
+        unit = d / length
+        normal = np.array([-unit[1], unit[0]])
+        covered = []  # parameter intervals along [a, b], in units of length
+        for c, e, other in edges:
+            if other == owner or np.dot(e - c, d) >= 0:
+                continue
+            if abs(np.dot(c - a, normal)) > tol or abs(np.dot(e - a, normal)) > tol:
+                continue
+            t0, t1 = sorted((float(np.dot(c - a, unit)), float(np.dot(e - a, unit))))
+            lo, hi = max(t0, 0.0), min(t1, length)
+            if hi > lo:
+                covered.append((lo, hi))
+        t = 0.0
+        for lo, hi in sorted(covered):
+            if lo > t + tol:
+                out.append((a + t * unit, a + lo * unit))
+            t = max(t, hi)
+        if length > t + tol:
+            out.append((a + t * unit, b))
+    return np.array(out, dtype=np.float64).reshape(-1, 2, 2)
+
+
+def inscribed_disc(V: np.ndarray) -> tuple[np.ndarray, float]:
+    """Centre and radius of the largest disc inside the convex polygon *V* (counter-clockwise).
+
+    One LP (scipy's HiGHS); the vertex mean and radius 0 if it fails.
+
+    >>> centre, radius = inscribed_disc(np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]]))
+    >>> round(radius, 9), np.round(centre, 9).tolist()
+    (1.0, [1.0, 1.0])
+    """
+    from scipy.optimize import linprog
+
+    E = np.roll(V, -1, axis=0) - V
+    normals = np.column_stack([E[:, 1], -E[:, 0]])  # outward for counter-clockwise vertices
+    lengths = np.linalg.norm(normals, axis=1)
+    keep = lengths > 0
+    normals, lengths, V = normals[keep], lengths[keep], V[keep]
+    # max r  s.t.  n_i . c + r |n_i| <= n_i . v_i
+    A = np.column_stack([normals, lengths])
+    b = np.einsum("ij,ij->i", normals, V)
+    res = linprog([0, 0, -1], A_ub=A, b_ub=b, bounds=[(None, None), (None, None), (0, None)], method="highs")
+    if not res.success:
+        return V.mean(axis=0), 0.0
+    return res.x[:2], float(res.x[2])

@@ -1,0 +1,99 @@
+"""Tests of navreach.geometry.planar against hand-computed shapes and brute force."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from navreach.geometry import EXACT, FLOAT, to_rational
+from navreach.geometry.planar import (
+    clip_polygon,
+    convex_hull,
+    counter_clockwise,
+    exposed_edges,
+    inscribed_disc,
+    polygon_area,
+    polygon_meets,
+    segment_distances,
+    segment_segment_distances,
+    unit_rows,
+)
+
+SQUARE = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+
+coords = st.floats(-10, 10, allow_nan=False, allow_infinity=False)
+
+
+def test_hull_of_a_square_with_inner_and_edge_points() -> None:
+    pts = np.vstack([SQUARE, [[0.5, 0.5], [0.5, 0.0], [0.25, 0.75]]])
+    assert convex_hull(pts, FLOAT).tolist() == SQUARE.tolist()
+    exact = np.array([[to_rational(v) for v in row] for row in pts], dtype=object)
+    assert convex_hull(exact, EXACT).tolist() == exact[:4].tolist()
+    assert len(convex_hull(SQUARE[:1], FLOAT)) == 0
+
+
+def test_hull_merges_near_points_only_when_asked() -> None:
+    pts = np.vstack([SQUARE, [[1.0 + 1e-13, 1.0 + 1e-13]]])
+    assert [1.0, 1.0] in convex_hull(pts, FLOAT).tolist()
+    assert convex_hull(pts, FLOAT, merge_tol=0.0).tolist() == [[0.0, 0.0], [1.0, 0.0], [1.0 + 1e-13, 1.0 + 1e-13], [0.0, 1.0]]
+
+
+@given(st.lists(st.tuples(coords, coords), min_size=3, max_size=30))
+def test_hull_contains_every_point_and_turns_left(points: list) -> None:
+    P = np.array(points)
+    H = convex_hull(P, FLOAT, merge_tol=0.0)
+    if len(H) < 3:
+        return
+    E = np.roll(H, -1, axis=0) - H
+    # Every point is on the left of (or on) every hull edge, up to rounding.
+    cross = E[:, None, 0] * (P[None, :, 1] - H[:, None, 1]) - E[:, None, 1] * (P[None, :, 0] - H[:, None, 0])
+    scale = np.abs(E).sum(axis=1)[:, None] * (np.abs(P).max() + np.abs(H).max() + 1.0)
+    assert np.all(cross >= -1e-12 * scale)
+    assert polygon_area(H, FLOAT) >= 0
+
+
+def test_area_clip_and_meets() -> None:
+    assert polygon_area(SQUARE, FLOAT) == 1.0
+    half = clip_polygon(SQUARE, np.array([1.0, 0.0]), 0.5, FLOAT)
+    assert polygon_area(half, FLOAT) == pytest.approx(0.5)
+    assert len(clip_polygon(SQUARE, np.array([1.0, 0.0]), -0.5, FLOAT)) == 0
+    assert polygon_meets(SQUARE, np.array([[1.0, 0.0], [0.0, 1.0]]), np.array([0.1, 0.1]))
+    assert not polygon_meets(SQUARE, np.array([[-1.0, -1.0]]), np.array([-2.5]))
+    shuffled = SQUARE[[2, 0, 3, 1]]
+    assert polygon_area(counter_clockwise(shuffled), FLOAT) == 1.0
+
+
+def test_segment_distances_by_hand() -> None:
+    P0, P1 = np.array([[0.0, 0.0], [2.0, 2.0]]), np.array([[1.0, 0.0], [2.0, 2.0]])  # the second is a point
+    Z = np.array([[0.5, 1.0], [3.0, 0.0], [2.0, 3.0]])
+    D = segment_distances(Z, P0, P1)
+    assert D[:, 0].tolist() == pytest.approx([1.0, 2.0, np.hypot(1.0, 3.0)])
+    assert D[:, 1].tolist() == pytest.approx([np.hypot(1.5, 1.0), np.hypot(1.0, 2.0), 1.0])
+    crossing = segment_segment_distances(np.array([0.5, -1.0]), np.array([0.5, 1.0]), P0, P1)
+    assert crossing.tolist() == pytest.approx([0.0, np.hypot(1.5, 1.0)])
+
+
+def test_exposed_edges_drop_shared_facets() -> None:
+    right = SQUARE + [1.0, 0.0]
+    segments = exposed_edges([SQUARE, right], 1e-9)
+    length = sum(np.linalg.norm(b - a) for a, b in segments)
+    assert length == pytest.approx(6.0)
+    # A half-overlap: the covered half of the shared edge goes, the rest stays.
+    shifted = SQUARE + [1.0, 0.5]
+    segments = exposed_edges([SQUARE, shifted], 1e-9)
+    assert sum(np.linalg.norm(b - a) for a, b in segments) == pytest.approx(7.0)
+
+
+def test_unit_rows_scale_and_widen() -> None:
+    A, b = unit_rows(np.array([[3.0, 4.0], [0.0, 0.0]]), np.array([10.0, 1.0]), widen=0.5)
+    assert A.tolist() == [[0.6, 0.8], [0.0, 0.0]] and b.tolist() == [2.5, 1.5]
+    A, b = unit_rows(np.array([[1.0, 1.0]]), np.array([1.0]), scale=np.array([3.0, 4.0]))
+    assert A[0].tolist() == pytest.approx([0.6, 0.8]) and b.tolist() == pytest.approx([0.2])
+
+
+def test_inscribed_disc_of_a_triangle() -> None:
+    T = np.array([[0.0, 0.0], [3.0, 0.0], [0.0, 4.0]])
+    centre, radius = inscribed_disc(T)
+    assert radius == pytest.approx(1.0) and centre.tolist() == pytest.approx([1.0, 1.0])
