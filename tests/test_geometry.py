@@ -691,3 +691,11 @@ def test_intersection_is_the_same_with_or_without_known_vertices(p, q, arith) ->
     if enumerated.has_interior():
         assert point_set(clipped.reduced().vertices, arith) == point_set(enumerated.reduced().vertices, arith)
         assert unit_rows(clipped.reduced()) == unit_rows(enumerated.reduced())
+
+
+def test_equal_polytopes_hash_alike(arith) -> None:
+    p = Polytope.from_box([0, 0], [1, 1], arith)
+    q = Polytope(p.A.copy(), p.b.copy(), arith)
+    assert p == q and hash(p) == hash(q) and len({p, q}) == 1
+    r = Polytope.from_box([0, 0], [2, 2], arith)
+    assert r != p and len({p, q, r}) == 2

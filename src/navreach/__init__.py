@@ -22,57 +22,99 @@ Typical use::
 
 from __future__ import annotations
 
-__version__ = "0.1.0"
+import importlib
+import sys
+import types
+from typing import TYPE_CHECKING, Any
 
-from .errors import FormatError, GeometryError, NavreachError, QueryError, ScenarioError
-from .geometry import EXACT, FLOAT, AffineSystem, Polytope, Union, minkowski_sum, pontryagin_difference
-from .problem import NavigationProblem, build_problem
-from .reach import ReachSets, StepReport, reach_sets
-from .result import ReachResult, compute_reach
-from .scenario import Scenario, load_scenario, parse_scenario
-from .store import read_result, write_result
-from .query import StateReport, query_states
-from .control import ControlChoice, boundary_distance, control_relation, robust_control
-from .simulate import Run, Stride, TrialSummary, simulate, simulate_trials, trial_seed, write_run, write_summary
+from ._version import __version__
 
-__all__ = [
-    "__version__",
-    "NavreachError",
-    "ScenarioError",
-    "GeometryError",
-    "FormatError",
-    "QueryError",
-    "FLOAT",
-    "EXACT",
-    "Polytope",
-    "Union",
-    "AffineSystem",
-    "minkowski_sum",
-    "pontryagin_difference",
-    "NavigationProblem",
-    "build_problem",
-    "ReachSets",
-    "StepReport",
-    "reach_sets",
-    "ReachResult",
-    "compute_reach",
-    "Scenario",
-    "load_scenario",
-    "parse_scenario",
-    "read_result",
-    "write_result",
-    "StateReport",
-    "query_states",
-    "ControlChoice",
-    "control_relation",
-    "robust_control",
-    "boundary_distance",
-    "Run",
-    "Stride",
-    "simulate",
-    "write_run",
-    "TrialSummary",
-    "simulate_trials",
-    "trial_seed",
-    "write_summary",
-]
+#: Where each public name lives.  They are imported on first use (PEP 562), so that
+#: ``navreach --help`` or ``navreach validate`` does not import cdd, h5py or scipy.
+_EXPORTS = {
+    "NavreachError": "errors",
+    "ScenarioError": "errors",
+    "GeometryError": "errors",
+    "FormatError": "errors",
+    "QueryError": "errors",
+    "FirmwareError": "errors",
+    "FLOAT": "geometry",
+    "EXACT": "geometry",
+    "Polytope": "geometry",
+    "Union": "geometry",
+    "AffineSystem": "geometry",
+    "minkowski_sum": "geometry",
+    "pontryagin_difference": "geometry",
+    "NavigationProblem": "problem",
+    "build_problem": "problem",
+    "ReachSets": "reach",
+    "StepReport": "reach",
+    "reach_sets": "reach",
+    "ReachResult": "result",
+    "compute_reach": "result",
+    "Scenario": "scenario",
+    "load_scenario": "scenario",
+    "parse_scenario": "scenario",
+    "read_result": "store",
+    "write_result": "store",
+    "StateReport": "query",
+    "query_states": "query",
+    "ControlChoice": "control",
+    "classify_states": "control",
+    "control_relation": "control",
+    "robust_control": "control",
+    "boundary_distance": "control",
+    "Run": "simulate",
+    "Stride": "simulate",
+    "simulate": "simulate",
+    "write_run": "simulate",
+    "TrialSummary": "simulate",
+    "simulate_trials": "simulate",
+    "trial_seed": "simulate",
+    "write_summary": "simulate",
+}
+
+__all__ = ["__version__", *_EXPORTS]
+
+
+class _Package(types.ModuleType):
+    """The package module, so that ``navreach.simulate`` stays the function.
+
+    Importing the submodule ``navreach.simulate`` sets the package's attribute of that name
+    to the module; the function of the same name takes its place (as an eager
+    ``from .simulate import simulate`` would).
+    """
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if isinstance(value, types.ModuleType) and _EXPORTS.get(name) == name:
+            value = getattr(value, name)
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'navreach' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
+
+if TYPE_CHECKING:  # the same names, for type checkers and editors
+    from .control import ControlChoice, boundary_distance, classify_states, control_relation, robust_control
+    from .errors import FirmwareError, FormatError, GeometryError, NavreachError, QueryError, ScenarioError
+    from .geometry import EXACT, FLOAT, AffineSystem, Polytope, Union, minkowski_sum, pontryagin_difference
+    from .problem import NavigationProblem, build_problem
+    from .query import StateReport, query_states
+    from .reach import ReachSets, StepReport, reach_sets
+    from .result import ReachResult, compute_reach
+    from .scenario import Scenario, load_scenario, parse_scenario
+    from .simulate import Run, Stride, TrialSummary, simulate, simulate_trials, trial_seed, write_run, write_summary
+    from .store import read_result, write_result

@@ -17,7 +17,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from . import __version__
+from ._version import __version__
 from .errors import NavreachError, QueryError
 from .files import refuse_inputs_as_outputs
 

@@ -2,19 +2,20 @@
 
 Every error a user can cause (bad scenario, unreadable result file, bad query) is a
 `NavreachError`; the CLI prints ``str(error)`` and exits with code 1.  Anything else that
-escapes is a bug.
+escapes is a bug.  Each kind also subclasses the built-in it stands for (``ValueError``:
+a value that cannot be used), so that callers of the library can catch either.
 """
 
 from __future__ import annotations
 
-__all__ = ["NavreachError", "ScenarioError", "GeometryError", "FormatError", "QueryError", "FirmwareError"]
+__all__ = ["NavreachError", "ScenarioError", "GeometryError", "FormatError", "QueryError", "FirmwareError", "OptionError"]
 
 
 class NavreachError(Exception):
     """Base class of every error navreach reports to the user."""
 
 
-class ScenarioError(NavreachError):
+class ScenarioError(NavreachError, ValueError):
     """A scenario file that cannot be read or does not validate.
 
     Parameters
@@ -36,17 +37,22 @@ class ScenarioError(NavreachError):
         super().__init__(f"{where}: {problem}")
 
 
-class GeometryError(NavreachError):
+class GeometryError(NavreachError, ValueError):
     """A set operation that cannot be carried out (for example an unbounded set)."""
 
 
-class FormatError(NavreachError):
+class FormatError(NavreachError, ValueError):
     """A result file that is not a navreach file, is damaged, or is of a newer version."""
 
 
-class QueryError(NavreachError):
+class QueryError(NavreachError, ValueError):
     """A state, a points file or a run option given to ``query`` or ``simulate`` that cannot be used."""
 
 
-class FirmwareError(NavreachError):
+class FirmwareError(NavreachError, ValueError):
     """A result, prefix or precision that the C emitter cannot export."""
+
+
+class OptionError(NavreachError, ValueError):
+    """A value given to a library function that it does not take (an unknown arithmetic or
+    set family, say): a mistake of the calling code rather than of a file."""

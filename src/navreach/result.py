@@ -98,7 +98,7 @@ def compute_reach(
         Ignore the scenario's ``disturbance`` and compute the nominal sets (to compare
         them with the robust ones).  Without a disturbance the sets are nominal anyway.
     """
-    from . import __version__
+    from ._version import __version__
 
     if max_steps is not None:
         scenario = scenario.with_max_steps(max_steps)

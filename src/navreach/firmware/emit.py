@@ -831,7 +831,7 @@ def _vector(name: str, ctype: str, values: list, fmt) -> str:
 
 def render(result: ReachResult, prefix: str = "navreach", precision: str = "float") -> tuple[str, str, dict]:
     """The header text, the source text and the report of an export."""
-    from .. import __version__
+    from .._version import __version__
 
     check_prefix(prefix, C_NAMES)
     t = build_tables(result, precision)

@@ -6,6 +6,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from ..errors import GeometryError
 from .. import tolerances
 from .arithmetic import FLOAT, Arithmetic
 from .enumeration import v_to_h
@@ -35,7 +36,7 @@ class AffineSystem:
         self.c = arith.array(c).reshape(-1)
         n = self.A.shape[0]
         if self.A.shape != (n, n) or self.B.ndim != 2 or self.B.shape[0] != n or self.c.shape != (n,):
-            raise ValueError(f"system shapes do not fit: A {self.A.shape}, B {self.B.shape}, c {self.c.shape}")
+            raise GeometryError(f"system shapes do not fit: A {self.A.shape}, B {self.B.shape}, c {self.c.shape}")
 
     @property
     def n(self) -> int:

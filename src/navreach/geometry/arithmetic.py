@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import GeometryError, OptionError
 from .. import tolerances
 
 __all__ = ["Arithmetic", "FLOAT", "EXACT", "arithmetic", "to_rational"]
@@ -36,7 +37,7 @@ def to_rational(value: Any) -> Fraction:
         return Fraction(int(value))
     number = float(value)
     if not np.isfinite(number):
-        raise ValueError(f"cannot convert {value!r} to a rational")
+        raise GeometryError(f"cannot convert {value!r} to a rational")
     return Fraction(repr(number))
 
 
@@ -106,4 +107,4 @@ def arithmetic(name: str | Arithmetic) -> Arithmetic:
         return FLOAT
     if name == "exact":
         return EXACT
-    raise ValueError(f"unknown arithmetic {name!r}; expected 'float' or 'exact'")
+    raise OptionError(f"unknown arithmetic {name!r}; expected 'float' or 'exact'")

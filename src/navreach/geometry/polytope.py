@@ -250,8 +250,11 @@ class Polytope:
             and bool(np.all(self.b == other.b))
         )
 
-    def __hash__(self) -> int:  # pragma: no cover - mutable-looking arrays, identity hash
-        return id(self)
+    def __hash__(self) -> int:
+        # Equal polytopes (same mode, same rows in the same order) hash alike: the numbers
+        # hash as Python numbers, so 0.0 and -0.0, or a Fraction and its float, agree as
+        # they do under ==.  A polytope's arrays are never written after construction.
+        return hash((self.arith.name, self.A.shape, tuple(self.A.ravel().tolist()), tuple(self.b.tolist())))
 
     def __repr__(self) -> str:
         return f"Polytope(dim={self.dim}, halfspaces={len(self.b)}, arith={self.arith.name})"

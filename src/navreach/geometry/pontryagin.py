@@ -24,6 +24,7 @@ from typing import Sequence
 
 import numpy as np
 
+from ..errors import GeometryError
 from .arithmetic import Arithmetic
 from .enumeration import v_to_h
 from .planar import convex_hull
@@ -83,7 +84,7 @@ def pontryagin_difference(pieces: Sequence[Polytope], W: Polytope) -> list[Polyt
     arith = pieces[0].arith
     Wv = W.vertices
     if len(Wv) == 0:
-        raise ValueError("the disturbance set W is empty")
+        raise GeometryError("the disturbance set W is empty")
     lo = np.array([min(p.vertices[:, i].min() for p in pieces) for i in range(W.dim)], dtype=object)
     hi = np.array([max(p.vertices[:, i].max() for p in pieces) for i in range(W.dim)], dtype=object)
     wlo = np.array([Wv[:, i].min() for i in range(W.dim)], dtype=object)

@@ -40,7 +40,7 @@ class Union:
         self.arith = arith
         if dim is None:
             if not self.pieces:
-                raise ValueError("an empty Union needs its dimension")
+                raise GeometryError("an empty Union needs its dimension")
             dim = self.pieces[0].dim
         self.dim = dim
 
