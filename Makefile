@@ -49,6 +49,7 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python bench/run.py $(BENCH_ARGS)
+	$(BIN)/python bench/query.py
 
 # The funnel and sagittal figures of every bundled scenario, with the navreach and
 # max-accel runs from its documented start, into figures/ (see docs/figures.md).  A

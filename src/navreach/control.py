@@ -49,7 +49,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .errors import QueryError
+from .errors import OptionError, QueryError
 from .geometry import Polytope, to_rational
 from .geometry.planar import exposed_edges, segment_distances, segment_segment_distances, unit_rows
 from .geometry.polytope import exact_slack_signs
@@ -72,6 +72,10 @@ __all__ = [
 
 #: The regions a state can be in, in the order they are decided.
 REGIONS = ("outside", "goal", "obstacle", "reachable", "lost")
+
+#: States classified together by :func:`classify_states`: the memory of one set's rows
+#: against a chunk is rows x CLASSIFY_CHUNK floats (a few MB), whatever the batch.
+CLASSIFY_CHUNK = 8192
 
 
 @dataclass(frozen=True)
@@ -154,14 +158,16 @@ def classify_states(result: ReachResult, states: Any) -> Classification:
     pb = result.problem
     regions = np.full(len(X), "lost", dtype="<U9")
     steps = np.full(len(X), -1, dtype=np.int64)
-    open_ = np.flatnonzero(_members(result, "D", pb.domain, X))
-    regions[np.setdiff1d(np.arange(len(X)), open_)] = "outside"
+    XT = np.ascontiguousarray(X.T)  # components in rows: each product below is A @ XT
+    inside = _members(result, "D", pb.domain, XT)
+    regions[~inside] = "outside"
+    open_ = np.flatnonzero(inside)
     for name, union, region, k in [("G", pb.goal, "goal", 0), ("O", pb.obstacle, "obstacle", -1)] + [
         (f"R{k}", Rk, "reachable", k) for k, Rk in enumerate(result.R[1:], start=1)
     ]:
         if len(open_) == 0:
             break
-        hit = _members(result, name, union, X[open_])
+        hit = _members(result, name, union, XT[:, open_])
         regions[open_[hit]] = region
         steps[open_[hit]] = k
         open_ = open_[~hit]
@@ -173,8 +179,9 @@ def classify_state(result: ReachResult, q: Sequence[float]) -> tuple[str, int | 
     return classify_states(result, np.asarray(q, dtype=np.float64)[None, :])[0]
 
 
-def _members(result: ReachResult, name: str, union: Any, X: np.ndarray) -> np.ndarray:
-    """Whether each row of *X* lies in the union (closed pieces; float: within CONTAINS_TOL).
+def _members(result: ReachResult, name: str, union: Any, XT: np.ndarray) -> np.ndarray:
+    """Whether each column of *XT* (a state) lies in the union (closed pieces; float mode:
+    within ``CONTAINS_TOL`` of one, as :meth:`Polytope.contains_points` decides).
 
     The rows of all pieces are stacked once per result and set (*name* keys the cache).
     """
@@ -183,16 +190,30 @@ def _members(result: ReachResult, name: str, union: Any, X: np.ndarray) -> np.nd
     if stacked is None:
         stacked = result.cache[key] = _stack_rows(union)
     A, b, A_float, b_float, starts, whole = stacked
+    count = XT.shape[1]
     if whole:
-        return np.ones(len(X), dtype=bool)
-    if len(starts) == 0 or len(X) == 0:
-        return np.zeros(len(X), dtype=bool)
+        return np.ones(count, dtype=bool)
+    if len(starts) == 0 or count == 0:
+        return np.zeros(count, dtype=bool)
     if result.problem.arith.exact:
-        signs = exact_slack_signs(A, b, X, A_float, b_float, lambda row: np.array([to_rational(v) for v in row], dtype=object))
+        signs = exact_slack_signs(A, b, XT.T, A_float, b_float, lambda row: np.array([to_rational(v) for v in row], dtype=object))
         return np.any(np.minimum.reduceat(signs, starts, axis=0) >= 0, axis=0)
-    # The expression of Polytope.contains_points, for every piece's rows at once.
-    slack = b_float[:, None] - A_float @ X.T
-    return np.any(np.minimum.reduceat(slack, starts, axis=0) >= -result.problem.arith.contains_tol, axis=0)
+    # A x - b <= tol is b - A x >= -tol with the sign flipped, exactly: the same decision.
+    # The sum over the components is written out (the same operations for one state or a
+    # million, unlike a matrix product); states go in chunks to bound the memory.
+    tol = result.problem.arith.contains_tol
+    inside = np.zeros(count, dtype=bool)
+    ends = [*starts[1:], len(b_float)]
+    for lo in range(0, count, CLASSIFY_CHUNK):
+        part = XT[:, lo : lo + CLASSIFY_CHUNK]
+        excess = A_float[:, :1] * part[0]
+        for j in range(1, part.shape[0]):
+            excess += A_float[:, j : j + 1] * part[j]
+        excess -= b_float[:, None]
+        hit = inside[lo : lo + CLASSIFY_CHUNK]
+        for first, end in zip(starts, ends):
+            hit |= excess[first:end].max(axis=0) <= tol
+    return inside
 
 
 def _stack_rows(union: Any) -> tuple:
@@ -399,7 +420,7 @@ def _family(result: ReachResult, sets: str) -> tuple[str, list]:
     For a nominal result the two families are the same list, and share one cache entry.
     """
     if sets not in _SET_FAMILIES:
-        raise ValueError(f"sets must be one of {_SET_FAMILIES}, got {sets!r}")
+        raise OptionError(f"sets must be one of {_SET_FAMILIES}, got {sets!r}")
     if sets == "R" and result.robust:
         return "R", result.R
     return "targets", result.targets
@@ -420,7 +441,7 @@ def boundary_segments(result: ReachResult, k: int, sets: str = "targets") -> np.
     computed once per result, k and family, and kept in ``result.cache``.
     """
     if result.problem.system.n != 2:
-        raise ValueError("boundary_segments is for planar states (n = 2)")
+        raise OptionError("boundary_segments is for planar states (n = 2)")
     name, unions = _family(result, sets)
     key = ("boundary", k, name)
     segments = result.cache.get(key)
