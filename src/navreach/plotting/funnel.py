@@ -26,7 +26,7 @@ from matplotlib.lines import Line2D
 from matplotlib.offsetbox import AnchoredOffsetbox, AuxTransformBox, HPacker, TextArea
 from matplotlib.patches import Patch, Polygon
 
-from ..control import boundary_segments
+from ..control import boundary_segments, classify_states
 from ..errors import NavreachError
 from ..geometry.planar import inscribed_disc
 from ..result import ReachResult
@@ -346,8 +346,6 @@ def _free_corner(ax: Axes, result: ReachResult, runs: Sequence[RunFile], count: 
     """The corner of *ax* for W's box (see :func:`draw_disturbance`)."""
     (xlo, xhi), (ylo, yhi) = ax.get_xlim(), ax.get_ylim()
     wide, high = W_CORNER
-    pb = result.problem
-    sets = [pb.goal, pb.obstacle] + [result.R[k] for k in range(1, count + 1)]
     states = np.concatenate([run.apex_states for run in runs]) if runs else np.empty((0, 2))
     best, fewest = _CORNERS[0][0], None
     for name, (cx, cy) in _CORNERS:
@@ -355,9 +353,9 @@ def _free_corner(ax: Axes, result: ReachResult, runs: Sequence[RunFile], count: 
         fy = np.linspace(0.0, high, 5) if cy == 0 else np.linspace(1.0 - high, 1.0, 5)
         gx, gy = np.meshgrid(xlo + fx * (xhi - xlo), ylo + fy * (yhi - ylo))
         X = np.column_stack([gx.ravel(), gy.ravel()])
-        covered = np.zeros(len(X), dtype=bool)
-        for union in sets:
-            covered |= union.contains_points(_points(result, X))
+        # Covered: in G, in O, or in a band drawn (k <= count).
+        classes = classify_states(result, X)
+        covered = np.isin(classes.regions, ("goal", "obstacle")) | ((classes.regions == "reachable") & (classes.steps <= count))
         under = (
             (states[:, 0] >= gx.min()) & (states[:, 0] <= gx.max()) & (states[:, 1] >= gy.min()) & (states[:, 1] <= gy.max())
         )
@@ -366,17 +364,6 @@ def _free_corner(ax: Axes, result: ReachResult, runs: Sequence[RunFile], count: 
         if fewest is None or score < fewest:
             best, fewest = name, score
     return best
-
-
-def _points(result: ReachResult, X: np.ndarray) -> np.ndarray:
-    """Float points as the result's arithmetic wants them (exact: rationals)."""
-    if not result.problem.arith.exact:
-        return X
-    from ..geometry import to_rational
-
-    out = np.empty(X.shape, dtype=object)
-    out[:] = [[to_rational(v) for v in row] for row in X]
-    return out
 
 
 def draw_apex_runs(ax: Axes, runs: Sequence[RunFile]) -> list[Any]:
