@@ -612,7 +612,7 @@ def test_prefix_must_make_safe_identifiers(prefix) -> None:
 def test_prefix_accepts_plain_names_and_refuses_header_names() -> None:
     from navreach.errors import FirmwareError
     from navreach.firmware.ctext import check_prefix
-    from navreach.firmware.emit import C_NAMES
+    from navreach.firmware.template import C_NAMES
 
     for prefix in ("navreach", "hop2", "my_robot", "a" * 23):
         assert check_prefix(prefix, C_NAMES) == prefix

@@ -37,7 +37,6 @@ import hashlib
 import json
 import math
 import os
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -50,6 +49,7 @@ from ..result import ReachResult
 from ..tolerances import ROBUST_TOL, SHARED_FACET_TOL
 from .ctext import check_prefix, comment_text
 from .template import (
+    C_NAMES,
     CONCAVE_SOURCE,
     EMU_LINKER,
     EMU_MAIN,
@@ -57,13 +57,6 @@ from .template import (
     HEADER,
     SOURCE,
     UNION_SOURCE,
-)
-
-#: The suffixes of every identifier the templates define or use (``control`` of
-#: ``${p}_control``, ``H`` of ``${P}_H``), for :func:`~navreach.firmware.ctext.check_prefix`.
-C_NAMES = tuple(
-    sorted({name for t in (HEADER, SOURCE, CONCAVE_SOURCE, UNION_SOURCE, EMU_MAIN, EMU_STARTUP, EMU_LINKER)
-            for name in re.findall(r"\$\{[pP]\}_([A-Za-z0-9_]+)", t.template)})
 )
 
 __all__ = ["FirmwareError", "FirmwareExport", "build_tables", "export_firmware", "read_emulation", "write_emulation"]
