@@ -1,9 +1,13 @@
 """C emitter: the reachable sets and the robust controller as a self-contained C99 module.
 
 See ``docs/firmware.md`` for the generated interface, the rounding margins and the cycle
-model of the report.
+model of the report.  The stages, one module each: ``tables`` (the numbers the C stores),
+``cost`` (the cycle model and the report), ``render`` (the C text, from the templates that
+``template`` loads out of ``templates/``) and ``emit`` (the files, and
+a bare-metal harness for QEMU that the tests use).
 """
 
-from .emit import FirmwareError, FirmwareExport, build_tables, export_firmware
+from .emit import FirmwareError, FirmwareExport, export_firmware
+from .tables import FirmwareTables, build_tables
 
-__all__ = ["FirmwareError", "FirmwareExport", "build_tables", "export_firmware"]
+__all__ = ["FirmwareError", "FirmwareExport", "FirmwareTables", "build_tables", "export_firmware"]
