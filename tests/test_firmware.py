@@ -13,6 +13,7 @@ the same u wherever query's maximizer is well separated.
 from __future__ import annotations
 
 import ctypes
+import hashlib
 import json
 import re
 import shutil
@@ -27,7 +28,7 @@ from typer.testing import CliRunner
 from navreach import compute_reach, load_scenario
 from navreach.control import boundary_distance, choose_control
 from navreach.firmware import export_firmware
-from navreach.firmware.emit import read_emulation, write_emulation
+from navreach.firmware.emulation import read_emulation, write_emulation
 from navreach.query import classify_state, control_relation
 from navreach.scenario import parse_scenario
 
@@ -529,6 +530,43 @@ def test_export_runs_on_an_emulated_cortex_m4(name, exports, tmp_path) -> None:
     assert same >= far.sum() - 2, (same, int(far.sum()))  # LOST within the control margin aside
     print(f"{name}: {len(X)} states on the emulated Cortex-M4, status, steps and u bit-identical to the host build; "
           f"{same} of the {int(far.sum())} far from every boundary agree with navreach query")
+
+
+#: The harness's text depends only on the templates and the states' bit patterns, so its
+#: bytes are fixed (an export's numbers also depend on the platform's floating-point
+#: libraries; test_export_is_reproducible compares two exports instead).  A change to an
+#: emu_* template changes these on purpose.
+EMU_STATES = [[0.0, 0.3], [-1.5, 2.25], [1e-7, -0.1]]
+EMU_SHA256 = {
+    "navreach": {
+        "emu_main.c": "1aaa3b6acbfecfd9966055b646a0ae80607733680018e8058bc93264103f8e44",
+        "emu_startup.c": "37a578cfab96f064f18c639047f4224ffc8a81aaca436fa8ca50420d00b15d22",
+        "emu_link.ld": "096b38bc7b67eb74f2060ae3ca210bfaecc2fdf3e4004a0d3bc9e914a37f29c4",
+    },
+    "hop_ctl": {
+        "emu_main.c": "2d2f47ef4fb20c7cbee0e392b3a8b719d5cd8fa18d2d9bc0491cc2937b3437e1",
+        "emu_startup.c": "cbea2060ae886bab9a607c53af6581a53e0b1d742b5efa651076735e788593e2",
+        "emu_link.ld": "75843ae662391571975914101167da3b9c26a7b276946f0a4575bc3fd57c59df",
+    },
+}
+
+
+@pytest.mark.parametrize("prefix", sorted(EMU_SHA256))
+def test_emulation_harness_bytes_are_fixed(tmp_path, prefix) -> None:
+    files = write_emulation(tmp_path, EMU_STATES, prefix=prefix)
+    assert {f.name: hashlib.sha256(f.read_bytes()).hexdigest() for f in files} == EMU_SHA256[prefix]
+
+
+def test_emulation_output_is_parsed_and_bad_input_refused(tmp_path) -> None:
+    from navreach.errors import FirmwareError
+
+    text = "qemu: a line of its own\n00000000 00000002 3f800000\n00000003 ffffffff 00000000\nend\nafter\n"
+    assert read_emulation(text) == [(0, 2, 1.0), (3, -1, 0.0)]
+    with pytest.raises(FirmwareError, match="no end line"):
+        read_emulation("00000000 00000002 3f800000\n")
+    for states in ([], [[0.0, float("nan")]]):
+        with pytest.raises(FirmwareError, match="at least one state"):
+            write_emulation(tmp_path, states)
 
 
 @needs_cc
