@@ -9,6 +9,7 @@ so for a robust scenario it checks the scenario's nominal sets (``--nominal``).
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +21,10 @@ from test_reach import NEAR, boundary_distance, forward_search, min_steps, sampl
 
 SCENARIOS = sorted((Path(__file__).resolve().parent.parent / "scenarios").glob("*.yaml"))
 NAMES = [p.stem for p in SCENARIOS]
+#: Pieces and area of every set per k of the bundled scenarios, pinned by tools/pin_pieces.py.
+PINNED = json.loads((Path(__file__).resolve().parent / "fixtures" / "bundled-pieces.json").read_text(encoding="utf-8"))
+#: The areas may move by float rounding only: the sets stay the same.
+PINNED_AREA_TOL = 1e-12
 
 @pytest.fixture(scope="module")
 def results() -> dict:
@@ -75,3 +80,20 @@ def test_forward_search_never_beats_the_sets(name, results) -> None:
         assert res.R[k_grid].contains_points(q[None, :])[0], (q, k_grid)
         assert 1 <= min_steps(res.R, q[None, :])[0] <= k_grid
     assert found >= 10
+
+
+@pytest.mark.parametrize("mode", ["float", "exact"])
+@pytest.mark.parametrize("name", NAMES)
+def test_piece_counts_never_grow_and_the_sets_stay(name, mode, results) -> None:
+    """The counts are the firmware's table sizes: merging may make them smaller, never larger."""
+    res = results(name, mode)
+    families = {"R": res.R, "P": res.P, "G": [res.problem.goal], "O": [res.problem.obstacle]}
+    if res.sets.E is not None:
+        families["E"] = res.sets.E
+    assert {f"{name}/{mode}/{f}" for f in families} == {key for key in PINNED if key.startswith(f"{name}/{mode}/")}
+    for family, sets in families.items():
+        pinned = PINNED[f"{name}/{mode}/{family}"]
+        assert len(sets) == len(pinned), family
+        for k, (U, (pieces, area)) in enumerate(zip(sets, pinned)):
+            assert len(U) <= pieces, f"{family}_{k} has {len(U)} pieces, {pieces} pinned"
+            assert U.volume() == pytest.approx(area, abs=PINNED_AREA_TOL), f"{family}_{k}"
