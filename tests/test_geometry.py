@@ -34,6 +34,8 @@ from navreach.geometry import (
     to_rational,
     try_merge,
 )
+from navreach.geometry import union
+from navreach.geometry.union import clearly_not_convex
 from navreach.tolerances import INTERIOR_TOL
 
 MODES = [FLOAT, EXACT]
@@ -699,3 +701,85 @@ def test_equal_polytopes_hash_alike(arith) -> None:
     assert p == q and hash(p) == hash(q) and len({p, q}) == 1
     r = Polytope.from_box([0, 0], [2, 2], arith)
     assert r != p and len({p, q, r}) == 2
+
+
+# -- merging that scales -------------------------------------------------------------------
+
+
+def cube(lo, hi, arith) -> Polytope:
+    return Polytope.from_box(lo, hi, arith)
+
+
+@by_mode
+def test_the_merge_screen_refuses_clear_non_convex_pairs_only(arith) -> None:
+    P = box([0, 0], [1, 1], arith)
+    assert clearly_not_convex(P, box([1, 0], [2, 2], arith))  # an L
+    assert clearly_not_convex(P, box([1, 1], [2, 2], arith))  # corner to corner
+    assert not clearly_not_convex(P, box([1, 0], [2, 1], arith))  # two halves of a rectangle
+    assert not clearly_not_convex(P, box([0.5, 0], [2, 1], arith))  # overlapping, convex union
+    # A step far below the screen's margin: a nearly convex pair is left to try_merge.
+    assert not clearly_not_convex(P, box([1, 0], [2, 1 + 10 * INTERIOR_TOL], arith))
+    # In three dimensions: two halves of a box, and an L.
+    C = cube([0, 0, 0], [1, 1, 1], arith)
+    assert not clearly_not_convex(C, cube([1, 0, 0], [2, 1, 1], arith))
+    assert clearly_not_convex(C, cube([1, 0, 0], [2, 2, 1], arith))
+
+
+def _merge_without_screen(P: Polytope, Q: Polytope, disjoint: bool, monkeypatch: pytest.MonkeyPatch) -> Polytope | None:
+    with monkeypatch.context() as patch:
+        patch.setattr(union, "clearly_not_convex", lambda P, Q: False)
+        return try_merge(P, Q, disjoint)
+
+
+#: Gaps and steps between two halves of a polygon, from none through slivers to clear ones.
+offsets = st.sampled_from([0.0, 1e-9, 1e-7, 1e-6, 3e-6, 1e-5, 1e-3, 0.1])
+
+
+@given(any_polygons, any_polygons, st.sampled_from(MODES))
+def test_the_merge_screen_never_refuses_a_pair_that_merges(p, q, arith) -> None:
+    P, Q = Polytope.from_vertices(p, arith), Polytope.from_vertices(q, arith)
+    if clearly_not_convex(P, Q):
+        with pytest.MonkeyPatch.context() as patch:
+            assert _merge_without_screen(P, Q, False, patch) is None
+
+
+@given(any_polygons, st.integers(0, 3), offsets, offsets, st.sampled_from(MODES))
+def test_the_merge_screen_never_refuses_nearly_convex_halves(p, axis, gap, step, arith) -> None:
+    """Two halves of a polygon, moved apart by *gap* and one of them grown by *step*."""
+    P = Polytope.from_vertices(p, arith)
+    lo, hi = P.box
+    cut = (lo + hi) / 2
+    a = np.array([[1.0, 0.0], [0.0, 1.0], [0.6, 0.8], [0.8, -0.6]][axis])  # unit rows
+    beta = float(a @ cut)
+    first = keep_piece(P.clip(arith.array([a]), arith.array([beta])))
+    grown = Polytope(np.vstack([P.A.astype(float), -a]), np.concatenate([P.b.astype(float) + step, [-beta - gap]]), arith)
+    second = keep_piece(grown)
+    if first is None or second is None:
+        return
+    for disjoint in (False, True):
+        if clearly_not_convex(first, second):
+            with pytest.MonkeyPatch.context() as patch:
+                assert _merge_without_screen(first, second, disjoint, patch) is None
+
+
+@by_mode
+def test_merge_pieces_tries_each_pair_once_and_keeps_the_set(arith, monkeypatch) -> None:
+    """A 6 x 6 grid of squares in scrambled order, and a row of squares with gaps."""
+    rng = np.random.default_rng(5)
+    cells = [box([i, j], [i + 1, j + 1], arith) for i in range(6) for j in range(6)]
+    cells += [box([2 * i, 8], [2 * i + 1, 9], arith) for i in range(6)]
+    pieces = [cells[i] for i in rng.permutation(len(cells))]
+    tried: list[tuple[Polytope, Polytope]] = []  # kept alive, so that ids stay unique
+    original = union.try_merge
+
+    def counted(P, Q, disjoint=False):
+        tried.append((P, Q))
+        return original(P, Q, disjoint)
+
+    monkeypatch.setattr(union, "try_merge", counted)
+    merged = merge_pieces(pieces)
+    pairs = [frozenset((id(P), id(Q))) for P, Q in tried]
+    assert len(pairs) == len(set(pairs))
+    assert len(merged) <= 6 + 6 and total_volume(merged) == pytest.approx(42.0, abs=1e-12)
+    assert interior_disjoint(merged)
+    assert Union(merged, arith).same_set(Union(cells, arith))

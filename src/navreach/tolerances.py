@@ -18,7 +18,11 @@ INTERIOR_TOL
     merges vertices closer than about 1e-7, and well below anything a robot resolves.
 CONTAINS_TOL
     A point is in a closed polytope ``A x <= b`` if ``A x <= b + CONTAINS_TOL`` holds row by
-    row with unit-norm rows, i.e. if it lies within this distance of every facet.
+    row with unit-norm rows, i.e. if it lies within this distance of every facet.  The
+    merge screen (``geometry.union.clearly_not_convex``), which refuses a pair of pieces
+    before any enumeration only when the hull of the two holds a ball outside both that
+    the sliver rule must keep, takes this much off that ball's radius for rounding: it
+    never needs a tolerance of its own.
 CLIP_TOL
     When a polygon is clipped by a halfplane (float mode, in the plane), a vertex within
     this distance of the line is taken to lie on it, so that clipping never creates two

@@ -11,7 +11,7 @@ from .. import tolerances
 from ..errors import GeometryError
 from .arithmetic import FLOAT, Arithmetic
 from .enumeration import chebyshev_ball, h_to_v, v_to_h
-from .planar import clip_polygon, counter_clockwise
+from .planar import clip_polygon, counter_clockwise, unit_rows
 
 __all__ = ["Polytope", "boxes_overlap", "BOX_SLACK"]
 
@@ -37,7 +37,7 @@ class Polytope:
     mode and the same arrays.  Use :meth:`same_set` to compare the sets.
     """
 
-    __slots__ = ("A", "b", "arith", "_vertices", "_box", "_intervals", "_volume", "_minimal")
+    __slots__ = ("A", "b", "arith", "_vertices", "_box", "_intervals", "_volume", "_minimal", "_unit", "_ball")
 
     def __init__(self, A: Any, b: Any, arith: Arithmetic = FLOAT, *, _minimal: bool = False) -> None:
         self.arith = arith
@@ -61,6 +61,8 @@ class Polytope:
         self._intervals: list[tuple[float, float]] | None = None
         self._volume: float | None = None
         self._minimal = _minimal
+        self._unit: tuple[np.ndarray, np.ndarray] | None = None
+        self._ball: tuple[np.ndarray, float] | None = None
 
     # -- construction ----------------------------------------------------------------
     @classmethod
@@ -84,6 +86,7 @@ class Polytope:
         p = cls.__new__(cls)
         p.arith, p.A, p.b = arith, A, b.reshape(-1)
         p._vertices, p._box, p._intervals, p._volume, p._minimal = vertices, None, None, None, minimal
+        p._unit, p._ball = None, None
         return p
 
     @classmethod
@@ -129,6 +132,30 @@ class Polytope:
             lo, hi = self.box
             self._intervals = list(zip(lo.tolist(), hi.tolist()))
         return self._intervals
+
+    @property
+    def float_rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """The halfspaces as float rows ``a . x <= beta`` with unit-norm ``a`` (cached).
+
+        Slacks in these rows are distances to the facet hyperplanes, in either mode (the
+        float rows of an exact polytope are rounded).
+        """
+        if self._unit is None:
+            self._unit = unit_rows(self.A, self.b)
+        return self._unit
+
+    @property
+    def inner_ball(self) -> tuple[np.ndarray, float]:
+        """A ball inside the polytope, ``(center, radius)`` in floats (cached).
+
+        The center is the mean of the vertices and the radius its least distance to a
+        facet hyperplane: no LP, so not the largest ball, but one that cheap tests can use.
+        """
+        if self._ball is None:
+            center = self.vertices.astype(np.float64).mean(axis=0)
+            A, b = self.float_rows
+            self._ball = (center, float((b - A @ center).min()) if len(b) else 0.0)
+        return self._ball
 
     def chebyshev(self) -> tuple[Any, np.ndarray | None]:
         """The largest inscribed ball ``(radius, center)``, radius capped at 1."""

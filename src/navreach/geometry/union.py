@@ -15,9 +15,19 @@ from .. import tolerances
 from ..errors import GeometryError
 from .arithmetic import FLOAT, Arithmetic
 from .planar import convex_hull, polygon_area
-from .polytope import Polytope, boxes_overlap, exact_slack_signs
+from .polytope import BOX_SLACK, Polytope, boxes_overlap, exact_slack_signs
 
-__all__ = ["Union", "keep_piece", "difference", "subtract", "disjoint_union", "merge_pieces", "intersect_unions"]
+__all__ = [
+    "Union",
+    "keep_piece",
+    "difference",
+    "subtract",
+    "disjoint_union",
+    "merge_pieces",
+    "try_merge",
+    "clearly_not_convex",
+    "intersect_unions",
+]
 
 
 class Union:
@@ -222,8 +232,19 @@ def try_merge(P: Polytope, Q: Polytope, disjoint: bool = False) -> Polytope | No
     ``(2 INTERIOR_TOL)^2``.  A region that small holds no square of half-side
     INTERIOR_TOL, so the hull minus the union is slivers only, and the areas are exact
     sums in exact mode.
+
+    Before any enumeration: boxes apart refuse, a piece that contains the other is the
+    union (overlapping pieces only), and :func:`clearly_not_convex` refuses the pairs
+    whose hull holds a ball outside both that is too large for the sliver rule.
     """
     if not boxes_overlap(P, Q):
+        return None
+    if not disjoint:
+        if P.contains(Q):
+            return P.reduced()
+        if Q.contains(P):
+            return Q.reduced()
+    if clearly_not_convex(P, Q):
         return None
     if disjoint and P.dim == 2:
         return _merge_polygons(P, Q)
@@ -240,6 +261,49 @@ def try_merge(P: Polytope, Q: Polytope, disjoint: bool = False) -> Polytope | No
         if subtract([piece], [Q]):
             return None
     return E.reduced()
+
+
+def clearly_not_convex(P: Polytope, Q: Polytope) -> bool:
+    """Whether ``P u Q`` is certainly not convex, even up to slivers: a test in floats.
+
+    True only when :func:`try_merge` is bound to refuse the pair, so it only ever skips
+    work.  The midpoint ``m`` of a vertex of P and a vertex of Q lies in the hull of
+    ``P u Q``, which the envelope contains; its largest violation ``r`` of a row of P,
+    and of Q, bounds its distance to each from below.  With a ball ``B(c, rho)`` inside
+    P (or Q, see :attr:`Polytope.inner_ball`) the hull also holds the cone from m to
+    that ball, and so a ball of radius ``r' = r rho / (rho + |c - m|)`` outside both.
+    The envelope minus P minus Q is cut by the rows of P and of Q into at most
+    ``|P| |Q|`` convex cells; the largest part of that ball in one cell has an inradius
+    of at least ``r' / (n |P| |Q|)`` (a convex body's inradius is at least its volume
+    over its surface), so a cube of half-width ``r' / (n^1.5 |P| |Q|)``, which the
+    sliver rule keeps once it exceeds ``INTERIOR_TOL``.  ``r'`` is first lowered by
+    ``CONTAINS_TOL``, far more than the rounding of these float sums, and more than the
+    float envelope, whose rows may be violated by that much, can lose.
+    """
+    n = P.dim
+    Vp, Vq = P.vertices.astype(np.float64), Q.vertices.astype(np.float64)
+    if len(Vp) == 0 or len(Vq) == 0:
+        return False
+    M = ((Vp[:, None, :] + Vq[None, :, :]) / 2.0).reshape(-1, n)
+    r = None
+    for X in (P, Q):
+        A, b = X.float_rows
+        outside = (M @ A.T - b).max(axis=1)
+        r = outside if r is None else np.minimum(r, outside)
+    far = r > 0
+    if not far.any():
+        return False
+    M, r = M[far], r[far]
+    cells = len(P.b) * len(Q.b)
+    needed = n**1.5 * cells * tolerances.INTERIOR_TOL
+    for X in (P, Q):
+        c, rho = X.inner_ball
+        if rho <= 0:
+            continue
+        witness = r * rho / (rho + np.linalg.norm(M - c, axis=1))
+        if witness.max() - tolerances.CONTAINS_TOL > needed:
+            return True
+    return False
 
 
 def _merge_polygons(P: Polytope, Q: Polytope) -> Polytope | None:
@@ -298,45 +362,81 @@ def _share_facet(P: Polytope, Q: Polytope) -> bool:
 
     Two interior-disjoint convex pieces can have a convex union only if so: the union is
     then split by one hyperplane that carries a facet of each.  Rows are canonical
-    (:meth:`Polytope.reduced`), so the test compares rows directly.
+    (:meth:`Polytope.reduced`), so the test compares rows directly (exactly, by hashing
+    the rows, in exact mode).
     """
     tol = P.arith.contains_tol
     P, Q = P.reduced(), Q.reduced()
     if P.arith.exact:
-        return any(
-            all(a == -c for a, c in zip(P.A[i], Q.A[j])) and P.b[i] == -Q.b[j]
-            for i in range(len(P.b))
-            for j in range(len(Q.b))
-        )
+        rows = {(*a, beta) for a, beta in zip(P.A.tolist(), P.b.tolist())}
+        return any((*(-v for v in a), -beta) in rows for a, beta in zip(Q.A.tolist(), Q.b.tolist()))
     dA = np.abs(P.A[:, None, :] + Q.A[None, :, :]).max(axis=2)
     db = np.abs(P.b[:, None] + Q.b[None, :])
     return bool(np.any((dA <= tol) & (db <= tol)))
 
 
 def merge_pieces(pieces: list[Polytope], disjoint: bool = True) -> list[Polytope]:
-    """Greedily merge pairs of pieces whose union is convex, until none is left.
+    """Greedily merge pairs of pieces whose union is convex, until no pair is left.
 
-    The result covers the same set with at most as many pieces.  With *disjoint* (the
-    pieces are interior-disjoint) only pairs that share a facet hyperplane are tried.
-    It is a heuristic: three pieces with a convex union but no convex pair stay three.
+    The result covers the same set with at most as many pieces, and no two of its pieces
+    have a convex union that :func:`try_merge` finds.  It is a heuristic: three pieces
+    with a convex union but no convex pair stay three.
+
+    Each piece is taken in turn and merged with the first candidate that merges, as long
+    as one does; the candidates are the other pieces whose bounding boxes meet its own
+    (one vectorized test against all the boxes) and, with *disjoint* (the pieces are
+    interior-disjoint), that share a facet hyperplane with it.  A pair is tried at most
+    once: a refused pair stays refused until one of its pieces grows, and a grown piece
+    is taken again at once.  So the cost follows the pairs of neighbours, not all pairs
+    again after every merge.
     """
     pieces = [p.reduced() for p in pieces]
-    i = 0
-    while i < len(pieces):
-        j = i + 1
-        merged_any = False
-        while j < len(pieces):
-            P, Q = pieces[i], pieces[j]
+    count = len(pieces)
+    if count < 2:
+        return pieces
+    slots: list[Polytope | None] = list(pieces)
+    lower = np.array([p.box[0] for p in pieces])
+    upper = np.array([p.box[1] for p in pieces])
+    # The slack of boxes_overlap, per coordinate: |lower| + |upper| of each box.
+    size = np.abs(lower) + np.abs(upper)
+    alive = np.ones(count, dtype=bool)
+    version = list(range(count))
+    next_version = count
+    refused: set[tuple[int, int]] = set()
+    for start in range(count):
+        i = start
+        while alive[i]:
+            meets = np.all(
+                (lower <= upper[i] + BOX_SLACK * (1.0 + size + size[i])) & (lower[i] <= upper + BOX_SLACK * (1.0 + size + size[i])),
+                axis=1,
+            )
+            meets &= alive
+            meets[i] = False
+            order = np.flatnonzero(meets)
+            # The pieces after this one first, then those before, each in their order.
+            order = np.concatenate([order[order > i], order[order < i]]).tolist()
             merged = None
-            # Pieces whose boxes do not meet cannot merge: the cheap test first.
-            if boxes_overlap(P, Q) and (not disjoint or _share_facet(P, Q)):
-                merged = try_merge(P, Q, disjoint)
-            if merged is not None:
-                pieces[i] = merged
-                del pieces[j]
-                merged_any = True
-                j = i + 1  # the grown piece may now merge with earlier candidates
-            else:
-                j += 1
-        i = 0 if merged_any and i > 0 else i + 1
-    return pieces
+            P = slots[i]
+            assert P is not None
+            for j in order:
+                key = (min(version[i], version[j]), max(version[i], version[j]))
+                if key in refused:
+                    continue
+                Q = slots[j]
+                assert Q is not None
+                if not disjoint or _share_facet(P, Q):
+                    merged = try_merge(P, Q, disjoint)
+                if merged is not None:
+                    break
+                refused.add(key)
+            if merged is None:
+                break
+            # The union takes the earlier place, and goes on from there.
+            i, gone = min(i, j), max(i, j)
+            slots[i], slots[gone] = merged, None
+            alive[gone] = False
+            lower[i], upper[i] = merged.box
+            size[i] = np.abs(lower[i]) + np.abs(upper[i])
+            version[i] = next_version
+            next_version += 1
+    return [p for p in slots if p is not None]
