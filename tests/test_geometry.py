@@ -35,7 +35,7 @@ from navreach.geometry import (
     try_merge,
 )
 from navreach.geometry import union
-from navreach.geometry.union import clearly_not_convex
+from navreach.geometry.candidates import clearly_not_convex
 from navreach.tolerances import INTERIOR_TOL
 
 MODES = [FLOAT, EXACT]
@@ -770,13 +770,13 @@ def test_merge_pieces_tries_each_pair_once_and_keeps_the_set(arith, monkeypatch)
     cells += [box([2 * i, 8], [2 * i + 1, 9], arith) for i in range(6)]
     pieces = [cells[i] for i in rng.permutation(len(cells))]
     tried: list[tuple[Polytope, Polytope]] = []  # kept alive, so that ids stay unique
-    original = union.try_merge
+    original = union._merge_pair
 
-    def counted(P, Q, disjoint=False):
+    def counted(P, Q, disjoint):
         tried.append((P, Q))
         return original(P, Q, disjoint)
 
-    monkeypatch.setattr(union, "try_merge", counted)
+    monkeypatch.setattr(union, "_merge_pair", counted)
     merged = merge_pieces(pieces)
     pairs = [frozenset((id(P), id(Q))) for P, Q in tried]
     assert len(pairs) == len(set(pairs))

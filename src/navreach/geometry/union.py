@@ -15,7 +15,8 @@ from .. import tolerances
 from ..errors import GeometryError
 from .arithmetic import FLOAT, Arithmetic
 from .planar import convex_hull, polygon_area
-from .polytope import BOX_SLACK, Polytope, boxes_overlap, exact_slack_signs
+from .candidates import PieceTable, clearly_not_convex
+from .polytope import Polytope, boxes_overlap, exact_slack_signs
 
 __all__ = [
     "Union",
@@ -25,7 +26,6 @@ __all__ = [
     "disjoint_union",
     "merge_pieces",
     "try_merge",
-    "clearly_not_convex",
     "intersect_unions",
 ]
 
@@ -233,19 +233,22 @@ def try_merge(P: Polytope, Q: Polytope, disjoint: bool = False) -> Polytope | No
     INTERIOR_TOL, so the hull minus the union is slivers only, and the areas are exact
     sums in exact mode.
 
-    Before any enumeration: boxes apart refuse, a piece that contains the other is the
-    union (overlapping pieces only), and :func:`clearly_not_convex` refuses the pairs
-    whose hull holds a ball outside both that is too large for the sliver rule.
+    Before any enumeration: boxes apart refuse, :func:`clearly_not_convex` refuses the
+    pairs whose hull holds a ball outside both that is too large for the sliver rule,
+    and a piece that contains the other is the union (overlapping pieces only).
     """
-    if not boxes_overlap(P, Q):
+    if not boxes_overlap(P, Q) or clearly_not_convex(P, Q):
         return None
+    return _merge_pair(P, Q, disjoint)
+
+
+def _merge_pair(P: Polytope, Q: Polytope, disjoint: bool) -> Polytope | None:
+    """:func:`try_merge` once the cheap tests have let the pair through."""
     if not disjoint:
         if P.contains(Q):
             return P.reduced()
         if Q.contains(P):
             return Q.reduced()
-    if clearly_not_convex(P, Q):
-        return None
     if disjoint and P.dim == 2:
         return _merge_polygons(P, Q)
     env = _envelope(P, Q)
@@ -261,49 +264,6 @@ def try_merge(P: Polytope, Q: Polytope, disjoint: bool = False) -> Polytope | No
         if subtract([piece], [Q]):
             return None
     return E.reduced()
-
-
-def clearly_not_convex(P: Polytope, Q: Polytope) -> bool:
-    """Whether ``P u Q`` is certainly not convex, even up to slivers: a test in floats.
-
-    True only when :func:`try_merge` is bound to refuse the pair, so it only ever skips
-    work.  The midpoint ``m`` of a vertex of P and a vertex of Q lies in the hull of
-    ``P u Q``, which the envelope contains; its largest violation ``r`` of a row of P,
-    and of Q, bounds its distance to each from below.  With a ball ``B(c, rho)`` inside
-    P (or Q, see :attr:`Polytope.inner_ball`) the hull also holds the cone from m to
-    that ball, and so a ball of radius ``r' = r rho / (rho + |c - m|)`` outside both.
-    The envelope minus P minus Q is cut by the rows of P and of Q into at most
-    ``|P| |Q|`` convex cells; the largest part of that ball in one cell has an inradius
-    of at least ``r' / (n |P| |Q|)`` (a convex body's inradius is at least its volume
-    over its surface), so a cube of half-width ``r' / (n^1.5 |P| |Q|)``, which the
-    sliver rule keeps once it exceeds ``INTERIOR_TOL``.  ``r'`` is first lowered by
-    ``CONTAINS_TOL``, far more than the rounding of these float sums, and more than the
-    float envelope, whose rows may be violated by that much, can lose.
-    """
-    n = P.dim
-    Vp, Vq = P.vertices.astype(np.float64), Q.vertices.astype(np.float64)
-    if len(Vp) == 0 or len(Vq) == 0:
-        return False
-    M = ((Vp[:, None, :] + Vq[None, :, :]) / 2.0).reshape(-1, n)
-    r = None
-    for X in (P, Q):
-        A, b = X.float_rows
-        outside = (M @ A.T - b).max(axis=1)
-        r = outside if r is None else np.minimum(r, outside)
-    far = r > 0
-    if not far.any():
-        return False
-    M, r = M[far], r[far]
-    cells = len(P.b) * len(Q.b)
-    needed = n**1.5 * cells * tolerances.INTERIOR_TOL
-    for X in (P, Q):
-        c, rho = X.inner_ball
-        if rho <= 0:
-            continue
-        witness = r * rho / (rho + np.linalg.norm(M - c, axis=1))
-        if witness.max() - tolerances.CONTAINS_TOL > needed:
-            return True
-    return False
 
 
 def _merge_polygons(P: Polytope, Q: Polytope) -> Polytope | None:
@@ -383,60 +343,55 @@ def merge_pieces(pieces: list[Polytope], disjoint: bool = True) -> list[Polytope
     with a convex union but no convex pair stay three.
 
     Each piece is taken in turn and merged with the first candidate that merges, as long
-    as one does; the candidates are the other pieces whose bounding boxes meet its own
-    (one vectorized test against all the boxes) and, with *disjoint* (the pieces are
-    interior-disjoint), that share a facet hyperplane with it.  A pair is tried at most
-    once: a refused pair stays refused until one of its pieces grows, and a grown piece
-    is taken again at once.  So the cost follows the pairs of neighbours, not all pairs
-    again after every merge.
+    as one does; the union takes the earlier of the two places and is taken again at
+    once.  The candidates of a piece are ruled out for all at once by the float tests of
+    :class:`~navreach.geometry.candidates.PieceTable` (boxes that do not meet, with
+    *disjoint* (interior-disjoint pieces) no shared facet hyperplane, and
+    :func:`clearly_not_convex`), and every pair is tried once: a piece taken for the
+    first time only meets those not taken yet, which have not met it.  So the cost
+    follows the pairs of neighbours, not all pairs again after every merge.
     """
     pieces = [p.reduced() for p in pieces]
     count = len(pieces)
     if count < 2:
         return pieces
     slots: list[Polytope | None] = list(pieces)
-    lower = np.array([p.box[0] for p in pieces])
-    upper = np.array([p.box[1] for p in pieces])
-    # The slack of boxes_overlap, per coordinate: |lower| + |upper| of each box.
-    size = np.abs(lower) + np.abs(upper)
+    table = PieceTable(pieces)
     alive = np.ones(count, dtype=bool)
-    version = list(range(count))
-    next_version = count
-    refused: set[tuple[int, int]] = set()
-    for start in range(count):
-        i = start
-        while alive[i]:
-            meets = np.all(
-                (lower <= upper[i] + BOX_SLACK * (1.0 + size + size[i])) & (lower[i] <= upper + BOX_SLACK * (1.0 + size + size[i])),
-                axis=1,
-            )
-            meets &= alive
-            meets[i] = False
-            order = np.flatnonzero(meets)
+    taken = np.zeros(count, dtype=bool)  # met every piece alive since its last change
+    exact = pieces[0].arith.exact
+    if not disjoint:
+        # Overlapping pieces: one that lies in another is dropped first, in one sweep.
+        for j in range(count):
+            Q = slots[j]
+            if any(not exact or P.contains(Q) for P in (slots[i] for i in table.containers(j, alive))):
+                slots[j], alive[j] = None, False
+    for start in np.flatnonzero(alive).tolist():
+        if not alive[start]:
+            continue  # merged into an earlier piece meanwhile
+        i, grown = start, False
+        while True:
+            J = table.meeting(i, alive if grown else alive & ~taken)
+            if disjoint:
+                J = J[table.share_facet(i, J)]
+            J = J[~table.not_convex(i, J)]
             # The pieces after this one first, then those before, each in their order.
-            order = np.concatenate([order[order > i], order[order < i]]).tolist()
-            merged = None
-            P = slots[i]
+            P, merged = slots[i], None
             assert P is not None
-            for j in order:
-                key = (min(version[i], version[j]), max(version[i], version[j]))
-                if key in refused:
-                    continue
+            for j in np.concatenate([J[J > i], J[J < i]]).tolist():
                 Q = slots[j]
                 assert Q is not None
-                if not disjoint or _share_facet(P, Q):
-                    merged = try_merge(P, Q, disjoint)
+                if disjoint and exact and not _share_facet(P, Q):
+                    continue
+                merged = _merge_pair(P, Q, disjoint)
                 if merged is not None:
                     break
-                refused.add(key)
             if merged is None:
+                taken[i] = True
                 break
-            # The union takes the earlier place, and goes on from there.
             i, gone = min(i, j), max(i, j)
             slots[i], slots[gone] = merged, None
             alive[gone] = False
-            lower[i], upper[i] = merged.box
-            size[i] = np.abs(lower[i]) + np.abs(upper[i])
-            version[i] = next_version
-            next_version += 1
+            table.put(i, merged)
+            grown = True
     return [p for p in slots if p is not None]
