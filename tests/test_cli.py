@@ -898,3 +898,17 @@ def test_compute_into_a_null_device_keeps_the_device(tmp_path: Path, tiny_file: 
     assert result.exit_code == 0, result.stderr
     assert stat.S_ISCHR(null.stat().st_mode)
     assert h5_files(tmp_path) == []
+
+
+def test_compute_says_how_many_cdd_operations_were_retried_exactly(tmp_path: Path, tiny_file: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from navreach.geometry import enumeration
+
+    def fail(*args, **kwargs):
+        raise RuntimeError("*Error: Numerical inconsistency is found.  Use the GMP exact arithmetic.")
+
+    monkeypatch.setattr(enumeration.cdd, "polyhedron_from_matrix", fail)  # float cdd only
+    result = invoke("compute", tiny_file, "-o", tmp_path / "out.h5")
+    assert result.exit_code == 0, result.stderr
+    line = result.stdout.splitlines()[-1]
+    assert re.fullmatch(r"[1-9][0-9]* cdd operations retried in exact arithmetic", line), line
+    assert read_result(tmp_path / "out.h5").sets.K == 3

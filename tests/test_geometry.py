@@ -7,8 +7,10 @@ vertices) and hypothesis properties of the region difference, in both arithmetic
 from __future__ import annotations
 
 import itertools
+import json
 import math
 from fractions import Fraction
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -34,7 +36,7 @@ from navreach.geometry import (
     to_rational,
     try_merge,
 )
-from navreach.geometry import union
+from navreach.geometry import enumeration, exact_retries, union
 from navreach.geometry.candidates import clearly_not_convex
 from navreach.tolerances import INTERIOR_TOL
 
@@ -783,3 +785,59 @@ def test_merge_pieces_tries_each_pair_once_and_keeps_the_set(arith, monkeypatch)
     assert len(merged) <= 6 + 6 and total_volume(merged) == pytest.approx(42.0, abs=1e-12)
     assert interior_disjoint(merged)
     assert Union(merged, arith).same_set(Union(cells, arith))
+
+
+# -- cdd's numerical failures --------------------------------------------------------------
+
+FAILURES = json.loads((Path(__file__).resolve().parent / "fixtures" / "cdd-float-failures.json").read_text(encoding="utf-8"))
+
+
+def _failing_float_cdd(monkeypatch: pytest.MonkeyPatch, *names: str) -> None:
+    """Make float cdd's *names* raise as cdd does on numerical trouble (cdd.gmp untouched)."""
+
+    def fail(*args, **kwargs):
+        raise RuntimeError("*Error: Numerical inconsistency is found.  Use the GMP exact arithmetic.")
+
+    for name in names:
+        monkeypatch.setattr(enumeration.cdd, name, fail)
+
+
+def test_a_float_cdd_failure_is_redone_in_exact_arithmetic_and_counted(monkeypatch) -> None:
+    square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    A, b, full = enumeration.v_to_h(FLOAT, square)  # float cdd as it is
+    _failing_float_cdd(monkeypatch, "polyhedron_from_matrix", "linprog_solve")
+    before = exact_retries()
+    A2, b2, full2 = enumeration.v_to_h(FLOAT, square)
+    V = enumeration.h_to_v(FLOAT, A2, b2)
+    radius, center = enumeration.chebyshev_ball(FLOAT, A2, b2)
+    assert exact_retries() - before == 3
+    assert A2.dtype == np.float64 and V.dtype == np.float64 and isinstance(radius, float)
+    assert full2 and {tuple(r) for r in np.round(np.column_stack([A2, b2]), 12)} == {tuple(r) for r in np.round(np.column_stack([A, b]), 12)}
+    assert point_set(V, FLOAT) == point_set(square, FLOAT)
+    assert radius == pytest.approx(0.5) and center.tolist() == pytest.approx([0.5, 0.5])
+
+
+def test_a_failure_in_exact_arithmetic_too_is_a_one_line_geometry_error(monkeypatch) -> None:
+    _failing_float_cdd(monkeypatch, "polyhedron_from_matrix")
+    monkeypatch.setattr(enumeration.cdd.gmp, "polyhedron_from_matrix", enumeration.cdd.polyhedron_from_matrix)
+    with pytest.raises(GeometryError) as caught:
+        enumeration.v_to_h(FLOAT, np.eye(3))
+    message = str(caught.value)
+    assert "\n" not in message and message.startswith("halfspace enumeration failed in float and in exact arithmetic")
+    with pytest.raises(GeometryError, match="^vertex enumeration failed in exact arithmetic"):
+        enumeration.h_to_v(EXACT, EXACT.array(np.eye(2)), EXACT.array([1, 1]))
+
+
+@pytest.mark.parametrize("case", ["false_ray_4d", "lost_vertices_5d"])
+def test_silent_float_cdd_failures_are_caught_and_redone_exactly(case) -> None:
+    """Recorded from the 4-D and 5-D integrator chains: float cdd called a bounded (if
+    huge) polytope unbounded, with a "ray" 8e-15 outside it, and returned 3 of a thin
+    polytope's 14 vertices."""
+    A, b = (np.array(FAILURES[case][key]) for key in ("A", "b"))
+    as_is = np.vectorize(Fraction, otypes=[object])  # each double's own value
+    exact = enumeration.h_to_v(EXACT, as_is(A), as_is(b)).astype(float)
+    before = exact_retries()
+    V = enumeration.h_to_v(FLOAT, A, b)
+    assert exact_retries() - before == 1
+    assert len(V) == len(exact) > A.shape[1]
+    assert np.all(np.abs(np.sort(V, axis=0) - np.sort(exact, axis=0)) <= CLOSE * np.maximum(1.0, np.abs(exact).max()))

@@ -19,6 +19,7 @@ from scipy.optimize import linprog
 from navreach.geometry import Polytope, Union, disjoint_union, intersect_unions, preimage_union, subtract
 from navreach.hopper import goal_halfspaces, obstacle_halfspaces
 from navreach.reach import free_space, reach_sets
+from navreach.result import compute_reach
 from navreach.scenario import Scenario, parse_scenario
 from navreach.tolerances import AGREEMENT_TOL, INTERIOR_TOL
 
@@ -695,3 +696,37 @@ def test_robust_step_over_the_seam_of_a_union_by_hand(mode, problem_of, reach_of
     assert sets.P[1].same_set(boxes(([0.14, -0.45], [0.26, 0.45]), ([0.26, -0.05], [0.4, 0.05])))
     assert sets.P[1].volume() == pytest.approx(0.12 * 0.9 + 0.14 * 0.1, abs=1e-12)
     assert sets.R[1].contains_points(np.array([[0.3, 0.0]]))[0]
+
+
+# -- cdd's numerical failures in higher dimensions ------------------------------------------
+
+#: The triple integrator, discretized exactly with time step 1 (B = (1/6, 1/2, 1)): float
+#: cdd gives up on some of its pre-images at k = 3, which are redone exactly.
+TRIPLE_INTEGRATOR_YAML = """\
+kind: affine
+name: triple-integrator
+system:
+  A: [[1, 1, 0.5], [0, 1, 1], [0, 0, 1]]
+  B: [[0.16666666666666666], [0.5], [1]]
+  c: [0, 0, 0]
+controls: {lower: [-1], upper: [1]}
+domain: {lower: [-5, -5, -5], upper: [5, 5, 5]}
+goal:
+  - {lower: [-0.5, -0.5, -0.5], upper: [0.5, 0.5, 0.5]}
+obstacles: []
+max_steps: 3
+"""
+
+
+@pytest.mark.slow
+def test_float_cdd_failures_are_retried_and_the_sets_agree_with_exact_ones() -> None:
+    """About 2 s float (with retries) and 20 s exact."""
+    scenario = parse_scenario(TRIPLE_INTEGRATOR_YAML)
+    f, e = compute_reach(scenario, "float"), compute_reach(scenario, "exact")
+    assert f.exact_retries > 0 and e.exact_retries == 0
+    assert f.sets.K == e.sets.K == 3
+    for Rf, Re in zip(f.R + f.P, e.R + e.P):
+        assert Rf.volume() == pytest.approx(Re.volume(), abs=1e-9)
+    X = np.random.default_rng(7).uniform(-5, 5, size=(2000, 3))
+    for Rf, Re in zip(f.R, e.R):
+        assert (Rf.contains_points(X) == Re.contains_points(X)).mean() > 0.999

@@ -163,6 +163,8 @@ def _print_summary(result, target: Path) -> None:
     out.print(f"{result.scenario.name}: {result.scenario.source} -> {target}", markup=False)
     out.print(_sets_table(result))
     out.print(f"{_stop_reason(result)}; {result.arithmetic} arithmetic, {result.seconds:.3f} s", markup=False)
+    if result.exact_retries:
+        out.print(f"{result.exact_retries} cdd operations retried in exact arithmetic", markup=False)
 
 
 def _sets_kind(result) -> str:

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 from . import tolerances
-from .geometry import Polytope, Union, intersect_unions, merge_pieces, pontryagin_difference, preimage_union, subtract
+from .geometry import Polytope, Union, exact_retries, intersect_unions, merge_pieces, pontryagin_difference, preimage_union, subtract
 from .problem import NavigationProblem
 
 __all__ = ["ReachSets", "StepReport", "reach_sets", "free_space"]
@@ -29,12 +29,17 @@ __all__ = ["ReachSets", "StepReport", "reach_sets", "free_space"]
 
 @dataclass(frozen=True)
 class StepReport:
-    """What one step of the recursion produced (passed to the progress callback)."""
+    """What one step of the recursion produced (passed to the progress callback).
+
+    ``exact_retries`` counts the float cdd operations of the step that were redone in
+    exact arithmetic (see :func:`navreach.geometry.exact_retries`).
+    """
 
     k: int
     R: Union
     P: Union
     seconds: float
+    exact_retries: int = 0
 
 
 @dataclass(eq=True)
@@ -126,7 +131,7 @@ def reach_sets(
     seconds: list[float] = [0.0]
     fixed, repeats = False, None
     for k in range(1, max_steps + 1):
-        t0 = time.perf_counter()
+        t0, retries = time.perf_counter(), exact_retries()
         pre = preimage_union(R[-1].pieces, problem.system, problem.controls, problem.domain)
         Rk = Union(merge_pieces(intersect_unions(pre, free)), arith, n)
         # P_k = R_k \ (R_0 u ... u R_{k-1}): subtracting the few large R_j pieces, largest
@@ -142,7 +147,7 @@ def reach_sets(
         P.append(Pk)
         seconds.append(time.perf_counter() - t0)
         if progress is not None:
-            progress(StepReport(k, Rk, Pk, seconds[-1]))
+            progress(StepReport(k, Rk, Pk, seconds[-1], exact_retries() - retries))
         if fixed:
             break
     return ReachSets(R, P, fixed, repeats, seconds)
@@ -165,7 +170,7 @@ def _robust_sets(
     seconds: list[float] = [0.0]
     fixed = False
     for k in range(1, max_steps + 1):
-        t0 = time.perf_counter()
+        t0, retries = time.perf_counter(), exact_retries()
         pre = preimage_union(E[-1].pieces, problem.system, problem.controls, problem.domain, envelope_merge=False)
         # Pre_W(C_{k-1}) n D \ O, without G: G is added whole, so the pieces stay disjoint.
         new = merge_pieces(intersect_unions(pre, free))
@@ -179,7 +184,7 @@ def _robust_sets(
         E.append(E[-1] if fixed else Union(pontryagin_difference(Ck.pieces, W), arith, n))
         seconds.append(time.perf_counter() - t0)
         if progress is not None:
-            progress(StepReport(k, C[-1], Pk, seconds[-1]))
+            progress(StepReport(k, C[-1], Pk, seconds[-1], exact_retries() - retries))
         if fixed:
             break
     return ReachSets(C, P, fixed, (len(C) - 2) if fixed else None, seconds, E)

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable
 
 from .geometry import arithmetic as _arithmetic
+from .geometry import exact_retries
 from .problem import NavigationProblem, build_problem
 from .reach import ReachSets, StepReport, reach_sets
 from .scenario import Scenario
@@ -35,6 +36,10 @@ class ReachResult:
         Wall-clock time of the computation.
     navreach_version
         The navreach version that computed it.
+    exact_retries
+        How many float cdd operations of the computation (the problem and the sets) were
+        redone in exact arithmetic after float cdd failed; 0 in exact mode, and for a
+        result read from a file (not stored).
     cache
         What readers derive from the sets once and reuse (the stacked halfspace rows of
         each set for :func:`navreach.control.classify_states`, the boundary segments of
@@ -49,6 +54,7 @@ class ReachResult:
     max_steps: int
     seconds: float
     navreach_version: str
+    exact_retries: int = field(default=0, compare=False)
     cache: dict[Any, Any] = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @property
@@ -103,9 +109,10 @@ def compute_reach(
     if max_steps is not None:
         scenario = scenario.with_max_steps(max_steps)
     arith = _arithmetic(arithmetic)
-    t0 = time.perf_counter()
+    t0, retries = time.perf_counter(), exact_retries()
     problem: NavigationProblem = build_problem(scenario, arith)
     if nominal:
         problem = dataclasses.replace(problem, disturbance=None)
     sets: ReachSets = reach_sets(problem, scenario.max_steps, progress)
-    return ReachResult(scenario, arith.name, problem, sets, scenario.max_steps, time.perf_counter() - t0, __version__)
+    seconds = time.perf_counter() - t0
+    return ReachResult(scenario, arith.name, problem, sets, scenario.max_steps, seconds, __version__, exact_retries() - retries)

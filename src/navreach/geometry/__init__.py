@@ -5,6 +5,7 @@ This package is the only one that imports cdd (in :mod:`.enumeration`).
 
 from .affine import AffineSystem, preimage, preimage_union
 from .arithmetic import EXACT, FLOAT, Arithmetic, arithmetic, to_rational
+from .enumeration import exact_retries
 from .polytope import Polytope
 from .pontryagin import minkowski_sum, pontryagin_difference
 from .union import Union, keep_piece, difference, disjoint_union, intersect_unions, merge_pieces, subtract, try_merge
@@ -15,6 +16,7 @@ __all__ = [
     "EXACT",
     "arithmetic",
     "to_rational",
+    "exact_retries",
     "Polytope",
     "Union",
     "AffineSystem",

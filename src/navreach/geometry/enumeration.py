@@ -7,11 +7,19 @@ Conventions (cdd's, written here once as pypoman does):
 * V-representation: row ``[1, v]`` is a vertex ``v``, row ``[0, r]`` a ray ``r``.
 
 Float mode uses ``cdd`` (double precision), exact mode ``cdd.gmp`` with Fractions.
+
+Float cdd can give up on badly conditioned input ("Numerical inconsistency is found.  Use
+the GMP exact arithmetic."), as it does for some vertex sets in four and five dimensions.
+Such an operation is redone here, on the same numbers, with rationals, and its result
+rounded back to floats; :func:`exact_retries` counts these, so that a computation can
+report them.  Only when the rationals fail too is it a :class:`GeometryError`.
 """
 
 from __future__ import annotations
 
+import threading
 from fractions import Fraction
+from typing import Any, Callable
 
 import cdd
 import cdd.gmp
@@ -19,9 +27,73 @@ import numpy as np
 
 from .. import tolerances
 from ..errors import GeometryError
-from .arithmetic import Arithmetic
+from .arithmetic import EXACT, Arithmetic
 
-__all__ = ["h_to_v", "v_to_h", "chebyshev_ball"]
+__all__ = ["h_to_v", "v_to_h", "chebyshev_ball", "exact_retries"]
+
+
+class _Retries(threading.local):
+    """How many float operations this thread has redone in exact arithmetic."""
+
+    def __init__(self) -> None:
+        self.count = 0
+
+
+_RETRIES = _Retries()
+
+
+def exact_retries() -> int:
+    """How many float cdd operations of this thread were redone in exact arithmetic so far.
+
+    A running count: a computation reads it before and after and reports the difference.
+    """
+    return _RETRIES.count
+
+
+def _rationals(X: np.ndarray) -> np.ndarray:
+    """The float array *X* as exact rationals: each double's own value, nothing rounded."""
+    out = np.empty(X.shape, dtype=object)
+    out.ravel()[:] = [Fraction(float(v)) for v in X.ravel()]
+    return out
+
+
+def _rounded(value: Any) -> Any:
+    """An exact result (arrays, Fractions, tuples of them) rounded to floats."""
+    if isinstance(value, tuple):
+        return tuple(_rounded(v) for v in value)
+    if isinstance(value, np.ndarray):
+        return value.astype(np.float64)
+    if isinstance(value, Fraction):
+        return float(value)
+    return value
+
+
+def _message(error: RuntimeError) -> str:
+    return " ".join(str(error).lstrip("*").split())
+
+
+def _guarded(what: str, operation: Callable[..., Any], arith: Arithmetic, *arrays: np.ndarray) -> Any:
+    """``operation(arith, *arrays)``; in float mode redone with rationals if float cdd gives up.
+
+    cdd reports its numerical failures as RuntimeError.
+    """
+    try:
+        return operation(arith, *arrays)
+    except RuntimeError as error:
+        if arith.exact:
+            raise GeometryError(f"{what} failed in exact arithmetic: {_message(error)}") from None
+    return _exactly(what, operation, *arrays)
+
+
+def _exactly(what: str, operation: Callable[..., Any], *arrays: np.ndarray) -> Any:
+    """A float operation redone with rationals: each double's exact value, ``cdd.gmp``,
+    the result rounded to floats; counted (:func:`exact_retries`)."""
+    try:
+        result = operation(EXACT, *(_rationals(X) for X in arrays))
+    except RuntimeError as error:
+        raise GeometryError(f"{what} failed in float and in exact arithmetic: {_message(error)}") from None
+    _RETRIES.count += 1
+    return _rounded(result)
 
 
 def _module(arith: Arithmetic):
@@ -52,11 +124,24 @@ def _nonzero(arith: Arithmetic, normal: list) -> bool:
 def h_to_v(arith: Arithmetic, A: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Vertices of the bounded polytope ``A x <= b`` (vertex enumeration).
 
+    Float mode redoes the enumeration with rationals when float cdd gives up, and also
+    when it returns at most n vertices (a set without interior) for a polytope that the
+    interior LP finds a cube of half-width ``INTERIOR_TOL`` in: float cdd can lose
+    vertices of a thin polytope with many rows without saying so (seen in five
+    dimensions).
+
     Raises
     ------
     GeometryError
-        If the polyhedron is unbounded (has rays or lines).
+        If the polyhedron is unbounded (has rays or lines), or cdd fails in exact arithmetic.
     """
+    V = _guarded("vertex enumeration", _h_to_v, arith, A, b)
+    if not arith.exact and 0 < len(V) <= A.shape[1] and chebyshev_ball(arith, A, b)[0] > tolerances.INTERIOR_TOL:
+        V = _exactly("vertex enumeration", _h_to_v, A, b)
+    return V
+
+
+def _h_to_v(arith: Arithmetic, A: np.ndarray, b: np.ndarray) -> np.ndarray:
     mod = _module(arith)
     mat = mod.matrix_from_array(_h_array(A, b), rep_type=cdd.RepType.INEQUALITY)
     gen = mod.copy_generators(mod.polyhedron_from_matrix(mat))
@@ -64,19 +149,44 @@ def h_to_v(arith: Arithmetic, A: np.ndarray, b: np.ndarray) -> np.ndarray:
     n = A.shape[1]
     # cdd scales vertex rows to t = 1 and ray rows to t = 0; float mode leaves rounding
     # noise of order 1e-17 in a ray's t, so the test is t > 1/2, not t != 0.
-    if gen.lin_set or any(row[0] < 0.5 for row in rows):
+    directions = [row[1:] for row in rows if row[0] < 0.5]
+    if gen.lin_set or directions:
+        if not arith.exact and not _recede(A, directions, [rows[i][1:] for i in gen.lin_set]):
+            raise RuntimeError("float cdd returned a ray or line that leaves the polyhedron")
         raise GeometryError("the polyhedron is unbounded; intersect it with a bounded domain first")
     if not rows:
         return arith.zeros((0, n))
     return _as_array(arith, [row[1:] for row in rows])
 
 
+def _recede(A: np.ndarray, rays: list, lines: list) -> bool:
+    """Whether float rays (``A r <= 0``) and lines (``A l = 0``) are directions of ``A x <= b``.
+
+    Up to ``CDD_RAY_TOL`` relative to ``|a| |r|``: float cdd can report a direction
+    that is none, for a bounded polytope, and only exact arithmetic can then tell.
+    """
+    D = np.array(rays + lines + [[-v for v in line] for line in lines], dtype=np.float64).reshape(-1, A.shape[1])
+    F = np.asarray(A, dtype=np.float64)
+    size = np.linalg.norm(F, axis=1)[:, None] * np.linalg.norm(D, axis=1)[None, :]
+    return bool(np.all(F @ D.T <= tolerances.CDD_RAY_TOL * size))
+
+
 def v_to_h(arith: Arithmetic, V: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
     """Facets ``A x <= b`` of the convex hull of the points *V* (halfspace enumeration).
 
     Returns ``(A, b, full_dimensional)``; when the hull is lower-dimensional cdd reports
-    equations, and ``full_dimensional`` is False.
+    equations, and ``full_dimensional`` is False.  Float mode redoes the enumeration with
+    rationals when float cdd gives up.
+
+    Raises
+    ------
+    GeometryError
+        If cdd fails in exact arithmetic.
     """
+    return _guarded("halfspace enumeration", _v_to_h, arith, V)
+
+
+def _v_to_h(arith: Arithmetic, V: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
     mod = _module(arith)
     # cdd V matrix: [1, v] per vertex.
     rows = np.hstack([np.ones((V.shape[0], 1), dtype=V.dtype), V]).tolist()
@@ -99,8 +209,18 @@ def chebyshev_ball(arith: Arithmetic, A: np.ndarray, b: np.ndarray, cap: float =
     then.  The 1-norm is rational, so both modes solve the same LP and the sliver rule is
     one rule (the largest inscribed Euclidean ball has a radius between ``t`` and
     ``sqrt(n) t``).  ``t`` is negative, or the LP infeasible, when the set is empty;
-    ``center`` is None then.
+    ``center`` is None then.  Float mode solves the LP again with rationals when float
+    cdd gives up.
+
+    Raises
+    ------
+    GeometryError
+        If the LP fails in exact arithmetic.
     """
+    return _guarded("the interior LP", lambda mode, A, b: _chebyshev_ball(mode, A, b, cap), arith, A, b)
+
+
+def _chebyshev_ball(arith: Arithmetic, A: np.ndarray, b: np.ndarray, cap: float) -> tuple[object, np.ndarray | None]:
     mod = _module(arith)
     m, n = A.shape
     if arith.exact:
