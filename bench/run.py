@@ -4,6 +4,12 @@ plain reference implementation with the `polytope` package, in one run, as ratio
 Times are wall-clock medians over repeated runs (this machine is shared, so the median
 is the figure to quote).  The reference solves the same problem with the same K; the
 areas per k of both are compared as a sanity check.
+
+A second table times how navreach scales with the number of pieces, on the generated
+scenarios of ``bench/generated.py`` (a hump obstacle of 1, 16 and 64 segments, K = 20; a
+goal of 1, 4, 16 and 64 boxes, K = 3): navreach float next to the same recursion with
+GEOS (``bench/reference_geos.py``, shapely), CPU-time medians, with the areas of R_k and
+P_k compared.  The targets are 5x GEOS for 64 segments and 10x for 64 boxes.
 """
 
 from __future__ import annotations
@@ -19,9 +25,47 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
+import generated  # noqa: E402
+import reference_geos as geos  # noqa: E402
 import reference_polytope as ref  # noqa: E402
 
 import navreach  # noqa: E402
+
+
+def _cpu(fn, repeat: int) -> tuple[float, object]:
+    """Median CPU time: steadier than wall time while others share the machine."""
+    times, out = [], None
+    for _ in range(repeat):
+        t0 = time.process_time()
+        out = fn()
+        times.append(time.process_time() - t0)
+    return statistics.median(times), out
+
+
+#: The scaling rows: (label, scenario text, target ratio over GEOS or None).
+SCALING = [
+    *((f"hump, {n} segments", lambda n=n: generated.hump(n), 5.0 if n == 64 else None) for n in (1, 16, 64)),
+    *((f"goal, {n} boxes", lambda n=n: generated.goal_boxes(n), 10.0 if n == 64 else None) for n in (1, 4, 16, 64)),
+]
+
+
+def _scaling_table(repeat: int) -> None:
+    cols = f"{'generated scenario':<20}{'K':>4}{'pieces R+P':>12}{'navreach float':>16}{'GEOS':>10}{'ratio':>8}{'target':>8}{'max area diff':>15}"
+    print("\nscaling with the number of pieces: navreach float next to the same recursion with GEOS (CPU medians)")
+    print(cols)
+    print("-" * len(cols))
+    for label, text, target in SCALING:
+        scenario = navreach.parse_scenario(text())
+        t_nav, res = _cpu(lambda: navreach.compute_reach(scenario, "float"), repeat)
+        inputs = _reference_inputs(res)
+        t_geos, out = _cpu(lambda: geos.compute_reference(*inputs, res.sets.K), repeat)
+        diff = max(abs(g.area - ours.volume()) for g, ours in zip(out["R"] + out["P"], res.R + res.P))
+        pieces = sum(len(U) for U in res.R + res.P)
+        goal = f"{target:.0f}x" if target else "-"
+        print(
+            f"{label:<20}{res.sets.K:>4}{pieces:>12}{t_nav * 1e3:>13.1f} ms{t_geos * 1e3:>7.1f} ms"
+            f"{t_nav / t_geos:>7.1f}x{goal:>8}{diff:>15.2e}"
+        )
 
 
 def _time(fn, repeat: int) -> tuple[float, object]:
@@ -75,7 +119,12 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="also time the reference with its minimum-step partition (about 9 minutes for the gap)",
     )
+    parser.add_argument("--repeat-scaling", type=int, default=5, help="runs per generated scenario (median)")
+    parser.add_argument("--scaling-only", action="store_true", help="only the scaling table (generated scenarios)")
     args = parser.parse_args(argv)
+    if args.scaling_only:
+        _scaling_table(args.repeat_scaling)
+        return 0
 
     cols = f"{'scenario':<18}{'K':>4}{'navreach float':>16}{'navreach exact':>16}{'polytope R_k':>14}{'ratio float':>13}{'ratio exact':>13}{'max area diff':>15}"
     print("navreach computes R_k and P_k; 'polytope R_k' is the reference computing the R_k only")
@@ -118,6 +167,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{name:<18}{K:>4}{t_float * 1e3:>13.1f} ms{t_exact:>14.2f} s{t_nominal * 1e3:>13.1f} ms{pieces:>10}")
     print("\nwall-clock medians; 'ratio' is the reference's time over navreach's; 'max area diff'")
     print("compares the areas of R_k (and P_k) computed by navreach and by the reference")
+    _scaling_table(args.repeat_scaling)
+    print("'ratio' here is navreach's time over GEOS's (lower is better)")
     return 0
 
 
