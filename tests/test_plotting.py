@@ -8,6 +8,7 @@ Equation 2.  Robust results are computed with a small K, so that the suite stays
 
 from __future__ import annotations
 
+import ast
 import json
 import os
 import struct
@@ -751,6 +752,22 @@ def test_kinds_need_the_right_scenario(integrator: ReachResult, tmp_path: Path) 
     assert _files(tmp_path) == []
     save_figure(integrator, tmp_path / "f.png")  # the default kind of an affine result: the funnel
     assert _files(tmp_path) == ["f.png"]
+
+
+def test_the_plotting_modules_import_each_other_without_a_cycle() -> None:
+    """Every import between the modules of navreach.plotting, nested ones included."""
+    folder = Path(__file__).resolve().parent.parent / "src" / "navreach" / "plotting"
+    names = {p.stem for p in folder.glob("*.py")} - {"__init__"}
+    edges: dict[str, set[str]] = {}
+    for name in names:
+        tree = ast.parse((folder / f"{name}.py").read_text(encoding="utf-8"))
+        edges[name] = {node.module for node in ast.walk(tree) if isinstance(node, ast.ImportFrom) and node.level == 1 and node.module in names}
+    assert edges["funnel"] and edges["sagittal"]  # the walk finds them
+
+    def reaches(start: str, goal: str, seen: set[str]) -> bool:
+        return any(n == goal or (n not in seen and reaches(n, goal, seen | {n})) for n in edges[start])
+
+    assert [name for name in sorted(names) if reaches(name, name, set())] == []
 
 
 def test_matplotlib_is_imported_lazily() -> None:

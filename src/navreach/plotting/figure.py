@@ -16,13 +16,13 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from matplotlib import rc_context
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from ..errors import NavreachError
 from ..files import atomic_output
 from ..result import ReachResult
+from .canvas import new_figure
 from .funnel import (
     FunnelScale,
     check_funnel,
@@ -47,13 +47,6 @@ FORMATS = {".png": "png", ".pdf": "pdf", ".svg": "svg"}
 
 #: Metadata that would change from one run to the next (PDF and SVG record a date).
 _NO_DATE = {"pdf": {"CreationDate": None}, "svg": {"Date": None}, "png": {}}
-
-
-def new_figure(size: tuple[float, float]) -> Figure:
-    """A figure of *size* inches on its own Agg canvas, with constrained layout."""
-    fig = Figure(figsize=size, layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig
 
 
 def default_kind(result: ReachResult) -> str:

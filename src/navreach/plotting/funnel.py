@@ -29,6 +29,7 @@ from matplotlib.patches import Patch, Polygon
 from ..control import boundary_segments
 from ..errors import NavreachError
 from ..result import ReachResult
+from .canvas import new_figure
 from .colors import (
     BAND_LIGHTEST,
     DISTURBANCE_COLOR,
@@ -40,6 +41,7 @@ from .colors import (
     band_colors,
     policy_style,
 )
+from .labels import axis_label, figure_number, math_name, run_label
 from .runs import RunFile, checked_runs
 
 __all__ = [
@@ -129,18 +131,18 @@ def disturbance_text(result: ReachResult) -> str | None:
     lo, hi = V.min(axis=0), V.max(axis=0)
     parts = []
     for name, unit, a, b in zip(sc.state_names, sc.units, lo, hi):
-        if _g(a) == _g(b):
-            size = f"= {_g(a)}"
-        elif _g(-a) == _g(b):
-            size = f"±{_g(b)}"
+        if figure_number(a) == figure_number(b):
+            size = f"= {figure_number(a)}"
+        elif figure_number(-a) == figure_number(b):
+            size = f"±{figure_number(b)}"
         else:
-            size = f"[{_g(a)}, {_g(b)}]"
-        parts.append(f"{_math_name(name)} {size}" + (f" {unit}" if unit else ""))
+            size = f"[{figure_number(a)}, {figure_number(b)}]"
+        parts.append(f"{math_name(name)} {size}" + (f" {unit}" if unit else ""))
     # A box has the corners of its bounding box as vertices, 2^m of them for m
     # components that vary (compared as printed).
-    corners = {tuple(_g(v) for v in q) for q in V}
-    varying = sum(_g(a) != _g(b) for a, b in zip(lo, hi))
-    box = len(corners) == 2**varying and all(_g(v) in (_g(a), _g(b)) for q in V for v, a, b in zip(q, lo, hi))
+    corners = {tuple(figure_number(v) for v in q) for q in V}
+    varying = sum(figure_number(a) != figure_number(b) for a, b in zip(lo, hi))
+    box = len(corners) == 2**varying and all(figure_number(v) in (figure_number(a), figure_number(b)) for q in V for v, a, b in zip(q, lo, hi))
     return ("W: " if box else "W within ") + ", ".join(parts)
 
 
@@ -189,8 +191,6 @@ def plot_funnel(
     plotted = checked_runs(result, runs)
     own = ax is None
     if ax is None:
-        from .figure import new_figure
-
         ax = new_figure((7.0, 5.8)).add_subplot()
     handles = draw_funnel(ax, result, plotted, max_k, outlines, label_bands)
     if own:
@@ -400,46 +400,6 @@ def draw_apex_runs(ax: Axes, runs: Sequence[RunFile]) -> list[Any]:
         handles.append(Line2D([], [], linestyle="none", marker="*", markersize=10, color="0.6",
                               markeredgecolor="black", label="start"))
     return handles
-
-
-def run_label(policy: str, group: Sequence[RunFile]) -> str:
-    """``navreach: in G after 5 strides``, or ``navreach (3 runs)`` for several runs.
-
-    A run file that records its apex noise and seed says so:
-    ``navreach (one run, noise ±0.01, ±0.01, seed 4): in O after 5 strides``.
-    """
-    if len(group) > 1:
-        return f"{policy} ({len(group)} runs)"
-    run = group[0]
-    if run.noise is not None and any(v > 0 for v in run.noise):
-        seed = f", seed {run.seed}" if run.seed is not None else ""
-        policy = f"{policy} (one run, noise {', '.join('±' + _g(v) for v in run.noise)}{seed})"
-    strides = f"{run.strides} stride" + ("" if run.strides == 1 else "s")
-    where = {"goal": "G", "obstacle": "O"}.get(run.outcome, run.outcome)
-    if run.outcome in ("goal", "obstacle"):
-        return f"{policy}: in {where} after {strides}"
-    if run.outcome == "outside":
-        return f"{policy}: leaves D after {strides}"
-    return f"{policy}: {where} after {strides}"
-
-
-def axis_label(name: str, unit: str) -> str:
-    """``x [m]``; a name ``<letter>dot`` (the hopper's ``xdot``) is typeset with a dot."""
-    name = _math_name(name)
-    return f"{name} [{unit}]" if unit else name
-
-
-def _math_name(name: str) -> str:
-    """A state name for a figure: ``<letter>dot`` (the hopper's ``xdot``) with a dot."""
-    if len(name) == 4 and name.endswith("dot") and name[0].isalpha():
-        return rf"$\dot{{{name[0]}}}$"
-    return name
-
-
-def _g(value: float) -> str:
-    """A number as the figures print it: 3 significant digits, no minus zero."""
-    text = f"{float(value):.3g}"
-    return "0" if text == "-0" else text
 
 
 def _vertices(p: Any) -> np.ndarray:

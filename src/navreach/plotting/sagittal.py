@@ -34,8 +34,9 @@ from matplotlib.lines import Line2D
 from ..errors import NavreachError
 from ..result import ReachResult
 from ..scenario import HopperModel
+from .canvas import new_figure
 from .colors import SEGMENT_COLOR, TERRAIN_COLOR, policy_style
-from .funnel import run_label
+from .labels import run_label
 from .runs import RunFile, checked_runs
 
 __all__ = ["plot_sagittal", "draw_sagittal", "mass_center_path", "check_sagittal", "STANCE_DIP"]
@@ -147,8 +148,6 @@ def plot_sagittal(result: ReachResult, runs: Sequence[Any] = (), ax: Axes | None
     plotted = checked_runs(result, runs)
     own = ax is None
     if ax is None:
-        from .figure import new_figure
-
         ax = new_figure((8.0, 4.0)).add_subplot()
     handles = draw_sagittal(ax, result, plotted)
     if own:
