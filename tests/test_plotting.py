@@ -25,7 +25,7 @@ from typer.testing import CliRunner, Result
 
 from navreach import compute_reach, load_scenario, parse_scenario, write_result
 from navreach.cli import app
-from navreach.errors import FormatError, NavreachError
+from navreach.errors import NavreachError
 from navreach.hopper import fall_time
 from navreach.plotting import (
     DISTURBANCE_COLOR,
@@ -35,7 +35,6 @@ from navreach.plotting import (
     STANCE_DIP,
     RunFile,
     band_colors,
-    check_run,
     disturbance_text,
     draw_figure,
     mass_center_path,
@@ -46,11 +45,14 @@ from navreach.plotting import (
     read_run,
     save_figure,
 )
+from navreach.plotting.labels import run_label
 from navreach.query import classify_state
 from navreach.result import ReachResult
-from navreach.simulate import simulate, write_run
+from navreach.runs import Run, write_run
+from navreach.simulate import simulate, trial_seed
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+FIXTURES = Path(__file__).resolve().parent / "fixtures"
 
 #: The gap's documented start: min J_q = 5; navreach reaches G, max-accel enters O.
 GAP_START = (-0.5, 0.3)
@@ -128,9 +130,9 @@ def nominal() -> ReachResult:
     return compute_reach(load_scenario(SCENARIOS / "gap-robust.yaml"), max_steps=8, nominal=True)
 
 
-def _write_noisy_run(run: Any, path: Path) -> Path:
+def _write_noisy_run(run: Run, path: Path) -> Path:
     """A run file that records its noise and seed, as ``tools/figures.py`` writes them."""
-    path.write_text(json.dumps({**run.to_json(), "noise": list(NOISE), "seed": NOISE_SEED}), encoding="utf-8")
+    write_run(run, path)
     return path
 
 
@@ -467,6 +469,22 @@ def test_a_seeded_noisy_run_says_so(nominal: ReachResult, noisy_runs: dict[str, 
     fig = draw_figure(nominal, "funnel", [run])
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
     assert any(label.startswith("navreach (one run, noise ±0.01, ±0.01, seed 2): ") for label in labels), labels
+    # A format-1 file with the noise and seed keys tools/figures.py used to add: the same label.
+    old = read_run(FIXTURES / "run-v1-gap-robust-nominal-noise.json")
+    assert old.scenario_sha256 is None and old.noise_mode is None
+    assert run_label("navreach", [old]) == "navreach (one run, noise ±0.01, ±0.01, seed 2): lost after 4 strides"
+
+
+def test_labels_name_the_noise_set_its_mode_and_the_trial(nominal: ReachResult) -> None:
+    def label(**kwargs: Any) -> str:
+        return run_label("navreach", [simulate(nominal, GAP_START, steps=1, **kwargs)])
+
+    assert label() == "navreach: max-strides after 1 stride"
+    assert label(noise=[0.0, 0.0], seed=3) == "navreach: max-strides after 1 stride"  # no noise at all
+    assert label(noise="W", seed=3) == "navreach (one run, noise W, seed 3): max-strides after 1 stride"
+    assert label(noise=[0.01, 0.0], noise_mode="vertices") == "navreach (one run, vertices noise ±0.01, ±0, seed 0): max-strides after 1 stride"
+    assert label(noise="W", noise_mode="adversarial") == "navreach (one run, adversarial noise W, seed 0): max-strides after 1 stride"
+    assert label(noise="W", seed=trial_seed(5, 7)) == "navreach (one run, noise W, seed 5, trial 7): max-strides after 1 stride"
 
 
 # --------------------------------------------------------------------------------------
@@ -573,7 +591,7 @@ def test_mass_center_path_follows_equation_2(gap: ReachResult, gap_runs: dict[st
         assert np.min(np.hypot(path[:, 0] - x, path[:, 1] - y)) < 1e-9
     # Touchdown and lift-off at y_TD, x as Equation 2 splits it; stance dips below.
     at_td = np.flatnonzero(np.isclose(path[:, 1], y_td))
-    for n, ((x, v), u) in enumerate(zip(run.apex_states[:-1], run.controls[:, 0])):
+    for n, ((x, v), u) in enumerate(zip(run.apex_states[:-1], run.control_array[:, 0])):
         touchdown = x + v * s
         liftoff = touchdown + v * uT + u * uT**2 / 2
         assert np.min(np.abs(path[at_td, 0] - touchdown)) < 1e-9
@@ -619,7 +637,7 @@ def test_sagittal_figure_draws_terrain_segments_and_runs(gap: ReachResult, gap_r
 
 
 # --------------------------------------------------------------------------------------
-# Run files
+# Run files (read and checked by navreach.runs, tests/test_runs.py)
 
 
 def _write(path: Path, data: Any) -> Path:
@@ -630,80 +648,22 @@ def _write(path: Path, data: Any) -> Path:
 GOOD_RUN = {"policy": "navreach", "start": [0.0, 0.5], "apex_states": [[0.0, 0.5], [0.5, 0.5]], "controls": [0.0], "outcome": "max-strides", "strides": 1}
 
 
-def test_read_run_round_trip(gap_runs: dict[str, Path]) -> None:
-    run = read_run(gap_runs["navreach"])
-    data = json.loads(gap_runs["navreach"].read_text())
-    assert isinstance(run, RunFile) and run.policy == "navreach" and run.outcome == "goal"
-    assert run.strides == data["strides"] == 5 and run.controls.shape == (5, 1)
-    assert np.array_equal(run.apex_states, data["apex_states"]) and tuple(run.start) == GAP_START
-    assert run.source == str(gap_runs["navreach"])
+def test_run_files_are_read_by_navreach_runs_and_the_names_stay_here() -> None:
+    import navreach.runs
+
+    assert RunFile is Run
+    assert (read_run, parse_run) == (navreach.runs.read_run, navreach.runs.parse_run)
+    from navreach.plotting import check_run
+
+    assert check_run is navreach.runs.check_run
 
 
-@pytest.mark.parametrize(
-    "content, fragment",
-    [
-        ("{not json", "not JSON"),
-        ("[1, 2]", "expected a JSON object"),
-        ({k: v for k, v in GOOD_RUN.items() if k != "controls"}, "missing 'controls'"),
-        ({**GOOD_RUN, "outcome": "won"}, "'outcome' must be one of"),
-        ({**GOOD_RUN, "controls": []}, "'controls' must be a list of 1 controls"),
-        ({**GOOD_RUN, "apex_states": [[0.0, 0.5], [0.5]]}, "every apex state must have 2 components"),
-        ({**GOOD_RUN, "start": [9.0, 0.5]}, "'start' is not the first apex state"),
-        ({**GOOD_RUN, "strides": 4}, "'strides' must be the number of controls, 1"),
-        ('{"policy": "navreach", "start": [NaN, 0.5], "apex_states": [[NaN, 0.5]], "controls": [], "outcome": "lost"}', "finite"),
-        ({**GOOD_RUN, "policy": ""}, "'policy' must be a non-empty string"),
-        ({**GOOD_RUN, "noise": [0.01]}, "'noise' must hold 2 half-widths >= 0"),
-        ({**GOOD_RUN, "noise": [0.01, -0.01]}, "'noise' must hold 2 half-widths >= 0"),
-        ({**GOOD_RUN, "seed": -1}, "'seed' must be an integer >= 0"),
-        ({**GOOD_RUN, "seed": "4"}, "'seed' must be an integer >= 0"),
-    ],
-)
-def test_bad_run_files(tmp_path: Path, content: Any, fragment: str) -> None:
-    path = _write(tmp_path / "run.json", content)
-    with pytest.raises(FormatError) as info:
-        read_run(path)
-    message = str(info.value)
-    assert message.startswith(f"{path}: not a navreach run file") and fragment in message and "\n" not in message
-
-
-def test_missing_run_file(tmp_path: Path) -> None:
-    with pytest.raises(FormatError, match="no such file"):
-        read_run(tmp_path / "nothing.json")
-
-
-def test_a_run_of_the_same_scenario_with_another_K_is_accepted(gap_runs: dict[str, Path]) -> None:
-    longer = _result("gap", "exact", max_steps=7)
-    for path in gap_runs.values():
-        check_run(longer, read_run(path))
-
-
-def test_runs_of_other_scenarios_are_rejected(gap: ReachResult, integrator: ReachResult, tmp_path: Path) -> None:
-    reversal = _result("reversal", max_steps=6)
-    fast = tmp_path / "reversal-max-accel.json"
-    write_run(simulate(reversal, (0.6, 0.2), "max-accel"), fast)  # u = 1.0, outside the gap's U
-    with pytest.raises(NavreachError, match=r"not a run of scenario 'gap': its control 1 at stride 0 is outside U"):
-        check_run(gap, read_run(fast))
-    slow = tmp_path / "integrator.json"
-    write_run(simulate(integrator, (4.0, 0.0), "navreach"), slow)  # ends in the integrator's G
-    with pytest.raises(NavreachError, match="not a run of scenario 'gap'"):
-        check_run(gap, read_run(slow))
-    cube = compute_reach(parse_scenario(CUBE_YAML))
-    solid = tmp_path / "cube.json"
-    write_run(simulate(cube, (1.0, 0.0, 0.0), "max-decel"), solid)
-    with pytest.raises(NavreachError, match="its states have 3 components, this scenario's 2 .x xdot."):
-        check_run(gap, read_run(solid))
-
-
-def test_a_run_that_passes_through_O_is_rejected(gap: ReachResult) -> None:
-    data = {**GOOD_RUN, "apex_states": [[0.0, 0.5], [1.5, 0.5], [0.5, 0.5]], "controls": [0.0, 0.0], "strides": 2}
-    with pytest.raises(NavreachError, match=r"stride 1 is in O, where the run would have stopped"):
-        check_run(gap, parse_run(data, "x.json"))
-    ends = {**GOOD_RUN, "outcome": "goal"}
-    with pytest.raises(NavreachError, match="it ends in G, but its last state"):
-        check_run(gap, parse_run(ends, "x.json"))
-    named = {**GOOD_RUN, "scenario": "ledge"}
-    with pytest.raises(NavreachError, match="it records scenario 'ledge'"):
-        check_run(gap, parse_run(named, "x.json"))
+def test_a_run_of_the_gap_is_drawn_on_the_gap_only(gap: ReachResult, gap_runs: dict[str, Path], robust: ReachResult, tmp_path: Path) -> None:
+    """By its scenario's SHA-256: the sets of gap-robust's nominal twin are the gap's."""
+    draw_figure(gap, "funnel", [gap_runs["navreach"]])
+    with pytest.raises(NavreachError, match=f"{gap_runs['navreach']}: not a run of scenario 'gap-robust': it records scenario 'gap', SHA-256"):
+        draw_figure(robust, "funnel", [gap_runs["navreach"]])
+    assert _files(tmp_path) == []
 
 
 # --------------------------------------------------------------------------------------

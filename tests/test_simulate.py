@@ -19,13 +19,14 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 from typer.testing import CliRunner, Result
 
-from navreach import FLOAT, Polytope, Run, load_scenario, parse_scenario, simulate, write_run
+from navreach import FLOAT, Polytope, Run, load_scenario, parse_scenario, simulate
 from navreach.cli import app
 from navreach.control import boundary_distance, boundary_segments
-from navreach.errors import NavreachError, QueryError
+from navreach.errors import QueryError
 from navreach.query import classify_state
 from navreach.result import ReachResult, compute_reach
-from navreach.simulate import NOISE_MODES, OUTCOMES, POLICIES, TrialSummary, simulate_trials, trial_seed, write_summary
+from navreach.runs import TrialSummary
+from navreach.simulate import NOISE_MODES, OUTCOMES, POLICIES, simulate_trials, trial_seed
 from navreach.store import read_result
 from navreach.tolerances import INTERIOR_TOL
 from strategies import state_in_R
@@ -179,7 +180,9 @@ def test_noise_is_seeded_and_bounded(results: dict) -> None:
     b = simulate(r, [-0.5, 0.3], noise=[0.002, 0.002], seed=4)
     c = simulate(r, [-0.5, 0.3], noise=[0.002, 0.002], seed=5)
     assert a == b and a.apex_states != c.apex_states
-    assert simulate(r, [-0.5, 0.3], noise=[0.0, 0.0]) == simulate(r, [-0.5, 0.3])
+    # Zero half-widths are no noise: the same strides (the run records the noise it was given).
+    zero = simulate(r, [-0.5, 0.3], noise=[0.0, 0.0])
+    assert zero.records == simulate(r, [-0.5, 0.3]).records and zero.noise == (0.0, 0.0)
     system = r.problem.system
     for q, u, nxt in zip(a.apex_states, a.controls, a.apex_states[1:]):
         exact = system.step(np.array(q), np.array([u]))
@@ -238,25 +241,32 @@ def test_bad_input(results: dict, kwargs: dict, message: str) -> None:
 # --------------------------------------------------------------------------------------
 
 
-def test_write_run(tmp_path: Path, results: dict) -> None:
-    run = simulate(results["reversal"], [0.6, 0.2])
-    path = tmp_path / "run.json"
-    write_run(run, path)
-    data = json.loads(path.read_text(encoding="utf-8"))
-    assert list(data) == ["policy", "start", "apex_states", "controls", "outcome", "strides"]
-    assert data == run.to_json()
-    assert data["policy"] == "navreach" and data["start"] == [0.6, 0.2]
-    assert data["outcome"] == "goal" and data["strides"] == 6 == len(data["controls"]) == len(data["apex_states"]) - 1
-    assert [p.name for p in tmp_path.iterdir()] == ["run.json"]  # no temporary file left
-
-
-def test_write_run_failures_leave_nothing_behind(tmp_path: Path, results: dict) -> None:
-    run = simulate(results["gap"], [1.15, 0.6])
-    with pytest.raises(NavreachError, match="does not exist"):
-        write_run(run, tmp_path / "missing" / "run.json")
-    with pytest.raises(NavreachError, match="it is a folder"):
-        write_run(run, tmp_path)
-    assert list(tmp_path.iterdir()) == []
+def test_a_run_records_what_repeats_it(results: dict, gap_robust: dict) -> None:
+    """The scenario, the noise, its mode and the seed (and trial) a run records are the
+    arguments that make it again."""
+    r = gap_robust["nominal"]
+    for kwargs in (
+        {},
+        {"policy": "relation-random", "seed": 4},
+        {"noise": [0.01, 0.0], "seed": 9},
+        {"noise": "W", "noise_mode": "adversarial"},
+        {"noise": "W", "noise_mode": "vertices", "seed": trial_seed(3, 5)},
+    ):
+        run = simulate(r, [-0.5, 0.3], **kwargs)
+        assert (run.scenario, run.scenario_sha256) == ("gap-robust", r.scenario.sha256)
+        seed = run.seed if run.trial is None else trial_seed(run.seed, run.trial)
+        again = simulate(r, list(run.start), run.policy, noise=run.noise, noise_mode=run.noise_mode, seed=seed)
+        assert again == run, kwargs
+    assert simulate(r, [-0.5, 0.3], seed=trial_seed(3, 5)).trial == 5
+    assert simulate(r, [-0.5, 0.3], seed=np.random.SeedSequence(3)).seed == 3
+    # A SeedSequence that two numbers cannot name is not recorded.
+    for other in (np.random.SeedSequence([1, 2]), np.random.SeedSequence(3, spawn_key=(1, 2)), np.random.SeedSequence(3, pool_size=8)):
+        run = simulate(r, [-0.5, 0.3], noise="W", seed=other)
+        assert (run.seed, run.trial) == (None, None)
+    # Every trial of simulate_trials records its seed and index.
+    runs: list[Run] = []
+    simulate_trials(r, [-0.5, 0.3], trials=3, noise="W", seed=6, on_trial=lambda i, run: runs.append(run))
+    assert [(run.seed, run.trial, run.noise) for run in runs] == [(6, i, "W") for i in range(3)]
 
 
 # --------------------------------------------------------------------------------------
@@ -585,7 +595,8 @@ def test_trial_summary(gap_robust: dict) -> None:
     assert s.success_rate == s.counts["goal"] / 30
     assert sum(n for _, n in s.stride_histogram) == s.counts["goal"] == len(s.goal_strides)
     data = s.to_json()
-    assert list(data) == ["trials", "policy", "sets", "start", "steps", "noise", "noise_mode", "seed", "outcomes", "success_rate", "strides", "worst_margin"]
+    assert list(data) == ["format", "trials", "policy", "sets", "start", "steps", "noise", "noise_mode", "seed", "outcomes", "success_rate", "strides", "worst_margin", "scenario", "scenario_sha256"]
+    assert data["format"] == 2 and data["scenario"] == "gap-robust" and data["scenario_sha256"] == r.scenario.sha256
     assert data["sets"] == "nominal" and data["noise"] == "W" and data["noise_mode"] == "uniform" and data["seed"] == 5
     assert data["start"] == [-0.5, 0.3] and data["steps"] == r.sets.K + 10 and data["policy"] == "navreach"
     assert data["strides"] == {"min": 5, "median": 5.0, "max": 5, "histogram": [[5, s.counts["goal"]]]}
@@ -636,16 +647,6 @@ def test_trials_bad_input(results: dict, kwargs: dict, message: str) -> None:
     args = {"start": [-0.5, 0.3], "trials": 2, **kwargs}
     with pytest.raises(QueryError, match=re.escape(message)):
         simulate_trials(results["gap"], **args)
-
-
-def test_write_summary(tmp_path: Path, results: dict) -> None:
-    s = simulate_trials(results["gap"], [-0.5, 0.3], trials=3, noise=[0.002, 0.002])
-    path = tmp_path / "trials.json"
-    write_summary(s, path)
-    assert json.loads(path.read_text(encoding="utf-8")) == s.to_json()
-    assert [p.name for p in tmp_path.iterdir()] == ["trials.json"]
-    with pytest.raises(NavreachError, match="does not exist"):
-        write_summary(s, tmp_path / "missing" / "trials.json")
 
 
 #: Trials per noise mode for the nominal-against-robust comparison (adversarial runs are

@@ -27,15 +27,13 @@ Usage: ``python tools/figures.py OUT scenarios/*.yaml``.
 
 from __future__ import annotations
 
-import json
 import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from navreach import load_scenario, read_result
-from navreach.simulate import simulate
+from navreach import load_scenario, read_result, simulate, write_run
 
 POLICIES = ("navreach", "max-accel")
 
@@ -71,7 +69,7 @@ def noisy_runs(nominal_file: Path, robust_file: Path, start: list[float], out: P
     files = []
     for run, name in ((first, f"{stem}-nominal-noise"), (second, f"{stem}-noise")):
         path = out / f"{name}.json"
-        path.write_text(json.dumps({**run.to_json(), "noise": noise, "seed": seed}) + "\n", encoding="utf-8")
+        write_run(run, path)  # the run records its noise and seed, which the legends show
         files.append(path)
     print(f"{stem}: seed {seed}: nominal run {first.outcome} after {first.strides}, robust run {second.outcome} after {second.strides}")
     return ["--run", files[0], "--compare-run", files[1]]

@@ -33,7 +33,8 @@ from .scenario import Scenario, load_scenario, parse_scenario
 from .store import read_result, write_result
 from .query import StateReport, query_states
 from .control import ControlChoice, boundary_distance, control_relation, robust_control
-from .simulate import Run, Stride, TrialSummary, simulate, simulate_trials, trial_seed, write_run, write_summary
+from .runs import Run, Stride, TrialSummary, write_run, write_summary
+from .simulate import simulate, simulate_trials, trial_seed
 
 __all__ = [
     "__version__",

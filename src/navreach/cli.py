@@ -296,8 +296,8 @@ def simulate(
 
     With --trials N: N runs under the same noise, each with its own seeded stream, and a summary instead of the strides.
     """
+    from .runs import write_run, write_summary
     from .simulate import simulate as run_closed_loop
-    from .simulate import write_run, write_summary
     from .store import read_result
 
     def action() -> None:
@@ -430,7 +430,8 @@ def plot(
 ) -> None:
     """Draw the apex-plane funnel and the sagittal-plane figure of a result, or the funnels
     of two results side by side (--compare)."""
-    from .plotting import read_run, save_figure
+    from .plotting import save_figure
+    from .runs import read_run
     from .store import read_result
 
     if compare_runs and compare is None:

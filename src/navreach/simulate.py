@@ -68,7 +68,9 @@ Seeds: one ``numpy`` generator per run, seeded with *seed*, draws the noise and 
 ``relation-random`` controls, so that a run repeats.  :func:`simulate_trials` gives trial
 ``i`` the generator of ``numpy.random.SeedSequence(seed).spawn(N)[i]``, which does not
 depend on N: trial i is the same run whatever the number of trials, and
-``simulate(..., seed=trial_seed(seed, i))`` repeats it alone.
+``simulate(..., seed=trial_seed(seed, i))`` repeats it alone.  A run records its noise,
+noise mode and seed (for a trial, the seed and the trial's index), and the name and
+SHA-256 of its scenario: :mod:`navreach.runs` owns the :class:`Run` and its file.
 
 Outcomes: each stride the current apex state is classified (:func:`navreach.query.classify_state`)
 and the run stops with ``goal`` (in G), ``obstacle`` (in O) or ``outside`` (not in D).  A
@@ -90,9 +92,6 @@ the mode; a nominal result promises nothing under noise.
 
 from __future__ import annotations
 
-import json
-import os
-from dataclasses import dataclass
 from itertools import product
 from typing import Any, Callable, Sequence
 
@@ -100,21 +99,16 @@ import numpy as np
 
 from .control import boundary_distance, choose_control
 from .errors import QueryError
-from .files import atomic_output
 from .geometry import FLOAT, Polytope
 from .query import classify_state, control_relation
 from .result import ReachResult
+from .runs import Run, Stride, TrialSummary
 from .tolerances import INTERIOR_TOL, RELATION_INSET
 
 __all__ = [
-    "Run",
-    "Stride",
-    "TrialSummary",
     "simulate",
     "simulate_trials",
     "trial_seed",
-    "write_run",
-    "write_summary",
     "POLICIES",
     "OUTCOMES",
     "NOISE_MODES",
@@ -131,198 +125,6 @@ NOISE_MODES = ("uniform", "vertices", "adversarial")
 
 #: Policies that read the sets, and stop in a lost state.
 _SET_POLICIES = ("navreach", "relation-random")
-
-
-@dataclass(frozen=True)
-class Stride:
-    """One apex state of a run and what the policy did there.
-
-    Attributes
-    ----------
-    index
-        The stride number, 0 for the start state.
-    state
-        The apex state.
-    region
-        Its region (see :data:`navreach.query.REGIONS`).
-    steps
-        ``min J_q`` (0 in G, None where it is not defined).
-    u
-        The control applied from this state (None at the last state of the run).
-    margin
-        For policy ``navreach``: the margin of the chosen u (see
-        :class:`~navreach.control.ControlChoice`); None otherwise.
-    """
-
-    index: int
-    state: tuple[float, ...]
-    region: str
-    steps: int | None
-    u: Any = None
-    margin: float | None = None
-
-
-@dataclass(frozen=True)
-class Run:
-    """A closed-loop run.
-
-    Attributes
-    ----------
-    policy
-        The policy that chose u.
-    start
-        The start state.
-    records
-        Every apex state visited, the start included, with its region and control.
-    outcome
-        One of :data:`OUTCOMES`.
-    """
-
-    policy: str
-    start: tuple[float, ...]
-    records: tuple[Stride, ...]
-    outcome: str
-
-    @property
-    def apex_states(self) -> list[list[float]]:
-        """The apex states, the start first (one more than there are controls)."""
-        return [list(s.state) for s in self.records]
-
-    @property
-    def controls(self) -> list[Any]:
-        """The control applied at each stride."""
-        return [s.u for s in self.records[:-1]]
-
-    @property
-    def regions(self) -> list[str]:
-        """The region of each apex state."""
-        return [s.region for s in self.records]
-
-    @property
-    def steps_to_go(self) -> list[int | None]:
-        """``min J_q`` of each apex state."""
-        return [s.steps for s in self.records]
-
-    @property
-    def strides(self) -> int:
-        """The number of strides taken (controls applied)."""
-        return len(self.records) - 1
-
-    def to_json(self) -> dict:
-        """``{"policy", "start", "apex_states", "controls", "outcome", "strides"}``."""
-        return {
-            "policy": self.policy,
-            "start": list(self.start),
-            "apex_states": self.apex_states,
-            "controls": self.controls,
-            "outcome": self.outcome,
-            "strides": self.strides,
-        }
-
-
-@dataclass(frozen=True)
-class TrialSummary:
-    """What N closed-loop runs from one start did (see :func:`simulate_trials`).
-
-    Attributes
-    ----------
-    policy
-        The policy that chose u.
-    sets
-        ``"robust"`` (the result holds the robust sets C_k) or ``"nominal"``.
-    start
-        The start state of every run.
-    steps
-        The stride limit of each run.
-    noise
-        The noise set: its half-widths, ``"W"`` (the scenario's disturbance set), or None.
-    noise_mode
-        One of :data:`NOISE_MODES`.
-    seed
-        The seed the trials' generators are spawned from.
-    outcomes
-        The outcome of each trial, trial 0 first.
-    strides
-        The strides each trial took.
-    worst_margin
-        The smallest margin of the ``navreach`` choice over every stride of every trial;
-        None for the other policies, and when no trial took a stride.
-    """
-
-    policy: str
-    sets: str
-    start: tuple[float, ...]
-    steps: int
-    noise: tuple[float, ...] | str | None
-    noise_mode: str
-    seed: int
-    outcomes: tuple[str, ...]
-    strides: tuple[int, ...]
-    worst_margin: float | None
-
-    @property
-    def trials(self) -> int:
-        """The number of runs."""
-        return len(self.outcomes)
-
-    @property
-    def counts(self) -> dict[str, int]:
-        """How many trials ended with each outcome, every one of :data:`OUTCOMES` included."""
-        return {name: self.outcomes.count(name) for name in OUTCOMES}
-
-    @property
-    def success_rate(self) -> float:
-        """The fraction of the trials that reached G."""
-        return self.counts["goal"] / self.trials
-
-    @property
-    def goal_strides(self) -> list[int]:
-        """The strides of each trial that reached G, in trial order."""
-        return [s for o, s in zip(self.outcomes, self.strides) if o == "goal"]
-
-    @property
-    def stride_range(self) -> tuple[int, float, int] | None:
-        """``(min, median, max)`` strides of the trials that reached G; None when none did."""
-        used = self.goal_strides
-        if not used:
-            return None
-        return min(used), float(np.median(used)), max(used)
-
-    @property
-    def stride_histogram(self) -> list[tuple[int, int]]:
-        """``(strides, trials)`` for the successful trials, by increasing strides."""
-        used = self.goal_strides
-        return [(s, used.count(s)) for s in sorted(set(used))]
-
-    def to_json(self) -> dict:
-        """The summary as JSON-ready data (see ``docs/controller.md``).
-
-        ``{"trials", "policy", "sets", "start", "steps", "noise", "noise_mode", "seed",
-        "outcomes", "success_rate", "strides", "worst_margin"}``: ``outcomes`` maps every
-        outcome to its count; ``strides`` has the ``min``, ``median`` and ``max`` strides
-        of the successful trials (None when there is none) and their ``histogram`` as
-        ``[strides, trials]`` pairs.
-        """
-        low, median, high = self.stride_range or (None, None, None)
-        return {
-            "trials": self.trials,
-            "policy": self.policy,
-            "sets": self.sets,
-            "start": list(self.start),
-            "steps": self.steps,
-            "noise": list(self.noise) if isinstance(self.noise, tuple) else self.noise,
-            "noise_mode": self.noise_mode,
-            "seed": self.seed,
-            "outcomes": self.counts,
-            "success_rate": self.success_rate,
-            "strides": {
-                "min": low,
-                "median": median,
-                "max": high,
-                "histogram": [list(pair) for pair in self.stride_histogram],
-            },
-            "worst_margin": self.worst_margin,
-        }
 
 
 def simulate(
@@ -360,6 +162,14 @@ def simulate(
     noise_mode
         One of :data:`NOISE_MODES`: how each stride's noise is drawn from the noise set.
 
+    Returns
+    -------
+    Run
+        The run, which records the scenario's name and SHA-256, the noise, the noise mode
+        and the seed (see :mod:`navreach.runs`): an integer seed as it is, the seed of
+        ``trial_seed(s, i)`` as seed ``s`` and trial ``i``, any other ``SeedSequence``
+        as None.
+
     Raises
     ------
     QueryError
@@ -372,7 +182,7 @@ def simulate(
     if not isinstance(seed, np.random.SeedSequence):
         _check_seed(seed)
     loop = _ClosedLoop(result, start, policy, steps, noise, noise_mode)
-    return loop.run(np.random.default_rng(seed), on_stride)
+    return loop.run(np.random.default_rng(seed), _recorded_seed(seed), on_stride)
 
 
 def simulate_trials(
@@ -416,7 +226,7 @@ def simulate_trials(
     strides: list[int] = []
     worst: float | None = None
     for i, child in enumerate(np.random.SeedSequence(seed).spawn(int(trials))):
-        run = loop.run(np.random.default_rng(child))
+        run = loop.run(np.random.default_rng(child), (int(seed), i))
         outcomes.append(run.outcome)
         strides.append(run.strides)
         margins = [s.margin for s in run.records if s.margin is not None]
@@ -435,6 +245,8 @@ def simulate_trials(
         outcomes=tuple(outcomes),
         strides=tuple(strides),
         worst_margin=worst,
+        scenario=result.scenario.name,
+        scenario_sha256=result.scenario.sha256,
     )
 
 
@@ -444,6 +256,21 @@ def trial_seed(seed: int, i: int) -> np.random.SeedSequence:
     if isinstance(i, bool) or not isinstance(i, (int, np.integer)) or i < 0:
         raise QueryError(f"a trial index is an integer >= 0, got {i!r}")
     return np.random.SeedSequence(seed, spawn_key=(int(i),))
+
+
+#: The entropy pool of a default ``numpy.random.SeedSequence``: one of another size draws
+#: other numbers from the same entropy, and is not recorded.
+_POOL_SIZE = np.random.SeedSequence(0).pool_size
+
+
+def _recorded_seed(seed: int | np.random.SeedSequence) -> tuple[int | None, int | None]:
+    """``(seed, trial)`` as a run records *seed* (see :func:`simulate`)."""
+    if not isinstance(seed, np.random.SeedSequence):
+        return int(seed), None
+    key = tuple(seed.spawn_key)
+    if isinstance(seed.entropy, (int, np.integer)) and len(key) <= 1 and seed.pool_size == _POOL_SIZE:
+        return int(seed.entropy), (int(key[0]) if key else None)
+    return None, None
 
 
 def _check_seed(seed: Any) -> None:
@@ -485,7 +312,13 @@ class _ClosedLoop:
         self.system = pb.system.to(FLOAT)
         self.u_range = _u_range(result)
 
-    def run(self, rng: np.random.Generator, on_stride: Callable[[Stride], None] | None = None) -> Run:
+    def run(
+        self,
+        rng: np.random.Generator,
+        seed: tuple[int | None, int | None],
+        on_stride: Callable[[Stride], None] | None = None,
+    ) -> Run:
+        """One run drawing from *rng*, which is that of ``(seed, trial)`` *seed* (recorded)."""
         result, policy = self.result, self.policy
         strides: list[Stride] = []
         outcome = "max-strides"
@@ -520,7 +353,19 @@ class _ClosedLoop:
             state = self.system.step(state, u_vec).astype(np.float64)
             if self.noise is not None:
                 state = state + self.noise.draw(self.noise_mode, rng, result, state, k)
-        return Run(policy, tuple(float(v) for v in self.start), tuple(strides), outcome)
+        sc = result.scenario
+        return Run(
+            policy,
+            tuple(float(v) for v in self.start),
+            tuple(strides),
+            outcome,
+            scenario=sc.name,
+            scenario_sha256=sc.sha256,
+            noise=self.noise_spec,
+            noise_mode=self.noise_mode,
+            seed=seed[0],
+            trial=seed[1],
+        )
 
 
 def _noise_set(result: ReachResult, noise: Sequence[float] | str | None) -> tuple[tuple[float, ...] | str | None, _NoiseSet | None]:
@@ -677,35 +522,3 @@ def _random_control(result: ReachResult, q: tuple[float, ...], k: int, relation:
         return choose_control(result, q, k, relation).u
     u = controls[inside[0]]
     return float(u[0]) if pb.system.m == 1 else tuple(float(v) for v in u)
-
-
-def write_run(run: Run, path: str | os.PathLike[str]) -> None:
-    """Write ``run.to_json()`` to *path* as JSON, atomically.
-
-    The text goes to a new temporary file in the same folder (mode 0o666 filtered by the
-    umask, as a plain new file), which is renamed to *path* once complete: on failure no
-    file appears at *path* and a file already there is left as it was.
-
-    Raises
-    ------
-    NavreachError
-        When the folder does not exist or the file cannot be written.
-    """
-    _write_json(run.to_json(), path)
-
-
-def write_summary(summary: TrialSummary, path: str | os.PathLike[str]) -> None:
-    """Write ``summary.to_json()`` to *path* as JSON, atomically (as :func:`write_run`).
-
-    Raises
-    ------
-    NavreachError
-        When the folder does not exist or the file cannot be written.
-    """
-    _write_json(summary.to_json(), path)
-
-
-def _write_json(data: dict, path: str | os.PathLike[str]) -> None:
-    text = json.dumps(data, allow_nan=False) + "\n"
-    with atomic_output(path) as tmp:
-        tmp.write_text(text, encoding="utf-8")

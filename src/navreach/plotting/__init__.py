@@ -8,7 +8,8 @@ pyplot.
 Typical use::
 
     import navreach
-    from navreach.plotting import plot_funnel, read_run, save_figure
+    from navreach.plotting import plot_funnel, save_figure
+    from navreach.runs import read_run
 
     result = navreach.read_result("gap.h5")
     run = navreach.simulate(result, [-0.5, 0.3])
@@ -19,11 +20,14 @@ Typical use::
     nominal = navreach.read_result("gap-robust-nominal.h5")  # compute --nominal
     save_figure(nominal, "compare.png", compare=robust)      # the two funnels side by side
 
-See ``docs/figures.md`` for what each figure shows.
+See ``docs/figures.md`` for what each figure shows.  Run files are read and checked by
+:mod:`navreach.runs`; ``read_run``, ``parse_run``, ``check_run`` and ``RunFile`` (the
+:class:`navreach.Run` it reads) are importable from here as well.
 """
 
 from __future__ import annotations
 
+from ..runs import RunFile, check_run, parse_run, read_run
 from .colors import (
     BAND_COLORMAP,
     DISTURBANCE_COLOR,
@@ -37,7 +41,6 @@ from .colors import (
 )
 from .figure import FORMATS, KINDS, check_same_state, default_kind, draw_figure, panel_names, save_figure
 from .funnel import disturbance_text, plot_funnel
-from .runs import RunFile, check_run, parse_run, read_run
 from .sagittal import STANCE_DIP, mass_center_path, plot_sagittal
 
 __all__ = [

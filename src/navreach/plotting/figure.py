@@ -22,6 +22,7 @@ from matplotlib.lines import Line2D
 from ..errors import NavreachError
 from ..files import atomic_output
 from ..result import ReachResult
+from ..runs import checked_runs
 from .canvas import new_figure
 from .funnel import (
     FunnelScale,
@@ -34,7 +35,6 @@ from .funnel import (
     sets_text,
     shown_bands,
 )
-from .runs import checked_runs
 from .sagittal import check_sagittal, draw_sagittal
 
 __all__ = ["KINDS", "FORMATS", "new_figure", "draw_figure", "save_figure", "default_kind", "check_same_state", "panel_names"]

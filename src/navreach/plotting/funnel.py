@@ -29,6 +29,7 @@ from matplotlib.patches import Patch, Polygon
 from ..control import boundary_segments
 from ..errors import NavreachError
 from ..result import ReachResult
+from ..runs import Run, checked_runs
 from .canvas import new_figure
 from .colors import (
     BAND_LIGHTEST,
@@ -42,7 +43,6 @@ from .colors import (
     policy_style,
 )
 from .labels import axis_label, figure_number, math_name, run_label
-from .runs import RunFile, checked_runs
 
 __all__ = [
     "plot_funnel",
@@ -162,9 +162,9 @@ def plot_funnel(
         A result with a planar state.  A robust result is drawn with its robust sets C_k,
         W's size in the title and W to scale in a corner.
     runs
-        Runs to draw: :class:`~navreach.plotting.RunFile` objects, run file paths or
-        :class:`navreach.simulate.Run` objects.  Each is checked against the scenario
-        (:func:`~navreach.plotting.check_run`).
+        Runs to draw: :class:`navreach.Run` objects (from :func:`navreach.simulate` or
+        :func:`navreach.runs.read_run`), run file paths or their JSON objects.  Each is
+        checked against the scenario (:func:`navreach.runs.check_run`).
     ax
         The axes to draw in; a new figure (Agg canvas) when None.
     max_k
@@ -203,7 +203,7 @@ def plot_funnel(
 def draw_funnel(
     ax: Axes,
     result: ReachResult,
-    runs: Sequence[RunFile],
+    runs: Sequence[Run],
     max_k: int | None,
     outlines: bool,
     label_bands: bool,
@@ -313,7 +313,7 @@ def draw_band_colorbar(ax: Axes | list[Axes], results: Sequence[ReachResult], co
     return bar
 
 
-def draw_disturbance(ax: Axes, result: ReachResult, runs: Sequence[RunFile], count: int) -> AnchoredOffsetbox | None:
+def draw_disturbance(ax: Axes, result: ReachResult, runs: Sequence[Run], count: int) -> AnchoredOffsetbox | None:
     """Draw W of a robust result to scale (in data units) in a framed corner of *ax*.
 
     The corner is the one whose region (``W_CORNER``) holds the fewest apex states of the
@@ -341,13 +341,13 @@ def draw_disturbance(ax: Axes, result: ReachResult, runs: Sequence[RunFile], cou
     return box
 
 
-def _free_corner(ax: Axes, result: ReachResult, runs: Sequence[RunFile], count: int) -> str:
+def _free_corner(ax: Axes, result: ReachResult, runs: Sequence[Run], count: int) -> str:
     """The corner of *ax* for W's box (see :func:`draw_disturbance`)."""
     (xlo, xhi), (ylo, yhi) = ax.get_xlim(), ax.get_ylim()
     wide, high = W_CORNER
     pb = result.problem
     sets = [pb.goal, pb.obstacle] + [result.R[k] for k in range(1, count + 1)]
-    states = np.concatenate([run.apex_states for run in runs]) if runs else np.empty((0, 2))
+    states = np.concatenate([run.apex_array for run in runs]) if runs else np.empty((0, 2))
     best, fewest = _CORNERS[0][0], None
     for name, (cx, cy) in _CORNERS:
         fx = np.linspace(0.0, wide, 9) if cx == 0 else np.linspace(1.0 - wide, 1.0, 9)
@@ -378,18 +378,18 @@ def _points(result: ReachResult, X: np.ndarray) -> np.ndarray:
     return out
 
 
-def draw_apex_runs(ax: Axes, runs: Sequence[RunFile]) -> list[Any]:
+def draw_apex_runs(ax: Axes, runs: Sequence[Run]) -> list[Any]:
     """Draw *runs* in the state plane as dots joined by lines, the start marked; return
     the legend handles, one per policy and one for the start."""
     handles: list[Any] = []
-    seen: dict[str, list[RunFile]] = {}
+    seen: dict[str, list[Run]] = {}
     for run in runs:
         seen.setdefault(run.policy, []).append(run)
     others: list[str] = []
     for policy, group in seen.items():
         color, marker = policy_style(policy, others)
         for run in group:
-            X = run.apex_states
+            X = run.apex_array
             ax.plot(X[:, 0], X[:, 1], color=color, linewidth=1.4, marker=marker, markersize=4.5,
                     markeredgecolor="white", markeredgewidth=0.6, zorder=4)
             ax.plot(X[0, 0], X[0, 1], linestyle="none", marker="*", markersize=13, color=color,

@@ -8,23 +8,31 @@ from __future__ import annotations
 
 from typing import Sequence
 
-from .runs import RunFile
+from ..runs import Run
 
 __all__ = ["run_label", "axis_label", "math_name", "figure_number"]
 
 
-def run_label(policy: str, group: Sequence[RunFile]) -> str:
+def run_label(policy: str, group: Sequence[Run]) -> str:
     """``navreach: in G after 5 strides``, or ``navreach (3 runs)`` for several runs.
 
-    A run file that records its apex noise and seed says so:
-    ``navreach (one run, noise ±0.01, ±0.01, seed 4): in O after 5 strides``.
+    A run with apex noise says so, with its seed (and trial) where it records them:
+    ``navreach (one run, noise ±0.01, ±0.01, seed 4): in O after 5 strides``, and
+    ``noise W`` for the scenario's disturbance set; a noise mode other than uniform
+    comes first, ``adversarial noise W``.
     """
     if len(group) > 1:
         return f"{policy} ({len(group)} runs)"
     run = group[0]
-    if run.noise is not None and any(v > 0 for v in run.noise):
+    if isinstance(run.noise, tuple):  # half-widths; all zero is no noise
+        noise = ", ".join("±" + figure_number(v) for v in run.noise) if any(v > 0 for v in run.noise) else None
+    else:
+        noise = run.noise  # "W" or None
+    if noise is not None:
+        mode = f"{run.noise_mode} " if run.noise_mode not in (None, "uniform") else ""
         seed = f", seed {run.seed}" if run.seed is not None else ""
-        policy = f"{policy} (one run, noise {', '.join('±' + figure_number(v) for v in run.noise)}{seed})"
+        trial = f", trial {run.trial}" if run.trial is not None else ""
+        policy = f"{policy} (one run, {mode}noise {noise}{seed}{trial})"
     strides = f"{run.strides} stride" + ("" if run.strides == 1 else "s")
     where = {"goal": "G", "obstacle": "O"}.get(run.outcome, run.outcome)
     if run.outcome in ("goal", "obstacle"):

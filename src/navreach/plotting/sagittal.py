@@ -33,11 +33,11 @@ from matplotlib.lines import Line2D
 
 from ..errors import NavreachError
 from ..result import ReachResult
+from ..runs import Run, checked_runs
 from ..scenario import HopperModel
 from .canvas import new_figure
 from .colors import SEGMENT_COLOR, TERRAIN_COLOR, policy_style
 from .labels import run_label
-from .runs import RunFile, checked_runs
 
 __all__ = ["plot_sagittal", "draw_sagittal", "mass_center_path", "check_sagittal", "STANCE_DIP"]
 
@@ -56,7 +56,7 @@ def check_sagittal(result: ReachResult) -> None:
         raise NavreachError(f"the sagittal figure needs a hopper scenario; {sc.name!r} is {article} {sc.kind} scenario")
 
 
-def mass_center_path(model: HopperModel, run: RunFile) -> np.ndarray:
+def mass_center_path(model: HopperModel, run: Run) -> np.ndarray:
     """The drawn mass-center path of *run*, shape ``(N, 2)`` (see the module docstring).
 
     The apex states of the run lie on the path, in order.
@@ -67,11 +67,11 @@ def mass_center_path(model: HopperModel, run: RunFile) -> np.ndarray:
     tau = np.linspace(0.0, uT, _SAMPLES)
     fall = y - g * t**2 / 2  # heights while falling from the apex, t after it
     dip = y_td - STANCE_DIP * (y - y_td) * np.sin(np.pi * tau / uT)
-    X = run.apex_states
+    X, U = run.apex_array, run.control_array
     parts = []
     for n in range(run.strides):
         (x0, v0), (x1, v1) = X[n], X[n + 1]
-        u = float(run.controls[n][0])
+        u = float(U[n][0])
         x_td = x0 + v0 * s
         x_lo = x1 - v1 * s
         stance = x_td + v0 * tau + u * tau**2 / 2
@@ -157,7 +157,7 @@ def plot_sagittal(result: ReachResult, runs: Sequence[Any] = (), ax: Axes | None
     return ax
 
 
-def draw_sagittal(ax: Axes, result: ReachResult, runs: Sequence[RunFile], named: bool = True) -> list[Any]:
+def draw_sagittal(ax: Axes, result: ReachResult, runs: Sequence[Run], named: bool = True) -> list[Any]:
     """Draw the sagittal plane in *ax* (the arguments checked already); return the legend
     handles.  The title names the scenario when *named*.
 
@@ -181,7 +181,7 @@ def draw_sagittal(ax: Axes, result: ReachResult, runs: Sequence[RunFile], named:
         ax.annotate(name, (1.0, height), xycoords=("axes fraction", "data"), xytext=(-3, 2), textcoords="offset points",
                     ha="right", va="bottom", fontsize=7, color="0.45")
 
-    groups: dict[str, list[RunFile]] = {}
+    groups: dict[str, list[Run]] = {}
     for run in runs:
         groups.setdefault(run.policy, []).append(run)
     others: list[str] = []
@@ -193,7 +193,7 @@ def draw_sagittal(ax: Axes, result: ReachResult, runs: Sequence[RunFile], named:
             paths.append(path)
             ax.plot(path[:, 0], path[:, 1], color=color, linewidth=1.5, zorder=4)
             _direction_arrows(ax, model, run, color)
-            X = run.apex_states
+            X = run.apex_array
             ax.plot(X[:, 0], np.full(len(X), model.apex_height), linestyle="none", marker=marker, markersize=4,
                     color=color, markeredgecolor="black", markeredgewidth=0.5, zorder=5)
             ax.plot(X[0, 0], model.apex_height, linestyle="none", marker="*", markersize=12, color=color,
@@ -230,12 +230,12 @@ STILL = 0.01
 VIEW_ROOM = 1.0
 
 
-def _direction_arrows(ax: Axes, model: HopperModel, run: RunFile, color: Any) -> None:
+def _direction_arrows(ax: Axes, model: HopperModel, run: Run, color: Any) -> None:
     """An arrowhead half way down each flight from an apex, pointing the way the hopper
     moves (so that a reversal shows)."""
     g, y, y_td = model.gravity, model.apex_height, model.touchdown_height
     s = float(np.sqrt(2.0 / g * (y - y_td)))
-    for x0, v0 in run.apex_states:
+    for x0, v0 in run.apex_array:
         if abs(v0) * s < STILL:  # hopping in place: no direction to show
             continue
         t0, t1 = 0.45 * s, 0.55 * s

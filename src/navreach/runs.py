@@ -1,0 +1,623 @@
+"""Closed-loop runs and Monte Carlo summaries: what they hold and their JSON files.
+
+:func:`navreach.simulate` makes a :class:`Run` and :func:`navreach.simulate_trials` a
+:class:`TrialSummary`; this module owns both types, writes them (:func:`write_run`,
+:func:`write_summary`), reads a run file back (:func:`read_run`, :func:`parse_run`) and
+checks a run against the result it is drawn on (:func:`check_run`).  It imports neither
+matplotlib nor h5py.  ``docs/run-format.md`` specifies the files.
+
+A run file is one JSON object.  Format 2 (:data:`RUN_FORMAT`, written since the run
+recorded its scenario)::
+
+    {"format": 2, "policy": "navreach", "start": [x, xdot],
+     "apex_states": [[x, xdot], ...], "controls": [u, ...], "outcome": "goal",
+     "strides": 5, "scenario": "gap", "scenario_sha256": "...", "noise": null,
+     "noise_mode": "uniform", "seed": 0, "trial": null}
+
+Format 1 is the same object without ``format`` and with the first six keys only (those
+of a run file written before), optionally with ``noise`` (half-widths) and ``seed``, or
+``scenario`` and ``scenario_sha256``; it is still read.  A run read from a file has no
+regions, steps to go or margins (those fields of its :class:`Stride` records are None).
+
+A run that records ``scenario_sha256`` is of the scenario file with that SHA-256, and
+:func:`check_run` compares the hash with the result's.  A format-1 run without it does
+not say which scenario it belongs to, so it is checked for consistency with the result
+instead: the same number of state and control components, every control in U, and
+every apex state where the run's own outcome puts it (each state before the last in D
+and in neither G nor O, the last in G for ``goal``, in O for ``obstacle``, outside D for
+``outside``).  G, O and D do not depend on K, so such a run is accepted on a result of
+the same scenario computed with any step bound or arithmetic; a state within
+``AGREEMENT_TOL`` of a boundary counts as consistent either way, and a run of a scenario
+whose sets agree on every one of its states cannot be told apart.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from .errors import FormatError, NavreachError
+from .files import atomic_output
+from .result import ReachResult
+from .tolerances import AGREEMENT_TOL
+
+__all__ = [
+    "Run",
+    "RunFile",
+    "Stride",
+    "TrialSummary",
+    "RUN_FORMAT",
+    "SUMMARY_FORMAT",
+    "write_run",
+    "write_summary",
+    "read_run",
+    "parse_run",
+    "as_run",
+    "check_run",
+    "checked_runs",
+]
+
+#: The run file format :func:`write_run` writes (1 is the unversioned file of before).
+RUN_FORMAT = 2
+
+#: The trial summary format :func:`write_summary` writes (1 is the unversioned file of before).
+SUMMARY_FORMAT = 2
+
+#: The outcomes and noise modes of :mod:`navreach.simulate` (its ``OUTCOMES`` and
+#: ``NOISE_MODES``, which import this module and so cannot be imported here).
+_OUTCOMES = ("goal", "obstacle", "lost", "outside", "max-strides")
+_NOISE_MODES = ("uniform", "vertices", "adversarial")
+
+#: The keys every run file has (format 1 and 2); ``strides`` may be left out.
+_RUN_KEYS = ("policy", "start", "apex_states", "controls", "outcome")
+
+#: A scenario's SHA-256 as :class:`navreach.scenario.Scenario` records it.
+_SHA256 = re.compile(r"[0-9a-f]{64}")
+
+
+@dataclass(frozen=True)
+class Stride:
+    """One apex state of a run and what the policy did there.
+
+    Attributes
+    ----------
+    index
+        The stride number, 0 for the start state.
+    state
+        The apex state.
+    region
+        Its region (see :data:`navreach.query.REGIONS`); None for a run read from a file.
+    steps
+        ``min J_q`` (0 in G, None where it is not defined or for a run read from a file).
+    u
+        The control applied from this state (None at the last state of the run): a
+        number for a scalar control, a tuple for a vector control.
+    margin
+        For policy ``navreach``: the margin of the chosen u (see
+        :class:`~navreach.control.ControlChoice`); None otherwise and for a run read
+        from a file.
+    """
+
+    index: int
+    state: tuple[float, ...]
+    region: str | None
+    steps: int | None
+    u: Any = None
+    margin: float | None = None
+
+
+@dataclass(frozen=True)
+class Run:
+    """A closed-loop run: made by :func:`navreach.simulate`, or read from a run file.
+
+    Attributes
+    ----------
+    policy
+        The policy that chose u.
+    start
+        The start state.
+    records
+        Every apex state visited, the start included, with its region and control.
+    outcome
+        One of :data:`navreach.simulate.OUTCOMES`.
+    scenario, scenario_sha256
+        The name and the SHA-256 of the scenario file of the result the run was made
+        on; None when not recorded (a format-1 file).
+    noise
+        The noise set added to each apex state, as :func:`navreach.simulate` took it:
+        half-widths, ``"W"`` (the scenario's disturbance set) or None.
+    noise_mode
+        How the noise was drawn (one of :data:`navreach.simulate.NOISE_MODES`); None
+        when not recorded.
+    seed, trial
+        The seed of the run's generator, and the trial index when the run is trial
+        ``trial`` of :func:`navreach.simulate_trials` (its generator is then that of
+        ``trial_seed(seed, trial)``); None when not recorded.
+    source
+        Where the run was read from (the file name), for messages; None for a run made
+        in memory.  Not compared.
+    """
+
+    policy: str
+    start: tuple[float, ...]
+    records: tuple[Stride, ...]
+    outcome: str
+    scenario: str | None = None
+    scenario_sha256: str | None = None
+    noise: tuple[float, ...] | str | None = None
+    noise_mode: str | None = None
+    seed: int | None = None
+    trial: int | None = None
+    source: str | None = field(default=None, compare=False)
+
+    @property
+    def apex_states(self) -> list[list[float]]:
+        """The apex states, the start first (one more than there are controls)."""
+        return [list(s.state) for s in self.records]
+
+    @property
+    def controls(self) -> list[Any]:
+        """The control applied at each stride."""
+        return [s.u for s in self.records[:-1]]
+
+    @property
+    def regions(self) -> list[str | None]:
+        """The region of each apex state."""
+        return [s.region for s in self.records]
+
+    @property
+    def steps_to_go(self) -> list[int | None]:
+        """``min J_q`` of each apex state."""
+        return [s.steps for s in self.records]
+
+    @property
+    def strides(self) -> int:
+        """The number of strides taken (controls applied)."""
+        return len(self.records) - 1
+
+    @property
+    def apex_array(self) -> np.ndarray:
+        """The apex states as floats, shape ``(strides + 1, n)``."""
+        return np.array(self.apex_states, dtype=np.float64).reshape(len(self.records), len(self.start))
+
+    @property
+    def control_array(self) -> np.ndarray:
+        """The controls as floats, shape ``(strides, m)`` (``(0, 0)`` without strides)."""
+        rows = [np.atleast_1d(np.asarray(u, dtype=np.float64)) for u in self.controls]
+        return np.array(rows, dtype=np.float64).reshape(len(rows), len(rows[0]) if rows else 0)
+
+    def to_json(self) -> dict:
+        """The run as the JSON object of a format-2 run file (see the module docstring).
+
+        >>> run = Run("max-accel", (0.0, 0.5), (Stride(0, (0.0, 0.5), "reachable", 1, 0.5), Stride(1, (0.5, 0.5), "goal", 0)), "goal")
+        >>> run.to_json()["controls"], run.to_json()["format"]
+        ([0.5], 2)
+        """
+        return {
+            "format": RUN_FORMAT,
+            "policy": self.policy,
+            "start": list(self.start),
+            "apex_states": self.apex_states,
+            "controls": [list(u) if isinstance(u, tuple) else u for u in self.controls],
+            "outcome": self.outcome,
+            "strides": self.strides,
+            "scenario": self.scenario,
+            "scenario_sha256": self.scenario_sha256,
+            "noise": list(self.noise) if isinstance(self.noise, tuple) else self.noise,
+            "noise_mode": self.noise_mode,
+            "seed": self.seed,
+            "trial": self.trial,
+        }
+
+
+#: The name :mod:`navreach.plotting` gave a run read from a file; it is a :class:`Run`.
+RunFile = Run
+
+
+@dataclass(frozen=True)
+class TrialSummary:
+    """What N closed-loop runs from one start did (see :func:`navreach.simulate_trials`).
+
+    Attributes
+    ----------
+    policy
+        The policy that chose u.
+    sets
+        ``"robust"`` (the result holds the robust sets C_k) or ``"nominal"``.
+    start
+        The start state of every run.
+    steps
+        The stride limit of each run.
+    noise
+        The noise set: its half-widths, ``"W"`` (the scenario's disturbance set), or None.
+    noise_mode
+        One of :data:`navreach.simulate.NOISE_MODES`.
+    seed
+        The seed the trials' generators are spawned from.
+    outcomes
+        The outcome of each trial, trial 0 first.
+    strides
+        The strides each trial took.
+    worst_margin
+        The smallest margin of the ``navreach`` choice over every stride of every trial;
+        None for the other policies, and when no trial took a stride.
+    scenario, scenario_sha256
+        The name and the SHA-256 of the scenario file of the result.
+    """
+
+    policy: str
+    sets: str
+    start: tuple[float, ...]
+    steps: int
+    noise: tuple[float, ...] | str | None
+    noise_mode: str
+    seed: int
+    outcomes: tuple[str, ...]
+    strides: tuple[int, ...]
+    worst_margin: float | None
+    scenario: str | None = None
+    scenario_sha256: str | None = None
+
+    @property
+    def trials(self) -> int:
+        """The number of runs."""
+        return len(self.outcomes)
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """How many trials ended with each outcome, every outcome included."""
+        return {name: self.outcomes.count(name) for name in _OUTCOMES}
+
+    @property
+    def success_rate(self) -> float:
+        """The fraction of the trials that reached G."""
+        return self.counts["goal"] / self.trials
+
+    @property
+    def goal_strides(self) -> list[int]:
+        """The strides of each trial that reached G, in trial order."""
+        return [s for o, s in zip(self.outcomes, self.strides) if o == "goal"]
+
+    @property
+    def stride_range(self) -> tuple[int, float, int] | None:
+        """``(min, median, max)`` strides of the trials that reached G; None when none did."""
+        used = self.goal_strides
+        if not used:
+            return None
+        return min(used), float(np.median(used)), max(used)
+
+    @property
+    def stride_histogram(self) -> list[tuple[int, int]]:
+        """``(strides, trials)`` for the successful trials, by increasing strides."""
+        used = self.goal_strides
+        return [(s, used.count(s)) for s in sorted(set(used))]
+
+    def to_json(self) -> dict:
+        """The summary as JSON-ready data (see ``docs/run-format.md``).
+
+        ``{"format", "trials", "policy", "sets", "start", "steps", "noise", "noise_mode",
+        "seed", "outcomes", "success_rate", "strides", "worst_margin", "scenario",
+        "scenario_sha256"}``: ``format`` is :data:`SUMMARY_FORMAT`; ``outcomes`` maps
+        every outcome to its count; ``strides`` has the ``min``, ``median`` and ``max``
+        strides of the successful trials (None when there is none) and their
+        ``histogram`` as ``[strides, trials]`` pairs.
+        """
+        low, median, high = self.stride_range or (None, None, None)
+        return {
+            "format": SUMMARY_FORMAT,
+            "trials": self.trials,
+            "policy": self.policy,
+            "sets": self.sets,
+            "start": list(self.start),
+            "steps": self.steps,
+            "noise": list(self.noise) if isinstance(self.noise, tuple) else self.noise,
+            "noise_mode": self.noise_mode,
+            "seed": self.seed,
+            "outcomes": self.counts,
+            "success_rate": self.success_rate,
+            "strides": {
+                "min": low,
+                "median": median,
+                "max": high,
+                "histogram": [list(pair) for pair in self.stride_histogram],
+            },
+            "worst_margin": self.worst_margin,
+            "scenario": self.scenario,
+            "scenario_sha256": self.scenario_sha256,
+        }
+
+
+# --------------------------------------------------------------------------------------
+# Writing
+
+
+def write_run(run: Run, path: str | os.PathLike[str]) -> None:
+    """Write ``run.to_json()`` to *path* as JSON, atomically.
+
+    The text goes to a new temporary file in the same folder (mode 0o666 filtered by the
+    umask, as a plain new file), which is renamed to *path* once complete: on failure no
+    file appears at *path* and a file already there is left as it was.
+
+    Raises
+    ------
+    NavreachError
+        When the folder does not exist or the file cannot be written.
+    """
+    _write_json(run.to_json(), path)
+
+
+def write_summary(summary: TrialSummary, path: str | os.PathLike[str]) -> None:
+    """Write ``summary.to_json()`` to *path* as JSON, atomically (as :func:`write_run`).
+
+    Raises
+    ------
+    NavreachError
+        When the folder does not exist or the file cannot be written.
+    """
+    _write_json(summary.to_json(), path)
+
+
+def _write_json(data: dict, path: str | os.PathLike[str]) -> None:
+    text = json.dumps(data, allow_nan=False) + "\n"
+    with atomic_output(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+
+
+# --------------------------------------------------------------------------------------
+# Reading
+
+
+def read_run(path: str | os.PathLike[str]) -> Run:
+    """Read a run file written by ``navreach simulate -o`` (format 1 or 2).
+
+    Parameters
+    ----------
+    path
+        The JSON file.
+
+    Raises
+    ------
+    FormatError
+        If the file is missing or unreadable, is not JSON, or is not a run: a one-line
+        message that names the file and the first problem found.
+    """
+    where = str(path)
+    p = Path(path)
+    if not p.exists():
+        raise FormatError(f"{where}: no such file")
+    if p.is_dir():
+        raise FormatError(f"{where}: not a navreach run file (it is a folder)")
+    try:
+        text = p.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise FormatError(f"{where}: not a navreach run file (not UTF-8 text)") from None
+    except OSError as exc:
+        raise FormatError(f"{where}: cannot read: {exc.strerror or exc}") from exc
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise FormatError(f"{where}: not a navreach run file (not JSON: {exc.msg} at line {exc.lineno})") from None
+    return parse_run(data, where)
+
+
+def parse_run(data: Any, where: str = "<run>") -> Run:
+    """Validate the JSON object *data* of a run file (see the module docstring).
+
+    Parameters
+    ----------
+    data
+        The object, as ``json.loads`` gives it.
+    where
+        Where it came from, for messages and :attr:`Run.source`.
+
+    Raises
+    ------
+    FormatError
+        For a missing key, a value of the wrong shape or a format newer than
+        :data:`RUN_FORMAT`; the message names *where*.
+
+    >>> parse_run({"policy": "max-accel", "start": [0, 0.5], "apex_states": [[0, 0.5], [0.5, 0.5]],
+    ...            "controls": [0.5], "outcome": "goal"}, "old.json").controls
+    [0.5]
+    """
+
+    def bad(problem: str) -> FormatError:
+        return FormatError(f"{where}: not a navreach run file ({problem})")
+
+    if not isinstance(data, dict):
+        raise bad("expected a JSON object")
+    version = data.get("format", 1)
+    if not _is_count(version) or version < 1:
+        raise bad(f"'format' must be an integer >= 1; got {version!r}")
+    if version > RUN_FORMAT:
+        raise bad(f"run format {version} is newer than this navreach reads (up to {RUN_FORMAT})")
+    missing = [key for key in _RUN_KEYS if key not in data]
+    if missing:
+        raise bad("missing " + ", ".join(repr(key) for key in missing))
+    policy, outcome = data["policy"], data["outcome"]
+    if not isinstance(policy, str) or not policy:
+        raise bad("'policy' must be a non-empty string")
+    if outcome not in _OUTCOMES:
+        raise bad(f"'outcome' must be one of {', '.join(_OUTCOMES)}; got {outcome!r}")
+    start = _numbers(data["start"], "'start'", bad)
+    states = data["apex_states"]
+    if not isinstance(states, list) or not states:
+        raise bad("'apex_states' must be a non-empty list of states")
+    rows = [_numbers(q, f"'apex_states'[{i}]", bad) for i, q in enumerate(states)]
+    if any(len(q) != len(start) for q in rows):
+        raise bad(f"every apex state must have {len(start)} components, as 'start' has")
+    if rows[0] != start:
+        raise bad("'start' is not the first apex state")
+    controls = data["controls"]
+    if not isinstance(controls, list) or len(controls) != len(rows) - 1:
+        raise bad(f"'controls' must be a list of {len(rows) - 1} controls, one per apex state but the last")
+    us = [_numbers([u] if _is_number(u) else u, f"'controls'[{i}]", bad) for i, u in enumerate(controls)]
+    if us and any(len(u) != len(us[0]) for u in us):
+        raise bad("every control must have the same number of components")
+    strides = data.get("strides", len(us))
+    if not _is_count(strides) or strides != len(us):
+        raise bad(f"'strides' must be the number of controls, {len(us)}")
+    scenario = _optional_string(data, "scenario", bad)
+    sha256 = _optional_string(data, "scenario_sha256", bad)
+    if sha256 is not None and not _SHA256.fullmatch(sha256):
+        raise bad("'scenario_sha256' must be 64 lowercase hexadecimal digits")
+    noise = data.get("noise")
+    if noise is not None and noise != "W":
+        values = _numbers(noise, "'noise'", bad) if isinstance(noise, list) else []
+        if len(values) != len(start) or min(values) < 0:
+            raise bad(f"'noise' must be null, \"W\" or {len(start)} half-widths >= 0, one per state component")
+        noise = tuple(values)
+    noise_mode = data.get("noise_mode")
+    if noise_mode is not None and noise_mode not in _NOISE_MODES:
+        raise bad(f"'noise_mode' must be null or one of {', '.join(_NOISE_MODES)}; got {noise_mode!r}")
+    seed, trial = data.get("seed"), data.get("trial")
+    if seed is not None and not _is_count(seed):
+        raise bad("'seed' must be an integer >= 0")
+    if trial is not None and not _is_count(trial):
+        raise bad("'trial' must be an integer >= 0")
+    # One control is a number, as navreach.simulate gives it; several are a tuple.
+    applied: list[Any] = [u[0] if len(u) == 1 else tuple(u) for u in us] + [None]
+    records = tuple(Stride(i, tuple(q), None, None, u) for i, (q, u) in enumerate(zip(rows, applied)))
+    return Run(policy, tuple(start), records, outcome, scenario, sha256, noise, noise_mode, seed, trial, where)
+
+
+def as_run(run: Any) -> Run:
+    """A :class:`Run` from a run file path, a JSON object or a :class:`Run` (returned as it is)."""
+    if isinstance(run, Run):
+        return run
+    if isinstance(run, (str, os.PathLike)):
+        return read_run(run)
+    return parse_run(run)
+
+
+def checked_runs(result: ReachResult, runs: Any) -> list[Run]:
+    """Each of *runs* read (:func:`as_run`) and checked against *result* (:func:`check_run`)."""
+    plotted = [as_run(r) for r in runs]
+    for run in plotted:
+        check_run(result, run)
+    return plotted
+
+
+# --------------------------------------------------------------------------------------
+# Checking a run against a result
+
+
+def check_run(result: ReachResult, run: Run) -> None:
+    """Check that *run* is a run of *result*'s scenario (see the module docstring).
+
+    A run that records ``scenario_sha256`` must have the SHA-256 of the result's
+    scenario file, and as many state and control components.  A run without it (a
+    format-1 file) is checked for consistency with the result instead, the check it had
+    before runs recorded their scenario: components, controls in U, and each apex state
+    in the region its outcome implies; a ``scenario`` name it records must match.
+
+    Raises
+    ------
+    NavreachError
+        One line naming the run's file and the first mismatch or inconsistency found.
+    """
+    sc = result.scenario
+    pb = result.problem
+    # A run made in memory is named by its policy: <navreach run>.
+    where = run.source if run.source is not None else f"<{run.policy} run>"
+    other = f"{where}: not a run of scenario {sc.name!r}"
+    if run.scenario_sha256 is not None and run.scenario_sha256 != sc.sha256:
+        named = f"scenario {run.scenario!r}, " if run.scenario is not None else "scenario "
+        raise NavreachError(f"{other}: it records {named}SHA-256 {run.scenario_sha256[:12]}..., this result {sc.sha256[:12]}...")
+    if run.scenario_sha256 is None and run.scenario is not None and run.scenario != sc.name:
+        raise NavreachError(f"{other}: it records scenario {run.scenario!r}")
+    X, U = run.apex_array, run.control_array
+    n, m = pb.system.n, pb.system.m
+    if X.shape[1] != n:
+        raise NavreachError(f"{other}: its states have {X.shape[1]} components, this scenario's {n} ({' '.join(sc.state_names)})")
+    if run.strides and U.shape[1] != m:
+        raise NavreachError(f"{other}: its controls have {U.shape[1]} components, this scenario's {m}")
+    if run.scenario_sha256 is not None:
+        return
+    if run.strides:
+        outside_u = _violation([pb.controls], U) > AGREEMENT_TOL
+        if outside_u.any():
+            i = int(np.flatnonzero(outside_u)[0])
+            raise NavreachError(f"{other}: its control {_show(U[i])} at stride {i} is outside U")
+    in_D = _violation([pb.domain], X)
+    in_G = _violation(pb.goal.pieces, X)
+    in_O = _violation(pb.obstacle.pieces, X)
+    inside, out = -AGREEMENT_TOL, AGREEMENT_TOL
+    last = len(X) - 1
+    names = sc.state_names
+    for i in range(len(X)):
+        ends = run.outcome if i == last else None
+        if ends == "outside":
+            wrong = "it ends outside D, but its last state is inside D" if in_D[i] < inside else None
+        elif in_D[i] > out:
+            wrong = f"its state {_state(X[i], names)} at stride {i} is outside D"
+        elif ends == "goal":
+            wrong = f"it ends in G, but its last state {_state(X[i], names)} is not in G" if in_G[i] > out else None
+        elif in_G[i] < inside:
+            wrong = f"its state {_state(X[i], names)} at stride {i} is in G, where the run would have stopped"
+        elif ends == "obstacle":
+            wrong = f"it ends in O, but its last state {_state(X[i], names)} is not in O" if in_O[i] > out else None
+        elif in_O[i] < inside:
+            wrong = f"its state {_state(X[i], names)} at stride {i} is in O, where the run would have stopped"
+        else:
+            wrong = None
+        if wrong:
+            raise NavreachError(f"{other}: {wrong}")
+
+
+def _violation(pieces: Sequence[Any], X: np.ndarray) -> np.ndarray:
+    """Per row of *X*: the least, over *pieces*, of the largest facet violation.
+
+    For a piece ``A x <= b`` with unit-norm rows, ``max_i (A_i x - b_i)`` is negative
+    inside (minus the distance to the nearest facet line) and positive outside (at most
+    the distance to the piece).  +inf for no pieces.
+    """
+    best = np.full(len(X), np.inf)
+    for p in pieces:
+        A = np.asarray(p.A).astype(np.float64)
+        b = np.asarray(p.b).astype(np.float64)
+        norms = np.linalg.norm(A, axis=1)
+        norms[norms == 0] = 1.0
+        value = ((X @ A.T - b) / norms).max(axis=1) if len(A) else np.full(len(X), -np.inf)
+        best = np.minimum(best, value)
+    return best
+
+
+def _numbers(value: Any, key: str, bad: Any) -> list[float]:
+    if not isinstance(value, list) or not value or not all(_is_number(v) for v in value):
+        raise bad(f"{key} must be a non-empty list of numbers")
+    out = [float(v) for v in value]
+    if not all(math.isfinite(v) for v in out):
+        raise bad(f"{key} must hold finite numbers")
+    return out
+
+
+def _optional_string(data: dict, key: str, bad: Any) -> str | None:
+    value = data.get(key)
+    if value is not None and not isinstance(value, str):
+        raise bad(f"{key!r} must be a string")
+    return value
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _is_count(value: Any) -> bool:
+    """An integer >= 0 (JSON ``true`` is not one)."""
+    return isinstance(value, int) and not isinstance(value, bool) and value >= 0
+
+
+def _show(u: np.ndarray) -> str:
+    return f"{u[0]:g}" if len(u) == 1 else "(" + ", ".join(f"{v:g}" for v in u) + ")"
+
+
+def _state(q: np.ndarray, names: Sequence[str]) -> str:
+    return "(" + ", ".join(f"{name}={v:.4g}" for name, v in zip(names, q)) + ")"
