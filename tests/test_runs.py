@@ -12,6 +12,7 @@ import json
 import os
 import subprocess
 import sys
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +23,7 @@ from navreach import Run, TrialSummary, compute_reach, load_scenario, parse_scen
 from navreach import runs as runs_module
 from navreach.errors import FormatError, NavreachError
 from navreach.result import ReachResult
-from navreach.runs import RUN_FORMAT, SUMMARY_FORMAT, check_run, parse_run, read_run
+from navreach.runs import MAX_RUN_BYTES, RUN_FORMAT, SUMMARY_FORMAT, check_run, parse_run, read_run
 from navreach.simulate import NOISE_MODES, OUTCOMES, trial_seed
 from texts import PLANE_YAML, SCENARIOS
 
@@ -195,11 +196,13 @@ def test_a_format_1_run_file_still_reads() -> None:
         ("[1, 2]", "expected a JSON object"),
         ({k: v for k, v in GOOD_RUN.items() if k != "controls"}, "missing 'controls'"),
         ({**GOOD_RUN, "outcome": "won"}, "'outcome' must be one of"),
+        ({**GOOD_RUN, "outcome": "x" * 10_000}, "'outcome' must be one of"),
         ({**GOOD_RUN, "controls": []}, "'controls' must be a list of 1 controls"),
         ({**GOOD_RUN, "apex_states": [[0.0, 0.5], [0.5]]}, "every apex state must have 2 components"),
         ({**GOOD_RUN, "start": [9.0, 0.5]}, "'start' is not the first apex state"),
         ({**GOOD_RUN, "strides": 4}, "'strides' must be the number of controls, 1"),
         ('{"policy": "navreach", "start": [NaN, 0.5], "apex_states": [[NaN, 0.5]], "controls": [], "outcome": "lost"}', "finite"),
+        ('{"policy": "navreach", "start": [1' + "0" * 400 + ', 0.5], "apex_states": [], "controls": [], "outcome": "lost"}', "'start' must hold finite numbers"),
         ({**GOOD_RUN, "policy": ""}, "'policy' must be a non-empty string"),
         ({**GOOD_RUN, "noise": [0.01]}, "'noise' must be null, \"W\" or 2 half-widths >= 0"),
         ({**GOOD_RUN, "noise": [0.01, -0.01]}, "'noise' must be null, \"W\" or 2 half-widths >= 0"),
@@ -213,6 +216,7 @@ def test_a_format_1_run_file_still_reads() -> None:
         ({**GOOD_RUN, "format": 0}, "'format' must be an integer >= 1; got 0"),
         ({**GOOD_RUN, "format": "2"}, "'format' must be an integer >= 1; got '2'"),
         ({**GOOD_RUN, "format": 3}, "run format 3 is newer than this navreach reads (up to 2)"),
+        ({**GOOD_RUN, "format": 10**4000}, "run format 100000000000000000...0000000000000000000 is newer"),
     ],
 )
 def test_bad_run_files(tmp_path: Path, content: Any, fragment: str) -> None:
@@ -220,7 +224,7 @@ def test_bad_run_files(tmp_path: Path, content: Any, fragment: str) -> None:
     with pytest.raises(FormatError) as info:
         read_run(path)
     _one_line(info, path, "not a navreach run file")
-    assert fragment in str(info.value)
+    assert fragment in str(info.value) and len(str(info.value)) < 300
 
 
 def test_good_optional_keys(tmp_path: Path) -> None:
@@ -239,7 +243,72 @@ def test_missing_run_file_and_folders(tmp_path: Path) -> None:
 
 
 # --------------------------------------------------------------------------------------
-# Reading without matplotlib
+# Hostile files: reading always ends, with one line
+
+
+def test_a_fifo_is_refused_without_waiting_for_a_writer(tmp_path: Path) -> None:
+    fifo = tmp_path / "run.json"
+    os.mkfifo(fifo)
+    caught: list[BaseException] = []
+
+    def read() -> None:
+        try:
+            read_run(fifo)
+        except BaseException as exc:  # noqa: BLE001 - handed to the test thread
+            caught.append(exc)
+
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    reader.join(timeout=10)
+    if reader.is_alive():  # unblock the reader before failing
+        with open(fifo, "wb"):
+            pass
+        pytest.fail("read_run waited on a FIFO")
+    assert len(caught) == 1 and isinstance(caught[0], FormatError)
+    assert str(caught[0]) == f"{fifo}: not a navreach run file (not a regular file: a FIFO, a device or a socket)"
+
+
+def test_a_device_is_refused() -> None:
+    with pytest.raises(FormatError, match=r"^/dev/zero: not a navreach run file \(not a regular file"):
+        read_run("/dev/zero")
+
+
+def test_a_file_larger_than_the_bound_is_refused_before_reading(tmp_path: Path) -> None:
+    assert MAX_RUN_BYTES == 64 * 2**20
+    big = tmp_path / "big.json"
+    with open(big, "wb") as f:
+        f.truncate(MAX_RUN_BYTES + 1)  # sparse: no disk space used
+    with pytest.raises(FormatError) as info:
+        read_run(big)
+    _one_line(info, big, "not a navreach run file (larger than 64 MiB)")
+    # At the bound a file is read (and here found not to be JSON).
+    with open(big, "r+b") as f:
+        f.truncate(MAX_RUN_BYTES)
+    with pytest.raises(FormatError, match="not JSON"):
+        read_run(big)
+
+
+@pytest.mark.parametrize(
+    "text, fragment",
+    [
+        ("[" * 100_000 + "]" * 100_000, "not JSON navreach reads: nested too deeply"),
+        ('{"a": ' * 100_000 + "1" + "}" * 100_000, "not JSON navreach reads: nested too deeply"),
+        ('{"seed": ' + "9" * 5_000 + "}", "not JSON navreach reads: Exceeds the limit"),
+    ],
+)
+def test_deep_or_huge_json_is_a_format_error(tmp_path: Path, text: str, fragment: str) -> None:
+    path = _write(tmp_path / "run.json", text)
+    with pytest.raises(FormatError) as info:
+        read_run(path)
+    _one_line(info, path, fragment)
+
+
+def test_text_that_is_not_utf_8_is_a_format_error(tmp_path: Path) -> None:
+    path = tmp_path / "run.json"
+    path.write_bytes(b'{"policy": "\xff"}')
+    with pytest.raises(FormatError) as info:
+        read_run(path)
+    _one_line(info, path, "not a navreach run file (not UTF-8 text)")
 
 
 def test_reading_runs_imports_no_matplotlib() -> None:

@@ -37,8 +37,9 @@ import json
 import math
 import os
 import re
+import reprlib
+import stat
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
@@ -55,6 +56,7 @@ __all__ = [
     "TrialSummary",
     "RUN_FORMAT",
     "SUMMARY_FORMAT",
+    "MAX_RUN_BYTES",
     "write_run",
     "write_summary",
     "read_run",
@@ -70,6 +72,10 @@ RUN_FORMAT = 2
 #: The trial summary format :func:`write_summary` writes (1 is the unversioned file of before).
 SUMMARY_FORMAT = 2
 
+#: The largest run file :func:`read_run` reads, in bytes (64 MiB: a run of a million
+#: strides is about 60 MB).  A larger file is refused before it is read.
+MAX_RUN_BYTES = 64 * 1024 * 1024
+
 #: The outcomes and noise modes of :mod:`navreach.simulate` (its ``OUTCOMES`` and
 #: ``NOISE_MODES``, which import this module and so cannot be imported here).
 _OUTCOMES = ("goal", "obstacle", "lost", "outside", "max-strides")
@@ -80,6 +86,10 @@ _RUN_KEYS = ("policy", "start", "apex_states", "controls", "outcome")
 
 #: A scenario's SHA-256 as :class:`navreach.scenario.Scenario` records it.
 _SHA256 = re.compile(r"[0-9a-f]{64}")
+
+#: Values quoted in messages are cut short (a file may hold anything).
+_QUOTE = reprlib.Repr()
+_QUOTE.maxstring = _QUOTE.maxother = 40
 
 
 @dataclass(frozen=True)
@@ -377,6 +387,9 @@ def _write_json(data: dict, path: str | os.PathLike[str]) -> None:
 def read_run(path: str | os.PathLike[str]) -> Run:
     """Read a run file written by ``navreach simulate -o`` (format 1 or 2).
 
+    Only a regular file of at most :data:`MAX_RUN_BYTES` is read: a FIFO, a device or a
+    larger file is refused before reading, so that reading always ends.
+
     Parameters
     ----------
     path
@@ -385,25 +398,45 @@ def read_run(path: str | os.PathLike[str]) -> Run:
     Raises
     ------
     FormatError
-        If the file is missing or unreadable, is not JSON, or is not a run: a one-line
-        message that names the file and the first problem found.
+        If the file is missing or unreadable, not a regular file, too large, not UTF-8
+        JSON (nested too deeply included) or not a run: a one-line message that names
+        the file and the first problem found.
     """
     where = str(path)
-    p = Path(path)
-    if not p.exists():
-        raise FormatError(f"{where}: no such file")
-    if p.is_dir():
-        raise FormatError(f"{where}: not a navreach run file (it is a folder)")
+
+    def bad(problem: str) -> FormatError:
+        return FormatError(f"{where}: not a navreach run file ({problem})")
+
     try:
-        text = p.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise FormatError(f"{where}: not a navreach run file (not UTF-8 text)") from None
+        # O_NONBLOCK: opening a FIFO for reading would otherwise wait for a writer.
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except FileNotFoundError:
+        raise FormatError(f"{where}: no such file") from None
+    except IsADirectoryError:
+        raise bad("it is a folder") from None
     except OSError as exc:
-        raise FormatError(f"{where}: cannot read: {exc.strerror or exc}") from exc
+        raise FormatError(f"{where}: cannot read: {exc.strerror or exc}") from None
+    mode = os.fstat(fd).st_mode
+    if not stat.S_ISREG(mode):
+        os.close(fd)
+        raise bad("it is a folder" if stat.S_ISDIR(mode) else "not a regular file: a FIFO, a device or a socket")
+    with os.fdopen(fd, "rb") as f:
+        try:
+            raw = f.read(MAX_RUN_BYTES + 1)
+        except OSError as exc:
+            raise FormatError(f"{where}: cannot read: {exc.strerror or exc}") from None
+    if len(raw) > MAX_RUN_BYTES:
+        raise bad(f"larger than {MAX_RUN_BYTES // 2**20} MiB")
     try:
-        data = json.loads(text)
+        data = json.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise bad("not UTF-8 text") from None
     except json.JSONDecodeError as exc:
-        raise FormatError(f"{where}: not a navreach run file (not JSON: {exc.msg} at line {exc.lineno})") from None
+        raise bad(f"not JSON: {exc.msg} at line {exc.lineno}") from None
+    except RecursionError:
+        raise bad("not JSON navreach reads: nested too deeply") from None
+    except ValueError as exc:  # a number too long to convert, say
+        raise bad(f"not JSON navreach reads: {_one_line(exc)}") from None
     return parse_run(data, where)
 
 
@@ -435,9 +468,9 @@ def parse_run(data: Any, where: str = "<run>") -> Run:
         raise bad("expected a JSON object")
     version = data.get("format", 1)
     if not _is_count(version) or version < 1:
-        raise bad(f"'format' must be an integer >= 1; got {version!r}")
+        raise bad(f"'format' must be an integer >= 1; got {_QUOTE.repr(version)}")
     if version > RUN_FORMAT:
-        raise bad(f"run format {version} is newer than this navreach reads (up to {RUN_FORMAT})")
+        raise bad(f"run format {_QUOTE.repr(version)} is newer than this navreach reads (up to {RUN_FORMAT})")
     missing = [key for key in _RUN_KEYS if key not in data]
     if missing:
         raise bad("missing " + ", ".join(repr(key) for key in missing))
@@ -445,7 +478,7 @@ def parse_run(data: Any, where: str = "<run>") -> Run:
     if not isinstance(policy, str) or not policy:
         raise bad("'policy' must be a non-empty string")
     if outcome not in _OUTCOMES:
-        raise bad(f"'outcome' must be one of {', '.join(_OUTCOMES)}; got {outcome!r}")
+        raise bad(f"'outcome' must be one of {', '.join(_OUTCOMES)}; got {_QUOTE.repr(outcome)}")
     start = _numbers(data["start"], "'start'", bad)
     states = data["apex_states"]
     if not isinstance(states, list) or not states:
@@ -476,7 +509,7 @@ def parse_run(data: Any, where: str = "<run>") -> Run:
         noise = tuple(values)
     noise_mode = data.get("noise_mode")
     if noise_mode is not None and noise_mode not in _NOISE_MODES:
-        raise bad(f"'noise_mode' must be null or one of {', '.join(_NOISE_MODES)}; got {noise_mode!r}")
+        raise bad(f"'noise_mode' must be null or one of {', '.join(_NOISE_MODES)}; got {_QUOTE.repr(noise_mode)}")
     seed, trial = data.get("seed"), data.get("trial")
     if seed is not None and not _is_count(seed):
         raise bad("'seed' must be an integer >= 0")
@@ -593,7 +626,10 @@ def _violation(pieces: Sequence[Any], X: np.ndarray) -> np.ndarray:
 def _numbers(value: Any, key: str, bad: Any) -> list[float]:
     if not isinstance(value, list) or not value or not all(_is_number(v) for v in value):
         raise bad(f"{key} must be a non-empty list of numbers")
-    out = [float(v) for v in value]
+    try:
+        out = [float(v) for v in value]
+    except OverflowError:  # an integer beyond the largest float
+        out = [math.inf]
     if not all(math.isfinite(v) for v in out):
         raise bad(f"{key} must hold finite numbers")
     return out
@@ -613,6 +649,11 @@ def _is_number(value: Any) -> bool:
 def _is_count(value: Any) -> bool:
     """An integer >= 0 (JSON ``true`` is not one)."""
     return isinstance(value, int) and not isinstance(value, bool) and value >= 0
+
+
+def _one_line(exc: BaseException) -> str:
+    lines = str(exc).splitlines()
+    return lines[0] if lines else type(exc).__name__
 
 
 def _show(u: np.ndarray) -> str:
