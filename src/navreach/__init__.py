@@ -64,14 +64,15 @@ _EXPORTS = {
     "control_relation": "control",
     "robust_control": "control",
     "boundary_distance": "control",
-    "Run": "simulate",
-    "Stride": "simulate",
+    "Run": "runs",
+    "Stride": "runs",
+    "TrialSummary": "runs",
+    "read_run": "runs",
+    "write_run": "runs",
+    "write_summary": "runs",
     "simulate": "simulate",
-    "write_run": "simulate",
-    "TrialSummary": "simulate",
     "simulate_trials": "simulate",
     "trial_seed": "simulate",
-    "write_summary": "simulate",
 }
 
 __all__ = ["__version__", *_EXPORTS]
@@ -116,5 +117,6 @@ if TYPE_CHECKING:  # the same names, for type checkers and editors
     from .reach import ReachSets, StepReport, reach_sets
     from .result import ReachResult, compute_reach
     from .scenario import Scenario, load_scenario, parse_scenario
-    from .simulate import Run, Stride, TrialSummary, simulate, simulate_trials, trial_seed, write_run, write_summary
+    from .runs import Run, Stride, TrialSummary, read_run, write_run, write_summary
+    from .simulate import simulate, simulate_trials, trial_seed
     from .store import read_result, write_result

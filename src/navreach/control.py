@@ -12,7 +12,7 @@ x is in metres and xdot in metres per second).  The boundary is that of the unio
 a facet shared by two of its pieces is inside the set, not on its boundary.  The margin is
 signed (negative outside R_{k-1}), which matters only in float mode for a state that is in
 R_k within the containment tolerance but not exactly: its relation is widened by the
-tolerance (:func:`navreach.query.control_relation`) and may map only just outside R_{k-1};
+tolerance (:func:`navreach.control.control_relation`) and may map only just outside R_{k-1};
 the choice is then the control that violates a piece of R_{k-1} least.
 
 How the maximum is found:

@@ -30,6 +30,8 @@ from ..control import boundary_segments, classify_states
 from ..errors import NavreachError
 from ..geometry.planar import inscribed_disc
 from ..result import ReachResult
+from ..runs import Run, checked_runs
+from .canvas import new_figure
 from .colors import (
     BAND_LIGHTEST,
     DISTURBANCE_COLOR,
@@ -41,7 +43,7 @@ from .colors import (
     band_colors,
     policy_style,
 )
-from .runs import RunFile, checked_runs
+from .labels import axis_label, figure_number, math_name, run_label
 
 __all__ = [
     "plot_funnel",
@@ -130,18 +132,18 @@ def disturbance_text(result: ReachResult) -> str | None:
     lo, hi = V.min(axis=0), V.max(axis=0)
     parts = []
     for name, unit, a, b in zip(sc.state_names, sc.units, lo, hi):
-        if _g(a) == _g(b):
-            size = f"= {_g(a)}"
-        elif _g(-a) == _g(b):
-            size = f"±{_g(b)}"
+        if figure_number(a) == figure_number(b):
+            size = f"= {figure_number(a)}"
+        elif figure_number(-a) == figure_number(b):
+            size = f"±{figure_number(b)}"
         else:
-            size = f"[{_g(a)}, {_g(b)}]"
-        parts.append(f"{_math_name(name)} {size}" + (f" {unit}" if unit else ""))
+            size = f"[{figure_number(a)}, {figure_number(b)}]"
+        parts.append(f"{math_name(name)} {size}" + (f" {unit}" if unit else ""))
     # A box has the corners of its bounding box as vertices, 2^m of them for m
     # components that vary (compared as printed).
-    corners = {tuple(_g(v) for v in q) for q in V}
-    varying = sum(_g(a) != _g(b) for a, b in zip(lo, hi))
-    box = len(corners) == 2**varying and all(_g(v) in (_g(a), _g(b)) for q in V for v, a, b in zip(q, lo, hi))
+    corners = {tuple(figure_number(v) for v in q) for q in V}
+    varying = sum(figure_number(a) != figure_number(b) for a, b in zip(lo, hi))
+    box = len(corners) == 2**varying and all(figure_number(v) in (figure_number(a), figure_number(b)) for q in V for v, a, b in zip(q, lo, hi))
     return ("W: " if box else "W within ") + ", ".join(parts)
 
 
@@ -161,9 +163,9 @@ def plot_funnel(
         A result with a planar state.  A robust result is drawn with its robust sets C_k,
         W's size in the title and W to scale in a corner.
     runs
-        Runs to draw: :class:`~navreach.plotting.RunFile` objects, run file paths or
-        :class:`navreach.simulate.Run` objects.  Each is checked against the scenario
-        (:func:`~navreach.plotting.check_run`).
+        Runs to draw: :class:`navreach.Run` objects (from :func:`navreach.simulate` or
+        :func:`navreach.runs.read_run`), run file paths or their JSON objects.  Each is
+        checked against the scenario (:func:`navreach.runs.check_run`).
     ax
         The axes to draw in; a new figure (Agg canvas) when None.
     max_k
@@ -190,8 +192,6 @@ def plot_funnel(
     plotted = checked_runs(result, runs)
     own = ax is None
     if ax is None:
-        from .figure import new_figure
-
         ax = new_figure((7.0, 5.8)).add_subplot()
     handles = draw_funnel(ax, result, plotted, max_k, outlines, label_bands)
     if own:
@@ -204,7 +204,7 @@ def plot_funnel(
 def draw_funnel(
     ax: Axes,
     result: ReachResult,
-    runs: Sequence[RunFile],
+    runs: Sequence[Run],
     max_k: int | None,
     outlines: bool,
     label_bands: bool,
@@ -314,7 +314,7 @@ def draw_band_colorbar(ax: Axes | list[Axes], results: Sequence[ReachResult], co
     return bar
 
 
-def draw_disturbance(ax: Axes, result: ReachResult, runs: Sequence[RunFile], count: int) -> AnchoredOffsetbox | None:
+def draw_disturbance(ax: Axes, result: ReachResult, runs: Sequence[Run], count: int) -> AnchoredOffsetbox | None:
     """Draw W of a robust result to scale (in data units) in a framed corner of *ax*.
 
     The corner is the one whose region (``W_CORNER``) holds the fewest apex states of the
@@ -342,11 +342,11 @@ def draw_disturbance(ax: Axes, result: ReachResult, runs: Sequence[RunFile], cou
     return box
 
 
-def _free_corner(ax: Axes, result: ReachResult, runs: Sequence[RunFile], count: int) -> str:
+def _free_corner(ax: Axes, result: ReachResult, runs: Sequence[Run], count: int) -> str:
     """The corner of *ax* for W's box (see :func:`draw_disturbance`)."""
     (xlo, xhi), (ylo, yhi) = ax.get_xlim(), ax.get_ylim()
     wide, high = W_CORNER
-    states = np.concatenate([run.apex_states for run in runs]) if runs else np.empty((0, 2))
+    states = np.concatenate([run.apex_array for run in runs]) if runs else np.empty((0, 2))
     best, fewest = _CORNERS[0][0], None
     for name, (cx, cy) in _CORNERS:
         fx = np.linspace(0.0, wide, 9) if cx == 0 else np.linspace(1.0 - wide, 1.0, 9)
@@ -366,18 +366,18 @@ def _free_corner(ax: Axes, result: ReachResult, runs: Sequence[RunFile], count: 
     return best
 
 
-def draw_apex_runs(ax: Axes, runs: Sequence[RunFile]) -> list[Any]:
+def draw_apex_runs(ax: Axes, runs: Sequence[Run]) -> list[Any]:
     """Draw *runs* in the state plane as dots joined by lines, the start marked; return
     the legend handles, one per policy and one for the start."""
     handles: list[Any] = []
-    seen: dict[str, list[RunFile]] = {}
+    seen: dict[str, list[Run]] = {}
     for run in runs:
         seen.setdefault(run.policy, []).append(run)
     others: list[str] = []
     for policy, group in seen.items():
         color, marker = policy_style(policy, others)
         for run in group:
-            X = run.apex_states
+            X = run.apex_array
             ax.plot(X[:, 0], X[:, 1], color=color, linewidth=1.4, marker=marker, markersize=4.5,
                     markeredgecolor="white", markeredgewidth=0.6, zorder=4)
             ax.plot(X[0, 0], X[0, 1], linestyle="none", marker="*", markersize=13, color=color,
@@ -388,46 +388,6 @@ def draw_apex_runs(ax: Axes, runs: Sequence[RunFile]) -> list[Any]:
         handles.append(Line2D([], [], linestyle="none", marker="*", markersize=10, color="0.6",
                               markeredgecolor="black", label="start"))
     return handles
-
-
-def run_label(policy: str, group: Sequence[RunFile]) -> str:
-    """``navreach: in G after 5 strides``, or ``navreach (3 runs)`` for several runs.
-
-    A run file that records its apex noise and seed says so:
-    ``navreach (one run, noise ±0.01, ±0.01, seed 4): in O after 5 strides``.
-    """
-    if len(group) > 1:
-        return f"{policy} ({len(group)} runs)"
-    run = group[0]
-    if run.noise is not None and any(v > 0 for v in run.noise):
-        seed = f", seed {run.seed}" if run.seed is not None else ""
-        policy = f"{policy} (one run, noise {', '.join('±' + _g(v) for v in run.noise)}{seed})"
-    strides = f"{run.strides} stride" + ("" if run.strides == 1 else "s")
-    where = {"goal": "G", "obstacle": "O"}.get(run.outcome, run.outcome)
-    if run.outcome in ("goal", "obstacle"):
-        return f"{policy}: in {where} after {strides}"
-    if run.outcome == "outside":
-        return f"{policy}: leaves D after {strides}"
-    return f"{policy}: {where} after {strides}"
-
-
-def axis_label(name: str, unit: str) -> str:
-    """``x [m]``; a name ``<letter>dot`` (the hopper's ``xdot``) is typeset with a dot."""
-    name = _math_name(name)
-    return f"{name} [{unit}]" if unit else name
-
-
-def _math_name(name: str) -> str:
-    """A state name for a figure: ``<letter>dot`` (the hopper's ``xdot``) with a dot."""
-    if len(name) == 4 and name.endswith("dot") and name[0].isalpha():
-        return rf"$\dot{{{name[0]}}}$"
-    return name
-
-
-def _g(value: float) -> str:
-    """A number as the figures print it: 3 significant digits, no minus zero."""
-    text = f"{float(value):.3g}"
-    return "0" if text == "-0" else text
 
 
 def _vertices(p: Any) -> np.ndarray:
