@@ -97,10 +97,9 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from .control import boundary_distance, choose_control
+from .control import boundary_distance, choose_control, classify_states, control_relation
 from .errors import QueryError
 from .geometry import FLOAT, Polytope
-from .control import classify_state, control_relation
 from .result import ReachResult
 from .runs import Run, Stride, TrialSummary
 from .tolerances import INTERIOR_TOL, RELATION_INSET
@@ -122,6 +121,10 @@ OUTCOMES = ("goal", "obstacle", "lost", "outside", "max-strides")
 
 #: How the noise of each stride is drawn from the noise set (see the module docstring).
 NOISE_MODES = ("uniform", "vertices", "adversarial")
+
+#: Trials run in lockstep at a time by :func:`simulate_trials` (their states are classified
+#: together each stride); more are run batch after batch, so memory stays bounded.
+TRIAL_BATCH = 256
 
 #: Policies that read the sets, and stop in a lost state.
 _SET_POLICIES = ("navreach", "relation-random")
@@ -225,15 +228,25 @@ def simulate_trials(
     outcomes: list[str] = []
     strides: list[int] = []
     worst: float | None = None
-    for i, child in enumerate(np.random.SeedSequence(seed).spawn(int(trials))):
-        run = loop.run(np.random.default_rng(child), (int(seed), i))
-        outcomes.append(run.outcome)
-        strides.append(run.strides)
-        margins = [s.margin for s in run.records if s.margin is not None]
-        if margins:
-            worst = min(margins) if worst is None else min(worst, min(margins))
+    children = np.random.SeedSequence(seed).spawn(int(trials))
+    done = 0
+
+    def finished(i: int, run: Run) -> None:
+        nonlocal done
+        done += 1
         if on_trial is not None:
-            on_trial(i, run)
+            on_trial(done - 1, run)
+
+    # In batches, so that memory stays bounded whatever the number of trials.
+    for first in range(0, int(trials), TRIAL_BATCH):
+        batch = range(first, min(first + TRIAL_BATCH, int(trials)))
+        rngs = [np.random.default_rng(children[i]) for i in batch]
+        for run in loop.run_many(rngs, [(int(seed), i) for i in batch], on_run=finished):
+            outcomes.append(run.outcome)
+            strides.append(run.strides)
+            margins = [s.margin for s in run.records if s.margin is not None]
+            if margins:
+                worst = min(margins) if worst is None else min(worst, min(margins))
     return TrialSummary(
         policy=policy,
         sets="robust" if result.robust else "nominal",
@@ -319,43 +332,72 @@ class _ClosedLoop:
         on_stride: Callable[[Stride], None] | None = None,
     ) -> Run:
         """One run drawing from *rng*, which is that of ``(seed, trial)`` *seed* (recorded)."""
+        return self.run_many([rng], [seed], on_stride=on_stride)[0]
+
+    def run_many(
+        self,
+        rngs: Sequence[np.random.Generator],
+        seeds: Sequence[tuple[int | None, int | None]],
+        on_stride: Callable[[Stride], None] | None = None,
+        on_run: Callable[[int, Run], None] | None = None,
+    ) -> list[Run]:
+        """Runs in lockstep, run i drawing from ``rngs[i]`` only: the states of every run
+        still going are classified together each stride (:func:`classify_states`), and
+        each run is the one :meth:`run` would make alone.  *on_run* is called with a run's
+        index as it ends (not in index order)."""
         result, policy = self.result, self.policy
-        strides: list[Stride] = []
-        outcome = "max-strides"
-        state = self.start
+        strides: list[list[Stride]] = [[] for _ in rngs]
+        outcomes = ["max-strides"] * len(rngs)
+        states = {i: self.start for i in range(len(rngs))}
+        runs: list[Run | None] = [None] * len(rngs)
         for index in range(self.limit + 1):
-            region, k = classify_state(result, state.tolist())
-            here = tuple(float(v) for v in state)
-            stop = region in ("goal", "obstacle", "outside") or (region == "lost" and policy in _SET_POLICIES)
-            if stop or index == self.limit:
-                outcome = region if stop else "max-strides"
-                strides.append(Stride(index, here, region, k))
-                if on_stride is not None:
-                    on_stride(strides[-1])
+            if not states:
                 break
-            margin = None
-            if policy == "max-accel":
-                u: Any = self.u_range[1]
-            elif policy == "max-decel":
-                u = self.u_range[0]
-            else:
-                assert k is not None
-                _, relation = control_relation(result, here, k)
-                if policy == "navreach":
-                    choice = choose_control(result, here, k, relation)
-                    u, margin = choice.u, choice.margin
-                else:
-                    u = _random_control(result, here, k, relation, rng)
-            strides.append(Stride(index, here, region, k, u, margin))
-            if on_stride is not None:
-                on_stride(strides[-1])
-            u_vec = np.atleast_1d(np.asarray(u, dtype=np.float64))
-            state = self.system.step(state, u_vec).astype(np.float64)
-            if self.noise is not None:
-                state = state + self.noise.draw(self.noise_mode, rng, result, state, k)
-        sc = result.scenario
+            going = sorted(states)
+            classes = classify_states(result, np.array([states[i] for i in going]))
+            for row, i in enumerate(going):
+                region, k = classes[row]
+                state = states[i]
+                here = tuple(float(v) for v in state)
+                stop = region in ("goal", "obstacle", "outside") or (region == "lost" and policy in _SET_POLICIES)
+                if stop or index == self.limit:
+                    outcomes[i] = region if stop else "max-strides"
+                    strides[i].append(Stride(index, here, region, k))
+                    if on_stride is not None:
+                        on_stride(strides[i][-1])
+                    del states[i]
+                    runs[i] = self._finish(strides[i], outcomes[i], seeds[i])
+                    if on_run is not None:
+                        on_run(i, runs[i])
+                    continue
+                u, margin = self._control(here, k, region, rngs[i])
+                strides[i].append(Stride(index, here, region, k, u, margin))
+                if on_stride is not None:
+                    on_stride(strides[i][-1])
+                u_vec = np.atleast_1d(np.asarray(u, dtype=np.float64))
+                state = self.system.step(state, u_vec).astype(np.float64)
+                if self.noise is not None:
+                    state = state + self.noise.draw(self.noise_mode, rngs[i], result, state, k)
+                states[i] = state
+        return [run for run in runs if run is not None]
+
+    def _control(self, here: tuple[float, ...], k: int | None, region: str, rng: np.random.Generator) -> tuple[Any, float | None]:
+        """The policy's u at a state that does not stop the run, with its margin (navreach)."""
+        if self.policy == "max-accel":
+            return self.u_range[1], None
+        if self.policy == "max-decel":
+            return self.u_range[0], None
+        assert k is not None
+        _, relation = control_relation(self.result, here, k)
+        if self.policy == "navreach":
+            choice = choose_control(self.result, here, k, relation)
+            return choice.u, choice.margin
+        return _random_control(self.result, here, k, relation, rng), None
+
+    def _finish(self, strides: list[Stride], outcome: str, seed: tuple[int | None, int | None]) -> Run:
+        sc = self.result.scenario
         return Run(
-            policy,
+            self.policy,
             tuple(float(v) for v in self.start),
             tuple(strides),
             outcome,
