@@ -796,7 +796,8 @@ def test_cli_plot_default_output_is_the_stem_here(gap_file: Path, tmp_path: Path
 def test_cli_plot_errors(gap_file: Path, gap_runs: dict[str, Path], tmp_path: Path) -> None:
     fake = _write(tmp_path / "fake.h5", "not a result")
     _assert_one_line_error(_invoke("plot", fake, "-o", tmp_path / "a.png"), f"{fake}: not an HDF5 file")
-    _assert_one_line_error(_invoke("plot", gap_file, "-o", tmp_path / "a.png", "--kind", "map"), "unknown figure kind 'map'")
+    # A figure kind is one of the CLI's choices: anything else is a usage error (exit 2).
+    _assert_usage_error(_invoke("plot", gap_file, "-o", tmp_path / "a.png", "--kind", "map"), "--kind", "'map' is not one of")
     other = tmp_path / "other.json"
     write_run(simulate(_result("reversal", max_steps=6), (0.6, 0.2), "max-accel"), other)
     _assert_one_line_error(_invoke("plot", gap_file, "-o", tmp_path / "a.png", "--run", other), f"{other}: not a run of scenario 'gap'")
@@ -847,5 +848,5 @@ def test_cli_plot_compare_errors(robust_files: dict[str, Path], gap_file: Path, 
     other = tmp_path / "other.json"
     write_run(simulate(_result("reversal", max_steps=6), (0.6, 0.2), "max-accel"), other)
     _assert_one_line_error(_invoke("plot", nominal, "-o", target, "--compare", robust, "--compare-run", other), f"{other}: not a run of scenario 'gap-robust'")
-    _assert_one_line_error(_invoke("plot", gap_file, "-o", target, "--compare", robust, "--kind", "map"), "unknown figure kind 'map'")
+    _assert_usage_error(_invoke("plot", gap_file, "-o", target, "--compare", robust, "--kind", "map"), "--kind", "'map' is not one of")
     assert _files(tmp_path) == ["integrator.h5", "other.json"]

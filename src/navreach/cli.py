@@ -9,7 +9,6 @@ from __future__ import annotations
 import json
 import math
 import sys
-from enum import Enum
 from pathlib import Path
 from typing import Callable, List, Optional
 
@@ -18,6 +17,7 @@ from rich.console import Console
 from rich.table import Table
 
 from . import __version__
+from .choices import ArithmeticName, FigureKind, NoiseMode, Policy, Precision
 from .errors import NavreachError, QueryError
 from .files import refuse_inputs_as_outputs
 
@@ -30,11 +30,6 @@ app = typer.Typer(
 )
 out = Console(highlight=False, soft_wrap=True)
 err = Console(stderr=True, highlight=False, soft_wrap=True)
-
-
-class ArithmeticChoice(str, Enum):
-    float = "float"
-    exact = "exact"
 
 
 def _fail(message: str) -> None:
@@ -80,7 +75,7 @@ def compute(
     output: Optional[Path] = typer.Option(
         None, "-o", "--output", help="Result file (one scenario) or an existing folder. Default: <stem>.h5 here."
     ),
-    arithmetic: ArithmeticChoice = typer.Option(ArithmeticChoice.float, "--arithmetic", help="float or exact (GMP rationals)."),
+    arithmetic: ArithmeticName = typer.Option(ArithmeticName.FLOAT, "--arithmetic", help="float or exact (GMP rationals)."),
     max_steps: Optional[int] = typer.Option(None, "--max-steps", min=1, help="Override the scenario's max_steps (K)."),
     nominal: bool = typer.Option(
         False, "--nominal", help="Ignore the scenario's disturbance key: the nominal sets, to compare with the robust ones."
@@ -261,30 +256,17 @@ def query(
     _run(action)
 
 
-class PolicyChoice(str, Enum):
-    navreach = "navreach"
-    max_accel = "max-accel"
-    max_decel = "max-decel"
-    relation_random = "relation-random"
-
-
-class NoiseModeChoice(str, Enum):
-    uniform = "uniform"
-    vertices = "vertices"
-    adversarial = "adversarial"
-
-
 @app.command()
 def simulate(
     result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
     start: str = typer.Option(..., "--start", help="The start apex state, comma-separated (X,XDOT for the hopper)."),
-    policy: PolicyChoice = typer.Option(PolicyChoice.navreach, "--policy", help="How u is chosen each stride."),
+    policy: Policy = typer.Option(Policy.NAVREACH, "--policy", help="How u is chosen each stride."),
     steps: Optional[int] = typer.Option(None, "--steps", min=0, help="The most strides to take. Default: K + 10."),
     noise: Optional[str] = typer.Option(
         None, "--noise", help="Apex noise: half-widths, comma-separated (SX,SXDOT), or W for the scenario's disturbance set."
     ),
-    noise_mode: NoiseModeChoice = typer.Option(
-        NoiseModeChoice.uniform, "--noise-mode", help="uniform (in the noise set), vertices (a random vertex) or adversarial (the worst vertex)."
+    noise_mode: NoiseMode = typer.Option(
+        NoiseMode.UNIFORM, "--noise-mode", help="uniform (in the noise set), vertices (a random vertex) or adversarial (the worst vertex)."
     ),
     seed: int = typer.Option(0, "--seed", min=0, help="Seed of the noise and of relation-random."),
     trials: Optional[int] = typer.Option(None, "--trials", min=1, help="Run N trials and print a Monte Carlo summary instead of the strides."),
@@ -415,7 +397,7 @@ def plot(
     output: Optional[Path] = typer.Option(
         None, "-o", "--output", help="The figure: .png, .pdf or .svg. Default: <stem>.png here (<stem>-vs-<other stem>.png with --compare)."
     ),
-    kind: Optional[str] = typer.Option(None, "--kind", help="funnel, sagittal or both. Default: both for a hopper, else funnel; funnel only with --compare."),
+    kind: Optional[FigureKind] = typer.Option(None, "--kind", help="funnel, sagittal or both. Default: both for a hopper, else funnel; funnel only with --compare."),
     runs: Optional[List[Path]] = typer.Option(None, "--run", help="A run written by navreach simulate -o, drawn on top (repeatable)."),
     compare: Optional[Path] = typer.Option(
         None, "--compare", help="A second result file: its funnel beside the first, same axes and colours of k (nominal vs robust, say)."
@@ -435,8 +417,8 @@ def plot(
 
     if compare_runs and compare is None:
         raise typer.BadParameter("needs --compare OTHER.h5, the result of the panel it is drawn on", param_hint="--compare-run")
-    if compare is not None and kind in ("sagittal", "both"):
-        raise typer.BadParameter(f"--compare draws the two funnels only, not {kind!r}; give --kind funnel or leave it out", param_hint="--kind")
+    if compare is not None and kind in (FigureKind.SAGITTAL, FigureKind.BOTH):
+        raise typer.BadParameter(f"--compare draws the two funnels only, not {kind.value!r}; give --kind funnel or leave it out", param_hint="--kind")
     default = f"{result_file.stem}-vs-{compare.stem}.png" if compare is not None else f"{result_file.stem}.png"
     target = output if output is not None else Path(default)
 
@@ -447,16 +429,12 @@ def plot(
         other = read_result(compare) if compare is not None else None
         loaded = [read_run(path) for path in runs or []]
         loaded_other = [read_run(path) for path in compare_runs or []]
-        save_figure(result, target, kind, loaded, dpi, other, loaded_other, max_k=max_k, outlines=outlines, label_bands=labels)
+        figure = None if kind is None else kind.value
+        save_figure(result, target, figure, loaded, dpi, other, loaded_other, max_k=max_k, outlines=outlines, label_bands=labels)
         both = f"{result_file} and {compare}" if compare is not None else f"{result_file}"
         out.print(f"{result.scenario.name}: {both} -> {target}", markup=False)
 
     _run(action)
-
-
-class PrecisionChoice(str, Enum):
-    float = "float"
-    double = "double"
 
 
 @app.command("export-firmware")
@@ -464,7 +442,7 @@ def export_firmware(
     result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
     output: Path = typer.Option(..., "-o", "--output", help="The folder for <prefix>.h, <prefix>.c and <prefix>_report.json."),
     prefix: str = typer.Option("navreach", "--prefix", help="Prefix of every C symbol and file name (lower-case letters, digits and single underscores, starting with a letter; at most 23 characters)."),
-    precision: PrecisionChoice = typer.Option(PrecisionChoice.float, "--precision", help="Arithmetic of the generated C: float or double."),
+    precision: Precision = typer.Option(Precision.FLOAT, "--precision", help="Arithmetic of the generated C: float or double."),
 ) -> None:
     """Write the sets and the robust controller as a self-contained C99 module."""
     from .firmware import export_firmware as _export

@@ -16,6 +16,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from .choices import Region, choice_values
 from .errors import QueryError
 from .geometry import Polytope, to_rational
 from .result import ReachResult
@@ -23,7 +24,7 @@ from .result import ReachResult
 __all__ = ["StateReport", "query_states", "classify_state", "control_relation", "read_points_csv", "REGIONS"]
 
 #: The regions a state can be in, in the order they are decided.
-REGIONS = ("outside", "goal", "obstacle", "reachable", "lost")
+REGIONS = choice_values(Region)
 
 
 @dataclass(frozen=True)

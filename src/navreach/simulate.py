@@ -98,6 +98,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from .choices import NoiseMode, Outcome, Policy, choice_values
 from .control import boundary_distance, choose_control
 from .errors import QueryError
 from .files import atomic_output
@@ -121,13 +122,13 @@ __all__ = [
 ]
 
 #: The policies :func:`simulate` knows.
-POLICIES = ("navreach", "max-accel", "max-decel", "relation-random")
+POLICIES = choice_values(Policy)
 
 #: The ways a run can end.
-OUTCOMES = ("goal", "obstacle", "lost", "outside", "max-strides")
+OUTCOMES = choice_values(Outcome)
 
 #: How the noise of each stride is drawn from the noise set (see the module docstring).
-NOISE_MODES = ("uniform", "vertices", "adversarial")
+NOISE_MODES = choice_values(NoiseMode)
 
 #: Policies that read the sets, and stop in a lost state.
 _SET_POLICIES = ("navreach", "relation-random")

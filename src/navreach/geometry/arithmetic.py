@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from .. import tolerances
+from ..choices import ArithmeticName
 
 __all__ = ["Arithmetic", "FLOAT", "EXACT", "arithmetic", "to_rational"]
 
@@ -94,16 +95,16 @@ class Arithmetic:
 
 _INTERIOR_TOL_EXACT = to_rational(tolerances.INTERIOR_TOL)
 
-FLOAT = Arithmetic("float", exact=False)
-EXACT = Arithmetic("exact", exact=True)
+FLOAT = Arithmetic(ArithmeticName.FLOAT.value, exact=False)
+EXACT = Arithmetic(ArithmeticName.EXACT.value, exact=True)
 
 
 def arithmetic(name: str | Arithmetic) -> Arithmetic:
     """The arithmetic mode called *name* (``"float"`` or ``"exact"``)."""
     if isinstance(name, Arithmetic):
         return name
-    if name == "float":
+    if name == ArithmeticName.FLOAT:
         return FLOAT
-    if name == "exact":
+    if name == ArithmeticName.EXACT:
         return EXACT
     raise ValueError(f"unknown arithmetic {name!r}; expected 'float' or 'exact'")

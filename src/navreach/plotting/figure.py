@@ -20,6 +20,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
+from ..choices import FigureKind, choice_values
 from ..errors import NavreachError
 from ..files import atomic_output
 from ..result import ReachResult
@@ -40,7 +41,7 @@ from .sagittal import check_sagittal, draw_sagittal
 __all__ = ["KINDS", "FORMATS", "new_figure", "draw_figure", "save_figure", "default_kind", "check_same_state", "panel_names"]
 
 #: The figure kinds.
-KINDS = ("funnel", "sagittal", "both")
+KINDS = choice_values(FigureKind)
 
 #: Output formats, by file suffix.
 FORMATS = {".png": "png", ".pdf": "pdf", ".svg": "svg"}

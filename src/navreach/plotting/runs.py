@@ -35,6 +35,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from ..choices import Outcome, choice_values
 from ..errors import FormatError, NavreachError
 from ..result import ReachResult
 from ..tolerances import AGREEMENT_TOL
@@ -43,7 +44,7 @@ __all__ = ["RunFile", "read_run", "parse_run", "as_run", "check_run"]
 
 #: The outcomes a run ends with (those of navreach.simulate.OUTCOMES).
 _STOPPING = {"goal", "obstacle", "outside"}
-_OUTCOMES = ("goal", "obstacle", "lost", "outside", "max-strides")
+_OUTCOMES = choice_values(Outcome)
 
 
 @dataclass(frozen=True)
