@@ -651,6 +651,7 @@ def test_read_run_round_trip(gap_runs: dict[str, Path]) -> None:
         ({**GOOD_RUN, "strides": 4}, "'strides' must be the number of controls, 1"),
         ('{"policy": "navreach", "start": [NaN, 0.5], "apex_states": [[NaN, 0.5]], "controls": [], "outcome": "lost"}', "finite"),
         ({**GOOD_RUN, "policy": ""}, "'policy' must be a non-empty string"),
+        ({**GOOD_RUN, "noise": [0.01, 10**400]}, "'noise' must hold finite numbers"),
         ({**GOOD_RUN, "noise": [0.01]}, "'noise' must hold 2 half-widths >= 0"),
         ({**GOOD_RUN, "noise": [0.01, -0.01]}, "'noise' must hold 2 half-widths >= 0"),
         ({**GOOD_RUN, "seed": -1}, "'seed' must be an integer >= 0"),

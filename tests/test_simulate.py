@@ -218,6 +218,7 @@ def test_vector_controls(result_of: Any) -> None:
         ({"start": [float("nan"), 0.2]}, "must be finite"),
         ({"start": [0.1, float("inf")]}, "must be finite"),
         ({"start": ["a", 0.2]}, "must be finite numbers"),
+        ({"start": [10**400, 0.2]}, "must be finite"),
         ({"policy": "sideways"}, "unknown policy 'sideways'"),
         ({"noise": [0.1]}, "the noise has 2 numbers"),
         ({"noise": [-0.1, 0.0]}, "must not be negative"),

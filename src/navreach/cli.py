@@ -7,7 +7,6 @@ exit code 1; usage errors exit with 2 (typer's convention).
 from __future__ import annotations
 
 import json
-import math
 import sys
 from pathlib import Path
 from typing import Callable, List, Optional
@@ -20,6 +19,7 @@ from . import __version__
 from .choices import ArithmeticName, FigureKind, NoiseMode, Policy, Precision
 from .errors import NavreachError, QueryError
 from .files import refuse_inputs_as_outputs
+from .vectors import Flaw, VectorFlaw, parse_vector
 
 app = typer.Typer(
     name="navreach",
@@ -244,16 +244,24 @@ def query(
             states = read_points_csv(points, names)
         else:
             assert state is not None
-            if len(state) != len(names):
-                raise QueryError(f"a state has {len(names)} numbers ({' '.join(names)}); got {len(state)}")
-            try:
-                states = [[float(v) for v in state]]
-            except ValueError:
-                raise QueryError(f"state components must be numbers; got {' '.join(state)}") from None
+            states = [_state_numbers(state, names)]
         for report in query_states(result, states):
             sys.stdout.write(json.dumps(report.to_json()) + "\n")
 
     _run(action)
+
+
+def _state_numbers(tokens: List[str], names) -> List[float]:
+    """The STATE argument of ``navreach query``: one number per state component, finite."""
+
+    def bad(flaw: VectorFlaw) -> QueryError:
+        if flaw.kind is Flaw.LENGTH:
+            return QueryError(f"a state has {len(names)} numbers ({' '.join(names)}); got {len(tokens)}")
+        if flaw.kind is Flaw.NOT_A_NUMBER:
+            return QueryError(f"state components must be numbers; got {' '.join(tokens)}")
+        return QueryError("state components must be finite numbers")
+
+    return list(parse_vector(tokens, len(names), bad, text=True))
 
 
 @app.command()
@@ -359,16 +367,16 @@ def _summary_lines(summary, names) -> List[str]:
 
 def _numbers(text: str, option: str, names) -> List[float]:
     """Comma-separated numbers, one per state component, finite."""
-    parts = [p.strip() for p in text.split(",")]
-    if len(parts) != len(names):
-        raise QueryError(f"{option} needs {len(names)} comma-separated numbers ({','.join(names)}); got {len(parts)}: {text}")
-    try:
-        values = [float(p) for p in parts]
-    except ValueError:
-        raise QueryError(f"{option} values must be numbers; got {text}") from None
-    if not all(math.isfinite(v) for v in values):
-        raise QueryError(f"{option} values must be finite numbers; got {text}")
-    return values
+    parts = text.split(",")
+
+    def bad(flaw: VectorFlaw) -> QueryError:
+        if flaw.kind is Flaw.LENGTH:
+            return QueryError(f"{option} needs {len(names)} comma-separated numbers ({','.join(names)}); got {len(parts)}: {text}")
+        if flaw.kind is Flaw.NOT_A_NUMBER:
+            return QueryError(f"{option} values must be numbers; got {text}")
+        return QueryError(f"{option} values must be finite numbers; got {text}")
+
+    return list(parse_vector(parts, len(names), bad, text=True))
 
 
 def _stride_line(stride, names) -> str:

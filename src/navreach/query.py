@@ -9,7 +9,6 @@ empty).
 from __future__ import annotations
 
 import csv
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
@@ -20,6 +19,7 @@ from .choices import Region, choice_values
 from .errors import QueryError
 from .geometry import Polytope, to_rational
 from .result import ReachResult
+from .vectors import Flaw, VectorFlaw, parse_vector
 
 __all__ = ["StateReport", "query_states", "classify_state", "control_relation", "read_points_csv", "REGIONS"]
 
@@ -230,13 +230,13 @@ def read_points_csv(path: str | Path, state_names: Sequence[str]) -> np.ndarray:
     for lineno, row in enumerate(rows[1:], start=2):
         if not row or all(not c.strip() for c in row):
             continue
-        if len(row) != len(state_names):
-            raise QueryError(f"{path}: line {lineno}: expected {len(state_names)} values, got {len(row)}")
-        try:
-            values = [float(c) for c in row]
-        except ValueError:
-            raise QueryError(f"{path}: line {lineno}: not a number: {','.join(row)}") from None
-        if not all(math.isfinite(v) for v in values):
-            raise QueryError(f"{path}: line {lineno}: values must be finite")
-        points.append(values)
+
+        def bad(flaw: VectorFlaw) -> QueryError:
+            if flaw.kind is Flaw.LENGTH:
+                return QueryError(f"{path}: line {lineno}: expected {len(state_names)} values, got {len(row)}")
+            if flaw.kind is Flaw.NOT_A_NUMBER:
+                return QueryError(f"{path}: line {lineno}: not a number: {','.join(row)}")
+            return QueryError(f"{path}: line {lineno}: values must be finite")
+
+        points.append(list(parse_vector(row, len(state_names), bad, text=True)))
     return np.array(points, dtype=np.float64).reshape(-1, len(state_names))

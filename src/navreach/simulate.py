@@ -106,6 +106,7 @@ from .geometry import FLOAT, Polytope
 from .query import classify_state, control_relation
 from .result import ReachResult
 from .tolerances import INTERIOR_TOL, RELATION_INSET
+from .vectors import Flaw, VectorFlaw, parse_vector
 
 __all__ = [
     "Run",
@@ -630,15 +631,14 @@ def _affine_frame(V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _vector(values: Sequence[float], n: int, count_message: str, finite_message: str) -> np.ndarray:
-    try:
-        out = np.asarray(values, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError):
-        raise QueryError(f"{finite_message}; got {values!r}") from None
-    if out.shape != (n,):
-        raise QueryError(f"{count_message}; got {out.size}")
-    if not np.all(np.isfinite(out)):
-        raise QueryError(finite_message)
-    return out
+    def bad(flaw: VectorFlaw) -> QueryError:
+        if flaw.kind is Flaw.LENGTH:
+            return QueryError(f"{count_message}; got {len(values)}")
+        if flaw.kind is Flaw.NOT_FINITE:
+            return QueryError(finite_message)
+        return QueryError(f"{finite_message}; got {values!r}")
+
+    return np.array(parse_vector(values, n, bad), dtype=np.float64)
 
 
 def _u_range(result: ReachResult) -> tuple[Any, Any]:

@@ -27,7 +27,6 @@ half-widths, one per state component, as ``navreach.simulate`` takes them) and
 from __future__ import annotations
 
 import json
-import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -39,6 +38,7 @@ from ..choices import Outcome, choice_values
 from ..errors import FormatError, NavreachError
 from ..result import ReachResult
 from ..tolerances import AGREEMENT_TOL
+from ..vectors import Flaw, VectorFlaw, parse_vector
 
 __all__ = ["RunFile", "read_run", "parse_run", "as_run", "check_run"]
 
@@ -284,12 +284,10 @@ def _violation(pieces: Sequence[Any], X: np.ndarray) -> np.ndarray:
 
 
 def _numbers(value: Any, key: str, bad: Any) -> list[float]:
-    if not isinstance(value, list) or not value or not all(_is_number(v) for v in value):
-        raise bad(f"{key} must be a non-empty list of numbers")
-    out = [float(v) for v in value]
-    if not all(math.isfinite(v) for v in out):
-        raise bad(f"{key} must hold finite numbers")
-    return out
+    def error(flaw: VectorFlaw) -> FormatError:
+        return bad(f"{key} must hold finite numbers" if flaw.kind is Flaw.NOT_FINITE else f"{key} must be a non-empty list of numbers")
+
+    return list(parse_vector(value, None, error))
 
 
 def _is_number(value: Any) -> bool:
