@@ -21,7 +21,7 @@ import math
 import os
 import re
 import unicodedata
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NoReturn
@@ -29,10 +29,12 @@ from typing import Any, NoReturn
 import numpy as np
 import yaml
 
+from navreach.choices import ScenarioKind, choice_values
 from navreach.errors import GeometryError, ScenarioError
 from navreach.geometry.arithmetic import FLOAT
 from navreach.geometry.enumeration import chebyshev_ball, h_to_v
 from navreach.tolerances import CONTAINS_TOL, INTERIOR_TOL
+from navreach.vectors import Flaw, VectorFlaw, parse_vector
 
 __all__ = [
     "Halfspaces",
@@ -48,8 +50,6 @@ __all__ = [
 #: Gravitational acceleration g (m/s^2) used when a hopper scenario does not give one.
 DEFAULT_GRAVITY: float = 9.81
 
-_KINDS = ("hopper", "affine")
-_COMMON_KEYS = ("kind", "name", "description")
 _HOPPER_STATE_NAMES = ("x", "xdot")
 _HOPPER_CONTROL_NAMES = ("u",)
 _HOPPER_UNITS = ("m", "m/s")
@@ -348,19 +348,15 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
     """
     reader = _Reader(source)
     top = reader.load_yaml(text)
-    kind = top.get("kind", "hopper")
-    if not isinstance(kind, str) or kind not in _KINDS:
-        reader.fail("kind", f"must be one of: {', '.join(_KINDS)}")
-    if kind == "hopper":
-        fields = _parse_hopper(reader, top)
-    else:
-        fields = _parse_affine(reader, top)
+    kind = _kind(reader, top.get("kind", ScenarioKind.HOPPER.value), "kind")
+    layout = _KINDS[ScenarioKind(kind)]
+    reader.dims.update(layout.dims)
+    given = reader.section(top, "", layout.keys)
+    fields = layout.fields(reader, given)
     default_name = "scenario" if source == "<string>" else Path(source).stem
-    name = reader.string(top.get("name", default_name), "name", allow_empty=False)
-    description = reader.string(top.get("description", ""), "description", line=False)
     return Scenario(
-        name=name,
-        description=description,
+        name=default_name if given["name"] is None else given["name"],
+        description=given["description"],
         kind=kind,
         source=source,
         text=text,
@@ -371,156 +367,283 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
 
 
 # --------------------------------------------------------------------------------------
-# The two kinds
+# Reading values at a key path
 # --------------------------------------------------------------------------------------
 
 
-def _parse_hopper(r: _Reader, top: dict[Any, Any]) -> dict[str, Any]:
-    """Read the keys of a hopper scenario (Section 4 of the paper)."""
-    optional = _COMMON_KEYS + ("gravity", "terrain", "start", "metric", "disturbance")
-    r.check_keys(top, "", ("hopper", "task"), optional)
-    gravity = r.positive(top["gravity"], "gravity") if "gravity" in top else DEFAULT_GRAVITY
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, except that a repeated mapping key is an error.
 
-    hop = r.mapping(top["hopper"], "hopper", ("apex_height", "touchdown_height", "stance_time", "accel_limits"))
-    apex = r.number(hop["apex_height"], "hopper.apex_height")
-    touchdown = r.number(hop["touchdown_height"], "hopper.touchdown_height")
-    if not touchdown < apex:
-        r.fail("hopper.touchdown_height", f"must be below apex_height ({apex})")
-    stance_time = r.positive(hop["stance_time"], "hopper.stance_time")
-    u_min, u_max = r.numbers(hop["accel_limits"], "hopper.accel_limits", 2, "[u_min, u_max]")
-    if u_min > u_max:
-        r.fail("hopper.accel_limits", f"empty range: u_min = {u_min} is above u_max = {u_max}")
-    if not u_min <= 0 <= u_max:
-        # Section 4: the stance acceleration ranges over a closed interval containing zero.
-        r.fail("hopper.accel_limits", f"must contain 0 (got [{u_min}, {u_max}])")
-
-    task = r.mapping(top["task"], "task", ("direction", "obstacle", "domain", "max_steps"))
-    direction = task["direction"]
-    if type(direction) is not int or direction not in (1, -1):
-        r.fail("task.direction", f"must be 1 (forwards in x) or -1 (backwards), got {_describe(direction)}")
-    obstacle = _parse_obstacle(r, task["obstacle"], "task.obstacle")
-    # Section 4 restricts apex heights to y > max(y_O1, y_O2) so that g_q^- and g_q^+ exist.
-    highest, top_y = max(enumerate(max(s.start[1], s.end[1]) for s in obstacle), key=lambda item: item[1])
-    if not apex > top_y:
-        r.fail(
-            "hopper.apex_height",
-            f"must be above every obstacle endpoint (task.obstacle[{highest}] reaches y = {top_y})",
-        )
-    dom = r.mapping(task["domain"], "task.domain", _HOPPER_STATE_NAMES)
-    domain = (r.interval(dom["x"], "task.domain.x"), r.interval(dom["xdot"], "task.domain.xdot"))
-    max_steps = r.max_steps(task["max_steps"], "task.max_steps")
-
-    terrain = _parse_terrain(r, top["terrain"], "terrain") if "terrain" in top else None
-    start = None
-    if "start" in top:
-        given = r.mapping(top["start"], "start", _HOPPER_STATE_NAMES)
-        start = tuple(r.number(given[name], f"start.{name}") for name in _HOPPER_STATE_NAMES)
-        for name, value, (lo, hi) in zip(_HOPPER_STATE_NAMES, start, domain):
-            if not lo <= value <= hi:
-                r.fail(f"start.{name}", f"{value} is outside task.domain.{name} [{lo}, {hi}]")
-    model = HopperModel(
-        apex_height=apex,
-        touchdown_height=touchdown,
-        stance_time=stance_time,
-        accel_limits=(u_min, u_max),
-        gravity=gravity,
-        direction=direction,
-        obstacle=obstacle,
-        domain=domain,
-        terrain=terrain,
-    )
-    return {
-        "max_steps": max_steps,
-        "state_names": _HOPPER_STATE_NAMES,
-        "control_names": _HOPPER_CONTROL_NAMES,
-        "units": _HOPPER_UNITS,
-        "hopper": model,
-        "affine": None,
-        "start": start,
-        "metric": _parse_metric(r, top, len(_HOPPER_STATE_NAMES)),
-        "disturbance": _parse_hopper_disturbance(r, top),
-    }
+    Plain ``yaml.safe_load`` keeps the last of two equal keys without a word, which would
+    let a typo-free but duplicated ``apex_height`` silently win.
+    """
 
 
-def _parse_affine(r: _Reader, top: dict[Any, Any]) -> dict[str, Any]:
-    """Read the keys of an affine scenario ``q+ = A q + B u + c``."""
-    optional = _COMMON_KEYS + ("obstacles", "state_names", "control_names", "units", "start", "metric", "disturbance")
-    r.check_keys(top, "", ("system", "controls", "domain", "goal", "max_steps"), optional)
+def _construct_unique_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+    loader.flatten_mapping(node)
+    seen: set[Any] = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        try:
+            duplicate = key in seen
+        except TypeError:  # an unhashable key; construct_mapping reports it
+            continue
+        if duplicate:
+            raise yaml.constructor.ConstructorError(None, None, f"duplicate key {key!r}", key_node.start_mark)
+        seen.add(key)
+    return loader.construct_mapping(node, deep=deep)
 
-    system = r.mapping(top["system"], "system", ("A", "B"), ("c",))
-    A = r.matrix(system["A"], "system.A")
-    n = len(A)
-    if len(A[0]) != n:
-        r.fail("system.A", f"must be square, got {n} x {len(A[0])}")
-    B = r.matrix(system["B"], "system.B", rows=n)
-    m = len(B[0])
-    c = r.numbers(system["c"], "system.c", n) if "c" in system else (0.0,) * n
 
-    controls = _parse_polytope(r, top["controls"], "controls", m, strict_box=False)
-    _check_polytope(r, controls, "controls", bounded=True, interior=False)
-    domain = _parse_polytope(r, top["domain"], "domain", n, strict_box=True)
-    _check_polytope(r, domain, "domain", bounded=True, interior=True)
-    goal = _parse_polytopes(r, top["goal"], "goal", n, min_len=1)
-    obstacles = _parse_polytopes(r, top.get("obstacles", []), "obstacles", n, min_len=0)
+_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_unique_mapping)
 
-    state_names = tuple(f"q{i + 1}" for i in range(n))
-    if "state_names" in top:
-        state_names = r.names(top["state_names"], "state_names", n)
-    control_names = tuple(f"u{i + 1}" for i in range(m))
-    if "control_names" in top:
-        control_names = r.names(top["control_names"], "control_names", m)
-    units = r.strings(top["units"], "units", n) if "units" in top else ("",) * n
 
-    start = None
-    if "start" in top:
-        start = r.numbers(top["start"], "start", n)
-        if not _contains(domain, start):
-            r.fail("start", f"{list(start)} is outside the domain")
-    model = AffineModel(A=A, B=B, c=c, controls=controls, domain=domain, goal=goal, obstacles=obstacles)
-    return {
-        "max_steps": r.max_steps(top["max_steps"], "max_steps"),
-        "state_names": state_names,
-        "control_names": control_names,
-        "units": units,
-        "hopper": None,
-        "affine": model,
-        "start": start,
-        "metric": _parse_metric(r, top, n),
-        "disturbance": _parse_affine_disturbance(r, top, n),
-    }
+def _describe(value: Any) -> str:
+    """A short phrase for a YAML value of the wrong kind, for messages."""
+    if value is None:
+        return "nothing (null)"
+    if isinstance(value, bool):
+        return f"the boolean {str(value).lower()}"
+    if isinstance(value, str):
+        return f"the text {value!r}"
+    if isinstance(value, list):
+        return f"a list of {_count(len(value), 'item')}"
+    if isinstance(value, dict):
+        return "a mapping"
+    return f"{value!r}"
+
+
+def _count(n: int, noun: str) -> str:
+    """``"1 number"``, ``"2 numbers"``."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
+def _join(parent: str, child: Any) -> str:
+    return f"{parent}.{child}" if parent else str(child)
+
+
+#: How a value at a key path is read: ``read(reader, value, key_path)`` returns the checked
+#: value or raises `ScenarioError`.
+_Read = Callable[["_Reader", Any, str], Any]
+
+
+@dataclass(frozen=True)
+class _Optional:
+    """A key that may be left out, and the value it then has (None: filled in later)."""
+
+    read: _Read | Mapping[str, Any]
+    default: Any = None
+
+
+#: The keys of one mapping in a scenario file, in the order they are read: each maps to a
+#: reader, to the table of a nested mapping, or to an `_Optional` of either.  The message
+#: for an unknown key lists the required keys, then the optional ones, in table order.
+_Table = Mapping[str, Any]
+
+
+class _Reader:
+    """Reads values at key paths of one source, raising `ScenarioError` on bad input.
+
+    `dims` holds the dimensions that lengths may name: ``"n"`` (state) and ``"m"``
+    (control), known once the system has been read.
+    """
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+        self.warnings: list[str] = []
+        self.dims: dict[str, int] = {}
+
+    def error(self, key: str, problem: str) -> ScenarioError:
+        return ScenarioError(self.source, key, problem)
+
+    def fail(self, key: str, problem: str) -> NoReturn:
+        raise self.error(key, problem)
+
+    def warn(self, notice: str) -> None:
+        self.warnings.append(notice)
+
+    def dim(self, length: int | str) -> int:
+        """*length* itself, or the dimension it names (``"n"`` or ``"m"``)."""
+        return self.dims[length] if isinstance(length, str) else length
+
+    def load_yaml(self, text: str) -> dict[Any, Any]:
+        try:
+            data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+        except yaml.MarkedYAMLError as exc:
+            mark = exc.problem_mark or exc.context_mark
+            where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+            problem = " ".join(str(exc.problem or exc.context or "syntax error").split())
+            self.fail("", f"invalid YAML{where}: {problem}")
+        except yaml.YAMLError as exc:
+            self.fail("", f"invalid YAML: {' '.join(str(exc).split())}")
+        if not isinstance(data, dict):
+            self.fail("", f"the top level must be a mapping of keys, got {_describe(data)}")
+        return data
+
+    def check_keys(self, given: dict[Any, Any], key: str, required: Sequence[str], optional: Sequence[str]) -> None:
+        allowed = tuple(required) + tuple(optional)
+        for name in given:
+            if name not in allowed or not isinstance(name, str):
+                self.fail(_join(key, name), f"unknown key; expected one of: {', '.join(allowed)}")
+        for name in required:
+            if name not in given:
+                self.fail(_join(key, name), "missing required key")
+
+    def mapping(self, value: Any, key: str, required: Sequence[str], optional: Sequence[str] = ()) -> dict[Any, Any]:
+        if not isinstance(value, dict):
+            self.fail(key, f"must be a mapping, got {_describe(value)}")
+        self.check_keys(value, key, required, optional)
+        return value
+
+    def section(self, value: Any, key: str, table: _Table) -> dict[str, Any]:
+        """Read the mapping *value* by *table*: every key of the table, in its order.
+
+        Returns
+        -------
+        dict
+            The value read for each key of *table*; the default of an optional key that
+            is not given.
+        """
+        required = [name for name, spec in table.items() if not isinstance(spec, _Optional)]
+        optional = [name for name, spec in table.items() if isinstance(spec, _Optional)]
+        given = self.mapping(value, key, required, optional)
+        out = {}
+        for name, spec in table.items():
+            if name not in given:
+                out[name] = spec.default
+                continue
+            how = spec.read if isinstance(spec, _Optional) else spec
+            here = _join(key, name)
+            out[name] = self.section(given[name], here, how) if isinstance(how, Mapping) else how(self, given[name], here)
+        return out
+
+    def sequence(self, value: Any, key: str, what: str, min_len: int = 0) -> list[Any]:
+        if not isinstance(value, list) or len(value) < min_len:
+            self.fail(key, f"must be {what}, got {_describe(value)}")
+        return value
+
+    def number(self, value: Any, key: str) -> float:
+        (number,) = parse_vector((value,), 1, lambda bad: self._bad_number(bad, key), keep_int=True)
+        return number
+
+    def positive(self, value: Any, key: str) -> float:
+        number = self.number(value, key)
+        if number <= 0:
+            self.fail(key, f"must be positive, got {number}")
+        return number
+
+    def numbers(self, value: Any, key: str, length: int | str, form: str = "") -> tuple[float, ...]:
+        """A list of *length* numbers (a length or the name of a dimension), kept as parsed."""
+        count = self.dim(length)
+
+        def error(bad: VectorFlaw) -> ScenarioError:
+            if bad.index is None:
+                shape = f" {form}" if form else ""
+                return self.error(key, f"must be a list of {_count(count, 'number')}{shape}, got {_describe(value)}")
+            return self._bad_number(bad, f"{key}[{bad.index}]")
+
+        return parse_vector(value, count, error, keep_int=True)
+
+    def _bad_number(self, bad: VectorFlaw, key: str) -> ScenarioError:
+        value = bad.value
+        if bad.kind is Flaw.NOT_FINITE:
+            return self.error(key, f"must be finite, got {value}")
+        hint = ""
+        if isinstance(value, str) and _BARE_EXPONENT.fullmatch(value.strip()):
+            # PyYAML follows YAML 1.1, whose floats need a decimal point.
+            hint = " (YAML reads an exponent number without a decimal point as text; write 1.0e-3, not 1e-3)"
+        return self.error(key, f"must be a number, got {_describe(value)}{hint}")
+
+    def point(self, value: Any, key: str) -> tuple[float, float]:
+        return self.numbers(value, key, 2, "[x, y]")  # type: ignore[return-value]
+
+    def interval(self, value: Any, key: str) -> tuple[float, float]:
+        lo, hi = self.numbers(value, key, 2, "[lo, hi]")
+        if not lo < hi:
+            self.fail(key, f"empty interval: lo = {lo} is not below hi = {hi}")
+        return lo, hi
+
+    def matrix(
+        self, value: Any, key: str, rows: int | str | None = None, cols: int | str | None = None
+    ) -> tuple[tuple[float, ...], ...]:
+        if not isinstance(value, list) or not value:
+            self.fail(key, f"must be a non-empty list of rows, got {_describe(value)}")
+        if rows is not None and len(value) != self.dim(rows):
+            self.fail(key, f"must have {self.dim(rows)} rows (one per state), got {len(value)}")
+        first = value[0]
+        width = self.dim(cols) if cols is not None else (len(first) if isinstance(first, list) else 0)
+        if width == 0:
+            self.fail(f"{key}[0]", f"must be a non-empty list of numbers, got {_describe(first)}")
+        return tuple(self.numbers(row, f"{key}[{i}]", width) for i, row in enumerate(value))
+
+    def max_steps(self, value: Any, key: str) -> int:
+        if type(value) is not int or value < 1:
+            self.fail(key, f"must be an integer >= 1, got {_describe(value)}")
+        return value
+
+    def string(self, value: Any, key: str, allow_empty: bool = True, line: bool = True) -> str:
+        """A string; *line*: one line (no control character at all), else text (tabs and
+        newlines allowed).  Either way no NUL, no other control character and no lone
+        surrogate, which no file format downstream can store."""
+        if not isinstance(value, str):
+            self.fail(key, f"must be a string, got {_describe(value)}")
+        if not allow_empty and not value.strip():
+            self.fail(key, "must not be empty")
+        for ch in value:
+            if (unicodedata.category(ch) in ("Cc", "Cs") and (line or ch not in "\t\n")):
+                what = "a surrogate" if unicodedata.category(ch) == "Cs" else "a control character"
+                kind = "one line of printable text" if line else "printable text"
+                self.fail(key, f"must be {kind}; it has {what} (U+{ord(ch):04X})")
+        return value
+
+    def strings(self, value: Any, key: str, length: int | str) -> tuple[str, ...]:
+        count = self.dim(length)
+        if not isinstance(value, list) or len(value) != count:
+            self.fail(key, f"must be a list of {_count(count, 'string')}, got {_describe(value)}")
+        return tuple(self.string(item, f"{key}[{i}]") for i, item in enumerate(value))
+
+    def names(self, value: Any, key: str, length: int | str) -> tuple[str, ...]:
+        names = self.strings(value, key, length)
+        for i, name in enumerate(names):
+            if not name.strip():
+                self.fail(f"{key}[{i}]", "must not be empty")
+            if name in names[:i]:
+                self.fail(f"{key}[{i}]", f"duplicate name {name!r}")
+        return names
+
+
+def _with(method: Callable[..., Any], *args: Any, **kwargs: Any) -> _Read:
+    """The reader ``method(reader, value, key, *args, **kwargs)``: a `_Reader` method with
+    its arguments after the key path fixed, for the tables."""
+    return lambda r, value, key: method(r, value, key, *args, **kwargs)
 
 
 # --------------------------------------------------------------------------------------
-# Pieces shared by the kinds
+# Values with more to check than their type
 # --------------------------------------------------------------------------------------
 
 
-def _parse_hopper_disturbance(r: _Reader, top: dict[Any, Any]) -> Halfspaces | None:
-    """Read the hopper's disturbance box ``{x: [lo, hi], xdot: [lo, hi]}`` (m, m/s)."""
-    if "disturbance" not in top:
-        return None
-    given = r.mapping(top["disturbance"], "disturbance", _HOPPER_STATE_NAMES)
-    lower, upper = [], []
-    for name in _HOPPER_STATE_NAMES:
-        key = f"disturbance.{name}"
-        lo, hi = r.numbers(given[name], key, 2, "[lo, hi]")
-        if lo > hi:
-            r.fail(key, f"empty interval: lo = {lo} is above hi = {hi}")
-        lower.append(lo)
-        upper.append(hi)
-    return Halfspaces.box(lower, upper)
+def _kind(r: _Reader, value: Any, key: str) -> str:
+    if not isinstance(value, str) or value not in choice_values(ScenarioKind):
+        r.fail(key, f"must be one of: {', '.join(choice_values(ScenarioKind))}")
+    return value
 
 
-def _parse_affine_disturbance(r: _Reader, top: dict[Any, Any], n: int) -> Halfspaces | None:
-    """Read an affine scenario's disturbance polytope W (a box or ``A w <= b``)."""
-    if "disturbance" not in top:
-        return None
-    W = _parse_polytope(r, top["disturbance"], "disturbance", n, strict_box=False)
-    _check_polytope(r, W, "disturbance", bounded=True, interior=False)
-    return W
+def _direction(r: _Reader, value: Any, key: str) -> int:
+    """The hopper's ``sigma``: the integer 1 or -1."""
+    if type(value) is not int or value not in (1, -1):
+        r.fail(key, f"must be 1 (forwards in x) or -1 (backwards), got {_describe(value)}")
+    return value
 
 
-def _parse_obstacle(r: _Reader, value: Any, key: str) -> tuple[Segment, ...]:
+def _bounds(r: _Reader, value: Any, key: str) -> tuple[float, float]:
+    """``[lo, hi]`` with ``lo <= hi`` (a point is allowed)."""
+    lo, hi = r.numbers(value, key, 2, "[lo, hi]")
+    if lo > hi:
+        r.fail(key, f"empty interval: lo = {lo} is above hi = {hi}")
+    return lo, hi
+
+
+def _obstacle(r: _Reader, value: Any, key: str) -> tuple[Segment, ...]:
     """Read the hopper's obstacle segments, putting each pair of endpoints in order."""
     items = r.sequence(value, key, "a non-empty list of segments [[x1, y1], [x2, y2]]", min_len=1)
     segments = []
@@ -543,40 +666,65 @@ def _parse_obstacle(r: _Reader, value: Any, key: str) -> tuple[Segment, ...]:
     return tuple(segments)
 
 
-def _parse_terrain(r: _Reader, value: Any, key: str) -> tuple[tuple[float, float], ...]:
+def _terrain(r: _Reader, value: Any, key: str) -> tuple[tuple[float, float], ...]:
     """Read the terrain profile: at least two points ``[x, y]``."""
     items = r.sequence(value, key, "a list of at least 2 points [x, y]", min_len=2)
     return tuple(r.point(item, f"{key}[{i}]") for i, item in enumerate(items))
 
 
-def _parse_metric(r: _Reader, top: dict[Any, Any], n: int) -> tuple[float, ...]:
-    """Read the optional per-component scales (default all 1.0)."""
-    if "metric" not in top:
-        return (1.0,) * n
-    scales = r.numbers(top["metric"], "metric", n)
+def _metric(r: _Reader, value: Any, key: str) -> tuple[float, ...]:
+    """Read the per-component scales of the state: n positive numbers."""
+    scales = r.numbers(value, key, "n")
     for i, scale in enumerate(scales):
         if scale <= 0:
-            r.fail(f"metric[{i}]", f"must be positive, got {scale}")
+            r.fail(f"{key}[{i}]", f"must be positive, got {scale}")
     return scales
 
 
-def _parse_polytopes(r: _Reader, value: Any, key: str, dim: int, min_len: int) -> tuple[Halfspaces, ...]:
-    """Read a union of polytopes, each with non-empty interior."""
+def _system(r: _Reader, value: Any, key: str) -> tuple[Any, Any, Any]:
+    """Read ``{A, B, c}`` of ``q+ = A q + B u + c``; sets the dimensions n and m."""
+    given = r.mapping(value, key, ("A", "B"), ("c",))
+    A = r.matrix(given["A"], f"{key}.A")
+    n = len(A)
+    if len(A[0]) != n:
+        r.fail(f"{key}.A", f"must be square, got {n} x {len(A[0])}")
+    r.dims["n"] = n
+    B = r.matrix(given["B"], f"{key}.B", rows="n")
+    r.dims["m"] = len(B[0])
+    c = r.numbers(given["c"], f"{key}.c", "n") if "c" in given else (0.0,) * n
+    return A, B, c
+
+
+def _polytope(dim: str, strict_box: bool, bounded: bool, interior: bool) -> _Read:
+    """The reader of one polytope in the space of dimension *dim* (``"n"`` or ``"m"``).
+
+    Either ``{A: [[..]], b: [..]}`` (meaning ``A x <= b``) or ``{lower: [..], upper: [..]}``;
+    with `strict_box` a box needs ``lower < upper`` in every coordinate, else only
+    ``lower <= upper``.  Checked by linear programming to be non-empty, and bounded or with
+    interior as asked.
+    """
+
+    def read(r: _Reader, value: Any, key: str) -> Halfspaces:
+        poly = _parse_polytope(r, value, key, r.dim(dim), strict_box)
+        _check_polytope(r, poly, key, bounded=bounded, interior=interior)
+        return poly
+
+    return read
+
+
+def _polytopes(dim: str, min_len: int) -> _Read:
+    """The reader of a union of at least *min_len* polytopes, each with non-empty interior."""
     what = "a list of polytopes" if min_len == 0 else "a non-empty list of polytopes"
-    pieces = []
-    for i, item in enumerate(r.sequence(value, key, what, min_len=min_len)):
-        piece = _parse_polytope(r, item, f"{key}[{i}]", dim, strict_box=True)
-        _check_polytope(r, piece, f"{key}[{i}]", bounded=False, interior=True)
-        pieces.append(piece)
-    return tuple(pieces)
+    piece = _polytope(dim, strict_box=True, bounded=False, interior=True)
+
+    def read(r: _Reader, value: Any, key: str) -> tuple[Halfspaces, ...]:
+        return tuple(piece(r, item, f"{key}[{i}]") for i, item in enumerate(r.sequence(value, key, what, min_len=min_len)))
+
+    return read
 
 
 def _parse_polytope(r: _Reader, value: Any, key: str, dim: int, strict_box: bool) -> Halfspaces:
-    """Read ``{A: [[..]], b: [..]}`` (meaning ``A x <= b``) or ``{lower: [..], upper: [..]}``.
-
-    With `strict_box` a box needs ``lower < upper`` in every coordinate, else only
-    ``lower <= upper``.
-    """
+    """Read ``{A: [[..]], b: [..]}`` (meaning ``A x <= b``) or ``{lower: [..], upper: [..]}``."""
     given = r.mapping(value, key, (), ("A", "b", "lower", "upper"))
     halfspace_form = "A" in given or "b" in given
     box_form = "lower" in given or "upper" in given
@@ -639,182 +787,156 @@ def _contains(poly: Halfspaces, point: Sequence[float]) -> bool:
 
 
 # --------------------------------------------------------------------------------------
-# Reading values at a key path
+# The file format: the keys of each kind
+# --------------------------------------------------------------------------------------
+
+_COMMON_KEYS: _Table = {
+    "kind": _Optional(_kind),
+    "name": _Optional(_with(_Reader.string, allow_empty=False)),
+    "description": _Optional(_with(_Reader.string, line=False), ""),
+}
+
+#: A hopper scenario (Section 4 of the paper).
+_HOPPER_FILE: _Table = {
+    "hopper": {
+        "apex_height": _Reader.number,
+        "touchdown_height": _Reader.number,
+        "stance_time": _Reader.positive,
+        "accel_limits": _with(_Reader.numbers, 2, "[u_min, u_max]"),
+    },
+    "task": {
+        "direction": _direction,
+        "obstacle": _obstacle,
+        "domain": {name: _Reader.interval for name in _HOPPER_STATE_NAMES},
+        "max_steps": _Reader.max_steps,
+    },
+    **_COMMON_KEYS,
+    "gravity": _Optional(_Reader.positive, DEFAULT_GRAVITY),
+    "terrain": _Optional(_terrain),
+    "start": _Optional({name: _Reader.number for name in _HOPPER_STATE_NAMES}),
+    "metric": _Optional(_metric),
+    # The disturbance box W: {x: [lo, hi], xdot: [lo, hi]} (m, m/s).
+    "disturbance": _Optional({name: _bounds for name in _HOPPER_STATE_NAMES}),
+}
+
+#: An affine scenario ``q+ = A q + B u + c``; ``system`` is read first, as it gives n and m.
+_AFFINE_FILE: _Table = {
+    "system": _system,
+    "controls": _polytope("m", strict_box=False, bounded=True, interior=False),
+    "domain": _polytope("n", strict_box=True, bounded=True, interior=True),
+    "goal": _polytopes("n", min_len=1),
+    "max_steps": _Reader.max_steps,
+    **_COMMON_KEYS,
+    "obstacles": _Optional(_polytopes("n", min_len=0), ()),
+    "state_names": _Optional(_with(_Reader.names, "n")),
+    "control_names": _Optional(_with(_Reader.names, "m")),
+    "units": _Optional(_with(_Reader.strings, "n")),
+    "start": _Optional(_with(_Reader.numbers, "n")),
+    "metric": _Optional(_metric),
+    # The disturbance polytope W: bounded and non-empty, possibly a point or a segment.
+    "disturbance": _Optional(_polytope("n", strict_box=False, bounded=True, interior=False)),
+}
+
+
+# --------------------------------------------------------------------------------------
+# The two kinds: what the tables cannot say
 # --------------------------------------------------------------------------------------
 
 
-class _UniqueKeyLoader(yaml.SafeLoader):
-    """PyYAML's safe loader, except that a repeated mapping key is an error.
+def _hopper_fields(r: _Reader, given: dict[str, Any]) -> dict[str, Any]:
+    """The checks across keys of a hopper scenario, and its `Scenario` fields."""
+    hop, task = given["hopper"], given["task"]
+    apex, touchdown = hop["apex_height"], hop["touchdown_height"]
+    if not touchdown < apex:
+        r.fail("hopper.touchdown_height", f"must be below apex_height ({apex})")
+    u_min, u_max = hop["accel_limits"]
+    if u_min > u_max:
+        r.fail("hopper.accel_limits", f"empty range: u_min = {u_min} is above u_max = {u_max}")
+    if not u_min <= 0 <= u_max:
+        # Section 4: the stance acceleration ranges over a closed interval containing zero.
+        r.fail("hopper.accel_limits", f"must contain 0 (got [{u_min}, {u_max}])")
+    obstacle = task["obstacle"]
+    # Section 4 restricts apex heights to y > max(y_O1, y_O2) so that g_q^- and g_q^+ exist.
+    highest, top_y = max(enumerate(max(s.start[1], s.end[1]) for s in obstacle), key=lambda item: item[1])
+    if not apex > top_y:
+        r.fail(
+            "hopper.apex_height",
+            f"must be above every obstacle endpoint (task.obstacle[{highest}] reaches y = {top_y})",
+        )
+    domain = tuple(task["domain"][name] for name in _HOPPER_STATE_NAMES)
+    start = None
+    if given["start"] is not None:
+        start = tuple(given["start"][name] for name in _HOPPER_STATE_NAMES)
+        for name, value, (lo, hi) in zip(_HOPPER_STATE_NAMES, start, domain):
+            if not lo <= value <= hi:
+                r.fail(f"start.{name}", f"{value} is outside task.domain.{name} [{lo}, {hi}]")
+    disturbance = None
+    if given["disturbance"] is not None:
+        bounds = [given["disturbance"][name] for name in _HOPPER_STATE_NAMES]
+        disturbance = Halfspaces.box([lo for lo, _ in bounds], [hi for _, hi in bounds])
+    model = HopperModel(
+        apex_height=apex,
+        touchdown_height=touchdown,
+        stance_time=hop["stance_time"],
+        accel_limits=(u_min, u_max),
+        gravity=given["gravity"],
+        direction=task["direction"],
+        obstacle=obstacle,
+        domain=domain,  # type: ignore[arg-type]
+        terrain=given["terrain"],
+    )
+    return {
+        "max_steps": task["max_steps"],
+        "state_names": _HOPPER_STATE_NAMES,
+        "control_names": _HOPPER_CONTROL_NAMES,
+        "units": _HOPPER_UNITS,
+        "hopper": model,
+        "affine": None,
+        "start": start,
+        "metric": _given_or(given["metric"], (1.0,) * len(_HOPPER_STATE_NAMES)),
+        "disturbance": disturbance,
+    }
 
-    Plain ``yaml.safe_load`` keeps the last of two equal keys without a word, which would
-    let a typo-free but duplicated ``apex_height`` silently win.
-    """
+
+def _affine_fields(r: _Reader, given: dict[str, Any]) -> dict[str, Any]:
+    """The checks across keys of an affine scenario, and its `Scenario` fields."""
+    A, B, c = given["system"]
+    n, m = r.dims["n"], r.dims["m"]
+    domain = given["domain"]
+    start = given["start"]
+    if start is not None and not _contains(domain, start):
+        r.fail("start", f"{list(start)} is outside the domain")
+    model = AffineModel(A=A, B=B, c=c, controls=given["controls"], domain=domain, goal=given["goal"], obstacles=given["obstacles"])
+    return {
+        "max_steps": given["max_steps"],
+        "state_names": _given_or(given["state_names"], tuple(f"q{i + 1}" for i in range(n))),
+        "control_names": _given_or(given["control_names"], tuple(f"u{i + 1}" for i in range(m))),
+        "units": _given_or(given["units"], ("",) * n),
+        "hopper": None,
+        "affine": model,
+        "start": start,
+        "metric": _given_or(given["metric"], (1.0,) * n),
+        "disturbance": given["disturbance"],
+    }
 
 
-def _construct_unique_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
-    loader.flatten_mapping(node)
-    seen: set[Any] = set()
-    for key_node, _ in node.value:
-        key = loader.construct_object(key_node, deep=deep)
-        try:
-            duplicate = key in seen
-        except TypeError:  # an unhashable key; construct_mapping reports it
-            continue
-        if duplicate:
-            raise yaml.constructor.ConstructorError(None, None, f"duplicate key {key!r}", key_node.start_mark)
-        seen.add(key)
-    return loader.construct_mapping(node, deep=deep)
+def _given_or(value: Any, default: Any) -> Any:
+    """*value*, or *default* for an optional key that was not given (read as None)."""
+    return default if value is None else value
 
 
-_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_unique_mapping)
+@dataclass(frozen=True)
+class _Layout:
+    """One kind of scenario file: its keys, the dimensions known before reading them, and
+    what checks the values across keys and builds the `Scenario` fields."""
+
+    keys: _Table
+    dims: Mapping[str, int]
+    fields: Callable[[_Reader, dict[str, Any]], dict[str, Any]]
 
 
-def _describe(value: Any) -> str:
-    """A short phrase for a YAML value of the wrong kind, for messages."""
-    if value is None:
-        return "nothing (null)"
-    if isinstance(value, bool):
-        return f"the boolean {str(value).lower()}"
-    if isinstance(value, str):
-        return f"the text {value!r}"
-    if isinstance(value, list):
-        return f"a list of {_count(len(value), 'item')}"
-    if isinstance(value, dict):
-        return "a mapping"
-    return f"{value!r}"
-
-
-def _count(n: int, noun: str) -> str:
-    """``"1 number"``, ``"2 numbers"``."""
-    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
-
-
-def _join(parent: str, child: Any) -> str:
-    return f"{parent}.{child}" if parent else str(child)
-
-
-class _Reader:
-    """Reads values at key paths of one source, raising `ScenarioError` on bad input."""
-
-    def __init__(self, source: str) -> None:
-        self.source = source
-        self.warnings: list[str] = []
-
-    def fail(self, key: str, problem: str) -> NoReturn:
-        raise ScenarioError(self.source, key, problem)
-
-    def warn(self, notice: str) -> None:
-        self.warnings.append(notice)
-
-    def load_yaml(self, text: str) -> dict[Any, Any]:
-        try:
-            data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
-        except yaml.MarkedYAMLError as exc:
-            mark = exc.problem_mark or exc.context_mark
-            where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-            problem = " ".join(str(exc.problem or exc.context or "syntax error").split())
-            self.fail("", f"invalid YAML{where}: {problem}")
-        except yaml.YAMLError as exc:
-            self.fail("", f"invalid YAML: {' '.join(str(exc).split())}")
-        if not isinstance(data, dict):
-            self.fail("", f"the top level must be a mapping of keys, got {_describe(data)}")
-        return data
-
-    def check_keys(self, given: dict[Any, Any], key: str, required: Sequence[str], optional: Sequence[str]) -> None:
-        allowed = tuple(required) + tuple(optional)
-        for name in given:
-            if name not in allowed or not isinstance(name, str):
-                self.fail(_join(key, name), f"unknown key; expected one of: {', '.join(allowed)}")
-        for name in required:
-            if name not in given:
-                self.fail(_join(key, name), "missing required key")
-
-    def mapping(self, value: Any, key: str, required: Sequence[str], optional: Sequence[str] = ()) -> dict[Any, Any]:
-        if not isinstance(value, dict):
-            self.fail(key, f"must be a mapping, got {_describe(value)}")
-        self.check_keys(value, key, required, optional)
-        return value
-
-    def sequence(self, value: Any, key: str, what: str, min_len: int = 0) -> list[Any]:
-        if not isinstance(value, list) or len(value) < min_len:
-            self.fail(key, f"must be {what}, got {_describe(value)}")
-        return value
-
-    def number(self, value: Any, key: str) -> float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            hint = ""
-            if isinstance(value, str) and _BARE_EXPONENT.fullmatch(value.strip()):
-                # PyYAML follows YAML 1.1, whose floats need a decimal point.
-                hint = " (YAML reads an exponent number without a decimal point as text; write 1.0e-3, not 1e-3)"
-            self.fail(key, f"must be a number, got {_describe(value)}{hint}")
-        if not math.isfinite(value):
-            self.fail(key, f"must be finite, got {value}")
-        return value
-
-    def positive(self, value: Any, key: str) -> float:
-        number = self.number(value, key)
-        if number <= 0:
-            self.fail(key, f"must be positive, got {number}")
-        return number
-
-    def numbers(self, value: Any, key: str, length: int, form: str = "") -> tuple[float, ...]:
-        if not isinstance(value, list) or len(value) != length:
-            shape = f" {form}" if form else ""
-            self.fail(key, f"must be a list of {_count(length, 'number')}{shape}, got {_describe(value)}")
-        return tuple(self.number(item, f"{key}[{i}]") for i, item in enumerate(value))
-
-    def point(self, value: Any, key: str) -> tuple[float, float]:
-        return self.numbers(value, key, 2, "[x, y]")  # type: ignore[return-value]
-
-    def interval(self, value: Any, key: str) -> tuple[float, float]:
-        lo, hi = self.numbers(value, key, 2, "[lo, hi]")
-        if not lo < hi:
-            self.fail(key, f"empty interval: lo = {lo} is not below hi = {hi}")
-        return lo, hi
-
-    def matrix(
-        self, value: Any, key: str, rows: int | None = None, cols: int | None = None
-    ) -> tuple[tuple[float, ...], ...]:
-        if not isinstance(value, list) or not value:
-            self.fail(key, f"must be a non-empty list of rows, got {_describe(value)}")
-        if rows is not None and len(value) != rows:
-            self.fail(key, f"must have {rows} rows (one per state), got {len(value)}")
-        first = value[0]
-        width = cols if cols is not None else (len(first) if isinstance(first, list) else 0)
-        if width == 0:
-            self.fail(f"{key}[0]", f"must be a non-empty list of numbers, got {_describe(first)}")
-        return tuple(self.numbers(row, f"{key}[{i}]", width) for i, row in enumerate(value))
-
-    def max_steps(self, value: Any, key: str) -> int:
-        if type(value) is not int or value < 1:
-            self.fail(key, f"must be an integer >= 1, got {_describe(value)}")
-        return value
-
-    def string(self, value: Any, key: str, allow_empty: bool = True, line: bool = True) -> str:
-        """A string; *line*: one line (no control character at all), else text (tabs and
-        newlines allowed).  Either way no NUL, no other control character and no lone
-        surrogate, which no file format downstream can store."""
-        if not isinstance(value, str):
-            self.fail(key, f"must be a string, got {_describe(value)}")
-        if not allow_empty and not value.strip():
-            self.fail(key, "must not be empty")
-        for ch in value:
-            if (unicodedata.category(ch) in ("Cc", "Cs") and (line or ch not in "\t\n")):
-                what = "a surrogate" if unicodedata.category(ch) == "Cs" else "a control character"
-                kind = "one line of printable text" if line else "printable text"
-                self.fail(key, f"must be {kind}; it has {what} (U+{ord(ch):04X})")
-        return value
-
-    def strings(self, value: Any, key: str, length: int) -> tuple[str, ...]:
-        if not isinstance(value, list) or len(value) != length:
-            self.fail(key, f"must be a list of {_count(length, 'string')}, got {_describe(value)}")
-        return tuple(self.string(item, f"{key}[{i}]") for i, item in enumerate(value))
-
-    def names(self, value: Any, key: str, length: int) -> tuple[str, ...]:
-        names = self.strings(value, key, length)
-        for i, name in enumerate(names):
-            if not name.strip():
-                self.fail(f"{key}[{i}]", "must not be empty")
-            if name in names[:i]:
-                self.fail(f"{key}[{i}]", f"duplicate name {name!r}")
-        return names
+_KINDS: dict[ScenarioKind, _Layout] = {
+    ScenarioKind.HOPPER: _Layout(_HOPPER_FILE, {"n": len(_HOPPER_STATE_NAMES), "m": len(_HOPPER_CONTROL_NAMES)}, _hopper_fields),
+    # system sets n and m as it is read.
+    ScenarioKind.AFFINE: _Layout(_AFFINE_FILE, {}, _affine_fields),
+}
