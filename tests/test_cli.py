@@ -10,7 +10,9 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import os
 import re
+import signal
 from pathlib import Path
 from typing import Any
 
@@ -330,6 +332,17 @@ BAD = [
     ),
     ("max-steps-0", lambda t: t.replace("max_steps: 3", "max_steps: 0"), ["task.max_steps: must be an integer >= 1, got 0"]),
     ("yaml-syntax", lambda t: t.replace("accel_limits: [-0.5, 0.5]}", "accel_limits: [-0.5, 0.5]"), ["invalid YAML at line"]),
+    (
+        "huge-integer",
+        lambda t: t.replace("stance_time: 0.2", "stance_time: " + "9" * 401),
+        ["hopper.stance_time: must be at most 1e+15 in magnitude, got an integer of 401 digits"],
+    ),
+    (
+        "max-steps-huge",
+        lambda t: t.replace("max_steps: 3", "max_steps: 9223372036854775808"),
+        ["task.max_steps: must be at most 10000, got 9223372036854775808"],
+    ),
+    ("deep", lambda t: t + "description: " + "[" * 1000 + "]" * 1000 + "\n", ["description: nested deeper than 64 levels at line"]),
 ]
 
 
@@ -455,6 +468,31 @@ def test_validate_bad_file(tmp_path: Path, tiny_file: Path, tiny_text: str) -> N
     assert result.exit_code == 1
     assert result.stdout.splitlines() == [f"{tiny_file}: ok (hopper scenario 'tiny', K = 3)"]
     assert result.stderr.splitlines() == [f"navreach: error: {bad}: task.max_steps: must be an integer >= 1, got 0"]
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="no FIFOs on this system")
+def test_validate_refuses_a_fifo_and_a_device(tmp_path: Path) -> None:
+    fifo = tmp_path / "pipe.yaml"
+    os.mkfifo(fifo)
+
+    def expire(signum: int, frame: Any) -> None:
+        raise TimeoutError("validate is still reading the FIFO")
+
+    # A reader that regressed would wait for a writer forever; the alarm turns that into a failure.
+    previous = signal.signal(signal.SIGALRM, expire)
+    signal.alarm(20)
+    try:
+        result = invoke("validate", fifo)
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
+    assert_error(result, f"{fifo}: cannot read file: it is a FIFO, not a regular file")
+    assert_error(invoke("validate", os.devnull), f"{os.devnull}: cannot read file: it is a character device, not a regular file")
+
+
+def test_compute_max_steps_above_the_bound(tmp_path: Path, tiny_file: Path) -> None:
+    assert_error(invoke("compute", tiny_file, "--max-steps", "10001", "-o", tmp_path / "x.h5"), f"{tiny_file}: max_steps: must be at most 10000, got 10001")
+    assert h5_files(tmp_path) == []
 
 
 def test_validate_without_files_is_a_usage_error() -> None:

@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import dataclasses
 import hashlib
+import os
 import re
+import signal
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -15,9 +19,13 @@ from hypothesis import given
 from hypothesis import strategies as st
 from texts import TINY_YAML
 
+import navreach.scenario as scenario_module
 from navreach.errors import ScenarioError
 from navreach.scenario import (
     DEFAULT_GRAVITY,
+    MAX_MAGNITUDE,
+    MAX_NESTING,
+    MAX_STEPS,
     AffineModel,
     Halfspaces,
     HopperModel,
@@ -621,3 +629,171 @@ def test_text_keys_refuse_control_characters(key, value, problem) -> None:
 def test_description_may_span_lines() -> None:
     text = TINY_YAML.replace("name: tiny", 'name: tiny\ndescription: "first\\n\\tsecond"')
     assert parse_scenario(text, "t.yaml").description == "first\n\tsecond"
+
+
+# -- bounded input -------------------------------------------------------------------------
+
+
+@contextlib.contextmanager
+def deadline(seconds: int) -> Iterator[None]:
+    """Fail instead of hanging when the block blocks (a read of a FIFO or of /dev/zero)."""
+
+    def expire(signum: int, frame: Any) -> None:
+        raise TimeoutError(f"still running after {seconds} s")
+
+    previous = signal.signal(signal.SIGALRM, expire)
+    signal.alarm(seconds)
+    try:
+        yield
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def special_file_error(path: Path) -> ScenarioError:
+    with deadline(20), pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    assert info.value.key == ""
+    assert "\n" not in str(info.value)
+    return info.value
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="no FIFOs on this system")
+def test_fifo_is_refused_without_reading(tmp_path: Path) -> None:
+    fifo = tmp_path / "pipe.yaml"
+    os.mkfifo(fifo)
+    error = special_file_error(fifo)
+    assert str(error) == f"{fifo}: cannot read file: it is a FIFO, not a regular file"
+
+
+@pytest.mark.skipif(not Path("/dev/null").exists(), reason="no /dev/null on this system")
+def test_device_is_refused_without_reading() -> None:
+    # /dev/null stands for every device: /dev/zero is refused by the same test of the file
+    # type, and a reader that regressed would fill memory from it instead of failing here.
+    error = special_file_error(Path("/dev/null"))
+    assert str(error) == "/dev/null: cannot read file: it is a character device, not a regular file"
+
+
+def test_directory_is_named_as_such(tmp_path: Path) -> None:
+    assert str(special_file_error(tmp_path)) == f"{tmp_path}: cannot read file: it is a folder, not a regular file"
+
+
+def test_file_size_is_bounded(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    assert scenario_module.MAX_SCENARIO_BYTES == 2**20
+    text = TINY_YAML + "# padding\n"
+    path = tmp_path / "tiny.yaml"
+    path.write_text(text, encoding="utf-8")
+    monkeypatch.setattr(scenario_module, "MAX_SCENARIO_BYTES", len(text))
+    assert load_scenario(path).name == "tiny"
+    monkeypatch.setattr(scenario_module, "MAX_SCENARIO_BYTES", len(text) - 1)
+    error = special_file_error(path)
+    assert error.problem == "cannot read file: it is larger than 1 MiB, the most a scenario file may be"
+
+
+def test_text_size_is_bounded(monkeypatch: pytest.MonkeyPatch) -> None:
+    text = TINY_YAML.replace("name: tiny", "name: tinÿ")  # one character, two bytes
+    monkeypatch.setattr(scenario_module, "MAX_SCENARIO_BYTES", len(text.encode("utf-8")))
+    assert parse_scenario(text, "t.yaml").name == "tinÿ"
+    monkeypatch.setattr(scenario_module, "MAX_SCENARIO_BYTES", len(text))
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(text, "t.yaml")
+    assert str(info.value) == "t.yaml: the text is larger than 1 MiB, the most a scenario may be"
+
+
+def test_a_real_oversized_file_is_refused_unread(tmp_path: Path) -> None:
+    path = tmp_path / "huge.yaml"
+    with path.open("wb") as file:
+        file.truncate(scenario_module.MAX_SCENARIO_BYTES + 1)  # sparse: no time spent writing
+    assert "larger than 1 MiB" in special_file_error(path).problem
+
+
+def nested(depth: int) -> str:
+    """A flow list nested *depth* levels deep."""
+    return "[" * depth + "]" * depth
+
+
+@pytest.mark.parametrize(
+    "text, key",
+    [
+        (TINY_YAML + f"description: {nested(1000)}\n", "description"),
+        (TINY_YAML.replace("max_steps: 3", f"max_steps: {nested(100)}"), "task"),
+        (TINY_YAML + "terrain:\n" + "".join("  " * i + "-\n" for i in range(200)), "terrain"),
+        (nested(5000), ""),
+    ],
+    ids=["flow", "inner-key", "block", "top-level"],
+)
+def test_nesting_depth_is_bounded(tmp_path: Path, text: str, key: str) -> None:
+    assert MAX_NESTING == 64
+    error = load_error(tmp_path, text)
+    assert error.key == key
+    assert re.fullmatch(r"nested deeper than 64 levels at line \d+, column \d+", error.problem), error.problem
+
+
+def test_nesting_below_the_bound_reaches_the_usual_checks() -> None:
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(TINY_YAML + f"description: {nested(MAX_NESTING - 2)}\n", "t.yaml")
+    assert str(info.value) == "t.yaml: description: must be a string, got a list of 1 item"
+
+
+HUGE = "9" * 401
+
+NUMBER_CASES = [
+    ("int-401-digits", TINY_YAML.replace("stance_time: 0.2", f"stance_time: {HUGE}"), "hopper.stance_time", "an integer of 401 digits"),
+    ("int-5000-digits", TINY_YAML.replace("stance_time: 0.2", f"stance_time: {'9' * 5000}"), "hopper.stance_time", "an integer of 5000 digits"),
+    ("negative", TINY_YAML.replace("apex_height: 0.65", f"apex_height: -{HUGE}"), "hopper.apex_height", "a negative integer of 401 digits"),
+    ("int-21-digits", TINY_YAML.replace("stance_time: 0.2", f"stance_time: {10**20}"), "hopper.stance_time", str(10**20)),
+    ("float", TINY_YAML.replace("stance_time: 0.2", "stance_time: 1.0e+16"), "hopper.stance_time", "1e+16"),
+    ("in-a-list", TINY_YAML.replace("[1.3, 0.32]", f"[{HUGE}, 0.32]"), "task.obstacle[0][1][0]", "an integer of 401 digits"),
+    ("interval", TINY_YAML.replace("x: [-1.0, 2.0]", "x: [-1.0, 2.0e+15]"), "task.domain.x[1]", "2000000000000000.0"),
+]
+
+
+@pytest.mark.parametrize(("text", "key", "got"), [c[1:] for c in NUMBER_CASES], ids=[c[0] for c in NUMBER_CASES])
+def test_number_magnitude_is_bounded(tmp_path: Path, text: str, key: str, got: str) -> None:
+    assert MAX_MAGNITUDE == 1e15
+    error = load_error(tmp_path, text)
+    assert error.key == key
+    assert error.problem == f"must be at most 1e+15 in magnitude, got {got}"
+
+
+def test_numbers_at_the_bound_are_accepted() -> None:
+    doc = copy.deepcopy(AFFINE)
+    doc["domain"] = {"lower": [-(10**15), -2], "upper": [1e15, 2]}
+    scenario = parse_scenario(yaml.safe_dump(doc))
+    assert scenario.affine is not None
+    assert scenario.affine.domain == Halfspaces.box([-(10**15), -2], [1e15, 2])
+
+
+@pytest.mark.parametrize(
+    "value, problem",
+    [
+        ("9223372036854775808", "must be at most 10000, got 9223372036854775808"),
+        (HUGE, "must be at most 10000, got an integer of 401 digits"),
+        ("10001", "must be at most 10000, got 10001"),
+        (f"-{HUGE}", "must be an integer >= 1, got a negative integer of 401 digits"),
+    ],
+)
+def test_max_steps_is_bounded(tmp_path: Path, value: str, problem: str) -> None:
+    assert MAX_STEPS == 10_000
+    error = load_error(tmp_path, TINY_YAML.replace("max_steps: 3", f"max_steps: {value}"))
+    assert (error.key, error.problem) == ("task.max_steps", problem)
+
+
+def test_max_steps_up_to_the_bound() -> None:
+    scenario = parse_scenario(TINY_YAML.replace("max_steps: 3", "max_steps: 10000"), "t.yaml")
+    assert scenario.max_steps == MAX_STEPS
+    with pytest.raises(ScenarioError) as info:
+        scenario.with_max_steps(MAX_STEPS + 1)
+    assert str(info.value) == "t.yaml: max_steps: must be at most 10000, got 10001"
+
+
+@pytest.mark.parametrize(
+    "old, new, key, problem",
+    [
+        ("direction: 1", f"direction: {HUGE}", "task.direction", "must be 1 (forwards in x) or -1 (backwards), got an integer of 401 digits"),
+        ("name: tiny", f"name: {HUGE}", "name", "must be a string, got an integer of 401 digits"),
+    ],
+)
+def test_huge_integers_where_no_number_goes(tmp_path: Path, old: str, new: str, key: str, problem: str) -> None:
+    error = load_error(tmp_path, TINY_YAML.replace(old, new))
+    assert (error.key, error.problem) == (key, problem)

@@ -7,6 +7,11 @@ domain, goal and obstacles (``kind: affine``).  Everything a user can get wrong 
 reported as a `ScenarioError` that names the file, the key path (``task.obstacle[0][1]``)
 and the problem on one line.
 
+The reader is bounded, so that no file can make it run out of time, memory or stack: a
+scenario is a regular file of at most `MAX_SCENARIO_BYTES`, nested at most `MAX_NESTING`
+levels deep, with numbers of magnitude at most `MAX_MAGNITUDE` and a step bound of at most
+`MAX_STEPS`.
+
 The objects hold numbers exactly as the YAML parser produced them (``int`` or ``float``) in
 tuples, so that they are hashable and compare by value.  The field names of `HopperModel`
 and `AffineModel` follow the paper where it names the quantity (``sigma`` is
@@ -20,6 +25,7 @@ import hashlib
 import math
 import os
 import re
+import stat
 import unicodedata
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -45,10 +51,38 @@ __all__ = [
     "load_scenario",
     "parse_scenario",
     "DEFAULT_GRAVITY",
+    "MAX_SCENARIO_BYTES",
+    "MAX_NESTING",
+    "MAX_MAGNITUDE",
+    "MAX_STEPS",
 ]
 
 #: Gravitational acceleration g (m/s^2) used when a hopper scenario does not give one.
 DEFAULT_GRAVITY: float = 9.81
+
+_MIB = 2**20
+
+#: The largest scenario file, in bytes (1 MiB).  The bundled scenarios are under 2 KB, and
+#: PyYAML reads a MiB in several seconds, so the bound also bounds the time spent reading.
+MAX_SCENARIO_BYTES: int = _MIB
+_LIMIT = f"{MAX_SCENARIO_BYTES // _MIB} MiB"
+
+#: The deepest nesting of lists and mappings in a scenario file.  A scenario needs six
+#: levels (``task.obstacle[0][1][0]`` is the deepest value); PyYAML's composer recurses
+#: once per level, so this keeps a crafted file far from Python's recursion limit.
+MAX_NESTING: int = 64
+
+#: The largest magnitude of a number in a scenario file.  Below 2**53 (about 9.007e15)
+#: every integer is exactly a double, so float and exact arithmetic read the same numbers.
+MAX_MAGNITUDE: float = 1e15
+
+#: The largest step bound ``K`` (``max_steps``, ``--max-steps``).  The bundled scenarios
+#: use 20; each step is at least one union of polytopes, computed and stored.
+MAX_STEPS: int = 10_000
+
+#: An integer literal with more digits than this is not converted (see `_HugeInteger`);
+#: such an integer is far above `MAX_MAGNITUDE` anyway.
+_INTEGER_DIGITS = 100
 
 _HOPPER_STATE_NAMES = ("x", "xdot")
 _HOPPER_CONTROL_NAMES = ("u",)
@@ -281,12 +315,12 @@ class Scenario:
         Parameters
         ----------
         k
-            The new bound, an integer of at least 1.
+            The new bound, an integer from 1 to `MAX_STEPS`.
 
         Raises
         ------
         ScenarioError
-            If `k` is not an integer of at least 1 (key ``max_steps``).
+            If `k` is not an integer from 1 to `MAX_STEPS` (key ``max_steps``).
         """
         _Reader(self.source).max_steps(k, "max_steps")
         return dataclasses.replace(self, max_steps=k)
@@ -304,7 +338,8 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     ----------
     path
         The YAML file, read as UTF-8 (byte for byte: line endings are kept, so
-        `Scenario.sha256` is the digest of the file).
+        `Scenario.sha256` is the digest of the file).  It must be a regular file of at most
+        `MAX_SCENARIO_BYTES`; a FIFO or a device is refused without reading from it.
 
     Returns
     -------
@@ -314,13 +349,13 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     Raises
     ------
     ScenarioError
-        If the file cannot be read or does not validate.
+        If the file cannot be read, is not a regular file, is too large, or does not
+        validate.
     """
     source = str(path)
+    data = _read_file(path, source)
     try:
-        text = Path(path).read_bytes().decode("utf-8")
-    except OSError as exc:
-        raise ScenarioError(source, "", f"cannot read file: {exc.strerror or exc}") from exc
+        text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ScenarioError(source, "", f"cannot read file: not UTF-8 text ({exc.reason} at byte {exc.start})") from exc
     return parse_scenario(text, source)
@@ -332,7 +367,7 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
     Parameters
     ----------
     text
-        The YAML document.
+        The YAML document, at most `MAX_SCENARIO_BYTES` as UTF-8.
     source
         Where the text came from, used in messages and for the default name.
 
@@ -347,6 +382,8 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
         On a YAML syntax error or any invalid or missing value.
     """
     reader = _Reader(source)
+    if len(text.encode("utf-8", "surrogatepass")) > MAX_SCENARIO_BYTES:
+        reader.fail("", f"the text is larger than {_LIMIT}, the most a scenario may be")
     top = reader.load_yaml(text)
     kind = _kind(reader, top.get("kind", ScenarioKind.HOPPER.value), "kind")
     layout = _KINDS[ScenarioKind(kind)]
@@ -366,20 +403,112 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
     )
 
 
+def _read_file(path: str | os.PathLike[str], source: str) -> bytes:
+    """The bytes of the regular file *path*, at most `MAX_SCENARIO_BYTES` of them.
+
+    The file is opened without blocking and checked before anything is read, so that a
+    FIFO with no writer or ``/dev/zero`` is refused instead of read forever.
+    """
+    too_large = ScenarioError(source, "", f"cannot read file: it is larger than {_LIMIT}, the most a scenario file may be")
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except OSError as exc:
+        raise ScenarioError(source, "", f"cannot read file: {exc.strerror or exc}") from exc
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            raise ScenarioError(source, "", f"cannot read file: it is {_file_type(info.st_mode)}, not a regular file")
+        if info.st_size > MAX_SCENARIO_BYTES:
+            raise too_large
+        file = os.fdopen(fd, "rb")
+    except BaseException:
+        os.close(fd)
+        raise
+    with file:
+        try:
+            # One byte more than allowed tells a file that grew since fstat.
+            data = file.read(MAX_SCENARIO_BYTES + 1)
+        except OSError as exc:
+            raise ScenarioError(source, "", f"cannot read file: {exc.strerror or exc}") from exc
+    if len(data) > MAX_SCENARIO_BYTES:
+        raise too_large
+    return data
+
+
+def _file_type(mode: int) -> str:
+    """``"a folder"``, ``"a FIFO"`` and so on, for a file that is not a regular file."""
+    for test, name in (
+        (stat.S_ISDIR, "a folder"),
+        (stat.S_ISFIFO, "a FIFO"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISSOCK, "a socket"),
+    ):
+        if test(mode):
+            return name
+    return "a special file"
+
+
 # --------------------------------------------------------------------------------------
 # Reading values at a key path
 # --------------------------------------------------------------------------------------
 
 
-class _UniqueKeyLoader(yaml.SafeLoader):
-    """PyYAML's safe loader, except that a repeated mapping key is an error.
+@dataclass(frozen=True)
+class _HugeInteger:
+    """An integer written with more than `_INTEGER_DIGITS` digits, kept unconverted.
 
-    Plain ``yaml.safe_load`` keeps the last of two equal keys without a word, which would
-    let a typo-free but duplicated ``apex_height`` silently win.
+    Converting such a literal to `int` takes time that grows faster than its length, and
+    no reader would accept the result: every number is at most `MAX_MAGNITUDE`.
     """
 
+    digits: int
+    negative: bool
 
-def _construct_unique_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+    def __str__(self) -> str:
+        sign = "a negative" if self.negative else "an"
+        return f"{sign} integer of {self.digits} digits"
+
+
+class _ScenarioLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, bounded: a repeated mapping key is an error, nesting deeper
+    than `MAX_NESTING` is refused, and an integer literal of more than `_INTEGER_DIGITS`
+    digits is not converted.
+
+    Plain ``yaml.safe_load`` keeps the last of two equal keys without a word, which would
+    let a typo-free but duplicated ``apex_height`` silently win; its composer recurses once
+    per level of nesting, so deep nesting ends in a RecursionError.
+    """
+
+    def __init__(self, stream: str) -> None:
+        super().__init__(stream)
+        self._depth = 0
+        self._top_key = ""
+
+    def compose_node(self, parent: yaml.Node | None, index: Any) -> yaml.Node | None:
+        # The composer passes the key node as the index of a mapping value; remember the
+        # top-level key, so that a message can say under which key the nesting is.
+        if self._depth == 1 and isinstance(index, yaml.ScalarNode):
+            self._top_key = str(index.value)
+        self._depth += 1
+        try:
+            if self._depth > MAX_NESTING:
+                raise _TooDeep(self._top_key, self.peek_event().start_mark)
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+
+class _TooDeep(yaml.YAMLError):
+    """YAML nested deeper than `MAX_NESTING`, under the top-level key `key`."""
+
+    def __init__(self, key: str, mark: yaml.Mark) -> None:
+        super().__init__(key, mark)
+        self.key = key
+        self.mark = mark
+
+
+def _construct_unique_mapping(loader: _ScenarioLoader, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
     loader.flatten_mapping(node)
     seen: set[Any] = set()
     for key_node, _ in node.value:
@@ -394,7 +523,16 @@ def _construct_unique_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode, 
     return loader.construct_mapping(node, deep=deep)
 
 
-_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_unique_mapping)
+def _construct_bounded_int(loader: _ScenarioLoader, node: yaml.ScalarNode) -> int | _HugeInteger:
+    text = str(node.value).strip()
+    digits = text.lstrip("+-").replace("_", "").lstrip("0")
+    if len(digits) > _INTEGER_DIGITS:
+        return _HugeInteger(len(digits), text.startswith("-"))
+    return loader.construct_yaml_int(node)
+
+
+_ScenarioLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_unique_mapping)
+_ScenarioLoader.add_constructor("tag:yaml.org,2002:int", _construct_bounded_int)
 
 
 def _describe(value: Any) -> str:
@@ -409,6 +547,8 @@ def _describe(value: Any) -> str:
         return f"a list of {_count(len(value), 'item')}"
     if isinstance(value, dict):
         return "a mapping"
+    if isinstance(value, _HugeInteger):
+        return str(value)
     return f"{value!r}"
 
 
@@ -467,7 +607,10 @@ class _Reader:
 
     def load_yaml(self, text: str) -> dict[Any, Any]:
         try:
-            data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+            data = yaml.load(text, Loader=_ScenarioLoader)  # noqa: S506 - a SafeLoader subclass
+        except _TooDeep as exc:
+            where = f"at line {exc.mark.line + 1}, column {exc.mark.column + 1}"
+            self.fail(exc.key, f"nested deeper than {MAX_NESTING} levels {where}")
         except yaml.MarkedYAMLError as exc:
             mark = exc.problem_mark or exc.context_mark
             where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
@@ -522,7 +665,7 @@ class _Reader:
         return value
 
     def number(self, value: Any, key: str) -> float:
-        (number,) = parse_vector((value,), 1, lambda bad: self._bad_number(bad, key), keep_int=True)
+        (number,) = parse_vector((value,), 1, lambda bad: self._bad_number(bad, key), keep_int=True, bound=MAX_MAGNITUDE)
         return number
 
     def positive(self, value: Any, key: str) -> float:
@@ -541,12 +684,14 @@ class _Reader:
                 return self.error(key, f"must be a list of {_count(count, 'number')}{shape}, got {_describe(value)}")
             return self._bad_number(bad, f"{key}[{bad.index}]")
 
-        return parse_vector(value, count, error, keep_int=True)
+        return parse_vector(value, count, error, keep_int=True, bound=MAX_MAGNITUDE)
 
     def _bad_number(self, bad: VectorFlaw, key: str) -> ScenarioError:
         value = bad.value
         if bad.kind is Flaw.NOT_FINITE:
             return self.error(key, f"must be finite, got {value}")
+        if bad.kind is Flaw.TOO_LARGE or isinstance(value, _HugeInteger):
+            return self.error(key, f"must be at most {MAX_MAGNITUDE:g} in magnitude, got {_describe(value)}")
         hint = ""
         if isinstance(value, str) and _BARE_EXPONENT.fullmatch(value.strip()):
             # PyYAML follows YAML 1.1, whose floats need a decimal point.
@@ -576,6 +721,8 @@ class _Reader:
         return tuple(self.numbers(row, f"{key}[{i}]", width) for i, row in enumerate(value))
 
     def max_steps(self, value: Any, key: str) -> int:
+        if (isinstance(value, _HugeInteger) and not value.negative) or (type(value) is int and value > MAX_STEPS):
+            self.fail(key, f"must be at most {MAX_STEPS}, got {_describe(value)}")
         if type(value) is not int or value < 1:
             self.fail(key, f"must be an integer >= 1, got {_describe(value)}")
         return value
