@@ -204,6 +204,7 @@ def test_a_format_1_run_file_still_reads() -> None:
         ('{"policy": "navreach", "start": [NaN, 0.5], "apex_states": [[NaN, 0.5]], "controls": [], "outcome": "lost"}', "finite"),
         ('{"policy": "navreach", "start": [1' + "0" * 400 + ', 0.5], "apex_states": [], "controls": [], "outcome": "lost"}', "'start' must hold finite numbers"),
         ({**GOOD_RUN, "policy": ""}, "'policy' must be a non-empty string"),
+        ({**GOOD_RUN, "noise": [0.01, 10**400]}, "'noise' must hold finite numbers"),
         ({**GOOD_RUN, "noise": [0.01]}, "'noise' must be null, \"W\" or 2 half-widths >= 0"),
         ({**GOOD_RUN, "noise": [0.01, -0.01]}, "'noise' must be null, \"W\" or 2 half-widths >= 0"),
         ({**GOOD_RUN, "noise": "w"}, "'noise' must be null, \"W\" or 2 half-widths >= 0"),

@@ -49,6 +49,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from .choices import Region, choice_values
 from .errors import OptionError, QueryError
 from .geometry import Polytope, to_rational
 from .geometry.planar import exposed_edges, segment_distances, segment_segment_distances, unit_rows
@@ -71,7 +72,7 @@ __all__ = [
 ]
 
 #: The regions a state can be in, in the order they are decided.
-REGIONS = ("outside", "goal", "obstacle", "reachable", "lost")
+REGIONS = choice_values(Region)
 
 #: States classified together by :func:`classify_states`: the memory of one set's rows
 #: against a chunk is rows x CLASSIFY_CHUNK floats (a few MB), whatever the batch.

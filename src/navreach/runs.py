@@ -34,7 +34,6 @@ whose sets agree on every one of its states cannot be told apart.
 from __future__ import annotations
 
 import json
-import math
 import os
 import re
 import reprlib
@@ -44,10 +43,12 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from .choices import NoiseMode, Outcome, choice_values
 from .errors import FormatError, NavreachError
 from .files import atomic_output
 from .result import ReachResult
 from .tolerances import AGREEMENT_TOL
+from .vectors import Flaw, VectorFlaw, parse_vector
 
 __all__ = [
     "Run",
@@ -76,10 +77,9 @@ SUMMARY_FORMAT = 2
 #: strides is about 60 MB).  A larger file is refused before it is read.
 MAX_RUN_BYTES = 64 * 1024 * 1024
 
-#: The outcomes and noise modes of :mod:`navreach.simulate` (its ``OUTCOMES`` and
-#: ``NOISE_MODES``, which import this module and so cannot be imported here).
-_OUTCOMES = ("goal", "obstacle", "lost", "outside", "max-strides")
-_NOISE_MODES = ("uniform", "vertices", "adversarial")
+#: The outcomes and noise modes a run may record (those of :mod:`navreach.choices`).
+_OUTCOMES = choice_values(Outcome)
+_NOISE_MODES = choice_values(NoiseMode)
 
 #: The keys every run file has (format 1 and 2); ``strides`` may be left out.
 _RUN_KEYS = ("policy", "start", "apex_states", "controls", "outcome")
@@ -624,15 +624,10 @@ def _violation(pieces: Sequence[Any], X: np.ndarray) -> np.ndarray:
 
 
 def _numbers(value: Any, key: str, bad: Any) -> list[float]:
-    if not isinstance(value, list) or not value or not all(_is_number(v) for v in value):
-        raise bad(f"{key} must be a non-empty list of numbers")
-    try:
-        out = [float(v) for v in value]
-    except OverflowError:  # an integer beyond the largest float
-        out = [math.inf]
-    if not all(math.isfinite(v) for v in out):
-        raise bad(f"{key} must hold finite numbers")
-    return out
+    def error(flaw: VectorFlaw) -> Exception:
+        return bad(f"{key} must hold finite numbers" if flaw.kind is Flaw.NOT_FINITE else f"{key} must be a non-empty list of numbers")
+
+    return list(parse_vector(value, None, error))
 
 
 def _optional_string(data: dict, key: str, bad: Any) -> str | None:

@@ -97,12 +97,14 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from .choices import NoiseMode, Outcome, Policy, choice_values
 from .control import boundary_distance, choose_control, classify_states, control_relation
 from .errors import QueryError
 from .geometry import FLOAT, Polytope
 from .result import ReachResult
 from .runs import Run, Stride, TrialSummary
 from .tolerances import INTERIOR_TOL, RELATION_INSET
+from .vectors import Flaw, VectorFlaw, parse_vector
 
 __all__ = [
     "simulate",
@@ -114,13 +116,13 @@ __all__ = [
 ]
 
 #: The policies :func:`simulate` knows.
-POLICIES = ("navreach", "max-accel", "max-decel", "relation-random")
+POLICIES = choice_values(Policy)
 
 #: The ways a run can end.
-OUTCOMES = ("goal", "obstacle", "lost", "outside", "max-strides")
+OUTCOMES = choice_values(Outcome)
 
 #: How the noise of each stride is drawn from the noise set (see the module docstring).
-NOISE_MODES = ("uniform", "vertices", "adversarial")
+NOISE_MODES = choice_values(NoiseMode)
 
 #: Trials run in lockstep at a time by :func:`simulate_trials` (their states are classified
 #: together each stride); more are run batch after batch, so memory stays bounded.
@@ -516,15 +518,14 @@ def _affine_frame(V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _vector(values: Sequence[float], n: int, count_message: str, finite_message: str) -> np.ndarray:
-    try:
-        out = np.asarray(values, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError):
-        raise QueryError(f"{finite_message}; got {values!r}") from None
-    if out.shape != (n,):
-        raise QueryError(f"{count_message}; got {out.size}")
-    if not np.all(np.isfinite(out)):
-        raise QueryError(finite_message)
-    return out
+    def bad(flaw: VectorFlaw) -> QueryError:
+        if flaw.kind is Flaw.LENGTH:
+            return QueryError(f"{count_message}; got {len(values)}")
+        if flaw.kind is Flaw.NOT_FINITE:
+            return QueryError(finite_message)
+        return QueryError(f"{finite_message}; got {values!r}")
+
+    return np.array(parse_vector(values, n, bad), dtype=np.float64)
 
 
 def _u_range(result: ReachResult) -> tuple[Any, Any]:
