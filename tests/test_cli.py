@@ -27,6 +27,7 @@ from navreach.cli import app
 from navreach.query import query_states
 from navreach.result import ReachResult
 from navreach.store import read_result
+from clicheck import assert_error, assert_usage_error, plain
 from texts import SCENARIOS
 from texts import SLIDER_YAML as _SLIDER_K3
 
@@ -55,36 +56,6 @@ runner = CliRunner()
 
 def invoke(*args: Any) -> Result:
     return runner.invoke(app, [str(a) for a in args])
-
-
-def plain(text: str) -> str:
-    """*text* without rich's box drawing and with runs of white space made one space."""
-    return " ".join(re.sub(r"[│╭╮╰╯─]", " ", text).split())
-
-
-def assert_error(result: Result, *fragments: str) -> str:
-    """Exit code 1, nothing on stdout, one line ``navreach: error: ...`` on stderr."""
-    assert result.exit_code == 1, (result.stdout, result.stderr, result.exception)
-    # A NavreachError ends as typer.Exit (SystemExit); anything else would be a bug.
-    assert isinstance(result.exception, SystemExit), result.exception
-    assert result.stdout == ""
-    lines = result.stderr.splitlines()
-    assert len(lines) == 1, result.stderr
-    line = lines[0]
-    assert line.startswith("navreach: error: ")
-    assert "Traceback" not in result.stderr
-    for fragment in fragments:
-        assert fragment in line, (fragment, line)
-    return line
-
-
-def assert_usage_error(result: Result, *fragments: str) -> None:
-    assert result.exit_code == 2, (result.stdout, result.stderr)
-    assert result.stdout == ""
-    text = plain(result.stderr)
-    assert "Usage: navreach" in text
-    for fragment in fragments:
-        assert fragment in text, (fragment, text)
 
 
 def h5_files(folder: Path) -> list[str]:
@@ -937,3 +908,73 @@ def test_compute_into_a_null_device_keeps_the_device(tmp_path: Path, tiny_file: 
     assert result.exit_code == 0, result.stderr
     assert stat.S_ISCHR(null.stat().st_mode)
     assert h5_files(tmp_path) == []
+
+
+# --------------------------------------------------------------------------------------
+# One error boundary: bugs, signals, and what a killed run leaves behind
+
+
+def test_an_internal_error_is_one_line_that_asks_for_a_report(tiny_h5: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import navreach.store
+
+    def broken(path: Any) -> Any:
+        raise RuntimeError("a bug\nover two lines")
+
+    monkeypatch.setattr(navreach.store, "read_result", broken)
+    result = invoke("info", tiny_h5)
+    assert result.exit_code == cli.EXIT_BUG
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("navreach: internal error: RuntimeError: a bug over two lines; please report")
+    assert "Traceback" not in result.stderr
+    debug = invoke("--debug", "info", tiny_h5)
+    assert debug.exit_code == cli.EXIT_BUG and "Traceback" in debug.stderr and "RuntimeError: a bug" in debug.stderr
+
+
+def _navreach() -> str:
+    import shutil
+    import sys
+
+    found = Path(sys.executable).parent / "navreach"
+    return str(found) if found.exists() else (shutil.which("navreach") or "navreach")
+
+
+@pytest.mark.parametrize("signame, code", [("SIGINT", 130), ("SIGTERM", 143)])
+def test_a_signal_stops_compute_with_one_line_and_leaves_the_old_file(tmp_path: Path, signame: str, code: int) -> None:
+    import signal
+    import subprocess
+    import time
+
+    target = tmp_path / "gap-robust.h5"
+    target.write_bytes(b"the old result")
+    # The robust gap in exact arithmetic takes seconds: long enough to be interrupted.
+    proc = subprocess.Popen(
+        [_navreach(), "compute", str(SCENARIOS / "gap-robust.yaml"), "--arithmetic", "exact", "-q", "-o", str(target)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(1.5)
+    proc.send_signal(getattr(signal, signame))
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == code, (out, err)
+    assert out == "" and len(err.splitlines()) == 1 and err.startswith("navreach: interrupted"), err
+    assert target.read_bytes() == b"the old result"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["gap-robust.h5"]
+
+
+def test_temporary_files_of_a_killed_run_are_removed_by_the_next(tmp_path: Path, tiny_file: Path) -> None:
+    import subprocess
+
+    target = tmp_path / "out.h5"
+    dead = tmp_path / ".out.h5.999999999.0badc0de.tmp"  # no such pid
+    dead.write_bytes(b"half a file")
+    alive = subprocess.Popen(["sleep", "30"])
+    try:
+        live = tmp_path / f".out.h5.{alive.pid}.0badc0de.tmp"  # a writer still running
+        live.write_bytes(b"being written")
+        assert invoke("compute", tiny_file, "-o", target, "-q").exit_code == 0
+        assert not dead.exists() and live.exists()
+    finally:
+        alive.kill()
+        alive.wait()
+    assert read_result(target).max_steps == 3

@@ -45,6 +45,7 @@ from navreach.plotting import (
     read_run,
     save_figure,
 )
+from clicheck import assert_usage_error
 from navreach.control import classify_state
 from navreach.plotting.labels import run_label
 from navreach.result import ReachResult
@@ -774,7 +775,7 @@ def test_cli_plot_errors(gap_file: Path, gap_runs: dict[str, Path], tmp_path: Pa
     fake = _write(tmp_path / "fake.h5", "not a result")
     _assert_one_line_error(_invoke("plot", fake, "-o", tmp_path / "a.png"), f"{fake}: not an HDF5 file")
     # A figure kind is one of the CLI's choices: anything else is a usage error (exit 2).
-    _assert_usage_error(_invoke("plot", gap_file, "-o", tmp_path / "a.png", "--kind", "map"), "--kind", "'map' is not one of")
+    assert_usage_error(_invoke("plot", gap_file, "-o", tmp_path / "a.png", "--kind", "map"), "--kind", "'map' is not one of")
     other = tmp_path / "other.json"
     write_run(simulate(_result("reversal", max_steps=6), (0.6, 0.2), "max-accel"), other)
     _assert_one_line_error(_invoke("plot", gap_file, "-o", tmp_path / "a.png", "--run", other), f"{other}: not a run of scenario 'gap'")
@@ -803,21 +804,12 @@ def test_cli_plot_compare_default_output(robust_files: dict[str, Path], tmp_path
     assert _files(tmp_path) == ["gap-robust-nominal-vs-gap-robust.png"]
 
 
-def _assert_usage_error(result: Result, *fragments: str) -> None:
-    assert result.exit_code == 2, (result.stdout, result.stderr)
-    assert result.stdout == ""
-    text = " ".join(result.stderr.replace("│", " ").split())
-    assert "Usage: " in text
-    for fragment in fragments:
-        assert fragment in text, (fragment, text)
-
-
 def test_cli_plot_compare_errors(robust_files: dict[str, Path], gap_file: Path, noisy_runs: dict[str, Path], tmp_path: Path) -> None:
     nominal, robust = robust_files["nominal"], robust_files["robust"]
     target = tmp_path / "a.png"
-    _assert_usage_error(_invoke("plot", nominal, "-o", target, "--compare-run", noisy_runs["robust"]), "--compare-run", "needs --compare OTHER.h5")
+    assert_usage_error(_invoke("plot", nominal, "-o", target, "--compare-run", noisy_runs["robust"]), "--compare-run", "needs --compare OTHER.h5")
     for kind in ("both", "sagittal"):
-        _assert_usage_error(_invoke("plot", nominal, "-o", target, "--compare", robust, "--kind", kind), "--kind", f"--compare draws the two funnels only, not '{kind}'")
+        assert_usage_error(_invoke("plot", nominal, "-o", target, "--compare", robust, "--kind", kind), "--kind", f"--compare draws the two funnels only, not '{kind}'")
     integrator = tmp_path / "integrator.h5"
     write_result(_result("double_integrator", max_steps=2), integrator)
     _assert_one_line_error(_invoke("plot", nominal, "-o", target, "--compare", integrator), "cannot compare 'gap-robust' with 'double-integrator': their state spaces differ")
@@ -825,5 +817,5 @@ def test_cli_plot_compare_errors(robust_files: dict[str, Path], gap_file: Path, 
     other = tmp_path / "other.json"
     write_run(simulate(_result("reversal", max_steps=6), (0.6, 0.2), "max-accel"), other)
     _assert_one_line_error(_invoke("plot", nominal, "-o", target, "--compare", robust, "--compare-run", other), f"{other}: not a run of scenario 'gap-robust'")
-    _assert_usage_error(_invoke("plot", gap_file, "-o", target, "--compare", robust, "--kind", "map"), "--kind", "'map' is not one of")
+    assert_usage_error(_invoke("plot", gap_file, "-o", target, "--compare", robust, "--kind", "map"), "--kind", "'map' is not one of")
     assert _files(tmp_path) == ["integrator.h5", "other.json"]

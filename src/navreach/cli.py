@@ -7,19 +7,79 @@ exit code 1; usage errors exit with 2 (typer's convention).
 from __future__ import annotations
 
 import json
+import signal
 import sys
+import traceback
 from pathlib import Path
-from typing import Callable, List, Optional
+from typing import Any, Callable, List, Optional
 
 import typer
+from typer.core import TyperGroup
 from rich.console import Console
 from rich.table import Table
 
 from ._version import __version__
 from .choices import ArithmeticName, FigureKind, NoiseMode, Policy, Precision
 from .errors import NavreachError, QueryError
-from .files import refuse_inputs_as_outputs
+from .files import Interrupted, interruption, note_interruption, refuse_inputs_as_outputs
 from .vectors import Flaw, VectorFlaw, parse_vector
+
+#: Exit codes besides 0: a user's error, a usage error, a bug (navreach's own), and
+#: interruptions, 128 + the signal's number as shells report them.
+EXIT_ERROR, EXIT_USAGE, EXIT_BUG = 1, 2, 70
+EXIT_SIGNAL_BASE = 128
+
+# click's exception classes, as typer's public BadParameter descends from them (typer may
+# vendor click or depend on it).
+_UsageError = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "UsageError")
+_ClickError = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "ClickException")
+
+#: Where a bug is reported (printed with its one line).
+REPORT = "please report it with the command line; --debug prints the traceback"
+
+
+class _Boundary(TyperGroup):
+    """The one error boundary of the command line.
+
+    Every way a command can end becomes an exit code and at most one line on stderr: a
+    usage error (exit 2) in one line instead of a panel, a signal (SIGINT 130, SIGTERM 143)
+    as ``navreach: interrupted``, and an exception that is no navreach error as one line
+    with "please report" (exit 70; the traceback only with ``--debug``).  Commands turn
+    navreach errors into one line and exit 1 themselves (:func:`_run`).
+    """
+
+    def main(self, args: Any = None, prog_name: Any = None, complete_var: Any = None, standalone_mode: bool = True, **extra: Any) -> Any:
+        previous = _install_signal_handlers()
+        try:
+            code = self._main(args, prog_name, complete_var, **extra)
+        finally:
+            _restore_signal_handlers(previous)
+        if standalone_mode:
+            sys.exit(code)
+        return code
+
+    def _main(self, args: Any, prog_name: Any, complete_var: Any, **extra: Any) -> int:
+        try:
+            code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        except _UsageError as exc:
+            where = f"{exc.ctx.command_path}: " if exc.ctx is not None else ""
+            hint = f" (see '{exc.ctx.command_path} --help')" if exc.ctx is not None else ""
+            _line(f"navreach: usage error: {where}{_flat(exc.format_message())}{hint}")
+            return EXIT_USAGE
+        except _ClickError as exc:
+            _line(f"navreach: error: {_flat(exc.format_message())}")
+            return exc.exit_code
+        except (typer.Abort, KeyboardInterrupt, Interrupted):
+            code = 130
+        except SystemExit as exc:  # a typer.Exit raised outside click's handling
+            code = exc.code if isinstance(exc.code, int) else EXIT_ERROR
+        code = code if isinstance(code, int) else 0
+        signum = interruption()
+        if signum is not None:
+            _line("navreach: interrupted" + (f" (signal {signum})" if signum != signal.SIGINT else ""))
+            return EXIT_SIGNAL_BASE + signum
+        return code
+
 
 app = typer.Typer(
     name="navreach",
@@ -27,21 +87,66 @@ app = typer.Typer(
     add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
+    cls=_Boundary,
 )
 out = Console(highlight=False, soft_wrap=True)
 err = Console(stderr=True, highlight=False, soft_wrap=True)
 
+_debug = False
+
+
+def _line(text: str) -> None:
+    err.print(text, markup=False, soft_wrap=True)
+
+
+def _flat(text: str) -> str:
+    """*text* on one line (click's messages may hold newlines)."""
+    return " ".join(text.split())
+
+
+def _interrupt(signum: int, frame: Any) -> None:
+    note_interruption(signum)
+    if signum == signal.SIGINT:
+        raise KeyboardInterrupt
+    raise Interrupted(signum)
+
+
+def _install_signal_handlers() -> dict[int, Any]:
+    previous = {}
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        try:
+            previous[signum] = signal.signal(signum, _interrupt)
+        except ValueError:  # not the main thread (a test runner's worker): leave them
+            pass
+    return previous
+
+
+def _restore_signal_handlers(previous: dict[int, Any]) -> None:
+    for signum, handler in previous.items():
+        signal.signal(signum, handler)
+
 
 def _fail(message: str) -> None:
-    err.print(f"navreach: error: {message}", markup=False)
-    raise typer.Exit(1)
+    _line(f"navreach: error: {_flat(message)}")
+    raise typer.Exit(EXIT_ERROR)
 
 
 def _run(action: Callable[[], None]) -> None:
+    """Run a command's work: a navreach error is one line and exit 1; any other exception
+    is a bug, one line with "please report" and exit 70 (the traceback with --debug)."""
     try:
         action()
     except NavreachError as exc:
         _fail(str(exc))
+    except (typer.Exit, _ClickError, KeyboardInterrupt, Interrupted):
+        raise
+    except Exception as exc:
+        if interruption() is not None:  # a signal that a library turned into another error
+            raise Interrupted(interruption() or signal.SIGINT) from None
+        if _debug:
+            traceback.print_exc()
+        _line(f"navreach: internal error: {type(exc).__name__}: {_flat(str(exc))[:300]}; {REPORT}")
+        raise typer.Exit(EXIT_BUG) from None
 
 
 def _version(value: bool) -> None:
@@ -53,8 +158,11 @@ def _version(value: bool) -> None:
 @app.callback()
 def main(
     version: bool = typer.Option(False, "--version", callback=_version, is_eager=True, help="Print the version and exit."),
+    debug: bool = typer.Option(False, "--debug", help="Print the traceback of an internal error (a bug to report)."),
 ) -> None:
     """Exact R_k sets of discrete navigation problems, for legged-robot maneuvers."""
+    global _debug
+    _debug = debug
 
 
 def _outputs(scenarios: List[Path], output: Optional[Path]) -> List[Path]:

@@ -12,7 +12,7 @@ from typing import Iterable, Iterator
 
 from .errors import NavreachError
 
-__all__ = ["atomic_output", "refuse_inputs_as_outputs"]
+__all__ = ["Interrupted", "atomic_output", "check_interruption", "interruption", "note_interruption", "refuse_inputs_as_outputs"]
 
 
 @contextmanager
@@ -47,6 +47,9 @@ def atomic_output(path: str | os.PathLike) -> Iterator[Path]:
         # Flush to disk before the rename, so a crash cannot leave a renamed empty file.
         with open(tmp, "rb+") as raw:
             os.fsync(raw.fileno())
+        # A signal whose exception a library swallowed ("Exception ignored") must still
+        # not let an interrupted computation replace the old file.
+        check_interruption()
         os.replace(tmp, target)
     except OSError as exc:
         _remove_quietly(tmp)
@@ -57,8 +60,14 @@ def atomic_output(path: str | os.PathLike) -> Iterator[Path]:
 
 
 def _create_temp(target: Path) -> Path:
+    """An empty new file ``.<name>.<pid>.<random>.tmp`` beside *target*.
+
+    Temporary files of *target* left by a process that no longer runs (one killed with
+    SIGKILL, or by a power cut) are removed first: their name carries the writer's pid.
+    """
+    _remove_stale_temps(target)
     while True:
-        tmp = target.with_name(f".{target.name}.{secrets.token_hex(4)}.tmp")
+        tmp = target.with_name(f".{target.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
         try:
             fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
         except FileExistsError:
@@ -117,3 +126,65 @@ def refuse_inputs_as_outputs(outputs: Iterable[str | os.PathLike], inputs: Itera
                 same = False
             if same:
                 raise NavreachError(f"{out}: refusing to write over an input of this command ({source})")
+
+
+def _remove_stale_temps(target: Path) -> None:
+    prefix = f".{target.name}."
+    try:
+        siblings = list(target.parent.iterdir())
+    except OSError:
+        return
+    for path in siblings:
+        name = path.name
+        if not (name.startswith(prefix) and name.endswith(".tmp")):
+            continue
+        pid = name[len(prefix) :].split(".")[0]
+        if pid.isdigit() and not _running(int(pid)):
+            _remove_quietly(path)
+
+
+def _running(pid: int) -> bool:
+    """Whether a process with this pid exists (one of another user's counts as running)."""
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError, OSError):
+        return True
+    return True
+
+
+# --------------------------------------------------------------------------------------
+# Interruptions: a signal noted here stops every later write from completing
+
+
+_interrupted: int | None = None
+
+
+class Interrupted(BaseException):
+    """A run stopped by SIGINT or SIGTERM (a ``BaseException``, like ``KeyboardInterrupt``,
+    so that no ``except Exception`` takes it for an error and goes on)."""
+
+    def __init__(self, signum: int) -> None:
+        self.signum = signum
+        super().__init__(f"interrupted by signal {signum}")
+
+
+def note_interruption(signum: int) -> None:
+    """Record that the signal *signum* arrived (the command line's handlers call this)."""
+    global _interrupted
+    _interrupted = signum
+
+
+def interruption() -> int | None:
+    """The signal that interrupted this run, or None."""
+    return _interrupted
+
+
+def check_interruption() -> None:
+    """Raise :class:`Interrupted` if a signal has arrived, even one whose exception a
+    library swallowed."""
+    if _interrupted is not None:
+        raise Interrupted(_interrupted)
