@@ -978,3 +978,21 @@ def test_temporary_files_of_a_killed_run_are_removed_by_the_next(tmp_path: Path,
         alive.kill()
         alive.wait()
     assert read_result(target).max_steps == 3
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["simulate", "{h5}", "--start=-0.5,0.3", "--trials", "99999999999999999999"],
+        ["simulate", "{h5}", "--start=-0.5,0.3", "--steps", "1000001"],
+        ["simulate", "{h5}", "--start=-0.5,0.3", "--seed", "18446744073709551616"],
+        ["compute", "{yaml}", "--max-steps", "10001"],
+    ],
+)
+def test_numeric_options_have_documented_ranges(tiny_h5: Path, tiny_file: Path, args: list[str]) -> None:
+    filled = [a.format(h5=tiny_h5, yaml=tiny_file) for a in args]
+    assert_usage_error(invoke(*filled), "Input should be less than or equal to")
+
+
+def test_noise_beyond_the_domain_is_one_line(tiny_h5: Path) -> None:
+    assert_error(invoke("simulate", tiny_h5, "--start=-0.5,0.3", "--noise", "1e308,1e308"), "noise half-widths must be at most the size of D's box")

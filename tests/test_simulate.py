@@ -227,7 +227,10 @@ def test_vector_controls(result_of: Any) -> None:
         ({"noise": [-0.1, 0.0]}, "must not be negative"),
         ({"noise": [0.1, float("nan")]}, "must be finite"),
         ({"steps": -1}, "stride limit"),
-        ({"seed": -1}, "the seed must be an integer >= 0"),
+        ({"steps": 10**6 + 1}, "the stride limit must be at most 1,000,000"),
+        ({"seed": -1}, "the seed must be an integer from 0 to 2^64 - 1"),
+        ({"seed": 2**64}, "the seed must be an integer from 0 to 2^64 - 1"),
+        ({"noise": [1e308, 1e308]}, "noise half-widths must be at most the size of D's box (x 3, xdot 3)"),
     ],
 )
 def test_bad_input(results: dict, kwargs: dict, message: str) -> None:
@@ -635,11 +638,13 @@ def test_trials_repeat_with_the_seed_and_trial_i_does_not_depend_on_N(gap_robust
 @pytest.mark.parametrize(
     "kwargs, message",
     [
-        ({"trials": 0}, "the number of trials must be an integer >= 1, got 0"),
+        ({"trials": 0}, "the number of trials must be an integer from 1 to 10,000,000, got 0"),
+        ({"trials": 10**7 + 1}, "got 10000001"),
+        ({"trials": 10**30}, "got 1000000000000000000000000000000"),
         ({"trials": -3}, "got -3"),
         ({"trials": 2.5}, "got 2.5"),
         ({"trials": True}, "got True"),
-        ({"seed": -1}, "the seed must be an integer >= 0"),
+        ({"seed": -1}, "the seed must be an integer from 0 to 2^64 - 1"),
         ({"start": [0.1]}, "a start state has 2 numbers"),
         ({"policy": "sideways"}, "unknown policy"),
     ],

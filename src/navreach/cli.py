@@ -21,6 +21,7 @@ from rich.table import Table
 from ._version import __version__
 from .choices import ArithmeticName, FigureKind, NoiseMode, Policy, Precision
 from .errors import NavreachError, QueryError
+from .limits import MAX_SEED, MAX_STEPS, MAX_STRIDES, MAX_TRIALS
 from .files import Interrupted, interruption, note_interruption, refuse_inputs_as_outputs
 from .vectors import Flaw, VectorFlaw, parse_vector
 
@@ -184,7 +185,7 @@ def compute(
         None, "-o", "--output", help="Result file (one scenario) or an existing folder. Default: <stem>.h5 here."
     ),
     arithmetic: ArithmeticName = typer.Option(ArithmeticName.FLOAT, "--arithmetic", help="float or exact (GMP rationals)."),
-    max_steps: Optional[int] = typer.Option(None, "--max-steps", min=1, help="Override the scenario's max_steps (K)."),
+    max_steps: Optional[int] = typer.Option(None, "--max-steps", min=1, max=MAX_STEPS, help="Override the scenario's max_steps (K)."),
     nominal: bool = typer.Option(
         False, "--nominal", help="Ignore the scenario's disturbance key: the nominal sets, to compare with the robust ones."
     ),
@@ -377,15 +378,15 @@ def simulate(
     result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
     start: str = typer.Option(..., "--start", help="The start apex state, comma-separated (X,XDOT for the hopper)."),
     policy: Policy = typer.Option(Policy.NAVREACH, "--policy", help="How u is chosen each stride."),
-    steps: Optional[int] = typer.Option(None, "--steps", min=0, help="The most strides to take. Default: K + 10."),
+    steps: Optional[int] = typer.Option(None, "--steps", min=0, max=MAX_STRIDES, help="The most strides to take. Default: K + 10."),
     noise: Optional[str] = typer.Option(
         None, "--noise", help="Apex noise: half-widths, comma-separated (SX,SXDOT), or W for the scenario's disturbance set."
     ),
     noise_mode: NoiseMode = typer.Option(
         NoiseMode.UNIFORM, "--noise-mode", help="uniform (in the noise set), vertices (a random vertex) or adversarial (the worst vertex)."
     ),
-    seed: int = typer.Option(0, "--seed", min=0, help="Seed of the noise and of relation-random."),
-    trials: Optional[int] = typer.Option(None, "--trials", min=1, help="Run N trials and print a Monte Carlo summary instead of the strides."),
+    seed: int = typer.Option(0, "--seed", min=0, max=MAX_SEED, help="Seed of the noise and of relation-random."),
+    trials: Optional[int] = typer.Option(None, "--trials", min=1, max=MAX_TRIALS, help="Run N trials and print a Monte Carlo summary instead of the strides."),
     output: Optional[Path] = typer.Option(
         None, "-o", "--output", help="Write the run as JSON to this file (with --trials: the summary)."
     ),

@@ -39,6 +39,7 @@ from navreach.choices import ScenarioKind, choice_values
 from navreach.errors import GeometryError, ScenarioError
 from navreach.geometry.arithmetic import FLOAT
 from navreach.geometry.enumeration import chebyshev_ball, h_to_v
+from navreach.limits import MAX_STEPS
 from navreach.tolerances import CONTAINS_TOL, INTERIOR_TOL
 from navreach.vectors import Flaw, VectorFlaw, parse_vector
 
@@ -75,10 +76,6 @@ MAX_NESTING: int = 64
 #: The largest magnitude of a number in a scenario file.  Below 2**53 (about 9.007e15)
 #: every integer is exactly a double, so float and exact arithmetic read the same numbers.
 MAX_MAGNITUDE: float = 1e15
-
-#: The largest step bound ``K`` (``max_steps``, ``--max-steps``).  The bundled scenarios
-#: use 20; each step is at least one union of polytopes, computed and stored.
-MAX_STEPS: int = 10_000
 
 #: An integer literal with more digits than this is not converted (see `_HugeInteger`);
 #: such an integer is far above `MAX_MAGNITUDE` anyway.

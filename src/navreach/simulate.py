@@ -100,6 +100,7 @@ import numpy as np
 from .choices import NoiseMode, Outcome, Policy, choice_values
 from .control import boundary_distance, choose_control, classify_states, control_relation
 from .errors import QueryError
+from .limits import MAX_SEED, MAX_STRIDES, MAX_TRIALS
 from .geometry import FLOAT, Polytope
 from .result import ReachResult
 from .runs import Run, Stride, TrialSummary
@@ -223,8 +224,8 @@ def simulate_trials(
     QueryError
         As :func:`simulate` does, and for a number of trials that is not an integer >= 1.
     """
-    if isinstance(trials, bool) or not isinstance(trials, (int, np.integer)) or trials < 1:
-        raise QueryError(f"the number of trials must be an integer >= 1, got {trials!r}")
+    if isinstance(trials, bool) or not isinstance(trials, (int, np.integer)) or not 1 <= trials <= MAX_TRIALS:
+        raise QueryError(f"the number of trials must be an integer from 1 to {MAX_TRIALS:,}, got {trials!r}")
     _check_seed(seed)
     loop = _ClosedLoop(result, start, policy, steps, noise, noise_mode)
     outcomes: list[str] = []
@@ -289,8 +290,8 @@ def _recorded_seed(seed: int | np.random.SeedSequence) -> tuple[int | None, int 
 
 
 def _check_seed(seed: Any) -> None:
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise QueryError(f"the seed must be an integer >= 0, got {seed!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed <= MAX_SEED:
+        raise QueryError(f"the seed must be an integer from 0 to 2^64 - 1, got {seed!r}")
 
 
 class _ClosedLoop:
@@ -320,6 +321,8 @@ class _ClosedLoop:
         if policy in ("max-accel", "max-decel") and pb.system.m != 1:
             raise QueryError(f"policy {policy} needs a scalar control; this scenario has {pb.system.m}")
         self.limit = result.sets.K + 10 if steps is None else steps
+        if self.limit > MAX_STRIDES:
+            raise QueryError(f"the stride limit must be at most {MAX_STRIDES:,}, got {self.limit}")
         if self.limit < 0:
             raise QueryError(f"the stride limit must be >= 0, got {self.limit}")
         self.policy = policy
@@ -428,6 +431,10 @@ def _noise_set(result: ReachResult, noise: Sequence[float] | str | None) -> tupl
     amplitude = _vector(noise, n, f"the noise has {n} numbers ({names})", "noise half-widths must be finite numbers")
     if np.any(amplitude < 0):
         raise QueryError("noise half-widths must not be negative")
+    lo, hi = (np.asarray(v, dtype=np.float64) for v in result.problem.domain.box)
+    if np.any(amplitude > hi - lo):
+        size = ", ".join(f"{name} {width:g}" for name, width in zip(result.scenario.state_names, hi - lo))
+        raise QueryError(f"noise half-widths must be at most the size of D's box ({size}); got {', '.join(f'{v:g}' for v in amplitude)}")
     spec = tuple(float(v) for v in amplitude)
     return spec, (_NoiseSet.box(amplitude) if np.any(amplitude > 0) else None)
 
