@@ -24,6 +24,7 @@ from typer.testing import CliRunner, Result
 
 from navreach import __version__, cli
 from navreach.cli import app
+from navreach.errors import ScenarioError
 from navreach.query import query_states
 from navreach.result import ReachResult
 from navreach.store import read_result
@@ -462,8 +463,13 @@ def test_validate_refuses_a_fifo_and_a_device(tmp_path: Path) -> None:
 
 
 def test_compute_max_steps_above_the_bound(tmp_path: Path, tiny_file: Path) -> None:
-    assert_error(invoke("compute", tiny_file, "--max-steps", "10001", "-o", tmp_path / "x.h5"), f"{tiny_file}: max_steps: must be at most 10000, got 10001")
+    assert_usage_error(invoke("compute", tiny_file, "--max-steps", "10001", "-o", tmp_path / "x.h5"), "--max-steps", "less than or equal to 10000")
     assert h5_files(tmp_path) == []
+    # The library refuses it as well, naming the key.
+    from navreach.scenario import load_scenario
+
+    with pytest.raises(ScenarioError, match="max_steps: must be at most 10000, got 10001"):
+        load_scenario(tiny_file).with_max_steps(10001)
 
 
 def test_validate_without_files_is_a_usage_error() -> None:
