@@ -11,7 +11,7 @@ import signal
 import sys
 import traceback
 from pathlib import Path
-from typing import Any, Callable, List, Optional
+from typing import Any, Callable, List, Optional, Sequence
 
 import typer
 from typer.core import TyperGroup
@@ -32,8 +32,8 @@ EXIT_SIGNAL_BASE = 128
 
 # click's exception classes, as typer's public BadParameter descends from them (typer may
 # vendor click or depend on it).
-_UsageError = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "UsageError")
-_ClickError = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "ClickException")
+_UsageError: type[Exception] = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "UsageError")
+_ClickError: type[Exception] = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "ClickException")
 
 #: Where a bug is reported (printed with its one line).
 REPORT = "please report it with the command line; --debug prints the traceback"
@@ -49,7 +49,15 @@ class _Boundary(TyperGroup):
     navreach errors into one line and exit 1 themselves (:func:`_run`).
     """
 
-    def main(self, args: Any = None, prog_name: Any = None, complete_var: Any = None, standalone_mode: bool = True, **extra: Any) -> Any:
+    def main(
+        self,
+        args: Sequence[str] | None = None,
+        prog_name: str | None = None,
+        complete_var: str | None = None,
+        standalone_mode: bool = True,
+        windows_expand_args: bool = True,
+        **extra: Any,
+    ) -> Any:
         previous = _install_signal_handlers()
         try:
             code = self._main(args, prog_name, complete_var, **extra)
@@ -63,13 +71,14 @@ class _Boundary(TyperGroup):
         try:
             code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
         except _UsageError as exc:
-            where = f"{exc.ctx.command_path}: " if exc.ctx is not None else ""
-            hint = f" (see '{exc.ctx.command_path} --help')" if exc.ctx is not None else ""
-            _line(f"navreach: usage error: {where}{_flat(exc.format_message())}{hint}")
+            ctx = getattr(exc, "ctx", None)
+            where = f"{ctx.command_path}: " if ctx is not None else ""
+            hint = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
+            _line(f"navreach: usage error: {where}{_flat(_message(exc))}{hint}")
             return EXIT_USAGE
         except _ClickError as exc:
-            _line(f"navreach: error: {_flat(exc.format_message())}")
-            return exc.exit_code
+            _line(f"navreach: error: {_flat(_message(exc))}")
+            return int(getattr(exc, "exit_code", EXIT_ERROR))
         except (typer.Abort, KeyboardInterrupt, Interrupted):
             code = 130
         except SystemExit as exc:  # a typer.Exit raised outside click's handling
@@ -100,6 +109,12 @@ def _line(text: str) -> None:
     err.print(text, markup=False, soft_wrap=True)
 
 
+def _message(exc: Exception) -> str:
+    """A click exception's message (``format_message``), or its text."""
+    fmt = getattr(exc, "format_message", None)
+    return str(fmt()) if callable(fmt) else str(exc)
+
+
 def _flat(text: str) -> str:
     """*text* on one line (click's messages may hold newlines)."""
     return " ".join(text.split())
@@ -113,7 +128,7 @@ def _interrupt(signum: int, frame: Any) -> None:
 
 
 def _install_signal_handlers() -> dict[int, Any]:
-    previous = {}
+    previous: dict[int, Any] = {}
     for signum in (signal.SIGINT, signal.SIGTERM):
         try:
             previous[signum] = signal.signal(signum, _interrupt)
@@ -349,6 +364,7 @@ def query(
     def action() -> None:
         result = read_result(result_file)
         names = result.scenario.state_names
+        states: Any
         if points is not None:
             states = read_points_csv(points, names)
         else:

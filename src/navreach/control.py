@@ -45,7 +45,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any, Sequence, overload
 
 import numpy as np
 
@@ -251,6 +251,12 @@ def _polytope_json(p: Polytope) -> dict:
     return {"A": p.A.astype(np.float64).tolist(), "b": p.b.astype(np.float64).tolist()}
 
 
+@overload
+def control_relation(result: ReachResult, q: Sequence[float], k: int) -> tuple[int, list]: ...
+@overload
+def control_relation(result: ReachResult, q: Sequence[float], k: None = None) -> tuple[int | None, list | None]: ...
+
+
 def control_relation(result: ReachResult, q: Sequence[float], k: int | None = None) -> tuple[int | None, list | None]:
     """Equation 1: ``(k, U_{q,k})`` with ``k = min J_q``, or ``(None, U)`` when J_q is empty.
 
@@ -403,8 +409,8 @@ def choose_control(result: ReachResult, q: Sequence[float], k: int, relation: li
     u_vec = _piece_choice(result, q, k)
     y = _next_state(result, q, u_vec)
     margin = float(boundary_distance(result, k - 1, y[None, :])[0])
-    u: Any = float(u_vec[0]) if pb.system.m == 1 else tuple(float(v) for v in u_vec)
-    return ControlChoice(u, k, margin, relation)
+    chosen: Any = float(u_vec[0]) if pb.system.m == 1 else tuple(float(v) for v in u_vec)
+    return ControlChoice(chosen, k, margin, relation)
 
 
 # --------------------------------------------------------------------------------------
@@ -655,7 +661,7 @@ def _quadratic_roots(coef: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------------------
 
 
-def _next_state(result: ReachResult, q: Sequence[float], u: Sequence[float]) -> np.ndarray:
+def _next_state(result: ReachResult, q: Sequence[float], u: Any) -> np.ndarray:
     system = result.problem.system
     A, B, c = (x.astype(np.float64) for x in (system.A, system.B, system.c))
     return A @ np.asarray(q, dtype=np.float64) + B @ np.asarray(u, dtype=np.float64) + c

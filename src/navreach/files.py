@@ -37,8 +37,8 @@ def atomic_output(path: str | os.PathLike) -> Iterator[Path]:
     if target.is_dir():
         raise NavreachError(f"{path}: cannot write: it is a folder")
     if target.exists() and not target.is_file():
-        with _streamed_output(target) as tmp:
-            yield tmp
+        with _streamed_output(target) as streamed:
+            yield streamed
         return
     tmp: Path | None = None
     try:

@@ -9,6 +9,7 @@ crossing direction, and for segment ``i`` the endpoints ``(x1, y1) < (x2, y2)``.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 from .geometry import AffineSystem, Arithmetic, Polytope, to_rational
 from .scenario import HopperModel
@@ -27,8 +28,8 @@ def apex_map(model: HopperModel, arith: Arithmetic) -> AffineSystem:
     ``x+ = x + u_T xdot + (2 xdot + u u_T) s + (u_T^2 / 2) u`` and ``xdot+ = xdot + u u_T``
     with ``s = sqrt(2/g (y - y_TD))``, the flight time from apex to touchdown.
     """
-    s = fall_time(model, model.touchdown_height)
-    uT = model.stance_time
+    s: Any = fall_time(model, model.touchdown_height)
+    uT: Any = model.stance_time
     if arith.exact:
         s, uT = to_rational(s), to_rational(uT)
     A = [[1, uT + 2 * s], [0, 1]]

@@ -911,7 +911,8 @@ def _chebyshev_radius(poly: Halfspaces) -> float | None:
     The geometry engine's Chebyshev LP; only ``radius > INTERIOR_TOL`` matters here.
     """
     radius, _ = chebyshev_ball(FLOAT, np.array(poly.A, dtype=float), np.array(poly.b, dtype=float))
-    return None if radius < 0 else float(radius)
+    value = float(radius)  # type: ignore[arg-type]  # a float in float mode
+    return None if value < 0 else value
 
 
 def _is_bounded(poly: Halfspaces) -> bool:

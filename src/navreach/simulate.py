@@ -371,9 +371,9 @@ class _ClosedLoop:
                     if on_stride is not None:
                         on_stride(strides[i][-1])
                     del states[i]
-                    runs[i] = self._finish(strides[i], outcomes[i], seeds[i])
+                    ended = runs[i] = self._finish(strides[i], outcomes[i], seeds[i])
                     if on_run is not None:
-                        on_run(i, runs[i])
+                        on_run(i, ended)
                     continue
                 u, margin = self._control(here, k, region, rngs[i])
                 strides[i].append(Stride(index, here, region, k, u, margin))

@@ -92,7 +92,7 @@ def read_emulation(text: str) -> list[tuple[int, int, float]]:
     >>> read_emulation("00000000 00000002 3f800000\\nend\\n")
     [(0, 2, 1.0)]
     """
-    out = []
+    out: list[tuple[int, int, float]] = []
     for line in text.splitlines():
         parts = line.split()
         if parts == ["end"]:

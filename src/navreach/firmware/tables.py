@@ -35,6 +35,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -130,7 +131,7 @@ def _union_boundary(result: ReachResult, j: int, metric: np.ndarray) -> tuple[np
         d = d / np.linalg.norm(d)
         n = np.array([-d[1], d[0]])
         rows.append([n[0], n[1], float(n @ P0), float(d @ P0), float(d @ P1)])
-    verts = []
+    verts: list[np.ndarray] = []
     for _, E in S:
         incoming = [i for i in range(len(S)) if np.linalg.norm(S[i, 1] - E) <= SHARED_FACET_TOL]
         outgoing = [i for i in range(len(S)) if np.linalg.norm(S[i, 0] - E) <= SHARED_FACET_TOL]
@@ -449,6 +450,7 @@ def build_tables(result: ReachResult, precision: str = "float", grid: int = GRID
             if best is not None and line_cost >= best[0]:
                 break  # finer grids only get dearer from here
             best = (line_cost, grid_k)
+        assert best is not None  # the first grid is always kept
         line_cost, grid_k = best
         o, hz, n = grid_k["o"], grid_k["hz"], grid_k["n"]
         zgrid.append([o[0], o[1], _round(1 / hz[0], precision, 0), _round(1 / hz[1], precision, 0), hz[0], hz[1]])
@@ -476,7 +478,7 @@ def build_tables(result: ReachResult, precision: str = "float", grid: int = GRID
     uc, uh = (ulo + uhi) / 2, (uhi - ulo) / 2
     R_arr = np.array(rows, dtype=np.float64)
     C_arr = np.array(crows, dtype=np.float64).reshape(-1, 4)
-    store = {"rowidx": [], "csub": [], "crowidx": [], "seen": {}}
+    store: dict[str, Any] = {"rowidx": [], "csub": [], "crowidx": [], "seen": {}}
     stats = {"max_kept": 1, "max_terms": max_terms, "max_cand": 1, "max_pieces": 1}
 
     def intern(key: str, seq: list) -> int:

@@ -11,6 +11,8 @@ states whose robust steps are k) take the same shades; its disturbance set W is 
 
 from __future__ import annotations
 
+from typing import Any
+
 from matplotlib import colormaps
 from matplotlib.colors import to_rgba
 
@@ -78,9 +80,14 @@ def band_colors(count: int, lightest: float = BAND_LIGHTEST) -> list[tuple[float
     if count <= 0:
         return []
     if count == 1:
-        return [tuple(cmap(BAND_DARKEST))]
+        return [_rgba(cmap(BAND_DARKEST))]
     step = (BAND_DARKEST - lightest) / (count - 1)
-    return [tuple(cmap(BAND_DARKEST - i * step)) for i in range(count)]
+    return [_rgba(cmap(BAND_DARKEST - i * step)) for i in range(count)]
+
+
+def _rgba(color: Any) -> tuple[float, float, float, float]:
+    r, g, b, a = color
+    return float(r), float(g), float(b), float(a)
 
 
 def policy_style(policy: str, others: list[str]) -> tuple[tuple[float, float, float, float], str]:

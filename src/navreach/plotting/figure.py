@@ -166,7 +166,7 @@ def _draw_comparison(
 
 def _figure_legend(fig: Figure, handles: list[Any], ncol: int = 4) -> None:
     """The legend below the panels, in as many columns (at most *ncol*) as fit its width."""
-    renderer = fig.canvas.get_renderer()
+    renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]  # the Agg canvas of new_figure
     for columns in range(min(ncol, len(handles)), 0, -1):
         legend = fig.legend(handles=handles, loc="outside lower center", ncol=columns, fontsize=8, frameon=False)
         if columns == 1 or legend.get_window_extent(renderer).width <= fig.bbox.width:

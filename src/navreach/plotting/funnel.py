@@ -239,7 +239,7 @@ def draw_funnel(
         order = range(count, 0, -1) if result.robust else range(1, count + 1)
         for k in order:
             segments = boundary_segments(result, k, sets="R")
-            ax.add_collection(LineCollection(segments, colors=[colors[k - 1]], linewidths=1.3, zorder=2))
+            ax.add_collection(LineCollection(list(segments), colors=[colors[k - 1]], linewidths=1.3, zorder=2))
     else:
         for k in range(1, count + 1):
             _fill(ax, [_vertices(p) for p in result.P[k].pieces], colors[k - 1], 1)
