@@ -45,6 +45,8 @@ run: $(STAMP)
 	$(BIN)/navreach plot $(OUT)/gap-robust-nominal.h5 --compare $(OUT)/gap-robust.h5 -o $(OUT)/gap-robust-compare.png
 
 test: $(STAMP)
+	$(BIN)/ruff check src tests bench tools
+	$(BIN)/mypy
 	$(BIN)/python -m pytest
 
 bench: $(STAMP)

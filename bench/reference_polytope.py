@@ -266,7 +266,7 @@ def hopper_problem(apex_height=0.65, touchdown_height=0.32, stance_time=0.2,
     goal_rows, goal_rhs = [], []
     obstacles = []
     for seg in segments:
-        (x1, y1), (x2, y2) = sorted((tuple(map(float, p)) for p in seg))
+        (x1, y1), (x2, y2) = sorted(tuple(map(float, p)) for p in seg)
         if y <= max(y1, y2):
             raise ValueError("apex height must exceed the segment endpoints")
         s1 = math.sqrt(2.0 / g * (y - y1))

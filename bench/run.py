@@ -19,9 +19,9 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-import reference_polytope as ref  # noqa: E402
-
 import navreach  # noqa: E402
+
+import reference_polytope as ref  # noqa: E402
 
 
 def _time(fn, repeat: int) -> tuple[float, object]:
@@ -90,18 +90,18 @@ def main(argv: list[str] | None = None) -> int:
             continue
         if path.stem in BENCH_STEPS:
             scenario = scenario.with_max_steps(BENCH_STEPS[path.stem])
-        t_float, res = _time(lambda: navreach.compute_reach(scenario, "float"), args.repeat)
-        t_exact, _ = _time(lambda: navreach.compute_reach(scenario, "exact"), args.repeat_slow)
+        t_float, res = _time(lambda scenario=scenario: navreach.compute_reach(scenario, "float"), args.repeat)
+        t_exact, _ = _time(lambda scenario=scenario: navreach.compute_reach(scenario, "exact"), args.repeat_slow)
         K = res.sets.K  # the reference has no fixed-point test: give it the same K
         inputs = _reference_inputs(res)
-        t_ref, out = _time(lambda: ref.compute_reference(*inputs, K, partition=False), args.repeat_reference)
+        t_ref, out = _time(lambda inputs=inputs, K=K: ref.compute_reference(*inputs, K, partition=False), args.repeat_reference)
         diff = max(abs(ref.region_volume(r) - ours.volume()) for r, ours in zip(out["R"], res.R))
         print(
             f"{scenario.name:<18}{K:>4}{t_float * 1e3:>13.1f} ms{t_exact * 1e3:>13.1f} ms{t_ref:>12.2f} s"
             f"{t_ref / t_float:>12.1f}x{t_ref / t_exact:>12.2f}x{diff:>15.2e}"
         )
         if args.full_reference:
-            t_full, full = _time(lambda: ref.compute_reference(*inputs, K), 1)
+            t_full, full = _time(lambda inputs=inputs, K=K: ref.compute_reference(*inputs, K), 1)
             pdiff = max(abs(ref.region_volume(p) - ours.volume()) for p, ours in zip(full["P"], res.P))
             full_rows.append((scenario.name, K, t_float, t_exact, t_full, pdiff))
     if full_rows:

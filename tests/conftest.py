@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import functools
 import os
-from typing import Callable
+from collections.abc import Callable
 
 import pytest
 from hypothesis import HealthCheck, settings
@@ -29,13 +29,13 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 MODES = {"float": FLOAT, "exact": EXACT}
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def cached_problem(text: str, mode: str) -> NavigationProblem:
     """The navigation problem of scenario *text* in arithmetic *mode*, built once."""
     return build_problem(parse_scenario(text), MODES[mode])
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def cached_reach(text: str, mode: str, max_steps: int) -> ReachSets:
     """``reach_sets`` of scenario *text*, computed once per mode and step bound."""
     return reach_sets(cached_problem(text, mode), max_steps)
@@ -87,10 +87,11 @@ def tiny_reach(arith: Arithmetic) -> tuple[NavigationProblem, ReachSets]:
 
 from navreach import __version__  # noqa: E402
 from navreach.result import ReachResult  # noqa: E402
-from texts import TINY_YAML
+
+from texts import TINY_YAML  # noqa: E402
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def cached_result(text: str, mode: str) -> ReachResult:
     """The ``ReachResult`` of scenario *text* up to its ``max_steps``, from the cached sets."""
     scenario = parse_scenario(text)

@@ -11,7 +11,6 @@ import hashlib
 import io
 import json
 import os
-import re
 import signal
 from pathlib import Path
 from typing import Any
@@ -28,6 +27,7 @@ from navreach.errors import ScenarioError
 from navreach.query import query_states
 from navreach.result import ReachResult
 from navreach.store import read_result
+
 from clicheck import assert_error, assert_usage_error, plain
 from texts import SCENARIOS
 from texts import SLIDER_YAML as _SLIDER_K3

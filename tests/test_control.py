@@ -8,7 +8,8 @@ the robust choice is compared with a dense search over u.
 from __future__ import annotations
 
 import math
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import pytest
@@ -21,9 +22,9 @@ from navreach.errors import QueryError
 from navreach.query import query_states
 from navreach.result import ReachResult
 from navreach.tolerances import ROBUST_TOL
+
 from strategies import state_in_R
 from texts import PLANE_YAML, SLIDER_YAML, bundled
-
 
 #: The slider measured with x in units of 2 (z = (x / 2, y)).
 SLIDER_METRIC_YAML = SLIDER_YAML.replace("max_steps: 3\n", "max_steps: 3\nmetric: [2.0, 1.0]\n")

@@ -22,7 +22,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from texts import SLIDER_YAML
 from typer.testing import CliRunner
 
 from navreach import compute_reach, load_scenario
@@ -30,6 +29,8 @@ from navreach.control import boundary_distance, choose_control, classify_states,
 from navreach.firmware import export_firmware
 from navreach.firmware.emulation import read_emulation, write_emulation
 from navreach.scenario import parse_scenario
+
+from texts import SLIDER_YAML
 
 SCENARIOS = sorted((Path(__file__).resolve().parent.parent / "scenarios").glob("*.yaml"))
 NAMES = [p.stem for p in SCENARIOS]

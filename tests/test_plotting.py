@@ -25,6 +25,7 @@ from typer.testing import CliRunner, Result
 
 from navreach import compute_reach, load_scenario, parse_scenario, write_result
 from navreach.cli import app
+from navreach.control import classify_state
 from navreach.errors import NavreachError
 from navreach.hopper import fall_time
 from navreach.plotting import (
@@ -45,12 +46,12 @@ from navreach.plotting import (
     read_run,
     save_figure,
 )
-from clicheck import assert_usage_error
-from navreach.control import classify_state
 from navreach.plotting.labels import run_label
 from navreach.result import ReachResult
 from navreach.runs import Run, write_run
 from navreach.simulate import simulate, trial_seed
+
+from clicheck import assert_usage_error
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 FIXTURES = Path(__file__).resolve().parent / "fixtures"

@@ -9,23 +9,23 @@ query module, so that they check it rather than restate it.
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
+from navreach.control import REGIONS, classify_state, control_relation
 from navreach.errors import QueryError
 from navreach.geometry import FLOAT, Polytope, to_rational
-from navreach.control import REGIONS, classify_state, control_relation
 from navreach.query import StateReport, query_states, read_points_csv
 from navreach.result import ReachResult
 from navreach.tolerances import AGREEMENT_TOL
+
 from texts import PLANE_YAML, SLIDER_YAML
-
-
 
 MODES = ("float", "exact")
 SCALAR_SCENARIOS = ("tiny", "slider")

@@ -25,6 +25,7 @@ from navreach.errors import FormatError, NavreachError
 from navreach.result import ReachResult
 from navreach.runs import MAX_RUN_BYTES, RUN_FORMAT, SUMMARY_FORMAT, check_run, parse_run, read_run
 from navreach.simulate import NOISE_MODES, OUTCOMES, trial_seed
+
 from texts import PLANE_YAML, SCENARIOS
 
 FIXTURES = Path(__file__).resolve().parent / "fixtures"

@@ -17,7 +17,6 @@ import pytest
 import yaml
 from hypothesis import given
 from hypothesis import strategies as st
-from texts import TINY_YAML
 
 import navreach.scenario as scenario_module
 from navreach.errors import ScenarioError
@@ -33,6 +32,8 @@ from navreach.scenario import (
     load_scenario,
     parse_scenario,
 )
+
+from texts import TINY_YAML
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 

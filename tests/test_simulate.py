@@ -21,17 +21,16 @@ from typer.testing import CliRunner, Result
 
 from navreach import FLOAT, Polytope, Run, load_scenario, parse_scenario, simulate
 from navreach.cli import app
-from navreach.control import boundary_distance, boundary_segments
+from navreach.control import boundary_distance, boundary_segments, classify_state
 from navreach.errors import QueryError
-from navreach.control import classify_state
 from navreach.result import ReachResult, compute_reach
 from navreach.runs import TrialSummary
 from navreach.simulate import NOISE_MODES, OUTCOMES, POLICIES, simulate_trials, trial_seed
 from navreach.store import read_result
 from navreach.tolerances import INTERIOR_TOL
+
 from strategies import state_in_R
 from texts import PLANE_YAML, SCENARIOS, bundled
-
 
 
 @pytest.fixture(scope="module")
@@ -433,7 +432,7 @@ POINT_W = "{lower: [0.02, -0.01], upper: [0.02, -0.01]}"
 RECOVERED_TOL = 1e-12
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _di_nominal(disturbance: str) -> ReachResult:
     """The nominal sets (K = 3) of the double integrator whose scenario has *disturbance* as W."""
     scenario = parse_scenario(DI_TEXT + f"disturbance: {disturbance}\n")

@@ -19,8 +19,8 @@ from navreach.geometry import Union
 from navreach.result import ReachResult, compute_reach
 from navreach.scenario import load_scenario
 from navreach.store import FORMAT_VERSION, read_result, write_result
-from texts import TINY_YAML as TINY
 
+from texts import TINY_YAML as TINY
 
 GROUP_TYPES = {"result", "system", "sets", "polytope", "union", "union-sequence"}
 

@@ -108,15 +108,15 @@ def __dir__() -> list[str]:
     return sorted(set(globals()) | set(__all__))
 
 
-if TYPE_CHECKING:  # the same names, for type checkers and editors
-    from .control import ControlChoice, boundary_distance, classify_states, control_relation, robust_control
-    from .errors import FirmwareError, FormatError, GeometryError, NavreachError, QueryError, ScenarioError
-    from .geometry import EXACT, FLOAT, AffineSystem, Polytope, Union, minkowski_sum, pontryagin_difference
-    from .problem import NavigationProblem, build_problem
-    from .query import StateReport, query_states
-    from .reach import ReachSets, StepReport, reach_sets
-    from .result import ReachResult, compute_reach
-    from .scenario import Scenario, load_scenario, parse_scenario
-    from .runs import Run, Stride, TrialSummary, read_run, write_run, write_summary
-    from .simulate import simulate, simulate_trials, trial_seed
-    from .store import read_result, write_result
+if TYPE_CHECKING:  # the same names, for type checkers and editors (re-exported through __all__)
+    from .control import ControlChoice, boundary_distance, classify_states, control_relation, robust_control  # noqa: F401
+    from .errors import FirmwareError, FormatError, GeometryError, NavreachError, QueryError, ScenarioError  # noqa: F401
+    from .geometry import EXACT, FLOAT, AffineSystem, Polytope, Union, minkowski_sum, pontryagin_difference  # noqa: F401
+    from .problem import NavigationProblem, build_problem  # noqa: F401
+    from .query import StateReport, query_states  # noqa: F401
+    from .reach import ReachSets, StepReport, reach_sets  # noqa: F401
+    from .result import ReachResult, compute_reach  # noqa: F401
+    from .runs import Run, Stride, TrialSummary, read_run, write_run, write_summary  # noqa: F401
+    from .scenario import Scenario, load_scenario, parse_scenario  # noqa: F401
+    from .simulate import simulate, simulate_trials, trial_seed  # noqa: F401
+    from .store import read_result, write_result  # noqa: F401

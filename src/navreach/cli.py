@@ -10,19 +10,20 @@ import json
 import signal
 import sys
 import traceback
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, Callable, List, Optional, Sequence
+from typing import Any
 
 import typer
-from typer.core import TyperGroup
 from rich.console import Console
 from rich.table import Table
+from typer.core import TyperGroup
 
 from ._version import __version__
 from .choices import ArithmeticName, FigureKind, NoiseMode, Policy, Precision
 from .errors import NavreachError, QueryError
-from .limits import MAX_SEED, MAX_STEPS, MAX_STRIDES, MAX_TRIALS
 from .files import Interrupted, interruption, note_interruption, refuse_inputs_as_outputs
+from .limits import MAX_SEED, MAX_STEPS, MAX_STRIDES, MAX_TRIALS
 from .vectors import Flaw, VectorFlaw, parse_vector
 
 #: Exit codes besides 0: a user's error, a usage error, a bug (navreach's own), and
@@ -181,7 +182,7 @@ def main(
     _debug = debug
 
 
-def _outputs(scenarios: List[Path], output: Optional[Path]) -> List[Path]:
+def _outputs(scenarios: list[Path], output: Path | None) -> list[Path]:
     if output is not None and not output.is_dir():
         if len(scenarios) > 1:
             raise typer.BadParameter("names one file; with several scenarios give a folder or leave it out", param_hint="-o/--output")
@@ -195,12 +196,12 @@ def _outputs(scenarios: List[Path], output: Optional[Path]) -> List[Path]:
 
 @app.command()
 def compute(
-    scenarios: List[Path] = typer.Argument(..., help="Scenario YAML files, computed in turn."),
-    output: Optional[Path] = typer.Option(
+    scenarios: list[Path] = typer.Argument(..., help="Scenario YAML files, computed in turn."),
+    output: Path | None = typer.Option(
         None, "-o", "--output", help="Result file (one scenario) or an existing folder. Default: <stem>.h5 here."
     ),
     arithmetic: ArithmeticName = typer.Option(ArithmeticName.FLOAT, "--arithmetic", help="float or exact (GMP rationals)."),
-    max_steps: Optional[int] = typer.Option(None, "--max-steps", min=1, max=MAX_STEPS, help="Override the scenario's max_steps (K)."),
+    max_steps: int | None = typer.Option(None, "--max-steps", min=1, max=MAX_STEPS, help="Override the scenario's max_steps (K)."),
     nominal: bool = typer.Option(
         False, "--nominal", help="Ignore the scenario's disturbance key: the nominal sets, to compare with the robust ones."
     ),
@@ -326,7 +327,7 @@ def info(result_file: Path = typer.Argument(..., help="A result file written by 
 
 
 @app.command()
-def validate(scenarios: List[Path] = typer.Argument(..., help="Scenario YAML files to check.")) -> None:
+def validate(scenarios: list[Path] = typer.Argument(..., help="Scenario YAML files to check.")) -> None:
     """Check scenario files without computing anything."""
     from .problem import check_problem
     from .scenario import load_scenario
@@ -346,8 +347,8 @@ def validate(scenarios: List[Path] = typer.Argument(..., help="Scenario YAML fil
 @app.command(context_settings={"ignore_unknown_options": True})
 def query(
     result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
-    state: Optional[List[str]] = typer.Argument(None, help="One state, its components in order (x xdot for the hopper)."),
-    points: Optional[Path] = typer.Option(None, "--points", help="CSV file of states, with a header naming the components."),
+    state: list[str] | None = typer.Argument(None, help="One state, its components in order (x xdot for the hopper)."),
+    points: Path | None = typer.Option(None, "--points", help="CSV file of states, with a header naming the components."),
 ) -> None:
     """Region, minimum steps and control relation of states, one JSON object per line."""
     from .query import query_states, read_points_csv
@@ -376,7 +377,7 @@ def query(
     _run(action)
 
 
-def _state_numbers(tokens: List[str], names) -> List[float]:
+def _state_numbers(tokens: list[str], names) -> list[float]:
     """The STATE argument of ``navreach query``: one number per state component, finite."""
 
     def bad(flaw: VectorFlaw) -> QueryError:
@@ -394,16 +395,16 @@ def simulate(
     result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
     start: str = typer.Option(..., "--start", help="The start apex state, comma-separated (X,XDOT for the hopper)."),
     policy: Policy = typer.Option(Policy.NAVREACH, "--policy", help="How u is chosen each stride."),
-    steps: Optional[int] = typer.Option(None, "--steps", min=0, max=MAX_STRIDES, help="The most strides to take. Default: K + 10."),
-    noise: Optional[str] = typer.Option(
+    steps: int | None = typer.Option(None, "--steps", min=0, max=MAX_STRIDES, help="The most strides to take. Default: K + 10."),
+    noise: str | None = typer.Option(
         None, "--noise", help="Apex noise: half-widths, comma-separated (SX,SXDOT), or W for the scenario's disturbance set."
     ),
     noise_mode: NoiseMode = typer.Option(
         NoiseMode.UNIFORM, "--noise-mode", help="uniform (in the noise set), vertices (a random vertex) or adversarial (the worst vertex)."
     ),
     seed: int = typer.Option(0, "--seed", min=0, max=MAX_SEED, help="Seed of the noise and of relation-random."),
-    trials: Optional[int] = typer.Option(None, "--trials", min=1, max=MAX_TRIALS, help="Run N trials and print a Monte Carlo summary instead of the strides."),
-    output: Optional[Path] = typer.Option(
+    trials: int | None = typer.Option(None, "--trials", min=1, max=MAX_TRIALS, help="Run N trials and print a Monte Carlo summary instead of the strides."),
+    output: Path | None = typer.Option(
         None, "-o", "--output", help="Write the run as JSON to this file (with --trials: the summary)."
     ),
 ) -> None:
@@ -439,7 +440,7 @@ def simulate(
     _run(action)
 
 
-def _noise_option(text: Optional[str], names):
+def _noise_option(text: str | None, names):
     """``--noise``: None, the literal W (the scenario's disturbance set) or half-widths."""
     if text is None:
         return None
@@ -462,7 +463,7 @@ def _trials_with_progress(result, q, policy: str, trials: int, steps, noise, see
         return simulate_trials(result, q, policy, trials, steps, noise, seed, noise_mode, on_trial=lambda i, run: bar.update(task, completed=i + 1))
 
 
-def _summary_lines(summary, names) -> List[str]:
+def _summary_lines(summary, names) -> list[str]:
     """The Monte Carlo summary block of ``navreach simulate --trials``."""
     start = " ".join(f"{name}={value:.4f}" for name, value in zip(names, summary.start))
     if summary.noise is None:
@@ -490,7 +491,7 @@ def _summary_lines(summary, names) -> List[str]:
     ]
 
 
-def _numbers(text: str, option: str, names) -> List[float]:
+def _numbers(text: str, option: str, names) -> list[float]:
     """Comma-separated numbers, one per state component, finite."""
     parts = text.split(",")
 
@@ -527,18 +528,18 @@ def _is_number(token: str) -> bool:
 @app.command()
 def plot(
     result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
-    output: Optional[Path] = typer.Option(
+    output: Path | None = typer.Option(
         None, "-o", "--output", help="The figure: .png, .pdf or .svg. Default: <stem>.png here (<stem>-vs-<other stem>.png with --compare)."
     ),
-    kind: Optional[FigureKind] = typer.Option(None, "--kind", help="funnel, sagittal or both. Default: both for a hopper, else funnel; funnel only with --compare."),
-    runs: Optional[List[Path]] = typer.Option(None, "--run", help="A run written by navreach simulate -o, drawn on top (repeatable)."),
-    compare: Optional[Path] = typer.Option(
+    kind: FigureKind | None = typer.Option(None, "--kind", help="funnel, sagittal or both. Default: both for a hopper, else funnel; funnel only with --compare."),
+    runs: list[Path] | None = typer.Option(None, "--run", help="A run written by navreach simulate -o, drawn on top (repeatable)."),
+    compare: Path | None = typer.Option(
         None, "--compare", help="A second result file: its funnel beside the first, same axes and colours of k (nominal vs robust, say)."
     ),
-    compare_runs: Optional[List[Path]] = typer.Option(
+    compare_runs: list[Path] | None = typer.Option(
         None, "--compare-run", help="A run drawn on the --compare panel (repeatable); --run goes on the first."
     ),
-    max_k: Optional[int] = typer.Option(None, "--max-k", min=1, help="Draw the bands P_k only up to this k."),
+    max_k: int | None = typer.Option(None, "--max-k", min=1, help="Draw the bands P_k only up to this k."),
     outlines: bool = typer.Option(False, "--outlines", help="Draw the outlines of the overlapping R_k instead of the P_k."),
     labels: bool = typer.Option(True, "--labels/--no-labels", help="Write k inside each band."),
     dpi: int = typer.Option(100, "--dpi", min=10, max=1200, help="Resolution of a PNG."),

@@ -44,8 +44,9 @@ returns it.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence, overload
+from typing import Any, overload
 
 import numpy as np
 

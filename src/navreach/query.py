@@ -8,9 +8,10 @@ into :class:`StateReport` rows and reads the points files.
 from __future__ import annotations
 
 import csv
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -112,7 +113,7 @@ def read_points_csv(path: str | Path, state_names: Sequence[str]) -> np.ndarray:
         if not row or all(not c.strip() for c in row):
             continue
 
-        def bad(flaw: VectorFlaw) -> QueryError:
+        def bad(flaw: VectorFlaw, lineno: int = lineno, row: list[str] = row) -> QueryError:
             if flaw.kind is Flaw.LENGTH:
                 return QueryError(f"{path}: line {lineno}: expected {len(state_names)} values, got {len(row)}")
             if flaw.kind is Flaw.NOT_A_NUMBER:

@@ -17,8 +17,8 @@ done within k strides whatever the disturbance.  The robust partition is
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 from . import tolerances
 from .geometry import Polytope, Union, intersect_unions, merge_pieces, pontryagin_difference, preimage_union, subtract

@@ -38,8 +38,9 @@ import os
 import re
 import reprlib
 import stat
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 

@@ -92,16 +92,17 @@ the mode; a nominal result promises nothing under noise.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from itertools import product
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 
 from .choices import NoiseMode, Outcome, Policy, choice_values
 from .control import boundary_distance, choose_control, classify_states, control_relation
 from .errors import QueryError
-from .limits import MAX_SEED, MAX_STRIDES, MAX_TRIALS
 from .geometry import FLOAT, Polytope
+from .limits import MAX_SEED, MAX_STRIDES, MAX_TRIALS
 from .result import ReachResult
 from .runs import Run, Stride, TrialSummary
 from .tolerances import INTERIOR_TOL, RELATION_INSET

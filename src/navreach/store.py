@@ -16,14 +16,15 @@ This is the only module that imports h5py.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from fractions import Fraction
-from typing import Any, Callable
+from typing import Any
 
 import h5py
 import numpy as np
 
-from .files import atomic_output, refuse_inputs_as_outputs
 from .errors import FormatError, ScenarioError
+from .files import atomic_output, refuse_inputs_as_outputs
 from .geometry import AffineSystem, Arithmetic, Polytope, Union, arithmetic
 from .problem import NavigationProblem
 from .reach import ReachSets

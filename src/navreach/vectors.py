@@ -18,7 +18,6 @@ from enum import Enum
 from numbers import Real
 from typing import Any
 
-
 __all__ = ["Flaw", "VectorFlaw", "parse_vector"]
 
 

@@ -159,7 +159,7 @@ def build_report(result: ReachResult, t: FirmwareTables, prefix: str) -> dict:
         rows, macs = 0, 0
         cycles = CYCLES_PER_CALL + MAX_DEPTH * CYCLES_PER_LEVEL
         ctrl = (0, 0, 0)
-        for s, _, rcount, _, c_cycles, c_rows, c_macs in leaf:
+        for _, _, rcount, _, c_cycles, c_rows, c_macs in leaf:
             rows += rcount
             macs += 2 * rcount
             cycles += entry_cost(rcount)

@@ -7,7 +7,7 @@ from .affine import AffineSystem, preimage, preimage_union
 from .arithmetic import EXACT, FLOAT, Arithmetic, arithmetic, to_rational
 from .polytope import Polytope
 from .pontryagin import minkowski_sum, pontryagin_difference
-from .union import Union, keep_piece, difference, disjoint_union, intersect_unions, merge_pieces, subtract, try_merge
+from .union import Union, difference, disjoint_union, intersect_unions, keep_piece, merge_pieces, subtract, try_merge
 
 __all__ = [
     "Arithmetic",

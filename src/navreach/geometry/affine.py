@@ -2,16 +2,17 @@
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
-from ..errors import GeometryError
 from .. import tolerances
+from ..errors import GeometryError
 from .arithmetic import FLOAT, Arithmetic
 from .enumeration import v_to_h
 from .polytope import Polytope
-from .union import keep_piece, disjoint_union, merge_pieces
+from .union import disjoint_union, keep_piece, merge_pieces
 
 __all__ = ["AffineSystem", "preimage", "preimage_union"]
 
@@ -54,7 +55,7 @@ class AffineSystem:
         u = np.asarray(u)
         return (self.A.dot(q.T) + self.B.dot(u.T)).T + self.c
 
-    def to(self, arith: Arithmetic) -> "AffineSystem":
+    def to(self, arith: Arithmetic) -> AffineSystem:
         if arith == self.arith:
             return self
         conv = (lambda a: a) if arith.exact else (lambda a: a.astype(np.float64))

@@ -23,9 +23,9 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import GeometryError, OptionError
 from .. import tolerances
 from ..choices import ArithmeticName
+from ..errors import GeometryError, OptionError
 
 __all__ = ["Arithmetic", "FLOAT", "EXACT", "arithmetic", "to_rational"]
 

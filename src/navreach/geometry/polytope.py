@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import math
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -64,7 +65,7 @@ class Polytope:
 
     # -- construction ----------------------------------------------------------------
     @classmethod
-    def from_box(cls, lower: Sequence[Any], upper: Sequence[Any], arith: Arithmetic = FLOAT) -> "Polytope":
+    def from_box(cls, lower: Sequence[Any], upper: Sequence[Any], arith: Arithmetic = FLOAT) -> Polytope:
         """The box ``lower <= x <= upper``."""
         lo = arith.array(lower).reshape(-1)
         hi = arith.array(upper).reshape(-1)
@@ -75,7 +76,7 @@ class Polytope:
     @classmethod
     def from_arrays(
         cls, A: np.ndarray, b: np.ndarray, arith: Arithmetic, vertices: np.ndarray | None = None, minimal: bool = False
-    ) -> "Polytope":
+    ) -> Polytope:
         """A polytope from arrays taken as they are (no row scaling), e.g. read from a file.
 
         *A* and *b* must already be in *arith*'s number type; *vertices*, when given, are
@@ -87,7 +88,7 @@ class Polytope:
         return p
 
     @classmethod
-    def from_vertices(cls, V: Any, arith: Arithmetic = FLOAT) -> "Polytope":
+    def from_vertices(cls, V: Any, arith: Arithmetic = FLOAT) -> Polytope:
         """The convex hull of the points *V* (one per row)."""
         pts = arith.array(V)
         A, b, full = v_to_h(arith, pts)
@@ -148,7 +149,7 @@ class Polytope:
         radius, _ = self.chebyshev()
         return bool(radius > self.arith.interior_tol)
 
-    def reduced(self) -> "Polytope":
+    def reduced(self) -> Polytope:
         """The same set described by its facets only (redundant rows removed).
 
         A row is a facet when the vertices on its hyperplane span a hyperplane (affine
@@ -201,17 +202,17 @@ class Polytope:
         t = self.arith.contains_tol if tol is None else tol
         return np.all(self.slack(pts) >= -t, axis=0)
 
-    def contains(self, other: "Polytope") -> bool:
+    def contains(self, other: Polytope) -> bool:
         """Whether *other* is a subset of this polytope (all its vertices are inside)."""
         if len(other.vertices) == 0:
             return True
         return bool(np.all(self.contains_points(other.vertices)))
 
-    def intersect(self, other: "Polytope") -> "Polytope":
+    def intersect(self, other: Polytope) -> Polytope:
         """The intersection (rows stacked, not reduced)."""
         return self.clip(other.A, other.b)
 
-    def clip(self, A: np.ndarray, b: np.ndarray) -> "Polytope":
+    def clip(self, A: np.ndarray, b: np.ndarray) -> Polytope:
         """``self n {x : A x <= b}`` (rows stacked, not reduced).
 
         *A* and *b* must be in this mode's number type with rows as this mode keeps them
@@ -228,11 +229,11 @@ class Polytope:
             p._vertices = V
         return p
 
-    def same_set(self, other: "Polytope") -> bool:
+    def same_set(self, other: Polytope) -> bool:
         """Whether both describe the same set (mutual containment)."""
         return self.contains(other) and other.contains(self)
 
-    def to(self, arith: Arithmetic) -> "Polytope":
+    def to(self, arith: Arithmetic) -> Polytope:
         """This polytope in another arithmetic mode."""
         if arith == self.arith:
             return self

@@ -20,7 +20,7 @@ difference also lies in ``S - w`` for any one w of W, the cuts start from
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 

@@ -7,7 +7,7 @@ piece is dropped exactly when :meth:`Polytope.has_interior` says so.
 
 from __future__ import annotations
 
-from typing import Iterable, Sequence
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 
@@ -65,23 +65,23 @@ class Union:
             inside |= p.contains_points(X)
         return inside
 
-    def difference(self, other: "Union") -> "Union":
+    def difference(self, other: Union) -> Union:
         """``self \\ other`` (closure), merged."""
         return Union(merge_pieces(subtract(list(self.pieces), other.pieces)), self.arith, self.dim)
 
-    def intersect(self, other: "Union") -> "Union":
+    def intersect(self, other: Union) -> Union:
         """``self n other``, merged."""
         return Union(merge_pieces(intersect_unions(self.pieces, other.pieces)), self.arith, self.dim)
 
-    def issubset(self, other: "Union") -> bool:
+    def issubset(self, other: Union) -> bool:
         """Whether every piece lies in *other* (up to sets without interior)."""
         return not subtract(list(self.pieces), other.pieces)
 
-    def same_set(self, other: "Union") -> bool:
+    def same_set(self, other: Union) -> bool:
         """Mutual containment (up to sets without interior)."""
         return self.issubset(other) and other.issubset(self)
 
-    def to(self, arith: Arithmetic) -> "Union":
+    def to(self, arith: Arithmetic) -> Union:
         return Union([p.to(arith) for p in self.pieces], arith, self.dim)
 
     def __eq__(self, other: object) -> bool:

@@ -6,7 +6,7 @@ neither imports the other.
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 from ..runs import Run
 

@@ -25,7 +25,8 @@ next recorded apex, and stance absorbs any difference from the model (apex noise
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from matplotlib.axes import Axes
