@@ -606,7 +606,7 @@ def test_query_points_file_with_header_only(tmp_path: Path, tiny_h5: Path) -> No
     "state, message",
     [
         (["0.1"], "a state has 2 numbers (x xdot); got 1"),
-        (["0.1", "0.2", "0.3"], "a state has 2 numbers (x xdot); got 3"),
+        (["0.1", "0.2", "0.3"], "a state has 2 numbers (x xdot); got 3, not a multiple of 2"),
         (["abc", "0.3"], "state components must be numbers; got abc 0.3"),
         (["0.1", "1,5"], "state components must be numbers"),
         (["nan", "0.3"], "state components must be finite numbers"),
@@ -632,13 +632,15 @@ def test_query_without_state_is_a_usage_error(tiny_h5: Path) -> None:
 @pytest.mark.parametrize(
     "text, message",
     [
-        ("a,b\n0,0\n", "line 1: header must be x,xdot; got a,b"),
+        ("a,b\n0,0\n", "line 1: header must name the columns x,xdot (in any order); got a,b"),
+        ("x,x\n0,0\n", "line 1: header must name the columns x,xdot (in any order); got x,x"),
+        ("x,xdot\n" + "1" * 200_000 + ",0\n", "line 2: not CSV: field larger than field limit"),
         ("x,xdot\n0,0\n0.1,zero\n", "line 3: not a number: 0.1,zero"),
         ("x,xdot\n0,0,0\n", "line 2: expected 2 values, got 3"),
         ("x,xdot\nnan,0\n", "line 2: values must be finite"),
         ("", "empty points file"),
     ],
-    ids=["header", "value", "columns", "nan", "empty"],
+    ids=["header", "twice", "huge-field", "value", "columns", "nan", "empty"],
 )
 def test_query_bad_points_file(tmp_path: Path, tiny_h5: Path, text: str, message: str) -> None:
     path = tmp_path / "points.csv"
@@ -678,14 +680,14 @@ def test_query_affine_scenario(tmp_path: Path, affine_h5: Path) -> None:
     # p+ = p + v + a/2 in [-0.5, 0.5] and v+ = v + a in [-0.5, 0.5] from (0.6, 0): a in [-0.5, -0.2].
     assert np.allclose(report["controls"], [[-0.5, -0.2]], atol=1e-8)
     assert _one_report(invoke("query", affine_h5, "--", "-4", "-1.5"))["state"] == [-4.0, -1.5]
-    assert_error(invoke("query", affine_h5, "0.6", "0", "1"), "a state has 2 numbers (p v); got 3")
+    assert_error(invoke("query", affine_h5, "0.6", "0", "1"), "a state has 2 numbers (p v); got 3, not a multiple of 2")
     points = tmp_path / "pv.csv"
     points.write_text("p,v\n0.6,0\n0,0\n", encoding="utf-8")
     result = invoke("query", affine_h5, "--points", points)
     assert result.exit_code == 0, result.stderr
     assert [json.loads(line)["region"] for line in result.stdout.splitlines()] == ["reachable", "goal"]
     points.write_text("x,xdot\n0,0\n", encoding="utf-8")
-    assert_error(invoke("query", affine_h5, "--points", points), f"{points}: line 1: header must be p,v; got x,xdot")
+    assert_error(invoke("query", affine_h5, "--points", points), f"{points}: line 1: header must name the columns p,v (in any order); got x,xdot")
 
 
 # --------------------------------------------------------------------------------------
@@ -1002,3 +1004,18 @@ def test_numeric_options_have_documented_ranges(tiny_h5: Path, tiny_file: Path, 
 
 def test_noise_beyond_the_domain_is_one_line(tiny_h5: Path) -> None:
     assert_error(invoke("simulate", tiny_h5, "--start=-0.5,0.3", "--noise", "1e308,1e308"), "noise half-widths must be at most the size of D's box")
+
+
+def test_query_several_states_and_points_from_stdin(tiny_h5: Path, tiny_read: ReachResult) -> None:
+    many = invoke("query", tiny_h5, "--", "-0.5", "0.3", "0.5", "1.0")
+    assert many.exit_code == 0, many.stderr
+    rows = [json.loads(line) for line in many.stdout.splitlines()]
+    assert [r["state"] for r in rows] == [[-0.5, 0.3], [0.5, 1.0]]
+    piped = runner.invoke(app, ["query", str(tiny_h5), "--points", "-"], input="xdot,x\n0.3,-0.5\n1.0,0.5\n")
+    assert piped.exit_code == 0, piped.stderr
+    assert [json.loads(line) for line in piped.stdout.splitlines()] == rows
+
+
+def test_query_prints_no_nan(tiny_h5: Path) -> None:
+    result = invoke("query", tiny_h5, "--", "-0.5", "0.3")
+    assert "NaN" not in result.stdout and "Infinity" not in result.stdout

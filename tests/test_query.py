@@ -537,8 +537,8 @@ def test_read_points_csv(tmp_path: Path) -> None:
     "text, message",
     [
         ("", "empty points file; expected a header line x,xdot"),
-        ("a,b\n0,0\n", "line 1: header must be x,xdot; got a,b"),
-        ("xdot,x\n0,0\n", "line 1: header must be x,xdot"),
+        ("a,b\n0,0\n", "line 1: header must name the columns x,xdot (in any order); got a,b"),
+        ("x\n0\n", "line 1: header must name the columns x,xdot (in any order); got x"),
         ("x,xdot\n0,0\n1.0,abc\n", "line 3: not a number: 1.0,abc"),
         ("x,xdot\n0,0,0\n", "line 2: expected 2 values, got 3"),
         ("x,xdot\n0.5\n", "line 2: expected 2 values, got 1"),
@@ -613,3 +613,29 @@ def test_robust_and_nominal_steps_of_the_same_state(result_of: Any) -> None:
             assert n.region == "reachable" and n.steps <= r.steps
             both += 1
     assert both > 20
+
+
+def test_points_csv_columns_in_any_order_and_a_byte_order_mark(tmp_path: Path) -> None:
+    path = tmp_path / "points.csv"
+    path.write_text("\ufeffxdot, x\n0.7,0.1\n0.3,-0.5\n", encoding="utf-8")
+    assert read_points_csv(path, ("x", "xdot")).tolist() == [[0.1, 0.7], [-0.5, 0.3]]
+
+
+def test_points_csv_comes_in_chunks(tmp_path: Path) -> None:
+    from navreach.query import iter_points_csv
+
+    path = tmp_path / "points.csv"
+    path.write_text("x,xdot\n" + "".join(f"{i},0\n" for i in range(10)), encoding="utf-8")
+    chunks = list(iter_points_csv(path, ("x", "xdot"), chunk=4))
+    assert [len(c) for c in chunks] == [4, 4, 2]
+    assert np.vstack(chunks)[:, 0].tolist() == list(range(10))
+
+
+def test_points_csv_refuses_devices_and_fifos(tmp_path: Path) -> None:
+    import os
+
+    fifo = tmp_path / "pipe.csv"
+    os.mkfifo(fifo)
+    for path in (Path("/dev/zero"), fifo):
+        with pytest.raises(QueryError, match="not a regular file"):
+            read_points_csv(path, ("x", "xdot"))

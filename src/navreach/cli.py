@@ -347,11 +347,19 @@ def validate(scenarios: list[Path] = typer.Argument(..., help="Scenario YAML fil
 @app.command(context_settings={"ignore_unknown_options": True})
 def query(
     result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
-    state: list[str] | None = typer.Argument(None, help="One state, its components in order (x xdot for the hopper)."),
-    points: Path | None = typer.Option(None, "--points", help="CSV file of states, with a header naming the components."),
+    state: list[str] | None = typer.Argument(
+        None, metavar="[STATE]...", help="States, their components in order (x xdot for the hopper); several states one after another."
+    ),
+    points: Path | None = typer.Option(
+        None, "--points", metavar="FILE", help="CSV file of states, with a header naming the components (any order); - reads standard input."
+    ),
 ) -> None:
-    """Region, minimum steps and control relation of states, one JSON object per line."""
-    from .query import query_states, read_points_csv
+    """Region, minimum steps and control relation of states, one JSON object per line.
+
+    With --points the file is read, answered and printed in chunks, so answers stream out
+    as they are computed.
+    """
+    from .query import iter_points_csv, query_states
     from .store import read_result
 
     for token in state or []:
@@ -365,20 +373,32 @@ def query(
     def action() -> None:
         result = read_result(result_file)
         names = result.scenario.state_names
-        states: Any
+        chunks: Any
         if points is not None:
-            states = read_points_csv(points, names)
+            chunks = iter_points_csv(points, names)
         else:
             assert state is not None
-            states = [_state_numbers(state, names)]
-        for report in query_states(result, states):
-            sys.stdout.write(json.dumps(report.to_json()) + "\n")
+            chunks = [_states_from_tokens(state, names)]
+        for chunk in chunks:
+            lines = [json.dumps(report.to_json(), allow_nan=False) for report in query_states(result, chunk)]
+            if lines:
+                sys.stdout.write("\n".join(lines) + "\n")
+                sys.stdout.flush()
 
     _run(action)
 
 
+def _states_from_tokens(tokens: list[str], names) -> list[list[float]]:
+    """The STATE arguments of ``navreach query``: one or more states, each one number per
+    component, finite."""
+    n = len(names)
+    if len(tokens) % n:
+        raise QueryError(f"a state has {n} numbers ({' '.join(names)}); got {len(tokens)}, not a multiple of {n}")
+    return [_state_numbers(tokens[i : i + n], names) for i in range(0, len(tokens), n)]
+
+
 def _state_numbers(tokens: list[str], names) -> list[float]:
-    """The STATE argument of ``navreach query``: one number per state component, finite."""
+    """One state of the STATE arguments: one number per state component, finite."""
 
     def bad(flaw: VectorFlaw) -> QueryError:
         if flaw.kind is Flaw.LENGTH:

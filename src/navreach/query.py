@@ -8,7 +8,11 @@ into :class:`StateReport` rows and reads the points files.
 from __future__ import annotations
 
 import csv
-from collections.abc import Sequence
+import io
+import os
+import stat
+import sys
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -20,7 +24,7 @@ from .errors import QueryError
 from .result import ReachResult
 from .vectors import Flaw, VectorFlaw, parse_vector
 
-__all__ = ["StateReport", "query_states", "read_points_csv", "REGIONS"]
+__all__ = ["POINTS_CHUNK", "REGIONS", "StateReport", "iter_points_csv", "query_states", "read_points_csv"]
 
 
 @dataclass(frozen=True)
@@ -89,36 +93,88 @@ def query_states(result: ReachResult, states: Any) -> list[StateReport]:
     return reports
 
 
+#: Rows of a points file read, classified and answered at a time: ``navreach query
+#: --points`` prints each chunk's answers before it reads the next, so memory stays bounded
+#: and the first answers come at once, whatever the file's length.
+POINTS_CHUNK = 4096
+
+
 def read_points_csv(path: str | Path, state_names: Sequence[str]) -> np.ndarray:
-    """States from a CSV file with a header naming the state components.
+    """States from a CSV file with a header naming the state components (all at once).
+
+    See :func:`iter_points_csv`, which this concatenates.
 
     Raises
     ------
     QueryError
         Naming the file and line when the header or a value is wrong.
     """
-    path = Path(path)
+    chunks = list(iter_points_csv(path, state_names))
+    if not chunks:
+        return np.zeros((0, len(state_names)))
+    return np.vstack(chunks)
+
+
+def iter_points_csv(path: str | Path, state_names: Sequence[str], chunk: int = POINTS_CHUNK) -> Iterator[np.ndarray]:
+    """The states of a points file, *chunk* rows at a time, as float arrays.
+
+    The header names the state components, in any order (``xdot,x`` is fine; a byte-order
+    mark before it is ignored); blank lines are skipped.  *path* ``-`` is standard input;
+    any other path must be a regular file (a FIFO or a device such as ``/dev/zero`` is
+    refused, it could block or never end).  A field over the csv module's limit (128 KB) is
+    an error, not a traceback.
+
+    Raises
+    ------
+    QueryError
+        Naming the file and line when the file, the header or a value is wrong.
+    """
+    label = "<stdin>" if str(path) == "-" else str(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise QueryError(f"{path}: cannot read points file: {exc.strerror if isinstance(exc, OSError) else exc}") from None
-    rows = list(csv.reader(text.splitlines()))
-    if not rows:
-        raise QueryError(f"{path}: empty points file; expected a header line {','.join(state_names)}")
-    header = [h.strip() for h in rows[0]]
-    if header != list(state_names):
-        raise QueryError(f"{path}: line 1: header must be {','.join(state_names)}; got {','.join(header)}")
-    points = []
-    for lineno, row in enumerate(rows[1:], start=2):
-        if not row or all(not c.strip() for c in row):
-            continue
+        if str(path) == "-":
+            handle = io.TextIOWrapper(sys.stdin.buffer, encoding="utf-8-sig", newline="")
+        else:
+            kind = os.stat(path).st_mode
+            if not stat.S_ISREG(kind):
+                raise QueryError(f"{label}: cannot read points file: not a regular file (give '-' to read standard input)")
+            handle = open(path, encoding="utf-8-sig", newline="")
+    except OSError as exc:
+        raise QueryError(f"{label}: cannot read points file: {exc.strerror or exc}") from None
+    with handle:
+        reader = csv.reader(handle)
+        lineno = 1
+        try:
+            header = next(reader, None)
+            if header is None:
+                raise QueryError(f"{label}: empty points file; expected a header line {','.join(state_names)}")
+            order = _columns(label, [h.strip() for h in header], state_names)
+            rows: list[list[float]] = []
+            for lineno, row in enumerate(reader, start=2):
+                if not row or all(not c.strip() for c in row):
+                    continue
 
-        def bad(flaw: VectorFlaw, lineno: int = lineno, row: list[str] = row) -> QueryError:
-            if flaw.kind is Flaw.LENGTH:
-                return QueryError(f"{path}: line {lineno}: expected {len(state_names)} values, got {len(row)}")
-            if flaw.kind is Flaw.NOT_A_NUMBER:
-                return QueryError(f"{path}: line {lineno}: not a number: {','.join(row)}")
-            return QueryError(f"{path}: line {lineno}: values must be finite")
+                def bad(flaw: VectorFlaw, lineno: int = lineno, row: list[str] = row) -> QueryError:
+                    if flaw.kind is Flaw.LENGTH:
+                        return QueryError(f"{label}: line {lineno}: expected {len(state_names)} values, got {len(row)}")
+                    if flaw.kind is Flaw.NOT_A_NUMBER:
+                        return QueryError(f"{label}: line {lineno}: not a number: {','.join(row)[:200]}")
+                    return QueryError(f"{label}: line {lineno}: values must be finite")
 
-        points.append(list(parse_vector(row, len(state_names), bad, text=True)))
-    return np.array(points, dtype=np.float64).reshape(-1, len(state_names))
+                values = parse_vector(row, len(state_names), bad, text=True)
+                rows.append([values[j] for j in order])
+                if len(rows) == chunk:
+                    yield np.array(rows, dtype=np.float64)
+                    rows = []
+            if rows:
+                yield np.array(rows, dtype=np.float64)
+        except csv.Error as exc:
+            raise QueryError(f"{label}: line {lineno + 1}: not CSV: {exc}") from None
+        except UnicodeDecodeError as exc:
+            raise QueryError(f"{label}: cannot read points file: not UTF-8 text ({exc.reason})") from None
+
+
+def _columns(label: str, header: list[str], state_names: Sequence[str]) -> list[int]:
+    """For each state component, the column holding it (the header names every one once)."""
+    if sorted(header) != sorted(state_names) or len(set(header)) != len(header):
+        raise QueryError(f"{label}: line 1: header must name the columns {','.join(state_names)} (in any order); got {','.join(header)[:200]}")
+    return [header.index(name) for name in state_names]
