@@ -155,7 +155,7 @@ def test_compute_one_scenario_with_output(tmp_path: Path, tiny_file: Path) -> No
     for k, row in enumerate(rows):
         assert int(row[1]) == len(stored.R[k]) and int(row[3]) == len(stored.P[k])
         assert float(row[2]) == pytest.approx(stored.R[k].volume(), rel=1e-5)
-    assert "computed up to K = 3 (max_steps) without reaching a fixed point; float arithmetic" in lines[6]
+    assert "computed up to K = 3 (max_steps) without reaching a fixed point (--max-steps goes further); float arithmetic" in lines[6]
     assert len(lines) == 7
 
 
@@ -272,7 +272,7 @@ def test_compute_full_gap_scenario(tmp_path: Path) -> None:
     target = tmp_path / "gap.h5"
     result = invoke("compute", SCENARIOS / "gap.yaml", "-o", target)
     assert result.exit_code == 0, result.stderr
-    assert "computed up to K = 20 (max_steps) without reaching a fixed point; float arithmetic" in result.stdout
+    assert "computed up to K = 20 (max_steps) without reaching a fixed point (--max-steps goes further); float arithmetic" in result.stdout
     stored = read_result(target)
     assert stored.sets.K == 20
     start = list(stored.scenario.start)
@@ -488,7 +488,7 @@ def test_info(tiny_h5: Path, tiny_text: str, tiny_read: ReachResult) -> None:
     lines = result.stdout.splitlines()
     assert lines[0].split()[:3] == ["k", "R", "pieces"]
     assert [line.split()[0] for line in lines[1:5]] == ["0", "1", "2", "3"]
-    assert lines[5] == "computed up to K = 3 (max_steps) without reaching a fixed point"
+    assert lines[5] == "computed up to K = 3 (max_steps) without reaching a fixed point (--max-steps goes further)"
     fields = dict(line.split(": ", 1) for line in lines[6:])
     assert fields["scenario sha256"] == hashlib.sha256(tiny_text.encode("utf-8")).hexdigest()
     assert fields["arithmetic"] == "float"

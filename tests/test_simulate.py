@@ -319,11 +319,11 @@ def test_cli_simulate_reversal(h5: dict, tmp_path: Path) -> None:
     lines = _lines(invoke("simulate", h5["reversal"], "--start", "0.6,0.2", "-o", target))
     run = simulate(read_result(h5["reversal"]), [0.6, 0.2])
     assert len(lines) == run.strides + 2
-    assert lines[0] == "stride 0: x=0.6000 xdot=0.2000 region=reachable steps=6 u=-1.000"
+    assert lines[0] == "stride 0: x=0.6000 xdot=0.2000 region=reachable steps=6 u=-1.000 margin=0.0201"
     for i, line in enumerate(lines[:-1]):
         assert line.startswith(f"stride {i}: x=")
     assert lines[-2].endswith("region=goal steps=0 u=-")
-    assert lines[-1] == "outcome: goal after 6 strides"
+    assert lines[-1] == "outcome: goal after 6 strides; smallest margin 0.0007412"
     assert json.loads(target.read_text(encoding="utf-8")) == run.to_json()
 
 
@@ -349,7 +349,7 @@ def test_cli_simulate_outcomes(h5: dict, args: list[str], outcome: str) -> None:
 def test_cli_simulate_negative_start(h5: dict, args: list[str]) -> None:
     lines = _lines(invoke("simulate", h5["gap"], *args))
     assert lines[0].startswith("stride 0: x=-0.5000 xdot=0.3000 region=reachable steps=5 u=")
-    assert lines[-1] == "outcome: goal after 5 strides"
+    assert lines[-1] == "outcome: goal after 5 strides; smallest margin 0.008226"
 
 
 def test_cli_simulate_noise_is_seeded(h5: dict) -> None:
@@ -385,8 +385,8 @@ def test_cli_simulate_affine_result(h5: dict) -> None:
 def test_cli_simulate_usage_and_file_errors(h5: dict, tmp_path: Path) -> None:
     result = invoke("simulate", h5["gap"], "--start", "0,0", "--policy", "sideways")
     assert result.exit_code == 2 and result.stdout == ""
-    result = invoke("simulate", h5["gap"])
-    assert result.exit_code == 2 and "--start" in result.stderr
+    # Without --start the run starts at the scenario's start (the gap's: -0.5, 0.3).
+    assert _lines(invoke("simulate", h5["gap"])) == _lines(invoke("simulate", h5["gap"], "--start=-0.5,0.3"))
     assert invoke("simulate", h5["gap"], "--start", "0,0", "--seed", "-1").exit_code == 2
     missing = tmp_path / "none.h5"
     assert_error(invoke("simulate", missing, "--start", "0,0"), f"{missing}: no such file")

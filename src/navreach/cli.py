@@ -99,6 +99,7 @@ app = typer.Typer(
     no_args_is_help=True,
     pretty_exceptions_enable=False,
     cls=_Boundary,
+    context_settings={"help_option_names": ["-h", "--help"]},
 )
 out = Console(highlight=False, soft_wrap=True)
 err = Console(stderr=True, highlight=False, soft_wrap=True)
@@ -257,7 +258,7 @@ def _stop_reason(result) -> str:
         return f"stopped at k = {sets.K}: R_{sets.K} is empty, so every later R_k is empty (fixed point)"
     if sets.fixed_point:
         return f"stopped at k = {sets.K}: R_{sets.K} = R_{sets.repeats}, so no new R_k can appear (fixed point)"
-    return f"computed up to K = {sets.K} (max_steps) without reaching a fixed point"
+    return f"computed up to K = {sets.K} (max_steps) without reaching a fixed point (--max-steps goes further)"
 
 
 def _sets_table(result) -> Table:
@@ -413,7 +414,9 @@ def _state_numbers(tokens: list[str], names) -> list[float]:
 @app.command()
 def simulate(
     result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
-    start: str = typer.Option(..., "--start", help="The start apex state, comma-separated (X,XDOT for the hopper)."),
+    start: str | None = typer.Option(
+        None, "--start", metavar="X,XDOT", help="The start apex state, comma-separated (X,XDOT for the hopper). Default: the scenario's start."
+    ),
     policy: Policy = typer.Option(Policy.NAVREACH, "--policy", help="How u is chosen each stride."),
     steps: int | None = typer.Option(None, "--steps", min=0, max=MAX_STRIDES, help="The most strides to take. Default: K + 10."),
     noise: str | None = typer.Option(
@@ -440,7 +443,12 @@ def simulate(
         refuse_inputs_as_outputs([output] if output is not None else [], [result_file])
         result = read_result(result_file)
         names = result.scenario.state_names
-        q = _numbers(start, "--start", names)
+        if start is not None:
+            q = _numbers(start, "--start", names)
+        elif result.scenario.start is not None:
+            q = list(result.scenario.start)
+        else:
+            raise QueryError(f"scenario {result.scenario.name!r} has no start key: give --start {','.join(n.upper() for n in names)}")
         amplitude = _noise_option(noise, names)
         if trials is not None:
             summary = _trials_with_progress(result, q, policy.value, trials, steps, amplitude, seed, noise_mode.value)
@@ -455,7 +463,9 @@ def simulate(
         for stride in run.records:
             out.print(_stride_line(stride, names), markup=False)
         count = f"{run.strides} stride" + ("" if run.strides == 1 else "s")
-        out.print(f"outcome: {run.outcome} after {count}", markup=False)
+        margins = [s.margin for s in run.records if s.margin is not None]
+        least = f"; smallest margin {min(margins):.4g}" if margins else ""
+        out.print(f"outcome: {run.outcome} after {count}{least}", markup=False)
 
     _run(action)
 
@@ -534,7 +544,8 @@ def _stride_line(stride, names) -> str:
         u = "(" + ", ".join(f"{v:.3f}" for v in stride.u) + ")"
     else:
         u = f"{stride.u:.3f}"
-    return f"stride {stride.index}: {state} region={stride.region} steps={steps} u={u}"
+    margin = "" if stride.margin is None else f" margin={stride.margin:.4f}"
+    return f"stride {stride.index}: {state} region={stride.region} steps={steps} u={u}{margin}"
 
 
 def _is_number(token: str) -> bool:
