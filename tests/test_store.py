@@ -421,3 +421,19 @@ def test_format_version_1_files_still_read(mode: str) -> None:
     fresh = compute_reach(back.scenario, arithmetic=mode)
     for old, new in zip(back.R + back.P, fresh.R + fresh.P):
         assert old.same_set(new)
+
+
+@pytest.mark.parametrize("name", ["tiny-float", "tiny-exact", "tiny-robust-float"])
+def test_format_version_2_files_still_read(name: str) -> None:
+    """Files written by navreach with robust results but before digests (format 2) read."""
+    path = FIXTURES / f"format-v2-{name}.h5"
+    with h5py.File(path, "r") as f:
+        assert f.attrs["navreach-version"] == 2 and "robust" in f.attrs
+    back = read_result(path)
+    mode = "exact" if name.endswith("exact") else "float"
+    assert back.arithmetic == mode and back.robust == ("robust" in name)
+    assert back.sets.K == 3 and back.scenario.name == "tiny"
+    fresh = compute_reach(back.scenario, arithmetic=mode)
+    assert fresh.robust == back.robust
+    for old, new in zip(back.R + back.P, fresh.R + fresh.P):
+        assert old.same_set(new)
