@@ -22,6 +22,8 @@ from navreach.store import FORMAT_VERSION, read_result, write_result
 from texts import TINY_YAML as TINY
 
 
+FIXTURES = Path(__file__).resolve().parent / "fixtures"
+
 GROUP_TYPES = {"result", "system", "sets", "polytope", "union", "union-sequence"}
 
 
@@ -327,32 +329,37 @@ def test_truncated_file(written: Path) -> None:
 def test_missing_dataset(written: Path) -> None:
     with h5py.File(written, "r+") as f:
         del f["sets/R/1/0/b"]
-    message = _format_error(written)
-    assert "damaged or truncated navreach file: " in message
-    assert "/sets/R/1/0/b" in message
+    assert _format_error(written) == f"{written}: /sets/R/1/0/b: missing"
 
 
 def test_missing_piece(written: Path) -> None:
     with h5py.File(written, "r+") as f:
         del f["sets/O/0"]
-    assert "damaged or truncated navreach file: " in _format_error(written)
+    assert _format_error(written).startswith(f"{written}: /sets/O: attribute 'pieces' is ")
 
 
 def test_group_of_wrong_type(written: Path) -> None:
     with h5py.File(written, "r+") as f:
         f["sets/G"].attrs["navreach-type"] = "polytope"
-    assert "damaged or truncated navreach file: " in _format_error(written)
+    assert _format_error(written) == f"{written}: /sets/G: navreach-type is 'polytope', expected 'union'"
 
 
-def test_scenario_text_not_matching_its_hash(written: Path) -> None:
+def test_edited_scenario_text_fails_the_digest(written: Path) -> None:
     with h5py.File(written, "r+") as f:
         f.attrs["scenario_text"] = TINY.replace("max_steps: 3", "max_steps: 4")
-    assert "does not match its SHA-256" in _format_error(written)
+    assert _format_error(written) == f"{written}: /: digest mismatch: changed since navreach wrote the file"
+
+
+def test_scenario_text_not_matching_its_hash(tmp_path: Path) -> None:
+    """A file without digests (format 2) still has its scenario text checked."""
+    path = tmp_path / "v2.h5"
+    path.write_bytes((FIXTURES / "format-v2-tiny-float.h5").read_bytes())
+    with h5py.File(path, "r+") as f:
+        f.attrs["scenario_text"] = TINY.replace("max_steps: 3", "max_steps: 4")
+    assert "does not match its SHA-256" in _format_error(path)
 
 
 # -- robust results and older formats ------------------------------------------------------
-
-FIXTURES = Path(__file__).resolve().parent / "fixtures"
 
 #: The tiny gap with an apex error box W (robust sets C_k, E_k).
 TINY_ROBUST = TINY + "disturbance: {x: [-0.01, 0.01], xdot: [-0.01, 0.02]}\n"
@@ -406,7 +413,7 @@ def test_robust_file_without_its_eroded_sets_is_damaged(tmp_path: Path, robust_r
     write_result(robust_result, path)
     with h5py.File(path, "r+") as f:
         del f["sets/E"]
-    assert "missing group /sets/E" in _format_error(path)
+    assert _format_error(path) == f"{path}: /sets/E: missing"
 
 
 @pytest.mark.parametrize("mode", ["float", "exact"])
@@ -437,3 +444,324 @@ def test_format_version_2_files_still_read(name: str) -> None:
     assert fresh.robust == back.robust
     for old, new in zip(back.R + back.P, fresh.R + fresh.P):
         assert old.same_set(new)
+
+
+# -- verification: hostile and broken files ---------------------------------------------
+#
+# One test per kind of corruption seen in the wild; each must end in a one-line
+# FormatError naming the file and the first bad HDF5 path, never in a traceback, a hang,
+# a large allocation or an answer.
+
+
+@pytest.fixture
+def written_exact(tmp_path: Path, exact_result: ReachResult) -> Path:
+    path = tmp_path / "exact.h5"
+    write_result(exact_result, path)
+    return path
+
+
+def _bad_path(path: Path, hdf5_path: str) -> str:
+    """The problem read_result reports for *path*, checked to name *hdf5_path* first."""
+    message = _format_error(path)
+    prefix = f"{path}: {hdf5_path}: "
+    assert message.startswith(prefix), message
+    return message[len(prefix) :]
+
+
+def _same_sets(back: ReachResult, result: ReachResult) -> bool:
+    """Equal results, down to every polytope's vertices and ``minimal`` flag."""
+    return back == result and all(
+        p._minimal == q._minimal and np.array_equal(p.vertices, q.vertices)
+        for p, q in zip(_all_polytopes(result), _all_polytopes(back), strict=True)
+    )
+
+
+def test_verify_result_says_what_was_checked(written: Path, float_result: ReachResult) -> None:
+    checked = store.verify_result(written)
+    assert _same_sets(checked.result, float_result)
+    assert checked.format_version == FORMAT_VERSION == 3
+    with h5py.File(written, "r") as f:
+        assert checked.digest == f.attrs["content_sha256"]
+        table = f["digests"].asstr()[()]
+    assert checked.groups + checked.datasets == len(table)
+    assert checked.summary() == (
+        f"{written}: verified: format 3, {checked.groups} groups, {checked.datasets} datasets, "
+        "the SHA-256 of every dataset and attribute matches"
+    )
+
+
+def test_files_without_digests_say_so() -> None:
+    checked = store.verify_result(FIXTURES / "format-v2-tiny-float.h5")
+    assert checked.digest is None and checked.format_version == 2
+    assert checked.status == "none (written by navreach format 2): layout and values checked only"
+    assert "no digest (written by navreach format 2): layout and values checked only" in checked.summary()
+    assert store.verify_result(FIXTURES / "format-v1-double-integrator-exact.h5").digest is None
+
+
+def test_digests_follow_the_documented_records(written: Path) -> None:
+    """Recomputes two digests from the format document's definition, independently of
+    the implementation: a float dataset, a group, and content_sha256 over the table."""
+
+    def field(data: bytes) -> bytes:
+        return len(data).to_bytes(8, "little") + data
+
+    def shape(s: tuple[int, ...]) -> bytes:
+        return b"".join(x.to_bytes(8, "little") for x in (len(s), *s))
+
+    with h5py.File(written, "r") as f:
+        table = {p: d for p, d in f["digests"].asstr()[()]}
+        b = f["sets/D/b"][()]
+        record = field(b"dataset") + field(b"float64") + shape(b.shape) + b.astype("<f8").tobytes()
+        assert table["/sets/D/b"] == hashlib.sha256(record).hexdigest()
+        attrs = f["sets/R/1"].attrs
+        record = field(b"group") + (4).to_bytes(8, "little")
+        for name in sorted(attrs):
+            value = attrs[name]
+            if isinstance(value, str):
+                record += field(name.encode()) + field(b"string") + shape(()) + field(value.encode())
+            else:
+                record += field(name.encode()) + field(b"int64") + shape(()) + int(value).to_bytes(8, "little", signed=True)
+        assert table["/sets/R/1"] == hashlib.sha256(record).hexdigest()
+        rows = f["digests"][()]
+        record = field(b"dataset") + field(b"string") + shape(rows.shape) + b"".join(field(s) for s in rows.ravel())
+        assert f.attrs["content_sha256"] == hashlib.sha256(record).hexdigest()
+    assert sorted(table) == list(table)
+
+
+def test_dataset_declared_with_a_billion_rows(written: Path) -> None:
+    with h5py.File(written, "r+") as f:
+        g = f["sets/R/1/0"]
+        del g["A"]
+        # Chunked and never written: a few hundred bytes on disk, 16 GB when read.
+        g.create_dataset("A", shape=(10**9, 2), dtype="f8", chunks=(1024, 2))
+    problem = _bad_path(written, "/sets/R/1/0/A")
+    assert problem.startswith("shape (1000000000, 2) declares 16000000000 bytes, more than the file's ")
+
+
+def test_dataset_grown_through_its_maxshape(written: Path) -> None:
+    with h5py.File(written, "r+") as f:
+        g = f["sets/P/2/0"]
+        vertices = g["vertices"][()]
+        del g["vertices"]
+        g.create_dataset("vertices", data=vertices, maxshape=(None, 2), chunks=True)
+        g["vertices"].resize((10**8, 2))
+    assert "declares 1600000000 bytes, more than the file's" in _bad_path(written, "/sets/P/2/0/vertices")
+
+
+def test_absurd_counts_are_compared_with_what_is_there(written: Path) -> None:
+    with h5py.File(written, "r+") as f:
+        f["sets/R"].attrs["count"] = np.int64(10**10)
+        f["sets/G"].attrs["pieces"] = np.int64(-1)
+    assert _bad_path(written, "/sets/G") == "attribute 'pieces' is -1, but the group has 1 members"
+    with h5py.File(written, "r+") as f:
+        f["sets/G"].attrs["pieces"] = np.int64(1)
+    assert _bad_path(written, "/sets/R") == "attribute 'count' is 10000000000, but the group has 4 members"
+
+
+def test_soft_link_to_itself(written: Path) -> None:
+    with h5py.File(written, "r+") as f:
+        del f["sets/R"]
+        f["sets/R"] = h5py.SoftLink("/sets/R")
+    assert _bad_path(written, "/sets/R") == "a soft link (to /sets/R), not allowed"
+
+
+def test_group_replaced_by_a_dataset(written: Path) -> None:
+    with h5py.File(written, "r+") as f:
+        del f["sets/G"]
+        f["sets/G"] = np.zeros(3)
+    assert _bad_path(written, "/sets/G") == "a dataset, expected a group"
+
+
+def test_dataset_replaced_by_a_group(written: Path) -> None:
+    with h5py.File(written, "r+") as f:
+        del f["system/B"]
+        f["system"].create_group("B")
+    assert _bad_path(written, "/system/B") == "a group, expected a dataset"
+
+
+def test_external_link_to_another_result_is_not_followed(tmp_path: Path, written: Path, exact_result: ReachResult) -> None:
+    other = tmp_path / "other.h5"
+    write_result(exact_result, other)
+    with h5py.File(written, "r+") as f:
+        del f["sets/R"]
+        f["sets/R"] = h5py.ExternalLink(str(other), "/sets/R")
+    other.unlink()  # were it followed, HDF5 would fail on the missing file instead
+    assert _bad_path(written, "/sets/R") == f"an external link (to /sets/R in {other}), not allowed"
+
+
+def test_dataset_stored_in_another_file(tmp_path: Path, written: Path) -> None:
+    raw = tmp_path / "raw.bin"
+    raw.write_bytes(np.full(3, 0.25).tobytes())
+    with h5py.File(written, "r+") as f:
+        del f["system/c"]
+        f["system"].create_dataset("c", shape=(2,), dtype="<f8", external=[(str(raw), 0, 16)])
+    assert _bad_path(written, "/system/c") == "stored in an external file, not allowed"
+
+
+def test_virtual_and_compressed_datasets(tmp_path: Path, written: Path) -> None:
+    with h5py.File(written, "r+") as f:
+        b = f["sets/D/b"][()]
+        del f["sets/D/b"]
+        f["sets/D"].create_dataset("b", data=b, compression="gzip")
+    assert _bad_path(written, "/sets/D/b") == "compressed or filtered, not allowed"
+    source = tmp_path / "source.h5"
+    with h5py.File(source, "w") as f:
+        f["b"] = b
+    with h5py.File(written, "r+") as f:
+        del f["sets/D/b"]
+        layout = h5py.VirtualLayout(shape=b.shape, dtype="f8")
+        layout[:] = h5py.VirtualSource(str(source), "b", shape=b.shape)
+        f["sets/D"].create_virtual_dataset("b", layout)
+    assert _bad_path(written, "/sets/D/b") == "a virtual dataset (its data would come from other datasets), not allowed"
+
+
+def test_object_reached_by_two_hard_links(written: Path) -> None:
+    with h5py.File(written, "r+") as f:
+        del f["sets/R/2/0"]
+        f["sets/R/2/0"] = f["sets/R/1/0"]
+    assert _bad_path(written, "/sets/R/1/0") == "reached by 2 hard links; an object of a result has one path only"
+
+
+def test_members_and_attributes_beyond_the_format(written: Path) -> None:
+    with h5py.File(written, "r+") as f:
+        f["sets/D"].create_dataset("extra", data=[1.0])
+    assert _bad_path(written, "/sets/D/extra") == "not part of the format (unexpected member)"
+    with h5py.File(written, "r+") as f:
+        del f["sets/D/extra"]
+        f["sets"].attrs["note"] = "hello"
+    assert _bad_path(written, "/sets") == "attribute 'note' is not part of the format"
+    with h5py.File(written, "r+") as f:
+        del f["sets"].attrs["note"]
+        f["sets/D/b"].attrs["unit"] = "m"
+    assert _bad_path(written, "/sets/D/b") == "has attributes; the datasets of a result have none"
+
+
+def test_attribute_of_the_wrong_type(written: Path) -> None:
+    with h5py.File(written, "r+") as f:
+        f["sets/R/1/0"].attrs["dim"] = 2.0
+    assert _bad_path(written, "/sets/R/1/0").startswith("attribute 'dim' is not an integer (dtype float64")
+
+
+def test_nan_in_a_halfspace(written: Path) -> None:
+    with h5py.File(written, "r+") as f:
+        f["sets/R/1/0/b"][1] = np.nan
+    assert _bad_path(written, "/sets/R/1/0/b") == "element (1,) is nan, not finite"
+
+
+def test_nan_in_the_control_set_of_an_old_file(tmp_path: Path) -> None:
+    """Files without digests get the value checks too."""
+    path = tmp_path / "v2.h5"
+    path.write_bytes((FIXTURES / "format-v2-tiny-float.h5").read_bytes())
+    with h5py.File(path, "r+") as f:
+        f["sets/U/vertices"][0, 0] = np.inf
+    assert _bad_path(path, "/sets/U/vertices") == "element (0, 0) is inf, not finite"
+
+
+def test_emptied_set(written: Path) -> None:
+    with h5py.File(written, "r+") as f:
+        union = f["sets/R/2"]
+        for name in list(union):
+            del union[name]
+        union.attrs["pieces"] = np.int64(0)
+    assert _bad_path(written, "/sets/R/2") == "digest mismatch: changed since navreach wrote the file"
+
+
+def test_edited_value_in_a_well_formed_file(written: Path) -> None:
+    with h5py.File(written, "r+") as f:
+        f["sets/R/3/0/b"][0] += 0.01  # same dtype, shape and layout; another set
+    assert _bad_path(written, "/sets/R/3/0/b") == "digest mismatch: changed since navreach wrote the file"
+
+
+def test_edited_value_with_its_digest_recomputed(written: Path) -> None:
+    """Updating the dataset's row in the table is not enough: the table has a digest too."""
+    with h5py.File(written, "r+") as f:
+        ds = f["sets/R/3/0/b"]
+        ds[0] += 0.01
+        values = ds[()]
+        record = store._dataset_record("float64", values.shape, values)
+        table = f["digests"]
+        rows = table.asstr()[()]
+        row = [p for p, _ in rows].index("/sets/R/3/0/b")
+        table[row, 1] = hashlib.sha256(record).hexdigest()
+    assert _bad_path(written, "/digests") == "its SHA-256 does not match the root attribute content_sha256"
+
+
+def test_edited_attribute(written: Path) -> None:
+    with h5py.File(written, "r+") as f:
+        f["sets/P/1/0"].attrs["minimal"] = np.bool_(False)
+    assert _bad_path(written, "/sets/P/1/0") == "digest mismatch: changed since navreach wrote the file"
+
+
+def test_piece_removed_with_its_count(written: Path) -> None:
+    with h5py.File(written, "r+") as f:
+        union = f["sets/P/3"]
+        last = str(union.attrs["pieces"] - 1)
+        del union[last]
+        union.attrs["pieces"] = np.int64(int(last))
+    assert _bad_path(written, "/sets/P/3") == "digest mismatch: changed since navreach wrote the file"
+
+
+def test_exact_string_that_would_hang_the_parser(written_exact: Path) -> None:
+    with h5py.File(written_exact, "r+") as f:
+        f["sets/D/b_exact"][0] = "1e999999999"
+    assert _bad_path(written_exact, "/sets/D/b_exact") == "element (0,) is '1e999999999', not a rational 'p/q' or 'p'"
+    with h5py.File(written_exact, "r+") as f:
+        f["sets/D/b_exact"][0] = "7" * 10**6
+    assert _bad_path(written_exact, "/sets/D/b_exact") == (
+        f"element (0,) has 1000000 characters, more than the {store.MAX_EXACT_CHARS} allowed"
+    )
+
+
+@pytest.mark.parametrize(
+    "text, problem",
+    [
+        ("2/4", "not in lowest terms"),
+        ("3/1", "not in lowest terms"),
+        ("-0", "not a rational"),
+        ("007", "not a rational"),
+        (" 1", "not a rational"),
+    ],
+)
+def test_exact_strings_are_canonical(written_exact: Path, text: str, problem: str) -> None:
+    with h5py.File(written_exact, "r+") as f:
+        f["sets/U/A_exact"][0, 0] = text
+    assert problem in _bad_path(written_exact, "/sets/U/A_exact")
+
+
+def test_exact_value_must_match_its_float(written_exact: Path) -> None:
+    with h5py.File(written_exact, "r+") as f:
+        f["sets/D/b_exact"][0] = "13/20"
+        old = float(f["sets/D/b"][0])
+    assert _bad_path(written_exact, "/sets/D/b_exact") == (
+        f"element (0,) is not the value of /sets/D/b: its nearest double is 0.65, /sets/D/b holds {old!r}"
+    )
+
+
+def test_future_version_on_a_subgroup(written: Path) -> None:
+    with h5py.File(written, "r+") as f:
+        f["sets/R/2"].attrs["navreach-version"] = np.int64(99)
+    assert _bad_path(written, "/sets/R/2") == (
+        "written by a newer navreach (format version 99); this navreach reads format versions up to 3"
+    )
+    with h5py.File(written, "r+") as f:
+        f["sets/R/2"].attrs["navreach-version"] = np.int64(2)
+    assert _bad_path(written, "/sets/R/2") == "navreach-version is 2, but the file is format version 3"
+
+
+def test_control_characters_in_a_damaged_name_stay_on_one_line(written: Path) -> None:
+    with h5py.File(written, "r+") as f:
+        f["sets"].attrs["bad\nname\x07"] = 1
+    assert _bad_path(written, "/sets") == "attribute 'bad\\nname\\x07' is not part of the format"
+
+
+def test_writer_refuses_what_the_reader_would_refuse(tmp_path: Path, float_result: ReachResult) -> None:
+    U = float_result.problem.controls
+    b = U.b.copy()
+    b[0] = np.nan
+    nan_U = type(U).from_arrays(U.A, b, U.arith, vertices=U.vertices, minimal=True)
+    result = dataclasses.replace(float_result, problem=dataclasses.replace(float_result.problem, controls=nan_U))
+    path = tmp_path / "r.h5"
+    with pytest.raises(NavreachError) as info:
+        write_result(result, path)
+    assert str(info.value) == f"{path}: cannot write: /sets/U/b holds a value that is not finite"
+    assert _leftovers(tmp_path, set()) == []

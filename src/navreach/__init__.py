@@ -56,6 +56,7 @@ _EXPORTS = {
     "load_scenario": "scenario",
     "parse_scenario": "scenario",
     "read_result": "store",
+    "verify_result": "store",
     "write_result": "store",
     "StateReport": "query",
     "query_states": "query",
@@ -117,4 +118,4 @@ if TYPE_CHECKING:  # the same names, for type checkers and editors
     from .result import ReachResult, compute_reach
     from .scenario import Scenario, load_scenario, parse_scenario
     from .simulate import Run, Stride, TrialSummary, simulate, simulate_trials, trial_seed, write_run, write_summary
-    from .store import read_result, write_result
+    from .store import read_result, verify_result, write_result

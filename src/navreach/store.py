@@ -4,7 +4,16 @@ The layout (format version :data:`FORMAT_VERSION`) is specified in ``docs/hdf5-f
 In short: every group carries a ``navreach-type`` and a ``navreach-version`` attribute;
 the root records the software version, the scenario text and its SHA-256; every set is
 stored in H-representation ``A x <= b`` together with its vertices, as float64 arrays and,
-in exact mode, also as ``"p/q"`` strings that restore the rationals without loss.
+in exact mode, also as ``"p/q"`` strings that restore the rationals without loss.  Since
+format 3 the root dataset ``digests`` lists a SHA-256 of every group's attributes and
+every dataset's values, and the root attribute ``content_sha256`` is the SHA-256 of that
+list.
+
+Reading verifies before it trusts (see "Verification" in the format document): the
+layout first, without reading any data (links, object kinds, types and versions,
+attributes, dtypes, shapes, and sizes bounded by the file's size), then the values
+(finite floats, exact strings of bounded length that match their floats), then the
+digests.  Every refusal is one line naming the file and the first bad HDF5 path.
 
 Files are written atomically: to a temporary file in the target's folder, then renamed
 over the target, so that a failed write leaves no half-written file behind and leaves an
@@ -15,36 +24,84 @@ This is the only module that imports h5py.
 
 from __future__ import annotations
 
+import hashlib
+import math
 import os
+import re
+import struct
+from dataclasses import dataclass, field
 from fractions import Fraction
-from typing import Any, Callable
+from typing import Any, Iterable
 
 import h5py
 import numpy as np
 
+from .errors import FormatError, NavreachError, ScenarioError
 from .files import atomic_output, refuse_inputs_as_outputs
-from .errors import FormatError, ScenarioError
 from .geometry import AffineSystem, Arithmetic, Polytope, Union, arithmetic
 from .problem import NavigationProblem
 from .reach import ReachSets
 from .result import ReachResult
 from .scenario import parse_scenario
 
-__all__ = ["FORMAT_VERSION", "write_result", "read_result"]
+__all__ = ["FORMAT_VERSION", "Verification", "write_result", "read_result", "verify_result"]
 
 #: The layout version this navreach writes; it reads every version up to this one.
 #: Version 2 added robust results (``robust`` attribute, groups ``W``, ``C`` and ``E``);
-#: a nominal result is laid out as in version 1.
-FORMAT_VERSION = 2
+#: a nominal result is laid out as in version 1.  Version 3 added the digests
+#: (dataset ``digests`` and attribute ``content_sha256`` at the root).
+FORMAT_VERSION = 3
+
+#: The first format version with a ``robust`` root attribute.
+ROBUST_VERSION = 2
+
+#: The first format version with digests.
+DIGEST_VERSION = 3
 
 #: Attribute names every group carries (anndata's convention, with our prefix).
 TYPE_ATTR = "navreach-type"
 VERSION_ATTR = "navreach-version"
 
+#: Root dataset (format 3 on): one row ``(path, SHA-256)`` per group and dataset.
+DIGESTS = "digests"
+
+#: Root attribute (format 3 on): the SHA-256 of the ``digests`` dataset.
+DIGEST_ATTR = "content_sha256"
+
 #: ``repeats`` attribute value standing for ``ReachSets.repeats is None``.
 NO_REPEAT = -1
 
+#: The range of an int64 attribute; an integer attribute outside it is refused.
+INT64_MIN, INT64_MAX = -(2**63), 2**63 - 1
+
+#: The most decimal digits of the numerator or the denominator of an ``_exact`` string:
+#: Python's default limit on converting between ``int`` and ``str``
+#: (``sys.get_int_max_str_digits()``), so navreach cannot write longer numbers either.
+MAX_EXACT_DIGITS = 4300
+
+#: The longest ``_exact`` string a reader parses: a sign, two such integers and a slash.
+#: Checked before any number is parsed, so that no string can make parsing slow.
+MAX_EXACT_CHARS = 2 * MAX_EXACT_DIGITS + 2
+
+#: The fewest bytes one element of a dataset takes in a file navreach wrote (a float64
+#: takes 8; a string element 16, its reference into the heap, plus its text).  The
+#: elements a file declares, times this, must fit in the file's size: a crafted header
+#: cannot make a reader allocate more memory than the file is large.
+MIN_ELEMENT_BYTES = 8
+
+#: The HDF5 file-format versions navreach writes (h5py's ``libver``): those of HDF5 1.8,
+#: whose object headers, link tables and heaps carry checksums, so that the HDF5 library
+#: itself refuses most damage to the file's structure.  Every HDF5 since 1.8 reads them.
+HDF5_LIBVER = ("v108", "v108")
+
 _STR = h5py.string_dtype(encoding="utf-8")
+
+#: A lowercase hexadecimal SHA-256.
+_HEX_SHA256 = re.compile(r"[0-9a-f]{64}")
+
+#: An exact value as written (``str(Fraction)``): an integer without leading zeros, and
+#: for a non-integer a slash and a denominator; lowest terms are checked separately.
+_RATIONAL = re.compile(r"(0|-?[1-9][0-9]*)(?:/([1-9][0-9]*))?")
 
 
 # ======================================================================================
@@ -52,12 +109,17 @@ _STR = h5py.string_dtype(encoding="utf-8")
 # ======================================================================================
 
 
+class _Unwritable(Exception):
+    """A value the format cannot hold; becomes a NavreachError naming the target."""
+
+
 def write_result(result: ReachResult, path: str | os.PathLike[str]) -> None:
     """Write *result* to the HDF5 file *path* (format version :data:`FORMAT_VERSION`).
 
     The file is written to a temporary file in the same folder and renamed to *path*
     only when complete: on any failure the temporary file is removed, no file appears at
-    *path*, and a file already there is left as it was.
+    *path*, and a file already there is left as it was.  The file ends with its digests
+    (``digests`` and ``content_sha256``), computed from what was written.
 
     Parameters
     ----------
@@ -69,13 +131,19 @@ def write_result(result: ReachResult, path: str | os.PathLike[str]) -> None:
     Raises
     ------
     NavreachError
-        If the folder does not exist or the file cannot be written.
+        If the folder does not exist or the file cannot be written, or if the result
+        holds a value the format cannot store (not finite, or an exact number with more
+        than :data:`MAX_EXACT_DIGITS` digits).
     """
     if result.scenario.source != "<string>":
         refuse_inputs_as_outputs([path], [result.scenario.source])
-    with atomic_output(path) as tmp:
-        with h5py.File(tmp, "w") as f:
-            _write_root(f, result)
+    try:
+        with atomic_output(path) as tmp:
+            with h5py.File(tmp, "w", libver=HDF5_LIBVER) as f:
+                _write_root(f, result)
+                _write_digests(f)
+    except _Unwritable as exc:
+        raise NavreachError(f"{path}: cannot write: {exc}") from None
 
 
 def _mark(group: h5py.Group, kind: str) -> None:
@@ -120,17 +188,23 @@ def _write_root(f: h5py.File, result: ReachResult) -> None:
     else:
         _write_sequence(g.create_group("R"), sets.R, exact)
     _write_sequence(g.create_group("P"), sets.P, exact)
-    g.create_dataset("step_seconds", data=np.asarray(sets.step_seconds, dtype=np.float64).reshape(-1))
+    _write_array(g, "step_seconds", np.asarray(sets.step_seconds, dtype=np.float64).reshape(-1), False)
 
 
 def _write_array(group: h5py.Group, name: str, values: np.ndarray, exact: bool) -> None:
     """Dataset *name* (float64) and, in exact mode, *name*_exact ("p/q" strings)."""
     values = np.asarray(values)
-    group.create_dataset(name, data=_floats(values))
+    floats = _floats(values)
+    if not np.all(np.isfinite(floats)):
+        raise _Unwritable(f"{_join(group.name, name)} holds a value that is not finite")
+    group.create_dataset(name, data=floats)
     if exact:
         # Fraction(v) is exact for Fractions, ints and floats alike, so nothing is rounded.
-        strings = np.array([str(Fraction(v)) for v in values.ravel()], dtype=object).reshape(values.shape)
-        group.create_dataset(f"{name}_exact", data=strings, dtype=_STR)
+        strings = [str(Fraction(v)) for v in values.ravel()]
+        if any(len(s) > MAX_EXACT_CHARS for s in strings):
+            raise _Unwritable(f"{_join(group.name, name)} holds a number of more than {MAX_EXACT_DIGITS} digits")
+        data = np.array(strings, dtype=object).reshape(values.shape)
+        group.create_dataset(f"{name}_exact", data=data, dtype=_STR)
 
 
 def _floats(values: np.ndarray) -> np.ndarray:
@@ -171,17 +245,225 @@ def _write_sequence(group: h5py.Group, unions: list[Union], exact: bool) -> None
         _write_union(group.create_group(str(k)), u, exact)
 
 
+def _write_digests(f: h5py.File) -> None:
+    """The ``digests`` dataset and the ``content_sha256`` attribute of a written file.
+
+    The digests are computed from the file as written, read back through the same
+    functions the reader uses, so that writer and reader cannot disagree.
+    """
+    rows = [("/", _sha256(_group_record(_attributes(f.id))))]
+
+    def visit(name: str, obj: Any) -> None:
+        if isinstance(obj, h5py.Group):
+            rows.append((f"/{name}", _sha256(_group_record(_attributes(obj.id)))))
+        else:
+            kind = _FLOAT64 if obj.dtype == np.float64 else _STRING
+            rows.append((f"/{name}", _sha256(_dataset_record(kind, obj.shape, _read_dataset(obj.id, kind, obj.shape)))))
+
+    f.visititems(visit)
+    rows.sort()
+    table = np.array(rows, dtype=object).reshape(len(rows), 2)
+    did = f.create_dataset(DIGESTS, data=table, dtype=_STR).id
+    f.attrs[DIGEST_ATTR] = _sha256(_dataset_record(_STRING, table.shape, _read_dataset(did, _STRING, table.shape)))
+
+
+def _attributes(oid: Any) -> dict[str, Any]:
+    """Every attribute of the object *oid*, as :func:`_read_attribute` reads it."""
+    out = {}
+    for raw in _attribute_names(oid):
+        aid = h5py.h5a.open(oid, raw)
+        kind, shape = _attribute_layout(aid)
+        out[raw.decode("utf-8")] = _read_attribute(aid, kind, shape)
+    return out
+
+
+# ======================================================================================
+# Records: the canonical bytes digests are taken of (the format document's "Digests")
+# ======================================================================================
+
+#: Dataset kinds in records: float64 arrays and variable-length UTF-8 strings.
+_FLOAT64 = "float64"
+_STRING = "string"
+
+
+def _field(data: bytes) -> bytes:
+    """*data* preceded by its length (8-byte little-endian unsigned)."""
+    return struct.pack("<Q", len(data)) + data
+
+
+def _shape_bytes(shape: tuple[int, ...]) -> bytes:
+    """The number of dimensions and each extent, each 8-byte little-endian unsigned."""
+    return struct.pack(f"<{len(shape) + 1}Q", len(shape), *shape)
+
+
+def _strings_bytes(values: Iterable[bytes | str]) -> bytes:
+    """Each string as UTF-8 in a length-prefixed field, in order."""
+    return b"".join(_field(v if isinstance(v, bytes) else v.encode("utf-8")) for v in values)
+
+
+def _dataset_record(kind: str, shape: tuple[int, ...], values: np.ndarray) -> bytes:
+    """A dataset's record: its kind, shape and values (C order).
+
+    Floats as IEEE float64 little-endian; strings as UTF-8, each length-prefixed.
+    """
+    if kind == _FLOAT64:
+        data = np.ascontiguousarray(values, dtype="<f8").tobytes()
+    else:
+        data = _strings_bytes(np.asarray(values, dtype=object).ravel())
+    return _field(b"dataset") + _field(kind.encode()) + _shape_bytes(tuple(shape)) + data
+
+
+def _group_record(attrs: dict[str, Any]) -> bytes:
+    """A group's record: its attributes in code-point order of their names, each its
+    name, kind, shape and value (``content_sha256`` of the root is left out)."""
+    names = sorted(name for name in attrs if name != DIGEST_ATTR)
+    parts = [_field(b"group"), struct.pack("<Q", len(names))]
+    for name in names:
+        value = attrs[name]
+        parts.append(_field(name.encode("utf-8")))
+        if isinstance(value, bool):
+            parts += [_field(b"bool"), _shape_bytes(()), bytes([value])]
+        elif isinstance(value, int):
+            parts += [_field(b"int64"), _shape_bytes(()), struct.pack("<q", value)]
+        elif isinstance(value, float):
+            parts += [_field(b"float64"), _shape_bytes(()), struct.pack("<d", value)]
+        elif isinstance(value, str):
+            parts += [_field(_STRING.encode()), _shape_bytes(()), _field(value.encode("utf-8"))]
+        else:
+            parts += [_field(_STRING.encode()), _shape_bytes((len(value),)), _strings_bytes(value)]
+    return b"".join(parts)
+
+
+def _sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+# -- low-level access: h5py's object identifiers, one HDF5 call per question ------------
+
+#: The memory type that reads variable-length strings as ``bytes`` objects.
+_VLEN_BYTES = h5py.h5t.py_create(_STR)
+
+# Attribute kinds, as the layout check names them in messages.
+_A_STRING, _A_STRINGS, _A_INT, _A_BOOL, _A_FLOAT = "a string", "a list of strings", "an integer", "a boolean", "a number"
+
+
+def _attribute_names(oid: Any) -> list[bytes]:
+    names: list[bytes] = []
+    h5py.h5a.iterate(oid, names.append)
+    return names
+
+
+def _attribute_layout(aid: Any) -> tuple[str | None, tuple[int, ...] | None]:
+    """An attribute's kind (None when navreach writes no such type) and shape (None
+    for an empty dataspace), from its header alone."""
+    if aid.get_space().get_simple_extent_type() == h5py.h5s.NULL:
+        return None, None
+    shape = aid.shape
+    tid = aid.get_type()
+    cls = tid.get_class()
+    if cls == h5py.h5t.STRING:
+        kind = (_A_STRINGS if len(shape) == 1 else _A_STRING) if tid.is_variable_str() else None
+    elif cls == h5py.h5t.INTEGER:
+        kind = _A_INT
+    elif cls == h5py.h5t.FLOAT:
+        kind = _A_FLOAT
+    elif cls == h5py.h5t.ENUM and aid.dtype == np.bool_:
+        kind = _A_BOOL  # h5py's numpy-compatible boolean enum
+    else:
+        kind = None
+    if kind not in (None, _A_STRINGS) and shape != ():
+        kind = None
+    return kind, shape
+
+
+def _read_attribute(aid: Any, kind: str | None, shape: tuple[int, ...] | None) -> Any:
+    """An attribute of *kind* (from :func:`_attribute_layout`) as a plain value: str,
+    tuple of str, int, bool or float.  Raises ValueError for another kind."""
+    if kind in (_A_STRING, _A_STRINGS):
+        assert shape is not None
+        raw = np.empty(shape, dtype=object)
+        aid.read(raw, mtype=_VLEN_BYTES)
+        texts = tuple(_text(v) for v in raw.ravel())
+        return texts[0] if kind == _A_STRING else texts
+    if kind in (_A_INT, _A_BOOL, _A_FLOAT):
+        value = np.empty((), dtype=aid.dtype)
+        aid.read(value)
+        plain = {_A_INT: int, _A_BOOL: bool, _A_FLOAT: float}[kind](value[()])
+        if kind == _A_INT and not INT64_MIN <= plain <= INT64_MAX:
+            raise ValueError(f"integer {plain} does not fit in int64")
+        return plain
+    raise ValueError(f"an attribute of a type navreach does not write ({aid.dtype}, shape {shape})")
+
+
+def _read_dataset(did: Any, kind: str, shape: tuple[int, ...]) -> np.ndarray:
+    """A dataset's values: float64 (native order) or ``bytes`` objects (strings)."""
+    if kind == _FLOAT64:
+        out = np.empty(shape, dtype=np.float64)
+        did.read(h5py.h5s.ALL, h5py.h5s.ALL, out)
+    else:
+        out = np.empty(shape, dtype=object)
+        did.read(h5py.h5s.ALL, h5py.h5s.ALL, out, mtype=_VLEN_BYTES)
+    return out
+
+
+def _text(raw: Any) -> str:
+    """A stored string as text (ValueError when it is not UTF-8)."""
+    return raw.decode("utf-8") if isinstance(raw, bytes) else str(raw)
+
+
 # ======================================================================================
 # Reading
 # ======================================================================================
 
 
-class _Damaged(Exception):
-    """A structural problem found while reading; becomes a FormatError with the path."""
+@dataclass(frozen=True)
+class Verification:
+    """What :func:`verify_result` checked in a result file, with the result it read.
+
+    Attributes
+    ----------
+    result
+        The result, as :func:`read_result` returns it.
+    path
+        The file, as given.
+    format_version
+        The file's format version.
+    groups
+        The number of groups checked (the root included).
+    datasets
+        The number of datasets checked (the ``digests`` table left out).
+    digest
+        The ``content_sha256`` that matched, or None for a file of format 1 or 2 (written
+        before digests), whose layout and values alone were checked.
+    """
+
+    result: ReachResult = field(repr=False)
+    path: str
+    format_version: int
+    groups: int
+    datasets: int
+    digest: str | None
+
+    @property
+    def status(self) -> str:
+        """What the digest check found, as a phrase."""
+        if self.digest is None:
+            return f"none (written by navreach format {self.format_version}): layout and values checked only"
+        return f"the SHA-256 of every dataset and attribute matches ({DIGEST_ATTR} {self.digest})"
+
+    def summary(self) -> str:
+        """One line saying what was verified, starting with the file's path."""
+        counted = f"{self.groups} groups, {self.datasets} datasets"
+        if self.digest is None:
+            return (
+                f"{self.path}: no digest (written by navreach format {self.format_version}): "
+                f"layout and values checked only ({counted})"
+            )
+        return f"{self.path}: verified: format {self.format_version}, {counted}, the SHA-256 of every dataset and attribute matches"
 
 
 def read_result(path: str | os.PathLike[str]) -> ReachResult:
-    """Read a result written by :func:`write_result`.
+    """Read a result written by :func:`write_result`, verified as :func:`verify_result` does.
 
     The sets come back exactly as written (bit for bit in float mode, the same rationals
     in exact mode) with their vertices, so nothing is recomputed; the scenario is parsed
@@ -196,7 +478,37 @@ def read_result(path: str | os.PathLike[str]) -> ReachResult:
     ------
     FormatError
         If the file is missing, is not a navreach result file, was written by a newer
-        navreach, or is damaged or truncated.
+        navreach, or fails a check; one line naming the file and the first bad HDF5 path.
+    """
+    return verify_result(path).result
+
+
+def verify_result(path: str | os.PathLike[str]) -> Verification:
+    """Check the result file *path* completely and read it.
+
+    First the layout, without reading any data: every link is a hard link, every
+    object is the documented kind of group or dataset with its documented attributes,
+    ``navreach-type`` and ``navreach-version``, every dataset has the documented dtype
+    and a shape that fits the others, and the sizes declared fit in the file.  Then
+    the values: floats are finite, exact strings are short enough, are rationals in
+    lowest terms and round to their float companions.  Then, from format 3 on, the
+    digests.  Then the stored scenario, which must match its SHA-256 and the root's
+    attributes.
+
+    Parameters
+    ----------
+    path
+        The HDF5 file.
+
+    Returns
+    -------
+    Verification
+        The result and what was checked.
+
+    Raises
+    ------
+    FormatError
+        On the first problem, one line: ``<file>: <HDF5 path>: <problem>``.
     """
     where = str(path)
     if not os.path.exists(path):
@@ -205,197 +517,561 @@ def read_result(path: str | os.PathLike[str]) -> ReachResult:
         raise FormatError(f"{where}: not an HDF5 file (it is a folder)")
     try:
         is_hdf5 = h5py.is_hdf5(path)
+        size = os.path.getsize(path)
     except OSError as exc:
         raise FormatError(f"{where}: cannot read: {_os_detail(exc)}") from exc
     if not is_hdf5:
         raise FormatError(f"{where}: not an HDF5 file")
+    checker: _Checker | None = None
     try:
         with h5py.File(path, "r") as f:
-            _check_root(f, where)
-            return _read_root(f, where)
+            version = _check_root(f, where)
+            checker = _Checker(f, version, size)
+            checker.check_layout()
+            checker.check_values()
+            digest = checker.check_digests()
+            result = checker.build(where)
+            return Verification(result, where, version, len(checker.groups), len(checker.arrays), digest)
     except FormatError:
         raise
-    except _Damaged as exc:
-        raise FormatError(f"{where}: damaged or truncated navreach file: {_one_line(str(exc))}") from exc
-    except (OSError, KeyError, ValueError, TypeError, IndexError) as exc:
-        raise FormatError(f"{where}: damaged or truncated navreach file: {_detail(exc)}") from exc
+    except _Bad as exc:
+        raise FormatError(f"{where}: {_one_line(str(exc))}") from None
+    except (OSError, KeyError, ValueError, TypeError, IndexError, RuntimeError, OverflowError) as exc:
+        at = f"{checker.at}: " if checker is not None else ""
+        raise FormatError(f"{where}: {at}damaged or truncated navreach file: {_detail(exc)}") from exc
 
 
-def _check_root(f: h5py.File, where: str) -> None:
-    kind = f.attrs.get(TYPE_ATTR)
+class _Bad(Exception):
+    """A problem at one HDF5 path; becomes ``FormatError("<file>: <path>: <problem>")``."""
+
+    def __init__(self, path: str, problem: str) -> None:
+        super().__init__(f"{path}: {problem}")
+
+
+def _check_root(f: h5py.File, where: str) -> int:
+    """The file's format version, after checking that it is a result this navreach reads."""
+    names = _attribute_names(f.id)
+    kind = _root_attribute(f, names, TYPE_ATTR, _A_STRING)
     if kind is None:
         raise FormatError(f"{where}: not a navreach result file")
-    kind = _as_str(kind)
     if kind != "result":
         raise FormatError(f"{where}: not a navreach result file (navreach-type {kind!r})")
-    version = _version(f)
+    version = _root_attribute(f, names, VERSION_ATTR, _A_INT)
+    if version is None or version < 1:
+        raise _Bad("/", f"attribute {VERSION_ATTR!r} is missing or not a format version")
     if version > FORMAT_VERSION:
         raise FormatError(
             f"{where}: written by a newer navreach (format version {version}); "
             f"this navreach reads format versions up to {FORMAT_VERSION}"
         )
-
-
-def _version(group: h5py.Group) -> int:
-    raw = group.attrs.get(VERSION_ATTR)
-    if raw is None:
-        raise _Damaged(f"group {group.name} has no {VERSION_ATTR} attribute")
-    version = _as_int(raw)
-    if version < 1:
-        raise _Damaged(f"group {group.name} has an unknown {VERSION_ATTR} {version}")
     return version
 
 
-def _read_root(f: h5py.File, where: str) -> ReachResult:
-    name = _as_str(_attr(f, "arithmetic"))
-    try:
-        arith = arithmetic(name)
-    except ValueError:
-        raise _Damaged(f"unknown arithmetic {name!r}") from None
-    text = _as_str(_attr(f, "scenario_text"))
-    source = _as_str(_attr(f, "scenario_source"))
-    sha = _as_str(_attr(f, "scenario_sha256"))
-    max_steps = _as_int(_attr(f, "max_steps"))
-    try:
-        scenario = parse_scenario(text, source)
-        if scenario.max_steps != max_steps:
-            scenario = scenario.with_max_steps(max_steps)
-    except ScenarioError as exc:
-        raise FormatError(f"{where}: the stored scenario does not validate: {_one_line(str(exc))}") from exc
-    if scenario.sha256 != sha:
-        raise _Damaged("the stored scenario text does not match its SHA-256")
-
-    system = _read_system(_group(f, "system", "system"), arith)
-    sets_group = _group(f, "sets", "sets")
-    controls = _read_polytope(_group(sets_group, "U", "polytope"), arith)
-    domain = _read_polytope(_group(sets_group, "D", "polytope"), arith)
-    goal = _read_union(_group(sets_group, "G", "union"), arith)
-    obstacle = _read_union(_group(sets_group, "O", "union"), arith)
-    # Format 1 has no robust attribute: its results are all nominal.
-    robust = _version(f) >= 2 and bool(_attr(f, "robust"))
-    disturbance, E = None, None
-    if robust:
-        disturbance = _read_polytope(_group(sets_group, "W", "polytope"), arith)
-        R = _read_sequence(_group(sets_group, "C", "union-sequence"), arith)
-        E = _read_sequence(_group(sets_group, "E", "union-sequence"), arith)
-    else:
-        R = _read_sequence(_group(sets_group, "R", "union-sequence"), arith)
-    P = _read_sequence(_group(sets_group, "P", "union-sequence"), arith)
-    step_seconds = np.asarray(_dataset(sets_group, "step_seconds")[()], dtype=np.float64).reshape(-1)
-
-    steps = _as_int(_attr(f, "steps"))
-    name = "C" if robust else "R"
-    if len(R) != steps + 1 or len(P) != steps + 1 or (E is not None and len(E) != steps + 1):
-        counts = f"{name} has {len(R)}, P has {len(P)}" + ("" if E is None else f", E has {len(E)}")
-        raise _Damaged(f"steps is {steps} but {counts} sets")
-    repeats = _as_int(_attr(f, "repeats"))
-    sets = ReachSets(
-        R,
-        P,
-        bool(_attr(f, "fixed_point")),
-        None if repeats == NO_REPEAT else repeats,
-        [float(s) for s in step_seconds],
-        E,
-    )
-    problem = NavigationProblem(system, controls, domain, goal, obstacle, disturbance)
-    seconds = float(_attr(f, "seconds"))
-    version = _as_str(_attr(f, "navreach_version"))
-    return ReachResult(scenario, arith.name, problem, sets, max_steps, seconds, version)
+def _root_attribute(f: h5py.File, names: list[bytes], name: str, kind: str) -> Any:
+    """The root attribute *name* if it is there and of *kind*, else None."""
+    if name.encode() not in names:
+        return None
+    aid = h5py.h5a.open(f.id, name.encode())
+    found, shape = _attribute_layout(aid)
+    return _read_attribute(aid, kind, shape) if found == kind else None
 
 
-def _attr(group: h5py.Group, key: str) -> Any:
-    if key not in group.attrs:
-        raise _Damaged(f"group {group.name} has no attribute {key!r}")
-    return group.attrs[key]
+#: Each group kind's attributes besides navreach-type and navreach-version.
+_GROUP_ATTRS: dict[str, dict[str, str]] = {
+    "system": {},
+    "sets": {},
+    "polytope": {"dim": _A_INT, "minimal": _A_BOOL},
+    "union": {"pieces": _A_INT, "dim": _A_INT},
+    "union-sequence": {"count": _A_INT},
+}
 
 
-def _group(parent: h5py.Group, key: str, kind: str) -> h5py.Group:
-    """The subgroup *key* of *parent*, checked to be a group of navreach-type *kind*."""
-    if key not in parent:
-        raise _Damaged(f"missing group {_join(parent.name, key)}")
-    group = parent[key]
-    if not isinstance(group, h5py.Group):
-        raise _Damaged(f"{group.name} is not a group")
-    found = group.attrs.get(TYPE_ATTR)
-    if found is None or _as_str(found) != kind:
-        raise _Damaged(f"group {group.name} is not of navreach-type {kind!r}")
-    _version(group)
-    return group
+def _root_attrs(version: int) -> dict[str, str]:
+    """The root's attributes in format *version*, besides navreach-type and -version."""
+    attrs = {
+        "navreach_version": _A_STRING,
+        "scenario_name": _A_STRING,
+        "scenario_kind": _A_STRING,
+        "scenario_source": _A_STRING,
+        "scenario_text": _A_STRING,
+        "scenario_sha256": _A_STRING,
+        "arithmetic": _A_STRING,
+        "max_steps": _A_INT,
+        "steps": _A_INT,
+        "fixed_point": _A_BOOL,
+        "repeats": _A_INT,
+        "seconds": _A_FLOAT,
+        "state_names": _A_STRINGS,
+        "control_names": _A_STRINGS,
+        "units": _A_STRINGS,
+    }
+    if version >= ROBUST_VERSION:
+        attrs["robust"] = _A_BOOL
+    if version >= DIGEST_VERSION:
+        attrs[DIGEST_ATTR] = _A_STRING
+    return attrs
 
 
-def _dataset(group: h5py.Group, key: str) -> h5py.Dataset:
-    if key not in group:
-        raise _Damaged(f"missing dataset {_join(group.name, key)}")
-    ds = group[key]
-    if not isinstance(ds, h5py.Dataset):
-        raise _Damaged(f"{ds.name} is not a dataset")
-    return ds
+@dataclass
+class _Array:
+    """A dataset that passed the layout check; its values come in the value check."""
+
+    path: str
+    did: Any
+    kind: str
+    shape: tuple[int, ...]
+    #: The float dataset an ``_exact`` dataset must round to.
+    companion: str | None = None
+    #: float64 array, Fractions (``_exact``) or str (the digests table).
+    values: np.ndarray | None = None
+    digest: str | None = None
 
 
-def _read_array(group: h5py.Group, key: str, arith: Arithmetic, ndim: int) -> np.ndarray:
-    """Dataset *key* in *arith*'s number type: Fractions from *key*_exact in exact mode."""
-    if arith.exact:
-        ds = _dataset(group, f"{key}_exact")
-        raw = np.asarray(ds.asstr()[()], dtype=object)
-        out = np.empty(raw.shape, dtype=object)
+class _Checker:
+    """The checks of one open file, pass by pass, and the result built from what passed.
+
+    Every check names the HDF5 path it concerns; :attr:`at` is the path being read, for
+    errors that HDF5 itself raises.  The walk follows the documented tree (the format
+    document's order; members of a union or sequence in numeric order), so "the first
+    bad path" is the first in that order.  It works on h5py's low-level identifiers
+    (one HDF5 call per question), which keeps a complete check faster than h5py's
+    high-level objects were at reading alone.
+    """
+
+    def __init__(self, f: h5py.File, version: int, size: int) -> None:
+        self.version = version
+        self.size = size
+        self.root = f.id
+        self.declared = 0
+        self.at = "/"
+        self.exact = False
+        self.groups: dict[str, dict[str, Any]] = {}
+        self.arrays: dict[str, _Array] = {}
+        self.table: _Array | None = None
+
+    # -- pass 1: the layout, no data read ----------------------------------------------
+
+    def check_layout(self) -> None:
+        version, f = self.version, self.root
+        root = self.group_attributes(f, "/", "result", _root_attrs(version))
+        name = root["arithmetic"]
+        if name not in ("float", "exact"):
+            raise _Bad("/", f"attribute 'arithmetic' is {name!r}, expected 'float' or 'exact'")
+        self.exact = name == "exact"
+        if not _HEX_SHA256.fullmatch(root["scenario_sha256"]):
+            raise _Bad("/", "attribute 'scenario_sha256' is not a lowercase hexadecimal SHA-256")
+        if version >= DIGEST_VERSION and not _HEX_SHA256.fullmatch(root[DIGEST_ATTR]):
+            raise _Bad("/", f"attribute {DIGEST_ATTR!r} is not a lowercase hexadecimal SHA-256")
+        steps, max_steps, repeats = root["steps"], root["max_steps"], root["repeats"]
+        if max_steps < 1 or steps < 0:
+            raise _Bad("/", f"attributes 'steps' {steps} and 'max_steps' {max_steps} are not step counts")
+        if repeats != NO_REPEAT and not (root["fixed_point"] and 0 <= repeats < steps):
+            raise _Bad("/", f"attribute 'repeats' is {repeats}, but steps is {steps} (fixed point: {root['fixed_point']})")
+        if not math.isfinite(root["seconds"]):
+            raise _Bad("/", "attribute 'seconds' is not finite")
+        robust = version >= ROBUST_VERSION and root["robust"]
+
+        self.members(f, "/", ["system", "sets"] + ([DIGESTS] if version >= DIGEST_VERSION else []))
+        n, m = self.system(f)
+        for key, size in (("state_names", n), ("units", n), ("control_names", m)):
+            if len(root[key]) != size:
+                raise _Bad("/", f"attribute {key!r} has {len(root[key])} entries, expected {size}")
+        self.sets(f, n, m, steps, robust)
+        if version >= DIGEST_VERSION:
+            self.table = self.dataset(f, "/", DIGESTS, ("rows", 2), _STRING, register=False)
+
+    def system(self, f: Any) -> tuple[int, int]:
+        """Check ``/system``; the state and control dimensions n and m."""
+        g = self.group(f, "/", "system", "system")
+        self.members(g, "/system", self.array_names(("A", "B", "c")))
+        n, cols = self.array(g, "/system", "A", ("n", "n"))
+        if cols != n or n < 1:
+            raise _Bad("/system/A", f"shape {(n, cols)}, expected (n, n) with n >= 1")
+        m = self.array(g, "/system", "B", (n, "m"))[1]
+        if m < 1:
+            raise _Bad("/system/B", f"shape {(n, m)}, expected (n, m) with m >= 1")
+        self.array(g, "/system", "c", (n,))
+        return n, m
+
+    def sets(self, f: Any, n: int, m: int, steps: int, robust: bool) -> None:
+        g = self.group(f, "/", "sets", "sets")
+        sequences = ["C", "E", "P"] if robust else ["R", "P"]
+        self.members(g, "/sets", ["U", "D", "G", "O", *(["W"] if robust else []), *sequences, "step_seconds"])
+        self.polytope(g, "/sets", "U", m)
+        self.polytope(g, "/sets", "D", n)
+        self.union(g, "/sets", "G", n)
+        self.union(g, "/sets", "O", n)
+        if robust:
+            self.polytope(g, "/sets", "W", n)
+        for name in sequences:
+            self.sequence(g, "/sets", name, steps + 1, n)
+        self.dataset(g, "/sets", "step_seconds", (steps + 1,), _FLOAT64)
+
+    def polytope(self, parent: Any, where: str, name: str, dim: int) -> None:
+        path = _join(where, name)
+        g = self.group(parent, where, name, "polytope")
+        if self.groups[path]["dim"] != dim:
+            raise _Bad(path, f"attribute 'dim' is {self.groups[path]['dim']}, expected {dim}")
+        self.members(g, path, self.array_names(("A", "b", "vertices")))
+        rows = self.array(g, path, "A", ("rows", dim))[0]
+        self.array(g, path, "b", (rows,))
+        vertices = self.array(g, path, "vertices", ("vertices", dim))[0]
+        if rows < 1:
+            raise _Bad(f"{path}/A", "no rows: a polytope needs at least one halfspace")
+        if vertices < 1:
+            raise _Bad(f"{path}/vertices", "no rows: a polytope of a result has at least one vertex")
+
+    def union(self, parent: Any, where: str, name: str, dim: int) -> None:
+        path = _join(where, name)
+        g = self.group(parent, where, name, "union")
+        attrs = self.groups[path]
+        if attrs["dim"] != dim:
+            raise _Bad(path, f"attribute 'dim' is {attrs['dim']}, expected {dim}")
+        for i in range(self.numbered_members(g, path, "pieces", attrs["pieces"])):
+            self.polytope(g, path, str(i), dim)
+
+    def sequence(self, parent: Any, where: str, name: str, count: int, dim: int) -> None:
+        path = _join(where, name)
+        g = self.group(parent, where, name, "union-sequence")
+        found = self.numbered_members(g, path, "count", self.groups[path]["count"])
+        if found != count:
+            raise _Bad(path, f"attribute 'count' is {found}, expected steps + 1 = {count}")
+        for k in range(count):
+            self.union(g, path, str(k), dim)
+
+    def numbered_members(self, g: Any, path: str, key: str, count: int) -> int:
+        """Check that *g*'s members are exactly "0" .. "count-1"; *count*."""
+        names = self.members(g, path, None)
+        # Compared with what is there before any list of count names is made: a count of
+        # 10^10 costs nothing.
+        if count != len(names):
+            raise _Bad(path, f"attribute {key!r} is {count}, but the group has {len(names)} members")
+        self.members(g, path, [str(i) for i in range(count)], names)
+        return count
+
+    def array_names(self, names: tuple[str, ...]) -> list[str]:
+        return [*names, *(f"{name}_exact" for name in names)] if self.exact else list(names)
+
+    def array(self, g: Any, where: str, name: str, shape: tuple[int | str, ...]) -> tuple[int, ...]:
+        """Check the float dataset *name* and, in exact mode, its ``_exact`` companion."""
+        found = self.dataset(g, where, name, shape, _FLOAT64).shape
+        if self.exact:
+            self.dataset(g, where, f"{name}_exact", found, _STRING, companion=_join(where, name))
+        return found
+
+    def members(self, g: Any, path: str, expected: list[str] | None, found: list[str] | None = None) -> list[str]:
+        """The names of *g*'s links, each checked to be a hard link; with *expected*,
+        checked to be exactly those."""
+        if found is None:
+            self.at = path
+            links: list[tuple[bytes, int]] = []
+            g.links.iterate(lambda name, info: links.append((name, info.type)), info=True)
+            found = []
+            for raw, kind in links:
+                try:
+                    name = raw.decode("utf-8")
+                except UnicodeDecodeError:
+                    raise _Bad(path, f"a member's name {raw!r} is not UTF-8") from None
+                if kind != h5py.h5l.TYPE_HARD:
+                    raise _Bad(_join(path, name), _link_problem(g, name))
+                found.append(name)
+        if expected is not None:
+            have = set(found)
+            for name in expected:
+                if name not in have:
+                    raise _Bad(_join(path, name), "missing")
+            extra = sorted(have - set(expected))
+            if extra:
+                raise _Bad(_join(path, extra[0]), "not part of the format (unexpected member)")
+        return found
+
+    def open(self, parent: Any, path: str, name: str, want: type) -> tuple[Any, int]:
+        """The object *name* of *parent*, checked to be of the identifier type *want* and
+        reached by this one link; with its number of attributes."""
+        self.at = path
+        oid = h5py.h5o.open(parent, name.encode("utf-8"))
+        if not isinstance(oid, want):
+            found = {h5py.h5g.GroupID: "a group", h5py.h5d.DatasetID: "a dataset"}.get(type(oid), "a named datatype")
+            expected = "a group" if want is h5py.h5g.GroupID else "a dataset"
+            raise _Bad(path, f"{found}, expected {expected}")
+        info = h5py.h5o.get_info(oid)
+        if info.rc != 1:
+            raise _Bad(path, f"reached by {info.rc} hard links; an object of a result has one path only")
+        return oid, info.num_attrs
+
+    def group(self, parent: Any, where: str, name: str, kind: str) -> Any:
+        path = _join(where, name)
+        gid, _ = self.open(parent, path, name, h5py.h5g.GroupID)
+        self.group_attributes(gid, path, kind, _GROUP_ATTRS[kind])
+        return gid
+
+    def group_attributes(self, gid: Any, path: str, kind: str, spec: dict[str, str]) -> dict[str, Any]:
+        """Check and read the group's attributes, all of them: the documented ones and
+        no other."""
+        self.at = path
+        names = {raw.decode("utf-8", "replace"): raw for raw in _attribute_names(gid)}
+        found = self.attribute(gid, path, names, TYPE_ATTR, _A_STRING)
+        if found != kind:
+            raise _Bad(path, f"{TYPE_ATTR} is {found!r}, expected {kind!r}")
+        version = self.attribute(gid, path, names, VERSION_ATTR, _A_INT)
+        if version > FORMAT_VERSION:
+            raise _Bad(
+                path,
+                f"written by a newer navreach (format version {version}); "
+                f"this navreach reads format versions up to {FORMAT_VERSION}",
+            )
+        if version != self.version:
+            raise _Bad(path, f"{VERSION_ATTR} is {version}, but the file is format version {self.version}")
+        for name in names:
+            if name not in spec and name not in (TYPE_ATTR, VERSION_ATTR):
+                raise _Bad(path, f"attribute {name!r} is not part of the format")
+        values = {TYPE_ATTR: found, VERSION_ATTR: version}
+        for name, want in spec.items():
+            values[name] = self.attribute(gid, path, names, name, want)
+        self.groups[path] = values
+        return values
+
+    def attribute(self, gid: Any, path: str, names: dict[str, bytes], name: str, want: str) -> Any:
+        """The attribute *name*, its type and shape checked before it is read."""
+        if name not in names:
+            raise _Bad(path, f"no attribute {name!r}")
+        aid = h5py.h5a.open(gid, names[name])
+        kind, shape = _attribute_layout(aid)
+        if kind != want:
+            raise _Bad(path, f"attribute {name!r} is not {want} (dtype {aid.dtype}, shape {shape})")
+        if shape and shape[0] * MIN_ELEMENT_BYTES > self.size:
+            raise _Bad(path, f"attribute {name!r} declares {shape[0]} strings, more than the file can hold")
         try:
-            out.ravel()[:] = [Fraction(s) for s in raw.ravel()]
-        except (ValueError, ZeroDivisionError):
-            raise _Damaged(f"{ds.name} holds a value that is not a rational number") from None
-    else:
-        ds = _dataset(group, key)
-        if ds.dtype != np.float64:
-            raise _Damaged(f"{ds.name} is not float64")
-        out = np.asarray(ds[()], dtype=np.float64)
-    if out.ndim != ndim:
-        raise _Damaged(f"{ds.name} has shape {out.shape}, expected {ndim} dimensions")
-    return out
+            return _read_attribute(aid, kind, shape)
+        except ValueError as exc:
+            raise _Bad(path, f"attribute {name!r} cannot be read: {_detail(exc)}") from None
 
+    def dataset(
+        self,
+        parent: Any,
+        where: str,
+        name: str,
+        shape: tuple[int | str, ...],
+        kind: str,
+        companion: str | None = None,
+        register: bool = True,
+    ) -> _Array:
+        """Check a dataset's kind, dtype, storage and shape (an ``int`` extent is required,
+        a ``str`` one is free and names it in messages), and count its size."""
+        path = _join(where, name)
+        did, attributes = self.open(parent, path, name, h5py.h5d.DatasetID)
+        if attributes:
+            raise _Bad(path, "has attributes; the datasets of a result have none")
+        tid = did.get_type()
+        if kind == _FLOAT64:
+            if tid.get_class() != h5py.h5t.FLOAT or tid.get_size() != 8:
+                raise _Bad(path, f"dtype {did.dtype}, expected float64")
+        elif tid.get_class() != h5py.h5t.STRING or not tid.is_variable_str() or tid.get_cset() != h5py.h5t.CSET_UTF8:
+            raise _Bad(path, f"dtype {did.dtype}, expected variable-length UTF-8 strings")
+        space = did.get_space()
+        found = None if space.get_simple_extent_type() == h5py.h5s.NULL else space.shape
+        if found is None or len(found) != len(shape) or any(
+            isinstance(want, int) and got != want for got, want in zip(found, shape)
+        ):
+            expected = "(" + ", ".join(str(w) for w in shape) + ("," if len(shape) == 1 else "") + ")"
+            raise _Bad(path, f"shape {found}, expected {expected}")
+        plist = did.get_create_plist()
+        if plist.get_layout() == h5py.h5d.VIRTUAL:
+            raise _Bad(path, "a virtual dataset (its data would come from other datasets), not allowed")
+        if plist.get_external_count():
+            raise _Bad(path, "stored in an external file, not allowed")
+        if plist.get_nfilters():
+            raise _Bad(path, "compressed or filtered, not allowed")
+        nbytes = math.prod(found) * MIN_ELEMENT_BYTES
+        self.declared += nbytes
+        if nbytes > self.size:
+            raise _Bad(path, f"shape {found} declares {nbytes} bytes, more than the file's {self.size}")
+        if self.declared > self.size:
+            raise _Bad(path, f"the datasets up to here declare {self.declared} bytes, more than the file's {self.size}")
+        array = _Array(path, did, kind, found, companion)
+        if register:
+            self.arrays[path] = array
+        return array
 
-def _read_system(group: h5py.Group, arith: Arithmetic) -> AffineSystem:
-    A = _read_array(group, "A", arith, 2)
-    B = _read_array(group, "B", arith, 2)
-    c = _read_array(group, "c", arith, 1)
-    try:
-        # The values are already in arith's number type, so the constructor keeps them.
-        return AffineSystem(A, B, c, arith)
-    except ValueError as exc:
-        raise _Damaged(f"{group.name}: {exc}") from None
+    # -- pass 2: the values ------------------------------------------------------------
 
+    def check_values(self) -> None:
+        arrays = list(self.arrays.values()) + ([self.table] if self.table is not None else [])
+        digests = self.version >= DIGEST_VERSION
+        for array in arrays:
+            self.at = array.path
+            raw = _read_dataset(array.did, array.kind, array.shape)
+            if array.kind == _FLOAT64:
+                finite = np.isfinite(raw).ravel()
+                if not finite.all():
+                    first = int(np.argmin(finite))
+                    raise _Bad(array.path, f"element {_index(first, raw.shape)} is {raw.ravel()[first]}, not finite")
+                array.values = raw
+            else:
+                array.values = self.strings(array, raw)
+            if digests:
+                array.digest = _sha256(_dataset_record(array.kind, array.shape, raw))
 
-def _read_polytope(group: h5py.Group, arith: Arithmetic) -> Polytope:
-    dim = _as_int(_attr(group, "dim"))
-    A = _read_array(group, "A", arith, 2)
-    b = _read_array(group, "b", arith, 1)
-    V = _read_array(group, "vertices", arith, 2)
-    if A.shape[1] != dim or A.shape[0] != b.shape[0] or V.shape[1] != dim:
-        raise _Damaged(
-            f"{group.name}: shapes do not fit dim {dim}: A {A.shape}, b {b.shape}, vertices {V.shape}"
+    def strings(self, array: _Array, raw: np.ndarray) -> np.ndarray:
+        """The strings of *array*: decoded, and for an ``_exact`` dataset parsed as
+        rationals and compared with the float companion."""
+        out = np.empty(raw.shape, dtype=object)
+        flat = out.ravel()
+        floats = None if array.companion is None else self.arrays[array.companion].values
+        floats = None if floats is None else floats.ravel()
+        for i, item in enumerate(raw.ravel()):
+            try:
+                text = _text(item)
+            except UnicodeDecodeError:
+                raise _Bad(array.path, f"element {_index(i, raw.shape)} is not UTF-8") from None
+            if floats is None:
+                flat[i] = text
+                continue
+            value = _parse_exact(text, array.path, _index(i, raw.shape))
+            try:
+                nearest = float(value)
+            except OverflowError:
+                nearest = math.inf
+            if nearest != floats[i]:
+                raise _Bad(
+                    array.path,
+                    f"element {_index(i, raw.shape)} is not the value of {array.companion}: its nearest "
+                    f"double is {nearest!r}, {array.companion} holds {float(floats[i])!r}",
+                )
+            flat[i] = value
+        return out
+
+    # -- pass 3: the digests -----------------------------------------------------------
+
+    def check_digests(self) -> str | None:
+        """The matching ``content_sha256``, or None for a file without digests."""
+        table = self.table
+        if table is None:
+            return None
+        self.at = table.path
+        assert table.digest is not None and table.values is not None
+        root_digest = self.groups["/"][DIGEST_ATTR]
+        if table.digest != root_digest:
+            raise _Bad(table.path, f"its SHA-256 does not match the root attribute {DIGEST_ATTR}")
+        rows = [(path, digest) for path, digest in table.values.tolist()]
+        listed = dict(rows)
+        if [path for path, _ in rows] != sorted(listed):
+            raise _Bad(table.path, "rows not in order of their paths, or a path listed twice")
+        computed = {path: _sha256(_group_record(attrs)) for path, attrs in self.groups.items()}
+        computed.update((path, array.digest) for path, array in self.arrays.items())
+        for path, digest in computed.items():
+            if path not in listed:
+                raise _Bad(path, f"not listed in {table.path}: added since navreach wrote the file")
+            if listed[path] != digest:
+                raise _Bad(path, "digest mismatch: changed since navreach wrote the file")
+        for path in listed:
+            if path not in computed:
+                raise _Bad(path, f"listed in {table.path} but not in the file: removed since navreach wrote it")
+        return root_digest
+
+    # -- the result --------------------------------------------------------------------
+
+    def build(self, where: str) -> ReachResult:
+        root = self.groups["/"]
+        arith = arithmetic(root["arithmetic"])
+        self.at = "/"
+        try:
+            scenario = parse_scenario(root["scenario_text"], root["scenario_source"])
+            if scenario.max_steps != root["max_steps"]:
+                scenario = scenario.with_max_steps(root["max_steps"])
+        except ScenarioError as exc:
+            raise FormatError(f"{where}: the stored scenario does not validate: {_one_line(str(exc))}") from exc
+        if scenario.sha256 != root["scenario_sha256"]:
+            raise _Bad("/", "attribute 'scenario_text' does not match its SHA-256 (scenario_sha256)")
+        for key, stored in (
+            ("scenario_name", scenario.name),
+            ("scenario_kind", scenario.kind),
+            ("state_names", tuple(scenario.state_names)),
+            ("control_names", tuple(scenario.control_names)),
+            ("units", tuple(scenario.units)),
+        ):
+            if stored != root[key]:
+                raise _Bad("/", f"attribute {key!r} does not match the stored scenario")
+        robust = self.version >= ROBUST_VERSION and root["robust"]
+        if robust and scenario.disturbance is None:
+            raise _Bad("/", "attribute 'robust' is true, but the stored scenario has no disturbance")
+
+        A, B, c = (self.values(f"/system/{key}", arith) for key in ("A", "B", "c"))
+        system = AffineSystem(A, B, c, arith)
+        controls = self.polytope_of("/sets/U", arith)
+        domain = self.polytope_of("/sets/D", arith)
+        goal = self.union_of("/sets/G", arith)
+        obstacle = self.union_of("/sets/O", arith)
+        disturbance, E = None, None
+        if robust:
+            disturbance = self.polytope_of("/sets/W", arith)
+            R = self.sequence_of("/sets/C", arith)
+            E = self.sequence_of("/sets/E", arith)
+        else:
+            R = self.sequence_of("/sets/R", arith)
+        P = self.sequence_of("/sets/P", arith)
+        step_seconds = [float(s) for s in self.values("/sets/step_seconds", arith)]
+        repeats = root["repeats"]
+        sets = ReachSets(R, P, root["fixed_point"], None if repeats == NO_REPEAT else repeats, step_seconds, E)
+        problem = NavigationProblem(system, controls, domain, goal, obstacle, disturbance)
+        return ReachResult(
+            scenario, arith.name, problem, sets, root["max_steps"], root["seconds"], root["navreach_version"]
         )
-    return Polytope.from_arrays(A, b, arith, vertices=V, minimal=bool(_attr(group, "minimal")))
+
+    def values(self, path: str, arith: Arithmetic) -> np.ndarray:
+        """The checked values at *path* in *arith*'s number type (the ``_exact`` ones in
+        exact mode; ``step_seconds`` has none)."""
+        exact = self.arrays.get(f"{path}_exact") if arith.exact else None
+        values = (exact or self.arrays[path]).values
+        assert values is not None
+        return values
+
+    def polytope_of(self, path: str, arith: Arithmetic) -> Polytope:
+        A, b, V = (self.values(f"{path}/{key}", arith) for key in ("A", "b", "vertices"))
+        return Polytope.from_arrays(A, b, arith, vertices=V, minimal=self.groups[path]["minimal"])
+
+    def union_of(self, path: str, arith: Arithmetic) -> Union:
+        attrs = self.groups[path]
+        pieces = [self.polytope_of(f"{path}/{i}", arith) for i in range(attrs["pieces"])]
+        return Union(pieces, arith, attrs["dim"])
+
+    def sequence_of(self, path: str, arith: Arithmetic) -> list[Union]:
+        return [self.union_of(f"{path}/{k}", arith) for k in range(self.groups[path]["count"])]
 
 
-def _read_union(group: h5py.Group, arith: Arithmetic) -> Union:
-    count = _as_int(_attr(group, "pieces"))
-    dim = _as_int(_attr(group, "dim"))
-    pieces = _read_children(group, count, "polytope", lambda g: _read_polytope(g, arith))
-    if any(p.dim != dim for p in pieces):
-        raise _Damaged(f"{group.name}: a piece is not of dimension {dim}")
-    return Union(pieces, arith, dim)
+def _parse_exact(text: str, path: str, index: tuple[int, ...]) -> Fraction:
+    """The rational an ``_exact`` string holds, its length checked before it is parsed."""
+    if len(text) > MAX_EXACT_CHARS:
+        raise _Bad(path, f"element {index} has {len(text)} characters, more than the {MAX_EXACT_CHARS} allowed")
+    match = _RATIONAL.fullmatch(text)
+    if match is None:
+        raise _Bad(path, f"element {index} is {_clip(text)!r}, not a rational 'p/q' or 'p'")
+    p, q = match.group(1), match.group(2)
+    if len(p.lstrip("-")) > MAX_EXACT_DIGITS or (q is not None and len(q) > MAX_EXACT_DIGITS):
+        raise _Bad(path, f"element {index} has more than {MAX_EXACT_DIGITS} digits")
+    if q is None:
+        return Fraction(int(p))
+    num, den = int(p), int(q)
+    if den == 1 or math.gcd(num, den) != 1:
+        raise _Bad(path, f"element {index} is {_clip(text)!r}, not in lowest terms")
+    return Fraction(num, den)
 
 
-def _read_sequence(group: h5py.Group, arith: Arithmetic) -> list[Union]:
-    count = _as_int(_attr(group, "count"))
-    return _read_children(group, count, "union", lambda g: _read_union(g, arith))
+def _link_problem(gid: Any, name: str) -> str:
+    link = h5py.Group(gid).get(name, getlink=True)
+    if isinstance(link, h5py.SoftLink):
+        return f"a soft link (to {link.path}), not allowed"
+    if isinstance(link, h5py.ExternalLink):
+        return f"an external link (to {link.path} in {link.filename}), not allowed"
+    return "a link of another kind than a hard link, not allowed"
 
 
-def _read_children(group: h5py.Group, count: int, kind: str, read: Callable[[h5py.Group], Any]) -> list[Any]:
-    """Subgroups "0" .. "count-1" of *group*, each read by *read*."""
-    names = {key for key in group.keys() if isinstance(group[key], h5py.Group)}
-    expected = {str(i) for i in range(count)}
-    if names != expected:
-        raise _Damaged(f"{group.name}: expected subgroups 0..{count - 1}, found {sorted(names)}")
-    return [read(_group(group, str(i), kind)) for i in range(count)]
+def _index(flat: int, shape: tuple[int, ...]) -> tuple[int, ...]:
+    return tuple(int(i) for i in np.unravel_index(flat, shape))
+
+
+def _clip(text: str, keep: int = 40) -> str:
+    return text if len(text) <= keep else text[:keep] + "..."
 
 
 # ======================================================================================
@@ -403,30 +1079,14 @@ def _read_children(group: h5py.Group, count: int, kind: str, read: Callable[[h5p
 # ======================================================================================
 
 
-def _as_str(value: Any) -> str:
-    if isinstance(value, bytes):
-        return value.decode("utf-8")
-    if isinstance(value, np.ndarray) and value.shape == ():
-        return _as_str(value[()])
-    if not isinstance(value, str):
-        raise _Damaged(f"expected a string attribute, found {value!r}")
-    return value
-
-
-def _as_int(value: Any) -> int:
-    if isinstance(value, np.ndarray) and value.shape == ():
-        value = value[()]
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-        raise _Damaged(f"expected an integer attribute, found {value!r}")
-    return int(value)
-
-
 def _join(parent: str, key: str) -> str:
     return f"{parent.rstrip('/')}/{key}"
 
 
 def _one_line(text: str) -> str:
-    return " ".join(text.split())
+    """*text* as one line: runs of white space become one space, and other characters
+    that do not print (a damaged name can hold any) are escaped."""
+    return "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in " ".join(text.split()))
 
 
 def _detail(exc: BaseException) -> str:
