@@ -1,5 +1,6 @@
 # navreach: `make run` computes the bundled scenarios, `make test` runs the suite,
-# `make figures` draws them, `make bench` times them against a reference.
+# `make figures` draws them, `make bench` times them against a reference, `make fuzz`
+# throws damaged result files at the reader.
 # Both set up everything they need: cdd's and GMP's headers (Debian: apt-get), a virtual
 # environment in .venv and the package with its test extras.
 # macOS: `brew install cddlib gmp` and then, so that pycddlib finds the headers,
@@ -12,7 +13,7 @@ STAMP := $(VENV)/.installed
 OUT := out
 FIGURES := figures
 
-.PHONY: all run test bench figures clean deps
+.PHONY: all run test bench figures clean deps fuzz
 
 all: test
 
@@ -46,6 +47,12 @@ run: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest
+
+# The damaged-file tests of tests/test_store.py (flipped bytes, truncation, overwritten
+# values: each file must be refused in one line or read unchanged) with many more
+# hypothesis examples than `make test` runs.
+fuzz: $(STAMP)
+	HYPOTHESIS_PROFILE=thorough $(BIN)/python -m pytest -q tests/test_store.py -k fuzz
 
 bench: $(STAMP)
 	$(BIN)/python bench/run.py $(BENCH_ARGS)

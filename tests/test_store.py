@@ -12,6 +12,8 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from navreach import store
 from navreach.errors import FormatError, NavreachError
@@ -765,3 +767,101 @@ def test_writer_refuses_what_the_reader_would_refuse(tmp_path: Path, float_resul
         write_result(result, path)
     assert str(info.value) == f"{path}: cannot write: /sets/U/b holds a value that is not finite"
     assert _leftovers(tmp_path, set()) == []
+
+
+def _flip(data: bytes, position: int, bit: int) -> bytes:
+    out = bytearray(data)
+    out[position] ^= 1 << bit
+    return bytes(out)
+
+
+def _read_or_refuse(path: Path, result: ReachResult) -> bool:
+    """True when *path* reads as *result*, False when it is refused in one line; any
+    other outcome (another exception, another answer) fails the test."""
+    try:
+        back = read_result(path)
+    except FormatError as exc:
+        message = str(exc)
+        assert message.startswith(f"{path}: ") and "\n" not in message, message
+        return False
+    assert _same_sets(back, result), "a damaged file gave another answer"
+    return True
+
+
+@pytest.mark.parametrize("mode, files", [("float", 160), ("exact", 40)])
+def test_flipped_bytes_are_refused_or_harmless(
+    tmp_path: Path, mode: str, files: int, float_result: ReachResult, exact_result: ReachResult
+) -> None:
+    """*files* files, each with one bit flipped, at evenly spaced places through the file
+    (format 2 let 41 of 160 such files through, with other answers)."""
+    result = float_result if mode == "float" else exact_result
+    good = tmp_path / "good.h5"
+    write_result(result, good)
+    data = good.read_bytes()
+    path = tmp_path / "flipped.h5"
+    harmless = 0
+    for i in range(files):
+        path.write_bytes(_flip(data, i * len(data) // files, i % 8))
+        harmless += _read_or_refuse(path, result)
+    # Only bytes HDF5 never reads (free space, padding) may change harmlessly.
+    assert harmless < files // 2
+
+
+# -- fuzzing: random damage, with hypothesis --------------------------------------------
+# A few seconds under the suite's "ci" profile; `make fuzz` runs the same tests with many
+# more examples (HYPOTHESIS_PROFILE=thorough).
+
+
+@pytest.fixture(scope="module")
+def fuzz_files(tmp_path_factory: pytest.TempPathFactory, float_result: ReachResult, exact_result: ReachResult):
+    """Per mode: the result, its file's bytes, its datasets' paths, and a scratch path."""
+    folder = tmp_path_factory.mktemp("fuzz")
+    out = {}
+    for mode, result in (("float", float_result), ("exact", exact_result)):
+        good = folder / f"{mode}.h5"
+        write_result(result, good)
+        with h5py.File(good, "r") as f:
+            datasets: list[str] = []
+            f.visititems(lambda name, obj: datasets.append(name) if isinstance(obj, h5py.Dataset) else None)
+        out[mode] = (result, good.read_bytes(), sorted(datasets), folder / f"{mode}-damaged.h5")
+    return out
+
+
+MODE = st.sampled_from(["float", "exact"])
+
+
+@given(mode=MODE, where=st.floats(0, 1, exclude_max=True), bit=st.integers(0, 7))
+def test_fuzz_flipped_byte(fuzz_files, mode: str, where: float, bit: int) -> None:
+    result, data, _, path = fuzz_files[mode]
+    path.write_bytes(_flip(data, int(where * len(data)), bit))
+    _read_or_refuse(path, result)
+
+
+@given(mode=MODE, where=st.floats(0, 1, exclude_max=True))
+def test_fuzz_truncated(fuzz_files, mode: str, where: float) -> None:
+    result, data, _, path = fuzz_files[mode]
+    path.write_bytes(data[: int(where * len(data))])
+    assert not _read_or_refuse(path, result)
+
+
+@given(
+    mode=MODE,
+    pick=st.data(),
+    number=st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-3, 3).map(float)),
+    # HDF5's variable-length strings cannot hold NUL.
+    text=st.text(st.characters(blacklist_characters="\x00"), max_size=30),
+)
+def test_fuzz_overwritten_element(fuzz_files, mode: str, pick: st.DataObject, number: float, text: str) -> None:
+    result, data, datasets, path = fuzz_files[mode]
+    path.write_bytes(data)
+    name = pick.draw(st.sampled_from(datasets), label="dataset")
+    with h5py.File(path, "r+") as f:
+        ds = f[name]
+        index = tuple(pick.draw(st.integers(0, n - 1), label="index") for n in ds.shape)
+        if ds.dtype == np.float64:
+            unchanged = np.float64(ds[index]).tobytes() == np.float64(number).tobytes()  # -0.0 is a change
+            ds[index] = number
+        else:
+            unchanged = ds[index] == text.encode("utf-8")
+            ds[index] = text
+    assert _read_or_refuse(path, result) == unchanged
