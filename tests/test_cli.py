@@ -898,3 +898,55 @@ def test_compute_into_a_null_device_keeps_the_device(tmp_path: Path, tiny_file: 
     assert result.exit_code == 0, result.stderr
     assert stat.S_ISCHR(null.stat().st_mode)
     assert h5_files(tmp_path) == []
+
+
+# --------------------------------------------------------------------------------------
+# info --verify, and damaged files in the commands that read results
+# --------------------------------------------------------------------------------------
+
+FIXTURES = Path(__file__).resolve().parent / "fixtures"
+
+
+def test_info_verify(tmp_path: Path, tiny_h5: Path) -> None:
+    result = invoke("info", tiny_h5, "--verify")
+    assert result.exit_code == 0, result.stderr
+    assert result.stderr == ""
+    assert re.fullmatch(
+        rf"{re.escape(str(tiny_h5))}: verified: format 3, \d+ groups, \d+ datasets, "
+        r"the SHA-256 of every dataset and attribute matches\n",
+        result.stdout,
+    ), result.stdout
+    fields = dict(line.split(": ", 1) for line in invoke("info", tiny_h5).stdout.splitlines()[6:])
+    with h5py.File(tiny_h5, "r") as f:
+        digest = f.attrs["content_sha256"]
+    assert fields["digest"] == f"the SHA-256 of every dataset and attribute matches (content_sha256 {digest})"
+
+    old = FIXTURES / "format-v2-tiny-float.h5"
+    result = invoke("info", old, "--verify")
+    assert result.exit_code == 0, result.stderr
+    assert result.stdout.startswith(f"{old}: no digest (written by navreach format 2): layout and values checked only (")
+    assert len(result.stdout.splitlines()) == 1
+    fields = dict(line.split(": ", 1) for line in invoke("info", old).stdout.splitlines()[6:])
+    assert fields["digest"] == "none (written by navreach format 2): layout and values checked only"
+
+    edited = tmp_path / "edited.h5"
+    edited.write_bytes(tiny_h5.read_bytes())
+    with h5py.File(edited, "r+") as f:
+        f["sets/R/3/0/b"][0] += 0.01
+    for args in (["--verify"], []):
+        assert_error(invoke("info", edited, *args), f"{edited}: /sets/R/3/0/b: digest mismatch")
+
+
+@pytest.mark.parametrize("source", ["computed", "format 2"])
+def test_query_never_prints_nan_from_a_damaged_control_set(tmp_path: Path, tiny_h5: Path, source: str) -> None:
+    """NaN in U once came out as ``"controls": [[NaN, NaN]]`` (not JSON) with exit 0; now
+    the file does not load, with or without a digest."""
+    original = tiny_h5 if source == "computed" else FIXTURES / "format-v2-tiny-float.h5"
+    damaged = tmp_path / "nan.h5"
+    damaged.write_bytes(original.read_bytes())
+    with h5py.File(damaged, "r+") as f:
+        f["sets/U/vertices"][...] = np.nan
+        f["sets/U/b"][0] = np.nan
+    result = invoke("query", damaged, "--", -0.5, 0.3)
+    line = assert_error(result, f"{damaged}: /sets/U/b: element (0,) is nan, not finite")
+    assert "NaN" not in result.stdout + line

@@ -178,12 +178,21 @@ def _sets_kind(result) -> str:
 
 
 @app.command()
-def info(result_file: Path = typer.Argument(..., help="A result file written by navreach compute.")) -> None:
+def info(
+    result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
+    verify: bool = typer.Option(
+        False, "--verify", help="Only check the file completely (layout, values, digests) and say what was verified."
+    ),
+) -> None:
     """Print the sets per k and the provenance of a result file."""
-    from .store import read_result
+    from .store import verify_result
 
     def action() -> None:
-        result = read_result(result_file)
+        checked = verify_result(result_file)
+        if verify:
+            out.print(checked.summary(), markup=False)
+            return
+        result = checked.result
         sc = result.scenario
         out.print(_sets_table(result))
         out.print(_stop_reason(result), markup=False)
@@ -192,6 +201,7 @@ def info(result_file: Path = typer.Argument(..., help="A result file written by 
             ("scenario", f"{sc.name} ({sc.kind}) from {sc.source}"),
             ("description", sc.description or "-"),
             ("scenario sha256", sc.sha256),
+            ("digest", checked.status),
             ("arithmetic", result.arithmetic),
             ("max_steps", str(result.max_steps)),
             ("state", ", ".join(f"{n} [{u}]" if u else n for n, u in zip(sc.state_names, sc.units))),
