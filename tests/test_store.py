@@ -820,11 +820,15 @@ def fuzz_files(tmp_path_factory: pytest.TempPathFactory, float_result: ReachResu
     for mode, result in (("float", float_result), ("exact", exact_result)):
         good = folder / f"{mode}.h5"
         write_result(result, good)
-        with h5py.File(good, "r") as f:
-            datasets: list[str] = []
-            f.visititems(lambda name, obj: datasets.append(name) if isinstance(obj, h5py.Dataset) else None)
-        out[mode] = (result, good.read_bytes(), sorted(datasets), folder / f"{mode}-damaged.h5")
+        out[mode] = (result, good.read_bytes(), _dataset_names(good), folder / f"{mode}-damaged.h5")
     return out
+
+
+def _dataset_names(path: Path) -> list[str]:
+    names: list[str] = []
+    with h5py.File(path, "r") as f:
+        f.visititems(lambda name, obj: names.append(name) if isinstance(obj, h5py.Dataset) else None)
+    return sorted(names)
 
 
 MODE = st.sampled_from(["float", "exact"])
@@ -865,3 +869,16 @@ def test_fuzz_overwritten_element(fuzz_files, mode: str, pick: st.DataObject, nu
             unchanged = ds[index] == text.encode("utf-8")
             ds[index] = text
     assert _read_or_refuse(path, result) == unchanged
+
+
+def test_writer_refuses_exact_numbers_beyond_the_bound(tmp_path: Path, exact_result: ReachResult) -> None:
+    U = exact_result.problem.controls
+    b = U.b.copy()
+    b[0] = Fraction(1, 10**store.MAX_EXACT_DIGITS + 1)  # a denominator of 4301 digits
+    huge_U = type(U).from_arrays(U.A, b, U.arith, vertices=U.vertices, minimal=True)
+    problem = dataclasses.replace(exact_result.problem, controls=huge_U)
+    path = tmp_path / "r.h5"
+    with pytest.raises(NavreachError) as info:
+        write_result(dataclasses.replace(exact_result, problem=problem), path)
+    assert str(info.value) == f"{path}: cannot write: /sets/U/b holds a number of more than 4300 digits"
+    assert _leftovers(tmp_path, set()) == []

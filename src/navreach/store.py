@@ -29,9 +29,10 @@ import math
 import os
 import re
 import struct
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from fractions import Fraction
-from typing import Any, Iterable
+from typing import Any
 
 import h5py
 import numpy as np
@@ -132,8 +133,8 @@ def write_result(result: ReachResult, path: str | os.PathLike[str]) -> None:
     ------
     NavreachError
         If the folder does not exist or the file cannot be written, or if the result
-        holds a value the format cannot store (not finite, or an exact number with more
-        than :data:`MAX_EXACT_DIGITS` digits).
+        holds a value the format cannot store (not finite, too large for a float64, or an
+        exact number with more than :data:`MAX_EXACT_DIGITS` digits).
     """
     if result.scenario.source != "<string>":
         refuse_inputs_as_outputs([path], [result.scenario.source])
@@ -194,15 +195,23 @@ def _write_root(f: h5py.File, result: ReachResult) -> None:
 def _write_array(group: h5py.Group, name: str, values: np.ndarray, exact: bool) -> None:
     """Dataset *name* (float64) and, in exact mode, *name*_exact ("p/q" strings)."""
     values = np.asarray(values)
-    floats = _floats(values)
+    try:
+        floats = _floats(values)
+    except OverflowError:
+        raise _Unwritable(f"{_join(group.name, name)} holds a value too large for a float64") from None
     if not np.all(np.isfinite(floats)):
         raise _Unwritable(f"{_join(group.name, name)} holds a value that is not finite")
     group.create_dataset(name, data=floats)
     if exact:
-        # Fraction(v) is exact for Fractions, ints and floats alike, so nothing is rounded.
-        strings = [str(Fraction(v)) for v in values.ravel()]
-        if any(len(s) > MAX_EXACT_CHARS for s in strings):
-            raise _Unwritable(f"{_join(group.name, name)} holds a number of more than {MAX_EXACT_DIGITS} digits")
+        too_long = f"{_join(group.name, name)} holds a number of more than {MAX_EXACT_DIGITS} digits"
+        try:
+            # Fraction(v) is exact for Fractions, ints and floats alike, so nothing is rounded.
+            # Python refuses to convert integers of more digits than its limit to text.
+            strings = [str(Fraction(v)) for v in values.ravel()]
+        except ValueError:
+            raise _Unwritable(too_long) from None
+        if any(len(part) > MAX_EXACT_DIGITS for text in strings for part in text.lstrip("-").split("/")):
+            raise _Unwritable(too_long)
         data = np.array(strings, dtype=object).reshape(values.shape)
         group.create_dataset(f"{name}_exact", data=data, dtype=_STR)
 
@@ -953,11 +962,11 @@ class _Checker:
         root_digest = self.groups["/"][DIGEST_ATTR]
         if table.digest != root_digest:
             raise _Bad(table.path, f"its SHA-256 does not match the root attribute {DIGEST_ATTR}")
-        rows = [(path, digest) for path, digest in table.values.tolist()]
-        listed = dict(rows)
+        rows = table.values.tolist()
+        listed = {path: digest for path, digest in rows}
         if [path for path, _ in rows] != sorted(listed):
             raise _Bad(table.path, "rows not in order of their paths, or a path listed twice")
-        computed = {path: _sha256(_group_record(attrs)) for path, attrs in self.groups.items()}
+        computed: dict[str, str | None] = {path: _sha256(_group_record(a)) for path, a in self.groups.items()}
         computed.update((path, array.digest) for path, array in self.arrays.items())
         for path, digest in computed.items():
             if path not in listed:
