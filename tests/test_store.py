@@ -19,7 +19,7 @@ from navreach import store
 from navreach.errors import FormatError, NavreachError
 from navreach.geometry import Union
 from navreach.result import ReachResult, compute_reach
-from navreach.scenario import load_scenario
+from navreach.scenario import load_scenario, parse_scenario
 from navreach.store import FORMAT_VERSION, read_result, write_result
 from texts import TINY_YAML as TINY
 
@@ -490,6 +490,18 @@ def test_verify_result_says_what_was_checked(written: Path, float_result: ReachR
         f"{written}: verified: format 3, {checked.groups} groups, {checked.datasets} datasets, "
         "the SHA-256 of every dataset and attribute matches"
     )
+
+
+def test_digests_of_text_beyond_ascii(tmp_path: Path) -> None:
+    """The writer's digests of the values it writes agree with the reader's of what it
+    reads back, for text of any script too."""
+    text = 'description: "Sprung über die Lücke – 0,3 m ✓"\n' + TINY
+    result = compute_reach(parse_scenario(text, "lücke.yaml"), arithmetic="exact", max_steps=1)
+    path = tmp_path / "r.h5"
+    write_result(result, path)
+    checked = store.verify_result(path)
+    assert checked.digest is not None and _same_sets(checked.result, result)
+    assert checked.result.scenario.description == "Sprung über die Lücke – 0,3 m ✓"
 
 
 def test_files_without_digests_say_so() -> None:

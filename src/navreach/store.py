@@ -120,7 +120,7 @@ def write_result(result: ReachResult, path: str | os.PathLike[str]) -> None:
     The file is written to a temporary file in the same folder and renamed to *path*
     only when complete: on any failure the temporary file is removed, no file appears at
     *path*, and a file already there is left as it was.  The file ends with its digests
-    (``digests`` and ``content_sha256``), computed from what was written.
+    (``digests`` and ``content_sha256``) of the values written.
 
     Parameters
     ----------
@@ -139,71 +139,93 @@ def write_result(result: ReachResult, path: str | os.PathLike[str]) -> None:
     if result.scenario.source != "<string>":
         refuse_inputs_as_outputs([path], [result.scenario.source])
     try:
-        with atomic_output(path) as tmp:
-            with h5py.File(tmp, "w", libver=HDF5_LIBVER) as f:
-                _write_root(f, result)
-                _write_digests(f)
+        with atomic_output(path) as tmp, h5py.File(tmp, "w", libver=HDF5_LIBVER) as f:
+            digests: dict[str, str] = {}
+            _write_root(f, result, digests)
+            _write_digests(f, digests)
     except _Unwritable as exc:
         raise NavreachError(f"{path}: cannot write: {exc}") from None
 
 
-def _mark(group: h5py.Group, kind: str) -> None:
-    group.attrs[TYPE_ATTR] = kind
-    group.attrs[VERSION_ATTR] = np.int64(FORMAT_VERSION)
+def _write_group(group: h5py.Group, kind: str, digests: dict[str, str], attrs: dict[str, Any] | None = None) -> None:
+    """Mark *group* as of navreach-type *kind* and give it *attrs*: plain values (str,
+    tuple of str, int, bool or float), written as the format's types (variable-length
+    UTF-8, int64, bool, float64); the group's digest is taken of the same values."""
+    values = {TYPE_ATTR: kind, VERSION_ATTR: FORMAT_VERSION, **(attrs or {})}
+    for name, value in values.items():
+        if isinstance(value, bool):
+            group.attrs[name] = np.bool_(value)
+        elif isinstance(value, int):
+            group.attrs[name] = np.int64(value)
+        elif isinstance(value, float):
+            group.attrs[name] = np.float64(value)
+        elif isinstance(value, str):
+            group.attrs[name] = value
+        else:
+            group.attrs.create(name, np.array(list(value), dtype=object), dtype=_STR)
+    digests[group.name] = _sha256(_group_record(values))
 
 
-def _write_root(f: h5py.File, result: ReachResult) -> None:
+def _write_root(f: h5py.File, result: ReachResult, digests: dict[str, str]) -> None:
     scenario, sets = result.scenario, result.sets
-    _mark(f, "result")
-    attrs = f.attrs
-    attrs["navreach_version"] = str(result.navreach_version)
-    attrs["scenario_name"] = scenario.name
-    attrs["scenario_kind"] = scenario.kind
-    attrs["scenario_source"] = scenario.source
-    attrs["scenario_text"] = scenario.text
-    attrs["scenario_sha256"] = scenario.sha256
-    attrs["arithmetic"] = result.arithmetic
-    attrs["max_steps"] = np.int64(result.max_steps)
-    attrs["steps"] = np.int64(sets.K)
-    attrs["fixed_point"] = np.bool_(sets.fixed_point)
-    attrs["repeats"] = np.int64(NO_REPEAT if sets.repeats is None else sets.repeats)
-    attrs["seconds"] = np.float64(result.seconds)
-    attrs["robust"] = np.bool_(sets.robust)
-    for key in ("state_names", "control_names", "units"):
-        attrs.create(key, np.array(list(getattr(scenario, key)), dtype=object), dtype=_STR)
-
+    _write_group(
+        f,
+        "result",
+        digests,
+        {
+            "navreach_version": str(result.navreach_version),
+            "scenario_name": scenario.name,
+            "scenario_kind": scenario.kind,
+            "scenario_source": scenario.source,
+            "scenario_text": scenario.text,
+            "scenario_sha256": scenario.sha256,
+            "arithmetic": result.arithmetic,
+            "max_steps": int(result.max_steps),
+            "steps": sets.K,
+            "fixed_point": bool(sets.fixed_point),
+            "repeats": NO_REPEAT if sets.repeats is None else int(sets.repeats),
+            "seconds": float(result.seconds),
+            "robust": sets.robust,
+            "state_names": tuple(scenario.state_names),
+            "control_names": tuple(scenario.control_names),
+            "units": tuple(scenario.units),
+        },
+    )
     exact = arithmetic(result.arithmetic).exact
     problem = result.problem
-    _write_system(f.create_group("system"), problem.system, exact)
+    _write_system(f.create_group("system"), problem.system, exact, digests)
     g = f.create_group("sets")
-    _mark(g, "sets")
-    _write_polytope(g.create_group("U"), problem.controls, exact)
-    _write_polytope(g.create_group("D"), problem.domain, exact)
-    _write_union(g.create_group("G"), problem.goal, exact)
-    _write_union(g.create_group("O"), problem.obstacle, exact)
+    _write_group(g, "sets", digests)
+    _write_polytope(g.create_group("U"), problem.controls, exact, digests)
+    _write_polytope(g.create_group("D"), problem.domain, exact, digests)
+    _write_union(g.create_group("G"), problem.goal, exact, digests)
+    _write_union(g.create_group("O"), problem.obstacle, exact, digests)
     if sets.E is not None:
         assert problem.disturbance is not None
-        _write_polytope(g.create_group("W"), problem.disturbance, exact)
-        _write_sequence(g.create_group("C"), sets.R, exact)
-        _write_sequence(g.create_group("E"), sets.E, exact)
+        _write_polytope(g.create_group("W"), problem.disturbance, exact, digests)
+        _write_sequence(g.create_group("C"), sets.R, exact, digests)
+        _write_sequence(g.create_group("E"), sets.E, exact, digests)
     else:
-        _write_sequence(g.create_group("R"), sets.R, exact)
-    _write_sequence(g.create_group("P"), sets.P, exact)
-    _write_array(g, "step_seconds", np.asarray(sets.step_seconds, dtype=np.float64).reshape(-1), False)
+        _write_sequence(g.create_group("R"), sets.R, exact, digests)
+    _write_sequence(g.create_group("P"), sets.P, exact, digests)
+    steps = np.asarray(sets.step_seconds, dtype=np.float64).reshape(-1)
+    _write_array(g, "step_seconds", steps, False, digests)
 
 
-def _write_array(group: h5py.Group, name: str, values: np.ndarray, exact: bool) -> None:
+def _write_array(group: h5py.Group, name: str, values: np.ndarray, exact: bool, digests: dict[str, str]) -> None:
     """Dataset *name* (float64) and, in exact mode, *name*_exact ("p/q" strings)."""
+    path = _join(group.name, name)
     values = np.asarray(values)
     try:
         floats = _floats(values)
     except OverflowError:
-        raise _Unwritable(f"{_join(group.name, name)} holds a value too large for a float64") from None
+        raise _Unwritable(f"{path} holds a value too large for a float64") from None
     if not np.all(np.isfinite(floats)):
-        raise _Unwritable(f"{_join(group.name, name)} holds a value that is not finite")
+        raise _Unwritable(f"{path} holds a value that is not finite")
     group.create_dataset(name, data=floats)
+    digests[path] = _sha256(_dataset_record(_FLOAT64, floats.shape, floats))
     if exact:
-        too_long = f"{_join(group.name, name)} holds a number of more than {MAX_EXACT_DIGITS} digits"
+        too_long = f"{path} holds a number of more than {MAX_EXACT_DIGITS} digits"
         try:
             # Fraction(v) is exact for Fractions, ints and floats alike, so nothing is rounded.
             # Python refuses to convert integers of more digits than its limit to text.
@@ -214,6 +236,7 @@ def _write_array(group: h5py.Group, name: str, values: np.ndarray, exact: bool) 
             raise _Unwritable(too_long)
         data = np.array(strings, dtype=object).reshape(values.shape)
         group.create_dataset(f"{name}_exact", data=data, dtype=_STR)
+        digests[f"{path}_exact"] = _sha256(_dataset_record(_STRING, data.shape, data))
 
 
 def _floats(values: np.ndarray) -> np.ndarray:
@@ -222,68 +245,43 @@ def _floats(values: np.ndarray) -> np.ndarray:
     return np.array([float(v) for v in values.ravel()], dtype=np.float64).reshape(values.shape)
 
 
-def _write_system(group: h5py.Group, system: AffineSystem, exact: bool) -> None:
-    _mark(group, "system")
-    _write_array(group, "A", system.A, exact)
-    _write_array(group, "B", system.B, exact)
-    _write_array(group, "c", system.c, exact)
+def _write_system(group: h5py.Group, system: AffineSystem, exact: bool, digests: dict[str, str]) -> None:
+    _write_group(group, "system", digests)
+    _write_array(group, "A", system.A, exact, digests)
+    _write_array(group, "B", system.B, exact, digests)
+    _write_array(group, "c", system.c, exact, digests)
 
 
-def _write_polytope(group: h5py.Group, p: Polytope, exact: bool) -> None:
-    _mark(group, "polytope")
-    group.attrs["dim"] = np.int64(p.dim)
-    group.attrs["minimal"] = np.bool_(p._minimal)
-    _write_array(group, "A", p.A, exact)
-    _write_array(group, "b", p.b, exact)
+def _write_polytope(group: h5py.Group, p: Polytope, exact: bool, digests: dict[str, str]) -> None:
+    _write_group(group, "polytope", digests, {"dim": p.dim, "minimal": bool(p._minimal)})
+    _write_array(group, "A", p.A, exact, digests)
+    _write_array(group, "b", p.b, exact, digests)
     # Vertices are stored so that reading needs no vertex enumeration.
-    _write_array(group, "vertices", np.asarray(p.vertices).reshape(-1, p.dim), exact)
+    _write_array(group, "vertices", np.asarray(p.vertices).reshape(-1, p.dim), exact, digests)
 
 
-def _write_union(group: h5py.Group, u: Union, exact: bool) -> None:
-    _mark(group, "union")
-    group.attrs["pieces"] = np.int64(len(u.pieces))
-    group.attrs["dim"] = np.int64(u.dim)
+def _write_union(group: h5py.Group, u: Union, exact: bool, digests: dict[str, str]) -> None:
+    _write_group(group, "union", digests, {"pieces": len(u.pieces), "dim": int(u.dim)})
     for i, p in enumerate(u.pieces):
-        _write_polytope(group.create_group(str(i)), p, exact)
+        _write_polytope(group.create_group(str(i)), p, exact, digests)
 
 
-def _write_sequence(group: h5py.Group, unions: list[Union], exact: bool) -> None:
-    _mark(group, "union-sequence")
-    group.attrs["count"] = np.int64(len(unions))
+def _write_sequence(group: h5py.Group, unions: list[Union], exact: bool, digests: dict[str, str]) -> None:
+    _write_group(group, "union-sequence", digests, {"count": len(unions)})
     for k, u in enumerate(unions):
-        _write_union(group.create_group(str(k)), u, exact)
+        _write_union(group.create_group(str(k)), u, exact, digests)
 
 
-def _write_digests(f: h5py.File) -> None:
-    """The ``digests`` dataset and the ``content_sha256`` attribute of a written file.
+def _write_digests(f: h5py.File, digests: dict[str, str]) -> None:
+    """The ``digests`` dataset and the ``content_sha256`` attribute, last.
 
-    The digests are computed from the file as written, read back through the same
-    functions the reader uses, so that writer and reader cannot disagree.
+    Each digest was taken of the values as they were handed to HDF5, with the records
+    the reader computes from what it reads back; every round trip checks that the two
+    agree.
     """
-    rows = [("/", _sha256(_group_record(_attributes(f.id))))]
-
-    def visit(name: str, obj: Any) -> None:
-        if isinstance(obj, h5py.Group):
-            rows.append((f"/{name}", _sha256(_group_record(_attributes(obj.id)))))
-        else:
-            kind = _FLOAT64 if obj.dtype == np.float64 else _STRING
-            rows.append((f"/{name}", _sha256(_dataset_record(kind, obj.shape, _read_dataset(obj.id, kind, obj.shape)))))
-
-    f.visititems(visit)
-    rows.sort()
-    table = np.array(rows, dtype=object).reshape(len(rows), 2)
-    did = f.create_dataset(DIGESTS, data=table, dtype=_STR).id
-    f.attrs[DIGEST_ATTR] = _sha256(_dataset_record(_STRING, table.shape, _read_dataset(did, _STRING, table.shape)))
-
-
-def _attributes(oid: Any) -> dict[str, Any]:
-    """Every attribute of the object *oid*, as :func:`_read_attribute` reads it."""
-    out = {}
-    for raw in _attribute_names(oid):
-        aid = h5py.h5a.open(oid, raw)
-        kind, shape = _attribute_layout(aid)
-        out[raw.decode("utf-8")] = _read_attribute(aid, kind, shape)
-    return out
+    table = np.array(sorted(digests.items()), dtype=object).reshape(len(digests), 2)
+    f.create_dataset(DIGESTS, data=table, dtype=_STR)
+    f.attrs[DIGEST_ATTR] = _sha256(_dataset_record(_STRING, table.shape, table))
 
 
 # ======================================================================================
