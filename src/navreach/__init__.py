@@ -56,6 +56,7 @@ _EXPORTS = {
     "load_scenario": "scenario",
     "parse_scenario": "scenario",
     "read_result": "store",
+    "verify_result": "store",
     "write_result": "store",
     "StateReport": "query",
     "query_states": "query",
@@ -119,4 +120,4 @@ if TYPE_CHECKING:  # the same names, for type checkers and editors (re-exported 
     from .runs import Run, Stride, TrialSummary, read_run, write_run, write_summary  # noqa: F401
     from .scenario import Scenario, load_scenario, parse_scenario  # noqa: F401
     from .simulate import simulate, simulate_trials, trial_seed  # noqa: F401
-    from .store import read_result, write_result  # noqa: F401
+    from .store import read_result, verify_result, write_result  # noqa: F401
