@@ -894,3 +894,31 @@ def test_writer_refuses_exact_numbers_beyond_the_bound(tmp_path: Path, exact_res
         write_result(dataclasses.replace(exact_result, problem=problem), path)
     assert str(info.value) == f"{path}: cannot write: /sets/U/b holds a number of more than 4300 digits"
     assert _leftovers(tmp_path, set()) == []
+
+
+def test_a_full_disk_is_one_line_and_leaves_the_old_file(tmp_path: Path) -> None:
+    """On a 64 KB tmpfs (mounted here when the machine allows it): writing a result that
+    does not fit fails in one line, the old file stays and no temporary file is left."""
+    import subprocess
+
+    from navreach import compute_reach, parse_scenario
+    from navreach.errors import NavreachError
+    from texts import bundled
+
+    disk = tmp_path / "small"
+    disk.mkdir()
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(disk)], capture_output=True, check=False)
+    if mounted.returncode != 0:
+        pytest.skip(f"cannot mount a small tmpfs here: {mounted.stderr.decode().strip()}")
+    try:
+        target = disk / "r.h5"
+        target.write_bytes(b"the old result")
+        result = compute_reach(parse_scenario(bundled("gap")))  # about 300 KB as a file
+        with pytest.raises(NavreachError) as info:
+            write_result(result, target)
+        assert str(info.value).startswith(f"{target}: cannot write: No space left on device")
+        assert "\n" not in str(info.value)
+        assert target.read_bytes() == b"the old result"
+        assert sorted(p.name for p in disk.iterdir()) == ["r.h5"]
+    finally:
+        subprocess.run(["umount", str(disk)], check=False)

@@ -27,6 +27,7 @@ from __future__ import annotations
 import hashlib
 import math
 import os
+import io
 import re
 import struct
 from collections.abc import Iterable
@@ -138,13 +139,19 @@ def write_result(result: ReachResult, path: str | os.PathLike[str]) -> None:
     """
     if result.scenario.source != "<string>":
         refuse_inputs_as_outputs([path], [result.scenario.source])
+    # The file is built in memory and written out in one go: HDF5 itself never writes to
+    # the disk, so a full disk is an OSError of a plain write (one line, the temporary file
+    # removed), not a crash inside HDF5's writer.
+    image = io.BytesIO()
     try:
-        with atomic_output(path) as tmp, h5py.File(tmp, "w", libver=HDF5_LIBVER) as f:
+        with h5py.File(image, "w", libver=HDF5_LIBVER) as f:
             digests: dict[str, str] = {}
             _write_root(f, result, digests)
             _write_digests(f, digests)
     except _Unwritable as exc:
         raise NavreachError(f"{path}: cannot write: {exc}") from None
+    with atomic_output(path) as tmp:
+        tmp.write_bytes(image.getbuffer())
 
 
 def _write_group(group: h5py.Group, kind: str, digests: dict[str, str], attrs: dict[str, Any] | None = None) -> None:
