@@ -253,10 +253,12 @@ def test_failed_overwrite_keeps_old_file(written: Path, float_result: ReachResul
 
 
 def test_os_error_becomes_navreach_error(tmp_path: Path, float_result: ReachResult, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The portable twin of the full-disk test below: the one plain write of the file fails."""
+
     def full(*args: object, **kwargs: object) -> None:
         raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(store, "_write_sequence", full)
+    monkeypatch.setattr(Path, "write_bytes", full)
     path = tmp_path / "r.h5"
     with pytest.raises(NavreachError) as info:
         write_result(float_result, path)
@@ -903,6 +905,7 @@ def test_a_full_disk_is_one_line_and_leaves_the_old_file(tmp_path: Path) -> None
 
     from navreach import compute_reach, parse_scenario
     from navreach.errors import NavreachError
+
     from texts import bundled
 
     disk = tmp_path / "small"

@@ -25,9 +25,9 @@ This is the only module that imports h5py.
 from __future__ import annotations
 
 import hashlib
+import io
 import math
 import os
-import io
 import re
 import struct
 from collections.abc import Iterable
