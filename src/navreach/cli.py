@@ -195,6 +195,29 @@ def _outputs(scenarios: list[Path], output: Path | None) -> list[Path]:
     return targets
 
 
+@app.command("run")
+def run_command(
+    scenario: Path = typer.Argument(..., metavar="SCENARIO", help="A scenario YAML file with a start key."),
+    output: Path = typer.Option(Path("."), "-o", "--output", metavar="DIR", help="The folder for the result, the runs and the figure (made if missing)."),
+    arithmetic: ArithmeticName = typer.Option(ArithmeticName.FLOAT, "--arithmetic", help="float or exact (GMP rationals)."),
+    dpi: int = typer.Option(100, "--dpi", min=10, max=1200, help="Resolution of the PNG."),
+) -> None:
+    """The whole pipeline on one scenario: compute, simulate its start with navreach and
+    with the baseline that fails (max-accel toward the obstacle: max-decel for sigma = -1),
+    and draw the Figure-6 pair into DIR/<stem>.png."""
+    from .pipeline import run_scenario
+
+    def action() -> None:
+        done = run_scenario(scenario, output, arithmetic.value, dpi)
+        out.print(f"{scenario} -> {done.result}", markup=False)
+        for policy, path, outcome, strides in done.runs:
+            count = f"{strides} stride" + ("" if strides == 1 else "s")
+            out.print(f"  {policy}: {outcome} after {count} -> {path}", markup=False)
+        out.print(f"  figure -> {done.figure}", markup=False)
+
+    _run(action)
+
+
 @app.command()
 def compute(
     scenarios: list[Path] = typer.Argument(..., help="Scenario YAML files, computed in turn."),

@@ -1,0 +1,92 @@
+"""``navreach run``: a scenario from file to figure in one call.
+
+Compute the sets, run the closed loop from the scenario's own ``start`` with the navreach
+controller and with the baseline that fails (Section 5 and Figure 6: a constant extreme
+acceleration, toward the obstacle), write both runs, and draw the Figure-6 pair (the
+apex-plane funnel and, for a hopper, the sagittal paths).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+from .choices import Policy
+from .errors import NavreachError
+from .files import refuse_inputs_as_outputs
+
+__all__ = ["ScenarioRun", "baseline_policy", "run_scenario"]
+
+
+@dataclass(frozen=True)
+class ScenarioRun:
+    """What :func:`run_scenario` wrote and what the runs did.
+
+    Attributes
+    ----------
+    result, figure
+        The result file and the figure.
+    runs
+        ``(policy, run file, outcome, strides)`` for each policy run.
+    """
+
+    result: Path
+    figure: Path
+    runs: tuple[tuple[str, Path, str, int], ...]
+
+
+def baseline_policy(scenario) -> str:
+    """The constant extreme control that Figure 6 compares with: accelerating toward the
+    obstacle at the maximum (``max-accel`` for sigma = +1, ``max-decel`` for sigma = -1;
+    ``max-accel`` for an affine scenario with one control)."""
+    hopper = scenario.hopper
+    if hopper is not None and hopper.direction < 0:
+        return Policy.MAX_DECEL.value
+    return Policy.MAX_ACCEL.value
+
+
+def run_scenario(path: str | os.PathLike[str], folder: str | os.PathLike[str] = ".", arithmetic: str = "float", dpi: float = 100) -> ScenarioRun:
+    """Compute *path*'s sets, simulate its ``start`` and draw the figure, into *folder*.
+
+    Writes ``<stem>.h5``, ``<stem>-navreach.json``, ``<stem>-<baseline>.json`` (see
+    :func:`baseline_policy`) and ``<stem>.png``.  The folder is created if missing.
+
+    Raises
+    ------
+    NavreachError
+        For a scenario that does not validate, has no ``start`` key, or a folder that
+        cannot be made; as the steps themselves do.
+    """
+    from .plotting import default_kind, save_figure
+    from .problem import check_problem
+    from .result import compute_reach
+    from .runs import write_run
+    from .scenario import load_scenario
+    from .simulate import simulate
+    from .store import write_result
+
+    scenario = load_scenario(path)
+    check_problem(scenario)
+    if scenario.start is None:
+        raise NavreachError(f"{path}: start: navreach run needs the scenario's start state (add a start key, or use compute, simulate and plot)")
+    if scenario.affine is not None and scenario.affine.B and len(scenario.affine.B[0]) != 1:
+        raise NavreachError(f"{path}: navreach run compares with a constant extreme control, which needs one control")
+    out = Path(folder)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise NavreachError(f"{out}: cannot create the output folder: {exc.strerror or exc}") from None
+    stem = Path(path).stem
+    policies = (Policy.NAVREACH.value, baseline_policy(scenario))
+    targets = [out / f"{stem}.h5", *(out / f"{stem}-{p}.json" for p in policies), out / f"{stem}.png"]
+    refuse_inputs_as_outputs(targets, [path])
+    result = compute_reach(scenario, arithmetic)
+    write_result(result, targets[0])
+    runs = []
+    for policy, target in zip(policies, targets[1:3]):
+        run = simulate(result, list(scenario.start), policy)
+        write_run(run, target)
+        runs.append((policy, target, run.outcome, run.strides))
+    figure = save_figure(result, targets[3], default_kind(result), [target for _, target, _, _ in runs], dpi)
+    return ScenarioRun(targets[0], Path(figure), tuple(runs))
