@@ -6,14 +6,15 @@ import json
 from pathlib import Path
 
 import pytest
-from clicheck import assert_error
-from texts import SCENARIOS, TINY_YAML
 from typer.testing import CliRunner
 
 from navreach.cli import app
 from navreach.pipeline import baseline_policy
 from navreach.scenario import parse_scenario
 from navreach.store import read_result
+
+from clicheck import assert_error
+from texts import SCENARIOS, TINY_YAML
 
 runner = CliRunner()
 
