@@ -642,3 +642,13 @@ def test_prefix_accepts_plain_names_and_refuses_header_names() -> None:
         check_prefix("flt", ("MAX",))
     with pytest.raises(FirmwareError, match="int8_t"):
         check_prefix("int8", ("t",))
+
+
+def test_a_literal_beyond_the_precision_is_refused() -> None:
+    from navreach.errors import FirmwareError
+    from navreach.firmware.render import _lit
+
+    assert _lit(1.5, "float") == "1.50000000e+00f"
+    with pytest.raises(FirmwareError, match="beyond the range of float"):
+        _lit(1e39, "float")
+    assert float(_lit(1e39, "double")) == 1e39

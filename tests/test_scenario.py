@@ -798,3 +798,9 @@ def test_max_steps_up_to_the_bound() -> None:
 def test_huge_integers_where_no_number_goes(tmp_path: Path, old: str, new: str, key: str, problem: str) -> None:
     error = load_error(tmp_path, TINY_YAML.replace(old, new))
     assert (error.key, error.problem) == (key, problem)
+
+
+@pytest.mark.parametrize("key, text", [("gravity", "gravity: 1.0e-300\n"), ("metric[0]", "metric: [1.0e-45, 1.0]\n")])
+def test_positive_quantities_have_a_floor(key: str, text: str) -> None:
+    with pytest.raises(ScenarioError, match=re.escape(f"t.yaml: {key}: must be at least 1e-06")):
+        parse_scenario(TINY_YAML + text, "t.yaml")

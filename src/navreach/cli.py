@@ -253,7 +253,12 @@ def compute(
         for scenario, target in zip(loaded, targets):
             for warning in scenario.warnings:
                 err.print(f"navreach: warning: {scenario.source}: {warning}", markup=False)
-            result = _compute_with_progress(compute_reach, scenario, arithmetic.value, quiet, nominal)
+            try:
+                result = _compute_with_progress(compute_reach, scenario, arithmetic.value, quiet, nominal)
+            except NavreachError as exc:  # a set the scenario's numbers make impossible: name the file
+                if str(exc).startswith(f"{scenario.source}:"):
+                    raise
+                raise NavreachError(f"{scenario.source}: cannot compute the sets: {exc}") from None
             write_result(result, target)
             if not quiet:
                 _print_summary(result, target)

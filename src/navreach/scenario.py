@@ -55,6 +55,7 @@ __all__ = [
     "MAX_NESTING",
     "MAX_MAGNITUDE",
     "MAX_STEPS",
+    "MIN_POSITIVE",
 ]
 
 #: Gravitational acceleration g (m/s^2) used when a hopper scenario does not give one.
@@ -75,6 +76,11 @@ MAX_NESTING: int = 64
 #: The largest magnitude of a number in a scenario file.  Below 2**53 (about 9.007e15)
 #: every integer is exactly a double, so float and exact arithmetic read the same numbers.
 MAX_MAGNITUDE: float = 1e15
+
+#: The least value of a quantity that must be positive (gravity, stance time, the
+#: metric's scales): with every number at most `MAX_MAGNITUDE`, it keeps the apex map,
+#: the scaled coordinates z = q / metric and the exported float32 tables finite.
+MIN_POSITIVE: float = 1e-6
 
 #: An integer literal with more digits than this is not converted (see `_HugeInteger`);
 #: such an integer is far above `MAX_MAGNITUDE` anyway.
@@ -665,9 +671,12 @@ class _Reader:
         return number
 
     def positive(self, value: Any, key: str) -> float:
+        """A number from `MIN_POSITIVE` up (gravity, stance time, touchdown height ...)."""
         number = self.number(value, key)
         if number <= 0:
             self.fail(key, f"must be positive, got {number}")
+        if number < MIN_POSITIVE:
+            self.fail(key, f"must be at least {MIN_POSITIVE:g}, got {number:g} (a smaller value overflows the sets' numbers)")
         return number
 
     def numbers(self, value: Any, key: str, length: int | str, form: str = "") -> tuple[float, ...]:
@@ -821,6 +830,8 @@ def _metric(r: _Reader, value: Any, key: str) -> tuple[float, ...]:
     for i, scale in enumerate(scales):
         if scale <= 0:
             r.fail(f"{key}[{i}]", f"must be positive, got {scale}")
+        if scale < MIN_POSITIVE:
+            r.fail(f"{key}[{i}]", f"must be at least {MIN_POSITIVE:g}, got {scale:g} (a smaller scale overflows the margins in z = q / metric)")
     return scales
 
 

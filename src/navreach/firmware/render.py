@@ -11,6 +11,8 @@ index formatter; scenario text (names, units) only inside comments, through
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .._version import __version__
@@ -47,9 +49,13 @@ SQRT_MAGIC = {"float": "0x1fbd1df5u", "double": "0x1ff7a3bea91d9b1bu"}
 
 def _lit(x: float, precision: str) -> str:
     """*x* as a C literal of the precision, with enough digits to read back the same number."""
+    value = float(x)
     if precision == "float":
-        return f"{float(np.float32(x)):.8e}f"
-    return f"{float(x):.16e}"
+        with np.errstate(over="ignore"):  # a value beyond float32 becomes inf, refused below
+            value = float(np.float32(value))
+    if not math.isfinite(value):
+        raise FirmwareError(f"a table value ({float(x):g}) is beyond the range of {precision}: the scenario's numbers are too large or its metric too small for this precision")
+    return f"{value:.8e}f" if precision == "float" else f"{value:.16e}"
 
 
 def _sets_line(result: ReachResult) -> str:
