@@ -1073,3 +1073,14 @@ def test_query_never_prints_nan_from_a_damaged_control_set(tmp_path: Path, tiny_
     result = invoke("query", damaged, "--", -0.5, 0.3)
     line = assert_error(result, f"{damaged}: /sets/U/b: element (0,) is nan, not finite")
     assert "NaN" not in result.stdout + line
+
+
+def test_a_scenario_file_name_that_is_not_utf8(tmp_path: Path, tiny_text: str) -> None:
+    import os
+
+    name = os.fsdecode(b"tiny\xff.yaml")  # a byte that is not UTF-8, as a surrogate
+    path = tmp_path / name
+    path.write_text(tiny_text, encoding="utf-8")
+    target = tmp_path / "out.h5"
+    assert invoke("compute", path, "-o", target, "-q").exit_code == 0
+    assert read_result(target).scenario.source.endswith("tiny\ufffd.yaml")

@@ -354,7 +354,9 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
         If the file cannot be read, is not a regular file, is too large, or does not
         validate.
     """
-    source = str(path)
+    # A file name need not be text (bytes that are not UTF-8 arrive as surrogates): the
+    # source recorded in results and messages shows such bytes as U+FFFD.
+    source = str(path).encode("utf-8", "surrogateescape").decode("utf-8", "replace")
     data = _read_file(path, source)
     try:
         text = data.decode("utf-8")
