@@ -47,6 +47,7 @@ import numpy as np
 from .choices import NoiseMode, Outcome, choice_values
 from .errors import FormatError, NavreachError
 from .files import atomic_output
+from .geometry.planar import unit_rows
 from .result import ReachResult
 from .tolerances import AGREEMENT_TOL
 from .vectors import Flaw, VectorFlaw, parse_vector
@@ -615,11 +616,8 @@ def _violation(pieces: Sequence[Any], X: np.ndarray) -> np.ndarray:
     """
     best = np.full(len(X), np.inf)
     for p in pieces:
-        A = np.asarray(p.A).astype(np.float64)
-        b = np.asarray(p.b).astype(np.float64)
-        norms = np.linalg.norm(A, axis=1)
-        norms[norms == 0] = 1.0
-        value = ((X @ A.T - b) / norms).max(axis=1) if len(A) else np.full(len(X), -np.inf)
+        A, b = unit_rows(p.A, p.b)
+        value = (X @ A.T - b).max(axis=1) if len(A) else np.full(len(X), -np.inf)
         best = np.minimum(best, value)
     return best
 

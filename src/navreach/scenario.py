@@ -38,6 +38,7 @@ from navreach.choices import ScenarioKind, choice_values
 from navreach.errors import GeometryError, ScenarioError
 from navreach.geometry.arithmetic import FLOAT
 from navreach.geometry.enumeration import chebyshev_ball, h_to_v
+from navreach.geometry.planar import unit_rows
 from navreach.limits import MAX_STEPS
 from navreach.tolerances import CONTAINS_TOL, INTERIOR_TOL
 from navreach.vectors import Flaw, VectorFlaw, parse_vector
@@ -938,9 +939,8 @@ def _is_bounded(poly: Halfspaces) -> bool:
 
 def _contains(poly: Halfspaces, point: Sequence[float]) -> bool:
     """Whether `point` lies within CONTAINS_TOL of every facet of `poly` (unit-norm rows)."""
-    A = np.array(poly.A, dtype=float)
-    slack = (A @ np.array(point, dtype=float) - np.array(poly.b, dtype=float)) / np.linalg.norm(A, axis=1)
-    return bool(np.all(slack <= CONTAINS_TOL))
+    A, b = unit_rows(poly.A, poly.b)
+    return bool(np.all(A @ np.array(point, dtype=float) - b <= CONTAINS_TOL))
 
 
 # --------------------------------------------------------------------------------------
