@@ -9,7 +9,7 @@ import hashlib
 import os
 import re
 import signal
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +20,7 @@ from hypothesis import strategies as st
 from texts import TINY_YAML
 
 import navreach.scenario as scenario_module
-from navreach.errors import ScenarioError
+from navreach.errors import ScenarioError, UnsupportedError
 from navreach.scenario import (
     DEFAULT_GRAVITY,
     MAX_MAGNITUDE,
@@ -29,6 +29,7 @@ from navreach.scenario import (
     AffineModel,
     Halfspaces,
     HopperModel,
+    Obstacle,
     Segment,
     load_scenario,
     parse_scenario,
@@ -797,3 +798,150 @@ def test_max_steps_up_to_the_bound() -> None:
 def test_huge_integers_where_no_number_goes(tmp_path: Path, old: str, new: str, key: str, problem: str) -> None:
     error = load_error(tmp_path, TINY_YAML.replace(old, new))
     assert (error.key, error.problem) == (key, problem)
+
+
+# -- obstacle courses ----------------------------------------------------------------------
+
+COURSE: dict[str, Any] = {
+    "name": "course",
+    "hopper": dict(HOPPER["hopper"]),
+    "task": {
+        "domain": {"x": [-1.0, 4.0], "xdot": [-1.5, 1.5]},
+        "max_steps": 30,
+        "obstacles": [
+            {"name": "gap", "direction": 1, "segments": [[[1.0, 0.32], [1.3, 0.32]]]},
+            {"name": "hurdle", "direction": 1, "segments": [[[2.0, 0.57], [2.1, 0.57]]]},
+        ],
+    },
+}
+
+
+def course_changed(edit: Callable[[dict[str, Any]], None]) -> str:
+    """The course above as YAML text after *edit* changed a copy of it."""
+    doc = copy.deepcopy(COURSE)
+    edit(doc)
+    return yaml.safe_dump(doc, sort_keys=False)
+
+
+def _obstacle(i: int, **values: Any) -> Callable[[dict[str, Any]], None]:
+    def edit(doc: dict[str, Any]) -> None:
+        for key, value in values.items():
+            if value is DELETE:
+                del doc["task"]["obstacles"][i][key]
+            else:
+                doc["task"]["obstacles"][i][key] = value
+
+    return edit
+
+
+def _task(**values: Any) -> Callable[[dict[str, Any]], None]:
+    return lambda doc: doc["task"].update(values)
+
+
+def _swap(doc: dict[str, Any]) -> None:
+    doc["task"]["obstacles"].reverse()
+
+
+def _backwards(doc: dict[str, Any]) -> None:
+    for ob in doc["task"]["obstacles"]:
+        ob["direction"] = -1
+
+
+HURDLE_AT = lambda x: [[[x, 0.57], [x + 0.1, 0.57]]]  # noqa: E731
+
+#: Every malformed course: (id, edit, key, phrase).  Each is one line naming file and key.
+COURSE_CASES = [
+    ("empty", _task(obstacles=[]), "task.obstacles", "must be a non-empty list of obstacles"),
+    ("not-a-list", _task(obstacles={"gap": 1}), "task.obstacles", "must be a non-empty list of obstacles"),
+    ("entry-not-a-mapping", _task(obstacles=[5]), "task.obstacles[0]", "must be a mapping"),
+    ("missing-segments", _obstacle(0, segments=DELETE), "task.obstacles[0].segments", "missing required key"),
+    ("missing-direction", _obstacle(1, direction=DELETE), "task.obstacles[1].direction", "missing required key"),
+    ("bad-direction", _obstacle(0, direction=0), "task.obstacles[0].direction", "must be 1"),
+    ("unknown-key", _obstacle(0, height=0.3), "task.obstacles[0].height", "unknown key; expected one of: direction, segments, name"),
+    ("no-segments", _obstacle(0, segments=[]), "task.obstacles[0].segments", "must be a non-empty list of segments"),
+    ("bad-point", _obstacle(1, segments=[[[2.0, 0.57], [2.1]]]), "task.obstacles[1].segments[0][1]", "must be a list of 2 numbers"),
+    ("empty-name", _obstacle(0, name=" "), "task.obstacles[0].name", "must not be empty"),
+    ("duplicate-name", _obstacle(1, name="gap"), "task.obstacles[1].name", "duplicate name 'gap' (also task.obstacles[0] (gap))"),
+    ("with-obstacle", _task(obstacle=[[[1.0, 0.32], [1.3, 0.32]]]), "task.obstacle", "give either obstacles (a course) or obstacle and direction"),
+    ("with-direction", _task(direction=1), "task.direction", "not both"),
+    ("apex", _obstacle(1, segments=[[[2.0, 0.7], [2.1, 0.7]]]), "hopper.apex_height", "(task.obstacles[1].segments[0] reaches y = 0.7)"),
+    ("outside-domain", _obstacle(1, segments=HURDLE_AT(3.95)), "task.obstacles[1]", "spans x from 3.95 to 4.05, outside task.domain.x [-1.0, 4.0]"),
+    (
+        "segments-cross",
+        _obstacle(1, segments=[[[1.2, 0.2], [1.2, 0.5]]]),
+        "task.obstacles[1].segments[0]",
+        "meets task.obstacles[0].segments[0] of task.obstacles[0] (gap)",
+    ),
+    (
+        "segments-touch",
+        _obstacle(1, segments=[[[1.5, 0.4], [1.3, 0.32]]]),
+        "task.obstacles[1].segments[0]",
+        "meets task.obstacles[0].segments[0] of task.obstacles[0] (gap)",
+    ),
+    ("overlap-in-x", _obstacle(1, segments=[[[1.2, 0.57], [1.4, 0.57]]]), "task.obstacles[1]", "overlaps task.obstacles[0] (gap) in x ([1.2, 1.4] and [1.0, 1.3])"),
+    ("out-of-order", _swap, "task.obstacles[1]", "out of crossing order: it must lie beyond task.obstacles[0] (hurdle) in direction 1"),
+    ("out-of-order-backwards", _backwards, "task.obstacles[1]", "out of crossing order: it must lie beyond task.obstacles[0] (gap) in direction -1"),
+    ("reversal", _obstacle(1, direction=-1), "task.obstacles[1].direction", "is -1 but task.obstacles[0] (gap) is crossed with direction 1"),
+    ("disturbance", lambda doc: doc.update(disturbance={"x": [-0.01, 0.01], "xdot": [0, 0]}), "disturbance", "robust courses are not yet supported"),
+]
+
+
+@pytest.mark.parametrize(("edit", "key", "phrase"), [c[1:] for c in COURSE_CASES], ids=[c[0] for c in COURSE_CASES])
+def test_bad_course_input(tmp_path: Path, edit: Callable[[dict[str, Any]], None], key: str, phrase: str) -> None:
+    error = load_error(tmp_path, course_changed(edit))
+    assert error.key == key
+    assert phrase in error.problem, error.problem
+
+
+def test_a_course_reads_its_obstacles_in_crossing_order() -> None:
+    scenario = parse_scenario(course_changed(lambda doc: None))
+    course = scenario.course
+    assert course is not None and scenario.hopper is not None and scenario.hopper.course
+    assert [ob.name for ob in course] == ["gap", "hurdle"]
+    assert [ob.direction for ob in course] == [1, 1]
+    assert course[1].segments == (Segment((2.0, 0.57), (2.1, 0.57)),)
+    assert course[0].x_range == (1.0, 1.3)
+    assert scenario.hopper.obstacles == course
+    # A course has no one direction and no one obstacle.
+    for name in ("direction", "obstacle"):
+        with pytest.raises(UnsupportedError, match="not yet supported for courses"):
+            getattr(scenario.hopper, name)
+
+
+def test_a_one_obstacle_file_is_not_a_course() -> None:
+    scenario = parse_scenario(changed(HOPPER, "name", "gap"))
+    assert scenario.course is None and not scenario.hopper.course
+    assert scenario.hopper.obstacles == (Obstacle(segments=scenario.hopper.obstacle, direction=1),)
+    assert parse_scenario(changed(AFFINE, "name", "di")).course is None
+
+
+def test_a_course_may_be_crossed_backwards_and_leave_names_out() -> None:
+    def edit(doc: dict[str, Any]) -> None:
+        _backwards(doc)
+        _swap(doc)
+        for ob in doc["task"]["obstacles"]:
+            del ob["name"]
+
+    scenario = parse_scenario(course_changed(edit))
+    assert scenario.course is not None
+    assert [ob.name for ob in scenario.course] == [None, None]
+    assert [ob.x_range for ob in scenario.course] == [(2.0, 2.1), (1.0, 1.3)]
+
+
+def test_obstacles_apart_by_any_distance_are_fine() -> None:
+    scenario = parse_scenario(course_changed(_obstacle(1, segments=HURDLE_AT(1.3000001))))
+    assert scenario.course is not None and len(scenario.course) == 2
+
+
+def test_a_course_of_one_obstacle_is_a_course() -> None:
+    scenario = parse_scenario(course_changed(lambda doc: doc["task"]["obstacles"].pop()))
+    assert scenario.course is not None and len(scenario.course) == 1
+
+
+def test_course_endpoints_are_reordered_with_a_warning() -> None:
+    scenario = parse_scenario(course_changed(_obstacle(0, segments=[[[1.3, 0.32], [1.0, 0.32]]])))
+    assert scenario.course[0].segments == (Segment((1.0, 0.32), (1.3, 0.32)),)
+    assert scenario.warnings == (
+        "task.obstacles[0].segments[0]: endpoints were not in lexicographic order; reordered to [[1.0, 0.32], [1.3, 0.32]]",
+    )
+

@@ -8,7 +8,7 @@ a value that cannot be used), so that callers of the library can catch either.
 
 from __future__ import annotations
 
-__all__ = ["NavreachError", "ScenarioError", "GeometryError", "FormatError", "QueryError", "FirmwareError", "OptionError"]
+__all__ = ["NavreachError", "ScenarioError", "GeometryError", "FormatError", "QueryError", "FirmwareError", "OptionError", "UnsupportedError"]
 
 
 class NavreachError(Exception):
@@ -56,3 +56,9 @@ class FirmwareError(NavreachError, ValueError):
 class OptionError(NavreachError, ValueError):
     """A value given to a library function that it does not take (an unknown arithmetic or
     set family, say): a mistake of the calling code rather than of a file."""
+
+
+class UnsupportedError(NavreachError, NotImplementedError):
+    """A valid input that navreach cannot handle yet (querying, simulating, drawing or
+    exporting an obstacle course): refused with a message that says so, rather than
+    answered wrongly."""

@@ -12,6 +12,11 @@ scenario is a regular file of at most `MAX_SCENARIO_BYTES`, nested at most `MAX_
 levels deep, with numbers of magnitude at most `MAX_MAGNITUDE` and a step bound of at most
 `MAX_STEPS`.
 
+A hopper scenario has either one obstacle (``task.obstacle`` and ``task.direction``, as in
+the paper) or an obstacle course (``task.obstacles``: obstacles 1..n in the order they are
+crossed, each with its own direction).  `HopperModel.obstacles` holds them either way;
+`HopperModel.course` tells the two forms apart.
+
 The objects hold numbers exactly as the YAML parser produced them (``int`` or ``float``) in
 tuples, so that they are hashable and compare by value.  The field names of `HopperModel`
 and `AffineModel` follow the paper where it names the quantity (``sigma`` is
@@ -29,6 +34,7 @@ import stat
 import unicodedata
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from fractions import Fraction
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -36,7 +42,7 @@ import numpy as np
 import yaml
 
 from navreach.choices import ScenarioKind, choice_values
-from navreach.errors import GeometryError, ScenarioError
+from navreach.errors import GeometryError, ScenarioError, UnsupportedError
 from navreach.geometry.arithmetic import FLOAT
 from navreach.geometry.enumeration import chebyshev_ball, h_to_v
 from navreach.tolerances import CONTAINS_TOL, INTERIOR_TOL
@@ -45,6 +51,7 @@ from navreach.vectors import Flaw, VectorFlaw, parse_vector
 __all__ = [
     "Halfspaces",
     "Segment",
+    "Obstacle",
     "HopperModel",
     "AffineModel",
     "Scenario",
@@ -62,13 +69,14 @@ DEFAULT_GRAVITY: float = 9.81
 
 _MIB = 2**20
 
-#: The largest scenario file, in bytes (1 MiB).  The bundled scenarios are under 2 KB, and
+#: The largest scenario file, in bytes (1 MiB).  The bundled scenarios are under 3 KB, and
 #: PyYAML reads a MiB in several seconds, so the bound also bounds the time spent reading.
 MAX_SCENARIO_BYTES: int = _MIB
 _LIMIT = f"{MAX_SCENARIO_BYTES // _MIB} MiB"
 
 #: The deepest nesting of lists and mappings in a scenario file.  A scenario needs six
-#: levels (``task.obstacle[0][1][0]`` is the deepest value); PyYAML's composer recurses
+#: levels (``task.obstacle[0][1][0]`` is the deepest value), a course seven
+#: (``task.obstacles[0].segments[0][1][0]``); PyYAML's composer recurses
 #: once per level, so this keeps a crafted file far from Python's recursion limit.
 MAX_NESTING: int = 64
 
@@ -177,6 +185,31 @@ class Segment:
 
 
 @dataclass(frozen=True)
+class Obstacle:
+    """One obstacle of Section 4: ``p >= 1`` line segments, crossed in direction sigma.
+
+    Attributes
+    ----------
+    segments
+        The line segments ``L(x_O1, x_O2)`` that encode the obstacle.
+    direction
+        ``sigma``: +1 to cross it forwards in x, -1 to cross it backwards.
+    name
+        A name for messages and reports (a course's ``name`` key), or None.
+    """
+
+    segments: tuple[Segment, ...]
+    direction: int
+    name: str | None = None
+
+    @property
+    def x_range(self) -> tuple[float, float]:
+        """``(x_min, x_max)``: the extent of the obstacle's segments in x."""
+        xs = [x for seg in self.segments for x in (seg.start[0], seg.end[0])]
+        return min(xs), max(xs)
+
+
+@dataclass(frozen=True)
 class HopperModel:
     """The sagittal hopper of Section 4 with its linear apex map (Equation 2).
 
@@ -193,15 +226,16 @@ class HopperModel:
         (m/s^2); it contains 0.
     gravity
         The gravitational acceleration ``g`` (m/s^2), positive.
-    direction
-        ``sigma``: +1 to cross the obstacle forwards in x, -1 to cross it backwards.
-    obstacle
-        The ``p >= 1`` line segments that encode the obstacle; every endpoint lies below
-        `apex_height`.
+    obstacles
+        The obstacles in the order they are crossed: the one obstacle of the paper, or
+        obstacles 1..n of a course.  Every endpoint lies below `apex_height`.
     domain
         ``((x_lo, x_hi), (xdot_lo, xdot_hi))``: the box of apex states considered.
     terrain
         The terrain profile as ``(x, y)`` points, for figures only, or None.
+    course
+        True for an obstacle course (``task.obstacles``), even of one obstacle; False for
+        the paper's one-obstacle form (``task.obstacle`` and ``task.direction``).
     """
 
     apex_height: float
@@ -209,10 +243,39 @@ class HopperModel:
     stance_time: float
     accel_limits: tuple[float, float]
     gravity: float
-    direction: int
-    obstacle: tuple[Segment, ...]
+    obstacles: tuple[Obstacle, ...]
     domain: tuple[tuple[float, float], tuple[float, float]]
     terrain: tuple[tuple[float, float], ...] | None
+    course: bool = False
+
+    @property
+    def direction(self) -> int:
+        """``sigma`` of the one obstacle (not for a course: each of its obstacles has one).
+
+        Raises
+        ------
+        UnsupportedError
+            For a course.
+        """
+        return self._single().direction
+
+    @property
+    def obstacle(self) -> tuple[Segment, ...]:
+        """The segments of the one obstacle (not for a course).
+
+        Raises
+        ------
+        UnsupportedError
+            For a course.
+        """
+        return self._single().segments
+
+    def _single(self) -> Obstacle:
+        if self.course:
+            raise UnsupportedError(
+                f"a one-obstacle computation is not yet supported for courses (this one has {_count(len(self.obstacles), 'obstacle')})"
+            )
+        return self.obstacles[0]
 
 
 @dataclass(frozen=True)
@@ -306,6 +369,14 @@ class Scenario:
     text: str
     sha256: str
     warnings: tuple[str, ...]
+
+    @property
+    def course(self) -> tuple[Obstacle, ...] | None:
+        """The obstacles of an obstacle course in crossing order, or None for any other
+        scenario (one obstacle, or an affine system)."""
+        if self.hopper is None or not self.hopper.course:
+            return None
+        return self.hopper.obstacles
 
     def with_max_steps(self, k: int) -> Scenario:
         """Return a copy with another step bound ``K``.
@@ -813,6 +884,30 @@ def _obstacle(r: _Reader, value: Any, key: str) -> tuple[Segment, ...]:
     return tuple(segments)
 
 
+def _course(r: _Reader, value: Any, key: str) -> tuple[Obstacle, ...]:
+    """Read a course's obstacles (``task.obstacles``), each by `_COURSE_OBSTACLE`."""
+    items = r.sequence(value, key, "a non-empty list of obstacles {direction, segments, name}", min_len=1)
+    obstacles = []
+    for i, item in enumerate(items):
+        given = r.section(item, f"{key}[{i}]", _COURSE_OBSTACLE)
+        obstacles.append(Obstacle(segments=given["segments"], direction=given["direction"], name=given["name"]))
+    return tuple(obstacles)
+
+
+def _task(r: _Reader, value: Any, key: str) -> dict[str, Any]:
+    """Read a hopper's task: one obstacle by `_SINGLE_TASK`, or a course by `_COURSE_TASK`
+    (the form with ``obstacles``)."""
+    if isinstance(value, dict) and "obstacles" in value:
+        for single in ("obstacle", "direction"):
+            if single in value:
+                r.fail(
+                    _join(key, single),
+                    "give either obstacles (a course) or obstacle and direction (one obstacle), not both",
+                )
+        return r.section(value, key, _COURSE_TASK)
+    return r.section(value, key, _SINGLE_TASK)
+
+
 def _terrain(r: _Reader, value: Any, key: str) -> tuple[tuple[float, float], ...]:
     """Read the terrain profile: at least two points ``[x, y]``."""
     items = r.sequence(value, key, "a list of at least 2 points [x, y]", min_len=2)
@@ -943,6 +1038,30 @@ _COMMON_KEYS: _Table = {
     "description": _Optional(_with(_Reader.string, line=False), ""),
 }
 
+_HOPPER_DOMAIN: _Table = {name: _Reader.interval for name in _HOPPER_STATE_NAMES}
+
+#: The task of the paper: one obstacle, crossed in one direction.
+_SINGLE_TASK: _Table = {
+    "direction": _direction,
+    "obstacle": _obstacle,
+    "domain": _HOPPER_DOMAIN,
+    "max_steps": _Reader.max_steps,
+}
+
+#: One obstacle of a course: its segments, its own direction and an optional name.
+_COURSE_OBSTACLE: _Table = {
+    "direction": _direction,
+    "segments": _obstacle,
+    "name": _Optional(_with(_Reader.string, allow_empty=False)),
+}
+
+#: An obstacle course: obstacles 1..n in the order they are crossed.
+_COURSE_TASK: _Table = {
+    "obstacles": _course,
+    "domain": _HOPPER_DOMAIN,
+    "max_steps": _Reader.max_steps,
+}
+
 #: A hopper scenario (Section 4 of the paper).
 _HOPPER_FILE: _Table = {
     "hopper": {
@@ -951,12 +1070,8 @@ _HOPPER_FILE: _Table = {
         "stance_time": _Reader.positive,
         "accel_limits": _with(_Reader.numbers, 2, "[u_min, u_max]"),
     },
-    "task": {
-        "direction": _direction,
-        "obstacle": _obstacle,
-        "domain": {name: _Reader.interval for name in _HOPPER_STATE_NAMES},
-        "max_steps": _Reader.max_steps,
-    },
+    # One obstacle (_SINGLE_TASK) or an obstacle course (_COURSE_TASK).
+    "task": _task,
     **_COMMON_KEYS,
     "gravity": _Optional(_Reader.positive, DEFAULT_GRAVITY),
     "terrain": _Optional(_terrain),
@@ -1002,15 +1117,26 @@ def _hopper_fields(r: _Reader, given: dict[str, Any]) -> dict[str, Any]:
     if not u_min <= 0 <= u_max:
         # Section 4: the stance acceleration ranges over a closed interval containing zero.
         r.fail("hopper.accel_limits", f"must contain 0 (got [{u_min}, {u_max}])")
-    obstacle = task["obstacle"]
+    course = "obstacles" in task
+    if course:
+        obstacles = task["obstacles"]
+        segment_keys = [f"task.obstacles[{i}].segments[{j}]" for i, ob in enumerate(obstacles) for j in range(len(ob.segments))]
+    else:
+        obstacles = (Obstacle(segments=task["obstacle"], direction=task["direction"]),)
+        segment_keys = [f"task.obstacle[{j}]" for j in range(len(task["obstacle"]))]
+    tops = [max(seg.start[1], seg.end[1]) for ob in obstacles for seg in ob.segments]
     # Section 4 restricts apex heights to y > max(y_O1, y_O2) so that g_q^- and g_q^+ exist.
-    highest, top_y = max(enumerate(max(s.start[1], s.end[1]) for s in obstacle), key=lambda item: item[1])
+    highest, top_y = max(enumerate(tops), key=lambda item: item[1])
     if not apex > top_y:
         r.fail(
             "hopper.apex_height",
-            f"must be above every obstacle endpoint (task.obstacle[{highest}] reaches y = {top_y})",
+            f"must be above every obstacle endpoint ({segment_keys[highest]} reaches y = {top_y})",
         )
     domain = tuple(task["domain"][name] for name in _HOPPER_STATE_NAMES)
+    if course:
+        _check_course(r, obstacles, domain[0])
+        if given["disturbance"] is not None:
+            r.fail("disturbance", "robust courses are not yet supported: a course (task.obstacles) takes no disturbance yet")
     start = None
     if given["start"] is not None:
         start = tuple(given["start"][name] for name in _HOPPER_STATE_NAMES)
@@ -1027,10 +1153,10 @@ def _hopper_fields(r: _Reader, given: dict[str, Any]) -> dict[str, Any]:
         stance_time=hop["stance_time"],
         accel_limits=(u_min, u_max),
         gravity=given["gravity"],
-        direction=task["direction"],
-        obstacle=obstacle,
+        obstacles=obstacles,
         domain=domain,  # type: ignore[arg-type]
         terrain=given["terrain"],
+        course=course,
     )
     return {
         "max_steps": task["max_steps"],
@@ -1043,6 +1169,90 @@ def _hopper_fields(r: _Reader, given: dict[str, Any]) -> dict[str, Any]:
         "metric": _given_or(given["metric"], (1.0,) * len(_HOPPER_STATE_NAMES)),
         "disturbance": disturbance,
     }
+
+
+def _check_course(r: _Reader, obstacles: tuple[Obstacle, ...], x_domain: tuple[float, float]) -> None:
+    """The checks across the obstacles of a course; every message names both obstacles.
+
+    Names are unique; the domain contains every obstacle in x; no segment of one obstacle
+    meets a segment of another; the obstacles are apart in x; they share one direction
+    (after crossing an obstacle the hopper must not go back over it, and crossing the next
+    one the other way would take it back over one of the two); and they are listed in the
+    order they are crossed, each beyond the one before in that direction.
+    """
+
+    def label(i: int) -> str:
+        name = obstacles[i].name
+        return f"task.obstacles[{i}]" + (f" ({name})" if name is not None else "")
+
+    for j, ob in enumerate(obstacles):
+        for i in range(j):
+            if ob.name is not None and ob.name == obstacles[i].name:
+                r.fail(f"task.obstacles[{j}].name", f"duplicate name {ob.name!r} (also {label(i)})")
+    lo, hi = x_domain
+    for i, ob in enumerate(obstacles):
+        a, b = ob.x_range
+        if not lo <= a <= b <= hi:
+            r.fail(
+                f"task.obstacles[{i}]",
+                f"spans x from {a} to {b}, outside task.domain.x [{lo}, {hi}]: the domain of a course must contain all its obstacles",
+            )
+    for j, ob in enumerate(obstacles):
+        for i in range(j):
+            for sj, seg in enumerate(ob.segments):
+                for si, other in enumerate(obstacles[i].segments):
+                    if _segments_meet(seg, other):
+                        r.fail(
+                            f"task.obstacles[{j}].segments[{sj}]",
+                            f"meets task.obstacles[{i}].segments[{si}] of {label(i)}: the obstacles of a course must be apart",
+                        )
+    for j, ob in enumerate(obstacles):
+        for i in range(j):
+            (a, b), (c, d) = obstacles[i].x_range, ob.x_range
+            if c <= b and a <= d:
+                r.fail(
+                    f"task.obstacles[{j}]",
+                    f"overlaps {label(i)} in x ([{c}, {d}] and [{a}, {b}]): the obstacles of a course must be apart in x",
+                )
+    for j in range(1, len(obstacles)):
+        before, ob = obstacles[j - 1], obstacles[j]
+        if ob.direction != before.direction:
+            r.fail(
+                f"task.obstacles[{j}].direction",
+                f"is {ob.direction} but {label(j - 1)} is crossed with direction {before.direction}: "
+                "a course is crossed in one direction (turning back would cross an obstacle twice)",
+            )
+        (a, b), (c, d) = before.x_range, ob.x_range
+        if (c < a) if before.direction == 1 else (d > b):
+            way = "forwards in x, so at larger x" if before.direction == 1 else "backwards in x, so at smaller x"
+            r.fail(
+                f"task.obstacles[{j}]",
+                f"is out of crossing order: it must lie beyond {label(j - 1)} in direction {before.direction} ({way}); "
+                "list the obstacles in the order they are crossed",
+            )
+
+
+def _segments_meet(first: Segment, second: Segment) -> bool:
+    """Whether two closed segments share a point, decided exactly in rationals."""
+    p1, p2, q1, q2 = (tuple(Fraction(v) for v in point) for point in (first.start, first.end, second.start, second.end))
+
+    def turn(o: tuple[Fraction, ...], p: tuple[Fraction, ...], q: tuple[Fraction, ...]) -> int:
+        cross = (p[0] - o[0]) * (q[1] - o[1]) - (p[1] - o[1]) * (q[0] - o[0])
+        return (cross > 0) - (cross < 0)
+
+    def within(o: tuple[Fraction, ...], p: tuple[Fraction, ...], q: tuple[Fraction, ...]) -> bool:
+        # q on the line through o and p: is it between them?
+        return min(o[0], p[0]) <= q[0] <= max(o[0], p[0]) and min(o[1], p[1]) <= q[1] <= max(o[1], p[1])
+
+    d1, d2, d3, d4 = turn(q1, q2, p1), turn(q1, q2, p2), turn(p1, p2, q1), turn(p1, p2, q2)
+    if d1 * d2 < 0 and d3 * d4 < 0:
+        return True
+    return (
+        (d1 == 0 and within(q1, q2, p1))
+        or (d2 == 0 and within(q1, q2, p2))
+        or (d3 == 0 and within(p1, p2, q1))
+        or (d4 == 0 and within(p1, p2, q2))
+    )
 
 
 def _affine_fields(r: _Reader, given: dict[str, Any]) -> dict[str, Any]:
