@@ -325,3 +325,39 @@ def test_build_problem_uses_the_scenario_sets(tiny_scenario) -> None:
     assert problem.system.step(np.array([0.0, 1.0]), np.array([0.0])) == pytest.approx(
         apex_map(tiny_scenario.hopper, FLOAT).step(np.array([0.0, 1.0]), np.array([0.0]))
     )
+
+
+# -- the sets of any obstacle, in either direction (obstacle courses) ---------------------
+
+
+@pytest.mark.parametrize("name", ["gap", "roof", "step-wall"])
+def test_the_sets_of_an_obstacle_in_the_reverse_direction_are_those_of_its_reverse_task(name: str) -> None:
+    """``B_s`` of a course is built from an obstacle's sets for ``-sigma``: they are the sets
+    of the same obstacle in a scenario that crosses it the other way."""
+    forwards = model_of(SCENARIOS[name])
+    backwards = model_of(SCENARIOS[name].replace("direction: 1", "direction: -1"))
+    (obstacle,) = forwards.obstacles
+    assert goal_halfspaces(forwards, obstacle, -1) == goal_halfspaces(backwards)
+    assert obstacle_halfspaces(forwards, obstacle, -1) == obstacle_halfspaces(backwards)
+    # By default, the obstacle's own direction: the one-obstacle sets.
+    assert goal_halfspaces(forwards, obstacle) == goal_halfspaces(forwards)
+    assert obstacle_halfspaces(forwards, obstacle) == obstacle_halfspaces(forwards)
+    for arith in (FLOAT, EXACT):
+        assert goal_polytope(forwards, arith, obstacle, -1) == goal_polytope(backwards, arith)
+        assert obstacle_polytopes(forwards, arith, obstacle, -1) == obstacle_polytopes(backwards, arith)
+
+
+def test_leaping_back_over_an_obstacle_is_leaping_over_it_backwards() -> None:
+    """By the definition of G: the reverse leap set holds the orbits over both endpoints
+    moving in -x, the mirror image of the forward leap set under (x, xdot) -> (2c - x, -xdot)
+    for an obstacle symmetric about x = c."""
+    model = model_of(SCENARIOS["gap"])
+    (obstacle,) = model.obstacles
+    c = 1.15  # the gap spans 1.0 .. 1.3 at one height
+    rng = np.random.default_rng(4)
+    X = np.column_stack([rng.uniform(-1.0, 2.0, 3000), rng.uniform(-1.5, 1.5, 3000)])
+    forward = goal_polytope(model, FLOAT, obstacle)
+    reverse = goal_polytope(model, FLOAT, obstacle, -1)
+    mirrored = np.column_stack([2 * c - X[:, 0], -X[:, 1]])
+    assert (forward.contains_points(X) == reverse.contains_points(mirrored)).mean() > 0.999
+    assert forward.contains_points(X).any() and not (forward.contains_points(X) & reverse.contains_points(X)).any()

@@ -4,6 +4,10 @@ For a constant apex height ``y`` the apex state is ``q = (x, xdot)`` and the con
 average horizontal stance acceleration ``u``.  Names follow the paper: ``y`` apex height,
 ``y_TD`` touchdown (and lift-off) height, ``u_T`` stance time, ``g`` gravity, ``sigma`` the
 crossing direction, and for segment ``i`` the endpoints ``(x1, y1) < (x2, y2)``.
+
+The LBA sets are those of one obstacle: the scenario's one obstacle by default, or any
+obstacle of a course, in its own direction or (for the sets a course must avoid once an
+obstacle is crossed) in the reverse direction ``-sigma``.
 """
 
 from __future__ import annotations
@@ -11,7 +15,7 @@ from __future__ import annotations
 import math
 
 from .geometry import AffineSystem, Arithmetic, Polytope, to_rational
-from .scenario import HopperModel
+from .scenario import HopperModel, Obstacle, Segment
 
 __all__ = ["apex_map", "goal_halfspaces", "obstacle_halfspaces", "fall_time", "goal_polytope", "obstacle_polytopes"]
 
@@ -36,16 +40,37 @@ def apex_map(model: HopperModel, arith: Arithmetic) -> AffineSystem:
     return AffineSystem(A, B, [0, 0], arith)
 
 
-def goal_halfspaces(model: HopperModel) -> tuple[list[list[float]], list[float]]:
+def _crossing(model: HopperModel, obstacle: Obstacle | None, direction: int | None) -> tuple[tuple[Segment, ...], int]:
+    """The segments and the direction sigma of the LBA sets asked for."""
+    if obstacle is None:
+        segments, sigma = model.obstacle, model.direction
+    else:
+        segments, sigma = obstacle.segments, obstacle.direction
+    return segments, sigma if direction is None else direction
+
+
+def goal_halfspaces(
+    model: HopperModel, obstacle: Obstacle | None = None, direction: int | None = None
+) -> tuple[list[list[float]], list[float]]:
     """The goal set G of Section 4 as ``A q <= b`` (closed), four rows per segment.
 
     Row by row, for each segment: ``x + sigma s1 xdot >= x1``, ``-x + sigma s1 xdot >= -x1``
     and the same with ``s2, x2``: the orbit passes over both endpoints, in direction sigma.
+
+    Parameters
+    ----------
+    model
+        The hopper.
+    obstacle
+        The obstacle (default: the model's one obstacle; a course must name one).
+    direction
+        sigma (default: the obstacle's own); ``-obstacle.direction`` gives the leap back
+        over it.
     """
-    sigma = model.direction
+    segments, sigma = _crossing(model, obstacle, direction)
     A: list[list[float]] = []
     b: list[float] = []
-    for seg in model.obstacle:
+    for seg in segments:
         for (xe, ye) in (seg.start, seg.end):
             s = fall_time(model, ye)
             # a . q >= beta  becomes  -a . q <= -beta
@@ -54,15 +79,19 @@ def goal_halfspaces(model: HopperModel) -> tuple[list[list[float]], list[float]]
     return A, b
 
 
-def obstacle_halfspaces(model: HopperModel) -> list[tuple[list[list[float]], list[float]]]:
+def obstacle_halfspaces(
+    model: HopperModel, obstacle: Obstacle | None = None, direction: int | None = None
+) -> list[tuple[list[list[float]], list[float]]]:
     """The six polyhedra ``O_i`` of Section 4 for each segment, as ``A q <= b`` pairs.
 
     The first four are the orbits that cross the segment (either way, before or after the
     apex), the last two those that have already passed an endpoint in direction sigma.
+    *obstacle* and *direction* as for :func:`goal_halfspaces`: in the reverse direction the
+    last two are the orbits that have gone back over the obstacle.
     """
-    sigma = model.direction
+    segments, sigma = _crossing(model, obstacle, direction)
     out: list[tuple[list[list[float]], list[float]]] = []
-    for seg in model.obstacle:
+    for seg in segments:
         (x1, y1), (x2, y2) = seg.start, seg.end
         s1, s2 = fall_time(model, y1), fall_time(model, y2)
         # Each entry: rows a and bounds beta of "a . q >= beta".
@@ -79,12 +108,20 @@ def obstacle_halfspaces(model: HopperModel) -> list[tuple[list[list[float]], lis
     return out
 
 
-def goal_polytope(model: HopperModel, arith: Arithmetic) -> Polytope:
-    """G as a (possibly unbounded) polyhedron in *arith*; intersect with D before use."""
-    A, b = goal_halfspaces(model)
+def goal_polytope(model: HopperModel, arith: Arithmetic, obstacle: Obstacle | None = None, direction: int | None = None) -> Polytope:
+    """G as a (possibly unbounded) polyhedron in *arith*; intersect with D before use.
+
+    *obstacle* and *direction* as for :func:`goal_halfspaces`.
+    """
+    A, b = goal_halfspaces(model, obstacle, direction)
     return Polytope(A, b, arith)
 
 
-def obstacle_polytopes(model: HopperModel, arith: Arithmetic) -> list[Polytope]:
-    """The polyhedra whose union is O (unbounded; intersect with D before use)."""
-    return [Polytope(A, b, arith) for A, b in obstacle_halfspaces(model)]
+def obstacle_polytopes(
+    model: HopperModel, arith: Arithmetic, obstacle: Obstacle | None = None, direction: int | None = None
+) -> list[Polytope]:
+    """The polyhedra whose union is O (unbounded; intersect with D before use).
+
+    *obstacle* and *direction* as for :func:`goal_halfspaces`.
+    """
+    return [Polytope(A, b, arith) for A, b in obstacle_halfspaces(model, obstacle, direction)]
