@@ -18,7 +18,8 @@ from navreach import compute_reach, load_scenario
 from navreach.tolerances import AGREEMENT_TOL
 from test_reach import NEAR, boundary_distance, forward_search, min_steps, sample_states, task_of
 
-SCENARIOS = sorted((Path(__file__).resolve().parent.parent / "scenarios").glob("*.yaml"))
+#: The one-obstacle and affine scenarios; the bundled courses are tested in test_course.py.
+SCENARIOS = [p for p in sorted((Path(__file__).resolve().parent.parent / "scenarios").glob("*.yaml")) if load_scenario(p).course is None]
 NAMES = [p.stem for p in SCENARIOS]
 
 @pytest.fixture(scope="module")

@@ -31,7 +31,8 @@ from navreach.firmware import export_firmware
 from navreach.firmware.emulation import read_emulation, write_emulation
 from navreach.scenario import parse_scenario
 
-SCENARIOS = sorted((Path(__file__).resolve().parent.parent / "scenarios").glob("*.yaml"))
+#: Courses are left out: the firmware does not export them yet (test_course.py checks that).
+SCENARIOS = [p for p in sorted((Path(__file__).resolve().parent.parent / "scenarios").glob("*.yaml")) if load_scenario(p).course is None]
 NAMES = [p.stem for p in SCENARIOS]
 #: The paper's scenarios (Figures 1 and 6): the issue's hard budget applies to them.
 PAPER = ["gap", "ledge", "hurdle", "reversal"]

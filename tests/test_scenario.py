@@ -945,3 +945,14 @@ def test_course_endpoints_are_reordered_with_a_warning() -> None:
         "task.obstacles[0].segments[0]: endpoints were not in lexicographic order; reordered to [[1.0, 0.32], [1.3, 0.32]]",
     )
 
+
+def test_bundled_course() -> None:
+    scenario = load_scenario(SCENARIOS / "course-gap-hurdle.yaml")
+    model = scenario.hopper
+    assert scenario.course is not None and scenario.warnings == ()
+    assert [ob.name for ob in scenario.course] == ["gap", "hurdle"]
+    # The paper's gap and hurdle (scenarios/gap.yaml and hurdle.yaml) and the robot of Section 5.
+    gap, hurdle = (load_scenario(SCENARIOS / f"{stem}.yaml").hopper for stem in ("gap", "hurdle"))
+    assert scenario.course[0].segments == gap.obstacle
+    assert [(s.start[1], s.end[1]) for s in scenario.course[1].segments] == [(s.start[1], s.end[1]) for s in hurdle.obstacle]
+    assert (model.apex_height, model.touchdown_height, model.stance_time, model.accel_limits) == (0.65, 0.32, 0.2, (-0.5, 0.5))

@@ -4,8 +4,9 @@ The package implements the discrete navigation problem of Duperret and Koditsche
 "Towards Reactive Control of Transitional Legged Robot Maneuvers": the sets ``R_k`` of
 states that first complete a task in ``k`` steps, the minimum-step partition ``P_k``, and
 the queries a controller needs; with a bounded apex-map error W, the robust sets ``C_k``
-from which the task is done whatever the error.  Math names (``A``, ``B``, ``R_k``, ``sigma``) follow the
-paper.
+from which the task is done whatever the error; for an obstacle course (obstacles crossed
+one after another), the sets of every stage and its deadlock set.  Math names (``A``,
+``B``, ``R_k``, ``sigma``) follow the paper.
 
 Typical use::
 
@@ -18,6 +19,8 @@ Typical use::
     print(navreach.simulate(result, [-0.5, 0.3]).outcome)
     robust = navreach.compute_reach(navreach.load_scenario("scenarios/gap-robust.yaml"))
     print(navreach.simulate_trials(robust, [-0.5, 0.3], trials=100, noise="W").success_rate)
+    course = navreach.compute_reach(navreach.load_scenario("scenarios/course-gap-hurdle.yaml"))
+    print([stage.deadlock.volume() for stage in course.stages])
 """
 
 from __future__ import annotations
@@ -45,14 +48,22 @@ _EXPORTS = {
     "AffineSystem": "geometry",
     "minkowski_sum": "geometry",
     "pontryagin_difference": "geometry",
+    "UnsupportedError": "errors",
     "NavigationProblem": "problem",
     "build_problem": "problem",
+    "CourseProblem": "problem",
+    "build_course_problem": "problem",
+    "CourseSets": "course",
+    "course_sets": "course",
     "ReachSets": "reach",
     "StepReport": "reach",
     "reach_sets": "reach",
     "ReachResult": "result",
+    "CourseResult": "result",
     "compute_reach": "result",
+    "compute_course": "result",
     "Scenario": "scenario",
+    "Obstacle": "scenario",
     "load_scenario": "scenario",
     "parse_scenario": "scenario",
     "read_result": "store",
@@ -110,13 +121,14 @@ def __dir__() -> list[str]:
 
 if TYPE_CHECKING:  # the same names, for type checkers and editors
     from .control import ControlChoice, boundary_distance, classify_states, control_relation, robust_control
-    from .errors import FirmwareError, FormatError, GeometryError, NavreachError, QueryError, ScenarioError
+    from .course import CourseSets, course_sets
+    from .errors import FirmwareError, FormatError, GeometryError, NavreachError, QueryError, ScenarioError, UnsupportedError
     from .geometry import EXACT, FLOAT, AffineSystem, Polytope, Union, minkowski_sum, pontryagin_difference
-    from .problem import NavigationProblem, build_problem
+    from .problem import CourseProblem, NavigationProblem, build_course_problem, build_problem
     from .query import StateReport, query_states
     from .reach import ReachSets, StepReport, reach_sets
-    from .result import ReachResult, compute_reach
-    from .scenario import Scenario, load_scenario, parse_scenario
+    from .result import CourseResult, ReachResult, compute_course, compute_reach
+    from .scenario import Obstacle, Scenario, load_scenario, parse_scenario
     from .runs import Run, Stride, TrialSummary, read_run, write_run, write_summary
     from .simulate import simulate, simulate_trials, trial_seed
     from .store import read_result, write_result

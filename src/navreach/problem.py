@@ -4,6 +4,16 @@ A :class:`NavigationProblem` holds the control system ``f``, the control set ``U
 region of operation ``D`` and the goal and obstacle sets ``G`` and ``O`` (both within D),
 all in one arithmetic mode.  The hopper kind builds them from Section 4; the affine kind
 takes them from the scenario file as given.
+
+A :class:`CourseProblem` is an obstacle course of the hopper: the same f, U and D, and one
+:class:`CourseStage` per obstacle.  Stage s (``s = 0 .. n-1``, the hopper has crossed
+obstacles 1..s and obstacle s+1 is next) has the LBA sets of Section 4 for obstacle s+1,
+its leap set ``G_{s+1}`` and obstacle set ``O_{s+1}``; the set ``B_s`` of states that have
+gone back over obstacle s or whose orbit meets it again (the LBA obstacle and leap sets of
+obstacle s in the reverse direction ``-sigma_s``; ``B_0`` is empty); the states to avoid,
+``A_s = O_{s+1} u B_s``; and the leap states ``L_s = G_{s+1} \\ A_s``, from which the flight
+passes over obstacle s+1 and the next apex is in stage s+1 (in the last stage: the course
+is done).
 """
 
 from __future__ import annotations
@@ -11,11 +21,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from . import hopper
-from .errors import ScenarioError
-from .geometry import FLOAT, AffineSystem, Arithmetic, Polytope, Union, disjoint_union, keep_piece, merge_pieces
-from .scenario import Halfspaces, Scenario
+from .errors import OptionError, ScenarioError
+from .geometry import FLOAT, AffineSystem, Arithmetic, Polytope, Union, disjoint_union, keep_piece, merge_pieces, subtract
+from .scenario import Halfspaces, HopperModel, Scenario
 
-__all__ = ["NavigationProblem", "build_problem", "check_problem"]
+__all__ = ["NavigationProblem", "CourseStage", "CourseProblem", "build_problem", "build_course_problem", "check_problem"]
 
 
 @dataclass(eq=True)
@@ -49,6 +59,72 @@ class NavigationProblem:
         return self.domain.arith
 
 
+@dataclass(eq=True)
+class CourseStage:
+    """The sets of stage s of a course: obstacles 1..s crossed, obstacle s+1 next.
+
+    Attributes
+    ----------
+    name
+        The name of obstacle s+1 (``"obstacle s+1"`` when the file gives none).
+    direction
+        ``sigma_{s+1}``, the direction obstacle s+1 is crossed in.
+    goal
+        ``G_{s+1}``: the LBA leap set of obstacle s+1 (the flight through the apex passes
+        over every segment, in direction sigma_{s+1}).
+    obstacle
+        ``O_{s+1}``: the LBA obstacle set of obstacle s+1.
+    back
+        ``B_s``: the LBA obstacle and leap sets of obstacle s for ``-sigma_s`` (empty for
+        s = 0): a hopper that backs up must not fall back into an obstacle it has crossed.
+    avoid
+        ``A_s = O_{s+1} u B_s``, the states stage s must avoid.
+    leap
+        ``L_s = G_{s+1} \\ A_s``: the leap states of stage s; the apex after one is in stage
+        s+1, and in the last stage reaching one finishes the course.
+    """
+
+    name: str
+    direction: int
+    goal: Union
+    obstacle: Union
+    back: Union
+    avoid: Union
+    leap: Union
+
+
+@dataclass(eq=True)
+class CourseProblem:
+    """An obstacle course of the hopper: ``q+ = f(q, u)``, ``u in U``, within D, stage by stage.
+
+    Attributes
+    ----------
+    system, controls, domain
+        f, U and D, as in :class:`NavigationProblem`.
+    stages
+        One :class:`CourseStage` per obstacle, in crossing order.
+    """
+
+    system: AffineSystem
+    controls: Polytope
+    domain: Polytope
+    stages: tuple[CourseStage, ...]
+
+    @property
+    def arith(self) -> Arithmetic:
+        return self.domain.arith
+
+    def stage_problem(self, s: int) -> NavigationProblem:
+        """Obstacle s+1 alone: reach the leap set ``L_s`` while avoiding ``A_s``, within D.
+
+        Its sets (free space ``D \\ (A_s u G_{s+1})``, as ``G_{s+1} \\ L_s`` lies in A_s)
+        tell from where obstacle s+1 can be crossed, whether or not the course can then be
+        finished: the winning set of the deadlock definition.
+        """
+        stage = self.stages[s]
+        return NavigationProblem(self.system, self.controls, self.domain, stage.leap, stage.avoid)
+
+
 def _polytope(h: Halfspaces, arith: Arithmetic) -> Polytope:
     return Polytope(h.A, h.b, arith)
 
@@ -66,13 +142,14 @@ def build_problem(scenario: Scenario, arith: Arithmetic) -> NavigationProblem:
     ------
     ScenarioError
         When the goal set does not meet the domain (there is nothing to reach).
+    OptionError
+        For an obstacle course, whose problem :func:`build_course_problem` builds.
     """
+    if scenario.course is not None:
+        raise OptionError(f"{scenario.source}: an obstacle course has a problem per stage: build it with build_course_problem")
     if scenario.hopper is not None:
         model = scenario.hopper
-        system = hopper.apex_map(model, arith)
-        controls = Polytope.from_box([model.accel_limits[0]], [model.accel_limits[1]], arith)
-        (xlo, xhi), (vlo, vhi) = model.domain
-        domain = Polytope.from_box([xlo, vlo], [xhi, vhi], arith)
+        system, controls, domain = _hopper_box(model, arith)
         goals = [hopper.goal_polytope(model, arith)]
         obstacles = hopper.obstacle_polytopes(model, arith)
         goal_key = "task"
@@ -98,12 +175,76 @@ def build_problem(scenario: Scenario, arith: Arithmetic) -> NavigationProblem:
     return NavigationProblem(system, controls, domain, Union(goal, arith, n), Union(obstacle, arith, n), disturbance)
 
 
+def _hopper_box(model: HopperModel, arith: Arithmetic) -> tuple[AffineSystem, Polytope, Polytope]:
+    """f, U and D of the hopper (Equation 2, the acceleration interval, the domain box)."""
+    system = hopper.apex_map(model, arith)
+    controls = Polytope.from_box([model.accel_limits[0]], [model.accel_limits[1]], arith)
+    (xlo, xhi), (vlo, vhi) = model.domain
+    domain = Polytope.from_box([xlo, vlo], [xhi, vhi], arith)
+    return system, controls, domain
+
+
+def build_course_problem(scenario: Scenario, arith: Arithmetic) -> CourseProblem:
+    """The stages of the obstacle course of *scenario* in arithmetic *arith*.
+
+    Every set is built from the LBA polyhedra of :mod:`navreach.hopper` within D, as
+    :func:`build_problem` builds G and O: for a course of one obstacle, ``A_0`` is that
+    problem's O and ``G_1`` its G, piece for piece.
+
+    Raises
+    ------
+    ScenarioError
+        When the leap set of an obstacle does not meet the domain (key
+        ``task.obstacles[i]``).
+    OptionError
+        When *scenario* is not an obstacle course.
+    """
+    obstacles = scenario.course
+    if obstacles is None:
+        raise OptionError(f"{scenario.source}: not an obstacle course (no task.obstacles): build it with build_problem")
+    model = scenario.hopper
+    assert model is not None
+    system, controls, domain = _hopper_box(model, arith)
+    domain, controls = domain.reduced(), controls.reduced()
+    n = system.n
+    stages = []
+    for s, ob in enumerate(obstacles):
+        goal = _within(domain, [hopper.goal_polytope(model, arith, ob)])
+        if not goal:
+            raise ScenarioError(
+                scenario.source, f"task.obstacles[{s}]", "its leap set G does not meet the domain D (no state leaps over it)"
+            )
+        obstacle = hopper.obstacle_polytopes(model, arith, ob)
+        back: list[Polytope] = []
+        if s > 0:
+            crossed = obstacles[s - 1]
+            reverse = -crossed.direction
+            back = hopper.obstacle_polytopes(model, arith, crossed, reverse) + [hopper.goal_polytope(model, arith, crossed, reverse)]
+        avoid = _within(domain, obstacle + back)
+        leap = merge_pieces(subtract(goal, avoid))
+        stages.append(
+            CourseStage(
+                name=ob.name if ob.name is not None else f"obstacle {s + 1}",
+                direction=ob.direction,
+                goal=Union(goal, arith, n),
+                obstacle=Union(_within(domain, obstacle), arith, n),
+                back=Union(_within(domain, back), arith, n),
+                avoid=Union(avoid, arith, n),
+                leap=Union(leap, arith, n),
+            )
+        )
+    return CourseProblem(system, controls, domain, tuple(stages))
+
+
 def check_problem(scenario: Scenario) -> None:
     """Check what only the geometry can tell (G meets D), without computing any R_k.
 
     Raises
     ------
     ScenarioError
-        As :func:`build_problem` does.
+        As :func:`build_problem` (or, for a course, :func:`build_course_problem`) does.
     """
-    build_problem(scenario, FLOAT)
+    if scenario.course is not None:
+        build_course_problem(scenario, FLOAT)
+    else:
+        build_problem(scenario, FLOAT)

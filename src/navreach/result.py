@@ -1,4 +1,9 @@
-"""Computing a scenario end to end: the :class:`ReachResult` every other command reads."""
+"""Computing a scenario end to end: the :class:`ReachResult` every other command reads.
+
+An obstacle course gets a :class:`CourseResult` instead, with its sets stage by stage
+(:attr:`CourseResult.stages`).  Query, simulate, plot and firmware do not read courses yet;
+:func:`refuse_course` is how they say so.
+"""
 
 from __future__ import annotations
 
@@ -7,12 +12,15 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
+from .course import CourseSets, CourseStepReport, StageSets, course_sets
+from .errors import UnsupportedError
+from .geometry import Union
 from .geometry import arithmetic as _arithmetic
-from .problem import NavigationProblem, build_problem
+from .problem import CourseProblem, CourseStage, NavigationProblem, build_course_problem, build_problem
 from .reach import ReachSets, StepReport, reach_sets
 from .scenario import Scenario
 
-__all__ = ["ReachResult", "compute_reach"]
+__all__ = ["ReachResult", "CourseResult", "StageResult", "compute_reach", "compute_course", "refuse_course"]
 
 
 @dataclass(eq=True)
@@ -74,14 +82,189 @@ class ReachResult:
         return self.sets.E if self.sets.E is not None else self.sets.R
 
 
+@dataclass(frozen=True)
+class StageResult:
+    """Stage s of a course result: the stage's problem sets and its computed sets.
+
+    Attributes
+    ----------
+    index
+        s: obstacles 1..s are crossed, obstacle s+1 is next.
+    problem
+        The stage's sets ``G_{s+1}``, ``O_{s+1}``, ``B_s``, ``A_s`` and ``L_s``.
+    sets
+        The stage's ``R^(s)_k``, ``P^(s)_k``, winning and deadlock sets.
+    """
+
+    index: int
+    problem: CourseStage
+    sets: StageSets
+
+    @property
+    def name(self) -> str:
+        """The name of obstacle s+1, the one this stage crosses."""
+        return self.problem.name
+
+    @property
+    def R(self) -> list[Union]:
+        """``R^(s)_0 .. R^(s)_K``."""
+        return self.sets.R
+
+    @property
+    def P(self) -> list[Union]:
+        """The minimum-step partition ``P^(s)_0 .. P^(s)_K``."""
+        return self.sets.P
+
+    @property
+    def goal(self) -> Union:
+        """``G_{s+1}``, the leap set of obstacle s+1."""
+        return self.problem.goal
+
+    @property
+    def obstacle(self) -> Union:
+        """``O_{s+1}``, the obstacle set of obstacle s+1."""
+        return self.problem.obstacle
+
+    @property
+    def back(self) -> Union:
+        """``B_s``: back over (or into) obstacle s."""
+        return self.problem.back
+
+    @property
+    def avoid(self) -> Union:
+        """``A_s = O_{s+1} u B_s``."""
+        return self.problem.avoid
+
+    @property
+    def leap(self) -> Union:
+        """``L_s = G_{s+1} \\ A_s``, the leap states."""
+        return self.problem.leap
+
+    @property
+    def won(self) -> Union:
+        """``W_s``: from where the course can be finished within K."""
+        return self.sets.won
+
+    @property
+    def alone(self) -> ReachSets:
+        """The sets of obstacle s+1 alone."""
+        return self.sets.alone
+
+    @property
+    def deadlock(self) -> Union:
+        """``DL_s``: obstacle s+1 can be crossed from here, the course not finished."""
+        return self.sets.deadlock
+
+
+@dataclass(eq=True)
+class CourseResult:
+    """Everything computed for an obstacle course, with its provenance.
+
+    Attributes
+    ----------
+    scenario
+        The validated scenario (a course: ``scenario.course`` holds its obstacles).
+    arithmetic
+        ``"float"`` or ``"exact"``.
+    problem
+        f, U, D and the sets of every stage.
+    sets
+        The R^(s)_k recursion of every stage (:func:`navreach.course.course_sets`).
+    max_steps
+        The K that was asked for.
+    seconds
+        Wall-clock time of the computation (course recursion and the one-obstacle problems).
+    navreach_version
+        The navreach version that computed it.
+    """
+
+    scenario: Scenario
+    arithmetic: str
+    problem: CourseProblem
+    sets: CourseSets
+    max_steps: int
+    seconds: float
+    navreach_version: str
+
+    @property
+    def stages(self) -> tuple[StageResult, ...]:
+        """Stage s's problem and sets, for ``s = 0 .. n-1``."""
+        return tuple(StageResult(s, stage, sets) for s, (stage, sets) in enumerate(zip(self.problem.stages, self.sets.stages)))
+
+    @property
+    def robust(self) -> bool:
+        """False: robust courses are not yet supported."""
+        return False
+
+    def target(self, s: int, k: int, leap: bool) -> Union:
+        """Where ``f(q, u)`` must land from a state of ``P^(s)_k`` (:meth:`CourseSets.target`)."""
+        return self.sets.target(s, k, leap)
+
+
+def refuse_course(result: ReachResult | CourseResult, action: str) -> None:
+    """Refuse an obstacle course where only one-obstacle results are supported yet.
+
+    Parameters
+    ----------
+    result
+        A result.
+    action
+        What was asked, for the message (``"query_states"``, or a file and a command).
+
+    Raises
+    ------
+    UnsupportedError
+        When *result* is a :class:`CourseResult`.
+    """
+    if isinstance(result, CourseResult):
+        stages = len(result.problem.stages)
+        raise UnsupportedError(
+            f"{action} is not yet supported for courses ({result.scenario.name!r} is a course of {stages} obstacle{'' if stages == 1 else 's'})"
+        )
+
+
+def compute_course(
+    scenario: Scenario,
+    arithmetic: str = "float",
+    max_steps: int | None = None,
+    progress: Callable[[CourseStepReport], None] | None = None,
+) -> CourseResult:
+    """Build the stages of the obstacle course *scenario* and compute their sets.
+
+    Parameters
+    ----------
+    scenario
+        A scenario with ``task.obstacles``.
+    arithmetic, max_steps
+        As for :func:`compute_reach`.
+    progress
+        Called after each step of the course recursion with a
+        :class:`~navreach.course.CourseStepReport`.
+    """
+    from ._version import __version__
+
+    if max_steps is not None:
+        scenario = scenario.with_max_steps(max_steps)
+    arith = _arithmetic(arithmetic)
+    t0 = time.perf_counter()
+    problem = build_course_problem(scenario, arith)
+    sets = course_sets(problem, scenario.max_steps, progress)
+    return CourseResult(scenario, arith.name, problem, sets, scenario.max_steps, time.perf_counter() - t0, __version__)
+
+
 def compute_reach(
     scenario: Scenario,
     arithmetic: str = "float",
     max_steps: int | None = None,
     progress: Callable[[StepReport], None] | None = None,
     nominal: bool = False,
-) -> ReachResult:
+) -> ReachResult | CourseResult:
     """Build the discrete navigation problem of *scenario* and compute its sets.
+
+    An obstacle course is computed by :func:`compute_course` and gives a
+    :class:`CourseResult` (*progress* then gets a
+    :class:`~navreach.course.CourseStepReport`; *nominal* changes nothing, as a course
+    has no disturbance).
 
     Parameters
     ----------
@@ -100,6 +283,8 @@ def compute_reach(
     """
     from ._version import __version__
 
+    if scenario.course is not None:
+        return compute_course(scenario, arithmetic, max_steps, progress)  # type: ignore[arg-type]
     if max_steps is not None:
         scenario = scenario.with_max_steps(max_steps)
     arith = _arithmetic(arithmetic)

@@ -1,0 +1,283 @@
+"""The R^(s)_k recursion of an obstacle course, its minimum-step partition and deadlock sets.
+
+A course has obstacles 1..n in the order they are crossed; stage s (``s = 0 .. n-1``) has
+crossed obstacles 1..s, with obstacle s+1 next (see :mod:`navreach.problem` for its sets:
+``A_s`` to avoid, ``G_{s+1}`` the leap set of obstacle s+1, ``L_s = G_{s+1} \\ A_s`` the
+leap states).  With k counting the strides to the end of the whole course::
+
+    R^(n-1)_0 = L_{n-1},   R^(s)_0 = {} for s < n-1,
+    R^(s)_{k+1} = [Pre(R^(s)_k, U) n D \\ (A_s u G_{s+1})]  u  [L_s n Pre(R^(s+1)_k, U)]
+
+(the second part only for s < n-1): a state of stage s either takes a stride within the
+stage, or is a leap state whose stride lands in stage s+1.  The goal of the last stage,
+``L_{n-1} = G_n \\ A_{n-1}``, is G_n itself unless G_n meets the states that stage must
+avoid; a state of G_n whose orbit also meets obstacle n-1 is a failure of the LBA, not a
+finish.  For n = 1, ``A_0 = O`` and ``L_0 = G``: this is the paper's recursion of Section 3
+(:func:`navreach.reach.reach_sets`), set for set.  The names ``R``, ``P``, ``A``, ``G``
+follow the paper and the issue that defined courses.
+
+``P^(s)_k = R^(s)_k \\ (R^(s)_0 u ... u R^(s)_{k-1})``: the states of stage s whose fewest
+strides to finish the course are k.  Theorem 1's control relation, per stage, asks for
+``f(q, u)`` in ``R^(s)_{k-1}``, or in ``R^(s+1)_{k-1}`` when q is a leap state
+(:meth:`CourseSets.target`).
+
+Stopping rule: the stages' sets at step k depend only on the stages' sets at step k-1, so
+once the tuple ``(R^(0)_k, ..., R^(n-1)_k)`` equals an earlier tuple (every stage repeats
+at the same j) or every stage's R_k is empty, no new set can appear: the recursion stops
+there (a fixed point), or at K = ``max_steps``.
+
+The deadlock set of stage s holds the states from which obstacle s+1 alone can be crossed
+(the one-obstacle problem ``L_s``, ``A_s`` of :meth:`CourseProblem.stage_problem`, within
+K) but the course cannot be finished (within K): ``DL_s = W1_s \\ W_s``, with ``W`` the
+union of every R_k of the course's stage s and ``W1`` that of the one-obstacle problem.
+The last stage is its own one-obstacle problem, so its deadlock set is empty.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+from . import tolerances
+from .geometry import Arithmetic, Polytope, Union, intersect_unions, merge_pieces, preimage_union, subtract
+from .problem import CourseProblem
+from .reach import ReachSets, reach_sets
+
+__all__ = ["StageSets", "CourseSets", "CourseStepReport", "course_sets"]
+
+
+@dataclass(frozen=True)
+class CourseStepReport:
+    """What one step of the course recursion produced (passed to the progress callback)."""
+
+    k: int
+    R: tuple[Union, ...]
+    P: tuple[Union, ...]
+    seconds: float
+
+
+@dataclass(eq=True)
+class StageSets:
+    """The sets of one stage of a course up to step K.
+
+    Attributes
+    ----------
+    R
+        ``R[k]`` = ``R^(s)_k`` for ``k = 0 .. K``: the states of the stage from which a
+        control sequence first finishes the course in exactly k strides.
+    P
+        The minimum-step partition ``P^(s)_k``.
+    won
+        ``W_s``: the union of every ``R^(s)_k``, from where the course can be finished
+        (within K), as interior-disjoint pieces.
+    alone
+        The sets of obstacle s+1 alone (:meth:`CourseProblem.stage_problem`).
+    alone_won
+        ``W1_s``: the union of every R_k of `alone`.
+    deadlock
+        ``DL_s = W1_s \\ W_s``: obstacle s+1 can be crossed but the course not finished.
+    """
+
+    R: list[Union]
+    P: list[Union]
+    won: Union
+    alone: ReachSets
+    alone_won: Union
+    deadlock: Union
+
+
+@dataclass(eq=True)
+class CourseSets:
+    """The sets of every stage of a course up to step K (one K for all stages).
+
+    Attributes
+    ----------
+    stages
+        One :class:`StageSets` per stage, in crossing order.
+    fixed_point
+        True when the recursion stopped because no new set can appear (see the module
+        docstring): every stage's ``R_K`` is empty, or the stages' ``R_K`` equal their
+        ``R_j`` for one earlier j.
+    repeats
+        That j (None when every R_K is empty or no fixed point was reached).
+    step_seconds
+        Seconds spent on step k of the course recursion (entry 0 is 0).
+    """
+
+    stages: list[StageSets]
+    fixed_point: bool
+    repeats: int | None = None
+    step_seconds: list[float] = field(default_factory=list)
+
+    @property
+    def K(self) -> int:
+        """The number of steps computed (the same in every stage)."""
+        return len(self.stages[0].R) - 1
+
+    @property
+    def robust(self) -> bool:
+        """Whether these are robust sets: not yet for courses."""
+        return False
+
+    def target(self, s: int, k: int, leap: bool) -> Union:
+        """Where ``f(q, u)`` must land from a state q of ``P^(s)_k`` (``k >= 1``).
+
+        Theorem 1's relation per stage: ``U_{(s,q),k} = {u : f(q, u) in R^(s)_{k-1}}``, or
+        ``R^(s+1)_{k-1}`` when q is a leap state of stage s (*leap*) and s is not the last.
+
+        Parameters
+        ----------
+        s
+            The stage.
+        k
+            The fewest strides to finish the course from q, at least 1.
+        leap
+            Whether q is a leap state (in ``L_s``).
+        """
+        if k < 1:
+            raise ValueError(f"k = {k}: a state of P_0 has finished the course and needs no control")
+        if leap and s + 1 < len(self.stages):
+            return self.stages[s + 1].R[k - 1]
+        return self.stages[s].R[k - 1]
+
+
+def _free_space(problem: CourseProblem, s: int) -> list[Polytope]:
+    """Interior-disjoint pieces of ``D \\ (A_s u G_{s+1})``, where stage s's strides stay.
+
+    Built as :func:`navreach.reach.free_space` builds ``D \\ (O u G)``, so that a course of
+    one obstacle has the same pieces.
+    """
+    stage = problem.stages[s]
+    return merge_pieces(subtract([problem.domain], list(stage.avoid.pieces) + list(stage.goal.pieces)))
+
+
+def _repeat(history: Sequence[Sequence[Union]], new: Sequence[Union]) -> int | None:
+    """The first j >= 1 with ``history[s][j] = new[s]`` as sets for every stage s.
+
+    A cheap volume screen first, as in :mod:`navreach.reach`.
+    """
+    volumes = [u.volume() for u in new]
+    for j in range(1, len(history[0])):
+        olds = [R[j] for R in history]
+        if any(abs(old.volume() - v) > tolerances.VOLUME_SCREEN_TOL * (1.0 + v) for old, v in zip(olds, volumes)):
+            continue
+        if all(old.same_set(u) for old, u in zip(olds, new)):
+            return j
+    return None
+
+
+def _partition(Rk: Union, earlier: Sequence[Union]) -> Union:
+    """``R_k \\ (R_0 u ... u R_{k-1})``, subtracting the larger earlier sets first (as
+    :func:`navreach.reach.reach_sets` does: it fragments less)."""
+    pieces = [p for Rj in sorted(earlier, key=Union.volume, reverse=True) for p in Rj.pieces]
+    return Union(merge_pieces(subtract(list(Rk.pieces), pieces)), Rk.arith, Rk.dim)
+
+
+def _union_of(partition: Sequence[Union], arith: Arithmetic, dim: int) -> Union:
+    """The union of the interior-disjoint members of a partition, piece by piece.
+
+    Not merged: the pieces are already interior-disjoint, and merging them (pairs that
+    share a facet, a quadratic search) would cost more than the whole recursion.
+    """
+    return Union([p for Pk in partition for p in Pk.pieces], arith, dim)
+
+
+def _last_stage_alone(R: list[Union], P: list[Union]) -> ReachSets:
+    """The sets of the last obstacle alone, read off the course's last stage.
+
+    The last stage's recursion is that of its one-obstacle problem (nothing leaps out of
+    it), so the one-obstacle sets are its first sets, up to where
+    :func:`navreach.reach.reach_sets` would stop: the first empty R_k, or the first R_k
+    equal to an earlier one.  They have no computing time of their own.
+    """
+    for k in range(1, len(R)):
+        if R[k].is_empty():
+            return ReachSets(R[: k + 1], P[: k + 1], True, None, [0.0] * (k + 1))
+        j = _repeat([R[:k]], [R[k]])
+        if j is not None:
+            return ReachSets(R[: k + 1], P[: k + 1], True, j, [0.0] * (k + 1))
+    return ReachSets(list(R), list(P), False, None, [0.0] * len(R))
+
+
+def course_sets(
+    problem: CourseProblem,
+    max_steps: int,
+    progress: Callable[[CourseStepReport], None] | None = None,
+) -> CourseSets:
+    """Compute ``R^(s)_0 .. R^(s)_K``, ``P^(s)_k`` and the deadlock set of every stage.
+
+    Stops early, with ``fixed_point=True``, by the stopping rule of the module docstring.
+    Then the one-obstacle problem of every stage but the last is computed, with
+    :func:`navreach.reach.reach_sets` and the same ``max_steps``, for the deadlock sets.
+
+    Parameters
+    ----------
+    problem
+        The course, from :func:`navreach.problem.build_course_problem`.
+    max_steps
+        K, the largest number of strides to compute.
+    progress
+        Called once per step of the course recursion with a :class:`CourseStepReport`.
+
+    Examples
+    --------
+    The bundled course, the paper's gap and then its hurdle 0.7 m further on:
+
+    >>> from navreach.geometry import FLOAT
+    >>> from navreach.problem import build_course_problem
+    >>> from navreach.scenario import parse_scenario
+    >>> text = ("{hopper: {apex_height: 0.65, touchdown_height: 0.32, stance_time: 0.2, accel_limits: [-0.5, 0.5]},"
+    ...         " task: {domain: {x: [-1.0, 4.0], xdot: [-1.5, 1.5]}, max_steps: 30, obstacles: ["
+    ...         "{name: gap, direction: 1, segments: [[[1.0, 0.32], [1.3, 0.32]]]},"
+    ...         " {name: hurdle, direction: 1, segments: [[[2.0, 0.57], [2.1, 0.57]]]}]}}")
+    >>> sets = course_sets(build_course_problem(parse_scenario(text), FLOAT), 30)
+    >>> sets.K, sets.fixed_point, sets.repeats
+    (24, True, 23)
+    >>> [round(stage.deadlock.volume(), 3) for stage in sets.stages]
+    [0.206, 0.0]
+    """
+    arith, n = problem.arith, problem.system.n
+    count = len(problem.stages)
+    last = count - 1
+    free = [_free_space(problem, s) for s in range(count)]
+    empty = Union([], arith, n)
+    R: list[list[Union]] = [[empty] for _ in range(last)] + [[problem.stages[last].leap]]
+    P: list[list[Union]] = [list(Rs) for Rs in R]
+    seconds: list[float] = [0.0]
+    fixed, repeats = False, None
+    for k in range(1, max_steps + 1):
+        t0 = time.perf_counter()
+        # Pre(R^(s)_{k-1}, U) n D, once per stage: stage s strides into it, and the leap
+        # states of stage s-1 land in it.
+        pre = [preimage_union(R[s][-1].pieces, problem.system, problem.controls, problem.domain) for s in range(count)]
+        new = []
+        for s in range(count):
+            pieces = intersect_unions(pre[s], free[s])
+            if s < last:
+                # L_s lies in G_{s+1}, outside the free space: the two parts are disjoint.
+                pieces += intersect_unions(problem.stages[s].leap.pieces, pre[s + 1])
+            new.append(Union(merge_pieces(pieces), arith, n))
+        if all(Rk.is_empty() for Rk in new):
+            fixed = True
+        else:
+            repeats = _repeat(R, new)
+            fixed = repeats is not None
+        for s in range(count):
+            P[s].append(_partition(new[s], R[s]))
+            R[s].append(new[s])
+        seconds.append(time.perf_counter() - t0)
+        if progress is not None:
+            progress(CourseStepReport(k, tuple(new), tuple(Ps[-1] for Ps in P), seconds[-1]))
+        if fixed:
+            break
+    stages = []
+    for s in range(count):
+        alone = _last_stage_alone(R[s], P[s]) if s == last else reach_sets(problem.stage_problem(s), max_steps)
+        won = _union_of(P[s], arith, n)
+        alone_won = _union_of(alone.P, arith, n)
+        # Subtract the few large R_k rather than the many pieces of W_s.
+        course_pieces = [p for Rk in sorted(R[s], key=Union.volume, reverse=True) for p in Rk.pieces]
+        deadlock = Union(merge_pieces(subtract(list(alone_won.pieces), course_pieces)), arith, n)
+        stages.append(StageSets(R[s], P[s], won, alone, alone_won, deadlock))
+    return CourseSets(stages, fixed, repeats, seconds)
