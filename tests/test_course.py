@@ -19,7 +19,7 @@ from texts import SCENARIOS, TINY_YAML, bundled
 
 from navreach import compute_reach, parse_scenario
 from navreach.course import CourseSets, course_sets
-from navreach.errors import OptionError
+from navreach.errors import OptionError, UnsupportedError
 from navreach.geometry import EXACT, FLOAT, Union, intersect_unions
 from navreach.problem import build_course_problem, build_problem
 from navreach.reach import reach_sets
@@ -303,6 +303,37 @@ def test_float_and_exact_agree_on_the_bundled_course() -> None:
         assert len(far) > 3000
         for name in ("won", "deadlock"):
             assert (getattr(sf, name).contains_points(far) == getattr(se, name).contains_points(far)).all()
+
+
+# -- what is not yet supported ------------------------------------------------------------------
+
+
+def test_one_obstacle_functions_refuse_a_course() -> None:
+    from navreach import query_states, simulate, simulate_trials
+    from navreach.firmware import export_firmware
+
+    course = course_result(COURSE_YAML, "float")
+    for call in (
+        lambda: query_states(course, [[0.0, 0.3]]),
+        lambda: simulate(course, [0.0, 0.3]),
+        lambda: simulate_trials(course, [0.0, 0.3], trials=2),
+        lambda: export_firmware(course, "unused"),
+    ):
+        with pytest.raises(UnsupportedError, match="not yet supported for courses"):
+            call()
+    with pytest.raises(UnsupportedError, match="not yet supported for courses"):
+        course.scenario.hopper.direction  # noqa: B018
+    with pytest.raises(UnsupportedError, match="not yet supported for courses"):
+        course.scenario.hopper.obstacle  # noqa: B018
+
+
+def test_plotting_refuses_a_course(tmp_path) -> None:
+    from navreach.plotting import save_figure
+
+    course = course_result(COURSE_YAML, "float")
+    with pytest.raises(UnsupportedError, match="plotting is not yet supported for courses"):
+        save_figure(course, tmp_path / "c.png")
+    assert not list(tmp_path.iterdir())
 
 
 def test_the_bundled_course_is_bundled() -> None:

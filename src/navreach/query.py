@@ -16,7 +16,7 @@ import numpy as np
 
 from .control import REGIONS, all_controls, choose_control, classify_states, control_relation
 from .errors import QueryError
-from .result import ReachResult
+from .result import ReachResult, refuse_course
 from .vectors import Flaw, VectorFlaw, parse_vector
 
 __all__ = ["StateReport", "query_states", "read_points_csv", "REGIONS"]
@@ -66,7 +66,10 @@ def query_states(result: ReachResult, states: Any) -> list[StateReport]:
     ------
     QueryError
         When a state has the wrong number of components or a non-finite one.
+    UnsupportedError
+        For an obstacle course (not yet supported).
     """
+    refuse_course(result, "query_states")
     rows = np.asarray(states, dtype=np.float64)
     classes = classify_states(result, rows)
     rows = rows.reshape(len(classes), result.problem.system.n)

@@ -101,7 +101,7 @@ from .choices import NoiseMode, Outcome, Policy, choice_values
 from .control import boundary_distance, choose_control, classify_states, control_relation
 from .errors import QueryError
 from .geometry import FLOAT, Polytope
-from .result import ReachResult
+from .result import ReachResult, refuse_course
 from .runs import Run, Stride, TrialSummary
 from .tolerances import INTERIOR_TOL, RELATION_INSET
 from .vectors import Flaw, VectorFlaw, parse_vector
@@ -305,6 +305,7 @@ class _ClosedLoop:
         noise: Sequence[float] | str | None,
         noise_mode: str,
     ) -> None:
+        refuse_course(result, "simulate")
         pb = result.problem
         n = pb.system.n
         names = " ".join(result.scenario.state_names)

@@ -21,7 +21,7 @@ from pathlib import Path
 
 from ..errors import FirmwareError
 from ..files import atomic_output
-from ..result import ReachResult
+from ..result import ReachResult, refuse_course
 from .render import render
 
 __all__ = ["FirmwareError", "FirmwareExport", "export_firmware"]
@@ -50,7 +50,10 @@ def export_firmware(result: ReachResult, directory: str | os.PathLike[str], pref
     ------
     FirmwareError
         For a result that is not planar with one control, a bad prefix or precision.
+    UnsupportedError
+        For an obstacle course (not yet supported).
     """
+    refuse_course(result, "export_firmware")
     header, source, report = render(result, prefix, precision)
     out = Path(directory)
     try:

@@ -22,7 +22,7 @@ from matplotlib.lines import Line2D
 from ..choices import FigureKind, choice_values
 from ..errors import NavreachError
 from ..files import atomic_output
-from ..result import ReachResult
+from ..result import ReachResult, refuse_course
 from ..runs import checked_runs
 from .canvas import new_figure
 from .funnel import (
@@ -211,10 +211,13 @@ def draw_figure(
         For an unknown kind, a funnel of a state that is not planar, a sagittal figure
         of a scenario that is not a hopper, a run of another scenario, a comparison of
         another kind than ``funnel``, of two different state spaces, or *compare_runs*
-        without *compare*.
+        without *compare*; an obstacle course (not yet supported).
     """
     if compare is None and len(compare_runs):
         raise NavreachError("runs for a second panel need a result to compare with")
+    for drawn in (result, compare):
+        if drawn is not None:
+            refuse_course(drawn, "plotting")
     kind = _check(result, kind, options, compare)
     if compare is not None:
         return _draw_comparison(result, compare, runs, compare_runs, options)
