@@ -16,7 +16,7 @@ import pytest
 from navreach import store
 from navreach.errors import FormatError, NavreachError
 from navreach.geometry import Union
-from navreach.result import ReachResult, compute_reach
+from navreach.result import CourseResult, ReachResult, compute_reach
 from navreach.scenario import load_scenario
 from navreach.store import FORMAT_VERSION, read_result, write_result
 from texts import TINY_YAML as TINY
@@ -421,3 +421,94 @@ def test_format_version_1_files_still_read(mode: str) -> None:
     fresh = compute_reach(back.scenario, arithmetic=mode)
     for old, new in zip(back.R + back.P, fresh.R + fresh.P):
         assert old.same_set(new)
+
+
+# -- obstacle courses (root attribute stages, group course) ------------------------------
+
+#: The gap, then a hurdle 0.7 m further on, with a short step bound.
+COURSE = """\
+name: short-course
+hopper: {apex_height: 0.65, touchdown_height: 0.32, stance_time: 0.2, accel_limits: [-0.5, 0.5]}
+task:
+  domain: {x: [-1.0, 4.0], xdot: [-1.5, 1.5]}
+  max_steps: 4
+  obstacles:
+    - {name: gap, direction: 1, segments: [[[1.0, 0.32], [1.3, 0.32]]]}
+    - {name: hurdle, direction: 1, segments: [[[2.0, 0.57], [2.1, 0.57]]]}
+"""
+
+COURSE_GROUP_TYPES = GROUP_TYPES | {"course", "stage", "alone"}
+
+
+@pytest.fixture(scope="module", params=["float", "exact"])
+def course_result(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory):
+    path = tmp_path_factory.mktemp("course") / "short-course.yaml"
+    path.write_text(COURSE, encoding="utf-8")
+    return compute_reach(load_scenario(path), arithmetic=request.param)
+
+
+@pytest.fixture
+def course_written(tmp_path: Path, course_result) -> Path:
+    path = tmp_path / "course.h5"
+    write_result(course_result, path)
+    return path
+
+
+def test_course_round_trip_is_equal(course_written: Path, course_result) -> None:
+    back = read_result(course_written)
+    assert isinstance(back, CourseResult)
+    assert back == course_result
+    assert back.problem == course_result.problem and back.sets == course_result.sets
+    for stage, again in zip(course_result.stages, back.stages):
+        assert again.name == stage.name
+        assert again.deadlock == stage.deadlock and again.alone == stage.alone and again.leap == stage.leap
+
+
+def test_course_layout(course_written: Path, course_result) -> None:
+    groups: dict[str, str] = {}
+    with h5py.File(course_written, "r") as f:
+
+        def visit(name: str, obj: object) -> None:
+            if isinstance(obj, h5py.Group):
+                groups[name] = obj.attrs["navreach-type"]
+                assert obj.attrs["navreach-version"] == FORMAT_VERSION
+
+        visit("/", f)
+        f.visititems(visit)
+        assert f.attrs["stages"] == 2 and f["course"].attrs["stages"] == 2
+        assert f.attrs["steps"] == course_result.sets.K == 4 and not f.attrs["robust"]
+        assert list(f["sets"]) == ["D", "U", "step_seconds"]  # no single G, O, R or P
+        assert f["course/0"].attrs["name"] == "gap" and f["course/1"].attrs["direction"] == 1
+        assert sorted(f["course/1"]) == sorted(["G", "O", "B", "A", "L", "R", "P", "W", "DL", "alone"])
+        assert sorted(f["course/0/alone"]) == ["P", "R", "W", "step_seconds"]
+        assert f["course/0/R"].attrs["count"] == 5
+    assert set(groups.values()) <= COURSE_GROUP_TYPES
+    assert groups["course"] == "course" and groups["course/0"] == groups["course/1"] == "stage"
+    assert groups["course/1/alone"] == "alone"
+    for key in ("G", "O", "B", "A", "L", "W", "DL"):
+        assert groups[f"course/1/{key}"] == "union"
+    assert groups["course/1/R"] == groups["course/1/alone/P"] == "union-sequence"
+
+
+def test_one_obstacle_files_have_no_course(written: Path) -> None:
+    with h5py.File(written, "r") as f:
+        assert "stages" not in f.attrs and "course" not in f
+
+
+@pytest.mark.parametrize(
+    "damage, fragment",
+    [
+        (lambda f: f["course/1"].__delitem__("L"), "missing group /course/1/L"),
+        (lambda f: f["course/0/alone"].__delitem__("step_seconds"), "missing dataset /course/0/alone/step_seconds"),
+        (lambda f: f["course"].attrs.__setitem__("stages", np.int64(3)), "/course: stages is not 2"),
+        (lambda f: f.attrs.__setitem__("stages", np.int64(3)), "stages is 3 but the stored scenario is not a course of 3 obstacles"),
+        (lambda f: f.attrs.__setitem__("steps", np.int64(3)), "steps is 3 but R has 5"),
+        (lambda f: f["course/0"].attrs.__setitem__("navreach-type", "union"), "is not of navreach-type 'stage'"),
+    ],
+    ids=["leap-set", "alone-seconds", "course-stages", "root-stages", "steps", "stage-type"],
+)
+def test_damaged_course_files(course_written: Path, damage, fragment: str) -> None:
+    with h5py.File(course_written, "r+") as f:
+        damage(f)
+    message = _format_error(course_written)
+    assert "damaged or truncated navreach file: " in message and fragment in message, message

@@ -25,17 +25,19 @@ import numpy as np
 from .files import atomic_output, refuse_inputs_as_outputs
 from .errors import FormatError, ScenarioError
 from .geometry import AffineSystem, Arithmetic, Polytope, Union, arithmetic
-from .problem import NavigationProblem
+from .course import CourseSets, StageSets
+from .problem import CourseProblem, CourseStage, NavigationProblem
 from .reach import ReachSets
-from .result import ReachResult
-from .scenario import parse_scenario
+from .result import CourseResult, ReachResult
+from .scenario import Scenario, parse_scenario
 
 __all__ = ["FORMAT_VERSION", "write_result", "read_result"]
 
 #: The layout version this navreach writes; it reads every version up to this one.
 #: Version 2 added robust results (``robust`` attribute, groups ``W``, ``C`` and ``E``);
-#: a nominal result is laid out as in version 1.
-FORMAT_VERSION = 2
+#: a nominal result is laid out as in version 1.  Version 3 added obstacle courses (root
+#: attribute ``stages``, group ``course``); other results are laid out as in version 2.
+FORMAT_VERSION = 3
 
 #: Attribute names every group carries (anndata's convention, with our prefix).
 TYPE_ATTR = "navreach-type"
@@ -52,7 +54,7 @@ _STR = h5py.string_dtype(encoding="utf-8")
 # ======================================================================================
 
 
-def write_result(result: ReachResult, path: str | os.PathLike[str]) -> None:
+def write_result(result: ReachResult | CourseResult, path: str | os.PathLike[str]) -> None:
     """Write *result* to the HDF5 file *path* (format version :data:`FORMAT_VERSION`).
 
     The file is written to a temporary file in the same folder and renamed to *path*
@@ -83,7 +85,7 @@ def _mark(group: h5py.Group, kind: str) -> None:
     group.attrs[VERSION_ATTR] = np.int64(FORMAT_VERSION)
 
 
-def _write_root(f: h5py.File, result: ReachResult) -> None:
+def _write_root(f: h5py.File, result: ReachResult | CourseResult) -> None:
     scenario, sets = result.scenario, result.sets
     _mark(f, "result")
     attrs = f.attrs
@@ -110,6 +112,9 @@ def _write_root(f: h5py.File, result: ReachResult) -> None:
     _mark(g, "sets")
     _write_polytope(g.create_group("U"), problem.controls, exact)
     _write_polytope(g.create_group("D"), problem.domain, exact)
+    if isinstance(result, CourseResult):
+        _write_course(f, g, result, exact)
+        return
     _write_union(g.create_group("G"), problem.goal, exact)
     _write_union(g.create_group("O"), problem.obstacle, exact)
     if sets.E is not None:
@@ -121,6 +126,43 @@ def _write_root(f: h5py.File, result: ReachResult) -> None:
         _write_sequence(g.create_group("R"), sets.R, exact)
     _write_sequence(g.create_group("P"), sets.P, exact)
     g.create_dataset("step_seconds", data=np.asarray(sets.step_seconds, dtype=np.float64).reshape(-1))
+
+
+def _write_course(f: h5py.File, sets_group: h5py.Group, result: CourseResult, exact: bool) -> None:
+    """The stages of an obstacle course: root attribute ``stages`` and group ``course``
+    (``docs/hdf5-format.md``, "Obstacle courses")."""
+    f.attrs["stages"] = np.int64(len(result.problem.stages))
+    sets_group.create_dataset("step_seconds", data=np.asarray(result.sets.step_seconds, dtype=np.float64).reshape(-1))
+    course = f.create_group("course")
+    _mark(course, "course")
+    course.attrs["stages"] = np.int64(len(result.problem.stages))
+    for stage in result.stages:
+        g = course.create_group(str(stage.index))
+        _mark(g, "stage")
+        g.attrs["name"] = stage.name
+        g.attrs["direction"] = np.int64(stage.problem.direction)
+        unions = (
+            ("G", stage.goal),
+            ("O", stage.obstacle),
+            ("B", stage.back),
+            ("A", stage.avoid),
+            ("L", stage.leap),
+            ("W", stage.won),
+            ("DL", stage.deadlock),
+        )
+        for key, union in unions:
+            _write_union(g.create_group(key), union, exact)
+        _write_sequence(g.create_group("R"), stage.R, exact)
+        _write_sequence(g.create_group("P"), stage.P, exact)
+        alone = g.create_group("alone")
+        _mark(alone, "alone")
+        alone.attrs["steps"] = np.int64(stage.alone.K)
+        alone.attrs["fixed_point"] = np.bool_(stage.alone.fixed_point)
+        alone.attrs["repeats"] = np.int64(NO_REPEAT if stage.alone.repeats is None else stage.alone.repeats)
+        _write_sequence(alone.create_group("R"), stage.alone.R, exact)
+        _write_sequence(alone.create_group("P"), stage.alone.P, exact)
+        _write_union(alone.create_group("W"), stage.sets.alone_won, exact)
+        alone.create_dataset("step_seconds", data=np.asarray(stage.alone.step_seconds, dtype=np.float64).reshape(-1))
 
 
 def _write_array(group: h5py.Group, name: str, values: np.ndarray, exact: bool) -> None:
@@ -180,8 +222,8 @@ class _Damaged(Exception):
     """A structural problem found while reading; becomes a FormatError with the path."""
 
 
-def read_result(path: str | os.PathLike[str]) -> ReachResult:
-    """Read a result written by :func:`write_result`.
+def read_result(path: str | os.PathLike[str]) -> ReachResult | CourseResult:
+    """Read a result written by :func:`write_result` (a :class:`CourseResult` for a course).
 
     The sets come back exactly as written (bit for bit in float mode, the same rationals
     in exact mode) with their vertices, so nothing is recomputed; the scenario is parsed
@@ -246,7 +288,7 @@ def _version(group: h5py.Group) -> int:
     return version
 
 
-def _read_root(f: h5py.File, where: str) -> ReachResult:
+def _read_root(f: h5py.File, where: str) -> ReachResult | CourseResult:
     name = _as_str(_attr(f, "arithmetic"))
     try:
         arith = arithmetic(name)
@@ -269,6 +311,9 @@ def _read_root(f: h5py.File, where: str) -> ReachResult:
     sets_group = _group(f, "sets", "sets")
     controls = _read_polytope(_group(sets_group, "U", "polytope"), arith)
     domain = _read_polytope(_group(sets_group, "D", "polytope"), arith)
+    if "stages" in f.attrs:
+        # An obstacle course: its sets are stage by stage, in /course.
+        return _read_course(f, sets_group, scenario, arith, system, controls, domain)
     goal = _read_union(_group(sets_group, "G", "union"), arith)
     obstacle = _read_union(_group(sets_group, "O", "union"), arith)
     # Format 1 has no robust attribute: its results are all nominal.
@@ -301,6 +346,74 @@ def _read_root(f: h5py.File, where: str) -> ReachResult:
     seconds = float(_attr(f, "seconds"))
     version = _as_str(_attr(f, "navreach_version"))
     return ReachResult(scenario, arith.name, problem, sets, max_steps, seconds, version)
+
+
+def _read_course(
+    f: h5py.File,
+    sets_group: h5py.Group,
+    scenario: Scenario,
+    arith: Arithmetic,
+    system: AffineSystem,
+    controls: Polytope,
+    domain: Polytope,
+) -> CourseResult:
+    """The stages of an obstacle course, whose f, U and D are read already."""
+    count = _as_int(_attr(f, "stages"))
+    if scenario.course is None or len(scenario.course) != count:
+        raise _Damaged(f"stages is {count} but the stored scenario is not a course of {count} obstacles")
+    steps = _as_int(_attr(f, "steps"))
+    course = _group(f, "course", "course")
+    if _as_int(_attr(course, "stages")) != count:
+        raise _Damaged(f"{course.name}: stages is not {count}")
+    read = _read_children(course, count, "stage", lambda g: _read_stage(g, arith, steps))
+    problem = CourseProblem(system, controls, domain, tuple(stage for stage, _ in read))
+    repeats = _as_int(_attr(f, "repeats"))
+    step_seconds = np.asarray(_dataset(sets_group, "step_seconds")[()], dtype=np.float64).reshape(-1)
+    sets = CourseSets(
+        [stage_sets for _, stage_sets in read],
+        bool(_attr(f, "fixed_point")),
+        None if repeats == NO_REPEAT else repeats,
+        [float(s) for s in step_seconds],
+    )
+    max_steps = _as_int(_attr(f, "max_steps"))
+    seconds = float(_attr(f, "seconds"))
+    version = _as_str(_attr(f, "navreach_version"))
+    return CourseResult(scenario, arith.name, problem, sets, max_steps, seconds, version)
+
+
+def _read_stage(group: h5py.Group, arith: Arithmetic, steps: int) -> tuple[CourseStage, StageSets]:
+    """One stage of a course: its problem sets and its computed sets."""
+    unions = {key: _read_union(_group(group, key, "union"), arith) for key in ("G", "O", "B", "A", "L", "W", "DL")}
+    R = _read_sequence(_group(group, "R", "union-sequence"), arith)
+    P = _read_sequence(_group(group, "P", "union-sequence"), arith)
+    if len(R) != steps + 1 or len(P) != steps + 1:
+        raise _Damaged(f"{group.name}: steps is {steps} but R has {len(R)}, P has {len(P)} sets")
+    alone_group = _group(group, "alone", "alone")
+    alone_R = _read_sequence(_group(alone_group, "R", "union-sequence"), arith)
+    alone_P = _read_sequence(_group(alone_group, "P", "union-sequence"), arith)
+    alone_steps = _as_int(_attr(alone_group, "steps"))
+    if len(alone_R) != alone_steps + 1 or len(alone_P) != alone_steps + 1:
+        raise _Damaged(f"{alone_group.name}: steps is {alone_steps} but R has {len(alone_R)}, P has {len(alone_P)} sets")
+    repeats = _as_int(_attr(alone_group, "repeats"))
+    alone_seconds = np.asarray(_dataset(alone_group, "step_seconds")[()], dtype=np.float64).reshape(-1)
+    alone = ReachSets(
+        alone_R,
+        alone_P,
+        bool(_attr(alone_group, "fixed_point")),
+        None if repeats == NO_REPEAT else repeats,
+        [float(s) for s in alone_seconds],
+    )
+    alone_won = _read_union(_group(alone_group, "W", "union"), arith)
+    stage = CourseStage(
+        name=_as_str(_attr(group, "name")),
+        direction=_as_int(_attr(group, "direction")),
+        goal=unions["G"],
+        obstacle=unions["O"],
+        back=unions["B"],
+        avoid=unions["A"],
+        leap=unions["L"],
+    )
+    return stage, StageSets(R, P, unions["W"], alone, alone_won, unions["DL"])
 
 
 def _attr(group: h5py.Group, key: str) -> Any:
