@@ -25,7 +25,7 @@ from typer.testing import CliRunner, Result
 from navreach import __version__, cli
 from navreach.cli import app
 from navreach.query import query_states
-from navreach.result import ReachResult
+from navreach.result import CourseResult, ReachResult
 from navreach.store import read_result
 from texts import SCENARIOS
 from texts import SLIDER_YAML as _SLIDER_K3
@@ -937,3 +937,102 @@ def test_compute_into_a_null_device_keeps_the_device(tmp_path: Path, tiny_file: 
     assert result.exit_code == 0, result.stderr
     assert stat.S_ISCHR(null.stat().st_mode)
     assert h5_files(tmp_path) == []
+
+
+# --------------------------------------------------------------------------------------
+# obstacle courses: compute, info and validate; the other commands refuse them
+# --------------------------------------------------------------------------------------
+
+COURSE_FILE = SCENARIOS / "course-gap-hurdle.yaml"
+
+
+@pytest.fixture(scope="module")
+def course_h5(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The bundled course computed once by ``navreach compute`` (float)."""
+    target = tmp_path_factory.mktemp("course") / "course.h5"
+    result = invoke("compute", COURSE_FILE, "-o", target, "-q")
+    assert result.exit_code == 0, result.stderr
+    return target
+
+
+#: What compute and info print for the bundled course, stage by stage.
+COURSE_LINES = [
+    "stage 0: start, gap next (direction 1), then stage 1; leap area 0.220351, avoid area 9.36325",
+    "stage 0 deadlock area 0.205658 (13 pieces): gap alone can be crossed from 3.16075, the course finished from 2.95509",
+    "stage 1: gap crossed, hurdle next (direction 1), the course ends beyond it; leap area 0.156923, avoid area 13.614",
+    "stage 1 deadlock area 0 (0 pieces): hurdle alone can be crossed from 0.588526, the course finished from 0.588526",
+]
+
+
+def test_compute_prints_every_stage_and_its_deadlock_area(tmp_path: Path) -> None:
+    target = tmp_path / "c.h5"
+    result = invoke("compute", COURSE_FILE, "-o", target)
+    assert result.exit_code == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert lines[0] == f"course-gap-hurdle: {COURSE_FILE} -> {target}"
+    for line in COURSE_LINES:
+        assert line in lines, line
+    # One table per stage: k = 0 .. 24 with the pieces and areas of R_k and P_k.
+    assert plain(lines[2]) == "k R pieces R area P pieces P area P vertices"
+    assert plain(lines[3]) == "0 0 0 0 0 0"
+    assert plain(lines[4]) == "1 1 0.115131 1 0.115131 5"
+    assert lines[-1].startswith("stopped at k = 24: every stage's R_24 = R_23, so no new R_k can appear (fixed point); float arithmetic, ")
+    assert isinstance(read_result(target), CourseResult)
+
+
+def test_info_of_a_course(course_h5: Path) -> None:
+    result = invoke("info", course_h5)
+    assert result.exit_code == 0, result.stderr
+    lines = result.stdout.splitlines()
+    for line in COURSE_LINES + [
+        "stopped at k = 24: every stage's R_24 = R_23, so no new R_k can appear (fixed point)",
+        f"scenario: course-gap-hurdle (hopper course) from {COURSE_FILE}",
+        "stages: 0: gap (direction 1), 1: hurdle (direction 1)",
+        "sets: nominal course (R^(s)_k per stage)",
+        "max_steps: 30",
+    ]:
+        assert line in lines, line
+
+
+def test_validate_a_course() -> None:
+    result = invoke("validate", COURSE_FILE)
+    assert result.exit_code == 0, result.stderr
+    assert result.stdout.splitlines() == [f"{COURSE_FILE}: ok (hopper course 'course-gap-hurdle' of 2 obstacles: gap, hurdle; K = 30)"]
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["query", "{h5}", "--", "0.0", "0.3"],
+        ["simulate", "{h5}", "--start", "0.0,0.3", "-o", "{out}/run.json"],
+        ["simulate", "{h5}", "--start", "0.0,0.3", "--trials", "3"],
+        ["plot", "{h5}", "-o", "{out}/c.png"],
+        ["plot", "{tiny}", "--compare", "{h5}", "-o", "{out}/c.png"],
+        ["export-firmware", "{h5}", "-o", "{out}/fw"],
+    ],
+    ids=["query", "simulate", "trials", "plot", "plot-compare", "export-firmware"],
+)
+def test_commands_not_yet_for_courses_refuse_them(tmp_path: Path, course_h5: Path, tiny_h5: Path, command: list[str]) -> None:
+    args = [a.format(h5=course_h5, tiny=tiny_h5, out=tmp_path) for a in command]
+    line = assert_error(invoke(*args), f"{course_h5}: navreach {command[0]} is not yet supported for courses")
+    assert line.endswith("('course-gap-hurdle' is a course of 2 obstacles)")
+    assert list(tmp_path.iterdir()) == []
+
+
+def _course_cases():
+    from test_scenario import COURSE_CASES, course_changed
+
+    cases = [(case_id, course_changed(edit), key) for case_id, edit, key, _ in COURSE_CASES]
+    # What only the geometry tells: no state of D leaps over the gap forwards.
+    cases.append(("leap-set-outside-domain", COURSE_FILE.read_text(encoding="utf-8").replace("xdot: [-1.5, 1.5]", "xdot: [-1.5, -0.1]").replace("xdot: 0.3}", "xdot: -0.3}"), "task.obstacles[0]"))
+    return cases
+
+
+@pytest.mark.parametrize(("text", "key"), [c[1:] for c in _course_cases()], ids=[c[0] for c in _course_cases()])
+def test_every_malformed_course_is_one_line_naming_file_and_key(tmp_path: Path, text: str, key: str) -> None:
+    path = tmp_path / "course.yaml"
+    path.write_text(text, encoding="utf-8")
+    target = tmp_path / "course.h5"
+    assert_error(invoke("compute", path, "-o", target), f"navreach: error: {path}: {key}: ")
+    assert h5_files(tmp_path) == []
+    assert_error(invoke("validate", path), f"navreach: error: {path}: {key}: ")

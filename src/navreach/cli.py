@@ -124,7 +124,25 @@ def _compute_with_progress(compute_reach, scenario, arithmetic: str, quiet: bool
         return compute_reach(scenario, arithmetic, progress=lambda report: bar.update(task, completed=report.k), nominal=nominal)
 
 
+def _is_course(result) -> bool:
+    from .result import CourseResult
+
+    return isinstance(result, CourseResult)
+
+
+def _course_stop_reason(result) -> str:
+    sets = result.sets
+    K = sets.K
+    if sets.fixed_point and sets.repeats is None:
+        return f"stopped at k = {K}: every stage's R_{K} is empty, so every later R_k is empty (fixed point)"
+    if sets.fixed_point:
+        return f"stopped at k = {K}: every stage's R_{K} = R_{sets.repeats}, so no new R_k can appear (fixed point)"
+    return f"computed up to K = {K} (max_steps) without reaching a fixed point"
+
+
 def _stop_reason(result) -> str:
+    if _is_course(result):
+        return _course_stop_reason(result)
     sets = result.sets
     if sets.robust and sets.fixed_point:
         return f"stopped at k = {sets.K}: C_{sets.K} = C_{sets.K - 1}, so the robust sets have stopped growing (fixed point)"
@@ -154,9 +172,42 @@ def _sets_table(result) -> Table:
     return table
 
 
+def _stage_table(stage) -> Table:
+    table = Table(box=None, pad_edge=False)
+    for col in ["k", "R pieces", "R area", "P pieces", "P area", "P vertices"]:
+        table.add_column(col, justify="right")
+    for k, (Rk, Pk) in enumerate(zip(stage.R, stage.P)):
+        verts = sum(len(p.vertices) for p in Pk.pieces)
+        table.add_row(str(k), str(len(Rk)), f"{Rk.volume():.6g}", str(len(Pk)), f"{Pk.volume():.6g}", str(verts))
+    return table
+
+
+def _print_stages(result) -> None:
+    """Per stage: what it crosses, its R^(s)_k and P^(s)_k table and its deadlock set."""
+    count = len(result.stages)
+    for stage in result.stages:
+        crossed = "start" if stage.index == 0 else f"{result.stages[stage.index - 1].name} crossed"
+        finish = "the course ends beyond it" if stage.index == count - 1 else f"then stage {stage.index + 1}"
+        out.print(
+            f"stage {stage.index}: {crossed}, {stage.name} next (direction {stage.problem.direction}), {finish}; "
+            f"leap area {stage.leap.volume():.6g}, avoid area {stage.avoid.volume():.6g}",
+            markup=False,
+        )
+        out.print(_stage_table(stage))
+        out.print(
+            f"stage {stage.index} deadlock area {stage.deadlock.volume():.6g} ({len(stage.deadlock)} pieces): "
+            f"{stage.name} alone can be crossed from {stage.sets.alone_won.volume():.6g}, "
+            f"the course finished from {stage.won.volume():.6g}",
+            markup=False,
+        )
+
+
 def _print_summary(result, target: Path) -> None:
     out.print(f"{result.scenario.name}: {result.scenario.source} -> {target}", markup=False)
-    out.print(_sets_table(result))
+    if _is_course(result):
+        _print_stages(result)
+    else:
+        out.print(_sets_table(result))
     out.print(f"{_stop_reason(result)}; {result.arithmetic} arithmetic, {result.seconds:.3f} s", markup=False)
 
 
@@ -180,6 +231,9 @@ def info(result_file: Path = typer.Argument(..., help="A result file written by 
     def action() -> None:
         result = read_result(result_file)
         sc = result.scenario
+        if _is_course(result):
+            _print_course_info(result)
+            return
         out.print(_sets_table(result))
         out.print(_stop_reason(result), markup=False)
         pb = result.problem
@@ -201,6 +255,36 @@ def info(result_file: Path = typer.Argument(..., help="A result file written by 
     _run(action)
 
 
+def _print_course_info(result) -> None:
+    sc = result.scenario
+    _print_stages(result)
+    out.print(_stop_reason(result), markup=False)
+    rows = [
+        ("scenario", f"{sc.name} (hopper course) from {sc.source}"),
+        ("description", sc.description or "-"),
+        ("scenario sha256", sc.sha256),
+        ("arithmetic", result.arithmetic),
+        ("max_steps", str(result.max_steps)),
+        ("state", ", ".join(f"{n} [{u}]" if u else n for n, u in zip(sc.state_names, sc.units))),
+        ("controls", ", ".join(sc.control_names)),
+        ("stages", ", ".join(f"{s.index}: {s.name} (direction {s.problem.direction})" for s in result.stages)),
+        ("sets", "nominal course (R^(s)_k per stage)"),
+        ("computed by", f"navreach {result.navreach_version} in {result.seconds:.3f} s"),
+    ]
+    for key, value in rows:
+        out.print(f"{key}: {value}", markup=False)
+
+
+def _read_one_obstacle(path: Path, command: str):
+    """The result in *path*, refused (UnsupportedError) if it is an obstacle course."""
+    from .result import refuse_course
+    from .store import read_result
+
+    result = read_result(path)
+    refuse_course(result, f"{path}: navreach {command}")
+    return result
+
+
 @app.command()
 def validate(scenarios: List[Path] = typer.Argument(..., help="Scenario YAML files to check.")) -> None:
     """Check scenario files without computing anything."""
@@ -213,6 +297,12 @@ def validate(scenarios: List[Path] = typer.Argument(..., help="Scenario YAML fil
             check_problem(scenario)
             for warning in scenario.warnings:
                 err.print(f"navreach: warning: {scenario.source}: {warning}", markup=False)
+            if scenario.course is not None:
+                names = ", ".join(ob.name if ob.name is not None else f"obstacle {i + 1}" for i, ob in enumerate(scenario.course))
+                count = len(scenario.course)
+                stages = f"{count} obstacle{'' if count == 1 else 's'}: {names}"
+                out.print(f"{path}: ok (hopper course {scenario.name!r} of {stages}; K = {scenario.max_steps})", markup=False)
+                continue
             robust = ", robust to its disturbance W" if scenario.disturbance is not None else ""
             out.print(f"{path}: ok ({scenario.kind} scenario {scenario.name!r}, K = {scenario.max_steps}{robust})", markup=False)
 
@@ -227,7 +317,6 @@ def query(
 ) -> None:
     """Region, minimum steps and control relation of states, one JSON object per line."""
     from .query import query_states, read_points_csv
-    from .store import read_result
 
     for token in state or []:
         if token.startswith("-") and not _is_number(token):
@@ -238,7 +327,7 @@ def query(
         raise typer.BadParameter("give a state (its components) or --points FILE.csv", param_hint="STATE")
 
     def action() -> None:
-        result = read_result(result_file)
+        result = _read_one_obstacle(result_file, "query")
         names = result.scenario.state_names
         if points is not None:
             states = read_points_csv(points, names)
@@ -288,11 +377,10 @@ def simulate(
     """
     from .runs import write_run, write_summary
     from .simulate import simulate as run_closed_loop
-    from .store import read_result
 
     def action() -> None:
         refuse_inputs_as_outputs([output] if output is not None else [], [result_file])
-        result = read_result(result_file)
+        result = _read_one_obstacle(result_file, "simulate")
         names = result.scenario.state_names
         q = _numbers(start, "--start", names)
         amplitude = _noise_option(noise, names)
@@ -422,7 +510,6 @@ def plot(
     of two results side by side (--compare)."""
     from .plotting import save_figure
     from .runs import read_run
-    from .store import read_result
 
     if compare_runs and compare is None:
         raise typer.BadParameter("needs --compare OTHER.h5, the result of the panel it is drawn on", param_hint="--compare-run")
@@ -434,8 +521,8 @@ def plot(
     def action() -> None:
         inputs = [result_file, *([compare] if compare is not None else []), *(runs or []), *(compare_runs or [])]
         refuse_inputs_as_outputs([target], inputs)
-        result = read_result(result_file)
-        other = read_result(compare) if compare is not None else None
+        result = _read_one_obstacle(result_file, "plot")
+        other = _read_one_obstacle(compare, "plot") if compare is not None else None
         loaded = [read_run(path) for path in runs or []]
         loaded_other = [read_run(path) for path in compare_runs or []]
         figure = None if kind is None else kind.value
@@ -455,11 +542,10 @@ def export_firmware(
 ) -> None:
     """Write the sets and the robust controller as a self-contained C99 module."""
     from .firmware import export_firmware as _export
-    from .store import read_result
 
     def action() -> None:
         refuse_inputs_as_outputs([output / f"{prefix}{end}" for end in (".h", ".c", "_report.json")], [result_file])
-        result = read_result(result_file)
+        result = _read_one_obstacle(result_file, "export-firmware")
         done = _export(result, output, prefix=prefix, precision=precision.value)
         out.print(f"{done.summary()} -> {output}", markup=False)
 
