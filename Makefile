@@ -35,6 +35,7 @@ run: $(STAMP)
 	$(BIN)/navreach validate scenarios/*.yaml
 	$(BIN)/navreach compute scenarios/*.yaml -o $(OUT)
 	$(BIN)/navreach info $(OUT)/gap.h5
+	$(BIN)/navreach info $(OUT)/course-gap-hurdle.h5
 	$(BIN)/navreach query $(OUT)/gap.h5 -- -0.5 0.3
 	$(BIN)/navreach simulate $(OUT)/reversal.h5 --start 0.6,0.2
 	$(BIN)/navreach simulate $(OUT)/reversal.h5 --start 0.6,0.2 --policy max-accel
@@ -79,6 +80,9 @@ firmware-check: $(STAMP)
 	mkdir -p $(FIRMWARE)
 	@set -e; for f in scenarios/*.yaml; do \
 		name=$$(basename $$f .yaml); \
+		if $(BIN)/python -c 'import sys, navreach; sys.exit(navreach.load_scenario(sys.argv[1]).course is None)' $$f; then \
+			echo "$$name: skipped (obstacle courses are not exported yet)"; continue; \
+		fi; \
 		$(BIN)/navreach compute $$f -o $(FIRMWARE)/$$name.h5 >/dev/null; \
 		$(BIN)/navreach export-firmware $(FIRMWARE)/$$name.h5 -o $(FIRMWARE)/$$name; \
 		$(ARM_CC) $(ARM_FLAGS) -c $(FIRMWARE)/$$name/navreach.c -o $(FIRMWARE)/$$name/navreach.o; \

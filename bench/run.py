@@ -55,6 +55,24 @@ def _reference_inputs(result: navreach.ReachResult):
 BENCH_STEPS = {"double_integrator": 3}
 
 
+def _course_row(scenario: navreach.Scenario, args: argparse.Namespace) -> tuple:
+    """A course, and its first obstacle alone in the same domain (the problem of stage 0,
+    built and computed with the same K): what the course costs per obstacle."""
+    from navreach.geometry import EXACT, FLOAT
+    from navreach.problem import build_course_problem
+    from navreach.reach import reach_sets
+
+    def alone(arith):
+        return reach_sets(build_course_problem(scenario, arith).stage_problem(0), scenario.max_steps)
+
+    t_float, res = _time(lambda: navreach.compute_reach(scenario, "float"), args.repeat)
+    t_exact, _ = _time(lambda: navreach.compute_reach(scenario, "exact"), args.repeat_slow)
+    t_one_float, _ = _time(lambda: alone(FLOAT), args.repeat)
+    t_one_exact, _ = _time(lambda: alone(EXACT), args.repeat_slow)
+    deadlock = " ".join(f"{stage.deadlock.volume():.4g}" for stage in res.stages)
+    return scenario.name, len(res.stages), res.sets.K, t_float, t_exact, t_float / t_one_float, t_exact / t_one_exact, deadlock
+
+
 def _robust_row(scenario: navreach.Scenario, args: argparse.Namespace) -> tuple:
     """Robust float (median of --repeat runs) and exact (one run) next to the nominal sets."""
     t_float, res = _time(lambda: navreach.compute_reach(scenario, "float"), args.repeat)
@@ -83,8 +101,12 @@ def main(argv: list[str] | None = None) -> int:
     print("-" * len(cols))
     full_rows = []
     robust_rows = []
+    course_rows = []
     for path in args.scenarios:
         scenario = navreach.load_scenario(path)
+        if scenario.course is not None:
+            course_rows.append(_course_row(scenario, args))
+            continue
         if scenario.disturbance is not None:
             robust_rows.append(_robust_row(scenario, args))
             continue
@@ -116,6 +138,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{'scenario':<18}{'K':>4}{'robust float':>16}{'robust exact':>16}{'nominal float':>16}{'E pieces':>10}")
         for name, K, t_float, t_exact, t_nominal, pieces in robust_rows:
             print(f"{name:<18}{K:>4}{t_float * 1e3:>13.1f} ms{t_exact:>14.2f} s{t_nominal * 1e3:>13.1f} ms{pieces:>10}")
+    if course_rows:
+        print("\nobstacle courses (the reference has none); 'x first alone' is the time over that of the")
+        print("first obstacle alone in the course's domain (its one-obstacle problem, same K):")
+        print(f"{'scenario':<18}{'n':>3}{'K':>4}{'course float':>14}{'course exact':>14}{'x first alone':>22}  deadlock area per stage")
+        for name, count, K, t_float, t_exact, x_float, x_exact, deadlock in course_rows:
+            print(f"{name:<18}{count:>3}{K:>4}{t_float * 1e3:>11.1f} ms{t_exact:>12.2f} s{x_float:>9.1f}x float{x_exact:>5.1f}x exact  {deadlock}")
     print("\nwall-clock medians; 'ratio' is the reference's time over navreach's; 'max area diff'")
     print("compares the areas of R_k (and P_k) computed by navreach and by the reference")
     return 0

@@ -79,6 +79,9 @@ def main(out: Path, scenarios: list[Path]) -> None:
     out.mkdir(exist_ok=True)
     for path in scenarios:
         scenario = load_scenario(path)
+        if scenario.course is not None:
+            print(f"{path}: skipped (figures of obstacle courses are not yet supported)")
+            continue
         result = out / f"{path.stem}.h5"
         navreach("compute", path, "-o", result, "-q")
         runs: list[object] = []
