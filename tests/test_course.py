@@ -251,6 +251,21 @@ def test_stage_sets_are_built_from_the_lba_sets(mode) -> None:
             assert not intersect_unions(Rk.pieces, stage.avoid.pieces)
 
 
+def test_the_last_goal_leaves_out_leaps_whose_orbit_meets_the_obstacle_just_crossed() -> None:
+    """With the hurdle 0.2 m after the gap, some leaps over the hurdle have an orbit that
+    was below the gap's far rim before the apex (in B_1): they fail by the LBA, so the
+    last stage's goal R^(1)_0 is L_1 = G_2 \\ A_1, not all of G_2."""
+    text = COURSE_YAML.replace("[[[2.0, 0.57], [2.1, 0.57]]]", "[[[1.5, 0.57], [1.6, 0.57]]]")
+    course = course_result(text, "float", 4)
+    last = course.stages[1]
+    assert last.goal.volume() > last.leap.volume() + 0.01
+    assert not intersect_unions(last.leap.pieces, last.back.pieces)
+    assert last.R[0] is last.leap
+    q = np.array([[1.5, 1.0]])  # over the hurdle, but one fall time earlier behind x = 1.3
+    assert last.goal.contains_points(q)[0] and last.back.contains_points(q)[0]
+    assert not last.R[0].contains_points(q)[0]
+
+
 @pytest.mark.parametrize("mode", MODES)
 def test_deadlock_is_won_alone_but_not_in_the_course(mode) -> None:
     course = course_result(COURSE_YAML, mode)
