@@ -59,3 +59,9 @@ def test_run_refuses_to_write_over_its_scenario(tmp_path: Path) -> None:
 def test_run_help(flag: str) -> None:
     done = runner.invoke(app, ["run", flag])
     assert done.exit_code == 0 and "SCENARIO" in done.stdout
+
+
+def test_run_refuses_an_obstacle_course_before_computing(tmp_path: Path) -> None:
+    done = runner.invoke(app, ["run", str(SCENARIOS / "course-gap-hurdle.yaml"), "-o", str(tmp_path / "out")])
+    assert_error(done, "navreach run is not yet supported for obstacle courses")
+    assert not (tmp_path / "out").exists()

@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 from navreach import store
 from navreach.errors import FormatError, NavreachError
 from navreach.geometry import Union
-from navreach.result import ReachResult, compute_reach
+from navreach.result import CourseResult, ReachResult, compute_reach
 from navreach.scenario import load_scenario, parse_scenario
 from navreach.store import FORMAT_VERSION, read_result, write_result
 
@@ -483,13 +483,13 @@ def _same_sets(back: ReachResult, result: ReachResult) -> bool:
 def test_verify_result_says_what_was_checked(written: Path, float_result: ReachResult) -> None:
     checked = store.verify_result(written)
     assert _same_sets(checked.result, float_result)
-    assert checked.format_version == FORMAT_VERSION == 3
+    assert checked.format_version == FORMAT_VERSION == 4
     with h5py.File(written, "r") as f:
         assert checked.digest == f.attrs["content_sha256"]
         table = f["digests"].asstr()[()]
     assert checked.groups + checked.datasets == len(table)
     assert checked.summary() == (
-        f"{written}: verified: format 3, {checked.groups} groups, {checked.datasets} datasets, "
+        f"{written}: verified: format 4, {checked.groups} groups, {checked.datasets} datasets, "
         "the SHA-256 of every dataset and attribute matches"
     )
 
@@ -757,11 +757,11 @@ def test_future_version_on_a_subgroup(written: Path) -> None:
     with h5py.File(written, "r+") as f:
         f["sets/R/2"].attrs["navreach-version"] = np.int64(99)
     assert _bad_path(written, "/sets/R/2") == (
-        "written by a newer navreach (format version 99); this navreach reads format versions up to 3"
+        "written by a newer navreach (format version 99); this navreach reads format versions up to 4"
     )
     with h5py.File(written, "r+") as f:
         f["sets/R/2"].attrs["navreach-version"] = np.int64(2)
-    assert _bad_path(written, "/sets/R/2") == "navreach-version is 2, but the file is format version 3"
+    assert _bad_path(written, "/sets/R/2") == "navreach-version is 2, but the file is format version 4"
 
 
 def test_control_characters_in_a_damaged_name_stay_on_one_line(written: Path) -> None:
@@ -925,3 +925,107 @@ def test_a_full_disk_is_one_line_and_leaves_the_old_file(tmp_path: Path) -> None
         assert sorted(p.name for p in disk.iterdir()) == ["r.h5"]
     finally:
         subprocess.run(["umount", str(disk)], check=False)
+
+
+# -- obstacle courses (root attribute stages, group course) ------------------------------
+
+#: The gap, then a hurdle 0.7 m further on, with a short step bound.
+COURSE = """\
+name: short-course
+hopper: {apex_height: 0.65, touchdown_height: 0.32, stance_time: 0.2, accel_limits: [-0.5, 0.5]}
+task:
+  domain: {x: [-1.0, 4.0], xdot: [-1.5, 1.5]}
+  max_steps: 4
+  obstacles:
+    - {name: gap, direction: 1, segments: [[[1.0, 0.32], [1.3, 0.32]]]}
+    - {name: hurdle, direction: 1, segments: [[[2.0, 0.57], [2.1, 0.57]]]}
+"""
+
+COURSE_GROUP_TYPES = GROUP_TYPES | {"course", "stage", "alone"}
+
+
+@pytest.fixture(scope="module", params=["float", "exact"])
+def course_result(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory):
+    path = tmp_path_factory.mktemp("course") / "short-course.yaml"
+    path.write_text(COURSE, encoding="utf-8")
+    return compute_reach(load_scenario(path), arithmetic=request.param)
+
+
+@pytest.fixture
+def course_written(tmp_path: Path, course_result) -> Path:
+    path = tmp_path / "course.h5"
+    write_result(course_result, path)
+    return path
+
+
+def test_course_round_trip_is_equal(course_written: Path, course_result) -> None:
+    back = read_result(course_written)
+    assert isinstance(back, CourseResult)
+    assert back == course_result
+    assert back.problem == course_result.problem and back.sets == course_result.sets
+    for stage, again in zip(course_result.stages, back.stages):
+        assert again.name == stage.name
+        assert again.deadlock == stage.deadlock and again.alone == stage.alone and again.leap == stage.leap
+
+
+def test_course_layout(course_written: Path, course_result) -> None:
+    groups: dict[str, str] = {}
+    with h5py.File(course_written, "r") as f:
+
+        def visit(name: str, obj: object) -> None:
+            if isinstance(obj, h5py.Group):
+                groups[name] = obj.attrs["navreach-type"]
+                assert obj.attrs["navreach-version"] == FORMAT_VERSION
+
+        visit("/", f)
+        f.visititems(visit)
+        assert f.attrs["stages"] == 2 and f["course"].attrs["stages"] == 2
+        assert f.attrs["steps"] == course_result.sets.K == 4 and not f.attrs["robust"]
+        assert list(f["sets"]) == ["D", "U", "step_seconds"]  # no single G, O, R or P
+        assert f["course/0"].attrs["name"] == "gap" and f["course/1"].attrs["direction"] == 1
+        assert sorted(f["course/1"]) == sorted(["G", "O", "B", "A", "L", "R", "P", "W", "DL", "alone"])
+        assert sorted(f["course/0/alone"]) == ["P", "R", "W", "step_seconds"]
+        assert f["course/0/R"].attrs["count"] == 5
+    assert set(groups.values()) <= COURSE_GROUP_TYPES
+    assert groups["course"] == "course" and groups["course/0"] == groups["course/1"] == "stage"
+    assert groups["course/1/alone"] == "alone"
+    for key in ("G", "O", "B", "A", "L", "W", "DL"):
+        assert groups[f"course/1/{key}"] == "union"
+    assert groups["course/1/R"] == groups["course/1/alone/P"] == "union-sequence"
+
+
+def test_one_obstacle_files_have_no_course(written: Path) -> None:
+    with h5py.File(written, "r") as f:
+        assert "stages" not in f.attrs and "course" not in f
+
+
+@pytest.mark.parametrize(
+    "damage, fragment",
+    [
+        (lambda f: f["course/1"].__delitem__("L"), "/course/1/L: missing"),
+        (lambda f: f["course/0/alone"].__delitem__("step_seconds"), "/course/0/alone/step_seconds: missing"),
+        (lambda f: f["course"].attrs.__setitem__("stages", np.int64(3)), "/course: attribute 'stages' is 3, the root's is 2"),
+        (lambda f: f.attrs.__setitem__("stages", np.int64(3)), "/course: attribute 'stages' is 2, the root's is 3"),
+        (lambda f: f.attrs.__setitem__("steps", np.int64(3)), "/sets/step_seconds: shape (5,), expected (4,)"),
+        (lambda f: f["course/0"].attrs.__setitem__("navreach-type", "union"), "/course/0: navreach-type is 'union', expected 'stage'"),
+    ],
+    ids=["leap-set", "alone-seconds", "course-stages", "root-stages", "steps", "stage-type"],
+)
+def test_damaged_course_files(course_written: Path, damage, fragment: str) -> None:
+    with h5py.File(course_written, "r+") as f:
+        damage(f)
+    message = _format_error(course_written)
+    assert message.startswith(f"{course_written}: ") and fragment in message, message
+
+
+@pytest.mark.parametrize("mode", ["float", "exact"])
+def test_format_version_3_files_still_read(mode: str) -> None:
+    """Files with digests but before obstacle courses (format 3) read and verify."""
+    path = FIXTURES / f"format-v3-tiny-{mode}.h5"
+    with h5py.File(path, "r") as f:
+        assert f.attrs["navreach-version"] == 3 and "stages" not in f.attrs
+    checked = store.verify_result(path)
+    assert checked.format_version == 3 and checked.digest is not None
+    fresh = compute_reach(checked.result.scenario, arithmetic=mode)
+    for old, new in zip(checked.result.R + checked.result.P, fresh.R + fresh.P):
+        assert old.same_set(new)

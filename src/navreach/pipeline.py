@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .choices import Policy
-from .errors import NavreachError
+from .errors import NavreachError, UnsupportedError
 from .files import refuse_inputs_as_outputs
 
 __all__ = ["ScenarioRun", "baseline_policy", "run_scenario"]
@@ -60,13 +60,15 @@ def run_scenario(path: str | os.PathLike[str], folder: str | os.PathLike[str] = 
     """
     from .plotting import default_kind, save_figure
     from .problem import check_problem
-    from .result import compute_reach
+    from .result import ReachResult, compute_reach, refuse_course
     from .runs import write_run
     from .scenario import load_scenario
     from .simulate import simulate
     from .store import write_result
 
     scenario = load_scenario(path)
+    if scenario.course is not None:
+        raise UnsupportedError(f"{path}: navreach run is not yet supported for obstacle courses (compute, info and validate are)")
     check_problem(scenario)
     if scenario.start is None:
         raise NavreachError(f"{path}: start: navreach run needs the scenario's start state (add a start key, or use compute, simulate and plot)")
@@ -81,7 +83,10 @@ def run_scenario(path: str | os.PathLike[str], folder: str | os.PathLike[str] = 
     policies = (Policy.NAVREACH.value, baseline_policy(scenario))
     targets = [out / f"{stem}.h5", *(out / f"{stem}-{p}.json" for p in policies), out / f"{stem}.png"]
     refuse_inputs_as_outputs(targets, [path])
-    result = compute_reach(scenario, arithmetic)
+    computed = compute_reach(scenario, arithmetic)
+    refuse_course(computed, f"{path}: navreach run")
+    assert isinstance(computed, ReachResult)
+    result = computed
     write_result(result, targets[0])
     runs = []
     for policy, target in zip(policies, targets[1:3]):

@@ -38,12 +38,13 @@ from typing import Any
 import h5py
 import numpy as np
 
+from .course import CourseSets, StageSets
 from .errors import FormatError, NavreachError, ScenarioError
 from .files import atomic_output, refuse_inputs_as_outputs
 from .geometry import AffineSystem, Arithmetic, Polytope, Union, arithmetic
-from .problem import NavigationProblem
+from .problem import CourseProblem, CourseStage, NavigationProblem
 from .reach import ReachSets
-from .result import ReachResult
+from .result import CourseResult, ReachResult
 from .scenario import parse_scenario
 
 __all__ = ["FORMAT_VERSION", "Verification", "write_result", "read_result", "verify_result"]
@@ -52,13 +53,17 @@ __all__ = ["FORMAT_VERSION", "Verification", "write_result", "read_result", "ver
 #: Version 2 added robust results (``robust`` attribute, groups ``W``, ``C`` and ``E``);
 #: a nominal result is laid out as in version 1.  Version 3 added the digests
 #: (dataset ``digests`` and attribute ``content_sha256`` at the root).
-FORMAT_VERSION = 3
+FORMAT_VERSION = 4
 
 #: The first format version with a ``robust`` root attribute.
 ROBUST_VERSION = 2
 
 #: The first format version with digests.
 DIGEST_VERSION = 3
+
+#: The first format version with obstacle courses (root attribute ``stages``, group
+#: ``course``); a result that is no course is laid out as in version 3.
+COURSE_VERSION = 4
 
 #: Attribute names every group carries (anndata's convention, with our prefix).
 TYPE_ATTR = "navreach-type"
@@ -115,7 +120,7 @@ class _Unwritable(Exception):
     """A value the format cannot hold; becomes a NavreachError naming the target."""
 
 
-def write_result(result: ReachResult, path: str | os.PathLike[str]) -> None:
+def write_result(result: ReachResult | CourseResult, path: str | os.PathLike[str]) -> None:
     """Write *result* to the HDF5 file *path* (format version :data:`FORMAT_VERSION`).
 
     The file is written to a temporary file in the same folder and renamed to *path*
@@ -173,13 +178,15 @@ def _write_group(group: h5py.Group, kind: str, digests: dict[str, str], attrs: d
     digests[group.name] = _sha256(_group_record(values))
 
 
-def _write_root(f: h5py.File, result: ReachResult, digests: dict[str, str]) -> None:
+def _write_root(f: h5py.File, result: ReachResult | CourseResult, digests: dict[str, str]) -> None:
     scenario, sets = result.scenario, result.sets
+    course = {"stages": len(result.problem.stages)} if isinstance(result, CourseResult) else {}
     _write_group(
         f,
         "result",
         digests,
         {
+            **course,
             "navreach_version": str(result.navreach_version),
             "scenario_name": scenario.name,
             "scenario_kind": scenario.kind,
@@ -205,6 +212,11 @@ def _write_root(f: h5py.File, result: ReachResult, digests: dict[str, str]) -> N
     _write_group(g, "sets", digests)
     _write_polytope(g.create_group("U"), problem.controls, exact, digests)
     _write_polytope(g.create_group("D"), problem.domain, exact, digests)
+    if isinstance(result, CourseResult):
+        _write_array(g, "step_seconds", np.asarray(result.sets.step_seconds, dtype=np.float64).reshape(-1), False, digests)
+        _write_course(f, result, exact, digests)
+        return
+    problem, sets = result.problem, result.sets  # a one-obstacle result from here on
     _write_union(g.create_group("G"), problem.goal, exact, digests)
     _write_union(g.create_group("O"), problem.obstacle, exact, digests)
     if sets.E is not None:
@@ -217,6 +229,36 @@ def _write_root(f: h5py.File, result: ReachResult, digests: dict[str, str]) -> N
     _write_sequence(g.create_group("P"), sets.P, exact, digests)
     steps = np.asarray(sets.step_seconds, dtype=np.float64).reshape(-1)
     _write_array(g, "step_seconds", steps, False, digests)
+
+
+def _write_course(f: h5py.File, result: CourseResult, exact: bool, digests: dict[str, str]) -> None:
+    """The stages of an obstacle course: group ``course`` (``docs/hdf5-format.md``)."""
+    course = f.create_group("course")
+    _write_group(course, "course", digests, {"stages": len(result.problem.stages)})
+    for s, (stage, sets) in enumerate(zip(result.problem.stages, result.sets.stages)):
+        g = course.create_group(str(s))
+        _write_group(g, "stage", digests, {"name": stage.name, "direction": int(stage.direction)})
+        for key, union in _stage_unions(stage, sets):
+            _write_union(g.create_group(key), union, exact, digests)
+        _write_sequence(g.create_group("R"), sets.R, exact, digests)
+        _write_sequence(g.create_group("P"), sets.P, exact, digests)
+        alone = g.create_group("alone")
+        repeats = NO_REPEAT if sets.alone.repeats is None else int(sets.alone.repeats)
+        _write_group(alone, "alone", digests, {"steps": sets.alone.K, "fixed_point": bool(sets.alone.fixed_point), "repeats": repeats})
+        _write_sequence(alone.create_group("R"), sets.alone.R, exact, digests)
+        _write_sequence(alone.create_group("P"), sets.alone.P, exact, digests)
+        _write_union(alone.create_group("W"), sets.alone_won, exact, digests)
+        _write_array(alone, "step_seconds", np.asarray(sets.alone.step_seconds, dtype=np.float64).reshape(-1), False, digests)
+
+
+#: The unions of a stage group, in the format's order.
+_STAGE_UNIONS = ("G", "O", "B", "A", "L", "W", "DL")
+
+
+def _stage_unions(stage: CourseStage, sets: StageSets) -> tuple[tuple[str, Union], ...]:
+    return tuple(
+        zip(_STAGE_UNIONS, (stage.goal, stage.obstacle, stage.back, stage.avoid, stage.leap, sets.won, sets.deadlock), strict=True)
+    )
 
 
 def _write_array(group: h5py.Group, name: str, values: np.ndarray, exact: bool, digests: dict[str, str]) -> None:
@@ -451,7 +493,7 @@ class Verification:
         before digests), whose layout and values alone were checked.
     """
 
-    result: ReachResult = field(repr=False)
+    result: ReachResult | CourseResult = field(repr=False)
     path: str
     format_version: int
     groups: int
@@ -476,7 +518,7 @@ class Verification:
         return f"{self.path}: verified: format {self.format_version}, {counted}, the SHA-256 of every dataset and attribute matches"
 
 
-def read_result(path: str | os.PathLike[str]) -> ReachResult:
+def read_result(path: str | os.PathLike[str]) -> ReachResult | CourseResult:
     """Read a result written by :func:`write_result`, verified as :func:`verify_result` does.
 
     The sets come back exactly as written (bit for bit in float mode, the same rationals
@@ -597,11 +639,15 @@ _GROUP_ATTRS: dict[str, dict[str, str]] = {
     "polytope": {"dim": _A_INT, "minimal": _A_BOOL},
     "union": {"pieces": _A_INT, "dim": _A_INT},
     "union-sequence": {"count": _A_INT},
+    "course": {"stages": _A_INT},
+    "stage": {"name": _A_STRING, "direction": _A_INT},
+    "alone": {"steps": _A_INT, "fixed_point": _A_BOOL, "repeats": _A_INT},
 }
 
 
-def _root_attrs(version: int) -> dict[str, str]:
-    """The root's attributes in format *version*, besides navreach-type and -version."""
+def _root_attrs(version: int, course: bool = False) -> dict[str, str]:
+    """The root's attributes in format *version* (a *course*'s from format 4 on), besides
+    navreach-type and -version."""
     attrs = {
         "navreach_version": _A_STRING,
         "scenario_name": _A_STRING,
@@ -623,6 +669,8 @@ def _root_attrs(version: int) -> dict[str, str]:
         attrs["robust"] = _A_BOOL
     if version >= DIGEST_VERSION:
         attrs[DIGEST_ATTR] = _A_STRING
+    if course:
+        attrs["stages"] = _A_INT
     return attrs
 
 
@@ -659,6 +707,7 @@ class _Checker:
         self.declared = 0
         self.at = "/"
         self.exact = False
+        self.course = False
         self.groups: dict[str, dict[str, Any]] = {}
         self.arrays: dict[str, _Array] = {}
         self.table: _Array | None = None
@@ -667,7 +716,8 @@ class _Checker:
 
     def check_layout(self) -> None:
         version, f = self.version, self.root
-        root = self.group_attributes(f, "/", "result", _root_attrs(version))
+        self.course = version >= COURSE_VERSION and b"stages" in _attribute_names(f)
+        root = self.group_attributes(f, "/", "result", _root_attrs(version, self.course))
         name = root["arithmetic"]
         if name not in ("float", "exact"):
             raise _Bad("/", f"attribute 'arithmetic' is {name!r}, expected 'float' or 'exact'")
@@ -685,12 +735,18 @@ class _Checker:
             raise _Bad("/", "attribute 'seconds' is not finite")
         robust = version >= ROBUST_VERSION and root["robust"]
 
-        self.members(f, "/", ["system", "sets"] + ([DIGESTS] if version >= DIGEST_VERSION else []))
+        top = ["system", "sets"] + (["course"] if self.course else []) + ([DIGESTS] if version >= DIGEST_VERSION else [])
+        self.members(f, "/", top)
         n, m = self.system(f)
         for key, size in (("state_names", n), ("units", n), ("control_names", m)):
             if len(root[key]) != size:
                 raise _Bad("/", f"attribute {key!r} has {len(root[key])} entries, expected {size}")
-        self.sets(f, n, m, steps, robust)
+        if self.course:
+            if robust:
+                raise _Bad("/", "attribute 'robust' is true, but robust courses are not part of the format")
+            self.course_sets(f, n, m, steps, root["stages"])
+        else:
+            self.sets(f, n, m, steps, robust)
         if version >= DIGEST_VERSION:
             self.table = self.dataset(f, "/", DIGESTS, ("rows", 2), _STRING, register=False)
 
@@ -720,6 +776,38 @@ class _Checker:
         for name in sequences:
             self.sequence(g, "/sets", name, steps + 1, n)
         self.dataset(g, "/sets", "step_seconds", (steps + 1,), _FLOAT64)
+
+    def course_sets(self, f: Any, n: int, m: int, steps: int, stages: int) -> None:
+        """``/sets`` of a course (U, D, step_seconds) and ``/course``: one group per stage."""
+        g = self.group(f, "/", "sets", "sets")
+        self.members(g, "/sets", ["U", "D", "step_seconds"])
+        self.polytope(g, "/sets", "U", m)
+        self.polytope(g, "/sets", "D", n)
+        self.dataset(g, "/sets", "step_seconds", (steps + 1,), _FLOAT64)
+        if stages < 1:
+            raise _Bad("/", f"attribute 'stages' is {stages}, expected at least 1")
+        course = self.group(f, "/", "course", "course")
+        if self.groups["/course"]["stages"] != stages:
+            raise _Bad("/course", f"attribute 'stages' is {self.groups['/course']['stages']}, the root's is {stages}")
+        self.numbered_members(course, "/course", "stages", stages)
+        for s in range(stages):
+            path = f"/course/{s}"
+            stage = self.group(course, "/course", str(s), "stage")
+            self.members(stage, path, [*_STAGE_UNIONS, "R", "P", "alone"])
+            for key in _STAGE_UNIONS:
+                self.union(stage, path, key, n)
+            self.sequence(stage, path, "R", steps + 1, n)
+            self.sequence(stage, path, "P", steps + 1, n)
+            alone = self.group(stage, path, "alone", "alone")
+            a_path = f"{path}/alone"
+            a_steps = self.groups[a_path]["steps"]
+            if a_steps < 0 or a_steps > steps:
+                raise _Bad(a_path, f"attribute 'steps' is {a_steps}, expected 0 to the course's {steps}")
+            self.members(alone, a_path, ["R", "P", "W", "step_seconds"])
+            self.sequence(alone, a_path, "R", a_steps + 1, n)
+            self.sequence(alone, a_path, "P", a_steps + 1, n)
+            self.union(alone, a_path, "W", n)
+            self.dataset(alone, a_path, "step_seconds", (a_steps + 1,), _FLOAT64)
 
     def polytope(self, parent: Any, where: str, name: str, dim: int) -> None:
         path = _join(where, name)
@@ -985,7 +1073,7 @@ class _Checker:
 
     # -- the result --------------------------------------------------------------------
 
-    def build(self, where: str) -> ReachResult:
+    def build(self, where: str) -> ReachResult | CourseResult:
         root = self.groups["/"]
         arith = arithmetic(root["arithmetic"])
         self.at = "/"
@@ -1014,6 +1102,8 @@ class _Checker:
         system = AffineSystem(A, B, c, arith)
         controls = self.polytope_of("/sets/U", arith)
         domain = self.polytope_of("/sets/D", arith)
+        if self.course:
+            return self.build_course(scenario, arith, system, controls, domain)
         goal = self.union_of("/sets/G", arith)
         obstacle = self.union_of("/sets/O", arith)
         disturbance, E = None, None
@@ -1031,6 +1121,43 @@ class _Checker:
         return ReachResult(
             scenario, arith.name, problem, sets, root["max_steps"], root["seconds"], root["navreach_version"]
         )
+
+    def build_course(self, scenario: Any, arith: Arithmetic, system: AffineSystem, controls: Polytope, domain: Polytope) -> CourseResult:
+        root = self.groups["/"]
+        count = root["stages"]
+        if scenario.course is None or len(scenario.course) != count:
+            raise _Bad("/", f"attribute 'stages' is {count}, but the stored scenario is not a course of {count} obstacles")
+        stages, stage_sets = [], []
+        for s in range(count):
+            path = f"/course/{s}"
+            attrs = self.groups[path]
+            unions = {key: self.union_of(f"{path}/{key}", arith) for key in _STAGE_UNIONS}
+            alone_attrs = self.groups[f"{path}/alone"]
+            repeats = alone_attrs["repeats"]
+            alone = ReachSets(
+                self.sequence_of(f"{path}/alone/R", arith),
+                self.sequence_of(f"{path}/alone/P", arith),
+                alone_attrs["fixed_point"],
+                None if repeats == NO_REPEAT else repeats,
+                [float(v) for v in self.values(f"{path}/alone/step_seconds", arith)],
+            )
+            stages.append(
+                CourseStage(
+                    name=attrs["name"], direction=attrs["direction"], goal=unions["G"], obstacle=unions["O"],
+                    back=unions["B"], avoid=unions["A"], leap=unions["L"],
+                )
+            )
+            stage_sets.append(
+                StageSets(
+                    self.sequence_of(f"{path}/R", arith), self.sequence_of(f"{path}/P", arith), unions["W"],
+                    alone, self.union_of(f"{path}/alone/W", arith), unions["DL"],
+                )
+            )
+        repeats = root["repeats"]
+        step_seconds = [float(v) for v in self.values("/sets/step_seconds", arith)]
+        sets = CourseSets(stage_sets, root["fixed_point"], None if repeats == NO_REPEAT else repeats, step_seconds)
+        problem = CourseProblem(system, controls, domain, tuple(stages))
+        return CourseResult(scenario, arith.name, problem, sets, root["max_steps"], root["seconds"], root["navreach_version"])
 
     def values(self, path: str, arith: Arithmetic) -> np.ndarray:
         """The checked values at *path* in *arith*'s number type (the ``_exact`` ones in
