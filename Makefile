@@ -56,6 +56,7 @@ test: $(STAMP)
 # hypothesis examples than `make test` runs.
 fuzz: $(STAMP)
 	HYPOTHESIS_PROFILE=thorough $(BIN)/python -m pytest -q tests/test_store.py -k fuzz
+	HYPOTHESIS_PROFILE=thorough $(BIN)/python -m pytest -q tests/test_fuzz_inputs.py
 
 bench: $(STAMP)
 	$(BIN)/python bench/run.py $(BENCH_ARGS)
