@@ -13,12 +13,13 @@ from typing import Any
 import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from texts import SCENARIOS
 from typer.testing import CliRunner
 
 from navreach.cli import app
 from navreach.errors import NavreachError
 from navreach.scenario import parse_scenario
+
+from texts import SCENARIOS
 
 BASE = yaml.safe_load((SCENARIOS / "gap.yaml").read_text(encoding="utf-8"))
 
