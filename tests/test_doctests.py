@@ -7,7 +7,7 @@ import importlib
 
 import pytest
 
-MODULES = ["navreach.files", "navreach.firmware.ctext", "navreach.firmware.emulation", "navreach.firmware.template", "navreach.geometry.planar"]
+MODULES = ["navreach.export", "navreach.files", "navreach.firmware.ctext", "navreach.firmware.emulation", "navreach.firmware.template", "navreach.geometry.planar"]
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -73,6 +73,7 @@ _EXPORTS = {
     "simulate": "simulate",
     "simulate_trials": "simulate",
     "trial_seed": "simulate",
+    "export_sets": "export",
 }
 
 __all__ = ["__version__", *_EXPORTS]
@@ -111,6 +112,7 @@ def __dir__() -> list[str]:
 if TYPE_CHECKING:  # the same names, for type checkers and editors (re-exported through __all__)
     from .control import ControlChoice, boundary_distance, classify_states, control_relation, robust_control  # noqa: F401
     from .errors import FirmwareError, FormatError, GeometryError, NavreachError, QueryError, ScenarioError  # noqa: F401
+    from .export import export_sets  # noqa: F401
     from .geometry import EXACT, FLOAT, AffineSystem, Polytope, Union, minkowski_sum, pontryagin_difference  # noqa: F401
     from .problem import NavigationProblem, build_problem  # noqa: F401
     from .query import StateReport, query_states  # noqa: F401

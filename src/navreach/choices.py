@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from enum import StrEnum
 
-__all__ = ["ArithmeticName", "Policy", "NoiseMode", "Outcome", "FigureKind", "Precision", "Region", "ScenarioKind", "choice_values"]
+__all__ = ["ArithmeticName", "Policy", "NoiseMode", "Outcome", "FigureKind", "ExportFormat", "Precision", "Region", "ScenarioKind", "choice_values"]
 
 
 class ArithmeticName(StrEnum):
@@ -66,6 +66,14 @@ class FigureKind(StrEnum):
     FUNNEL = "funnel"
     SAGITTAL = "sagittal"
     BOTH = "both"
+
+
+class ExportFormat(StrEnum):
+    """The file formats of ``navreach export``: the sets as polygons for other tools."""
+
+    JSON = "json"
+    CSV = "csv"
+    GEOJSON = "geojson"
 
 
 class Precision(StrEnum):

@@ -20,7 +20,7 @@ from rich.table import Table
 from typer.core import TyperGroup
 
 from ._version import __version__
-from .choices import ArithmeticName, FigureKind, NoiseMode, Policy, Precision
+from .choices import ArithmeticName, ExportFormat, FigureKind, NoiseMode, Policy, Precision
 from .errors import NavreachError, QueryError
 from .files import Interrupted, interruption, note_interruption, refuse_inputs_as_outputs
 from .limits import MAX_SEED, MAX_STEPS, MAX_STRIDES, MAX_TRIALS
@@ -588,6 +588,45 @@ def plot(
         save_figure(result, target, figure, loaded, dpi, other, loaded_other, max_k=max_k, outlines=outlines, label_bands=labels)
         both = f"{result_file} and {compare}" if compare is not None else f"{result_file}"
         out.print(f"{result.scenario.name}: {both} -> {target}", markup=False)
+
+    _run(action)
+
+
+@app.command()
+def export(
+    result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
+    output: Path | None = typer.Option(
+        None, "-o", "--output", help="The file; - writes to standard output. Default: <stem>.<format> here."
+    ),
+    fmt: ExportFormat | None = typer.Option(
+        None, "--format", help="json (any dimension), csv or geojson (planar states). Default: from the suffix of -o (.json, .csv, .geojson); json for - or no -o."
+    ),
+) -> None:
+    """Write every set of a result as polygons for other tools: D, G, O, each R_k and P_k
+    (robust: C_k, E_k and P_k), with k and the piece's index (docs/export-formats.md)."""
+    from .export import SUFFIXES, export_sets
+    from .store import read_result
+
+    if fmt is not None:
+        chosen = fmt.value
+    elif output is None or str(output) == "-":
+        chosen = ExportFormat.JSON.value
+    elif output.suffix.lower() in SUFFIXES:
+        chosen = SUFFIXES[output.suffix.lower()]
+    else:
+        given = f"suffix {output.suffix!r}" if output.suffix else "no suffix"
+        raise typer.BadParameter(f"cannot tell the format of {output} ({given}); give --format json, csv or geojson", param_hint="--format")
+    target = output if output is not None else Path(f"{result_file.stem}.{chosen}")
+    streamed = str(target) == "-"
+
+    def action() -> None:
+        if not streamed:
+            refuse_inputs_as_outputs([target], [result_file])
+        result = read_result(result_file)
+        count = export_sets(result, target, chosen)
+        if not streamed:
+            pieces = f"{count} piece" + ("" if count == 1 else "s")
+            out.print(f"{result.scenario.name}: {result_file} -> {target} ({chosen}, {pieces})", markup=False)
 
     _run(action)
 

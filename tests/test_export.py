@@ -1,0 +1,310 @@
+"""Tests of navreach.export and ``navreach export``: the sets as JSON, CSV and GeoJSON.
+
+Every file is read back with a plain reader (``json``, ``csv``) and each polygon is
+checked against the piece it names: the same area (shoelace) as ``piece.volume()``, its
+vertices inside the piece and counter-clockwise, and every piece of every set present
+once.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner, Result
+
+from navreach import FLOAT, compute_reach, load_scenario, parse_scenario, write_result
+from navreach.cli import app
+from navreach.errors import NavreachError, OptionError
+from navreach.export import CSV_COLUMNS, EXPORT_FORMAT, GEOJSON_NOTE, export_sets, exported_pieces, format_sets
+from navreach.result import ReachResult
+
+from clicheck import assert_error, assert_usage_error
+from texts import SCENARIOS, SLIDER_YAML, TINY_YAML
+
+#: A 3-D affine system: JSON works, CSV and GeoJSON (polygons) do not.
+CUBE_YAML = """\
+kind: affine
+name: cube
+system: {A: [[1, 0, 0], [0, 1, 0], [0, 0, 1]], B: [[1], [0], [0]]}
+controls: {lower: [-1], upper: [1]}
+domain: {lower: [-2, -1, -1], upper: [2, 1, 1]}
+goal:
+  - {lower: [-0.5, -0.5, -0.5], upper: [0.5, 0.5, 0.5]}
+max_steps: 1
+"""
+
+#: Areas agree to rounding: both are the shoelace formula on the same doubles.
+AREA_REL = 1e-12
+
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def tiny() -> ReachResult:
+    return compute_reach(parse_scenario(TINY_YAML))
+
+
+@pytest.fixture(scope="module")
+def tiny_exact() -> ReachResult:
+    return compute_reach(parse_scenario(TINY_YAML), "exact")
+
+
+@pytest.fixture(scope="module")
+def slider() -> ReachResult:
+    return compute_reach(parse_scenario(SLIDER_YAML))
+
+
+@pytest.fixture(scope="module")
+def robust() -> ReachResult:
+    """gap-robust's robust sets C_0 .. C_4 and E_0 .. E_4."""
+    return compute_reach(load_scenario(SCENARIOS / "gap-robust.yaml"), max_steps=4)
+
+
+@pytest.fixture(scope="module")
+def results(tiny: ReachResult, tiny_exact: ReachResult, slider: ReachResult, robust: ReachResult) -> dict[str, ReachResult]:
+    return {"tiny": tiny, "tiny-exact": tiny_exact, "slider": slider, "robust": robust}
+
+
+NAMES = ["tiny", "tiny-exact", "slider", "robust"]
+
+
+def _source(result: ReachResult, name: str, k: int | None) -> list[Any]:
+    """The pieces of the set that an exported polygon names."""
+    pb = result.problem
+    if name in ("D", "G", "O"):
+        assert k is None
+        return {"D": [pb.domain], "G": pb.goal.pieces, "O": pb.obstacle.pieces}[name]
+    assert isinstance(k, int) and 0 <= k <= result.sets.K
+    if name in ("R", "C"):
+        assert (name == "C") == result.robust
+        return result.R[k].pieces
+    if name == "E":
+        assert result.robust
+        return result.targets[k].pieces
+    assert name == "P"
+    return result.P[k].pieces
+
+
+def _expected_keys(result: ReachResult) -> list[tuple[str, int | None, int]]:
+    pb = result.problem
+    keys: list[tuple[str, int | None, int]] = [("D", None, 0)]
+    keys += [("G", None, i) for i in range(len(pb.goal))] + [("O", None, i) for i in range(len(pb.obstacle))]
+    families = [("C", result.R), ("E", result.targets)] if result.robust else [("R", result.R)]
+    for name, sets in [*families, ("P", result.P)]:
+        keys += [(name, k, i) for k, union in enumerate(sets) for i in range(len(union))]
+    return keys
+
+
+def _shoelace(V: np.ndarray) -> float:
+    """Signed area: positive for counter-clockwise vertices."""
+    x, y = V[:, 0], V[:, 1]
+    return float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))) / 2.0
+
+
+def _check_polygons(result: ReachResult, polygons: dict[tuple[str, int | None, int], np.ndarray]) -> None:
+    """Each polygon is its piece: the same area, counter-clockwise, vertices inside."""
+    assert list(polygons) == _expected_keys(result)
+    for (name, k, index), V in polygons.items():
+        piece = _source(result, name, k)[index]
+        area = _shoelace(V)
+        assert area > 0, (name, k, index)  # counter-clockwise
+        assert area == pytest.approx(piece.volume(), rel=AREA_REL), (name, k, index)
+        # An exact piece's vertices are written as the nearest doubles: within the float
+        # mode's containment tolerance of the piece.
+        assert np.all(piece.to(FLOAT).contains_points(V)), (name, k, index)
+        assert len(V) == len(piece.vertices)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_json_reads_back_as_the_sets(results: dict[str, ReachResult], name: str, tmp_path: Path) -> None:
+    result = results[name]
+    target = tmp_path / "sets.json"
+    count = export_sets(result, target, "json")
+    data = json.loads(target.read_text(encoding="utf-8"))
+    sc = result.scenario
+    assert {key: data[key] for key in ("format", "scenario", "scenario_sha256", "arithmetic", "robust", "K", "state_names", "units")} == {
+        "format": EXPORT_FORMAT,
+        "scenario": sc.name,
+        "scenario_sha256": sc.sha256,
+        "arithmetic": result.arithmetic,
+        "robust": result.robust,
+        "K": result.sets.K,
+        "state_names": list(sc.state_names),
+        "units": list(sc.units),
+    }
+    assert count == len(data["sets"])
+    polygons = {}
+    for entry in data["sets"]:
+        assert set(entry) == {"set", "k", "piece", "vertices", "A", "b"}
+        V, A, b = np.array(entry["vertices"]), np.array(entry["A"]), np.array(entry["b"])
+        # The halfspaces hold the vertices, each facet through at least two of them.
+        slack = b[:, None] - A @ V.T
+        assert slack.min() > -1e-9 and np.all((np.abs(slack) < 1e-9).sum(axis=1) >= 2)
+        polygons[(entry["set"], entry["k"], entry["piece"])] = V
+    _check_polygons(result, polygons)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_csv_reads_back_as_the_sets(results: dict[str, ReachResult], name: str, tmp_path: Path) -> None:
+    result = results[name]
+    target = tmp_path / "sets.csv"
+    export_sets(result, target, "csv")
+    with open(target, newline="", encoding="utf-8") as handle:
+        rows = list(csv.DictReader(handle))
+    x, y = result.scenario.state_names
+    assert list(rows[0]) == [*CSV_COLUMNS, x, y]
+    vertices: dict[tuple[str, int | None, int], list[tuple[int, float, float]]] = defaultdict(list)
+    for row in rows:
+        key = (row["set"], int(row["k"]) if row["k"] else None, int(row["piece"]))
+        vertices[key].append((int(row["vertex"]), float(row[x]), float(row[y])))
+    polygons = {}
+    for key, points in vertices.items():
+        assert [p[0] for p in points] == list(range(len(points)))  # in ring order, from 0
+        polygons[key] = np.array([p[1:] for p in points])
+    _check_polygons(result, polygons)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_geojson_is_a_feature_collection_of_the_sets(results: dict[str, ReachResult], name: str, tmp_path: Path) -> None:
+    result = results[name]
+    target = tmp_path / "sets.geojson"
+    export_sets(result, target, "geojson")
+    data = json.loads(target.read_text(encoding="utf-8"))
+    assert data["type"] == "FeatureCollection"
+    meta = data["navreach"]
+    assert meta["format"] == EXPORT_FORMAT and meta["scenario_sha256"] == result.scenario.sha256 and meta["note"] == GEOJSON_NOTE
+    assert meta["state_names"] == list(result.scenario.state_names)
+    polygons = {}
+    for feature in data["features"]:
+        assert feature["type"] == "Feature" and set(feature["properties"]) == {"set", "k", "piece"}
+        geometry = feature["geometry"]
+        assert geometry["type"] == "Polygon" and len(geometry["coordinates"]) == 1  # an exterior ring, no holes
+        (ring,) = geometry["coordinates"]
+        assert len(ring) >= 4 and ring[0] == ring[-1]  # closed
+        props = feature["properties"]
+        polygons[(props["set"], props["k"], props["piece"])] = np.array(ring[:-1])
+    _check_polygons(result, polygons)
+
+
+def test_robust_sets_are_named_C_E_and_P(robust: ReachResult) -> None:
+    names = {(p.set, p.k) for p in exported_pieces(robust)}
+    assert {n for n, _ in names} == {"D", "G", "O", "C", "E", "P"}
+    assert ("C", 0) in names and ("E", robust.sets.K) in names
+    # E_k = C_k (-) W lies inside C_k.
+    for p in exported_pieces(robust):
+        if p.set == "E":
+            assert np.all(robust.R[p.k].contains_points(p.vertices))
+
+
+def test_json_in_any_dimension_and_polygons_only_in_the_plane(tmp_path: Path) -> None:
+    cube = compute_reach(parse_scenario(CUBE_YAML))
+    data = json.loads(format_sets(cube, "json"))
+    assert data["state_names"] == ["q1", "q2", "q3"]
+    for entry in data["sets"]:
+        V = np.array(entry["vertices"])
+        assert V.shape[1] == 3
+        assert np.all(_source(cube, entry["set"], entry["k"])[entry["piece"]].contains_points(V))
+    for fmt in ("csv", "geojson"):
+        with pytest.raises(NavreachError) as info:
+            export_sets(cube, tmp_path / f"cube.{fmt}", fmt)
+        message = str(info.value)
+        assert f"the {fmt} export draws polygons and needs a planar state (2 components); scenario 'cube' has 3" in message
+        assert "\n" not in message
+    with pytest.raises(OptionError, match="unknown export format 'xml'; expected one of: json, csv, geojson"):
+        export_sets(cube, tmp_path / "cube.xml", "xml")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_same_result_gives_the_same_bytes(tiny: ReachResult, tmp_path: Path) -> None:
+    for fmt in ("json", "csv", "geojson"):
+        first, second = tmp_path / f"a.{fmt}", tmp_path / f"b.{fmt}"
+        export_sets(tiny, first, fmt)
+        export_sets(tiny, second, fmt)
+        assert first.read_bytes() == second.read_bytes() == format_sets(tiny, fmt).encode("utf-8")
+        assert b"-0.0," not in first.read_bytes()  # no minus zeros
+
+
+def test_a_state_name_that_is_a_column_is_refused() -> None:
+    text = SLIDER_YAML + "state_names: [k, v]\n"
+    result = compute_reach(parse_scenario(text), max_steps=1)
+    with pytest.raises(NavreachError, match="cannot write csv: the state component 'k' has the name of a column"):
+        format_sets(result, "csv")
+    assert json.loads(format_sets(result, "json"))["state_names"] == ["k", "v"]
+
+
+def test_a_failed_export_writes_nothing(tiny: ReachResult, tmp_path: Path) -> None:
+    target = tmp_path / "sets.json"
+    target.write_text("old", encoding="utf-8")
+    with pytest.raises(NavreachError, match="does not exist"):
+        export_sets(tiny, tmp_path / "missing" / "sets.json", "json")
+    cube = compute_reach(parse_scenario(CUBE_YAML))
+    with pytest.raises(NavreachError):
+        export_sets(cube, target, "csv")
+    assert target.read_text(encoding="utf-8") == "old" and [p.name for p in tmp_path.iterdir()] == ["sets.json"]
+
+
+# --------------------------------------------------------------------------------------
+# navreach export
+
+
+def _invoke(*args: Any) -> Result:
+    return runner.invoke(app, [str(a) for a in args])
+
+
+@pytest.fixture(scope="module")
+def tiny_file(tiny: ReachResult, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("result") / "tiny.h5"
+    write_result(tiny, path)
+    return path
+
+
+def test_cli_export_writes_each_format(tiny_file: Path, tiny: ReachResult, tmp_path: Path) -> None:
+    count = len(exported_pieces(tiny))
+    for fmt in ("json", "csv", "geojson"):
+        target = tmp_path / f"sets.{fmt}"
+        result = _invoke("export", tiny_file, "--format", fmt, "-o", target)
+        assert result.exit_code == 0, (result.stdout, result.stderr)
+        assert result.stdout.strip() == f"tiny: {tiny_file} -> {target} ({fmt}, {count} pieces)"
+        assert target.read_text(encoding="utf-8") == format_sets(tiny, fmt)
+
+
+def test_cli_export_infers_the_format_and_the_file(tiny_file: Path, tiny: ReachResult, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    target = tmp_path / "sets.GeoJSON"
+    assert _invoke("export", tiny_file, "-o", target).exit_code == 0
+    assert target.read_text(encoding="utf-8") == format_sets(tiny, "geojson")
+    monkeypatch.chdir(tmp_path)
+    assert _invoke("export", tiny_file).exit_code == 0
+    assert (tmp_path / "tiny.json").read_text(encoding="utf-8") == format_sets(tiny, "json")
+    assert _invoke("export", tiny_file, "--format", "csv").exit_code == 0
+    assert (tmp_path / "tiny.csv").read_text(encoding="utf-8") == format_sets(tiny, "csv")
+
+
+def test_cli_export_to_standard_output(tiny_file: Path, tiny: ReachResult) -> None:
+    result = _invoke("export", tiny_file, "-o", "-", "--format", "csv")
+    assert result.exit_code == 0, result.stderr
+    assert result.stdout == format_sets(tiny, "csv") and result.stderr == ""
+    rows = list(csv.reader(io.StringIO(result.stdout)))
+    assert rows[0] == ["set", "k", "piece", "vertex", "x", "xdot"]
+    result = _invoke("export", tiny_file, "-o", "-")  # json by default
+    assert result.exit_code == 0 and json.loads(result.stdout)["scenario"] == "tiny"
+
+
+def test_cli_export_errors(tiny_file: Path, tmp_path: Path) -> None:
+    assert_usage_error(_invoke("export", tiny_file, "-o", tmp_path / "sets.txt"), "--format", "cannot tell the format of", "give --format json, csv or geojson")
+    assert_usage_error(_invoke("export", tiny_file, "--format", "xml"), "--format", "'xml' is not one of")
+    fake = tmp_path / "fake.h5"
+    fake.write_text("not a result", encoding="utf-8")
+    assert_error(_invoke("export", fake, "-o", tmp_path / "a.json"), f"{fake}: not an HDF5 file")
+    assert_error(_invoke("export", tiny_file, "-o", tiny_file, "--format", "json"), "refusing to write over an input of this command")
+    assert_error(_invoke("export", tiny_file, "-o", tmp_path / "no" / "a.json"), f"folder {tmp_path / 'no'} does not exist")
+    cube = tmp_path / "cube.h5"
+    write_result(compute_reach(parse_scenario(CUBE_YAML)), cube)
+    assert_error(_invoke("export", cube, "-o", tmp_path / "cube.geojson"), "needs a planar state (2 components); scenario 'cube' has 3; json works in any dimension")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cube.h5", "fake.h5"]
