@@ -11,6 +11,7 @@ from __future__ import annotations
 import ast
 import json
 import os
+import shutil
 import struct
 import subprocess
 import sys
@@ -328,6 +329,131 @@ def test_a_run_is_drawn_at_its_apex_states(gap: ReachResult, gap_runs: dict[str,
 def test_affine_funnel_axis_labels(integrator: ReachResult) -> None:
     ax = plot_funnel(integrator)
     assert ax.get_xlabel() == "p [m]" and ax.get_ylabel() == "v [m/s]"
+
+
+# --------------------------------------------------------------------------------------
+# No seams: each set is one path, and touching sets leave no light hairline between them
+
+#: The resolution at which the issue saw the seams, and the one the vector files are
+#: rasterized at here.
+SEAM_DPI = 250
+
+#: How far from an edge (pixels) the sets on either side are read, and how much lighter
+#: than the lighter of them (per channel, of 255) an edge pixel may be: rounding only.
+SEAM_REACH = 3
+SEAM_TOLERANCE = 4 / 255
+
+
+def _drawn_sets(result: ReachResult) -> list[tuple[str, Any, Any]]:
+    """``(name, union, colour)`` of each filled set, in drawing order (later ones on top)."""
+    colors = band_colors(result.sets.K)
+    bands = [(f"P{k}", result.P[k], colors[k - 1]) for k in range(1, result.sets.K + 1)]
+    return [*bands, ("G", result.problem.goal, GOAL_COLOR), ("O", result.problem.obstacle, OBSTACLE_COLOR)]
+
+
+def _edge_samples(result: ReachResult, ax: Any, step: float) -> list[tuple[np.ndarray, set[str], np.ndarray]]:
+    """Points on the edges of the drawn pieces where only filled sets are near: each with
+    the sets seen within SEAM_REACH pixels (*step* pixels per data unit) and the lightest
+    colour those sets allow (their channel-wise maximum)."""
+    drawn = _drawn_sets(result)
+    # Within SEAM_REACH pixels, densely enough to see a lost strip a pixel wide.
+    angles = np.linspace(0.0, 2 * np.pi, 8, endpoint=False)
+    radii = np.linspace(0.5, SEAM_REACH, 6) / step
+    ring = np.vstack([r * np.column_stack([np.cos(angles), np.sin(angles)]) for r in radii])
+    points = []
+    for _, union, _ in drawn:
+        for piece in union.pieces:
+            V = np.asarray(piece.vertices).astype(float)
+            for a, b in zip(V, np.roll(V, -1, axis=0)):
+                points += [a + t * (b - a) for t in np.linspace(0.05, 0.95, 40)]
+    Q = np.array(points)
+    around = (Q[:, None, :] + ring[None, :, :]).reshape(-1, 2)
+    owner = np.full(len(around), -1)
+    for i, (_, union, _) in enumerate(drawn):  # the topmost set containing each point
+        owner[union.contains_points(around)] = i
+    owner = owner.reshape(len(Q), len(ring))
+    samples = []
+    for q, owners in zip(Q, owner):
+        if owners.min() < 0:
+            continue  # near a lost state or outside D: a true edge, not a seam
+        seen = {drawn[i][0] for i in owners}
+        lightest = np.max([to_rgba(drawn[i][2])[:3] for i in set(owners.tolist())], axis=0)
+        samples.append((q, seen, lightest))
+    return samples
+
+
+def _assert_no_seams(result: ReachResult, ax: Any, image: np.ndarray, scale: float) -> None:
+    """No pixel on a shared edge is lighter than the sets on both sides of it.
+
+    *image* is the rendered figure (RGB in [0, 1]) and *scale* its pixels per display
+    unit of *ax*.
+    """
+    (x0, y0), (x1, y1) = ax.transData.transform([[0.0, 0.0], [1.0, 1.0]])
+    step = min(abs(x1 - x0), abs(y1 - y0)) * scale
+    samples = _edge_samples(result, ax, step)
+    inside = [s for s in samples if len(s[1]) == 1]  # an edge two pieces of one set share
+    between = [s for s in samples if len(s[1]) == 2]
+    assert len(inside) > 50 and len(between) > 50, (len(inside), len(between))
+    height = image.shape[0]
+    for q, seen, lightest in samples:
+        x, y = ax.transData.transform(q) * scale
+        pixel = image[int(height - y), int(x), :3]
+        assert np.all(pixel <= lightest + SEAM_TOLERANCE), (q, sorted(seen), np.round(pixel * 255), np.round(lightest * 255))
+
+
+@pytest.fixture(scope="module")
+def seam_results(gap: ReachResult, robust: ReachResult) -> dict[str, ReachResult]:
+    """The gap (O of three pieces, bands that touch) and gap-robust (bands of many pieces)."""
+    return {"gap": gap, "robust": robust}
+
+
+@pytest.mark.parametrize("name", ["gap", "robust"])
+def test_each_set_is_one_path_in_svg(seam_results: dict[str, ReachResult], name: str, tmp_path: Path) -> None:
+    import xml.etree.ElementTree as ET
+
+    from matplotlib.colors import to_hex
+
+    result = seam_results[name]
+    target = tmp_path / "funnel.svg"
+    save_figure(result, target, "funnel")
+    svg = "{http://www.w3.org/2000/svg}"
+    root = ET.fromstring(target.read_text(encoding="utf-8"))
+    funnel = next(g for g in root.iter(f"{svg}g") if g.get("id") == "axes_1")
+    paths = list(funnel.iter(f"{svg}path"))
+    for set_name, union, color in _drawn_sets(result):
+        (group,) = [g for g in funnel.iter(f"{svg}g") if g.get("id") == f"navreach-{set_name}"]
+        (path,) = list(group.iter(f"{svg}path"))
+        assert path.get("d").count("M ") == len(union.pieces) and path.get("d").count("z") == len(union.pieces)
+        fill = f"fill: {to_hex(color)}"
+        assert sum(fill in (p.get("style") or "") for p in paths) == 1, set_name  # no other path of its colour
+    assert sum(len(u.pieces) for _, u, _ in _drawn_sets(result)) > len(_drawn_sets(result))  # pieces were joined
+
+
+@pytest.mark.parametrize("name", ["gap", "robust"])
+def test_no_seams_when_the_fills_are_antialiased(seam_results: dict[str, ReachResult], name: str) -> None:
+    """Agg with antialiased fills, as PDF and SVG viewers draw them: no light hairlines."""
+    result = seam_results[name]
+    ax = plot_funnel(result, label_bands=False)
+    for patch in ax.patches:
+        patch.set_antialiased(True)
+    fig = ax.figure
+    fig.set_dpi(SEAM_DPI)
+    _assert_no_seams(result, ax, _render(ax), 1.0)
+
+
+@pytest.mark.skipif(shutil.which("pdftoppm") is None, reason="needs pdftoppm (poppler) to rasterize the PDF")
+@pytest.mark.parametrize("name", ["gap", "robust"])
+def test_no_seams_in_the_pdf(seam_results: dict[str, ReachResult], name: str, tmp_path: Path) -> None:
+    from PIL import Image
+
+    result = seam_results[name]
+    fig = draw_figure(result, "funnel", label_bands=False)
+    pdf = tmp_path / "funnel.pdf"
+    fig.savefig(pdf, format="pdf")  # the axes keep the layout of this drawing
+    subprocess.run(["pdftoppm", "-r", str(SEAM_DPI), "-png", "-singlefile", str(pdf), str(tmp_path / "funnel")], check=True)
+    with Image.open(tmp_path / "funnel.png") as raster:
+        image = np.asarray(raster.convert("RGB")).astype(float) / 255.0
+    _assert_no_seams(result, fig.axes[0], image, SEAM_DPI / fig.dpi)
 
 
 # --------------------------------------------------------------------------------------

@@ -140,9 +140,9 @@ def _draw_comparison(
     fig = new_figure((13.0, 6.6))
     panels = list(fig.subplots(1, 2))
     shared: dict[str, Any] = {}
-    for ax, result, name, drawn in zip(panels, (first, second), names, plotted):
+    for ax, result, name, drawn, side in zip(panels, (first, second), names, plotted, ("left", "right")):
         title = _panel_title(result, name, outlines, max_k)
-        handles = draw_funnel(ax, result, drawn, max_k, outlines, label_bands, scale=scale, title=title)
+        handles = draw_funnel(ax, result, drawn, max_k, outlines, label_bands, scale=scale, title=title, ids=f"navreach-{side}")
         # Each panel's runs are named under it; the sets and the start marker once, below.
         own = [h for h in handles if isinstance(h, Line2D) and h.get_label() != "start"]
         if own:

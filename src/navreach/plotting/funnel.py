@@ -25,7 +25,8 @@ from matplotlib.collections import LineCollection
 from matplotlib.colors import BoundaryNorm, ListedColormap, to_rgba
 from matplotlib.lines import Line2D
 from matplotlib.offsetbox import AnchoredOffsetbox, AuxTransformBox, HPacker, TextArea
-from matplotlib.patches import Patch, Polygon
+from matplotlib.patches import Patch, PathPatch, Polygon
+from matplotlib.path import Path
 
 from ..control import boundary_segments, classify_states
 from ..errors import NavreachError
@@ -64,6 +65,22 @@ LABEL_ROOM = 0.018
 #: The corner region (a fraction of the axes' width and height) that the framed W box
 #: needs; W goes to the corner where this region covers the fewest sets and run states.
 W_CORNER = (0.3, 0.12)
+
+#: The width (points) of the stroke in its own colour around each filled set.
+#:
+#: A PDF or SVG viewer antialiases each fill on its own: where two fills of different
+#: colours meet, each covers part of the pixels on the edge and the white beneath shows
+#: through both, a light hairline.  Each set is drawn as one path (so its own pieces
+#: share no antialiased edge) and stroked with its own colour: the stroke dilates the set
+#: by half its width, so that at a shared edge the earlier set reaches under the later
+#: one and the later one's antialiased edge lies on the earlier colour instead of white.
+#: 0.3 pt is one pixel at 240 dpi, the least overlap that hides the edge at 250 dpi; the
+#: joins are round, so the dilation is half the width everywhere (a miter join would add
+#: a spike at every sharp corner, at the thin tips of the bands).  The sets are drawn in
+#: a fixed order (the bands by k, then G and O), so where they meet the later one's
+#: boundary is 0.15 pt beyond its true place, invisible at any resolution a figure is
+#: read at.
+SEAM_STROKE = 0.3
 
 #: The corners W may go to, in the order they are preferred on a tie.
 _CORNERS = (("lower left", (0, 0)), ("upper left", (0, 1)), ("lower right", (1, 0)), ("upper right", (1, 1)))
@@ -212,13 +229,16 @@ def draw_funnel(
     named: bool = True,
     scale: FunnelScale | None = None,
     title: str | None = None,
+    ids: str = "navreach",
 ) -> list[Any]:
     """Draw the funnel in *ax* (the arguments checked already); return the legend handles.
 
     The title names the scenario when *named* (a figure title may name it instead);
     *title* replaces it.  Without a *scale* the panel has its own colour bar and the
     axes' limits are D's box; with one (a comparison) the colours and limits are the
-    scale's and the caller draws the colour bar (:func:`draw_band_colorbar`).
+    scale's and the caller draws the colour bar (:func:`draw_band_colorbar`).  Each
+    filled set is one patch named ``<ids>-D``, ``<ids>-G``, ``<ids>-O`` and ``<ids>-P<k>``
+    (the ``id`` of its group in an SVG file; *ids* tells panels apart).
     """
     sc, pb = result.scenario, result.problem
     count = shown_bands(result, max_k)
@@ -229,9 +249,9 @@ def draw_funnel(
     ax.set_xlim(xlo, xhi)
     ax.set_ylim(ylo, yhi)
     ax.set_facecolor(OUTSIDE_COLOR)
-    # Fills are drawn without antialiasing: adjacent pieces then leave no hairline seams,
-    # and every pixel inside a set has exactly the set's colour.
-    _fill(ax, [_vertices(pb.domain)], LOST_COLOR, 0.5)
+    # Each set is one patch (_fill), drawn without antialiasing in a PNG: every pixel
+    # inside a set has exactly the set's colour, and PDF and SVG show no seams.
+    _fill(ax, [_vertices(pb.domain)], LOST_COLOR, 0.5, gid=f"{ids}-D", stroke=False)
     if outlines:
         # The outlines are those of R_k (robust: C_k), not of the sets the controls land
         # in (targets: E_k for a robust result).
@@ -243,9 +263,9 @@ def draw_funnel(
             ax.add_collection(LineCollection(list(segments), colors=[colors[k - 1]], linewidths=1.3, zorder=2))
     else:
         for k in range(1, count + 1):
-            _fill(ax, [_vertices(p) for p in result.P[k].pieces], colors[k - 1], 1)
-    _fill(ax, [_vertices(p) for p in pb.goal.pieces], GOAL_COLOR, 1.5)
-    _fill(ax, [_vertices(p) for p in pb.obstacle.pieces], OBSTACLE_COLOR, 1.5)
+            _fill(ax, [_vertices(p) for p in result.P[k].pieces], colors[k - 1], 1, gid=f"{ids}-P{k}")
+    _fill(ax, [_vertices(p) for p in pb.goal.pieces], GOAL_COLOR, 1.5, gid=f"{ids}-G")
+    _fill(ax, [_vertices(p) for p in pb.obstacle.pieces], OBSTACLE_COLOR, 1.5, gid=f"{ids}-O")
     if label_bands and count:
         _label_bands(ax, result, count, colors, (xlo, xhi, ylo, yhi), filled=not outlines)
     draw_disturbance(ax, result, runs, count)
@@ -396,10 +416,45 @@ def _vertices(p: Any) -> np.ndarray:
     return np.asarray(p.vertices).astype(np.float64).reshape(-1, 2)
 
 
-def _fill(ax: Axes, polygons: list[np.ndarray], color: Any, zorder: float) -> None:
-    for V in polygons:
-        if len(V) >= 3:
-            ax.add_patch(Polygon(V, closed=True, facecolor=color, edgecolor="none", linewidth=0, antialiased=False, zorder=zorder))
+def _fill(ax: Axes, polygons: list[np.ndarray], color: Any, zorder: float, gid: str | None = None, stroke: bool = True) -> None:
+    """Fill the pieces *polygons* of one set as ONE patch (see ``SEAM_STROKE``).
+
+    One compound path per set makes the set one fill: a PDF or SVG viewer antialiases
+    only its outline, so the edges its pieces share leave no seam.  With *stroke* the
+    outline is also stroked in the fill colour, which closes the seam where the set
+    meets a set of another colour.  *gid* names the patch (the ``id`` of its group in
+    an SVG file).
+    """
+    rings = [V for V in polygons if len(V) >= 3]
+    if not rings:
+        return
+    edge = color if stroke else "none"
+    width = SEAM_STROKE if stroke else 0.0
+    ax.add_patch(
+        PathPatch(_compound_path(rings), facecolor=color, edgecolor=edge, linewidth=width, joinstyle="round",
+                  antialiased=False, zorder=zorder, gid=gid)
+    )
+
+
+def _compound_path(rings: list[np.ndarray]) -> Path:
+    """One path of closed counter-clockwise rings.
+
+    Every piece winds the same way, so under the nonzero winding rule (that of Agg, PDF's
+    ``f`` and SVG's default ``fill-rule``) a point in any piece is filled, in two pieces
+    (on a shared edge, or in an overlap) too: no piece cancels another, as the even-odd
+    rule would let it.
+    """
+    vertices: list[np.ndarray] = []
+    codes: list[np.ndarray] = []
+    for V in rings:
+        x, y = V[:, 0], V[:, 1]
+        if np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)) < 0:
+            V = V[::-1]
+        ring = np.full(len(V) + 1, Path.LINETO, dtype=Path.code_type)
+        ring[0], ring[-1] = Path.MOVETO, Path.CLOSEPOLY
+        vertices += [V, V[:1]]
+        codes.append(ring)
+    return Path(np.vstack(vertices), np.concatenate(codes))
 
 
 def _label_bands(ax: Axes, result: ReachResult, count: int, colors: list, box: tuple, filled: bool) -> None:
