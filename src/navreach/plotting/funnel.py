@@ -55,6 +55,8 @@ __all__ = [
     "domain_limits",
     "disturbance_text",
     "draw_band_colorbar",
+    "draw_apex_runs",
+    "run_legend_handles",
     "FunnelScale",
 ]
 
@@ -230,6 +232,7 @@ def draw_funnel(
     scale: FunnelScale | None = None,
     title: str | None = None,
     ids: str = "navreach",
+    draw_runs: bool = True,
 ) -> list[Any]:
     """Draw the funnel in *ax* (the arguments checked already); return the legend handles.
 
@@ -238,7 +241,9 @@ def draw_funnel(
     axes' limits are D's box; with one (a comparison) the colours and limits are the
     scale's and the caller draws the colour bar (:func:`draw_band_colorbar`).  Each
     filled set is one patch named ``<ids>-D``, ``<ids>-G``, ``<ids>-O`` and ``<ids>-P<k>``
-    (the ``id`` of its group in an SVG file; *ids* tells panels apart).
+    (the ``id`` of its group in an SVG file; *ids* tells panels apart).  Without
+    *draw_runs* the runs only keep W's box clear of their states: an animation draws
+    them as they go.
     """
     sc, pb = result.scenario, result.problem
     count = shown_bands(result, max_k)
@@ -275,7 +280,8 @@ def draw_funnel(
         Patch(facecolor=OBSTACLE_COLOR, label="O (obstacle)"),
         Patch(facecolor=LOST_COLOR, edgecolor="0.4", linewidth=0.6, label=lost_label([result])),
     ]
-    handles += draw_apex_runs(ax, runs)
+    if draw_runs:
+        handles += draw_apex_runs(ax, runs)
 
     if scale is None and count:
         draw_band_colorbar(ax, [result], count, outlines)
@@ -390,12 +396,8 @@ def _free_corner(ax: Axes, result: ReachResult, runs: Sequence[Run], count: int)
 def draw_apex_runs(ax: Axes, runs: Sequence[Run]) -> list[Any]:
     """Draw *runs* in the state plane as dots joined by lines, the start marked; return
     the legend handles, one per policy and one for the start."""
-    handles: list[Any] = []
-    seen: dict[str, list[Run]] = {}
-    for run in runs:
-        seen.setdefault(run.policy, []).append(run)
     others: list[str] = []
-    for policy, group in seen.items():
+    for policy, group in _by_policy(runs).items():
         color, marker = policy_style(policy, others)
         for run in group:
             X = run.apex_array
@@ -403,6 +405,24 @@ def draw_apex_runs(ax: Axes, runs: Sequence[Run]) -> list[Any]:
                     markeredgecolor="white", markeredgewidth=0.6, zorder=4)
             ax.plot(X[0, 0], X[0, 1], linestyle="none", marker="*", markersize=13, color=color,
                     markeredgecolor="black", markeredgewidth=0.7, zorder=5)
+    return run_legend_handles(runs)
+
+
+def _by_policy(runs: Sequence[Run]) -> dict[str, list[Run]]:
+    """The runs of each policy, policies in the order they first appear."""
+    groups: dict[str, list[Run]] = {}
+    for run in runs:
+        groups.setdefault(run.policy, []).append(run)
+    return groups
+
+
+def run_legend_handles(runs: Sequence[Run]) -> list[Any]:
+    """The legend handles of *runs* as the funnel draws them: one per policy, named with
+    its outcome (:func:`~navreach.plotting.labels.run_label`), and one for the start."""
+    others: list[str] = []
+    handles: list[Any] = []
+    for policy, group in _by_policy(runs).items():
+        color, marker = policy_style(policy, others)
         handles.append(Line2D([], [], color=color, marker=marker, markersize=5, markeredgecolor="white",
                               label=run_label(policy, group)))
     if runs:

@@ -33,6 +33,7 @@ from matplotlib.axes import Axes
 from matplotlib.lines import Line2D
 
 from ..errors import NavreachError
+from ..hopper import fall_time
 from ..result import ReachResult
 from ..runs import Run, checked_runs
 from ..scenario import HopperModel
@@ -40,7 +41,7 @@ from .canvas import new_figure
 from .colors import SEGMENT_COLOR, TERRAIN_COLOR, policy_style
 from .labels import run_label
 
-__all__ = ["plot_sagittal", "draw_sagittal", "mass_center_path", "check_sagittal", "STANCE_DIP"]
+__all__ = ["plot_sagittal", "draw_sagittal", "mass_center_path", "timed_mass_center_path", "stride_time", "check_sagittal", "STANCE_DIP"]
 
 #: Depth of the drawn stance dip below y_TD, as a fraction of ``y - y_TD`` (schematic).
 STANCE_DIP = 0.15
@@ -62,14 +63,30 @@ def mass_center_path(model: HopperModel, run: Run) -> np.ndarray:
 
     The apex states of the run lie on the path, in order.
     """
+    return timed_mass_center_path(model, run)[1]
+
+
+def stride_time(model: HopperModel) -> float:
+    """The time from one apex to the next: two flights of ``s`` and the stance ``u_T``."""
+    return 2.0 * fall_time(model, model.touchdown_height) + model.stance_time
+
+
+def timed_mass_center_path(model: HopperModel, run: Run) -> tuple[np.ndarray, np.ndarray]:
+    """``(t, path)``: the path of :func:`mass_center_path` and the time of each point.
+
+    ``t`` starts at 0 at the first apex and does not decrease; apex n is reached at
+    ``n`` times :func:`stride_time`, and the last entry is when the final fall ends.
+    (Where two phases meet the point is repeated, with the same time.)
+    """
     g, y, y_td, uT = model.gravity, model.apex_height, model.touchdown_height, model.stance_time
-    s = float(np.sqrt(2.0 / g * (y - y_td)))
+    s = fall_time(model, y_td)
     t = np.linspace(0.0, s, _SAMPLES)
     tau = np.linspace(0.0, uT, _SAMPLES)
     fall = y - g * t**2 / 2  # heights while falling from the apex, t after it
     dip = y_td - STANCE_DIP * (y - y_td) * np.sin(np.pi * tau / uT)
     X, U = run.apex_array, run.control_array
-    parts = []
+    stride = 2.0 * s + uT
+    parts, times = [], []
     for n in range(run.strides):
         (x0, v0), (x1, v1) = X[n], X[n + 1]
         u = float(U[n][0])
@@ -80,17 +97,22 @@ def mass_center_path(model: HopperModel, run: Run) -> np.ndarray:
         parts.append(np.column_stack([x0 + v0 * t, fall]))
         parts.append(np.column_stack([stance, dip]))
         parts.append(np.column_stack([x_lo + v1 * t, fall[::-1]]))
-    parts.append(_final_fall(model, X[-1], s))
-    return np.concatenate(parts)
+        times += [n * stride + t, n * stride + s + tau, n * stride + s + uT + t]
+    t_last, last = _final_fall(model, X[-1], s)
+    parts.append(last)
+    times.append(run.strides * stride + t_last)
+    # Where two phases meet, the sums above may differ in the last bit: no step back.
+    return np.maximum.accumulate(np.concatenate(times)), np.concatenate(parts)
 
 
-def _final_fall(model: HopperModel, apex: np.ndarray, s: float) -> np.ndarray:
-    """The last apex's ballistic arc, down to y_TD above the terrain (or to y_TD)."""
+def _final_fall(model: HopperModel, apex: np.ndarray, s: float) -> tuple[np.ndarray, np.ndarray]:
+    """The last apex's ballistic arc, down to y_TD above the terrain (or to y_TD), and
+    the time of each of its points after the apex."""
     g, y, y_td = model.gravity, model.apex_height, model.touchdown_height
     x0, v0 = float(apex[0]), float(apex[1])
     if not model.terrain:
         t = np.linspace(0.0, s, _SAMPLES)
-        return np.column_stack([x0 + v0 * t, y - g * t**2 / 2])
+        return t, np.column_stack([x0 + v0 * t, y - g * t**2 / 2])
     T = np.asarray(model.terrain, dtype=np.float64) + [0.0, y_td]  # mass center one leg above ground
     lowest = float(T[:, 1].min())
     end = float(np.sqrt(2.0 / g * (y - lowest))) if lowest < y else s
@@ -99,13 +121,15 @@ def _final_fall(model: HopperModel, apex: np.ndarray, s: float) -> np.ndarray:
     for i in range(len(P) - 1):
         hit = _first_crossing(P[i], P[i + 1], T)
         if hit is not None:
-            return np.vstack([P[: i + 1], hit])
+            r, point = hit
+            return np.append(t[: i + 1], t[i] + r * (t[i + 1] - t[i])), np.vstack([P[: i + 1], point])
     # Beyond the terrain's ends: stop at y_TD.
-    return P[t <= s]
+    return t[t <= s], P[t <= s]
 
 
-def _first_crossing(a: np.ndarray, b: np.ndarray, T: np.ndarray) -> np.ndarray | None:
-    """The point nearest *a* where segment a-b crosses the polyline *T*, or None."""
+def _first_crossing(a: np.ndarray, b: np.ndarray, T: np.ndarray) -> tuple[float, np.ndarray] | None:
+    """``(r, point)``: the point ``a + r (b - a)`` nearest *a* where segment a-b crosses
+    the polyline *T*, or None."""
     best, point = None, None
     d = b - a
     for p, q in zip(T[:-1], T[1:]):
@@ -118,7 +142,7 @@ def _first_crossing(a: np.ndarray, b: np.ndarray, T: np.ndarray) -> np.ndarray |
         u = (w[0] * d[1] - w[1] * d[0]) / den
         if 0 <= r <= 1 and 0 <= u <= 1 and (best is None or r < best):
             best, point = r, a + r * d
-    return point
+    return None if best is None or point is None else (float(best), point)
 
 
 def plot_sagittal(result: ReachResult, runs: Sequence[Any] = (), ax: Axes | None = None) -> Axes:
@@ -158,12 +182,14 @@ def plot_sagittal(result: ReachResult, runs: Sequence[Any] = (), ax: Axes | None
     return ax
 
 
-def draw_sagittal(ax: Axes, result: ReachResult, runs: Sequence[Run], named: bool = True) -> list[Any]:
+def draw_sagittal(ax: Axes, result: ReachResult, runs: Sequence[Run], named: bool = True, draw_runs: bool = True) -> list[Any]:
     """Draw the sagittal plane in *ax* (the arguments checked already); return the legend
     handles.  The title names the scenario when *named*.
 
     The view spans the runs and the obstacle segments with some room around them (the
-    whole terrain when there are no runs), with equal scales on both axes.
+    whole terrain when there are no runs), with equal scales on both axes.  Without
+    *draw_runs* the runs set the view but are not drawn (nor named in the handles): an
+    animation draws them as they go.
     """
     sc = result.scenario
     model = sc.hopper
@@ -192,6 +218,8 @@ def draw_sagittal(ax: Axes, result: ReachResult, runs: Sequence[Run], named: boo
         for run in group:
             path = mass_center_path(model, run)
             paths.append(path)
+            if not draw_runs:
+                continue
             ax.plot(path[:, 0], path[:, 1], color=color, linewidth=1.5, zorder=4)
             _direction_arrows(ax, model, run, color)
             X = run.apex_array
@@ -199,9 +227,10 @@ def draw_sagittal(ax: Axes, result: ReachResult, runs: Sequence[Run], named: boo
                     color=color, markeredgecolor="black", markeredgewidth=0.5, zorder=5)
             ax.plot(X[0, 0], model.apex_height, linestyle="none", marker="*", markersize=12, color=color,
                     markeredgecolor="black", markeredgewidth=0.7, zorder=6)
-        handles.append(Line2D([], [], color=color, linewidth=1.5, marker=marker, markersize=4,
-                              markeredgecolor="black", markeredgewidth=0.5, label=run_label(policy, group)))
-    if runs:
+        if draw_runs:
+            handles.append(Line2D([], [], color=color, linewidth=1.5, marker=marker, markersize=4,
+                                  markeredgecolor="black", markeredgewidth=0.5, label=run_label(policy, group)))
+    if runs and draw_runs:
         handles.append(Line2D([], [], linestyle="none", marker="*", markersize=10, color="0.6",
                               markeredgecolor="black", label="start"))
 
