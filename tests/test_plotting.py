@@ -31,23 +31,30 @@ from navreach.errors import NavreachError
 from navreach.hopper import fall_time
 from navreach.plotting import (
     DISTURBANCE_COLOR,
+    FRAMES_PER_STRIDE,
     GOAL_COLOR,
+    HOLD_FRAMES,
     LOST_COLOR,
     OBSTACLE_COLOR,
     STANCE_DIP,
+    AnimationInfo,
     RunFile,
     band_colors,
     disturbance_text,
     draw_figure,
+    frame_times,
     mass_center_path,
     panel_names,
     parse_run,
     plot_funnel,
     plot_sagittal,
     read_run,
+    save_animation,
     save_figure,
 )
+from navreach.plotting.animate import MAX_ANIMATED_STRIDES
 from navreach.plotting.labels import run_label
+from navreach.plotting.sagittal import stride_time, timed_mass_center_path
 from navreach.result import ReachResult
 from navreach.runs import Run, write_run
 from navreach.simulate import simulate, trial_seed
@@ -765,6 +772,104 @@ def test_sagittal_figure_draws_terrain_segments_and_runs(gap: ReachResult, gap_r
 
 
 # --------------------------------------------------------------------------------------
+# Animations of runs
+
+
+@pytest.fixture(scope="module")
+def gap_gif(gap: ReachResult, gap_runs: dict[str, Path], tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, AnimationInfo]:
+    """The gap's navreach run (5 strides), animated at the default resolution."""
+    folder = tmp_path_factory.mktemp("animation")
+    target = folder / "gap-navreach.gif"
+    info = save_animation(gap, target, [read_run(gap_runs["navreach"])])
+    assert _files(folder) == [target.name]  # no temporary file left behind
+    return target, info
+
+
+def _documented_frames(model: Any, strides: int) -> int:
+    """The module docstring's count: FRAMES_PER_STRIDE per stride, the last fall in steps
+    of at most a stride's step (it lands one leg above flat ground: a fall of s), and the
+    frame at 0."""
+    s = fall_time(model, model.touchdown_height)
+    step = (2 * s + model.stance_time) / FRAMES_PER_STRIDE
+    return FRAMES_PER_STRIDE * strides + int(np.ceil(s / step)) + 1
+
+
+def test_an_animation_has_the_documented_frames(gap: ReachResult, gap_runs: dict[str, Path], gap_gif: tuple[Path, AnimationInfo]) -> None:
+    from PIL import Image
+
+    from navreach.plotting.animate import ANIMATION_DPI, ANIMATION_SIZE, FRAMES_PER_SECOND
+
+    target, info = gap_gif
+    run = read_run(gap_runs["navreach"])
+    count = _documented_frames(gap.scenario.hopper, run.strides)
+    assert (run.strides, count) == (5, 66)
+    assert info.frames == count and info.seconds == pytest.approx((count + HOLD_FRAMES) / FRAMES_PER_SECOND)
+    with Image.open(target) as gif:
+        assert gif.format == "GIF" and gif.n_frames == count  # the held frames are merged into the last
+        assert gif.size == (round(ANIMATION_SIZE[0] * ANIMATION_DPI), round(ANIMATION_SIZE[1] * ANIMATION_DPI)) == (780, 336)
+        durations, frames = [], []
+        for i in range(gif.n_frames):
+            gif.seek(i)
+            durations.append(gif.info["duration"])
+            frames.append(np.asarray(gif.convert("RGB")).astype(int))
+    frame_ms = 1000 // FRAMES_PER_SECOND
+    assert durations == [frame_ms] * (count - 1) + [frame_ms * (HOLD_FRAMES + 1)]
+    # Frames differ where things move, and only there: the sets and axes stay put.
+    first, middle, last = frames[0], frames[count // 2], frames[-1]
+    changed = np.abs(first - middle).max(axis=2) > 0
+    assert 0.001 < changed.mean() < 0.1
+    assert np.abs(middle - last).max() > 0
+
+
+def test_frame_times_follow_the_strides(gap: ReachResult, gap_runs: dict[str, Path]) -> None:
+    model = gap.scenario.hopper
+    runs = [read_run(gap_runs["navreach"]), read_run(gap_runs["max-accel"])]  # 5 and 4 strides
+    times = frame_times(model, runs)
+    stride = stride_time(model)
+    assert stride == pytest.approx(2 * fall_time(model, model.touchdown_height) + model.stance_time)
+    step = stride / FRAMES_PER_STRIDE
+    assert times[0] == 0.0 and np.all(np.diff(times) > 0) and np.all(np.diff(times) <= step * (1 + 1e-12))
+    assert np.allclose(times[: 5 * FRAMES_PER_STRIDE + 1], np.arange(5 * FRAMES_PER_STRIDE + 1) * step)
+    ends = [timed_mass_center_path(model, run)[0][-1] for run in runs]
+    assert times[-1] == pytest.approx(max(ends))  # until the last one has landed
+    assert len(frame_times(model, runs[:1])) == _documented_frames(model, 5)
+
+
+def test_the_timed_path_reaches_apex_n_at_n_strides(gap: ReachResult, gap_runs: dict[str, Path]) -> None:
+    model = gap.scenario.hopper
+    run = read_run(gap_runs["navreach"])
+    t, path = timed_mass_center_path(model, run)
+    assert np.array_equal(path, mass_center_path(model, run)) and len(t) == len(path)
+    assert np.all(np.diff(t) >= 0)
+    for n, (x, _) in enumerate(run.apex_states):
+        at = np.flatnonzero(np.isclose(t, n * stride_time(model)))
+        assert len(at) and np.allclose(path[at[0]], [x, model.apex_height])
+
+
+def test_animation_errors(gap: ReachResult, integrator: ReachResult, gap_runs: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import matplotlib.animation
+
+    run = read_run(gap_runs["navreach"])
+    cases = [
+        (gap, "a.gif", [], "an animation needs at least one run to move"),
+        (integrator, "a.gif", [run], "the sagittal figure needs a hopper scenario"),
+        (gap, "a.png", [run], "a.png: cannot write: suffix '.png'; an animation file ends in .gif, .mp4"),
+        (gap, "missing/a.gif", [run], "does not exist"),
+    ]
+    long = parse_run({**run.to_json(), "apex_states": [run.start] * (MAX_ANIMATED_STRIDES + 2), "controls": [0.0] * (MAX_ANIMATED_STRIDES + 1),
+                      "outcome": "max-strides", "strides": MAX_ANIMATED_STRIDES + 1}, "long.json")
+    cases.append((gap, "a.gif", [long], f"cannot animate a run of {MAX_ANIMATED_STRIDES + 1} strides (navreach); an animation shows at most {MAX_ANIMATED_STRIDES}"))
+    for result, name, runs, fragment in cases:
+        with pytest.raises(NavreachError) as info:
+            save_animation(result, tmp_path / name, runs)
+        assert fragment in str(info.value) and "\n" not in str(info.value), str(info.value)
+    monkeypatch.setattr(matplotlib.animation.writers, "is_available", lambda name: False)
+    with pytest.raises(NavreachError, match="a.mp4: cannot write an MP4: it needs ffmpeg, which is not installed; a .gif works without it"):
+        save_animation(gap, tmp_path / "a.mp4", [run])
+    assert _files(tmp_path) == []
+
+
+# --------------------------------------------------------------------------------------
 # Run files (read and checked by navreach.runs, tests/test_runs.py)
 
 
@@ -946,3 +1051,37 @@ def test_cli_plot_compare_errors(robust_files: dict[str, Path], gap_file: Path, 
     _assert_one_line_error(_invoke("plot", nominal, "-o", target, "--compare", robust, "--compare-run", other), f"{other}: not a run of scenario 'gap-robust'")
     assert_usage_error(_invoke("plot", gap_file, "-o", target, "--compare", robust, "--kind", "map"), "--kind", "'map' is not one of")
     assert _files(tmp_path) == ["integrator.h5", "other.json"]
+
+
+@pytest.mark.slow
+def test_cli_plot_animate(gap_file: Path, gap_runs: dict[str, Path], tmp_path: Path) -> None:
+    from PIL import Image
+
+    target = tmp_path / "run.gif"
+    result = _invoke("plot", gap_file, "--run", gap_runs["navreach"], "--animate", target, "--dpi", "40")
+    assert result.exit_code == 0, (result.stdout, result.stderr)
+    assert result.stdout.strip() == f"gap: {gap_file} -> {target} (66 frames, 4.3 s)"
+    with Image.open(target) as gif:
+        assert gif.n_frames == 66 and gif.size == (520, 224)  # 13 x 5.6 inches at 40 dpi
+    assert _files(tmp_path) == ["run.gif"]  # without -o, no figure
+    # With -o, the figure too.
+    figure = tmp_path / "gap.png"
+    result = _invoke("plot", gap_file, "--run", gap_runs["navreach"], "--animate", target, "--dpi", "20", "-o", figure, "--kind", "funnel")
+    assert result.exit_code == 0, (result.stdout, result.stderr)
+    assert result.stdout.splitlines() == [f"gap: {gap_file} -> {figure}", f"gap: {gap_file} -> {target} (66 frames, 4.3 s)"]
+    assert _png_size(figure.read_bytes()) == (140, 120) and _files(tmp_path) == ["gap.png", "run.gif"]
+
+
+def test_cli_plot_animate_errors(gap_file: Path, gap_runs: dict[str, Path], robust_files: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import matplotlib.animation
+
+    run = gap_runs["navreach"]
+    assert_usage_error(_invoke("plot", gap_file, "--animate", tmp_path / "a.gif"), "--animate", "needs --run RUN.json")
+    assert_usage_error(_invoke("plot", gap_file, "--run", run, "--animate", tmp_path / "a.gif", "--compare", robust_files["robust"]), "--compare", "an animation shows one result")
+    assert_usage_error(_invoke("plot", gap_file, "--run", run, "--animate", tmp_path / "a.gif", "--kind", "funnel"), "--kind", "--animate without -o writes no figure")
+    _assert_one_line_error(_invoke("plot", gap_file, "--run", run, "--animate", tmp_path / "a.webm"), "suffix '.webm'; an animation file ends in .gif, .mp4")
+    _assert_one_line_error(_invoke("plot", gap_file, "--run", run, "--animate", run), "refusing to write over an input")
+    _assert_one_line_error(_invoke("plot", gap_file, "--run", run, "--animate", tmp_path / "a.gif", "--dpi", "1000"), "between 10 and 600 dpi")
+    monkeypatch.setattr(matplotlib.animation.writers, "is_available", lambda name: False)
+    _assert_one_line_error(_invoke("plot", gap_file, "--run", run, "--animate", tmp_path / "a.mp4"), "an MP4: it needs ffmpeg, which is not installed; a .gif works without it")
+    assert _files(tmp_path) == []

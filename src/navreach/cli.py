@@ -562,11 +562,15 @@ def plot(
     max_k: int | None = typer.Option(None, "--max-k", min=1, help="Draw the bands P_k only up to this k."),
     outlines: bool = typer.Option(False, "--outlines", help="Draw the outlines of the overlapping R_k instead of the P_k."),
     labels: bool = typer.Option(True, "--labels/--no-labels", help="Write k inside each band."),
-    dpi: int = typer.Option(100, "--dpi", min=10, max=1200, help="Resolution of a PNG."),
+    dpi: int | None = typer.Option(None, "--dpi", min=10, max=1200, help="Resolution of a PNG (default 100) and of an animation (default 60)."),
+    animate: Path | None = typer.Option(
+        None, "--animate", metavar="RUN.gif|RUN.mp4",
+        help="Animate the --run runs: the sagittal hops and the apex state stepping down the bands, and x against time. With -o the figure is written too.",
+    ),
 ) -> None:
     """Draw the apex-plane funnel and the sagittal-plane figure of a result, or the funnels
-    of two results side by side (--compare)."""
-    from .plotting import save_figure
+    of two results side by side (--compare), or animate runs (--animate)."""
+    from .plotting import save_animation, save_figure
     from .runs import read_run
     from .store import read_result
 
@@ -574,22 +578,44 @@ def plot(
         raise typer.BadParameter("needs --compare OTHER.h5, the result of the panel it is drawn on", param_hint="--compare-run")
     if compare is not None and kind in (FigureKind.SAGITTAL, FigureKind.BOTH):
         raise typer.BadParameter(f"--compare draws the two funnels only, not {kind.value!r}; give --kind funnel or leave it out", param_hint="--kind")
+    if animate is not None:
+        if compare is not None:
+            raise typer.BadParameter("an animation shows one result; draw the comparison without --animate", param_hint="--compare")
+        if not runs:
+            raise typer.BadParameter("needs --run RUN.json, the run to move", param_hint="--animate")
+        if output is None and kind is not None:
+            raise typer.BadParameter("chooses the figure of -o, and --animate without -o writes no figure", param_hint="--kind")
     default = f"{result_file.stem}-vs-{compare.stem}.png" if compare is not None else f"{result_file.stem}.png"
-    target = output if output is not None else Path(default)
+    target = output if output is not None else (Path(default) if animate is None else None)
+    options = {"max_k": max_k, "outlines": outlines, "label_bands": labels}
 
     def action() -> None:
         inputs = [result_file, *([compare] if compare is not None else []), *(runs or []), *(compare_runs or [])]
-        refuse_inputs_as_outputs([target], inputs)
+        refuse_inputs_as_outputs([p for p in (target, animate) if p is not None], inputs)
         result = read_result(result_file)
         other = read_result(compare) if compare is not None else None
         loaded = [read_run(path) for path in runs or []]
         loaded_other = [read_run(path) for path in compare_runs or []]
-        figure = None if kind is None else kind.value
-        save_figure(result, target, figure, loaded, dpi, other, loaded_other, max_k=max_k, outlines=outlines, label_bands=labels)
-        both = f"{result_file} and {compare}" if compare is not None else f"{result_file}"
-        out.print(f"{result.scenario.name}: {both} -> {target}", markup=False)
+        if target is not None:
+            figure = None if kind is None else kind.value
+            save_figure(result, target, figure, loaded, 100 if dpi is None else dpi, other, loaded_other, **options)
+            both = f"{result_file} and {compare}" if compare is not None else f"{result_file}"
+            out.print(f"{result.scenario.name}: {both} -> {target}", markup=False)
+        if animate is not None:
+            info = _animate_with_progress(save_animation, result, animate, loaded, dpi, options)
+            out.print(f"{result.scenario.name}: {result_file} -> {animate} ({info.frames} frames, {info.seconds:.1f} s)", markup=False)
 
     _run(action)
+
+
+def _animate_with_progress(save_animation, result, target: Path, runs, dpi: int | None, options: dict[str, Any]):
+    if not err.is_terminal:
+        return save_animation(result, target, runs, dpi, **options)
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    with Progress(TextColumn(f"{target.name}: frames"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=err, transient=True) as bar:
+        task = bar.add_task("frames", total=None)
+        return save_animation(result, target, runs, dpi, progress=lambda i, n: bar.update(task, completed=i + 1, total=n), **options)
 
 
 @app.command()

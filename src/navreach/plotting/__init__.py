@@ -19,6 +19,7 @@ Typical use::
     robust = navreach.read_result("gap-robust.h5")           # compute: the robust sets C_k
     nominal = navreach.read_result("gap-robust-nominal.h5")  # compute --nominal
     save_figure(nominal, "compare.png", compare=robust)      # the two funnels side by side
+    save_animation(result, "run.gif", [run])                 # the run hop by hop
 
 See ``docs/figures.md`` for what each figure shows.  Run files are read and checked by
 :mod:`navreach.runs`; ``read_run``, ``parse_run``, ``check_run`` and ``RunFile`` (the
@@ -28,6 +29,7 @@ See ``docs/figures.md`` for what each figure shows.  Run files are read and chec
 from __future__ import annotations
 
 from ..runs import RunFile, check_run, parse_run, read_run
+from .animate import ANIMATION_FORMATS, FRAMES_PER_STRIDE, HOLD_FRAMES, AnimationInfo, draw_animation, frame_times, save_animation
 from .colors import (
     BAND_COLORMAP,
     DISTURBANCE_COLOR,
@@ -44,6 +46,13 @@ from .funnel import disturbance_text, plot_funnel
 from .sagittal import STANCE_DIP, mass_center_path, plot_sagittal
 
 __all__ = [
+    "save_animation",
+    "draw_animation",
+    "frame_times",
+    "AnimationInfo",
+    "ANIMATION_FORMATS",
+    "FRAMES_PER_STRIDE",
+    "HOLD_FRAMES",
     "plot_funnel",
     "plot_sagittal",
     "draw_figure",

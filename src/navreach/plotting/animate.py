@@ -1,0 +1,445 @@
+"""Animated runs: the sagittal hops and the apex state stepping down the bands, side by side.
+
+``navreach plot RESULT.h5 --run RUN.json --animate RUN.gif`` draws three panels and moves
+the runs through them in the model's time:
+
+- the apex-plane funnel (left), drawn by :func:`~navreach.plotting.funnel.draw_funnel`,
+  with each run's apex states appearing one stride after the other, the current one
+  ringed, so that the state is seen stepping down the bands P_k towards G;
+- the sagittal plane (right, top), drawn by
+  :func:`~navreach.plotting.sagittal.draw_sagittal`, with the mass-center path of
+  :func:`~navreach.plotting.sagittal.mass_center_path` traced up to the current time and
+  the mass center as a dot;
+- the mass center's x against time (right, bottom), on the same clock, so that a back-up
+  (x falling for a while) reads at a glance; the encoded obstacle's x range is shaded and
+  a text per run says which apex it has reached and in which set.
+
+Frames sample the model's time evenly: ``FRAMES_PER_STRIDE`` frames per stride (apex to
+apex, :func:`~navreach.plotting.sagittal.stride_time`) for the strides of the longest run,
+then the time until every run's last fall has ended in steps of at most the same length,
+and the first frame at time 0: :func:`frame_times`.  The last frame is then shown
+``HOLD_FRAMES`` more times.  At ``FRAMES_PER_SECOND`` a stride plays in 0.6 s (the gap's
+hopper takes 0.72 s), and a run of n strides has ``12 n + ceil(final fall / step) + 1``
+distinct frames; a GIF merges the repeated last frame into one frame shown
+``HOLD_FRAMES / FRAMES_PER_SECOND`` seconds longer.
+
+GIF files are written by Pillow (always available with matplotlib); MP4 files need
+ffmpeg on the ``PATH``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import tempfile
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter, writers
+from matplotlib.artist import Artist
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+from ..control import classify_states
+from ..errors import NavreachError
+from ..files import atomic_output
+from ..result import ReachResult
+from ..runs import Run, checked_runs
+from ..scenario import HopperModel
+from .canvas import new_figure
+from .colors import SEGMENT_COLOR, policy_style
+from .funnel import check_funnel, draw_funnel, run_legend_handles, shown_bands
+from .labels import figure_number
+from .sagittal import check_sagittal, draw_sagittal, stride_time, timed_mass_center_path
+
+__all__ = [
+    "ANIMATION_FORMATS",
+    "ANIMATION_DPI",
+    "ANIMATION_SIZE",
+    "FRAMES_PER_STRIDE",
+    "FRAMES_PER_SECOND",
+    "HOLD_FRAMES",
+    "MAX_ANIMATED_STRIDES",
+    "AnimationInfo",
+    "check_animation",
+    "frame_times",
+    "draw_animation",
+    "save_animation",
+]
+
+#: Animation formats by file suffix, and the matplotlib writer of each.
+ANIMATION_FORMATS = {".gif": "pillow", ".mp4": "ffmpeg"}
+
+#: Frames per stride (apex to apex): enough to follow flight and stance, few enough that
+#: the gap's run of 5 strides renders in a few seconds.
+FRAMES_PER_STRIDE = 12
+
+#: The rate the file plays at: a stride lasts FRAMES_PER_STRIDE / FRAMES_PER_SECOND =
+#: 0.6 s, near the 0.72 s the gap's hopper takes.  1000 / 20 = 50 ms is a whole number of
+#: the GIF format's hundredths of a second.
+FRAMES_PER_SECOND = 20
+
+#: How many times the last frame is repeated (one second), so that the outcome can be read.
+HOLD_FRAMES = 20
+
+#: The most strides a run may have to be animated: 480 frames, 24 s.  Every frame is kept
+#: in memory until the file is written (about 0.8 MB each at ANIMATION_DPI); the
+#: bundled scenarios' runs take at most K + 10 = 30 strides.
+MAX_ANIMATED_STRIDES = 40
+
+#: The default resolution (dots per inch): 780 x 336 pixels for ANIMATION_SIZE.
+ANIMATION_DPI = 60
+
+#: The figure's size in inches: the funnel on the left, the sagittal plane and x(t) on the right.
+ANIMATION_SIZE = (13.0, 5.6)
+
+#: Resolutions an animation may be drawn at (dots per inch).
+_DPI_RANGE = (10, 600)
+
+
+@dataclass(frozen=True)
+class AnimationInfo:
+    """What :func:`save_animation` wrote.
+
+    Attributes
+    ----------
+    path
+        The file.
+    frames
+        The distinct frames (a GIF file holds this many); the last is shown
+        ``HOLD_FRAMES`` times more.
+    seconds
+        How long the file plays.
+    model_seconds
+        The model time shown: from the first apex until the last fall has ended.
+    """
+
+    path: Path
+    frames: int
+    seconds: float
+    model_seconds: float
+
+
+def check_animation(result: ReachResult, runs: Sequence[Any]) -> None:
+    """Raise NavreachError unless *result* can be animated with *runs*: a hopper
+    scenario (for the sagittal plane) and at least one run."""
+    check_sagittal(result)
+    check_funnel(result)
+    if not len(runs):
+        raise NavreachError("an animation needs at least one run to move")
+
+
+def _check_lengths(runs: Sequence[Run]) -> None:
+    for run in runs:
+        if run.strides > MAX_ANIMATED_STRIDES:
+            raise NavreachError(
+                f"cannot animate a run of {run.strides} strides ({run.policy}); an animation shows at most {MAX_ANIMATED_STRIDES}"
+                " (simulate fewer with --steps, or draw the run without --animate)"
+            )
+
+
+def frame_times(model: HopperModel, runs: Sequence[Run]) -> np.ndarray:
+    """The model time of each distinct frame, from 0 (the first apex) to the end of the
+    last run's final fall (see the module docstring).
+
+    ``FRAMES_PER_STRIDE`` frames per stride of the longest run, evenly spaced by
+    ``step = stride_time(model) / FRAMES_PER_STRIDE``; then ``ceil(tail / step)`` frames
+    spread evenly over the tail, the time after the longest run's last apex until every
+    run has landed; and the frame at 0.
+    """
+    step = stride_time(model) / FRAMES_PER_STRIDE
+    longest = max(run.strides for run in runs)
+    end = max(float(timed_mass_center_path(model, run)[0][-1]) for run in runs)
+    strides = np.arange(longest * FRAMES_PER_STRIDE + 1) * step
+    tail = end - float(strides[-1])
+    count = max(0, math.ceil(tail / step))
+    rest = float(strides[-1]) + np.arange(1, count + 1) * (tail / count) if count else np.empty(0)
+    return np.concatenate([strides, rest])
+
+
+def draw_animation(
+    result: ReachResult,
+    runs: Sequence[Any],
+    max_k: int | None = None,
+    outlines: bool = False,
+    label_bands: bool = True,
+    dpi: float = ANIMATION_DPI,
+) -> FuncAnimation:
+    """The animation of *runs* on *result* (see the module docstring), not yet written.
+
+    What does not move (the sets, axes, legends and titles) is drawn once, at *dpi*, into
+    an image behind the moving parts, so that a frame costs only what moves; the
+    animation must therefore be saved at that *dpi* (:func:`save_animation` does).
+
+    Parameters
+    ----------
+    result
+        A result of a hopper scenario.
+    runs
+        At least one run, as for :func:`~navreach.plotting.plot_funnel`.
+    max_k, outlines, label_bands
+        As for :func:`~navreach.plotting.plot_funnel`, for the funnel panel.
+    dpi
+        The resolution it will be saved at; the figure's size is rounded to an even
+        number of pixels each way (video codecs need it).
+
+    Returns
+    -------
+    FuncAnimation
+        Its figure is an Agg figure; ``animation.save(path, dpi=dpi)`` writes it.
+
+    Raises
+    ------
+    NavreachError
+        For a result that is not of a hopper scenario, no runs, a run of another
+        scenario or of more than ``MAX_ANIMATED_STRIDES`` strides, or a *max_k* below 1.
+    """
+    check_animation(result, runs)
+    shown_bands(result, max_k)
+    plotted = checked_runs(result, runs)
+    _check_lengths(plotted)
+    model = result.scenario.hopper
+    assert model is not None
+    times = frame_times(model, plotted)
+
+    fig = new_figure(_even_size(dpi))
+    fig.set_dpi(dpi)
+    grid = fig.add_gridspec(2, 2, width_ratios=[1.0, 1.3], height_ratios=[1.25, 1.0])
+    funnel, sagittal, clock = fig.add_subplot(grid[:, 0]), fig.add_subplot(grid[0, 1]), fig.add_subplot(grid[1, 1])
+    handles = draw_funnel(funnel, result, plotted, max_k, outlines, label_bands, named=False, draw_runs=False)
+    handles += draw_sagittal(sagittal, result, plotted, named=False, draw_runs=False)
+    handles += run_legend_handles(plotted)
+    _draw_clock(clock, model, plotted, float(times[-1]))
+    others: list[str] = []
+    movers = []
+    for i, run in enumerate(plotted):
+        color, marker = policy_style(run.policy, others)  # the colours the legend gives the runs
+        movers.append(_Mover(result, model, run, (color, marker), i, (funnel, sagittal, clock)))
+
+    unique: dict[str, Any] = {}
+    for handle in handles:
+        unique.setdefault(handle.get_label(), handle)
+    fig.legend(handles=list(unique.values()), loc="outside lower center", ncol=min(6, len(unique)), fontsize=8, frameon=False)
+    sc = result.scenario
+    fig.suptitle(f"{sc.name}: {sc.description}" if sc.description else sc.name, fontsize=11)
+    now = clock.axvline(0.0, color="0.3", linewidth=0.8, zorder=1)
+    for mover in movers:
+        mover.show(float(times[-1]))  # the longest texts, for the layout
+    clock.set_title("mass-center x against time", fontsize=10)
+    # The time is a text inside the axes, not a title: an axes title is lined up with
+    # the axes' other titles, which are hidden once the still parts are drawn (below).
+    timer = clock.text(0.99, 0.96, _clock_text(float(times[-1])), transform=clock.transAxes, ha="right", va="top", fontsize=8,
+                       zorder=5, bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8, "pad": 1.5})
+    fig.canvas.draw()
+    # The layout is fixed once: the texts that change from frame to frame must not move
+    # the panels (and a figure with a layout engine is drawn twice per frame saved).
+    fig.set_layout_engine(None)
+    moving = [now, timer, *(artist for mover in movers for artist in mover.show(0.0))]
+    _draw_behind(fig, moving)
+
+    def show(t: float) -> list[Any]:
+        now.set_xdata([t, t])
+        timer.set_text(_clock_text(t))
+        return [now, timer, *(artist for mover in movers for artist in mover.show(t))]
+
+    frames = [*times.tolist(), *[float(times[-1])] * HOLD_FRAMES]
+    return FuncAnimation(fig, show, frames=frames, blit=False, repeat=False, cache_frame_data=False)
+
+
+def save_animation(
+    result: ReachResult,
+    path: str | os.PathLike[str],
+    runs: Sequence[Any],
+    dpi: float | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    **options: Any,
+) -> AnimationInfo:
+    """Animate *runs* on *result* (:func:`draw_animation`) and write it to *path*.
+
+    The format comes from the suffix: ``.gif`` (Pillow) or ``.mp4`` (ffmpeg, when it is
+    installed).  The file is written atomically: on any failure no file appears and a
+    file already at *path* is left as it was.
+
+    Parameters
+    ----------
+    dpi
+        Resolution (default ``ANIMATION_DPI``).
+    progress
+        Called with ``(frame, frames)`` after each frame is drawn.
+    **options
+        ``max_k``, ``outlines`` and ``label_bands`` of :func:`draw_animation`.
+
+    Raises
+    ------
+    NavreachError
+        For an unknown suffix, an MP4 without ffmpeg, a resolution out of range, and as
+        :func:`draw_animation`; all of them before anything is drawn.
+    """
+    target = Path(path)
+    suffix = target.suffix.lower()
+    kind = ANIMATION_FORMATS.get(suffix)
+    if kind is None:
+        given = f"suffix {target.suffix!r}" if target.suffix else "no suffix"
+        raise NavreachError(f"{path}: cannot write: {given}; an animation file ends in {', '.join(ANIMATION_FORMATS)}")
+    if kind == "ffmpeg" and not writers.is_available("ffmpeg"):
+        raise NavreachError(f"{path}: cannot write an MP4: it needs ffmpeg, which is not installed; a .gif works without it")
+    dpi = ANIMATION_DPI if dpi is None else dpi
+    low, high = _DPI_RANGE
+    if not (isinstance(dpi, (int, float)) and not isinstance(dpi, bool) and low <= dpi <= high):
+        raise NavreachError(f"the resolution of an animation must be between {low} and {high} dpi, got {dpi!r}")
+    unknown = set(options) - {"max_k", "outlines", "label_bands"}
+    if unknown:
+        raise TypeError(f"unknown animation options: {', '.join(sorted(unknown))}")
+    check_animation(result, runs)
+    shown_bands(result, options.get("max_k"))
+    model = result.scenario.hopper
+    assert model is not None
+    plotted = checked_runs(result, runs)
+    _check_lengths(plotted)
+    times = frame_times(model, plotted)
+    count = len(times)
+    writer = PillowWriter(fps=FRAMES_PER_SECOND) if kind == "pillow" else FFMpegWriter(fps=FRAMES_PER_SECOND)
+    # The output's folder is checked (by atomic_output) before anything is drawn.
+    with atomic_output(target) as tmp, tempfile.TemporaryDirectory(prefix="navreach-") as folder:
+        animation = draw_animation(result, plotted, dpi=dpi, **options)
+        # The writers pick the format from the file's suffix, which the temporary file
+        # of atomic_output lacks: draw into a private folder, then copy.
+        drawn = Path(folder) / f"animation{suffix}"
+        animation.save(drawn, writer=writer, dpi=dpi, progress_callback=progress)
+        shutil.copyfile(drawn, tmp)
+    return AnimationInfo(target, count, (count + HOLD_FRAMES) / FRAMES_PER_SECOND, float(times[-1]))
+
+
+def _even_size(dpi: float) -> tuple[float, float]:
+    """ANIMATION_SIZE, rounded to an even number of pixels each way at *dpi*."""
+    return tuple(2 * round(side * dpi / 2) / dpi for side in ANIMATION_SIZE)  # type: ignore[return-value]
+
+
+class _Backdrop(Artist):
+    """The still parts of a figure, drawn once: each draw copies their pixels back into
+    the Agg renderer's buffer (as blitting does), under whatever is drawn after it."""
+
+    def __init__(self, region: Any) -> None:
+        super().__init__()
+        self.region = region
+        self.set_zorder(-1)  # before the axes
+
+    def draw(self, renderer: Any) -> None:
+        renderer.restore_region(self.region)
+
+
+def _draw_behind(fig: Figure, moving: Sequence[Artist]) -> None:
+    """Draw everything in *fig* but the *moving* artists once, into a backdrop behind
+    them, and hide it: each frame then draws the backdrop and what moves, not every tick
+    and text again."""
+    keep = {id(artist) for artist in moving}
+    for artist in moving:
+        artist.set_visible(False)
+    canvas: Any = fig.canvas  # the Agg canvas of new_figure
+    canvas.draw()
+    backdrop = _Backdrop(canvas.copy_from_bbox(fig.bbox))
+    for artist in moving:
+        artist.set_visible(True)
+    for ax in fig.axes:
+        for child in ax.get_children():  # the sets, axis, spines, titles, the axes' patch
+            if id(child) not in keep:
+                child.set_visible(False)
+    for child in fig.get_children():
+        if child is not fig.patch and not isinstance(child, Axes):  # legends, the title
+            child.set_visible(False)
+    # The moving parts stay clipped to their axes' (now hidden) patches.
+    fig.add_artist(backdrop)
+
+
+# --------------------------------------------------------------------------------------
+# The panels' moving parts
+
+
+def _clock_text(t: float) -> str:
+    return f"t = {t:.2f} s"
+
+
+def _draw_clock(ax: Axes, model: HopperModel, runs: Sequence[Run], end: float) -> None:
+    """The x-t panel: the axes, the apex times and the encoded obstacle's x range."""
+    xs = np.concatenate([timed_mass_center_path(model, run)[1][:, 0] for run in runs])
+    segments = np.array([[seg.start[0], seg.end[0]] for seg in model.obstacle], dtype=np.float64)
+    lo, hi = min(xs.min(), segments.min()), max(xs.max(), segments.max())
+    pad = 0.08 * max(hi - lo, 1e-3)
+    ax.set_xlim(0.0, end)
+    ax.set_ylim(lo - pad, hi + pad)
+    for a, b in segments:
+        ax.axhspan(min(a, b), max(a, b), color=SEGMENT_COLOR, alpha=0.15, linewidth=0, zorder=0)
+    T = stride_time(model)
+    for n in range(1, int(end // T) + 1):
+        ax.axvline(n * T, color="0.85", linewidth=0.6, zorder=0)
+    ax.set_xlabel(f"t [s] (grey lines: apex times, every {figure_number(T)} s; red band: x of the encoded obstacle)")
+    ax.set_ylabel("x [m]")
+
+
+class _Mover:
+    """One run's moving artists in the three panels, and what they show at time t."""
+
+    def __init__(self, result: ReachResult, model: HopperModel, run: Run, style: tuple[Any, str], index: int, panels: tuple[Axes, Axes, Axes]) -> None:
+        self.run, self.model = run, model
+        self.times, self.path = timed_mass_center_path(model, run)
+        self.stride = stride_time(model)
+        self.X = run.apex_array
+        classes = classify_states(result, self.X)
+        self.places = [_place(region, steps) for region, steps in zip(classes.regions.tolist(), classes.steps.tolist())]
+        color, marker = style
+        funnel, sagittal, clock = panels
+        edge: dict[str, Any] = {"markeredgecolor": "black", "markeredgewidth": 0.6}
+        self.trace = funnel.plot([], [], color=color, linewidth=1.4, marker=marker, markersize=4.5,
+                                 markeredgecolor="white", markeredgewidth=0.6, zorder=4)[0]
+        funnel.plot(*self.X[0], linestyle="none", marker="*", markersize=13, color=color, zorder=5, **edge)
+        self.current = funnel.plot([], [], linestyle="none", marker="o", markersize=11, markerfacecolor="none",
+                                   markeredgecolor="black", markeredgewidth=1.4, zorder=6)[0]
+        self.line = sagittal.plot([], [], color=color, linewidth=1.5, zorder=4)[0]
+        self.apexes = sagittal.plot([], [], linestyle="none", marker=marker, markersize=4, color=color, zorder=5, **edge)[0]
+        sagittal.plot(self.X[0, 0], model.apex_height, linestyle="none", marker="*", markersize=12, color=color, zorder=6, **edge)
+        self.body = sagittal.plot([], [], linestyle="none", marker="o", markersize=8, color=color, zorder=7, **edge)[0]
+        self.x_line = clock.plot([], [], color=color, linewidth=1.5, zorder=3)[0]
+        self.x_now = clock.plot([], [], linestyle="none", marker="o", markersize=6, color=color, zorder=4, **edge)[0]
+        self.text = clock.text(0.01, 0.96 - 0.12 * index, "", transform=clock.transAxes, ha="left", va="top", fontsize=8,
+                               color=color, zorder=5, bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8, "pad": 1.5})
+
+    def show(self, t: float) -> list[Any]:
+        """Move the artists to time *t*; return them."""
+        n = min(int(t / self.stride + _APEX_SLACK), self.run.strides)  # the last apex reached
+        drawn = self._path_until(t)
+        X = self.X[: n + 1]
+        self.trace.set_data(X[:, 0], X[:, 1])
+        self.current.set_data([X[-1, 0]], [X[-1, 1]])
+        self.line.set_data(drawn[:, 0], drawn[:, 1])
+        self.apexes.set_data(X[:, 0], np.full(len(X), self.model.apex_height))
+        self.body.set_data([drawn[-1, 0]], [drawn[-1, 1]])
+        clock_t = np.append(self.times[: len(drawn) - 1], min(t, float(self.times[-1])))
+        self.x_line.set_data(clock_t, drawn[:, 0])
+        self.x_now.set_data([clock_t[-1]], [drawn[-1, 0]])
+        self.text.set_text(f"{self.run.policy}: apex {n} of {self.run.strides}, {self.places[n]}")
+        return [self.trace, self.current, self.line, self.apexes, self.body, self.x_line, self.x_now, self.text]
+
+    def _path_until(self, t: float) -> np.ndarray:
+        """The drawn path up to time *t*, its last point the mass center at *t*."""
+        times, path = self.times, self.path
+        if t >= times[-1]:
+            return path
+        i = int(np.searchsorted(times, t, side="right"))  # times[i - 1] <= t < times[i]
+        a, b = times[i - 1], times[i]
+        w = 0.0 if b == a else (t - a) / (b - a)
+        return np.vstack([path[:i], path[i - 1] + w * (path[i] - path[i - 1])])
+
+
+#: A frame at apex n's time, up to rounding, shows apex n as reached.
+_APEX_SLACK = 1e-9
+
+
+def _place(region: str, steps: int) -> str:
+    """Where an apex state is, for the x-t panel's text: ``in P_3``, ``in G``, ``lost``."""
+    if region == "reachable":
+        return f"in $P_{{{steps}}}$ ({steps} to G)"
+    return {"goal": "in G", "obstacle": "in O", "lost": "lost (in no set)", "outside": "outside D"}.get(region, region)
