@@ -26,19 +26,7 @@ from navreach.export import CSV_COLUMNS, EXPORT_FORMAT, GEOJSON_NOTE, export_set
 from navreach.result import ReachResult
 
 from clicheck import assert_error, assert_usage_error
-from texts import SCENARIOS, SLIDER_YAML, TINY_YAML
-
-#: A 3-D affine system: JSON works, CSV and GeoJSON (polygons) do not.
-CUBE_YAML = """\
-kind: affine
-name: cube
-system: {A: [[1, 0, 0], [0, 1, 0], [0, 0, 1]], B: [[1], [0], [0]]}
-controls: {lower: [-1], upper: [1]}
-domain: {lower: [-2, -1, -1], upper: [2, 1, 1]}
-goal:
-  - {lower: [-0.5, -0.5, -0.5], upper: [0.5, 0.5, 0.5]}
-max_steps: 1
-"""
+from texts import CUBE_YAML, SCENARIOS, SLIDER_YAML, TINY_YAML
 
 #: Areas agree to rounding: both are the shoelace formula on the same doubles.
 AREA_REL = 1e-12

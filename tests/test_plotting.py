@@ -60,6 +60,7 @@ from navreach.runs import Run, write_run
 from navreach.simulate import simulate, trial_seed
 
 from clicheck import assert_usage_error
+from texts import CUBE_YAML
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
@@ -67,17 +68,6 @@ FIXTURES = Path(__file__).resolve().parent / "fixtures"
 #: The gap's documented start: min J_q = 5; navreach reaches G, max-accel enters O.
 GAP_START = (-0.5, 0.3)
 
-#: A 3-D affine system: no funnel (it needs a planar state), no sagittal plane.
-CUBE_YAML = """\
-kind: affine
-name: cube
-system: {A: [[1, 0, 0], [0, 1, 0], [0, 0, 1]], B: [[1], [0], [0]]}
-controls: {lower: [-1], upper: [1]}
-domain: {lower: [-2, -1, -1], upper: [2, 1, 1]}
-goal:
-  - {lower: [-0.5, -0.5, -0.5], upper: [0.5, 0.5, 0.5]}
-max_steps: 1
-"""
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

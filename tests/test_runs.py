@@ -26,7 +26,7 @@ from navreach.result import ReachResult
 from navreach.runs import MAX_RUN_BYTES, RUN_FORMAT, SUMMARY_FORMAT, check_run, parse_run, read_run
 from navreach.simulate import NOISE_MODES, OUTCOMES, trial_seed
 
-from texts import PLANE_YAML, SCENARIOS
+from texts import CUBE_YAML, PLANE_YAML, SCENARIOS
 
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
 
@@ -39,17 +39,6 @@ V1_KEYS = ["policy", "start", "apex_states", "controls", "outcome", "strides"]
 #: The keys of a run file of format 2, in order.
 V2_KEYS = ["format", *V1_KEYS, "scenario", "scenario_sha256", "noise", "noise_mode", "seed", "trial"]
 
-#: A 3-D affine system: another number of state components than the gap's.
-CUBE_YAML = """\
-kind: affine
-name: cube
-system: {A: [[1, 0, 0], [0, 1, 0], [0, 0, 1]], B: [[1], [0], [0]]}
-controls: {lower: [-1], upper: [1]}
-domain: {lower: [-2, -1, -1], upper: [2, 1, 1]}
-goal:
-  - {lower: [-0.5, -0.5, -0.5], upper: [0.5, 0.5, 0.5]}
-max_steps: 1
-"""
 
 GOOD_RUN = {"policy": "navreach", "start": [0.0, 0.5], "apex_states": [[0.0, 0.5], [0.5, 0.5]], "controls": [0.0], "outcome": "max-strides", "strides": 1}
 

@@ -48,6 +48,19 @@ goal:
 max_steps: 3
 """
 
+#: A 3-D affine system: no funnel, no CSV or GeoJSON polygons, and another number of
+#: state components than the hopper's.
+CUBE_YAML = """\
+kind: affine
+name: cube
+system: {A: [[1, 0, 0], [0, 1, 0], [0, 0, 1]], B: [[1], [0], [0]]}
+controls: {lower: [-1], upper: [1]}
+domain: {lower: [-2, -1, -1], upper: [2, 1, 1]}
+goal:
+  - {lower: [-0.5, -0.5, -0.5], upper: [0.5, 0.5, 0.5]}
+max_steps: 1
+"""
+
 
 def bundled(name: str) -> str:
     """The text of the bundled scenario *name* (file stem)."""
