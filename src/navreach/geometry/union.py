@@ -14,10 +14,20 @@ import numpy as np
 from .. import tolerances
 from ..errors import GeometryError
 from .arithmetic import FLOAT, Arithmetic
+from .candidates import PieceTable, clearly_not_convex
 from .planar import convex_hull, polygon_area
 from .polytope import Polytope, boxes_overlap, exact_slack_signs
 
-__all__ = ["Union", "keep_piece", "difference", "subtract", "disjoint_union", "merge_pieces", "intersect_unions"]
+__all__ = [
+    "Union",
+    "keep_piece",
+    "difference",
+    "subtract",
+    "disjoint_union",
+    "merge_pieces",
+    "try_merge",
+    "intersect_unions",
+]
 
 
 class Union:
@@ -222,9 +232,23 @@ def try_merge(P: Polytope, Q: Polytope, disjoint: bool = False) -> Polytope | No
     ``(2 INTERIOR_TOL)^2``.  A region that small holds no square of half-side
     INTERIOR_TOL, so the hull minus the union is slivers only, and the areas are exact
     sums in exact mode.
+
+    Before any enumeration: boxes apart refuse, :func:`clearly_not_convex` refuses the
+    pairs whose hull holds a ball outside both that is too large for the sliver rule,
+    and a piece that contains the other is the union (overlapping pieces only).
     """
-    if not boxes_overlap(P, Q):
+    if not boxes_overlap(P, Q) or clearly_not_convex(P, Q):
         return None
+    return _merge_pair(P, Q, disjoint)
+
+
+def _merge_pair(P: Polytope, Q: Polytope, disjoint: bool) -> Polytope | None:
+    """:func:`try_merge` once the cheap tests have let the pair through."""
+    if not disjoint:
+        if P.contains(Q):
+            return P.reduced()
+        if Q.contains(P):
+            return Q.reduced()
     if disjoint and P.dim == 2:
         return _merge_polygons(P, Q)
     env = _envelope(P, Q)
@@ -298,45 +322,76 @@ def _share_facet(P: Polytope, Q: Polytope) -> bool:
 
     Two interior-disjoint convex pieces can have a convex union only if so: the union is
     then split by one hyperplane that carries a facet of each.  Rows are canonical
-    (:meth:`Polytope.reduced`), so the test compares rows directly.
+    (:meth:`Polytope.reduced`), so the test compares rows directly (exactly, by hashing
+    the rows, in exact mode).
     """
     tol = P.arith.contains_tol
     P, Q = P.reduced(), Q.reduced()
     if P.arith.exact:
-        return any(
-            all(a == -c for a, c in zip(P.A[i], Q.A[j])) and P.b[i] == -Q.b[j]
-            for i in range(len(P.b))
-            for j in range(len(Q.b))
-        )
+        rows = {(*a, beta) for a, beta in zip(P.A.tolist(), P.b.tolist())}
+        return any((*(-v for v in a), -beta) in rows for a, beta in zip(Q.A.tolist(), Q.b.tolist()))
     dA = np.abs(P.A[:, None, :] + Q.A[None, :, :]).max(axis=2)
     db = np.abs(P.b[:, None] + Q.b[None, :])
     return bool(np.any((dA <= tol) & (db <= tol)))
 
 
 def merge_pieces(pieces: list[Polytope], disjoint: bool = True) -> list[Polytope]:
-    """Greedily merge pairs of pieces whose union is convex, until none is left.
+    """Greedily merge pairs of pieces whose union is convex, until no pair is left.
 
-    The result covers the same set with at most as many pieces.  With *disjoint* (the
-    pieces are interior-disjoint) only pairs that share a facet hyperplane are tried.
-    It is a heuristic: three pieces with a convex union but no convex pair stay three.
+    The result covers the same set with at most as many pieces, and no two of its pieces
+    have a convex union that :func:`try_merge` finds.  It is a heuristic: three pieces
+    with a convex union but no convex pair stay three.
+
+    Each piece is taken in turn and merged with the first candidate that merges, as long
+    as one does; the union takes the earlier of the two places and is taken again at
+    once.  The candidates of a piece are ruled out for all at once by the float tests of
+    :class:`~navreach.geometry.candidates.PieceTable` (boxes that do not meet, with
+    *disjoint* (interior-disjoint pieces) no shared facet hyperplane, and
+    :func:`clearly_not_convex`), and every pair is tried once: a piece taken for the
+    first time only meets those not taken yet, which have not met it.  So the cost
+    follows the pairs of neighbours, not all pairs again after every merge.
     """
     pieces = [p.reduced() for p in pieces]
-    i = 0
-    while i < len(pieces):
-        j = i + 1
-        merged_any = False
-        while j < len(pieces):
-            P, Q = pieces[i], pieces[j]
-            merged = None
-            # Pieces whose boxes do not meet cannot merge: the cheap test first.
-            if boxes_overlap(P, Q) and (not disjoint or _share_facet(P, Q)):
-                merged = try_merge(P, Q, disjoint)
-            if merged is not None:
-                pieces[i] = merged
-                del pieces[j]
-                merged_any = True
-                j = i + 1  # the grown piece may now merge with earlier candidates
-            else:
-                j += 1
-        i = 0 if merged_any and i > 0 else i + 1
-    return pieces
+    count = len(pieces)
+    if count < 2:
+        return pieces
+    slots: list[Polytope | None] = list(pieces)
+    table = PieceTable(pieces)
+    alive = np.ones(count, dtype=bool)
+    taken = np.zeros(count, dtype=bool)  # met every piece alive since its last change
+    exact = pieces[0].arith.exact
+    if not disjoint:
+        # Overlapping pieces: one that lies in another is dropped first, in one sweep.
+        for j in range(count):
+            Q = slots[j]
+            if any(not exact or P.contains(Q) for P in (slots[i] for i in table.containers(j, alive))):
+                slots[j], alive[j] = None, False
+    for start in np.flatnonzero(alive).tolist():
+        if not alive[start]:
+            continue  # merged into an earlier piece meanwhile
+        i, grown = start, False
+        while True:
+            J = table.meeting(i, alive if grown else alive & ~taken)
+            if disjoint:
+                J = J[table.share_facet(i, J)]
+            J = J[~table.not_convex(i, J)]
+            # The pieces after this one first, then those before, each in their order.
+            P, merged = slots[i], None
+            assert P is not None
+            for j in np.concatenate([J[J > i], J[J < i]]).tolist():
+                Q = slots[j]
+                assert Q is not None
+                if disjoint and exact and not _share_facet(P, Q):
+                    continue
+                merged = _merge_pair(P, Q, disjoint)
+                if merged is not None:
+                    break
+            if merged is None:
+                taken[i] = True
+                break
+            i, gone = min(i, j), max(i, j)
+            slots[i], slots[gone] = merged, None
+            alive[gone] = False
+            table.put(i, merged)
+            grown = True
+    return [p for p in slots if p is not None]
