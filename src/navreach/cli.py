@@ -59,6 +59,7 @@ class _Boundary(TyperGroup):
         windows_expand_args: bool = True,
         **extra: Any,
     ) -> Any:
+        note_interruption(None)  # a new run: no signal of an earlier one in this process counts
         previous = _install_signal_handlers()
         try:
             code = self._main(args, prog_name, complete_var, **extra)

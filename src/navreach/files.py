@@ -172,8 +172,9 @@ class Interrupted(BaseException):
         super().__init__(f"interrupted by signal {signum}")
 
 
-def note_interruption(signum: int) -> None:
-    """Record that the signal *signum* arrived (the command line's handlers call this)."""
+def note_interruption(signum: int | None) -> None:
+    """Record that the signal *signum* arrived (the command line's handlers call this);
+    None clears it, as each command line run starts."""
     global _interrupted
     _interrupted = signum
 
