@@ -1,5 +1,6 @@
 # navreach: `make run` computes the bundled scenarios, `make test` runs the suite,
-# `make figures` draws them, `make bench` times them against a reference.
+# `make figures` draws them, `make bench` times them against a reference, `make fuzz`
+# throws damaged result files at the reader.
 # Both set up everything they need: cdd's and GMP's headers (Debian: apt-get), a virtual
 # environment in .venv and the package with its test extras.
 # macOS: `brew install cddlib gmp` and then, so that pycddlib finds the headers,
@@ -12,7 +13,7 @@ STAMP := $(VENV)/.installed
 OUT := out
 FIGURES := figures
 
-.PHONY: all run test bench figures clean deps
+.PHONY: all run test bench figures clean deps fuzz
 
 all: test
 
@@ -35,6 +36,7 @@ run: $(STAMP)
 	$(BIN)/navreach validate scenarios/*.yaml
 	$(BIN)/navreach compute scenarios/*.yaml -o $(OUT)
 	$(BIN)/navreach info $(OUT)/gap.h5
+	$(BIN)/navreach info $(OUT)/course-gap-hurdle.h5
 	$(BIN)/navreach query $(OUT)/gap.h5 -- -0.5 0.3
 	$(BIN)/navreach simulate $(OUT)/reversal.h5 --start 0.6,0.2
 	$(BIN)/navreach simulate $(OUT)/reversal.h5 --start 0.6,0.2 --policy max-accel
@@ -45,7 +47,16 @@ run: $(STAMP)
 	$(BIN)/navreach plot $(OUT)/gap-robust-nominal.h5 --compare $(OUT)/gap-robust.h5 -o $(OUT)/gap-robust-compare.png
 
 test: $(STAMP)
+	$(BIN)/ruff check src tests bench tools
+	$(BIN)/mypy
 	$(BIN)/python -m pytest
+
+# The damaged-file tests of tests/test_store.py (flipped bytes, truncation, overwritten
+# values: each file must be refused in one line or read unchanged) with many more
+# hypothesis examples than `make test` runs.
+fuzz: $(STAMP)
+	HYPOTHESIS_PROFILE=thorough $(BIN)/python -m pytest -q tests/test_store.py -k fuzz
+	HYPOTHESIS_PROFILE=thorough $(BIN)/python -m pytest -q tests/test_fuzz_inputs.py
 
 bench: $(STAMP)
 	$(BIN)/python bench/run.py $(BENCH_ARGS)
@@ -79,6 +90,9 @@ firmware-check: $(STAMP)
 	mkdir -p $(FIRMWARE)
 	@set -e; for f in scenarios/*.yaml; do \
 		name=$$(basename $$f .yaml); \
+		if $(BIN)/python -c 'import sys, navreach; sys.exit(navreach.load_scenario(sys.argv[1]).course is None)' $$f; then \
+			echo "$$name: skipped (obstacle courses are not exported yet)"; continue; \
+		fi; \
 		$(BIN)/navreach compute $$f -o $(FIRMWARE)/$$name.h5 >/dev/null; \
 		$(BIN)/navreach export-firmware $(FIRMWARE)/$$name.h5 -o $(FIRMWARE)/$$name; \
 		$(ARM_CC) $(ARM_FLAGS) -c $(FIRMWARE)/$$name/navreach.c -o $(FIRMWARE)/$$name/navreach.o; \

@@ -10,7 +10,9 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import os
 import re
+import signal
 from pathlib import Path
 from typing import Any
 
@@ -22,9 +24,12 @@ from typer.testing import CliRunner, Result
 
 from navreach import __version__, cli
 from navreach.cli import app
+from navreach.errors import ScenarioError
 from navreach.query import query_states
-from navreach.result import ReachResult
+from navreach.result import CourseResult, ReachResult
 from navreach.store import read_result
+
+from clicheck import assert_error, assert_usage_error, plain
 from texts import SCENARIOS
 from texts import SLIDER_YAML as _SLIDER_K3
 
@@ -53,36 +58,6 @@ runner = CliRunner()
 
 def invoke(*args: Any) -> Result:
     return runner.invoke(app, [str(a) for a in args])
-
-
-def plain(text: str) -> str:
-    """*text* without rich's box drawing and with runs of white space made one space."""
-    return " ".join(re.sub(r"[│╭╮╰╯─]", " ", text).split())
-
-
-def assert_error(result: Result, *fragments: str) -> str:
-    """Exit code 1, nothing on stdout, one line ``navreach: error: ...`` on stderr."""
-    assert result.exit_code == 1, (result.stdout, result.stderr, result.exception)
-    # A NavreachError ends as typer.Exit (SystemExit); anything else would be a bug.
-    assert isinstance(result.exception, SystemExit), result.exception
-    assert result.stdout == ""
-    lines = result.stderr.splitlines()
-    assert len(lines) == 1, result.stderr
-    line = lines[0]
-    assert line.startswith("navreach: error: ")
-    assert "Traceback" not in result.stderr
-    for fragment in fragments:
-        assert fragment in line, (fragment, line)
-    return line
-
-
-def assert_usage_error(result: Result, *fragments: str) -> None:
-    assert result.exit_code == 2, (result.stdout, result.stderr)
-    assert result.stdout == ""
-    text = plain(result.stderr)
-    assert "Usage: navreach" in text
-    for fragment in fragments:
-        assert fragment in text, (fragment, text)
 
 
 def h5_files(folder: Path) -> list[str]:
@@ -181,7 +156,7 @@ def test_compute_one_scenario_with_output(tmp_path: Path, tiny_file: Path) -> No
     for k, row in enumerate(rows):
         assert int(row[1]) == len(stored.R[k]) and int(row[3]) == len(stored.P[k])
         assert float(row[2]) == pytest.approx(stored.R[k].volume(), rel=1e-5)
-    assert "computed up to K = 3 (max_steps) without reaching a fixed point; float arithmetic" in lines[6]
+    assert "computed up to K = 3 (max_steps) without reaching a fixed point (--max-steps goes further); float arithmetic" in lines[6]
     assert len(lines) == 7
 
 
@@ -298,7 +273,7 @@ def test_compute_full_gap_scenario(tmp_path: Path) -> None:
     target = tmp_path / "gap.h5"
     result = invoke("compute", SCENARIOS / "gap.yaml", "-o", target)
     assert result.exit_code == 0, result.stderr
-    assert "computed up to K = 20 (max_steps) without reaching a fixed point; float arithmetic" in result.stdout
+    assert "computed up to K = 20 (max_steps) without reaching a fixed point (--max-steps goes further); float arithmetic" in result.stdout
     stored = read_result(target)
     assert stored.sets.K == 20
     start = list(stored.scenario.start)
@@ -330,6 +305,17 @@ BAD = [
     ),
     ("max-steps-0", lambda t: t.replace("max_steps: 3", "max_steps: 0"), ["task.max_steps: must be an integer >= 1, got 0"]),
     ("yaml-syntax", lambda t: t.replace("accel_limits: [-0.5, 0.5]}", "accel_limits: [-0.5, 0.5]"), ["invalid YAML at line"]),
+    (
+        "huge-integer",
+        lambda t: t.replace("stance_time: 0.2", "stance_time: " + "9" * 401),
+        ["hopper.stance_time: must be at most 1e+15 in magnitude, got an integer of 401 digits"],
+    ),
+    (
+        "max-steps-huge",
+        lambda t: t.replace("max_steps: 3", "max_steps: 9223372036854775808"),
+        ["task.max_steps: must be at most 10000, got 9223372036854775808"],
+    ),
+    ("deep", lambda t: t + "description: " + "[" * 1000 + "]" * 1000 + "\n", ["description: nested deeper than 64 levels at line"]),
 ]
 
 
@@ -457,6 +443,36 @@ def test_validate_bad_file(tmp_path: Path, tiny_file: Path, tiny_text: str) -> N
     assert result.stderr.splitlines() == [f"navreach: error: {bad}: task.max_steps: must be an integer >= 1, got 0"]
 
 
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="no FIFOs on this system")
+def test_validate_refuses_a_fifo_and_a_device(tmp_path: Path) -> None:
+    fifo = tmp_path / "pipe.yaml"
+    os.mkfifo(fifo)
+
+    def expire(signum: int, frame: Any) -> None:
+        raise TimeoutError("validate is still reading the FIFO")
+
+    # A reader that regressed would wait for a writer forever; the alarm turns that into a failure.
+    previous = signal.signal(signal.SIGALRM, expire)
+    signal.alarm(20)
+    try:
+        result = invoke("validate", fifo)
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
+    assert_error(result, f"{fifo}: cannot read file: it is a FIFO, not a regular file")
+    assert_error(invoke("validate", os.devnull), f"{os.devnull}: cannot read file: it is a character device, not a regular file")
+
+
+def test_compute_max_steps_above_the_bound(tmp_path: Path, tiny_file: Path) -> None:
+    assert_usage_error(invoke("compute", tiny_file, "--max-steps", "10001", "-o", tmp_path / "x.h5"), "--max-steps", "less than or equal to 10000")
+    assert h5_files(tmp_path) == []
+    # The library refuses it as well, naming the key.
+    from navreach.scenario import load_scenario
+
+    with pytest.raises(ScenarioError, match="max_steps: must be at most 10000, got 10001"):
+        load_scenario(tiny_file).with_max_steps(10001)
+
+
 def test_validate_without_files_is_a_usage_error() -> None:
     assert_usage_error(invoke("validate"), "Missing argument")
 
@@ -473,7 +489,7 @@ def test_info(tiny_h5: Path, tiny_text: str, tiny_read: ReachResult) -> None:
     lines = result.stdout.splitlines()
     assert lines[0].split()[:3] == ["k", "R", "pieces"]
     assert [line.split()[0] for line in lines[1:5]] == ["0", "1", "2", "3"]
-    assert lines[5] == "computed up to K = 3 (max_steps) without reaching a fixed point"
+    assert lines[5] == "computed up to K = 3 (max_steps) without reaching a fixed point (--max-steps goes further)"
     fields = dict(line.split(": ", 1) for line in lines[6:])
     assert fields["scenario sha256"] == hashlib.sha256(tiny_text.encode("utf-8")).hexdigest()
     assert fields["arithmetic"] == "float"
@@ -591,7 +607,7 @@ def test_query_points_file_with_header_only(tmp_path: Path, tiny_h5: Path) -> No
     "state, message",
     [
         (["0.1"], "a state has 2 numbers (x xdot); got 1"),
-        (["0.1", "0.2", "0.3"], "a state has 2 numbers (x xdot); got 3"),
+        (["0.1", "0.2", "0.3"], "a state has 2 numbers (x xdot); got 3, not a multiple of 2"),
         (["abc", "0.3"], "state components must be numbers; got abc 0.3"),
         (["0.1", "1,5"], "state components must be numbers"),
         (["nan", "0.3"], "state components must be finite numbers"),
@@ -617,13 +633,15 @@ def test_query_without_state_is_a_usage_error(tiny_h5: Path) -> None:
 @pytest.mark.parametrize(
     "text, message",
     [
-        ("a,b\n0,0\n", "line 1: header must be x,xdot; got a,b"),
+        ("a,b\n0,0\n", "line 1: header must name the columns x,xdot (in any order); got a,b"),
+        ("x,x\n0,0\n", "line 1: header must name the columns x,xdot (in any order); got x,x"),
+        ("x,xdot\n" + "1" * 200_000 + ",0\n", "line 2: not CSV: field larger than field limit"),
         ("x,xdot\n0,0\n0.1,zero\n", "line 3: not a number: 0.1,zero"),
         ("x,xdot\n0,0,0\n", "line 2: expected 2 values, got 3"),
         ("x,xdot\nnan,0\n", "line 2: values must be finite"),
         ("", "empty points file"),
     ],
-    ids=["header", "value", "columns", "nan", "empty"],
+    ids=["header", "twice", "huge-field", "value", "columns", "nan", "empty"],
 )
 def test_query_bad_points_file(tmp_path: Path, tiny_h5: Path, text: str, message: str) -> None:
     path = tmp_path / "points.csv"
@@ -663,14 +681,14 @@ def test_query_affine_scenario(tmp_path: Path, affine_h5: Path) -> None:
     # p+ = p + v + a/2 in [-0.5, 0.5] and v+ = v + a in [-0.5, 0.5] from (0.6, 0): a in [-0.5, -0.2].
     assert np.allclose(report["controls"], [[-0.5, -0.2]], atol=1e-8)
     assert _one_report(invoke("query", affine_h5, "--", "-4", "-1.5"))["state"] == [-4.0, -1.5]
-    assert_error(invoke("query", affine_h5, "0.6", "0", "1"), "a state has 2 numbers (p v); got 3")
+    assert_error(invoke("query", affine_h5, "0.6", "0", "1"), "a state has 2 numbers (p v); got 3, not a multiple of 2")
     points = tmp_path / "pv.csv"
     points.write_text("p,v\n0.6,0\n0,0\n", encoding="utf-8")
     result = invoke("query", affine_h5, "--points", points)
     assert result.exit_code == 0, result.stderr
     assert [json.loads(line)["region"] for line in result.stdout.splitlines()] == ["reachable", "goal"]
     points.write_text("x,xdot\n0,0\n", encoding="utf-8")
-    assert_error(invoke("query", affine_h5, "--points", points), f"{points}: line 1: header must be p,v; got x,xdot")
+    assert_error(invoke("query", affine_h5, "--points", points), f"{points}: line 1: header must name the columns p,v (in any order); got x,xdot")
 
 
 # --------------------------------------------------------------------------------------
@@ -753,7 +771,8 @@ def test_simulate_noise_mode_without_trials_keeps_the_run_file(tmp_path: Path, r
     lines = _ok_lines(invoke("simulate", robust_h5["robust"], _start_option(q), "--noise", "W", "--noise-mode", "adversarial", "-o", target))
     run = run_closed_loop(stored, q, noise="W", noise_mode="adversarial")
     data = json.loads(target.read_text(encoding="utf-8"))
-    assert list(data) == ["policy", "start", "apex_states", "controls", "outcome", "strides"]
+    assert list(data) == ["format", "policy", "start", "apex_states", "controls", "outcome", "strides", "scenario", "scenario_sha256", "noise", "noise_mode", "seed", "trial"]
+    assert data["noise"] == "W" and data["noise_mode"] == "adversarial" and data["scenario_sha256"] == stored.scenario.sha256
     assert data == run.to_json() and run.outcome == "goal" and run.strides <= 3
     assert len(lines) == run.strides + 2 and lines[0].startswith("stride 0: x=") and lines[-1].startswith("outcome: goal after")
 
@@ -912,3 +931,269 @@ def test_compute_says_how_many_cdd_operations_were_retried_exactly(tmp_path: Pat
     line = result.stdout.splitlines()[-1]
     assert re.fullmatch(r"[1-9][0-9]* cdd operations retried in exact arithmetic", line), line
     assert read_result(tmp_path / "out.h5").sets.K == 3
+
+
+# --------------------------------------------------------------------------------------
+# One error boundary: bugs, signals, and what a killed run leaves behind
+
+
+def test_an_internal_error_is_one_line_that_asks_for_a_report(tiny_h5: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import navreach.store
+
+    def broken(path: Any) -> Any:
+        raise RuntimeError("a bug\nover two lines")
+
+    monkeypatch.setattr(navreach.store, "read_result", broken)
+    monkeypatch.setattr(navreach.store, "verify_result", broken)
+    result = invoke("info", tiny_h5)
+    assert result.exit_code == cli.EXIT_BUG
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("navreach: internal error: RuntimeError: a bug over two lines; please report")
+    assert "Traceback" not in result.stderr
+    debug = invoke("--debug", "info", tiny_h5)
+    assert debug.exit_code == cli.EXIT_BUG and "Traceback" in debug.stderr and "RuntimeError: a bug" in debug.stderr
+
+
+def _navreach() -> str:
+    import shutil
+    import sys
+
+    found = Path(sys.executable).parent / "navreach"
+    return str(found) if found.exists() else (shutil.which("navreach") or "navreach")
+
+
+@pytest.mark.parametrize("signame, code", [("SIGINT", 130), ("SIGTERM", 143)])
+def test_a_signal_stops_compute_with_one_line_and_leaves_the_old_file(tmp_path: Path, signame: str, code: int) -> None:
+    import signal
+    import subprocess
+    import time
+
+    target = tmp_path / "gap-robust.h5"
+    target.write_bytes(b"the old result")
+    # The robust gap in exact arithmetic takes seconds: long enough to be interrupted.
+    proc = subprocess.Popen(
+        [_navreach(), "compute", str(SCENARIOS / "gap-robust.yaml"), "--arithmetic", "exact", "-q", "-o", str(target)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(1.5)
+    proc.send_signal(getattr(signal, signame))
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == code, (out, err)
+    assert out == "" and len(err.splitlines()) == 1 and err.startswith("navreach: interrupted"), err
+    assert target.read_bytes() == b"the old result"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["gap-robust.h5"]
+
+
+def test_temporary_files_of_a_killed_run_are_removed_by_the_next(tmp_path: Path, tiny_file: Path) -> None:
+    import subprocess
+
+    target = tmp_path / "out.h5"
+    dead = tmp_path / ".out.h5.999999999.0badc0de.tmp"  # no such pid
+    dead.write_bytes(b"half a file")
+    alive = subprocess.Popen(["sleep", "30"])
+    try:
+        live = tmp_path / f".out.h5.{alive.pid}.0badc0de.tmp"  # a writer still running
+        live.write_bytes(b"being written")
+        assert invoke("compute", tiny_file, "-o", target, "-q").exit_code == 0
+        assert not dead.exists() and live.exists()
+    finally:
+        alive.kill()
+        alive.wait()
+    assert read_result(target).max_steps == 3
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["simulate", "{h5}", "--start=-0.5,0.3", "--trials", "99999999999999999999"],
+        ["simulate", "{h5}", "--start=-0.5,0.3", "--steps", "1000001"],
+        ["simulate", "{h5}", "--start=-0.5,0.3", "--seed", "18446744073709551616"],
+        ["compute", "{yaml}", "--max-steps", "10001"],
+    ],
+)
+def test_numeric_options_have_documented_ranges(tiny_h5: Path, tiny_file: Path, args: list[str]) -> None:
+    filled = [a.format(h5=tiny_h5, yaml=tiny_file) for a in args]
+    assert_usage_error(invoke(*filled), "Input should be less than or equal to")
+
+
+def test_noise_beyond_the_domain_is_one_line(tiny_h5: Path) -> None:
+    assert_error(invoke("simulate", tiny_h5, "--start=-0.5,0.3", "--noise", "1e308,1e308"), "noise half-widths must be at most the size of D's box")
+
+
+def test_query_several_states_and_points_from_stdin(tiny_h5: Path, tiny_read: ReachResult) -> None:
+    many = invoke("query", tiny_h5, "--", "-0.5", "0.3", "0.5", "1.0")
+    assert many.exit_code == 0, many.stderr
+    rows = [json.loads(line) for line in many.stdout.splitlines()]
+    assert [r["state"] for r in rows] == [[-0.5, 0.3], [0.5, 1.0]]
+    piped = runner.invoke(app, ["query", str(tiny_h5), "--points", "-"], input="xdot,x\n0.3,-0.5\n1.0,0.5\n")
+    assert piped.exit_code == 0, piped.stderr
+    assert [json.loads(line) for line in piped.stdout.splitlines()] == rows
+
+
+def test_query_prints_no_nan(tiny_h5: Path) -> None:
+    result = invoke("query", tiny_h5, "--", "-0.5", "0.3")
+    assert "NaN" not in result.stdout and "Infinity" not in result.stdout
+
+
+# --------------------------------------------------------------------------------------
+# info --verify, and damaged files in the commands that read results
+# --------------------------------------------------------------------------------------
+
+FIXTURES = Path(__file__).resolve().parent / "fixtures"
+
+
+def test_info_verify(tmp_path: Path, tiny_h5: Path) -> None:
+    result = invoke("info", tiny_h5, "--verify")
+    assert result.exit_code == 0, result.stderr
+    assert result.stderr == ""
+    assert re.fullmatch(
+        rf"{re.escape(str(tiny_h5))}: verified: format 4, \d+ groups, \d+ datasets, "
+        r"the SHA-256 of every dataset and attribute matches\n",
+        result.stdout,
+    ), result.stdout
+    fields = dict(line.split(": ", 1) for line in invoke("info", tiny_h5).stdout.splitlines()[6:])
+    with h5py.File(tiny_h5, "r") as f:
+        digest = f.attrs["content_sha256"]
+    assert fields["digest"] == f"the SHA-256 of every dataset and attribute matches (content_sha256 {digest})"
+
+    old = FIXTURES / "format-v2-tiny-float.h5"
+    result = invoke("info", old, "--verify")
+    assert result.exit_code == 0, result.stderr
+    assert result.stdout.startswith(f"{old}: no digest (written by navreach format 2): layout and values checked only (")
+    assert len(result.stdout.splitlines()) == 1
+    fields = dict(line.split(": ", 1) for line in invoke("info", old).stdout.splitlines()[6:])
+    assert fields["digest"] == "none (written by navreach format 2): layout and values checked only"
+
+    edited = tmp_path / "edited.h5"
+    edited.write_bytes(tiny_h5.read_bytes())
+    with h5py.File(edited, "r+") as f:
+        f["sets/R/3/0/b"][0] += 0.01
+    for args in (["--verify"], []):
+        assert_error(invoke("info", edited, *args), f"{edited}: /sets/R/3/0/b: digest mismatch")
+
+
+@pytest.mark.parametrize("source", ["computed", "format 2"])
+def test_query_never_prints_nan_from_a_damaged_control_set(tmp_path: Path, tiny_h5: Path, source: str) -> None:
+    """NaN in U once came out as ``"controls": [[NaN, NaN]]`` (not JSON) with exit 0; now
+    the file does not load, with or without a digest."""
+    original = tiny_h5 if source == "computed" else FIXTURES / "format-v2-tiny-float.h5"
+    damaged = tmp_path / "nan.h5"
+    damaged.write_bytes(original.read_bytes())
+    with h5py.File(damaged, "r+") as f:
+        f["sets/U/vertices"][...] = np.nan
+        f["sets/U/b"][0] = np.nan
+    result = invoke("query", damaged, "--", -0.5, 0.3)
+    line = assert_error(result, f"{damaged}: /sets/U/b: element (0,) is nan, not finite")
+    assert "NaN" not in result.stdout + line
+
+
+def test_a_scenario_file_name_that_is_not_utf8(tmp_path: Path, tiny_text: str) -> None:
+    import os
+
+    name = os.fsdecode(b"tiny\xff.yaml")  # a byte that is not UTF-8, as a surrogate
+    path = tmp_path / name
+    path.write_text(tiny_text, encoding="utf-8")
+    target = tmp_path / "out.h5"
+    assert invoke("compute", path, "-o", target, "-q").exit_code == 0
+    assert read_result(target).scenario.source.endswith("tiny\ufffd.yaml")
+
+
+# --------------------------------------------------------------------------------------
+# obstacle courses: compute, info and validate; the other commands refuse them
+# --------------------------------------------------------------------------------------
+
+COURSE_FILE = SCENARIOS / "course-gap-hurdle.yaml"
+
+
+@pytest.fixture(scope="module")
+def course_h5(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The bundled course computed once by ``navreach compute`` (float)."""
+    target = tmp_path_factory.mktemp("course") / "course.h5"
+    result = invoke("compute", COURSE_FILE, "-o", target, "-q")
+    assert result.exit_code == 0, result.stderr
+    return target
+
+
+#: What compute and info print for the bundled course, stage by stage.
+COURSE_LINES = [
+    "stage 0: start, gap next (direction 1), then stage 1; leap area 0.220351, avoid area 9.36325",
+    "stage 0 deadlock area 0.205658 (13 pieces): gap alone can be crossed from 3.16075, the course finished from 2.95509",
+    "stage 1: gap crossed, hurdle next (direction 1), the course ends beyond it; leap area 0.156923, avoid area 13.614",
+    "stage 1 deadlock area 0 (0 pieces): hurdle alone can be crossed from 0.588526, the course finished from 0.588526",
+]
+
+
+def test_compute_prints_every_stage_and_its_deadlock_area(tmp_path: Path) -> None:
+    target = tmp_path / "c.h5"
+    result = invoke("compute", COURSE_FILE, "-o", target)
+    assert result.exit_code == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert lines[0] == f"course-gap-hurdle: {COURSE_FILE} -> {target}"
+    for line in COURSE_LINES:
+        assert line in lines, line
+    # One table per stage: k = 0 .. 24 with the pieces and areas of R_k and P_k.
+    assert plain(lines[2]) == "k R pieces R area P pieces P area P vertices"
+    assert plain(lines[3]) == "0 0 0 0 0 0"
+    assert plain(lines[4]) == "1 1 0.115131 1 0.115131 5"
+    assert lines[-1].startswith("stopped at k = 24: every stage's R_24 = R_23, so no new R_k can appear (fixed point); float arithmetic, ")
+    assert isinstance(read_result(target), CourseResult)
+
+
+def test_info_of_a_course(course_h5: Path) -> None:
+    result = invoke("info", course_h5)
+    assert result.exit_code == 0, result.stderr
+    lines = result.stdout.splitlines()
+    for line in COURSE_LINES + [
+        "stopped at k = 24: every stage's R_24 = R_23, so no new R_k can appear (fixed point)",
+        f"scenario: course-gap-hurdle (hopper course) from {COURSE_FILE}",
+        "stages: 0: gap (direction 1), 1: hurdle (direction 1)",
+        "sets: nominal course (R^(s)_k per stage)",
+        "max_steps: 30",
+    ]:
+        assert line in lines, line
+
+
+def test_validate_a_course() -> None:
+    result = invoke("validate", COURSE_FILE)
+    assert result.exit_code == 0, result.stderr
+    assert result.stdout.splitlines() == [f"{COURSE_FILE}: ok (hopper course 'course-gap-hurdle' of 2 obstacles: gap, hurdle; K = 30)"]
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["query", "{h5}", "--", "0.0", "0.3"],
+        ["simulate", "{h5}", "--start", "0.0,0.3", "-o", "{out}/run.json"],
+        ["simulate", "{h5}", "--start", "0.0,0.3", "--trials", "3"],
+        ["plot", "{h5}", "-o", "{out}/c.png"],
+        ["plot", "{tiny}", "--compare", "{h5}", "-o", "{out}/c.png"],
+        ["export-firmware", "{h5}", "-o", "{out}/fw"],
+    ],
+    ids=["query", "simulate", "trials", "plot", "plot-compare", "export-firmware"],
+)
+def test_commands_not_yet_for_courses_refuse_them(tmp_path: Path, course_h5: Path, tiny_h5: Path, command: list[str]) -> None:
+    args = [a.format(h5=course_h5, tiny=tiny_h5, out=tmp_path) for a in command]
+    line = assert_error(invoke(*args), f"{course_h5}: navreach {command[0]} is not yet supported for courses")
+    assert line.endswith("('course-gap-hurdle' is a course of 2 obstacles)")
+    assert list(tmp_path.iterdir()) == []
+
+
+def _course_cases():
+    from test_scenario import COURSE_CASES, course_changed
+
+    cases = [(case_id, course_changed(edit), key) for case_id, edit, key, _ in COURSE_CASES]
+    # What only the geometry tells: no state of D leaps over the gap forwards.
+    cases.append(("leap-set-outside-domain", COURSE_FILE.read_text(encoding="utf-8").replace("xdot: [-1.5, 1.5]", "xdot: [-1.5, -0.1]").replace("xdot: 0.3}", "xdot: -0.3}"), "task.obstacles[0]"))
+    return cases
+
+
+@pytest.mark.parametrize(("text", "key"), [c[1:] for c in _course_cases()], ids=[c[0] for c in _course_cases()])
+def test_every_malformed_course_is_one_line_naming_file_and_key(tmp_path: Path, text: str, key: str) -> None:
+    path = tmp_path / "course.yaml"
+    path.write_text(text, encoding="utf-8")
+    target = tmp_path / "course.h5"
+    assert_error(invoke("compute", path, "-o", target), f"navreach: error: {path}: {key}: ")
+    assert h5_files(tmp_path) == []
+    assert_error(invoke("validate", path), f"navreach: error: {path}: {key}: ")

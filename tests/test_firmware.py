@@ -22,7 +22,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from texts import SLIDER_YAML
 from typer.testing import CliRunner
 
 from navreach import compute_reach, load_scenario
@@ -31,7 +30,10 @@ from navreach.firmware import export_firmware
 from navreach.firmware.emulation import read_emulation, write_emulation
 from navreach.scenario import parse_scenario
 
-SCENARIOS = sorted((Path(__file__).resolve().parent.parent / "scenarios").glob("*.yaml"))
+from texts import SLIDER_YAML
+
+#: Courses are left out: the firmware does not export them yet (test_course.py checks that).
+SCENARIOS = [p for p in sorted((Path(__file__).resolve().parent.parent / "scenarios").glob("*.yaml")) if load_scenario(p).course is None]
 NAMES = [p.stem for p in SCENARIOS]
 #: The paper's scenarios (Figures 1 and 6): the issue's hard budget applies to them.
 PAPER = ["gap", "ledge", "hurdle", "reversal"]
@@ -641,3 +643,13 @@ def test_prefix_accepts_plain_names_and_refuses_header_names() -> None:
         check_prefix("flt", ("MAX",))
     with pytest.raises(FirmwareError, match="int8_t"):
         check_prefix("int8", ("t",))
+
+
+def test_a_literal_beyond_the_precision_is_refused() -> None:
+    from navreach.errors import FirmwareError
+    from navreach.firmware.render import _lit
+
+    assert _lit(1.5, "float") == "1.50000000e+00f"
+    with pytest.raises(FirmwareError, match="beyond the range of float"):
+        _lit(1e39, "float")
+    assert float(_lit(1e39, "double")) == 1e39

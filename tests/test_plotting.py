@@ -8,8 +8,10 @@ Equation 2.  Robust results are computed with a small K, so that the suite stays
 
 from __future__ import annotations
 
+import ast
 import json
 import os
+import shutil
 import struct
 import subprocess
 import sys
@@ -24,47 +26,48 @@ from typer.testing import CliRunner, Result
 
 from navreach import compute_reach, load_scenario, parse_scenario, write_result
 from navreach.cli import app
-from navreach.errors import FormatError, NavreachError
+from navreach.control import classify_state
+from navreach.errors import NavreachError
 from navreach.hopper import fall_time
 from navreach.plotting import (
     DISTURBANCE_COLOR,
+    FRAMES_PER_STRIDE,
     GOAL_COLOR,
+    HOLD_FRAMES,
     LOST_COLOR,
     OBSTACLE_COLOR,
     STANCE_DIP,
+    AnimationInfo,
     RunFile,
     band_colors,
-    check_run,
     disturbance_text,
     draw_figure,
+    frame_times,
     mass_center_path,
     panel_names,
     parse_run,
     plot_funnel,
     plot_sagittal,
     read_run,
+    save_animation,
     save_figure,
 )
-from navreach.control import classify_state
+from navreach.plotting.animate import MAX_ANIMATED_STRIDES
+from navreach.plotting.labels import run_label
+from navreach.plotting.sagittal import stride_time, timed_mass_center_path
 from navreach.result import ReachResult
-from navreach.simulate import simulate, write_run
+from navreach.runs import Run, write_run
+from navreach.simulate import simulate, trial_seed
+
+from clicheck import assert_usage_error
+from texts import CUBE_YAML
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+FIXTURES = Path(__file__).resolve().parent / "fixtures"
 
 #: The gap's documented start: min J_q = 5; navreach reaches G, max-accel enters O.
 GAP_START = (-0.5, 0.3)
 
-#: A 3-D affine system: no funnel (it needs a planar state), no sagittal plane.
-CUBE_YAML = """\
-kind: affine
-name: cube
-system: {A: [[1, 0, 0], [0, 1, 0], [0, 0, 1]], B: [[1], [0], [0]]}
-controls: {lower: [-1], upper: [1]}
-domain: {lower: [-2, -1, -1], upper: [2, 1, 1]}
-goal:
-  - {lower: [-0.5, -0.5, -0.5], upper: [0.5, 0.5, 0.5]}
-max_steps: 1
-"""
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -127,9 +130,9 @@ def nominal() -> ReachResult:
     return compute_reach(load_scenario(SCENARIOS / "gap-robust.yaml"), max_steps=8, nominal=True)
 
 
-def _write_noisy_run(run: Any, path: Path) -> Path:
+def _write_noisy_run(run: Run, path: Path) -> Path:
     """A run file that records its noise and seed, as ``tools/figures.py`` writes them."""
-    path.write_text(json.dumps({**run.to_json(), "noise": list(NOISE), "seed": NOISE_SEED}), encoding="utf-8")
+    write_run(run, path)
     return path
 
 
@@ -326,6 +329,131 @@ def test_affine_funnel_axis_labels(integrator: ReachResult) -> None:
 
 
 # --------------------------------------------------------------------------------------
+# No seams: each set is one path, and touching sets leave no light hairline between them
+
+#: The resolution at which the issue saw the seams, and the one the vector files are
+#: rasterized at here.
+SEAM_DPI = 250
+
+#: How far from an edge (pixels) the sets on either side are read, and how much lighter
+#: than the lighter of them (per channel, of 255) an edge pixel may be: rounding only.
+SEAM_REACH = 3
+SEAM_TOLERANCE = 4 / 255
+
+
+def _drawn_sets(result: ReachResult) -> list[tuple[str, Any, Any]]:
+    """``(name, union, colour)`` of each filled set, in drawing order (later ones on top)."""
+    colors = band_colors(result.sets.K)
+    bands = [(f"P{k}", result.P[k], colors[k - 1]) for k in range(1, result.sets.K + 1)]
+    return [*bands, ("G", result.problem.goal, GOAL_COLOR), ("O", result.problem.obstacle, OBSTACLE_COLOR)]
+
+
+def _edge_samples(result: ReachResult, ax: Any, step: float) -> list[tuple[np.ndarray, set[str], np.ndarray]]:
+    """Points on the edges of the drawn pieces where only filled sets are near: each with
+    the sets seen within SEAM_REACH pixels (*step* pixels per data unit) and the lightest
+    colour those sets allow (their channel-wise maximum)."""
+    drawn = _drawn_sets(result)
+    # Within SEAM_REACH pixels, densely enough to see a lost strip a pixel wide.
+    angles = np.linspace(0.0, 2 * np.pi, 8, endpoint=False)
+    radii = np.linspace(0.5, SEAM_REACH, 6) / step
+    ring = np.vstack([r * np.column_stack([np.cos(angles), np.sin(angles)]) for r in radii])
+    points = []
+    for _, union, _ in drawn:
+        for piece in union.pieces:
+            V = np.asarray(piece.vertices).astype(float)
+            for a, b in zip(V, np.roll(V, -1, axis=0)):
+                points += [a + t * (b - a) for t in np.linspace(0.05, 0.95, 40)]
+    Q = np.array(points)
+    around = (Q[:, None, :] + ring[None, :, :]).reshape(-1, 2)
+    owner = np.full(len(around), -1)
+    for i, (_, union, _) in enumerate(drawn):  # the topmost set containing each point
+        owner[union.contains_points(around)] = i
+    owner = owner.reshape(len(Q), len(ring))
+    samples = []
+    for q, owners in zip(Q, owner):
+        if owners.min() < 0:
+            continue  # near a lost state or outside D: a true edge, not a seam
+        seen = {drawn[i][0] for i in owners}
+        lightest = np.max([to_rgba(drawn[i][2])[:3] for i in set(owners.tolist())], axis=0)
+        samples.append((q, seen, lightest))
+    return samples
+
+
+def _assert_no_seams(result: ReachResult, ax: Any, image: np.ndarray, scale: float) -> None:
+    """No pixel on a shared edge is lighter than the sets on both sides of it.
+
+    *image* is the rendered figure (RGB in [0, 1]) and *scale* its pixels per display
+    unit of *ax*.
+    """
+    (x0, y0), (x1, y1) = ax.transData.transform([[0.0, 0.0], [1.0, 1.0]])
+    step = min(abs(x1 - x0), abs(y1 - y0)) * scale
+    samples = _edge_samples(result, ax, step)
+    inside = [s for s in samples if len(s[1]) == 1]  # an edge two pieces of one set share
+    between = [s for s in samples if len(s[1]) == 2]
+    assert len(inside) > 50 and len(between) > 50, (len(inside), len(between))
+    height = image.shape[0]
+    for q, seen, lightest in samples:
+        x, y = ax.transData.transform(q) * scale
+        pixel = image[int(height - y), int(x), :3]
+        assert np.all(pixel <= lightest + SEAM_TOLERANCE), (q, sorted(seen), np.round(pixel * 255), np.round(lightest * 255))
+
+
+@pytest.fixture(scope="module")
+def seam_results(gap: ReachResult, robust: ReachResult) -> dict[str, ReachResult]:
+    """The gap (O of three pieces, bands that touch) and gap-robust (bands of many pieces)."""
+    return {"gap": gap, "robust": robust}
+
+
+@pytest.mark.parametrize("name", ["gap", "robust"])
+def test_each_set_is_one_path_in_svg(seam_results: dict[str, ReachResult], name: str, tmp_path: Path) -> None:
+    import xml.etree.ElementTree as ET
+
+    from matplotlib.colors import to_hex
+
+    result = seam_results[name]
+    target = tmp_path / "funnel.svg"
+    save_figure(result, target, "funnel")
+    svg = "{http://www.w3.org/2000/svg}"
+    root = ET.fromstring(target.read_text(encoding="utf-8"))
+    funnel = next(g for g in root.iter(f"{svg}g") if g.get("id") == "axes_1")
+    paths = list(funnel.iter(f"{svg}path"))
+    for set_name, union, color in _drawn_sets(result):
+        (group,) = [g for g in funnel.iter(f"{svg}g") if g.get("id") == f"navreach-{set_name}"]
+        (path,) = list(group.iter(f"{svg}path"))
+        assert path.get("d").count("M ") == len(union.pieces) and path.get("d").count("z") == len(union.pieces)
+        fill = f"fill: {to_hex(color)}"
+        assert sum(fill in (p.get("style") or "") for p in paths) == 1, set_name  # no other path of its colour
+    assert sum(len(u.pieces) for _, u, _ in _drawn_sets(result)) > len(_drawn_sets(result))  # pieces were joined
+
+
+@pytest.mark.parametrize("name", ["gap", "robust"])
+def test_no_seams_when_the_fills_are_antialiased(seam_results: dict[str, ReachResult], name: str) -> None:
+    """Agg with antialiased fills, as PDF and SVG viewers draw them: no light hairlines."""
+    result = seam_results[name]
+    ax = plot_funnel(result, label_bands=False)
+    for patch in ax.patches:
+        patch.set_antialiased(True)
+    fig = ax.figure
+    fig.set_dpi(SEAM_DPI)
+    _assert_no_seams(result, ax, _render(ax), 1.0)
+
+
+@pytest.mark.skipif(shutil.which("pdftoppm") is None, reason="needs pdftoppm (poppler) to rasterize the PDF")
+@pytest.mark.parametrize("name", ["gap", "robust"])
+def test_no_seams_in_the_pdf(seam_results: dict[str, ReachResult], name: str, tmp_path: Path) -> None:
+    from PIL import Image
+
+    result = seam_results[name]
+    fig = draw_figure(result, "funnel", label_bands=False)
+    pdf = tmp_path / "funnel.pdf"
+    fig.savefig(pdf, format="pdf")  # the axes keep the layout of this drawing
+    subprocess.run(["pdftoppm", "-r", str(SEAM_DPI), "-png", "-singlefile", str(pdf), str(tmp_path / "funnel")], check=True)
+    with Image.open(tmp_path / "funnel.png") as raster:
+        image = np.asarray(raster.convert("RGB")).astype(float) / 255.0
+    _assert_no_seams(result, fig.axes[0], image, SEAM_DPI / fig.dpi)
+
+
+# --------------------------------------------------------------------------------------
 # Robust results: the sets C_k, W to scale
 
 
@@ -466,6 +594,22 @@ def test_a_seeded_noisy_run_says_so(nominal: ReachResult, noisy_runs: dict[str, 
     fig = draw_figure(nominal, "funnel", [run])
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
     assert any(label.startswith("navreach (one run, noise ±0.01, ±0.01, seed 2): ") for label in labels), labels
+    # A format-1 file with the noise and seed keys tools/figures.py used to add: the same label.
+    old = read_run(FIXTURES / "run-v1-gap-robust-nominal-noise.json")
+    assert old.scenario_sha256 is None and old.noise_mode is None
+    assert run_label("navreach", [old]) == "navreach (one run, noise ±0.01, ±0.01, seed 2): lost after 4 strides"
+
+
+def test_labels_name_the_noise_set_its_mode_and_the_trial(nominal: ReachResult) -> None:
+    def label(**kwargs: Any) -> str:
+        return run_label("navreach", [simulate(nominal, GAP_START, steps=1, **kwargs)])
+
+    assert label() == "navreach: max-strides after 1 stride"
+    assert label(noise=[0.0, 0.0], seed=3) == "navreach: max-strides after 1 stride"  # no noise at all
+    assert label(noise="W", seed=3) == "navreach (one run, noise W, seed 3): max-strides after 1 stride"
+    assert label(noise=[0.01, 0.0], noise_mode="vertices") == "navreach (one run, vertices noise ±0.01, ±0, seed 0): max-strides after 1 stride"
+    assert label(noise="W", noise_mode="adversarial") == "navreach (one run, adversarial noise W, seed 0): max-strides after 1 stride"
+    assert label(noise="W", seed=trial_seed(5, 7)) == "navreach (one run, noise W, seed 5, trial 7): max-strides after 1 stride"
 
 
 # --------------------------------------------------------------------------------------
@@ -572,7 +716,7 @@ def test_mass_center_path_follows_equation_2(gap: ReachResult, gap_runs: dict[st
         assert np.min(np.hypot(path[:, 0] - x, path[:, 1] - y)) < 1e-9
     # Touchdown and lift-off at y_TD, x as Equation 2 splits it; stance dips below.
     at_td = np.flatnonzero(np.isclose(path[:, 1], y_td))
-    for n, ((x, v), u) in enumerate(zip(run.apex_states[:-1], run.controls[:, 0])):
+    for n, ((x, v), u) in enumerate(zip(run.apex_states[:-1], run.control_array[:, 0])):
         touchdown = x + v * s
         liftoff = touchdown + v * uT + u * uT**2 / 2
         assert np.min(np.abs(path[at_td, 0] - touchdown)) < 1e-9
@@ -618,7 +762,105 @@ def test_sagittal_figure_draws_terrain_segments_and_runs(gap: ReachResult, gap_r
 
 
 # --------------------------------------------------------------------------------------
-# Run files
+# Animations of runs
+
+
+@pytest.fixture(scope="module")
+def gap_gif(gap: ReachResult, gap_runs: dict[str, Path], tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, AnimationInfo]:
+    """The gap's navreach run (5 strides), animated at the default resolution."""
+    folder = tmp_path_factory.mktemp("animation")
+    target = folder / "gap-navreach.gif"
+    info = save_animation(gap, target, [read_run(gap_runs["navreach"])])
+    assert _files(folder) == [target.name]  # no temporary file left behind
+    return target, info
+
+
+def _documented_frames(model: Any, strides: int) -> int:
+    """The module docstring's count: FRAMES_PER_STRIDE per stride, the last fall in steps
+    of at most a stride's step (it lands one leg above flat ground: a fall of s), and the
+    frame at 0."""
+    s = fall_time(model, model.touchdown_height)
+    step = (2 * s + model.stance_time) / FRAMES_PER_STRIDE
+    return FRAMES_PER_STRIDE * strides + int(np.ceil(s / step)) + 1
+
+
+def test_an_animation_has_the_documented_frames(gap: ReachResult, gap_runs: dict[str, Path], gap_gif: tuple[Path, AnimationInfo]) -> None:
+    from PIL import Image
+
+    from navreach.plotting.animate import ANIMATION_DPI, ANIMATION_SIZE, FRAMES_PER_SECOND
+
+    target, info = gap_gif
+    run = read_run(gap_runs["navreach"])
+    count = _documented_frames(gap.scenario.hopper, run.strides)
+    assert (run.strides, count) == (5, 66)
+    assert info.frames == count and info.seconds == pytest.approx((count + HOLD_FRAMES) / FRAMES_PER_SECOND)
+    with Image.open(target) as gif:
+        assert gif.format == "GIF" and gif.n_frames == count  # the held frames are merged into the last
+        assert gif.size == (round(ANIMATION_SIZE[0] * ANIMATION_DPI), round(ANIMATION_SIZE[1] * ANIMATION_DPI)) == (780, 336)
+        durations, frames = [], []
+        for i in range(gif.n_frames):
+            gif.seek(i)
+            durations.append(gif.info["duration"])
+            frames.append(np.asarray(gif.convert("RGB")).astype(int))
+    frame_ms = 1000 // FRAMES_PER_SECOND
+    assert durations == [frame_ms] * (count - 1) + [frame_ms * (HOLD_FRAMES + 1)]
+    # Frames differ where things move, and only there: the sets and axes stay put.
+    first, middle, last = frames[0], frames[count // 2], frames[-1]
+    changed = np.abs(first - middle).max(axis=2) > 0
+    assert 0.001 < changed.mean() < 0.1
+    assert np.abs(middle - last).max() > 0
+
+
+def test_frame_times_follow_the_strides(gap: ReachResult, gap_runs: dict[str, Path]) -> None:
+    model = gap.scenario.hopper
+    runs = [read_run(gap_runs["navreach"]), read_run(gap_runs["max-accel"])]  # 5 and 4 strides
+    times = frame_times(model, runs)
+    stride = stride_time(model)
+    assert stride == pytest.approx(2 * fall_time(model, model.touchdown_height) + model.stance_time)
+    step = stride / FRAMES_PER_STRIDE
+    assert times[0] == 0.0 and np.all(np.diff(times) > 0) and np.all(np.diff(times) <= step * (1 + 1e-12))
+    assert np.allclose(times[: 5 * FRAMES_PER_STRIDE + 1], np.arange(5 * FRAMES_PER_STRIDE + 1) * step)
+    ends = [timed_mass_center_path(model, run)[0][-1] for run in runs]
+    assert times[-1] == pytest.approx(max(ends))  # until the last one has landed
+    assert len(frame_times(model, runs[:1])) == _documented_frames(model, 5)
+
+
+def test_the_timed_path_reaches_apex_n_at_n_strides(gap: ReachResult, gap_runs: dict[str, Path]) -> None:
+    model = gap.scenario.hopper
+    run = read_run(gap_runs["navreach"])
+    t, path = timed_mass_center_path(model, run)
+    assert np.array_equal(path, mass_center_path(model, run)) and len(t) == len(path)
+    assert np.all(np.diff(t) >= 0)
+    for n, (x, _) in enumerate(run.apex_states):
+        at = np.flatnonzero(np.isclose(t, n * stride_time(model)))
+        assert len(at) and np.allclose(path[at[0]], [x, model.apex_height])
+
+
+def test_animation_errors(gap: ReachResult, integrator: ReachResult, gap_runs: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import matplotlib.animation
+
+    run = read_run(gap_runs["navreach"])
+    cases = [
+        (gap, "a.gif", [], "an animation needs at least one run to move"),
+        (integrator, "a.gif", [run], "the sagittal figure needs a hopper scenario"),
+        (gap, "a.png", [run], "a.png: cannot write: suffix '.png'; an animation file ends in .gif, .mp4"),
+        (gap, "missing/a.gif", [run], "does not exist"),
+    ]
+    long = parse_run({**run.to_json(), "apex_states": [run.start] * (MAX_ANIMATED_STRIDES + 2), "controls": [0.0] * (MAX_ANIMATED_STRIDES + 1),
+                      "outcome": "max-strides", "strides": MAX_ANIMATED_STRIDES + 1}, "long.json")
+    cases.append((gap, "a.gif", [long], f"cannot animate a run of {MAX_ANIMATED_STRIDES + 1} strides (navreach); an animation shows at most {MAX_ANIMATED_STRIDES}"))
+    for result, name, runs, fragment in cases:
+        with pytest.raises(NavreachError) as info:
+            save_animation(result, tmp_path / name, runs)
+        assert fragment in str(info.value) and "\n" not in str(info.value), str(info.value)
+    monkeypatch.setattr(matplotlib.animation.writers, "is_available", lambda name: False)
+    with pytest.raises(NavreachError, match="a.mp4: cannot write an MP4: it needs ffmpeg, which is not installed; a .gif works without it"):
+        save_animation(gap, tmp_path / "a.mp4", [run])
+    assert _files(tmp_path) == []
+
+
+# --------------------------------------------------------------------------------------
+# Run files (read and checked by navreach.runs, tests/test_runs.py)
 
 
 def _write(path: Path, data: Any) -> Path:
@@ -629,80 +871,22 @@ def _write(path: Path, data: Any) -> Path:
 GOOD_RUN = {"policy": "navreach", "start": [0.0, 0.5], "apex_states": [[0.0, 0.5], [0.5, 0.5]], "controls": [0.0], "outcome": "max-strides", "strides": 1}
 
 
-def test_read_run_round_trip(gap_runs: dict[str, Path]) -> None:
-    run = read_run(gap_runs["navreach"])
-    data = json.loads(gap_runs["navreach"].read_text())
-    assert isinstance(run, RunFile) and run.policy == "navreach" and run.outcome == "goal"
-    assert run.strides == data["strides"] == 5 and run.controls.shape == (5, 1)
-    assert np.array_equal(run.apex_states, data["apex_states"]) and tuple(run.start) == GAP_START
-    assert run.source == str(gap_runs["navreach"])
+def test_run_files_are_read_by_navreach_runs_and_the_names_stay_here() -> None:
+    import navreach.runs
+
+    assert RunFile is Run
+    assert (read_run, parse_run) == (navreach.runs.read_run, navreach.runs.parse_run)
+    from navreach.plotting import check_run
+
+    assert check_run is navreach.runs.check_run
 
 
-@pytest.mark.parametrize(
-    "content, fragment",
-    [
-        ("{not json", "not JSON"),
-        ("[1, 2]", "expected a JSON object"),
-        ({k: v for k, v in GOOD_RUN.items() if k != "controls"}, "missing 'controls'"),
-        ({**GOOD_RUN, "outcome": "won"}, "'outcome' must be one of"),
-        ({**GOOD_RUN, "controls": []}, "'controls' must be a list of 1 controls"),
-        ({**GOOD_RUN, "apex_states": [[0.0, 0.5], [0.5]]}, "every apex state must have 2 components"),
-        ({**GOOD_RUN, "start": [9.0, 0.5]}, "'start' is not the first apex state"),
-        ({**GOOD_RUN, "strides": 4}, "'strides' must be the number of controls, 1"),
-        ('{"policy": "navreach", "start": [NaN, 0.5], "apex_states": [[NaN, 0.5]], "controls": [], "outcome": "lost"}', "finite"),
-        ({**GOOD_RUN, "policy": ""}, "'policy' must be a non-empty string"),
-        ({**GOOD_RUN, "noise": [0.01]}, "'noise' must hold 2 half-widths >= 0"),
-        ({**GOOD_RUN, "noise": [0.01, -0.01]}, "'noise' must hold 2 half-widths >= 0"),
-        ({**GOOD_RUN, "seed": -1}, "'seed' must be an integer >= 0"),
-        ({**GOOD_RUN, "seed": "4"}, "'seed' must be an integer >= 0"),
-    ],
-)
-def test_bad_run_files(tmp_path: Path, content: Any, fragment: str) -> None:
-    path = _write(tmp_path / "run.json", content)
-    with pytest.raises(FormatError) as info:
-        read_run(path)
-    message = str(info.value)
-    assert message.startswith(f"{path}: not a navreach run file") and fragment in message and "\n" not in message
-
-
-def test_missing_run_file(tmp_path: Path) -> None:
-    with pytest.raises(FormatError, match="no such file"):
-        read_run(tmp_path / "nothing.json")
-
-
-def test_a_run_of_the_same_scenario_with_another_K_is_accepted(gap_runs: dict[str, Path]) -> None:
-    longer = _result("gap", "exact", max_steps=7)
-    for path in gap_runs.values():
-        check_run(longer, read_run(path))
-
-
-def test_runs_of_other_scenarios_are_rejected(gap: ReachResult, integrator: ReachResult, tmp_path: Path) -> None:
-    reversal = _result("reversal", max_steps=6)
-    fast = tmp_path / "reversal-max-accel.json"
-    write_run(simulate(reversal, (0.6, 0.2), "max-accel"), fast)  # u = 1.0, outside the gap's U
-    with pytest.raises(NavreachError, match=r"not a run of scenario 'gap': its control 1 at stride 0 is outside U"):
-        check_run(gap, read_run(fast))
-    slow = tmp_path / "integrator.json"
-    write_run(simulate(integrator, (4.0, 0.0), "navreach"), slow)  # ends in the integrator's G
-    with pytest.raises(NavreachError, match="not a run of scenario 'gap'"):
-        check_run(gap, read_run(slow))
-    cube = compute_reach(parse_scenario(CUBE_YAML))
-    solid = tmp_path / "cube.json"
-    write_run(simulate(cube, (1.0, 0.0, 0.0), "max-decel"), solid)
-    with pytest.raises(NavreachError, match="its states have 3 components, this scenario's 2 .x xdot."):
-        check_run(gap, read_run(solid))
-
-
-def test_a_run_that_passes_through_O_is_rejected(gap: ReachResult) -> None:
-    data = {**GOOD_RUN, "apex_states": [[0.0, 0.5], [1.5, 0.5], [0.5, 0.5]], "controls": [0.0, 0.0], "strides": 2}
-    with pytest.raises(NavreachError, match=r"stride 1 is in O, where the run would have stopped"):
-        check_run(gap, parse_run(data, "x.json"))
-    ends = {**GOOD_RUN, "outcome": "goal"}
-    with pytest.raises(NavreachError, match="it ends in G, but its last state"):
-        check_run(gap, parse_run(ends, "x.json"))
-    named = {**GOOD_RUN, "scenario": "ledge"}
-    with pytest.raises(NavreachError, match="it records scenario 'ledge'"):
-        check_run(gap, parse_run(named, "x.json"))
+def test_a_run_of_the_gap_is_drawn_on_the_gap_only(gap: ReachResult, gap_runs: dict[str, Path], robust: ReachResult, tmp_path: Path) -> None:
+    """By its scenario's SHA-256: the sets of gap-robust's nominal twin are the gap's."""
+    draw_figure(gap, "funnel", [gap_runs["navreach"]])
+    with pytest.raises(NavreachError, match=f"{gap_runs['navreach']}: not a run of scenario 'gap-robust': it records scenario 'gap', SHA-256"):
+        draw_figure(robust, "funnel", [gap_runs["navreach"]])
+    assert _files(tmp_path) == []
 
 
 # --------------------------------------------------------------------------------------
@@ -753,6 +937,22 @@ def test_kinds_need_the_right_scenario(integrator: ReachResult, tmp_path: Path) 
     assert _files(tmp_path) == ["f.png"]
 
 
+def test_the_plotting_modules_import_each_other_without_a_cycle() -> None:
+    """Every import between the modules of navreach.plotting, nested ones included."""
+    folder = Path(__file__).resolve().parent.parent / "src" / "navreach" / "plotting"
+    names = {p.stem for p in folder.glob("*.py")} - {"__init__"}
+    edges: dict[str, set[str]] = {}
+    for name in names:
+        tree = ast.parse((folder / f"{name}.py").read_text(encoding="utf-8"))
+        edges[name] = {node.module for node in ast.walk(tree) if isinstance(node, ast.ImportFrom) and node.level == 1 and node.module in names}
+    assert edges["funnel"] and edges["sagittal"]  # the walk finds them
+
+    def reaches(start: str, goal: str, seen: set[str]) -> bool:
+        return any(n == goal or (n not in seen and reaches(n, goal, seen | {n})) for n in edges[start])
+
+    assert [name for name in sorted(names) if reaches(name, name, set())] == []
+
+
 def test_matplotlib_is_imported_lazily() -> None:
     code = "import sys, navreach, navreach.cli; assert 'matplotlib' not in sys.modules, 'imported'"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
@@ -796,7 +996,8 @@ def test_cli_plot_default_output_is_the_stem_here(gap_file: Path, tmp_path: Path
 def test_cli_plot_errors(gap_file: Path, gap_runs: dict[str, Path], tmp_path: Path) -> None:
     fake = _write(tmp_path / "fake.h5", "not a result")
     _assert_one_line_error(_invoke("plot", fake, "-o", tmp_path / "a.png"), f"{fake}: not an HDF5 file")
-    _assert_one_line_error(_invoke("plot", gap_file, "-o", tmp_path / "a.png", "--kind", "map"), "unknown figure kind 'map'")
+    # A figure kind is one of the CLI's choices: anything else is a usage error (exit 2).
+    assert_usage_error(_invoke("plot", gap_file, "-o", tmp_path / "a.png", "--kind", "map"), "--kind", "'map' is not one of")
     other = tmp_path / "other.json"
     write_run(simulate(_result("reversal", max_steps=6), (0.6, 0.2), "max-accel"), other)
     _assert_one_line_error(_invoke("plot", gap_file, "-o", tmp_path / "a.png", "--run", other), f"{other}: not a run of scenario 'gap'")
@@ -825,21 +1026,12 @@ def test_cli_plot_compare_default_output(robust_files: dict[str, Path], tmp_path
     assert _files(tmp_path) == ["gap-robust-nominal-vs-gap-robust.png"]
 
 
-def _assert_usage_error(result: Result, *fragments: str) -> None:
-    assert result.exit_code == 2, (result.stdout, result.stderr)
-    assert result.stdout == ""
-    text = " ".join(result.stderr.replace("│", " ").split())
-    assert "Usage: " in text
-    for fragment in fragments:
-        assert fragment in text, (fragment, text)
-
-
 def test_cli_plot_compare_errors(robust_files: dict[str, Path], gap_file: Path, noisy_runs: dict[str, Path], tmp_path: Path) -> None:
     nominal, robust = robust_files["nominal"], robust_files["robust"]
     target = tmp_path / "a.png"
-    _assert_usage_error(_invoke("plot", nominal, "-o", target, "--compare-run", noisy_runs["robust"]), "--compare-run", "needs --compare OTHER.h5")
+    assert_usage_error(_invoke("plot", nominal, "-o", target, "--compare-run", noisy_runs["robust"]), "--compare-run", "needs --compare OTHER.h5")
     for kind in ("both", "sagittal"):
-        _assert_usage_error(_invoke("plot", nominal, "-o", target, "--compare", robust, "--kind", kind), "--kind", f"--compare draws the two funnels only, not '{kind}'")
+        assert_usage_error(_invoke("plot", nominal, "-o", target, "--compare", robust, "--kind", kind), "--kind", f"--compare draws the two funnels only, not '{kind}'")
     integrator = tmp_path / "integrator.h5"
     write_result(_result("double_integrator", max_steps=2), integrator)
     _assert_one_line_error(_invoke("plot", nominal, "-o", target, "--compare", integrator), "cannot compare 'gap-robust' with 'double-integrator': their state spaces differ")
@@ -847,5 +1039,39 @@ def test_cli_plot_compare_errors(robust_files: dict[str, Path], gap_file: Path, 
     other = tmp_path / "other.json"
     write_run(simulate(_result("reversal", max_steps=6), (0.6, 0.2), "max-accel"), other)
     _assert_one_line_error(_invoke("plot", nominal, "-o", target, "--compare", robust, "--compare-run", other), f"{other}: not a run of scenario 'gap-robust'")
-    _assert_one_line_error(_invoke("plot", gap_file, "-o", target, "--compare", robust, "--kind", "map"), "unknown figure kind 'map'")
+    assert_usage_error(_invoke("plot", gap_file, "-o", target, "--compare", robust, "--kind", "map"), "--kind", "'map' is not one of")
     assert _files(tmp_path) == ["integrator.h5", "other.json"]
+
+
+@pytest.mark.slow
+def test_cli_plot_animate(gap_file: Path, gap_runs: dict[str, Path], tmp_path: Path) -> None:
+    from PIL import Image
+
+    target = tmp_path / "run.gif"
+    result = _invoke("plot", gap_file, "--run", gap_runs["navreach"], "--animate", target, "--dpi", "40")
+    assert result.exit_code == 0, (result.stdout, result.stderr)
+    assert result.stdout.strip() == f"gap: {gap_file} -> {target} (66 frames, 4.3 s)"
+    with Image.open(target) as gif:
+        assert gif.n_frames == 66 and gif.size == (520, 224)  # 13 x 5.6 inches at 40 dpi
+    assert _files(tmp_path) == ["run.gif"]  # without -o, no figure
+    # With -o, the figure too.
+    figure = tmp_path / "gap.png"
+    result = _invoke("plot", gap_file, "--run", gap_runs["navreach"], "--animate", target, "--dpi", "20", "-o", figure, "--kind", "funnel")
+    assert result.exit_code == 0, (result.stdout, result.stderr)
+    assert result.stdout.splitlines() == [f"gap: {gap_file} -> {figure}", f"gap: {gap_file} -> {target} (66 frames, 4.3 s)"]
+    assert _png_size(figure.read_bytes()) == (140, 120) and _files(tmp_path) == ["gap.png", "run.gif"]
+
+
+def test_cli_plot_animate_errors(gap_file: Path, gap_runs: dict[str, Path], robust_files: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import matplotlib.animation
+
+    run = gap_runs["navreach"]
+    assert_usage_error(_invoke("plot", gap_file, "--animate", tmp_path / "a.gif"), "--animate", "needs --run RUN.json")
+    assert_usage_error(_invoke("plot", gap_file, "--run", run, "--animate", tmp_path / "a.gif", "--compare", robust_files["robust"]), "--compare", "an animation shows one result")
+    assert_usage_error(_invoke("plot", gap_file, "--run", run, "--animate", tmp_path / "a.gif", "--kind", "funnel"), "--kind", "--animate without -o writes no figure")
+    _assert_one_line_error(_invoke("plot", gap_file, "--run", run, "--animate", tmp_path / "a.webm"), "suffix '.webm'; an animation file ends in .gif, .mp4")
+    _assert_one_line_error(_invoke("plot", gap_file, "--run", run, "--animate", run), "refusing to write over an input")
+    _assert_one_line_error(_invoke("plot", gap_file, "--run", run, "--animate", tmp_path / "a.gif", "--dpi", "1000"), "between 10 and 600 dpi")
+    monkeypatch.setattr(matplotlib.animation.writers, "is_available", lambda name: False)
+    _assert_one_line_error(_invoke("plot", gap_file, "--run", run, "--animate", tmp_path / "a.mp4"), "an MP4: it needs ffmpeg, which is not installed; a .gif works without it")
+    assert _files(tmp_path) == []

@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import dataclasses
 import hashlib
+import os
 import re
+import signal
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -13,18 +17,24 @@ import pytest
 import yaml
 from hypothesis import given
 from hypothesis import strategies as st
-from texts import TINY_YAML
 
-from navreach.errors import ScenarioError
+import navreach.scenario as scenario_module
+from navreach.errors import ScenarioError, UnsupportedError
 from navreach.scenario import (
     DEFAULT_GRAVITY,
+    MAX_MAGNITUDE,
+    MAX_NESTING,
+    MAX_STEPS,
     AffineModel,
     Halfspaces,
     HopperModel,
+    Obstacle,
     Segment,
     load_scenario,
     parse_scenario,
 )
+
+from texts import TINY_YAML
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 
@@ -621,3 +631,335 @@ def test_text_keys_refuse_control_characters(key, value, problem) -> None:
 def test_description_may_span_lines() -> None:
     text = TINY_YAML.replace("name: tiny", 'name: tiny\ndescription: "first\\n\\tsecond"')
     assert parse_scenario(text, "t.yaml").description == "first\n\tsecond"
+
+
+# -- bounded input -------------------------------------------------------------------------
+
+
+@contextlib.contextmanager
+def deadline(seconds: int) -> Iterator[None]:
+    """Fail instead of hanging when the block blocks (a read of a FIFO or of /dev/zero)."""
+
+    def expire(signum: int, frame: Any) -> None:
+        raise TimeoutError(f"still running after {seconds} s")
+
+    previous = signal.signal(signal.SIGALRM, expire)
+    signal.alarm(seconds)
+    try:
+        yield
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def special_file_error(path: Path) -> ScenarioError:
+    with deadline(20), pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    assert info.value.key == ""
+    assert "\n" not in str(info.value)
+    return info.value
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="no FIFOs on this system")
+def test_fifo_is_refused_without_reading(tmp_path: Path) -> None:
+    fifo = tmp_path / "pipe.yaml"
+    os.mkfifo(fifo)
+    error = special_file_error(fifo)
+    assert str(error) == f"{fifo}: cannot read file: it is a FIFO, not a regular file"
+
+
+@pytest.mark.skipif(not Path("/dev/null").exists(), reason="no /dev/null on this system")
+def test_device_is_refused_without_reading() -> None:
+    # /dev/null stands for every device: /dev/zero is refused by the same test of the file
+    # type, and a reader that regressed would fill memory from it instead of failing here.
+    error = special_file_error(Path("/dev/null"))
+    assert str(error) == "/dev/null: cannot read file: it is a character device, not a regular file"
+
+
+def test_directory_is_named_as_such(tmp_path: Path) -> None:
+    assert str(special_file_error(tmp_path)) == f"{tmp_path}: cannot read file: it is a folder, not a regular file"
+
+
+def test_file_size_is_bounded(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    assert scenario_module.MAX_SCENARIO_BYTES == 2**20
+    text = TINY_YAML + "# padding\n"
+    path = tmp_path / "tiny.yaml"
+    path.write_text(text, encoding="utf-8")
+    monkeypatch.setattr(scenario_module, "MAX_SCENARIO_BYTES", len(text))
+    assert load_scenario(path).name == "tiny"
+    monkeypatch.setattr(scenario_module, "MAX_SCENARIO_BYTES", len(text) - 1)
+    error = special_file_error(path)
+    assert error.problem == "cannot read file: it is larger than 1 MiB, the most a scenario file may be"
+
+
+def test_text_size_is_bounded(monkeypatch: pytest.MonkeyPatch) -> None:
+    text = TINY_YAML.replace("name: tiny", "name: tinÿ")  # one character, two bytes
+    monkeypatch.setattr(scenario_module, "MAX_SCENARIO_BYTES", len(text.encode("utf-8")))
+    assert parse_scenario(text, "t.yaml").name == "tinÿ"
+    monkeypatch.setattr(scenario_module, "MAX_SCENARIO_BYTES", len(text))
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(text, "t.yaml")
+    assert str(info.value) == "t.yaml: the text is larger than 1 MiB, the most a scenario may be"
+
+
+def test_a_real_oversized_file_is_refused_unread(tmp_path: Path) -> None:
+    path = tmp_path / "huge.yaml"
+    with path.open("wb") as file:
+        file.truncate(scenario_module.MAX_SCENARIO_BYTES + 1)  # sparse: no time spent writing
+    assert "larger than 1 MiB" in special_file_error(path).problem
+
+
+def nested(depth: int) -> str:
+    """A flow list nested *depth* levels deep."""
+    return "[" * depth + "]" * depth
+
+
+@pytest.mark.parametrize(
+    "text, key",
+    [
+        (TINY_YAML + f"description: {nested(1000)}\n", "description"),
+        (TINY_YAML.replace("max_steps: 3", f"max_steps: {nested(100)}"), "task"),
+        (TINY_YAML + "terrain:\n" + "".join("  " * i + "-\n" for i in range(200)), "terrain"),
+        (nested(5000), ""),
+    ],
+    ids=["flow", "inner-key", "block", "top-level"],
+)
+def test_nesting_depth_is_bounded(tmp_path: Path, text: str, key: str) -> None:
+    assert MAX_NESTING == 64
+    error = load_error(tmp_path, text)
+    assert error.key == key
+    assert re.fullmatch(r"nested deeper than 64 levels at line \d+, column \d+", error.problem), error.problem
+
+
+def test_nesting_below_the_bound_reaches_the_usual_checks() -> None:
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(TINY_YAML + f"description: {nested(MAX_NESTING - 2)}\n", "t.yaml")
+    assert str(info.value) == "t.yaml: description: must be a string, got a list of 1 item"
+
+
+HUGE = "9" * 401
+
+NUMBER_CASES = [
+    ("int-401-digits", TINY_YAML.replace("stance_time: 0.2", f"stance_time: {HUGE}"), "hopper.stance_time", "an integer of 401 digits"),
+    ("int-5000-digits", TINY_YAML.replace("stance_time: 0.2", f"stance_time: {'9' * 5000}"), "hopper.stance_time", "an integer of 5000 digits"),
+    ("negative", TINY_YAML.replace("apex_height: 0.65", f"apex_height: -{HUGE}"), "hopper.apex_height", "a negative integer of 401 digits"),
+    ("int-21-digits", TINY_YAML.replace("stance_time: 0.2", f"stance_time: {10**20}"), "hopper.stance_time", str(10**20)),
+    ("float", TINY_YAML.replace("stance_time: 0.2", "stance_time: 1.0e+16"), "hopper.stance_time", "1e+16"),
+    ("in-a-list", TINY_YAML.replace("[1.3, 0.32]", f"[{HUGE}, 0.32]"), "task.obstacle[0][1][0]", "an integer of 401 digits"),
+    ("interval", TINY_YAML.replace("x: [-1.0, 2.0]", "x: [-1.0, 2.0e+15]"), "task.domain.x[1]", "2000000000000000.0"),
+]
+
+
+@pytest.mark.parametrize(("text", "key", "got"), [c[1:] for c in NUMBER_CASES], ids=[c[0] for c in NUMBER_CASES])
+def test_number_magnitude_is_bounded(tmp_path: Path, text: str, key: str, got: str) -> None:
+    assert MAX_MAGNITUDE == 1e15
+    error = load_error(tmp_path, text)
+    assert error.key == key
+    assert error.problem == f"must be at most 1e+15 in magnitude, got {got}"
+
+
+def test_numbers_at_the_bound_are_accepted() -> None:
+    doc = copy.deepcopy(AFFINE)
+    doc["domain"] = {"lower": [-(10**15), -2], "upper": [1e15, 2]}
+    scenario = parse_scenario(yaml.safe_dump(doc))
+    assert scenario.affine is not None
+    assert scenario.affine.domain == Halfspaces.box([-(10**15), -2], [1e15, 2])
+
+
+@pytest.mark.parametrize(
+    "value, problem",
+    [
+        ("9223372036854775808", "must be at most 10000, got 9223372036854775808"),
+        (HUGE, "must be at most 10000, got an integer of 401 digits"),
+        ("10001", "must be at most 10000, got 10001"),
+        (f"-{HUGE}", "must be an integer >= 1, got a negative integer of 401 digits"),
+    ],
+)
+def test_max_steps_is_bounded(tmp_path: Path, value: str, problem: str) -> None:
+    assert MAX_STEPS == 10_000
+    error = load_error(tmp_path, TINY_YAML.replace("max_steps: 3", f"max_steps: {value}"))
+    assert (error.key, error.problem) == ("task.max_steps", problem)
+
+
+def test_max_steps_up_to_the_bound() -> None:
+    scenario = parse_scenario(TINY_YAML.replace("max_steps: 3", "max_steps: 10000"), "t.yaml")
+    assert scenario.max_steps == MAX_STEPS
+    with pytest.raises(ScenarioError) as info:
+        scenario.with_max_steps(MAX_STEPS + 1)
+    assert str(info.value) == "t.yaml: max_steps: must be at most 10000, got 10001"
+
+
+@pytest.mark.parametrize(
+    "old, new, key, problem",
+    [
+        ("direction: 1", f"direction: {HUGE}", "task.direction", "must be 1 (forwards in x) or -1 (backwards), got an integer of 401 digits"),
+        ("name: tiny", f"name: {HUGE}", "name", "must be a string, got an integer of 401 digits"),
+    ],
+)
+def test_huge_integers_where_no_number_goes(tmp_path: Path, old: str, new: str, key: str, problem: str) -> None:
+    error = load_error(tmp_path, TINY_YAML.replace(old, new))
+    assert (error.key, error.problem) == (key, problem)
+
+
+@pytest.mark.parametrize("key, text", [("gravity", "gravity: 1.0e-300\n"), ("metric[0]", "metric: [1.0e-45, 1.0]\n")])
+def test_positive_quantities_have_a_floor(key: str, text: str) -> None:
+    with pytest.raises(ScenarioError, match=re.escape(f"t.yaml: {key}: must be at least 1e-06")):
+        parse_scenario(TINY_YAML + text, "t.yaml")
+
+
+# -- obstacle courses ----------------------------------------------------------------------
+
+COURSE: dict[str, Any] = {
+    "name": "course",
+    "hopper": dict(HOPPER["hopper"]),
+    "task": {
+        "domain": {"x": [-1.0, 4.0], "xdot": [-1.5, 1.5]},
+        "max_steps": 30,
+        "obstacles": [
+            {"name": "gap", "direction": 1, "segments": [[[1.0, 0.32], [1.3, 0.32]]]},
+            {"name": "hurdle", "direction": 1, "segments": [[[2.0, 0.57], [2.1, 0.57]]]},
+        ],
+    },
+}
+
+
+def course_changed(edit: Callable[[dict[str, Any]], None]) -> str:
+    """The course above as YAML text after *edit* changed a copy of it."""
+    doc = copy.deepcopy(COURSE)
+    edit(doc)
+    return yaml.safe_dump(doc, sort_keys=False)
+
+
+def _obstacle(i: int, **values: Any) -> Callable[[dict[str, Any]], None]:
+    def edit(doc: dict[str, Any]) -> None:
+        for key, value in values.items():
+            if value is DELETE:
+                del doc["task"]["obstacles"][i][key]
+            else:
+                doc["task"]["obstacles"][i][key] = value
+
+    return edit
+
+
+def _task(**values: Any) -> Callable[[dict[str, Any]], None]:
+    return lambda doc: doc["task"].update(values)
+
+
+def _swap(doc: dict[str, Any]) -> None:
+    doc["task"]["obstacles"].reverse()
+
+
+def _backwards(doc: dict[str, Any]) -> None:
+    for ob in doc["task"]["obstacles"]:
+        ob["direction"] = -1
+
+
+HURDLE_AT = lambda x: [[[x, 0.57], [x + 0.1, 0.57]]]  # noqa: E731
+
+#: Every malformed course: (id, edit, key, phrase).  Each is one line naming file and key.
+COURSE_CASES = [
+    ("empty", _task(obstacles=[]), "task.obstacles", "must be a non-empty list of obstacles"),
+    ("not-a-list", _task(obstacles={"gap": 1}), "task.obstacles", "must be a non-empty list of obstacles"),
+    ("entry-not-a-mapping", _task(obstacles=[5]), "task.obstacles[0]", "must be a mapping"),
+    ("missing-segments", _obstacle(0, segments=DELETE), "task.obstacles[0].segments", "missing required key"),
+    ("missing-direction", _obstacle(1, direction=DELETE), "task.obstacles[1].direction", "missing required key"),
+    ("bad-direction", _obstacle(0, direction=0), "task.obstacles[0].direction", "must be 1"),
+    ("unknown-key", _obstacle(0, height=0.3), "task.obstacles[0].height", "unknown key; expected one of: direction, segments, name"),
+    ("no-segments", _obstacle(0, segments=[]), "task.obstacles[0].segments", "must be a non-empty list of segments"),
+    ("bad-point", _obstacle(1, segments=[[[2.0, 0.57], [2.1]]]), "task.obstacles[1].segments[0][1]", "must be a list of 2 numbers"),
+    ("empty-name", _obstacle(0, name=" "), "task.obstacles[0].name", "must not be empty"),
+    ("duplicate-name", _obstacle(1, name="gap"), "task.obstacles[1].name", "duplicate name 'gap' (also task.obstacles[0] (gap))"),
+    ("with-obstacle", _task(obstacle=[[[1.0, 0.32], [1.3, 0.32]]]), "task.obstacle", "give either obstacles (a course) or obstacle and direction"),
+    ("with-direction", _task(direction=1), "task.direction", "not both"),
+    ("apex", _obstacle(1, segments=[[[2.0, 0.7], [2.1, 0.7]]]), "hopper.apex_height", "(task.obstacles[1].segments[0] reaches y = 0.7)"),
+    ("outside-domain", _obstacle(1, segments=HURDLE_AT(3.95)), "task.obstacles[1]", "spans x from 3.95 to 4.05, outside task.domain.x [-1.0, 4.0]"),
+    (
+        "segments-cross",
+        _obstacle(1, segments=[[[1.2, 0.2], [1.2, 0.5]]]),
+        "task.obstacles[1].segments[0]",
+        "meets task.obstacles[0].segments[0] of task.obstacles[0] (gap)",
+    ),
+    (
+        "segments-touch",
+        _obstacle(1, segments=[[[1.5, 0.4], [1.3, 0.32]]]),
+        "task.obstacles[1].segments[0]",
+        "meets task.obstacles[0].segments[0] of task.obstacles[0] (gap)",
+    ),
+    ("overlap-in-x", _obstacle(1, segments=[[[1.2, 0.57], [1.4, 0.57]]]), "task.obstacles[1]", "overlaps task.obstacles[0] (gap) in x ([1.2, 1.4] and [1.0, 1.3])"),
+    ("out-of-order", _swap, "task.obstacles[1]", "out of crossing order: it must lie beyond task.obstacles[0] (hurdle) in direction 1"),
+    ("out-of-order-backwards", _backwards, "task.obstacles[1]", "out of crossing order: it must lie beyond task.obstacles[0] (gap) in direction -1"),
+    ("reversal", _obstacle(1, direction=-1), "task.obstacles[1].direction", "is -1 but task.obstacles[0] (gap) is crossed with direction 1"),
+    ("disturbance", lambda doc: doc.update(disturbance={"x": [-0.01, 0.01], "xdot": [0, 0]}), "disturbance", "robust courses are not yet supported"),
+]
+
+
+@pytest.mark.parametrize(("edit", "key", "phrase"), [c[1:] for c in COURSE_CASES], ids=[c[0] for c in COURSE_CASES])
+def test_bad_course_input(tmp_path: Path, edit: Callable[[dict[str, Any]], None], key: str, phrase: str) -> None:
+    error = load_error(tmp_path, course_changed(edit))
+    assert error.key == key
+    assert phrase in error.problem, error.problem
+
+
+def test_a_course_reads_its_obstacles_in_crossing_order() -> None:
+    scenario = parse_scenario(course_changed(lambda doc: None))
+    course = scenario.course
+    assert course is not None and scenario.hopper is not None and scenario.hopper.course
+    assert [ob.name for ob in course] == ["gap", "hurdle"]
+    assert [ob.direction for ob in course] == [1, 1]
+    assert course[1].segments == (Segment((2.0, 0.57), (2.1, 0.57)),)
+    assert course[0].x_range == (1.0, 1.3)
+    assert scenario.hopper.obstacles == course
+    # A course has no one direction and no one obstacle.
+    for name in ("direction", "obstacle"):
+        with pytest.raises(UnsupportedError, match="not yet supported for courses"):
+            getattr(scenario.hopper, name)
+
+
+def test_a_one_obstacle_file_is_not_a_course() -> None:
+    scenario = parse_scenario(changed(HOPPER, "name", "gap"))
+    assert scenario.course is None and not scenario.hopper.course
+    assert scenario.hopper.obstacles == (Obstacle(segments=scenario.hopper.obstacle, direction=1),)
+    assert parse_scenario(changed(AFFINE, "name", "di")).course is None
+
+
+def test_a_course_may_be_crossed_backwards_and_leave_names_out() -> None:
+    def edit(doc: dict[str, Any]) -> None:
+        _backwards(doc)
+        _swap(doc)
+        for ob in doc["task"]["obstacles"]:
+            del ob["name"]
+
+    scenario = parse_scenario(course_changed(edit))
+    assert scenario.course is not None
+    assert [ob.name for ob in scenario.course] == [None, None]
+    assert [ob.x_range for ob in scenario.course] == [(2.0, 2.1), (1.0, 1.3)]
+
+
+def test_obstacles_apart_by_any_distance_are_fine() -> None:
+    scenario = parse_scenario(course_changed(_obstacle(1, segments=HURDLE_AT(1.3000001))))
+    assert scenario.course is not None and len(scenario.course) == 2
+
+
+def test_a_course_of_one_obstacle_is_a_course() -> None:
+    scenario = parse_scenario(course_changed(lambda doc: doc["task"]["obstacles"].pop()))
+    assert scenario.course is not None and len(scenario.course) == 1
+
+
+def test_course_endpoints_are_reordered_with_a_warning() -> None:
+    scenario = parse_scenario(course_changed(_obstacle(0, segments=[[[1.3, 0.32], [1.0, 0.32]]])))
+    assert scenario.course[0].segments == (Segment((1.0, 0.32), (1.3, 0.32)),)
+    assert scenario.warnings == (
+        "task.obstacles[0].segments[0]: endpoints were not in lexicographic order; reordered to [[1.0, 0.32], [1.3, 0.32]]",
+    )
+
+
+def test_bundled_course() -> None:
+    scenario = load_scenario(SCENARIOS / "course-gap-hurdle.yaml")
+    model = scenario.hopper
+    assert scenario.course is not None and scenario.warnings == ()
+    assert [ob.name for ob in scenario.course] == ["gap", "hurdle"]
+    # The paper's gap and hurdle (scenarios/gap.yaml and hurdle.yaml) and the robot of Section 5.
+    gap, hurdle = (load_scenario(SCENARIOS / f"{stem}.yaml").hopper for stem in ("gap", "hurdle"))
+    assert scenario.course[0].segments == gap.obstacle
+    assert [(s.start[1], s.end[1]) for s in scenario.course[1].segments] == [(s.start[1], s.end[1]) for s in hurdle.obstacle]
+    assert (model.apex_height, model.touchdown_height, model.stance_time, model.accel_limits) == (0.65, 0.32, 0.2, (-0.5, 0.5))

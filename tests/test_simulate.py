@@ -19,18 +19,18 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 from typer.testing import CliRunner, Result
 
-from navreach import FLOAT, Polytope, Run, load_scenario, parse_scenario, simulate, write_run
+from navreach import FLOAT, Polytope, Run, load_scenario, parse_scenario, simulate
 from navreach.cli import app
-from navreach.control import boundary_distance, boundary_segments
-from navreach.errors import NavreachError, QueryError
-from navreach.control import classify_state
+from navreach.control import boundary_distance, boundary_segments, classify_state
+from navreach.errors import QueryError
 from navreach.result import ReachResult, compute_reach
-from navreach.simulate import NOISE_MODES, OUTCOMES, POLICIES, TrialSummary, simulate_trials, trial_seed, write_summary
+from navreach.runs import TrialSummary
+from navreach.simulate import NOISE_MODES, OUTCOMES, POLICIES, simulate_trials, trial_seed
 from navreach.store import read_result
 from navreach.tolerances import INTERIOR_TOL
+
 from strategies import state_in_R
 from texts import PLANE_YAML, SCENARIOS, bundled
-
 
 
 @pytest.fixture(scope="module")
@@ -179,7 +179,9 @@ def test_noise_is_seeded_and_bounded(results: dict) -> None:
     b = simulate(r, [-0.5, 0.3], noise=[0.002, 0.002], seed=4)
     c = simulate(r, [-0.5, 0.3], noise=[0.002, 0.002], seed=5)
     assert a == b and a.apex_states != c.apex_states
-    assert simulate(r, [-0.5, 0.3], noise=[0.0, 0.0]) == simulate(r, [-0.5, 0.3])
+    # Zero half-widths are no noise: the same strides (the run records the noise it was given).
+    zero = simulate(r, [-0.5, 0.3], noise=[0.0, 0.0])
+    assert zero.records == simulate(r, [-0.5, 0.3]).records and zero.noise == (0.0, 0.0)
     system = r.problem.system
     for q, u, nxt in zip(a.apex_states, a.controls, a.apex_states[1:]):
         exact = system.step(np.array(q), np.array([u]))
@@ -218,12 +220,16 @@ def test_vector_controls(result_of: Any) -> None:
         ({"start": [float("nan"), 0.2]}, "must be finite"),
         ({"start": [0.1, float("inf")]}, "must be finite"),
         ({"start": ["a", 0.2]}, "must be finite numbers"),
+        ({"start": [10**400, 0.2]}, "must be finite"),
         ({"policy": "sideways"}, "unknown policy 'sideways'"),
         ({"noise": [0.1]}, "the noise has 2 numbers"),
         ({"noise": [-0.1, 0.0]}, "must not be negative"),
         ({"noise": [0.1, float("nan")]}, "must be finite"),
         ({"steps": -1}, "stride limit"),
-        ({"seed": -1}, "the seed must be an integer >= 0"),
+        ({"steps": 10**6 + 1}, "the stride limit must be at most 1,000,000"),
+        ({"seed": -1}, "the seed must be an integer from 0 to 2^64 - 1"),
+        ({"seed": 2**64}, "the seed must be an integer from 0 to 2^64 - 1"),
+        ({"noise": [1e308, 1e308]}, "noise half-widths must be at most the size of D's box (x 3, xdot 3)"),
     ],
 )
 def test_bad_input(results: dict, kwargs: dict, message: str) -> None:
@@ -238,25 +244,32 @@ def test_bad_input(results: dict, kwargs: dict, message: str) -> None:
 # --------------------------------------------------------------------------------------
 
 
-def test_write_run(tmp_path: Path, results: dict) -> None:
-    run = simulate(results["reversal"], [0.6, 0.2])
-    path = tmp_path / "run.json"
-    write_run(run, path)
-    data = json.loads(path.read_text(encoding="utf-8"))
-    assert list(data) == ["policy", "start", "apex_states", "controls", "outcome", "strides"]
-    assert data == run.to_json()
-    assert data["policy"] == "navreach" and data["start"] == [0.6, 0.2]
-    assert data["outcome"] == "goal" and data["strides"] == 6 == len(data["controls"]) == len(data["apex_states"]) - 1
-    assert [p.name for p in tmp_path.iterdir()] == ["run.json"]  # no temporary file left
-
-
-def test_write_run_failures_leave_nothing_behind(tmp_path: Path, results: dict) -> None:
-    run = simulate(results["gap"], [1.15, 0.6])
-    with pytest.raises(NavreachError, match="does not exist"):
-        write_run(run, tmp_path / "missing" / "run.json")
-    with pytest.raises(NavreachError, match="it is a folder"):
-        write_run(run, tmp_path)
-    assert list(tmp_path.iterdir()) == []
+def test_a_run_records_what_repeats_it(results: dict, gap_robust: dict) -> None:
+    """The scenario, the noise, its mode and the seed (and trial) a run records are the
+    arguments that make it again."""
+    r = gap_robust["nominal"]
+    for kwargs in (
+        {},
+        {"policy": "relation-random", "seed": 4},
+        {"noise": [0.01, 0.0], "seed": 9},
+        {"noise": "W", "noise_mode": "adversarial"},
+        {"noise": "W", "noise_mode": "vertices", "seed": trial_seed(3, 5)},
+    ):
+        run = simulate(r, [-0.5, 0.3], **kwargs)
+        assert (run.scenario, run.scenario_sha256) == ("gap-robust", r.scenario.sha256)
+        seed = run.seed if run.trial is None else trial_seed(run.seed, run.trial)
+        again = simulate(r, list(run.start), run.policy, noise=run.noise, noise_mode=run.noise_mode, seed=seed)
+        assert again == run, kwargs
+    assert simulate(r, [-0.5, 0.3], seed=trial_seed(3, 5)).trial == 5
+    assert simulate(r, [-0.5, 0.3], seed=np.random.SeedSequence(3)).seed == 3
+    # A SeedSequence that two numbers cannot name is not recorded.
+    for other in (np.random.SeedSequence([1, 2]), np.random.SeedSequence(3, spawn_key=(1, 2)), np.random.SeedSequence(3, pool_size=8)):
+        run = simulate(r, [-0.5, 0.3], noise="W", seed=other)
+        assert (run.seed, run.trial) == (None, None)
+    # Every trial of simulate_trials records its seed and index.
+    runs: list[Run] = []
+    simulate_trials(r, [-0.5, 0.3], trials=3, noise="W", seed=6, on_trial=lambda i, run: runs.append(run))
+    assert [(run.seed, run.trial, run.noise) for run in runs] == [(6, i, "W") for i in range(3)]
 
 
 # --------------------------------------------------------------------------------------
@@ -306,11 +319,11 @@ def test_cli_simulate_reversal(h5: dict, tmp_path: Path) -> None:
     lines = _lines(invoke("simulate", h5["reversal"], "--start", "0.6,0.2", "-o", target))
     run = simulate(read_result(h5["reversal"]), [0.6, 0.2])
     assert len(lines) == run.strides + 2
-    assert lines[0] == "stride 0: x=0.6000 xdot=0.2000 region=reachable steps=6 u=-1.000"
+    assert lines[0] == "stride 0: x=0.6000 xdot=0.2000 region=reachable steps=6 u=-1.000 margin=0.0201"
     for i, line in enumerate(lines[:-1]):
         assert line.startswith(f"stride {i}: x=")
     assert lines[-2].endswith("region=goal steps=0 u=-")
-    assert lines[-1] == "outcome: goal after 6 strides"
+    assert lines[-1] == "outcome: goal after 6 strides; smallest margin 0.0007412"
     assert json.loads(target.read_text(encoding="utf-8")) == run.to_json()
 
 
@@ -336,7 +349,7 @@ def test_cli_simulate_outcomes(h5: dict, args: list[str], outcome: str) -> None:
 def test_cli_simulate_negative_start(h5: dict, args: list[str]) -> None:
     lines = _lines(invoke("simulate", h5["gap"], *args))
     assert lines[0].startswith("stride 0: x=-0.5000 xdot=0.3000 region=reachable steps=5 u=")
-    assert lines[-1] == "outcome: goal after 5 strides"
+    assert lines[-1] == "outcome: goal after 5 strides; smallest margin 0.008226"
 
 
 def test_cli_simulate_noise_is_seeded(h5: dict) -> None:
@@ -372,8 +385,8 @@ def test_cli_simulate_affine_result(h5: dict) -> None:
 def test_cli_simulate_usage_and_file_errors(h5: dict, tmp_path: Path) -> None:
     result = invoke("simulate", h5["gap"], "--start", "0,0", "--policy", "sideways")
     assert result.exit_code == 2 and result.stdout == ""
-    result = invoke("simulate", h5["gap"])
-    assert result.exit_code == 2 and "--start" in result.stderr
+    # Without --start the run starts at the scenario's start (the gap's: -0.5, 0.3).
+    assert _lines(invoke("simulate", h5["gap"])) == _lines(invoke("simulate", h5["gap"], "--start=-0.5,0.3"))
     assert invoke("simulate", h5["gap"], "--start", "0,0", "--seed", "-1").exit_code == 2
     missing = tmp_path / "none.h5"
     assert_error(invoke("simulate", missing, "--start", "0,0"), f"{missing}: no such file")
@@ -419,7 +432,7 @@ POINT_W = "{lower: [0.02, -0.01], upper: [0.02, -0.01]}"
 RECOVERED_TOL = 1e-12
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _di_nominal(disturbance: str) -> ReachResult:
     """The nominal sets (K = 3) of the double integrator whose scenario has *disturbance* as W."""
     scenario = parse_scenario(DI_TEXT + f"disturbance: {disturbance}\n")
@@ -585,7 +598,8 @@ def test_trial_summary(gap_robust: dict) -> None:
     assert s.success_rate == s.counts["goal"] / 30
     assert sum(n for _, n in s.stride_histogram) == s.counts["goal"] == len(s.goal_strides)
     data = s.to_json()
-    assert list(data) == ["trials", "policy", "sets", "start", "steps", "noise", "noise_mode", "seed", "outcomes", "success_rate", "strides", "worst_margin"]
+    assert list(data) == ["format", "trials", "policy", "sets", "start", "steps", "noise", "noise_mode", "seed", "outcomes", "success_rate", "strides", "worst_margin", "scenario", "scenario_sha256"]
+    assert data["format"] == 2 and data["scenario"] == "gap-robust" and data["scenario_sha256"] == r.scenario.sha256
     assert data["sets"] == "nominal" and data["noise"] == "W" and data["noise_mode"] == "uniform" and data["seed"] == 5
     assert data["start"] == [-0.5, 0.3] and data["steps"] == r.sets.K + 10 and data["policy"] == "navreach"
     assert data["strides"] == {"min": 5, "median": 5.0, "max": 5, "histogram": [[5, s.counts["goal"]]]}
@@ -623,11 +637,13 @@ def test_trials_repeat_with_the_seed_and_trial_i_does_not_depend_on_N(gap_robust
 @pytest.mark.parametrize(
     "kwargs, message",
     [
-        ({"trials": 0}, "the number of trials must be an integer >= 1, got 0"),
+        ({"trials": 0}, "the number of trials must be an integer from 1 to 10,000,000, got 0"),
+        ({"trials": 10**7 + 1}, "got 10000001"),
+        ({"trials": 10**30}, "got 1000000000000000000000000000000"),
         ({"trials": -3}, "got -3"),
         ({"trials": 2.5}, "got 2.5"),
         ({"trials": True}, "got True"),
-        ({"seed": -1}, "the seed must be an integer >= 0"),
+        ({"seed": -1}, "the seed must be an integer from 0 to 2^64 - 1"),
         ({"start": [0.1]}, "a start state has 2 numbers"),
         ({"policy": "sideways"}, "unknown policy"),
     ],
@@ -636,16 +652,6 @@ def test_trials_bad_input(results: dict, kwargs: dict, message: str) -> None:
     args = {"start": [-0.5, 0.3], "trials": 2, **kwargs}
     with pytest.raises(QueryError, match=re.escape(message)):
         simulate_trials(results["gap"], **args)
-
-
-def test_write_summary(tmp_path: Path, results: dict) -> None:
-    s = simulate_trials(results["gap"], [-0.5, 0.3], trials=3, noise=[0.002, 0.002])
-    path = tmp_path / "trials.json"
-    write_summary(s, path)
-    assert json.loads(path.read_text(encoding="utf-8")) == s.to_json()
-    assert [p.name for p in tmp_path.iterdir()] == ["trials.json"]
-    with pytest.raises(NavreachError, match="does not exist"):
-        write_summary(s, tmp_path / "missing" / "trials.json")
 
 
 #: Trials per noise mode for the nominal-against-robust comparison (adversarial runs are

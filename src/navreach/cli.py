@@ -7,19 +7,91 @@ exit code 1; usage errors exit with 2 (typer's convention).
 from __future__ import annotations
 
 import json
-import math
+import signal
 import sys
-from enum import Enum
+import traceback
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Callable, List, Optional
+from typing import Any
 
 import typer
 from rich.console import Console
 from rich.table import Table
+from typer.core import TyperGroup
 
 from ._version import __version__
+from .choices import ArithmeticName, ExportFormat, FigureKind, NoiseMode, Policy, Precision
 from .errors import NavreachError, QueryError
-from .files import refuse_inputs_as_outputs
+from .files import Interrupted, interruption, note_interruption, refuse_inputs_as_outputs
+from .limits import MAX_SEED, MAX_STEPS, MAX_STRIDES, MAX_TRIALS
+from .vectors import Flaw, VectorFlaw, parse_vector
+
+#: Exit codes besides 0: a user's error, a usage error, a bug (navreach's own), and
+#: interruptions, 128 + the signal's number as shells report them.
+EXIT_ERROR, EXIT_USAGE, EXIT_BUG = 1, 2, 70
+EXIT_SIGNAL_BASE = 128
+
+# click's exception classes, as typer's public BadParameter descends from them (typer may
+# vendor click or depend on it).
+_UsageError: type[Exception] = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "UsageError")
+_ClickError: type[Exception] = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "ClickException")
+
+#: Where a bug is reported (printed with its one line).
+REPORT = "please report it with the command line; --debug prints the traceback"
+
+
+class _Boundary(TyperGroup):
+    """The one error boundary of the command line.
+
+    Every way a command can end becomes an exit code and at most one line on stderr: a
+    usage error (exit 2) in one line instead of a panel, a signal (SIGINT 130, SIGTERM 143)
+    as ``navreach: interrupted``, and an exception that is no navreach error as one line
+    with "please report" (exit 70; the traceback only with ``--debug``).  Commands turn
+    navreach errors into one line and exit 1 themselves (:func:`_run`).
+    """
+
+    def main(
+        self,
+        args: Sequence[str] | None = None,
+        prog_name: str | None = None,
+        complete_var: str | None = None,
+        standalone_mode: bool = True,
+        windows_expand_args: bool = True,
+        **extra: Any,
+    ) -> Any:
+        note_interruption(None)  # a new run: no signal of an earlier one in this process counts
+        previous = _install_signal_handlers()
+        try:
+            code = self._main(args, prog_name, complete_var, **extra)
+        finally:
+            _restore_signal_handlers(previous)
+        if standalone_mode:
+            sys.exit(code)
+        return code
+
+    def _main(self, args: Any, prog_name: Any, complete_var: Any, **extra: Any) -> int:
+        try:
+            code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        except _UsageError as exc:
+            ctx = getattr(exc, "ctx", None)
+            where = f"{ctx.command_path}: " if ctx is not None else ""
+            hint = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
+            _line(f"navreach: usage error: {where}{_flat(_message(exc))}{hint}")
+            return EXIT_USAGE
+        except _ClickError as exc:
+            _line(f"navreach: error: {_flat(_message(exc))}")
+            return int(getattr(exc, "exit_code", EXIT_ERROR))
+        except (typer.Abort, KeyboardInterrupt, Interrupted):
+            code = 130
+        except SystemExit as exc:  # a typer.Exit raised outside click's handling
+            code = exc.code if isinstance(exc.code, int) else EXIT_ERROR
+        code = code if isinstance(code, int) else 0
+        signum = interruption()
+        if signum is not None:
+            _line("navreach: interrupted" + (f" (signal {signum})" if signum != signal.SIGINT else ""))
+            return EXIT_SIGNAL_BASE + signum
+        return code
+
 
 app = typer.Typer(
     name="navreach",
@@ -27,26 +99,73 @@ app = typer.Typer(
     add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
+    cls=_Boundary,
+    context_settings={"help_option_names": ["-h", "--help"]},
 )
 out = Console(highlight=False, soft_wrap=True)
 err = Console(stderr=True, highlight=False, soft_wrap=True)
 
+_debug = False
 
-class ArithmeticChoice(str, Enum):
-    float = "float"
-    exact = "exact"
+
+def _line(text: str) -> None:
+    err.print(text, markup=False, soft_wrap=True)
+
+
+def _message(exc: Exception) -> str:
+    """A click exception's message (``format_message``), or its text."""
+    fmt = getattr(exc, "format_message", None)
+    return str(fmt()) if callable(fmt) else str(exc)
+
+
+def _flat(text: str) -> str:
+    """*text* on one line (click's messages may hold newlines)."""
+    return " ".join(text.split())
+
+
+def _interrupt(signum: int, frame: Any) -> None:
+    note_interruption(signum)
+    if signum == signal.SIGINT:
+        raise KeyboardInterrupt
+    raise Interrupted(signum)
+
+
+def _install_signal_handlers() -> dict[int, Any]:
+    previous: dict[int, Any] = {}
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        try:
+            previous[signum] = signal.signal(signum, _interrupt)
+        except ValueError:  # not the main thread (a test runner's worker): leave them
+            pass
+    return previous
+
+
+def _restore_signal_handlers(previous: dict[int, Any]) -> None:
+    for signum, handler in previous.items():
+        signal.signal(signum, handler)
 
 
 def _fail(message: str) -> None:
-    err.print(f"navreach: error: {message}", markup=False)
-    raise typer.Exit(1)
+    _line(f"navreach: error: {_flat(message)}")
+    raise typer.Exit(EXIT_ERROR)
 
 
 def _run(action: Callable[[], None]) -> None:
+    """Run a command's work: a navreach error is one line and exit 1; any other exception
+    is a bug, one line with "please report" and exit 70 (the traceback with --debug)."""
     try:
         action()
     except NavreachError as exc:
         _fail(str(exc))
+    except (typer.Exit, _ClickError, KeyboardInterrupt, Interrupted):
+        raise
+    except Exception as exc:
+        if interruption() is not None:  # a signal that a library turned into another error
+            raise Interrupted(interruption() or signal.SIGINT) from None
+        if _debug:
+            traceback.print_exc()
+        _line(f"navreach: internal error: {type(exc).__name__}: {_flat(str(exc))[:300]}; {REPORT}")
+        raise typer.Exit(EXIT_BUG) from None
 
 
 def _version(value: bool) -> None:
@@ -58,11 +177,14 @@ def _version(value: bool) -> None:
 @app.callback()
 def main(
     version: bool = typer.Option(False, "--version", callback=_version, is_eager=True, help="Print the version and exit."),
+    debug: bool = typer.Option(False, "--debug", help="Print the traceback of an internal error (a bug to report)."),
 ) -> None:
     """Exact R_k sets of discrete navigation problems, for legged-robot maneuvers."""
+    global _debug
+    _debug = debug
 
 
-def _outputs(scenarios: List[Path], output: Optional[Path]) -> List[Path]:
+def _outputs(scenarios: list[Path], output: Path | None) -> list[Path]:
     if output is not None and not output.is_dir():
         if len(scenarios) > 1:
             raise typer.BadParameter("names one file; with several scenarios give a folder or leave it out", param_hint="-o/--output")
@@ -74,14 +196,37 @@ def _outputs(scenarios: List[Path], output: Optional[Path]) -> List[Path]:
     return targets
 
 
+@app.command("run")
+def run_command(
+    scenario: Path = typer.Argument(..., metavar="SCENARIO", help="A scenario YAML file with a start key."),
+    output: Path = typer.Option(Path("."), "-o", "--output", metavar="DIR", help="The folder for the result, the runs and the figure (made if missing)."),
+    arithmetic: ArithmeticName = typer.Option(ArithmeticName.FLOAT, "--arithmetic", help="float or exact (GMP rationals)."),
+    dpi: int = typer.Option(100, "--dpi", min=10, max=1200, help="Resolution of the PNG."),
+) -> None:
+    """The whole pipeline on one scenario: compute, simulate its start with navreach and
+    with the baseline that fails (max-accel toward the obstacle: max-decel for sigma = -1),
+    and draw the Figure-6 pair into DIR/<stem>.png."""
+    from .pipeline import run_scenario
+
+    def action() -> None:
+        done = run_scenario(scenario, output, arithmetic.value, dpi)
+        out.print(f"{scenario} -> {done.result}", markup=False)
+        for policy, path, outcome, strides in done.runs:
+            count = f"{strides} stride" + ("" if strides == 1 else "s")
+            out.print(f"  {policy}: {outcome} after {count} -> {path}", markup=False)
+        out.print(f"  figure -> {done.figure}", markup=False)
+
+    _run(action)
+
+
 @app.command()
 def compute(
-    scenarios: List[Path] = typer.Argument(..., help="Scenario YAML files, computed in turn."),
-    output: Optional[Path] = typer.Option(
+    scenarios: list[Path] = typer.Argument(..., help="Scenario YAML files, computed in turn."),
+    output: Path | None = typer.Option(
         None, "-o", "--output", help="Result file (one scenario) or an existing folder. Default: <stem>.h5 here."
     ),
-    arithmetic: ArithmeticChoice = typer.Option(ArithmeticChoice.float, "--arithmetic", help="float or exact (GMP rationals)."),
-    max_steps: Optional[int] = typer.Option(None, "--max-steps", min=1, help="Override the scenario's max_steps (K)."),
+    arithmetic: ArithmeticName = typer.Option(ArithmeticName.FLOAT, "--arithmetic", help="float or exact (GMP rationals)."),
+    max_steps: int | None = typer.Option(None, "--max-steps", min=1, max=MAX_STEPS, help="Override the scenario's max_steps (K)."),
     nominal: bool = typer.Option(
         False, "--nominal", help="Ignore the scenario's disturbance key: the nominal sets, to compare with the robust ones."
     ),
@@ -109,7 +254,12 @@ def compute(
         for scenario, target in zip(loaded, targets):
             for warning in scenario.warnings:
                 err.print(f"navreach: warning: {scenario.source}: {warning}", markup=False)
-            result = _compute_with_progress(compute_reach, scenario, arithmetic.value, quiet, nominal)
+            try:
+                result = _compute_with_progress(compute_reach, scenario, arithmetic.value, quiet, nominal)
+            except NavreachError as exc:  # a set the scenario's numbers make impossible: name the file
+                if str(exc).startswith(f"{scenario.source}:"):
+                    raise
+                raise NavreachError(f"{scenario.source}: cannot compute the sets: {exc}") from None
             write_result(result, target)
             if not quiet:
                 _print_summary(result, target)
@@ -129,7 +279,25 @@ def _compute_with_progress(compute_reach, scenario, arithmetic: str, quiet: bool
         return compute_reach(scenario, arithmetic, progress=lambda report: bar.update(task, completed=report.k), nominal=nominal)
 
 
+def _is_course(result) -> bool:
+    from .result import CourseResult
+
+    return isinstance(result, CourseResult)
+
+
+def _course_stop_reason(result) -> str:
+    sets = result.sets
+    K = sets.K
+    if sets.fixed_point and sets.repeats is None:
+        return f"stopped at k = {K}: every stage's R_{K} is empty, so every later R_k is empty (fixed point)"
+    if sets.fixed_point:
+        return f"stopped at k = {K}: every stage's R_{K} = R_{sets.repeats}, so no new R_k can appear (fixed point)"
+    return f"computed up to K = {K} (max_steps) without reaching a fixed point"
+
+
 def _stop_reason(result) -> str:
+    if _is_course(result):
+        return _course_stop_reason(result)
     sets = result.sets
     if sets.robust and sets.fixed_point:
         return f"stopped at k = {sets.K}: C_{sets.K} = C_{sets.K - 1}, so the robust sets have stopped growing (fixed point)"
@@ -137,7 +305,7 @@ def _stop_reason(result) -> str:
         return f"stopped at k = {sets.K}: R_{sets.K} is empty, so every later R_k is empty (fixed point)"
     if sets.fixed_point:
         return f"stopped at k = {sets.K}: R_{sets.K} = R_{sets.repeats}, so no new R_k can appear (fixed point)"
-    return f"computed up to K = {sets.K} (max_steps) without reaching a fixed point"
+    return f"computed up to K = {sets.K} (max_steps) without reaching a fixed point (--max-steps goes further)"
 
 
 def _sets_table(result) -> Table:
@@ -159,9 +327,42 @@ def _sets_table(result) -> Table:
     return table
 
 
+def _stage_table(stage) -> Table:
+    table = Table(box=None, pad_edge=False)
+    for col in ["k", "R pieces", "R area", "P pieces", "P area", "P vertices"]:
+        table.add_column(col, justify="right")
+    for k, (Rk, Pk) in enumerate(zip(stage.R, stage.P)):
+        verts = sum(len(p.vertices) for p in Pk.pieces)
+        table.add_row(str(k), str(len(Rk)), f"{Rk.volume():.6g}", str(len(Pk)), f"{Pk.volume():.6g}", str(verts))
+    return table
+
+
+def _print_stages(result) -> None:
+    """Per stage: what it crosses, its R^(s)_k and P^(s)_k table and its deadlock set."""
+    count = len(result.stages)
+    for stage in result.stages:
+        crossed = "start" if stage.index == 0 else f"{result.stages[stage.index - 1].name} crossed"
+        finish = "the course ends beyond it" if stage.index == count - 1 else f"then stage {stage.index + 1}"
+        out.print(
+            f"stage {stage.index}: {crossed}, {stage.name} next (direction {stage.problem.direction}), {finish}; "
+            f"leap area {stage.leap.volume():.6g}, avoid area {stage.avoid.volume():.6g}",
+            markup=False,
+        )
+        out.print(_stage_table(stage))
+        out.print(
+            f"stage {stage.index} deadlock area {stage.deadlock.volume():.6g} ({len(stage.deadlock)} pieces): "
+            f"{stage.name} alone can be crossed from {stage.sets.alone_won.volume():.6g}, "
+            f"the course finished from {stage.won.volume():.6g}",
+            markup=False,
+        )
+
+
 def _print_summary(result, target: Path) -> None:
     out.print(f"{result.scenario.name}: {result.scenario.source} -> {target}", markup=False)
-    out.print(_sets_table(result))
+    if _is_course(result):
+        _print_stages(result)
+    else:
+        out.print(_sets_table(result))
     out.print(f"{_stop_reason(result)}; {result.arithmetic} arithmetic, {result.seconds:.3f} s", markup=False)
     if result.exact_retries:
         out.print(f"{result.exact_retries} cdd operations retried in exact arithmetic", markup=False)
@@ -180,20 +381,33 @@ def _sets_kind(result) -> str:
 
 
 @app.command()
-def info(result_file: Path = typer.Argument(..., help="A result file written by navreach compute.")) -> None:
+def info(
+    result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
+    verify: bool = typer.Option(
+        False, "--verify", help="Only check the file completely (layout, values, digests) and say what was verified."
+    ),
+) -> None:
     """Print the sets per k and the provenance of a result file."""
-    from .store import read_result
+    from .store import verify_result
 
     def action() -> None:
-        result = read_result(result_file)
+        checked = verify_result(result_file)
+        if verify:
+            out.print(checked.summary(), markup=False)
+            return
+        result = checked.result
         sc = result.scenario
+        if _is_course(result):
+            _print_course_info(result)
+            return
         out.print(_sets_table(result))
         out.print(_stop_reason(result), markup=False)
-        pb = result.problem
+        pb: Any = result.problem
         rows = [
             ("scenario", f"{sc.name} ({sc.kind}) from {sc.source}"),
             ("description", sc.description or "-"),
             ("scenario sha256", sc.sha256),
+            ("digest", checked.status),
             ("arithmetic", result.arithmetic),
             ("max_steps", str(result.max_steps)),
             ("state", ", ".join(f"{n} [{u}]" if u else n for n, u in zip(sc.state_names, sc.units))),
@@ -208,8 +422,38 @@ def info(result_file: Path = typer.Argument(..., help="A result file written by 
     _run(action)
 
 
+def _print_course_info(result) -> None:
+    sc = result.scenario
+    _print_stages(result)
+    out.print(_stop_reason(result), markup=False)
+    rows = [
+        ("scenario", f"{sc.name} (hopper course) from {sc.source}"),
+        ("description", sc.description or "-"),
+        ("scenario sha256", sc.sha256),
+        ("arithmetic", result.arithmetic),
+        ("max_steps", str(result.max_steps)),
+        ("state", ", ".join(f"{n} [{u}]" if u else n for n, u in zip(sc.state_names, sc.units))),
+        ("controls", ", ".join(sc.control_names)),
+        ("stages", ", ".join(f"{s.index}: {s.name} (direction {s.problem.direction})" for s in result.stages)),
+        ("sets", "nominal course (R^(s)_k per stage)"),
+        ("computed by", f"navreach {result.navreach_version} in {result.seconds:.3f} s"),
+    ]
+    for key, value in rows:
+        out.print(f"{key}: {value}", markup=False)
+
+
+def _read_one_obstacle(path: Path, command: str):
+    """The result in *path*, refused (UnsupportedError) if it is an obstacle course."""
+    from .result import refuse_course
+    from .store import read_result
+
+    result = read_result(path)
+    refuse_course(result, f"{path}: navreach {command}")
+    return result
+
+
 @app.command()
-def validate(scenarios: List[Path] = typer.Argument(..., help="Scenario YAML files to check.")) -> None:
+def validate(scenarios: list[Path] = typer.Argument(..., help="Scenario YAML files to check.")) -> None:
     """Check scenario files without computing anything."""
     from .problem import check_problem
     from .scenario import load_scenario
@@ -220,6 +464,12 @@ def validate(scenarios: List[Path] = typer.Argument(..., help="Scenario YAML fil
             check_problem(scenario)
             for warning in scenario.warnings:
                 err.print(f"navreach: warning: {scenario.source}: {warning}", markup=False)
+            if scenario.course is not None:
+                names = ", ".join(ob.name if ob.name is not None else f"obstacle {i + 1}" for i, ob in enumerate(scenario.course))
+                count = len(scenario.course)
+                stages = f"{count} obstacle{'' if count == 1 else 's'}: {names}"
+                out.print(f"{path}: ok (hopper course {scenario.name!r} of {stages}; K = {scenario.max_steps})", markup=False)
+                continue
             robust = ", robust to its disturbance W" if scenario.disturbance is not None else ""
             out.print(f"{path}: ok ({scenario.kind} scenario {scenario.name!r}, K = {scenario.max_steps}{robust})", markup=False)
 
@@ -229,12 +479,19 @@ def validate(scenarios: List[Path] = typer.Argument(..., help="Scenario YAML fil
 @app.command(context_settings={"ignore_unknown_options": True})
 def query(
     result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
-    state: Optional[List[str]] = typer.Argument(None, help="One state, its components in order (x xdot for the hopper)."),
-    points: Optional[Path] = typer.Option(None, "--points", help="CSV file of states, with a header naming the components."),
+    state: list[str] | None = typer.Argument(
+        None, metavar="[STATE]...", help="States, their components in order (x xdot for the hopper); several states one after another."
+    ),
+    points: Path | None = typer.Option(
+        None, "--points", metavar="FILE", help="CSV file of states, with a header naming the components (any order); - reads standard input."
+    ),
 ) -> None:
-    """Region, minimum steps and control relation of states, one JSON object per line."""
-    from .query import query_states, read_points_csv
-    from .store import read_result
+    """Region, minimum steps and control relation of states, one JSON object per line.
+
+    With --points the file is read, answered and printed in chunks, so answers stream out
+    as they are computed.
+    """
+    from .query import iter_points_csv, query_states
 
     for token in state or []:
         if token.startswith("-") and not _is_number(token):
@@ -245,52 +502,62 @@ def query(
         raise typer.BadParameter("give a state (its components) or --points FILE.csv", param_hint="STATE")
 
     def action() -> None:
-        result = read_result(result_file)
+        result = _read_one_obstacle(result_file, "query")
         names = result.scenario.state_names
+        chunks: Any
         if points is not None:
-            states = read_points_csv(points, names)
+            chunks = iter_points_csv(points, names)
         else:
             assert state is not None
-            if len(state) != len(names):
-                raise QueryError(f"a state has {len(names)} numbers ({' '.join(names)}); got {len(state)}")
-            try:
-                states = [[float(v) for v in state]]
-            except ValueError:
-                raise QueryError(f"state components must be numbers; got {' '.join(state)}") from None
-        for report in query_states(result, states):
-            sys.stdout.write(json.dumps(report.to_json()) + "\n")
+            chunks = [_states_from_tokens(state, names)]
+        for chunk in chunks:
+            lines = [json.dumps(report.to_json(), allow_nan=False) for report in query_states(result, chunk)]
+            if lines:
+                sys.stdout.write("\n".join(lines) + "\n")
+                sys.stdout.flush()
 
     _run(action)
 
 
-class PolicyChoice(str, Enum):
-    navreach = "navreach"
-    max_accel = "max-accel"
-    max_decel = "max-decel"
-    relation_random = "relation-random"
+def _states_from_tokens(tokens: list[str], names) -> list[list[float]]:
+    """The STATE arguments of ``navreach query``: one or more states, each one number per
+    component, finite."""
+    n = len(names)
+    if len(tokens) % n:
+        raise QueryError(f"a state has {n} numbers ({' '.join(names)}); got {len(tokens)}, not a multiple of {n}")
+    return [_state_numbers(tokens[i : i + n], names) for i in range(0, len(tokens), n)]
 
 
-class NoiseModeChoice(str, Enum):
-    uniform = "uniform"
-    vertices = "vertices"
-    adversarial = "adversarial"
+def _state_numbers(tokens: list[str], names) -> list[float]:
+    """One state of the STATE arguments: one number per state component, finite."""
+
+    def bad(flaw: VectorFlaw) -> QueryError:
+        if flaw.kind is Flaw.LENGTH:
+            return QueryError(f"a state has {len(names)} numbers ({' '.join(names)}); got {len(tokens)}")
+        if flaw.kind is Flaw.NOT_A_NUMBER:
+            return QueryError(f"state components must be numbers; got {' '.join(tokens)}")
+        return QueryError("state components must be finite numbers")
+
+    return list(parse_vector(tokens, len(names), bad, text=True))
 
 
 @app.command()
 def simulate(
     result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
-    start: str = typer.Option(..., "--start", help="The start apex state, comma-separated (X,XDOT for the hopper)."),
-    policy: PolicyChoice = typer.Option(PolicyChoice.navreach, "--policy", help="How u is chosen each stride."),
-    steps: Optional[int] = typer.Option(None, "--steps", min=0, help="The most strides to take. Default: K + 10."),
-    noise: Optional[str] = typer.Option(
+    start: str | None = typer.Option(
+        None, "--start", metavar="X,XDOT", help="The start apex state, comma-separated (X,XDOT for the hopper). Default: the scenario's start."
+    ),
+    policy: Policy = typer.Option(Policy.NAVREACH, "--policy", help="How u is chosen each stride."),
+    steps: int | None = typer.Option(None, "--steps", min=0, max=MAX_STRIDES, help="The most strides to take. Default: K + 10."),
+    noise: str | None = typer.Option(
         None, "--noise", help="Apex noise: half-widths, comma-separated (SX,SXDOT), or W for the scenario's disturbance set."
     ),
-    noise_mode: NoiseModeChoice = typer.Option(
-        NoiseModeChoice.uniform, "--noise-mode", help="uniform (in the noise set), vertices (a random vertex) or adversarial (the worst vertex)."
+    noise_mode: NoiseMode = typer.Option(
+        NoiseMode.UNIFORM, "--noise-mode", help="uniform (in the noise set), vertices (a random vertex) or adversarial (the worst vertex)."
     ),
-    seed: int = typer.Option(0, "--seed", min=0, help="Seed of the noise and of relation-random."),
-    trials: Optional[int] = typer.Option(None, "--trials", min=1, help="Run N trials and print a Monte Carlo summary instead of the strides."),
-    output: Optional[Path] = typer.Option(
+    seed: int = typer.Option(0, "--seed", min=0, max=MAX_SEED, help="Seed of the noise and of relation-random."),
+    trials: int | None = typer.Option(None, "--trials", min=1, max=MAX_TRIALS, help="Run N trials and print a Monte Carlo summary instead of the strides."),
+    output: Path | None = typer.Option(
         None, "-o", "--output", help="Write the run as JSON to this file (with --trials: the summary)."
     ),
 ) -> None:
@@ -298,15 +565,19 @@ def simulate(
 
     With --trials N: N runs under the same noise, each with its own seeded stream, and a summary instead of the strides.
     """
+    from .runs import write_run, write_summary
     from .simulate import simulate as run_closed_loop
-    from .simulate import write_run, write_summary
-    from .store import read_result
 
     def action() -> None:
         refuse_inputs_as_outputs([output] if output is not None else [], [result_file])
-        result = read_result(result_file)
+        result = _read_one_obstacle(result_file, "simulate")
         names = result.scenario.state_names
-        q = _numbers(start, "--start", names)
+        if start is not None:
+            q = _numbers(start, "--start", names)
+        elif result.scenario.start is not None:
+            q = list(result.scenario.start)
+        else:
+            raise QueryError(f"scenario {result.scenario.name!r} has no start key: give --start {','.join(n.upper() for n in names)}")
         amplitude = _noise_option(noise, names)
         if trials is not None:
             summary = _trials_with_progress(result, q, policy.value, trials, steps, amplitude, seed, noise_mode.value)
@@ -321,12 +592,14 @@ def simulate(
         for stride in run.records:
             out.print(_stride_line(stride, names), markup=False)
         count = f"{run.strides} stride" + ("" if run.strides == 1 else "s")
-        out.print(f"outcome: {run.outcome} after {count}", markup=False)
+        margins = [s.margin for s in run.records if s.margin is not None]
+        least = f"; smallest margin {min(margins):.4g}" if margins else ""
+        out.print(f"outcome: {run.outcome} after {count}{least}", markup=False)
 
     _run(action)
 
 
-def _noise_option(text: Optional[str], names):
+def _noise_option(text: str | None, names):
     """``--noise``: None, the literal W (the scenario's disturbance set) or half-widths."""
     if text is None:
         return None
@@ -349,7 +622,7 @@ def _trials_with_progress(result, q, policy: str, trials: int, steps, noise, see
         return simulate_trials(result, q, policy, trials, steps, noise, seed, noise_mode, on_trial=lambda i, run: bar.update(task, completed=i + 1))
 
 
-def _summary_lines(summary, names) -> List[str]:
+def _summary_lines(summary, names) -> list[str]:
     """The Monte Carlo summary block of ``navreach simulate --trials``."""
     start = " ".join(f"{name}={value:.4f}" for name, value in zip(names, summary.start))
     if summary.noise is None:
@@ -377,18 +650,18 @@ def _summary_lines(summary, names) -> List[str]:
     ]
 
 
-def _numbers(text: str, option: str, names) -> List[float]:
+def _numbers(text: str, option: str, names) -> list[float]:
     """Comma-separated numbers, one per state component, finite."""
-    parts = [p.strip() for p in text.split(",")]
-    if len(parts) != len(names):
-        raise QueryError(f"{option} needs {len(names)} comma-separated numbers ({','.join(names)}); got {len(parts)}: {text}")
-    try:
-        values = [float(p) for p in parts]
-    except ValueError:
-        raise QueryError(f"{option} values must be numbers; got {text}") from None
-    if not all(math.isfinite(v) for v in values):
-        raise QueryError(f"{option} values must be finite numbers; got {text}")
-    return values
+    parts = text.split(",")
+
+    def bad(flaw: VectorFlaw) -> QueryError:
+        if flaw.kind is Flaw.LENGTH:
+            return QueryError(f"{option} needs {len(names)} comma-separated numbers ({','.join(names)}); got {len(parts)}: {text}")
+        if flaw.kind is Flaw.NOT_A_NUMBER:
+            return QueryError(f"{option} values must be numbers; got {text}")
+        return QueryError(f"{option} values must be finite numbers; got {text}")
+
+    return list(parse_vector(parts, len(names), bad, text=True))
 
 
 def _stride_line(stride, names) -> str:
@@ -400,7 +673,8 @@ def _stride_line(stride, names) -> str:
         u = "(" + ", ".join(f"{v:.3f}" for v in stride.u) + ")"
     else:
         u = f"{stride.u:.3f}"
-    return f"stride {stride.index}: {state} region={stride.region} steps={steps} u={u}"
+    margin = "" if stride.margin is None else f" margin={stride.margin:.4f}"
+    return f"stride {stride.index}: {state} region={stride.region} steps={steps} u={u}{margin}"
 
 
 def _is_number(token: str) -> bool:
@@ -414,51 +688,111 @@ def _is_number(token: str) -> bool:
 @app.command()
 def plot(
     result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
-    output: Optional[Path] = typer.Option(
+    output: Path | None = typer.Option(
         None, "-o", "--output", help="The figure: .png, .pdf or .svg. Default: <stem>.png here (<stem>-vs-<other stem>.png with --compare)."
     ),
-    kind: Optional[str] = typer.Option(None, "--kind", help="funnel, sagittal or both. Default: both for a hopper, else funnel; funnel only with --compare."),
-    runs: Optional[List[Path]] = typer.Option(None, "--run", help="A run written by navreach simulate -o, drawn on top (repeatable)."),
-    compare: Optional[Path] = typer.Option(
+    kind: FigureKind | None = typer.Option(None, "--kind", help="funnel, sagittal or both. Default: both for a hopper, else funnel; funnel only with --compare."),
+    runs: list[Path] | None = typer.Option(None, "--run", help="A run written by navreach simulate -o, drawn on top (repeatable)."),
+    compare: Path | None = typer.Option(
         None, "--compare", help="A second result file: its funnel beside the first, same axes and colours of k (nominal vs robust, say)."
     ),
-    compare_runs: Optional[List[Path]] = typer.Option(
+    compare_runs: list[Path] | None = typer.Option(
         None, "--compare-run", help="A run drawn on the --compare panel (repeatable); --run goes on the first."
     ),
-    max_k: Optional[int] = typer.Option(None, "--max-k", min=1, help="Draw the bands P_k only up to this k."),
+    max_k: int | None = typer.Option(None, "--max-k", min=1, help="Draw the bands P_k only up to this k."),
     outlines: bool = typer.Option(False, "--outlines", help="Draw the outlines of the overlapping R_k instead of the P_k."),
     labels: bool = typer.Option(True, "--labels/--no-labels", help="Write k inside each band."),
-    dpi: int = typer.Option(100, "--dpi", min=10, max=1200, help="Resolution of a PNG."),
+    dpi: int | None = typer.Option(None, "--dpi", min=10, max=1200, help="Resolution of a PNG (default 100) and of an animation (default 60)."),
+    animate: Path | None = typer.Option(
+        None, "--animate", metavar="RUN.gif|RUN.mp4",
+        help="Animate the --run runs: the sagittal hops and the apex state stepping down the bands, and x against time. With -o the figure is written too.",
+    ),
 ) -> None:
     """Draw the apex-plane funnel and the sagittal-plane figure of a result, or the funnels
-    of two results side by side (--compare)."""
-    from .plotting import read_run, save_figure
-    from .store import read_result
+    of two results side by side (--compare), or animate runs (--animate)."""
+    from .plotting import save_animation, save_figure
+    from .runs import read_run
 
     if compare_runs and compare is None:
         raise typer.BadParameter("needs --compare OTHER.h5, the result of the panel it is drawn on", param_hint="--compare-run")
-    if compare is not None and kind in ("sagittal", "both"):
-        raise typer.BadParameter(f"--compare draws the two funnels only, not {kind!r}; give --kind funnel or leave it out", param_hint="--kind")
+    if compare is not None and kind in (FigureKind.SAGITTAL, FigureKind.BOTH):
+        raise typer.BadParameter(f"--compare draws the two funnels only, not {kind.value!r}; give --kind funnel or leave it out", param_hint="--kind")
+    if animate is not None:
+        if compare is not None:
+            raise typer.BadParameter("an animation shows one result; draw the comparison without --animate", param_hint="--compare")
+        if not runs:
+            raise typer.BadParameter("needs --run RUN.json, the run to move", param_hint="--animate")
+        if output is None and kind is not None:
+            raise typer.BadParameter("chooses the figure of -o, and --animate without -o writes no figure", param_hint="--kind")
     default = f"{result_file.stem}-vs-{compare.stem}.png" if compare is not None else f"{result_file.stem}.png"
-    target = output if output is not None else Path(default)
+    target = output if output is not None else (Path(default) if animate is None else None)
+    options = {"max_k": max_k, "outlines": outlines, "label_bands": labels}
 
     def action() -> None:
         inputs = [result_file, *([compare] if compare is not None else []), *(runs or []), *(compare_runs or [])]
-        refuse_inputs_as_outputs([target], inputs)
-        result = read_result(result_file)
-        other = read_result(compare) if compare is not None else None
+        refuse_inputs_as_outputs([p for p in (target, animate) if p is not None], inputs)
+        result = _read_one_obstacle(result_file, "plot")
+        other = _read_one_obstacle(compare, "plot") if compare is not None else None
         loaded = [read_run(path) for path in runs or []]
         loaded_other = [read_run(path) for path in compare_runs or []]
-        save_figure(result, target, kind, loaded, dpi, other, loaded_other, max_k=max_k, outlines=outlines, label_bands=labels)
-        both = f"{result_file} and {compare}" if compare is not None else f"{result_file}"
-        out.print(f"{result.scenario.name}: {both} -> {target}", markup=False)
+        if target is not None:
+            figure = None if kind is None else kind.value
+            save_figure(result, target, figure, loaded, 100 if dpi is None else dpi, other, loaded_other, **options)
+            both = f"{result_file} and {compare}" if compare is not None else f"{result_file}"
+            out.print(f"{result.scenario.name}: {both} -> {target}", markup=False)
+        if animate is not None:
+            info = _animate_with_progress(save_animation, result, animate, loaded, dpi, options)
+            out.print(f"{result.scenario.name}: {result_file} -> {animate} ({info.frames} frames, {info.seconds:.1f} s)", markup=False)
 
     _run(action)
 
 
-class PrecisionChoice(str, Enum):
-    float = "float"
-    double = "double"
+def _animate_with_progress(save_animation, result, target: Path, runs, dpi: int | None, options: dict[str, Any]):
+    if not err.is_terminal:
+        return save_animation(result, target, runs, dpi, **options)
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    with Progress(TextColumn(f"{target.name}: frames"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=err, transient=True) as bar:
+        task = bar.add_task("frames", total=None)
+        return save_animation(result, target, runs, dpi, progress=lambda i, n: bar.update(task, completed=i + 1, total=n), **options)
+
+
+@app.command()
+def export(
+    result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
+    output: Path | None = typer.Option(
+        None, "-o", "--output", help="The file; - writes to standard output. Default: <stem>.<format> here."
+    ),
+    fmt: ExportFormat | None = typer.Option(
+        None, "--format", help="json (any dimension), csv or geojson (planar states). Default: from the suffix of -o (.json, .csv, .geojson); json for - or no -o."
+    ),
+) -> None:
+    """Write every set of a result as polygons for other tools: D, G, O, each R_k and P_k
+    (robust: C_k, E_k and P_k), with k and the piece's index (docs/export-formats.md)."""
+    from .export import SUFFIXES, export_sets
+
+    if fmt is not None:
+        chosen = fmt.value
+    elif output is None or str(output) == "-":
+        chosen = ExportFormat.JSON.value
+    elif output.suffix.lower() in SUFFIXES:
+        chosen = SUFFIXES[output.suffix.lower()]
+    else:
+        given = f"suffix {output.suffix!r}" if output.suffix else "no suffix"
+        raise typer.BadParameter(f"cannot tell the format of {output} ({given}); give --format json, csv or geojson", param_hint="--format")
+    target = output if output is not None else Path(f"{result_file.stem}.{chosen}")
+    streamed = str(target) == "-"
+
+    def action() -> None:
+        if not streamed:
+            refuse_inputs_as_outputs([target], [result_file])
+        result = _read_one_obstacle(result_file, "export")
+        count = export_sets(result, target, chosen)
+        if not streamed:
+            pieces = f"{count} piece" + ("" if count == 1 else "s")
+            out.print(f"{result.scenario.name}: {result_file} -> {target} ({chosen}, {pieces})", markup=False)
+
+    _run(action)
 
 
 @app.command("export-firmware")
@@ -466,15 +800,14 @@ def export_firmware(
     result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
     output: Path = typer.Option(..., "-o", "--output", help="The folder for <prefix>.h, <prefix>.c and <prefix>_report.json."),
     prefix: str = typer.Option("navreach", "--prefix", help="Prefix of every C symbol and file name (lower-case letters, digits and single underscores, starting with a letter; at most 23 characters)."),
-    precision: PrecisionChoice = typer.Option(PrecisionChoice.float, "--precision", help="Arithmetic of the generated C: float or double."),
+    precision: Precision = typer.Option(Precision.FLOAT, "--precision", help="Arithmetic of the generated C: float or double."),
 ) -> None:
     """Write the sets and the robust controller as a self-contained C99 module."""
     from .firmware import export_firmware as _export
-    from .store import read_result
 
     def action() -> None:
         refuse_inputs_as_outputs([output / f"{prefix}{end}" for end in (".h", ".c", "_report.json")], [result_file])
-        result = read_result(result_file)
+        result = _read_one_obstacle(result_file, "export-firmware")
         done = _export(result, output, prefix=prefix, precision=precision.value)
         out.print(f"{done.summary()} -> {output}", markup=False)
 

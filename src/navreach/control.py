@@ -12,7 +12,7 @@ x is in metres and xdot in metres per second).  The boundary is that of the unio
 a facet shared by two of its pieces is inside the set, not on its boundary.  The margin is
 signed (negative outside R_{k-1}), which matters only in float mode for a state that is in
 R_k within the containment tolerance but not exactly: its relation is widened by the
-tolerance (:func:`navreach.query.control_relation`) and may map only just outside R_{k-1};
+tolerance (:func:`navreach.control.control_relation`) and may map only just outside R_{k-1};
 the choice is then the control that violates a piece of R_{k-1} least.
 
 How the maximum is found:
@@ -44,11 +44,13 @@ returns it.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any, overload
 
 import numpy as np
 
+from .choices import Region, choice_values
 from .errors import OptionError, QueryError
 from .geometry import Polytope, to_rational
 from .geometry.planar import exposed_edges, segment_distances, segment_segment_distances, unit_rows
@@ -71,7 +73,7 @@ __all__ = [
 ]
 
 #: The regions a state can be in, in the order they are decided.
-REGIONS = ("outside", "goal", "obstacle", "reachable", "lost")
+REGIONS = choice_values(Region)
 
 #: States classified together by :func:`classify_states`: the memory of one set's rows
 #: against a chunk is rows x CLASSIFY_CHUNK floats (a few MB), whatever the batch.
@@ -250,6 +252,12 @@ def _polytope_json(p: Polytope) -> dict:
     return {"A": p.A.astype(np.float64).tolist(), "b": p.b.astype(np.float64).tolist()}
 
 
+@overload
+def control_relation(result: ReachResult, q: Sequence[float], k: int) -> tuple[int, list]: ...
+@overload
+def control_relation(result: ReachResult, q: Sequence[float], k: None = None) -> tuple[int | None, list | None]: ...
+
+
 def control_relation(result: ReachResult, q: Sequence[float], k: int | None = None) -> tuple[int | None, list | None]:
     """Equation 1: ``(k, U_{q,k})`` with ``k = min J_q``, or ``(None, U)`` when J_q is empty.
 
@@ -402,8 +410,8 @@ def choose_control(result: ReachResult, q: Sequence[float], k: int, relation: li
     u_vec = _piece_choice(result, q, k)
     y = _next_state(result, q, u_vec)
     margin = float(boundary_distance(result, k - 1, y[None, :])[0])
-    u: Any = float(u_vec[0]) if pb.system.m == 1 else tuple(float(v) for v in u_vec)
-    return ControlChoice(u, k, margin, relation)
+    chosen: Any = float(u_vec[0]) if pb.system.m == 1 else tuple(float(v) for v in u_vec)
+    return ControlChoice(chosen, k, margin, relation)
 
 
 # --------------------------------------------------------------------------------------
@@ -654,7 +662,7 @@ def _quadratic_roots(coef: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------------------
 
 
-def _next_state(result: ReachResult, q: Sequence[float], u: Sequence[float]) -> np.ndarray:
+def _next_state(result: ReachResult, q: Sequence[float], u: Any) -> np.ndarray:
     system = result.problem.system
     A, B, c = (x.astype(np.float64) for x in (system.A, system.B, system.c))
     return A @ np.asarray(q, dtype=np.float64) + B @ np.asarray(u, dtype=np.float64) + c

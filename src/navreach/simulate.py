@@ -68,9 +68,11 @@ Seeds: one ``numpy`` generator per run, seeded with *seed*, draws the noise and 
 ``relation-random`` controls, so that a run repeats.  :func:`simulate_trials` gives trial
 ``i`` the generator of ``numpy.random.SeedSequence(seed).spawn(N)[i]``, which does not
 depend on N: trial i is the same run whatever the number of trials, and
-``simulate(..., seed=trial_seed(seed, i))`` repeats it alone.
+``simulate(..., seed=trial_seed(seed, i))`` repeats it alone.  A run records its noise,
+noise mode and seed (for a trial, the seed and the trial's index), and the name and
+SHA-256 of its scenario: :mod:`navreach.runs` owns the :class:`Run` and its file.
 
-Outcomes: each stride the current apex state is classified (:func:`navreach.query.classify_state`)
+Outcomes: each stride the current apex state is classified (:func:`navreach.control.classify_state`)
 and the run stops with ``goal`` (in G), ``obstacle`` (in O) or ``outside`` (not in D).  A
 ``lost`` state (in D but in none of G, O, R_1 .. R_K) stops the set-based policies
 (``navreach``, ``relation-random``) with ``lost``: Theorem 1 allows any u there, but the
@@ -90,239 +92,46 @@ the mode; a nominal result promises nothing under noise.
 
 from __future__ import annotations
 
-import json
-import os
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
 from itertools import product
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 
-from .control import boundary_distance, choose_control
+from .choices import NoiseMode, Outcome, Policy, choice_values
+from .control import boundary_distance, choose_control, classify_states, control_relation
 from .errors import QueryError
-from .files import atomic_output
 from .geometry import FLOAT, Polytope
-from .control import classify_state, control_relation
-from .result import ReachResult
+from .limits import MAX_SEED, MAX_STRIDES, MAX_TRIALS
+from .result import ReachResult, refuse_course
+from .runs import Run, Stride, TrialSummary
 from .tolerances import INTERIOR_TOL, RELATION_INSET
+from .vectors import Flaw, VectorFlaw, parse_vector
 
 __all__ = [
-    "Run",
-    "Stride",
-    "TrialSummary",
     "simulate",
     "simulate_trials",
     "trial_seed",
-    "write_run",
-    "write_summary",
     "POLICIES",
     "OUTCOMES",
     "NOISE_MODES",
 ]
 
 #: The policies :func:`simulate` knows.
-POLICIES = ("navreach", "max-accel", "max-decel", "relation-random")
+POLICIES = choice_values(Policy)
 
 #: The ways a run can end.
-OUTCOMES = ("goal", "obstacle", "lost", "outside", "max-strides")
+OUTCOMES = choice_values(Outcome)
 
 #: How the noise of each stride is drawn from the noise set (see the module docstring).
-NOISE_MODES = ("uniform", "vertices", "adversarial")
+NOISE_MODES = choice_values(NoiseMode)
+
+#: Trials run in lockstep at a time by :func:`simulate_trials` (their states are classified
+#: together each stride); more are run batch after batch, so memory stays bounded.
+TRIAL_BATCH = 256
 
 #: Policies that read the sets, and stop in a lost state.
 _SET_POLICIES = ("navreach", "relation-random")
-
-
-@dataclass(frozen=True)
-class Stride:
-    """One apex state of a run and what the policy did there.
-
-    Attributes
-    ----------
-    index
-        The stride number, 0 for the start state.
-    state
-        The apex state.
-    region
-        Its region (see :data:`navreach.query.REGIONS`).
-    steps
-        ``min J_q`` (0 in G, None where it is not defined).
-    u
-        The control applied from this state (None at the last state of the run).
-    margin
-        For policy ``navreach``: the margin of the chosen u (see
-        :class:`~navreach.control.ControlChoice`); None otherwise.
-    """
-
-    index: int
-    state: tuple[float, ...]
-    region: str
-    steps: int | None
-    u: Any = None
-    margin: float | None = None
-
-
-@dataclass(frozen=True)
-class Run:
-    """A closed-loop run.
-
-    Attributes
-    ----------
-    policy
-        The policy that chose u.
-    start
-        The start state.
-    records
-        Every apex state visited, the start included, with its region and control.
-    outcome
-        One of :data:`OUTCOMES`.
-    """
-
-    policy: str
-    start: tuple[float, ...]
-    records: tuple[Stride, ...]
-    outcome: str
-
-    @property
-    def apex_states(self) -> list[list[float]]:
-        """The apex states, the start first (one more than there are controls)."""
-        return [list(s.state) for s in self.records]
-
-    @property
-    def controls(self) -> list[Any]:
-        """The control applied at each stride."""
-        return [s.u for s in self.records[:-1]]
-
-    @property
-    def regions(self) -> list[str]:
-        """The region of each apex state."""
-        return [s.region for s in self.records]
-
-    @property
-    def steps_to_go(self) -> list[int | None]:
-        """``min J_q`` of each apex state."""
-        return [s.steps for s in self.records]
-
-    @property
-    def strides(self) -> int:
-        """The number of strides taken (controls applied)."""
-        return len(self.records) - 1
-
-    def to_json(self) -> dict:
-        """``{"policy", "start", "apex_states", "controls", "outcome", "strides"}``."""
-        return {
-            "policy": self.policy,
-            "start": list(self.start),
-            "apex_states": self.apex_states,
-            "controls": self.controls,
-            "outcome": self.outcome,
-            "strides": self.strides,
-        }
-
-
-@dataclass(frozen=True)
-class TrialSummary:
-    """What N closed-loop runs from one start did (see :func:`simulate_trials`).
-
-    Attributes
-    ----------
-    policy
-        The policy that chose u.
-    sets
-        ``"robust"`` (the result holds the robust sets C_k) or ``"nominal"``.
-    start
-        The start state of every run.
-    steps
-        The stride limit of each run.
-    noise
-        The noise set: its half-widths, ``"W"`` (the scenario's disturbance set), or None.
-    noise_mode
-        One of :data:`NOISE_MODES`.
-    seed
-        The seed the trials' generators are spawned from.
-    outcomes
-        The outcome of each trial, trial 0 first.
-    strides
-        The strides each trial took.
-    worst_margin
-        The smallest margin of the ``navreach`` choice over every stride of every trial;
-        None for the other policies, and when no trial took a stride.
-    """
-
-    policy: str
-    sets: str
-    start: tuple[float, ...]
-    steps: int
-    noise: tuple[float, ...] | str | None
-    noise_mode: str
-    seed: int
-    outcomes: tuple[str, ...]
-    strides: tuple[int, ...]
-    worst_margin: float | None
-
-    @property
-    def trials(self) -> int:
-        """The number of runs."""
-        return len(self.outcomes)
-
-    @property
-    def counts(self) -> dict[str, int]:
-        """How many trials ended with each outcome, every one of :data:`OUTCOMES` included."""
-        return {name: self.outcomes.count(name) for name in OUTCOMES}
-
-    @property
-    def success_rate(self) -> float:
-        """The fraction of the trials that reached G."""
-        return self.counts["goal"] / self.trials
-
-    @property
-    def goal_strides(self) -> list[int]:
-        """The strides of each trial that reached G, in trial order."""
-        return [s for o, s in zip(self.outcomes, self.strides) if o == "goal"]
-
-    @property
-    def stride_range(self) -> tuple[int, float, int] | None:
-        """``(min, median, max)`` strides of the trials that reached G; None when none did."""
-        used = self.goal_strides
-        if not used:
-            return None
-        return min(used), float(np.median(used)), max(used)
-
-    @property
-    def stride_histogram(self) -> list[tuple[int, int]]:
-        """``(strides, trials)`` for the successful trials, by increasing strides."""
-        used = self.goal_strides
-        return [(s, used.count(s)) for s in sorted(set(used))]
-
-    def to_json(self) -> dict:
-        """The summary as JSON-ready data (see ``docs/controller.md``).
-
-        ``{"trials", "policy", "sets", "start", "steps", "noise", "noise_mode", "seed",
-        "outcomes", "success_rate", "strides", "worst_margin"}``: ``outcomes`` maps every
-        outcome to its count; ``strides`` has the ``min``, ``median`` and ``max`` strides
-        of the successful trials (None when there is none) and their ``histogram`` as
-        ``[strides, trials]`` pairs.
-        """
-        low, median, high = self.stride_range or (None, None, None)
-        return {
-            "trials": self.trials,
-            "policy": self.policy,
-            "sets": self.sets,
-            "start": list(self.start),
-            "steps": self.steps,
-            "noise": list(self.noise) if isinstance(self.noise, tuple) else self.noise,
-            "noise_mode": self.noise_mode,
-            "seed": self.seed,
-            "outcomes": self.counts,
-            "success_rate": self.success_rate,
-            "strides": {
-                "min": low,
-                "median": median,
-                "max": high,
-                "histogram": [list(pair) for pair in self.stride_histogram],
-            },
-            "worst_margin": self.worst_margin,
-        }
 
 
 def simulate(
@@ -360,6 +169,14 @@ def simulate(
     noise_mode
         One of :data:`NOISE_MODES`: how each stride's noise is drawn from the noise set.
 
+    Returns
+    -------
+    Run
+        The run, which records the scenario's name and SHA-256, the noise, the noise mode
+        and the seed (see :mod:`navreach.runs`): an integer seed as it is, the seed of
+        ``trial_seed(s, i)`` as seed ``s`` and trial ``i``, any other ``SeedSequence``
+        as None.
+
     Raises
     ------
     QueryError
@@ -372,7 +189,7 @@ def simulate(
     if not isinstance(seed, np.random.SeedSequence):
         _check_seed(seed)
     loop = _ClosedLoop(result, start, policy, steps, noise, noise_mode)
-    return loop.run(np.random.default_rng(seed), on_stride)
+    return loop.run(np.random.default_rng(seed), _recorded_seed(seed), on_stride)
 
 
 def simulate_trials(
@@ -408,22 +225,32 @@ def simulate_trials(
     QueryError
         As :func:`simulate` does, and for a number of trials that is not an integer >= 1.
     """
-    if isinstance(trials, bool) or not isinstance(trials, (int, np.integer)) or trials < 1:
-        raise QueryError(f"the number of trials must be an integer >= 1, got {trials!r}")
+    if isinstance(trials, bool) or not isinstance(trials, (int, np.integer)) or not 1 <= trials <= MAX_TRIALS:
+        raise QueryError(f"the number of trials must be an integer from 1 to {MAX_TRIALS:,}, got {trials!r}")
     _check_seed(seed)
     loop = _ClosedLoop(result, start, policy, steps, noise, noise_mode)
     outcomes: list[str] = []
     strides: list[int] = []
     worst: float | None = None
-    for i, child in enumerate(np.random.SeedSequence(seed).spawn(int(trials))):
-        run = loop.run(np.random.default_rng(child))
-        outcomes.append(run.outcome)
-        strides.append(run.strides)
-        margins = [s.margin for s in run.records if s.margin is not None]
-        if margins:
-            worst = min(margins) if worst is None else min(worst, min(margins))
+    children = np.random.SeedSequence(seed).spawn(int(trials))
+    done = 0
+
+    def finished(i: int, run: Run) -> None:
+        nonlocal done
+        done += 1
         if on_trial is not None:
-            on_trial(i, run)
+            on_trial(done - 1, run)
+
+    # In batches, so that memory stays bounded whatever the number of trials.
+    for first in range(0, int(trials), TRIAL_BATCH):
+        batch = range(first, min(first + TRIAL_BATCH, int(trials)))
+        rngs = [np.random.default_rng(children[i]) for i in batch]
+        for run in loop.run_many(rngs, [(int(seed), i) for i in batch], on_run=finished):
+            outcomes.append(run.outcome)
+            strides.append(run.strides)
+            margins = [s.margin for s in run.records if s.margin is not None]
+            if margins:
+                worst = min(margins) if worst is None else min(worst, min(margins))
     return TrialSummary(
         policy=policy,
         sets="robust" if result.robust else "nominal",
@@ -435,6 +262,8 @@ def simulate_trials(
         outcomes=tuple(outcomes),
         strides=tuple(strides),
         worst_margin=worst,
+        scenario=result.scenario.name,
+        scenario_sha256=result.scenario.sha256,
     )
 
 
@@ -446,9 +275,24 @@ def trial_seed(seed: int, i: int) -> np.random.SeedSequence:
     return np.random.SeedSequence(seed, spawn_key=(int(i),))
 
 
+#: The entropy pool of a default ``numpy.random.SeedSequence``: one of another size draws
+#: other numbers from the same entropy, and is not recorded.
+_POOL_SIZE = np.random.SeedSequence(0).pool_size
+
+
+def _recorded_seed(seed: int | np.random.SeedSequence) -> tuple[int | None, int | None]:
+    """``(seed, trial)`` as a run records *seed* (see :func:`simulate`)."""
+    if not isinstance(seed, np.random.SeedSequence):
+        return int(seed), None
+    key = tuple(seed.spawn_key)
+    if isinstance(seed.entropy, (int, np.integer)) and len(key) <= 1 and seed.pool_size == _POOL_SIZE:
+        return int(seed.entropy), (int(key[0]) if key else None)
+    return None, None
+
+
 def _check_seed(seed: Any) -> None:
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise QueryError(f"the seed must be an integer >= 0, got {seed!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed <= MAX_SEED:
+        raise QueryError(f"the seed must be an integer from 0 to 2^64 - 1, got {seed!r}")
 
 
 class _ClosedLoop:
@@ -463,6 +307,7 @@ class _ClosedLoop:
         noise: Sequence[float] | str | None,
         noise_mode: str,
     ) -> None:
+        refuse_course(result, "simulate")
         pb = result.problem
         n = pb.system.n
         names = " ".join(result.scenario.state_names)
@@ -478,6 +323,8 @@ class _ClosedLoop:
         if policy in ("max-accel", "max-decel") and pb.system.m != 1:
             raise QueryError(f"policy {policy} needs a scalar control; this scenario has {pb.system.m}")
         self.limit = result.sets.K + 10 if steps is None else steps
+        if self.limit > MAX_STRIDES:
+            raise QueryError(f"the stride limit must be at most {MAX_STRIDES:,}, got {self.limit}")
         if self.limit < 0:
             raise QueryError(f"the stride limit must be >= 0, got {self.limit}")
         self.policy = policy
@@ -485,42 +332,89 @@ class _ClosedLoop:
         self.system = pb.system.to(FLOAT)
         self.u_range = _u_range(result)
 
-    def run(self, rng: np.random.Generator, on_stride: Callable[[Stride], None] | None = None) -> Run:
+    def run(
+        self,
+        rng: np.random.Generator,
+        seed: tuple[int | None, int | None],
+        on_stride: Callable[[Stride], None] | None = None,
+    ) -> Run:
+        """One run drawing from *rng*, which is that of ``(seed, trial)`` *seed* (recorded)."""
+        return self.run_many([rng], [seed], on_stride=on_stride)[0]
+
+    def run_many(
+        self,
+        rngs: Sequence[np.random.Generator],
+        seeds: Sequence[tuple[int | None, int | None]],
+        on_stride: Callable[[Stride], None] | None = None,
+        on_run: Callable[[int, Run], None] | None = None,
+    ) -> list[Run]:
+        """Runs in lockstep, run i drawing from ``rngs[i]`` only: the states of every run
+        still going are classified together each stride (:func:`classify_states`), and
+        each run is the one :meth:`run` would make alone.  *on_run* is called with a run's
+        index as it ends (not in index order)."""
         result, policy = self.result, self.policy
-        strides: list[Stride] = []
-        outcome = "max-strides"
-        state = self.start
+        strides: list[list[Stride]] = [[] for _ in rngs]
+        outcomes = ["max-strides"] * len(rngs)
+        states = {i: self.start for i in range(len(rngs))}
+        runs: list[Run | None] = [None] * len(rngs)
         for index in range(self.limit + 1):
-            region, k = classify_state(result, state.tolist())
-            here = tuple(float(v) for v in state)
-            stop = region in ("goal", "obstacle", "outside") or (region == "lost" and policy in _SET_POLICIES)
-            if stop or index == self.limit:
-                outcome = region if stop else "max-strides"
-                strides.append(Stride(index, here, region, k))
-                if on_stride is not None:
-                    on_stride(strides[-1])
+            if not states:
                 break
-            margin = None
-            if policy == "max-accel":
-                u: Any = self.u_range[1]
-            elif policy == "max-decel":
-                u = self.u_range[0]
-            else:
-                assert k is not None
-                _, relation = control_relation(result, here, k)
-                if policy == "navreach":
-                    choice = choose_control(result, here, k, relation)
-                    u, margin = choice.u, choice.margin
-                else:
-                    u = _random_control(result, here, k, relation, rng)
-            strides.append(Stride(index, here, region, k, u, margin))
-            if on_stride is not None:
-                on_stride(strides[-1])
-            u_vec = np.atleast_1d(np.asarray(u, dtype=np.float64))
-            state = self.system.step(state, u_vec).astype(np.float64)
-            if self.noise is not None:
-                state = state + self.noise.draw(self.noise_mode, rng, result, state, k)
-        return Run(policy, tuple(float(v) for v in self.start), tuple(strides), outcome)
+            going = sorted(states)
+            classes = classify_states(result, np.array([states[i] for i in going]))
+            for row, i in enumerate(going):
+                region, k = classes[row]
+                state = states[i]
+                here = tuple(float(v) for v in state)
+                stop = region in ("goal", "obstacle", "outside") or (region == "lost" and policy in _SET_POLICIES)
+                if stop or index == self.limit:
+                    outcomes[i] = region if stop else "max-strides"
+                    strides[i].append(Stride(index, here, region, k))
+                    if on_stride is not None:
+                        on_stride(strides[i][-1])
+                    del states[i]
+                    ended = runs[i] = self._finish(strides[i], outcomes[i], seeds[i])
+                    if on_run is not None:
+                        on_run(i, ended)
+                    continue
+                u, margin = self._control(here, k, region, rngs[i])
+                strides[i].append(Stride(index, here, region, k, u, margin))
+                if on_stride is not None:
+                    on_stride(strides[i][-1])
+                u_vec = np.atleast_1d(np.asarray(u, dtype=np.float64))
+                state = self.system.step(state, u_vec).astype(np.float64)
+                if self.noise is not None:
+                    state = state + self.noise.draw(self.noise_mode, rngs[i], result, state, k)
+                states[i] = state
+        return [run for run in runs if run is not None]
+
+    def _control(self, here: tuple[float, ...], k: int | None, region: str, rng: np.random.Generator) -> tuple[Any, float | None]:
+        """The policy's u at a state that does not stop the run, with its margin (navreach)."""
+        if self.policy == "max-accel":
+            return self.u_range[1], None
+        if self.policy == "max-decel":
+            return self.u_range[0], None
+        assert k is not None
+        _, relation = control_relation(self.result, here, k)
+        if self.policy == "navreach":
+            choice = choose_control(self.result, here, k, relation)
+            return choice.u, choice.margin
+        return _random_control(self.result, here, k, relation, rng), None
+
+    def _finish(self, strides: list[Stride], outcome: str, seed: tuple[int | None, int | None]) -> Run:
+        sc = self.result.scenario
+        return Run(
+            self.policy,
+            tuple(float(v) for v in self.start),
+            tuple(strides),
+            outcome,
+            scenario=sc.name,
+            scenario_sha256=sc.sha256,
+            noise=self.noise_spec,
+            noise_mode=self.noise_mode,
+            seed=seed[0],
+            trial=seed[1],
+        )
 
 
 def _noise_set(result: ReachResult, noise: Sequence[float] | str | None) -> tuple[tuple[float, ...] | str | None, _NoiseSet | None]:
@@ -539,6 +433,10 @@ def _noise_set(result: ReachResult, noise: Sequence[float] | str | None) -> tupl
     amplitude = _vector(noise, n, f"the noise has {n} numbers ({names})", "noise half-widths must be finite numbers")
     if np.any(amplitude < 0):
         raise QueryError("noise half-widths must not be negative")
+    lo, hi = (np.asarray(v, dtype=np.float64) for v in result.problem.domain.box)
+    if np.any(amplitude > hi - lo):
+        size = ", ".join(f"{name} {width:g}" for name, width in zip(result.scenario.state_names, hi - lo))
+        raise QueryError(f"noise half-widths must be at most the size of D's box ({size}); got {', '.join(f'{v:g}' for v in amplitude)}")
     spec = tuple(float(v) for v in amplitude)
     return spec, (_NoiseSet.box(amplitude) if np.any(amplitude > 0) else None)
 
@@ -629,15 +527,14 @@ def _affine_frame(V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _vector(values: Sequence[float], n: int, count_message: str, finite_message: str) -> np.ndarray:
-    try:
-        out = np.asarray(values, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError):
-        raise QueryError(f"{finite_message}; got {values!r}") from None
-    if out.shape != (n,):
-        raise QueryError(f"{count_message}; got {out.size}")
-    if not np.all(np.isfinite(out)):
-        raise QueryError(finite_message)
-    return out
+    def bad(flaw: VectorFlaw) -> QueryError:
+        if flaw.kind is Flaw.LENGTH:
+            return QueryError(f"{count_message}; got {len(values)}")
+        if flaw.kind is Flaw.NOT_FINITE:
+            return QueryError(finite_message)
+        return QueryError(f"{finite_message}; got {values!r}")
+
+    return np.array(parse_vector(values, n, bad), dtype=np.float64)
 
 
 def _u_range(result: ReachResult) -> tuple[Any, Any]:
@@ -677,35 +574,3 @@ def _random_control(result: ReachResult, q: tuple[float, ...], k: int, relation:
         return choose_control(result, q, k, relation).u
     u = controls[inside[0]]
     return float(u[0]) if pb.system.m == 1 else tuple(float(v) for v in u)
-
-
-def write_run(run: Run, path: str | os.PathLike[str]) -> None:
-    """Write ``run.to_json()`` to *path* as JSON, atomically.
-
-    The text goes to a new temporary file in the same folder (mode 0o666 filtered by the
-    umask, as a plain new file), which is renamed to *path* once complete: on failure no
-    file appears at *path* and a file already there is left as it was.
-
-    Raises
-    ------
-    NavreachError
-        When the folder does not exist or the file cannot be written.
-    """
-    _write_json(run.to_json(), path)
-
-
-def write_summary(summary: TrialSummary, path: str | os.PathLike[str]) -> None:
-    """Write ``summary.to_json()`` to *path* as JSON, atomically (as :func:`write_run`).
-
-    Raises
-    ------
-    NavreachError
-        When the folder does not exist or the file cannot be written.
-    """
-    _write_json(summary.to_json(), path)
-
-
-def _write_json(data: dict, path: str | os.PathLike[str]) -> None:
-    text = json.dumps(data, allow_nan=False) + "\n"
-    with atomic_output(path) as tmp:
-        tmp.write_text(text, encoding="utf-8")

@@ -11,7 +11,7 @@ each test is a few array operations.
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 

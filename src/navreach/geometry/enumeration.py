@@ -18,8 +18,9 @@ report them.  Only when the rationals fail too is it a :class:`GeometryError`.
 from __future__ import annotations
 
 import threading
+from collections.abc import Callable
 from fractions import Fraction
-from typing import Any, Callable
+from typing import Any
 
 import cdd
 import cdd.gmp
@@ -136,8 +137,10 @@ def h_to_v(arith: Arithmetic, A: np.ndarray, b: np.ndarray) -> np.ndarray:
         If the polyhedron is unbounded (has rays or lines), or cdd fails in exact arithmetic.
     """
     V = _guarded("vertex enumeration", _h_to_v, arith, A, b)
-    if not arith.exact and 0 < len(V) <= A.shape[1] and chebyshev_ball(arith, A, b)[0] > tolerances.INTERIOR_TOL:
-        V = _exactly("vertex enumeration", _h_to_v, A, b)
+    if not arith.exact and 0 < len(V) <= A.shape[1]:
+        half_width = float(chebyshev_ball(arith, A, b)[0])  # type: ignore[arg-type]
+        if half_width > tolerances.INTERIOR_TOL:
+            V = _exactly("vertex enumeration", _h_to_v, A, b)
     return V
 
 

@@ -12,17 +12,20 @@ from __future__ import annotations
 
 import os
 import textwrap
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 from matplotlib import rc_context
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
+from ..choices import FigureKind, choice_values
 from ..errors import NavreachError
 from ..files import atomic_output
-from ..result import ReachResult
+from ..result import ReachResult, refuse_course
+from ..runs import checked_runs
+from .canvas import new_figure
 from .funnel import (
     FunnelScale,
     check_funnel,
@@ -34,26 +37,18 @@ from .funnel import (
     sets_text,
     shown_bands,
 )
-from .runs import checked_runs
 from .sagittal import check_sagittal, draw_sagittal
 
 __all__ = ["KINDS", "FORMATS", "new_figure", "draw_figure", "save_figure", "default_kind", "check_same_state", "panel_names"]
 
 #: The figure kinds.
-KINDS = ("funnel", "sagittal", "both")
+KINDS = choice_values(FigureKind)
 
 #: Output formats, by file suffix.
 FORMATS = {".png": "png", ".pdf": "pdf", ".svg": "svg"}
 
 #: Metadata that would change from one run to the next (PDF and SVG record a date).
 _NO_DATE = {"pdf": {"CreationDate": None}, "svg": {"Date": None}, "png": {}}
-
-
-def new_figure(size: tuple[float, float]) -> Figure:
-    """A figure of *size* inches on its own Agg canvas, with constrained layout."""
-    fig = Figure(figsize=size, layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig
 
 
 def default_kind(result: ReachResult) -> str:
@@ -145,9 +140,9 @@ def _draw_comparison(
     fig = new_figure((13.0, 6.6))
     panels = list(fig.subplots(1, 2))
     shared: dict[str, Any] = {}
-    for ax, result, name, drawn in zip(panels, (first, second), names, plotted):
+    for ax, result, name, drawn, side in zip(panels, (first, second), names, plotted, ("left", "right")):
         title = _panel_title(result, name, outlines, max_k)
-        handles = draw_funnel(ax, result, drawn, max_k, outlines, label_bands, scale=scale, title=title)
+        handles = draw_funnel(ax, result, drawn, max_k, outlines, label_bands, scale=scale, title=title, ids=f"navreach-{side}")
         # Each panel's runs are named under it; the sets and the start marker once, below.
         own = [h for h in handles if isinstance(h, Line2D) and h.get_label() != "start"]
         if own:
@@ -172,7 +167,7 @@ def _draw_comparison(
 
 def _figure_legend(fig: Figure, handles: list[Any], ncol: int = 4) -> None:
     """The legend below the panels, in as many columns (at most *ncol*) as fit its width."""
-    renderer = fig.canvas.get_renderer()
+    renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]  # the Agg canvas of new_figure
     for columns in range(min(ncol, len(handles)), 0, -1):
         legend = fig.legend(handles=handles, loc="outside lower center", ncol=columns, fontsize=8, frameon=False)
         if columns == 1 or legend.get_window_extent(renderer).width <= fig.bbox.width:
@@ -217,10 +212,13 @@ def draw_figure(
         For an unknown kind, a funnel of a state that is not planar, a sagittal figure
         of a scenario that is not a hopper, a run of another scenario, a comparison of
         another kind than ``funnel``, of two different state spaces, or *compare_runs*
-        without *compare*.
+        without *compare*; an obstacle course (not yet supported).
     """
     if compare is None and len(compare_runs):
         raise NavreachError("runs for a second panel need a result to compare with")
+    for drawn in (result, compare):
+        if drawn is not None:
+            refuse_course(drawn, "plotting")
     kind = _check(result, kind, options, compare)
     if compare is not None:
         return _draw_comparison(result, compare, runs, compare_runs, options)
