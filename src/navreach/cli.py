@@ -364,8 +364,9 @@ def _print_summary(result, target: Path) -> None:
     else:
         out.print(_sets_table(result))
     out.print(f"{_stop_reason(result)}; {result.arithmetic} arithmetic, {result.seconds:.3f} s", markup=False)
-    if result.exact_retries:
-        out.print(f"{result.exact_retries} cdd operations retried in exact arithmetic", markup=False)
+    retries = getattr(result, "exact_retries", 0)  # obstacle courses do not count them yet
+    if retries:
+        out.print(f"{retries} cdd operations retried in exact arithmetic", markup=False)
 
 
 def _sets_kind(result) -> str:
