@@ -181,9 +181,9 @@ def test_empty_union_and_repeats(tmp_path: Path, float_result: ReachResult) -> N
 # -- layout -----------------------------------------------------------------------------
 
 
-def test_every_group_is_typed_and_versioned(tmp_path: Path, result: ReachResult) -> None:
-    path = tmp_path / "r.h5"
-    write_result(result, path)
+def _group_types(path: Path) -> dict[str, str]:
+    """The navreach-type of every group of the file (the root as "/"), each checked to be
+    of the current format version."""
     groups: dict[str, str] = {}
     with h5py.File(path, "r") as f:
 
@@ -194,6 +194,13 @@ def test_every_group_is_typed_and_versioned(tmp_path: Path, result: ReachResult)
 
         visit("/", f)
         f.visititems(visit)
+    return groups
+
+
+def test_every_group_is_typed_and_versioned(tmp_path: Path, result: ReachResult) -> None:
+    path = tmp_path / "r.h5"
+    write_result(result, path)
+    groups = _group_types(path)
     assert set(groups.values()) <= GROUP_TYPES
     assert groups["/"] == "result"
     assert groups["system"] == "system"
@@ -969,16 +976,8 @@ def test_course_round_trip_is_equal(course_written: Path, course_result) -> None
 
 
 def test_course_layout(course_written: Path, course_result) -> None:
-    groups: dict[str, str] = {}
+    groups = _group_types(course_written)
     with h5py.File(course_written, "r") as f:
-
-        def visit(name: str, obj: object) -> None:
-            if isinstance(obj, h5py.Group):
-                groups[name] = obj.attrs["navreach-type"]
-                assert obj.attrs["navreach-version"] == FORMAT_VERSION
-
-        visit("/", f)
-        f.visititems(visit)
         assert f.attrs["stages"] == 2 and f["course"].attrs["stages"] == 2
         assert f.attrs["steps"] == course_result.sets.K == 4 and not f.attrs["robust"]
         assert list(f["sets"]) == ["D", "U", "step_seconds"]  # no single G, O, R or P
