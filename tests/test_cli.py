@@ -392,10 +392,16 @@ def test_compute_failure_leaves_an_existing_output_alone(tmp_path: Path, tiny_fi
     assert target.read_bytes() == b"precious"
 
 
-def test_compute_output_in_missing_folder(tmp_path: Path, tiny_file: Path) -> None:
-    target = tmp_path / "nope" / "x.h5"
-    assert_error(invoke("compute", tiny_file, "-o", target), f"{target}: cannot write: folder")
-    assert not (tmp_path / "nope").exists()
+def test_compute_output_in_missing_folder_is_made(tmp_path: Path, tiny_file: Path) -> None:
+    target = tmp_path / "nope" / "deeper" / "x.h5"
+    assert invoke("compute", "-q", tiny_file, "-o", target).exit_code == 0
+    assert target.is_file()
+
+
+def test_compute_output_through_a_file_is_refused_before_work(tmp_path: Path, tiny_file: Path) -> None:
+    (tmp_path / "notes.txt").write_text("x", encoding="utf-8")
+    target = tmp_path / "notes.txt" / "x.h5"
+    assert_error(invoke("compute", tiny_file, "-o", target), f"{target}: cannot write: {tmp_path / 'notes.txt'} is a file, not a folder")
 
 
 def test_endpoints_out_of_order_warn_and_go_on(tmp_path: Path, tiny_text: str) -> None:
@@ -797,10 +803,10 @@ def test_simulate_trials_errors(tmp_path: Path, robust_h5: dict, tiny_h5: Path) 
     assert_error(invoke("simulate", tiny_h5, "--start=-0.5,0.3", "--noise-mode", "vertices", "--trials", 3), "noise mode vertices needs noise")
     assert_error(invoke("simulate", tiny_h5, "--start=-0.5,0.3", "--noise", "w"), "--noise takes 2 comma-separated half-widths (x,xdot) or W (the scenario's disturbance set); got w")
     assert_error(
-        invoke("simulate", robust_h5["robust"], "--start=-0.5,0.3", "--trials", 2, "-o", tmp_path / "no" / "trials.json"),
-        "does not exist",
+        invoke("simulate", tiny_h5, "--start=-0.5,0.3", "--noise", "W", "--trials", 2, "-o", tmp_path / "no" / "trials.json"),
+        "has no disturbance key",
     )
-    assert list(tmp_path.iterdir()) == []
+    assert list(tmp_path.iterdir()) == []  # the folder of a failed output is not made
     assert_usage_error(invoke("simulate", tiny_h5, "--start=-0.5,0.3", "--trials", 0), "--trials")
     assert_usage_error(invoke("simulate", tiny_h5, "--start=-0.5,0.3", "--noise-mode", "gaussian"), "--noise-mode")
     text = plain(invoke("simulate", "--help").stdout)

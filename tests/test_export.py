@@ -230,8 +230,10 @@ def test_a_state_name_that_is_a_column_is_refused() -> None:
 def test_a_failed_export_writes_nothing(tiny: ReachResult, tmp_path: Path) -> None:
     target = tmp_path / "sets.json"
     target.write_text("old", encoding="utf-8")
-    with pytest.raises(NavreachError, match="does not exist"):
-        export_sets(tiny, tmp_path / "missing" / "sets.json", "json")
+    (tmp_path / "file").write_text("x", encoding="utf-8")
+    with pytest.raises(NavreachError, match="is a file, not a folder"):
+        export_sets(tiny, tmp_path / "file" / "sets.json", "json")
+    (tmp_path / "file").unlink()
     cube = compute_reach(parse_scenario(CUBE_YAML))
     with pytest.raises(NavreachError):
         export_sets(cube, target, "csv")
@@ -291,7 +293,9 @@ def test_cli_export_errors(tiny_file: Path, tmp_path: Path) -> None:
     fake.write_text("not a result", encoding="utf-8")
     assert_error(_invoke("export", fake, "-o", tmp_path / "a.json"), f"{fake}: not an HDF5 file")
     assert_error(_invoke("export", tiny_file, "-o", tiny_file, "--format", "json"), "refusing to write over an input of this command")
-    assert_error(_invoke("export", tiny_file, "-o", tmp_path / "no" / "a.json"), f"folder {tmp_path / 'no'} does not exist")
+    (tmp_path / "no").write_text("x", encoding="utf-8")
+    assert_error(_invoke("export", tiny_file, "-o", tmp_path / "no" / "a.json"), f"{tmp_path / 'no'} is a file, not a folder")
+    (tmp_path / "no").unlink()
     cube = tmp_path / "cube.h5"
     write_result(compute_reach(parse_scenario(CUBE_YAML)), cube)
     assert_error(_invoke("export", cube, "-o", tmp_path / "cube.geojson"), "needs a planar state (2 components); scenario 'cube' has 3; json works in any dimension")

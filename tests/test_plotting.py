@@ -844,15 +844,18 @@ def test_animation_errors(gap: ReachResult, integrator: ReachResult, gap_runs: d
         (gap, "a.gif", [], "an animation needs at least one run to move"),
         (integrator, "a.gif", [run], "the sagittal figure needs a hopper scenario"),
         (gap, "a.png", [run], "a.png: cannot write: suffix '.png'; an animation file ends in .gif, .mp4"),
-        (gap, "missing/a.gif", [run], "does not exist"),
+        (gap, "a.gif/a.gif", [run], "is a file, not a folder"),
     ]
     long = parse_run({**run.to_json(), "apex_states": [run.start] * (MAX_ANIMATED_STRIDES + 2), "controls": [0.0] * (MAX_ANIMATED_STRIDES + 1),
                       "outcome": "max-strides", "strides": MAX_ANIMATED_STRIDES + 1}, "long.json")
     cases.append((gap, "a.gif", [long], f"cannot animate a run of {MAX_ANIMATED_STRIDES + 1} strides (navreach); an animation shows at most {MAX_ANIMATED_STRIDES}"))
     for result, name, runs, fragment in cases:
+        blocker = _write(tmp_path / name.split("/")[0], "a file") if "/" in name else None
         with pytest.raises(NavreachError) as info:
             save_animation(result, tmp_path / name, runs)
         assert fragment in str(info.value) and "\n" not in str(info.value), str(info.value)
+        if blocker is not None:
+            blocker.unlink()
     monkeypatch.setattr(matplotlib.animation.writers, "is_available", lambda name: False)
     with pytest.raises(NavreachError, match="a.mp4: cannot write an MP4: it needs ffmpeg, which is not installed; a .gif works without it"):
         save_animation(gap, tmp_path / "a.mp4", [run])
@@ -899,19 +902,20 @@ def test_a_run_of_the_gap_is_drawn_on_the_gap_only(gap: ReachResult, gap_runs: d
         ("f.png", "map", "unknown figure kind 'map'; expected one of: funnel, sagittal, both"),
         ("f.jpg", "both", "suffix '.jpg'; a figure file ends in .png, .pdf, .svg"),
         ("f", "both", "no suffix"),
-        ("missing/f.png", "both", "does not exist"),
+        ("f.png/f.png", "both", "is a file, not a folder"),
     ],
 )
 def test_save_figure_errors(gap: ReachResult, tmp_path: Path, name: str, kind: str, fragment: str) -> None:
+    blocker = [_write(tmp_path / name.split("/")[0], "a file")] if "/" in name else []
     with pytest.raises(NavreachError) as info:
         save_figure(gap, tmp_path / name, kind)
     assert fragment in str(info.value) and "\n" not in str(info.value)
-    assert _files(tmp_path) == []
+    assert _files(tmp_path) == [p.name for p in blocker]
 
 
-def test_missing_folder_is_named(gap: ReachResult, tmp_path: Path) -> None:
-    with pytest.raises(NavreachError, match=f"folder {tmp_path / 'missing'} does not exist"):
-        save_figure(gap, tmp_path / "missing" / "f.png")
+def test_missing_folders_are_made(gap: ReachResult, tmp_path: Path) -> None:
+    target = save_figure(gap, tmp_path / "missing" / "deeper" / "f.png", "funnel")
+    assert target.read_bytes().startswith(b"\x89PNG")
 
 
 def test_a_failed_figure_leaves_an_existing_file_alone(gap: ReachResult, tmp_path: Path) -> None:
@@ -1002,7 +1006,7 @@ def test_cli_plot_errors(gap_file: Path, gap_runs: dict[str, Path], tmp_path: Pa
     write_run(simulate(_result("reversal", max_steps=6), (0.6, 0.2), "max-accel"), other)
     _assert_one_line_error(_invoke("plot", gap_file, "-o", tmp_path / "a.png", "--run", other), f"{other}: not a run of scenario 'gap'")
     _assert_one_line_error(_invoke("plot", gap_file, "-o", tmp_path / "a.png", "--run", fake), f"{fake}: not a navreach run file")
-    _assert_one_line_error(_invoke("plot", gap_file, "-o", tmp_path / "no" / "a.png"), f"folder {tmp_path / 'no'} does not exist")
+    _assert_one_line_error(_invoke("plot", gap_file, "-o", fake / "a.png"), f"{fake} is a file, not a folder")
     _assert_one_line_error(_invoke("plot", gap_file, "-o", tmp_path / "a.gif"), "suffix '.gif'")
     assert _files(tmp_path) == ["fake.h5", "other.json"]
 

@@ -100,8 +100,10 @@ def test_write_run_records_the_scenario_the_noise_and_the_seed(tmp_path: Path, g
 
 def test_write_run_failures_leave_nothing_behind(tmp_path: Path, gap: ReachResult) -> None:
     run = simulate(gap, [1.15, 0.6])
-    with pytest.raises(NavreachError, match="does not exist"):
-        write_run(run, tmp_path / "missing" / "run.json")
+    (tmp_path / "file").write_text("x", encoding="utf-8")
+    with pytest.raises(NavreachError, match="is a file, not a folder"):
+        write_run(run, tmp_path / "file" / "run.json")
+    (tmp_path / "file").unlink()
     with pytest.raises(NavreachError, match="it is a folder"):
         write_run(run, tmp_path)
     assert list(tmp_path.iterdir()) == []
@@ -115,8 +117,10 @@ def test_write_summary(tmp_path: Path, gap: ReachResult) -> None:
     assert data == s.to_json() and data["format"] == SUMMARY_FORMAT == 2
     assert data["scenario"] == "gap" and data["scenario_sha256"] == gap.scenario.sha256
     assert [p.name for p in tmp_path.iterdir()] == ["trials.json"]
-    with pytest.raises(NavreachError, match="does not exist"):
-        write_summary(s, tmp_path / "missing" / "trials.json")
+    with pytest.raises(NavreachError, match="trials.json is a file, not a folder"):
+        write_summary(s, tmp_path / "trials.json" / "trials.json")
+    write_summary(s, tmp_path / "made" / "trials.json")  # a missing folder is made
+    assert json.loads((tmp_path / "made" / "trials.json").read_text(encoding="utf-8")) == s.to_json()
 
 
 def test_the_vocabulary_is_that_of_simulate() -> None:

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from enum import StrEnum
 
-__all__ = ["ArithmeticName", "Policy", "NoiseMode", "Outcome", "FigureKind", "ExportFormat", "Precision", "Region", "ScenarioKind", "choice_values"]
+__all__ = ["ArithmeticName", "Policy", "NoiseMode", "Outcome", "FigureKind", "ImageFormat", "ExportFormat", "Precision", "Region", "ScenarioKind", "choice_values"]
 
 
 class ArithmeticName(StrEnum):
@@ -66,6 +66,14 @@ class FigureKind(StrEnum):
     FUNNEL = "funnel"
     SAGITTAL = "sagittal"
     BOTH = "both"
+
+
+class ImageFormat(StrEnum):
+    """The file formats of a figure of ``navreach plot`` (chosen by ``--format`` or the suffix)."""
+
+    PNG = "png"
+    PDF = "pdf"
+    SVG = "svg"
 
 
 class ExportFormat(StrEnum):

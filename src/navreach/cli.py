@@ -20,9 +20,9 @@ from rich.table import Table
 from typer.core import TyperGroup
 
 from ._version import __version__
-from .choices import ArithmeticName, ExportFormat, FigureKind, NoiseMode, Policy, Precision
+from .choices import ArithmeticName, ExportFormat, FigureKind, ImageFormat, NoiseMode, Policy, Precision
 from .errors import NavreachError, QueryError
-from .files import Interrupted, interruption, note_interruption, refuse_inputs_as_outputs
+from .files import Interrupted, check_output_folder, interruption, is_stdout, note_interruption, refuse_inputs_as_outputs
 from .limits import MAX_SEED, MAX_STEPS, MAX_STRIDES, MAX_TRIALS
 from .vectors import Flaw, VectorFlaw, parse_vector
 
@@ -185,15 +185,40 @@ def main(
 
 
 def _outputs(scenarios: list[Path], output: Path | None) -> list[Path]:
-    if output is not None and not output.is_dir():
+    """The result files of ``compute``: -o names the file of one scenario (``-``: standard
+    output), or the folder (made if missing) of several."""
+    if output is not None and is_stdout(output):
         if len(scenarios) > 1:
-            raise typer.BadParameter("names one file; with several scenarios give a folder or leave it out", param_hint="-o/--output")
+            raise typer.BadParameter("- (standard output) takes one result; with several scenarios give a folder", param_hint="-o/--output")
+        _refuse_terminal("an HDF5 result file", "-o/--output")
         return [output]
+    if output is not None and not output.is_dir():
+        if len(scenarios) == 1:
+            return [output]
+        if output.exists() or output.suffix.lower() == ".h5":
+            raise typer.BadParameter("names one file; with several scenarios give a folder (made if missing) or leave it out", param_hint="-o/--output")
     folder = output if output is not None else Path.cwd()
     targets = [folder / f"{s.stem}.h5" for s in scenarios]
     if len(set(targets)) < len(targets):
         raise typer.BadParameter("two scenario files have the same name and would write the same result file", param_hint="SCENARIOS")
     return targets
+
+
+def _refuse_terminal(what: str, option: str) -> None:
+    """Refuse to write *what* (binary data) to standard output when it is a terminal."""
+    if sys.stdout.isatty():
+        raise typer.BadParameter(f"- writes {what} to standard output, which is a terminal; redirect it (> FILE, | COMMAND) or give a file", param_hint=option)
+
+
+def _refuse_stdout(output: Path | None, why: str, option: str = "-o/--output") -> None:
+    """A usage error for ``-`` where the output is not one stream (*why* says what it is)."""
+    if is_stdout(output):
+        raise typer.BadParameter(f"cannot be - (standard output): {why}", param_hint=option)
+
+
+def _reporter(streamed: bool) -> Console:
+    """Where a command's messages go: standard error when standard output carries data."""
+    return err if streamed else out
 
 
 @app.command("run")
@@ -207,6 +232,8 @@ def run_command(
     with the baseline that fails (max-accel toward the obstacle: max-decel for sigma = -1),
     and draw the Figure-6 pair into DIR/<stem>.png."""
     from .pipeline import run_scenario
+
+    _refuse_stdout(output, "run writes several files (the result, the runs and the figure) into a folder")
 
     def action() -> None:
         done = run_scenario(scenario, output, arithmetic.value, dpi)
@@ -223,7 +250,8 @@ def run_command(
 def compute(
     scenarios: list[Path] = typer.Argument(..., help="Scenario YAML files, computed in turn."),
     output: Path | None = typer.Option(
-        None, "-o", "--output", help="Result file (one scenario) or an existing folder. Default: <stem>.h5 here."
+        None, "-o", "--output", metavar="FILE|DIR|-",
+        help="Result file (one scenario; - writes the HDF5 bytes to standard output) or a folder (made if missing). Default: <stem>.h5 here.",
     ),
     arithmetic: ArithmeticName = typer.Option(ArithmeticName.FLOAT, "--arithmetic", help="float or exact (GMP rationals)."),
     max_steps: int | None = typer.Option(None, "--max-steps", min=1, max=MAX_STEPS, help="Override the scenario's max_steps (K)."),
@@ -243,9 +271,13 @@ def compute(
     from .store import write_result
 
     targets = _outputs(scenarios, output)
+    streamed = is_stdout(output)
+    report = _reporter(streamed)
 
     def action() -> None:
         refuse_inputs_as_outputs(targets, scenarios)
+        for target in targets:
+            check_output_folder(target)
         loaded = [load_scenario(s) for s in scenarios]  # every file validated before any work
         if max_steps is not None:
             loaded = [s.with_max_steps(max_steps) for s in loaded]
@@ -262,7 +294,7 @@ def compute(
                 raise NavreachError(f"{scenario.source}: cannot compute the sets: {exc}") from None
             write_result(result, target)
             if not quiet:
-                _print_summary(result, target)
+                _print_summary(result, target, report)
 
     _run(action)
 
@@ -337,7 +369,7 @@ def _stage_table(stage) -> Table:
     return table
 
 
-def _print_stages(result) -> None:
+def _print_stages(result, out: Console = out) -> None:
     """Per stage: what it crosses, its R^(s)_k and P^(s)_k table and its deadlock set."""
     count = len(result.stages)
     for stage in result.stages:
@@ -357,10 +389,11 @@ def _print_stages(result) -> None:
         )
 
 
-def _print_summary(result, target: Path) -> None:
-    out.print(f"{result.scenario.name}: {result.scenario.source} -> {target}", markup=False)
+def _print_summary(result, target: Path, out: Console = out) -> None:
+    shown = "standard output" if is_stdout(target) else target
+    out.print(f"{result.scenario.name}: {result.scenario.source} -> {shown}", markup=False)
     if _is_course(result):
-        _print_stages(result)
+        _print_stages(result, out)
     else:
         out.print(_sets_table(result))
     out.print(f"{_stop_reason(result)}; {result.arithmetic} arithmetic, {result.seconds:.3f} s", markup=False)
@@ -559,7 +592,8 @@ def simulate(
     seed: int = typer.Option(0, "--seed", min=0, max=MAX_SEED, help="Seed of the noise and of relation-random."),
     trials: int | None = typer.Option(None, "--trials", min=1, max=MAX_TRIALS, help="Run N trials and print a Monte Carlo summary instead of the strides."),
     output: Path | None = typer.Option(
-        None, "-o", "--output", help="Write the run as JSON to this file (with --trials: the summary)."
+        None, "-o", "--output", metavar="FILE|-",
+        help="Write the run as JSON to this file (with --trials: the summary); - writes it to standard output and the strides to standard error.",
     ),
 ) -> None:
     """Run the closed loop apex to apex from a start state, one line per stride.
@@ -569,8 +603,12 @@ def simulate(
     from .runs import write_run, write_summary
     from .simulate import simulate as run_closed_loop
 
+    report = _reporter(is_stdout(output))
+
     def action() -> None:
         refuse_inputs_as_outputs([output] if output is not None else [], [result_file])
+        if output is not None:
+            check_output_folder(output)
         result = _read_one_obstacle(result_file, "simulate")
         names = result.scenario.state_names
         if start is not None:
@@ -585,17 +623,17 @@ def simulate(
             if output is not None:
                 write_summary(summary, output)  # before any output, so that a failure prints one line only
             for line in _summary_lines(summary, names):
-                out.print(line, markup=False)
+                report.print(line, markup=False)
             return
         run = run_closed_loop(result, q, policy.value, steps, amplitude, seed, noise_mode=noise_mode.value)
         if output is not None:
             write_run(run, output)  # before any output, so that a failure prints one line only
         for stride in run.records:
-            out.print(_stride_line(stride, names), markup=False)
+            report.print(_stride_line(stride, names), markup=False)
         count = f"{run.strides} stride" + ("" if run.strides == 1 else "s")
         margins = [s.margin for s in run.records if s.margin is not None]
         least = f"; smallest margin {min(margins):.4g}" if margins else ""
-        out.print(f"outcome: {run.outcome} after {count}{least}", markup=False)
+        report.print(f"outcome: {run.outcome} after {count}{least}", markup=False)
 
     _run(action)
 
@@ -690,20 +728,24 @@ def _is_number(token: str) -> bool:
 def plot(
     result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
     output: Path | None = typer.Option(
-        None, "-o", "--output", help="The figure: .png, .pdf or .svg. Default: <stem>.png here (<stem>-vs-<other stem>.png with --compare)."
+        None, "-o", "--output", metavar="FIGURE|-",
+        help="The figure: .png, .pdf or .svg; - writes the image to standard output. Default: <stem>.png here (<stem>-vs-<other stem>.png with --compare).",
+    ),
+    image_format: ImageFormat | None = typer.Option(
+        None, "--format", help="The image format, whatever the suffix of -o. Default: from the suffix; png for -."
     ),
     kind: FigureKind | None = typer.Option(None, "--kind", help="funnel, sagittal or both. Default: both for a hopper, else funnel; funnel only with --compare."),
-    runs: list[Path] | None = typer.Option(None, "--run", help="A run written by navreach simulate -o, drawn on top (repeatable)."),
+    runs: list[Path] | None = typer.Option(None, "--run", metavar="RUN.json", help="A run written by navreach simulate -o, drawn on top (repeatable)."),
     compare: Path | None = typer.Option(
-        None, "--compare", help="A second result file: its funnel beside the first, same axes and colours of k (nominal vs robust, say)."
+        None, "--compare", metavar="OTHER.h5", help="A second result file: its funnel beside the first, same axes and colours of k (nominal vs robust, say)."
     ),
     compare_runs: list[Path] | None = typer.Option(
-        None, "--compare-run", help="A run drawn on the --compare panel (repeatable); --run goes on the first."
+        None, "--compare-run", metavar="RUN.json", help="A run drawn on the --compare panel (repeatable); --run goes on the first."
     ),
-    max_k: int | None = typer.Option(None, "--max-k", min=1, help="Draw the bands P_k only up to this k."),
+    max_k: int | None = typer.Option(None, "--max-k", metavar="K", min=1, help="Draw the bands P_k only up to this k."),
     outlines: bool = typer.Option(False, "--outlines", help="Draw the outlines of the overlapping R_k instead of the P_k."),
     labels: bool = typer.Option(True, "--labels/--no-labels", help="Write k inside each band."),
-    dpi: int | None = typer.Option(None, "--dpi", min=10, max=1200, help="Resolution of a PNG (default 100) and of an animation (default 60)."),
+    dpi: int | None = typer.Option(None, "--dpi", metavar="N", min=10, max=1200, help="Resolution of a PNG (default 100) and of an animation (default 60)."),
     animate: Path | None = typer.Option(
         None, "--animate", metavar="RUN.gif|RUN.mp4",
         help="Animate the --run runs: the sagittal hops and the apex state stepping down the bands, and x against time. With -o the figure is written too.",
@@ -725,25 +767,39 @@ def plot(
             raise typer.BadParameter("needs --run RUN.json, the run to move", param_hint="--animate")
         if output is None and kind is not None:
             raise typer.BadParameter("chooses the figure of -o, and --animate without -o writes no figure", param_hint="--kind")
-    default = f"{result_file.stem}-vs-{compare.stem}.png" if compare is not None else f"{result_file.stem}.png"
+    _refuse_stdout(animate, "an animation is written to a .gif or .mp4 file", "--animate")
+    streamed = is_stdout(output)
+    fmt = image_format.value if image_format is not None else (ImageFormat.PNG.value if streamed else None)
+    if streamed and fmt in (ImageFormat.PNG.value, ImageFormat.PDF.value):
+        _refuse_terminal(f"{str(fmt).upper()} bytes", "-o/--output")
+    given = output.suffix.lower() if output is not None and not streamed else ""
+    if image_format is not None and given in (".png", ".pdf", ".svg") and given != f".{fmt}":
+        raise typer.BadParameter(f"{fmt} does not match the suffix of {output}; leave --format out or change the suffix", param_hint="--format")
+    suffix = f".{fmt}" if fmt is not None else ".png"
+    default = f"{result_file.stem}-vs-{compare.stem}{suffix}" if compare is not None else f"{result_file.stem}{suffix}"
     target = output if output is not None else (Path(default) if animate is None else None)
     options = {"max_k": max_k, "outlines": outlines, "label_bands": labels}
+    report = _reporter(streamed)
 
     def action() -> None:
         inputs = [result_file, *([compare] if compare is not None else []), *(runs or []), *(compare_runs or [])]
-        refuse_inputs_as_outputs([p for p in (target, animate) if p is not None], inputs)
+        written = [p for p in (target, animate) if p is not None]
+        refuse_inputs_as_outputs(written, inputs)
+        for path in written:
+            check_output_folder(path)
         result = _read_one_obstacle(result_file, "plot")
         other = _read_one_obstacle(compare, "plot") if compare is not None else None
         loaded = [read_run(path) for path in runs or []]
         loaded_other = [read_run(path) for path in compare_runs or []]
         if target is not None:
             figure = None if kind is None else kind.value
-            save_figure(result, target, figure, loaded, 100 if dpi is None else dpi, other, loaded_other, **options)
+            save_figure(result, target, figure, loaded, 100 if dpi is None else dpi, other, loaded_other, fmt, **options)
             both = f"{result_file} and {compare}" if compare is not None else f"{result_file}"
-            out.print(f"{result.scenario.name}: {both} -> {target}", markup=False)
+            shown = f"standard output ({fmt})" if streamed else target
+            report.print(f"{result.scenario.name}: {both} -> {shown}", markup=False)
         if animate is not None:
             info = _animate_with_progress(save_animation, result, animate, loaded, dpi, options)
-            out.print(f"{result.scenario.name}: {result_file} -> {animate} ({info.frames} frames, {info.seconds:.1f} s)", markup=False)
+            report.print(f"{result.scenario.name}: {result_file} -> {animate} ({info.frames} frames, {info.seconds:.1f} s)", markup=False)
 
     _run(action)
 
@@ -787,6 +843,7 @@ def export(
     def action() -> None:
         if not streamed:
             refuse_inputs_as_outputs([target], [result_file])
+            check_output_folder(target)
         result = _read_one_obstacle(result_file, "export")
         count = export_sets(result, target, chosen)
         if not streamed:
@@ -799,15 +856,19 @@ def export(
 @app.command("export-firmware")
 def export_firmware(
     result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
-    output: Path = typer.Option(..., "-o", "--output", help="The folder for <prefix>.h, <prefix>.c and <prefix>_report.json."),
+    output: Path = typer.Option(..., "-o", "--output", metavar="DIR", help="The folder for <prefix>.h, <prefix>.c and <prefix>_report.json (made if missing)."),
     prefix: str = typer.Option("navreach", "--prefix", help="Prefix of every C symbol and file name (lower-case letters, digits and single underscores, starting with a letter; at most 23 characters)."),
     precision: Precision = typer.Option(Precision.FLOAT, "--precision", help="Arithmetic of the generated C: float or double."),
 ) -> None:
     """Write the sets and the robust controller as a self-contained C99 module."""
     from .firmware import export_firmware as _export
 
+    _refuse_stdout(output, "the firmware is several files (<prefix>.h, <prefix>.c, <prefix>_report.json) in a folder")
+
     def action() -> None:
-        refuse_inputs_as_outputs([output / f"{prefix}{end}" for end in (".h", ".c", "_report.json")], [result_file])
+        targets = [output / f"{prefix}{end}" for end in (".h", ".c", "_report.json")]
+        refuse_inputs_as_outputs(targets, [result_file])
+        check_output_folder(targets[0])
         result = _read_one_obstacle(result_file, "export-firmware")
         done = _export(result, output, prefix=prefix, precision=precision.value)
         out.print(f"{done.summary()} -> {output}", markup=False)

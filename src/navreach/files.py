@@ -1,10 +1,21 @@
-"""Output files: every file navreach writes appears whole or not at all, and never over an input."""
+"""Output files: every file navreach writes appears whole or not at all, and never over an input.
+
+Two rules hold for every output of every command and of the library's writers:
+
+- **Missing folders are made.**  The folders of an output path that do not exist are
+  created when the output is written (never before the work is done); if the write
+  fails, the folders it created are removed again.  A path through a file
+  (``notes.txt/out.h5``) is refused in one line naming that file.
+- **``-`` is standard output.**  The bytes are written to a private temporary file and
+  copied to standard output when complete, so that a failure writes nothing.
+"""
 
 from __future__ import annotations
 
 import os
 import secrets
 import shutil
+import sys
 import tempfile
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
@@ -12,7 +23,82 @@ from pathlib import Path
 
 from .errors import NavreachError
 
-__all__ = ["Interrupted", "atomic_output", "check_interruption", "interruption", "note_interruption", "refuse_inputs_as_outputs"]
+__all__ = [
+    "STDOUT",
+    "Interrupted",
+    "atomic_output",
+    "check_interruption",
+    "check_output_folder",
+    "interruption",
+    "is_stdout",
+    "note_interruption",
+    "refuse_inputs_as_outputs",
+]
+
+#: The output path that means standard output.
+STDOUT = "-"
+
+
+def is_stdout(path: str | os.PathLike | None) -> bool:
+    """Whether *path* is ``-``, standard output.
+
+    >>> is_stdout("-"), is_stdout("out.h5"), is_stdout(None)
+    (True, False, False)
+    """
+    return path is not None and os.fspath(path) == STDOUT
+
+
+def check_output_folder(path: str | os.PathLike) -> None:
+    """Raise unless the folder of *path* exists or can be made (the rule of this module).
+
+    Every command calls this before its work, so that an output folder that can never be
+    made (a file stands where a folder should be) fails at once, not after a computation.
+    Nothing is created.
+
+    Raises
+    ------
+    NavreachError
+        One line naming the output and the file in the way.
+
+    >>> check_output_folder("out/gap.h5")
+    """
+    if is_stdout(path):
+        return
+    folder = Path(path).parent
+    while not folder.exists():
+        if folder.parent == folder:
+            return
+        folder = folder.parent
+    if not folder.is_dir():
+        raise NavreachError(f"{path}: cannot write: {folder} is a file, not a folder")
+
+
+def _make_folders(path: str | os.PathLike, folder: Path) -> list[Path]:
+    """Create *folder* and its missing parents; return those created, deepest first."""
+    check_output_folder(path)
+    missing: list[Path] = []
+    walk = folder
+    while not walk.exists() and walk.parent != walk:
+        missing.append(walk)
+        walk = walk.parent
+    for made in reversed(missing):
+        try:
+            made.mkdir()
+        except FileExistsError:  # made by another process meanwhile
+            continue
+        except OSError as exc:
+            _remove_folders(missing)
+            raise NavreachError(f"{path}: cannot write: cannot create the folder {made}: {exc.strerror or exc}") from None
+    return missing
+
+
+def _remove_folders(folders: list[Path]) -> None:
+    """Remove the (empty) folders an output created, deepest first."""
+    for folder in folders:
+        try:
+            folder.rmdir()
+        except OSError:
+            pass
 
 
 @contextmanager
@@ -27,19 +113,26 @@ def atomic_output(path: str | os.PathLike) -> Iterator[Path]:
 
     Raises
     ------
+    The folders of *path* that do not exist are created first, and removed again if the
+    block fails.  ``-`` (:data:`STDOUT`) writes to standard output: the temporary file
+    is private and its bytes are copied to standard output after the block.
+
     NavreachError
-        When the folder does not exist, *path* is a folder, or the file cannot be written;
-        one line naming *path*.
+        When a file stands where a folder of *path* should be, *path* is a folder, or the
+        file cannot be written; one line naming *path*.
     """
+    if is_stdout(path):
+        with _stdout_output() as streamed:
+            yield streamed
+        return
     target = Path(path)
-    if not target.parent.is_dir():
-        raise NavreachError(f"{path}: cannot write: folder {target.parent} does not exist")
     if target.is_dir():
         raise NavreachError(f"{path}: cannot write: it is a folder")
     if target.exists() and not target.is_file():
         with _streamed_output(target) as streamed:
             yield streamed
         return
+    made = _make_folders(path, target.parent)
     tmp: Path | None = None
     try:
         tmp = _create_temp(target)
@@ -53,9 +146,11 @@ def atomic_output(path: str | os.PathLike) -> Iterator[Path]:
         os.replace(tmp, target)
     except OSError as exc:
         _remove_quietly(tmp)
+        _remove_folders(made)
         raise NavreachError(f"{path}: cannot write: {exc.strerror or exc}") from exc
     except BaseException:
         _remove_quietly(tmp)
+        _remove_folders(made)
         raise
 
 
@@ -101,6 +196,33 @@ def _streamed_output(target: Path) -> Iterator[Path]:
         shutil.rmtree(folder, ignore_errors=True)
 
 
+@contextmanager
+def _stdout_output() -> Iterator[Path]:
+    """A private temporary file, its bytes copied to standard output after the block."""
+    folder = Path(tempfile.mkdtemp(prefix="navreach-"))
+    tmp = folder / "stdout"
+    try:
+        tmp.touch()
+        yield tmp
+        check_interruption()
+        sink = getattr(sys.stdout, "buffer", None)
+        if sink is None:  # a text-only stream (a notebook's): text is written as text
+            try:
+                text = tmp.read_text(encoding="utf-8")
+            except UnicodeDecodeError:
+                raise NavreachError("-: cannot write binary data to this standard output (it takes text only)") from None
+            sys.stdout.write(text)
+            sys.stdout.flush()
+            return
+        with open(tmp, "rb") as src:
+            shutil.copyfileobj(src, sink)
+        sink.flush()
+    except OSError as exc:
+        raise NavreachError(f"-: cannot write to standard output: {exc.strerror or exc}") from exc
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
 def refuse_inputs_as_outputs(outputs: Iterable[str | os.PathLike], inputs: Iterable[str | os.PathLike]) -> None:
     """Raise when an output path is one of the inputs (the same file, through links too).
 
@@ -116,6 +238,8 @@ def refuse_inputs_as_outputs(outputs: Iterable[str | os.PathLike], inputs: Itera
     """
     sources = [Path(p) for p in inputs]
     for out in outputs:
+        if is_stdout(out):
+            continue
         target = Path(out)
         if not target.exists():
             continue

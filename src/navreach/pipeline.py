@@ -14,7 +14,7 @@ from pathlib import Path
 
 from .choices import Policy
 from .errors import NavreachError, UnsupportedError
-from .files import refuse_inputs_as_outputs
+from .files import check_output_folder, refuse_inputs_as_outputs
 
 __all__ = ["ScenarioRun", "baseline_policy", "run_scenario"]
 
@@ -50,7 +50,7 @@ def run_scenario(path: str | os.PathLike[str], folder: str | os.PathLike[str] = 
     """Compute *path*'s sets, simulate its ``start`` and draw the figure, into *folder*.
 
     Writes ``<stem>.h5``, ``<stem>-navreach.json``, ``<stem>-<baseline>.json`` (see
-    :func:`baseline_policy`) and ``<stem>.png``.  The folder is created if missing.
+    :func:`baseline_policy`) and ``<stem>.png``.  The folder is created if missing (:mod:`navreach.files`).
 
     Raises
     ------
@@ -75,14 +75,11 @@ def run_scenario(path: str | os.PathLike[str], folder: str | os.PathLike[str] = 
     if scenario.affine is not None and scenario.affine.B and len(scenario.affine.B[0]) != 1:
         raise NavreachError(f"{path}: navreach run compares with a constant extreme control, which needs one control")
     out = Path(folder)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise NavreachError(f"{out}: cannot create the output folder: {exc.strerror or exc}") from None
     stem = Path(path).stem
     policies = (Policy.NAVREACH.value, baseline_policy(scenario))
     targets = [out / f"{stem}.h5", *(out / f"{stem}-{p}.json" for p in policies), out / f"{stem}.png"]
     refuse_inputs_as_outputs(targets, [path])
+    check_output_folder(targets[0])  # the folder itself is made when the first file is written
     computed = compute_reach(scenario, arithmetic)
     refuse_course(computed, f"{path}: navreach run")
     assert isinstance(computed, ReachResult)

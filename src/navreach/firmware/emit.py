@@ -56,10 +56,6 @@ def export_firmware(result: ReachResult, directory: str | os.PathLike[str], pref
     refuse_course(result, "export_firmware")
     header, source, report = render(result, prefix, precision)
     out = Path(directory)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise FirmwareError(f"{out}: cannot create the output folder: {exc.strerror}") from None
     files = [out / f"{prefix}.h", out / f"{prefix}.c", out / f"{prefix}_report.json"]
     report["header_sha256"] = hashlib.sha256(header.encode()).hexdigest()
     report["source_sha256"] = hashlib.sha256(source.encode()).hexdigest()

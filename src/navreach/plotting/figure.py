@@ -20,9 +20,9 @@ from matplotlib import rc_context
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from ..choices import FigureKind, choice_values
+from ..choices import FigureKind, ImageFormat, choice_values
 from ..errors import NavreachError
-from ..files import atomic_output
+from ..files import atomic_output, check_output_folder, is_stdout
 from ..result import ReachResult, refuse_course
 from ..runs import checked_runs
 from .canvas import new_figure
@@ -45,7 +45,7 @@ __all__ = ["KINDS", "FORMATS", "new_figure", "draw_figure", "save_figure", "defa
 KINDS = choice_values(FigureKind)
 
 #: Output formats, by file suffix.
-FORMATS = {".png": "png", ".pdf": "pdf", ".svg": "svg"}
+FORMATS = {f".{fmt.value}": fmt.value for fmt in ImageFormat}
 
 #: Metadata that would change from one run to the next (PDF and SVG record a date).
 _NO_DATE = {"pdf": {"CreationDate": None}, "svg": {"Date": None}, "png": {}}
@@ -253,12 +253,14 @@ def save_figure(
     dpi: float = 100,
     compare: ReachResult | None = None,
     compare_runs: Sequence[Any] = (),
+    fmt: str | None = None,
     **options: Any,
 ) -> Path:
     """Draw a figure of *result* (see :func:`draw_figure`; with *compare*, the funnels of
     both side by side) and write it to *path*.
 
-    The format comes from the suffix (``.png``, ``.pdf`` or ``.svg``).  The file is
+    The format is *fmt* (``png``, ``pdf`` or ``svg``), or else comes from the suffix
+    (``.png``, ``.pdf`` or ``.svg``); ``-`` writes the bytes to standard output.  The file is
     written to a temporary file in the same folder and renamed to *path* when complete:
     on any failure no file appears and a file already at *path* is left as it was.  PDF
     and SVG files record no date, so that the same figure gives the same file.
@@ -267,6 +269,8 @@ def save_figure(
     ----------
     dpi
         Resolution of a PNG (dots per inch); PDF and SVG are vector files.
+    fmt
+        The format, whatever the suffix (a path ``-`` or one without a suffix needs it).
 
     Returns
     -------
@@ -276,16 +280,21 @@ def save_figure(
     Raises
     ------
     NavreachError
-        For an unknown suffix, a folder that does not exist, and as :func:`draw_figure`;
-        all of them before anything is drawn or written.
+        For an unknown format or suffix, a file where a folder of *path* should be, and
+        as :func:`draw_figure`; all of them before anything is drawn or written.
     """
     target = Path(path)
-    fmt = FORMATS.get(target.suffix.lower())
+    if fmt is not None:
+        if fmt not in FORMATS.values():
+            raise NavreachError(f"unknown figure format {fmt!r}; expected one of: {', '.join(FORMATS.values())}")
+    else:
+        fmt = FORMATS.get(target.suffix.lower())
     if fmt is None:
-        given = f"suffix {target.suffix!r}" if target.suffix else "no suffix"
-        raise NavreachError(f"{path}: cannot write: {given}; a figure file ends in {', '.join(FORMATS)}")
+        given = "standard output" if is_stdout(path) else f"suffix {target.suffix!r}" if target.suffix else "no suffix"
+        raise NavreachError(f"{path}: cannot write: {given}; a figure file ends in {', '.join(FORMATS)} (or give its format)")
     if not (isinstance(dpi, (int, float)) and not isinstance(dpi, bool) and 10 <= dpi <= 1200):
         raise NavreachError(f"the resolution must be between 10 and 1200 dpi, got {dpi!r}")
+    check_output_folder(target)
     fig = draw_figure(result, kind, runs, compare, compare_runs, **options)
     with atomic_output(target) as tmp:
         # A fixed SVG id salt: the same figure gives the same file.
