@@ -259,6 +259,7 @@ def compute(
         False, "--nominal", help="Ignore the scenario's disturbance key: the nominal sets, to compare with the robust ones."
     ),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar and no summary."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON summary per result instead of the table (docs/summaries.md)."),
 ) -> None:
     """Compute R_0..R_K and the minimum-step partition, and write them to HDF5.
 
@@ -269,9 +270,12 @@ def compute(
     from .result import compute_reach
     from .scenario import load_scenario
     from .store import write_result
+    from .summary import result_summary
 
     targets = _outputs(scenarios, output)
     streamed = is_stdout(output)
+    if streamed and as_json:
+        raise typer.BadParameter("-o - writes the result to standard output; the JSON summary needs it too: give a file", param_hint="--json")
     report = _reporter(streamed)
 
     def action() -> None:
@@ -287,13 +291,15 @@ def compute(
             for warning in scenario.warnings:
                 err.print(f"navreach: warning: {scenario.source}: {warning}", markup=False)
             try:
-                result = _compute_with_progress(compute_reach, scenario, arithmetic.value, quiet, nominal)
+                result = _compute_with_progress(compute_reach, scenario, arithmetic.value, quiet or as_json, nominal)
             except NavreachError as exc:  # a set the scenario's numbers make impossible: name the file
                 if str(exc).startswith(f"{scenario.source}:"):
                     raise
                 raise NavreachError(f"{scenario.source}: cannot compute the sets: {exc}") from None
             write_result(result, target)
-            if not quiet:
+            if as_json:
+                _print_json(result_summary(result, None if streamed else target))
+            elif not quiet:
                 _print_summary(result, target, report)
 
     _run(action)
@@ -369,6 +375,12 @@ def _stage_table(stage) -> Table:
     return table
 
 
+def _print_json(data: dict) -> None:
+    """One machine-readable summary, one line of JSON on standard output."""
+    sys.stdout.write(json.dumps(data, allow_nan=False) + "\n")
+    sys.stdout.flush()
+
+
 def _print_stages(result, out: Console = out) -> None:
     """Per stage: what it crosses, its R^(s)_k and P^(s)_k table and its deadlock set."""
     count = len(result.stages)
@@ -420,12 +432,18 @@ def info(
     verify: bool = typer.Option(
         False, "--verify", help="Only check the file completely (layout, values, digests) and say what was verified."
     ),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON summary (sets per k, provenance, what was verified; docs/summaries.md)."),
 ) -> None:
     """Print the sets per k and the provenance of a result file."""
     from .store import verify_result
 
     def action() -> None:
         checked = verify_result(result_file)
+        if as_json:
+            from .summary import verified_summary
+
+            _print_json(verified_summary(checked))
+            return
         if verify:
             out.print(checked.summary(), markup=False)
             return
@@ -487,7 +505,10 @@ def _read_one_obstacle(path: Path, command: str):
 
 
 @app.command()
-def validate(scenarios: list[Path] = typer.Argument(..., help="Scenario YAML files to check.")) -> None:
+def validate(
+    scenarios: list[Path] = typer.Argument(..., metavar="SCENARIO...", help="Scenario YAML files to check."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON summary per file (docs/summaries.md) instead of the ok line."),
+) -> None:
     """Check scenario files without computing anything."""
     from .problem import check_problem
     from .scenario import load_scenario
@@ -498,6 +519,11 @@ def validate(scenarios: list[Path] = typer.Argument(..., help="Scenario YAML fil
             check_problem(scenario)
             for warning in scenario.warnings:
                 err.print(f"navreach: warning: {scenario.source}: {warning}", markup=False)
+            if as_json:
+                from .summary import scenario_summary
+
+                _print_json(scenario_summary(scenario))
+                continue
             if scenario.course is not None:
                 names = ", ".join(ob.name if ob.name is not None else f"obstacle {i + 1}" for i, ob in enumerate(scenario.course))
                 count = len(scenario.course)

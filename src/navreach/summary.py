@@ -1,0 +1,180 @@
+"""Machine-readable summaries: what ``navreach info``, ``validate`` and ``compute`` print
+with ``--json``.
+
+Each summary is one JSON object whose keys are listed, with their meaning, in
+``docs/summaries.md``; the keys and their types are stable (new keys may be added, none
+is removed or changes meaning without a new ``summary_version``).  Areas (volumes in
+more than two dimensions) are floats; every other number is an integer or a float as
+documented.
+
+>>> from navreach.scenario import parse_scenario
+>>> summary = scenario_summary(parse_scenario(TINY))
+>>> summary["summary"], summary["kind"], summary["max_steps"], summary["state"]
+('scenario', 'hopper', 3, ['x', 'xdot'])
+"""
+
+from __future__ import annotations
+
+import os
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .result import CourseResult, ReachResult
+    from .scenario import Scenario
+    from .store import Verification
+
+__all__ = ["SUMMARY_VERSION", "scenario_summary", "result_summary", "verified_summary", "stop_kind"]
+
+#: The version of the summaries' keys (docs/summaries.md); raised when a key is removed
+#: or changes meaning.
+SUMMARY_VERSION = 1
+
+# A small hopper scenario for the examples of this module.
+TINY = """
+name: tiny
+hopper: {apex_height: 0.65, touchdown_height: 0.32, stance_time: 0.2, accel_limits: [-0.5, 0.5]}
+task:
+  direction: 1
+  obstacle: [[[1.0, 0.32], [1.3, 0.32]]]
+  domain: {x: [-1.0, 2.0], xdot: [-1.5, 1.5]}
+  max_steps: 3
+"""
+
+
+def scenario_summary(scenario: Scenario) -> dict[str, Any]:
+    """The summary of a validated scenario (``navreach validate --json``).
+
+    Keys: ``summary`` (``"scenario"``), ``summary_version``, ``file``, ``name``,
+    ``description``, ``kind`` (``hopper`` or ``affine``), ``sets`` (``nominal``,
+    ``robust`` or ``course``), ``max_steps`` (K), ``state``, ``units``, ``controls``,
+    ``start`` (or null), ``obstacles`` (a course's obstacle names in crossing order, or
+    null), ``sha256`` and ``warnings`` (the one-line notices, also printed on stderr).
+    """
+    course = scenario.course
+    if course is not None:
+        sets = "course"
+    elif scenario.disturbance is not None:
+        sets = "robust"
+    else:
+        sets = "nominal"
+    return {
+        "summary": "scenario",
+        "summary_version": SUMMARY_VERSION,
+        "file": scenario.source,
+        "name": scenario.name,
+        "description": scenario.description,
+        "kind": scenario.kind,
+        "sets": sets,
+        "max_steps": scenario.max_steps,
+        "state": list(scenario.state_names),
+        "units": list(scenario.units),
+        "controls": list(scenario.control_names),
+        "start": None if scenario.start is None else [float(v) for v in scenario.start],
+        "obstacles": None if course is None else [ob.name if ob.name is not None else f"obstacle {i + 1}" for i, ob in enumerate(course)],
+        "sha256": scenario.sha256,
+        "warnings": list(scenario.warnings),
+    }
+
+
+def stop_kind(result: ReachResult | CourseResult) -> str:
+    """Why the recursion stopped: ``empty`` (the last R_k is empty: every later one is),
+    ``repeat`` (the last R_k repeats an earlier R_j; robust: C_K = C_{K-1}) or
+    ``max-steps`` (K was reached without a fixed point)."""
+    sets = result.sets
+    if not sets.fixed_point:
+        return "max-steps"
+    if _is_course(result):
+        return "empty" if sets.repeats is None else "repeat"
+    if not sets.robust and sets.R[-1].is_empty():  # type: ignore[union-attr]  # a ReachSets here
+        return "empty"
+    return "repeat"
+
+
+def result_summary(result: ReachResult | CourseResult, path: str | os.PathLike[str] | None = None) -> dict[str, Any]:
+    """The summary of a computed or read result (``navreach compute --json``, and the
+    body of ``navreach info --json``).
+
+    Keys: ``summary`` (``"result"``), ``summary_version``, ``file`` (*path*, or null for
+    standard output), ``scenario`` (its ``name``, ``kind``, ``source``, ``sha256``,
+    ``description``), ``arithmetic``, ``sets`` (``nominal``, ``robust`` or ``course``),
+    ``max_steps`` (the K asked for), ``K`` (the last k computed), ``stop``
+    (:func:`stop_kind`), ``repeats`` (the j with R_K = R_j, or null), ``seconds``,
+    ``exact_retries``, ``navreach_version``, ``state``, ``units``, ``controls``, and
+    ``steps`` (one row per k, see :func:`_steps`) or, for a course, ``stages``.
+    """
+    sc = result.scenario
+    course = _is_course(result)
+    data: dict[str, Any] = {
+        "summary": "result",
+        "summary_version": SUMMARY_VERSION,
+        "file": None if path is None else os.fspath(path),
+        "scenario": {"name": sc.name, "kind": sc.kind, "source": sc.source, "sha256": sc.sha256, "description": sc.description},
+        "arithmetic": result.arithmetic,
+        "sets": "course" if course else "robust" if result.robust else "nominal",
+        "max_steps": result.max_steps,
+        "K": result.sets.K,
+        "stop": stop_kind(result),
+        "repeats": result.sets.repeats,
+        "seconds": float(result.seconds),
+        "exact_retries": int(getattr(result, "exact_retries", 0)),
+        "navreach_version": result.navreach_version,
+        "state": list(sc.state_names),
+        "units": list(sc.units),
+        "controls": list(sc.control_names),
+    }
+    if course:
+        data["stages"] = [_stage(stage) for stage in result.stages]  # type: ignore[union-attr]
+    else:
+        targets = result.targets if result.robust else None  # type: ignore[union-attr]
+        data["steps"] = _steps(result.R, result.P, targets)  # type: ignore[union-attr]
+    return data
+
+
+def verified_summary(checked: Verification) -> dict[str, Any]:
+    """The summary of ``navreach info --json``: :func:`result_summary` of the file's
+    result with ``summary`` = ``"info"`` and a ``verified`` object (``format_version``,
+    ``groups``, ``datasets``, ``digest``: the ``content_sha256`` that matched, or null for
+    a file of format 1 or 2, written before digests)."""
+    data = result_summary(checked.result, checked.path)
+    data["summary"] = "info"
+    data["verified"] = {"format_version": checked.format_version, "groups": checked.groups, "datasets": checked.datasets, "digest": checked.digest}
+    return data
+
+
+def _steps(R: list[Any], P: list[Any], E: list[Any] | None) -> list[dict[str, Any]]:
+    """One row per k: ``k``, ``R_pieces``, ``R_measure`` (area; volume beyond two
+    dimensions; for a robust result, of C_k), ``P_pieces``, ``P_measure``,
+    ``P_vertices`` and, for a robust result, ``E_measure``."""
+    rows = []
+    for k, (Rk, Pk) in enumerate(zip(R, P)):
+        row: dict[str, Any] = {
+            "k": k,
+            "R_pieces": len(Rk),
+            "R_measure": float(Rk.volume()),
+            "P_pieces": len(Pk),
+            "P_measure": float(Pk.volume()),
+            "P_vertices": sum(len(p.vertices) for p in Pk.pieces),
+        }
+        if E is not None:
+            row["E_measure"] = float(E[k].volume())
+        rows.append(row)
+    return rows
+
+
+def _stage(stage: Any) -> dict[str, Any]:
+    return {
+        "index": stage.index,
+        "name": stage.name,
+        "direction": stage.problem.direction,
+        "leap_measure": float(stage.leap.volume()),
+        "avoid_measure": float(stage.avoid.volume()),
+        "deadlock_measure": float(stage.deadlock.volume()),
+        "deadlock_pieces": len(stage.deadlock),
+        "steps": _steps(stage.R, stage.P, None),
+    }
+
+
+def _is_course(result: Any) -> bool:
+    from .result import CourseResult
+
+    return isinstance(result, CourseResult)
