@@ -50,6 +50,15 @@ class _Boundary(TyperGroup):
     navreach errors into one line and exit 1 themselves (:func:`_run`).
     """
 
+    def get_params(self, ctx: Any) -> list[Any]:
+        return _worded(super().get_params(ctx))
+
+    def get_command(self, ctx: Any, name: str) -> Any:
+        command = super().get_command(ctx, name)
+        if command is not None:
+            _worded(command.get_params(ctx))
+        return command
+
     def main(
         self,
         args: Sequence[str] | None = None,
@@ -73,6 +82,8 @@ class _Boundary(TyperGroup):
         try:
             code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
         except _UsageError as exc:
+            if type(exc).__name__ == "NoArgsIsHelpError":  # the help was printed: nothing to add
+                return EXIT_USAGE
             ctx = getattr(exc, "ctx", None)
             where = f"{ctx.command_path}: " if ctx is not None else ""
             hint = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
@@ -93,10 +104,27 @@ class _Boundary(TyperGroup):
         return code
 
 
+def _worded(params: list[Any]) -> list[Any]:
+    """Parameters whose help shows words, not Python types.
+
+    typer prints a type beside every parameter (``<bool>`` beside a flag, ``<path>`` or
+    ``<list[Path]>`` beside an argument's metavar); a flag takes no value and an argument
+    is named by its metavar (``RESULT``, ``SCENARIO``), so both show none.  Every other
+    option has a metavar of words (``FILE|-``, ``X,XDOT``, ``K``) or lists its choices
+    (``tests/test_cli_conventions.py`` checks every command's help).
+    """
+    for param in params:
+        if getattr(param, "is_flag", False) and param.metavar is None:
+            param.metavar = ""
+        elif param.param_type_name == "argument" and param.metavar is not None:
+            param.display_type_rich = lambda ctx: None  # the metavar names it
+    return params
+
+
 app = typer.Typer(
     name="navreach",
     help="Exact reachable sets for discrete navigation problems (Duperret & Koditschek).",
-    add_completion=False,
+    add_completion=True,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
     cls=_Boundary,
@@ -226,11 +254,14 @@ def run_command(
     scenario: Path = typer.Argument(..., metavar="SCENARIO", help="A scenario YAML file with a start key."),
     output: Path = typer.Option(Path("."), "-o", "--output", metavar="DIR", help="The folder for the result, the runs and the figure (made if missing)."),
     arithmetic: ArithmeticName = typer.Option(ArithmeticName.FLOAT, "--arithmetic", help="float or exact (GMP rationals)."),
-    dpi: int = typer.Option(100, "--dpi", min=10, max=1200, help="Resolution of the PNG."),
+    dpi: int = typer.Option(100, "--dpi", metavar="N", min=10, max=1200, help="Resolution of the PNG."),
 ) -> None:
-    """The whole pipeline on one scenario: compute, simulate its start with navreach and
-    with the baseline that fails (max-accel toward the obstacle: max-decel for sigma = -1),
-    and draw the Figure-6 pair into DIR/<stem>.png."""
+    """The whole pipeline on one scenario: compute, simulate its start, draw the figure.
+
+    The start is simulated with navreach and with the baseline that fails (max-accel
+    toward the obstacle: max-decel for sigma = -1), and the Figure-6 pair is drawn into
+    DIR/<stem>.png.
+    """
     from .pipeline import run_scenario
 
     _refuse_stdout(output, "run writes several files (the result, the runs and the figure) into a folder")
@@ -248,13 +279,13 @@ def run_command(
 
 @app.command()
 def compute(
-    scenarios: list[Path] = typer.Argument(..., help="Scenario YAML files, computed in turn."),
+    scenarios: list[Path] = typer.Argument(..., metavar="SCENARIO", help="Scenario YAML files, computed in turn."),
     output: Path | None = typer.Option(
         None, "-o", "--output", metavar="FILE|DIR|-",
         help="Result file (one scenario; - writes the HDF5 bytes to standard output) or a folder (made if missing). Default: <stem>.h5 here.",
     ),
     arithmetic: ArithmeticName = typer.Option(ArithmeticName.FLOAT, "--arithmetic", help="float or exact (GMP rationals)."),
-    max_steps: int | None = typer.Option(None, "--max-steps", min=1, max=MAX_STEPS, help="Override the scenario's max_steps (K)."),
+    max_steps: int | None = typer.Option(None, "--max-steps", metavar="K", min=1, max=MAX_STEPS, help="Override the scenario's max_steps (K)."),
     nominal: bool = typer.Option(
         False, "--nominal", help="Ignore the scenario's disturbance key: the nominal sets, to compare with the robust ones."
     ),
@@ -428,7 +459,7 @@ def _sets_kind(result) -> str:
 
 @app.command()
 def info(
-    result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
+    result_file: Path = typer.Argument(..., metavar="RESULT", help="A result file (.h5) written by navreach compute."),
     verify: bool = typer.Option(
         False, "--verify", help="Only check the file completely (layout, values, digests) and say what was verified."
     ),
@@ -506,7 +537,7 @@ def _read_one_obstacle(path: Path, command: str):
 
 @app.command()
 def validate(
-    scenarios: list[Path] = typer.Argument(..., metavar="SCENARIO...", help="Scenario YAML files to check."),
+    scenarios: list[Path] = typer.Argument(..., metavar="SCENARIO", help="Scenario YAML files to check."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON summary per file (docs/summaries.md) instead of the ok line."),
 ) -> None:
     """Check scenario files without computing anything."""
@@ -538,12 +569,12 @@ def validate(
 
 @app.command(context_settings={"ignore_unknown_options": True})
 def query(
-    result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
+    result_file: Path = typer.Argument(..., metavar="RESULT", help="A result file (.h5) written by navreach compute."),
     state: list[str] | None = typer.Argument(
-        None, metavar="[STATE]...", help="States, their components in order (x xdot for the hopper); several states one after another."
+        None, metavar="STATE", help="States, their components in order (x xdot for the hopper); several states one after another."
     ),
     points: Path | None = typer.Option(
-        None, "--points", metavar="FILE", help="CSV file of states, with a header naming the components (any order); - reads standard input."
+        None, "--points", metavar="FILE|-", help="CSV file of states, with a header naming the components (any order); - reads standard input."
     ),
 ) -> None:
     """Region, minimum steps and control relation of states, one JSON object per line.
@@ -603,20 +634,20 @@ def _state_numbers(tokens: list[str], names) -> list[float]:
 
 @app.command()
 def simulate(
-    result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
+    result_file: Path = typer.Argument(..., metavar="RESULT", help="A result file (.h5) written by navreach compute."),
     start: str | None = typer.Option(
         None, "--start", metavar="X,XDOT", help="The start apex state, comma-separated (X,XDOT for the hopper). Default: the scenario's start."
     ),
     policy: Policy = typer.Option(Policy.NAVREACH, "--policy", help="How u is chosen each stride."),
-    steps: int | None = typer.Option(None, "--steps", min=0, max=MAX_STRIDES, help="The most strides to take. Default: K + 10."),
+    steps: int | None = typer.Option(None, "--steps", metavar="N", min=0, max=MAX_STRIDES, help="The most strides to take. Default: K + 10."),
     noise: str | None = typer.Option(
-        None, "--noise", help="Apex noise: half-widths, comma-separated (SX,SXDOT), or W for the scenario's disturbance set."
+        None, "--noise", metavar="SX,SXDOT|W", help="Apex noise: half-widths, comma-separated (SX,SXDOT), or W for the scenario's disturbance set."
     ),
     noise_mode: NoiseMode = typer.Option(
         NoiseMode.UNIFORM, "--noise-mode", help="uniform (in the noise set), vertices (a random vertex) or adversarial (the worst vertex)."
     ),
-    seed: int = typer.Option(0, "--seed", min=0, max=MAX_SEED, help="Seed of the noise and of relation-random."),
-    trials: int | None = typer.Option(None, "--trials", min=1, max=MAX_TRIALS, help="Run N trials and print a Monte Carlo summary instead of the strides."),
+    seed: int = typer.Option(0, "--seed", metavar="S", min=0, max=MAX_SEED, help="Seed of the noise and of relation-random."),
+    trials: int | None = typer.Option(None, "--trials", metavar="N", min=1, max=MAX_TRIALS, help="Run N trials and print a Monte Carlo summary instead of the strides."),
     output: Path | None = typer.Option(
         None, "-o", "--output", metavar="FILE|-",
         help="Write the run as JSON to this file (with --trials: the summary); - writes it to standard output and the strides to standard error.",
@@ -752,7 +783,7 @@ def _is_number(token: str) -> bool:
 
 @app.command()
 def plot(
-    result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
+    result_file: Path = typer.Argument(..., metavar="RESULT", help="A result file (.h5) written by navreach compute."),
     output: Path | None = typer.Option(
         None, "-o", "--output", metavar="FIGURE|-",
         help="The figure: .png, .pdf or .svg; - writes the image to standard output. Default: <stem>.png here (<stem>-vs-<other stem>.png with --compare).",
@@ -777,8 +808,11 @@ def plot(
         help="Animate the --run runs: the sagittal hops and the apex state stepping down the bands, and x against time. With -o the figure is written too.",
     ),
 ) -> None:
-    """Draw the apex-plane funnel and the sagittal-plane figure of a result, or the funnels
-    of two results side by side (--compare), or animate runs (--animate)."""
+    """Draw the funnel and the sagittal figure of a result, two funnels, or an animation.
+
+    The apex-plane funnel and the sagittal-plane figure of a result, or the funnels of two
+    results side by side (--compare), or runs animated (--animate).
+    """
     from .plotting import save_animation, save_figure
     from .runs import read_run
 
@@ -842,16 +876,19 @@ def _animate_with_progress(save_animation, result, target: Path, runs, dpi: int 
 
 @app.command()
 def export(
-    result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
+    result_file: Path = typer.Argument(..., metavar="RESULT", help="A result file (.h5) written by navreach compute."),
     output: Path | None = typer.Option(
-        None, "-o", "--output", help="The file; - writes to standard output. Default: <stem>.<format> here."
+        None, "-o", "--output", metavar="FILE|-", help="The file; - writes to standard output. Default: <stem>.<format> here."
     ),
     fmt: ExportFormat | None = typer.Option(
         None, "--format", help="json (any dimension), csv or geojson (planar states). Default: from the suffix of -o (.json, .csv, .geojson); json for - or no -o."
     ),
 ) -> None:
-    """Write every set of a result as polygons for other tools: D, G, O, each R_k and P_k
-    (robust: C_k, E_k and P_k), with k and the piece's index (docs/export-formats.md)."""
+    """Write every set of a result as polygons for other tools (JSON, CSV, GeoJSON).
+
+    D, G, O, each R_k and P_k (robust: C_k, E_k and P_k), with k and the piece's index
+    (docs/export-formats.md).
+    """
     from .export import SUFFIXES, export_sets
 
     if fmt is not None:
@@ -881,9 +918,11 @@ def export(
 
 @app.command("export-firmware")
 def export_firmware(
-    result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
+    result_file: Path = typer.Argument(..., metavar="RESULT", help="A result file (.h5) written by navreach compute."),
     output: Path = typer.Option(..., "-o", "--output", metavar="DIR", help="The folder for <prefix>.h, <prefix>.c and <prefix>_report.json (made if missing)."),
-    prefix: str = typer.Option("navreach", "--prefix", help="Prefix of every C symbol and file name (lower-case letters, digits and single underscores, starting with a letter; at most 23 characters)."),
+    prefix: str = typer.Option(
+        "navreach", "--prefix", metavar="NAME", help="Prefix of every C symbol and file name (lower-case letters, digits and single underscores, starting with a letter; at most 23 characters)."
+    ),
     precision: Precision = typer.Option(Precision.FLOAT, "--precision", help="Arithmetic of the generated C: float or double."),
 ) -> None:
     """Write the sets and the robust controller as a self-contained C99 module."""
