@@ -297,6 +297,7 @@ def compute(
     A scenario with a disturbance key gets the robust sets C_0..C_K instead (unless
     --nominal is given).
     """
+    from .heights import scenario_warnings
     from .problem import check_problem
     from .result import compute_reach
     from .scenario import load_scenario
@@ -319,7 +320,7 @@ def compute(
         for scenario in loaded:
             check_problem(scenario)
         for scenario, target in zip(loaded, targets):
-            for warning in scenario.warnings:
+            for warning in scenario_warnings(scenario):
                 err.print(f"navreach: warning: {scenario.source}: {warning}", markup=False)
             try:
                 result = _compute_with_progress(compute_reach, scenario, arithmetic.value, quiet or as_json, nominal)
@@ -541,6 +542,7 @@ def validate(
     as_json: bool = typer.Option(False, "--json", help="Print one JSON summary per file (docs/summaries.md) instead of the ok line."),
 ) -> None:
     """Check scenario files without computing anything."""
+    from .heights import scenario_warnings
     from .problem import check_problem
     from .scenario import load_scenario
 
@@ -548,7 +550,7 @@ def validate(
         for path in scenarios:
             scenario = load_scenario(path)
             check_problem(scenario)
-            for warning in scenario.warnings:
+            for warning in scenario_warnings(scenario):
                 err.print(f"navreach: warning: {scenario.source}: {warning}", markup=False)
             if as_json:
                 from .summary import scenario_summary

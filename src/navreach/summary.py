@@ -48,8 +48,11 @@ def scenario_summary(scenario: Scenario) -> dict[str, Any]:
     ``description``, ``kind`` (``hopper`` or ``affine``), ``sets`` (``nominal``,
     ``robust`` or ``course``), ``max_steps`` (K), ``state``, ``units``, ``controls``,
     ``start`` (or null), ``obstacles`` (a course's obstacle names in crossing order, or
-    null), ``sha256`` and ``warnings`` (the one-line notices, also printed on stderr).
+    null), ``sha256`` and ``warnings`` (the one-line notices, also printed on stderr; see
+    :func:`navreach.heights.scenario_warnings`).
     """
+    from .heights import scenario_warnings
+
     course = scenario.course
     if course is not None:
         sets = "course"
@@ -72,7 +75,7 @@ def scenario_summary(scenario: Scenario) -> dict[str, Any]:
         "start": None if scenario.start is None else [float(v) for v in scenario.start],
         "obstacles": None if course is None else [ob.name if ob.name is not None else f"obstacle {i + 1}" for i, ob in enumerate(course)],
         "sha256": scenario.sha256,
-        "warnings": list(scenario.warnings),
+        "warnings": scenario_warnings(scenario),
     }
 
 

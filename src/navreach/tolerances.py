@@ -90,6 +90,11 @@ RELATION_INSET
     halves every stride.  1e-5 (ten micrometres of apex position) leaves room for more
     than a dozen such strides above CONTAINS_TOL; on 5580 random runs of gap.yaml and
     ledge.yaml it lost none, where 1e-7 lost 15.
+HEIGHT_TOL
+    Heights of a hopper scenario (metres: the terrain, y_TD, the obstacle segments) that
+    differ by no more than this are taken to be equal when ``navreach validate`` checks
+    them against one another (``navreach.heights``): a segment lying on the terrain, or a
+    terrain exactly at y_TD, is no warning.  Far below any height a scenario gives.
 """
 
 from __future__ import annotations
@@ -106,5 +111,20 @@ ROBUST_TOL: float = 1e-9
 RELATION_INSET: float = 1e-5
 CANDIDATE_SLACK: float = 1e-9
 EXACT_FILTER: float = 1e-10
+HEIGHT_TOL: float = 1e-9
 
-__all__ = ["INTERIOR_TOL", "CONTAINS_TOL", "CLIP_TOL", "CDD_ZERO", "CDD_RAY_TOL", "VOLUME_SCREEN_TOL", "AGREEMENT_TOL", "SHARED_FACET_TOL", "ROBUST_TOL", "RELATION_INSET", "CANDIDATE_SLACK", "EXACT_FILTER"]
+__all__ = [
+    "INTERIOR_TOL",
+    "CONTAINS_TOL",
+    "CLIP_TOL",
+    "CDD_ZERO",
+    "CDD_RAY_TOL",
+    "VOLUME_SCREEN_TOL",
+    "AGREEMENT_TOL",
+    "SHARED_FACET_TOL",
+    "ROBUST_TOL",
+    "RELATION_INSET",
+    "CANDIDATE_SLACK",
+    "EXACT_FILTER",
+    "HEIGHT_TOL",
+]

@@ -14,9 +14,12 @@ The model fixes only the touchdown and lift-off height, not the vertical motion 
 stance; the figure draws stance as a shallow dip below ``y_TD`` (a half sine of depth
 ``STANCE_DIP`` times ``y - y_TD``) so that touchdown and lift-off stay apart where the
 hopper reverses.  The last apex state (no control) gets a final ballistic arc down to one
-leg length ``y_TD`` above the terrain, where the foot would meet the ground (to ``y_TD``
-where the scenario has no terrain): a leap into a gap ends in the gap.  The touchdowns of
-the controlled strides are at ``y_TD`` whatever the terrain, as in Equation 2.
+leg length above the terrain, where the foot would meet the ground (to ``y_TD`` where the
+scenario has no terrain): a leap into a gap ends in the gap.  The leg length is ``y_TD``
+less the ground height under the run's start (:func:`navreach.heights.leg_length`): the
+terrain, ``y`` and ``y_TD`` are heights in one frame whatever its origin, so the same
+scenario moved up or down draws the same figure, moved.  The touchdowns of the controlled
+strides are at ``y_TD`` whatever the terrain, as in Equation 2.
 
 Each flight and stance ends where the recorded states say: the rising flight ends at the
 next recorded apex, and stance absorbs any difference from the model (apex noise of
@@ -33,6 +36,7 @@ from matplotlib.axes import Axes
 from matplotlib.lines import Line2D
 
 from ..errors import NavreachError
+from ..heights import leg_length
 from ..hopper import fall_time
 from ..result import ReachResult
 from ..runs import Run, checked_runs
@@ -98,22 +102,22 @@ def timed_mass_center_path(model: HopperModel, run: Run) -> tuple[np.ndarray, np
         parts.append(np.column_stack([stance, dip]))
         parts.append(np.column_stack([x_lo + v1 * t, fall[::-1]]))
         times += [n * stride + t, n * stride + s + tau, n * stride + s + uT + t]
-    t_last, last = _final_fall(model, X[-1], s)
+    t_last, last = _final_fall(model, X[-1], s, leg_length(model, float(X[0][0])))
     parts.append(last)
     times.append(run.strides * stride + t_last)
     # Where two phases meet, the sums above may differ in the last bit: no step back.
     return np.maximum.accumulate(np.concatenate(times)), np.concatenate(parts)
 
 
-def _final_fall(model: HopperModel, apex: np.ndarray, s: float) -> tuple[np.ndarray, np.ndarray]:
-    """The last apex's ballistic arc, down to y_TD above the terrain (or to y_TD), and
+def _final_fall(model: HopperModel, apex: np.ndarray, s: float, leg: float) -> tuple[np.ndarray, np.ndarray]:
+    """The last apex's ballistic arc, down to *leg* above the terrain (or to y_TD), and
     the time of each of its points after the apex."""
-    g, y, y_td = model.gravity, model.apex_height, model.touchdown_height
+    g, y = model.gravity, model.apex_height
     x0, v0 = float(apex[0]), float(apex[1])
     if not model.terrain:
         t = np.linspace(0.0, s, _SAMPLES)
         return t, np.column_stack([x0 + v0 * t, y - g * t**2 / 2])
-    T = np.asarray(model.terrain, dtype=np.float64) + [0.0, y_td]  # mass center one leg above ground
+    T = np.asarray(model.terrain, dtype=np.float64) + [0.0, leg]  # mass center one leg above ground
     lowest = float(T[:, 1].min())
     end = float(np.sqrt(2.0 / g * (y - lowest))) if lowest < y else s
     t = np.linspace(0.0, max(end, s), 8 * _SAMPLES)
