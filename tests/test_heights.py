@@ -136,7 +136,7 @@ def test_a_terrain_moved_alone_still_draws_the_fall() -> None:
 def test_the_fall_is_drawn_into_the_gap_in_pixels(frames: dict[float, Any]) -> None:
     """The run's colour appears inside the gap, below the rims, in both frames."""
     for lift, (result, run) in frames.items():
-        ax = plot_sagittal(result, [run])
+        ax = plot_sagittal(result, [run]).axes[0]
         fig = ax.figure
         fig.set_dpi(100)
         fig.canvas.draw()

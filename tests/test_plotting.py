@@ -256,7 +256,7 @@ def _same_color(pixel: np.ndarray, color: Any) -> bool:
 @pytest.mark.parametrize("mode", ["float", "exact"])
 def test_funnel_colors_at_known_states(gap: ReachResult, gap_exact: ReachResult, mode: str) -> None:
     result = gap if mode == "float" else gap_exact
-    ax = plot_funnel(result, label_bands=False)
+    ax = plot_funnel(result, label_bands=False).axes[0]
     image = _render(ax)
     K = result.sets.K
     expected = [(_deep_point(ax, result.problem.goal), GOAL_COLOR), (_deep_point(ax, result.problem.obstacle), OBSTACLE_COLOR)]
@@ -278,7 +278,7 @@ def test_band_shades_darken_towards_the_goal() -> None:
 
 
 def test_max_k_draws_later_bands_as_lost(gap: ReachResult) -> None:
-    ax = plot_funnel(gap, max_k=2, label_bands=False)
+    ax = plot_funnel(gap, max_k=2, label_bands=False).axes[0]
     image = _render(ax)
     assert _same_color(_pixel(ax, image, _deep_point(ax, gap.P[2])), band_colors(2)[1])
     assert _same_color(_pixel(ax, image, _deep_point(ax, gap.P[3])), LOST_COLOR)
@@ -286,7 +286,7 @@ def test_max_k_draws_later_bands_as_lost(gap: ReachResult) -> None:
 
 
 def test_outlines_leave_the_sets_unfilled(gap: ReachResult) -> None:
-    ax = plot_funnel(gap, outlines=True, label_bands=False)
+    ax = plot_funnel(gap, outlines=True, label_bands=False).axes[0]
     image = _render(ax)
     assert _same_color(_pixel(ax, image, _deep_point(ax, gap.P[3])), LOST_COLOR)
     assert _same_color(_pixel(ax, image, _deep_point(ax, gap.problem.goal)), GOAL_COLOR)
@@ -294,10 +294,10 @@ def test_outlines_leave_the_sets_unfilled(gap: ReachResult) -> None:
 
 
 def test_bands_are_labelled_with_k(gap: ReachResult) -> None:
-    ax = plot_funnel(gap)
+    ax = plot_funnel(gap).axes[0]
     labels = sorted(int(t.get_text()) for t in ax.texts)
     assert labels and set(labels) <= set(range(1, gap.sets.K + 1)) and 1 in labels
-    assert [t for t in plot_funnel(gap, label_bands=False).texts] == []
+    assert [t for t in plot_funnel(gap, label_bands=False).axes[0].texts] == []
 
 
 def test_funnel_axes_legend_and_colorbar(gap: ReachResult, gap_runs: dict[str, Path]) -> None:
@@ -315,7 +315,7 @@ def test_funnel_axes_legend_and_colorbar(gap: ReachResult, gap_runs: dict[str, P
 
 def test_a_run_is_drawn_at_its_apex_states(gap: ReachResult, gap_runs: dict[str, Path]) -> None:
     run = read_run(gap_runs["navreach"])
-    ax = plot_funnel(gap, [run], label_bands=False)
+    ax = plot_funnel(gap, [run], label_bands=False).axes[0]
     line = ax.lines[0]
     assert np.allclose(np.column_stack(line.get_data()), run.apex_states)
     image = _render(ax)
@@ -324,7 +324,7 @@ def test_a_run_is_drawn_at_its_apex_states(gap: ReachResult, gap_runs: dict[str,
 
 
 def test_affine_funnel_axis_labels(integrator: ReachResult) -> None:
-    ax = plot_funnel(integrator)
+    ax = plot_funnel(integrator).axes[0]
     assert ax.get_xlabel() == "p [m]" and ax.get_ylabel() == "v [m/s]"
 
 
@@ -430,7 +430,7 @@ def test_each_set_is_one_path_in_svg(seam_results: dict[str, ReachResult], name:
 def test_no_seams_when_the_fills_are_antialiased(seam_results: dict[str, ReachResult], name: str) -> None:
     """Agg with antialiased fills, as PDF and SVG viewers draw them: no light hairlines."""
     result = seam_results[name]
-    ax = plot_funnel(result, label_bands=False)
+    ax = plot_funnel(result, label_bands=False).axes[0]
     for patch in ax.patches:
         patch.set_antialiased(True)
     fig = ax.figure
@@ -490,7 +490,7 @@ def test_robust_funnel_colors_at_known_states(robust: ReachResult, robust_exact:
     """The bands are the robust partition P_k = C_k minus C_{k-1}; white is in no C_k."""
     result = robust if mode == "float" else robust_exact
     assert result.robust
-    ax = plot_funnel(result, label_bands=False)
+    ax = plot_funnel(result, label_bands=False).axes[0]
     image = _render(ax)
     K = result.sets.K
     colors = band_colors(K)
@@ -518,7 +518,7 @@ def test_robust_funnel_says_robust_and_states_W(robust: ReachResult, nominal: Re
 
 
 def test_W_is_drawn_to_scale_in_a_free_corner(robust: ReachResult) -> None:
-    ax = plot_funnel(robust, label_bands=False)
+    ax = plot_funnel(robust, label_bands=False).axes[0]
     image = _render(ax)
     polygon = _drawn_disturbance(ax)
     extent = polygon.get_window_extent()
@@ -536,8 +536,8 @@ def test_W_is_drawn_to_scale_in_a_free_corner(robust: ReachResult) -> None:
 def test_W_makes_room_for_a_run(robust: ReachResult) -> None:
     corner = [[-0.95, -1.45], [-0.9, -1.4]]
     run = parse_run({"policy": "navreach", "start": corner[0], "apex_states": corner, "controls": [0.0], "outcome": "lost"}, "corner.json")
-    (alone,) = _disturbance_boxes(plot_funnel(robust))
-    (beside,) = _disturbance_boxes(plot_funnel(robust, [run]))
+    (alone,) = _disturbance_boxes(plot_funnel(robust).axes[0])
+    (beside,) = _disturbance_boxes(plot_funnel(robust, [run]).axes[0])
     assert alone.loc == AnchoredOffsetbox.codes["lower left"] and beside.loc != alone.loc
 
 
@@ -545,7 +545,7 @@ def test_robust_outlines_are_the_boundaries_of_C_k(robust: ReachResult) -> None:
     """Not of the eroded sets E_k = C_k (-) W that the controller aims at (0.01 inside)."""
     from navreach.plotting.colors import OUTLINE_LIGHTEST
 
-    ax = plot_funnel(robust, outlines=True, label_bands=False)
+    ax = plot_funnel(robust, outlines=True, label_bands=False).axes[0]
     K = robust.sets.K
     colors = [to_rgba(c) for c in band_colors(K, OUTLINE_LIGHTEST)]
     assert len(ax.collections) == K
@@ -575,7 +575,7 @@ def test_W_of_any_shape_is_stated_and_drawn(shape: str) -> None:
     yaml = (SCENARIOS / "double_integrator.yaml").read_text(encoding="utf-8") + f"disturbance: {given}\n"
     result = compute_reach(parse_scenario(yaml), max_steps=2)
     assert result.robust and disturbance_text(result) == text
-    ax = plot_funnel(result, label_bands=False)
+    ax = plot_funnel(result, label_bands=False).axes[0]
     assert text in ax.get_title()
     _render(ax)
     artist = _drawn_disturbance(ax)
@@ -585,7 +585,7 @@ def test_W_of_any_shape_is_stated_and_drawn(shape: str) -> None:
         V = result.problem.disturbance.vertices.astype(float)
         assert np.allclose(artist.get_xy()[: len(V)], V)
     nominal = compute_reach(parse_scenario(yaml), max_steps=2, nominal=True)
-    assert disturbance_text(nominal) is None and _disturbance_boxes(plot_funnel(nominal)) == []
+    assert disturbance_text(nominal) is None and _disturbance_boxes(plot_funnel(nominal).axes[0]) == []
 
 
 def test_a_seeded_noisy_run_says_so(nominal: ReachResult, noisy_runs: dict[str, Path]) -> None:
@@ -745,12 +745,12 @@ def test_without_terrain_the_last_arc_ends_at_touchdown_height(tmp_path: Path) -
     run = parse_run(simulate(result, GAP_START, "max-accel").to_json())
     path = mass_center_path(scenario.hopper, run)
     assert np.isclose(path[-1, 1], scenario.hopper.touchdown_height)
-    ax = plot_sagittal(result, [run])
+    ax = plot_sagittal(result, [run]).axes[0]
     assert ax.get_xlabel() == "x [m]"
 
 
 def test_sagittal_figure_draws_terrain_segments_and_runs(gap: ReachResult, gap_runs: dict[str, Path]) -> None:
-    ax = plot_sagittal(gap, list(gap_runs.values()))
+    ax = plot_sagittal(gap, list(gap_runs.values())).axes[0]
     terrain = np.column_stack(ax.lines[0].get_data())
     assert np.allclose(terrain, gap.scenario.hopper.terrain)
     assert to_rgba(ax.lines[0].get_color()) == to_rgba("black")

@@ -65,6 +65,16 @@ class ReachResult:
     exact_retries: int = field(default=0, compare=False)
     cache: dict[Any, Any] = field(default_factory=dict, init=False, repr=False, compare=False)
 
+    def __repr__(self) -> str:
+        from .summary import describe_result
+
+        return describe_result(self)
+
+    def _repr_html_(self) -> str:
+        from .summary import result_html
+
+        return result_html(self)
+
     @property
     def R(self):
         return self.sets.R
@@ -191,6 +201,16 @@ class CourseResult:
     max_steps: int
     seconds: float
     navreach_version: str
+
+    def __repr__(self) -> str:
+        from .summary import describe_result
+
+        return describe_result(self)
+
+    def _repr_html_(self) -> str:
+        from .summary import result_html
+
+        return result_html(self)
 
     @property
     def stages(self) -> tuple[StageResult, ...]:

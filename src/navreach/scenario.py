@@ -373,6 +373,16 @@ class Scenario:
     sha256: str
     warnings: tuple[str, ...]
 
+    def __repr__(self) -> str:
+        from .summary import describe_scenario
+
+        return describe_scenario(self)
+
+    def _repr_html_(self) -> str:
+        from .summary import scenario_html
+
+        return scenario_html(self)
+
     @property
     def course(self) -> tuple[Obstacle, ...] | None:
         """The obstacles of an obstacle course in crossing order, or None for any other

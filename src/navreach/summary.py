@@ -1,5 +1,5 @@
-"""Machine-readable summaries: what ``navreach info``, ``validate`` and ``compute`` print
-with ``--json``.
+"""Summaries: what ``navreach info``, ``validate`` and ``compute`` print with ``--json``,
+and the short descriptions of ``repr()`` and a notebook's HTML built from them.
 
 Each summary is one JSON object whose keys are listed, with their meaning, in
 ``docs/summaries.md``; the keys and their types are stable (new keys may be added, none
@@ -16,6 +16,7 @@ documented.
 from __future__ import annotations
 
 import os
+from html import escape
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -23,7 +24,17 @@ if TYPE_CHECKING:
     from .scenario import Scenario
     from .store import Verification
 
-__all__ = ["SUMMARY_VERSION", "scenario_summary", "result_summary", "verified_summary", "stop_kind"]
+__all__ = [
+    "SUMMARY_VERSION",
+    "scenario_summary",
+    "result_summary",
+    "verified_summary",
+    "stop_kind",
+    "describe_scenario",
+    "describe_result",
+    "scenario_html",
+    "result_html",
+]
 
 #: The version of the summaries' keys (docs/summaries.md); raised when a key is removed
 #: or changes meaning.
@@ -178,6 +189,94 @@ def _stage(stage: Any) -> dict[str, Any]:
 
 
 def _is_course(result: Any) -> bool:
-    from .result import CourseResult
+    """Whether *result* is a CourseResult (by its stages: result.py imports this module)."""
+    return hasattr(result, "stages")
 
-    return isinstance(result, CourseResult)
+
+# --------------------------------------------------------------------------------------
+# The short descriptions of reprs: ``repr()`` and a notebook's HTML
+
+#: How each stop reads in a description.
+_STOPPED = {"empty": "fixed point, R_K empty", "repeat": "fixed point", "max-steps": "max_steps reached, no fixed point"}
+
+
+def describe_scenario(scenario: Scenario) -> str:
+    """``repr(scenario)``: name, kind, K, the sets it asks for and where it came from.
+
+    >>> from navreach.scenario import parse_scenario
+    >>> describe_scenario(parse_scenario(TINY))
+    "<Scenario 'tiny': hopper, K = 3, nominal sets, from <string>>"
+    """
+    data = scenario_summary(scenario)
+    kind = f"hopper course of {len(data['obstacles'])} obstacles" if data["obstacles"] is not None else data["kind"]
+    return f"<Scenario {data['name']!r}: {kind}, K = {data['max_steps']}, {data['sets']} sets, from {data['file']}>"
+
+
+def describe_result(result: ReachResult | CourseResult) -> str:
+    """``repr(result)``: name, kind, K and why it stopped, arithmetic, sets and pieces."""
+    kind, sets, count, where = _result_parts(result)
+    return (
+        f"<{type(result).__name__} {result.scenario.name!r}: {kind}, K = {result.sets.K} ({_STOPPED[stop_kind(result)]}), "
+        f"{result.arithmetic}, {sets} sets, {count} pieces in {where}>"
+    )
+
+
+def _result_parts(result: Any) -> tuple[str, str, int, str]:
+    """(kind, sets, number of pieces of every R_k, which sets they are) of a result,
+    without measuring any set."""
+    if _is_course(result):
+        count = sum(len(R) for stage in result.stages for R in stage.R)
+        return f"hopper course of {len(result.stages)} stages", "course", count, "R^(s)_k"
+    name = "C" if result.robust else "R"
+    return result.scenario.kind, "robust" if result.robust else "nominal", sum(len(R) for R in result.R), f"{name}_0..{name}_{result.sets.K}"
+
+
+def scenario_html(scenario: Scenario) -> str:
+    """A notebook's view of a scenario: its summary as a small table."""
+    data = scenario_summary(scenario)
+    rows = [
+        ("kind", data["kind"] if data["obstacles"] is None else f"hopper course: {', '.join(data['obstacles'])}"),
+        ("K (max_steps)", data["max_steps"]),
+        ("sets", data["sets"]),
+        ("state", ", ".join(f"{n} [{u}]" if u else n for n, u in zip(data["state"], data["units"]))),
+        ("controls", ", ".join(data["controls"])),
+        ("start", "-" if data["start"] is None else ", ".join(f"{v:g}" for v in data["start"])),
+        ("from", data["file"]),
+        ("sha256", data["sha256"][:16] + "..."),
+    ]
+    rows += [("warning", w) for w in data["warnings"]]
+    title = f"Scenario {data['name']!r}" + (f": {data['description']}" if data["description"] else "")
+    return _html(title, rows)
+
+
+def result_html(result: ReachResult | CourseResult) -> str:
+    """A notebook's view of a result: what :func:`describe_result` says, and the table of
+    pieces and areas per k (per stage for a course)."""
+    data = result_summary(result)
+    kind, _, count, where = _result_parts(result)
+    rows = [
+        ("kind", kind),
+        ("K", f"{data['K']} of {data['max_steps']} ({_STOPPED[data['stop']]})"),
+        ("arithmetic", data["arithmetic"]),
+        ("sets", data["sets"]),
+        ("pieces", f"{count} in {where}"),
+        ("computed", f"in {data['seconds']:.3g} s by navreach {data['navreach_version']}"),
+    ]
+    tables = [_steps_html(data["steps"])] if "steps" in data else [
+        f"<p>stage {st['index']}: {escape(st['name'])}</p>" + _steps_html(st["steps"]) for st in data["stages"]
+    ]
+    return _html(f"{type(result).__name__} {data['scenario']['name']!r}", rows) + "".join(tables)
+
+
+def _html(title: str, rows: list[tuple[str, Any]]) -> str:
+    body = "".join(f"<tr><th style='text-align:left'>{escape(str(k))}</th><td style='text-align:left'>{escape(str(v))}</td></tr>" for k, v in rows)
+    return f"<div><strong>{escape(title)}</strong><table>{body}</table></div>"
+
+
+def _steps_html(steps: list[dict[str, Any]]) -> str:
+    head = "".join(f"<th>{h}</th>" for h in ("k", "R pieces", "R measure", "P pieces", "P measure"))
+    body = "".join(
+        f"<tr><td>{r['k']}</td><td>{r['R_pieces']}</td><td>{r['R_measure']:.6g}</td><td>{r['P_pieces']}</td><td>{r['P_measure']:.6g}</td></tr>"
+        for r in steps
+    )
+    return f"<table><tr>{head}</tr>{body}</table>"

@@ -14,7 +14,7 @@ Typical use::
     result = navreach.read_result("gap.h5")
     run = navreach.simulate(result, [-0.5, 0.3])
     save_figure(result, "gap.png", kind="both", runs=[run, read_run("gap-max-accel.json")])
-    ax = plot_funnel(result, [run], max_k=8)     # an Axes; ax.figure is its figure
+    fig = plot_funnel(result, [run], max_k=8)    # a Figure (shown in Jupyter); ax= draws into yours
 
     robust = navreach.read_result("gap-robust.h5")           # compute: the robust sets C_k
     nominal = navreach.read_result("gap-robust-nominal.h5")  # compute --nominal

@@ -16,13 +16,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.cm import ScalarMappable
 from matplotlib.collections import LineCollection
 from matplotlib.colors import BoundaryNorm, ListedColormap, to_rgba
+from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.offsetbox import AnchoredOffsetbox, AuxTransformBox, HPacker, TextArea
 from matplotlib.patches import Patch, PathPatch, Polygon
@@ -167,6 +168,18 @@ def disturbance_text(result: ReachResult) -> str | None:
     return ("W: " if box else "W within ") + ", ".join(parts)
 
 
+@overload
+def plot_funnel(
+    result: ReachResult, runs: Sequence[Any] = (), ax: None = None, max_k: int | None = None, outlines: bool = False, label_bands: bool = True
+) -> Figure: ...
+@overload
+def plot_funnel(
+    result: ReachResult, runs: Sequence[Any], ax: Axes, max_k: int | None = None, outlines: bool = False, label_bands: bool = True
+) -> Axes: ...
+@overload
+def plot_funnel(
+    result: ReachResult, runs: Sequence[Any] = (), *, ax: Axes, max_k: int | None = None, outlines: bool = False, label_bands: bool = True
+) -> Axes: ...
 def plot_funnel(
     result: ReachResult,
     runs: Sequence[Any] = (),
@@ -174,7 +187,7 @@ def plot_funnel(
     max_k: int | None = None,
     outlines: bool = False,
     label_bands: bool = True,
-) -> Axes:
+) -> Figure | Axes:
     """Draw the apex-plane funnel of *result* and the *runs* on top.
 
     Parameters
@@ -199,8 +212,9 @@ def plot_funnel(
 
     Returns
     -------
-    Axes
-        The axes drawn in (``ax.figure`` is the figure).
+    Figure or Axes
+        The new figure (which a notebook displays: ``fig.axes[0]`` is the funnel), or
+        *ax* when given.
 
     Raises
     ------
@@ -210,14 +224,13 @@ def plot_funnel(
     check_funnel(result)
     shown_bands(result, max_k)
     plotted = checked_runs(result, runs)
-    own = ax is None
     if ax is None:
-        ax = new_figure((7.0, 5.8)).add_subplot()
+        fig = new_figure((7.0, 5.8))
+        handles = draw_funnel(fig.add_subplot(), result, plotted, max_k, outlines, label_bands)
+        fig.legend(handles=handles, loc="outside lower center", ncol=4, fontsize=8, frameon=False)
+        return fig
     handles = draw_funnel(ax, result, plotted, max_k, outlines, label_bands)
-    if own:
-        ax.figure.legend(handles=handles, loc="outside lower center", ncol=4, fontsize=8, frameon=False)
-    else:
-        ax.legend(handles=handles, fontsize=8)
+    ax.legend(handles=handles, fontsize=8)
     return ax
 
 

@@ -29,10 +29,11 @@ next recorded apex, and stance absorbs any difference from the model (apex noise
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from ..errors import NavreachError
@@ -149,7 +150,13 @@ def _first_crossing(a: np.ndarray, b: np.ndarray, T: np.ndarray) -> tuple[float,
     return None if best is None or point is None else (float(best), point)
 
 
-def plot_sagittal(result: ReachResult, runs: Sequence[Any] = (), ax: Axes | None = None) -> Axes:
+@overload
+def plot_sagittal(result: ReachResult, runs: Sequence[Any] = (), ax: None = None) -> Figure: ...
+@overload
+def plot_sagittal(result: ReachResult, runs: Sequence[Any], ax: Axes) -> Axes: ...
+@overload
+def plot_sagittal(result: ReachResult, runs: Sequence[Any] = (), *, ax: Axes) -> Axes: ...
+def plot_sagittal(result: ReachResult, runs: Sequence[Any] = (), ax: Axes | None = None) -> Figure | Axes:
     """Draw the sagittal plane of *result*'s hopper scenario and the mass-center path of
     each run.
 
@@ -165,8 +172,9 @@ def plot_sagittal(result: ReachResult, runs: Sequence[Any] = (), ax: Axes | None
 
     Returns
     -------
-    Axes
-        The axes drawn in.
+    Figure or Axes
+        The new figure (which a notebook displays: ``fig.axes[0]`` is the sagittal
+        plane), or *ax* when given.
 
     Raises
     ------
@@ -175,14 +183,13 @@ def plot_sagittal(result: ReachResult, runs: Sequence[Any] = (), ax: Axes | None
     """
     check_sagittal(result)
     plotted = checked_runs(result, runs)
-    own = ax is None
     if ax is None:
-        ax = new_figure((8.0, 4.0)).add_subplot()
+        fig = new_figure((8.0, 4.0))
+        handles = draw_sagittal(fig.add_subplot(), result, plotted)
+        fig.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=8, frameon=False)
+        return fig
     handles = draw_sagittal(ax, result, plotted)
-    if own:
-        ax.figure.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=8, frameon=False)
-    else:
-        ax.legend(handles=handles, fontsize=8)
+    ax.legend(handles=handles, fontsize=8)
     return ax
 
 
