@@ -110,3 +110,21 @@ def result_of() -> Callable[[str, str], ReachResult]:
 def tiny_results() -> dict[str, ReachResult]:
     """The tiny scenario's ``ReachResult`` in each mode, keyed ``"float"`` and ``"exact"``."""
     return {mode: cached_result(TINY_YAML, mode) for mode in MODES}
+
+
+# --------------------------------------------------------------------------------------
+# Obstacle courses (CourseResult), computed once per text, mode and step bound.
+
+from navreach.result import CourseResult, compute_course  # noqa: E402
+
+
+@functools.cache
+def cached_course(text: str, mode: str, max_steps: int | None = None) -> CourseResult:
+    """The ``CourseResult`` of the course scenario *text*, computed once."""
+    return compute_course(parse_scenario(text), mode, max_steps)
+
+
+@pytest.fixture(scope="session")
+def course_of() -> Callable[..., CourseResult]:
+    """``course_of(yaml_text, "float" | "exact"[, max_steps])``: a ``CourseResult``, cached."""
+    return cached_course

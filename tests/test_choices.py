@@ -24,7 +24,7 @@ SPELLED = {
     Outcome: ("goal", "obstacle", "lost", "outside", "max-strides"),
     FigureKind: ("funnel", "sagittal", "both"),
     Precision: ("float", "double"),
-    Region: ("outside", "goal", "obstacle", "reachable", "lost"),
+    Region: ("outside", "goal", "obstacle", "reachable", "lost", "deadlock"),
     ScenarioKind: ("hopper", "affine"),
 }
 
@@ -44,7 +44,7 @@ def test_library_tuples_are_the_choices() -> None:
     assert OUTCOMES == SPELLED[Outcome]
     assert NOISE_MODES == SPELLED[NoiseMode]
     assert KINDS == SPELLED[FigureKind]
-    assert REGIONS == SPELLED[Region]
+    assert REGIONS == SPELLED[Region][:-1]  # deadlock is for courses only
     assert all(type(v) is str for v in POLICIES + OUTCOMES + NOISE_MODES + KINDS + REGIONS)
     assert (arithmetic(ArithmeticName.FLOAT), arithmetic("exact")) == (FLOAT, EXACT)
     assert (FLOAT.name, EXACT.name) == SPELLED[ArithmeticName]

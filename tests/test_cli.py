@@ -1164,20 +1164,78 @@ def test_validate_a_course() -> None:
 @pytest.mark.parametrize(
     "command",
     [
-        ["query", "{h5}", "--", "0.0", "0.3"],
         ["simulate", "{h5}", "--start", "0.0,0.3", "-o", "{out}/run.json"],
         ["simulate", "{h5}", "--start", "0.0,0.3", "--trials", "3"],
         ["plot", "{h5}", "-o", "{out}/c.png"],
         ["plot", "{tiny}", "--compare", "{h5}", "-o", "{out}/c.png"],
         ["export-firmware", "{h5}", "-o", "{out}/fw"],
     ],
-    ids=["query", "simulate", "trials", "plot", "plot-compare", "export-firmware"],
+    ids=["simulate", "trials", "plot", "plot-compare", "export-firmware"],
 )
 def test_commands_not_yet_for_courses_refuse_them(tmp_path: Path, course_h5: Path, tiny_h5: Path, command: list[str]) -> None:
     args = [a.format(h5=course_h5, tiny=tiny_h5, out=tmp_path) for a in command]
     line = assert_error(invoke(*args), f"{course_h5}: navreach {command[0]} is not yet supported for courses")
     assert line.endswith("('course-gap-hurdle' is a course of 2 obstacles)")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_query_a_course_by_stage(tmp_path: Path, course_h5: Path) -> None:
+    result = invoke("query", course_h5, "--", "-0.5", "0.3", "0.45", "0.9")
+    assert result.exit_code == 0, result.stderr
+    start, deadlocked = (json.loads(line) for line in result.stdout.splitlines())
+    assert list(start) == ["state", "stage", "region", "steps", "next_stage", "controls", "u"]
+    assert (start["stage"], start["region"], start["steps"], start["next_stage"]) == (0, "reachable", 7, 0)
+    assert start["u"] is not None and start["controls"][0][1] == 0.5
+    assert (deadlocked["region"], deadlocked["steps"], deadlocked["u"]) == ("deadlock", None, None)
+    result = invoke("query", course_h5, "--stage", "1", "2.05", "0.5")
+    assert result.exit_code == 0, result.stderr
+    over = json.loads(result.stdout)
+    assert (over["stage"], over["region"], over["steps"], over["next_stage"]) == (1, "goal", 0, 2)
+    points = tmp_path / "p.csv"
+    points.write_text("xdot,stage,x\n0.3,0,-0.5\n0.5,1,2.05\n", encoding="utf-8")
+    result = invoke("query", course_h5, "--points", points)
+    assert result.exit_code == 0, result.stderr
+    rows = [json.loads(line) for line in result.stdout.splitlines()]
+    assert [(r["state"], r["stage"], r["region"]) for r in rows] == [([-0.5, 0.3], 0, "reachable"), ([2.05, 0.5], 1, "goal")]
+    # Without a stage column --stage gives the stage of every row.
+    points.write_text("x,xdot\n2.05,0.5\n", encoding="utf-8")
+    result = invoke("query", course_h5, "--points", points, "--stage", "1")
+    assert result.exit_code == 0, result.stderr
+    assert json.loads(result.stdout)["region"] == "goal"
+
+
+def test_query_of_a_one_obstacle_result_is_unchanged_by_stage_0(tiny_h5: Path) -> None:
+    plain_rows = invoke("query", tiny_h5, "--", "-0.5", "0.3")
+    staged = invoke("query", tiny_h5, "--stage", "0", "--", "-0.5", "0.3")
+    assert plain_rows.exit_code == staged.exit_code == 0
+    assert staged.stdout == plain_rows.stdout and "stage" not in plain_rows.stdout
+    assert_usage_error(invoke("query", tiny_h5, "--stage", "1", "--", "-0.5", "0.3"), "--stage", "stage 1 is out of range: a one-obstacle result has the one stage 0")
+
+
+@pytest.mark.parametrize(
+    ("rows", "fragment"),
+    [
+        ("x,xdot,stage\n0.0,0.3,0.5\n", "line 2: column stage: a stage is an integer from 0 to 1; got '0.5'"),
+        ("x,xdot,stage\n0.0,0.3,one\n", "line 2: column stage: a stage is an integer from 0 to 1; got 'one'"),
+        ("x,xdot,stage\n0.0,0.3,-1\n", "line 2: column stage: a stage is an integer from 0 to 1; got '-1'"),
+        ("x,xdot,stage\n0.0,0.3,0\n0.0,0.3,2\n", "line 3: column stage: stage 2 is out of range (stages 0 to 1)"),
+        ("x,xdot,stage\n0.0,0.3\n", "line 2: expected 3 values, got 2"),
+        ("x,xdot,stage,stage\n0.0,0.3,0,0\n", "line 1: header must name the columns x,xdot and optionally stage"),
+    ],
+    ids=["fraction", "word", "negative", "out-of-range", "short", "two-stage-columns"],
+)
+def test_bad_stage_columns_are_one_line_errors(tmp_path: Path, course_h5: Path, rows: str, fragment: str) -> None:
+    points = tmp_path / "p.csv"
+    points.write_text(rows, encoding="utf-8")
+    assert_error(invoke("query", course_h5, "--points", points), f"{points}: {fragment}")
+
+
+def test_query_stage_out_of_range_is_a_usage_error(tmp_path: Path, course_h5: Path) -> None:
+    assert_usage_error(invoke("query", course_h5, "--stage", "2", "--", "0.0", "0.3"), "--stage", "stage 2 is out of range: a course of 2 obstacles has stages 0 to 1")
+    assert_usage_error(invoke("query", course_h5, "--stage", "-1", "--", "0.0", "0.3"), "--stage")
+    points = tmp_path / "p.csv"
+    points.write_text("x,xdot,stage\n0.0,0.3,1\n", encoding="utf-8")
+    assert_error(invoke("query", course_h5, "--points", points, "--stage", "0"), "the file has a stage column: give --stage or the column, not both")
 
 
 def _course_cases():

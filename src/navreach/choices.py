@@ -84,13 +84,18 @@ class Precision(StrEnum):
 
 
 class Region(StrEnum):
-    """Where a state lies, in the order `navreach.query.classify_state` decides it."""
+    """Where a state lies, in the order `navreach.query.classify_state` decides it.
+
+    ``deadlock`` is only for a state of an obstacle course (`navreach.control.classify_course_states`):
+    obstacle s+1 can be crossed from it, the course not finished.
+    """
 
     OUTSIDE = "outside"
     GOAL = "goal"
     OBSTACLE = "obstacle"
     REACHABLE = "reachable"
     LOST = "lost"
+    DEADLOCK = "deadlock"
 
 
 class ScenarioKind(StrEnum):

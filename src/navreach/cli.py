@@ -484,15 +484,17 @@ def query(
         None, metavar="[STATE]...", help="States, their components in order (x xdot for the hopper); several states one after another."
     ),
     points: Path | None = typer.Option(
-        None, "--points", metavar="FILE", help="CSV file of states, with a header naming the components (any order); - reads standard input."
+        None, "--points", metavar="FILE", help="CSV file of states, with a header naming the components (any order; for a course also an optional stage column); - reads standard input."
     ),
+    stage: int | None = typer.Option(None, "--stage", metavar="S", help="The stage of the states in an obstacle course (0 to n-1). Default: 0."),
 ) -> None:
     """Region, minimum steps and control relation of states, one JSON object per line.
 
     With --points the file is read, answered and printed in chunks, so answers stream out
-    as they are computed.
+    as they are computed.  For an obstacle course each row also has the state's stage and
+    the stage of the next apex, and steps count the strides to the end of the course.
     """
-    from .query import iter_points_csv, query_states
+    from .query import iter_points_csv, iter_staged_points_csv, query_states
 
     for token in state or []:
         if token.startswith("-") and not _is_number(token):
@@ -503,16 +505,27 @@ def query(
         raise typer.BadParameter("give a state (its components) or --points FILE.csv", param_hint="STATE")
 
     def action() -> None:
-        result = _read_one_obstacle(result_file, "query")
+        from .problem import CourseProblem
+        from .store import read_result
+
+        result = read_result(result_file)
         names = result.scenario.state_names
+        count = len(result.problem.stages) if isinstance(result.problem, CourseProblem) else 1
+        if stage is not None and not 0 <= stage < count:
+            kind = f"a course of {count} obstacles has stages 0 to {count - 1}" if count > 1 else "a one-obstacle result has the one stage 0"
+            raise typer.BadParameter(f"stage {stage} is out of range: {kind}", param_hint="--stage")
         chunks: Any
-        if points is not None:
-            chunks = iter_points_csv(points, names)
+        if points is not None and count > 1:
+            chunks = ((X, stage if S is None else S, S is not None) for X, S in iter_staged_points_csv(points, names, count))
+        elif points is not None:
+            chunks = ((X, stage, False) for X in iter_points_csv(points, names))
         else:
             assert state is not None
-            chunks = [_states_from_tokens(state, names)]
-        for chunk in chunks:
-            lines = [json.dumps(report.to_json(), allow_nan=False) for report in query_states(result, chunk)]
+            chunks = [(_states_from_tokens(state, names), stage, False)]
+        for rows, stages, from_file in chunks:
+            if from_file and stage is not None:
+                raise QueryError(f"{points}: line 1: the file has a stage column: give --stage or the column, not both")
+            lines = [json.dumps(report.to_json(), allow_nan=False) for report in query_states(result, rows, stages)]
             if lines:
                 sys.stdout.write("\n".join(lines) + "\n")
                 sys.stdout.flush()

@@ -44,7 +44,7 @@ returns it.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Hashable, Sequence
 from dataclasses import dataclass
 from typing import Any, overload
 
@@ -52,28 +52,43 @@ import numpy as np
 
 from .choices import Region, choice_values
 from .errors import OptionError, QueryError
-from .geometry import Polytope, to_rational
+from .geometry import Polytope, Union, to_rational
 from .geometry.planar import exposed_edges, segment_distances, segment_segment_distances, unit_rows
 from .geometry.polytope import exact_slack_signs
-from .result import ReachResult
+from .result import CourseResult, ReachResult
 from .tolerances import CANDIDATE_SLACK, ROBUST_TOL, SHARED_FACET_TOL
 
 __all__ = [
     "REGIONS",
+    "COURSE_REGIONS",
     "Classification",
     "ControlChoice",
+    "CourseClassification",
+    "CourseState",
     "all_controls",
     "boundary_distance",
     "boundary_segments",
     "choose_control",
+    "choose_course_control",
+    "classify_course_state",
+    "classify_course_states",
     "classify_state",
     "classify_states",
     "control_relation",
+    "course_boundary_distance",
+    "course_boundary_segments",
+    "course_relation",
+    "course_stages",
     "robust_control",
+    "robust_course_control",
 ]
 
-#: The regions a state can be in, in the order they are decided.
-REGIONS = choice_values(Region)
+#: The regions a state of a one-obstacle result can be in, in the order they are decided.
+REGIONS = tuple(name for name in choice_values(Region) if name != Region.DEADLOCK)
+
+#: The regions a state of an obstacle course can be in: those of :data:`REGIONS` and
+#: ``deadlock`` (a state of ``DL_s``), decided after ``reachable``.
+COURSE_REGIONS = choice_values(Region)
 
 #: States classified together by :func:`classify_states`: the memory of one set's rows
 #: against a chunk is rows x CLASSIFY_CHUNK floats (a few MB), whatever the batch.
@@ -158,22 +173,33 @@ def classify_states(result: ReachResult, states: Any) -> Classification:
     if not np.all(np.isfinite(X)):
         raise QueryError("state components must be finite numbers")
     pb = result.problem
+    tests = [("G", pb.goal, "goal", 0), ("O", pb.obstacle, "obstacle", -1)] + [
+        (f"R{k}", Rk, "reachable", k) for k, Rk in enumerate(result.R[1:], start=1)
+    ]
+    regions, steps, _ = _classify_in_order(result, X, tests)
+    return Classification(regions, steps)
+
+
+def _classify_in_order(result: ReachResult | CourseResult, X: np.ndarray, tests: Sequence[tuple[Hashable, Any, str, int]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(regions, steps, which test)`` of the states *X* (rows): ``outside`` when not in D,
+    else the region and steps of the first of *tests* (``(cache name, union, region,
+    steps)``) whose union holds the state, else ``lost``; which test is -1 for none."""
     regions = np.full(len(X), "lost", dtype="<U9")
     steps = np.full(len(X), -1, dtype=np.int64)
+    which = np.full(len(X), -1, dtype=np.int64)
     XT = np.ascontiguousarray(X.T)  # components in rows: each product below is A @ XT
-    inside = _members(result, "D", pb.domain, XT)
+    inside = _members(result, "D", result.problem.domain, XT)
     regions[~inside] = "outside"
     open_ = np.flatnonzero(inside)
-    for name, union, region, k in [("G", pb.goal, "goal", 0), ("O", pb.obstacle, "obstacle", -1)] + [
-        (f"R{k}", Rk, "reachable", k) for k, Rk in enumerate(result.R[1:], start=1)
-    ]:
+    for index, (name, union, region, k) in enumerate(tests):
         if len(open_) == 0:
             break
         hit = _members(result, name, union, XT[:, open_])
         regions[open_[hit]] = region
         steps[open_[hit]] = k
+        which[open_[hit]] = index
         open_ = open_[~hit]
-    return Classification(regions, steps)
+    return regions, steps, which
 
 
 def classify_state(result: ReachResult, q: Sequence[float]) -> tuple[str, int | None]:
@@ -181,7 +207,7 @@ def classify_state(result: ReachResult, q: Sequence[float]) -> tuple[str, int | 
     return classify_states(result, np.asarray(q, dtype=np.float64)[None, :])[0]
 
 
-def _members(result: ReachResult, name: str, union: Any, XT: np.ndarray) -> np.ndarray:
+def _members(result: ReachResult | CourseResult, name: Hashable, union: Any, XT: np.ndarray) -> np.ndarray:
     """Whether each column of *XT* (a state) lies in the union (closed pieces; float mode:
     within ``CONTAINS_TOL`` of one, as :meth:`Polytope.contains_points` decides).
 
@@ -239,7 +265,7 @@ def _stack_rows(union: Any) -> tuple:
 # --------------------------------------------------------------------------------------
 
 
-def all_controls(result: ReachResult) -> list:
+def all_controls(result: ReachResult | CourseResult) -> list:
     """U itself in the relation's format: ``[[lo, hi]]`` or ``[{"A", "b"}]``."""
     U = result.problem.controls
     if U.dim == 1:
@@ -297,17 +323,23 @@ def control_relation(result: ReachResult, q: Sequence[float], k: int | None = No
         if region != "reachable":
             return None, all_controls(result)
     assert k is not None and k >= 1
+    return k, _relation_into(result, q, result.targets[k - 1])
+
+
+def _relation_into(result: ReachResult | CourseResult, q: Sequence[float], target: Union) -> list:
+    """``{u in U : f(q, u) in target}``, widened in float mode as :func:`control_relation`
+    says (half the tolerance, then the full tolerance scaled by the map when that is empty)."""
     if result.problem.arith.exact:
-        return k, _relation(result, q, k, 0)
+        return _relation(result, q, target, 0)
     tol = result.problem.arith.contains_tol
-    controls = _relation(result, q, k, tol / 2)
+    controls = _relation(result, q, target, tol / 2)
     if not controls:
         scale = 1.0 + float(np.abs(result.problem.system.A.astype(np.float64)).sum(axis=1).max())
-        controls = _relation(result, q, k, tol * scale)
-    return k, controls
+        controls = _relation(result, q, target, tol * scale)
+    return controls
 
 
-def _state(result: ReachResult, q: Sequence[float]) -> np.ndarray:
+def _state(result: ReachResult | CourseResult, q: Sequence[float]) -> np.ndarray:
     """*q* in the result's number type (exact: the rationals the floats stand for)."""
     if result.problem.arith.exact:
         out = np.empty(len(q), dtype=object)
@@ -316,15 +348,15 @@ def _state(result: ReachResult, q: Sequence[float]) -> np.ndarray:
     return np.asarray(q, dtype=np.float64)
 
 
-def _relation(result: ReachResult, q: Sequence[float], k: int, widen: float) -> list:
-    """U_{q,k} with every row of targets[k-1] widened by *widen*."""
+def _relation(result: ReachResult | CourseResult, q: Sequence[float], target: Union, widen: float) -> list:
+    """``{u in U : f(q, u) in target}`` with every row of *target* widened by *widen*."""
     pb = result.problem
     arith = pb.arith
     x = _state(result, q)
     base = pb.system.A.dot(x) + pb.system.c
     U = pb.controls
     pieces = []
-    for piece in result.targets[k - 1].pieces:
+    for piece in target.pieces:
         coef = piece.A.dot(pb.system.B)
         rhs = piece.b - piece.A.dot(base) + widen
         pieces.append((coef, rhs))
@@ -403,13 +435,35 @@ def choose_control(result: ReachResult, q: Sequence[float], k: int, relation: li
     """
     if not relation:
         raise QueryError(f"no control maps {list(q)} into R_{k - 1}: it lies on the boundary of R_{k} within rounding")
+    return _choose_into(result, q, k, _family_target(result, k - 1, "targets"), relation)
+
+
+@dataclass(frozen=True)
+class _Target:
+    """A set f(q, u) must land in: the union, the key of its boundary in ``result.cache``
+    and its name for messages (``R_3``, ``R^(1)_3``)."""
+
+    union: Union
+    key: tuple[Hashable, ...]
+    label: str
+
+
+def _family_target(result: ReachResult, k: int, sets: str) -> _Target:
+    """Member k of the family *sets* of a one-obstacle result (see :func:`boundary_distance`)."""
+    name, unions = _family(result, sets)
+    return _Target(unions[k], (k, name), f"R_{k}")
+
+
+def _choose_into(result: ReachResult | CourseResult, q: Sequence[float], k: int, target: _Target, relation: list) -> ControlChoice:
+    """The robust choice of u in *relation* (nonempty) for f(q, u) in *target*: the
+    largest distance of f(q, u) to the boundary of the target (module docstring)."""
     pb = result.problem
     if pb.system.m == 1 and pb.system.n == 2:
-        u, margin = _planar_choice(result, q, k, relation)
+        u, margin = _planar_choice(result, q, target, relation)
         return ControlChoice(float(u), k, float(margin), relation)
-    u_vec = _piece_choice(result, q, k)
+    u_vec = _piece_choice(result, q, target)
     y = _next_state(result, q, u_vec)
-    margin = float(boundary_distance(result, k - 1, y[None, :])[0])
+    margin = float(_distance_to(result, target, y[None, :])[0])
     chosen: Any = float(u_vec[0]) if pb.system.m == 1 else tuple(float(v) for v in u_vec)
     return ControlChoice(chosen, k, margin, relation)
 
@@ -450,15 +504,19 @@ def boundary_segments(result: ReachResult, k: int, sets: str = "targets") -> np.
     """
     if result.problem.system.n != 2:
         raise OptionError("boundary_segments is for planar states (n = 2)")
-    name, unions = _family(result, sets)
-    key = ("boundary", k, name)
+    return _boundary_of(result, _family_target(result, k, sets))
+
+
+def _boundary_of(result: ReachResult | CourseResult, target: _Target) -> np.ndarray:
+    """The boundary segments of a planar target (see :func:`boundary_segments`), cached."""
+    key = ("boundary", *target.key)
     segments = result.cache.get(key)
     if segments is None:
-        segments = result.cache[key] = exposed_edges([p.vertices.astype(np.float64) for p in unions[k].pieces], SHARED_FACET_TOL)
+        segments = result.cache[key] = exposed_edges([p.vertices.astype(np.float64) for p in target.union.pieces], SHARED_FACET_TOL)
     return segments
 
 
-def _metric(result: ReachResult) -> np.ndarray:
+def _metric(result: ReachResult | CourseResult) -> np.ndarray:
     return np.asarray(result.scenario.metric, dtype=np.float64)
 
 
@@ -478,15 +536,19 @@ def boundary_distance(result: ReachResult, k: int, points: Any, sets: str = "tar
     boundary of the piece containing the point (a lower bound on the distance to the
     union's boundary); outside, a negative number.
     """
+    return _distance_to(result, _family_target(result, k, sets), points)
+
+
+def _distance_to(result: ReachResult | CourseResult, target: _Target, points: Any) -> np.ndarray:
+    """The signed distance of each point to the boundary of *target* (:func:`boundary_distance`)."""
     X = np.asarray(points, dtype=np.float64).reshape(-1, result.problem.system.n)
     metric = _metric(result)
-    _, unions = _family(result, sets)
     if result.problem.system.n == 2:
-        seg = boundary_segments(result, k, sets) / metric
+        seg = _boundary_of(result, target) / metric
         d = segment_distances(X / metric, seg[:, 0], seg[:, 1]).min(axis=1, initial=math.inf)
-        return np.where(_inside(unions[k].pieces, X, d), d, -d)
+        return np.where(_inside(target.union.pieces, X, d), d, -d)
     best = np.full(len(X), -math.inf)
-    for piece in unions[k].pieces:
+    for piece in target.union.pieces:
         H, h = unit_rows(piece.A, piece.b, metric)
         slack = (h[None, :] - (X / metric) @ H.T).min(axis=1)
         best = np.maximum(best, slack)
@@ -513,7 +575,7 @@ def _inside(pieces: Sequence[Any], X: np.ndarray, d: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------------------
 
 
-def _line(result: ReachResult, q: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+def _line(result: ReachResult | CourseResult, q: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
     """``z(u) = z0 + w u``: the next state in scaled coordinates as a function of u."""
     system = result.problem.system
     A, B, c = (x.astype(np.float64) for x in (system.A, system.B, system.c))
@@ -523,20 +585,20 @@ def _line(result: ReachResult, q: Sequence[float]) -> tuple[np.ndarray, np.ndarr
     return z0, w
 
 
-def _planar_choice(result: ReachResult, q: Sequence[float], k: int, relation: list) -> tuple[Any, float]:
+def _planar_choice(result: ReachResult | CourseResult, q: Sequence[float], target: _Target, relation: list) -> tuple[Any, float]:
     z0, w = _line(result, q)
     metric = _metric(result)
-    seg = boundary_segments(result, k - 1) / metric
+    seg = _boundary_of(result, target) / metric
     P0, P1 = seg[:, 0], seg[:, 1]
     us = np.concatenate([_interval_candidates(z0, w, P0, P1, float(lo), float(hi)) for lo, hi in relation])
-    margins = boundary_distance(result, k - 1, (z0[None, :] + us[:, None] * w[None, :]) * metric)
+    margins = _distance_to(result, target, (z0[None, :] + us[:, None] * w[None, :]) * metric)
     best = float(margins.max())
     if best <= 0:
         # q is in R_k only within the tolerance: no candidate is inside R_{k-1}.  Take the
         # control that violates a piece of R_{k-1} least (the LP of the general case).
-        u = float(_piece_choice(result, q, k)[0])
+        u = float(_piece_choice(result, q, target)[0])
         y = (z0 + u * w) * metric
-        return u, float(boundary_distance(result, k - 1, y[None, :])[0])
+        return u, float(_distance_to(result, target, y[None, :])[0])
     ties = [(abs(u), u, m) for m, u in zip(margins.tolist(), us.tolist()) if m >= best - ROBUST_TOL / 2]
     _, u, m = min(ties)
     return u, m
@@ -662,14 +724,14 @@ def _quadratic_roots(coef: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------------------
 
 
-def _next_state(result: ReachResult, q: Sequence[float], u: Any) -> np.ndarray:
+def _next_state(result: ReachResult | CourseResult, q: Sequence[float], u: Any) -> np.ndarray:
     system = result.problem.system
     A, B, c = (x.astype(np.float64) for x in (system.A, system.B, system.c))
     return A @ np.asarray(q, dtype=np.float64) + B @ np.asarray(u, dtype=np.float64) + c
 
 
-def _piece_choice(result: ReachResult, q: Sequence[float], k: int) -> np.ndarray:
-    """The u maximizing the smallest facet slack of f(q, u) in some piece of R_{k-1}.
+def _piece_choice(result: ReachResult | CourseResult, q: Sequence[float], target: _Target) -> np.ndarray:
+    """The u maximizing the smallest facet slack of f(q, u) in some piece of the target.
 
     Two LPs per piece of R_{k-1}, in the variables (u, t): maximize t subject to
     ``H' z(u) + t <= h'`` and ``u in U``; then, with ``t >= t* - ROBUST_TOL / 2``,
@@ -687,7 +749,7 @@ def _piece_choice(result: ReachResult, q: Sequence[float], k: int) -> np.ndarray
     m = system.m
     UA, Ub = pb.controls.A.astype(np.float64), pb.controls.b.astype(np.float64)
     found: list[tuple[float, np.ndarray]] = []
-    for piece in result.targets[k - 1].pieces:
+    for piece in target.union.pieces:
         H, h = unit_rows(piece.A, piece.b, metric)
         # Variables (u, t): H W u + t <= h - H z0 and U_A u <= U_b; maximize t.
         G = np.vstack([np.hstack([H @ W, np.ones((len(H), 1))]), np.hstack([UA, np.zeros((len(UA), 1))])])
@@ -709,7 +771,247 @@ def _piece_choice(result: ReachResult, q: Sequence[float], k: int) -> np.ndarray
         second = linprog(np.r_[np.zeros(m), np.ones(m)], A_ub=G2, b_ub=g2, bounds=[(None, None)] * (2 * m), method="highs")
         found.append((t_star, second.x[:m] if second.status == 0 else first.x[:m]))
     if not found:
-        raise QueryError(f"no control maps {list(q)} into R_{k - 1}")
+        raise QueryError(f"no control maps {list(q)} into {target.label}")
     top = max(t for t, _ in found)
     ties = [(float(np.abs(u).sum()), tuple(float(v) for v in u)) for t, u in found if t >= top - ROBUST_TOL / 2]
     return np.array(min(ties)[1])
+
+
+# --------------------------------------------------------------------------------------
+# Obstacle courses: classification, relation and robust choice stage by stage
+# --------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class CourseState:
+    """Where one state of stage s of a course lies (see :func:`classify_course_states`).
+
+    Attributes
+    ----------
+    stage
+        s, as given.
+    region
+        One of :data:`COURSE_REGIONS`.
+    steps
+        The fewest strides to finish the whole course (``min J``: the least k with q in
+        ``R^(s)_k``); 0 in the goal of the last stage; None where it is not defined.
+    next_stage
+        The stage of the next apex: ``s + 1`` for a leap state (q in ``L_s``; n when the
+        leap finishes the course), s otherwise.
+    hit
+        For an ``obstacle`` state, the index (from 0, in ``task.obstacles``) of the
+        obstacle whose set holds it: ``s`` for ``O_{s+1}``, ``s - 1`` for ``B_s`` (back
+        over, or into, the obstacle just crossed); None otherwise.
+    """
+
+    stage: int
+    region: str
+    steps: int | None
+    next_stage: int
+    hit: int | None
+
+    @property
+    def leap(self) -> bool:
+        """Whether the state is a leap state: its stride crosses obstacle s+1."""
+        return self.next_stage > self.stage
+
+
+@dataclass(frozen=True)
+class CourseClassification:
+    """The regions, steps and next stages of a batch of states of a course.
+
+    Attributes
+    ----------
+    stages
+        The stage of each state, as given.
+    regions
+        One of :data:`COURSE_REGIONS` per state.
+    steps
+        As :attr:`CourseState.steps`, with -1 where it is not defined.
+    next_stages
+        As :attr:`CourseState.next_stage`.
+    hits
+        As :attr:`CourseState.hit`, with -1 where it is not defined.
+    """
+
+    stages: np.ndarray
+    regions: np.ndarray
+    steps: np.ndarray
+    next_stages: np.ndarray
+    hits: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.regions)
+
+    def __getitem__(self, i: int) -> CourseState:
+        steps, hit = int(self.steps[i]), int(self.hits[i])
+        return CourseState(int(self.stages[i]), str(self.regions[i]), steps if steps >= 0 else None, int(self.next_stages[i]), hit if hit >= 0 else None)
+
+
+def course_stages(result: CourseResult, stages: Any, count: int) -> np.ndarray:
+    """The stage of each of *count* states: one integer for all, or one per state.
+
+    Raises
+    ------
+    QueryError
+        For a stage that is not an integer from 0 to n-1.
+    """
+    n = len(result.problem.stages)
+    S = np.asarray(stages)
+    if S.ndim == 0:
+        S = np.full(count, S)
+    if S.shape != (count,):
+        raise QueryError(f"one stage per state: got {S.size} stages for {count} states")
+    if S.dtype.kind == "f" and np.all(np.isfinite(S)) and np.all(S == np.round(S)):
+        S = S.astype(np.int64)
+    if S.dtype.kind not in "iu" or S.dtype == bool:
+        raise QueryError(f"a stage is an integer from 0 to {n - 1}")
+    bad = np.flatnonzero((S < 0) | (S >= n))
+    if len(bad):
+        raise QueryError(f"stage {int(S[bad[0]])} is out of range: this course of {n} obstacles has stages 0 to {n - 1}")
+    return S.astype(np.int64)
+
+
+def classify_course_states(result: CourseResult, stages: Any, states: Any) -> CourseClassification:
+    """The region, strides to finish and next stage of every (stage, state) pair.
+
+    A state of stage s is ``outside`` (not in D), ``goal`` (last stage only: in its leap
+    set ``L_{n-1}``, the course is finished, steps 0), ``obstacle`` (in ``A_s``),
+    ``reachable`` (in ``R^(s)_k`` for some k >= 1; steps the least such k), ``deadlock``
+    (in ``DL_s``: obstacle s+1 can be crossed, the course not finished) or ``lost``,
+    decided in that order as :func:`classify_states` decides them.  Its next stage is
+    ``s + 1`` when it lies in ``L_s``, whatever its region.  For a course of one obstacle
+    the regions and steps are those of :func:`classify_states` on the same scenario
+    without ``task.obstacles``.
+
+    Parameters
+    ----------
+    result
+        The course's sets.
+    stages
+        The stage of each state: one integer for all, or one per state.
+    states
+        The states, one per row.
+
+    Raises
+    ------
+    QueryError
+        For a state with the wrong number of components or a non-finite one, or a stage
+        out of range.
+    """
+    n = result.problem.system.n
+    X = np.asarray(states, dtype=np.float64)
+    if X.ndim == 1:
+        X = X[None, :]
+    if X.ndim != 2 or X.shape[1] != n:
+        raise QueryError(f"a state has {n} numbers ({', '.join(result.scenario.state_names)}); got {X.shape[-1]}")
+    if not np.all(np.isfinite(X)):
+        raise QueryError("state components must be finite numbers")
+    S = course_stages(result, stages, len(X))
+    last = len(result.problem.stages) - 1
+    regions = np.full(len(X), "lost", dtype="<U9")
+    steps = np.full(len(X), -1, dtype=np.int64)
+    next_stages = S.copy()
+    hits = np.full(len(X), -1, dtype=np.int64)
+    for s in np.unique(S).tolist():
+        rows = np.flatnonzero(S == s)
+        stage = result.stages[s]
+        tests: list[tuple[Hashable, Any, str, int]] = []
+        if s == last:
+            tests.append((("course", s, "L"), stage.leap, "goal", 0))
+        tests += [(("course", s, "O"), stage.obstacle, "obstacle", -1), (("course", s, "B"), stage.back, "obstacle", -1)]
+        tests += [(("course", s, "R", k), Rk, "reachable", k) for k, Rk in enumerate(stage.R[1:], start=1)]
+        tests.append((("course", s, "DL"), stage.deadlock, "deadlock", -1))
+        regions[rows], steps[rows], which = _classify_in_order(result, X[rows], tests)
+        first_obstacle = 1 if s == last else 0
+        hits[rows[which == first_obstacle]] = s
+        hits[rows[which == first_obstacle + 1]] = s - 1
+        XT = np.ascontiguousarray(X[rows].T)
+        inside = regions[rows] != "outside"
+        leap = np.zeros(len(rows), dtype=bool)
+        leap[inside] = _members(result, ("course", s, "L"), stage.leap, XT[:, inside])
+        next_stages[rows[leap]] = s + 1
+    return CourseClassification(S, regions, steps, next_stages, hits)
+
+
+def classify_course_state(result: CourseResult, stage: int, q: Sequence[float]) -> CourseState:
+    """:func:`classify_course_states` of one state of stage *stage*."""
+    return classify_course_states(result, stage, np.asarray(q, dtype=np.float64)[None, :])[0]
+
+
+def _course_target(result: CourseResult, s: int, k: int, leap: bool) -> _Target:
+    """Theorem 1's target per stage (:meth:`navreach.result.CourseResult.target`) with its cache key."""
+    into = s + 1 if leap and s + 1 < len(result.problem.stages) else s
+    return _Target(result.target(s, k, leap), ("course", into, k - 1), f"R^({into})_{k - 1}")
+
+
+def course_relation(result: CourseResult, s: int, q: Sequence[float], k: int, leap: bool) -> tuple[list, bool]:
+    """Theorem 1's relation per stage for a state q of stage s with ``min J = k >= 1``.
+
+    ``U_{(s,q),k} = {u in U : f(q, u) in R^(s)_{k-1}}``, or ``R^(s+1)_{k-1}`` when q is a
+    leap state (*leap*), in the format of :func:`control_relation` and widened as it is
+    in float mode.
+
+    Returns
+    -------
+    tuple
+        The relation and whether its target is the next stage's.  A state within the
+        float tolerance of the boundary of ``L_s`` may be in ``R^(s)_k`` by the part of
+        the recursion it is not classified by; when the relation of the part it is
+        classified by is empty, that of the other part is returned (and the flag says
+        which).
+    """
+    if k < 1:
+        raise QueryError(f"k = {k}: a state of P_0 has finished the course and needs no control")
+    controls = _relation_into(result, q, _course_target(result, s, k, leap).union)
+    if not controls and s + 1 < len(result.problem.stages) and not result.problem.arith.exact:
+        other = _relation_into(result, q, _course_target(result, s, k, not leap).union)
+        if other:
+            return other, not leap
+    return controls, leap
+
+
+def choose_course_control(result: CourseResult, s: int, q: Sequence[float], k: int, leap: bool, relation: list) -> ControlChoice:
+    """The robust choice for a state q of stage s with ``min J = k``, given its relation.
+
+    The control of *relation* whose next state ``f(q, u)`` is farthest from the boundary
+    of the stage's target (``R^(s)_{k-1}``, or ``R^(s+1)_{k-1}`` for a leap), by the same
+    rule and code as :func:`choose_control` for one obstacle.
+
+    Raises
+    ------
+    QueryError
+        When the relation is empty.
+    """
+    target = _course_target(result, s, k, leap)
+    if not relation:
+        raise QueryError(f"no control maps {list(q)} of stage {s} into {target.label}: it lies on the boundary of R^({s})_{k} within rounding")
+    return _choose_into(result, q, k, target, relation)
+
+
+def robust_course_control(result: CourseResult, s: int, q: Sequence[float]) -> ControlChoice:
+    """The robust control of a state q of stage s (:func:`robust_control` for a course).
+
+    Raises
+    ------
+    QueryError
+        When (s, q) is not a reachable state, or no control maps it into its target.
+    """
+    state = classify_course_state(result, s, q)
+    if state.region != "reachable":
+        raise QueryError(f"no robust control for a state in region {state.region!r}: it needs a reachable state (in some R^({s})_k)")
+    assert state.steps is not None
+    relation, leap = course_relation(result, s, q, state.steps, state.leap)
+    return choose_course_control(result, s, q, state.steps, leap, relation)
+
+
+def course_boundary_distance(result: CourseResult, s: int, j: int, points: Any) -> np.ndarray:
+    """The signed distance of each point to the boundary of ``R^(s)_j`` (as :func:`boundary_distance`)."""
+    return _distance_to(result, _Target(result.stages[s].R[j], ("course", s, j), f"R^({s})_{j}"), points)
+
+
+def course_boundary_segments(result: CourseResult, s: int, j: int) -> np.ndarray:
+    """The boundary of the planar union ``R^(s)_j`` as segments (as :func:`boundary_segments`)."""
+    if result.problem.system.n != 2:
+        raise OptionError("course_boundary_segments is for planar states (n = 2)")
+    return _boundary_of(result, _Target(result.stages[s].R[j], ("course", s, j), f"R^({s})_{j}"))

@@ -19,12 +19,35 @@ from typing import Any
 
 import numpy as np
 
-from .control import REGIONS, all_controls, choose_control, classify_states, control_relation
+from .control import (
+    COURSE_REGIONS,
+    REGIONS,
+    all_controls,
+    choose_control,
+    choose_course_control,
+    classify_course_states,
+    classify_states,
+    control_relation,
+    course_relation,
+)
 from .errors import QueryError
-from .result import ReachResult, refuse_course
+from .result import CourseResult, ReachResult
 from .vectors import Flaw, VectorFlaw, parse_vector
 
-__all__ = ["POINTS_CHUNK", "REGIONS", "StateReport", "iter_points_csv", "query_states", "read_points_csv"]
+__all__ = [
+    "POINTS_CHUNK",
+    "REGIONS",
+    "COURSE_REGIONS",
+    "STAGE_COLUMN",
+    "StateReport",
+    "iter_points_csv",
+    "iter_staged_points_csv",
+    "query_states",
+    "read_points_csv",
+]
+
+#: The optional column of a points file that gives each state's stage (obstacle courses).
+STAGE_COLUMN = "stage"
 
 
 @dataclass(frozen=True)
@@ -47,6 +70,12 @@ class StateReport:
     u
         For reachable states the robust choice of :func:`navreach.control.robust_control`
         (a float for a scalar control, a list of floats otherwise); None for the others.
+    stage, next_stage
+        For a state of an obstacle course: its stage s, and the stage of the next apex
+        (``s + 1`` for a leap state, n when the leap finishes the course; s otherwise).
+        None for a one-obstacle result, whose rows leave them out.  For a course,
+        ``steps`` counts the strides to the end of the whole course and ``region`` may be
+        ``deadlock`` (see :func:`navreach.control.classify_course_states`).
     """
 
     state: tuple[float, ...]
@@ -54,27 +83,49 @@ class StateReport:
     steps: int | None
     controls: list | None
     u: Any = None
+    stage: int | None = None
+    next_stage: int | None = None
 
     def to_json(self) -> dict:
-        """The JSON object ``navreach query`` prints."""
+        """The JSON object ``navreach query`` prints.
+
+        ``{"state", "region", "steps", "controls", "u"}``; for a state of a course
+        ``{"state", "stage", "region", "steps", "next_stage", "controls", "u"}``.
+        """
         u = list(self.u) if isinstance(self.u, tuple) else self.u
-        return {"state": list(self.state), "region": self.region, "steps": self.steps, "controls": self.controls, "u": u}
+        if self.stage is None:
+            return {"state": list(self.state), "region": self.region, "steps": self.steps, "controls": self.controls, "u": u}
+        return {
+            "state": list(self.state),
+            "stage": self.stage,
+            "region": self.region,
+            "steps": self.steps,
+            "next_stage": self.next_stage,
+            "controls": self.controls,
+            "u": u,
+        }
 
 
-def query_states(result: ReachResult, states: Any) -> list[StateReport]:
+def query_states(result: ReachResult | CourseResult, states: Any, stages: Any = None) -> list[StateReport]:
     """Classify each state (row of *states*) and give its control relation and robust u.
 
     The states are classified together (:func:`navreach.control.classify_states`); the
-    relation and the robust choice are then computed for each reachable state.
+    relation and the robust choice are then computed for each reachable state.  For an
+    obstacle course each state is of a stage, *stages* (one integer for all, or one per
+    state; default 0), and the relation and u are those of the stage
+    (:func:`navreach.control.course_relation`).  A one-obstacle result has the one stage
+    0, and its reports are the same whether *stages* is given or not.
 
     Raises
     ------
     QueryError
-        When a state has the wrong number of components or a non-finite one.
-    UnsupportedError
-        For an obstacle course (not yet supported).
+        When a state has the wrong number of components or a non-finite one, or a stage
+        is out of range.
     """
-    refuse_course(result, "query_states")
+    if isinstance(result, CourseResult):
+        return _query_course(result, states, 0 if stages is None else stages)
+    if stages is not None and np.any(np.asarray(stages) != 0):
+        raise QueryError(f"scenario {result.scenario.name!r} has one obstacle: its only stage is 0")
     rows = np.asarray(states, dtype=np.float64)
     classes = classify_states(result, rows)
     rows = rows.reshape(len(classes), result.problem.system.n)
@@ -93,6 +144,29 @@ def query_states(result: ReachResult, states: Any) -> list[StateReport]:
         else:
             controls = everything
         reports.append(StateReport(tuple(q), region, steps, controls, u))
+    return reports
+
+
+def _query_course(result: CourseResult, states: Any, stages: Any) -> list[StateReport]:
+    """:func:`query_states` for an obstacle course."""
+    rows = np.asarray(states, dtype=np.float64)
+    classes = classify_course_states(result, stages, rows)
+    rows = rows.reshape(len(classes), result.problem.system.n)
+    everything = all_controls(result)
+    reports = []
+    for i, q in enumerate(rows.tolist()):
+        state = classes[i]
+        u = None
+        if state.region == "outside":
+            controls = None
+        elif state.region == "reachable":
+            assert state.steps is not None
+            controls, leap = course_relation(result, state.stage, q, state.steps, state.leap)
+            if controls:
+                u = choose_course_control(result, state.stage, q, state.steps, leap, controls).u
+        else:
+            controls = everything
+        reports.append(StateReport(tuple(q), state.region, state.steps, controls, u, state.stage, state.next_stage))
     return reports
 
 
@@ -132,6 +206,32 @@ def iter_points_csv(path: str | Path, state_names: Sequence[str], chunk: int = P
     QueryError
         Naming the file and line when the file, the header or a value is wrong.
     """
+    for states, _ in _read_points(path, state_names, chunk, None):
+        yield states
+
+
+def iter_staged_points_csv(
+    path: str | Path, state_names: Sequence[str], stage_count: int, chunk: int = POINTS_CHUNK
+) -> Iterator[tuple[np.ndarray, np.ndarray | None]]:
+    """``(states, stages)`` of a points file that may have a ``stage`` column, *chunk* rows at a time.
+
+    As :func:`iter_points_csv`, and the header may also name the column ``stage``
+    (:data:`STAGE_COLUMN`): the stage of each state of an obstacle course of
+    *stage_count* stages, an integer from 0 to ``stage_count - 1``.  *stages* is an
+    integer array, or None when the file has no stage column.
+
+    Raises
+    ------
+    QueryError
+        Naming the file and line when the file, the header, a value or a stage is wrong.
+    """
+    yield from _read_points(path, state_names, chunk, stage_count)
+
+
+def _read_points(
+    path: str | Path, state_names: Sequence[str], chunk: int, stage_count: int | None
+) -> Iterator[tuple[np.ndarray, np.ndarray | None]]:
+    """The reader of both: a stage column is allowed when *stage_count* is given."""
     label = "<stdin>" if str(path) == "-" else str(path)
     try:
         if str(path) == "-":
@@ -150,11 +250,22 @@ def iter_points_csv(path: str | Path, state_names: Sequence[str], chunk: int = P
             header = next(reader, None)
             if header is None:
                 raise QueryError(f"{label}: empty points file; expected a header line {','.join(state_names)}")
-            order = _columns(label, [h.strip() for h in header], state_names)
+            names = [h.strip() for h in header]
+            stage_at = names.index(STAGE_COLUMN) if stage_count is not None and STAGE_COLUMN in names else None
+            if stage_at is not None:
+                names = names[:stage_at] + names[stage_at + 1 :]
+            order = _columns(label, names, state_names, stage_count is not None)
             rows: list[list[float]] = []
+            stages: list[int] = []
             for lineno, row in enumerate(reader, start=2):
                 if not row or all(not c.strip() for c in row):
                     continue
+                if stage_at is not None:
+                    assert stage_count is not None
+                    if len(row) != len(state_names) + 1:
+                        raise QueryError(f"{label}: line {lineno}: expected {len(state_names) + 1} values, got {len(row)}")
+                    stages.append(_stage_value(label, lineno, row[stage_at], stage_count))
+                    row = row[:stage_at] + row[stage_at + 1 :]
 
                 def bad(flaw: VectorFlaw, lineno: int = lineno, row: list[str] = row) -> QueryError:
                     if flaw.kind is Flaw.LENGTH:
@@ -166,18 +277,31 @@ def iter_points_csv(path: str | Path, state_names: Sequence[str], chunk: int = P
                 values = parse_vector(row, len(state_names), bad, text=True)
                 rows.append([values[j] for j in order])
                 if len(rows) == chunk:
-                    yield np.array(rows, dtype=np.float64)
-                    rows = []
+                    yield np.array(rows, dtype=np.float64), (np.array(stages, dtype=np.int64) if stage_at is not None else None)
+                    rows, stages = [], []
             if rows:
-                yield np.array(rows, dtype=np.float64)
+                yield np.array(rows, dtype=np.float64), (np.array(stages, dtype=np.int64) if stage_at is not None else None)
         except csv.Error as exc:
             raise QueryError(f"{label}: line {lineno + 1}: not CSV: {exc}") from None
         except UnicodeDecodeError as exc:
             raise QueryError(f"{label}: cannot read points file: not UTF-8 text ({exc.reason})") from None
 
 
-def _columns(label: str, header: list[str], state_names: Sequence[str]) -> list[int]:
-    """For each state component, the column holding it (the header names every one once)."""
+def _columns(label: str, header: list[str], state_names: Sequence[str], staged: bool = False) -> list[int]:
+    """For each state component, the column holding it (the header names every one once;
+    *header* is without the stage column)."""
     if sorted(header) != sorted(state_names) or len(set(header)) != len(header):
-        raise QueryError(f"{label}: line 1: header must name the columns {','.join(state_names)} (in any order); got {','.join(header)[:200]}")
+        also = f" and optionally {STAGE_COLUMN}" if staged else ""
+        raise QueryError(f"{label}: line 1: header must name the columns {','.join(state_names)}{also} (in any order); got {','.join(header)[:200]}")
     return [header.index(name) for name in state_names]
+
+
+def _stage_value(label: str, lineno: int, text: str, stage_count: int) -> int:
+    """The stage in the stage column of one line: an integer from 0 to ``stage_count - 1``."""
+    value = text.strip()
+    if not (value.isascii() and value.isdigit()) or len(value) > 6:
+        raise QueryError(f"{label}: line {lineno}: column {STAGE_COLUMN}: a stage is an integer from 0 to {stage_count - 1}; got {value[:40]!r}")
+    stage = int(value)
+    if stage >= stage_count:
+        raise QueryError(f"{label}: line {lineno}: column {STAGE_COLUMN}: stage {stage} is out of range (stages 0 to {stage_count - 1})")
+    return stage

@@ -182,6 +182,10 @@ class CourseResult:
         Wall-clock time of the computation (course recursion and the one-obstacle problems).
     navreach_version
         The navreach version that computed it.
+    cache
+        What readers derive from the sets once and reuse (as :attr:`ReachResult.cache`):
+        stacked halfspace rows and boundary segments of the stage sets.  Neither compared
+        nor stored.
     """
 
     scenario: Scenario
@@ -191,6 +195,7 @@ class CourseResult:
     max_steps: int
     seconds: float
     navreach_version: str
+    cache: dict[Any, Any] = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @property
     def stages(self) -> tuple[StageResult, ...]:
