@@ -37,6 +37,9 @@ run: $(STAMP)
 	$(BIN)/navreach compute scenarios/*.yaml -o $(OUT)
 	$(BIN)/navreach info $(OUT)/gap.h5
 	$(BIN)/navreach info $(OUT)/course-gap-hurdle.h5
+	$(BIN)/navreach query $(OUT)/course-gap-hurdle.h5 -- 0.45 0.9
+	$(BIN)/navreach simulate $(OUT)/course-gap-hurdle.h5 --start=-0.4,0.6
+	$(BIN)/navreach simulate $(OUT)/course-gap-hurdle.h5 --start=-0.4,0.6 --policy max-accel
 	$(BIN)/navreach query $(OUT)/gap.h5 -- -0.5 0.3
 	$(BIN)/navreach simulate $(OUT)/reversal.h5 --start 0.6,0.2
 	$(BIN)/navreach simulate $(OUT)/reversal.h5 --start 0.6,0.2 --policy max-accel

@@ -17,9 +17,13 @@
 # stage 1, the last stage, which is its own one-obstacle problem); with the hurdle at 3.0 m
 # it is 0.05.
 #
-# From the documented start at the end (x = -0.5 m at 0.3 m/s) the course takes 7 strides
-# (the gap alone would take 5).  From x = 0.45 m at 0.9 m/s the gap alone is crossed in one
-# stride, but that state is in the deadlock set: the course can no longer be finished.
+# From the documented start at the end (x = -0.4 m at 0.6 m/s) the course takes 5 strides
+# (the gap alone would take 3): navreach brakes before the gap and again between the
+# obstacles, while accelerating at the maximum (max-accel) clears the gap at 0.9 m/s,
+# lands in the deadlock set and hits the hurdle.  From x = -0.5 m at 0.3 m/s the course
+# takes 7 strides (the gap alone 5).  From x = 0.45 m at 0.9 m/s the gap alone is crossed
+# in one stride, but that state is in the deadlock set: the course can no longer be
+# finished.
 name: course-gap-hurdle
 description: The paper's gap, then its hurdle 0.7 m further on
 gravity: 9.81                    # optional, m/s^2, must be > 0
@@ -35,4 +39,4 @@ task:
     - {name: gap, direction: 1, segments: [[[1.0, 0.32], [1.3, 0.32]]]}
     - {name: hurdle, direction: 1, segments: [[[2.0, 0.57], [2.1, 0.57]]]}
 terrain: [[-1.5, 0.0], [1.0, 0.0], [1.0, -0.6], [1.3, -0.6], [1.3, 0.0], [2.0, 0.0], [2.0, 0.25], [2.1, 0.25], [2.1, 0.0], [4.5, 0.0]]   # optional, figures only
-start: {x: -0.5, xdot: 0.3}      # the course takes 7 strides
+start: {x: -0.4, xdot: 0.6}      # the course takes 5 strides; max-accel hits the hurdle

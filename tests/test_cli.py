@@ -771,7 +771,7 @@ def test_simulate_noise_mode_without_trials_keeps_the_run_file(tmp_path: Path, r
     lines = _ok_lines(invoke("simulate", robust_h5["robust"], _start_option(q), "--noise", "W", "--noise-mode", "adversarial", "-o", target))
     run = run_closed_loop(stored, q, noise="W", noise_mode="adversarial")
     data = json.loads(target.read_text(encoding="utf-8"))
-    assert list(data) == ["format", "policy", "start", "apex_states", "controls", "outcome", "strides", "scenario", "scenario_sha256", "noise", "noise_mode", "seed", "trial"]
+    assert list(data) == ["format", "policy", "start", "apex_states", "controls", "outcome", "strides", "scenario", "scenario_sha256", "noise", "noise_mode", "seed", "trial", "stages", "hit"]
     assert data["noise"] == "W" and data["noise_mode"] == "adversarial" and data["scenario_sha256"] == stored.scenario.sha256
     assert data == run.to_json() and run.outcome == "goal" and run.strides <= 3
     assert len(lines) == run.strides + 2 and lines[0].startswith("stride 0: x=") and lines[-1].startswith("outcome: goal after")
@@ -1164,13 +1164,11 @@ def test_validate_a_course() -> None:
 @pytest.mark.parametrize(
     "command",
     [
-        ["simulate", "{h5}", "--start", "0.0,0.3", "-o", "{out}/run.json"],
-        ["simulate", "{h5}", "--start", "0.0,0.3", "--trials", "3"],
         ["plot", "{h5}", "-o", "{out}/c.png"],
         ["plot", "{tiny}", "--compare", "{h5}", "-o", "{out}/c.png"],
         ["export-firmware", "{h5}", "-o", "{out}/fw"],
     ],
-    ids=["simulate", "trials", "plot", "plot-compare", "export-firmware"],
+    ids=["plot", "plot-compare", "export-firmware"],
 )
 def test_commands_not_yet_for_courses_refuse_them(tmp_path: Path, course_h5: Path, tiny_h5: Path, command: list[str]) -> None:
     args = [a.format(h5=course_h5, tiny=tiny_h5, out=tmp_path) for a in command]

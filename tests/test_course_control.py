@@ -31,20 +31,12 @@ from navreach.control import (
 from navreach.errors import QueryError
 from navreach.query import query_states
 
-from texts import TINY_YAML, bundled
+from texts import TINY_YAML, as_course, bundled
 
 COURSE_YAML = bundled("course-gap-hurdle")
 
 #: States this close to a set boundary are not sampled (the float tolerance band).
 NEAR = 1e-6
-
-
-def as_course(text: str) -> str:
-    """A one-obstacle hopper scenario written as a course of that one obstacle."""
-    doc = yaml.safe_load(text)
-    task = doc["task"]
-    task["obstacles"] = [{"direction": task.pop("direction"), "segments": task.pop("obstacle")}]
-    return yaml.safe_dump(doc, sort_keys=False)
 
 
 def apex_map(text: str) -> tuple[np.ndarray, np.ndarray, float, float]:

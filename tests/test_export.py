@@ -296,3 +296,57 @@ def test_cli_export_errors(tiny_file: Path, tmp_path: Path) -> None:
     write_result(compute_reach(parse_scenario(CUBE_YAML)), cube)
     assert_error(_invoke("export", cube, "-o", tmp_path / "cube.geojson"), "needs a planar state (2 components); scenario 'cube' has 3; json works in any dimension")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cube.h5", "fake.h5"]
+
+
+# --------------------------------------------------------------------------------------
+# Obstacle courses: every stage's sets, with the stage
+
+
+def _shoelace(V: np.ndarray) -> float:
+    x, y = V[:, 0], V[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+
+
+def test_a_course_exports_every_stage_set_with_its_stage(tmp_path: Path, course_of) -> None:
+    from navreach.export import COURSE_CSV_COLUMNS
+
+    from texts import bundled
+
+    course = course_of(bundled("course-gap-hurdle"), "float")
+    data = json.loads(format_sets(course, "json"))
+    assert data["K"] == course.sets.K and [s["obstacle"] for s in data["stages"]] == ["gap", "hurdle"]
+    assert data["sets"][0]["set"] == "D" and data["sets"][0]["stage"] is None
+    by_key: dict[tuple[str, int | None, int | None], list[dict]] = defaultdict(list)
+    for entry in data["sets"]:
+        assert list(entry)[:3] == ["set", "stage", "k"]
+        by_key[(entry["set"], entry["stage"], entry["k"])].append(entry)
+    for stage in course.stages:
+        s = stage.index
+        named = {"G": stage.goal, "O": stage.obstacle, "B": stage.back, "A": stage.avoid, "L": stage.leap, "DL": stage.deadlock}
+        named |= {f"R{k}": Rk for k, Rk in enumerate(stage.R)} | {f"P{k}": Pk for k, Pk in enumerate(stage.P)}
+        for name, union in named.items():
+            family, k = (name[0], int(name[1:])) if name[0] in "RP" and name[1:].isdigit() else (name, None)
+            entries = by_key.get((family, s, k), [])
+            assert len(entries) == len(union.pieces), (name, s)
+            # The polygons hold the areas of the sets (counter-clockwise, so positive).
+            area = sum(_shoelace(np.array(e["vertices"])) for e in entries)
+            assert area == pytest.approx(union.volume(), abs=1e-9), (name, s)
+    assert sum(len(v) for v in by_key.values()) == len(exported_pieces(course))
+    assert by_key[("DL", 0, None)] and not by_key.get(("DL", 1, None))
+    rows = list(csv.reader(io.StringIO(format_sets(course, "csv"))))
+    assert rows[0] == [*COURSE_CSV_COLUMNS, "x", "xdot"] and rows[1][:3] == ["D", "", ""]
+    assert {(r[0], r[1]) for r in rows[1:]} >= {("DL", "0"), ("R", "1"), ("L", "1"), ("B", "1")}
+    geo = json.loads(format_sets(course, "geojson"))
+    assert geo["features"][1]["properties"]["stage"] == 0 and geo["navreach"]["stages"][1]["obstacle"] == "hurdle"
+    # The command writes it too.
+    h5 = tmp_path / "course.h5"
+    write_result(course, h5)
+    done = runner.invoke(app, ["export", str(h5), "-o", str(tmp_path / "course.geojson")])
+    assert done.exit_code == 0, done.stderr
+    assert json.loads((tmp_path / "course.geojson").read_text(encoding="utf-8")) == geo
+
+
+def test_one_obstacle_exports_have_no_stage(tiny: ReachResult) -> None:
+    data = json.loads(format_sets(tiny, "json"))
+    assert "stages" not in data and all("stage" not in entry for entry in data["sets"])
+    assert format_sets(tiny, "csv").splitlines()[0] == ",".join([*CSV_COLUMNS, "x", "xdot"])

@@ -61,7 +61,29 @@ def test_run_help(flag: str) -> None:
     assert done.exit_code == 0 and "SCENARIO" in done.stdout
 
 
-def test_run_refuses_an_obstacle_course_before_computing(tmp_path: Path) -> None:
-    done = runner.invoke(app, ["run", str(SCENARIOS / "course-gap-hurdle.yaml"), "-o", str(tmp_path / "out")])
-    assert_error(done, "navreach run is not yet supported for obstacle courses")
-    assert not (tmp_path / "out").exists()
+def test_run_on_an_obstacle_course_writes_the_result_and_both_runs(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    done = runner.invoke(app, ["run", str(SCENARIOS / "course-gap-hurdle.yaml"), "-o", str(out), "--dpi", "40"])
+    assert done.exit_code == 0, done.stderr
+    lines = done.stdout.splitlines()
+    stem = "course-gap-hurdle"
+    assert f"  navreach: goal after 5 strides -> {out / (stem + '-navreach.json')}" in lines
+    assert f"  max-accel: obstacle (hurdle) after 4 strides -> {out / (stem + '-max-accel.json')}" in lines
+    runs = {p: json.loads((out / f"{stem}-{p}.json").read_text()) for p in ("navreach", "max-accel")}
+    assert runs["navreach"]["stages"] == [0, 0, 0, 0, 1, 1] and runs["max-accel"]["hit"] == "hurdle"
+    assert read_result(out / f"{stem}.h5").scenario.name == stem
+    figure = out / f"{stem}.png"
+    # The figure where plotting takes a course; otherwise one line says why it was left out.
+    if figure.exists():
+        assert lines[-1] == f"  figure -> {figure}"
+    else:
+        assert lines[-1].startswith("  figure skipped: ") and sorted(p.name for p in out.iterdir()) == [
+            f"{stem}-max-accel.json",
+            f"{stem}-navreach.json",
+            f"{stem}.h5",
+        ]
+
+
+def test_the_baseline_of_a_course_accelerates_in_its_direction() -> None:
+    text = (SCENARIOS / "course-gap-hurdle.yaml").read_text(encoding="utf-8")
+    assert baseline_policy(parse_scenario(text)) == "max-accel"

@@ -38,6 +38,7 @@ V1_KEYS = ["policy", "start", "apex_states", "controls", "outcome", "strides"]
 
 #: The keys of a run file of format 2, in order.
 V2_KEYS = ["format", *V1_KEYS, "scenario", "scenario_sha256", "noise", "noise_mode", "seed", "trial"]
+V3_KEYS = [*V2_KEYS, "stages", "hit"]
 
 
 GOOD_RUN = {"policy": "navreach", "start": [0.0, 0.5], "apex_states": [[0.0, 0.5], [0.5, 0.5]], "controls": [0.0], "outcome": "max-strides", "strides": 1}
@@ -88,8 +89,9 @@ def test_write_run_records_the_scenario_the_noise_and_the_seed(tmp_path: Path, g
     path = tmp_path / "run.json"
     write_run(run, path)
     data = json.loads(path.read_text(encoding="utf-8"))
-    assert list(data) == V2_KEYS and data == run.to_json()
-    assert data["format"] == RUN_FORMAT == 2 and data["policy"] == "navreach" and data["start"] == list(GAP_START)
+    assert list(data) == V3_KEYS and data == run.to_json()
+    assert data["stages"] == [0] * len(data["apex_states"]) and data["hit"] is None
+    assert data["format"] == RUN_FORMAT == 3 and data["policy"] == "navreach" and data["start"] == list(GAP_START)
     assert data["strides"] == len(data["controls"]) == len(data["apex_states"]) - 1
     assert data["scenario"] == "gap" and data["scenario_sha256"] == gap.scenario.sha256
     assert data["noise"] == [0.002, 0.001] and data["noise_mode"] == "uniform" and data["seed"] == 4 and data["trial"] is None
@@ -112,7 +114,8 @@ def test_write_summary(tmp_path: Path, gap: ReachResult) -> None:
     path = tmp_path / "trials.json"
     write_summary(s, path)
     data = json.loads(path.read_text(encoding="utf-8"))
-    assert data == s.to_json() and data["format"] == SUMMARY_FORMAT == 2
+    assert data == s.to_json() and data["format"] == SUMMARY_FORMAT == 3
+    assert data["start_stage"] == 0 and data["hits"] == {}
     assert data["scenario"] == "gap" and data["scenario_sha256"] == gap.scenario.sha256
     assert [p.name for p in tmp_path.iterdir()] == ["trials.json"]
     with pytest.raises(NavreachError, match="does not exist"):
@@ -173,10 +176,46 @@ def test_a_format_1_run_file_still_reads() -> None:
     assert (run.scenario, run.scenario_sha256, run.noise, run.noise_mode, run.seed, run.trial) == (None,) * 6
     noisy = read_run(FIXTURES / "run-v1-gap-robust-nominal-noise.json")
     assert noisy.noise == (0.01, 0.01) and noisy.seed == 2 and noisy.noise_mode is None and noisy.outcome == "lost"
-    # Written again, an old run becomes format 2 with what it does not know left null.
+    # Written again, an old run becomes format 3 with what it does not know left null.
     again = run.to_json()
-    assert list(again) == V2_KEYS and again["format"] == 2 and again["scenario_sha256"] is None
+    assert list(again) == V3_KEYS and again["format"] == 3 and again["scenario_sha256"] is None
     assert {key: again[key] for key in V1_KEYS} == data
+    assert again["stages"] == [0] * 6 and again["hit"] is None
+
+
+def test_a_format_2_run_file_still_reads_as_a_run_of_stage_0() -> None:
+    path = FIXTURES / "run-v2-reversal-navreach.json"
+    data = json.loads(path.read_text(encoding="utf-8"))
+    assert list(data) == V2_KEYS and data["format"] == 2  # the fixture is an old file
+    run = read_run(path)
+    assert run.stages == [0] * 7 and run.hit is None and run.outcome == "goal" and run.strides == 6
+    again = run.to_json()
+    assert {key: again[key] for key in V2_KEYS if key != "format"} == {key: data[key] for key in V2_KEYS if key != "format"}
+    # Stages and hit are format 3's: a format-2 file that has them is read without them.
+    assert parse_run({**data, "stages": [1] * 7}).stages == [0] * 7
+
+
+@pytest.mark.parametrize(
+    ("edit", "fragment"),
+    [
+        ({"stages": [0, 1]}, "'stages' must be a list of 3 integers >= 0, one per apex state"),
+        ({"stages": [0, 0, -1]}, "'stages' must be a list of 3 integers >= 0"),
+        ({"stages": [0, 0.5, 1]}, "'stages' must be a list of 3 integers >= 0"),
+        ({"stages": [1, 0, 0]}, "'stages' must stay or go up by one"),
+        ({"stages": [0, 2, 2]}, "'stages' must stay or go up by one"),
+        ({"hit": 3}, "'hit' must be a string"),
+        ({"hit": "gap"}, "'hit' names an obstacle, but the outcome is goal"),
+    ],
+    ids=["short", "negative", "fraction", "down", "skip", "hit-number", "hit-without-obstacle"],
+)
+def test_bad_stages_of_a_format_3_run_are_one_line_errors(tmp_path: Path, edit: dict, fragment: str) -> None:
+    data = {"format": 3, "policy": "navreach", "start": [0.0, 0.5], "apex_states": [[0.0, 0.5], [0.5, 0.5], [1.0, 0.5]],
+            "controls": [0.0, 0.0], "outcome": "goal", "stages": [0, 0, 1], "hit": None}
+    assert parse_run(data).stages == [0, 0, 1]
+    path = _write(tmp_path / "run.json", {**data, **edit})
+    with pytest.raises(FormatError) as info:
+        read_run(path)
+    _one_line(info, path, fragment)
 
 
 @pytest.mark.parametrize(
@@ -206,7 +245,7 @@ def test_a_format_1_run_file_still_reads() -> None:
         ({**GOOD_RUN, "scenario_sha256": "abc"}, "'scenario_sha256' must be 64 lowercase hexadecimal digits"),
         ({**GOOD_RUN, "format": 0}, "'format' must be an integer >= 1; got 0"),
         ({**GOOD_RUN, "format": "2"}, "'format' must be an integer >= 1; got '2'"),
-        ({**GOOD_RUN, "format": 3}, "run format 3 is newer than this navreach reads (up to 2)"),
+        ({**GOOD_RUN, "format": 4}, "run format 4 is newer than this navreach reads (up to 3)"),
         ({**GOOD_RUN, "format": 10**4000}, "run format 100000000000000000...0000000000000000000 is newer"),
     ],
 )

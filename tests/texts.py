@@ -65,3 +65,13 @@ max_steps: 1
 def bundled(name: str) -> str:
     """The text of the bundled scenario *name* (file stem)."""
     return (SCENARIOS / f"{name}.yaml").read_text(encoding="utf-8")
+
+
+def as_course(text: str) -> str:
+    """A one-obstacle hopper scenario written as a course of that one obstacle."""
+    import yaml
+
+    doc = yaml.safe_load(text)
+    task = doc["task"]
+    task["obstacles"] = [{"direction": task.pop("direction"), "segments": task.pop("obstacle")}]
+    return yaml.safe_dump(doc, sort_keys=False)

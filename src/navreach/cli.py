@@ -211,10 +211,14 @@ def run_command(
     def action() -> None:
         done = run_scenario(scenario, output, arithmetic.value, dpi)
         out.print(f"{scenario} -> {done.result}", markup=False)
-        for policy, path, outcome, strides in done.runs:
+        for i, (policy, path, outcome, strides) in enumerate(done.runs):
             count = f"{strides} stride" + ("" if strides == 1 else "s")
-            out.print(f"  {policy}: {outcome} after {count} -> {path}", markup=False)
-        out.print(f"  figure -> {done.figure}", markup=False)
+            hit = f" ({done.hits[i]})" if i < len(done.hits) and done.hits[i] is not None else ""
+            out.print(f"  {policy}: {outcome}{hit} after {count} -> {path}", markup=False)
+        if done.figure is None:
+            out.print(f"  {done.note}", markup=False)
+        else:
+            out.print(f"  figure -> {done.figure}", markup=False)
 
     _run(action)
 
@@ -574,17 +578,29 @@ def simulate(
     output: Path | None = typer.Option(
         None, "-o", "--output", help="Write the run as JSON to this file (with --trials: the summary)."
     ),
+    stage: int | None = typer.Option(
+        None, "--stage", metavar="S", help="The stage of the start state in an obstacle course (0 to n-1). Default: the scenario's start.stage, else 0."
+    ),
 ) -> None:
     """Run the closed loop apex to apex from a start state, one line per stride.
 
+    An obstacle course is run stage by stage, to the end of the course.
     With --trials N: N runs under the same noise, each with its own seeded stream, and a summary instead of the strides.
     """
     from .runs import write_run, write_summary
     from .simulate import simulate as run_closed_loop
 
     def action() -> None:
+        from .problem import CourseProblem
+        from .store import read_result
+
         refuse_inputs_as_outputs([output] if output is not None else [], [result_file])
-        result = _read_one_obstacle(result_file, "simulate")
+        result = read_result(result_file)
+        course = isinstance(result.problem, CourseProblem)
+        count = len(result.problem.stages) if isinstance(result.problem, CourseProblem) else 1
+        if stage is not None and not 0 <= stage < count:
+            kind = f"a course of {count} obstacles has stages 0 to {count - 1}" if count > 1 else "a one-obstacle result has the one stage 0"
+            raise typer.BadParameter(f"stage {stage} is out of range: {kind}", param_hint="--stage")
         names = result.scenario.state_names
         if start is not None:
             q = _numbers(start, "--start", names)
@@ -594,21 +610,22 @@ def simulate(
             raise QueryError(f"scenario {result.scenario.name!r} has no start key: give --start {','.join(n.upper() for n in names)}")
         amplitude = _noise_option(noise, names)
         if trials is not None:
-            summary = _trials_with_progress(result, q, policy.value, trials, steps, amplitude, seed, noise_mode.value)
+            summary = _trials_with_progress(result, q, policy.value, trials, steps, amplitude, seed, noise_mode.value, stage)
             if output is not None:
                 write_summary(summary, output)  # before any output, so that a failure prints one line only
             for line in _summary_lines(summary, names):
                 out.print(line, markup=False)
             return
-        run = run_closed_loop(result, q, policy.value, steps, amplitude, seed, noise_mode=noise_mode.value)
+        run = run_closed_loop(result, q, policy.value, steps, amplitude, seed, noise_mode=noise_mode.value, stage=stage)
         if output is not None:
             write_run(run, output)  # before any output, so that a failure prints one line only
-        for stride in run.records:
-            out.print(_stride_line(stride, names), markup=False)
-        count = f"{run.strides} stride" + ("" if run.strides == 1 else "s")
+        for record in run.records:
+            out.print(_stride_line(record, names, course), markup=False)
+        strides = f"{run.strides} stride" + ("" if run.strides == 1 else "s")
         margins = [s.margin for s in run.records if s.margin is not None]
         least = f"; smallest margin {min(margins):.4g}" if margins else ""
-        out.print(f"outcome: {run.outcome} after {count}{least}", markup=False)
+        hit = f" ({run.hit})" if run.hit is not None else ""
+        out.print(f"outcome: {run.outcome}{hit} after {strides}{least}", markup=False)
 
     _run(action)
 
@@ -624,16 +641,16 @@ def _noise_option(text: str | None, names):
     return _numbers(text, "--noise", names)
 
 
-def _trials_with_progress(result, q, policy: str, trials: int, steps, noise, seed: int, noise_mode: str):
+def _trials_with_progress(result, q, policy: str, trials: int, steps, noise, seed: int, noise_mode: str, stage: int | None = None):
     from .simulate import simulate_trials
 
     if not err.is_terminal:
-        return simulate_trials(result, q, policy, trials, steps, noise, seed, noise_mode)
+        return simulate_trials(result, q, policy, trials, steps, noise, seed, noise_mode, stage=stage)
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     with Progress(TextColumn("trials"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=err, transient=True) as bar:
         task = bar.add_task("trials", total=trials)
-        return simulate_trials(result, q, policy, trials, steps, noise, seed, noise_mode, on_trial=lambda i, run: bar.update(task, completed=i + 1))
+        return simulate_trials(result, q, policy, trials, steps, noise, seed, noise_mode, on_trial=lambda i, run: bar.update(task, completed=i + 1), stage=stage)
 
 
 def _summary_lines(summary, names) -> list[str]:
@@ -654,14 +671,18 @@ def _summary_lines(summary, names) -> list[str]:
     else:
         strides = "- (no trial reached G)"
     margin = "-" if summary.worst_margin is None else f"{summary.worst_margin:.6g}"
-    return [
-        f"trials: {summary.trials} from {start}, policy {summary.policy}, {summary.sets} sets, at most {summary.steps} strides",
+    stage = f" (stage {summary.start_stage})" if summary.start_stage else ""
+    lines = [
+        f"trials: {summary.trials} from {start}{stage}, policy {summary.policy}, {summary.sets} sets, at most {summary.steps} strides",
         f"noise: {noise}, seed {summary.seed}",
         f"outcomes: {counts}",
         f"success rate: {summary.success_rate:.3f} ({goal} of {summary.trials} reach G)",
         f"strides to G: {strides}",
         f"worst margin: {margin}",
     ]
+    if summary.hit_counts:
+        lines.insert(3, "obstacles hit: " + ", ".join(f"{name} {count}" for name, count in summary.hit_counts.items()))
+    return lines
 
 
 def _numbers(text: str, option: str, names) -> list[float]:
@@ -678,8 +699,10 @@ def _numbers(text: str, option: str, names) -> list[float]:
     return list(parse_vector(parts, len(names), bad, text=True))
 
 
-def _stride_line(stride, names) -> str:
+def _stride_line(stride, names, course: bool = False) -> str:
     state = " ".join(f"{name}={value:.4f}" for name, value in zip(names, stride.state))
+    if course:
+        state = f"stage={stride.stage} {state}"
     steps = "-" if stride.steps is None else str(stride.steps)
     if stride.u is None:
         u = "-"
@@ -800,7 +823,9 @@ def export(
     def action() -> None:
         if not streamed:
             refuse_inputs_as_outputs([target], [result_file])
-        result = _read_one_obstacle(result_file, "export")
+        from .store import read_result
+
+        result = read_result(result_file)
         count = export_sets(result, target, chosen)
         if not streamed:
             pieces = f"{count} piece" + ("" if count == 1 else "s")

@@ -11,6 +11,11 @@ them without reading HDF5.  ``docs/export-formats.md`` specifies the three forma
 - ``geojson``: a FeatureCollection of Polygons whose coordinates are the state ``(x,
   xdot)``, not longitude and latitude.
 
+An obstacle course (:class:`~navreach.result.CourseResult`) writes D, then for each stage
+s its sets G, O, B, A and L (``G_{s+1}``, ``O_{s+1}``, ``B_s``, ``A_s``, ``L_s``), every
+``R^(s)_k`` and ``P^(s)_k``, and its deadlock set DL, each piece with its stage as well
+(a ``stage`` key, column or property that one-obstacle exports do not have).
+
 CSV and GeoJSON describe polygons, so they need a planar state (two components).  The
 vertices of a planar piece are counter-clockwise.  Numbers are the doubles of the result
 (an exact result's rationals rounded to the nearest double), written in the shortest
@@ -34,9 +39,9 @@ import numpy as np
 from .choices import ExportFormat, choice_values
 from .errors import NavreachError, OptionError
 from .files import atomic_output
-from .result import ReachResult
+from .result import CourseResult, ReachResult
 
-__all__ = ["EXPORT_FORMAT", "FORMATS", "SUFFIXES", "ExportedPiece", "exported_pieces", "format_sets", "export_sets"]
+__all__ = ["EXPORT_FORMAT", "FORMATS", "SUFFIXES", "CSV_COLUMNS", "COURSE_CSV_COLUMNS", "ExportedPiece", "exported_pieces", "format_sets", "export_sets"]
 
 #: The version of the layout of every export format (a reader checks it).
 EXPORT_FORMAT = 1
@@ -49,6 +54,9 @@ SUFFIXES = {".json": ExportFormat.JSON.value, ".csv": ExportFormat.CSV.value, ".
 
 #: The leading columns of the CSV format; the state's names follow.
 CSV_COLUMNS = ("set", "k", "piece", "vertex")
+
+#: The leading columns of the CSV format of an obstacle course.
+COURSE_CSV_COLUMNS = ("set", "stage", "k", "piece", "vertex")
 
 #: Said in every GeoJSON file, since GIS tools take the first two coordinates for
 #: longitude and latitude.
@@ -74,6 +82,10 @@ class ExportedPiece:
         Float array ``(m, n)``; counter-clockwise for a planar state.
     A, b
         Its facets ``A x <= b`` as floats (redundant rows removed).
+    stage
+        For an obstacle course, the stage s of a stage's set (None for D and for one
+        obstacle); the set is then also ``B``, ``A``, ``L`` or ``DL`` (see the module
+        docstring).
     """
 
     set: str
@@ -82,15 +94,33 @@ class ExportedPiece:
     vertices: np.ndarray
     A: np.ndarray
     b: np.ndarray
+    stage: int | None = None
 
 
-def exported_pieces(result: ReachResult) -> list[ExportedPiece]:
+def exported_pieces(result: ReachResult | CourseResult) -> list[ExportedPiece]:
     """Every piece of the sets of *result*, in the order the formats write them.
 
     D, G and O first, then the family ``R_0 .. R_K`` (robust: ``C_0 .. C_K``, then
     ``E_0 .. E_K``), then ``P_0 .. P_K``; within a set, its pieces in stored order.  An
-    empty set has no pieces and so no entries.
+    empty set has no pieces and so no entries.  An obstacle course: D, then stage by
+    stage G, O, B, A, L, ``R^(s)_0 .. R^(s)_K``, ``P^(s)_0 .. P^(s)_K`` and DL.
     """
+    if isinstance(result, CourseResult):
+        out = [_piece("D", None, 0, result.problem.domain)]
+        for stage in result.stages:
+            s = stage.index
+            stage_sets: list[tuple[str, int | None, Any]] = [
+                ("G", None, stage.goal.pieces),
+                ("O", None, stage.obstacle.pieces),
+                ("B", None, stage.back.pieces),
+                ("A", None, stage.avoid.pieces),
+                ("L", None, stage.leap.pieces),
+            ]
+            stage_sets += [("R", k, Rk.pieces) for k, Rk in enumerate(stage.R)]
+            stage_sets += [("P", k, Pk.pieces) for k, Pk in enumerate(stage.P)]
+            stage_sets.append(("DL", None, stage.deadlock.pieces))
+            out += [_piece(name, k, i, p, s) for name, k, pieces in stage_sets for i, p in enumerate(pieces)]
+        return out
     pb = result.problem
     families: list[tuple[str, int | None, Any]] = [("D", None, [pb.domain]), ("G", None, pb.goal.pieces), ("O", None, pb.obstacle.pieces)]
     if result.robust:
@@ -102,14 +132,14 @@ def exported_pieces(result: ReachResult) -> list[ExportedPiece]:
     return [_piece(name, k, i, p) for name, k, pieces in families for i, p in enumerate(pieces)]
 
 
-def _piece(name: str, k: int | None, index: int, p: Any) -> ExportedPiece:
+def _piece(name: str, k: int | None, index: int, p: Any, stage: int | None = None) -> ExportedPiece:
     facets = p.reduced()
     V = np.asarray(facets.vertices).astype(np.float64).reshape(-1, p.dim)
     if p.dim == _PLANAR and _signed_area(V) < 0:
         V = V[::-1]
     A = np.asarray(facets.A).astype(np.float64).reshape(-1, p.dim)
     b = np.asarray(facets.b).astype(np.float64).reshape(-1)
-    return ExportedPiece(name, k, index, V, A, b)
+    return ExportedPiece(name, k, index, V, A, b, stage)
 
 
 def _signed_area(V: np.ndarray) -> float:
@@ -117,7 +147,7 @@ def _signed_area(V: np.ndarray) -> float:
     return float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))) / 2.0
 
 
-def format_sets(result: ReachResult, fmt: str) -> str:
+def format_sets(result: ReachResult | CourseResult, fmt: str) -> str:
     """The text of the sets of *result* in the format *fmt* (``json``, ``csv`` or
     ``geojson``), as :func:`export_sets` writes it.
 
@@ -144,7 +174,7 @@ def format_sets(result: ReachResult, fmt: str) -> str:
     return _render(result, fmt)[0]
 
 
-def _render(result: ReachResult, fmt: str) -> tuple[str, int]:
+def _render(result: ReachResult | CourseResult, fmt: str) -> tuple[str, int]:
     """The text of :func:`format_sets` and the number of pieces in it."""
     if fmt not in FORMATS:
         raise OptionError(f"unknown export format {fmt!r}; expected one of: {', '.join(FORMATS)}")
@@ -163,7 +193,7 @@ def _render(result: ReachResult, fmt: str) -> tuple[str, int]:
     return text, len(pieces)
 
 
-def export_sets(result: ReachResult, path: str | os.PathLike[str], fmt: str) -> int:
+def export_sets(result: ReachResult | CourseResult, path: str | os.PathLike[str], fmt: str) -> int:
     """Write the sets of *result* to *path* in the format *fmt*; return the number of
     pieces written.
 
@@ -208,9 +238,9 @@ def _floats(X: np.ndarray) -> list[Any]:
     return (X + 0.0).tolist()
 
 
-def _provenance(result: ReachResult) -> dict[str, Any]:
+def _provenance(result: ReachResult | CourseResult) -> dict[str, Any]:
     sc = result.scenario
-    return {
+    meta: dict[str, Any] = {
         "format": EXPORT_FORMAT,
         "navreach_version": result.navreach_version,
         "scenario": sc.name,
@@ -221,37 +251,49 @@ def _provenance(result: ReachResult) -> dict[str, Any]:
         "state_names": list(sc.state_names),
         "units": list(sc.units),
     }
+    if isinstance(result, CourseResult):
+        # An obstacle course: its stages, each named by the obstacle it crosses.
+        meta["stages"] = [{"stage": stage.index, "obstacle": stage.name, "direction": stage.problem.direction} for stage in result.stages]
+    return meta
 
 
-def _json_text(result: ReachResult, pieces: list[ExportedPiece]) -> str:
+def _json_text(result: ReachResult | CourseResult, pieces: list[ExportedPiece]) -> str:
     sets = [
-        {"set": p.set, "k": p.k, "piece": p.piece, "vertices": _floats(p.vertices), "A": _floats(p.A), "b": _floats(p.b)}
+        {"set": p.set, **_stage_key(result, p), "k": p.k, "piece": p.piece, "vertices": _floats(p.vertices), "A": _floats(p.A), "b": _floats(p.b)}
         for p in pieces
     ]
     return json.dumps({**_provenance(result), "sets": sets}, allow_nan=False) + "\n"
 
 
-def _csv_text(result: ReachResult, pieces: list[ExportedPiece]) -> str:
+def _stage_key(result: ReachResult | CourseResult, p: ExportedPiece) -> dict[str, Any]:
+    """``{"stage": s}`` for a piece of an obstacle course (null for D), nothing otherwise."""
+    return {"stage": p.stage} if isinstance(result, CourseResult) else {}
+
+
+def _csv_text(result: ReachResult | CourseResult, pieces: list[ExportedPiece]) -> str:
     names = list(result.scenario.state_names)
-    clash = sorted(set(names) & set(CSV_COLUMNS))
+    course = isinstance(result, CourseResult)
+    columns = COURSE_CSV_COLUMNS if course else CSV_COLUMNS
+    clash = sorted(set(names) & set(columns))
     if clash:
-        raise NavreachError(f"cannot write csv: the state component {clash[0]!r} has the name of a column of the format ({', '.join(CSV_COLUMNS)})")
+        raise NavreachError(f"cannot write csv: the state component {clash[0]!r} has the name of a column of the format ({', '.join(columns)})")
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow([*CSV_COLUMNS, *names])
-    for row in _csv_rows(pieces):
+    writer.writerow([*columns, *names])
+    for row in _csv_rows(pieces, course):
         writer.writerow(row)
     return buffer.getvalue()
 
 
-def _csv_rows(pieces: list[ExportedPiece]) -> Iterator[list[Any]]:
+def _csv_rows(pieces: list[ExportedPiece], course: bool = False) -> Iterator[list[Any]]:
     for p in pieces:
         k = "" if p.k is None else p.k
+        stage = ["" if p.stage is None else p.stage] if course else []
         for i, vertex in enumerate(_floats(p.vertices)):
-            yield [p.set, k, p.piece, i, *vertex]
+            yield [p.set, *stage, k, p.piece, i, *vertex]
 
 
-def _geojson_text(result: ReachResult, pieces: list[ExportedPiece]) -> str:
+def _geojson_text(result: ReachResult | CourseResult, pieces: list[ExportedPiece]) -> str:
     features = []
     for p in pieces:
         ring = _floats(p.vertices)
@@ -259,7 +301,7 @@ def _geojson_text(result: ReachResult, pieces: list[ExportedPiece]) -> str:
         features.append(
             {
                 "type": "Feature",
-                "properties": {"set": p.set, "k": p.k, "piece": p.piece},
+                "properties": {"set": p.set, **_stage_key(result, p), "k": p.k, "piece": p.piece},
                 "geometry": {"type": "Polygon", "coordinates": [ring]},
             }
         )

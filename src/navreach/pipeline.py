@@ -4,6 +4,11 @@ Compute the sets, run the closed loop from the scenario's own ``start`` with the
 controller and with the baseline that fails (Section 5 and Figure 6: a constant extreme
 acceleration, toward the obstacle), write both runs, and draw the Figure-6 pair (the
 apex-plane funnel and, for a hopper, the sagittal paths).
+
+An obstacle course is run the same way, through its stages (the baseline accelerates in
+the course's one direction).  Where the figure cannot be drawn yet (plotting a course),
+the result and the runs are still written and :attr:`ScenarioRun.note` says why the
+figure was left out.
 """
 
 from __future__ import annotations
@@ -26,14 +31,20 @@ class ScenarioRun:
     Attributes
     ----------
     result, figure
-        The result file and the figure.
+        The result file and the figure (None when it could not be drawn: see *note*).
     runs
         ``(policy, run file, outcome, strides)`` for each policy run.
+    note
+        Why there is no figure (one line), or None.
+    hits
+        For each policy run of an obstacle course, the obstacle it ended on, or None.
     """
 
     result: Path
-    figure: Path
+    figure: Path | None
     runs: tuple[tuple[str, Path, str, int], ...]
+    note: str | None = None
+    hits: tuple[str | None, ...] = ()
 
 
 def baseline_policy(scenario) -> str:
@@ -41,7 +52,9 @@ def baseline_policy(scenario) -> str:
     obstacle at the maximum (``max-accel`` for sigma = +1, ``max-decel`` for sigma = -1;
     ``max-accel`` for an affine scenario with one control)."""
     hopper = scenario.hopper
-    if hopper is not None and hopper.direction < 0:
+    # A course is crossed in one direction (scenario validation): that of its first obstacle.
+    direction = scenario.course[0].direction if scenario.course is not None else (hopper.direction if hopper is not None else 1)
+    if direction < 0:
         return Policy.MAX_DECEL.value
     return Policy.MAX_ACCEL.value
 
@@ -60,15 +73,13 @@ def run_scenario(path: str | os.PathLike[str], folder: str | os.PathLike[str] = 
     """
     from .plotting import default_kind, save_figure
     from .problem import check_problem
-    from .result import ReachResult, compute_reach, refuse_course
+    from .result import compute_reach
     from .runs import write_run
     from .scenario import load_scenario
     from .simulate import simulate
     from .store import write_result
 
     scenario = load_scenario(path)
-    if scenario.course is not None:
-        raise UnsupportedError(f"{path}: navreach run is not yet supported for obstacle courses (compute, info and validate are)")
     check_problem(scenario)
     if scenario.start is None:
         raise NavreachError(f"{path}: start: navreach run needs the scenario's start state (add a start key, or use compute, simulate and plot)")
@@ -83,15 +94,18 @@ def run_scenario(path: str | os.PathLike[str], folder: str | os.PathLike[str] = 
     policies = (Policy.NAVREACH.value, baseline_policy(scenario))
     targets = [out / f"{stem}.h5", *(out / f"{stem}-{p}.json" for p in policies), out / f"{stem}.png"]
     refuse_inputs_as_outputs(targets, [path])
-    computed = compute_reach(scenario, arithmetic)
-    refuse_course(computed, f"{path}: navreach run")
-    assert isinstance(computed, ReachResult)
-    result = computed
+    result = compute_reach(scenario, arithmetic)
     write_result(result, targets[0])
-    runs = []
+    runs, hits = [], []
     for policy, target in zip(policies, targets[1:3]):
         run = simulate(result, list(scenario.start), policy)
         write_run(run, target)
         runs.append((policy, target, run.outcome, run.strides))
-    figure = save_figure(result, targets[3], default_kind(result), [target for _, target, _, _ in runs], dpi)
-    return ScenarioRun(targets[0], Path(figure), tuple(runs))
+        hits.append(run.hit)
+    try:
+        figure = save_figure(result, targets[3], default_kind(result), [target for _, target, _, _ in runs], dpi)  # type: ignore[arg-type]
+    except UnsupportedError as exc:
+        # Plotting does not take this result yet (an obstacle course): the sets and the
+        # runs are written all the same.
+        return ScenarioRun(targets[0], None, tuple(runs), f"figure skipped: {exc}", tuple(hits))
+    return ScenarioRun(targets[0], Path(figure), tuple(runs), None, tuple(hits))

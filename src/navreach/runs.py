@@ -6,18 +6,22 @@
 checks a run against the result it is drawn on (:func:`check_run`).  It imports neither
 matplotlib nor h5py.  ``docs/run-format.md`` specifies the files.
 
-A run file is one JSON object.  Format 2 (:data:`RUN_FORMAT`, written since the run
-recorded its scenario)::
+A run file is one JSON object.  Format 3 (:data:`RUN_FORMAT`, written since runs went
+through obstacle courses)::
 
-    {"format": 2, "policy": "navreach", "start": [x, xdot],
+    {"format": 3, "policy": "navreach", "start": [x, xdot],
      "apex_states": [[x, xdot], ...], "controls": [u, ...], "outcome": "goal",
      "strides": 5, "scenario": "gap", "scenario_sha256": "...", "noise": null,
-     "noise_mode": "uniform", "seed": 0, "trial": null}
+     "noise_mode": "uniform", "seed": 0, "trial": null,
+     "stages": [0, 0, ...], "hit": null}
 
-Format 1 is the same object without ``format`` and with the first six keys only (those
-of a run file written before), optionally with ``noise`` (half-widths) and ``seed``, or
-``scenario`` and ``scenario_sha256``; it is still read.  A run read from a file has no
-regions, steps to go or margins (those fields of its :class:`Stride` records are None).
+``stages`` has the stage of each apex state (all 0 for one obstacle) and ``hit`` the name
+of the obstacle a course run ended on (outcome ``obstacle``), else null.  Format 2 is the
+same object without the last two keys, format 1 without ``format`` and with the first six
+keys only (those of a run file written before), optionally with ``noise`` (half-widths)
+and ``seed``, or ``scenario`` and ``scenario_sha256``; both are still read, as runs of
+stage 0.  A run read from a file has no regions, steps to go or margins (those fields of
+its :class:`Stride` records are None).
 
 A run that records ``scenario_sha256`` is of the scenario file with that SHA-256, and
 :func:`check_run` compares the hash with the result's.  A format-1 run without it does
@@ -48,7 +52,8 @@ from .choices import NoiseMode, Outcome, choice_values
 from .errors import FormatError, NavreachError
 from .files import atomic_output
 from .geometry.planar import unit_rows
-from .result import ReachResult
+from .problem import CourseProblem, NavigationProblem
+from .result import CourseResult, ReachResult
 from .tolerances import AGREEMENT_TOL
 from .vectors import Flaw, VectorFlaw, parse_vector
 
@@ -69,11 +74,13 @@ __all__ = [
     "checked_runs",
 ]
 
-#: The run file format :func:`write_run` writes (1 is the unversioned file of before).
-RUN_FORMAT = 2
+#: The run file format :func:`write_run` writes (1 is the unversioned file of before; 3
+#: added the stages of a course run).
+RUN_FORMAT = 3
 
-#: The trial summary format :func:`write_summary` writes (1 is the unversioned file of before).
-SUMMARY_FORMAT = 2
+#: The trial summary format :func:`write_summary` writes (1 is the unversioned file of
+#: before; 3 added the start's stage and the obstacles hit in a course).
+SUMMARY_FORMAT = 3
 
 #: The largest run file :func:`read_run` reads, in bytes (64 MiB: a run of a million
 #: strides is about 60 MB).  A larger file is refused before it is read.
@@ -115,6 +122,9 @@ class Stride:
         For policy ``navreach``: the margin of the chosen u (see
         :class:`~navreach.control.ControlChoice`); None otherwise and for a run read
         from a file.
+    stage
+        The stage of the state in an obstacle course (0 for one obstacle).  For a course,
+        *steps* counts the strides to the end of the whole course.
     """
 
     index: int
@@ -123,6 +133,7 @@ class Stride:
     steps: int | None
     u: Any = None
     margin: float | None = None
+    stage: int = 0
 
 
 @dataclass(frozen=True)
@@ -155,6 +166,10 @@ class Run:
     source
         Where the run was read from (the file name), for messages; None for a run made
         in memory.  Not compared.
+    hit
+        The name of the obstacle of a course that the run ended on (outcome
+        ``obstacle``: the next obstacle's set, or falling back into the one just
+        crossed); None otherwise and for one obstacle.
     """
 
     policy: str
@@ -168,6 +183,7 @@ class Run:
     seed: int | None = None
     trial: int | None = None
     source: str | None = field(default=None, compare=False)
+    hit: str | None = None
 
     @property
     def apex_states(self) -> list[list[float]]:
@@ -183,6 +199,11 @@ class Run:
     def regions(self) -> list[str | None]:
         """The region of each apex state."""
         return [s.region for s in self.records]
+
+    @property
+    def stages(self) -> list[int]:
+        """The stage of each apex state (all 0 for one obstacle)."""
+        return [s.stage for s in self.records]
 
     @property
     def steps_to_go(self) -> list[int | None]:
@@ -206,11 +227,11 @@ class Run:
         return np.array(rows, dtype=np.float64).reshape(len(rows), len(rows[0]) if rows else 0)
 
     def to_json(self) -> dict:
-        """The run as the JSON object of a format-2 run file (see the module docstring).
+        """The run as the JSON object of a format-3 run file (see the module docstring).
 
         >>> run = Run("max-accel", (0.0, 0.5), (Stride(0, (0.0, 0.5), "reachable", 1, 0.5), Stride(1, (0.5, 0.5), "goal", 0)), "goal")
-        >>> run.to_json()["controls"], run.to_json()["format"]
-        ([0.5], 2)
+        >>> run.to_json()["controls"], run.to_json()["format"], run.to_json()["stages"]
+        ([0.5], 3, [0, 0])
         """
         return {
             "format": RUN_FORMAT,
@@ -226,6 +247,8 @@ class Run:
             "noise_mode": self.noise_mode,
             "seed": self.seed,
             "trial": self.trial,
+            "stages": self.stages,
+            "hit": self.hit,
         }
 
 
@@ -262,6 +285,11 @@ class TrialSummary:
         None for the other policies, and when no trial took a stride.
     scenario, scenario_sha256
         The name and the SHA-256 of the scenario file of the result.
+    hits
+        For each trial the obstacle of a course it ended on (see :attr:`Run.hit`), or
+        None; empty when not known.
+    start_stage
+        The stage of the start state (0 for one obstacle).
     """
 
     policy: str
@@ -276,6 +304,8 @@ class TrialSummary:
     worst_margin: float | None
     scenario: str | None = None
     scenario_sha256: str | None = None
+    hits: tuple[str | None, ...] = ()
+    start_stage: int = 0
 
     @property
     def trials(self) -> int:
@@ -286,6 +316,12 @@ class TrialSummary:
     def counts(self) -> dict[str, int]:
         """How many trials ended with each outcome, every outcome included."""
         return {name: self.outcomes.count(name) for name in _OUTCOMES}
+
+    @property
+    def hit_counts(self) -> dict[str, int]:
+        """How many trials ended on each obstacle of a course, by name (in order of first hit)."""
+        names = [h for h in self.hits if h is not None]
+        return {name: names.count(name) for name in dict.fromkeys(names)}
 
     @property
     def success_rate(self) -> float:
@@ -316,10 +352,11 @@ class TrialSummary:
 
         ``{"format", "trials", "policy", "sets", "start", "steps", "noise", "noise_mode",
         "seed", "outcomes", "success_rate", "strides", "worst_margin", "scenario",
-        "scenario_sha256"}``: ``format`` is :data:`SUMMARY_FORMAT`; ``outcomes`` maps
-        every outcome to its count; ``strides`` has the ``min``, ``median`` and ``max``
-        strides of the successful trials (None when there is none) and their
-        ``histogram`` as ``[strides, trials]`` pairs.
+        "scenario_sha256", "start_stage", "hits"}``: ``format`` is :data:`SUMMARY_FORMAT`;
+        ``outcomes`` maps every outcome to its count; ``strides`` has the ``min``,
+        ``median`` and ``max`` strides of the successful trials (None when there is none)
+        and their ``histogram`` as ``[strides, trials]`` pairs; ``hits`` maps each
+        obstacle of a course that trials ended on to their count (empty for one obstacle).
         """
         low, median, high = self.stride_range or (None, None, None)
         return {
@@ -343,6 +380,8 @@ class TrialSummary:
             "worst_margin": self.worst_margin,
             "scenario": self.scenario,
             "scenario_sha256": self.scenario_sha256,
+            "start_stage": self.start_stage,
+            "hits": self.hit_counts,
         }
 
 
@@ -517,10 +556,19 @@ def parse_run(data: Any, where: str = "<run>") -> Run:
         raise bad("'seed' must be an integer >= 0")
     if trial is not None and not _is_count(trial):
         raise bad("'trial' must be an integer >= 0")
+    # Formats 1 and 2 are runs of one obstacle: every state in stage 0.
+    stages = data.get("stages", [0] * len(rows)) if version >= 3 else [0] * len(rows)
+    if not isinstance(stages, list) or len(stages) != len(rows) or not all(_is_count(v) for v in stages):
+        raise bad(f"'stages' must be a list of {len(rows)} integers >= 0, one per apex state")
+    if any(b < a or b > a + 1 for a, b in zip(stages, stages[1:])):
+        raise bad("'stages' must stay or go up by one from one apex state to the next")
+    hit = _optional_string(data, "hit", bad) if version >= 3 else None
+    if hit is not None and outcome != "obstacle":
+        raise bad(f"'hit' names an obstacle, but the outcome is {outcome}")
     # One control is a number, as navreach.simulate gives it; several are a tuple.
     applied: list[Any] = [u[0] if len(u) == 1 else tuple(u) for u in us] + [None]
-    records = tuple(Stride(i, tuple(q), None, None, u) for i, (q, u) in enumerate(zip(rows, applied)))
-    return Run(policy, tuple(start), records, outcome, scenario, sha256, noise, noise_mode, seed, trial, where)
+    records = tuple(Stride(i, tuple(q), None, None, u, None, stage) for i, (q, u, stage) in enumerate(zip(rows, applied, stages)))
+    return Run(policy, tuple(start), records, outcome, scenario, sha256, noise, noise_mode, seed, trial, where, hit)
 
 
 def as_run(run: Any) -> Run:
@@ -532,7 +580,7 @@ def as_run(run: Any) -> Run:
     return parse_run(run)
 
 
-def checked_runs(result: ReachResult, runs: Any) -> list[Run]:
+def checked_runs(result: ReachResult | CourseResult, runs: Any) -> list[Run]:
     """Each of *runs* read (:func:`as_run`) and checked against *result* (:func:`check_run`)."""
     plotted = [as_run(r) for r in runs]
     for run in plotted:
@@ -544,14 +592,16 @@ def checked_runs(result: ReachResult, runs: Any) -> list[Run]:
 # Checking a run against a result
 
 
-def check_run(result: ReachResult, run: Run) -> None:
+def check_run(result: ReachResult | CourseResult, run: Run) -> None:
     """Check that *run* is a run of *result*'s scenario (see the module docstring).
 
     A run that records ``scenario_sha256`` must have the SHA-256 of the result's
     scenario file, and as many state and control components.  A run without it (a
     format-1 file) is checked for consistency with the result instead, the check it had
     before runs recorded their scenario: components, controls in U, and each apex state
-    in the region its outcome implies; a ``scenario`` name it records must match.
+    in the region its outcome implies; a ``scenario`` name it records must match.  Its
+    stages must be the result's (0 for one obstacle); a run of a course must record its
+    scenario's SHA-256.
 
     Raises
     ------
@@ -574,6 +624,14 @@ def check_run(result: ReachResult, run: Run) -> None:
         raise NavreachError(f"{other}: its states have {X.shape[1]} components, this scenario's {n} ({' '.join(sc.state_names)})")
     if run.strides and U.shape[1] != m:
         raise NavreachError(f"{other}: its controls have {U.shape[1]} components, this scenario's {m}")
+    count = len(pb.stages) if isinstance(pb, CourseProblem) else 1
+    if max(run.stages) >= count:
+        raise NavreachError(f"{other}: it reaches stage {max(run.stages)}, this {'course has stages 0 to ' + str(count - 1) if count > 1 else 'scenario has the one stage 0'}")
+    if isinstance(pb, CourseProblem):
+        if run.scenario_sha256 is None:
+            raise NavreachError(f"{other}: a run of a course records its scenario's SHA-256, this one does not")
+        return
+    assert isinstance(pb, NavigationProblem)
     if run.scenario_sha256 is not None:
         return
     if run.strides:

@@ -354,6 +354,9 @@ class Scenario:
         The hex SHA-256 digest of `text` encoded as UTF-8.
     warnings
         One-line notices about things the parser fixed (for example reordered endpoints).
+    start_stage
+        The stage of `start` in an obstacle course (its ``start.stage`` key; 0 when not
+        given, and always 0 for one obstacle).
     """
 
     name: str
@@ -372,6 +375,7 @@ class Scenario:
     text: str
     sha256: str
     warnings: tuple[str, ...]
+    start_stage: int = 0
 
     @property
     def course(self) -> tuple[Obstacle, ...] | None:
@@ -1072,6 +1076,13 @@ _COURSE_TASK: _Table = {
     "max_steps": _Reader.max_steps,
 }
 
+def _start_stage(r: _Reader, value: Any, key: str) -> int:
+    """``start.stage``: an integer >= 0 (checked against the number of obstacles later)."""
+    if type(value) is not int or value < 0:
+        r.fail(key, f"must be an integer >= 0 (the stage of the start in the course), got {_describe(value)}")
+    return value
+
+
 #: A hopper scenario (Section 4 of the paper).
 _HOPPER_FILE: _Table = {
     "hopper": {
@@ -1085,7 +1096,8 @@ _HOPPER_FILE: _Table = {
     **_COMMON_KEYS,
     "gravity": _Optional(_Reader.positive, DEFAULT_GRAVITY),
     "terrain": _Optional(_terrain),
-    "start": _Optional({name: _Reader.number for name in _HOPPER_STATE_NAMES}),
+    # The start apex state; in a course also the stage it is in (default 0).
+    "start": _Optional({**{name: _Reader.number for name in _HOPPER_STATE_NAMES}, "stage": _Optional(_start_stage, 0)}),
     "metric": _Optional(_metric),
     # The disturbance box W: {x: [lo, hi], xdot: [lo, hi]} (m, m/s).
     "disturbance": _Optional({name: _bounds for name in _HOPPER_STATE_NAMES}),
@@ -1147,12 +1159,16 @@ def _hopper_fields(r: _Reader, given: dict[str, Any]) -> dict[str, Any]:
         _check_course(r, obstacles, domain[0])
         if given["disturbance"] is not None:
             r.fail("disturbance", "robust courses are not yet supported: a course (task.obstacles) takes no disturbance yet")
-    start = None
+    start, start_stage = None, 0
     if given["start"] is not None:
         start = tuple(given["start"][name] for name in _HOPPER_STATE_NAMES)
         for name, value, (lo, hi) in zip(_HOPPER_STATE_NAMES, start, domain):
             if not lo <= value <= hi:
                 r.fail(f"start.{name}", f"{value} is outside task.domain.{name} [{lo}, {hi}]")
+        start_stage = given["start"]["stage"]
+        if start_stage >= len(obstacles):
+            stages = f"a course of {len(obstacles)} obstacles has stages 0 to {len(obstacles) - 1}" if course else "one obstacle has the one stage 0"
+            r.fail("start.stage", f"stage {start_stage} is out of range: {stages}")
     disturbance = None
     if given["disturbance"] is not None:
         bounds = [given["disturbance"][name] for name in _HOPPER_STATE_NAMES]
@@ -1176,6 +1192,7 @@ def _hopper_fields(r: _Reader, given: dict[str, Any]) -> dict[str, Any]:
         "hopper": model,
         "affine": None,
         "start": start,
+        "start_stage": start_stage,
         "metric": _given_or(given["metric"], (1.0,) * len(_HOPPER_STATE_NAMES)),
         "disturbance": disturbance,
     }

@@ -99,11 +99,22 @@ from typing import Any
 import numpy as np
 
 from .choices import NoiseMode, Outcome, Policy, choice_values
-from .control import boundary_distance, choose_control, classify_states, control_relation
+from .control import (
+    ControlChoice,
+    boundary_distance,
+    choose_control,
+    choose_course_control,
+    classify_course_states,
+    classify_states,
+    control_relation,
+    course_boundary_distance,
+    course_relation,
+    course_stages,
+)
 from .errors import QueryError
 from .geometry import FLOAT, Polytope
 from .limits import MAX_SEED, MAX_STRIDES, MAX_TRIALS
-from .result import ReachResult, refuse_course
+from .result import CourseResult, ReachResult
 from .runs import Run, Stride, TrialSummary
 from .tolerances import INTERIOR_TOL, RELATION_INSET
 from .vectors import Flaw, VectorFlaw, parse_vector
@@ -135,7 +146,7 @@ _SET_POLICIES = ("navreach", "relation-random")
 
 
 def simulate(
-    result: ReachResult,
+    result: ReachResult | CourseResult,
     start: Sequence[float],
     policy: str = "navreach",
     steps: int | None = None,
@@ -143,6 +154,7 @@ def simulate(
     seed: int | np.random.SeedSequence = 0,
     on_stride: Callable[[Stride], None] | None = None,
     noise_mode: str = "uniform",
+    stage: int | None = None,
 ) -> Run:
     """Run the closed loop from *start* until an outcome (see the module docstring).
 
@@ -168,6 +180,10 @@ def simulate(
         Called with each :class:`Stride` as soon as it is known (its ``u`` filled in).
     noise_mode
         One of :data:`NOISE_MODES`: how each stride's noise is drawn from the noise set.
+    stage
+        For an obstacle course, the stage of the start state (default: the scenario's
+        ``start.stage``, else 0); the run goes through the rest of the course (see
+        :mod:`navreach.simulate`).  A one-obstacle result has the one stage 0.
 
     Returns
     -------
@@ -188,12 +204,12 @@ def simulate(
     """
     if not isinstance(seed, np.random.SeedSequence):
         _check_seed(seed)
-    loop = _ClosedLoop(result, start, policy, steps, noise, noise_mode)
+    loop = _ClosedLoop(result, start, policy, steps, noise, noise_mode, stage)
     return loop.run(np.random.default_rng(seed), _recorded_seed(seed), on_stride)
 
 
 def simulate_trials(
-    result: ReachResult,
+    result: ReachResult | CourseResult,
     start: Sequence[float],
     policy: str = "navreach",
     trials: int = 100,
@@ -202,6 +218,7 @@ def simulate_trials(
     seed: int = 0,
     noise_mode: str = "uniform",
     on_trial: Callable[[int, Run], None] | None = None,
+    stage: int | None = None,
 ) -> TrialSummary:
     """Monte Carlo: *trials* closed-loop runs from *start*, summarized.
 
@@ -210,7 +227,7 @@ def simulate_trials(
 
     Parameters
     ----------
-    result, start, policy, steps, noise, noise_mode
+    result, start, policy, steps, noise, noise_mode, stage
         As for :func:`simulate`.
     trials
         N, the number of runs (at least 1).
@@ -228,8 +245,9 @@ def simulate_trials(
     if isinstance(trials, bool) or not isinstance(trials, (int, np.integer)) or not 1 <= trials <= MAX_TRIALS:
         raise QueryError(f"the number of trials must be an integer from 1 to {MAX_TRIALS:,}, got {trials!r}")
     _check_seed(seed)
-    loop = _ClosedLoop(result, start, policy, steps, noise, noise_mode)
+    loop = _ClosedLoop(result, start, policy, steps, noise, noise_mode, stage)
     outcomes: list[str] = []
+    hits: list[str | None] = []
     strides: list[int] = []
     worst: float | None = None
     children = np.random.SeedSequence(seed).spawn(int(trials))
@@ -247,6 +265,7 @@ def simulate_trials(
         rngs = [np.random.default_rng(children[i]) for i in batch]
         for run in loop.run_many(rngs, [(int(seed), i) for i in batch], on_run=finished):
             outcomes.append(run.outcome)
+            hits.append(run.hit)
             strides.append(run.strides)
             margins = [s.margin for s in run.records if s.margin is not None]
             if margins:
@@ -264,6 +283,8 @@ def simulate_trials(
         worst_margin=worst,
         scenario=result.scenario.name,
         scenario_sha256=result.scenario.sha256,
+        hits=tuple(hits),
+        start_stage=loop.start_stage,
     )
 
 
@@ -300,19 +321,28 @@ class _ClosedLoop:
 
     def __init__(
         self,
-        result: ReachResult,
+        result: ReachResult | CourseResult,
         start: Sequence[float],
         policy: str,
         steps: int | None,
         noise: Sequence[float] | str | None,
         noise_mode: str,
+        stage: int | None = None,
     ) -> None:
-        refuse_course(result, "simulate")
         pb = result.problem
         n = pb.system.n
         names = " ".join(result.scenario.state_names)
         self.result = result
+        self.course = result if isinstance(result, CourseResult) else None
         self.start = _vector(start, n, f"a start state has {n} numbers ({names})", "start state components must be finite numbers")
+        if stage is None:
+            stage = result.scenario.start_stage if result.scenario.start is not None and list(self.start) == list(result.scenario.start) else 0
+        if self.course is not None:
+            self.start_stage = int(course_stages(self.course, stage, 1)[0])
+        elif isinstance(stage, bool) or stage != 0:
+            raise QueryError(f"scenario {result.scenario.name!r} has one obstacle: its only stage is 0, got stage {stage!r}")
+        else:
+            self.start_stage = 0
         self.noise_spec, self.noise = _noise_set(result, noise)
         if policy not in POLICIES:
             raise QueryError(f"unknown policy {policy!r}; expected one of: {', '.join(POLICIES)}")
@@ -352,56 +382,103 @@ class _ClosedLoop:
         still going are classified together each stride (:func:`classify_states`), and
         each run is the one :meth:`run` would make alone.  *on_run* is called with a run's
         index as it ends (not in index order)."""
-        result, policy = self.result, self.policy
+        policy = self.policy
         strides: list[list[Stride]] = [[] for _ in rngs]
         outcomes = ["max-strides"] * len(rngs)
+        hits: list[str | None] = [None] * len(rngs)
         states = {i: self.start for i in range(len(rngs))}
+        stages = dict.fromkeys(range(len(rngs)), self.start_stage)
         runs: list[Run | None] = [None] * len(rngs)
         for index in range(self.limit + 1):
             if not states:
                 break
             going = sorted(states)
-            classes = classify_states(result, np.array([states[i] for i in going]))
+            classes = self._classify(np.array([states[i] for i in going]), np.array([stages[i] for i in going], dtype=np.int64))
             for row, i in enumerate(going):
-                region, k = classes[row]
-                state = states[i]
+                region, k, leap, hit = classes[row]
+                state, stage = states[i], stages[i]
                 here = tuple(float(v) for v in state)
-                stop = region in ("goal", "obstacle", "outside") or (region == "lost" and policy in _SET_POLICIES)
+                # A set policy stops where J is empty: lost, or deadlocked in a course.
+                stop = region in ("goal", "obstacle", "outside") or (region in ("lost", "deadlock") and policy in _SET_POLICIES)
                 if stop or index == self.limit:
-                    outcomes[i] = region if stop else "max-strides"
-                    strides[i].append(Stride(index, here, region, k))
+                    outcomes[i] = ("lost" if region == "deadlock" else region) if stop else "max-strides"
+                    if region == "obstacle" and self.course is not None and hit is not None:
+                        hits[i] = self.course.stages[hit].name
+                    strides[i].append(Stride(index, here, region, k, stage=stage))
                     if on_stride is not None:
                         on_stride(strides[i][-1])
                     del states[i]
-                    ended = runs[i] = self._finish(strides[i], outcomes[i], seeds[i])
+                    ended = runs[i] = self._finish(strides[i], outcomes[i], seeds[i], hits[i])
                     if on_run is not None:
                         on_run(i, ended)
                     continue
-                u, margin = self._control(here, k, region, rngs[i])
-                strides[i].append(Stride(index, here, region, k, u, margin))
+                u, margin, leap = self._control(here, stage, k, leap, rngs[i])
+                strides[i].append(Stride(index, here, region, k, u, margin, stage))
                 if on_stride is not None:
                     on_stride(strides[i][-1])
                 u_vec = np.atleast_1d(np.asarray(u, dtype=np.float64))
                 state = self.system.step(state, u_vec).astype(np.float64)
+                # The stride from a leap state crosses obstacle s+1: the next apex is in stage s+1.
+                into = stage + 1 if leap and self.course is not None and stage + 1 < len(self.course.stages) else stage
                 if self.noise is not None:
-                    state = state + self.noise.draw(self.noise_mode, rngs[i], result, state, k)
-                states[i] = state
+                    state = state + self.noise.draw(self.noise_mode, rngs[i], state, self._distance(into, k))
+                states[i], stages[i] = state, into
         return [run for run in runs if run is not None]
 
-    def _control(self, here: tuple[float, ...], k: int | None, region: str, rng: np.random.Generator) -> tuple[Any, float | None]:
-        """The policy's u at a state that does not stop the run, with its margin (navreach)."""
-        if self.policy == "max-accel":
-            return self.u_range[1], None
-        if self.policy == "max-decel":
-            return self.u_range[0], None
-        assert k is not None
-        _, relation = control_relation(self.result, here, k)
-        if self.policy == "navreach":
-            choice = choose_control(self.result, here, k, relation)
-            return choice.u, choice.margin
-        return _random_control(self.result, here, k, relation, rng), None
+    def _classify(self, X: np.ndarray, stages: np.ndarray) -> list[tuple[str, int | None, bool, int | None]]:
+        """``(region, steps, leap, obstacle hit)`` of each state, in its stage."""
+        if self.course is None:
+            assert isinstance(self.result, ReachResult)
+            classes = classify_states(self.result, X)
+            return [(*classes[row], False, None) for row in range(len(classes))]
+        course_classes = classify_course_states(self.course, stages, X)
+        return [(c.region, c.steps, c.leap, c.hit) for c in (course_classes[row] for row in range(len(course_classes)))]
 
-    def _finish(self, strides: list[Stride], outcome: str, seed: tuple[int | None, int | None]) -> Run:
+    def _distance(self, into: int, k: int | None, sets: str = "R") -> Callable[[np.ndarray], np.ndarray] | None:
+        """The signed distance to the set the next state must lie in to finish in time
+        (*sets* ``"R"``: ``R_{k-1}``, or the cumulative ``C_{k-1}`` of a robust result) or
+        where the controller makes it land (``"targets"``); ``R^(into)_{k-1}`` in a
+        course.  None without k (a lost state)."""
+        if k is None or k < 1:
+            return None
+        j = k - 1
+        if self.course is not None:
+            course = self.course
+            return lambda P: course_boundary_distance(course, into, j, P)
+        result = self.result
+        assert isinstance(result, ReachResult)
+        return lambda P: boundary_distance(result, j, P, sets=sets)
+
+    def _control(self, here: tuple[float, ...], stage: int, k: int | None, leap: bool, rng: np.random.Generator) -> tuple[Any, float | None, bool]:
+        """The policy's u at a state that does not stop the run, with its margin (navreach),
+        and whether the stride leaps into the next stage."""
+        if self.policy == "max-accel":
+            return self.u_range[1], None, leap
+        if self.policy == "max-decel":
+            return self.u_range[0], None, leap
+        assert k is not None
+        if self.course is not None:
+            relation, leap = course_relation(self.course, stage, here, k, leap)
+        else:
+            assert isinstance(self.result, ReachResult)
+            _, relation = control_relation(self.result, here, k)
+        if self.policy == "navreach":
+            choice = self._choose(here, stage, k, leap, relation)
+            return choice.u, choice.margin, leap
+        into = stage + 1 if leap and self.course is not None and stage + 1 < len(self.course.stages) else stage
+        distance = self._distance(into, k, "targets")
+        assert distance is not None
+        u = _random_control(self.result, here, k, relation, rng, distance, lambda: self._choose(here, stage, k, leap, relation))
+        return u, None, leap
+
+    def _choose(self, here: tuple[float, ...], stage: int, k: int, leap: bool, relation: list) -> ControlChoice:
+        """The robust choice of u in *relation* (:func:`choose_control`, per stage in a course)."""
+        if self.course is not None:
+            return choose_course_control(self.course, stage, here, k, leap, relation)
+        assert isinstance(self.result, ReachResult)
+        return choose_control(self.result, here, k, relation)
+
+    def _finish(self, strides: list[Stride], outcome: str, seed: tuple[int | None, int | None], hit: str | None = None) -> Run:
         sc = self.result.scenario
         return Run(
             self.policy,
@@ -414,10 +491,11 @@ class _ClosedLoop:
             noise_mode=self.noise_mode,
             seed=seed[0],
             trial=seed[1],
+            hit=hit,
         )
 
 
-def _noise_set(result: ReachResult, noise: Sequence[float] | str | None) -> tuple[tuple[float, ...] | str | None, _NoiseSet | None]:
+def _noise_set(result: ReachResult | CourseResult, noise: Sequence[float] | str | None) -> tuple[tuple[float, ...] | str | None, _NoiseSet | None]:
     """``(noise as given, normalized; the noise set or None for no noise)``."""
     if noise is None:
         return None, None
@@ -479,13 +557,14 @@ class _NoiseSet:
             hull = None  # a point or a segment: its bounding box in the frame is the set
         return cls(V, None, hull, origin, basis)
 
-    def draw(self, mode: str, rng: np.random.Generator, result: ReachResult, nominal: np.ndarray, k: int | None) -> np.ndarray:
-        """The noise w of one stride, whose nominal next state is *nominal*; *k* is the current steps."""
+    def draw(self, mode: str, rng: np.random.Generator, nominal: np.ndarray, distance: Callable[[np.ndarray], np.ndarray] | None) -> np.ndarray:
+        """The noise w of one stride, whose nominal next state is *nominal*; *distance* is
+        the signed distance to the set the next state must lie in (None without one)."""
         if mode == "uniform":
             return self.uniform(rng)
-        if mode == "adversarial" and k is not None:
+        if mode == "adversarial" and distance is not None:
             # The set the next state must lie in: R[k-1], not targets (see the module docstring).
-            d = boundary_distance(result, k - 1, nominal[None, :] + self.vertices, sets="R")
+            d = distance(nominal[None, :] + self.vertices)
             return self.vertices[int(np.argmin(d))].copy()
         return self.vertices[int(rng.integers(len(self.vertices)))].copy()
 
@@ -537,7 +616,7 @@ def _vector(values: Sequence[float], n: int, count_message: str, finite_message:
     return np.array(parse_vector(values, n, bad), dtype=np.float64)
 
 
-def _u_range(result: ReachResult) -> tuple[Any, Any]:
+def _u_range(result: ReachResult | CourseResult) -> tuple[Any, Any]:
     """``(u_min, u_max)`` of a scalar U, as floats (None, None for a vector control)."""
     if result.problem.system.m != 1:
         return None, None
@@ -549,8 +628,18 @@ def _u_range(result: ReachResult) -> tuple[Any, Any]:
 _DRAWS = 64
 
 
-def _random_control(result: ReachResult, q: tuple[float, ...], k: int, relation: list, rng: np.random.Generator) -> Any:
-    """A random control of the relation, away from its rounding layer (see the module docstring)."""
+def _random_control(
+    result: ReachResult | CourseResult,
+    q: tuple[float, ...],
+    k: int,
+    relation: list,
+    rng: np.random.Generator,
+    distance: Callable[[np.ndarray], np.ndarray],
+    choose: Callable[[], Any],
+) -> Any:
+    """A random control of the relation, away from its rounding layer (see the module
+    docstring): *distance* measures the next states against the relation's target, and
+    *choose* is the robust choice to fall back on."""
     if not relation:
         raise QueryError(f"no control maps {list(q)} into R_{k - 1}: it lies on the boundary of R_{k} within rounding")
     pb = result.problem
@@ -569,8 +658,8 @@ def _random_control(result: ReachResult, q: tuple[float, ...], k: int, relation:
             controls[i] = rng.dirichlet(np.ones(len(V))) @ V
     system = pb.system.to(FLOAT)
     nxt = system.step(np.tile(np.asarray(q, dtype=np.float64), (_DRAWS, 1)), controls)
-    inside = np.flatnonzero(boundary_distance(result, k - 1, nxt) >= RELATION_INSET)
+    inside = np.flatnonzero(distance(nxt) >= RELATION_INSET)
     if len(inside) == 0:
-        return choose_control(result, q, k, relation).u
+        return choose().u
     u = controls[inside[0]]
     return float(u[0]) if pb.system.m == 1 else tuple(float(v) for v in u)
