@@ -33,6 +33,13 @@ How the maximum is found:
   program, solved with scipy's HiGHS; the optimum holds up to the solver's feasibility
   tolerance (about 1e-7), not to ``ROBUST_TOL``.
 
+Obstacle courses (the last section): a state is a pair (s, q) of a stage and an apex
+state (:func:`classify_course_states`), its steps count the strides to the end of the
+whole course, and Theorem 1's relation per stage asks for ``f(q, u)`` in ``R^(s)_{k-1}``,
+or ``R^(s+1)_{k-1}`` from a leap state (:func:`course_relation`).  The robust choice
+(:func:`choose_course_control`) is the one below, computed by the same code given that
+target union; for a course of one obstacle every answer is the one-obstacle answer.
+
 Ties: of the candidate controls whose margin is within ``ROBUST_TOL / 2`` of the best,
 navreach takes the one closest to 0 and, of two as close, the smaller.  The candidates
 include u = 0 and both ends of any stretch of u on which the margin stays at its maximum,

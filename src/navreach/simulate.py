@@ -80,6 +80,16 @@ task cannot be completed within K steps.  The constant policies do not look at t
 and go on through lost states.  A run that reaches the stride limit ends with
 ``max-strides``.
 
+Obstacle courses: a run keeps the stage of its apex state (the start's is *stage*, or
+the scenario's ``start.stage``, else 0) and classifies each state in its stage
+(:func:`navreach.control.classify_course_states`).  The stage goes up by one after the
+stride from a leap state (for ``navreach`` and ``relation-random``: when the relation's
+target is the next stage's, :func:`navreach.control.course_relation`).  ``goal`` is the
+last stage's leap set, ``obstacle`` is ``A_s`` (the run records which obstacle,
+:attr:`navreach.runs.Run.hit`), and the set policies stop with ``lost`` in a deadlock
+state too (J is empty there).  The adversary measures the next state against the next
+stage's ``R_{k-1}`` after a leap.
+
 Monte Carlo (:func:`simulate_trials`, ``--trials N``): N runs from one start under the
 same noise, summarized by a :class:`TrialSummary`: the count of every outcome, the
 success rate (the fraction that reach G), the strides of the successful runs and the
