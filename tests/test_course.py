@@ -16,7 +16,8 @@ import numpy as np
 import pytest
 import yaml
 
-from navreach import compute_reach, parse_scenario
+from conftest import cached_course
+from navreach import parse_scenario
 from navreach.course import CourseSets, course_sets
 from navreach.errors import OptionError, UnsupportedError
 from navreach.geometry import EXACT, FLOAT, Union, intersect_unions
@@ -53,9 +54,9 @@ def as_course(text: str) -> str:
     return yaml.safe_dump(doc, sort_keys=False)
 
 
-@functools.cache
 def course_result(text: str, mode: str, max_steps: int | None = None) -> CourseResult:
-    result = compute_reach(parse_scenario(text), mode, max_steps=max_steps)
+    """The course's result, computed once for the whole session (conftest's cache)."""
+    result = cached_course(text, mode, max_steps)
     assert isinstance(result, CourseResult)
     return result
 

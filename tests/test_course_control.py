@@ -230,3 +230,26 @@ def test_from_deadlock_every_control_sequence_of_a_grid_fails_within_k(course_of
             frontier = set(nxt)
             if not frontier:
                 break
+
+
+def test_float_and_exact_agree_on_course_states_away_from_boundaries(course_of) -> None:
+    fast, exact = course_of(COURSE_YAML, "float"), course_of(COURSE_YAML, "exact")
+    rng = np.random.default_rng(21)
+    X = rng.uniform([-1.0, -1.5], [4.0, 1.5], size=(3000, 2))
+    S = rng.integers(0, 2, size=len(X))
+    # Leave out states within the agreement tolerance of any facet of any stage set.
+    near = np.zeros(len(X), dtype=bool)
+    for stage in fast.stages:
+        for union in [stage.leap, stage.obstacle, stage.back, stage.deadlock, *stage.R]:
+            for p in union.pieces:
+                A, b = p.A.astype(float), p.b.astype(float)
+                near |= (np.abs(b[:, None] - A @ X.T) / np.linalg.norm(A, axis=1)[:, None] < 1e-6).any(axis=0)
+    X, S = X[~near], S[~near]
+    a, b = classify_course_states(fast, S, X), classify_course_states(exact, S, X)
+    assert a.regions.tolist() == b.regions.tolist() and a.steps.tolist() == b.steps.tolist()
+    assert a.next_stages.tolist() == b.next_stages.tolist() and a.hits.tolist() == b.hits.tolist()
+    # And the robust choice of the reachable ones (a sample).
+    for i in np.flatnonzero(a.regions == "reachable")[:25].tolist():
+        u_fast = robust_course_control(fast, int(S[i]), X[i]).u
+        u_exact = robust_course_control(exact, int(S[i]), X[i]).u
+        assert u_fast == pytest.approx(u_exact, abs=1e-6)

@@ -122,7 +122,8 @@ def test_a_course_run_file_keeps_its_stages_and_what_it_hit(tmp_path: Path, cour
 
 
 def test_the_start_of_a_course_may_name_its_stage(course_of) -> None:
-    text = COURSE_YAML.replace("start: {x: -0.5, xdot: 0.3}", "start: {x: 1.6189, xdot: 0.6239, stage: 1}")
+    assert "start: {x: -0.4, xdot: 0.6}" in COURSE_YAML  # the edits below change the start
+    text = COURSE_YAML.replace("start: {x: -0.4, xdot: 0.6}", "start: {x: 1.6189, xdot: 0.6239, stage: 1}")
     scenario = parse_scenario(text)
     assert scenario.start_stage == 1 and parse_scenario(COURSE_YAML).start_stage == 0
     course = course_of(text, "float", 3)
@@ -144,7 +145,7 @@ def test_the_start_of_a_course_may_name_its_stage(course_of) -> None:
 )
 def test_bad_start_stages_name_the_key(start: str, fragment: str) -> None:
     with pytest.raises(ScenarioError, match=fragment):
-        parse_scenario(COURSE_YAML.replace("start: {x: -0.5, xdot: 0.3}", f"start: {start}"))
+        parse_scenario(COURSE_YAML.replace("start: {x: -0.4, xdot: 0.6}", f"start: {start}"))
 
 
 def test_one_obstacle_has_the_one_start_stage_0() -> None:
