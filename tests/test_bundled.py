@@ -98,3 +98,63 @@ def test_piece_counts_never_grow_and_the_sets_stay(name, mode, results) -> None:
         for k, (U, (pieces, area)) in enumerate(zip(sets, pinned)):
             assert len(U) <= pieces, f"{family}_{k} has {len(U)} pieces, {pieces} pinned"
             assert U.volume() == pytest.approx(area, abs=PINNED_AREA_TOL), f"{family}_{k}"
+
+
+# -- the bundled obstacle courses ---------------------------------------------------------
+
+#: The bundled obstacle courses (their recursion is tested in test_course.py).
+COURSES = [p.stem for p in sorted((Path(__file__).resolve().parent.parent / "scenarios").glob("*.yaml")) if load_scenario(p).course is not None]
+
+
+@pytest.fixture(scope="module")
+def courses() -> dict:
+    cache: dict = {}
+
+    def get(name: str, mode: str):
+        if (name, mode) not in cache:
+            path = Path(__file__).resolve().parent.parent / "scenarios" / f"{name}.yaml"
+            cache[name, mode] = compute_reach(load_scenario(path), mode)
+        return cache[name, mode]
+
+    return get
+
+
+def _stage_families(stage) -> dict[str, list]:
+    return {"R": stage.R, "P": stage.P, "G": [stage.goal], "A": [stage.avoid], "L": [stage.leap], "DL": [stage.deadlock]}
+
+
+def test_the_three_obstacle_course_is_bundled() -> None:
+    assert "course-three" in COURSES and "course-gap-hurdle" in COURSES
+    scenario = load_scenario(Path(__file__).resolve().parent.parent / "scenarios" / "course-three.yaml")
+    assert [ob.name for ob in scenario.course] == ["gap", "ledge", "hurdle"]
+    terrain = np.asarray(scenario.hopper.terrain)
+    # The terrain steps up 0.15 m at the ledge's face, and the hurdle stands on the ledge.
+    assert terrain[:, 1].max() == pytest.approx(0.25) and terrain[-1, 1] == pytest.approx(0.15)
+
+
+@pytest.mark.parametrize("mode", ["float", "exact"])
+@pytest.mark.parametrize("name", COURSES)
+def test_course_piece_counts_never_grow_and_the_sets_stay(name, mode, courses) -> None:
+    res = courses(name, mode)
+    keys = {key for key in PINNED if key.startswith(f"{name}/{mode}/")}
+    assert keys == {f"{name}/{mode}/s{stage.index}/{f}" for stage in res.stages for f in _stage_families(stage)}
+    for stage in res.stages:
+        for family, sets in _stage_families(stage).items():
+            pinned = PINNED[f"{name}/{mode}/s{stage.index}/{family}"]
+            assert len(sets) == len(pinned), family
+            for k, (U, (pieces, area)) in enumerate(zip(sets, pinned)):
+                assert len(U) <= pieces, f"stage {stage.index}: {family}_{k} has {len(U)} pieces, {pieces} pinned"
+                assert U.volume() == pytest.approx(area, abs=PINNED_AREA_TOL), f"stage {stage.index}: {family}_{k}"
+
+
+def test_the_three_obstacle_course_has_deadlocks_before_the_ledge_and_the_hurdle(courses) -> None:
+    f, e = courses("course-three", "float"), courses("course-three", "exact")
+    assert (f.sets.K, f.sets.fixed_point) == (e.sets.K, e.sets.fixed_point) == (20, False)
+    for sf, se in zip(f.stages, e.stages):
+        for a, b in zip(sf.R + sf.P + [sf.deadlock, sf.won], se.R + se.P + [se.deadlock, se.won]):
+            assert a.volume() == pytest.approx(b.volume(), abs=1e-9)
+    areas = [stage.deadlock.volume() for stage in f.stages]
+    assert areas[0] > 0.1 and areas[1] > 0.05 and areas[2] == 0.0
+    # The documented start takes 9 strides to the end of the course.
+    start = np.array([[-0.5, 0.3]])
+    assert min(k for k, R in enumerate(f.stages[0].R) if R.contains_points(start)[0]) == 9

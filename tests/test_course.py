@@ -343,15 +343,6 @@ def test_one_obstacle_functions_refuse_a_course() -> None:
         course.scenario.hopper.obstacle  # noqa: B018
 
 
-def test_plotting_refuses_a_course(tmp_path) -> None:
-    from navreach.plotting import save_figure
-
-    course = course_result(COURSE_YAML, "float")
-    with pytest.raises(UnsupportedError, match="plotting is not yet supported for courses"):
-        save_figure(course, tmp_path / "c.png")
-    assert not list(tmp_path.iterdir())
-
-
 def test_the_bundled_course_is_bundled() -> None:
     assert (SCENARIOS / "course-gap-hurdle.yaml").is_file()
     assert parse_scenario(COURSE_YAML).course is not None

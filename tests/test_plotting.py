@@ -9,6 +9,7 @@ Equation 2.  Robust results are computed with a small K, so that the suite stays
 from __future__ import annotations
 
 import ast
+import dataclasses
 import json
 import os
 import shutil
@@ -56,7 +57,7 @@ from navreach.plotting.animate import MAX_ANIMATED_STRIDES
 from navreach.plotting.labels import run_label
 from navreach.plotting.sagittal import stride_time, timed_mass_center_path
 from navreach.result import ReachResult
-from navreach.runs import Run, write_run
+from navreach.runs import Run, Stride, write_run
 from navreach.simulate import simulate, trial_seed
 
 from clicheck import assert_usage_error
@@ -1075,3 +1076,145 @@ def test_cli_plot_animate_errors(gap_file: Path, gap_runs: dict[str, Path], robu
     monkeypatch.setattr(matplotlib.animation.writers, "is_available", lambda name: False)
     _assert_one_line_error(_invoke("plot", gap_file, "--run", run, "--animate", tmp_path / "a.mp4"), "an MP4: it needs ffmpeg, which is not installed; a .gif works without it")
     assert _files(tmp_path) == []
+
+
+# --------------------------------------------------------------------------------------
+# Obstacle courses: a funnel panel per stage and the whole course in the sagittal plane
+
+
+@dataclasses.dataclass(frozen=True)
+class StagedRun(Run):
+    """A run that records the stage of each apex state (as a run of a course does)."""
+
+    stages: tuple[int, ...] = ()
+
+
+@pytest.fixture(scope="module")
+def course() -> Any:
+    return compute_reach(load_scenario(SCENARIOS / "course-gap-hurdle.yaml"))
+
+
+def _course_run(course: Any, start: tuple[float, float]) -> StagedRun:
+    """A run through the course made from its sets alone: at each apex state the first u
+    of a grid over U whose next state lies in the stage's target (Theorem 1's relation)."""
+    A, B, c = (m.astype(float) for m in (course.problem.system.A, course.problem.system.B, course.problem.system.c))
+    grid = np.linspace(-0.5, 0.5, 201)
+    q, s = np.asarray(start, dtype=float), 0
+    records, stages = [], []
+    for index in range(40):
+        stage = course.stages[s]
+        k = min(j for j, R in enumerate(stage.R) if R.contains_points(q[None, :])[0])
+        leap = bool(stage.leap.contains_points(q[None, :])[0])
+        stages.append(s)
+        if k == 0:
+            records.append(Stride(index, tuple(q), "goal", 0))
+            break
+        Y = (A @ q + c)[None, :] + grid[:, None] * B[:, 0][None, :]
+        u = float(grid[np.flatnonzero(course.target(s, k, leap).contains_points(Y))[len(grid) // 400]])
+        records.append(Stride(index, tuple(q), "reachable", k, u))
+        q, s = A @ q + B[:, 0] * u + c, s + 1 if leap and s + 1 < len(course.stages) else s
+    sc = course.scenario
+    return StagedRun("navreach", tuple(start), tuple(records), "goal", sc.name, sc.sha256, stages=tuple(stages))
+
+
+def test_course_figure_has_a_funnel_per_stage_on_one_scale(course: Any) -> None:
+    from navreach.geometry import Union, subtract
+    from navreach.plotting.colors import DEADLOCK_COLOR
+
+    fig = draw_figure(course, "funnel", label_bands=False)
+    panels = [ax for ax in fig.axes if ax.get_title().startswith("stage ")]
+    assert len(panels) == len(course.stages) == 2
+    assert len({(ax.get_xlim(), ax.get_ylim()) for ax in panels}) == 1  # shared axes
+    image = _render(panels[0])
+    count = max(max(k for k, P in enumerate(stage.P) if not P.is_empty()) for stage in course.stages)
+    colors = band_colors(count)
+    for ax, stage in zip(panels, course.stages):
+        arith = stage.leap.arith
+        for union, color in ((stage.leap, GOAL_COLOR), (stage.avoid, OBSTACLE_COLOR)):
+            clear = Union(subtract(list(union.pieces), list(stage.deadlock.pieces)), arith, 2)
+            assert _same_color(_pixel(ax, image, _deep_point(ax, clear)), color)
+        # Each band in the one colour of its k, the same in every panel.
+        for k in (1, 3):
+            band = Union(subtract(list(stage.P[k].pieces), list(stage.leap.pieces) + list(stage.deadlock.pieces)), arith, 2)
+            if band.is_empty() or max(float(p.chebyshev()[0]) for p in band.pieces) * _pixels_per_unit(ax) <= 4:
+                continue
+            assert _same_color(_pixel(ax, image, _deep_point(ax, band)), colors[k - 1]), (stage.index, k)
+    # The deadlock set of stage 0 is hatched: some pixels around a deep point are the
+    # hatch colour, the others the lost white (or the leap set's green) beneath.
+    first = course.stages[0]
+    q = _deep_point(panels[0], first.deadlock)
+    x, y = panels[0].transData.transform(q)
+    row, col = int(round(image.shape[0] - y)), int(round(x))
+    window = image[row - 4:row + 5, col - 4:col + 5].reshape(-1, 4)
+    hatch = [_same_color(p, DEADLOCK_COLOR) for p in window]
+    assert 0 < sum(hatch) < len(window)
+    assert all(h or _same_color(p, LOST_COLOR) or _same_color(p, GOAL_COLOR) or p[:3].mean() < 0.9 for p, h in zip(window, hatch))
+    # The lost states that are no deadlock carry no hatching.
+    lost = Union(subtract([course.problem.domain], [p for s in (first.won, first.avoid, first.leap, first.deadlock) for p in s.pieces]), arith, 2)
+    q = _deep_point(panels[0], lost)
+    x, y = panels[0].transData.transform(q)
+    row, col = int(round(image.shape[0] - y)), int(round(x))
+    assert all(_same_color(p, LOST_COLOR) for p in image[row - 3:row + 4, col - 3:col + 4].reshape(-1, 4))
+
+
+def test_course_runs_are_drawn_in_the_panel_of_their_stage(course: Any) -> None:
+    run = _course_run(course, (-0.5, 0.3))
+    assert len(run.records) == 8 and run.stages[0] == 0 and run.stages[-1] == 1  # 7 strides
+    fig = draw_figure(course, "both", [run], label_bands=False)
+    panels = [ax for ax in fig.axes if ax.get_title().startswith("stage ")]
+    image = _render(panels[0])
+    color = to_rgba(ax_color := "#0b2c7a")
+    for i, (state, s) in enumerate(zip(run.apex_array, run.stages)):
+        if i == 0:
+            continue  # the start's star is drawn in the run's colour too, but larger
+        assert _same_color(_pixel(panels[s], image, state), color), (i, s, ax_color)
+        other = panels[1 - s]
+        assert not _same_color(_pixel(other, image, state), color), (i, s)
+    # The sagittal panel shows every obstacle's segments, named.
+    sagittal = next(ax for ax in fig.axes if ax.get_title().startswith("sagittal"))
+    for ob in course.scenario.course:
+        for seg in ob.segments:
+            middle = (np.asarray(seg.start) + np.asarray(seg.end)) / 2
+            assert _same_color(_pixel(sagittal, image, middle), OBSTACLE_COLOR), ob.name
+    assert {t.get_text() for t in sagittal.texts} >= {"gap", "hurdle"}
+
+
+def test_a_course_run_without_stages_is_drawn_in_stage_0(course: Any) -> None:
+    staged = _course_run(course, (-0.5, 0.3))
+    plain = Run(staged.policy, staged.start, staged.records[:3], "reachable", staged.scenario, staged.scenario_sha256)
+    fig = draw_figure(course, "funnel", [plain], label_bands=False)
+    panels = [ax for ax in fig.axes if ax.get_title().startswith("stage ")]
+    image = _render(panels[0])
+    for state in plain.apex_array[1:]:
+        assert _same_color(_pixel(panels[0], image, state), "#0b2c7a")
+        assert not _same_color(_pixel(panels[1], image, state), "#0b2c7a")
+
+
+def test_course_figure_errors(course: Any, gap: ReachResult, tmp_path: Path) -> None:
+    run = _course_run(course, (-0.5, 0.3))
+    cases = [
+        (dataclasses.replace(run, scenario_sha256=None), "records no scenario SHA-256"),
+        (dataclasses.replace(run, stages=run.stages[:-1]), "stages: 7 entries for 8 apex states"),
+        (dataclasses.replace(run, stages=(0,) * 7 + (2,)), "stage 2 is not a stage of this course"),
+        (dataclasses.replace(run, stages=(0, 1) + (0,) * 6), "never go back"),
+    ]
+    for bad, message in cases:
+        with pytest.raises(NavreachError, match=message):
+            save_figure(course, tmp_path / "c.png", runs=[bad])
+    with pytest.raises(NavreachError, match="unknown figure kind"):
+        save_figure(course, tmp_path / "c.png", kind="apex")
+    with pytest.raises(NavreachError, match="a comparison is not yet supported for courses"):
+        save_figure(gap, tmp_path / "c.png", compare=course)
+    assert not list(tmp_path.iterdir())
+
+
+def test_cli_plots_a_course(course: Any, tmp_path: Path) -> None:
+    write_result(course, tmp_path / "course.h5")
+    done = runner.invoke(app, ["plot", str(tmp_path / "course.h5"), "-o", str(tmp_path / "course.png")])
+    assert done.exit_code == 0, done.output
+    assert (tmp_path / "course.png").read_bytes().startswith(PNG_MAGIC)
+    for kind in ("funnel", "sagittal"):
+        done = runner.invoke(app, ["plot", str(tmp_path / "course.h5"), "--kind", kind, "-o", str(tmp_path / f"{kind}.png")])
+        assert done.exit_code == 0, done.output
+    done = runner.invoke(app, ["plot", str(tmp_path / "course.h5"), "--compare", str(tmp_path / "course.h5"), "-o", str(tmp_path / "x.png")])
+    assert done.exit_code == 1 and "not yet supported for courses" in done.output and not (tmp_path / "x.png").exists()

@@ -713,6 +713,7 @@ def plot(
     of two results side by side (--compare), or animate runs (--animate)."""
     from .plotting import save_animation, save_figure
     from .runs import read_run
+    from .store import read_result
 
     if compare_runs and compare is None:
         raise typer.BadParameter("needs --compare OTHER.h5, the result of the panel it is drawn on", param_hint="--compare-run")
@@ -732,7 +733,8 @@ def plot(
     def action() -> None:
         inputs = [result_file, *([compare] if compare is not None else []), *(runs or []), *(compare_runs or [])]
         refuse_inputs_as_outputs([p for p in (target, animate) if p is not None], inputs)
-        result = _read_one_obstacle(result_file, "plot")
+        # A course draws its stages; a comparison or an animation of one is refused.
+        result = read_result(result_file) if compare is None and animate is None else _read_one_obstacle(result_file, "plot")
         other = _read_one_obstacle(compare, "plot") if compare is not None else None
         loaded = [read_run(path) for path in runs or []]
         loaded_other = [read_run(path) for path in compare_runs or []]

@@ -7,6 +7,8 @@ Here each minimum-step band P_k gets its own shade of blue, dark next to G (k = 
 lighter as k grows, so that the funnel into G reads at a glance; the lightest shade is
 still clearly blue, never white.  The bands of a robust result (P_k = C_k \\ C_{k-1}, the
 states whose robust steps are k) take the same shades; its disturbance set W is black.
+An obstacle course's panels colour each stage's leap set as G and its avoid set as O, and
+hatch its deadlock set in black.
 """
 
 from __future__ import annotations
@@ -24,6 +26,8 @@ __all__ = [
     "TERRAIN_COLOR",
     "SEGMENT_COLOR",
     "DISTURBANCE_COLOR",
+    "DEADLOCK_COLOR",
+    "DEADLOCK_HATCH",
     "BAND_COLORMAP",
     "BAND_DARKEST",
     "BAND_LIGHTEST",
@@ -46,6 +50,10 @@ TERRAIN_COLOR = "#000000"
 SEGMENT_COLOR = OBSTACLE_COLOR
 #: The disturbance set W of a robust result, drawn to scale in a corner of the funnel.
 DISTURBANCE_COLOR = "#000000"
+
+#: The hatching of an obstacle course's deadlock sets DL_s (drawn over the sets beneath).
+DEADLOCK_COLOR = "#000000"
+DEADLOCK_HATCH = "///"
 
 #: The colormap of the bands P_k, sampled from BAND_DARKEST (k = 1) to BAND_LIGHTEST.
 BAND_COLORMAP = "Blues"

@@ -23,9 +23,10 @@ from matplotlib.lines import Line2D
 from ..choices import FigureKind, choice_values
 from ..errors import NavreachError
 from ..files import atomic_output
-from ..result import ReachResult, refuse_course
+from ..result import CourseResult, ReachResult, refuse_course
 from ..runs import checked_runs
-from .canvas import new_figure
+from .canvas import figure_legend, new_figure
+from .course import draw_course_figure
 from .funnel import (
     FunnelScale,
     check_funnel,
@@ -155,7 +156,7 @@ def _draw_comparison(
             shared.setdefault(handle.get_label(), handle)
     if count:
         draw_band_colorbar(panels, [first, second], count, outlines)
-    _figure_legend(fig, list(shared.values()))
+    figure_legend(fig, list(shared.values()))
     a, b = first.scenario, second.scenario
     if a.name == b.name:
         title = f"{a.name}: {a.description}" if a.description else a.name
@@ -165,18 +166,8 @@ def _draw_comparison(
     return fig
 
 
-def _figure_legend(fig: Figure, handles: list[Any], ncol: int = 4) -> None:
-    """The legend below the panels, in as many columns (at most *ncol*) as fit its width."""
-    renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]  # the Agg canvas of new_figure
-    for columns in range(min(ncol, len(handles)), 0, -1):
-        legend = fig.legend(handles=handles, loc="outside lower center", ncol=columns, fontsize=8, frameon=False)
-        if columns == 1 or legend.get_window_extent(renderer).width <= fig.bbox.width:
-            return
-        legend.remove()
-
-
 def draw_figure(
-    result: ReachResult,
+    result: ReachResult | CourseResult,
     kind: str | None = None,
     runs: Sequence[Any] = (),
     compare: ReachResult | None = None,
@@ -188,10 +179,13 @@ def draw_figure(
     Parameters
     ----------
     result
-        The computed sets.
+        The computed sets.  An obstacle course is drawn by
+        :func:`~navreach.plotting.course.draw_course_figure`: a funnel panel per stage,
+        and the whole course in the sagittal plane.
     kind
         ``funnel`` (apex plane), ``sagittal`` (x-y plane) or ``both`` side by side, as in
-        a row of the paper's Figure 6; default :func:`default_kind`.  A comparison draws
+        a row of the paper's Figure 6; default :func:`default_kind` (``both`` for a
+        course: the stages' funnels above the sagittal panel).  A comparison draws
         funnels only (kind None or ``funnel``).
     runs
         Runs drawn on every panel (see :func:`~navreach.plotting.plot_funnel`); in a
@@ -212,13 +206,16 @@ def draw_figure(
         For an unknown kind, a funnel of a state that is not planar, a sagittal figure
         of a scenario that is not a hopper, a run of another scenario, a comparison of
         another kind than ``funnel``, of two different state spaces, or *compare_runs*
-        without *compare*; an obstacle course (not yet supported).
+        without *compare*; a comparison of an obstacle course (not yet supported).
     """
     if compare is None and len(compare_runs):
         raise NavreachError("runs for a second panel need a result to compare with")
+    if isinstance(result, CourseResult) and compare is None:
+        return draw_course_figure(result, kind, runs, options)
     for drawn in (result, compare):
         if drawn is not None:
-            refuse_course(drawn, "plotting")
+            refuse_course(drawn, "a comparison")
+    assert isinstance(result, ReachResult)  # a course is drawn or refused above
     kind = _check(result, kind, options, compare)
     if compare is not None:
         return _draw_comparison(result, compare, runs, compare_runs, options)
@@ -239,14 +236,14 @@ def draw_figure(
     unique: dict[str, Any] = {}
     for handle in handles:
         unique.setdefault(handle.get_label(), handle)  # runs and start appear in both panels
-    _figure_legend(fig, list(unique.values()))
+    figure_legend(fig, list(unique.values()))
     title = f"{sc.name}: {sc.description}" if sc.description else sc.name
     fig.suptitle(textwrap.fill(title, int(11 * fig.get_figwidth())), fontsize=11)
     return fig
 
 
 def save_figure(
-    result: ReachResult,
+    result: ReachResult | CourseResult,
     path: str | os.PathLike[str],
     kind: str | None = None,
     runs: Sequence[Any] = (),

@@ -36,6 +36,7 @@ from ..runs import Run, checked_runs
 from .canvas import new_figure
 from .colors import (
     BAND_LIGHTEST,
+    DEADLOCK_HATCH,
     DISTURBANCE_COLOR,
     GOAL_COLOR,
     LOST_COLOR,
@@ -58,6 +59,7 @@ __all__ = [
     "draw_apex_runs",
     "run_legend_handles",
     "FunnelScale",
+    "draw_hatched",
 ]
 
 #: A band is labelled with its k only where a disc of this radius (a fraction of the
@@ -453,6 +455,18 @@ def _fill(ax: Axes, polygons: list[np.ndarray], color: Any, zorder: float, gid: 
     ax.add_patch(
         PathPatch(_compound_path(rings), facecolor=color, edgecolor=edge, linewidth=width, joinstyle="round",
                   antialiased=False, zorder=zorder, gid=gid)
+    )
+
+
+def draw_hatched(ax: Axes, union: Any, color: Any, zorder: float, gid: str | None = None) -> None:
+    """Hatch the pieces of *union* in *color* (``DEADLOCK_HATCH``), as one patch, over what
+    is beneath: the hatching only, no fill, and the outline of every piece."""
+    rings = [V for V in (_vertices(p) for p in union.pieces) if len(V) >= 3]
+    if not rings:
+        return
+    ax.add_patch(
+        PathPatch(_compound_path(rings), facecolor="none", edgecolor=color, hatch=DEADLOCK_HATCH, hatchcolor=color,
+                  linewidth=0.6, antialiased=False, zorder=zorder, gid=gid)
     )
 
 

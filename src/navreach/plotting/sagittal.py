@@ -1,7 +1,7 @@
 """The sagittal-plane figure (Figure 6, right column; Figure 1, left and middle).
 
 The x-y plane of the hopper: the terrain polyline in black, the encoded obstacle segments
-in red, and the mass-center path of each run, rebuilt from its apex states and controls
+in red (of every obstacle of a course, each named), and the mass-center path of each run, rebuilt from its apex states and controls
 with the model of Section 4 (Equation 2):
 
 - flight: from an apex ``(x_n, y)`` at speed ``xdot_n`` the mass center falls ballistically
@@ -34,7 +34,7 @@ from matplotlib.lines import Line2D
 
 from ..errors import NavreachError
 from ..hopper import fall_time
-from ..result import ReachResult
+from ..result import CourseResult, ReachResult
 from ..runs import Run, checked_runs
 from ..scenario import HopperModel
 from .canvas import new_figure
@@ -50,7 +50,7 @@ STANCE_DIP = 0.15
 _SAMPLES = 32
 
 
-def check_sagittal(result: ReachResult) -> None:
+def check_sagittal(result: ReachResult | CourseResult) -> None:
     """Raise NavreachError unless *result* is of a hopper scenario (the figure needs one)."""
     sc = result.scenario
     if sc.hopper is None:
@@ -182,7 +182,7 @@ def plot_sagittal(result: ReachResult, runs: Sequence[Any] = (), ax: Axes | None
     return ax
 
 
-def draw_sagittal(ax: Axes, result: ReachResult, runs: Sequence[Run], named: bool = True, draw_runs: bool = True) -> list[Any]:
+def draw_sagittal(ax: Axes, result: ReachResult | CourseResult, runs: Sequence[Run], named: bool = True, draw_runs: bool = True) -> list[Any]:
     """Draw the sagittal plane in *ax* (the arguments checked already); return the legend
     handles.  The title names the scenario when *named*.
 
@@ -199,9 +199,15 @@ def draw_sagittal(ax: Axes, result: ReachResult, runs: Sequence[Run], named: boo
         T = np.asarray(model.terrain, dtype=np.float64)
         ax.plot(T[:, 0], T[:, 1], color=TERRAIN_COLOR, linewidth=1.8, solid_joinstyle="miter", zorder=2)
         handles.append(Line2D([], [], color=TERRAIN_COLOR, linewidth=1.8, label="terrain"))
-    segments = [np.array([seg.start, seg.end], dtype=np.float64) for seg in model.obstacle]
+    # Every obstacle's segments (a course has several obstacles, each named above its own).
+    segments = [np.array([seg.start, seg.end], dtype=np.float64) for ob in model.obstacles for seg in ob.segments]
     for S in segments:
         ax.plot(S[:, 0], S[:, 1], color=SEGMENT_COLOR, linewidth=3.0, solid_capstyle="butt", zorder=3)
+    if model.course:
+        for i, ob in enumerate(model.obstacles):
+            S = np.array([p for seg in ob.segments for p in (seg.start, seg.end)], dtype=np.float64)
+            ax.annotate(ob.name or f"obstacle {i + 1}", (float(S[:, 0].mean()), float(S[:, 1].max())), xytext=(0, 4),
+                        textcoords="offset points", ha="center", va="bottom", fontsize=7, color=SEGMENT_COLOR, zorder=6)
     handles.append(Line2D([], [], color=SEGMENT_COLOR, linewidth=3.0, label="encoded obstacle"))
     for height, name in ((model.apex_height, "apex height y"), (model.touchdown_height, "touchdown height $y_{TD}$")):
         ax.axhline(height, color="0.6", linewidth=0.7, linestyle=(0, (2, 3)), zorder=1)

@@ -1,0 +1,206 @@
+"""The figure of an obstacle course: one funnel panel per stage and the whole course.
+
+Stage s (obstacles 1..s crossed, obstacle s+1 next; see :mod:`navreach.course`) gets a
+funnel panel in the apex plane like the one-obstacle funnel
+(:func:`~navreach.plotting.funnel.draw_funnel`): the stage's minimum-step partition
+``P^(s)_k`` in shades of blue, one colour scale of k (strides to the end of the whole
+course) and the same axes for every panel; the stage's leap set ``L_s = G_{s+1} \\ A_s``
+green (from there the next stride passes over obstacle s+1; in the last stage it is the
+goal), its avoid set ``A_s = O_{s+1} u B_s`` red, and its deadlock set ``DL_s`` (obstacle
+s+1 alone can be crossed from there, the course cannot be finished) hatched.  Each run's
+apex states are drawn in the panel of their stage: a run records the stage of each apex
+state in ``stages`` (a run without it is drawn in stage 0).  The sagittal panel shows the
+whole course: the terrain, every obstacle's segments with its name, and the runs.
+"""
+
+from __future__ import annotations
+
+import textwrap
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.patches import Patch
+
+from ..errors import NavreachError
+from ..problem import NavigationProblem
+from ..reach import ReachSets
+from ..result import CourseResult, ReachResult
+from ..runs import Run, as_run, check_run
+from .canvas import figure_legend, new_figure
+from .colors import DEADLOCK_COLOR, GOAL_COLOR, LOST_COLOR, OBSTACLE_COLOR, policy_style
+from .funnel import FunnelScale, domain_limits, draw_band_colorbar, draw_funnel, draw_hatched, run_legend_handles, shown_bands
+from .labels import figure_number
+from .sagittal import check_sagittal, draw_sagittal
+
+__all__ = ["stage_view", "run_stages", "checked_course_runs", "draw_course_figure", "COURSE_KINDS"]
+
+#: The figure kinds of a course (as for one obstacle; a course has no comparison).
+COURSE_KINDS = ("funnel", "sagittal", "both")
+
+#: Width and height (inches) of one stage's funnel panel.
+PANEL_SIZE = (4.6, 4.4)
+
+
+def stage_view(result: CourseResult, s: int) -> ReachResult:
+    """Stage *s* of *result* as a one-obstacle result, for the funnel panel.
+
+    Its goal is the stage's leap set ``L_s``, its obstacle the avoid set ``A_s``, its
+    ``R_k`` and ``P_k`` the stage's ``R^(s)_k`` and ``P^(s)_k`` (``P^(s)_0`` is empty but
+    in the last stage).  Only for drawing: its targets are not those of the course.
+    """
+    pb, stage = result.problem, result.stages[s]
+    problem = NavigationProblem(pb.system, pb.controls, pb.domain, stage.leap, stage.avoid)
+    sets = ReachSets(list(stage.R), list(stage.P), result.sets.fixed_point, result.sets.repeats)
+    return ReachResult(result.scenario, result.arithmetic, problem, sets, result.max_steps, 0.0, result.navreach_version)
+
+
+def run_stages(run: Run) -> list[int]:
+    """The stage of each apex state of *run*: its ``stages`` when it records them, else 0."""
+    stages = getattr(run, "stages", None)
+    if stages is None:
+        return [0] * len(run.records)
+    return [int(s) for s in stages]
+
+
+def checked_course_runs(result: CourseResult, runs: Sequence[Any]) -> list[Run]:
+    """Each of *runs* read and checked against the course *result*.
+
+    A run of a course must record its scenario's SHA-256 (the check of
+    :func:`navreach.runs.check_run`), and its stages must be one per apex state, each a
+    stage of the course, never going back.
+
+    Raises
+    ------
+    NavreachError
+        One line naming the run and what is wrong.
+    """
+    count = len(result.stages)
+    out = []
+    for given in runs:
+        run = as_run(given)
+        where = run.source if run.source is not None else f"<{run.policy} run>"
+        if run.scenario_sha256 is None:
+            raise NavreachError(f"{where}: records no scenario SHA-256; a run drawn on an obstacle course must (run files of format 2 or later)")
+        check_run(result, run)  # type: ignore[arg-type]  # with a SHA-256 only the scenario is compared
+        stages = run_stages(run)
+        if len(stages) != len(run.records):
+            raise NavreachError(f"{where}: stages: {len(stages)} entries for {len(run.records)} apex states")
+        bad = [s for s in stages if not 0 <= s < count]
+        if bad:
+            raise NavreachError(f"{where}: stages: stage {bad[0]} is not a stage of this course (0 to {count - 1})")
+        if any(b < a for a, b in zip(stages, stages[1:])):
+            raise NavreachError(f"{where}: stages: the stages of a run never go back")
+        out.append(run)
+    return out
+
+
+def draw_course_figure(result: CourseResult, kind: str | None, runs: Sequence[Any], options: dict[str, Any]) -> Figure:
+    """The figure of a course: *kind* ``funnel`` (a panel per stage), ``sagittal`` (the
+    whole course) or ``both`` (the funnels above the sagittal panel, the default).
+
+    *options* are ``max_k``, ``outlines`` and ``label_bands`` of
+    :func:`~navreach.plotting.plot_funnel`, for every stage's panel.
+
+    Raises
+    ------
+    NavreachError
+        For an unknown kind, a *max_k* below 1 or a run that is not of this course.
+    """
+    kind = "both" if kind is None else kind
+    if kind not in COURSE_KINDS:
+        raise NavreachError(f"unknown figure kind {kind!r}; expected one of: {', '.join(COURSE_KINDS)}")
+    unknown = set(options) - {"max_k", "outlines", "label_bands"}
+    if unknown:
+        raise TypeError(f"unknown figure options: {', '.join(sorted(unknown))}")
+    max_k, outlines, label_bands = options.get("max_k"), options.get("outlines", False), options.get("label_bands", True)
+    views = [stage_view(result, s) for s in range(len(result.stages))]
+    for view in views:
+        shown_bands(view, max_k)
+    if kind in ("sagittal", "both"):
+        check_sagittal(result)
+    plotted = checked_course_runs(result, runs)
+    n = len(views)
+    handles: list[Any] = []
+    if kind == "sagittal":
+        fig = new_figure((9.0, 4.2))
+        handles += draw_sagittal(fig.add_subplot(), result, plotted, named=False)
+    else:
+        width, height = PANEL_SIZE
+        if kind == "both":
+            fig = new_figure((width * n + 1.2, height + 3.6))
+            grid = fig.add_gridspec(2, n, height_ratios=[height, 3.0])
+            panels = [fig.add_subplot(grid[0, s]) for s in range(n)]
+            sagittal = fig.add_subplot(grid[1, :])
+        else:
+            fig = new_figure((width * n + 1.2, height + 0.9))
+            panels = list(np.atleast_1d(fig.subplots(1, n)))
+        handles += _draw_stage_funnels(panels, result, views, plotted, max_k, outlines, label_bands)
+        if kind == "both":
+            handles += draw_sagittal(sagittal, result, plotted, named=False)
+    unique: dict[str, Any] = {}
+    for handle in handles:
+        unique.setdefault(handle.get_label(), handle)  # runs and start appear in several panels
+    figure_legend(fig, list(unique.values()))
+    sc = result.scenario
+    title = f"{sc.name}: {sc.description}" if sc.description else sc.name
+    fig.suptitle(textwrap.fill(title, int(11 * fig.get_figwidth())), fontsize=11)
+    return fig
+
+
+def _draw_stage_funnels(
+    panels: list[Axes],
+    result: CourseResult,
+    views: list[ReachResult],
+    runs: Sequence[Run],
+    max_k: int | None,
+    outlines: bool,
+    label_bands: bool,
+) -> list[Any]:
+    """One funnel per stage, one colour scale and the same limits; the legend handles."""
+    count = max(shown_bands(view, max_k) for view in views)
+    scale = FunnelScale(count, domain_limits(views[0]))
+    n = len(views)
+    for s, (ax, view, stage) in enumerate(zip(panels, views, result.stages)):
+        name = stage.name or f"obstacle {s + 1}"
+        leap = f"green: past {name}, the goal" if s == n - 1 else f"green: the next stride leaps {name}"
+        title = f"stage {s}: {name} next ({s + 1} of {n})\n{leap}"
+        draw_funnel(ax, view, [], max_k, outlines, label_bands, named=False, scale=scale, title=title, ids=f"navreach-s{s}", draw_runs=False)
+        draw_hatched(ax, stage.deadlock, DEADLOCK_COLOR, 1.7, gid=f"navreach-s{s}-DL")
+        area = stage.deadlock.volume()
+        ax.text(0.98, 0.02, f"deadlock area {figure_number(area)}", transform=ax.transAxes, ha="right", va="bottom", fontsize=7,
+                color="0.2", bbox={"facecolor": "white", "edgecolor": "0.6", "linewidth": 0.5, "pad": 2}, zorder=6)
+        if s:
+            ax.set_ylabel("")
+        _draw_stage_runs(ax, runs, s)
+    if count:
+        bar = draw_band_colorbar(panels, views, count, outlines)
+        bar.set_label("k: fewest strides to the end of the course" if not outlines else "k: boundary of $R^{(s)}_k$")
+    handles: list[Any] = [
+        Patch(facecolor=GOAL_COLOR, label="leap set $L_s$ (last stage: goal)"),
+        Patch(facecolor=OBSTACLE_COLOR, label="avoid set $A_s$"),
+        Patch(facecolor=LOST_COLOR, edgecolor=DEADLOCK_COLOR, hatch="///", linewidth=0.6, label="deadlock set $DL_s$"),
+        Patch(facecolor=LOST_COLOR, edgecolor="0.4", linewidth=0.6, label="lost (in no $R^{(s)}_k$)"),
+    ]
+    return handles + run_legend_handles(runs)
+
+
+def _draw_stage_runs(ax: Axes, runs: Sequence[Run], s: int) -> None:
+    """The apex states of *runs* that are in stage *s*, joined where consecutive."""
+    others: list[str] = []
+    for run in runs:
+        color, marker = policy_style(run.policy, others)
+        X, stages = run.apex_array, run_stages(run)
+        mine = [i for i, st in enumerate(stages) if st == s]
+        if not mine:
+            continue
+        for i in mine:
+            if i + 1 < len(stages) and stages[i + 1] == s:
+                ax.plot(X[i:i + 2, 0], X[i:i + 2, 1], color=color, linewidth=1.4, zorder=4)
+        ax.plot(X[mine, 0], X[mine, 1], linestyle="none", color=color, marker=marker, markersize=4.5,
+                markeredgecolor="white", markeredgewidth=0.6, zorder=4)
+        if stages[0] == s:
+            ax.plot(X[0, 0], X[0, 1], linestyle="none", marker="*", markersize=13, color=color,
+                    markeredgecolor="black", markeredgewidth=0.7, zorder=5)
