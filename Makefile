@@ -90,9 +90,6 @@ firmware-check: $(STAMP)
 	mkdir -p $(FIRMWARE)
 	@set -e; for f in scenarios/*.yaml; do \
 		name=$$(basename $$f .yaml); \
-		if $(BIN)/python -c 'import sys, navreach; sys.exit(navreach.load_scenario(sys.argv[1]).course is None)' $$f; then \
-			echo "$$name: skipped (obstacle courses are not exported yet)"; continue; \
-		fi; \
 		$(BIN)/navreach compute $$f -o $(FIRMWARE)/$$name.h5 >/dev/null; \
 		$(BIN)/navreach export-firmware $(FIRMWARE)/$$name.h5 -o $(FIRMWARE)/$$name; \
 		$(ARM_CC) $(ARM_FLAGS) -c $(FIRMWARE)/$$name/navreach.c -o $(FIRMWARE)/$$name/navreach.o; \

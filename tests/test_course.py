@@ -326,14 +326,12 @@ def test_float_and_exact_agree_on_the_bundled_course() -> None:
 
 def test_one_obstacle_functions_refuse_a_course() -> None:
     from navreach import query_states, simulate, simulate_trials
-    from navreach.firmware import export_firmware
 
     course = course_result(COURSE_YAML, "float")
     for call in (
         lambda: query_states(course, [[0.0, 0.3]]),
         lambda: simulate(course, [0.0, 0.3]),
         lambda: simulate_trials(course, [0.0, 0.3], trials=2),
-        lambda: export_firmware(course, "unused"),
     ):
         with pytest.raises(UnsupportedError, match="not yet supported for courses"):
             call()

@@ -468,11 +468,12 @@ def test_export_cross_compiles_for_cortex_m4(tmp_path, name) -> None:
     assert done.returncode == 0, done.stderr
 
 
-def _run_emulated(directory: Path, states: np.ndarray) -> list[tuple[int, int, float]]:
-    """Build the export in *directory* with the emulation harness and run it in QEMU."""
+def _run_emulated(directory: Path, states: np.ndarray, extra: tuple[tuple[str, list[str]], ...] = ()) -> list[tuple[int, int, float]]:
+    """Build the export in *directory* with the emulation harness (and the *extra* sources
+    with their flags) and run it in QEMU."""
     write_emulation(directory, states)
     objects = []
-    for src, flags in (("navreach.c", FLAGS), ("emu_main.c", ["-std=c99", "-Wall", "-Wextra", "-Werror"]), ("emu_startup.c", ["-std=c99", "-Wall", "-Wextra", "-Werror"])):
+    for src, flags in (("navreach.c", FLAGS), ("emu_main.c", ["-std=c99", "-Wall", "-Wextra", "-Werror"]), ("emu_startup.c", ["-std=c99", "-Wall", "-Wextra", "-Werror"]), *extra):
         obj = directory / (src[:-2] + ".o")
         cmd = [ARM_CC, *ARM_FLAGS, *flags, "-O2", "-ffreestanding", "-fno-tree-loop-distribute-patterns", "-c", str(directory / src), "-o", str(obj)]
         done = subprocess.run(cmd, capture_output=True, text=True, check=False)
@@ -653,3 +654,248 @@ def test_a_literal_beyond_the_precision_is_refused() -> None:
     with pytest.raises(FirmwareError, match="beyond the range of float"):
         _lit(1e39, "float")
     assert float(_lit(1e39, "double")) == 1e39
+
+
+# --------------------------------------------------------------------------------------
+# Obstacle courses: navreach_course_control(stage, q, u, steps, next_stage)
+
+#: The bundled obstacle courses; the three-stage one has the issue's budgets.
+COURSES = [p.stem for p in sorted((Path(__file__).resolve().parent.parent / "scenarios").glob("*.yaml")) if load_scenario(p).course is not None]
+COURSE_BUDGET_BYTES, COURSE_BUDGET_US = 128 * 1024, 50.0
+#: States per stage of a course export checked against the sets.
+N_COURSE_RANDOM, N_COURSE_NEAR = 3000, 2000
+
+
+def course_of(name: str):
+    if name not in _RESULTS:
+        _RESULTS[name] = compute_reach(load_scenario(Path(__file__).resolve().parent.parent / "scenarios" / f"{name}.yaml"), "float")
+    return _RESULTS[name]
+
+
+class CourseFirmware:
+    """The compiled export of a course, called through ctypes."""
+
+    def __init__(self, lib: Path, prefix: str = "navreach") -> None:
+        self.dll = ctypes.CDLL(str(lib))
+        self.fn = getattr(self.dll, f"{prefix}_course_control")
+        self.fn.restype = ctypes.c_int
+        self.fn.argtypes = [ctypes.c_int, ctypes.POINTER(ctypes.c_float), ctypes.POINTER(ctypes.c_float), ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_int)]
+
+    def __call__(self, stage: int, q) -> tuple[int, float, int, int]:
+        arr = (ctypes.c_float * 2)(*q)
+        u, steps, nxt = ctypes.c_float(123.0), ctypes.c_int(99), ctypes.c_int(99)
+        status = self.fn(stage, arr, ctypes.byref(u), ctypes.byref(steps), ctypes.byref(nxt))
+        return status, u.value, steps.value, nxt.value
+
+
+@pytest.fixture(scope="module")
+def course_exports(tmp_path_factory) -> dict:
+    if CC is None:
+        pytest.skip("no C compiler (gcc or cc) on PATH")
+    out = {}
+    for name in COURSES:
+        d = tmp_path_factory.mktemp(name)
+        exp = export_firmware(course_of(name), d)
+        out[name] = (exp, CourseFirmware(_compile_library(d)), d)
+    return out
+
+
+def _stage_pieces(course, s: int) -> list:
+    """Every piece the firmware of stage s tests: D, the stage's goal, A_s, and the pieces
+    of every R^(s)_k split by target piece (:func:`navreach.firmware.course.stage_views`)."""
+    from navreach.firmware.course import stage_views
+
+    view = stage_views(course)[s].view
+    return [course.problem.domain, *view.problem.goal.pieces, *view.problem.obstacle.pieces, *(p for R in view.R[1:] for p in R.pieces)]
+
+
+def _course_states(course, s: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Random states of D's box (a little beyond) and states near the stage's piece edges,
+    in float32, with each one's distance to the nearest piece edge."""
+    rng = np.random.default_rng(seed)
+    lo, hi = (np.asarray(v, dtype=np.float64) for v in course.problem.domain.box)
+    pad = 0.05 * (hi - lo)
+    pieces = _stage_pieces(course, s)
+    near = []
+    for _ in range(N_COURSE_NEAR):
+        V = pieces[rng.integers(len(pieces))].vertices.astype(np.float64)
+        i = rng.integers(len(V))
+        p = V[i] + rng.uniform() * (V[(i + 1) % len(V)] - V[i])
+        near.append(p + rng.normal(size=2) * 10.0 ** rng.uniform(-7, -2))
+    X = np.vstack([rng.uniform(lo - pad, hi + pad, size=(N_COURSE_RANDOM, 2)), near]).astype(np.float32).astype(np.float64)
+    best = np.full(len(X), np.inf)
+    for p in pieces:
+        V = p.vertices.astype(np.float64)
+        E = np.roll(V, -1, axis=0) - V
+        ee = np.maximum(np.einsum("ij,ij->i", E, E), 1e-300)
+        R = X[:, None, :] - V[None]
+        t = np.clip(np.einsum("pij,ij->pi", R, E) / ee, 0, 1)
+        D = R - t[..., None] * E[None]
+        best = np.minimum(best, np.sqrt(np.einsum("pij,pij->pi", D, D)).min(axis=1))
+    return X, best
+
+
+def _course_expected(course, s: int, X: np.ndarray) -> list[tuple[int, int, int]]:
+    """``(status, steps, next_stage)`` of each state from the course's sets directly."""
+    stage, n = course.stages[s], len(course.stages)
+    inside = course.problem.domain.contains_points(X)
+    avoid = stage.avoid.contains_points(X)
+    leap = stage.leap.contains_points(X)
+    member = np.array([R.contains_points(X) for R in stage.R])
+    out = []
+    for i in range(len(X)):
+        ks = np.flatnonzero(member[1:, i]) + 1
+        if not inside[i]:
+            out.append((4, -1, s))
+        elif avoid[i]:
+            out.append((2, -1, s))
+        elif s == n - 1 and member[0, i]:
+            out.append((1, 0, n))
+        elif len(ks):
+            out.append((0, int(ks[0]), s + 1 if s + 1 < n and leap[i] else s))
+        else:
+            out.append((3, -1, s))
+    return out
+
+
+@needs_cc
+@pytest.mark.parametrize("name", COURSES)
+def test_course_firmware_is_sound_and_agrees_with_the_sets(name, course_exports) -> None:
+    """Every REACHABLE u maps q into CourseSets.target(s, k, leap) under the exact map;
+    away from the stored pieces' edges status, steps and next stage are the sets'."""
+    course = course_of(name)
+    exp, fw, _ = course_exports[name]
+    A, B, c = (m.astype(np.float64) for m in (course.problem.system.A, course.problem.system.B, course.problem.system.c))
+    margin = exp.report["class_margin"]
+    for s in range(len(course.stages)):
+        X, edge = _course_states(course, s, seed=41 + s)
+        got = [fw(s, q) for q in X.tolist()]
+        expected = _course_expected(course, s, X)
+        reached, leaps = 0, 0
+        for q, (status, u, steps, nxt) in zip(X, got):
+            if status != 0:
+                continue
+            assert -0.5 <= u <= 0.5 and nxt in (s, s + 1)
+            target = course.target(s, steps, nxt == s + 1)
+            assert target.contains_points((A @ q + B[:, 0] * u + c)[None, :])[0], f"stage {s}: an unsound control at k={steps}"
+            reached += 1
+            leaps += nxt == s + 1
+        far = edge > 10 * margin
+        agree = sum(1 for (status, _, steps, nxt), want, ok in zip(got, expected, far) if ok and (status, steps, nxt) == want)
+        assert agree >= far.sum() - 2, (s, agree, int(far.sum()))  # LOST within the control margin aside
+        assert reached > 500
+        if s + 1 < len(course.stages):
+            assert leaps > 20, (s, leaps)
+
+
+@needs_cc
+def test_course_firmware_budgets_and_interface(course_exports) -> None:
+    exp, _, d = course_exports["course-three"]
+    r = exp.report
+    assert r["stages"] == 3 and len(r["per_stage"]) == 3
+    assert r["table_bytes"] <= COURSE_BUDGET_BYTES, r["table_bytes"]
+    assert r["worst_microseconds"] <= COURSE_BUDGET_US, r["worst_microseconds"]
+    assert r["table_bytes"] == sum(stage["table_bytes"] for stage in r["per_stage"])
+    header = (d / "navreach.h").read_text()
+    assert "#define NAVREACH_STAGES 3" in header and "navreach_course_control(int stage" in header
+    assert "navreach_control(" not in header and course_of("course-three").scenario.sha256 in header
+    symbols = subprocess.run(["nm", "-g", "--defined-only", str(d / "libnavreach.so")], capture_output=True, text=True, check=True).stdout
+    assert [line.split()[-1] for line in symbols.splitlines() if line.split()[1] == "T"] == ["navreach_course_control"]
+    # Reproducible: the same result gives the same bytes.
+    again = export_firmware(course_of("course-three"), d / "again")
+    assert [f.read_bytes() for f in again.files[:2]] == [f.read_bytes() for f in exp.files[:2]]
+
+
+@needs_cc
+def test_course_firmware_bad_inputs(course_exports) -> None:
+    _, fw, _ = course_exports["course-gap-hurdle"]
+    for stage in (-1, 2, 1 << 30):
+        status, u, steps, nxt = fw(stage, (0.0, 0.3))
+        assert (status, u, steps, nxt) == (5, 0.0, -1, -1)
+    nan = float("nan")
+    assert fw(0, (nan, 0.3))[0] == 5 and fw(1, (0.0, float("inf")))[0] == 5
+    assert fw(0, (1e6, 0.0))[::2] == (4, -1) and fw(0, (1e6, 0.0))[3] == 0
+    u, steps, nxt = ctypes.c_float(5.0), ctypes.c_int(7), ctypes.c_int(7)
+    q = (ctypes.c_float * 2)(0.0, 0.3)
+    assert fw.fn(0, q, ctypes.byref(u), ctypes.byref(steps), None) == 5 and steps.value == -1 and u.value == 0.0
+    assert fw.fn(0, None, ctypes.byref(u), ctypes.byref(steps), ctypes.byref(nxt)) == 5 and nxt.value == 0
+    assert fw.fn(0, q, None, None, None) == 5
+    # The last stage's goal: the course is done.
+    course = course_of("course-gap-hurdle")
+    goal = np.asarray(course.stages[-1].R[0].pieces[0].chebyshev()[1]).astype(float)
+    assert fw(1, goal.tolist())[::2] == (1, 0) and fw(1, goal.tolist())[3] == 2
+
+
+@needs_cc
+def test_cli_export_firmware_of_a_course(tmp_path) -> None:
+    from navreach.cli import app
+    from navreach.store import write_result
+
+    h5 = tmp_path / "course.h5"
+    write_result(course_of("course-gap-hurdle"), h5)
+    runner = CliRunner()
+    done = runner.invoke(app, ["export-firmware", str(h5), "-o", str(tmp_path / "fw")])
+    assert done.exit_code == 0, done.output
+    assert "(2 stages)" in done.output and "us at 72 MHz" in done.output
+    done = runner.invoke(app, ["export-firmware", str(h5), "-o", str(tmp_path / "fw2"), "--prefix", "a" * 17])
+    assert done.exit_code == 1 and "at most 16 characters" in done.output and not (tmp_path / "fw2").exists()
+
+
+@needs_cc
+def test_a_course_stage_that_nothing_finishes_exports_and_answers_lost(tmp_path) -> None:
+    # K = 1 with the hurdle 2 m beyond the gap: no stride of stage 0 finishes the course.
+    text = (Path(__file__).resolve().parent.parent / "scenarios" / "course-gap-hurdle.yaml").read_text()
+    text = text.replace("[[[2.0, 0.57], [2.1, 0.57]]]", "[[[3.5, 0.57], [3.6, 0.57]]]").replace("max_steps: 30 ", "max_steps: 1 ")
+    course = compute_reach(parse_scenario(text), "float")
+    assert course.sets.K == 1 and course.stages[0].R[1].is_empty() and not course.stages[1].R[1].is_empty()
+    export_firmware(course, tmp_path)
+    fw = CourseFirmware(_compile_library(tmp_path))
+    q = np.asarray(course.stages[0].leap.pieces[0].chebyshev()[1]).astype(float).tolist()
+    assert fw(0, q)[::2] == (3, -1)
+    q = np.asarray(course.stages[1].R[1].pieces[0].chebyshev()[1]).astype(float).tolist()
+    status, u, steps, nxt = fw(1, q)
+    assert (status, steps, nxt) == (0, 1, 1)
+
+
+#: The emulation harness calls <prefix>_control(q, u, steps); for a course export this shim
+#: (test code, not part of the export) makes it the course controller of one stage.
+COURSE_SHIM_H = """#ifndef NAVREACH_SHIM_H
+#define NAVREACH_SHIM_H
+#include "navreach_course.h"
+navreach_status navreach_control(const navreach_real q[NAVREACH_NX], navreach_real *u, int *steps);
+#endif
+"""
+COURSE_SHIM_C = """#include "navreach.h"
+navreach_status navreach_control(const navreach_real q[NAVREACH_NX], navreach_real *u, int *steps)
+{
+    int next;
+    return navreach_course_control(EMU_STAGE, q, u, steps, &next);
+}
+"""
+
+
+@needs_cc
+@pytest.mark.skipif(QEMU is None or ARM_CC is None, reason="no qemu-system-arm or arm-none-eabi-gcc (make firmware-emulate installs them)")
+@pytest.mark.parametrize("name", COURSES)
+def test_course_export_runs_on_an_emulated_cortex_m4(name, course_exports, tmp_path) -> None:
+    # Each stage of the course export on QEMU's Cortex-M4F: status, steps and u
+    # bit-identical to the host build, which the tests above check against the sets.
+    exp, fw, _ = course_exports[name]
+    course = course_of(name)
+    n = len(course.stages)
+    per_stage = N_EMULATED // n
+    for s in range(n):
+        d = tmp_path / f"s{s}"
+        d.mkdir()
+        shutil.copy(exp.files[0], d / "navreach_course.h")
+        shutil.copy(exp.files[1], d / "navreach.c")
+        (d / "navreach.h").write_text(COURSE_SHIM_H)
+        (d / "shim.c").write_text(COURSE_SHIM_C)
+        X, _ = _course_states(course, s, seed=61 + s)
+        X = X[np.random.default_rng(61 + s).choice(len(X), size=per_stage, replace=False)]
+        got = _run_emulated(d, X, extra=(("shim.c", ["-std=c99", "-Wall", "-Wextra", "-Werror", f"-DEMU_STAGE={s}"]),))
+        assert len(got) == len(X)
+        for q, (status, steps, u) in zip(X.tolist(), got):
+            h_status, h_u, h_steps, _ = fw(s, q)
+            assert (status, steps, np.float32(u).view(np.uint32)) == (h_status, h_steps, np.float32(h_u).view(np.uint32)), (s, q)
+    print(f"{name}: {per_stage} states per stage on the emulated Cortex-M4, bit-identical to the host build")

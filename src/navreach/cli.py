@@ -805,12 +805,14 @@ def export_firmware(
     prefix: str = typer.Option("navreach", "--prefix", help="Prefix of every C symbol and file name (lower-case letters, digits and single underscores, starting with a letter; at most 23 characters)."),
     precision: Precision = typer.Option(Precision.FLOAT, "--precision", help="Arithmetic of the generated C: float or double."),
 ) -> None:
-    """Write the sets and the robust controller as a self-contained C99 module."""
+    """Write the sets and the robust controller as a self-contained C99 module (for an
+    obstacle course: one controller per stage behind <prefix>_course_control)."""
     from .firmware import export_firmware as _export
+    from .store import read_result
 
     def action() -> None:
         refuse_inputs_as_outputs([output / f"{prefix}{end}" for end in (".h", ".c", "_report.json")], [result_file])
-        result = _read_one_obstacle(result_file, "export-firmware")
+        result = read_result(result_file)  # a course exports navreach_course_control
         done = _export(result, output, prefix=prefix, precision=precision.value)
         out.print(f"{done.summary()} -> {output}", markup=False)
 

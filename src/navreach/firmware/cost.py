@@ -58,6 +58,9 @@ CYCLES_PER_ENTRY = 20
 #: cycles per level of the cell tree descended (2 float operations, 2 conversions, a load).
 CYCLES_PER_LEVEL = 20
 CYCLES_PER_PIECE = 80
+#: cycles a course export adds to its stage's call (checks of the stage and the outputs,
+#: the switch, two table loads at 3 cycles that map the stage's set to k and next stage).
+CYCLES_PER_STAGE_CALL = 30
 CLOCK_HZ = 72e6
 #: Bytes of a ``static const`` index (``unsigned short``) and of a real per precision.
 INDEX_BYTES = 2

@@ -21,7 +21,8 @@ from pathlib import Path
 
 from ..errors import FirmwareError
 from ..files import atomic_output
-from ..result import ReachResult, refuse_course
+from ..result import CourseResult, ReachResult
+from .course import render_course
 from .render import render
 
 __all__ = ["FirmwareError", "FirmwareExport", "export_firmware"]
@@ -37,24 +38,28 @@ class FirmwareExport:
     def summary(self) -> str:
         """One line: the table size, the worst case per call and its estimated time."""
         r = self.report
+        stages = f" ({r['stages']} stages)" if "stages" in r else ""
         return (
-            f"{r['scenario']}: {r['table_bytes']} bytes of tables, worst case {r['worst_rows']} rows and "
+            f"{r['scenario']}{stages}: {r['table_bytes']} bytes of tables, worst case {r['worst_rows']} rows and "
             f"{r['worst_multiply_adds']} multiply-adds, about {r['worst_microseconds']:.1f} us at 72 MHz"
         )
 
 
-def export_firmware(result: ReachResult, directory: str | os.PathLike[str], prefix: str = "navreach", precision: str = "float") -> FirmwareExport:
+def export_firmware(result: ReachResult | CourseResult, directory: str | os.PathLike[str], prefix: str = "navreach", precision: str = "float") -> FirmwareExport:
     """Write ``<prefix>.h``, ``<prefix>.c`` and ``<prefix>_report.json`` into *directory*.
+
+    An obstacle course gets ``<prefix>_course_control(stage, q, u, steps, next_stage)``
+    (:mod:`navreach.firmware.course`) instead of ``<prefix>_control(q, u, steps)``.
 
     Raises
     ------
     FirmwareError
         For a result that is not planar with one control, a bad prefix or precision.
-    UnsupportedError
-        For an obstacle course (not yet supported).
     """
-    refuse_course(result, "export_firmware")
-    header, source, report = render(result, prefix, precision)
+    if isinstance(result, CourseResult):
+        header, source, report = render_course(result, prefix, precision)
+    else:
+        header, source, report = render(result, prefix, precision)
     out = Path(directory)
     try:
         out.mkdir(parents=True, exist_ok=True)

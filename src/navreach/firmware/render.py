@@ -82,7 +82,7 @@ def _vector(name: str, ctype: str, values: list, fmt) -> str:
     return f"static const {ctype} {name}[{len(items)}] = {{\n    " + ",\n    ".join(lines) + "\n};\n"
 
 
-def render(result: ReachResult, prefix: str = "navreach", precision: str = "float") -> tuple[str, str, dict]:
+def render(result: ReachResult, prefix: str = "navreach", precision: str = "float", embedded: bool = False) -> tuple[str, str, dict]:
     """The header text, the source text and the report of an export of *result*.
 
     Parameters
@@ -93,6 +93,10 @@ def render(result: ReachResult, prefix: str = "navreach", precision: str = "floa
         The prefix of every C symbol (``<prefix>_control``) and macro (``<PREFIX>_K``).
     precision
         The arithmetic of the C, ``"float"`` or ``"double"``.
+    embedded
+        For one stage of a course export (:mod:`navreach.firmware.course`): the header
+        text goes into the source instead of its ``#include``, and ``<prefix>_control``
+        is ``static``, so that several such sources make one translation unit.
 
     Returns
     -------
@@ -169,6 +173,7 @@ def render(result: ReachResult, prefix: str = "navreach", precision: str = "floa
         "dom": comment_text(dom),
     }
     subs["tables"] = "".join(tables)
+    subs["linkage"] = "static " if embedded else ""
     # Each search only when some target takes it (no unused static function).
     concave = any(len(result.targets[k - 1].pieces) == 1 for k in range(1, t.K + 1))
     subs["concave"] = CONCAVE_SOURCE.substitute(subs) if concave else ""
@@ -177,7 +182,13 @@ def render(result: ReachResult, prefix: str = "navreach", precision: str = "floa
     call_union = f"ok = {p}_union(s, q, u);"
     if concave and union:
         subs["dispatch"] = f"if ({p}_csub[s][0] & {subs['last']}) {{\n                    {call_concave}\n                }} else {{\n                    {call_union}\n                }}"
-    else:
+    elif concave or union:
         subs["dispatch"] = call_concave if concave else call_union
-    return HEADER.substitute(subs), SOURCE.substitute(subs), report
+    else:
+        # No R_k (a stage of a course that nothing finishes within K): no entry has a
+        # control search, and the tables and helper it would use are named, not unused.
+        subs["dispatch"] = f"(void){p}_csub;\n                (void){p}_crowidx;\n                (void){p}_crows;\n                (void){p}_abs;"
+    header = HEADER.substitute(subs)
+    subs["own_header"] = header if embedded else f'#include "{p}.h"'
+    return header, SOURCE.substitute(subs), report
 

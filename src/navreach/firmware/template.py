@@ -4,7 +4,8 @@ The C text lives in real files so that a C programmer can read and edit it:
 ``header.h.in`` (the export's ``<prefix>.h``), ``source.c.in`` (its ``<prefix>.c``), which
 takes the concave search (``concave.c.in``) and the union search (``union.c.in``) as
 ``${concave}`` and ``${union}``, each only when some target needs it, so that no unused
-function or table is emitted; and the emulation harness (``emu_main.c.in``,
+function or table is emitted; ``course_header.h.in`` and ``course_source.c.in`` for an
+obstacle course (``${stage_sources}``: each stage's ``source.c.in``, its header inline); and the emulation harness (``emu_main.c.in``,
 ``emu_startup.c.in``, ``emu_link.ld.in``: a bare-metal program for the Cortex-M4 of QEMU's
 mps2-an386 board that calls the controller on a fixed list of states and prints each answer
 over semihosting; not part of the export).
@@ -24,6 +25,8 @@ from string import Template
 
 __all__ = [
     "CONCAVE_SOURCE",
+    "COURSE_HEADER",
+    "COURSE_SOURCE",
     "C_NAMES",
     "EMU_LINKER",
     "EMU_MAIN",
@@ -62,6 +65,8 @@ HEADER = load_template("header.h.in")
 SOURCE = load_template("source.c.in")
 CONCAVE_SOURCE = load_template("concave.c.in")
 UNION_SOURCE = load_template("union.c.in")
+COURSE_HEADER = load_template("course_header.h.in")
+COURSE_SOURCE = load_template("course_source.c.in")
 EMU_MAIN = load_template("emu_main.c.in")
 EMU_STARTUP = load_template("emu_startup.c.in")
 EMU_LINKER = load_template("emu_link.ld.in")
@@ -69,6 +74,6 @@ EMU_LINKER = load_template("emu_link.ld.in")
 #: The suffixes of every identifier the templates define or use (``control`` of
 #: ``${p}_control``, ``H`` of ``${P}_H``), for :func:`~navreach.firmware.ctext.check_prefix`.
 C_NAMES = tuple(
-    sorted({name for t in (HEADER, SOURCE, CONCAVE_SOURCE, UNION_SOURCE, EMU_MAIN, EMU_STARTUP, EMU_LINKER)
+    sorted({name for t in (HEADER, SOURCE, CONCAVE_SOURCE, UNION_SOURCE, COURSE_HEADER, COURSE_SOURCE, EMU_MAIN, EMU_STARTUP, EMU_LINKER)
             for name in re.findall(r"\$\{[pP]\}_([A-Za-z0-9_]+)", t.template)})
 )
