@@ -99,22 +99,37 @@ def _reference_inputs(result: navreach.ReachResult):
 BENCH_STEPS = {"double_integrator": 3}
 
 
+#: The goals of the issue that defined courses: a three-stage course costs at most this many
+#: times one obstacle in float, and exact mode finishes within this many seconds.
+COURSE_GOAL_RATIO = 4.0
+COURSE_GOAL_EXACT_SECONDS = 60.0
+
+
 def _course_row(scenario: navreach.Scenario, args: argparse.Namespace) -> tuple:
-    """A course, and its first obstacle alone in the same domain (the problem of stage 0,
-    built and computed with the same K): what the course costs per obstacle."""
+    """A course next to its obstacles alone (CPU medians).
+
+    One obstacle's time is the mean over the stages of their one-obstacle problems
+    (:meth:`~navreach.problem.CourseProblem.stage_problem`: obstacle s+1 alone in the
+    course's domain, with the same K).  Returns the times, the ratios to one obstacle and to
+    n obstacles, and the share of the course's float time spent in the coupled recursion
+    (the rest: building the stages, the one-obstacle problems of the deadlock sets and the
+    deadlock sets themselves).
+    """
     from navreach.geometry import EXACT, FLOAT
     from navreach.problem import build_course_problem
     from navreach.reach import reach_sets
 
-    def alone(arith):
-        return reach_sets(build_course_problem(scenario, arith).stage_problem(0), scenario.max_steps)
+    def alone(arith, s):
+        return reach_sets(build_course_problem(scenario, arith).stage_problem(s), scenario.max_steps)
 
-    t_float, res = _time(lambda: navreach.compute_reach(scenario, "float"), args.repeat)
-    t_exact, _ = _time(lambda: navreach.compute_reach(scenario, "exact"), args.repeat_slow)
-    t_one_float, _ = _time(lambda: alone(FLOAT), args.repeat)
-    t_one_exact, _ = _time(lambda: alone(EXACT), args.repeat_slow)
+    t_float, res = _cpu(lambda: navreach.compute_reach(scenario, "float"), args.repeat)
+    t_exact, _ = _cpu(lambda: navreach.compute_reach(scenario, "exact"), args.repeat_slow)
+    n = len(res.stages)
+    one_float = statistics.mean(_cpu(lambda s=s: alone(FLOAT, s), args.repeat)[0] for s in range(n))
+    one_exact = statistics.mean(_cpu(lambda s=s: alone(EXACT, s), args.repeat_slow)[0] for s in range(n))
+    recursion = sum(res.sets.step_seconds) / res.seconds  # both wall-clock, of the same run
     deadlock = " ".join(f"{stage.deadlock.volume():.4g}" for stage in res.stages)
-    return scenario.name, len(res.stages), res.sets.K, t_float, t_exact, t_float / t_one_float, t_exact / t_one_exact, deadlock
+    return scenario.name, n, res.sets.K, t_float, t_exact, one_float, one_exact, recursion, deadlock
 
 
 def _robust_row(scenario: navreach.Scenario, args: argparse.Namespace) -> tuple:
@@ -188,11 +203,25 @@ def main(argv: list[str] | None = None) -> int:
         for name, K, t_float, t_exact, t_nominal, pieces in robust_rows:
             print(f"{name:<18}{K:>4}{t_float * 1e3:>13.1f} ms{t_exact:>14.2f} s{t_nominal * 1e3:>13.1f} ms{pieces:>10}")
     if course_rows:
-        print("\nobstacle courses (the reference has none); 'x first alone' is the time over that of the")
-        print("first obstacle alone in the course's domain (its one-obstacle problem, same K):")
-        print(f"{'scenario':<18}{'n':>3}{'K':>4}{'course float':>14}{'course exact':>14}{'x first alone':>22}  deadlock area per stage")
-        for name, count, K, t_float, t_exact, x_float, x_exact, deadlock in course_rows:
-            print(f"{name:<18}{count:>3}{K:>4}{t_float * 1e3:>11.1f} ms{t_exact:>12.2f} s{x_float:>9.1f}x float{x_exact:>5.1f}x exact  {deadlock}")
+        print("\nobstacle courses (the reference has none), CPU medians; 'one' is an obstacle alone (the mean")
+        print("over the stages of their one-obstacle problems, same domain and K); 'x one' is the course over")
+        print("one obstacle, 'x n' over n of them; 'recursion' the share of the float time in the coupled")
+        print("recursion (the rest: stages, deadlock sets and the one-obstacle problems they need):")
+        cols = (f"{'scenario':<18}{'n':>3}{'K':>4}{'float':>10}{'one':>9}{'x one':>7}{'x n':>6}{'exact':>9}{'one':>8}"
+                f"{'x one':>7}{'x n':>6}{'recursion':>11}  deadlock area per stage")
+        print(cols)
+        print("-" * len(cols))
+        for name, n, K, t_float, t_exact, one_float, one_exact, recursion, deadlock in course_rows:
+            print(
+                f"{name:<18}{n:>3}{K:>4}{t_float * 1e3:>7.0f} ms{one_float * 1e3:>6.0f} ms{t_float / one_float:>6.1f}x"
+                f"{t_float / (n * one_float):>5.1f}x{t_exact:>7.2f} s{one_exact:>6.2f} s{t_exact / one_exact:>6.1f}x"
+                f"{t_exact / (n * one_exact):>5.1f}x{recursion:>10.0%}  {deadlock}"
+            )
+        for name, n, K, t_float, t_exact, one_float, *_ in course_rows:
+            if n == 3:
+                ok = "met" if t_float <= COURSE_GOAL_RATIO * one_float else "NOT met"
+                print(f"goal for {name}: float within {COURSE_GOAL_RATIO:g}x one obstacle: {ok} ({t_float / one_float:.1f}x);"
+                      f" exact within {COURSE_GOAL_EXACT_SECONDS:g} s: {'met' if t_exact <= COURSE_GOAL_EXACT_SECONDS else 'NOT met'} ({t_exact:.1f} s)")
     print("\nwall-clock medians; 'ratio' is the reference's time over navreach's; 'max area diff'")
     print("compares the areas of R_k (and P_k) computed by navreach and by the reference")
     _scaling_table(args.repeat_scaling)

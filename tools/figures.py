@@ -6,7 +6,9 @@ For each scenario file given, through the ``navreach`` command line:
 2. for a scenario with a documented ``start``, ``navreach simulate`` from it with the
    ``navreach`` and the ``max-accel`` policy, into ``OUT/<stem>-<policy>.json``;
 3. ``navreach plot OUT/<stem>.h5 -o OUT/<stem>.png --run ...``: both figures side by side
-   for a hopper scenario, the funnel alone for an affine one (it has no sagittal plane).
+   for a hopper scenario, the funnel alone for an affine one (it has no sagittal plane);
+   for an obstacle course, a funnel per stage above the whole course in the sagittal
+   plane (with the runs when ``navreach simulate`` can run the course).
 
 A scenario with a ``disturbance`` key W (``scenarios/gap-robust.yaml``) gets robust sets in
 step 1, and a comparison as well:
@@ -41,13 +43,18 @@ POLICIES = ("navreach", "max-accel")
 SEEDS = range(100)
 
 
-def navreach(*args: object) -> None:
-    """Run ``navreach ARGS`` with this interpreter; stop on failure."""
+def navreach(*args: object, optional: bool = False) -> bool:
+    """Run ``navreach ARGS`` with this interpreter; stop on failure, or with *optional*
+    say why it failed and return False (True when it succeeds)."""
     command = [sys.executable, "-m", "navreach.cli", *(str(a) for a in args)]
-    done = subprocess.run(command, stdout=subprocess.PIPE, text=True)
-    if done.returncode != 0:
-        sys.stdout.write(done.stdout)
-        raise SystemExit(f"figures: failed: navreach {' '.join(str(a) for a in args)}")
+    done = subprocess.run(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    if done.returncode == 0:
+        return True
+    if optional:
+        print(f"figures: skipped: navreach {' '.join(str(a) for a in args[:2])}: {done.stderr.strip()}")
+        return False
+    sys.stdout.write(done.stdout + done.stderr)
+    raise SystemExit(f"figures: failed: navreach {' '.join(str(a) for a in args)}")
 
 
 def noisy_runs(nominal_file: Path, robust_file: Path, start: list[float], out: Path, stem: str) -> list[object]:
@@ -79,9 +86,6 @@ def main(out: Path, scenarios: list[Path]) -> None:
     out.mkdir(exist_ok=True)
     for path in scenarios:
         scenario = load_scenario(path)
-        if scenario.course is not None:
-            print(f"{path}: skipped (figures of obstacle courses are not yet supported)")
-            continue
         result = out / f"{path.stem}.h5"
         navreach("compute", path, "-o", result, "-q")
         runs: list[object] = []
@@ -89,8 +93,9 @@ def main(out: Path, scenarios: list[Path]) -> None:
             start = ",".join(repr(float(v)) for v in scenario.start)
             for policy in POLICIES:
                 run = out / f"{path.stem}-{policy}.json"
-                navreach("simulate", result, f"--start={start}", "--policy", policy, "-o", run)
-                runs += ["--run", run]
+                # A course is drawn without runs where simulate cannot run it yet.
+                if navreach("simulate", result, f"--start={start}", "--policy", policy, "-o", run, optional=scenario.course is not None):
+                    runs += ["--run", run]
         kind = "both" if scenario.hopper is not None else "funnel"
         figure = out / f"{path.stem}.png"
         navreach("plot", result, "-o", figure, "--kind", kind, *runs)
