@@ -108,28 +108,36 @@ COURSE_GOAL_EXACT_SECONDS = 60.0
 def _course_row(scenario: navreach.Scenario, args: argparse.Namespace) -> tuple:
     """A course next to its obstacles alone (CPU medians).
 
-    One obstacle's time is the mean over the stages of their one-obstacle problems
+    One obstacle's time is the n-th part of building the course's problem (every
+    obstacle's LBA sets) plus the mean over the stages of their one-obstacle recursions
     (:meth:`~navreach.problem.CourseProblem.stage_problem`: obstacle s+1 alone in the
     course's domain, with the same K).  Returns the times, the ratios to one obstacle and to
-    n obstacles, and the share of the course's float time spent in the coupled recursion
-    (the rest: building the stages, the one-obstacle problems of the deadlock sets and the
-    deadlock sets themselves).
+    n obstacles, and where the course's float time goes: building the stages, the coupled
+    recursion, the one-obstacle recursions that the deadlock sets need (every stage but the
+    last), and the rest (the winning and deadlock sets).
     """
     from navreach.geometry import EXACT, FLOAT
     from navreach.problem import build_course_problem
     from navreach.reach import reach_sets
 
-    def alone(arith, s):
-        return reach_sets(build_course_problem(scenario, arith).stage_problem(s), scenario.max_steps)
+    def one(arith, repeat):
+        build, pb = _cpu(lambda: build_course_problem(scenario, arith), repeat)
+        alone = [_cpu(lambda s=s: reach_sets(pb.stage_problem(s), scenario.max_steps), repeat)[0] for s in range(len(pb.stages))]
+        return build, alone
 
     t_float, res = _cpu(lambda: navreach.compute_reach(scenario, "float"), args.repeat)
     t_exact, _ = _cpu(lambda: navreach.compute_reach(scenario, "exact"), args.repeat_slow)
     n = len(res.stages)
-    one_float = statistics.mean(_cpu(lambda s=s: alone(FLOAT, s), args.repeat)[0] for s in range(n))
-    one_exact = statistics.mean(_cpu(lambda s=s: alone(EXACT, s), args.repeat_slow)[0] for s in range(n))
-    recursion = sum(res.sets.step_seconds) / res.seconds  # both wall-clock, of the same run
+    build, alone = one(FLOAT, args.repeat)
+    build_exact, alone_exact = one(EXACT, args.repeat_slow)
+    one_float = build / n + statistics.mean(alone)
+    one_exact = build_exact / n + statistics.mean(alone_exact)
+    # The recursion's share from the wall-clock step times of the timed run's own clock.
+    recursion = sum(res.sets.step_seconds) / res.seconds * t_float
+    shares = {"build": build, "recursion": recursion, "deadlock problems": sum(alone[:-1])}
+    shares["rest"] = max(t_float - sum(shares.values()), 0.0)
     deadlock = " ".join(f"{stage.deadlock.volume():.4g}" for stage in res.stages)
-    return scenario.name, n, res.sets.K, t_float, t_exact, one_float, one_exact, recursion, deadlock
+    return scenario.name, n, res.sets.K, t_float, t_exact, one_float, one_exact, shares, deadlock
 
 
 def _robust_row(scenario: navreach.Scenario, args: argparse.Namespace) -> tuple:
@@ -203,21 +211,23 @@ def main(argv: list[str] | None = None) -> int:
         for name, K, t_float, t_exact, t_nominal, pieces in robust_rows:
             print(f"{name:<18}{K:>4}{t_float * 1e3:>13.1f} ms{t_exact:>14.2f} s{t_nominal * 1e3:>13.1f} ms{pieces:>10}")
     if course_rows:
-        print("\nobstacle courses (the reference has none), CPU medians; 'one' is an obstacle alone (the mean")
-        print("over the stages of their one-obstacle problems, same domain and K); 'x one' is the course over")
-        print("one obstacle, 'x n' over n of them; 'recursion' the share of the float time in the coupled")
-        print("recursion (the rest: stages, deadlock sets and the one-obstacle problems they need):")
+        print("\nobstacle courses (the reference has none), CPU medians; 'one' is an obstacle alone (building")
+        print("its sets and its one-obstacle recursion in the course's domain with the same K, the mean over")
+        print("the stages); 'x one' is the course's time over one obstacle's, 'x n' over n obstacles':")
         cols = (f"{'scenario':<18}{'n':>3}{'K':>4}{'float':>10}{'one':>9}{'x one':>7}{'x n':>6}{'exact':>9}{'one':>8}"
-                f"{'x one':>7}{'x n':>6}{'recursion':>11}  deadlock area per stage")
+                f"{'x one':>7}{'x n':>6}  deadlock area per stage")
         print(cols)
         print("-" * len(cols))
-        for name, n, K, t_float, t_exact, one_float, one_exact, recursion, deadlock in course_rows:
+        for name, n, K, t_float, t_exact, one_float, one_exact, _, deadlock in course_rows:
             print(
                 f"{name:<18}{n:>3}{K:>4}{t_float * 1e3:>7.0f} ms{one_float * 1e3:>6.0f} ms{t_float / one_float:>6.1f}x"
                 f"{t_float / (n * one_float):>5.1f}x{t_exact:>7.2f} s{one_exact:>6.2f} s{t_exact / one_exact:>6.1f}x"
-                f"{t_exact / (n * one_exact):>5.1f}x{recursion:>10.0%}  {deadlock}"
+                f"{t_exact / (n * one_exact):>5.1f}x  {deadlock}"
             )
-        for name, n, K, t_float, t_exact, one_float, *_ in course_rows:
+        print("where the float time goes (the coupled recursion from its own step times):")
+        for name, _, _, t_float, *_, shares, _ in course_rows:
+            print(f"  {name:<18}" + ", ".join(f"{key} {t * 1e3:.0f} ms ({t / t_float:.0%})" for key, t in shares.items()))
+        for name, n, _, t_float, t_exact, one_float, *_ in course_rows:
             if n == 3:
                 ok = "met" if t_float <= COURSE_GOAL_RATIO * one_float else "NOT met"
                 print(f"goal for {name}: float within {COURSE_GOAL_RATIO:g}x one obstacle: {ok} ({t_float / one_float:.1f}x);"
