@@ -853,6 +853,7 @@ def plot(
     """
     from .plotting import save_animation, save_figure
     from .runs import read_run
+    from .store import read_result
 
     if compare_runs and compare is None:
         raise typer.BadParameter("needs --compare OTHER.h5, the result of the panel it is drawn on", param_hint="--compare-run")
@@ -885,7 +886,8 @@ def plot(
         refuse_inputs_as_outputs(written, inputs)
         for path in written:
             check_output_folder(path)
-        result = _read_one_obstacle(result_file, "plot")
+        # A course draws its stages; a comparison or an animation of one is refused.
+        result = read_result(result_file) if compare is None and animate is None else _read_one_obstacle(result_file, "plot")
         other = _read_one_obstacle(compare, "plot") if compare is not None else None
         loaded = [read_run(path) for path in runs or []]
         loaded_other = [read_run(path) for path in compare_runs or []]
@@ -965,8 +967,10 @@ def export_firmware(
     ),
     precision: Precision = typer.Option(Precision.FLOAT, "--precision", help="Arithmetic of the generated C: float or double."),
 ) -> None:
-    """Write the sets and the robust controller as a self-contained C99 module."""
+    """Write the sets and the robust controller as a self-contained C99 module (for an
+    obstacle course: one controller per stage behind <prefix>_course_control)."""
     from .firmware import export_firmware as _export
+    from .store import read_result
 
     _refuse_stdout(output, "the firmware is several files (<prefix>.h, <prefix>.c, <prefix>_report.json) in a folder")
 
@@ -974,7 +978,7 @@ def export_firmware(
         targets = [output / f"{prefix}{end}" for end in (".h", ".c", "_report.json")]
         refuse_inputs_as_outputs(targets, [result_file])
         check_output_folder(targets[0])
-        result = _read_one_obstacle(result_file, "export-firmware")
+        result = read_result(result_file)  # a course exports navreach_course_control
         done = _export(result, output, prefix=prefix, precision=precision.value)
         out.print(f"{done.summary()} -> {output}", markup=False)
 
