@@ -8,7 +8,7 @@ a value that cannot be used), so that callers of the library can catch either.
 
 from __future__ import annotations
 
-__all__ = ["NavreachError", "ScenarioError", "GeometryError", "FormatError", "QueryError", "FirmwareError", "OptionError", "UnsupportedError"]
+__all__ = ["NavreachError", "ScenarioError", "GeometryError", "FormatError", "QueryError", "FirmwareError", "OptionError", "TerrainError", "UnsupportedError"]
 
 
 class NavreachError(Exception):
@@ -56,6 +56,11 @@ class FirmwareError(NavreachError, ValueError):
 class OptionError(NavreachError, ValueError):
     """A value given to a library function that it does not take (an unknown arithmetic or
     set family, say): a mistake of the calling code rather than of a file."""
+
+
+class TerrainError(NavreachError, ValueError):
+    """A terrain profile or scan that cannot be read or turned into obstacles (a points file
+    without ``x,y``, a profile with no ground level, a leg length that is not positive)."""
 
 
 class UnsupportedError(NavreachError, NotImplementedError):

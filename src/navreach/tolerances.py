@@ -90,6 +90,18 @@ RELATION_INSET
     halves every stride.  1e-5 (ten micrometres of apex position) leaves room for more
     than a dozen such strides above CONTAINS_TOL; on 5580 random runs of gap.yaml and
     ledge.yaml it lost none, where 1e-7 lost 15.
+TERRAIN_LENGTH_TOL
+    Obstacles from terrain (navreach.terrain): x-lengths of the height profile are
+    compared up to this much, in metres.  A flat run counts as ground when its extent is
+    at least the ground run less this, and a run of empty scan bins is a gap when it is
+    wider than the dropout limit plus this: bin edges are multiples of the bin width, and
+    ``k * w`` rounds, so a run of exactly the limit must not flip on the last bit.  A
+    nanometre is far below any bin width a scan can resolve.
+TERRAIN_HULL_TOL
+    The segments of a terrain feature are the edges of the upper convex hull of its
+    profile.  A profile vertex less than this far (in metres) above the chord of its hull
+    neighbours is taken to lie on it and is not a hull vertex, so that a flat top or the
+    rim-to-rim chord of a gap stays one segment whatever the rounding of measured heights.
 """
 
 from __future__ import annotations
@@ -106,5 +118,22 @@ ROBUST_TOL: float = 1e-9
 RELATION_INSET: float = 1e-5
 CANDIDATE_SLACK: float = 1e-9
 EXACT_FILTER: float = 1e-10
+TERRAIN_LENGTH_TOL: float = 1e-9
+TERRAIN_HULL_TOL: float = 1e-9
 
-__all__ = ["INTERIOR_TOL", "CONTAINS_TOL", "CLIP_TOL", "CDD_ZERO", "CDD_RAY_TOL", "VOLUME_SCREEN_TOL", "AGREEMENT_TOL", "SHARED_FACET_TOL", "ROBUST_TOL", "RELATION_INSET", "CANDIDATE_SLACK", "EXACT_FILTER"]
+__all__ = [
+    "INTERIOR_TOL",
+    "CONTAINS_TOL",
+    "CLIP_TOL",
+    "CDD_ZERO",
+    "CDD_RAY_TOL",
+    "VOLUME_SCREEN_TOL",
+    "AGREEMENT_TOL",
+    "SHARED_FACET_TOL",
+    "ROBUST_TOL",
+    "RELATION_INSET",
+    "CANDIDATE_SLACK",
+    "EXACT_FILTER",
+    "TERRAIN_LENGTH_TOL",
+    "TERRAIN_HULL_TOL",
+]
