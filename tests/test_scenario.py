@@ -242,7 +242,7 @@ def test_unknown_key_lists_allowed_keys() -> None:
         parse_scenario(changed(HOPPER, "hopper.apex", 0.6), "gap.yaml")
     assert str(info.value) == (
         "gap.yaml: hopper.apex: unknown key; expected one of: "
-        "apex_height, touchdown_height, stance_time, accel_limits"
+        "apex_height, touchdown_height, stance_time, accel_limits, leg_length"
     )
 
 

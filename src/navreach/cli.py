@@ -477,6 +477,40 @@ def validate(scenarios: list[Path] = typer.Argument(..., help="Scenario YAML fil
     _run(action)
 
 
+@app.command()
+def terrain(
+    profile: Path = typer.Argument(..., metavar="PROFILE", help="A scan (.csv, header x,y) or a YAML file with a terrain key."),
+    hopper: Path = typer.Option(..., "--hopper", metavar="HOPPER.yaml", help="A hopper mapping (leg_length optional) and optional gravity; a scenario will do."),
+    output: Path = typer.Option(..., "-o", "--output", metavar="SCENARIO.yaml", help="The scenario or course to write."),
+    plot: Path | None = typer.Option(None, "--plot", metavar="FIG.png", help="Draw the profile, points, features and segments (.png, .pdf, .svg)."),
+    threshold: float = typer.Option(0.02, "--threshold", help="How far (m) the profile must leave the ground level to be an obstacle."),
+    direction: int = typer.Option(1, "--direction", help="sigma: 1 to cross forwards in x, -1 backwards."),
+    speed: float = typer.Option(1.5, "--speed", help="The apex speed bound of the domain (m/s); the ground run is a stride at it."),
+    max_steps: int = typer.Option(30, "--max-steps", min=1, max=MAX_STEPS, help="K of the written scenario."),
+    bin_width: float = typer.Option(0.02, "--bin-width", help="A scan's bin width in x (m)."),
+    quantile: float = typer.Option(0.9, "--quantile", help="A scan bin's height: this quantile of its returns."),
+    max_dropout: float = typer.Option(0.05, "--max-dropout", help="A scan's widest run of no returns (m) that is still ground."),
+) -> None:
+    """Find the obstacles of a terrain and write them as a scenario (one) or a course."""
+    from .terrain import ScanRule
+    from .terrain_scenario import write_terrain_scenario
+
+    def action() -> None:
+        rule = ScanRule(bin_width=bin_width, quantile=quantile, max_dropout=max_dropout)
+        made = write_terrain_scenario(
+            profile, hopper, output, plot, threshold=threshold, direction=direction, speed=speed, max_steps=max_steps, rule=rule
+        )
+        found = made.detection
+        for feature in found.features:
+            out.print(feature.describe(found.apex_height, found.leg_length), markup=False)
+        kind = "course" if len(found.features) > 1 else "scenario"
+        out.print(f"{profile} -> {output} ({kind} of {len(found.features)} obstacle{'s' if len(found.features) != 1 else ''})", markup=False)
+        if plot is not None:
+            out.print(f"  figure -> {plot}", markup=False)
+
+    _run(action)
+
+
 @app.command(context_settings={"ignore_unknown_options": True})
 def query(
     result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),

@@ -41,11 +41,12 @@ import numpy as np
 import yaml
 
 from navreach.choices import ScenarioKind, choice_values
-from navreach.errors import GeometryError, ScenarioError, UnsupportedError
+from navreach.errors import GeometryError, ScenarioError, TerrainError, UnsupportedError
 from navreach.geometry.arithmetic import FLOAT
 from navreach.geometry.enumeration import chebyshev_ball, h_to_v
 from navreach.geometry.planar import unit_rows
 from navreach.limits import MAX_STEPS
+from navreach.terrain import DEFAULT_THRESHOLD, Profile, ScanRule, detect_features, profile_from_polyline, scan_profile, stride_length
 from navreach.tolerances import CONTAINS_TOL, INTERIOR_TOL
 from navreach.vectors import Flaw, VectorFlaw, parse_vector
 
@@ -54,9 +55,12 @@ __all__ = [
     "Segment",
     "Obstacle",
     "HopperModel",
+    "HopperSettings",
     "AffineModel",
     "Scenario",
     "load_scenario",
+    "load_hopper",
+    "load_terrain",
     "parse_scenario",
     "DEFAULT_GRAVITY",
     "MAX_SCENARIO_BYTES",
@@ -905,6 +909,8 @@ def _course(r: _Reader, value: Any, key: str) -> tuple[Obstacle, ...]:
 def _task(r: _Reader, value: Any, key: str) -> dict[str, Any]:
     """Read a hopper's task: one obstacle by `_SINGLE_TASK`, or a course by `_COURSE_TASK`
     (the form with ``obstacles``)."""
+    if isinstance(value, dict) and value.get("obstacles") == "auto":
+        return r.section(value, key, _AUTO_TASK)
     if isinstance(value, dict) and "obstacles" in value:
         for single in ("obstacle", "direction"):
             if single in value:
@@ -916,10 +922,14 @@ def _task(r: _Reader, value: Any, key: str) -> dict[str, Any]:
     return r.section(value, key, _SINGLE_TASK)
 
 
-def _terrain(r: _Reader, value: Any, key: str) -> tuple[tuple[float, float], ...]:
-    """Read the terrain profile: at least two points ``[x, y]``."""
-    items = r.sequence(value, key, "a list of at least 2 points [x, y]", min_len=2)
-    return tuple(r.point(item, f"{key}[{i}]") for i, item in enumerate(items))
+def _terrain(r: _Reader, value: Any, key: str) -> tuple[tuple[tuple[float, float], ...], Profile | None]:
+    """Read the terrain: a polyline of at least two points ``[x, y]``, or a scan
+    ``{points: scan.csv, ...}`` (see `_scan_terrain`); with the scan's profile, or None."""
+    if isinstance(value, dict):
+        profile = _scan_terrain(r, value, key)
+        return profile.polyline(), profile
+    items = r.sequence(value, key, "a list of at least 2 points [x, y], or a mapping {points: scan.csv}", min_len=2)
+    return tuple(r.point(item, f"{key}[{i}]") for i, item in enumerate(items)), None
 
 
 def _metric(r: _Reader, value: Any, key: str) -> tuple[float, ...]:
@@ -1072,6 +1082,17 @@ _COURSE_TASK: _Table = {
     "max_steps": _Reader.max_steps,
 }
 
+#: Obstacles from terrain (``obstacles: auto``): the features of the terrain, each crossed
+#: in *direction*, found with the threshold and the ground run (see navreach.terrain).
+_AUTO_TASK: _Table = {
+    "obstacles": lambda r, value, key: value,
+    "domain": _HOPPER_DOMAIN,
+    "max_steps": _Reader.max_steps,
+    "direction": _Optional(_direction, 1),
+    "terrain_threshold": _Optional(_Reader.positive, DEFAULT_THRESHOLD),
+    "ground_run": _Optional(_Reader.positive),
+}
+
 #: A hopper scenario (Section 4 of the paper).
 _HOPPER_FILE: _Table = {
     "hopper": {
@@ -1079,6 +1100,8 @@ _HOPPER_FILE: _Table = {
         "touchdown_height": _Reader.number,
         "stance_time": _Reader.positive,
         "accel_limits": _with(_Reader.numbers, 2, "[u_min, u_max]"),
+        # For obstacles from terrain; the touchdown height unless given.
+        "leg_length": _Optional(_Reader.positive),
     },
     # One obstacle (_SINGLE_TASK) or an obstacle course (_COURSE_TASK).
     "task": _task,
@@ -1127,6 +1150,13 @@ def _hopper_fields(r: _Reader, given: dict[str, Any]) -> dict[str, Any]:
     if not u_min <= 0 <= u_max:
         # Section 4: the stance acceleration ranges over a closed interval containing zero.
         r.fail("hopper.accel_limits", f"must contain 0 (got [{u_min}, {u_max}])")
+    terrain, profile = given["terrain"] if given["terrain"] is not None else (None, None)
+    auto = task.get("obstacles") == "auto"
+    if auto:
+        found = _auto_obstacles(r, given, terrain, profile)
+        # Several features make a course; one, the paper's one-obstacle form.
+        rest = {name: value for name, value in task.items() if name != "obstacles"}
+        task = {**rest, "obstacles": found} if len(found) > 1 else {**rest, "obstacle": found[0].segments, "direction": found[0].direction}
     course = "obstacles" in task
     if course:
         obstacles = task["obstacles"]
@@ -1165,7 +1195,7 @@ def _hopper_fields(r: _Reader, given: dict[str, Any]) -> dict[str, Any]:
         gravity=given["gravity"],
         obstacles=obstacles,
         domain=domain,  # type: ignore[arg-type]
-        terrain=given["terrain"],
+        terrain=terrain,
         course=course,
     )
     return {
@@ -1307,3 +1337,157 @@ _KINDS: dict[ScenarioKind, _Layout] = {
     # system sets n and m as it is read.
     ScenarioKind.AFFINE: _Layout(_AFFINE_FILE, {}, _affine_fields),
 }
+
+
+# --------------------------------------------------------------------------------------
+# Obstacles from terrain (navreach.terrain has the rule)
+# --------------------------------------------------------------------------------------
+
+#: The keys of a scan terrain ``{points: scan.csv, ...}``, all but ``points`` optional.
+_SCAN_KEYS = ("points", "bin_width", "quantile", "max_dropout", "min_returns")
+
+
+def _scan_terrain(r: _Reader, value: dict[Any, Any], key: str) -> Profile:
+    """The height profile of ``terrain: {points: FILE, bin_width, quantile, max_dropout,
+    min_returns}``, the file resolved relative to the scenario file."""
+    given = r.mapping(value, key, ["points"], _SCAN_KEYS[1:])
+    name = r.string(given["points"], f"{key}.points", allow_empty=False)
+    rule = {}
+    for field_name in _SCAN_KEYS[1:]:
+        if field_name not in given:
+            continue
+        here = f"{key}.{field_name}"
+        if field_name == "min_returns":
+            number = given[field_name]
+            if type(number) is not int or number < 1:
+                r.fail(here, f"must be an integer >= 1, got {_describe(number)}")
+        elif field_name == "quantile":
+            number = r.number(given[field_name], here)
+            if not 0 <= number <= 1:
+                r.fail(here, f"must be from 0 to 1, got {number}")
+        elif field_name == "max_dropout":
+            number = r.number(given[field_name], here)
+            if number < 0:
+                r.fail(here, f"must be 0 or more, got {number}")
+        else:
+            number = r.positive(given[field_name], here)
+        rule[field_name] = number
+    base = Path(r.source).parent if r.source != "<string>" else Path()
+    try:
+        return scan_profile(base / name, ScanRule(**rule))
+    except TerrainError as exc:
+        raise r.error(f"{key}.points", str(exc)) from None
+
+
+def _auto_obstacles(r: _Reader, given: dict[str, Any], terrain: Any, profile: Profile | None) -> tuple[Obstacle, ...]:
+    """The obstacles of ``task.obstacles: auto``: the features of the terrain."""
+    hop, task = given["hopper"], given["task"]
+    key = "task.obstacles"
+    if terrain is None:
+        r.fail(key, "auto needs a terrain: a polyline [[x, y], ...] or {points: scan.csv}")
+    leg = hop["leg_length"] if hop["leg_length"] is not None else hop["touchdown_height"]
+    ground_run = task["ground_run"]
+    if ground_run is None:
+        speed = max(abs(v) for v in task["domain"]["xdot"])
+        ground_run = stride_length(hop["apex_height"], hop["touchdown_height"], hop["stance_time"], given["gravity"], speed)
+    try:
+        if profile is None:
+            profile = profile_from_polyline(terrain, f"{r.source}: terrain")
+        found = detect_features(profile, leg, hop["apex_height"], ground_run, task["terrain_threshold"], task["direction"])
+    except TerrainError as exc:
+        raise r.error(key, f"auto: {exc}") from None
+    if not found.features:
+        r.fail(key, f"auto: the terrain has no obstacle (nothing leaves the ground level by more than {task['terrain_threshold']:g} m)")
+    if found.not_leapable:
+        r.fail(key, "auto: " + "; ".join(f.describe(hop["apex_height"], leg) for f in found.not_leapable))
+    return tuple(
+        Obstacle(segments=tuple(Segment(start=a, end=b) for a, b in f.segments), direction=task["direction"], name=f.name)
+        for f in found.features
+    )
+
+
+@dataclass(frozen=True)
+class HopperSettings:
+    """A hopper file's ``hopper`` mapping and ``gravity``: the robot without a task.
+
+    Attributes
+    ----------
+    apex_height, touchdown_height, stance_time, accel_limits, gravity
+        As in `HopperModel`.
+    leg_length
+        The leg length (m): ``hopper.leg_length``, or the touchdown height.
+    source
+        The file it was read from.
+    """
+
+    apex_height: float
+    touchdown_height: float
+    stance_time: float
+    accel_limits: tuple[float, float]
+    gravity: float
+    leg_length: float
+    source: str
+
+
+def load_hopper(path: str | os.PathLike[str]) -> HopperSettings:
+    """Read a hopper file: the ``hopper`` mapping of a scenario, and optionally ``gravity``
+    (a whole hopper scenario is read too, and only those two keys are used).
+
+    Raises
+    ------
+    ScenarioError
+        If the file cannot be read or its hopper does not validate.
+    """
+    source = str(path).encode("utf-8", "surrogateescape").decode("utf-8", "replace")
+    try:
+        text = _read_file(path, source).decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(source, "", f"cannot read file: not UTF-8 text ({exc.reason} at byte {exc.start})") from exc
+    reader = _Reader(source)
+    top = reader.load_yaml(text)
+    if "task" in top:
+        parse_scenario(text, source)
+        top = {name: top[name] for name in ("hopper", "gravity") if name in top}
+    given = reader.section(top, "", {"hopper": _HOPPER_FILE["hopper"], "gravity": _HOPPER_FILE["gravity"]})
+    hop = given["hopper"]
+    if not hop["touchdown_height"] < hop["apex_height"]:
+        reader.fail("hopper.touchdown_height", f"must be below apex_height ({hop['apex_height']})")
+    u_min, u_max = hop["accel_limits"]
+    if not u_min <= 0 <= u_max:
+        reader.fail("hopper.accel_limits", f"must contain 0 (got [{u_min}, {u_max}])")
+    return HopperSettings(
+        apex_height=hop["apex_height"],
+        touchdown_height=hop["touchdown_height"],
+        stance_time=hop["stance_time"],
+        accel_limits=(u_min, u_max),
+        gravity=given["gravity"],
+        leg_length=hop["leg_length"] if hop["leg_length"] is not None else hop["touchdown_height"],
+        source=source,
+    )
+
+
+def load_terrain(path: str | os.PathLike[str]) -> tuple[tuple[tuple[float, float], ...], Profile | None]:
+    """Read the ``terrain`` key of a YAML file (a scenario file, or one with just that key):
+    a polyline, or a scan ``{points: scan.csv, ...}`` resolved relative to the file.
+
+    Returns
+    -------
+    tuple
+        The polyline (for a scan, its profile's, as figures draw it) and the scan's profile,
+        or None for a polyline.
+
+    Raises
+    ------
+    ScenarioError
+        If the file cannot be read, has no ``terrain`` or a bad one.
+    """
+    source = str(path).encode("utf-8", "surrogateescape").decode("utf-8", "replace")
+    try:
+        text = _read_file(path, source).decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(source, "", f"cannot read file: not UTF-8 text ({exc.reason} at byte {exc.start})") from exc
+    reader = _Reader(source)
+    top = reader.load_yaml(text)
+    if "terrain" not in top:
+        reader.fail("terrain", "missing required key: a polyline [[x, y], ...] or {points: scan.csv}")
+    return _terrain(reader, top["terrain"], "terrain")

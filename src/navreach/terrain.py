@@ -584,6 +584,8 @@ def detect_features(
     for name, value in (("leg length", leg_length), ("terrain threshold", threshold), ("ground run", ground_run)):
         if not (math.isfinite(value) and value > 0):
             raise TerrainError(f"{profile.source}: {name} must be positive, got {value}")
+    if direction not in (1, -1):
+        raise TerrainError(f"{profile.source}: direction must be 1 (forwards in x) or -1 (backwards), got {direction}")
     if direction == -1:
         # Detect on the mirror image (x -> -x), in which the crossing goes forwards.
         mirror = Profile(x=-profile.x[::-1], y=profile.y[::-1], source=profile.source)
