@@ -213,3 +213,32 @@ def test_terrain_refuses_inputs_as_outputs_and_bad_figure_names(tmp_path: Path, 
     assert not out.exists()
     assert_error(invoke("terrain", scan, "--hopper", hopper_file, "-o", out, "--direction", "0"), "direction must be 1")
     assert not out.exists()
+
+
+# --------------------------------------------------------------------------------------
+# The bundled scan and the course it yields
+# --------------------------------------------------------------------------------------
+
+
+def test_the_bundled_scan_is_what_its_seeded_script_writes(tmp_path: Path) -> None:
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("make_scan", SCENARIOS.parent / "tools" / "make_scan.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    out = tmp_path / "scan.csv"
+    module.main(["make_scan.py", str(out)])
+    assert out.read_bytes() == (SCENARIOS / "scan-course.csv").read_bytes()
+
+
+def test_the_bundled_scan_course_is_what_navreach_terrain_writes_for_the_scan() -> None:
+    target = SCENARIOS / "scan-course.yaml"
+    made = terrain_scenario(SCENARIOS / "scan-course.csv", SCENARIOS / "gap.yaml", target)
+    assert [f.name for f in made.detection.features] == ["gap", "step-up", "hurdle"]
+    assert made.text == target.read_text(encoding="utf-8")
+    course = load_scenario(target).course
+    assert course is not None and [ob.name for ob in course] == ["gap", "step-up", "hurdle"]
+    # The paper's gap, 0.3 m wide at x = 1.0, found to the bin.
+    ((a, _), (b, _)), = [(s.start, s.end) for s in course[0].segments]
+    assert (a, b) == (1.0, 1.3)
