@@ -242,3 +242,22 @@ def test_the_bundled_scan_course_is_what_navreach_terrain_writes_for_the_scan() 
     # The paper's gap, 0.3 m wide at x = 1.0, found to the bin.
     ((a, _), (b, _)), = [(s.start, s.end) for s in course[0].segments]
     assert (a, b) == (1.0, 1.3)
+
+
+def test_a_scenario_from_a_scan_is_stored_resolved_and_reads_back_without_the_scan(tmp_path: Path) -> None:
+    from navreach.result import compute_reach
+    from navreach.store import read_result, write_result
+
+    scan = _scan(tmp_path / "gap.csv")
+    text = _auto("gap").replace(
+        "terrain: [[-1.5, 0.0], [1.0, 0.0], [1.0, -0.6], [1.3, -0.6], [1.3, 0.0], [2.5, 0.0]]", "terrain: {points: gap.csv}"
+    )
+    path = tmp_path / "gap-scan.yaml"
+    path.write_text(text, encoding="utf-8")
+    scenario = load_scenario(path)
+    assert "obstacles: auto" not in scenario.text and "points:" not in scenario.text
+    assert parse_scenario(scenario.text, str(path)).hopper == scenario.hopper
+    write_result(compute_reach(scenario, "float"), tmp_path / "gap.h5")
+    scan.rename(tmp_path / "elsewhere.csv")
+    stored = read_result(tmp_path / "gap.h5")
+    assert stored.scenario.hopper == scenario.hopper

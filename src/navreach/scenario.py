@@ -353,7 +353,10 @@ class Scenario:
     source
         Where the text came from (the path as given, or ``"<string>"``), for messages.
     text
-        The exact text that was parsed.
+        The exact text that was parsed; for a scenario that reads a scan or detects its
+        obstacles (``terrain: {points}``, ``obstacles: auto``), the same scenario resolved:
+        the terrain's profile and the obstacles found in it, written out (so that a result
+        file holds what was computed, and reads back without the scan).
     sha256
         The hex SHA-256 digest of `text` encoded as UTF-8.
     warnings
@@ -470,6 +473,8 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
     reader.dims.update(layout.dims)
     given = reader.section(top, "", layout.keys)
     fields = layout.fields(reader, given)
+    if reader.from_terrain:
+        text = _resolved_text(top, fields["hopper"], source)
     default_name = "scenario" if source == "<string>" else Path(source).stem
     return Scenario(
         name=default_name if given["name"] is None else given["name"],
@@ -671,6 +676,8 @@ class _Reader:
         self.source = source
         self.warnings: list[str] = []
         self.dims: dict[str, int] = {}
+        # Whether the scenario reads a scan or detects its obstacles (see _resolved_text).
+        self.from_terrain = False
 
     def error(self, key: str, problem: str) -> ScenarioError:
         return ScenarioError(self.source, key, problem)
@@ -1152,6 +1159,7 @@ def _hopper_fields(r: _Reader, given: dict[str, Any]) -> dict[str, Any]:
         r.fail("hopper.accel_limits", f"must contain 0 (got [{u_min}, {u_max}])")
     terrain, profile = given["terrain"] if given["terrain"] is not None else (None, None)
     auto = task.get("obstacles") == "auto"
+    r.from_terrain = auto or profile is not None
     if auto:
         found = _auto_obstacles(r, given, terrain, profile)
         # Several features make a course; one, the paper's one-obstacle form.
@@ -1491,3 +1499,23 @@ def load_terrain(path: str | os.PathLike[str]) -> tuple[tuple[tuple[float, float
     if "terrain" not in top:
         reader.fail("terrain", "missing required key: a polyline [[x, y], ...] or {points: scan.csv}")
     return _terrain(reader, top["terrain"], "terrain")
+
+
+def _resolved_text(top: dict[Any, Any], model: HopperModel, source: str) -> str:
+    """The scenario *top* with its terrain as the profile's polyline and its obstacles as
+    found: the same scenario, computable without the scan and without detection."""
+    data = dict(top)
+    data["terrain"] = [list(point) for point in (model.terrain or ())]
+    task = {name: value for name, value in top["task"].items() if name not in ("obstacles", "direction", "terrain_threshold", "ground_run")}
+    if model.course:
+        task["obstacles"] = [
+            {"name": ob.name, "direction": ob.direction, "segments": [[list(seg.start), list(seg.end)] for seg in ob.segments]}
+            for ob in model.obstacles
+        ]
+    else:
+        (ob,) = model.obstacles
+        task["direction"] = ob.direction
+        task["obstacle"] = [[list(seg.start), list(seg.end)] for seg in ob.segments]
+    data["task"] = task
+    header = f"# {Path(source).name}, resolved by navreach: the terrain's height profile and the obstacles found in it.\n"
+    return header + yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=100)
