@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -145,6 +146,11 @@ def test_bad_scans_are_one_line_errors_naming_the_file(tmp_path: Path, text: str
 def test_read_scan_refuses_what_is_not_a_regular_file(tmp_path: Path) -> None:
     with pytest.raises(TerrainError, match="not a regular file"):
         read_scan(tmp_path)
+    if hasattr(os, "mkfifo"):
+        fifo = tmp_path / "scan.csv"
+        os.mkfifo(fifo)  # no writer: opening it to read would block
+        with pytest.raises(TerrainError, match="scan.csv: cannot read points file: not a regular file"):
+            read_scan(fifo)
     with pytest.raises(TerrainError, match="cannot read points file"):
         read_scan(tmp_path / "missing.csv")
 
@@ -162,6 +168,11 @@ def test_bins_take_a_high_quantile_and_a_wide_dropout_is_a_gap() -> None:
     ((a, ya), (b, yb)), = gap.segments
     assert (ya, yb) == (LEG, LEG)
     assert 1.98 <= a <= 2.0 and 2.3 <= b <= 2.32
+
+
+def test_a_stray_point_far_away_is_refused_not_binned() -> None:
+    with pytest.raises(TerrainError, match=r"scan.csv: the points span x from 0 to 1e\+09 m: more than 10,000,000 bins"):
+        profile_from_points(np.array([[0.0, 0.0], [1.0, 0.0], [1e9, 0.0]]), ScanRule(), "scan.csv")
 
 
 def test_a_short_dropout_is_interpolated_ground() -> None:

@@ -86,6 +86,7 @@ __all__ = [
     "DEFAULT_QUANTILE",
     "DEFAULT_THRESHOLD",
     "GAP_DRAW_DEPTH",
+    "MAX_BINS",
     "MAX_SCAN_BYTES",
     "Detection",
     "Feature",
@@ -125,6 +126,10 @@ GAP_DRAW_DEPTH: float = 0.5
 
 #: The largest points file, in bytes (256 MiB: some ten million points).
 MAX_SCAN_BYTES: int = 256 * 2**20
+
+#: The most bins a scan's profile may have (ten million: 200 km at 2 cm), so that a stray
+#: point far away cannot make the profile take all memory.
+MAX_BINS: int = 10**7
 
 _BLANK_LINES = re.compile(r"(?m)^[ \t\r]*\n")
 
@@ -451,6 +456,11 @@ def profile_from_points(points: np.ndarray, rule: ScanRule = ScanRule(), source:
         raise TerrainError(f"{source}: values must be finite")
     x, y = P[:, 0], P[:, 1]
     w = rule.bin_width
+    span = (float(x.max()) - float(x.min())) / w
+    if not span < MAX_BINS:
+        raise TerrainError(
+            f"{source}: the points span x from {x.min():g} to {x.max():g} m: more than {MAX_BINS:,} bins of {w:g} m, the most a profile may have"
+        )
     k = np.floor(x / w).astype(np.int64)
     counts = np.bincount(k - k.min())
     # Bins with too few returns are empty; the profile runs from the first bin with
