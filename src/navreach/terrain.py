@@ -23,7 +23,7 @@ The height profile
     run of empty bins wider than
     `ScanRule.max_dropout` is a gap: no footing there, height ``-inf`` (the conservative
     reading for a hopper: where nothing was seen it cannot land); a narrower run takes the
-    heights linearly interpolated between its neighbours' bin centres.  The profile is
+    heights linearly interpolated between its neighbours' bin centres (to the nanometre).  The profile is
     the step function of the bins, as a polyline: each bin is a flat piece over its width.
 
 The running ground level
@@ -492,7 +492,8 @@ def profile_from_points(points: np.ndarray, rule: ScanRule = ScanRule(), source:
         width = (after - before - 1) * w
         gap = empty & (width > rule.max_dropout + TERRAIN_LENGTH_TOL)
         fill = empty & ~gap
-        h[fill] = np.interp(centres[fill], centres[full], h[full])
+        # Rounded to nanometres, as the bin edges are, so that they print as short decimals.
+        h[fill] = np.round(np.interp(centres[fill], centres[full], h[full]), 9)
         h[gap] = -np.inf
     xs = np.column_stack([edges[:-1], edges[1:]]).ravel()
     return Profile(x=xs, y=np.repeat(h, 2), source=source, points=P, rule=rule)
