@@ -261,3 +261,19 @@ def test_a_scenario_from_a_scan_is_stored_resolved_and_reads_back_without_the_sc
     scan.rename(tmp_path / "elsewhere.csv")
     stored = read_result(tmp_path / "gap.h5")
     assert stored.scenario.hopper == scenario.hopper
+
+
+@pytest.mark.parametrize(
+    ("option", "value", "fragment"),
+    [
+        ("--bin-width", "0", "bin width (bin_width, --bin-width) must be positive"),
+        ("--quantile", "1.5", "quantile (quantile, --quantile) must be from 0 to 1"),
+        ("--threshold", "-0.01", "terrain threshold must be positive"),
+        ("--speed", "0", "apex speed bound must be positive"),
+    ],
+)
+def test_terrain_options_out_of_range_are_one_line_errors(tmp_path: Path, hopper_file: Path, option: str, value: str, fragment: str) -> None:
+    scan = _scan(tmp_path / "gap.csv")
+    out = tmp_path / "out.yaml"
+    assert_error(invoke("terrain", scan, "--hopper", hopper_file, "-o", out, option, value), fragment)
+    assert not out.exists()

@@ -157,13 +157,13 @@ class ScanRule:
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.bin_width) and self.bin_width > 0):
-            raise TerrainError(f"bin_width must be positive, got {self.bin_width}")
+            raise TerrainError(f"the bin width (bin_width, --bin-width) must be positive, got {self.bin_width}")
         if not 0 <= self.quantile <= 1:
-            raise TerrainError(f"quantile must be from 0 to 1, got {self.quantile}")
+            raise TerrainError(f"the quantile (quantile, --quantile) must be from 0 to 1, got {self.quantile}")
         if not (math.isfinite(self.max_dropout) and self.max_dropout >= 0):
-            raise TerrainError(f"max_dropout must be 0 or more, got {self.max_dropout}")
+            raise TerrainError(f"the dropout limit (max_dropout, --max-dropout) must be 0 or more, got {self.max_dropout}")
         if not self.min_returns >= 1:
-            raise TerrainError(f"min_returns must be 1 or more, got {self.min_returns}")
+            raise TerrainError(f"the fewest returns of a bin (min_returns) must be 1 or more, got {self.min_returns}")
 
 
 @dataclass(frozen=True, eq=False)
