@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from enum import StrEnum
 
-__all__ = ["ArithmeticName", "Policy", "NoiseMode", "Outcome", "FigureKind", "ExportFormat", "Precision", "Region", "ScenarioKind", "choice_values"]
+__all__ = ["ArithmeticName", "Policy", "NoiseMode", "Outcome", "FigureKind", "ImageFormat", "ExportFormat", "Precision", "Region", "ScenarioKind", "choice_values"]
 
 
 class ArithmeticName(StrEnum):
@@ -68,6 +68,14 @@ class FigureKind(StrEnum):
     BOTH = "both"
 
 
+class ImageFormat(StrEnum):
+    """The file formats of a figure of ``navreach plot`` (chosen by ``--format`` or the suffix)."""
+
+    PNG = "png"
+    PDF = "pdf"
+    SVG = "svg"
+
+
 class ExportFormat(StrEnum):
     """The file formats of ``navreach export``: the sets as polygons for other tools."""
 
@@ -84,13 +92,18 @@ class Precision(StrEnum):
 
 
 class Region(StrEnum):
-    """Where a state lies, in the order `navreach.query.classify_state` decides it."""
+    """Where a state lies, in the order `navreach.query.classify_state` decides it.
+
+    ``deadlock`` is only for a state of an obstacle course (`navreach.control.classify_course_states`):
+    obstacle s+1 can be crossed from it, the course not finished.
+    """
 
     OUTSIDE = "outside"
     GOAL = "goal"
     OBSTACLE = "obstacle"
     REACHABLE = "reachable"
     LOST = "lost"
+    DEADLOCK = "deadlock"
 
 
 class ScenarioKind(StrEnum):

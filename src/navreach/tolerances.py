@@ -102,6 +102,11 @@ TERRAIN_HULL_TOL
     profile.  A profile vertex less than this far (in metres) above the chord of its hull
     neighbours is taken to lie on it and is not a hull vertex, so that a flat top or the
     rim-to-rim chord of a gap stays one segment whatever the rounding of measured heights.
+HEIGHT_TOL
+    Heights of a hopper scenario (metres: the terrain, y_TD, the obstacle segments) that
+    differ by no more than this are taken to be equal when ``navreach validate`` checks
+    them against one another (``navreach.heights``): a segment lying on the terrain, or a
+    terrain exactly at y_TD, is no warning.  Far below any height a scenario gives.
 """
 
 from __future__ import annotations
@@ -120,6 +125,7 @@ CANDIDATE_SLACK: float = 1e-9
 EXACT_FILTER: float = 1e-10
 TERRAIN_LENGTH_TOL: float = 1e-9
 TERRAIN_HULL_TOL: float = 1e-9
+HEIGHT_TOL: float = 1e-9
 
 __all__ = [
     "INTERIOR_TOL",
@@ -136,4 +142,5 @@ __all__ = [
     "EXACT_FILTER",
     "TERRAIN_LENGTH_TOL",
     "TERRAIN_HULL_TOL",
+    "HEIGHT_TOL",
 ]
