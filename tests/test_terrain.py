@@ -81,6 +81,21 @@ def test_features_that_reach_the_apex_are_reported_not_dropped() -> None:
     assert "not leapable at apex height 0.65 m" in line and "reach y = 0.72 m" in line
 
 
+def test_the_default_leg_length_is_the_touchdown_height_above_the_approach() -> None:
+    gap = [[-1.5, 0.0], [1.0, 0.0], [1.0, -0.6], [1.3, -0.6], [1.3, 0.0], [2.5, 0.0]]
+    at_zero = detect_features(profile_from_polyline(gap), None, APEX, STRIDE, touchdown_height=0.32)
+    assert at_zero.leg_length == 0.32 and at_zero.approach_level == 0.0
+    # The same terrain and robot with the frame's origin 0.3 m lower: every height + 0.3.
+    raised = [[x, y + 0.3] for x, y in gap]
+    up = detect_features(profile_from_polyline(raised), None, APEX + 0.3, STRIDE, touchdown_height=0.62)
+    assert up.leg_length == 0.32
+    assert up.features[0].segments == (((1.0, 0.62), (1.3, 0.62)),)
+    backwards = detect_features(profile_from_polyline(raised), None, APEX + 0.3, STRIDE, direction=-1, touchdown_height=0.62)
+    assert backwards.leg_length == 0.32
+    with pytest.raises(TerrainError, match=r"the ground of the approach is at y = 0.3 m, not below the touchdown height 0.2 m"):
+        detect_features(profile_from_polyline(raised), None, APEX, STRIDE, touchdown_height=0.2)
+
+
 def test_raise_adds_the_numbers_as_written() -> None:
     assert raise_height(0.25, 0.32) == 0.57
     assert raise_height(0.15, 0.32) == 0.47

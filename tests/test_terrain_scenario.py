@@ -108,7 +108,7 @@ def test_load_hopper_takes_a_hopper_file_or_a_whole_scenario(tmp_path: Path) -> 
     hop = load_hopper(path)
     assert (hop.apex_height, hop.leg_length, hop.gravity) == (0.65, 0.3, 9.8)
     whole = load_hopper(SCENARIOS / "gap.yaml")
-    assert whole.leg_length == whole.touchdown_height == 0.32
+    assert whole.leg_length is None and whole.touchdown_height == 0.32
     path.write_text(HOPPER.replace("0.32", "0.7"), encoding="utf-8")
     with pytest.raises(ScenarioError, match="hopper.touchdown_height: must be below apex_height"):
         load_hopper(path)

@@ -1420,7 +1420,6 @@ def _auto_obstacles(r: _Reader, given: dict[str, Any], terrain: Any, profile: Pr
     key = "task.obstacles"
     if terrain is None:
         r.fail(key, "auto needs a terrain: a polyline [[x, y], ...] or {points: scan.csv}")
-    leg = hop["leg_length"] if hop["leg_length"] is not None else hop["touchdown_height"]
     ground_run = task["ground_run"]
     if ground_run is None:
         speed = max(abs(v) for v in task["domain"]["xdot"])
@@ -1428,13 +1427,15 @@ def _auto_obstacles(r: _Reader, given: dict[str, Any], terrain: Any, profile: Pr
     try:
         if profile is None:
             profile = profile_from_polyline(terrain, f"{r.source}: terrain")
-        found = detect_features(profile, leg, hop["apex_height"], ground_run, task["terrain_threshold"], task["direction"])
+        found = detect_features(
+            profile, hop["leg_length"], hop["apex_height"], ground_run, task["terrain_threshold"], task["direction"], hop["touchdown_height"]
+        )
     except TerrainError as exc:
         raise r.error(key, f"auto: {exc}") from None
     if not found.features:
         r.fail(key, f"auto: the terrain has no obstacle (nothing leaves the ground level by more than {task['terrain_threshold']:g} m)")
     if found.not_leapable:
-        r.fail(key, "auto: " + "; ".join(f.describe(hop["apex_height"], leg) for f in found.not_leapable))
+        r.fail(key, "auto: " + "; ".join(f.describe(hop["apex_height"], found.leg_length) for f in found.not_leapable))
     return tuple(
         Obstacle(segments=tuple(Segment(start=a, end=b) for a, b in f.segments), direction=task["direction"], name=f.name)
         for f in found.features
@@ -1450,7 +1451,8 @@ class HopperSettings:
     apex_height, touchdown_height, stance_time, accel_limits, gravity
         As in `HopperModel`.
     leg_length
-        The leg length (m): ``hopper.leg_length``, or the touchdown height.
+        ``hopper.leg_length`` (m), or None: the touchdown height above the ground (see
+        `navreach.terrain.detect_features`).
     source
         The file it was read from.
     """
@@ -1460,7 +1462,7 @@ class HopperSettings:
     stance_time: float
     accel_limits: tuple[float, float]
     gravity: float
-    leg_length: float
+    leg_length: float | None
     source: str
 
 
@@ -1496,7 +1498,7 @@ def load_hopper(path: str | os.PathLike[str]) -> HopperSettings:
         stance_time=hop["stance_time"],
         accel_limits=(u_min, u_max),
         gravity=given["gravity"],
-        leg_length=hop["leg_length"] if hop["leg_length"] is not None else hop["touchdown_height"],
+        leg_length=hop["leg_length"],
         source=source,
     )
 

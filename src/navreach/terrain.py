@@ -54,7 +54,9 @@ Features
 Segments
     The paper's rule made exact: the edges of the upper convex hull of the feature's profile
     from rim to rim (as a function of ``x``: at a vertical step, the upper end), each raised
-    by the leg length.  A gap gives the chord between its rims, a hurdle its top, a gap
+    by the leg length (given, or the touchdown height above the ground of the approach:
+    ``y_TD`` less the first level of the first ground run crossed, so ``y_TD`` itself where
+    that ground is at ``y = 0``).  A gap gives the chord between its rims, a hurdle its top, a gap
     before a ledge the sloped chord from the near rim to the ledge's edge.  A step with no
     width gives the vertical segment over it.  The raise adds the decimal numbers as
     written (``0.25 + 0.32`` is ``0.57``, not ``0.5700000000000001``).  A feature whose
@@ -269,6 +271,8 @@ class Detection:
         The features in crossing order (increasing x for direction 1, decreasing for -1).
     leg_length, threshold, ground_run, apex_height, direction
         The parameters of the rule (m; ``direction`` is sigma).
+    approach_level
+        The ground level of the approach: the first level of the first ground run crossed.
     ground
         Per profile vertex: whether it is in a flat window (ground).
     on_level
@@ -278,6 +282,7 @@ class Detection:
     profile: Profile
     features: tuple[Feature, ...]
     leg_length: float
+    approach_level: float
     threshold: float
     ground_run: float
     apex_height: float
@@ -560,11 +565,12 @@ def _runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def detect_features(
     profile: Profile,
-    leg_length: float,
+    leg_length: float | None,
     apex_height: float,
     ground_run: float,
     threshold: float = DEFAULT_THRESHOLD,
     direction: int = 1,
+    touchdown_height: float | None = None,
 ) -> Detection:
     """The features of *profile* and their obstacle segments (see the module docstring).
 
@@ -573,7 +579,9 @@ def detect_features(
     profile
         The height profile.
     leg_length
-        How far each segment is raised above the hull (m), positive.
+        How far each segment is raised above the hull (m), positive; None: the touchdown
+        height above the ground of the approach, ``y_TD`` less the first level of the
+        first ground run crossed (``y_TD`` itself where that ground is at ``y = 0``).
     apex_height
         The apex height (m): features whose segments reach it are not leapable.
     ground_run
@@ -582,6 +590,8 @@ def detect_features(
         How far the profile must leave the ground level to be a feature (m), positive.
     direction
         sigma: the crossing order of the features (1: increasing x).
+    touchdown_height
+        ``y_TD`` (m), in the profile's frame: needed when *leg_length* is None.
 
     >>> p = profile_from_polyline([[-1.5, 0], [1, 0], [1, -0.6], [1.3, -0.6], [1.3, 0], [2.5, 0]])
     >>> [f.segments for f in detect_features(p, 0.32, 0.65, 1.0).features]
@@ -592,7 +602,10 @@ def detect_features(
     TerrainError
         For a parameter that is not positive, or a profile with no ground level.
     """
-    for name, value in (("leg length", leg_length), ("terrain threshold", threshold), ("ground run", ground_run)):
+    if leg_length is None and touchdown_height is None:
+        raise TerrainError(f"{profile.source}: give a leg length or the touchdown height")
+    given = (("leg length", leg_length),) if leg_length is not None else ()
+    for name, value in (*given, ("terrain threshold", threshold), ("ground run", ground_run)):
         if not (math.isfinite(value) and value > 0):
             raise TerrainError(f"{profile.source}: {name} must be positive, got {value}")
     if direction not in (1, -1):
@@ -600,11 +613,12 @@ def detect_features(
     if direction == -1:
         # Detect on the mirror image (x -> -x), in which the crossing goes forwards.
         mirror = Profile(x=-profile.x[::-1], y=profile.y[::-1], source=profile.source)
-        found = detect_features(mirror, leg_length, apex_height, ground_run, threshold, 1)
+        found = detect_features(mirror, leg_length, apex_height, ground_run, threshold, 1, touchdown_height)
         return Detection(
             profile=profile,
             features=tuple(_mirrored(f) for f in found.features),
-            leg_length=leg_length,
+            leg_length=found.leg_length,
+            approach_level=found.approach_level,
             threshold=threshold,
             ground_run=ground_run,
             apex_height=apex_height,
@@ -635,6 +649,16 @@ def detect_features(
         tail_start = np.searchsorted(x, x[e] - ground_run, side="left")
         head[r] = np.median(y[s : min(head_end, e + 1)])
         tail[r] = np.median(y[max(tail_start, s) : e + 1])
+    approach = float(head[0])
+    if leg_length is None:
+        assert touchdown_height is not None
+        # In the terrain's frame: y_TD above the approach's ground, the decimals as written.
+        leg_length = float(Decimal(repr(float(touchdown_height))) - Decimal(repr(approach)))
+        if not leg_length > 0:
+            raise TerrainError(
+                f"{profile.source}: the ground of the approach is at y = {approach:.4g} m, not below the touchdown "
+                f"height {touchdown_height:g} m: no leg length (y_TD is a height in the terrain's frame)"
+            )
     idx = np.arange(n)
     prev = np.searchsorted(ends, idx, side="left") - 1
     nxt = np.minimum(np.searchsorted(starts, idx, side="right"), len(starts) - 1)
@@ -653,6 +677,7 @@ def detect_features(
         profile=profile,
         features=tuple(_named(features)),
         leg_length=leg_length,
+        approach_level=approach,
         threshold=threshold,
         ground_run=ground_run,
         apex_height=apex_height,

@@ -106,11 +106,11 @@ def terrain_scenario(
         raise NavreachError(f"the apex speed bound must be positive, got {speed}")
     profile, terrain = _profile(Path(profile_path), rule)
     ground_run = stride_length(hopper.apex_height, hopper.touchdown_height, hopper.stance_time, hopper.gravity, speed)
-    found = detect_features(profile, hopper.leg_length, hopper.apex_height, ground_run, threshold, direction)
+    found = detect_features(profile, hopper.leg_length, hopper.apex_height, ground_run, threshold, direction, hopper.touchdown_height)
     if not found.features:
         raise TerrainError(f"{profile.source}: no obstacle: nothing leaves the ground level by more than {threshold:g} m")
     if found.not_leapable:
-        raise TerrainError(f"{profile.source}: " + "; ".join(f.describe(hopper.apex_height, hopper.leg_length) for f in found.not_leapable))
+        raise TerrainError(f"{profile.source}: " + "; ".join(f.describe(hopper.apex_height, found.leg_length) for f in found.not_leapable))
     target = Path(output)
     text = _scenario_text(found, hopper, terrain, target, speed, max_steps, Path(profile_path).name)
     try:
@@ -205,7 +205,12 @@ def _scenario_text(
     lines += [
         f"# Features: maximal x-intervals where the profile leaves the running ground level by more than {found.threshold:g} m;",
         f"#   ground: flat runs (heights within {found.threshold:g} m) of at least {found.ground_run:.4g} m, a stride at {speed:g} m/s.",
-        f"# Segments: the upper convex hull of each feature's profile from rim to rim, raised by the leg length {_num(leg)} m.",
+        f"# Segments: the upper convex hull of each feature's profile from rim to rim, raised by the leg length {_num(leg)} m"
+        + (
+            "."
+            if hopper.leg_length is not None
+            else f" (the touchdown height {_num(hopper.touchdown_height)} m above the approach's ground at y = {found.approach_level:.4g} m)."
+        ),
     ]
     for f in found.features:
         lines.append(f"#   {f.describe(hopper.apex_height, leg)}")
