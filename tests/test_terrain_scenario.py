@@ -277,3 +277,15 @@ def test_terrain_options_out_of_range_are_one_line_errors(tmp_path: Path, hopper
     out = tmp_path / "out.yaml"
     assert_error(invoke("terrain", scan, "--hopper", hopper_file, "-o", out, option, value), fragment)
     assert not out.exists()
+
+
+def test_terrain_writes_to_standard_output_and_makes_missing_folders(tmp_path: Path, hopper_file: Path) -> None:
+    result = invoke("terrain", SCENARIOS / "gap.yaml", "--hopper", hopper_file, "-o", "-")
+    assert result.exit_code == 0, result.stderr
+    assert parse_scenario(result.stdout, "gap.yaml").hopper.obstacle == load_scenario(SCENARIOS / "gap.yaml").hopper.obstacle
+    assert "gap.yaml -> - (scenario of 1 obstacle)" in result.stderr
+    out = tmp_path / "new" / "folder" / "gap.yaml"
+    result = invoke("terrain", SCENARIOS / "gap.yaml", "--hopper", hopper_file, "-o", out, "--plot", tmp_path / "figs" / "gap.svg")
+    assert result.exit_code == 0, result.stderr
+    assert load_scenario(out).hopper.obstacle == load_scenario(SCENARIOS / "gap.yaml").hopper.obstacle
+    assert (tmp_path / "figs" / "gap.svg").read_text(encoding="utf-8").lstrip().startswith("<?xml")

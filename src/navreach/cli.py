@@ -597,12 +597,13 @@ def terrain(
             profile, hopper, output, plot, threshold=threshold, direction=direction, speed=speed, max_steps=max_steps, rule=rule
         )
         found = made.detection
+        report = err if is_stdout(output) else out  # the scenario itself may be on stdout
         for feature in found.features:
-            out.print(feature.describe(found.apex_height, found.leg_length), markup=False)
+            report.print(feature.describe(found.apex_height, found.leg_length), markup=False)
         kind = "course" if len(found.features) > 1 else "scenario"
-        out.print(f"{profile} -> {output} ({kind} of {len(found.features)} obstacle{'s' if len(found.features) != 1 else ''})", markup=False)
+        report.print(f"{profile} -> {output} ({kind} of {len(found.features)} obstacle{'s' if len(found.features) != 1 else ''})", markup=False)
         if plot is not None:
-            out.print(f"  figure -> {plot}", markup=False)
+            report.print(f"  figure -> {plot}", markup=False)
 
     _run(action)
 

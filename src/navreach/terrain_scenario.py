@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import NavreachError, ScenarioError, TerrainError
-from .files import atomic_output, refuse_inputs_as_outputs
+from .files import atomic_output, check_output_folder, is_stdout, refuse_inputs_as_outputs
 from .scenario import HopperSettings, load_hopper, load_terrain, parse_scenario
 from .terrain import DEFAULT_THRESHOLD, Detection, Profile, ScanRule, detect_features, profile_from_polyline, scan_profile, stride_length
 
@@ -88,7 +88,8 @@ def terrain_scenario(
         touchdown height) and optionally ``gravity``; a whole hopper scenario will do.
     output
         Where the scenario will be written: names it, and the scan path is written
-        relative to its folder.
+        relative to its folder (``-``, standard output: named after the profile, the
+        scan relative to the current folder).
     threshold, direction, speed, max_steps
         The terrain threshold (m), sigma, the apex speed bound of the domain (m/s; the
         ground run is a stride at that speed) and K.
@@ -111,10 +112,10 @@ def terrain_scenario(
         raise TerrainError(f"{profile.source}: no obstacle: nothing leaves the ground level by more than {threshold:g} m")
     if found.not_leapable:
         raise TerrainError(f"{profile.source}: " + "; ".join(f.describe(hopper.apex_height, found.leg_length) for f in found.not_leapable))
-    target = Path(output)
-    text = _scenario_text(found, hopper, terrain, target, speed, max_steps, Path(profile_path).name)
+    target = Path(profile_path).with_suffix(".yaml").name if is_stdout(output) else Path(output)
+    text = _scenario_text(found, hopper, terrain, Path(target), speed, max_steps, Path(profile_path).name)
     try:
-        parse_scenario(text, str(target))
+        parse_scenario(text, str(target))  # the scan is found relative to target's folder
     except ScenarioError as exc:  # a bug of this module, or numbers the scenario refuses
         raise NavreachError(f"{profile.source}: the scenario for these features does not validate: {exc.problem} ({exc.key})") from None
     return TerrainScenario(detection=found, hopper=hopper, text=text)
@@ -128,18 +129,19 @@ def write_terrain_scenario(
     dpi: float = 100,
     **options: Any,
 ) -> TerrainScenario:
-    """`terrain_scenario`, then write the scenario to *output* (and the figure of the
-    profile, points, features and segments to *plot*), each atomically; nothing is
-    written unless all of it succeeds up to the writing, and no input is overwritten."""
+    """`terrain_scenario`, then write the scenario to *output* (``-``: standard output)
+    and the figure of the profile, points, features and segments to *plot*, each
+    atomically (missing folders are made); nothing is written unless all of it succeeds
+    up to the writing, and no input is overwritten."""
     outputs = [Path(output)] + ([Path(plot)] if plot is not None else [])
     inputs = [Path(profile_path), Path(hopper_path)]
     refuse_inputs_as_outputs(outputs, inputs)
+    check_output_folder(output)
     if plot is not None:
         from .plotting.terrain import figure_format
 
         figure_format(plot)
-        if not Path(plot).parent.is_dir():
-            raise NavreachError(f"{plot}: cannot write: folder {Path(plot).parent} does not exist")
+        check_output_folder(plot)
     made = terrain_scenario(profile_path, hopper_path, output, **options)
     if made.detection.profile.points is not None:
         refuse_inputs_as_outputs(outputs, [Path(made.detection.profile.source)])
