@@ -17,6 +17,7 @@ MODULES = [
     "navreach.firmware.emulation",
     "navreach.firmware.template",
     "navreach.geometry.planar",
+    "navreach.terrain",
 ]
 
 
