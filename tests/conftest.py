@@ -110,3 +110,19 @@ def result_of() -> Callable[[str, str], ReachResult]:
 def tiny_results() -> dict[str, ReachResult]:
     """The tiny scenario's ``ReachResult`` in each mode, keyed ``"float"`` and ``"exact"``."""
     return {mode: cached_result(TINY_YAML, mode) for mode in MODES}
+
+
+@pytest.fixture(scope="session")
+def sweep_small_rows(tmp_path_factory: pytest.TempPathFactory) -> list[dict]:
+    """The rows of texts.SWEEP_SMALL on a local pool of two processes, read back from Parquet."""
+    import yaml
+
+    from navreach.sweep_run import run_sweep
+    from navreach.sweep_table import read_sweep_table
+
+    from texts import SWEEP_SMALL
+
+    folder = tmp_path_factory.mktemp("sweep-small")
+    (folder / "study.yaml").write_text(yaml.safe_dump(SWEEP_SMALL, sort_keys=False), encoding="utf-8")
+    run_sweep(folder / "study.yaml", folder / "small.parquet", workers=2)
+    return read_sweep_table(folder / "small.parquet")[1]

@@ -98,6 +98,9 @@ def test_no_module_imports_another_modules_private_names() -> None:
         ("cdd", {"navreach.geometry.enumeration"}),
         ("matplotlib", {m for m in MODULES if m.startswith("navreach.plotting")}),
         ("h5py", {"navreach.store"}),
+        ("dask", {"navreach.sweep_run"}),
+        ("distributed", {"navreach.sweep_run"}),
+        ("pyarrow", {"navreach.sweep_table"}),
     ],
 )
 def test_heavy_libraries_stay_in_their_modules(library: str, owners: set[str]) -> None:
@@ -118,7 +121,7 @@ def test_the_command_line_starts_without_the_heavy_libraries() -> None:
 
     code = (
         "import sys, navreach.cli, navreach; "
-        "print(' '.join(m for m in ('h5py', 'cdd', 'scipy', 'matplotlib', 'numpy') if m in sys.modules))"
+        "print(' '.join(m for m in ('h5py', 'cdd', 'scipy', 'matplotlib', 'numpy', 'dask', 'distributed', 'pyarrow') if m in sys.modules))"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert done.stdout.strip() == ""

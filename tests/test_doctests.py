@@ -7,7 +7,17 @@ import importlib
 
 import pytest
 
-MODULES = ["navreach.course", "navreach.export", "navreach.files", "navreach.firmware.ctext", "navreach.firmware.emulation", "navreach.firmware.template", "navreach.geometry.planar"]
+MODULES = [
+    "navreach.course",
+    "navreach.export",
+    "navreach.files",
+    "navreach.firmware.ctext",
+    "navreach.firmware.emulation",
+    "navreach.firmware.template",
+    "navreach.geometry.planar",
+    "navreach.sweep",
+    "navreach.sweep_table",
+]
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -65,3 +65,23 @@ max_steps: 1
 def bundled(name: str) -> str:
     """The text of the bundled scenario *name* (file stem)."""
     return (SCENARIOS / f"{name}.yaml").read_text(encoding="utf-8")
+
+
+#: A study's base (as data, the way a study file holds it inline): the gap of Figure 6(b)
+#: with a short K, each scenario a few tens of milliseconds.
+SWEEP_BASE = {
+    "name": "gap",
+    "hopper": {"apex_height": 0.65, "touchdown_height": 0.32, "stance_time": 0.2, "accel_limits": [-0.5, 0.5]},
+    "task": {"direction": 1, "obstacle": [[[1.0, 0.32], [1.3, 0.32]]], "domain": {"x": [-1.0, 2.0], "xdot": [-1.5, 1.5]}, "max_steps": 4},
+    "start": {"x": 0.2, "xdot": 0.8},
+}
+
+#: A study of four scenarios over it: two gap widths x a zip group of both accel limits.
+SWEEP_SMALL = {
+    "base": SWEEP_BASE,
+    "axes": [
+        {"key": "task.obstacle[0][1][0]", "values": [1.2, 1.4]},
+        {"zip": [{"key": "hopper.accel_limits[0]", "from": -0.5, "to": -1.0, "num": 2}, {"key": "hopper.accel_limits[1]", "from": 0.5, "to": 1.0, "num": 2}]},
+    ],
+    "start": [{"x": 0.2, "xdot": 0.8}, [-0.5, 0.0]],
+}

@@ -23,7 +23,7 @@ from ._version import __version__
 from .choices import ArithmeticName, ExportFormat, FigureKind, NoiseMode, Policy, Precision
 from .errors import NavreachError, QueryError
 from .files import Interrupted, interruption, note_interruption, refuse_inputs_as_outputs
-from .limits import MAX_SEED, MAX_STEPS, MAX_STRIDES, MAX_TRIALS
+from .limits import MAX_SEED, MAX_STEPS, MAX_STRIDES, MAX_TRIALS, MAX_WORKERS
 from .vectors import Flaw, VectorFlaw, parse_vector
 
 #: Exit codes besides 0: a user's error, a usage error, a bug (navreach's own), and
@@ -813,6 +813,55 @@ def export_firmware(
         out.print(f"{done.summary()} -> {output}", markup=False)
 
     _run(action)
+
+
+@app.command()
+def sweep(
+    study: Path = typer.Argument(..., metavar="STUDY", help="A study file: a base scenario and axes over its keys (docs in navreach.sweep)."),
+    output: Path = typer.Option(..., "-o", "--output", metavar="TABLE", help="The table, .parquet or .csv; rows already in it for the same scenarios are kept."),
+    workers: int | None = typer.Option(None, "--workers", min=1, max=MAX_WORKERS, help="Local worker processes. Default: one per core."),
+    scheduler: str | None = typer.Option(None, "--scheduler", metavar="ADDRESS", help="A running dask.distributed scheduler (tcp://host:8786) instead of the local pool."),
+    arithmetic: ArithmeticName = typer.Option(ArithmeticName.FLOAT, "--arithmetic", help="float or exact (GMP rationals)."),
+    flush_seconds: float | None = typer.Option(
+        None, "--flush-seconds", min=0.0, max=3600.0, help="Write the table with the rows done so far at most this often (0: after every row). Default: 2 s."
+    ),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar and no summary."),
+) -> None:
+    """Compute every scenario of a design study, one table row each, on all local cores
+    or on a dask cluster."""
+    from .sweep_run import run_sweep
+
+    if workers is not None and scheduler is not None:
+        raise typer.BadParameter("the workers are the scheduler's with --scheduler; leave --workers out", param_hint="--workers")
+
+    def action() -> None:
+        done = _sweep_with_progress(run_sweep, study, output, workers, scheduler, arithmetic.value, flush_seconds, quiet)
+        if not quiet:
+            counts = ", ".join(f"{n} {status}" for status, n in done.counts.items() if n)
+            work = f"{done.computed} computed on the {done.workers} ({done.compute_seconds:.1f} s of scenarios)" if done.computed else "nothing to compute"
+            out.print(f"{study} -> {output}: {done.rows} rows ({counts or 'none'}); {work}, {done.reused} kept from the table; {done.seconds:.1f} s", markup=False)
+
+    _run(action)
+
+
+def _sweep_with_progress(run_sweep, study: Path, output: Path, workers, scheduler, arithmetic: str, flush_seconds: float | None, quiet: bool):
+    if quiet or not err.is_terminal:
+        return run_sweep(study, output, workers, scheduler, arithmetic, flush_seconds=flush_seconds)
+    import time
+
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    columns = (TextColumn(study.name), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[rate]}"), TimeElapsedColumn(), TextColumn("left"), TimeRemainingColumn())
+    with Progress(*columns, console=err, transient=True) as bar:
+        task = bar.add_task("rows", total=None, rate="")
+        t0 = time.perf_counter()
+
+        def report(p) -> None:
+            computed = p.done - p.reused
+            rate = f"{computed / (time.perf_counter() - t0):.1f} rows/s" if computed else ""
+            bar.update(task, completed=p.done, total=p.total, rate=rate)
+
+        return run_sweep(study, output, workers, scheduler, arithmetic, progress=report, flush_seconds=flush_seconds)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -16,8 +16,12 @@ __all__ = ["Interrupted", "atomic_output", "check_interruption", "interruption",
 
 
 @contextmanager
-def atomic_output(path: str | os.PathLike) -> Iterator[Path]:
+def atomic_output(path: str | os.PathLike, complete_after_interrupt: bool = False) -> Iterator[Path]:
     """A temporary path next to *path* to write to; renamed to *path* on success.
+
+    After a signal (:func:`interruption`) the rename is refused, so that an interrupted
+    computation never replaces the old file, unless *complete_after_interrupt*: a table
+    of finished rows written as a run stops (``navreach sweep``) is whole and wanted.
 
     The temporary file is created empty with mode 0o666 filtered by the umask (the mode a
     plain new file gets; ``tempfile.mkstemp`` would give 0o600, which the rename keeps).
@@ -49,7 +53,8 @@ def atomic_output(path: str | os.PathLike) -> Iterator[Path]:
             os.fsync(raw.fileno())
         # A signal whose exception a library swallowed ("Exception ignored") must still
         # not let an interrupted computation replace the old file.
-        check_interruption()
+        if not complete_after_interrupt:
+            check_interruption()
         os.replace(tmp, target)
     except OSError as exc:
         _remove_quietly(tmp)

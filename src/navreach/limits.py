@@ -9,7 +9,7 @@ checks the same values (a navreach error).  Scenario files have bounds of their 
 
 from __future__ import annotations
 
-__all__ = ["MAX_SEED", "MAX_STEPS", "MAX_STRIDES", "MAX_TRIALS"]
+__all__ = ["MAX_SEED", "MAX_STEPS", "MAX_STRIDES", "MAX_SWEEP_ROWS", "MAX_TRIALS", "MAX_WORKERS"]
 
 #: The largest step bound ``K`` (``max_steps``, ``--max-steps``).  The bundled scenarios
 #: use 20; each step is at least one union of polytopes, computed and stored.
@@ -24,3 +24,11 @@ MAX_STRIDES: int = 1_000_000
 
 #: The largest seed (``--seed``): a 64-bit unsigned integer.
 MAX_SEED: int = 2**64 - 1
+
+#: The most scenarios (rows) of one study (``navreach sweep``): every scenario's text is
+#: generated and validated before the first is computed, about a millisecond each, and
+#: the table is rewritten whole with every batch of rows.
+MAX_SWEEP_ROWS: int = 100_000
+
+#: The most local worker processes of ``navreach sweep --workers``.
+MAX_WORKERS: int = 1024

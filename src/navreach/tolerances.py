@@ -90,6 +90,10 @@ RELATION_INSET
     halves every stride.  1e-5 (ten micrometres of apex position) leaves room for more
     than a dozen such strides above CONTAINS_TOL; on 5580 random runs of gap.yaml and
     ledge.yaml it lost none, where 1e-7 lost 15.
+SWEEP_STEP_TOL
+    An axis ``{from, to, step}`` of a study file includes ``to`` when it lies within this
+    fraction of a step beyond the last whole step: ``from: 0.1, to: 0.8, step: 0.1``
+    has 8 values although 0.7 / 0.1 is 6.999999999999999 in doubles.
 """
 
 from __future__ import annotations
@@ -106,5 +110,20 @@ ROBUST_TOL: float = 1e-9
 RELATION_INSET: float = 1e-5
 CANDIDATE_SLACK: float = 1e-9
 EXACT_FILTER: float = 1e-10
+SWEEP_STEP_TOL: float = 1e-9
 
-__all__ = ["INTERIOR_TOL", "CONTAINS_TOL", "CLIP_TOL", "CDD_ZERO", "CDD_RAY_TOL", "VOLUME_SCREEN_TOL", "AGREEMENT_TOL", "SHARED_FACET_TOL", "ROBUST_TOL", "RELATION_INSET", "CANDIDATE_SLACK", "EXACT_FILTER"]
+__all__ = [
+    "INTERIOR_TOL",
+    "CONTAINS_TOL",
+    "CLIP_TOL",
+    "CDD_ZERO",
+    "CDD_RAY_TOL",
+    "VOLUME_SCREEN_TOL",
+    "AGREEMENT_TOL",
+    "SHARED_FACET_TOL",
+    "ROBUST_TOL",
+    "RELATION_INSET",
+    "CANDIDATE_SLACK",
+    "EXACT_FILTER",
+    "SWEEP_STEP_TOL",
+]
