@@ -864,5 +864,27 @@ def _sweep_with_progress(run_sweep, study: Path, output: Path, workers, schedule
         return run_sweep(study, output, workers, scheduler, arithmetic, progress=report, flush_seconds=flush_seconds)
 
 
+@app.command("plot-sweep")
+def plot_sweep(
+    table: Path = typer.Argument(..., metavar="TABLE", help="A table written by navreach sweep (.parquet or .csv)."),
+    x: str = typer.Option(..., "--x", metavar="KEY", help="The axis across: a key path of the study, as in its table's columns."),
+    y: str | None = typer.Option(None, "--y", metavar="KEY", help="The axis up (a heat map). Leave out for a line plot of the measure over --x."),
+    measure: str = typer.Option(..., "--measure", metavar="NAME", help="A numeric column: area_winning, area_G, start0_steps, start0_margin, K, seconds, ..."),
+    output: Path | None = typer.Option(None, "-o", "--output", help="The figure: .png, .pdf or .svg. Default: <stem>-<measure>.png here."),
+    dpi: int = typer.Option(100, "--dpi", min=10, max=1200, help="Resolution of a PNG."),
+) -> None:
+    """Draw a measure of a study over one or two of its axes, with the feasibility contour."""
+    target = output if output is not None else Path(f"{table.stem}-{measure}.png")
+
+    def action() -> None:
+        from .plotting.sweep import save_sweep_plot
+
+        refuse_inputs_as_outputs([target], [table])
+        done = save_sweep_plot(table, target, x, measure, y, dpi)
+        out.print(f"{table} -> {target} ({done.cells} scenarios, {done.feasible} feasible)", markup=False)
+
+    _run(action)
+
+
 if __name__ == "__main__":  # pragma: no cover
     app()

@@ -275,6 +275,15 @@ def parse_study(text: str, source: str = "<string>", folder: str | os.PathLike[s
     return Study(source, base, mapping, tuple(axes), starts, from_scenario)
 
 
+#: libyaml's emitter when PyYAML has it (ten times faster than the pure-Python one; the
+#: text is the same YAML either way, and the scenario reader is what validates it).
+_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+
+
+def _dump(mapping: Any) -> str:
+    return yaml.dump(mapping, Dumper=_DUMPER, sort_keys=False, default_flow_style=None, width=1000)
+
+
 def _flat(text: str) -> str:
     return " ".join(str(text).split())
 
@@ -287,7 +296,7 @@ def _base(value: Any, source: str, folder: Path) -> tuple[Scenario, dict[str, An
         base = load_scenario(path)
         text = base.text
     elif isinstance(value, dict):
-        text = yaml.safe_dump(value, sort_keys=False)
+        text = _dump(value)
         try:
             base = parse_scenario(text, f"{source}: base")
         except ScenarioError as exc:
@@ -488,7 +497,7 @@ def expand_study(study: Study, arithmetic: str = "float") -> list[SweepTask]:
         mapping = copy.deepcopy(study.base_mapping)
         for parts, value in zip(paths, values):
             _assign(mapping, parts, value)
-        text = yaml.safe_dump(mapping, sort_keys=False)
+        text = _dump(mapping)
         label = ", ".join(f"{k} = {v}" for k, v in zip(study.keys, values))
         try:
             scenario = parse_scenario(text, f"{study.source}: scenario {row} ({label})")
