@@ -174,7 +174,7 @@ def _heat_map(fig: Any, ax: Any, cells: Mapping[tuple[float, float | None], Mapp
     state = np.zeros((len(ys), len(xs)))  # 0: no row, 1: empty measure, 2: refused
     feasible = np.zeros((len(ys), len(xs)))
     for (cx, cy), r in cells.items():
-        i, j = int(np.searchsorted(xs, cx)), int(np.searchsorted(ys, cy))
+        i, j = int(np.searchsorted(xs, cx)), int(np.searchsorted(ys, cy if cy is not None else np.nan))
         if r.get("status") != "ok":
             state[j, i] = 2
         else:
