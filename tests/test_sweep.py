@@ -35,7 +35,7 @@ def write_study(folder: Path, study: dict, name: str = "study.yaml") -> Path:
 
 
 def without_seconds(rows):
-    return [{k: v for k, v in row.items() if k != "seconds"} for row in rows]
+    return [{k: v for k, v in row.items() if k not in ("seconds", "cpu_seconds")} for row in rows]
 
 
 # --------------------------------------------------------------------------------------

@@ -63,6 +63,8 @@ __all__ = [
     "load_study",
     "parse_study",
     "expand_study",
+    "check_texts",
+    "scenario_error",
     "compute_row",
     "row_columns",
 ]
@@ -480,8 +482,10 @@ def _starts(value: Any, source: str, names: Sequence[str]) -> tuple[tuple[float,
 # --------------------------------------------------------------------------------------
 
 
-def expand_study(study: Study, arithmetic: str = "float") -> list[SweepTask]:
-    """Every scenario of the full grid, written and validated, as tasks.
+def expand_study(study: Study, arithmetic: str = "float", validate: bool = True) -> list[SweepTask]:
+    """Every scenario of the full grid, written (and, unless not *validate*, validated) as
+    tasks.  :func:`navreach.sweep_run.run_sweep` validates on its workers instead, with
+    :func:`check_texts`: the scenario reader takes a few milliseconds per scenario.
 
     Raises
     ------
@@ -498,23 +502,49 @@ def expand_study(study: Study, arithmetic: str = "float") -> list[SweepTask]:
         for parts, value in zip(paths, values):
             _assign(mapping, parts, value)
         text = _dump(mapping)
-        label = ", ".join(f"{k} = {v}" for k, v in zip(study.keys, values))
-        try:
-            scenario = parse_scenario(text, f"{study.source}: scenario {row} ({label})")
-        except ScenarioError as exc:
-            raise ScenarioError(study.source, "", f"scenario {row} ({label}): {exc.key + ': ' if exc.key else ''}{exc.problem}") from None
-        if scenario.course is not None:  # pragma: no cover - a scalar cannot make a course
-            raise UnsupportedError(f"{study.source}: scenario {row} is an obstacle course; sweeps of courses are not supported yet")
-        starts = study.starts
-        if study.starts_from_scenario:
-            starts = (scenario.start,) if scenario.start is not None else ()
-        for state in starts:
-            if len(state) != len(scenario.state_names):  # pragma: no cover - checked against the base
-                raise ScenarioError(study.source, "start", f"a state has {len(scenario.state_names)} numbers")
-        max_k = max(max_k, scenario.max_steps)
-        key = _row_key(text, arithmetic, starts)
-        tasks.append(SweepTask(row, values, text, f"{Path(study.source).name}#{row}", arithmetic, starts, study.starts_from_scenario, 0, key))
+        task = SweepTask(row, values, text, f"{Path(study.source).name}#{row}", arithmetic, (), study.starts_from_scenario, 0, "")
+        if validate:
+            failure = check_texts([task])
+            if failure is not None:
+                raise scenario_error(study, task, *failure[1:])
+        # the scenario's own start is in its text, and so in the key; the worker reads it
+        starts = () if study.starts_from_scenario else study.starts
+        max_k = max(max_k, int(_dig(mapping, ("task", "max_steps")) or 0))
+        tasks.append(SweepTask(row, values, text, task.source, arithmetic, starts, study.starts_from_scenario, 0, _row_key(text, arithmetic, starts)))
     return [_with_max_k(t, max_k) for t in tasks]
+
+
+def _dig(mapping: Any, parts: Sequence[str]) -> Any:
+    for part in parts:
+        if not isinstance(mapping, dict) or part not in mapping:
+            return None
+        mapping = mapping[part]
+    return mapping
+
+
+def check_texts(tasks: Sequence[SweepTask]) -> tuple[int, str, str] | None:
+    """The first of *tasks* whose scenario text does not validate, as ``(row, key,
+    problem)``, or None when all do.  Run on the workers, a chunk of tasks at a time.
+
+    A generated scenario must be a one-obstacle scenario (the base is one, and no scalar
+    turns it into a course) whose ``start``, when the study evaluates the scenario's own,
+    is a state; the reader checks both.
+    """
+    for task in tasks:
+        try:
+            scenario = parse_scenario(task.text, task.source)
+        except ScenarioError as exc:
+            return task.row, exc.key, exc.problem
+        if scenario.course is not None:  # pragma: no cover - a scalar cannot make a course
+            return task.row, "task.obstacles", "a sweep of an obstacle course is not supported yet"
+    return None
+
+
+def scenario_error(study: Study, task: SweepTask, key: str, problem: str) -> ScenarioError:
+    """The one-line error of a generated scenario that does not validate: the study file,
+    the scenario's index and axis values, the reader's key and problem."""
+    label = ", ".join(f"{k} = {v}" for k, v in zip(study.keys, task.values))
+    return ScenarioError(study.source, "", f"scenario {task.row} ({label}): {key + ': ' if key else ''}{problem}")
 
 
 def _with_max_k(task: SweepTask, max_k: int) -> SweepTask:
@@ -535,7 +565,7 @@ def row_columns(study: Study, max_k: int) -> list[tuple[str, str]]:
     """
     cols: list[tuple[str, str]] = [("row", "int")]
     cols += [(k, "float") for k in study.keys]
-    cols += [("status", "str"), ("message", "str"), ("seconds", "float"), ("arithmetic", "str"), ("robust", "bool")]
+    cols += [("status", "str"), ("message", "str"), ("seconds", "float"), ("cpu_seconds", "float"), ("arithmetic", "str"), ("robust", "bool")]
     cols += [("area_G", "float"), ("area_O", "float"), ("area_winning", "float"), ("K", "int"), ("fixed_point_k", "int")]
     cols += [(f"area_R{k}", "float") for k in range(max_k + 1)]
     cols += [(f"area_P{k}", "float") for k in range(max_k + 1)]
@@ -560,7 +590,7 @@ def compute_row(task: SweepTask) -> dict[str, Any]:
     """
     from ._version import __version__
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     row: dict[str, Any] = {"row": task.row, "arithmetic": task.arithmetic, "key": task.key, "navreach_version": __version__}
     row["scenario_sha256"] = hashlib.sha256(task.text.encode("utf-8")).hexdigest()
     try:
@@ -574,6 +604,7 @@ def compute_row(task: SweepTask) -> dict[str, Any]:
         last = traceback.extract_tb(exc.__traceback__)[-1]
         row["status"], row["message"] = "failed", f"internal error: {type(exc).__name__}: {_flat(str(exc))[:300]} ({Path(last.filename).name}:{last.lineno})"
     row["seconds"] = time.perf_counter() - t0
+    row["cpu_seconds"] = time.process_time() - c0
     return row
 
 
@@ -596,7 +627,10 @@ def _measures(task: SweepTask) -> dict[str, Any]:
     for k in range(task.max_k + 1):
         row[f"area_R{k}"] = float(sets.R[k].volume()) if k <= sets.K else None
         row[f"area_P{k}"] = float(sets.P[k].volume()) if k <= sets.K else None
-    for i, state in enumerate(task.starts):
+    starts = task.starts
+    if task.starts_from_scenario and scenario.start is not None:
+        starts = (scenario.start,)
+    for i, state in enumerate(starts):
         region, steps = classify_state(result, state)
         u = margin = None
         if region == "reachable" and steps is not None:
