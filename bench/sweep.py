@@ -8,15 +8,20 @@ table is left out).  Per pool:
 
 - rows/s: rows over the wall time of the pool;
 - efficiency: speed-up over one worker divided by the number of workers that can run at
-  once (min(workers, cores)); the goal is >= 80% with all local cores;
-- overhead per scenario: (min(workers, cores) x wall - the scenarios' compute time) / rows, the
-  time a worker spends not computing a row (process start, imports, transfer, the idle
-  tail), next to the median scenario's compute time; the goal is < 10%.
+  once (min(workers, cores)), measured in wall-clock time;
+- CPU accounting: the rows' own CPU time (``cpu_seconds``, measured in the workers), the
+  CPU of validating the scenarios on the pool, and the rest of the CPU the run took (the
+  command and every worker process: process start, imports, transfer), per row and
+  against the median row; the goal is an overhead under 10% of the median;
+- projected efficiency: the rows' CPU over min(workers, cores) times the time the pool
+  would take on an idle machine (each row costing its CPU plus the overheads, handed in
+  order to the first free worker), i.e. against a serial run with no overhead at all;
+  the goal is >= 80% on all local cores.
 
-Compute times are the workers' CPU times (`cpu_seconds` of the rows): on a shared machine
-the wall time of a scenario includes waiting for a core, its CPU time does not.  The
-wall time of a pool cannot leave out the other users of the machine; what `uptime` says
-of the load is printed beside it.
+On a shared machine the wall time of a scenario includes waiting for a core, its CPU
+time does not: the wall-clock rates say as much about the other users as about the
+pool, which is why the load average is printed beside them and the CPU accounting is
+given too.
 """
 
 from __future__ import annotations
@@ -119,30 +124,38 @@ def main(argv: list[str] | None = None) -> int:
         speedup = rate / base if base else float("nan")
         print(f"{n:>8}{checked:>9.2f}{wall:>9.1f}{rate:>9.2f}{speedup:>10.2f}{100 * speedup / min(n, cores):>11.0f}%{load:>22}")
 
-    print("\nCPU accounting (independent of the load): the scenarios' own CPU time against all the CPU the run took")
-    cols = f"{'workers':>8}{'rows cpu s':>12}{'median s':>10}{'run cpu s':>11}{'overhead/row ms':>17}{'of which checks':>17}{'of median':>11}{'projected efficiency':>22}"
+    print("\nCPU accounting (independent of the load): the rows' own CPU time against all the CPU the run took")
+    cols = (
+        f"{'workers':>8}{'rows cpu s':>12}{'median ms':>11}{'run cpu s':>11}{'checks ms/row':>15}{'of median':>11}"
+        f"{'pool ms/row':>13}{'of median':>11}{'projected efficiency':>22}"
+    )
     print(cols)
     print("-" * len(cols))
     summary = {}
-    one = None
     for n, _, _, _, rows, main_cpu, pool_cpu, check_cpu in measured:
         cpu = [float(r["cpu_seconds"]) for r in rows]
         median = statistics.median(cpu)
         total = main_cpu + pool_cpu
-        overhead = (total - sum(cpu)) / len(rows)
-        # on an idle machine: each row costs its CPU plus the overhead share, handed to
-        # the first free worker; more workers than cores share them
-        costs = [c + overhead for c in cpu]
+        checks = check_cpu / len(rows)
+        # writing the scenarios (in the command), process start, imports, transfer
+        pool = (total - check_cpu - sum(cpu)) / len(rows) + expand / study.size
+        # on an idle machine: each row costs its CPU plus the overheads, handed in order to
+        # the first free worker; more workers than cores share them.  Against a perfect
+        # serial run (the rows' CPU alone, no overhead at all).
+        costs = [c + checks + pool for c in cpu]
         span = _makespan(costs, n) * max(1.0, n / cores)
-        one = sum(costs) if one is None and n == 1 else one
-        efficiency = (one or sum(costs)) / (min(n, cores) * span)
-        summary[n] = (efficiency, overhead / median)
-        print(f"{n:>8}{sum(cpu):>12.1f}{median:>10.3f}{total:>11.1f}{1e3 * overhead:>17.1f}{1e3 * check_cpu / len(rows):>17.1f}{100 * overhead / median:>10.1f}%{100 * efficiency:>21.0f}%")
-    if cores in summary and 1 in summary:
-        eff, over = summary[cores]
+        efficiency = sum(cpu) / (min(n, cores) * span)
+        summary[n] = (efficiency, pool / median, checks / median)
+        print(
+            f"{n:>8}{sum(cpu):>12.1f}{1e3 * median:>11.1f}{total:>11.1f}{1e3 * checks:>15.2f}{100 * checks / median:>10.1f}%"
+            f"{1e3 * pool:>13.2f}{100 * pool / median:>10.1f}%{100 * efficiency:>21.0f}%"
+        )
+    if cores in summary:
+        eff, pool, checks = summary[cores]
         print(
             f"goals: efficiency >= 80% on all {cores} cores: projected {100 * eff:.0f}% ({'met' if eff >= 0.8 else 'not met'}); "
-            f"overhead < 10% of the median scenario: {100 * over:.1f}% with {cores} workers ({'met' if over < 0.1 else 'not met'})"
+            f"overhead (start, imports, transfer) < 10% of the median scenario: {100 * pool:.1f}% ({'met' if pool < 0.1 else 'not met'}), "
+            f"and validating each scenario first costs {100 * checks:.1f}% more"
         )
     return 0
 

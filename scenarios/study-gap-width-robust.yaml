@@ -8,7 +8,7 @@
 #   navreach sweep scenarios/study-gap-width-robust.yaml -o gap-width-robust.parquet
 #   navreach plot-sweep gap-width-robust.parquet --x "task.obstacle[0][1][0]" --y "hopper.accel_limits[1]" --measure start0_steps
 name: gap-width-robust
-description: Robust to an apex error of 1 cm and 1 cm/s: gap width 0.1-0.8 m x acceleration limit 0.25-2.0 m/s^2, from a standing start
+description: "Gap width 0.1-0.8 m x acceleration limit 0.25-2.0 m/s^2 from a standing start, robust to an apex error of 1 cm and 1 cm/s"
 base: gap-robust.yaml            # relative to this file: W = +-1 cm, +-1 cm/s per stride
 axes:
   - zip:                         # the far rim of the gap: width = x - 1.0 m

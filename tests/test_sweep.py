@@ -15,9 +15,10 @@ import yaml
 
 from navreach.errors import FormatError, NavreachError, ScenarioError, UnsupportedError
 from navreach.limits import MAX_SWEEP_ROWS
-from navreach.sweep import compute_row, expand_study, load_study, parse_key_path, parse_study, row_columns
+from navreach.sweep import check_texts, compute_row, expand_study, load_study, parse_key_path, parse_study, row_columns
 from navreach.sweep_run import run_sweep
 from navreach.sweep_table import read_sweep_table, read_table
+from navreach.tolerances import VOLUME_SCREEN_TOL
 
 from texts import SWEEP_BASE, SWEEP_SMALL
 
@@ -173,7 +174,7 @@ def test_robust_rows_are_the_C_k() -> None:
     rows = [compute_row(t) for t in expand_study(study)]
     assert all(r["status"] == "ok" and r["robust"] for r in rows)
     # C_k only grow; a larger error leaves a smaller winning set
-    assert all(r[f"area_R{k}"] <= r[f"area_R{k + 1}"] + 1e-12 for r in rows for k in range(r["K"]))
+    assert all(r[f"area_R{k}"] <= r[f"area_R{k + 1}"] + VOLUME_SCREEN_TOL for r in rows for k in range(r["K"]))
     assert rows[0]["area_winning"] > rows[1]["area_winning"]
 
 
@@ -280,3 +281,18 @@ def test_cli_sweep_exit_codes_and_messages(tmp_path: Path) -> None:
     assert usage.exit_code == 2 and "--workers" in usage.stderr
     suffix = runner.invoke(app, ["sweep", str(study), "-o", str(tmp_path / "s.xlsx")])
     assert suffix.exit_code == 1 and "name it .parquet or .csv" in suffix.stderr
+
+
+@pytest.mark.parametrize("name, robust", [("study-gap-width.yaml", False), ("study-gap-width-robust.yaml", True)])
+def test_bundled_studies_validate(name: str, robust: bool) -> None:
+    study = load_study(ROOT / "scenarios" / name)
+    assert study.size >= 400 and study.starts == ((-0.5, 0.0),)
+    assert (study.base.disturbance is not None) is robust
+    tasks = expand_study(study, validate=False)
+    # `navreach sweep` reads every one; here every fifth and the last, through the same reader
+    assert check_texts(tasks[::5] + tasks[-1:]) is None
+    widths = sorted({round(t.values[0] - 1.0, 6) for t in tasks})
+    limits = sorted({t.values[-1] for t in tasks})
+    assert (widths[0], widths[-1], limits[0], limits[-1]) == (0.1, 0.8, 0.25, 2.0)
+    # the terrain's pit moves with the far rim, both accel limits together
+    assert all(t.values[0] == t.values[1] == t.values[2] and t.values[3] == -t.values[4] for t in tasks)

@@ -872,6 +872,9 @@ def plot_sweep(
     measure: str = typer.Option(..., "--measure", metavar="NAME", help="A numeric column: area_winning, area_G, start0_steps, start0_margin, K, seconds, ..."),
     output: Path | None = typer.Option(None, "-o", "--output", help="The figure: .png, .pdf or .svg. Default: <stem>-<measure>.png here."),
     dpi: int = typer.Option(100, "--dpi", min=10, max=1200, help="Resolution of a PNG."),
+    title: str | None = typer.Option(None, "--title", help="The figure's title. Default: the measure, the table and how many scenarios are feasible."),
+    xlabel: str | None = typer.Option(None, "--xlabel", help="The label across. Default: the --x key."),
+    ylabel: str | None = typer.Option(None, "--ylabel", help="The label up. Default: the --y key (the measure for a line)."),
 ) -> None:
     """Draw a measure of a study over one or two of its axes, with the feasibility contour."""
     target = output if output is not None else Path(f"{table.stem}-{measure}.png")
@@ -880,7 +883,7 @@ def plot_sweep(
         from .plotting.sweep import save_sweep_plot
 
         refuse_inputs_as_outputs([target], [table])
-        done = save_sweep_plot(table, target, x, measure, y, dpi)
+        done = save_sweep_plot(table, target, x, measure, y, dpi, title, xlabel, ylabel)
         out.print(f"{table} -> {target} ({done.cells} scenarios, {done.feasible} feasible)", markup=False)
 
     _run(action)

@@ -91,8 +91,13 @@ def save_sweep_plot(
     y: str | None = None,
     dpi: int = 100,
     title: str | None = None,
+    xlabel: str | None = None,
+    ylabel: str | None = None,
 ) -> SweepPlot:
     """Draw *measure* of the sweep table *table* over the axis *x* (and *y*) into *output*.
+
+    The axes are labelled with their key paths and the title names the measure and the
+    table, unless *xlabel*, *ylabel* or *title* say otherwise.
 
     Raises
     ------
@@ -140,8 +145,8 @@ def save_sweep_plot(
         _heat_map(fig, ax, cells, columns, x, y, measure)
     else:
         _line(ax, cells, columns, x, measure)
-    ax.set_xlabel(x)
-    ax.set_ylabel(y if y is not None else measure)
+    ax.set_xlabel(xlabel if xlabel is not None else x)
+    ax.set_ylabel(ylabel if ylabel is not None else (y if y is not None else measure))
     ax.set_title(title if title is not None else f"{measure} of {Path(table).name}: {feasible} of {len(cells)} scenarios feasible", fontsize=10)
     fig.canvas.draw()
     height = fig.bbox.height
