@@ -34,7 +34,7 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-STUDY = HERE.parent / "scenarios" / "study-gap-width.yaml"
+STUDY = HERE.parent / "scenarios" / "studies" / "gap-width.yaml"
 
 
 def _cores() -> int:

@@ -18,7 +18,7 @@ from navreach.limits import MAX_SWEEP_ROWS
 from navreach.sweep import check_texts, compute_row, expand_study, load_study, parse_key_path, parse_study, row_columns
 from navreach.sweep_run import run_sweep
 from navreach.sweep_table import read_sweep_table, read_table
-from navreach.tolerances import VOLUME_SCREEN_TOL
+from navreach.tolerances import AGREEMENT_TOL, VOLUME_SCREEN_TOL
 
 from texts import SWEEP_BASE, SWEEP_SMALL
 
@@ -236,7 +236,8 @@ def test_an_other_studys_table_is_refused(tmp_path: Path) -> None:
         run_sweep(study, link, workers=1)
 
 
-def test_interrupt_keeps_finished_rows_and_resume_finishes(tmp_path: Path) -> None:
+@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), pytest.param(signal.SIGTERM, 143, marks=pytest.mark.slow)])
+def test_interrupt_keeps_finished_rows_and_resume_finishes(tmp_path: Path, signum: int, code: int) -> None:
     longer = {**SMALL, "base": {**BASE, "task": {**BASE["task"], "max_steps": 12}}, "axes": [{"key": "task.obstacle[0][1][0]", "from": 1.1, "to": 1.6, "num": 12}]}
     study = write_study(tmp_path, longer)
     table = tmp_path / "s.parquet"
@@ -246,10 +247,10 @@ def test_interrupt_keeps_finished_rows_and_resume_finishes(tmp_path: Path) -> No
     deadline = time.monotonic() + 120
     while not table.exists() and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.05)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(signum)
     _, stderr = proc.communicate(timeout=60)
-    assert proc.returncode == 130, stderr
-    assert stderr.strip() == "navreach: interrupted"
+    assert proc.returncode == code, stderr
+    assert stderr.strip() == "navreach: interrupted" + ("" if signum == signal.SIGINT else f" (signal {signum})")
     kept = read_sweep_table(table)[1]
     assert 1 <= len(kept) < 12 and all(r["status"] == "ok" for r in kept)
     assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
@@ -283,9 +284,9 @@ def test_cli_sweep_exit_codes_and_messages(tmp_path: Path) -> None:
     assert suffix.exit_code == 1 and "name it .parquet or .csv" in suffix.stderr
 
 
-@pytest.mark.parametrize("name, robust", [("study-gap-width.yaml", False), ("study-gap-width-robust.yaml", True)])
+@pytest.mark.parametrize("name, robust", [("gap-width.yaml", False), ("gap-width-robust.yaml", True)])
 def test_bundled_studies_validate(name: str, robust: bool) -> None:
-    study = load_study(ROOT / "scenarios" / name)
+    study = load_study(ROOT / "scenarios" / "studies" / name)
     assert study.size >= 400 and study.starts == ((-0.5, 0.0),)
     assert (study.base.disturbance is not None) is robust
     tasks = expand_study(study, validate=False)
@@ -296,3 +297,17 @@ def test_bundled_studies_validate(name: str, robust: bool) -> None:
     assert (widths[0], widths[-1], limits[0], limits[-1]) == (0.1, 0.8, 0.25, 2.0)
     # the terrain's pit moves with the far rim, both accel limits together
     assert all(t.values[0] == t.values[1] == t.values[2] and t.values[3] == -t.values[4] for t in tasks)
+
+
+def test_exact_rows_agree_with_float_rows() -> None:
+    study = parse_study(study_text({**SMALL, "axes": SMALL["axes"][:1]}))
+    floats, exacts = expand_study(study, "float"), expand_study(study, "exact")
+    assert floats[0].key != exacts[0].key  # a table keeps both apart
+    for f, e in zip(floats, exacts):
+        rf, re_ = compute_row(f), compute_row(e)
+        assert rf["status"] == re_["status"] == "ok" and re_["arithmetic"] == "exact"
+        assert (rf["K"], rf["fixed_point_k"]) == (re_["K"], re_["fixed_point_k"])
+        for name in ("start0_region", "start0_steps", "start1_region", "start1_steps"):
+            assert rf[name] == re_[name]
+        for name in ["area_G", "area_O", "area_winning"] + [f"area_R{k}" for k in range(5)]:
+            assert math.isclose(rf[name], re_[name], rel_tol=AGREEMENT_TOL), name

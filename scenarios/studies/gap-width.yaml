@@ -5,11 +5,11 @@
 # limits u_min = -a, u_max = a move together for a from 0.25 to 2.0 m/s^2:
 # 29 x 15 = 435 scenarios.
 #
-#   navreach sweep scenarios/study-gap-width.yaml -o gap-width.parquet
+#   navreach sweep scenarios/studies/gap-width.yaml -o gap-width.parquet
 #   navreach plot-sweep gap-width.parquet --x "task.obstacle[0][1][0]" --y "hopper.accel_limits[1]" --measure start0_steps
 name: gap-width
 description: Gap width 0.1-0.8 m x acceleration limit 0.25-2.0 m/s^2, from a standing start
-base: gap.yaml                   # relative to this file
+base: ../gap.yaml                # relative to this file
 axes:
   - zip:                         # the far rim of the gap: width = x - 1.0 m
       - {key: "task.obstacle[0][1][0]", from: 1.1, to: 1.8, step: 0.025}
