@@ -10,8 +10,9 @@ from pathlib import Path
 import pytest
 
 from navreach.errors import NavreachError
+from navreach.sweep import load_study, row_columns
 from navreach.sweep_run import run_sweep
-from navreach.sweep_table import read_sweep_table
+from navreach.sweep_table import read_sweep_table, read_table
 
 from test_sweep import without_seconds, write_study
 from texts import SWEEP_BASE as BASE
@@ -71,3 +72,36 @@ def test_bad_scheduler_addresses_are_one_line(tmp_path: Path) -> None:
     with pytest.raises(NavreachError, match="not a scheduler address"):
         run_sweep(study, tmp_path / "x.csv", scheduler="no port")
     assert not (tmp_path / "x.csv").exists()
+
+
+def test_cli_sweep_through_the_scheduler(tmp_path: Path, cluster, sweep_small_rows) -> None:
+    from typer.testing import CliRunner
+
+    from navreach.cli import app
+
+    study = write_study(tmp_path, SMALL)
+    done = CliRunner().invoke(app, ["sweep", str(study), "-o", str(tmp_path / "c.csv"), "--scheduler", cluster.scheduler_address])
+    assert done.exit_code == 0, done.output
+    assert f"4 computed on the dask scheduler {cluster.scheduler_address} (2 workers)" in done.output
+    columns = row_columns(load_study(study), 4)
+    assert without_seconds(read_table(tmp_path / "c.csv", columns)) == without_seconds(sweep_small_rows)
+
+
+def test_a_killed_local_worker_keeps_the_finished_rows(tmp_path: Path) -> None:
+    import multiprocessing
+
+    longer = {**SMALL, "base": {**BASE, "task": {**BASE["task"], "max_steps": 8}}, "axes": [{"key": "task.obstacle[0][1][0]", "from": 1.1, "to": 1.6, "num": 10}]}
+    study = write_study(tmp_path, longer)
+    table = tmp_path / "t.parquet"
+    before = set(multiprocessing.active_children())
+
+    def progress(report) -> None:
+        if report.done == 2:
+            os.kill(sorted(p.pid for p in set(multiprocessing.active_children()) - before)[0], signal.SIGKILL)  # a worker of this pool
+
+    with pytest.raises(NavreachError, match="a worker process of the local pool died"):
+        run_sweep(study, table, workers=2, progress=progress, flush_seconds=0)
+    kept = read_sweep_table(table)[1]
+    assert 2 <= len(kept) < 10 and all(r["status"] == "ok" for r in kept)
+    again = run_sweep(study, table, workers=2)
+    assert (again.reused, again.computed) == (len(kept), 10 - len(kept))
