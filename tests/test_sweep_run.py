@@ -36,6 +36,7 @@ def test_scheduler_rows_equal_local_pool_rows_bit_for_bit(tmp_path: Path, cluste
     assert without_seconds(rows) == without_seconds(sweep_small_rows)
 
 
+@pytest.mark.slow
 def test_a_killed_worker_costs_only_its_rows(tmp_path: Path, cluster) -> None:
     longer = {**SMALL, "base": {**BASE, "task": {**BASE["task"], "max_steps": 8}}, "axes": [{"key": "task.obstacle[0][1][0]", "from": 1.1, "to": 1.6, "num": 10}]}
     study = write_study(tmp_path, longer)
@@ -87,6 +88,7 @@ def test_cli_sweep_through_the_scheduler(tmp_path: Path, cluster, sweep_small_ro
     assert without_seconds(read_table(tmp_path / "c.csv", columns)) == without_seconds(sweep_small_rows)
 
 
+@pytest.mark.slow
 def test_a_killed_local_worker_keeps_the_finished_rows(tmp_path: Path) -> None:
     import multiprocessing
 

@@ -21,6 +21,8 @@ Typical use::
     print(navreach.simulate_trials(robust, [-0.5, 0.3], trials=100, noise="W").success_rate)
     course = navreach.compute_reach(navreach.load_scenario("scenarios/course-gap-hurdle.yaml"))
     print([stage.deadlock.volume() for stage in course.stages])
+
+    navreach.run_sweep("scenarios/studies/gap-width.yaml", "gap-width.parquet")  # a design study
 """
 
 from __future__ import annotations
@@ -84,6 +86,9 @@ _EXPORTS = {
     "write_summary": "runs",
     "simulate": "simulate",
     "simulate_trials": "simulate",
+    "Study": "sweep",
+    "load_study": "sweep",
+    "run_sweep": "sweep_run",
     "trial_seed": "simulate",
     "export_sets": "export",
 }
@@ -135,3 +140,5 @@ if TYPE_CHECKING:  # the same names, for type checkers and editors (re-exported 
     from .scenario import Obstacle, Scenario, load_scenario, parse_scenario  # noqa: F401
     from .simulate import simulate, simulate_trials, trial_seed  # noqa: F401
     from .store import read_result, verify_result, write_result  # noqa: F401
+    from .sweep import Study, load_study  # noqa: F401
+    from .sweep_run import run_sweep  # noqa: F401
