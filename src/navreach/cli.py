@@ -23,7 +23,7 @@ from ._version import __version__
 from .choices import ArithmeticName, ExportFormat, FigureKind, ImageFormat, NoiseMode, Policy, Precision
 from .errors import NavreachError, QueryError
 from .files import Interrupted, check_output_folder, interruption, is_stdout, note_interruption, refuse_inputs_as_outputs
-from .limits import MAX_SEED, MAX_STEPS, MAX_STRIDES, MAX_TRIALS
+from .limits import MAX_SEED, MAX_STEPS, MAX_STRIDES, MAX_TRIALS, MAX_WORKERS
 from .vectors import Flaw, VectorFlaw, parse_vector
 
 #: Exit codes besides 0: a user's error, a usage error, a bug (navreach's own), and
@@ -1016,6 +1016,80 @@ def export_firmware(
         result = read_result(result_file)  # a course exports navreach_course_control
         done = _export(result, output, prefix=prefix, precision=precision.value)
         out.print(f"{done.summary()} -> {output}", markup=False)
+
+    _run(action)
+
+
+@app.command()
+def sweep(
+    study: Path = typer.Argument(..., metavar="STUDY", help="A study file: a base scenario and axes over its keys (docs in navreach.sweep)."),
+    output: Path = typer.Option(..., "-o", "--output", metavar="TABLE", help="The table, .parquet or .csv; rows already in it for the same scenarios are kept."),
+    workers: int | None = typer.Option(None, "--workers", min=1, max=MAX_WORKERS, help="Local worker processes. Default: one per core."),
+    scheduler: str | None = typer.Option(None, "--scheduler", metavar="ADDRESS", help="A running dask.distributed scheduler (tcp://host:8786) instead of the local pool."),
+    arithmetic: ArithmeticName = typer.Option(ArithmeticName.FLOAT, "--arithmetic", help="float or exact (GMP rationals)."),
+    flush_seconds: float | None = typer.Option(
+        None, "--flush-seconds", min=0.0, max=3600.0, help="Write the table with the rows done so far at most this often (0: after every row). Default: 2 s."
+    ),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar and no summary."),
+) -> None:
+    """Compute every scenario of a design study, one table row each, on all local cores
+    or on a dask cluster."""
+    from .sweep_run import run_sweep
+
+    if workers is not None and scheduler is not None:
+        raise typer.BadParameter("the workers are the scheduler's with --scheduler; leave --workers out", param_hint="--workers")
+
+    def action() -> None:
+        done = _sweep_with_progress(run_sweep, study, output, workers, scheduler, arithmetic.value, flush_seconds, quiet)
+        if not quiet:
+            counts = ", ".join(f"{n} {status}" for status, n in done.counts.items() if n)
+            work = f"{done.computed} computed on the {done.workers} ({done.compute_seconds:.1f} s of scenarios)" if done.computed else "nothing to compute"
+            out.print(f"{study} -> {output}: {done.rows} rows ({counts or 'none'}); {work}, {done.reused} kept from the table; {done.seconds:.1f} s", markup=False)
+
+    _run(action)
+
+
+def _sweep_with_progress(run_sweep, study: Path, output: Path, workers, scheduler, arithmetic: str, flush_seconds: float | None, quiet: bool):
+    if quiet or not err.is_terminal:
+        return run_sweep(study, output, workers, scheduler, arithmetic, flush_seconds=flush_seconds)
+    import time
+
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    columns = (TextColumn(study.name), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[rate]}"), TimeElapsedColumn(), TextColumn("left"), TimeRemainingColumn())
+    with Progress(*columns, console=err, transient=True) as bar:
+        task = bar.add_task("rows", total=None, rate="")
+        t0 = time.perf_counter()
+
+        def report(p) -> None:
+            computed = p.done - p.reused
+            rate = f"{computed / (time.perf_counter() - t0):.1f} rows/s" if computed else ""
+            bar.update(task, completed=p.done, total=p.total, rate=rate)
+
+        return run_sweep(study, output, workers, scheduler, arithmetic, progress=report, flush_seconds=flush_seconds)
+
+
+@app.command("plot-sweep")
+def plot_sweep(
+    table: Path = typer.Argument(..., metavar="TABLE", help="A table written by navreach sweep (.parquet or .csv)."),
+    x: str = typer.Option(..., "--x", metavar="KEY", help="The axis across: a key path of the study, as in its table's columns."),
+    y: str | None = typer.Option(None, "--y", metavar="KEY", help="The axis up (a heat map). Leave out for a line plot of the measure over --x."),
+    measure: str = typer.Option(..., "--measure", metavar="NAME", help="A numeric column: area_winning, area_G, start0_steps, start0_margin, K, seconds, ..."),
+    output: Path | None = typer.Option(None, "-o", "--output", help="The figure: .png, .pdf or .svg. Default: <stem>-<measure>.png here."),
+    dpi: int = typer.Option(100, "--dpi", min=10, max=1200, help="Resolution of a PNG."),
+    title: str | None = typer.Option(None, "--title", help="The figure's title. Default: the measure, the table and how many scenarios are feasible."),
+    xlabel: str | None = typer.Option(None, "--xlabel", help="The label across. Default: the --x key."),
+    ylabel: str | None = typer.Option(None, "--ylabel", help="The label up. Default: the --y key (the measure for a line)."),
+) -> None:
+    """Draw a measure of a study over one or two of its axes, with the feasibility contour."""
+    target = output if output is not None else Path(f"{table.stem}-{measure}.png")
+
+    def action() -> None:
+        from .plotting.sweep import save_sweep_plot
+
+        refuse_inputs_as_outputs([target], [table])
+        done = save_sweep_plot(table, target, x, measure, y, dpi, title, xlabel, ylabel)
+        out.print(f"{table} -> {target} ({done.cells} scenarios, {done.feasible} feasible)", markup=False)
 
     _run(action)
 

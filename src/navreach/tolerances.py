@@ -107,6 +107,10 @@ HEIGHT_TOL
     differ by no more than this are taken to be equal when ``navreach validate`` checks
     them against one another (``navreach.heights``): a segment lying on the terrain, or a
     terrain exactly at y_TD, is no warning.  Far below any height a scenario gives.
+SWEEP_STEP_TOL
+    An axis ``{from, to, step}`` of a study file includes ``to`` when it lies within this
+    fraction of a step beyond the last whole step: ``from: 0.1, to: 0.8, step: 0.1``
+    has 8 values although 0.7 / 0.1 is 6.999999999999999 in doubles.
 """
 
 from __future__ import annotations
@@ -126,6 +130,7 @@ EXACT_FILTER: float = 1e-10
 TERRAIN_LENGTH_TOL: float = 1e-9
 TERRAIN_HULL_TOL: float = 1e-9
 HEIGHT_TOL: float = 1e-9
+SWEEP_STEP_TOL: float = 1e-9
 
 __all__ = [
     "INTERIOR_TOL",
@@ -143,4 +148,5 @@ __all__ = [
     "TERRAIN_LENGTH_TOL",
     "TERRAIN_HULL_TOL",
     "HEIGHT_TOL",
+    "SWEEP_STEP_TOL",
 ]
