@@ -13,11 +13,11 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import assume, given
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from navreach import boundary_distance, control_relation, robust_control
-from navreach.control import ControlChoice, boundary_segments, classify_state, classify_states
+from navreach.control import ControlChoice, boundary_segments, choose_control, choose_controls, classify_state, classify_states, control_relations
 from navreach.errors import QueryError
 from navreach.query import query_states
 from navreach.result import ReachResult
@@ -466,3 +466,87 @@ def test_the_result_caches_what_readers_derive(results: dict) -> None:
     assert ("boundary", 0, "targets") in r.cache
     classify_states(r, [[0.0, 0.0]])
     assert ("rows", "D") in r.cache
+
+
+# --------------------------------------------------------------------------------------
+# Batches: the same answers as state by state
+# --------------------------------------------------------------------------------------
+
+#: Float and exact, nominal and robust results, scalar controls (the batch's planar path
+#: and, for the slider, relations of several pieces).
+BATCH = ("gap", "reversal", "double_integrator", "slider", "gap-metric", "gap-exact", "slider-exact", "double_integrator-exact", "gap-robust")
+
+
+@pytest.fixture(scope="module")
+def batch_results(results: dict, result_of: Any) -> dict[str, ReachResult]:
+    out = dict(results)
+    out["gap-exact"] = result_of(bundled("gap"), "exact")
+    out["slider-exact"] = result_of(SLIDER_YAML, "exact")
+    out["double_integrator-exact"] = result_of(bundled("double_integrator"), "exact")
+    out["gap-robust"] = result_of(bundled("gap-robust").replace("max_steps: 20", "max_steps: 4"), "float")
+    return out
+
+
+@st.composite
+def _batch_states(draw: st.DrawFn, result: ReachResult) -> np.ndarray:
+    """States anywhere around D, and states within 1e-12 .. 1e-3 of vertices of the sets."""
+    lo, hi = (np.asarray(v, dtype=np.float64) for v in result.problem.domain.box)
+    span = hi - lo
+    box = [st.floats(float(a - 0.1 * s), float(b + 0.1 * s)) for a, b, s in zip(lo, hi, span)]
+    spread = draw(st.lists(st.tuples(*box), min_size=1, max_size=12))
+    corners = np.vstack([p.vertices.astype(np.float64) for Rk in result.R[1:] for p in Rk.pieces])
+    near = []
+    for _ in range(draw(st.integers(0, 8))):
+        v = corners[draw(st.integers(0, len(corners) - 1))]
+        offset = draw(st.tuples(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0)))
+        near.append(v + np.array(offset) * 10.0 ** draw(st.floats(-12.0, -3.0)))
+    return np.vstack([np.array(spread, dtype=np.float64).reshape(-1, 2), *near])
+
+
+@pytest.mark.parametrize("name", BATCH)
+@settings(max_examples=12)
+@given(data=st.data())
+def test_batches_give_the_per_state_relation_and_choice(batch_results: dict, name: str, data: st.DataObject) -> None:
+    """control_relations and choose_controls on a batch (shuffled, in chunks of a drawn
+    size) give each state exactly the numbers of control_relation and choose_control."""
+    from navreach import control
+    from navreach.geometry import envelope
+
+    r = batch_results[name]
+    X = data.draw(_batch_states(r))
+    classes = classify_states(r, X)
+    reach = np.flatnonzero(classes.regions == "reachable")
+    assume(len(reach) > 0)
+    reach = np.array(data.draw(st.permutations(reach.tolist())), dtype=np.intp)
+    Xr, kr = X[reach], classes.steps[reach]
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(control, "BATCH_CHUNK", data.draw(st.sampled_from([1, 3, 4096])))
+        mp.setattr(envelope, "ENVELOPE_CHUNK", data.draw(st.sampled_from([1, 2, 1024])))
+        relations = control.control_relations(r, Xr, kr)
+        choices = control.choose_controls(r, Xr, kr, relations)
+    for i, (q, k) in enumerate(zip(Xr.tolist(), kr.tolist())):
+        assert (k, relations[i]) == control_relation(r, q, k)
+        if not relations[i]:
+            assert choices.u[i] is None and math.isnan(choices.margin[i])
+            continue
+        one = choose_control(r, q, k, relations[i])
+        assert (choices.u[i], float(choices.margin[i])) == (one.u, one.margin)
+        assert robust_control(r, q) == one
+
+
+def test_batch_of_vector_controls_is_state_by_state(plane: ReachResult) -> None:
+    X = np.array([[0.2, 0.0], [0.15, -0.1], [0.0, 0.25]])
+    classes = classify_states(plane, X)
+    assert list(classes.regions) == ["reachable"] * 3
+    relations = control_relations(plane, X, classes.steps)
+    choices = choose_controls(plane, X, classes.steps, relations)
+    for i, q in enumerate(X.tolist()):
+        one = robust_control(plane, q)
+        assert relations[i] == one.relation and choices.u[i] == one.u and choices.margin[i] == one.margin
+
+
+def test_batches_of_nothing(results: dict) -> None:
+    r = results["gap"]
+    assert control_relations(r, np.empty((0, 2)), np.empty(0, dtype=int)) == []
+    choices = choose_controls(r, np.empty((0, 2)), np.empty(0, dtype=int), [])
+    assert choices.u == [] and choices.margin.shape == (0,)

@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 from navreach.control import REGIONS, classify_state, control_relation
 from navreach.errors import QueryError
 from navreach.geometry import FLOAT, Polytope, to_rational
-from navreach.query import StateReport, query_states, read_points_csv
+from navreach.query import StateReport, query_lines, query_states, read_points_csv
 from navreach.result import ReachResult
 from navreach.tolerances import AGREEMENT_TOL
 
@@ -492,6 +492,15 @@ def test_to_json_is_plain_json_with_floats(results: dict, mode: str) -> None:
         assert regions == set(REGIONS)
 
 
+@pytest.mark.parametrize("mode", MODES)
+def test_query_lines_are_the_reports_as_json(results: dict, result_of: Any, mode: str) -> None:
+    """The fast path of navreach query prints, byte for byte, json.dumps of each report."""
+    for r in [results[name, mode] for name in SCALAR_SCENARIOS] + [result_of(PLANE_YAML, mode)]:
+        X = _random_states(r, 150, seed=37)
+        assert query_lines(r, X) == [json.dumps(report.to_json(), allow_nan=False) for report in query_states(r, X)]
+    assert query_lines(results["tiny", mode], np.empty((0, 2))) == []
+
+
 def test_query_states_accepts_one_state_lists_and_arrays(tiny_results: dict) -> None:
     r = tiny_results["float"]
     one = query_states(r, [0.1, 0.7])
@@ -544,6 +553,8 @@ def test_read_points_csv(tmp_path: Path) -> None:
         ("x,xdot\n0.5\n", "line 2: expected 2 values, got 1"),
         ("x,xdot\n0,0\n\n0,nan\n", "line 4: values must be finite"),
         ("x,xdot\ninf,0\n", "line 2: values must be finite"),
+        ("x,xdot\n0,0\n1,x\n2," + "9" * 200_000 + "\n", "line 3: not a number: 1,x"),
+        ("x,xdot\n0,0\n1," + "9" * 200_000 + "\n", "line 3: not CSV"),
     ],
 )
 def test_read_points_csv_names_file_and_line(tmp_path: Path, text: str, message: str) -> None:

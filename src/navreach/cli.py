@@ -6,7 +6,6 @@ exit code 1; usage errors exit with 2 (typer's convention).
 
 from __future__ import annotations
 
-import json
 import signal
 import sys
 import traceback
@@ -492,7 +491,7 @@ def query(
     With --points the file is read, answered and printed in chunks, so answers stream out
     as they are computed.
     """
-    from .query import iter_points_csv, query_states
+    from .query import iter_points_csv, query_lines
 
     for token in state or []:
         if token.startswith("-") and not _is_number(token):
@@ -512,7 +511,7 @@ def query(
             assert state is not None
             chunks = [_states_from_tokens(state, names)]
         for chunk in chunks:
-            lines = [json.dumps(report.to_json(), allow_nan=False) for report in query_states(result, chunk)]
+            lines = query_lines(result, chunk)
             if lines:
                 sys.stdout.write("\n".join(lines) + "\n")
                 sys.stdout.flush()

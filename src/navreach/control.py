@@ -53,22 +53,28 @@ import numpy as np
 from .choices import Region, choice_values
 from .errors import OptionError, QueryError
 from .geometry import Polytope, to_rational
-from .geometry.planar import exposed_edges, segment_distances, segment_segment_distances, unit_rows
+from .geometry.envelope import envelope_candidates, envelope_distances
+from .geometry.planar import exposed_edges, segment_distances, unit_rows
 from .geometry.polytope import exact_slack_signs
 from .result import ReachResult
-from .tolerances import CANDIDATE_SLACK, ROBUST_TOL, SHARED_FACET_TOL
+from .tolerances import ROBUST_TOL, SHARED_FACET_TOL
 
 __all__ = [
     "REGIONS",
     "Classification",
+    "BATCH_CHUNK",
     "ControlChoice",
+    "ControlChoices",
     "all_controls",
     "boundary_distance",
     "boundary_segments",
     "choose_control",
+    "choose_controls",
     "classify_state",
     "classify_states",
     "control_relation",
+    "control_relations",
+    "planar_choices",
     "robust_control",
 ]
 
@@ -321,12 +327,12 @@ def _relation(result: ReachResult, q: Sequence[float], k: int, widen: float) -> 
     pb = result.problem
     arith = pb.arith
     x = _state(result, q)
-    base = pb.system.A.dot(x) + pb.system.c
+    base = _apply_rows(pb.system.A, x)[:, 0] + pb.system.c
     U = pb.controls
     pieces = []
     for piece in result.targets[k - 1].pieces:
         coef = piece.A.dot(pb.system.B)
-        rhs = piece.b - piece.A.dot(base) + widen
+        rhs = piece.b - _apply_rows(piece.A, base)[:, 0] + widen
         pieces.append((coef, rhs))
     if pb.system.m != 1:
         # A vector relation may be flat (a segment of U) on a boundary: kept, unreduced.
@@ -513,148 +519,10 @@ def _inside(pieces: Sequence[Any], X: np.ndarray, d: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------------------
 
 
-def _line(result: ReachResult, q: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
-    """``z(u) = z0 + w u``: the next state in scaled coordinates as a function of u."""
-    system = result.problem.system
-    A, B, c = (x.astype(np.float64) for x in (system.A, system.B, system.c))
-    metric = _metric(result)
-    z0 = (A @ np.asarray(q, dtype=np.float64) + c) / metric
-    w = B[:, 0] / metric
-    return z0, w
-
-
 def _planar_choice(result: ReachResult, q: Sequence[float], k: int, relation: list) -> tuple[Any, float]:
-    z0, w = _line(result, q)
-    metric = _metric(result)
-    seg = boundary_segments(result, k - 1) / metric
-    P0, P1 = seg[:, 0], seg[:, 1]
-    us = np.concatenate([_interval_candidates(z0, w, P0, P1, float(lo), float(hi)) for lo, hi in relation])
-    margins = boundary_distance(result, k - 1, (z0[None, :] + us[:, None] * w[None, :]) * metric)
-    best = float(margins.max())
-    if best <= 0:
-        # q is in R_k only within the tolerance: no candidate is inside R_{k-1}.  Take the
-        # control that violates a piece of R_{k-1} least (the LP of the general case).
-        u = float(_piece_choice(result, q, k)[0])
-        y = (z0 + u * w) * metric
-        return u, float(boundary_distance(result, k - 1, y[None, :])[0])
-    ties = [(abs(u), u, m) for m, u in zip(margins.tolist(), us.tolist()) if m >= best - ROBUST_TOL / 2]
-    _, u, m = min(ties)
-    return u, m
-
-
-def _interval_candidates(z0: np.ndarray, w: np.ndarray, P0: np.ndarray, P1: np.ndarray, lo: float, hi: float) -> np.ndarray:
-    """Every u in [lo, hi] where the margin can have its maximum (and 0, for the tie rule)."""
-    fixed = [lo, hi] + ([0.0] if lo <= 0.0 <= hi else [])
-    if hi <= lo or len(P0) < 2:
-        return np.array(fixed)
-    P0, P1 = _relevant_segments(z0, w, P0, P1, lo, hi)
-    coef, ranges = _squared_distance_pieces(z0, w, P0, P1)
-    owner = np.repeat(np.arange(len(P0)), 3)
-    # Crossings of every two pieces of different segments: d_i^2(u) = d_j^2(u).
-    i, j = np.triu_indices(len(coef), k=1)
-    keep = owner[i] != owner[j]
-    i, j = i[keep], j[keep]
-    roots = _quadratic_roots(coef[i] - coef[j])
-    span = max(hi - lo, 1.0)
-    slack = CANDIDATE_SLACK * span
-    ok = np.isfinite(roots)
-    for idx in (i, j):
-        ok &= (roots >= ranges[idx, 0, None] - slack) & (roots <= ranges[idx, 1, None] + slack)
-    crossings = roots[ok]
-    # The breakpoints of each segment's pieces (harmless extra candidates).
-    breaks = ranges[np.isfinite(ranges)]
-    us = np.concatenate([np.array(fixed), crossings, breaks])
-    us = us[(us >= lo) & (us <= hi)]
-    return np.unique(us)
-
-
-def _relevant_segments(
-    z0: np.ndarray, w: np.ndarray, P0: np.ndarray, P1: np.ndarray, lo: float, hi: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """The segments that can be nearest for some u in [lo, hi].
-
-    For every u, ``m(u) <= min_j max(d_j(lo), d_j(hi))`` (each d_j is convex); a segment
-    whose distance to the whole path ``z([lo, hi])`` exceeds that bound is never nearest.
-    """
-    ends = np.array([z0 + lo * w, z0 + hi * w])
-    d_ends = segment_distances(ends, P0, P1)
-    bound = d_ends.max(axis=0).min()
-    near = segment_segment_distances(ends[0], ends[1], P0, P1) <= bound * (1 + CANDIDATE_SLACK) + CANDIDATE_SLACK * CANDIDATE_SLACK
-    return P0[near], P1[near]
-
-
-def _squared_distance_pieces(z0: np.ndarray, w: np.ndarray, P0: np.ndarray, P1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``d_j(u)^2`` as three quadratics per segment, with the u-range where each holds.
-
-    Returns ``coef`` of shape ``(3 N, 3)`` (``a u^2 + b u + c``) and ``ranges`` of shape
-    ``(3 N, 2)``: for segment j, rows ``3 j`` (nearest point the start P0), ``3 j + 1``
-    (the foot of the perpendicular) and ``3 j + 2`` (the end P1).
-    """
-    E = P1 - P0
-    ee = np.einsum("ij,ij->i", E, E)
-    length = np.sqrt(ee)
-    R0 = z0[None, :] - P0  # z(u) - P0 = R0 + w u
-    ww = float(w @ w)
-    # t(u) = (R0 . E + (w . E) u) / ee is where the foot of the perpendicular falls.
-    t0 = np.einsum("ij,ij->i", R0, E) / ee
-    t1 = (E @ w) / ee
-
-    def to_point(R: np.ndarray) -> np.ndarray:
-        return np.stack([np.full(len(R), ww), 2 * (R @ w), np.einsum("ij,ij->i", R, R)], axis=1)
-
-    c1 = (E[:, 0] * w[1] - E[:, 1] * w[0]) / length
-    c0 = (E[:, 0] * R0[:, 1] - E[:, 1] * R0[:, 0]) / length
-    perpendicular = np.stack([c1 * c1, 2 * c0 * c1, c0 * c0], axis=1)
-    coef = np.stack([to_point(R0), perpendicular, to_point(R0 - E)], axis=1).reshape(-1, 3)
-    inf = math.inf
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ua = -t0 / t1  # where t = 0
-        ub = (1 - t0) / t1  # where t = 1
-    up = t1 > 0
-    ranges = np.stack(
-        [
-            np.stack([np.where(up, -inf, ua), np.where(up, ua, inf)], axis=1),  # t <= 0
-            np.stack([np.minimum(ua, ub), np.maximum(ua, ub)], axis=1),  # 0 <= t <= 1
-            np.stack([np.where(up, ub, -inf), np.where(up, inf, ub)], axis=1),  # t >= 1
-        ],
-        axis=1,
-    )
-    # t constant in u (w orthogonal to the segment): one piece holds for every u.
-    flat = np.flatnonzero(t1 == 0)
-    ranges[flat] = (inf, -inf)
-    which = np.where(t0[flat] < 0, 0, np.where(t0[flat] > 1, 2, 1))
-    ranges[flat, which] = (-inf, inf)
-    return coef, ranges.reshape(-1, 2)
-
-
-def _quadratic_roots(coef: np.ndarray) -> np.ndarray:
-    """The real roots of ``a u^2 + b u + c`` per row, shape ``(rows, 2)``, NaN where none.
-
-    The coefficients are scaled to a largest magnitude of 1.  A leading coefficient below
-    ``CANDIDATE_SLACK`` makes the equation linear (the dropped root is far outside any
-    interval of U), and a slightly negative discriminant (rounding, near a tangency)
-    counts as zero: a spurious root only adds a candidate, and a missed tangency is never
-    a maximum of the envelope (the two functions do not swap order there).
-    """
-    a, b, c = coef[:, 0], coef[:, 1], coef[:, 2]
-    scale = np.maximum.reduce([np.abs(a), np.abs(b), np.abs(c), np.full(len(a), np.finfo(np.float64).tiny)])
-    a, b, c = a / scale, b / scale, c / scale
-    out = np.full((len(a), 2), np.nan)
-    quad = np.abs(a) > CANDIDATE_SLACK
-    disc = b * b - 4 * a * c
-    disc = np.where((disc < 0) & (disc > -CANDIDATE_SLACK), 0.0, disc)
-    real = quad & (disc >= 0)
-    sq = np.sqrt(np.where(real, disc, 0.0))
-    # The stable form: q = -(b + sign(b) sqrt(disc)) / 2, roots q / a and c / q.
-    qq = -0.5 * (b + np.where(b >= 0, sq, -sq))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        r1 = np.where(real, qq / np.where(quad, a, 1.0), np.nan)
-        r2 = np.where(real & (qq != 0), c / np.where(qq != 0, qq, 1.0), r1)
-    out[:, 0], out[:, 1] = r1, r2
-    lin = ~quad & (np.abs(b) > CANDIDATE_SLACK)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        out[lin, 0] = -c[lin] / b[lin]
-    return out
+    """The planar robust choice of one state: :func:`planar_choices` of a batch of one."""
+    u, margin = planar_choices(result, np.asarray([q], dtype=np.float64), k, [relation])
+    return float(u[0]), float(margin[0])
 
 
 # --------------------------------------------------------------------------------------
@@ -713,3 +581,229 @@ def _piece_choice(result: ReachResult, q: Sequence[float], k: int) -> np.ndarray
     top = max(t for t, _ in found)
     ties = [(float(np.abs(u).sum()), tuple(float(v) for v in u)) for t, u in found if t >= top - ROBUST_TOL / 2]
     return np.array(min(ties)[1])
+
+
+# --------------------------------------------------------------------------------------
+# Batches: the relation and the robust choice of many states at once
+#
+# The functions above answer one state; these answer a batch with the same numbers, bit
+# for bit (the per-state planar choice is the batch of one, and the batch relation does
+# the per-state arithmetic element by element).  ``navreach query --points`` uses them.
+# --------------------------------------------------------------------------------------
+
+#: States answered together by the batch functions: bounds the memory of the candidate
+#: controls (some tens per state) whatever the batch.
+BATCH_CHUNK = 4096
+
+
+def _apply_rows(M: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``M x`` for the columns of *x* (shape ``(n,)`` or ``(n, N)``), shape ``(rows, N)``.
+
+    The sum over the components is written out, in their order: the same operations for
+    one state or a million (a matrix product may round differently with the batch's
+    shape), in floats or in rationals.
+    """
+    X = x.reshape(M.shape[1], -1)
+    out = M[:, :1] * X[:1]
+    for j in range(1, M.shape[1]):
+        out = out + M[:, j : j + 1] * X[j : j + 1]
+    return out
+
+
+@dataclass(frozen=True)
+class ControlChoices:
+    """The robust choices of a batch of states (see :func:`choose_controls`).
+
+    Attributes
+    ----------
+    u
+        Per state: the chosen control (a float for a scalar control, a tuple of floats
+        otherwise), or None where the relation is empty.
+    margin
+        Per state: the margin of the choice as :attr:`ControlChoice.margin`, NaN where
+        there is none.
+    """
+
+    u: list
+    margin: np.ndarray
+
+
+def control_relations(result: ReachResult, states: Any, steps: Any) -> list[list]:
+    """``control_relation(result, q, k)[1]`` of every state (row of *states*), all at once.
+
+    *steps* gives each state's ``k = min J_q >= 1`` (from :func:`classify_states`).  For a
+    scalar control every piece ``H x <= h`` of ``targets[k-1]`` gives an interval of u by
+    ratio tests over its rows, done for all the states of one k together; the intervals of
+    a state are merged as :func:`control_relation` merges them.  Vector controls are
+    answered state by state.
+    """
+    X = np.asarray(states, dtype=np.float64).reshape(-1, result.problem.system.n)
+    ks = np.asarray(steps, dtype=np.int64).reshape(-1)
+    out: list[list] = [[] for _ in range(len(X))]
+    if result.problem.system.m != 1:
+        for i, (q, k) in enumerate(zip(X.tolist(), ks.tolist())):
+            out[i] = control_relation(result, q, int(k))[1]
+        return out
+    for k in np.unique(ks).tolist():
+        group = np.flatnonzero(ks == k)
+        for lo in range(0, len(group), BATCH_CHUNK):
+            part = group[lo : lo + BATCH_CHUNK]
+            for i, relation in zip(part.tolist(), _relations_of(result, X[part], int(k))):
+                out[i] = relation
+    return out
+
+
+def _relations_of(result: ReachResult, X: np.ndarray, k: int) -> list[list]:
+    """The relations of states that share k (scalar control), as :func:`control_relation`."""
+    if result.problem.arith.exact:
+        return _interval_relations(result, X, k, 0)
+    tol = result.problem.arith.contains_tol
+    relations = _interval_relations(result, X, k, tol / 2)
+    empty = [i for i, relation in enumerate(relations) if not relation]
+    if empty:
+        scale = 1.0 + float(np.abs(result.problem.system.A.astype(np.float64)).sum(axis=1).max())
+        for i, relation in zip(empty, _interval_relations(result, X[empty], k, tol * scale)):
+            relations[i] = relation
+    return relations
+
+
+def _interval_relations(result: ReachResult, X: np.ndarray, k: int, widen: float) -> list[list]:
+    """:func:`_relation` of each row of *X* (scalar control), the states side by side."""
+    pb = result.problem
+    if pb.arith.exact:
+        XT = np.empty((X.shape[1], len(X)), dtype=object)
+        XT[:, :] = [[to_rational(v) for v in column] for column in X.T.tolist()]
+    else:
+        XT = np.ascontiguousarray(X.T)
+    base = _apply_rows(pb.system.A, XT) + pb.system.c[:, None]
+    Uv = pb.controls.vertices
+    ulo, uhi = min(Uv[:, 0]), max(Uv[:, 0])
+    count = len(X)
+    found = []  # per piece: (lo, hi, feasible) over the states
+    for piece in result.targets[k - 1].pieces:
+        coef = piece.A.dot(pb.system.B)
+        rhs = piece.b[:, None] - _apply_rows(piece.A, base) + widen
+        lo = np.full(count, ulo, dtype=rhs.dtype)
+        hi = np.full(count, uhi, dtype=rhs.dtype)
+        feasible = np.ones(count, dtype=bool)
+        for a, r in zip(coef[:, 0].tolist(), rhs):
+            if a > 0:
+                hi = np.minimum(hi, r / a)
+            elif a < 0:
+                lo = np.maximum(lo, r / a)
+            else:
+                feasible &= ~(r < 0)
+        found.append((lo.tolist(), hi.tolist(), (feasible & (lo <= hi)).tolist()))
+    if len(found) == 1:
+        lo, hi, ok = found[0]
+        return [[[float(lo[i]), float(hi[i])]] if ok[i] else [] for i in range(count)]
+    out = []
+    for i in range(count):
+        intervals = [(lo[i], hi[i]) for lo, hi, ok in found if ok[i]]
+        out.append([[float(a), float(b)] for a, b in _merge_intervals(intervals, widen)])
+    return out
+
+
+def choose_controls(result: ReachResult, states: Any, steps: Any, relations: Sequence[list]) -> ControlChoices:
+    """:func:`choose_control` of every state (row of *states*), all at once.
+
+    *steps* and *relations* are each state's ``min J_q`` and ``U_{q,k}`` (from
+    :func:`classify_states` and :func:`control_relations`).  A state whose relation is
+    empty gets no control (None) instead of an error.  Planar states with a scalar
+    control are answered together (:func:`planar_choices`), others state by state.
+    """
+    pb = result.problem
+    X = np.asarray(states, dtype=np.float64).reshape(-1, pb.system.n)
+    ks = np.asarray(steps, dtype=np.int64).reshape(-1)
+    us: list = [None] * len(X)
+    margins = np.full(len(X), math.nan)
+    todo = np.array([i for i, relation in enumerate(relations) if relation], dtype=np.intp)
+    if not (pb.system.m == 1 and pb.system.n == 2):
+        for i in todo.tolist():
+            choice = choose_control(result, X[i].tolist(), int(ks[i]), relations[i])
+            us[i], margins[i] = choice.u, choice.margin
+        return ControlChoices(us, margins)
+    for k in np.unique(ks[todo]).tolist():
+        group = todo[ks[todo] == k]
+        for lo in range(0, len(group), BATCH_CHUNK):
+            part = group[lo : lo + BATCH_CHUNK]
+            u, m = planar_choices(result, X[part], int(k), [relations[i] for i in part.tolist()])
+            for i, ui in zip(part.tolist(), u.tolist()):
+                us[i] = ui
+            margins[part] = m
+    return ControlChoices(us, margins)
+
+
+def planar_choices(result: ReachResult, X: np.ndarray, k: int, relations: Sequence[list]) -> tuple[np.ndarray, np.ndarray]:
+    """The robust u and its margin for planar states with a scalar control that share k.
+
+    Each state's line ``z(u) = z0 + w u`` (``z = q / metric``) and each interval of its
+    non-empty relation make a row of :func:`navreach.geometry.envelope.envelope_candidates`;
+    the signed margins at all candidates are evaluated together, and per state the best
+    one is kept by the tie rule of the module docstring.  A state whose best candidate is
+    not inside R_{k-1} (in R_k within the tolerance only) takes the LP choice of the
+    general case, as one state.
+
+    Returns
+    -------
+    tuple
+        ``(u, margin)``, one float per state.
+    """
+    system = result.problem.system
+    A, B, c = (x.astype(np.float64) for x in (system.A, system.B, system.c))
+    metric = _metric(result)
+    X = np.asarray(X, dtype=np.float64).reshape(-1, 2)
+    # z0 = (A q + c) / metric, the products written out (the same for any batch).
+    Z0 = np.stack([(A[i, 0] * X[:, 0] + A[i, 1] * X[:, 1] + c[i]) / metric[i] for i in range(2)], axis=1)
+    w = B[:, 0] / metric
+    seg = boundary_segments(result, k - 1) / metric
+    P0, P1 = np.ascontiguousarray(seg[:, 0]), np.ascontiguousarray(seg[:, 1])
+    count = [len(relation) for relation in relations]
+    state = np.repeat(np.arange(len(X)), count)
+    bounds = np.array([iv for relation in relations for iv in relation], dtype=np.float64).reshape(-1, 2)
+    cand = envelope_candidates(Z0[state], w, bounds[:, 0], bounds[:, 1], P0, P1)
+    owner = state[cand.row]
+    Z = np.stack([Z0[owner, 0] + cand.u * w[0], Z0[owner, 1] + cand.u * w[1]], axis=1)
+    d = envelope_distances(Z, cand.near[cand.row], P0, P1)
+    margins = np.where(_inside_union(result, result.targets[k - 1].pieces, Z * metric, d), d, -d)
+    # Per state (candidates are sorted by row, rows by state): the best margin, then the
+    # tie rule, the smallest |u| and then u (and margin) among those within ROBUST_TOL / 2.
+    first = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
+    best = np.maximum.reduceat(margins, first)
+    tie = np.flatnonzero(margins >= best[owner] - ROBUST_TOL / 2)
+    order = tie[np.lexsort((margins[tie], cand.u[tie], np.abs(cand.u[tie]), owner[tie]))]
+    pick = order[np.r_[True, owner[order][1:] != owner[order][:-1]]]
+    u, margin = cand.u[pick].copy(), margins[pick].copy()
+    for i in np.flatnonzero(best <= 0).tolist():
+        # q is in R_k only within the tolerance: no candidate is inside R_{k-1}.  Take the
+        # control that violates a piece of R_{k-1} least (the LP of the general case).
+        q = X[i].tolist()
+        u[i] = float(_piece_choice(result, q, k)[0])
+        y = (Z0[i] + u[i] * w) * metric
+        margin[i] = float(boundary_distance(result, k - 1, y[None, :])[0])
+    return u, margin
+
+
+def _inside_union(result: ReachResult, pieces: Sequence[Any], X: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """:func:`_inside` for a batch, with the same result for a point alone or among many.
+
+    Float mode: the slacks of each piece's (unit-norm) rows, written out component by
+    component; exact mode: the exact signs (the points stand for their rationals).
+    """
+    strict = np.zeros(len(X), dtype=bool)
+    loose = np.zeros(len(X), dtype=bool)
+    for p in pieces:
+        if result.problem.arith.exact:
+            A_float, b_float = p.A.astype(np.float64), p.b.astype(np.float64)
+            signs = exact_slack_signs(p.A, p.b, X, A_float, b_float, lambda row: np.array([to_rational(v) for v in row], dtype=object))
+            inside = np.all(signs >= 0, axis=0)
+            strict |= inside
+            loose |= inside
+            continue
+        H, h = p.A, p.b
+        worst = np.full(len(X), math.inf)
+        for r in range(len(h)):
+            worst = np.minimum(worst, h[r] - (H[r, 0] * X[:, 0] + H[r, 1] * X[:, 1]))
+        strict |= worst >= 0.0
+        loose |= worst >= -SHARED_FACET_TOL
+    return strict | (loose & (d > SHARED_FACET_TOL))

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import os
 import stat
 import sys
@@ -19,12 +20,12 @@ from typing import Any
 
 import numpy as np
 
-from .control import REGIONS, all_controls, choose_control, classify_states, control_relation
+from .control import REGIONS, all_controls, choose_controls, classify_states, control_relations
 from .errors import QueryError
 from .result import ReachResult, refuse_course
 from .vectors import Flaw, VectorFlaw, parse_vector
 
-__all__ = ["POINTS_CHUNK", "REGIONS", "StateReport", "iter_points_csv", "query_states", "read_points_csv"]
+__all__ = ["POINTS_CHUNK", "REGIONS", "StateReport", "iter_points_csv", "query_lines", "query_states", "read_points_csv"]
 
 
 @dataclass(frozen=True)
@@ -64,8 +65,10 @@ class StateReport:
 def query_states(result: ReachResult, states: Any) -> list[StateReport]:
     """Classify each state (row of *states*) and give its control relation and robust u.
 
-    The states are classified together (:func:`navreach.control.classify_states`); the
-    relation and the robust choice are then computed for each reachable state.
+    The states are classified, and the reachable ones get their relations and robust
+    choices, in batches (:func:`navreach.control.classify_states`,
+    :func:`~navreach.control.control_relations`, :func:`~navreach.control.choose_controls`):
+    the same answers as state by state, many times faster.
 
     Raises
     ------
@@ -74,26 +77,43 @@ def query_states(result: ReachResult, states: Any) -> list[StateReport]:
     UnsupportedError
         For an obstacle course (not yet supported).
     """
+    return [StateReport(tuple(q), region, steps, controls, u) for q, region, steps, controls, u in _answers(result, states)]
+
+
+def query_lines(result: ReachResult, states: Any) -> list[str]:
+    """The JSON line ``navreach query`` prints for each state (row of *states*).
+
+    ``json.dumps(report.to_json(), allow_nan=False)`` of each :func:`query_states` report,
+    made without the report objects (the fast path of ``navreach query --points``).
+
+    Raises
+    ------
+    QueryError, UnsupportedError
+        As :func:`query_states`.
+    """
+    encode = json.JSONEncoder(allow_nan=False).encode
+    return [
+        encode({"state": q, "region": region, "steps": steps, "controls": controls, "u": list(u) if isinstance(u, tuple) else u})
+        for q, region, steps, controls, u in _answers(result, states)
+    ]
+
+
+def _answers(result: ReachResult, states: Any) -> Iterator[tuple[list, str, int | None, list | None, Any]]:
+    """``(state, region, steps, controls, u)`` of each state, as :class:`StateReport` has them."""
     refuse_course(result, "query_states")
     rows = np.asarray(states, dtype=np.float64)
     classes = classify_states(result, rows)
     rows = rows.reshape(len(classes), result.problem.system.n)
+    reachable = np.flatnonzero(classes.regions == "reachable")
+    relations = control_relations(result, rows[reachable], classes.steps[reachable])
+    choices = choose_controls(result, rows[reachable], classes.steps[reachable], relations)
     everything = all_controls(result)
-    reports = []
-    for i, q in enumerate(rows.tolist()):
-        region, steps = classes[i]
-        u = None
-        if region == "outside":
-            controls = None
-        elif region == "reachable":
-            assert steps is not None
-            _, controls = control_relation(result, q, steps)
-            if controls:
-                u = choose_control(result, q, steps, controls).u
-        else:
-            controls = everything
-        reports.append(StateReport(tuple(q), region, steps, controls, u))
-    return reports
+    controls: list = [None if region == "outside" else everything for region in classes.regions.tolist()]
+    us: list = [None] * len(rows)
+    for i, relation, u in zip(reachable.tolist(), relations, choices.u):
+        controls[i], us[i] = relation, u
+    steps = [k if k >= 0 else None for k in classes.steps.tolist()]
+    return zip(rows.tolist(), classes.regions.tolist(), steps, controls, us)
 
 
 #: Rows of a points file read, classified and answered at a time: ``navreach query
@@ -146,34 +166,58 @@ def iter_points_csv(path: str | Path, state_names: Sequence[str], chunk: int = P
     with handle:
         reader = csv.reader(handle)
         lineno = 1
+        rows: list[list[str]] = []
+        lines: list[int] = []
+        order: list[int] = []
         try:
             header = next(reader, None)
             if header is None:
                 raise QueryError(f"{label}: empty points file; expected a header line {','.join(state_names)}")
             order = _columns(label, [h.strip() for h in header], state_names)
-            rows: list[list[float]] = []
             for lineno, row in enumerate(reader, start=2):
                 if not row or all(not c.strip() for c in row):
                     continue
-
-                def bad(flaw: VectorFlaw, lineno: int = lineno, row: list[str] = row) -> QueryError:
-                    if flaw.kind is Flaw.LENGTH:
-                        return QueryError(f"{label}: line {lineno}: expected {len(state_names)} values, got {len(row)}")
-                    if flaw.kind is Flaw.NOT_A_NUMBER:
-                        return QueryError(f"{label}: line {lineno}: not a number: {','.join(row)[:200]}")
-                    return QueryError(f"{label}: line {lineno}: values must be finite")
-
-                values = parse_vector(row, len(state_names), bad, text=True)
-                rows.append([values[j] for j in order])
+                rows.append(row)
+                lines.append(lineno)
                 if len(rows) == chunk:
-                    yield np.array(rows, dtype=np.float64)
-                    rows = []
+                    yield _chunk_values(label, rows, lines, state_names, order)
+                    rows, lines = [], []
             if rows:
-                yield np.array(rows, dtype=np.float64)
+                yield _chunk_values(label, rows, lines, state_names, order)
         except csv.Error as exc:
+            _chunk_values(label, rows, lines, state_names, order)  # a bad row before it is reported first
             raise QueryError(f"{label}: line {lineno + 1}: not CSV: {exc}") from None
         except UnicodeDecodeError as exc:
+            _chunk_values(label, rows, lines, state_names, order)
             raise QueryError(f"{label}: cannot read points file: not UTF-8 text ({exc.reason})") from None
+
+
+def _chunk_values(label: str, rows: list[list[str]], lines: list[int], state_names: Sequence[str], order: list[int]) -> np.ndarray:
+    """The numbers of a chunk of points-file rows, in state order, as a float array.
+
+    Each field is read with ``float`` and must be finite, as :func:`parse_vector` reads
+    text; a whole chunk is converted at once, and only a chunk with a bad row goes
+    through the row-by-row check that names the first bad line.
+    """
+    n = len(state_names)
+    if all(len(row) == n for row in rows):
+        try:
+            values = np.array([float(v) for row in rows for v in row], dtype=np.float64).reshape(len(rows), n)
+        except ValueError:
+            values = None
+        if values is not None and np.isfinite(values).all():
+            return np.ascontiguousarray(values[:, order])
+    for lineno, row in zip(lines, rows):
+
+        def bad(flaw: VectorFlaw, lineno: int = lineno, row: list[str] = row) -> QueryError:
+            if flaw.kind is Flaw.LENGTH:
+                return QueryError(f"{label}: line {lineno}: expected {n} values, got {len(row)}")
+            if flaw.kind is Flaw.NOT_A_NUMBER:
+                return QueryError(f"{label}: line {lineno}: not a number: {','.join(row)[:200]}")
+            return QueryError(f"{label}: line {lineno}: values must be finite")
+
+        parse_vector(row, n, bad, text=True)
+    raise AssertionError("a chunk that float() refuses has a row that parse_vector refuses")
 
 
 def _columns(label: str, header: list[str], state_names: Sequence[str]) -> list[int]:
