@@ -124,6 +124,51 @@ def test_the_command_line_starts_without_the_heavy_libraries() -> None:
     assert done.stdout.strip() == ""
 
 
+#: What each command may not import, whatever it is given (issue: start time).
+_NOT_AT_START = ("h5py", "cdd", "scipy", "matplotlib")
+
+
+def _modules_after(argv: list[str], prints: str = "") -> set[str]:
+    """The heavy libraries in sys.modules after ``navreach ARGV`` ran in a fresh interpreter
+    (and printed *prints*)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from navreach.cli import app\n"
+        f"sys.argv = ['navreach', *{argv!r}]\n"
+        "try:\n    app()\nexcept SystemExit:\n    pass\n"
+        f"print(' '.join(m for m in {_NOT_AT_START!r} if m in sys.modules), file=sys.stderr)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert prints in done.stdout, done.stdout + done.stderr
+    return set(done.stderr.strip().splitlines()[-1].split()) if done.stderr.strip() else set()
+
+
+@pytest.mark.parametrize("argv, prints", [(["--help"], "Usage"), (["--version"], "navreach"), (["validate", "--help"], "Usage")])
+def test_help_and_version_import_no_heavy_library(argv: list[str], prints: str) -> None:
+    assert _modules_after(argv, prints) == set()
+
+
+def test_validate_imports_no_heavy_library() -> None:
+    scenarios = sorted(str(p) for p in (SRC.parent / "scenarios").glob("*.yaml"))
+    assert _modules_after(["validate", *scenarios], ": ok (") == set()
+
+
+def test_query_and_simulate_import_no_matplotlib(tmp_path: Path) -> None:
+    from navreach.result import compute_reach
+    from navreach.scenario import parse_scenario
+    from navreach.store import write_result
+
+    from texts import TINY_YAML
+
+    result_file = tmp_path / "tiny.h5"
+    write_result(compute_reach(parse_scenario(TINY_YAML)), result_file)
+    assert "matplotlib" not in _modules_after(["query", str(result_file), "0.5", "1.0"], '"region": "reachable"')
+    assert "matplotlib" not in _modules_after(["simulate", str(result_file), "--start", "0.5,1.0"], "outcome:")
+
+
 def test_public_names_load_on_first_use() -> None:
     import navreach
     import navreach.simulate

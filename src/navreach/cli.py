@@ -455,13 +455,13 @@ def _read_one_obstacle(path: Path, command: str):
 @app.command()
 def validate(scenarios: list[Path] = typer.Argument(..., help="Scenario YAML files to check.")) -> None:
     """Check scenario files without computing anything."""
-    from .problem import check_problem
+    from .precheck import check_scenario_sets
     from .scenario import load_scenario
 
     def action() -> None:
         for path in scenarios:
             scenario = load_scenario(path)
-            check_problem(scenario)
+            check_scenario_sets(scenario)
             for warning in scenario.warnings:
                 err.print(f"navreach: warning: {scenario.source}: {warning}", markup=False)
             if scenario.course is not None:

@@ -13,10 +13,16 @@ obstacle is crossed) in the reverse direction ``-sigma``.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from .geometry import AffineSystem, Arithmetic, Polytope, to_rational
+from .geometry.arithmetic import Arithmetic, to_rational
 from .scenario import HopperModel, Obstacle, Segment
+
+if TYPE_CHECKING:
+    from .geometry import AffineSystem, Polytope
+
+# The polytope engine (and cdd) is imported by the functions that build polytopes, so
+# that the half-spaces alone (what navreach validate checks) come without it.
 
 __all__ = ["apex_map", "goal_halfspaces", "obstacle_halfspaces", "fall_time", "goal_polytope", "obstacle_polytopes"]
 
@@ -38,6 +44,8 @@ def apex_map(model: HopperModel, arith: Arithmetic) -> AffineSystem:
         s, uT = to_rational(s), to_rational(uT)
     A = [[1, uT + 2 * s], [0, 1]]
     B = [[uT * s + uT * uT / 2], [uT]]
+    from .geometry import AffineSystem
+
     return AffineSystem(A, B, [0, 0], arith)
 
 
@@ -114,6 +122,8 @@ def goal_polytope(model: HopperModel, arith: Arithmetic, obstacle: Obstacle | No
 
     *obstacle* and *direction* as for :func:`goal_halfspaces`.
     """
+    from .geometry import Polytope
+
     A, b = goal_halfspaces(model, obstacle, direction)
     return Polytope(A, b, arith)
 
@@ -125,4 +135,6 @@ def obstacle_polytopes(
 
     *obstacle* and *direction* as for :func:`goal_halfspaces`.
     """
+    from .geometry import Polytope
+
     return [Polytope(A, b, arith) for A, b in obstacle_halfspaces(model, obstacle, direction)]

@@ -119,7 +119,7 @@ def _answers(result: ReachResult, states: Any) -> Iterator[tuple[list, str, int 
 #: Rows of a points file read, classified and answered at a time: ``navreach query
 #: --points`` prints each chunk's answers before it reads the next, so memory stays bounded
 #: and the first answers come at once, whatever the file's length.
-POINTS_CHUNK = 4096
+POINTS_CHUNK = 32768
 
 
 def read_points_csv(path: str | Path, state_names: Sequence[str]) -> np.ndarray:
@@ -175,7 +175,7 @@ def iter_points_csv(path: str | Path, state_names: Sequence[str], chunk: int = P
                 raise QueryError(f"{label}: empty points file; expected a header line {','.join(state_names)}")
             order = _columns(label, [h.strip() for h in header], state_names)
             for lineno, row in enumerate(reader, start=2):
-                if not row or all(not c.strip() for c in row):
+                if not row or (not row[0].strip() and all(not c.strip() for c in row)):
                     continue
                 rows.append(row)
                 lines.append(lineno)

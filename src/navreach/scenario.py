@@ -43,7 +43,7 @@ import yaml
 from navreach.choices import ScenarioKind, choice_values
 from navreach.errors import GeometryError, ScenarioError, UnsupportedError
 from navreach.geometry.arithmetic import FLOAT
-from navreach.geometry.enumeration import chebyshev_ball, h_to_v
+from navreach.geometry.lowdim import cube_half_width, is_bounded
 from navreach.geometry.planar import unit_rows
 from navreach.limits import MAX_STEPS
 from navreach.tolerances import CONTAINS_TOL, INTERIOR_TOL
@@ -1016,15 +1016,28 @@ def _check_polytope(r: _Reader, poly: Halfspaces, key: str, bounded: bool, inter
 def _chebyshev_radius(poly: Halfspaces) -> float | None:
     """The radius of the largest ball in `poly` (capped at 1), or None if it is empty.
 
-    The geometry engine's Chebyshev LP; only ``radius > INTERIOR_TOL`` matters here.
+    The sliver rule's LP, exactly in pure Python in one or two dimensions
+    (:func:`navreach.geometry.lowdim.cube_half_width`), else with the geometry engine's
+    LP; only ``radius > INTERIOR_TOL`` matters here.
     """
+    exact = cube_half_width(poly.A, poly.b)
+    if exact is not None:
+        return None if exact < 0 else float(exact)
+    from navreach.geometry.enumeration import chebyshev_ball
+
     radius, _ = chebyshev_ball(FLOAT, np.array(poly.A, dtype=float), np.array(poly.b, dtype=float))
     value = float(radius)  # type: ignore[arg-type]  # a float in float mode
     return None if value < 0 else value
 
 
 def _is_bounded(poly: Halfspaces) -> bool:
-    """Whether the non-empty `poly` is bounded (cdd finds no rays)."""
+    """Whether the non-empty `poly` is bounded (exactly in one or two dimensions, else
+    cdd finds no rays)."""
+    bounded = is_bounded(poly.A)
+    if bounded is not None:
+        return bounded
+    from navreach.geometry.enumeration import h_to_v
+
     try:
         h_to_v(FLOAT, np.array(poly.A, dtype=float), np.array(poly.b, dtype=float))
     except GeometryError:
