@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from navreach.geometry import EXACT, FLOAT, to_rational
@@ -97,3 +97,26 @@ def test_inscribed_disc_of_a_triangle() -> None:
     T = np.array([[0.0, 0.0], [3.0, 0.0], [0.0, 4.0]])
     centre, radius = inscribed_disc(T)
     assert radius == pytest.approx(1.0) and centre.tolist() == pytest.approx([1.0, 1.0])
+
+
+@given(st.lists(st.tuples(st.floats(-3.0, 3.0), st.floats(-3.0, 3.0)), min_size=3, max_size=40))
+def test_inscribed_disc_is_the_lp_optimum(points: list) -> None:
+    """The enumeration of the LP's vertices finds the radius scipy's LP finds, and its
+    disc lies inside the polygon."""
+    from scipy.optimize import linprog
+
+    V = convex_hull(np.array(points), FLOAT)
+    assume(len(V) >= 3 and polygon_area(V, FLOAT) > 1e-3)
+    centre, radius = inscribed_disc(V)
+    E = np.roll(V, -1, axis=0) - V
+    N = np.column_stack([E[:, 1], -E[:, 0]])
+    U = N / np.linalg.norm(N, axis=1)[:, None]
+    h = np.einsum("ij,ij->i", U, V)
+    lp = linprog([0, 0, -1], A_ub=np.column_stack([U, np.ones(len(U))]), b_ub=h, bounds=[(None, None)] * 2 + [(0, None)], method="highs")
+    assert radius == pytest.approx(float(lp.x[2]), abs=1e-9)
+    assert np.all(U @ centre + radius <= h + 1e-9)
+
+
+def test_inscribed_disc_of_a_long_rectangle_is_in_its_middle() -> None:
+    centre, radius = inscribed_disc(np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 1.0], [0.0, 1.0]]))
+    assert radius == pytest.approx(0.5) and centre.tolist() == pytest.approx([2.0, 0.5])

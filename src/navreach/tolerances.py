@@ -69,6 +69,13 @@ CANDIDATE_SLACK
     discriminants as zero, and keeps boundary segments up to this much beyond the pruning
     bound.  Each of these can only add candidates, all of which are evaluated, so the
     slack never makes the choice worse; it keeps rounding from losing a real one.
+DISC_TOL
+    The largest disc inside a convex polygon (where a figure writes a band's k,
+    ``geometry.planar.inscribed_disc``) is found among the solutions of every three of
+    its edge equations: three edges whose system has a determinant below this are taken
+    as having no common solution, a solution may exceed an edge by this much (relative to
+    the polygon's size) for rounding, and radii within this of the best are equally
+    good.  It places a label; nothing computed depends on it.
 EXACT_FILTER
     Not a tolerance of any result: exact mode still decides every sign exactly.  When it
     needs the signs of many slacks ``b - a . v`` (the region difference), it evaluates
@@ -106,5 +113,20 @@ ROBUST_TOL: float = 1e-9
 RELATION_INSET: float = 1e-5
 CANDIDATE_SLACK: float = 1e-9
 EXACT_FILTER: float = 1e-10
+DISC_TOL: float = 1e-12
 
-__all__ = ["INTERIOR_TOL", "CONTAINS_TOL", "CLIP_TOL", "CDD_ZERO", "CDD_RAY_TOL", "VOLUME_SCREEN_TOL", "AGREEMENT_TOL", "SHARED_FACET_TOL", "ROBUST_TOL", "RELATION_INSET", "CANDIDATE_SLACK", "EXACT_FILTER"]
+__all__ = [
+    "INTERIOR_TOL",
+    "CONTAINS_TOL",
+    "CLIP_TOL",
+    "CDD_ZERO",
+    "CDD_RAY_TOL",
+    "VOLUME_SCREEN_TOL",
+    "AGREEMENT_TOL",
+    "SHARED_FACET_TOL",
+    "ROBUST_TOL",
+    "RELATION_INSET",
+    "CANDIDATE_SLACK",
+    "EXACT_FILTER",
+    "DISC_TOL",
+]

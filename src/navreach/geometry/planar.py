@@ -24,6 +24,7 @@ __all__ = [
     "convex_hull",
     "counter_clockwise",
     "exposed_edges",
+    "DISC_ENUMERATION_EDGES",
     "inscribed_disc",
     "polygon_area",
     "polygon_meets",
@@ -233,26 +234,68 @@ def exposed_edges(polygons: list[np.ndarray], tol: float) -> np.ndarray:
     return np.array(out, dtype=np.float64).reshape(-1, 2, 2)
 
 
+#: The most edges :func:`inscribed_disc` enumerates the vertices of its LP for (their
+#: number grows as the cube of the edges); a polygon with more goes to scipy's LP.
+DISC_ENUMERATION_EDGES = 48
+
+
 def inscribed_disc(V: np.ndarray) -> tuple[np.ndarray, float]:
     """Centre and radius of the largest disc inside the convex polygon *V* (counter-clockwise).
 
-    One LP (scipy's HiGHS); the vertex mean and radius 0 if it fails.
+    The LP ``max r`` subject to ``n_i . c + r |n_i| <= n_i . v_i`` (one row per edge) has
+    three variables, so its optimum is where three of the rows hold with equality: every
+    three edges are solved at once (numpy, no LP solver) and the best feasible solution
+    kept; where the optimum is not unique (a rectangle's discs slide along its length) the
+    centre is the middle of the optimal centres.  A polygon of more than
+    :data:`DISC_ENUMERATION_EDGES` edges is solved by scipy's HiGHS.  The vertex mean and
+    radius 0 if there is no disc (a degenerate polygon).
 
     >>> centre, radius = inscribed_disc(np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]]))
     >>> round(radius, 9), np.round(centre, 9).tolist()
     (1.0, [1.0, 1.0])
+    >>> centre, radius = inscribed_disc(np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 1.0], [0.0, 1.0]]))
+    >>> round(radius, 9), np.round(centre, 9).tolist()
+    (0.5, [2.0, 0.5])
     """
-    from scipy.optimize import linprog
-
+    V = np.asarray(V, dtype=np.float64)
     E = np.roll(V, -1, axis=0) - V
     normals = np.column_stack([E[:, 1], -E[:, 0]])  # outward for counter-clockwise vertices
     lengths = np.linalg.norm(normals, axis=1)
     keep = lengths > 0
     normals, lengths, V = normals[keep], lengths[keep], V[keep]
-    # max r  s.t.  n_i . c + r |n_i| <= n_i . v_i
-    A = np.column_stack([normals, lengths])
-    b = np.einsum("ij,ij->i", normals, V)
-    res = linprog([0, 0, -1], A_ub=A, b_ub=b, bounds=[(None, None), (None, None), (0, None)], method="highs")
+    if len(V) < 3:
+        return (V.mean(axis=0) if len(V) else np.zeros(2)), 0.0
+    # max r  s.t.  n_i . c + r |n_i| <= n_i . v_i, with unit normals: u_i . c + r <= h_i.
+    U = normals / lengths[:, None]
+    h = np.einsum("ij,ij->i", U, V)
+    if len(U) > DISC_ENUMERATION_EDGES:
+        return _inscribed_disc_lp(U, h, V)
+    i, j, k = (idx.ravel() for idx in np.meshgrid(*(np.arange(len(U)),) * 3, indexing="ij"))
+    pick = (i < j) & (j < k)
+    i, j, k = i[pick], j[pick], k[pick]
+    M = np.stack([np.column_stack([U[idx], np.ones(len(idx))]) for idx in (i, j, k)], axis=1)
+    rhs = np.stack([h[i], h[j], h[k]], axis=1)
+    det = np.linalg.det(M)
+    ok = np.abs(det) > tolerances.DISC_TOL
+    if not ok.any():
+        return V.mean(axis=0), 0.0
+    sol = np.linalg.solve(M[ok], rhs[ok][:, :, None])[:, :, 0]  # (c_x, c_y, r)
+    scale = 1.0 + np.abs(h).max()
+    feasible = np.all(sol[:, :2] @ U.T + sol[:, 2:3] <= h[None, :] + tolerances.DISC_TOL * scale, axis=1) & (sol[:, 2] >= 0)
+    if not feasible.any():
+        return V.mean(axis=0), 0.0
+    sol = sol[feasible]
+    best = sol[:, 2].max()
+    top = sol[sol[:, 2] >= best - tolerances.DISC_TOL * scale]
+    return top[:, :2].mean(axis=0), float(best)
+
+
+def _inscribed_disc_lp(U: np.ndarray, h: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, float]:
+    """:func:`inscribed_disc` by scipy's HiGHS, for polygons of many edges."""
+    from scipy.optimize import linprog
+
+    A = np.column_stack([U, np.ones(len(U))])
+    res = linprog([0, 0, -1], A_ub=A, b_ub=h, bounds=[(None, None), (None, None), (0, None)], method="highs")
     if not res.success:
         return V.mean(axis=0), 0.0
     return res.x[:2], float(res.x[2])
