@@ -61,6 +61,7 @@ fuzz: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python bench/run.py $(BENCH_ARGS)
 	$(BIN)/python bench/query.py
+	$(BIN)/python bench/startup.py
 
 # The funnel and sagittal figures of every bundled scenario, with the navreach and
 # max-accel runs from its documented start, into figures/ (see docs/figures.md).  A

@@ -11,11 +11,10 @@ import sys
 import traceback
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import typer
 from rich.console import Console
-from rich.table import Table
 from typer.core import TyperGroup
 
 from ._version import __version__
@@ -24,6 +23,9 @@ from .errors import NavreachError, QueryError
 from .files import Interrupted, interruption, note_interruption, refuse_inputs_as_outputs
 from .limits import MAX_SEED, MAX_STEPS, MAX_STRIDES, MAX_TRIALS
 from .vectors import Flaw, VectorFlaw, parse_vector
+
+if TYPE_CHECKING:
+    from rich.table import Table
 
 #: Exit codes besides 0: a user's error, a usage error, a bug (navreach's own), and
 #: interruptions, 128 + the signal's number as shells report them.
@@ -308,6 +310,8 @@ def _stop_reason(result) -> str:
 
 
 def _sets_table(result) -> Table:
+    from rich.table import Table
+
     table = Table(box=None, pad_edge=False)
     measure = "area" if result.problem.system.n == 2 else "volume"
     # A robust result's R holds the cumulative C_k; E_k = C_k (-) W is where controls land.
@@ -327,6 +331,8 @@ def _sets_table(result) -> Table:
 
 
 def _stage_table(stage) -> Table:
+    from rich.table import Table
+
     table = Table(box=None, pad_edge=False)
     for col in ["k", "R pieces", "R area", "P pieces", "P area", "P vertices"]:
         table.add_column(col, justify="right")
