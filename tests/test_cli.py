@@ -392,10 +392,16 @@ def test_compute_failure_leaves_an_existing_output_alone(tmp_path: Path, tiny_fi
     assert target.read_bytes() == b"precious"
 
 
-def test_compute_output_in_missing_folder(tmp_path: Path, tiny_file: Path) -> None:
-    target = tmp_path / "nope" / "x.h5"
-    assert_error(invoke("compute", tiny_file, "-o", target), f"{target}: cannot write: folder")
-    assert not (tmp_path / "nope").exists()
+def test_compute_output_in_missing_folder_is_made(tmp_path: Path, tiny_file: Path) -> None:
+    target = tmp_path / "nope" / "deeper" / "x.h5"
+    assert invoke("compute", "-q", tiny_file, "-o", target).exit_code == 0
+    assert target.is_file()
+
+
+def test_compute_output_through_a_file_is_refused_before_work(tmp_path: Path, tiny_file: Path) -> None:
+    (tmp_path / "notes.txt").write_text("x", encoding="utf-8")
+    target = tmp_path / "notes.txt" / "x.h5"
+    assert_error(invoke("compute", tiny_file, "-o", target), f"{target}: cannot write: {tmp_path / 'notes.txt'} is a file, not a folder")
 
 
 def test_endpoints_out_of_order_warn_and_go_on(tmp_path: Path, tiny_text: str) -> None:
@@ -771,7 +777,7 @@ def test_simulate_noise_mode_without_trials_keeps_the_run_file(tmp_path: Path, r
     lines = _ok_lines(invoke("simulate", robust_h5["robust"], _start_option(q), "--noise", "W", "--noise-mode", "adversarial", "-o", target))
     run = run_closed_loop(stored, q, noise="W", noise_mode="adversarial")
     data = json.loads(target.read_text(encoding="utf-8"))
-    assert list(data) == ["format", "policy", "start", "apex_states", "controls", "outcome", "strides", "scenario", "scenario_sha256", "noise", "noise_mode", "seed", "trial"]
+    assert list(data) == ["format", "policy", "start", "apex_states", "controls", "outcome", "strides", "scenario", "scenario_sha256", "noise", "noise_mode", "seed", "trial", "stages", "hit"]
     assert data["noise"] == "W" and data["noise_mode"] == "adversarial" and data["scenario_sha256"] == stored.scenario.sha256
     assert data == run.to_json() and run.outcome == "goal" and run.strides <= 3
     assert len(lines) == run.strides + 2 and lines[0].startswith("stride 0: x=") and lines[-1].startswith("outcome: goal after")
@@ -797,10 +803,10 @@ def test_simulate_trials_errors(tmp_path: Path, robust_h5: dict, tiny_h5: Path) 
     assert_error(invoke("simulate", tiny_h5, "--start=-0.5,0.3", "--noise-mode", "vertices", "--trials", 3), "noise mode vertices needs noise")
     assert_error(invoke("simulate", tiny_h5, "--start=-0.5,0.3", "--noise", "w"), "--noise takes 2 comma-separated half-widths (x,xdot) or W (the scenario's disturbance set); got w")
     assert_error(
-        invoke("simulate", robust_h5["robust"], "--start=-0.5,0.3", "--trials", 2, "-o", tmp_path / "no" / "trials.json"),
-        "does not exist",
+        invoke("simulate", tiny_h5, "--start=-0.5,0.3", "--noise", "W", "--trials", 2, "-o", tmp_path / "no" / "trials.json"),
+        "has no disturbance key",
     )
-    assert list(tmp_path.iterdir()) == []
+    assert list(tmp_path.iterdir()) == []  # the folder of a failed output is not made
     assert_usage_error(invoke("simulate", tiny_h5, "--start=-0.5,0.3", "--trials", 0), "--trials")
     assert_usage_error(invoke("simulate", tiny_h5, "--start=-0.5,0.3", "--noise-mode", "gaussian"), "--noise-mode")
     text = plain(invoke("simulate", "--help").stdout)
@@ -1164,14 +1170,11 @@ def test_validate_a_course() -> None:
 @pytest.mark.parametrize(
     "command",
     [
-        ["query", "{h5}", "--", "0.0", "0.3"],
-        ["simulate", "{h5}", "--start", "0.0,0.3", "-o", "{out}/run.json"],
-        ["simulate", "{h5}", "--start", "0.0,0.3", "--trials", "3"],
         ["plot", "{h5}", "-o", "{out}/c.png"],
         ["plot", "{tiny}", "--compare", "{h5}", "-o", "{out}/c.png"],
         ["export-firmware", "{h5}", "-o", "{out}/fw"],
     ],
-    ids=["query", "simulate", "trials", "plot", "plot-compare", "export-firmware"],
+    ids=["plot", "plot-compare", "export-firmware"],
 )
 def test_commands_not_yet_for_courses_refuse_them(tmp_path: Path, course_h5: Path, tiny_h5: Path, command: list[str]) -> None:
     args = [a.format(h5=course_h5, tiny=tiny_h5, out=tmp_path) for a in command]
@@ -1180,12 +1183,73 @@ def test_commands_not_yet_for_courses_refuse_them(tmp_path: Path, course_h5: Pat
     assert list(tmp_path.iterdir()) == []
 
 
+def test_query_a_course_by_stage(tmp_path: Path, course_h5: Path) -> None:
+    result = invoke("query", course_h5, "--", "-0.5", "0.3", "0.45", "0.9")
+    assert result.exit_code == 0, result.stderr
+    start, deadlocked = (json.loads(line) for line in result.stdout.splitlines())
+    assert list(start) == ["state", "stage", "region", "steps", "next_stage", "controls", "u"]
+    assert (start["stage"], start["region"], start["steps"], start["next_stage"]) == (0, "reachable", 7, 0)
+    assert start["u"] is not None and start["controls"][0][1] == 0.5
+    assert (deadlocked["region"], deadlocked["steps"], deadlocked["u"]) == ("deadlock", None, None)
+    result = invoke("query", course_h5, "--stage", "1", "2.05", "0.5")
+    assert result.exit_code == 0, result.stderr
+    over = json.loads(result.stdout)
+    assert (over["stage"], over["region"], over["steps"], over["next_stage"]) == (1, "goal", 0, 2)
+    points = tmp_path / "p.csv"
+    points.write_text("xdot,stage,x\n0.3,0,-0.5\n0.5,1,2.05\n", encoding="utf-8")
+    result = invoke("query", course_h5, "--points", points)
+    assert result.exit_code == 0, result.stderr
+    rows = [json.loads(line) for line in result.stdout.splitlines()]
+    assert [(r["state"], r["stage"], r["region"]) for r in rows] == [([-0.5, 0.3], 0, "reachable"), ([2.05, 0.5], 1, "goal")]
+    # Without a stage column --stage gives the stage of every row.
+    points.write_text("x,xdot\n2.05,0.5\n", encoding="utf-8")
+    result = invoke("query", course_h5, "--points", points, "--stage", "1")
+    assert result.exit_code == 0, result.stderr
+    assert json.loads(result.stdout)["region"] == "goal"
+
+
+def test_query_of_a_one_obstacle_result_is_unchanged_by_stage_0(tiny_h5: Path) -> None:
+    plain_rows = invoke("query", tiny_h5, "--", "-0.5", "0.3")
+    staged = invoke("query", tiny_h5, "--stage", "0", "--", "-0.5", "0.3")
+    assert plain_rows.exit_code == staged.exit_code == 0
+    assert staged.stdout == plain_rows.stdout and "stage" not in plain_rows.stdout
+    assert_usage_error(invoke("query", tiny_h5, "--stage", "1", "--", "-0.5", "0.3"), "--stage", "stage 1 is out of range: a one-obstacle result has the one stage 0")
+
+
+@pytest.mark.parametrize(
+    ("rows", "fragment"),
+    [
+        ("x,xdot,stage\n0.0,0.3,0.5\n", "line 2: column stage: a stage is an integer from 0 to 1; got '0.5'"),
+        ("x,xdot,stage\n0.0,0.3,one\n", "line 2: column stage: a stage is an integer from 0 to 1; got 'one'"),
+        ("x,xdot,stage\n0.0,0.3,-1\n", "line 2: column stage: a stage is an integer from 0 to 1; got '-1'"),
+        ("x,xdot,stage\n0.0,0.3,0\n0.0,0.3,2\n", "line 3: column stage: stage 2 is out of range (stages 0 to 1)"),
+        ("x,xdot,stage\n0.0,0.3\n", "line 2: expected 3 values, got 2"),
+        ("x,xdot,stage,stage\n0.0,0.3,0,0\n", "line 1: header must name the columns x,xdot and optionally stage"),
+    ],
+    ids=["fraction", "word", "negative", "out-of-range", "short", "two-stage-columns"],
+)
+def test_bad_stage_columns_are_one_line_errors(tmp_path: Path, course_h5: Path, rows: str, fragment: str) -> None:
+    points = tmp_path / "p.csv"
+    points.write_text(rows, encoding="utf-8")
+    assert_error(invoke("query", course_h5, "--points", points), f"{points}: {fragment}")
+
+
+def test_query_stage_out_of_range_is_a_usage_error(tmp_path: Path, course_h5: Path) -> None:
+    assert_usage_error(invoke("query", course_h5, "--stage", "2", "--", "0.0", "0.3"), "--stage", "stage 2 is out of range: a course of 2 obstacles has stages 0 to 1")
+    assert_usage_error(invoke("query", course_h5, "--stage", "-1", "--", "0.0", "0.3"), "--stage")
+    points = tmp_path / "p.csv"
+    points.write_text("x,xdot,stage\n0.0,0.3,1\n", encoding="utf-8")
+    assert_error(invoke("query", course_h5, "--points", points, "--stage", "0"), "the file has a stage column: give --stage or the column, not both")
+
+
 def _course_cases():
     from test_scenario import COURSE_CASES, course_changed
 
     cases = [(case_id, course_changed(edit), key) for case_id, edit, key, _ in COURSE_CASES]
     # What only the geometry tells: no state of D leaps over the gap forwards.
-    cases.append(("leap-set-outside-domain", COURSE_FILE.read_text(encoding="utf-8").replace("xdot: [-1.5, 1.5]", "xdot: [-1.5, -0.1]").replace("xdot: 0.3}", "xdot: -0.3}"), "task.obstacles[0]"))
+    # (The start moves into the narrowed domain, so that only the leap set is wrong.)
+    text = re.sub(r"^start: .*$", "start: {x: -0.4, xdot: -0.3}", COURSE_FILE.read_text(encoding="utf-8"), flags=re.M)
+    cases.append(("leap-set-outside-domain", text.replace("xdot: [-1.5, 1.5]", "xdot: [-1.5, -0.1]"), "task.obstacles[0]"))
     return cases
 
 

@@ -6,6 +6,7 @@ exit code 1; usage errors exit with 2 (typer's convention).
 
 from __future__ import annotations
 
+import json
 import signal
 import sys
 import traceback
@@ -18,9 +19,9 @@ from rich.console import Console
 from typer.core import TyperGroup
 
 from ._version import __version__
-from .choices import ArithmeticName, ExportFormat, FigureKind, NoiseMode, Policy, Precision
+from .choices import ArithmeticName, ExportFormat, FigureKind, ImageFormat, NoiseMode, Policy, Precision
 from .errors import NavreachError, QueryError
-from .files import Interrupted, interruption, note_interruption, refuse_inputs_as_outputs
+from .files import Interrupted, check_output_folder, interruption, is_stdout, note_interruption, refuse_inputs_as_outputs
 from .limits import MAX_SEED, MAX_STEPS, MAX_STRIDES, MAX_TRIALS
 from .vectors import Flaw, VectorFlaw, parse_vector
 
@@ -51,6 +52,15 @@ class _Boundary(TyperGroup):
     navreach errors into one line and exit 1 themselves (:func:`_run`).
     """
 
+    def get_params(self, ctx: Any) -> list[Any]:
+        return _worded(super().get_params(ctx))
+
+    def get_command(self, ctx: Any, name: str) -> Any:
+        command = super().get_command(ctx, name)
+        if command is not None:
+            _worded(command.get_params(ctx))
+        return command
+
     def main(
         self,
         args: Sequence[str] | None = None,
@@ -74,6 +84,8 @@ class _Boundary(TyperGroup):
         try:
             code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
         except _UsageError as exc:
+            if type(exc).__name__ == "NoArgsIsHelpError":  # the help was printed: nothing to add
+                return EXIT_USAGE
             ctx = getattr(exc, "ctx", None)
             where = f"{ctx.command_path}: " if ctx is not None else ""
             hint = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
@@ -94,10 +106,27 @@ class _Boundary(TyperGroup):
         return code
 
 
+def _worded(params: list[Any]) -> list[Any]:
+    """Parameters whose help shows words, not Python types.
+
+    typer prints a type beside every parameter (``<bool>`` beside a flag, ``<path>`` or
+    ``<list[Path]>`` beside an argument's metavar); a flag takes no value and an argument
+    is named by its metavar (``RESULT``, ``SCENARIO``), so both show none.  Every other
+    option has a metavar of words (``FILE|-``, ``X,XDOT``, ``K``) or lists its choices
+    (``tests/test_cli_conventions.py`` checks every command's help).
+    """
+    for param in params:
+        if getattr(param, "is_flag", False) and param.metavar is None:
+            param.metavar = ""
+        elif param.param_type_name == "argument" and param.metavar is not None:
+            param.display_type_rich = lambda ctx: None  # the metavar names it
+    return params
+
+
 app = typer.Typer(
     name="navreach",
     help="Exact reachable sets for discrete navigation problems (Duperret & Koditschek).",
-    add_completion=False,
+    add_completion=True,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
     cls=_Boundary,
@@ -186,10 +215,18 @@ def main(
 
 
 def _outputs(scenarios: list[Path], output: Path | None) -> list[Path]:
-    if output is not None and not output.is_dir():
+    """The result files of ``compute``: -o names the file of one scenario (``-``: standard
+    output), or the folder (made if missing) of several."""
+    if output is not None and is_stdout(output):
         if len(scenarios) > 1:
-            raise typer.BadParameter("names one file; with several scenarios give a folder or leave it out", param_hint="-o/--output")
+            raise typer.BadParameter("- (standard output) takes one result; with several scenarios give a folder", param_hint="-o/--output")
+        _refuse_terminal("an HDF5 result file", "-o/--output")
         return [output]
+    if output is not None and not output.is_dir():
+        if len(scenarios) == 1:
+            return [output]
+        if output.exists() or output.suffix.lower() == ".h5":
+            raise typer.BadParameter("names one file; with several scenarios give a folder (made if missing) or leave it out", param_hint="-o/--output")
     folder = output if output is not None else Path.cwd()
     targets = [folder / f"{s.stem}.h5" for s in scenarios]
     if len(set(targets)) < len(targets):
@@ -197,73 +234,111 @@ def _outputs(scenarios: list[Path], output: Path | None) -> list[Path]:
     return targets
 
 
+def _refuse_terminal(what: str, option: str) -> None:
+    """Refuse to write *what* (binary data) to standard output when it is a terminal."""
+    if sys.stdout.isatty():
+        raise typer.BadParameter(f"- writes {what} to standard output, which is a terminal; redirect it (> FILE, | COMMAND) or give a file", param_hint=option)
+
+
+def _refuse_stdout(output: Path | None, why: str, option: str = "-o/--output") -> None:
+    """A usage error for ``-`` where the output is not one stream (*why* says what it is)."""
+    if is_stdout(output):
+        raise typer.BadParameter(f"cannot be - (standard output): {why}", param_hint=option)
+
+
+def _reporter(streamed: bool) -> Console:
+    """Where a command's messages go: standard error when standard output carries data."""
+    return err if streamed else out
+
+
 @app.command("run")
 def run_command(
     scenario: Path = typer.Argument(..., metavar="SCENARIO", help="A scenario YAML file with a start key."),
     output: Path = typer.Option(Path("."), "-o", "--output", metavar="DIR", help="The folder for the result, the runs and the figure (made if missing)."),
     arithmetic: ArithmeticName = typer.Option(ArithmeticName.FLOAT, "--arithmetic", help="float or exact (GMP rationals)."),
-    dpi: int = typer.Option(100, "--dpi", min=10, max=1200, help="Resolution of the PNG."),
+    dpi: int = typer.Option(100, "--dpi", metavar="N", min=10, max=1200, help="Resolution of the PNG."),
 ) -> None:
-    """The whole pipeline on one scenario: compute, simulate its start with navreach and
-    with the baseline that fails (max-accel toward the obstacle: max-decel for sigma = -1),
-    and draw the Figure-6 pair into DIR/<stem>.png."""
+    """The whole pipeline on one scenario: compute, simulate its start, draw the figure.
+
+    The start is simulated with navreach and with the baseline that fails (max-accel
+    toward the obstacle: max-decel for sigma = -1), and the Figure-6 pair is drawn into
+    DIR/<stem>.png.
+    """
     from .pipeline import run_scenario
+
+    _refuse_stdout(output, "run writes several files (the result, the runs and the figure) into a folder")
 
     def action() -> None:
         done = run_scenario(scenario, output, arithmetic.value, dpi)
         out.print(f"{scenario} -> {done.result}", markup=False)
-        for policy, path, outcome, strides in done.runs:
+        for i, (policy, path, outcome, strides) in enumerate(done.runs):
             count = f"{strides} stride" + ("" if strides == 1 else "s")
-            out.print(f"  {policy}: {outcome} after {count} -> {path}", markup=False)
-        out.print(f"  figure -> {done.figure}", markup=False)
+            hit = f" ({done.hits[i]})" if i < len(done.hits) and done.hits[i] is not None else ""
+            out.print(f"  {policy}: {outcome}{hit} after {count} -> {path}", markup=False)
+        if done.figure is None:
+            out.print(f"  {done.note}", markup=False)
+        else:
+            out.print(f"  figure -> {done.figure}", markup=False)
 
     _run(action)
 
 
 @app.command()
 def compute(
-    scenarios: list[Path] = typer.Argument(..., help="Scenario YAML files, computed in turn."),
+    scenarios: list[Path] = typer.Argument(..., metavar="SCENARIO", help="Scenario YAML files, computed in turn."),
     output: Path | None = typer.Option(
-        None, "-o", "--output", help="Result file (one scenario) or an existing folder. Default: <stem>.h5 here."
+        None, "-o", "--output", metavar="FILE|DIR|-",
+        help="Result file (one scenario; - writes the HDF5 bytes to standard output) or a folder (made if missing). Default: <stem>.h5 here.",
     ),
     arithmetic: ArithmeticName = typer.Option(ArithmeticName.FLOAT, "--arithmetic", help="float or exact (GMP rationals)."),
-    max_steps: int | None = typer.Option(None, "--max-steps", min=1, max=MAX_STEPS, help="Override the scenario's max_steps (K)."),
+    max_steps: int | None = typer.Option(None, "--max-steps", metavar="K", min=1, max=MAX_STEPS, help="Override the scenario's max_steps (K)."),
     nominal: bool = typer.Option(
         False, "--nominal", help="Ignore the scenario's disturbance key: the nominal sets, to compare with the robust ones."
     ),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar and no summary."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON summary per result instead of the table (docs/summaries.md)."),
 ) -> None:
     """Compute R_0..R_K and the minimum-step partition, and write them to HDF5.
 
     A scenario with a disturbance key gets the robust sets C_0..C_K instead (unless
     --nominal is given).
     """
+    from .heights import scenario_warnings
     from .problem import check_problem
     from .result import compute_reach
     from .scenario import load_scenario
     from .store import write_result
+    from .summary import result_summary
 
     targets = _outputs(scenarios, output)
+    streamed = is_stdout(output)
+    if streamed and as_json:
+        raise typer.BadParameter("-o - writes the result to standard output; the JSON summary needs it too: give a file", param_hint="--json")
+    report = _reporter(streamed)
 
     def action() -> None:
         refuse_inputs_as_outputs(targets, scenarios)
+        for target in targets:
+            check_output_folder(target)
         loaded = [load_scenario(s) for s in scenarios]  # every file validated before any work
         if max_steps is not None:
             loaded = [s.with_max_steps(max_steps) for s in loaded]
         for scenario in loaded:
             check_problem(scenario)
         for scenario, target in zip(loaded, targets):
-            for warning in scenario.warnings:
+            for warning in scenario_warnings(scenario):
                 err.print(f"navreach: warning: {scenario.source}: {warning}", markup=False)
             try:
-                result = _compute_with_progress(compute_reach, scenario, arithmetic.value, quiet, nominal)
+                result = _compute_with_progress(compute_reach, scenario, arithmetic.value, quiet or as_json, nominal)
             except NavreachError as exc:  # a set the scenario's numbers make impossible: name the file
                 if str(exc).startswith(f"{scenario.source}:"):
                     raise
                 raise NavreachError(f"{scenario.source}: cannot compute the sets: {exc}") from None
             write_result(result, target)
-            if not quiet:
-                _print_summary(result, target)
+            if as_json:
+                _print_json(result_summary(result, None if streamed else target))
+            elif not quiet:
+                _print_summary(result, target, report)
 
     _run(action)
 
@@ -342,7 +417,13 @@ def _stage_table(stage) -> Table:
     return table
 
 
-def _print_stages(result) -> None:
+def _print_json(data: dict) -> None:
+    """One machine-readable summary, one line of JSON on standard output."""
+    sys.stdout.write(json.dumps(data, allow_nan=False) + "\n")
+    sys.stdout.flush()
+
+
+def _print_stages(result, out: Console = out) -> None:
     """Per stage: what it crosses, its R^(s)_k and P^(s)_k table and its deadlock set."""
     count = len(result.stages)
     for stage in result.stages:
@@ -362,10 +443,11 @@ def _print_stages(result) -> None:
         )
 
 
-def _print_summary(result, target: Path) -> None:
-    out.print(f"{result.scenario.name}: {result.scenario.source} -> {target}", markup=False)
+def _print_summary(result, target: Path, out: Console = out) -> None:
+    shown = "standard output" if is_stdout(target) else target
+    out.print(f"{result.scenario.name}: {result.scenario.source} -> {shown}", markup=False)
     if _is_course(result):
-        _print_stages(result)
+        _print_stages(result, out)
     else:
         out.print(_sets_table(result))
     out.print(f"{_stop_reason(result)}; {result.arithmetic} arithmetic, {result.seconds:.3f} s", markup=False)
@@ -388,16 +470,22 @@ def _sets_kind(result) -> str:
 
 @app.command()
 def info(
-    result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
+    result_file: Path = typer.Argument(..., metavar="RESULT", help="A result file (.h5) written by navreach compute."),
     verify: bool = typer.Option(
         False, "--verify", help="Only check the file completely (layout, values, digests) and say what was verified."
     ),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON summary (sets per k, provenance, what was verified; docs/summaries.md)."),
 ) -> None:
     """Print the sets per k and the provenance of a result file."""
     from .store import verify_result
 
     def action() -> None:
         checked = verify_result(result_file)
+        if as_json:
+            from .summary import verified_summary
+
+            _print_json(verified_summary(checked))
+            return
         if verify:
             out.print(checked.summary(), markup=False)
             return
@@ -459,8 +547,12 @@ def _read_one_obstacle(path: Path, command: str):
 
 
 @app.command()
-def validate(scenarios: list[Path] = typer.Argument(..., help="Scenario YAML files to check.")) -> None:
+def validate(
+    scenarios: list[Path] = typer.Argument(..., metavar="SCENARIO", help="Scenario YAML files to check."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON summary per file (docs/summaries.md) instead of the ok line."),
+) -> None:
     """Check scenario files without computing anything."""
+    from .heights import scenario_warnings
     from .precheck import check_scenario_sets
     from .scenario import load_scenario
 
@@ -468,8 +560,13 @@ def validate(scenarios: list[Path] = typer.Argument(..., help="Scenario YAML fil
         for path in scenarios:
             scenario = load_scenario(path)
             check_scenario_sets(scenario)
-            for warning in scenario.warnings:
+            for warning in scenario_warnings(scenario):
                 err.print(f"navreach: warning: {scenario.source}: {warning}", markup=False)
+            if as_json:
+                from .summary import scenario_summary
+
+                _print_json(scenario_summary(scenario))
+                continue
             if scenario.course is not None:
                 names = ", ".join(ob.name if ob.name is not None else f"obstacle {i + 1}" for i, ob in enumerate(scenario.course))
                 count = len(scenario.course)
@@ -484,20 +581,22 @@ def validate(scenarios: list[Path] = typer.Argument(..., help="Scenario YAML fil
 
 @app.command(context_settings={"ignore_unknown_options": True})
 def query(
-    result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
+    result_file: Path = typer.Argument(..., metavar="RESULT", help="A result file (.h5) written by navreach compute."),
     state: list[str] | None = typer.Argument(
-        None, metavar="[STATE]...", help="States, their components in order (x xdot for the hopper); several states one after another."
+        None, metavar="STATE", help="States, their components in order (x xdot for the hopper); several states one after another."
     ),
     points: Path | None = typer.Option(
-        None, "--points", metavar="FILE", help="CSV file of states, with a header naming the components (any order); - reads standard input."
+        None, "--points", metavar="FILE|-", help="CSV file of states, with a header naming the components (any order; for a course also an optional stage column); - reads standard input."
     ),
+    stage: int | None = typer.Option(None, "--stage", metavar="S", help="The stage of the states in an obstacle course (0 to n-1). Default: 0."),
 ) -> None:
     """Region, minimum steps and control relation of states, one JSON object per line.
 
     With --points the file is read, answered and printed in chunks, so answers stream out
-    as they are computed.
+    as they are computed.  For an obstacle course each row also has the state's stage and
+    the stage of the next apex, and steps count the strides to the end of the course.
     """
-    from .query import iter_points_csv, query_lines
+    from .query import iter_points_csv, iter_staged_points_csv, query_lines
 
     for token in state or []:
         if token.startswith("-") and not _is_number(token):
@@ -508,16 +607,27 @@ def query(
         raise typer.BadParameter("give a state (its components) or --points FILE.csv", param_hint="STATE")
 
     def action() -> None:
-        result = _read_one_obstacle(result_file, "query")
+        from .problem import CourseProblem
+        from .store import read_result
+
+        result = read_result(result_file)
         names = result.scenario.state_names
+        count = len(result.problem.stages) if isinstance(result.problem, CourseProblem) else 1
+        if stage is not None and not 0 <= stage < count:
+            kind = f"a course of {count} obstacles has stages 0 to {count - 1}" if count > 1 else "a one-obstacle result has the one stage 0"
+            raise typer.BadParameter(f"stage {stage} is out of range: {kind}", param_hint="--stage")
         chunks: Any
-        if points is not None:
-            chunks = iter_points_csv(points, names)
+        if points is not None and count > 1:
+            chunks = ((X, stage if S is None else S, S is not None) for X, S in iter_staged_points_csv(points, names, count))
+        elif points is not None:
+            chunks = ((X, stage, False) for X in iter_points_csv(points, names))
         else:
             assert state is not None
-            chunks = [_states_from_tokens(state, names)]
-        for chunk in chunks:
-            lines = query_lines(result, chunk)
+            chunks = [(_states_from_tokens(state, names), stage, False)]
+        for rows, stages, from_file in chunks:
+            if from_file and stage is not None:
+                raise QueryError(f"{points}: line 1: the file has a stage column: give --stage or the column, not both")
+            lines = query_lines(result, rows, stages)
             if lines:
                 sys.stdout.write("\n".join(lines) + "\n")
                 sys.stdout.flush()
@@ -549,34 +659,51 @@ def _state_numbers(tokens: list[str], names) -> list[float]:
 
 @app.command()
 def simulate(
-    result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
+    result_file: Path = typer.Argument(..., metavar="RESULT", help="A result file (.h5) written by navreach compute."),
     start: str | None = typer.Option(
         None, "--start", metavar="X,XDOT", help="The start apex state, comma-separated (X,XDOT for the hopper). Default: the scenario's start."
     ),
     policy: Policy = typer.Option(Policy.NAVREACH, "--policy", help="How u is chosen each stride."),
-    steps: int | None = typer.Option(None, "--steps", min=0, max=MAX_STRIDES, help="The most strides to take. Default: K + 10."),
+    steps: int | None = typer.Option(None, "--steps", metavar="N", min=0, max=MAX_STRIDES, help="The most strides to take. Default: K + 10."),
     noise: str | None = typer.Option(
-        None, "--noise", help="Apex noise: half-widths, comma-separated (SX,SXDOT), or W for the scenario's disturbance set."
+        None, "--noise", metavar="SX,SXDOT|W", help="Apex noise: half-widths, comma-separated (SX,SXDOT), or W for the scenario's disturbance set."
     ),
     noise_mode: NoiseMode = typer.Option(
         NoiseMode.UNIFORM, "--noise-mode", help="uniform (in the noise set), vertices (a random vertex) or adversarial (the worst vertex)."
     ),
-    seed: int = typer.Option(0, "--seed", min=0, max=MAX_SEED, help="Seed of the noise and of relation-random."),
-    trials: int | None = typer.Option(None, "--trials", min=1, max=MAX_TRIALS, help="Run N trials and print a Monte Carlo summary instead of the strides."),
+    seed: int = typer.Option(0, "--seed", metavar="S", min=0, max=MAX_SEED, help="Seed of the noise and of relation-random."),
+    trials: int | None = typer.Option(None, "--trials", metavar="N", min=1, max=MAX_TRIALS, help="Run N trials and print a Monte Carlo summary instead of the strides."),
     output: Path | None = typer.Option(
-        None, "-o", "--output", help="Write the run as JSON to this file (with --trials: the summary)."
+        None, "-o", "--output", metavar="FILE|-",
+        help="Write the run as JSON to this file (with --trials: the summary); - writes it to standard output and the strides to standard error.",
+    ),
+    stage: int | None = typer.Option(
+        None, "--stage", metavar="S", help="The stage of the start state in an obstacle course (0 to n-1). Default: the scenario's start.stage, else 0."
     ),
 ) -> None:
     """Run the closed loop apex to apex from a start state, one line per stride.
 
+    An obstacle course is run stage by stage, to the end of the course.
     With --trials N: N runs under the same noise, each with its own seeded stream, and a summary instead of the strides.
     """
     from .runs import write_run, write_summary
     from .simulate import simulate as run_closed_loop
 
+    report = _reporter(is_stdout(output))
+
     def action() -> None:
+        from .problem import CourseProblem
+        from .store import read_result
+
         refuse_inputs_as_outputs([output] if output is not None else [], [result_file])
-        result = _read_one_obstacle(result_file, "simulate")
+        if output is not None:
+            check_output_folder(output)
+        result = read_result(result_file)
+        course = isinstance(result.problem, CourseProblem)
+        count = len(result.problem.stages) if isinstance(result.problem, CourseProblem) else 1
+        if stage is not None and not 0 <= stage < count:
+            kind = f"a course of {count} obstacles has stages 0 to {count - 1}" if count > 1 else "a one-obstacle result has the one stage 0"
+            raise typer.BadParameter(f"stage {stage} is out of range: {kind}", param_hint="--stage")
         names = result.scenario.state_names
         if start is not None:
             q = _numbers(start, "--start", names)
@@ -586,21 +713,22 @@ def simulate(
             raise QueryError(f"scenario {result.scenario.name!r} has no start key: give --start {','.join(n.upper() for n in names)}")
         amplitude = _noise_option(noise, names)
         if trials is not None:
-            summary = _trials_with_progress(result, q, policy.value, trials, steps, amplitude, seed, noise_mode.value)
+            summary = _trials_with_progress(result, q, policy.value, trials, steps, amplitude, seed, noise_mode.value, stage)
             if output is not None:
                 write_summary(summary, output)  # before any output, so that a failure prints one line only
             for line in _summary_lines(summary, names):
-                out.print(line, markup=False)
+                report.print(line, markup=False)
             return
-        run = run_closed_loop(result, q, policy.value, steps, amplitude, seed, noise_mode=noise_mode.value)
+        run = run_closed_loop(result, q, policy.value, steps, amplitude, seed, noise_mode=noise_mode.value, stage=stage)
         if output is not None:
             write_run(run, output)  # before any output, so that a failure prints one line only
-        for stride in run.records:
-            out.print(_stride_line(stride, names), markup=False)
-        count = f"{run.strides} stride" + ("" if run.strides == 1 else "s")
+        for record in run.records:
+            report.print(_stride_line(record, names, course), markup=False)
+        strides = f"{run.strides} stride" + ("" if run.strides == 1 else "s")
         margins = [s.margin for s in run.records if s.margin is not None]
         least = f"; smallest margin {min(margins):.4g}" if margins else ""
-        out.print(f"outcome: {run.outcome} after {count}{least}", markup=False)
+        hit = f" ({run.hit})" if run.hit is not None else ""
+        report.print(f"outcome: {run.outcome}{hit} after {strides}{least}", markup=False)
 
     _run(action)
 
@@ -616,16 +744,16 @@ def _noise_option(text: str | None, names):
     return _numbers(text, "--noise", names)
 
 
-def _trials_with_progress(result, q, policy: str, trials: int, steps, noise, seed: int, noise_mode: str):
+def _trials_with_progress(result, q, policy: str, trials: int, steps, noise, seed: int, noise_mode: str, stage: int | None = None):
     from .simulate import simulate_trials
 
     if not err.is_terminal:
-        return simulate_trials(result, q, policy, trials, steps, noise, seed, noise_mode)
+        return simulate_trials(result, q, policy, trials, steps, noise, seed, noise_mode, stage=stage)
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     with Progress(TextColumn("trials"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=err, transient=True) as bar:
         task = bar.add_task("trials", total=trials)
-        return simulate_trials(result, q, policy, trials, steps, noise, seed, noise_mode, on_trial=lambda i, run: bar.update(task, completed=i + 1))
+        return simulate_trials(result, q, policy, trials, steps, noise, seed, noise_mode, on_trial=lambda i, run: bar.update(task, completed=i + 1), stage=stage)
 
 
 def _summary_lines(summary, names) -> list[str]:
@@ -646,14 +774,18 @@ def _summary_lines(summary, names) -> list[str]:
     else:
         strides = "- (no trial reached G)"
     margin = "-" if summary.worst_margin is None else f"{summary.worst_margin:.6g}"
-    return [
-        f"trials: {summary.trials} from {start}, policy {summary.policy}, {summary.sets} sets, at most {summary.steps} strides",
+    stage = f" (stage {summary.start_stage})" if summary.start_stage else ""
+    lines = [
+        f"trials: {summary.trials} from {start}{stage}, policy {summary.policy}, {summary.sets} sets, at most {summary.steps} strides",
         f"noise: {noise}, seed {summary.seed}",
         f"outcomes: {counts}",
         f"success rate: {summary.success_rate:.3f} ({goal} of {summary.trials} reach G)",
         f"strides to G: {strides}",
         f"worst margin: {margin}",
     ]
+    if summary.hit_counts:
+        lines.insert(3, "obstacles hit: " + ", ".join(f"{name} {count}" for name, count in summary.hit_counts.items()))
+    return lines
 
 
 def _numbers(text: str, option: str, names) -> list[float]:
@@ -670,8 +802,10 @@ def _numbers(text: str, option: str, names) -> list[float]:
     return list(parse_vector(parts, len(names), bad, text=True))
 
 
-def _stride_line(stride, names) -> str:
+def _stride_line(stride, names, course: bool = False) -> str:
     state = " ".join(f"{name}={value:.4f}" for name, value in zip(names, stride.state))
+    if course:
+        state = f"stage={stride.stage} {state}"
     steps = "-" if stride.steps is None else str(stride.steps)
     if stride.u is None:
         u = "-"
@@ -693,29 +827,36 @@ def _is_number(token: str) -> bool:
 
 @app.command()
 def plot(
-    result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
+    result_file: Path = typer.Argument(..., metavar="RESULT", help="A result file (.h5) written by navreach compute."),
     output: Path | None = typer.Option(
-        None, "-o", "--output", help="The figure: .png, .pdf or .svg. Default: <stem>.png here (<stem>-vs-<other stem>.png with --compare)."
+        None, "-o", "--output", metavar="FIGURE|-",
+        help="The figure: .png, .pdf or .svg; - writes the image to standard output. Default: <stem>.png here (<stem>-vs-<other stem>.png with --compare).",
+    ),
+    image_format: ImageFormat | None = typer.Option(
+        None, "--format", help="The image format, whatever the suffix of -o. Default: from the suffix; png for -."
     ),
     kind: FigureKind | None = typer.Option(None, "--kind", help="funnel, sagittal or both. Default: both for a hopper, else funnel; funnel only with --compare."),
-    runs: list[Path] | None = typer.Option(None, "--run", help="A run written by navreach simulate -o, drawn on top (repeatable)."),
+    runs: list[Path] | None = typer.Option(None, "--run", metavar="RUN.json", help="A run written by navreach simulate -o, drawn on top (repeatable)."),
     compare: Path | None = typer.Option(
-        None, "--compare", help="A second result file: its funnel beside the first, same axes and colours of k (nominal vs robust, say)."
+        None, "--compare", metavar="OTHER.h5", help="A second result file: its funnel beside the first, same axes and colours of k (nominal vs robust, say)."
     ),
     compare_runs: list[Path] | None = typer.Option(
-        None, "--compare-run", help="A run drawn on the --compare panel (repeatable); --run goes on the first."
+        None, "--compare-run", metavar="RUN.json", help="A run drawn on the --compare panel (repeatable); --run goes on the first."
     ),
-    max_k: int | None = typer.Option(None, "--max-k", min=1, help="Draw the bands P_k only up to this k."),
+    max_k: int | None = typer.Option(None, "--max-k", metavar="K", min=1, help="Draw the bands P_k only up to this k."),
     outlines: bool = typer.Option(False, "--outlines", help="Draw the outlines of the overlapping R_k instead of the P_k."),
     labels: bool = typer.Option(True, "--labels/--no-labels", help="Write k inside each band."),
-    dpi: int | None = typer.Option(None, "--dpi", min=10, max=1200, help="Resolution of a PNG (default 100) and of an animation (default 60)."),
+    dpi: int | None = typer.Option(None, "--dpi", metavar="N", min=10, max=1200, help="Resolution of a PNG (default 100) and of an animation (default 60)."),
     animate: Path | None = typer.Option(
         None, "--animate", metavar="RUN.gif|RUN.mp4",
         help="Animate the --run runs: the sagittal hops and the apex state stepping down the bands, and x against time. With -o the figure is written too.",
     ),
 ) -> None:
-    """Draw the apex-plane funnel and the sagittal-plane figure of a result, or the funnels
-    of two results side by side (--compare), or animate runs (--animate)."""
+    """Draw the funnel and the sagittal figure of a result, two funnels, or an animation.
+
+    The apex-plane funnel and the sagittal-plane figure of a result, or the funnels of two
+    results side by side (--compare), or runs animated (--animate).
+    """
     from .plotting import save_animation, save_figure
     from .runs import read_run
 
@@ -730,25 +871,39 @@ def plot(
             raise typer.BadParameter("needs --run RUN.json, the run to move", param_hint="--animate")
         if output is None and kind is not None:
             raise typer.BadParameter("chooses the figure of -o, and --animate without -o writes no figure", param_hint="--kind")
-    default = f"{result_file.stem}-vs-{compare.stem}.png" if compare is not None else f"{result_file.stem}.png"
+    _refuse_stdout(animate, "an animation is written to a .gif or .mp4 file", "--animate")
+    streamed = is_stdout(output)
+    fmt = image_format.value if image_format is not None else (ImageFormat.PNG.value if streamed else None)
+    if streamed and fmt in (ImageFormat.PNG.value, ImageFormat.PDF.value):
+        _refuse_terminal(f"{str(fmt).upper()} bytes", "-o/--output")
+    given = output.suffix.lower() if output is not None and not streamed else ""
+    if image_format is not None and given in (".png", ".pdf", ".svg") and given != f".{fmt}":
+        raise typer.BadParameter(f"{fmt} does not match the suffix of {output}; leave --format out or change the suffix", param_hint="--format")
+    suffix = f".{fmt}" if fmt is not None else ".png"
+    default = f"{result_file.stem}-vs-{compare.stem}{suffix}" if compare is not None else f"{result_file.stem}{suffix}"
     target = output if output is not None else (Path(default) if animate is None else None)
     options = {"max_k": max_k, "outlines": outlines, "label_bands": labels}
+    report = _reporter(streamed)
 
     def action() -> None:
         inputs = [result_file, *([compare] if compare is not None else []), *(runs or []), *(compare_runs or [])]
-        refuse_inputs_as_outputs([p for p in (target, animate) if p is not None], inputs)
+        written = [p for p in (target, animate) if p is not None]
+        refuse_inputs_as_outputs(written, inputs)
+        for path in written:
+            check_output_folder(path)
         result = _read_one_obstacle(result_file, "plot")
         other = _read_one_obstacle(compare, "plot") if compare is not None else None
         loaded = [read_run(path) for path in runs or []]
         loaded_other = [read_run(path) for path in compare_runs or []]
         if target is not None:
             figure = None if kind is None else kind.value
-            save_figure(result, target, figure, loaded, 100 if dpi is None else dpi, other, loaded_other, **options)
+            save_figure(result, target, figure, loaded, 100 if dpi is None else dpi, other, loaded_other, fmt, **options)
             both = f"{result_file} and {compare}" if compare is not None else f"{result_file}"
-            out.print(f"{result.scenario.name}: {both} -> {target}", markup=False)
+            shown = f"standard output ({fmt})" if streamed else target
+            report.print(f"{result.scenario.name}: {both} -> {shown}", markup=False)
         if animate is not None:
             info = _animate_with_progress(save_animation, result, animate, loaded, dpi, options)
-            out.print(f"{result.scenario.name}: {result_file} -> {animate} ({info.frames} frames, {info.seconds:.1f} s)", markup=False)
+            report.print(f"{result.scenario.name}: {result_file} -> {animate} ({info.frames} frames, {info.seconds:.1f} s)", markup=False)
 
     _run(action)
 
@@ -765,16 +920,19 @@ def _animate_with_progress(save_animation, result, target: Path, runs, dpi: int 
 
 @app.command()
 def export(
-    result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
+    result_file: Path = typer.Argument(..., metavar="RESULT", help="A result file (.h5) written by navreach compute."),
     output: Path | None = typer.Option(
-        None, "-o", "--output", help="The file; - writes to standard output. Default: <stem>.<format> here."
+        None, "-o", "--output", metavar="FILE|-", help="The file; - writes to standard output. Default: <stem>.<format> here."
     ),
     fmt: ExportFormat | None = typer.Option(
         None, "--format", help="json (any dimension), csv or geojson (planar states). Default: from the suffix of -o (.json, .csv, .geojson); json for - or no -o."
     ),
 ) -> None:
-    """Write every set of a result as polygons for other tools: D, G, O, each R_k and P_k
-    (robust: C_k, E_k and P_k), with k and the piece's index (docs/export-formats.md)."""
+    """Write every set of a result as polygons for other tools (JSON, CSV, GeoJSON).
+
+    D, G, O, each R_k and P_k (robust: C_k, E_k and P_k), with k and the piece's index
+    (docs/export-formats.md).
+    """
     from .export import SUFFIXES, export_sets
 
     if fmt is not None:
@@ -792,7 +950,10 @@ def export(
     def action() -> None:
         if not streamed:
             refuse_inputs_as_outputs([target], [result_file])
-        result = _read_one_obstacle(result_file, "export")
+            check_output_folder(target)
+        from .store import read_result
+
+        result = read_result(result_file)
         count = export_sets(result, target, chosen)
         if not streamed:
             pieces = f"{count} piece" + ("" if count == 1 else "s")
@@ -803,16 +964,22 @@ def export(
 
 @app.command("export-firmware")
 def export_firmware(
-    result_file: Path = typer.Argument(..., help="A result file written by navreach compute."),
-    output: Path = typer.Option(..., "-o", "--output", help="The folder for <prefix>.h, <prefix>.c and <prefix>_report.json."),
-    prefix: str = typer.Option("navreach", "--prefix", help="Prefix of every C symbol and file name (lower-case letters, digits and single underscores, starting with a letter; at most 23 characters)."),
+    result_file: Path = typer.Argument(..., metavar="RESULT", help="A result file (.h5) written by navreach compute."),
+    output: Path = typer.Option(..., "-o", "--output", metavar="DIR", help="The folder for <prefix>.h, <prefix>.c and <prefix>_report.json (made if missing)."),
+    prefix: str = typer.Option(
+        "navreach", "--prefix", metavar="NAME", help="Prefix of every C symbol and file name (lower-case letters, digits and single underscores, starting with a letter; at most 23 characters)."
+    ),
     precision: Precision = typer.Option(Precision.FLOAT, "--precision", help="Arithmetic of the generated C: float or double."),
 ) -> None:
     """Write the sets and the robust controller as a self-contained C99 module."""
     from .firmware import export_firmware as _export
 
+    _refuse_stdout(output, "the firmware is several files (<prefix>.h, <prefix>.c, <prefix>_report.json) in a folder")
+
     def action() -> None:
-        refuse_inputs_as_outputs([output / f"{prefix}{end}" for end in (".h", ".c", "_report.json")], [result_file])
+        targets = [output / f"{prefix}{end}" for end in (".h", ".c", "_report.json")]
+        refuse_inputs_as_outputs(targets, [result_file])
+        check_output_folder(targets[0])
         result = _read_one_obstacle(result_file, "export-firmware")
         done = _export(result, output, prefix=prefix, precision=precision.value)
         out.print(f"{done.summary()} -> {output}", markup=False)
