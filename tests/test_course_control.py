@@ -15,6 +15,8 @@ import math
 import numpy as np
 import pytest
 import yaml
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 from navreach.control import (
     COURSE_REGIONS,
@@ -253,3 +255,39 @@ def test_float_and_exact_agree_on_course_states_away_from_boundaries(course_of) 
         u_fast = robust_course_control(fast, int(S[i]), X[i]).u
         u_exact = robust_course_control(exact, int(S[i]), X[i]).u
         assert u_fast == pytest.approx(u_exact, abs=1e-6)
+
+
+# -- batches -------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name, mode", [("course", "float"), ("tiny-course", "exact")])
+@settings(max_examples=10)
+@given(data=st.data())
+def test_course_batches_give_the_per_state_relation_and_choice(course_of, name: str, mode: str, data: st.DataObject) -> None:
+    """course_relations and choose_course_controls on a shuffled batch of states of every
+    stage give each state exactly what course_relation and choose_course_control give."""
+    from navreach import control
+
+    course = course_of(COURSE_YAML if name == "course" else as_course(TINY_YAML), mode)
+    lo, hi = (np.asarray(v, dtype=np.float64) for v in course.problem.domain.box)
+    n = len(course.problem.stages)
+    rows = data.draw(st.lists(st.tuples(st.floats(float(lo[0]), float(hi[0])), st.floats(float(lo[1]), float(hi[1])), st.integers(0, n - 1)), min_size=1, max_size=25))
+    X = np.array([r[:2] for r in rows], dtype=np.float64)
+    S = np.array([r[2] for r in rows], dtype=np.int64)
+    classes = classify_course_states(course, S, X)
+    reach = np.flatnonzero(classes.regions == "reachable")
+    assume(len(reach) > 0)
+    K, leaps = classes.steps[reach], classes.next_stages[reach] > classes.stages[reach]
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(control, "BATCH_CHUNK", data.draw(st.sampled_from([1, 2, 4096])))
+        relations, flags = control.course_relations(course, S[reach], X[reach], K, leaps)
+        choices = control.choose_course_controls(course, S[reach], X[reach], K, flags, relations)
+    for j, i in enumerate(reach.tolist()):
+        q, s, k = X[i].tolist(), int(S[i]), int(classes.steps[i])
+        relation, leap = course_relation(course, s, q, k, bool(leaps[j]))
+        assert (relations[j], bool(flags[j])) == (relation, leap)
+        if not relation:
+            assert choices.u[j] is None
+            continue
+        one = choose_course_control(course, s, q, k, leap, relation)
+        assert (choices.u[j], float(choices.margin[j])) == (one.u, one.margin)

@@ -80,6 +80,7 @@ __all__ = [
     "choose_control",
     "choose_controls",
     "choose_course_control",
+    "choose_course_controls",
     "classify_course_state",
     "classify_course_states",
     "classify_state",
@@ -89,6 +90,7 @@ __all__ = [
     "course_boundary_distance",
     "course_boundary_segments",
     "course_relation",
+    "course_relations",
     "course_stages",
     "planar_choices",
     "robust_control",
@@ -1122,3 +1124,81 @@ def _inside_union(result: ReachResult | CourseResult, pieces: Sequence[Any], X: 
         strict |= worst >= 0.0
         loose |= worst >= -SHARED_FACET_TOL
     return strict | (loose & (d > SHARED_FACET_TOL))
+
+
+def course_relations(result: CourseResult, stages: Any, states: Any, steps: Any, leaps: Any) -> tuple[list[list], np.ndarray]:
+    """:func:`course_relation` of every state (row of *states*) of a course, all at once.
+
+    *stages*, *steps* and *leaps* give each state's stage s, ``min J = k >= 1`` and
+    whether it is a leap state (from :func:`classify_course_states`).  The states that
+    share a target (s, k and the leap flag) are answered together, as
+    :func:`control_relations` does.
+
+    Returns
+    -------
+    tuple
+        The relations, and per state whether its relation's target is the next stage's
+        (the flag :func:`course_relation` returns).
+    """
+    X = np.asarray(states, dtype=np.float64).reshape(-1, result.problem.system.n)
+    S = np.asarray(stages, dtype=np.int64).reshape(-1)
+    ks = np.asarray(steps, dtype=np.int64).reshape(-1)
+    flags = np.asarray(leaps, dtype=bool).reshape(-1).copy()
+    out: list[list] = [[] for _ in range(len(X))]
+    if result.problem.system.m != 1:
+        for i, (q, s, k, leap) in enumerate(zip(X.tolist(), S.tolist(), ks.tolist(), flags.tolist())):
+            out[i], flags[i] = course_relation(result, s, q, k, leap)
+        return out, flags
+    last = len(result.problem.stages) - 1
+    keys = np.stack([S, ks, flags.astype(np.int64)], axis=1)
+    for s, k, leap in np.unique(keys, axis=0).tolist():
+        group = np.flatnonzero((S == s) & (ks == k) & (flags == bool(leap)))
+        for lo in range(0, len(group), BATCH_CHUNK):
+            part = group[lo : lo + BATCH_CHUNK]
+            relations = _relations_into(result, X[part], _course_target(result, s, k, bool(leap)).union)
+            empty = [j for j, relation in enumerate(relations) if not relation]
+            if empty and s < last and not result.problem.arith.exact:
+                # As course_relation: a state at the rounding boundary of L_s takes the
+                # relation into the other part's target when its own is empty.
+                other = _relations_into(result, X[part[empty]], _course_target(result, s, k, not leap).union)
+                for j, relation in zip(empty, other):
+                    if relation:
+                        relations[j] = relation
+                        flags[part[j]] = not leap
+            for i, relation in zip(part.tolist(), relations):
+                out[i] = relation
+    return out, flags
+
+
+def choose_course_controls(result: CourseResult, stages: Any, states: Any, steps: Any, leaps: Any, relations: Sequence[list]) -> ControlChoices:
+    """:func:`choose_course_control` of every state of a course, all at once.
+
+    The arguments are those of :func:`course_relations` with the flags and relations it
+    returns; a state whose relation is empty gets no control (None).
+    """
+    pb = result.problem
+    X = np.asarray(states, dtype=np.float64).reshape(-1, pb.system.n)
+    S = np.asarray(stages, dtype=np.int64).reshape(-1)
+    ks = np.asarray(steps, dtype=np.int64).reshape(-1)
+    flags = np.asarray(leaps, dtype=bool).reshape(-1)
+    us: list = [None] * len(X)
+    margins = np.full(len(X), math.nan)
+    todo = np.array([i for i, relation in enumerate(relations) if relation], dtype=np.intp)
+    if not (pb.system.m == 1 and pb.system.n == 2):
+        for i in todo.tolist():
+            choice = choose_course_control(result, int(S[i]), X[i].tolist(), int(ks[i]), bool(flags[i]), relations[i])
+            us[i], margins[i] = choice.u, choice.margin
+        return ControlChoices(us, margins)
+    if len(todo) == 0:
+        return ControlChoices(us, margins)
+    keys = np.stack([S[todo], ks[todo], flags[todo].astype(np.int64)], axis=1)
+    for s, k, leap in np.unique(keys, axis=0).tolist():
+        group = todo[(S[todo] == s) & (ks[todo] == k) & (flags[todo] == bool(leap))]
+        target = _course_target(result, s, k, bool(leap))
+        for lo in range(0, len(group), BATCH_CHUNK):
+            part = group[lo : lo + BATCH_CHUNK]
+            u, m = _planar_choices_into(result, X[part], target, [relations[i] for i in part.tolist()])
+            for i, ui in zip(part.tolist(), u.tolist()):
+                us[i] = ui
+            margins[part] = m
+    return ControlChoices(us, margins)

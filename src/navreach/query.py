@@ -25,11 +25,11 @@ from .control import (
     REGIONS,
     all_controls,
     choose_controls,
-    choose_course_control,
+    choose_course_controls,
     classify_course_states,
     classify_states,
     control_relations,
-    course_relation,
+    course_relations,
 )
 from .errors import QueryError
 from .result import CourseResult, ReachResult
@@ -178,25 +178,24 @@ def _answers(result: ReachResult, states: Any) -> Iterator[tuple[list, str, int 
 
 
 def _query_course(result: CourseResult, states: Any, stages: Any) -> list[StateReport]:
-    """:func:`query_states` for an obstacle course."""
+    """:func:`query_states` for an obstacle course: the relations and robust choices of
+    the reachable states in batches per target, as for one obstacle."""
     rows = np.asarray(states, dtype=np.float64)
     classes = classify_course_states(result, stages, rows)
     rows = rows.reshape(len(classes), result.problem.system.n)
+    reach = np.flatnonzero(classes.regions == "reachable")
+    S, K = classes.stages[reach], classes.steps[reach]
+    relations, flags = course_relations(result, S, rows[reach], K, classes.next_stages[reach] > S)
+    choices = choose_course_controls(result, S, rows[reach], K, flags, relations)
     everything = all_controls(result)
+    controls: list = [None if region == "outside" else everything for region in classes.regions.tolist()]
+    us: list = [None] * len(rows)
+    for i, relation, u in zip(reach.tolist(), relations, choices.u):
+        controls[i], us[i] = relation, u
     reports = []
     for i, q in enumerate(rows.tolist()):
         state = classes[i]
-        u = None
-        if state.region == "outside":
-            controls = None
-        elif state.region == "reachable":
-            assert state.steps is not None
-            controls, leap = course_relation(result, state.stage, q, state.steps, state.leap)
-            if controls:
-                u = choose_course_control(result, state.stage, q, state.steps, leap, controls).u
-        else:
-            controls = everything
-        reports.append(StateReport(tuple(q), state.region, state.steps, controls, u, state.stage, state.next_stage))
+        reports.append(StateReport(tuple(q), state.region, state.steps, controls[i], us[i], state.stage, state.next_stage))
     return reports
 
 
