@@ -66,6 +66,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/query.py
 	$(BIN)/python bench/terrain.py
 	$(BIN)/python bench/sweep.py
+	$(BIN)/python bench/startup.py
 
 # The funnel and sagittal figures of every bundled scenario, with the navreach and
 # max-accel runs from its documented start, into figures/ (see docs/figures.md).  A

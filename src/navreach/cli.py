@@ -12,11 +12,10 @@ import sys
 import traceback
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import typer
 from rich.console import Console
-from rich.table import Table
 from typer.core import TyperGroup
 
 from ._version import __version__
@@ -25,6 +24,9 @@ from .errors import NavreachError, QueryError
 from .files import Interrupted, check_output_folder, interruption, is_stdout, note_interruption, refuse_inputs_as_outputs
 from .limits import MAX_SEED, MAX_STEPS, MAX_STRIDES, MAX_TRIALS, MAX_WORKERS
 from .vectors import Flaw, VectorFlaw, parse_vector
+
+if TYPE_CHECKING:
+    from rich.table import Table
 
 #: Exit codes besides 0: a user's error, a usage error, a bug (navreach's own), and
 #: interruptions, 128 + the signal's number as shells report them.
@@ -383,6 +385,8 @@ def _stop_reason(result) -> str:
 
 
 def _sets_table(result) -> Table:
+    from rich.table import Table
+
     table = Table(box=None, pad_edge=False)
     measure = "area" if result.problem.system.n == 2 else "volume"
     # A robust result's R holds the cumulative C_k; E_k = C_k (-) W is where controls land.
@@ -402,6 +406,8 @@ def _sets_table(result) -> Table:
 
 
 def _stage_table(stage) -> Table:
+    from rich.table import Table
+
     table = Table(box=None, pad_edge=False)
     for col in ["k", "R pieces", "R area", "P pieces", "P area", "P vertices"]:
         table.add_column(col, justify="right")
@@ -547,13 +553,13 @@ def validate(
 ) -> None:
     """Check scenario files without computing anything."""
     from .heights import scenario_warnings
-    from .problem import check_problem
+    from .precheck import check_scenario_sets
     from .scenario import load_scenario
 
     def action() -> None:
         for path in scenarios:
             scenario = load_scenario(path)
-            check_problem(scenario)
+            check_scenario_sets(scenario)
             for warning in scenario_warnings(scenario):
                 err.print(f"navreach: warning: {scenario.source}: {warning}", markup=False)
             if as_json:
@@ -625,7 +631,7 @@ def query(
     as they are computed.  For an obstacle course each row also has the state's stage and
     the stage of the next apex, and steps count the strides to the end of the course.
     """
-    from .query import iter_points_csv, iter_staged_points_csv, query_states
+    from .query import iter_points_csv, iter_staged_points_csv, query_lines
 
     for token in state or []:
         if token.startswith("-") and not _is_number(token):
@@ -656,7 +662,7 @@ def query(
         for rows, stages, from_file in chunks:
             if from_file and stage is not None:
                 raise QueryError(f"{points}: line 1: the file has a stage column: give --stage or the column, not both")
-            lines = [json.dumps(report.to_json(), allow_nan=False) for report in query_states(result, rows, stages)]
+            lines = query_lines(result, rows, stages)
             if lines:
                 sys.stdout.write("\n".join(lines) + "\n")
                 sys.stdout.flush()

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import os
 import stat
 import sys
@@ -23,12 +24,12 @@ from .control import (
     COURSE_REGIONS,
     REGIONS,
     all_controls,
-    choose_control,
-    choose_course_control,
+    choose_controls,
+    choose_course_controls,
     classify_course_states,
     classify_states,
-    control_relation,
-    course_relation,
+    control_relations,
+    course_relations,
 )
 from .errors import QueryError
 from .result import CourseResult, ReachResult
@@ -42,6 +43,7 @@ __all__ = [
     "StateReport",
     "iter_points_csv",
     "iter_staged_points_csv",
+    "query_lines",
     "query_states",
     "read_points_csv",
 ]
@@ -109,8 +111,8 @@ class StateReport:
 def query_states(result: ReachResult | CourseResult, states: Any, stages: Any = None) -> list[StateReport]:
     """Classify each state (row of *states*) and give its control relation and robust u.
 
-    The states are classified together (:func:`navreach.control.classify_states`); the
-    relation and the robust choice are then computed for each reachable state.  For an
+    The states are classified, and the reachable ones get their relations and robust
+    choices, in batches (the same answers as state by state, many times faster).  For an
     obstacle course each state is of a stage, *stages* (one integer for all, or one per
     state; default 0), and the relation and u are those of the stage
     (:func:`navreach.control.course_relation`).  A one-obstacle result has the one stage
@@ -124,56 +126,83 @@ def query_states(result: ReachResult | CourseResult, states: Any, stages: Any = 
     """
     if isinstance(result, CourseResult):
         return _query_course(result, states, 0 if stages is None else stages)
+    _one_stage(result, stages)
+    return [StateReport(tuple(q), region, steps, controls, u) for q, region, steps, controls, u in _answers(result, states)]
+
+
+def query_lines(result: ReachResult | CourseResult, states: Any, stages: Any = None) -> list[str]:
+    """The JSON line ``navreach query`` prints for each state (row of *states*).
+
+    ``json.dumps(report.to_json(), allow_nan=False)`` of each :func:`query_states`
+    report; for a one-obstacle result made without the report objects (the fast path of
+    ``navreach query --points``).
+
+    Raises
+    ------
+    QueryError
+        As :func:`query_states`.
+    """
+    encode = json.JSONEncoder(allow_nan=False).encode
+    if isinstance(result, CourseResult):
+        return [encode(report.to_json()) for report in query_states(result, states, stages)]
+    _one_stage(result, stages)
+    return [
+        encode({"state": q, "region": region, "steps": steps, "controls": controls, "u": list(u) if isinstance(u, tuple) else u})
+        for q, region, steps, controls, u in _answers(result, states)
+    ]
+
+
+def _one_stage(result: ReachResult, stages: Any) -> None:
     if stages is not None and np.any(np.asarray(stages) != 0):
         raise QueryError(f"scenario {result.scenario.name!r} has one obstacle: its only stage is 0")
+
+
+def _answers(result: ReachResult, states: Any) -> Iterator[tuple[list, str, int | None, list | None, Any]]:
+    """``(state, region, steps, controls, u)`` of each state, as :class:`StateReport` has
+    them: classified, and the reachable ones given their relations and robust choices, in
+    batches (:func:`navreach.control.control_relations`,
+    :func:`~navreach.control.choose_controls`), the same numbers as state by state."""
     rows = np.asarray(states, dtype=np.float64)
     classes = classify_states(result, rows)
     rows = rows.reshape(len(classes), result.problem.system.n)
+    reachable = np.flatnonzero(classes.regions == "reachable")
+    relations = control_relations(result, rows[reachable], classes.steps[reachable])
+    choices = choose_controls(result, rows[reachable], classes.steps[reachable], relations)
     everything = all_controls(result)
-    reports = []
-    for i, q in enumerate(rows.tolist()):
-        region, steps = classes[i]
-        u = None
-        if region == "outside":
-            controls = None
-        elif region == "reachable":
-            assert steps is not None
-            _, controls = control_relation(result, q, steps)
-            if controls:
-                u = choose_control(result, q, steps, controls).u
-        else:
-            controls = everything
-        reports.append(StateReport(tuple(q), region, steps, controls, u))
-    return reports
+    controls: list = [None if region == "outside" else everything for region in classes.regions.tolist()]
+    us: list = [None] * len(rows)
+    for i, relation, u in zip(reachable.tolist(), relations, choices.u):
+        controls[i], us[i] = relation, u
+    steps = [k if k >= 0 else None for k in classes.steps.tolist()]
+    return zip(rows.tolist(), classes.regions.tolist(), steps, controls, us)
 
 
 def _query_course(result: CourseResult, states: Any, stages: Any) -> list[StateReport]:
-    """:func:`query_states` for an obstacle course."""
+    """:func:`query_states` for an obstacle course: the relations and robust choices of
+    the reachable states in batches per target, as for one obstacle."""
     rows = np.asarray(states, dtype=np.float64)
     classes = classify_course_states(result, stages, rows)
     rows = rows.reshape(len(classes), result.problem.system.n)
+    reach = np.flatnonzero(classes.regions == "reachable")
+    S, K = classes.stages[reach], classes.steps[reach]
+    relations, flags = course_relations(result, S, rows[reach], K, classes.next_stages[reach] > S)
+    choices = choose_course_controls(result, S, rows[reach], K, flags, relations)
     everything = all_controls(result)
+    controls: list = [None if region == "outside" else everything for region in classes.regions.tolist()]
+    us: list = [None] * len(rows)
+    for i, relation, u in zip(reach.tolist(), relations, choices.u):
+        controls[i], us[i] = relation, u
     reports = []
     for i, q in enumerate(rows.tolist()):
         state = classes[i]
-        u = None
-        if state.region == "outside":
-            controls = None
-        elif state.region == "reachable":
-            assert state.steps is not None
-            controls, leap = course_relation(result, state.stage, q, state.steps, state.leap)
-            if controls:
-                u = choose_course_control(result, state.stage, q, state.steps, leap, controls).u
-        else:
-            controls = everything
-        reports.append(StateReport(tuple(q), state.region, state.steps, controls, u, state.stage, state.next_stage))
+        reports.append(StateReport(tuple(q), state.region, state.steps, controls[i], us[i], state.stage, state.next_stage))
     return reports
 
 
 #: Rows of a points file read, classified and answered at a time: ``navreach query
 #: --points`` prints each chunk's answers before it reads the next, so memory stays bounded
 #: and the first answers come at once, whatever the file's length.
-POINTS_CHUNK = 4096
+POINTS_CHUNK = 32768
 
 
 def read_points_csv(path: str | Path, state_names: Sequence[str]) -> np.ndarray:
@@ -246,6 +275,10 @@ def _read_points(
     with handle:
         reader = csv.reader(handle)
         lineno = 1
+        rows: list[list[str]] = []
+        lines: list[int] = []
+        stages: list[int] = []
+        order: list[int] = []
         try:
             header = next(reader, None)
             if header is None:
@@ -255,36 +288,60 @@ def _read_points(
             if stage_at is not None:
                 names = names[:stage_at] + names[stage_at + 1 :]
             order = _columns(label, names, state_names, stage_count is not None)
-            rows: list[list[float]] = []
-            stages: list[int] = []
             for lineno, row in enumerate(reader, start=2):
-                if not row or all(not c.strip() for c in row):
+                if not row or (not row[0].strip() and all(not c.strip() for c in row)):
                     continue
                 if stage_at is not None:
                     assert stage_count is not None
-                    if len(row) != len(state_names) + 1:
-                        raise QueryError(f"{label}: line {lineno}: expected {len(state_names) + 1} values, got {len(row)}")
-                    stages.append(_stage_value(label, lineno, row[stage_at], stage_count))
+                    try:
+                        if len(row) != len(state_names) + 1:
+                            raise QueryError(f"{label}: line {lineno}: expected {len(state_names) + 1} values, got {len(row)}")
+                        stages.append(_stage_value(label, lineno, row[stage_at], stage_count))
+                    except QueryError:
+                        _chunk_values(label, rows, lines, state_names, order)  # a bad row before it is reported first
+                        raise
                     row = row[:stage_at] + row[stage_at + 1 :]
-
-                def bad(flaw: VectorFlaw, lineno: int = lineno, row: list[str] = row) -> QueryError:
-                    if flaw.kind is Flaw.LENGTH:
-                        return QueryError(f"{label}: line {lineno}: expected {len(state_names)} values, got {len(row)}")
-                    if flaw.kind is Flaw.NOT_A_NUMBER:
-                        return QueryError(f"{label}: line {lineno}: not a number: {','.join(row)[:200]}")
-                    return QueryError(f"{label}: line {lineno}: values must be finite")
-
-                values = parse_vector(row, len(state_names), bad, text=True)
-                rows.append([values[j] for j in order])
+                rows.append(row)
+                lines.append(lineno)
                 if len(rows) == chunk:
-                    yield np.array(rows, dtype=np.float64), (np.array(stages, dtype=np.int64) if stage_at is not None else None)
-                    rows, stages = [], []
+                    yield _chunk_values(label, rows, lines, state_names, order), (np.array(stages, dtype=np.int64) if stage_at is not None else None)
+                    rows, lines, stages = [], [], []
             if rows:
-                yield np.array(rows, dtype=np.float64), (np.array(stages, dtype=np.int64) if stage_at is not None else None)
+                yield _chunk_values(label, rows, lines, state_names, order), (np.array(stages, dtype=np.int64) if stage_at is not None else None)
         except csv.Error as exc:
+            _chunk_values(label, rows, lines, state_names, order)  # a bad row before it is reported first
             raise QueryError(f"{label}: line {lineno + 1}: not CSV: {exc}") from None
         except UnicodeDecodeError as exc:
+            _chunk_values(label, rows, lines, state_names, order)
             raise QueryError(f"{label}: cannot read points file: not UTF-8 text ({exc.reason})") from None
+
+
+def _chunk_values(label: str, rows: list[list[str]], lines: list[int], state_names: Sequence[str], order: list[int]) -> np.ndarray:
+    """The numbers of a chunk of points-file rows, in state order, as a float array.
+
+    Each field is read with ``float`` and must be finite, as :func:`parse_vector` reads
+    text; a whole chunk is converted at once, and only a chunk with a bad row goes
+    through the row-by-row check that names the first bad line.
+    """
+    n = len(state_names)
+    if all(len(row) == n for row in rows):
+        try:
+            values = np.array([float(v) for row in rows for v in row], dtype=np.float64).reshape(len(rows), n)
+        except ValueError:
+            values = None
+        if values is not None and np.isfinite(values).all():
+            return np.ascontiguousarray(values[:, order])
+    for lineno, row in zip(lines, rows):
+
+        def bad(flaw: VectorFlaw, lineno: int = lineno, row: list[str] = row) -> QueryError:
+            if flaw.kind is Flaw.LENGTH:
+                return QueryError(f"{label}: line {lineno}: expected {n} values, got {len(row)}")
+            if flaw.kind is Flaw.NOT_A_NUMBER:
+                return QueryError(f"{label}: line {lineno}: not a number: {','.join(row)[:200]}")
+            return QueryError(f"{label}: line {lineno}: values must be finite")
+
+        parse_vector(row, n, bad, text=True)
+    raise AssertionError("a chunk that float() refuses has a row that parse_vector refuses")
 
 
 def _columns(label: str, header: list[str], state_names: Sequence[str], staged: bool = False) -> list[int]:

@@ -69,6 +69,13 @@ CANDIDATE_SLACK
     discriminants as zero, and keeps boundary segments up to this much beyond the pruning
     bound.  Each of these can only add candidates, all of which are evaluated, so the
     slack never makes the choice worse; it keeps rounding from losing a real one.
+DISC_TOL
+    The largest disc inside a convex polygon (where a figure writes a band's k,
+    ``geometry.planar.inscribed_disc``) is found among the solutions of every three of
+    its edge equations: three edges whose system has a determinant below this are taken
+    as having no common solution, a solution may exceed an edge by this much (relative to
+    the polygon's size) for rounding, and radii within this of the best are equally
+    good.  It places a label; nothing computed depends on it.
 EXACT_FILTER
     Not a tolerance of any result: exact mode still decides every sign exactly.  When it
     needs the signs of many slacks ``b - a . v`` (the region difference), it evaluates
@@ -131,6 +138,7 @@ TERRAIN_LENGTH_TOL: float = 1e-9
 TERRAIN_HULL_TOL: float = 1e-9
 HEIGHT_TOL: float = 1e-9
 SWEEP_STEP_TOL: float = 1e-9
+DISC_TOL: float = 1e-12
 
 __all__ = [
     "INTERIOR_TOL",
@@ -149,4 +157,5 @@ __all__ = [
     "TERRAIN_HULL_TOL",
     "HEIGHT_TOL",
     "SWEEP_STEP_TOL",
+    "DISC_TOL",
 ]
