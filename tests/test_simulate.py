@@ -390,9 +390,10 @@ def test_cli_simulate_usage_and_file_errors(h5: dict, tmp_path: Path) -> None:
     assert invoke("simulate", h5["gap"], "--start", "0,0", "--seed", "-1").exit_code == 2
     missing = tmp_path / "none.h5"
     assert_error(invoke("simulate", missing, "--start", "0,0"), f"{missing}: no such file")
+    (tmp_path / "no").write_text("x", encoding="utf-8")
     assert_error(
         invoke("simulate", h5["gap"], "--start", "1.15,0.6", "-o", tmp_path / "no" / "run.json"),
-        "does not exist",
+        "is a file, not a folder",
     )
 
 

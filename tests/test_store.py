@@ -273,11 +273,18 @@ def test_os_error_becomes_navreach_error(tmp_path: Path, float_result: ReachResu
     assert _leftovers(tmp_path, set()) == []
 
 
-def test_missing_folder(tmp_path: Path, float_result: ReachResult) -> None:
+def test_missing_folder_is_made(tmp_path: Path, float_result: ReachResult) -> None:
+    path = tmp_path / "nowhere" / "r.h5"
+    write_result(float_result, path)
+    assert read_result(path) == float_result
+
+
+def test_a_file_where_the_folder_should_be(tmp_path: Path, float_result: ReachResult) -> None:
+    (tmp_path / "nowhere").write_text("x", encoding="utf-8")
     path = tmp_path / "nowhere" / "r.h5"
     with pytest.raises(NavreachError) as info:
         write_result(float_result, path)
-    assert str(info.value) == f"{path}: cannot write: folder {path.parent} does not exist"
+    assert str(info.value) == f"{path}: cannot write: {path.parent} is a file, not a folder"
 
 
 def test_overwrite_replaces_file(written: Path, exact_result: ReachResult) -> None:

@@ -215,7 +215,7 @@ def export_sets(result: ReachResult | CourseResult, path: str | os.PathLike[str]
     OptionError
         For an unknown format.
     NavreachError
-        For CSV or GeoJSON of a state that is not planar, a folder that does not exist or
+        For CSV or GeoJSON of a state that is not planar, a file where a folder of *path* should be, or
         a file that cannot be written; all of them before anything is written.
     """
     text, count = _render(result, fmt)

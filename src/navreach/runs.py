@@ -399,7 +399,7 @@ def write_run(run: Run, path: str | os.PathLike[str]) -> None:
     Raises
     ------
     NavreachError
-        When the folder does not exist or the file cannot be written.
+        When a file stands where a folder of *path* should be (missing folders are made), or the file cannot be written.
     """
     _write_json(run.to_json(), path)
 
@@ -410,7 +410,7 @@ def write_summary(summary: TrialSummary, path: str | os.PathLike[str]) -> None:
     Raises
     ------
     NavreachError
-        When the folder does not exist or the file cannot be written.
+        When a file stands where a folder of *path* should be, or the file cannot be written.
     """
     _write_json(summary.to_json(), path)
 

@@ -138,7 +138,7 @@ def write_result(result: ReachResult | CourseResult, path: str | os.PathLike[str
     Raises
     ------
     NavreachError
-        If the folder does not exist or the file cannot be written, or if the result
+        If a file stands where a folder of *path* should be (missing folders are made), the file cannot be written, or the result
         holds a value the format cannot store (not finite, too large for a float64, or an
         exact number with more than :data:`MAX_EXACT_DIGITS` digits).
     """
