@@ -1170,17 +1170,22 @@ def test_validate_a_course() -> None:
 @pytest.mark.parametrize(
     "command",
     [
-        ["plot", "{h5}", "-o", "{out}/c.png"],
         ["plot", "{tiny}", "--compare", "{h5}", "-o", "{out}/c.png"],
-        ["export-firmware", "{h5}", "-o", "{out}/fw"],
+        ["plot", "{h5}", "--run", "{run}", "--animate", "{out}/c.gif"],
     ],
-    ids=["plot", "plot-compare", "export-firmware"],
+    ids=["plot-compare", "plot-animate"],
 )
 def test_commands_not_yet_for_courses_refuse_them(tmp_path: Path, course_h5: Path, tiny_h5: Path, command: list[str]) -> None:
-    args = [a.format(h5=course_h5, tiny=tiny_h5, out=tmp_path) for a in command]
+    runs = tmp_path / "runs"
+    runs.mkdir()
+    run = runs / "course.json"
+    assert invoke("simulate", course_h5, "-o", run).exit_code == 0
+    out = tmp_path / "out"
+    out.mkdir()
+    args = [a.format(h5=course_h5, tiny=tiny_h5, out=out, run=run) for a in command]
     line = assert_error(invoke(*args), f"{course_h5}: navreach {command[0]} is not yet supported for courses")
     assert line.endswith("('course-gap-hurdle' is a course of 2 obstacles)")
-    assert list(tmp_path.iterdir()) == []
+    assert list(out.iterdir()) == []
 
 
 def test_query_a_course_by_stage(tmp_path: Path, course_h5: Path) -> None:

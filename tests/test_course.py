@@ -325,26 +325,13 @@ def test_float_and_exact_agree_on_the_bundled_course() -> None:
 # -- what is not yet supported ------------------------------------------------------------------
 
 
-def test_one_obstacle_functions_refuse_a_course() -> None:
-    from navreach.firmware import export_firmware
-
+def test_one_obstacle_accessors_refuse_a_course() -> None:
+    # A course has one direction and one obstacle per stage: the hopper's single ones are refused.
     course = course_result(COURSE_YAML, "float")
-    for call in (lambda: export_firmware(course, "unused"),):
-        with pytest.raises(UnsupportedError, match="not yet supported for courses"):
-            call()
     with pytest.raises(UnsupportedError, match="not yet supported for courses"):
         course.scenario.hopper.direction  # noqa: B018
     with pytest.raises(UnsupportedError, match="not yet supported for courses"):
         course.scenario.hopper.obstacle  # noqa: B018
-
-
-def test_plotting_refuses_a_course(tmp_path) -> None:
-    from navreach.plotting import save_figure
-
-    course = course_result(COURSE_YAML, "float")
-    with pytest.raises(UnsupportedError, match="plotting is not yet supported for courses"):
-        save_figure(course, tmp_path / "c.png")
-    assert not list(tmp_path.iterdir())
 
 
 def test_the_bundled_course_is_bundled() -> None:

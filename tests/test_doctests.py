@@ -20,6 +20,7 @@ MODULES = [
     "navreach.firmware.emulation",
     "navreach.firmware.template",
     "navreach.geometry.planar",
+    "navreach.terrain",
 ]
 
 

@@ -573,6 +573,41 @@ def validate(
     _run(action)
 
 
+@app.command()
+def terrain(
+    profile: Path = typer.Argument(..., metavar="PROFILE", help="A scan (.csv, header x,y) or a YAML file with a terrain key."),
+    hopper: Path = typer.Option(..., "--hopper", metavar="HOPPER.yaml", help="A hopper mapping (leg_length optional) and optional gravity; a scenario will do."),
+    output: Path = typer.Option(..., "-o", "--output", metavar="SCENARIO.yaml", help="The scenario or course to write."),
+    plot: Path | None = typer.Option(None, "--plot", metavar="FIG.png", help="Draw the profile, points, features and segments (.png, .pdf, .svg)."),
+    threshold: float = typer.Option(0.02, "--threshold", help="How far (m) the profile must leave the ground level to be an obstacle."),
+    direction: int = typer.Option(1, "--direction", help="sigma: 1 to cross forwards in x, -1 backwards."),
+    speed: float = typer.Option(1.5, "--speed", help="The apex speed bound of the domain (m/s); the ground run is a stride at it."),
+    max_steps: int = typer.Option(30, "--max-steps", min=1, max=MAX_STEPS, help="K of the written scenario."),
+    bin_width: float = typer.Option(0.02, "--bin-width", help="A scan's bin width in x (m)."),
+    quantile: float = typer.Option(0.9, "--quantile", help="A scan bin's height: this quantile of its returns."),
+    max_dropout: float = typer.Option(0.05, "--max-dropout", help="A scan's widest run of no returns (m) that is still ground."),
+) -> None:
+    """Find the obstacles of a terrain and write them as a scenario (one) or a course."""
+    from .terrain import ScanRule
+    from .terrain_scenario import write_terrain_scenario
+
+    def action() -> None:
+        rule = ScanRule(bin_width=bin_width, quantile=quantile, max_dropout=max_dropout)
+        made = write_terrain_scenario(
+            profile, hopper, output, plot, threshold=threshold, direction=direction, speed=speed, max_steps=max_steps, rule=rule
+        )
+        found = made.detection
+        report = err if is_stdout(output) else out  # the scenario itself may be on stdout
+        for feature in found.features:
+            report.print(feature.describe(found.apex_height, found.leg_length), markup=False)
+        kind = "course" if len(found.features) > 1 else "scenario"
+        report.print(f"{profile} -> {output} ({kind} of {len(found.features)} obstacle{'s' if len(found.features) != 1 else ''})", markup=False)
+        if plot is not None:
+            report.print(f"  figure -> {plot}", markup=False)
+
+    _run(action)
+
+
 @app.command(context_settings={"ignore_unknown_options": True})
 def query(
     result_file: Path = typer.Argument(..., metavar="RESULT", help="A result file (.h5) written by navreach compute."),
@@ -853,6 +888,7 @@ def plot(
     """
     from .plotting import save_animation, save_figure
     from .runs import read_run
+    from .store import read_result
 
     if compare_runs and compare is None:
         raise typer.BadParameter("needs --compare OTHER.h5, the result of the panel it is drawn on", param_hint="--compare-run")
@@ -885,7 +921,8 @@ def plot(
         refuse_inputs_as_outputs(written, inputs)
         for path in written:
             check_output_folder(path)
-        result = _read_one_obstacle(result_file, "plot")
+        # A course draws its stages; a comparison or an animation of one is refused.
+        result = read_result(result_file) if compare is None and animate is None else _read_one_obstacle(result_file, "plot")
         other = _read_one_obstacle(compare, "plot") if compare is not None else None
         loaded = [read_run(path) for path in runs or []]
         loaded_other = [read_run(path) for path in compare_runs or []]
@@ -965,8 +1002,10 @@ def export_firmware(
     ),
     precision: Precision = typer.Option(Precision.FLOAT, "--precision", help="Arithmetic of the generated C: float or double."),
 ) -> None:
-    """Write the sets and the robust controller as a self-contained C99 module."""
+    """Write the sets and the robust controller as a self-contained C99 module (for an
+    obstacle course: one controller per stage behind <prefix>_course_control)."""
     from .firmware import export_firmware as _export
+    from .store import read_result
 
     _refuse_stdout(output, "the firmware is several files (<prefix>.h, <prefix>.c, <prefix>_report.json) in a folder")
 
@@ -974,7 +1013,7 @@ def export_firmware(
         targets = [output / f"{prefix}{end}" for end in (".h", ".c", "_report.json")]
         refuse_inputs_as_outputs(targets, [result_file])
         check_output_folder(targets[0])
-        result = _read_one_obstacle(result_file, "export-firmware")
+        result = read_result(result_file)  # a course exports navreach_course_control
         done = _export(result, output, prefix=prefix, precision=precision.value)
         out.print(f"{done.summary()} -> {output}", markup=False)
 
