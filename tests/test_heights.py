@@ -17,7 +17,7 @@ from navreach.heights import ground_height, height_warnings, leg_length, terrain
 from navreach.plotting import mass_center_path, plot_sagittal
 from navreach.plotting.colors import policy_style
 from navreach.result import compute_reach
-from navreach.scenario import parse_scenario
+from navreach.scenario import load_scenario, parse_scenario
 from navreach.simulate import simulate
 
 from texts import SCENARIOS
@@ -55,7 +55,7 @@ def test_terrain_heights_and_the_ground() -> None:
 
 @pytest.mark.parametrize("path", sorted(SCENARIOS.glob("*.yaml")), ids=lambda p: p.stem)
 def test_the_bundled_scenarios_are_in_one_frame(path: Path) -> None:
-    assert height_warnings(parse_scenario(path.read_text(encoding="utf-8"))) == []
+    assert height_warnings(load_scenario(path)) == []
 
 
 def test_one_frame_moved_is_no_warning() -> None:
