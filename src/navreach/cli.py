@@ -585,13 +585,13 @@ def terrain(
     hopper: Path = typer.Option(..., "--hopper", metavar="HOPPER.yaml", help="A hopper mapping (leg_length optional) and optional gravity; a scenario will do."),
     output: Path = typer.Option(..., "-o", "--output", metavar="SCENARIO.yaml", help="The scenario or course to write."),
     plot: Path | None = typer.Option(None, "--plot", metavar="FIG.png", help="Draw the profile, points, features and segments (.png, .pdf, .svg)."),
-    threshold: float = typer.Option(0.02, "--threshold", help="How far (m) the profile must leave the ground level to be an obstacle."),
-    direction: int = typer.Option(1, "--direction", help="sigma: 1 to cross forwards in x, -1 backwards."),
-    speed: float = typer.Option(1.5, "--speed", help="The apex speed bound of the domain (m/s); the ground run is a stride at it."),
-    max_steps: int = typer.Option(30, "--max-steps", min=1, max=MAX_STEPS, help="K of the written scenario."),
-    bin_width: float = typer.Option(0.02, "--bin-width", help="A scan's bin width in x (m)."),
-    quantile: float = typer.Option(0.9, "--quantile", help="A scan bin's height: this quantile of its returns."),
-    max_dropout: float = typer.Option(0.05, "--max-dropout", help="A scan's widest run of no returns (m) that is still ground."),
+    threshold: float = typer.Option(0.02, "--threshold", metavar="T", help="How far (m) the profile must leave the ground level to be an obstacle."),
+    direction: int = typer.Option(1, "--direction", metavar="SIGMA", help="sigma: 1 to cross forwards in x, -1 backwards."),
+    speed: float = typer.Option(1.5, "--speed", metavar="V", help="The apex speed bound of the domain (m/s); the ground run is a stride at it."),
+    max_steps: int = typer.Option(30, "--max-steps", metavar="K", min=1, max=MAX_STEPS, help="K of the written scenario."),
+    bin_width: float = typer.Option(0.02, "--bin-width", metavar="WIDTH", help="A scan's bin width in x (m)."),
+    quantile: float = typer.Option(0.9, "--quantile", metavar="Q", help="A scan bin's height: this quantile of its returns."),
+    max_dropout: float = typer.Option(0.05, "--max-dropout", metavar="WIDTH", help="A scan's widest run of no returns (m) that is still ground."),
 ) -> None:
     """Find the obstacles of a terrain and write them as a scenario (one) or a course."""
     from .terrain import ScanRule
@@ -1030,11 +1030,11 @@ def export_firmware(
 def sweep(
     study: Path = typer.Argument(..., metavar="STUDY", help="A study file: a base scenario and axes over its keys (docs in navreach.sweep)."),
     output: Path = typer.Option(..., "-o", "--output", metavar="TABLE", help="The table, .parquet or .csv; rows already in it for the same scenarios are kept."),
-    workers: int | None = typer.Option(None, "--workers", min=1, max=MAX_WORKERS, help="Local worker processes. Default: one per core."),
+    workers: int | None = typer.Option(None, "--workers", metavar="N", min=1, max=MAX_WORKERS, help="Local worker processes. Default: one per core."),
     scheduler: str | None = typer.Option(None, "--scheduler", metavar="ADDRESS", help="A running dask.distributed scheduler (tcp://host:8786) instead of the local pool."),
     arithmetic: ArithmeticName = typer.Option(ArithmeticName.FLOAT, "--arithmetic", help="float or exact (GMP rationals)."),
     flush_seconds: float | None = typer.Option(
-        None, "--flush-seconds", min=0.0, max=3600.0, help="Write the table with the rows done so far at most this often (0: after every row). Default: 2 s."
+        None, "--flush-seconds", metavar="S", min=0.0, max=3600.0, help="Write the table with the rows done so far at most this often (0: after every row). Default: 2 s."
     ),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar and no summary."),
 ) -> None:
@@ -1081,11 +1081,11 @@ def plot_sweep(
     x: str = typer.Option(..., "--x", metavar="KEY", help="The axis across: a key path of the study, as in its table's columns."),
     y: str | None = typer.Option(None, "--y", metavar="KEY", help="The axis up (a heat map). Leave out for a line plot of the measure over --x."),
     measure: str = typer.Option(..., "--measure", metavar="NAME", help="A numeric column: area_winning, area_G, start0_steps, start0_margin, K, seconds, ..."),
-    output: Path | None = typer.Option(None, "-o", "--output", help="The figure: .png, .pdf or .svg. Default: <stem>-<measure>.png here."),
-    dpi: int = typer.Option(100, "--dpi", min=10, max=1200, help="Resolution of a PNG."),
-    title: str | None = typer.Option(None, "--title", help="The figure's title. Default: the measure, the table and how many scenarios are feasible."),
-    xlabel: str | None = typer.Option(None, "--xlabel", help="The label across. Default: the --x key."),
-    ylabel: str | None = typer.Option(None, "--ylabel", help="The label up. Default: the --y key (the measure for a line)."),
+    output: Path | None = typer.Option(None, "-o", "--output", metavar="FIG", help="The figure: .png, .pdf or .svg. Default: <stem>-<measure>.png here."),
+    dpi: int = typer.Option(100, "--dpi", metavar="N", min=10, max=1200, help="Resolution of a PNG."),
+    title: str | None = typer.Option(None, "--title", metavar="T", help="The figure's title. Default: the measure, the table and how many scenarios are feasible."),
+    xlabel: str | None = typer.Option(None, "--xlabel", metavar="T", help="The label across. Default: the --x key."),
+    ylabel: str | None = typer.Option(None, "--ylabel", metavar="T", help="The label up. Default: the --y key (the measure for a line)."),
 ) -> None:
     """Draw a measure of a study over one or two of its axes, with the feasibility contour."""
     target = output if output is not None else Path(f"{table.stem}-{measure}.png")
