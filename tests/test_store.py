@@ -1028,3 +1028,27 @@ def test_format_version_3_files_still_read(mode: str) -> None:
     fresh = compute_reach(checked.result.scenario, arithmetic=mode)
     for old, new in zip(checked.result.R + checked.result.P, fresh.R + fresh.P):
         assert old.same_set(new)
+
+
+@pytest.mark.parametrize("mode", ["float", "exact"])
+@pytest.mark.parametrize("name, steps", [("gap", 3), ("course-gap-hurdle", 1)])
+def test_format_version_4_files_still_read(name: str, steps: int, mode: str) -> None:
+    """Files of one polytope group per piece (format 4): the bundled gap (K = 3) and the
+    bundled course (K = 1), as ``navreach compute --max-steps`` wrote them, read, verify
+    and hold the sets navreach computes today."""
+    path = FIXTURES / f"format-v4-{name}-{mode}.h5"
+    with h5py.File(path, "r") as f:
+        assert f.attrs["navreach-version"] == 4
+    checked = store.verify_result(path)
+    assert checked.format_version == 4 and checked.digest is not None
+    old = checked.result
+    assert old.arithmetic == mode and old.sets.K == steps
+    fresh = compute_reach(old.scenario, arithmetic=mode, max_steps=steps)
+    if isinstance(old, CourseResult):
+        assert isinstance(fresh, CourseResult) and len(old.stages) == len(fresh.stages) == 2
+        pairs = [(a, b) for s, t in zip(old.sets.stages, fresh.sets.stages) for a, b in zip(s.R + s.P, t.R + t.P)]
+    else:
+        pairs = list(zip(old.R + old.P, fresh.R + fresh.P))
+    assert pairs
+    for a, b in pairs:
+        assert len(a.pieces) == len(b.pieces) and a.same_set(b)
