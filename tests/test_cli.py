@@ -1049,7 +1049,7 @@ def test_info_verify(tmp_path: Path, tiny_h5: Path) -> None:
     assert result.exit_code == 0, result.stderr
     assert result.stderr == ""
     assert re.fullmatch(
-        rf"{re.escape(str(tiny_h5))}: verified: format 4, \d+ groups, \d+ datasets, "
+        rf"{re.escape(str(tiny_h5))}: verified: format 5, \d+ groups, \d+ datasets, "
         r"the SHA-256 of every dataset and attribute matches\n",
         result.stdout,
     ), result.stdout
@@ -1069,9 +1069,9 @@ def test_info_verify(tmp_path: Path, tiny_h5: Path) -> None:
     edited = tmp_path / "edited.h5"
     edited.write_bytes(tiny_h5.read_bytes())
     with h5py.File(edited, "r+") as f:
-        f["sets/R/3/0/b"][0] += 0.01
+        f["sets/R/b"][-1] += 0.01
     for args in (["--verify"], []):
-        assert_error(invoke("info", edited, *args), f"{edited}: /sets/R/3/0/b: digest mismatch")
+        assert_error(invoke("info", edited, *args), f"{edited}: /sets/R/b: digest mismatch")
 
 
 @pytest.mark.parametrize("source", ["computed", "format 2"])

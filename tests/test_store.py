@@ -204,9 +204,31 @@ def test_every_group_is_typed_and_versioned(tmp_path: Path, result: ReachResult)
     assert set(groups.values()) <= GROUP_TYPES
     assert groups["/"] == "result"
     assert groups["system"] == "system"
-    assert groups["sets/U"] == groups["sets/D"] == groups["sets/R/0/0"] == "polytope"
-    assert groups["sets/G"] == groups["sets/O"] == groups["sets/P/1"] == "union"
+    assert groups["sets/U"] == groups["sets/D"] == "polytope"
+    assert groups["sets/G"] == groups["sets/O"] == "union"
     assert groups["sets/R"] == groups["sets/P"] == "union-sequence"
+    # Packed: the pieces of a union or sequence are rows of its datasets, not groups.
+    assert not [name for name in groups if name.startswith(("sets/R/", "sets/P/", "sets/G/"))]
+
+
+def test_packed_sequence_layout(tmp_path: Path, result: ReachResult) -> None:
+    """A sequence holds every piece of every R_k in one A, b and vertices, in order, with
+    each piece's row and vertex counts and minimal flag in index and each R_k's number of
+    pieces in unions (docs/hdf5-format.md)."""
+    path = tmp_path / "r.h5"
+    write_result(result, path)
+    pieces = [p for u in result.R for p in u.pieces]
+    with h5py.File(path, "r") as f:
+        g = f["sets/R"]
+        assert sorted(g) == sorted(["A", "b", "vertices", "index", "unions", *(["A_exact", "b_exact", "vertices_exact"] if result.arithmetic == "exact" else [])])
+        assert g.attrs["count"] == len(result.R) and g.attrs["pieces"] == len(pieces) and g.attrs["dim"] == 2
+        assert g["unions"].dtype == np.int64 and g["unions"][()].tolist() == [len(u.pieces) for u in result.R]
+        index = g["index"][()]
+        assert index.tolist() == [[len(p.b), len(p.vertices), int(p._minimal)] for p in pieces]
+        A = g["A"][()]
+        last = pieces[-1]
+        assert np.array_equal(A[-len(last.b) :], last.A.astype(np.float64))
+        assert A.shape == (int(index[:, 0].sum()), 2) and g["vertices"].shape == (int(index[:, 1].sum()), 2)
 
 
 def test_root_records_provenance(tmp_path: Path, result: ReachResult) -> None:
@@ -242,7 +264,7 @@ def test_write_leaves_no_temporary_file(tmp_path: Path, float_result: ReachResul
 
 
 def test_failed_write_leaves_nothing(tmp_path: Path, float_result: ReachResult, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(store, "_write_union", _fail)
+    monkeypatch.setattr(store, "_write_packed", _fail)
     with pytest.raises(RuntimeError):
         write_result(float_result, tmp_path / "r.h5")
     assert _leftovers(tmp_path, set()) == []
@@ -339,14 +361,15 @@ def test_truncated_file(written: Path) -> None:
 
 def test_missing_dataset(written: Path) -> None:
     with h5py.File(written, "r+") as f:
-        del f["sets/R/1/0/b"]
-    assert _format_error(written) == f"{written}: /sets/R/1/0/b: missing"
+        del f["sets/R/b"]
+    assert _format_error(written) == f"{written}: /sets/R/b: missing"
 
 
 def test_missing_piece(written: Path) -> None:
     with h5py.File(written, "r+") as f:
-        del f["sets/O/0"]
-    assert _format_error(written).startswith(f"{written}: /sets/O: attribute 'pieces' is ")
+        pieces = int(f["sets/O"].attrs["pieces"])
+        f["sets/O"].attrs["pieces"] = np.int64(pieces + 1)
+    assert _format_error(written) == f"{written}: /sets/O/index: shape ({pieces}, 3), expected ({pieces + 1}, 3)"
 
 
 def test_group_of_wrong_type(written: Path) -> None:
@@ -490,13 +513,13 @@ def _same_sets(back: ReachResult, result: ReachResult) -> bool:
 def test_verify_result_says_what_was_checked(written: Path, float_result: ReachResult) -> None:
     checked = store.verify_result(written)
     assert _same_sets(checked.result, float_result)
-    assert checked.format_version == FORMAT_VERSION == 4
+    assert checked.format_version == FORMAT_VERSION == 5
     with h5py.File(written, "r") as f:
         assert checked.digest == f.attrs["content_sha256"]
         table = f["digests"].asstr()[()]
     assert checked.groups + checked.datasets == len(table)
     assert checked.summary() == (
-        f"{written}: verified: format 4, {checked.groups} groups, {checked.datasets} datasets, "
+        f"{written}: verified: format 5, {checked.groups} groups, {checked.datasets} datasets, "
         "the SHA-256 of every dataset and attribute matches"
     )
 
@@ -536,15 +559,18 @@ def test_digests_follow_the_documented_records(written: Path) -> None:
         b = f["sets/D/b"][()]
         record = field(b"dataset") + field(b"float64") + shape(b.shape) + b.astype("<f8").tobytes()
         assert table["/sets/D/b"] == hashlib.sha256(record).hexdigest()
-        attrs = f["sets/R/1"].attrs
-        record = field(b"group") + (4).to_bytes(8, "little")
+        attrs = f["sets/R"].attrs
+        record = field(b"group") + (5).to_bytes(8, "little")
         for name in sorted(attrs):
             value = attrs[name]
             if isinstance(value, str):
                 record += field(name.encode()) + field(b"string") + shape(()) + field(value.encode())
             else:
                 record += field(name.encode()) + field(b"int64") + shape(()) + int(value).to_bytes(8, "little", signed=True)
-        assert table["/sets/R/1"] == hashlib.sha256(record).hexdigest()
+        assert table["/sets/R"] == hashlib.sha256(record).hexdigest()
+        index = f["sets/R/index"][()]
+        record = field(b"dataset") + field(b"int64") + shape(index.shape) + index.astype("<i8").tobytes()
+        assert table["/sets/R/index"] == hashlib.sha256(record).hexdigest()
         rows = f["digests"][()]
         record = field(b"dataset") + field(b"string") + shape(rows.shape) + b"".join(field(s) for s in rows.ravel())
         assert f.attrs["content_sha256"] == hashlib.sha256(record).hexdigest()
@@ -553,32 +579,35 @@ def test_digests_follow_the_documented_records(written: Path) -> None:
 
 def test_dataset_declared_with_a_billion_rows(written: Path) -> None:
     with h5py.File(written, "r+") as f:
-        g = f["sets/R/1/0"]
+        g = f["sets/R"]
         del g["A"]
         # Chunked and never written: a few hundred bytes on disk, 16 GB when read.
         g.create_dataset("A", shape=(10**9, 2), dtype="f8", chunks=(1024, 2))
-    problem = _bad_path(written, "/sets/R/1/0/A")
+    problem = _bad_path(written, "/sets/R/A")
     assert problem.startswith("shape (1000000000, 2) declares 16000000000 bytes, more than the file's ")
 
 
 def test_dataset_grown_through_its_maxshape(written: Path) -> None:
     with h5py.File(written, "r+") as f:
-        g = f["sets/P/2/0"]
+        g = f["sets/P"]
         vertices = g["vertices"][()]
         del g["vertices"]
         g.create_dataset("vertices", data=vertices, maxshape=(None, 2), chunks=True)
         g["vertices"].resize((10**8, 2))
-    assert "declares 1600000000 bytes, more than the file's" in _bad_path(written, "/sets/P/2/0/vertices")
+    assert "declares 1600000000 bytes, more than the file's" in _bad_path(written, "/sets/P/vertices")
 
 
 def test_absurd_counts_are_compared_with_what_is_there(written: Path) -> None:
     with h5py.File(written, "r+") as f:
         f["sets/R"].attrs["count"] = np.int64(10**10)
         f["sets/G"].attrs["pieces"] = np.int64(-1)
-    assert _bad_path(written, "/sets/G") == "attribute 'pieces' is -1, but the group has 1 members"
+    assert _bad_path(written, "/sets/G") == "attribute 'pieces' is -1, not a number of pieces"
+    with h5py.File(written, "r+") as f:
+        f["sets/G"].attrs["pieces"] = np.int64(10**10)
+    assert _bad_path(written, "/sets/G/index") == "shape (1, 3), expected (10000000000, 3)"
     with h5py.File(written, "r+") as f:
         f["sets/G"].attrs["pieces"] = np.int64(1)
-    assert _bad_path(written, "/sets/R") == "attribute 'count' is 10000000000, but the group has 4 members"
+    assert _bad_path(written, "/sets/R") == "attribute 'count' is 10000000000, expected steps + 1 = 4"
 
 
 def test_soft_link_to_itself(written: Path) -> None:
@@ -640,9 +669,9 @@ def test_virtual_and_compressed_datasets(tmp_path: Path, written: Path) -> None:
 
 def test_object_reached_by_two_hard_links(written: Path) -> None:
     with h5py.File(written, "r+") as f:
-        del f["sets/R/2/0"]
-        f["sets/R/2/0"] = f["sets/R/1/0"]
-    assert _bad_path(written, "/sets/R/1/0") == "reached by 2 hard links; an object of a result has one path only"
+        del f["sets/P/index"]
+        f["sets/P/index"] = f["sets/R/index"]
+    assert _bad_path(written, "/sets/R/index") == "reached by 2 hard links; an object of a result has one path only"
 
 
 def test_members_and_attributes_beyond_the_format(written: Path) -> None:
@@ -661,14 +690,14 @@ def test_members_and_attributes_beyond_the_format(written: Path) -> None:
 
 def test_attribute_of_the_wrong_type(written: Path) -> None:
     with h5py.File(written, "r+") as f:
-        f["sets/R/1/0"].attrs["dim"] = 2.0
-    assert _bad_path(written, "/sets/R/1/0").startswith("attribute 'dim' is not an integer (dtype float64")
+        f["sets/R"].attrs["dim"] = 2.0
+    assert _bad_path(written, "/sets/R").startswith("attribute 'dim' is not an integer (dtype float64")
 
 
 def test_nan_in_a_halfspace(written: Path) -> None:
     with h5py.File(written, "r+") as f:
-        f["sets/R/1/0/b"][1] = np.nan
-    assert _bad_path(written, "/sets/R/1/0/b") == "element (1,) is nan, not finite"
+        f["sets/R/b"][1] = np.nan
+    assert _bad_path(written, "/sets/R/b") == "element (1,) is nan, not finite"
 
 
 def test_nan_in_the_control_set_of_an_old_file(tmp_path: Path) -> None:
@@ -682,46 +711,89 @@ def test_nan_in_the_control_set_of_an_old_file(tmp_path: Path) -> None:
 
 def test_emptied_set(written: Path) -> None:
     with h5py.File(written, "r+") as f:
-        union = f["sets/R/2"]
-        for name in list(union):
-            del union[name]
-        union.attrs["pieces"] = np.int64(0)
-    assert _bad_path(written, "/sets/R/2") == "digest mismatch: changed since navreach wrote the file"
+        # R_2's pieces counted as R_1's: the index still fits the arrays.
+        unions = f["sets/R/unions"]
+        counts = unions[()]
+        counts[1] += counts[2]
+        counts[2] = 0
+        unions[...] = counts
+    assert _bad_path(written, "/sets/R/unions") == "digest mismatch: changed since navreach wrote the file"
 
 
 def test_edited_value_in_a_well_formed_file(written: Path) -> None:
     with h5py.File(written, "r+") as f:
-        f["sets/R/3/0/b"][0] += 0.01  # same dtype, shape and layout; another set
-    assert _bad_path(written, "/sets/R/3/0/b") == "digest mismatch: changed since navreach wrote the file"
+        f["sets/R/b"][-1] += 0.01  # same dtype, shape and layout; another set
+    assert _bad_path(written, "/sets/R/b") == "digest mismatch: changed since navreach wrote the file"
 
 
 def test_edited_value_with_its_digest_recomputed(written: Path) -> None:
     """Updating the dataset's row in the table is not enough: the table has a digest too."""
     with h5py.File(written, "r+") as f:
-        ds = f["sets/R/3/0/b"]
-        ds[0] += 0.01
+        ds = f["sets/R/b"]
+        ds[-1] += 0.01
         values = ds[()]
         record = store._dataset_record("float64", values.shape, values)
         table = f["digests"]
         rows = table.asstr()[()]
-        row = [p for p, _ in rows].index("/sets/R/3/0/b")
+        row = [p for p, _ in rows].index("/sets/R/b")
         table[row, 1] = hashlib.sha256(record).hexdigest()
     assert _bad_path(written, "/digests") == "its SHA-256 does not match the root attribute content_sha256"
 
 
 def test_edited_attribute(written: Path) -> None:
     with h5py.File(written, "r+") as f:
-        f["sets/P/1/0"].attrs["minimal"] = np.bool_(False)
-    assert _bad_path(written, "/sets/P/1/0") == "digest mismatch: changed since navreach wrote the file"
+        f["sets/U"].attrs["minimal"] = np.bool_(not f["sets/U"].attrs["minimal"])
+    assert _bad_path(written, "/sets/U") == "digest mismatch: changed since navreach wrote the file"
+
+
+def test_edited_minimal_flag_of_a_piece(written: Path) -> None:
+    with h5py.File(written, "r+") as f:
+        f["sets/P/index"][0, 2] = 1 - f["sets/P/index"][0, 2]
+    assert _bad_path(written, "/sets/P/index") == "digest mismatch: changed since navreach wrote the file"
+
+
+@pytest.mark.parametrize(
+    "edit, fragment",
+    [
+        (lambda index: index.__setitem__((0, 0), 0), "/sets/P/index: element (0, 0) is 0: a piece has 1 to "),
+        (lambda index: index.__setitem__((0, 1), index[0, 1] + 1), "/sets/P/index: the pieces' vertices add up to "),
+        (lambda index: index.__setitem__((0, 2), 2), "/sets/P/index: element (0, 2) is 2, not 0 or 1 (minimal)"),
+        (lambda index: index.__setitem__((0, 0), 2**62), "/sets/P/index: element (0, 0) is 4611686018427387904: a piece has 1 to "),
+    ],
+    ids=["no-rows", "vertices-sum", "minimal", "huge"],
+)
+def test_index_that_does_not_fit_its_arrays(written: Path, edit, fragment: str) -> None:
+    """Checked before the digests, so an index edited with its digest recomputed is refused too."""
+    with h5py.File(written, "r+") as f:
+        index = f["sets/P/index"][()]
+        edit(index)
+        f["sets/P/index"][...] = index
+    assert fragment in _format_error(written)
+
+
+def test_unions_that_do_not_add_up(written: Path) -> None:
+    with h5py.File(written, "r+") as f:
+        f["sets/P/unions"][0] += 1
+    assert "/sets/P/unions: the unions' pieces add up to " in _format_error(written)
 
 
 def test_piece_removed_with_its_count(written: Path) -> None:
     with h5py.File(written, "r+") as f:
-        union = f["sets/P/3"]
-        last = str(union.attrs["pieces"] - 1)
-        del union[last]
-        union.attrs["pieces"] = np.int64(int(last))
-    assert _bad_path(written, "/sets/P/3") == "digest mismatch: changed since navreach wrote the file"
+        # The last piece of P_3 cut from every dataset, consistently.
+        g = f["sets/P"]
+        index = g["index"][()]
+        rows, vertices = index[-1, :2]
+        for name, cut in (("A", rows), ("b", rows), ("vertices", vertices)):
+            data = g[name][()]
+            del g[name]
+            g[name] = data[: len(data) - cut]
+        del g["index"]
+        g["index"] = index[:-1]
+        unions = g["unions"][()]
+        unions[-1] -= 1
+        g["unions"][...] = unions
+        g.attrs["pieces"] = np.int64(len(index) - 1)
+    assert _bad_path(written, "/sets/P") == "digest mismatch: changed since navreach wrote the file"
 
 
 def test_exact_string_that_would_hang_the_parser(written_exact: Path) -> None:
@@ -762,13 +834,13 @@ def test_exact_value_must_match_its_float(written_exact: Path) -> None:
 
 def test_future_version_on_a_subgroup(written: Path) -> None:
     with h5py.File(written, "r+") as f:
-        f["sets/R/2"].attrs["navreach-version"] = np.int64(99)
-    assert _bad_path(written, "/sets/R/2") == (
-        "written by a newer navreach (format version 99); this navreach reads format versions up to 4"
+        f["sets/R"].attrs["navreach-version"] = np.int64(99)
+    assert _bad_path(written, "/sets/R") == (
+        "written by a newer navreach (format version 99); this navreach reads format versions up to 5"
     )
     with h5py.File(written, "r+") as f:
-        f["sets/R/2"].attrs["navreach-version"] = np.int64(2)
-    assert _bad_path(written, "/sets/R/2") == "navreach-version is 2, but the file is format version 4"
+        f["sets/R"].attrs["navreach-version"] = np.int64(2)
+    assert _bad_path(written, "/sets/R") == "navreach-version is 2, but the file is format version 5"
 
 
 def test_control_characters_in_a_damaged_name_stay_on_one_line(written: Path) -> None:
@@ -886,6 +958,10 @@ def test_fuzz_overwritten_element(fuzz_files, mode: str, pick: st.DataObject, nu
         if ds.dtype == np.float64:
             unchanged = np.float64(ds[index]).tobytes() == np.float64(number).tobytes()  # -0.0 is a change
             ds[index] = number
+        elif ds.dtype == np.int64:
+            value = int(number) if np.isfinite(number) else -1
+            unchanged = int(ds[index]) == value
+            ds[index] = value
         else:
             unchanged = ds[index] == text.encode("utf-8")
             ds[index] = text
@@ -923,7 +999,7 @@ def test_a_full_disk_is_one_line_and_leaves_the_old_file(tmp_path: Path) -> None
     try:
         target = disk / "r.h5"
         target.write_bytes(b"the old result")
-        result = compute_reach(parse_scenario(bundled("gap")))  # about 300 KB as a file
+        result = compute_reach(parse_scenario(bundled("gap-robust")))  # about 250 KB as a file
         with pytest.raises(NavreachError) as info:
             write_result(result, target)
         assert str(info.value).startswith(f"{target}: cannot write: No space left on device")
@@ -1052,3 +1128,31 @@ def test_format_version_4_files_still_read(name: str, steps: int, mode: str) -> 
     assert pairs
     for a, b in pairs:
         assert len(a.pieces) == len(b.pieces) and a.same_set(b)
+
+
+def test_damaged_global_heap_is_refused_not_walked_forever(tmp_path: Path, written: Path) -> None:
+    """HDF5 keeps variable-length strings in global heap collections and walks a
+    collection's objects by their sizes; an object grown by 256 bytes (one flipped bit)
+    made HDF5 2.0 walk in place forever on a zero-sized free space.  navreach walks the
+    collections first.  The read runs in a child process, so that a regression fails
+    the test instead of hanging the suite."""
+    import struct
+    import subprocess
+    import sys
+
+    data = bytearray(written.read_bytes())
+    start = data.rfind(b"GCOL")
+    at, objects = start + 16, []
+    while True:
+        index, _, _, size = struct.unpack_from("<HHIQ", data, at)
+        if index == 0:
+            break
+        objects.append(at)
+        at += 16 + -(-size // 8) * 8
+    data[objects[-2] + 9] ^= 1  # the size of the last object but one, plus 256
+    damaged = tmp_path / "heap.h5"
+    damaged.write_bytes(bytes(data))
+    code = "import sys\nfrom navreach import store\ntry:\n    store.read_result(sys.argv[1])\nexcept store.FormatError as e:\n    print(e)"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    child = subprocess.run([sys.executable, "-c", code, str(damaged)], capture_output=True, text=True, timeout=120, env=env)
+    assert child.stdout.strip().startswith(f"{damaged}: damaged or truncated navreach file: the global heap at byte {start} "), child.stdout + child.stderr

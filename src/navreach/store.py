@@ -33,6 +33,7 @@ import struct
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from fractions import Fraction
+from pathlib import Path
 from typing import Any
 
 import h5py
@@ -52,8 +53,10 @@ __all__ = ["FORMAT_VERSION", "Verification", "write_result", "read_result", "ver
 #: The layout version this navreach writes; it reads every version up to this one.
 #: Version 2 added robust results (``robust`` attribute, groups ``W``, ``C`` and ``E``);
 #: a nominal result is laid out as in version 1.  Version 3 added the digests
-#: (dataset ``digests`` and attribute ``content_sha256`` at the root).
-FORMAT_VERSION = 4
+#: (dataset ``digests`` and attribute ``content_sha256`` at the root).  Version 4 added
+#: obstacle courses; version 5 packs the pieces of each union and sequence into a few
+#: datasets per group (:data:`PACKED_VERSION`).
+FORMAT_VERSION = 5
 
 #: The first format version with a ``robust`` root attribute.
 ROBUST_VERSION = 2
@@ -64,6 +67,11 @@ DIGEST_VERSION = 3
 #: The first format version with obstacle courses (root attribute ``stages``, group
 #: ``course``); a result that is no course is laid out as in version 3.
 COURSE_VERSION = 4
+
+#: The first format version with packed unions: a union or a sequence of unions is one
+#: group whose pieces are concatenated in ``A``, ``b`` and ``vertices`` with an ``index``
+#: of their sizes (before, one group per polytope); stage groups are zero-padded.
+PACKED_VERSION = 5
 
 #: Attribute names every group carries (anndata's convention, with our prefix).
 TYPE_ATTR = "navreach-type"
@@ -178,6 +186,62 @@ def _write_group(group: h5py.Group, kind: str, digests: dict[str, str], attrs: d
     digests[group.name] = _sha256(_group_record(values))
 
 
+# -- the format's groups, as tables -----------------------------------------------------
+#
+# The members of /sets, of a course's stage and of its alone group, in the format's order
+# (the order of the walk, so of "the first bad path").  The writer, the layout check and
+# the reader all follow these tables: a new set is one entry here, with its value in
+# the writer's and the builder's dictionaries.
+
+#: Member kinds: a polytope group, a union, a sequence of unions, seconds per step.
+_POLYTOPE, _UNION, _SEQUENCE, _SECONDS = "polytope", "union", "union-sequence", "seconds"
+
+
+@dataclass(frozen=True)
+class _Member:
+    """One member of a group: its *name*, *kind* and dimension (``"n"`` the state's,
+    ``"m"`` the control's).  A sequence and the seconds have ``steps + 1`` entries."""
+
+    name: str
+    kind: str
+    dim: str = "n"
+
+
+_U, _D = _Member("U", _POLYTOPE, "m"), _Member("D", _POLYTOPE)
+_STEP_SECONDS = _Member("step_seconds", _SECONDS)
+
+#: ``/sets`` of a nominal result.
+_NOMINAL_SETS = (_U, _D, _Member("G", _UNION), _Member("O", _UNION), _Member("R", _SEQUENCE), _Member("P", _SEQUENCE), _STEP_SECONDS)
+
+#: ``/sets`` of a robust result: W, C_k and E_k in place of R_k.
+_ROBUST_SETS = (
+    _U, _D, _Member("G", _UNION), _Member("O", _UNION), _Member("W", _POLYTOPE),
+    _Member("C", _SEQUENCE), _Member("E", _SEQUENCE), _Member("P", _SEQUENCE), _STEP_SECONDS,
+)
+
+#: ``/sets`` of an obstacle course (the sets are in ``/course``).
+_COURSE_SETS = (_U, _D, _STEP_SECONDS)
+
+#: The unions of a stage group, in the format's order.
+_STAGE_UNIONS = ("G", "O", "B", "A", "L", "W", "DL")
+
+#: A stage group ``/course/<s>`` (the group ``alone`` last).
+_STAGE = (*(_Member(key, _UNION) for key in _STAGE_UNIONS[:5]), _Member("R", _SEQUENCE), _Member("P", _SEQUENCE), _Member("W", _UNION), _Member("DL", _UNION))
+
+#: A stage's ``alone`` group: obstacle s+1 alone.
+_ALONE = (_Member("R", _SEQUENCE), _Member("P", _SEQUENCE), _Member("W", _UNION), _STEP_SECONDS)
+
+
+def _sets_table(robust: bool, course: bool) -> tuple[_Member, ...]:
+    return _COURSE_SETS if course else _ROBUST_SETS if robust else _NOMINAL_SETS
+
+
+def _stage_name(s: int, stages: int, version: int = 5) -> str:
+    """The name of stage *s*'s group: zero-padded to the width of the last stage's number
+    from format 5 on, so that HDF5's alphabetical order is the stages' order."""
+    return str(s).zfill(len(str(stages - 1))) if version >= PACKED_VERSION else str(s)
+
+
 def _write_root(f: h5py.File, result: ReachResult | CourseResult, digests: dict[str, str]) -> None:
     scenario, sets = result.scenario, result.sets
     course = {"stages": len(result.problem.stages)} if isinstance(result, CourseResult) else {}
@@ -210,55 +274,56 @@ def _write_root(f: h5py.File, result: ReachResult | CourseResult, digests: dict[
     _write_system(f.create_group("system"), problem.system, exact, digests)
     g = f.create_group("sets")
     _write_group(g, "sets", digests)
-    _write_polytope(g.create_group("U"), problem.controls, exact, digests)
-    _write_polytope(g.create_group("D"), problem.domain, exact, digests)
+    values: dict[str, Any] = {"U": problem.controls, "D": problem.domain, "step_seconds": result.sets.step_seconds}
     if isinstance(result, CourseResult):
-        _write_array(g, "step_seconds", np.asarray(result.sets.step_seconds, dtype=np.float64).reshape(-1), False, digests)
+        _write_members(g, _COURSE_SETS, values, exact, digests)
         _write_course(f, result, exact, digests)
         return
     problem, sets = result.problem, result.sets  # a one-obstacle result from here on
-    _write_union(g.create_group("G"), problem.goal, exact, digests)
-    _write_union(g.create_group("O"), problem.obstacle, exact, digests)
+    values.update(G=problem.goal, O=problem.obstacle, P=sets.P)
     if sets.E is not None:
-        assert problem.disturbance is not None
-        _write_polytope(g.create_group("W"), problem.disturbance, exact, digests)
-        _write_sequence(g.create_group("C"), sets.R, exact, digests)
-        _write_sequence(g.create_group("E"), sets.E, exact, digests)
+        values.update(W=problem.disturbance, C=sets.R, E=sets.E)
     else:
-        _write_sequence(g.create_group("R"), sets.R, exact, digests)
-    _write_sequence(g.create_group("P"), sets.P, exact, digests)
-    steps = np.asarray(sets.step_seconds, dtype=np.float64).reshape(-1)
-    _write_array(g, "step_seconds", steps, False, digests)
+        values["R"] = sets.R
+    _write_members(g, _sets_table(sets.E is not None, False), values, exact, digests)
 
 
 def _write_course(f: h5py.File, result: CourseResult, exact: bool, digests: dict[str, str]) -> None:
     """The stages of an obstacle course: group ``course`` (``docs/hdf5-format.md``)."""
     course = f.create_group("course")
-    _write_group(course, "course", digests, {"stages": len(result.problem.stages)})
+    count = len(result.problem.stages)
+    _write_group(course, "course", digests, {"stages": count})
     for s, (stage, sets) in enumerate(zip(result.problem.stages, result.sets.stages)):
-        g = course.create_group(str(s))
+        g = course.create_group(_stage_name(s, count))
         _write_group(g, "stage", digests, {"name": stage.name, "direction": int(stage.direction)})
-        for key, union in _stage_unions(stage, sets):
-            _write_union(g.create_group(key), union, exact, digests)
-        _write_sequence(g.create_group("R"), sets.R, exact, digests)
-        _write_sequence(g.create_group("P"), sets.P, exact, digests)
+        values: dict[str, Any] = dict(_stage_unions(stage, sets))
+        values.update(R=sets.R, P=sets.P)
+        _write_members(g, _STAGE, values, exact, digests)
         alone = g.create_group("alone")
         repeats = NO_REPEAT if sets.alone.repeats is None else int(sets.alone.repeats)
         _write_group(alone, "alone", digests, {"steps": sets.alone.K, "fixed_point": bool(sets.alone.fixed_point), "repeats": repeats})
-        _write_sequence(alone.create_group("R"), sets.alone.R, exact, digests)
-        _write_sequence(alone.create_group("P"), sets.alone.P, exact, digests)
-        _write_union(alone.create_group("W"), sets.alone_won, exact, digests)
-        _write_array(alone, "step_seconds", np.asarray(sets.alone.step_seconds, dtype=np.float64).reshape(-1), False, digests)
-
-
-#: The unions of a stage group, in the format's order.
-_STAGE_UNIONS = ("G", "O", "B", "A", "L", "W", "DL")
+        alone_values = {"R": sets.alone.R, "P": sets.alone.P, "W": sets.alone_won, "step_seconds": sets.alone.step_seconds}
+        _write_members(alone, _ALONE, alone_values, exact, digests)
 
 
 def _stage_unions(stage: CourseStage, sets: StageSets) -> tuple[tuple[str, Union], ...]:
     return tuple(
         zip(_STAGE_UNIONS, (stage.goal, stage.obstacle, stage.back, stage.avoid, stage.leap, sets.won, sets.deadlock), strict=True)
     )
+
+
+def _write_members(group: h5py.Group, table: tuple[_Member, ...], values: dict[str, Any], exact: bool, digests: dict[str, str]) -> None:
+    """The members of *table*, in its order, each from ``values[name]``."""
+    for member in table:
+        value = values[member.name]
+        if member.kind == _POLYTOPE:
+            _write_polytope(group.create_group(member.name), value, exact, digests)
+        elif member.kind == _UNION:
+            _write_packed(group.create_group(member.name), [value], exact, digests, sequence=False)
+        elif member.kind == _SEQUENCE:
+            _write_packed(group.create_group(member.name), list(value), exact, digests, sequence=True)
+        else:
+            _write_array(group, member.name, np.asarray(value, dtype=np.float64).reshape(-1), False, digests)
 
 
 def _write_array(group: h5py.Group, name: str, values: np.ndarray, exact: bool, digests: dict[str, str]) -> None:
@@ -288,6 +353,13 @@ def _write_array(group: h5py.Group, name: str, values: np.ndarray, exact: bool, 
         digests[f"{path}_exact"] = _sha256(_dataset_record(_STRING, data.shape, data))
 
 
+def _write_ints(group: h5py.Group, name: str, values: np.ndarray, digests: dict[str, str]) -> None:
+    """Dataset *name* of int64 (the offsets of packed unions)."""
+    data = np.ascontiguousarray(values, dtype=np.int64)
+    group.create_dataset(name, data=data)
+    digests[_join(group.name, name)] = _sha256(_dataset_record(_INT64, data.shape, data))
+
+
 def _floats(values: np.ndarray) -> np.ndarray:
     if values.dtype == np.float64:
         return values
@@ -309,16 +381,31 @@ def _write_polytope(group: h5py.Group, p: Polytope, exact: bool, digests: dict[s
     _write_array(group, "vertices", np.asarray(p.vertices).reshape(-1, p.dim), exact, digests)
 
 
-def _write_union(group: h5py.Group, u: Union, exact: bool, digests: dict[str, str]) -> None:
-    _write_group(group, "union", digests, {"pieces": len(u.pieces), "dim": int(u.dim)})
-    for i, p in enumerate(u.pieces):
-        _write_polytope(group.create_group(str(i)), p, exact, digests)
+#: The columns of a packed group's ``index``: a piece's rows, its vertices, whether minimal.
+_INDEX_COLUMNS = 3
 
 
-def _write_sequence(group: h5py.Group, unions: list[Union], exact: bool, digests: dict[str, str]) -> None:
-    _write_group(group, "union-sequence", digests, {"count": len(unions)})
-    for k, u in enumerate(unions):
-        _write_union(group.create_group(str(k)), u, exact, digests)
+def _write_packed(group: h5py.Group, unions: list[Union], exact: bool, digests: dict[str, str], sequence: bool) -> None:
+    """A union (*sequence* false, one union) or a sequence of unions in one packed group:
+    every piece's rows in one ``A`` and ``b``, its vertices in one ``vertices``, and the
+    ``index`` of each piece's row and vertex counts (format 5, ``docs/hdf5-format.md``)."""
+    dim = int(unions[0].dim) if unions else 0
+    pieces = [p for u in unions for p in u.pieces]
+    attrs = {"pieces": len(pieces), "dim": dim}
+    _write_group(group, _SEQUENCE if sequence else _UNION, digests, {"count": len(unions), **attrs} if sequence else attrs)
+    exact_empty = np.empty((0, dim), dtype=object) if exact else np.empty((0, dim))
+    vertices = [np.asarray(p.vertices).reshape(-1, dim) for p in pieces]
+    A = np.concatenate([p.A for p in pieces]) if pieces else exact_empty
+    b = np.concatenate([p.b for p in pieces]) if pieces else exact_empty[:, 0]
+    V = np.concatenate(vertices) if pieces else exact_empty
+    _write_array(group, "A", A, exact, digests)
+    _write_array(group, "b", b, exact, digests)
+    # Vertices are stored so that reading needs no vertex enumeration.
+    _write_array(group, "vertices", V, exact, digests)
+    index = np.array([(len(p.b), len(v), int(bool(p._minimal))) for p, v in zip(pieces, vertices)], dtype=np.int64)
+    _write_ints(group, "index", index.reshape(-1, _INDEX_COLUMNS), digests)
+    if sequence:
+        _write_ints(group, "unions", np.array([len(u.pieces) for u in unions], dtype=np.int64), digests)
 
 
 def _write_digests(f: h5py.File, digests: dict[str, str]) -> None:
@@ -337,8 +424,10 @@ def _write_digests(f: h5py.File, digests: dict[str, str]) -> None:
 # Records: the canonical bytes digests are taken of (the format document's "Digests")
 # ======================================================================================
 
-#: Dataset kinds in records: float64 arrays and variable-length UTF-8 strings.
+#: Dataset kinds in records: float64 arrays, int64 arrays (format 5 on) and
+#: variable-length UTF-8 strings.
 _FLOAT64 = "float64"
+_INT64 = "int64"
 _STRING = "string"
 
 
@@ -360,10 +449,13 @@ def _strings_bytes(values: Iterable[bytes | str]) -> bytes:
 def _dataset_record(kind: str, shape: tuple[int, ...], values: np.ndarray) -> bytes:
     """A dataset's record: its kind, shape and values (C order).
 
-    Floats as IEEE float64 little-endian; strings as UTF-8, each length-prefixed.
+    Floats as IEEE float64 little-endian, integers as int64 little-endian; strings as
+    UTF-8, each length-prefixed.
     """
     if kind == _FLOAT64:
         data = np.ascontiguousarray(values, dtype="<f8").tobytes()
+    elif kind == _INT64:
+        data = np.ascontiguousarray(values, dtype="<i8").tobytes()
     else:
         data = _strings_bytes(np.asarray(values, dtype=object).ravel())
     return _field(b"dataset") + _field(kind.encode()) + _shape_bytes(tuple(shape)) + data
@@ -453,8 +545,8 @@ def _read_attribute(aid: Any, kind: str | None, shape: tuple[int, ...] | None) -
 
 def _read_dataset(did: Any, kind: str, shape: tuple[int, ...]) -> np.ndarray:
     """A dataset's values: float64 (native order) or ``bytes`` objects (strings)."""
-    if kind == _FLOAT64:
-        out = np.empty(shape, dtype=np.float64)
+    if kind in (_FLOAT64, _INT64):
+        out = np.empty(shape, dtype=np.float64 if kind == _FLOAT64 else np.int64)
         did.read(h5py.h5s.ALL, h5py.h5s.ALL, out)
     else:
         out = np.empty(shape, dtype=object)
@@ -578,6 +670,12 @@ def verify_result(path: str | os.PathLike[str]) -> Verification:
         raise FormatError(f"{where}: cannot read: {_os_detail(exc)}") from exc
     if not is_hdf5:
         raise FormatError(f"{where}: not an HDF5 file")
+    try:
+        heap_problem = _global_heap_problem(Path(path).read_bytes())
+    except OSError as exc:
+        raise FormatError(f"{where}: cannot read: {_os_detail(exc)}") from exc
+    if heap_problem is not None:
+        raise FormatError(f"{where}: damaged or truncated navreach file: {heap_problem}")
     checker: _Checker | None = None
     try:
         with h5py.File(path, "r") as f:
@@ -595,6 +693,42 @@ def verify_result(path: str | os.PathLike[str]) -> Verification:
     except (OSError, KeyError, ValueError, TypeError, IndexError, RuntimeError, OverflowError) as exc:
         at = f"{checker.at}: " if checker is not None else ""
         raise FormatError(f"{where}: {at}damaged or truncated navreach file: {_detail(exc)}") from exc
+
+
+#: HDF5's global heap collections (where variable-length strings live): their signature,
+#: the smallest size the library writes, and the bytes of an object's header.
+_GCOL, _GCOL_MIN_SIZE, _GCOL_OBJECT_HEADER = b"GCOL", 4096, 16
+
+
+def _global_heap_problem(data: bytes) -> str | None:
+    """What is wrong with a global heap collection of the file *data*, or None.
+
+    HDF5 walks a collection's objects by their sizes when it first reads a string
+    stored there, and with a damaged size it can walk in place forever (a free-space
+    object of size 0), so navreach walks every collection first, as HDF5 does, and
+    refuses a file whose objects do not end exactly where the collection ends.
+    """
+    start = data.find(_GCOL)
+    while start != -1:
+        header = data[start : start + 16]
+        if len(header) == 16 and header[4] == 1:
+            size = struct.unpack_from("<Q", header, 8)[0]
+            end = start + size
+            if _GCOL_MIN_SIZE <= size and end <= len(data):
+                at = start + 16
+                while at < end:
+                    if end - at < _GCOL_OBJECT_HEADER:  # too small for a header: free space
+                        break
+                    index, _, _, length = struct.unpack_from("<HHIQ", data, at)
+                    if index == 0:  # the free space, which runs to the end
+                        if length != end - at:
+                            return f"the global heap at byte {start} has free space of {length} bytes where {end - at} are left"
+                        break
+                    at += _GCOL_OBJECT_HEADER + -(-length // 8) * 8
+                if at > end:
+                    return f"an object of the global heap at byte {start} runs past its end"
+        start = data.find(_GCOL, start + 1)
+    return None
 
 
 class _Bad(Exception):
@@ -638,11 +772,20 @@ _GROUP_ATTRS: dict[str, dict[str, str]] = {
     "sets": {},
     "polytope": {"dim": _A_INT, "minimal": _A_BOOL},
     "union": {"pieces": _A_INT, "dim": _A_INT},
-    "union-sequence": {"count": _A_INT},
+    "union-sequence": {"count": _A_INT, "pieces": _A_INT, "dim": _A_INT},
     "course": {"stages": _A_INT},
     "stage": {"name": _A_STRING, "direction": _A_INT},
     "alone": {"steps": _A_INT, "fixed_point": _A_BOOL, "repeats": _A_INT},
 }
+
+#: Group attributes of formats before :data:`PACKED_VERSION` where they differ.
+_UNPACKED_GROUP_ATTRS: dict[str, dict[str, str]] = {"union-sequence": {"count": _A_INT}}
+
+
+def _group_attrs(kind: str, version: int) -> dict[str, str]:
+    if version < PACKED_VERSION and kind in _UNPACKED_GROUP_ATTRS:
+        return _UNPACKED_GROUP_ATTRS[kind]
+    return _GROUP_ATTRS[kind]
 
 
 def _root_attrs(version: int, course: bool = False) -> dict[str, str]:
@@ -711,6 +854,8 @@ class _Checker:
         self.groups: dict[str, dict[str, Any]] = {}
         self.arrays: dict[str, _Array] = {}
         self.table: _Array | None = None
+        #: The packed groups (format 5): path and whether a sequence, checked after the values.
+        self.packed: list[tuple[str, bool]] = []
 
     # -- pass 1: the layout, no data read ----------------------------------------------
 
@@ -765,49 +910,45 @@ class _Checker:
 
     def sets(self, f: Any, n: int, m: int, steps: int, robust: bool) -> None:
         g = self.group(f, "/", "sets", "sets")
-        sequences = ["C", "E", "P"] if robust else ["R", "P"]
-        self.members(g, "/sets", ["U", "D", "G", "O", *(["W"] if robust else []), *sequences, "step_seconds"])
-        self.polytope(g, "/sets", "U", m)
-        self.polytope(g, "/sets", "D", n)
-        self.union(g, "/sets", "G", n)
-        self.union(g, "/sets", "O", n)
-        if robust:
-            self.polytope(g, "/sets", "W", n)
-        for name in sequences:
-            self.sequence(g, "/sets", name, steps + 1, n)
-        self.dataset(g, "/sets", "step_seconds", (steps + 1,), _FLOAT64)
+        self.table_members(g, "/sets", _sets_table(robust, False), {"n": n, "m": m}, steps)
+
+    def table_members(self, g: Any, path: str, table: tuple[_Member, ...], dims: dict[str, int], steps: int, more: tuple[str, ...] = ()) -> None:
+        """Check that *g* holds exactly the members of *table* (and *more*, checked by the
+        caller), then each of them in the table's order."""
+        self.members(g, path, [*(member.name for member in table), *more])
+        for member in table:
+            dim = dims[member.dim]
+            if member.kind == _POLYTOPE:
+                self.polytope(g, path, member.name, dim)
+            elif member.kind == _UNION:
+                self.union(g, path, member.name, dim)
+            elif member.kind == _SEQUENCE:
+                self.sequence(g, path, member.name, steps + 1, dim)
+            else:
+                self.dataset(g, path, member.name, (steps + 1,), _FLOAT64)
 
     def course_sets(self, f: Any, n: int, m: int, steps: int, stages: int) -> None:
         """``/sets`` of a course (U, D, step_seconds) and ``/course``: one group per stage."""
         g = self.group(f, "/", "sets", "sets")
-        self.members(g, "/sets", ["U", "D", "step_seconds"])
-        self.polytope(g, "/sets", "U", m)
-        self.polytope(g, "/sets", "D", n)
-        self.dataset(g, "/sets", "step_seconds", (steps + 1,), _FLOAT64)
+        dims = {"n": n, "m": m}
+        self.table_members(g, "/sets", _COURSE_SETS, dims, steps)
         if stages < 1:
             raise _Bad("/", f"attribute 'stages' is {stages}, expected at least 1")
         course = self.group(f, "/", "course", "course")
         if self.groups["/course"]["stages"] != stages:
             raise _Bad("/course", f"attribute 'stages' is {self.groups['/course']['stages']}, the root's is {stages}")
-        self.numbered_members(course, "/course", "stages", stages)
+        self.numbered_members(course, "/course", "stages", stages, lambda s: _stage_name(s, stages, self.version))
         for s in range(stages):
-            path = f"/course/{s}"
-            stage = self.group(course, "/course", str(s), "stage")
-            self.members(stage, path, [*_STAGE_UNIONS, "R", "P", "alone"])
-            for key in _STAGE_UNIONS:
-                self.union(stage, path, key, n)
-            self.sequence(stage, path, "R", steps + 1, n)
-            self.sequence(stage, path, "P", steps + 1, n)
+            name = _stage_name(s, stages, self.version)
+            path = f"/course/{name}"
+            stage = self.group(course, "/course", name, "stage")
+            self.table_members(stage, path, _STAGE, dims, steps, more=("alone",))
             alone = self.group(stage, path, "alone", "alone")
             a_path = f"{path}/alone"
             a_steps = self.groups[a_path]["steps"]
             if a_steps < 0 or a_steps > steps:
                 raise _Bad(a_path, f"attribute 'steps' is {a_steps}, expected 0 to the course's {steps}")
-            self.members(alone, a_path, ["R", "P", "W", "step_seconds"])
-            self.sequence(alone, a_path, "R", a_steps + 1, n)
-            self.sequence(alone, a_path, "P", a_steps + 1, n)
-            self.union(alone, a_path, "W", n)
-            self.dataset(alone, a_path, "step_seconds", (a_steps + 1,), _FLOAT64)
+            self.table_members(alone, a_path, _ALONE, dims, a_steps)
 
     def polytope(self, parent: Any, where: str, name: str, dim: int) -> None:
         path = _join(where, name)
@@ -829,26 +970,54 @@ class _Checker:
         attrs = self.groups[path]
         if attrs["dim"] != dim:
             raise _Bad(path, f"attribute 'dim' is {attrs['dim']}, expected {dim}")
+        if self.version >= PACKED_VERSION:
+            self.pack(g, path, attrs["pieces"], dim, None)
+            return
         for i in range(self.numbered_members(g, path, "pieces", attrs["pieces"])):
             self.polytope(g, path, str(i), dim)
 
     def sequence(self, parent: Any, where: str, name: str, count: int, dim: int) -> None:
         path = _join(where, name)
         g = self.group(parent, where, name, "union-sequence")
-        found = self.numbered_members(g, path, "count", self.groups[path]["count"])
+        attrs = self.groups[path]
+        if self.version >= PACKED_VERSION:
+            if attrs["count"] != count:
+                raise _Bad(path, f"attribute 'count' is {attrs['count']}, expected steps + 1 = {count}")
+            if attrs["dim"] != dim:
+                raise _Bad(path, f"attribute 'dim' is {attrs['dim']}, expected {dim}")
+            self.pack(g, path, attrs["pieces"], dim, count)
+            return
+        found = self.numbered_members(g, path, "count", attrs["count"])
         if found != count:
             raise _Bad(path, f"attribute 'count' is {found}, expected steps + 1 = {count}")
         for k in range(count):
             self.union(g, path, str(k), dim)
 
-    def numbered_members(self, g: Any, path: str, key: str, count: int) -> int:
-        """Check that *g*'s members are exactly "0" .. "count-1"; *count*."""
+    def pack(self, g: Any, path: str, pieces: int, dim: int, count: int | None) -> None:
+        """Check a packed union (*count* None) or sequence of *count* unions (format 5):
+        its datasets and their shapes; the index is checked with the values."""
+        self.members(g, path, [*self.array_names(("A", "b", "vertices")), "index", *(["unions"] if count is not None else [])])
+        if pieces < 0:
+            raise _Bad(path, f"attribute 'pieces' is {pieces}, not a number of pieces")
+        rows = self.array(g, path, "A", ("rows", dim))[0]
+        self.array(g, path, "b", (rows,))
+        vertices = self.array(g, path, "vertices", ("vertices", dim))[0]
+        self.dataset(g, path, "index", (pieces, _INDEX_COLUMNS), _INT64)
+        if count is not None:
+            self.dataset(g, path, "unions", (count,), _INT64)
+        if rows < pieces or vertices < pieces:
+            raise _Bad(path, f"{rows} rows and {vertices} vertices for {pieces} pieces: each piece needs at least one of each")
+        self.packed.append((path, count is not None))
+
+    def numbered_members(self, g: Any, path: str, key: str, count: int, name_of: Any = str) -> int:
+        """Check that *g*'s members are exactly ``name_of(i)`` for i = 0 .. count-1
+        ("0" .. "count-1" unless told); *count*."""
         names = self.members(g, path, None)
         # Compared with what is there before any list of count names is made: a count of
         # 10^10 costs nothing.
         if count != len(names):
             raise _Bad(path, f"attribute {key!r} is {count}, but the group has {len(names)} members")
-        self.members(g, path, [str(i) for i in range(count)], names)
+        self.members(g, path, [name_of(i) for i in range(count)], names)
         return count
 
     def array_names(self, names: tuple[str, ...]) -> list[str]:
@@ -904,7 +1073,7 @@ class _Checker:
     def group(self, parent: Any, where: str, name: str, kind: str) -> Any:
         path = _join(where, name)
         gid, _ = self.open(parent, path, name, h5py.h5g.GroupID)
-        self.group_attributes(gid, path, kind, _GROUP_ATTRS[kind])
+        self.group_attributes(gid, path, kind, _group_attrs(kind, self.version))
         return gid
 
     def group_attributes(self, gid: Any, path: str, kind: str, spec: dict[str, str]) -> dict[str, Any]:
@@ -968,6 +1137,9 @@ class _Checker:
         if kind == _FLOAT64:
             if tid.get_class() != h5py.h5t.FLOAT or tid.get_size() != 8:
                 raise _Bad(path, f"dtype {did.dtype}, expected float64")
+        elif kind == _INT64:
+            if tid.get_class() != h5py.h5t.INTEGER or tid.get_size() != 8 or tid.get_sign() != h5py.h5t.SGN_2:
+                raise _Bad(path, f"dtype {did.dtype}, expected int64")
         elif tid.get_class() != h5py.h5t.STRING or not tid.is_variable_str() or tid.get_cset() != h5py.h5t.CSET_UTF8:
             raise _Bad(path, f"dtype {did.dtype}, expected variable-length UTF-8 strings")
         space = did.get_space()
@@ -1009,10 +1181,43 @@ class _Checker:
                     first = int(np.argmin(finite))
                     raise _Bad(array.path, f"element {_index(first, raw.shape)} is {raw.ravel()[first]}, not finite")
                 array.values = raw
+            elif array.kind == _INT64:
+                array.values = raw
             else:
                 array.values = self.strings(array, raw)
             if digests:
                 array.digest = _sha256(_dataset_record(array.kind, array.shape, raw))
+        for path, sequence in self.packed:
+            self.check_index(path, sequence)
+
+    def check_index(self, path: str, sequence: bool) -> None:
+        """A packed group's ``index`` (and a sequence's ``unions``) fit its arrays: every
+        piece has at least one row and one vertex, ``minimal`` is 0 or 1, the counts add up
+        to the rows of ``A`` and ``vertices`` (and the pieces of the unions to the pieces)."""
+        self.at = f"{path}/index"
+        index = self.arrays[f"{path}/index"].values
+        assert index is not None
+        rows, vertices = self.arrays[f"{path}/A"].shape[0], self.arrays[f"{path}/vertices"].shape[0]
+        for column, what, total in ((0, "rows", rows), (1, "vertices", vertices)):
+            counts = index[:, column]
+            bad = np.flatnonzero((counts < 1) | (counts > total))
+            if len(bad):
+                raise _Bad(self.at, f"element ({int(bad[0])}, {column}) is {int(counts[bad[0]])}: a piece has 1 to {total} {what}")
+            if sum(counts.tolist()) != total:
+                raise _Bad(self.at, f"the pieces' {what} add up to {sum(counts.tolist())}, but there are {total}")
+        bad = np.flatnonzero((index[:, 2] != 0) & (index[:, 2] != 1))
+        if len(bad):
+            raise _Bad(self.at, f"element ({int(bad[0])}, 2) is {int(index[bad[0], 2])}, not 0 or 1 (minimal)")
+        if sequence:
+            self.at = f"{path}/unions"
+            unions = self.arrays[self.at].values
+            assert unions is not None
+            pieces = len(index)
+            bad = np.flatnonzero((unions < 0) | (unions > pieces))
+            if len(bad):
+                raise _Bad(self.at, f"element ({int(bad[0])},) is {int(unions[bad[0]])}: a union has 0 to {pieces} pieces")
+            if sum(unions.tolist()) != pieces:
+                raise _Bad(self.at, f"the unions' pieces add up to {sum(unions.tolist())}, but there are {pieces}")
 
     def strings(self, array: _Array, raw: np.ndarray) -> np.ndarray:
         """The strings of *array*: decoded, and for an ``_exact`` dataset parsed as
@@ -1100,46 +1305,33 @@ class _Checker:
 
         A, B, c = (self.values(f"/system/{key}", arith) for key in ("A", "B", "c"))
         system = AffineSystem(A, B, c, arith)
-        controls = self.polytope_of("/sets/U", arith)
-        domain = self.polytope_of("/sets/D", arith)
+        sets = self.read_members("/sets", _sets_table(robust, self.course), arith)
         if self.course:
-            return self.build_course(scenario, arith, system, controls, domain)
-        goal = self.union_of("/sets/G", arith)
-        obstacle = self.union_of("/sets/O", arith)
-        disturbance, E = None, None
-        if robust:
-            disturbance = self.polytope_of("/sets/W", arith)
-            R = self.sequence_of("/sets/C", arith)
-            E = self.sequence_of("/sets/E", arith)
-        else:
-            R = self.sequence_of("/sets/R", arith)
-        P = self.sequence_of("/sets/P", arith)
-        step_seconds = [float(s) for s in self.values("/sets/step_seconds", arith)]
+            return self.build_course(scenario, arith, system, sets)
+        R = sets["C"] if robust else sets["R"]
         repeats = root["repeats"]
-        sets = ReachSets(R, P, root["fixed_point"], None if repeats == NO_REPEAT else repeats, step_seconds, E)
-        problem = NavigationProblem(system, controls, domain, goal, obstacle, disturbance)
+        reach = ReachSets(R, sets["P"], root["fixed_point"], None if repeats == NO_REPEAT else repeats, sets["step_seconds"], sets.get("E"))
+        problem = NavigationProblem(system, sets["U"], sets["D"], sets["G"], sets["O"], sets.get("W"))
         return ReachResult(
-            scenario, arith.name, problem, sets, root["max_steps"], root["seconds"], root["navreach_version"]
+            scenario, arith.name, problem, reach, root["max_steps"], root["seconds"], root["navreach_version"]
         )
 
-    def build_course(self, scenario: Any, arith: Arithmetic, system: AffineSystem, controls: Polytope, domain: Polytope) -> CourseResult:
+    def build_course(self, scenario: Any, arith: Arithmetic, system: AffineSystem, sets: dict[str, Any]) -> CourseResult:
         root = self.groups["/"]
         count = root["stages"]
         if scenario.course is None or len(scenario.course) != count:
             raise _Bad("/", f"attribute 'stages' is {count}, but the stored scenario is not a course of {count} obstacles")
         stages, stage_sets = [], []
         for s in range(count):
-            path = f"/course/{s}"
+            path = f"/course/{_stage_name(s, count, self.version)}"
             attrs = self.groups[path]
-            unions = {key: self.union_of(f"{path}/{key}", arith) for key in _STAGE_UNIONS}
+            unions = self.read_members(path, _STAGE, arith)
             alone_attrs = self.groups[f"{path}/alone"]
+            alone_sets = self.read_members(f"{path}/alone", _ALONE, arith)
             repeats = alone_attrs["repeats"]
             alone = ReachSets(
-                self.sequence_of(f"{path}/alone/R", arith),
-                self.sequence_of(f"{path}/alone/P", arith),
-                alone_attrs["fixed_point"],
-                None if repeats == NO_REPEAT else repeats,
-                [float(v) for v in self.values(f"{path}/alone/step_seconds", arith)],
+                alone_sets["R"], alone_sets["P"], alone_attrs["fixed_point"], None if repeats == NO_REPEAT else repeats,
+                alone_sets["step_seconds"],
             )
             stages.append(
                 CourseStage(
@@ -1147,17 +1339,27 @@ class _Checker:
                     back=unions["B"], avoid=unions["A"], leap=unions["L"],
                 )
             )
-            stage_sets.append(
-                StageSets(
-                    self.sequence_of(f"{path}/R", arith), self.sequence_of(f"{path}/P", arith), unions["W"],
-                    alone, self.union_of(f"{path}/alone/W", arith), unions["DL"],
-                )
-            )
+            stage_sets.append(StageSets(unions["R"], unions["P"], unions["W"], alone, alone_sets["W"], unions["DL"]))
         repeats = root["repeats"]
-        step_seconds = [float(v) for v in self.values("/sets/step_seconds", arith)]
-        sets = CourseSets(stage_sets, root["fixed_point"], None if repeats == NO_REPEAT else repeats, step_seconds)
-        problem = CourseProblem(system, controls, domain, tuple(stages))
-        return CourseResult(scenario, arith.name, problem, sets, root["max_steps"], root["seconds"], root["navreach_version"])
+        course = CourseSets(stage_sets, root["fixed_point"], None if repeats == NO_REPEAT else repeats, sets["step_seconds"])
+        problem = CourseProblem(system, sets["U"], sets["D"], tuple(stages))
+        return CourseResult(scenario, arith.name, problem, course, root["max_steps"], root["seconds"], root["navreach_version"])
+
+    def read_members(self, path: str, table: tuple[_Member, ...], arith: Arithmetic) -> dict[str, Any]:
+        """The members of the group *path* as *table* lists them, by name: polytopes,
+        unions, lists of unions and lists of seconds."""
+        out: dict[str, Any] = {}
+        for member in table:
+            where = _join(path, member.name)
+            if member.kind == _POLYTOPE:
+                out[member.name] = self.polytope_of(where, arith)
+            elif member.kind == _UNION:
+                out[member.name] = self.union_of(where, arith)
+            elif member.kind == _SEQUENCE:
+                out[member.name] = self.sequence_of(where, arith)
+            else:
+                out[member.name] = [float(v) for v in self.values(where, arith)]
+        return out
 
     def values(self, path: str, arith: Arithmetic) -> np.ndarray:
         """The checked values at *path* in *arith*'s number type (the ``_exact`` ones in
@@ -1173,11 +1375,32 @@ class _Checker:
 
     def union_of(self, path: str, arith: Arithmetic) -> Union:
         attrs = self.groups[path]
+        if self.version >= PACKED_VERSION:
+            return Union(self.packed_pieces(path, arith), arith, attrs["dim"])
         pieces = [self.polytope_of(f"{path}/{i}", arith) for i in range(attrs["pieces"])]
         return Union(pieces, arith, attrs["dim"])
 
     def sequence_of(self, path: str, arith: Arithmetic) -> list[Union]:
-        return [self.union_of(f"{path}/{k}", arith) for k in range(self.groups[path]["count"])]
+        attrs = self.groups[path]
+        if self.version >= PACKED_VERSION:
+            pieces = self.packed_pieces(path, arith)
+            counts = self.arrays[f"{path}/unions"].values
+            assert counts is not None
+            ends = np.cumsum(counts).tolist()
+            return [Union(pieces[end - n : end], arith, attrs["dim"]) for n, end in zip(counts.tolist(), ends)]
+        return [self.union_of(f"{path}/{k}", arith) for k in range(attrs["count"])]
+
+    def packed_pieces(self, path: str, arith: Arithmetic) -> list[Polytope]:
+        """The pieces of a packed group, in order: views of its arrays, sliced by its index."""
+        A, b, V = (self.values(f"{path}/{key}", arith) for key in ("A", "b", "vertices"))
+        index = self.arrays[f"{path}/index"].values
+        assert index is not None
+        rows, vertices, minimal = (index[:, i].tolist() for i in range(_INDEX_COLUMNS))
+        r_ends, v_ends = np.cumsum(rows).tolist(), np.cumsum(vertices).tolist()
+        return [
+            Polytope.from_arrays(A[re - r : re], b[re - r : re], arith, vertices=V[ve - v : ve], minimal=bool(mi))
+            for r, re, v, ve, mi in zip(rows, r_ends, vertices, v_ends, minimal)
+        ]
 
 
 def _parse_exact(text: str, path: str, index: tuple[int, ...]) -> Fraction:
