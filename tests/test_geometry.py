@@ -862,3 +862,15 @@ def test_silent_float_cdd_failures_are_caught_and_redone_exactly(case) -> None:
     assert exact_retries() - before == 1
     assert len(V) == len(exact) > A.shape[1]
     assert np.all(np.abs(np.sort(V, axis=0) - np.sort(exact, axis=0)) <= CLOSE * np.maximum(1.0, np.abs(exact).max()))
+
+
+@given(st.lists(st.tuples(st.integers(-4, 4), st.integers(-4, 4), st.integers(-8, 8)), min_size=3, max_size=8), st.integers(1, 6))
+def test_exact_slack_signs_are_the_signs_of_the_rational_slacks(rows: list, denominator: int) -> None:
+    """Polytope.slack_signs (the float filter, rationals near zero) gives the signs of
+    b - A x computed in rationals, on points that often lie on the rows exactly."""
+    A = [[Fraction(a), Fraction(c)] for a, c, _ in rows]
+    b = [Fraction(beta, denominator) for _, _, beta in rows]
+    p = Polytope.from_arrays(EXACT.array(A), EXACT.array(b), EXACT)
+    X = EXACT.array([[Fraction(i, denominator), Fraction(j, 2)] for i in range(-3, 4) for j in range(-3, 4)])
+    exact = np.array([[int(np.sign(beta - (a[0] * x[0] + a[1] * x[1]))) for x in X] for a, beta in zip(A, b)])
+    assert np.array_equal(p.slack_signs(X), exact)

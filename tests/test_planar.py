@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from fractions import Fraction
+
 import numpy as np
 import pytest
 from hypothesis import given
@@ -97,3 +99,58 @@ def test_inscribed_disc_of_a_triangle() -> None:
     T = np.array([[0.0, 0.0], [3.0, 0.0], [0.0, 4.0]])
     centre, radius = inscribed_disc(T)
     assert radius == pytest.approx(1.0) and centre.tolist() == pytest.approx([1.0, 1.0])
+
+
+# -- the float filter of exact mode: the same answers as rationals throughout ------------
+
+#: Small rationals, so that points fall on lines and slacks are exactly zero often.
+rationals = st.builds(Fraction, st.integers(-6, 6), st.integers(1, 4))
+
+
+def _plain_clip(V: np.ndarray, a: tuple, beta: Fraction) -> list:
+    """Sutherland-Hodgman with every slack in rationals: what the filter must reproduce."""
+    pts = V.tolist()
+    s = [beta - (a[0] * x + a[1] * y) for x, y in pts]
+    if all(v >= 0 for v in s):
+        return pts
+    out = []
+    for i in range(len(pts)):
+        p, q, sp, sq = pts[i], pts[(i + 1) % len(pts)], s[i], s[(i + 1) % len(pts)]
+        if sp >= 0:
+            out.append(p)
+        if (sp > 0 > sq) or (sp < 0 < sq):
+            t = sp / (sp - sq)
+            out.append([p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])])
+    return out
+
+
+@given(st.lists(st.tuples(rationals, rationals), min_size=3, max_size=12), rationals, rationals, rationals)
+def test_filtered_exact_hull_and_clip_match_rationals(points: list, a0: Fraction, a1: Fraction, beta: Fraction) -> None:
+    pts = np.empty((len(points), 2), dtype=object)
+    pts[:, :] = [list(p) for p in points]
+    hull = convex_hull(pts, EXACT)
+    # The hull by the plain rational monotone chain.
+    plain = sorted(set(points))
+    chain: list = []
+    for seq in (plain, plain[::-1]):
+        part: list = []
+        for p in seq:
+            while len(part) >= 2 and (part[-1][0] - part[-2][0]) * (p[1] - part[-2][1]) - (part[-1][1] - part[-2][1]) * (p[0] - part[-2][0]) <= 0:
+                part.pop()
+            part.append(p)
+        chain += part[:-1]
+    assert [tuple(p) for p in hull.tolist()] == chain
+    if len(hull) >= 3:
+        clipped = clip_polygon(hull, np.array([a0, a1], dtype=object), beta, EXACT)
+        assert clipped.tolist() == _plain_clip(hull, (a0, a1), beta)
+
+
+def test_filtered_clip_of_a_tiny_offset_decides_in_rationals() -> None:
+    """A line 10^-30 inside a vertex: far below any float filter, decided exactly."""
+    square = np.empty((4, 2), dtype=object)
+    square[:, :] = [[Fraction(x), Fraction(y)] for x, y in SQUARE.tolist()]
+    tiny = Fraction(1, 10**30)
+    a = np.array([Fraction(1), Fraction(1)], dtype=object)
+    cut = clip_polygon(square, a, 2 - tiny, EXACT)
+    assert len(cut) == 5 and [Fraction(1), 1 - tiny] in cut.tolist()
+    assert clip_polygon(square, a, Fraction(2), EXACT) is square  # touches only: nothing to cut

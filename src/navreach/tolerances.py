@@ -71,9 +71,11 @@ CANDIDATE_SLACK
     slack never makes the choice worse; it keeps rounding from losing a real one.
 EXACT_FILTER
     Not a tolerance of any result: exact mode still decides every sign exactly.  When it
-    needs the signs of many slacks ``b - a . v`` (the region difference), it evaluates
-    them in double precision first and recomputes with rationals only those within this
-    much of zero, relative to ``|b| + |a| . |v|``.  Converting the rationals to doubles
+    needs the sign of a slack ``b - a . v`` (the region difference, the facets of
+    ``Polytope.reduced``, the envelope of a merge, clipping a polygon) or of a turn of
+    three points (the monotone-chain hull), it evaluates it in double precision first and
+    recomputes with rationals only those within this much of zero, relative to
+    ``|b| + |a| . |v|`` (for a turn, the sum of its products' sizes).  Converting the rationals to doubles
     and summing errs by at most about ``(n + 2) 2^-53`` of that size, far below 1e-10 for
     any dimension n below 10^5, so every other float sign is the exact one.  Merging two
     exact polygons is likewise refused in floats when their hull exceeds them by more than

@@ -60,19 +60,47 @@ def convex_hull(points: np.ndarray, arith: Arithmetic, merge_tol: float | None =
                 kept.append(p)
         pts = kept
     chain: list = []
-    for seq in (pts, pts[::-1]):
+    # Exact mode decides each turn in floats first (see _turns_left), points by index.
+    floats = _float_points(pts) if arith.exact else None
+    order = list(range(len(pts)))
+    for seq in (order, order[::-1]):
         part: list = []
-        for p in seq:
-            while len(part) >= 2 and _cross(part[-2], part[-1], p) <= 0:
+        for i in seq:
+            while len(part) >= 2 and not _turns_left(pts, floats, part[-2], part[-1], i):
                 part.pop()
-            part.append(p)
-        chain += part[:-1]
+            part.append(i)
+        chain += [pts[i] for i in part[:-1]]
     if arith.exact:
         out = np.empty((len(chain), 2), dtype=object)
         for i, pt in enumerate(chain):
             out[i, :] = pt
         return out
     return np.array(chain, dtype=np.float64).reshape(-1, 2)
+
+
+def _float_points(pts: list) -> list[tuple[float, float]] | None:
+    """The points as float pairs, or None when one does not fit in a double."""
+    try:
+        return [(float(x), float(y)) for x, y in pts]
+    except OverflowError:
+        return None
+
+
+def _turns_left(pts: list, floats: list[tuple[float, float]] | None, o: int, a: int, b: int) -> bool:
+    """Whether points o, a, b (indices) turn strictly left, exactly.
+
+    With *floats* (exact mode) the cross product is evaluated in doubles first; only when
+    it is within ``EXACT_FILTER`` of zero, relative to the sizes of its terms, is it
+    evaluated again with the rationals (the float sign is the exact one elsewhere: each
+    term's rounding errs by a few 2^-53 of that size).
+    """
+    if floats is not None:
+        (ox, oy), (ax, ay), (bx, by) = floats[o], floats[a], floats[b]
+        approx = (ax - ox) * (by - oy) - (ay - oy) * (bx - ox)
+        size = (abs(ax) + abs(ox)) * (abs(by) + abs(oy)) + (abs(ay) + abs(oy)) * (abs(bx) + abs(ox))
+        if abs(approx) > tolerances.EXACT_FILTER * size:
+            return approx > 0
+    return bool(_cross(pts[o], pts[a], pts[b]) > 0)
 
 
 def polygon_area(V: np.ndarray, arith: Arithmetic) -> Any:
@@ -92,6 +120,44 @@ def counter_clockwise(V: np.ndarray) -> np.ndarray:
     return V[order]
 
 
+def _exact_slacks(pts: list, a0: Any, a1: Any, beta: Any) -> list | None:
+    """The slacks ``beta - a . p`` of exact points as clipping uses them, or None when
+    every one is >= 0 (nothing to cut).
+
+    Decided in floats first, as in :func:`_turns_left`: a slack whose float value is
+    farther from zero than ``EXACT_FILTER`` of its terms' size has that sign.  The exact
+    value is computed only where the sign is not clear, and at the two ends of each edge
+    that the line crosses (their values place the new vertex); elsewhere the list holds
+    the sign alone (-1 or 1), which is all that clipping reads there.
+    """
+    try:
+        f0, f1, fb = float(a0), float(a1), float(beta)
+        floats = [(float(x), float(y)) for x, y in pts]
+    except OverflowError:
+        floats = None
+    if floats is None:
+        s = [beta - (a0 * x + a1 * y) for x, y in pts]
+        return None if all(v >= 0 for v in s) else s
+    out: list = []
+    for (x, y), (fx, fy) in zip(pts, floats):
+        approx = fb - (f0 * fx + f1 * fy)
+        if abs(approx) > tolerances.EXACT_FILTER * (abs(fb) + abs(f0 * fx) + abs(f1 * fy)):
+            out.append(1 if approx > 0 else -1)
+        else:
+            out.append(beta - (a0 * x + a1 * y))
+    if all(v >= 0 for v in out):
+        return None
+    m = len(out)
+    for i in range(m):
+        j = (i + 1) % m
+        if (out[i] > 0 > out[j]) or (out[i] < 0 < out[j]):
+            for k in (i, j):
+                if isinstance(out[k], int):
+                    x, y = pts[k]
+                    out[k] = beta - (a0 * x + a1 * y)
+    return out
+
+
 def clip_polygon(V: np.ndarray, a: Any, beta: Any, arith: Arithmetic, snap: float | None = None) -> np.ndarray:
     """The vertices (counter-clockwise) of the convex polygon *V* cut by ``a . x <= beta``.
 
@@ -103,7 +169,12 @@ def clip_polygon(V: np.ndarray, a: Any, beta: Any, arith: Arithmetic, snap: floa
         return V
     pts = V.tolist()
     a0, a1 = a.tolist() if hasattr(a, "tolist") else a
-    s = [beta - (a0 * x + a1 * y) for x, y in pts]
+    if arith.exact:
+        s = _exact_slacks(pts, a0, a1, beta)
+        if s is None:
+            return V
+    else:
+        s = [beta - (a0 * x + a1 * y) for x, y in pts]
     if not arith.exact:
         tol = tolerances.CLIP_TOL if snap is None else snap
         s = [0.0 if abs(v) <= tol else float(v) for v in s]

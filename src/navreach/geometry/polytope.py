@@ -189,7 +189,9 @@ class Polytope:
         V = self.vertices
         if len(V) <= self.dim:
             raise GeometryError("the polytope has empty interior")
-        keep = _facet_rows(self.A, self.slack(V), V, self.arith)
+        # Exact mode needs only which slacks are zero: their signs, filtered in floats.
+        S = self.slack_signs(V) if self.arith.exact else self.slack(V)
+        keep = _facet_rows(self.A, S, V, self.arith)
         A, b = self.A[keep], self.b[keep]
         if self.arith.exact:
             scale = np.array([max(abs(v) for v in row) for row in A], dtype=object)
@@ -212,6 +214,18 @@ class Polytope:
         if self.arith.exact:
             return self.b[:, None] - self.A.dot(X.T)
         return self.b[:, None] - self.A @ X.T.astype(np.float64)
+
+    def slack_signs(self, X: np.ndarray) -> np.ndarray:
+        """The signs (-1, 0, 1, int8) of ``b - A x`` for each row and point (row) of *X*.
+
+        Exact mode decides them with the float filter of :func:`exact_slack_signs`
+        (rationals only near zero); float mode takes the signs of :meth:`slack` as computed.
+        """
+        X = np.asarray(X).reshape(-1, self.dim)
+        if not self.arith.exact:
+            return np.sign(self.slack(X)).astype(np.int8)
+        A_float, b_float = self.A.astype(np.float64), self.b.astype(np.float64)
+        return exact_slack_signs(self.A, self.b, X, A_float, b_float, self.arith.array)
 
     def contains_points(self, X: Any, tol: float | None = None) -> np.ndarray:
         """Whether each point (row of *X*) lies in the closed polytope.

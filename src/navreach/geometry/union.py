@@ -210,8 +210,9 @@ def _envelope(P: Polytope, Q: Polytope) -> tuple[Polytope, list[int], list[int]]
     envelope and the indices of the rows of P and Q it left out.
     """
     tol = P.arith.contains_tol
-    sp = P.slack(Q.vertices)  # rows of P at vertices of Q
-    sq = Q.slack(P.vertices)
+    # Rows of P at vertices of Q and back; exact mode needs the signs only.
+    sp = P.slack_signs(Q.vertices) if P.arith.exact else P.slack(Q.vertices)
+    sq = Q.slack_signs(P.vertices) if P.arith.exact else Q.slack(P.vertices)
     keep_p = np.flatnonzero(np.all(sp >= -tol, axis=1)).tolist()
     keep_q = np.flatnonzero(np.all(sq >= -tol, axis=1)).tolist()
     if len(keep_p) + len(keep_q) <= P.dim:
