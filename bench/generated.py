@@ -7,7 +7,9 @@ state dimensions, so that the cost of merging and of vertex enumeration shows:
 * :func:`goal_boxes` -- the bundled double integrator with a goal of N small boxes;
 * :func:`chain` -- an integrator chain of any length, the triple integrator (3-D) and the
   5-D chain of the issue among them;
-* :func:`integrator_pair` -- two decoupled double integrators (4-D, two controls).
+* :func:`integrator_pair` -- two decoupled double integrators (4-D, two controls);
+* :func:`wide_gap` -- the gap scenario in a domain wide enough that R_k keeps growing
+  for every k asked for (the cost of the recursion in K).
 
 Each returns the text of a scenario file (``navreach.parse_scenario`` reads it), so a
 generated case can be written out and run with ``navreach compute`` as it is.
@@ -17,7 +19,10 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["hump", "goal_boxes", "chain", "integrator_pair"]
+__all__ = ["hump", "goal_boxes", "chain", "integrator_pair", "wide_gap"]
+
+#: The x range of :func:`wide_gap`'s domain: 100 m of run-up before the gap at 1.0 m.
+WIDE_X = (-100.0, 2.0)
 
 #: The hump spans the gap scenario's gap (x from 1.0 to 1.3 m) ...
 HUMP_X = (1.0, 1.3)
@@ -142,4 +147,23 @@ goal:
 obstacles:
   - {{A: [[1, 0, 0, 0]], b: [-3]}}
 max_steps: {max_steps}
+"""
+
+
+def wide_gap(max_steps: int) -> str:
+    """The gap scenario (Figure 6(b)) with its domain widened to :data:`WIDE_X`, so that
+    none of K = 20, 40 or 80 reaches a fixed point."""
+    return f"""name: wide-gap-{max_steps}
+description: Leap a 0.3 m gap, from anywhere in a 102 m run-up
+hopper:
+  apex_height: 0.65
+  touchdown_height: 0.32
+  stance_time: 0.2
+  accel_limits: [-0.5, 0.5]
+task:
+  direction: 1
+  obstacle:
+    - [[1.0, 0.32], [1.3, 0.32]]
+  domain: {{x: [{WIDE_X[0]}, {WIDE_X[1]}], xdot: [-1.5, 1.5]}}
+  max_steps: {max_steps}
 """

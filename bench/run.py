@@ -10,13 +10,21 @@ scenarios of ``bench/generated.py`` (a hump obstacle of 1, 16 and 64 segments, K
 goal of 1, 4, 16 and 64 boxes, K = 3): navreach float next to the same recursion with
 GEOS (``bench/reference_geos.py``, shapely), CPU-time medians, with the areas of R_k and
 P_k compared.  The targets are 5x GEOS for 64 segments and 10x for 64 boxes.
+
+A third table times the recursion against K (the gap in a 102 m wide domain, K = 20, 40
+and 80, float and exact; CPU medians) with the exponent of a least-squares fit of
+``t ~ K^e`` (goal: e <= 1.5 in float) and exact over float (goal: 5x); a fourth writes and
+reads the result files of gap-robust and of the bundled course (goals: reading gap-robust
+in 0.1 s, writing in at most the compute time).
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import statistics
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -66,6 +74,65 @@ def _scaling_table(repeat: int) -> None:
             f"{label:<20}{res.sets.K:>4}{pieces:>12}{t_nav * 1e3:>13.1f} ms{t_geos * 1e3:>7.1f} ms"
             f"{t_nav / t_geos:>7.1f}x{goal:>8}{diff:>15.2e}"
         )
+
+
+#: The K of the K table, and its goals: the fitted exponent in float, exact over float.
+K_STEPS = (20, 40, 80)
+K_EXPONENT_GOAL = 1.5
+EXACT_RATIO_GOAL = 5.0
+
+
+def _fitted_exponent(ks: list[int], times: list[float]) -> float:
+    """The slope of log t against log K, least squares."""
+    x = [math.log(k) for k in ks]
+    y = [math.log(t) for t in times]
+    mx, my = sum(x) / len(x), sum(y) / len(y)
+    return sum((a - mx) * (b - my) for a, b in zip(x, y)) / sum((a - mx) ** 2 for a in x)
+
+
+def _k_table(repeat: int, repeat_slow: int) -> None:
+    cols = f"{'K':>4}{'pieces P':>10}{'float':>12}{'exact':>12}{'exact/float':>13}{'goal':>7}"
+    print("\ncost in K: the gap in a 102 m wide domain (bench/generated.py wide_gap), CPU medians")
+    print(cols)
+    print("-" * len(cols))
+    times: dict[str, list[float]] = {"float": [], "exact": []}
+    for K in K_STEPS:
+        scenario = navreach.parse_scenario(generated.wide_gap(K))
+        t_float, res = _cpu(lambda s=scenario: navreach.compute_reach(s, "float"), repeat)
+        t_exact, exact = _cpu(lambda s=scenario: navreach.compute_reach(s, "exact"), repeat_slow)
+        assert [len(u.pieces) for u in res.P] == [len(u.pieces) for u in exact.P], "float and exact piece counts differ"
+        times["float"].append(t_float)
+        times["exact"].append(t_exact)
+        pieces = sum(len(u.pieces) for u in res.P)
+        print(f"{res.sets.K:>4}{pieces:>10}{t_float:>10.3f} s{t_exact:>10.3f} s{t_exact / t_float:>12.1f}x{EXACT_RATIO_GOAL:>6.0f}x")
+    for mode, goal in (("float", f"goal <= {K_EXPONENT_GOAL}"), ("exact", "no goal")):
+        print(f"fitted exponent, {mode}: t ~ K^{_fitted_exponent(list(K_STEPS), times[mode]):.2f} ({goal})")
+
+
+#: The result files of the file table, and the goal for reading gap-robust (seconds).
+FILE_SCENARIOS = ("gap-robust", "course-gap-hurdle")
+READ_GOAL = 0.1
+
+
+def _file_table(repeat: int) -> None:
+    cols = f"{'scenario':<20}{'mode':<7}{'compute':>10}{'write':>10}{'read':>10}{'size':>10}  goals"
+    print("\nresult files: write_result and read_result (verified), CPU medians")
+    print(cols)
+    print("-" * len(cols))
+    with tempfile.TemporaryDirectory() as folder:
+        for name in FILE_SCENARIOS:
+            scenario = navreach.load_scenario(HERE.parent / "scenarios" / f"{name}.yaml")
+            for mode in ("float", "exact"):
+                t_compute, res = _cpu(lambda s=scenario, m=mode: navreach.compute_reach(s, m), 1 if mode == "exact" else repeat)
+                path = Path(folder) / f"{name}-{mode}.h5"
+                t_write, _ = _cpu(lambda r=res, p=path: navreach.write_result(r, p), repeat)
+                t_read, back = _cpu(lambda p=path: navreach.read_result(p), repeat)
+                assert back == res, "the file does not read back as written"
+                goals = [f"write <= compute: {'met' if t_write <= t_compute else 'MISSED'}"]
+                if name == "gap-robust" and mode == "float":
+                    goals.append(f"read <= {READ_GOAL} s: {'met' if t_read <= READ_GOAL else 'MISSED'}")
+                size = path.stat().st_size / 1e3
+                print(f"{name:<20}{mode:<7}{t_compute:>8.3f} s{t_write:>8.3f} s{t_read:>8.3f} s{size:>7.0f} kB  {'; '.join(goals)}")
 
 
 def _time(fn, repeat: int) -> tuple[float, object]:
@@ -139,9 +206,14 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--repeat-scaling", type=int, default=5, help="runs per generated scenario (median)")
     parser.add_argument("--scaling-only", action="store_true", help="only the scaling table (generated scenarios)")
+    parser.add_argument("--engine-only", action="store_true", help="only the tables of cost in K and of result files")
     args = parser.parse_args(argv)
     if args.scaling_only:
         _scaling_table(args.repeat_scaling)
+        return 0
+    if args.engine_only:
+        _k_table(args.repeat_scaling, args.repeat_slow)
+        _file_table(args.repeat_scaling)
         return 0
 
     cols = f"{'scenario':<18}{'K':>4}{'navreach float':>16}{'navreach exact':>16}{'polytope R_k':>14}{'ratio float':>13}{'ratio exact':>13}{'max area diff':>15}"
@@ -197,6 +269,8 @@ def main(argv: list[str] | None = None) -> int:
     print("compares the areas of R_k (and P_k) computed by navreach and by the reference")
     _scaling_table(args.repeat_scaling)
     print("'ratio' here is navreach's time over GEOS's (lower is better)")
+    _k_table(args.repeat_scaling, args.repeat_slow)
+    _file_table(args.repeat_scaling)
     return 0
 
 
