@@ -579,13 +579,13 @@ def terrain(
     hopper: Path = typer.Option(..., "--hopper", metavar="HOPPER.yaml", help="A hopper mapping (leg_length optional) and optional gravity; a scenario will do."),
     output: Path = typer.Option(..., "-o", "--output", metavar="SCENARIO.yaml", help="The scenario or course to write."),
     plot: Path | None = typer.Option(None, "--plot", metavar="FIG.png", help="Draw the profile, points, features and segments (.png, .pdf, .svg)."),
-    threshold: float = typer.Option(0.02, "--threshold", help="How far (m) the profile must leave the ground level to be an obstacle."),
-    direction: int = typer.Option(1, "--direction", help="sigma: 1 to cross forwards in x, -1 backwards."),
-    speed: float = typer.Option(1.5, "--speed", help="The apex speed bound of the domain (m/s); the ground run is a stride at it."),
-    max_steps: int = typer.Option(30, "--max-steps", min=1, max=MAX_STEPS, help="K of the written scenario."),
-    bin_width: float = typer.Option(0.02, "--bin-width", help="A scan's bin width in x (m)."),
-    quantile: float = typer.Option(0.9, "--quantile", help="A scan bin's height: this quantile of its returns."),
-    max_dropout: float = typer.Option(0.05, "--max-dropout", help="A scan's widest run of no returns (m) that is still ground."),
+    threshold: float = typer.Option(0.02, "--threshold", metavar="T", help="How far (m) the profile must leave the ground level to be an obstacle."),
+    direction: int = typer.Option(1, "--direction", metavar="SIGMA", help="sigma: 1 to cross forwards in x, -1 backwards."),
+    speed: float = typer.Option(1.5, "--speed", metavar="V", help="The apex speed bound of the domain (m/s); the ground run is a stride at it."),
+    max_steps: int = typer.Option(30, "--max-steps", metavar="K", min=1, max=MAX_STEPS, help="K of the written scenario."),
+    bin_width: float = typer.Option(0.02, "--bin-width", metavar="W", help="A scan's bin width in x (m)."),
+    quantile: float = typer.Option(0.9, "--quantile", metavar="Q", help="A scan bin's height: this quantile of its returns."),
+    max_dropout: float = typer.Option(0.05, "--max-dropout", metavar="D", help="A scan's widest run of no returns (m) that is still ground."),
 ) -> None:
     """Find the obstacles of a terrain and write them as a scenario (one) or a course."""
     from .terrain import ScanRule

@@ -7,61 +7,62 @@ future work.  This module does that step by one documented rule, in numpy throug
 Python loop over points; the loops that remain run over ground runs and features).
 
 Heights
-    ``y`` is measured in the frame of the scenario: the frame of the touchdown height
-    ``y_TD`` and of the apex height, whose ``y = 0`` is the ground the paper's hopper runs on.
-    A scan must be given in that frame (its ``y`` is the surface height, not a range).
+    ``y`` is measured in the one height frame of a hopper scenario (navreach.heights): the
+    frame of the touchdown height ``y_TD`` and of the apex height.  Its origin is free; the
+    bundled scenarios put the ground the hopper runs on at ``y = 0``.  A scan must be given
+    in that frame (its ``y`` is the height of the surface, not a range).
 
 The height profile
-    A polyline ``[[x, y], ...]`` with ``x`` non-decreasing (a vertical step repeats an ``x``),
-    or one made from measured surface points (`profile_from_points`): the points are binned
-    in ``x`` into bins of width `ScanRule.bin_width` (edges at multiples of it); a bin's
-    height is the value at rank ``floor(q (n - 1))`` of its ``n`` heights in ascending order,
-    ``q`` = `ScanRule.quantile` (a high quantile: a few low outliers, such as returns from
-    below the surface, do not lower it and open a fake gap; one high outlier among two or
-    more returns does not raise it).  A bin with fewer than `ScanRule.min_returns` returns
-    counts as empty, and the profile runs from the first bin that is not to the last.  A
-    run of empty bins wider than
-    `ScanRule.max_dropout` is a gap: no footing there, height ``-inf`` (the conservative
-    reading for a hopper: where nothing was seen it cannot land); a narrower run takes the
-    heights linearly interpolated between its neighbours' bin centres (to the nanometre).  The profile is
+    A polyline ``[[x, y], ...]`` with ``x`` non-decreasing (a vertical step repeats an
+    ``x``), or one made from measured surface points (`profile_from_points`): the points
+    are binned in ``x`` into bins of width `ScanRule.bin_width` (edges at multiples of it);
+    a bin's height is the value at rank ``floor(q (n - 1))`` of its ``n`` heights in
+    ascending order, ``q`` = `ScanRule.quantile` (a high quantile: a few low outliers, such
+    as returns from below the surface, do not lower it and open a fake gap; one high
+    outlier among two or more returns does not raise it).  A bin with fewer than
+    `ScanRule.min_returns` returns counts as empty, and the profile runs from the first bin
+    that is not to the last.  A run of empty bins wider than `ScanRule.max_dropout` is a
+    gap: no footing there, height ``-inf`` (the conservative reading for a hopper: where
+    nothing was seen it cannot land); a narrower run takes the heights linearly
+    interpolated between its neighbours' bin centres (to the nanometre).  The profile is
     the step function of the bins, as a polyline: each bin is a flat piece over its width.
 
 The running ground level
     A *flat window* is a run of consecutive profile vertices spanning at least the ground
     run ``L`` in ``x`` (a stride: `stride_length`, by default at the fastest apex speed of
     the domain) whose heights lie within the threshold ``t`` of each other, with no gap in
-    it.  A vertex in some flat window is *ground*; a maximal run of ground vertices is a
-    *ground run*, and its *levels* are the medians of its heights over its first and over
-    its last ``L``.  The running ground level is the level the hopper runs on, behind it in
-    the crossing direction: a vertex is *on the ground level* if it is ground, or within
-    ``t`` of the last level of the ground run crossed before it, or within ``t`` of the
-    first level of the ground run after it with every vertex in between within ``t`` of
-    that level too (the ground leading into a new level).  So a stretch of ground between
-    two obstacles is ground however short, as long as it is at the level the hopper came
-    from, and a new level (a ledge) is ground once it is at least a
-    stride long.  A profile without a ground run has no ground level, and is an error.
+    it.  A vertex in some flat window is *ground*; a maximal run of ground vertices with no
+    jump of more than ``t`` between neighbours is a *ground run*, and its *levels* are the
+    medians of its heights over its first and over its last ``L``.  The running ground
+    level is the level the hopper runs on, behind it in the crossing direction: a vertex is
+    *on the ground level* if it is ground, or within ``t`` of the last level of the ground
+    run crossed before it, or within ``t`` of the first level of the ground run after it
+    with every vertex in between within ``t`` of that level too (the ground leading into a
+    new level).  So a stretch of ground between two obstacles is ground however short, as
+    long as it is at the level the hopper came from, and a new level (a ledge) is ground
+    once it is at least a stride long.  A profile without a ground run has no ground
+    level, and is an error.
 
 Features
     Every maximal run of vertices off the ground level is one feature, together with the
     two vertices on the ground level that bound it (its *rims*); so is a jump of more than
     ``t`` between two neighbouring vertices on the ground level at different levels (a
-    step with no width).
-    Features that share a rim are one feature.  A feature is a ``gap`` (some of it more
-    than ``t`` below both rims, or no returns), a ``hurdle`` (more than ``t`` above both
-    rims), a ``step-up`` or ``step-down`` (rims more than ``t`` apart, in the crossing
-    direction), or a mix (``gap+step-up`` is the paper's ledge).
+    step with no width).  Features that share a rim are one feature.  A feature is a
+    ``gap`` (some of it more than ``t`` below both rims, or no returns), a ``hurdle`` (more
+    than ``t`` above both rims), a ``step-up`` or ``step-down`` (rims more than ``t``
+    apart, in the crossing direction), or a mix (``gap+step-up`` is the paper's ledge).
 
 Segments
-    The paper's rule made exact: the edges of the upper convex hull of the feature's profile
-    from rim to rim (as a function of ``x``: at a vertical step, the upper end), each raised
+    The paper's rule made exact: the edges of the upper convex hull of the feature's
+    profile from rim to rim (as a function of ``x``: at a vertical step, the upper end), each raised
     by the leg length (given, or the touchdown height above the ground of the approach:
     ``y_TD`` less the first level of the first ground run crossed, so ``y_TD`` itself where
-    that ground is at ``y = 0``).  A gap gives the chord between its rims, a hurdle its top, a gap
-    before a ledge the sloped chord from the near rim to the ledge's edge.  A step with no
-    width gives the vertical segment over it.  The raise adds the decimal numbers as
-    written (``0.25 + 0.32`` is ``0.57``, not ``0.5700000000000001``).  A feature whose
-    segments reach the apex height cannot be leapt at that apex height: it is reported
-    as such (`Feature.leapable`), with its numbers, not dropped.
+    that ground is at ``y = 0``).  A gap gives the chord between its rims, a hurdle its
+    top, a gap before a ledge the sloped chord from the near rim to the ledge's edge.  A
+    step with no width gives the vertical segment over it.  The raise adds the decimal
+    numbers as written (``0.25 + 0.32`` is ``0.57``, not ``0.5700000000000001``).  A
+    feature whose segments reach the apex height cannot be leapt at that apex height: it
+    is reported as such (`Feature.leapable`), with its numbers, not dropped.
 """
 
 from __future__ import annotations
