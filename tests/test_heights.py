@@ -55,7 +55,8 @@ def test_terrain_heights_and_the_ground() -> None:
 
 @pytest.mark.parametrize("path", sorted(SCENARIOS.glob("*.yaml")), ids=lambda p: p.stem)
 def test_the_bundled_scenarios_are_in_one_frame(path: Path) -> None:
-    assert height_warnings(parse_scenario(path.read_text(encoding="utf-8"))) == []
+    # With its path: a scenario may read a scan relative to its file (scan-course.yaml).
+    assert height_warnings(parse_scenario(path.read_text(encoding="utf-8"), str(path))) == []
 
 
 def test_one_frame_moved_is_no_warning() -> None:
