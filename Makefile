@@ -28,7 +28,7 @@ $(STAMP): pyproject.toml
 	$(MAKE) deps
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test,bench]'
+	$(BIN)/python -m pip install --quiet -e '.[test,bench,cluster]'
 	touch $(STAMP)
 
 run: $(STAMP)
@@ -65,6 +65,8 @@ bench: $(STAMP)
 	$(BIN)/python bench/run.py $(BENCH_ARGS)
 	$(BIN)/python bench/query.py
 	$(BIN)/python bench/terrain.py
+	$(BIN)/python bench/sweep.py
+	$(BIN)/python bench/startup.py
 
 # The funnel and sagittal figures of every bundled scenario, with the navreach and
 # max-accel runs from its documented start, into figures/ (see docs/figures.md).  A
@@ -94,9 +96,6 @@ firmware-check: $(STAMP)
 	mkdir -p $(FIRMWARE)
 	@set -e; for f in scenarios/*.yaml; do \
 		name=$$(basename $$f .yaml); \
-		if $(BIN)/python -c 'import sys, navreach; sys.exit(navreach.load_scenario(sys.argv[1]).course is None)' $$f; then \
-			echo "$$name: skipped (obstacle courses are not exported yet)"; continue; \
-		fi; \
 		$(BIN)/navreach compute $$f -o $(FIRMWARE)/$$name.h5 >/dev/null; \
 		$(BIN)/navreach export-firmware $(FIRMWARE)/$$name.h5 -o $(FIRMWARE)/$$name; \
 		$(ARM_CC) $(ARM_FLAGS) -c $(FIRMWARE)/$$name/navreach.c -o $(FIRMWARE)/$$name/navreach.o; \

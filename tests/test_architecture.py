@@ -98,6 +98,9 @@ def test_no_module_imports_another_modules_private_names() -> None:
         ("cdd", {"navreach.geometry.enumeration"}),
         ("matplotlib", {m for m in MODULES if m.startswith("navreach.plotting")}),
         ("h5py", {"navreach.store"}),
+        ("dask", {"navreach.sweep_run"}),
+        ("distributed", {"navreach.sweep_run"}),
+        ("pyarrow", {"navreach.sweep_table"}),
     ],
 )
 def test_heavy_libraries_stay_in_their_modules(library: str, owners: set[str]) -> None:
@@ -118,10 +121,57 @@ def test_the_command_line_starts_without_the_heavy_libraries() -> None:
 
     code = (
         "import sys, navreach.cli, navreach; "
-        "print(' '.join(m for m in ('h5py', 'cdd', 'scipy', 'matplotlib', 'numpy') if m in sys.modules))"
+        "print(' '.join(m for m in ('h5py', 'cdd', 'scipy', 'matplotlib', 'numpy', 'dask', 'distributed', 'pyarrow') if m in sys.modules))"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert done.stdout.strip() == ""
+
+
+#: What each command may not import, whatever it is given (issue: start time).
+_NOT_AT_START = ("h5py", "cdd", "scipy", "matplotlib")
+
+
+def _modules_after(argv: list[str], prints: str = "") -> set[str]:
+    """The heavy libraries in sys.modules after ``navreach ARGV`` ran in a fresh interpreter
+    (and printed *prints*)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from navreach.cli import app\n"
+        f"sys.argv = ['navreach', *{argv!r}]\n"
+        "try:\n    app()\nexcept SystemExit:\n    pass\n"
+        f"print(' '.join(m for m in {_NOT_AT_START!r} if m in sys.modules), file=sys.stderr)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert prints in done.stdout, done.stdout + done.stderr
+    return set(done.stderr.strip().splitlines()[-1].split()) if done.stderr.strip() else set()
+
+
+@pytest.mark.parametrize("argv, prints", [(["--help"], "Usage"), (["--version"], "navreach"), (["validate", "--help"], "Usage")])
+def test_help_and_version_import_no_heavy_library(argv: list[str], prints: str) -> None:
+    assert _modules_after(argv, prints) == set()
+
+
+def test_validate_imports_no_heavy_library() -> None:
+    # The scanned course's hurdle has six segments: its leap set has more rows than
+    # geometry.lowdim enumerates, so its check builds the problem (with cdd).
+    scenarios = sorted(str(p) for p in (SRC.parent / "scenarios").glob("*.yaml") if p.stem != "scan-course")
+    assert _modules_after(["validate", *scenarios], ": ok (") == set()
+
+
+def test_query_and_simulate_import_no_matplotlib(tmp_path: Path) -> None:
+    from navreach.result import compute_reach
+    from navreach.scenario import parse_scenario
+    from navreach.store import write_result
+
+    from texts import TINY_YAML
+
+    result_file = tmp_path / "tiny.h5"
+    write_result(compute_reach(parse_scenario(TINY_YAML)), result_file)
+    assert "matplotlib" not in _modules_after(["query", str(result_file), "0.5", "1.0"], '"region": "reachable"')
+    assert "matplotlib" not in _modules_after(["simulate", str(result_file), "--start", "0.5,1.0"], "outcome:")
 
 
 def test_public_names_load_on_first_use() -> None:

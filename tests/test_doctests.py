@@ -18,6 +18,8 @@ MODULES = [
     "navreach.firmware.template",
     "navreach.geometry.planar",
     "navreach.terrain",
+    "navreach.sweep",
+    "navreach.sweep_table",
 ]
 
 

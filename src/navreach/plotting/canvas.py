@@ -9,11 +9,12 @@ a PNG when it is the value of a cell, without pyplot and whatever the backend.
 from __future__ import annotations
 
 import io
+from typing import Any
 
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-__all__ = ["NotebookFigure", "new_figure"]
+__all__ = ["NotebookFigure", "new_figure", "figure_legend"]
 
 
 class NotebookFigure(Figure):
@@ -35,3 +36,13 @@ def new_figure(size: tuple[float, float]) -> NotebookFigure:
     fig = NotebookFigure(figsize=size, layout="constrained")
     FigureCanvasAgg(fig)
     return fig
+
+
+def figure_legend(fig: Figure, handles: list[Any], ncol: int = 4) -> None:
+    """The legend below the panels, in as many columns (at most *ncol*) as fit its width."""
+    renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]  # the Agg canvas of new_figure
+    for columns in range(min(ncol, len(handles)), 0, -1):
+        legend = fig.legend(handles=handles, loc="outside lower center", ncol=columns, fontsize=8, frameon=False)
+        if columns == 1 or legend.get_window_extent(renderer).width <= fig.bbox.width:
+            return
+        legend.remove()
