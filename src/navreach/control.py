@@ -85,6 +85,7 @@ __all__ = [
     "course_boundary_distance",
     "course_boundary_segments",
     "course_relation",
+    "course_target_distance",
     "course_stages",
     "robust_control",
     "robust_course_control",
@@ -949,6 +950,9 @@ def classify_course_state(result: CourseResult, stage: int, q: Sequence[float]) 
 def _course_target(result: CourseResult, s: int, k: int, leap: bool) -> _Target:
     """Theorem 1's target per stage (:meth:`navreach.result.CourseResult.target`) with its cache key."""
     into = s + 1 if leap and s + 1 < len(result.problem.stages) else s
+    if result.robust:
+        # E^(into)_{k-1} = C^(into)_{k-1} (-) W: another set than R (the C), another cache key.
+        return _Target(result.target(s, k, leap), ("course-E", into, k - 1), f"E^({into})_{k - 1}")
     return _Target(result.target(s, k, leap), ("course", into, k - 1), f"R^({into})_{k - 1}")
 
 
@@ -1012,8 +1016,16 @@ def robust_course_control(result: CourseResult, s: int, q: Sequence[float]) -> C
     return choose_course_control(result, s, q, state.steps, leap, relation)
 
 
+def course_target_distance(result: CourseResult, s: int, k: int, leap: bool, points: Any) -> np.ndarray:
+    """The signed distance of each point to the boundary of the target of a state of
+    stage s with ``min J = k`` (``R^(s)_{k-1}``, ``R^(s+1)_{k-1}`` from a leap state;
+    robust: the E sets), where the robust choice keeps its margin."""
+    return _distance_to(result, _course_target(result, s, k, leap), points)
+
+
 def course_boundary_distance(result: CourseResult, s: int, j: int, points: Any) -> np.ndarray:
-    """The signed distance of each point to the boundary of ``R^(s)_j`` (as :func:`boundary_distance`)."""
+    """The signed distance of each point to the boundary of ``R^(s)_j`` (robust: the
+    cumulative ``C^(s)_j``), as :func:`boundary_distance` with ``sets="R"``."""
     return _distance_to(result, _Target(result.stages[s].R[j], ("course", s, j), f"R^({s})_{j}"), points)
 
 

@@ -31,6 +31,21 @@ The deadlock set of stage s holds the states from which obstacle s+1 alone can b
 K) but the course cannot be finished (within K): ``DL_s = W1_s \\ W_s``, with ``W`` the
 union of every R_k of the course's stage s and ``W1`` that of the one-obstacle problem.
 The last stage is its own one-obstacle problem, so its deadlock set is empty.
+
+Robust courses (a problem with a disturbance set W, ``q+ = f(q, u) + w``): the same
+recursion with the robust pre-image of :mod:`navreach.reach`, on cumulative sets.  With
+``E^(s)_k = C^(s)_k (-) W``::
+
+    C^(n-1)_0 = L_{n-1},   C^(s)_0 = {} for s < n-1,
+    C^(s)_{k+1} = C^(s)_0 u [Pre(E^(s)_k, U) n D \\ (A_s u G_{s+1})] u [L_s n Pre(E^(s+1)_k, U)]
+
+From a state of ``C^(s)_k`` the course is finished within k strides whatever the
+disturbance (the landing apex of a leap, disturbed, lies in ``C^(s+1)_{k-1}``).  The sets
+only grow; the recursion stops when every stage's ``C_k = C_{k-1}``.  ``R`` holds the
+``C^(s)_k``, ``P^(s)_k = C^(s)_k \\ C^(s)_{k-1}`` and ``E`` the ``E^(s)_k``, where the
+controls of a state of ``P^(s)_{k+1}`` must put ``f(q, u)``; the deadlock sets compare
+with the robust sets of each obstacle alone.  With ``W = {0}`` they are the cumulative
+nominal sets.
 """
 
 from __future__ import annotations
@@ -40,7 +55,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from . import tolerances
-from .geometry import Arithmetic, Polytope, Union, intersect_unions, merge_pieces, preimage_union, subtract
+from .geometry import Arithmetic, Polytope, Union, intersect_unions, merge_pieces, pontryagin_difference, preimage_union, subtract
 from .problem import CourseProblem
 from .reach import ReachSets, reach_sets
 
@@ -77,6 +92,9 @@ class StageSets:
         ``W1_s``: the union of every R_k of `alone`.
     deadlock
         ``DL_s = W1_s \\ W_s``: obstacle s+1 can be crossed but the course not finished.
+    E
+        Robust courses only (None otherwise): ``E[k] = C^(s)_k (-) W``, where the controls
+        of a state of ``P^(s)_{k+1}`` must land (``R`` then holds the cumulative C_k).
     """
 
     R: list[Union]
@@ -85,6 +103,7 @@ class StageSets:
     alone: ReachSets
     alone_won: Union
     deadlock: Union
+    E: list[Union] | None = None
 
 
 @dataclass(eq=True)
@@ -117,14 +136,16 @@ class CourseSets:
 
     @property
     def robust(self) -> bool:
-        """Whether these are robust sets: not yet for courses."""
-        return False
+        """Whether these are robust sets (every stage then has ``E``)."""
+        return self.stages[0].E is not None
 
     def target(self, s: int, k: int, leap: bool) -> Union:
         """Where ``f(q, u)`` must land from a state q of ``P^(s)_k`` (``k >= 1``).
 
         Theorem 1's relation per stage: ``U_{(s,q),k} = {u : f(q, u) in R^(s)_{k-1}}``, or
         ``R^(s+1)_{k-1}`` when q is a leap state of stage s (*leap*) and s is not the last.
+        Robust sets: ``E^(s)_{k-1}`` (or ``E^(s+1)_{k-1}``), so that ``f(q, u) + w`` lies
+        in ``C_{k-1}`` for every w in W.
 
         Parameters
         ----------
@@ -137,9 +158,8 @@ class CourseSets:
         """
         if k < 1:
             raise ValueError(f"k = {k}: a state of P_0 has finished the course and needs no control")
-        if leap and s + 1 < len(self.stages):
-            return self.stages[s + 1].R[k - 1]
-        return self.stages[s].R[k - 1]
+        stage = self.stages[s + 1] if leap and s + 1 < len(self.stages) else self.stages[s]
+        return stage.E[k - 1] if stage.E is not None else stage.R[k - 1]
 
 
 def _free_space(problem: CourseProblem, s: int) -> list[Polytope]:
@@ -237,6 +257,8 @@ def course_sets(
     >>> [round(stage.deadlock.volume(), 3) for stage in sets.stages]
     [0.206, 0.0]
     """
+    if problem.disturbance is not None:
+        return _robust_course_sets(problem, max_steps, progress)
     arith, n = problem.arith, problem.system.n
     count = len(problem.stages)
     last = count - 1
@@ -281,3 +303,61 @@ def course_sets(
         deadlock = Union(merge_pieces(subtract(list(alone_won.pieces), course_pieces)), arith, n)
         stages.append(StageSets(R[s], P[s], won, alone, alone_won, deadlock))
     return CourseSets(stages, fixed, repeats, seconds)
+
+
+def _robust_course_sets(
+    problem: CourseProblem,
+    max_steps: int,
+    progress: Callable[[CourseStepReport], None] | None,
+) -> CourseSets:
+    """The robust sets of a course: ``C^(s)_k``, their partition and ``E^(s)_k`` (module docstring)."""
+    W = problem.disturbance
+    assert W is not None
+    arith, n = problem.arith, problem.system.n
+    count = len(problem.stages)
+    last = count - 1
+    free = [_free_space(problem, s) for s in range(count)]
+    empty = Union([], arith, n)
+    C: list[list[Union]] = [[empty] for _ in range(last)] + [[problem.stages[last].leap]]
+    P: list[list[Union]] = [list(Cs) for Cs in C]
+    E: list[list[Union]] = [[Union(pontryagin_difference(Cs[0].pieces, W), arith, n)] for Cs in C]
+    seconds: list[float] = [0.0]
+    fixed = False
+    for k in range(1, max_steps + 1):
+        t0 = time.perf_counter()
+        # Pre(E^(s)_{k-1}, U) n D, once per stage: stage s strides into it, and the leap
+        # states of stage s-1 land in it.
+        pre = [
+            preimage_union(E[s][-1].pieces, problem.system, problem.controls, problem.domain, envelope_merge=False) for s in range(count)
+        ]
+        same = []
+        for s in range(count):
+            new = intersect_unions(pre[s], free[s])
+            if s < last:
+                new += intersect_unions(problem.stages[s].leap.pieces, pre[s + 1])
+            new = merge_pieces(new)
+            # C^(s)_0 (the last stage's L_{n-1}, empty before) is added whole: it lies in
+            # G_{s+1}, outside the free space, so the pieces stay disjoint.
+            Ck = Union(merge_pieces(list(C[s][0].pieces) + new), arith, n)
+            Pk = Union(merge_pieces(subtract(new, list(C[s][-1].pieces))), arith, n)
+            # C_k contains C_{k-1} (by induction, as in navreach.reach): nothing new means
+            # the stage's C_k = C_{k-1}.
+            unchanged = Pk.is_empty() or Ck.same_set(C[s][-1])
+            same.append(unchanged)
+            C[s].append(C[s][-1] if unchanged else Ck)
+            P[s].append(Pk)
+            E[s].append(E[s][-1] if unchanged else Union(pontryagin_difference(Ck.pieces, W), arith, n))
+        fixed = all(same)
+        seconds.append(time.perf_counter() - t0)
+        if progress is not None:
+            progress(CourseStepReport(k, tuple(Cs[-1] for Cs in C), tuple(Ps[-1] for Ps in P), seconds[-1]))
+        if fixed:
+            break
+    stages = []
+    for s in range(count):
+        alone = reach_sets(problem.stage_problem(s), max_steps)
+        won = _union_of(P[s], arith, n)
+        alone_won = _union_of(alone.P, arith, n)
+        deadlock = Union(merge_pieces(subtract(list(alone_won.pieces), list(C[s][-1].pieces))), arith, n)
+        stages.append(StageSets(C[s], P[s], won, alone, alone_won, deadlock, E[s]))
+    return CourseSets(stages, fixed, (len(seconds) - 2) if fixed else None, seconds)

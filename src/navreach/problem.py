@@ -103,12 +103,15 @@ class CourseProblem:
         f, U and D, as in :class:`NavigationProblem`.
     stages
         One :class:`CourseStage` per obstacle, in crossing order.
+    disturbance
+        W of a robust course (``q+ = f(q, u) + w``, :mod:`navreach.course`), or None.
     """
 
     system: AffineSystem
     controls: Polytope
     domain: Polytope
     stages: tuple[CourseStage, ...]
+    disturbance: Polytope | None = None
 
     @property
     def arith(self) -> Arithmetic:
@@ -122,7 +125,7 @@ class CourseProblem:
         finished: the winning set of the deadlock definition.
         """
         stage = self.stages[s]
-        return NavigationProblem(self.system, self.controls, self.domain, stage.leap, stage.avoid)
+        return NavigationProblem(self.system, self.controls, self.domain, stage.leap, stage.avoid, self.disturbance)
 
 
 def _polytope(h: Halfspaces, arith: Arithmetic) -> Polytope:
@@ -233,7 +236,8 @@ def build_course_problem(scenario: Scenario, arith: Arithmetic) -> CourseProblem
                 leap=Union(leap, arith, n),
             )
         )
-    return CourseProblem(system, controls, domain, tuple(stages))
+    disturbance = None if scenario.disturbance is None else _polytope(scenario.disturbance, arith)
+    return CourseProblem(system, controls, domain, tuple(stages), disturbance)
 
 
 def check_problem(scenario: Scenario) -> None:

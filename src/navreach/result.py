@@ -204,8 +204,8 @@ class CourseResult:
 
     @property
     def robust(self) -> bool:
-        """False: robust courses are not yet supported."""
-        return False
+        """Whether the sets are robust to the disturbance W of the course."""
+        return self.sets.robust
 
     def target(self, s: int, k: int, leap: bool) -> Union:
         """Where ``f(q, u)`` must land from a state of ``P^(s)_k`` (:meth:`CourseSets.target`)."""

@@ -120,6 +120,7 @@ from .control import (
     course_boundary_distance,
     course_relation,
     course_stages,
+    course_target_distance,
 )
 from .errors import QueryError
 from .geometry import FLOAT, Polytope
@@ -475,11 +476,19 @@ class _ClosedLoop:
         if self.policy == "navreach":
             choice = self._choose(here, stage, k, leap, relation)
             return choice.u, choice.margin, leap
-        into = stage + 1 if leap and self.course is not None and stage + 1 < len(self.course.stages) else stage
-        distance = self._distance(into, k, "targets")
-        assert distance is not None
+        distance = self._target_distance(stage, k, leap)
         u = _random_control(self.result, here, k, relation, rng, distance, lambda: self._choose(here, stage, k, leap, relation))
         return u, None, leap
+
+    def _target_distance(self, stage: int, k: int, leap: bool) -> Callable[[np.ndarray], np.ndarray]:
+        """The signed distance to where the controller makes the next state land (the
+        relation's target: ``targets[k-1]``, per stage in a course)."""
+        if self.course is not None:
+            course = self.course
+            return lambda P: course_target_distance(course, stage, k, leap, P)
+        plain = self._distance(stage, k, "targets")
+        assert plain is not None
+        return plain
 
     def _choose(self, here: tuple[float, ...], stage: int, k: int, leap: bool, relation: list) -> ControlChoice:
         """The robust choice of u in *relation* (:func:`choose_control`, per stage in a course)."""
