@@ -112,3 +112,71 @@ def test_the_nominal_course_promises_nothing_under_the_adversary(course_of) -> N
     assert run.outcome == "goal" and run.strides == 22 and min(run.controls) < 0
     lost = simulate_trials(nominal, start, trials=4, noise=[HALF_WIDTH, HALF_WIDTH], noise_mode="adversarial")
     assert lost.counts["goal"] < 4
+
+
+# -- robust courses in scenario files, result files and the commands --------------------------
+
+#: The bundled course with the gap-robust apex error, and a short K to keep it quick.
+ROBUST_YAML = COURSE_YAML.replace("max_steps: 30 ", "max_steps: 8 ") + "disturbance: {x: [-0.01, 0.01], xdot: [-0.01, 0.01]}\n"
+
+
+def test_a_robust_course_file_round_trips_and_keeps_its_e_sets(tmp_path) -> None:
+    from navreach import compute_reach
+    from navreach.store import FORMAT_VERSION, read_result, verify_result, write_result
+
+    assert "max_steps: 8 " in ROBUST_YAML
+    result = compute_reach(parse_scenario(ROBUST_YAML), "float")
+    assert isinstance(result, CourseResult) and result.robust and result.sets.K == 8
+    path = tmp_path / "robust-course.h5"
+    write_result(result, path)
+    back = read_result(path)
+    assert back == result and back.robust
+    for a, b in zip(back.stages, result.stages):
+        assert a.sets.E == b.sets.E and a.sets.alone.E == b.sets.alone.E
+    assert verify_result(path).format_version == FORMAT_VERSION == 5
+    nominal = compute_reach(parse_scenario(ROBUST_YAML), "float", nominal=True)
+    assert not nominal.robust and nominal.problem.disturbance is None
+    write_result(nominal, tmp_path / "nominal.h5")
+    assert read_result(tmp_path / "nominal.h5") == nominal
+
+
+def test_a_format_4_course_file_still_reads() -> None:
+    import h5py
+
+    from navreach.store import verify_result
+
+    from texts import SCENARIOS
+
+    path = SCENARIOS.parent / "tests" / "fixtures" / "format-v4-tiny-course-float.h5"
+    with h5py.File(path, "r") as f:
+        assert f.attrs["navreach-version"] == 4 and f.attrs["stages"] == 1
+    checked = verify_result(path)
+    assert checked.format_version == 4 and isinstance(checked.result, CourseResult) and not checked.result.robust
+    assert classify_course_states(checked.result, 0, [[0.0, 0.3]]).regions[0] in ("reachable", "lost")
+
+
+def test_the_commands_on_a_robust_course(tmp_path) -> None:
+    import json
+
+    from typer.testing import CliRunner
+
+    from navreach.cli import app
+
+    runner = CliRunner()
+    scenario = tmp_path / "robust-course.yaml"
+    scenario.write_text(ROBUST_YAML, encoding="utf-8")
+    h5 = tmp_path / "robust-course.h5"
+    done = runner.invoke(app, ["compute", str(scenario), "-o", str(h5)])
+    assert done.exit_code == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert " ".join(lines[2].split()) == "k C pieces C area P pieces P area P vertices E area"
+    info = runner.invoke(app, ["info", str(h5)])
+    assert "sets: robust course (C^(s)_k and E^(s)_k per stage), W: x in [-0.01, 0.01], xdot in [-0.01, 0.01]" in info.stdout.splitlines()
+    q = runner.invoke(app, ["query", str(h5), "--stage", "1", "--", "1.6", "0.6"])
+    assert q.exit_code == 0, q.stderr
+    assert json.loads(q.stdout)["stage"] == 1
+    trials = runner.invoke(app, ["simulate", str(h5), "--start", "1.6,0.6", "--stage", "1", "--noise", "W", "--noise-mode", "adversarial", "--trials", "4"])
+    assert trials.exit_code == 0, trials.stderr
+    assert "trials: 4 from x=1.6000 xdot=0.6000 (stage 1), policy navreach, robust sets, at most 18 strides" in trials.stdout.splitlines()
+    exported = json.loads(runner.invoke(app, ["export", str(h5), "-o", "-"]).stdout)
+    assert exported["robust"] and {"C", "E", "P", "DL"} <= {s["set"] for s in exported["sets"]} and "R" not in {s["set"] for s in exported["sets"]}

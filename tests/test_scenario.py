@@ -889,7 +889,6 @@ COURSE_CASES = [
     ("out-of-order", _swap, "task.obstacles[1]", "out of crossing order: it must lie beyond task.obstacles[0] (hurdle) in direction 1"),
     ("out-of-order-backwards", _backwards, "task.obstacles[1]", "out of crossing order: it must lie beyond task.obstacles[0] (gap) in direction -1"),
     ("reversal", _obstacle(1, direction=-1), "task.obstacles[1].direction", "is -1 but task.obstacles[0] (gap) is crossed with direction 1"),
-    ("disturbance", lambda doc: doc.update(disturbance={"x": [-0.01, 0.01], "xdot": [0, 0]}), "disturbance", "robust courses are not yet supported"),
 ]
 
 
@@ -963,3 +962,9 @@ def test_bundled_course() -> None:
     assert scenario.course[0].segments == gap.obstacle
     assert [(s.start[1], s.end[1]) for s in scenario.course[1].segments] == [(s.start[1], s.end[1]) for s in hurdle.obstacle]
     assert (model.apex_height, model.touchdown_height, model.stance_time, model.accel_limits) == (0.65, 0.32, 0.2, (-0.5, 0.5))
+
+
+def test_a_course_may_have_a_disturbance() -> None:
+    text = (SCENARIOS / "course-gap-hurdle.yaml").read_text(encoding="utf-8") + "disturbance: {x: [-0.01, 0.01], xdot: [0, 0]}\n"
+    scenario = parse_scenario(text)
+    assert scenario.course is not None and scenario.disturbance == Halfspaces.box([-0.01, 0.0], [0.01, 0.0])

@@ -490,13 +490,13 @@ def _same_sets(back: ReachResult, result: ReachResult) -> bool:
 def test_verify_result_says_what_was_checked(written: Path, float_result: ReachResult) -> None:
     checked = store.verify_result(written)
     assert _same_sets(checked.result, float_result)
-    assert checked.format_version == FORMAT_VERSION == 4
+    assert checked.format_version == FORMAT_VERSION == 5
     with h5py.File(written, "r") as f:
         assert checked.digest == f.attrs["content_sha256"]
         table = f["digests"].asstr()[()]
     assert checked.groups + checked.datasets == len(table)
     assert checked.summary() == (
-        f"{written}: verified: format 4, {checked.groups} groups, {checked.datasets} datasets, "
+        f"{written}: verified: format 5, {checked.groups} groups, {checked.datasets} datasets, "
         "the SHA-256 of every dataset and attribute matches"
     )
 
@@ -764,11 +764,11 @@ def test_future_version_on_a_subgroup(written: Path) -> None:
     with h5py.File(written, "r+") as f:
         f["sets/R/2"].attrs["navreach-version"] = np.int64(99)
     assert _bad_path(written, "/sets/R/2") == (
-        "written by a newer navreach (format version 99); this navreach reads format versions up to 4"
+        f"written by a newer navreach (format version 99); this navreach reads format versions up to {FORMAT_VERSION}"
     )
     with h5py.File(written, "r+") as f:
         f["sets/R/2"].attrs["navreach-version"] = np.int64(2)
-    assert _bad_path(written, "/sets/R/2") == "navreach-version is 2, but the file is format version 4"
+    assert _bad_path(written, "/sets/R/2") == f"navreach-version is 2, but the file is format version {FORMAT_VERSION}"
 
 
 def test_control_characters_in_a_damaged_name_stay_on_one_line(written: Path) -> None:

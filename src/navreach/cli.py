@@ -292,6 +292,8 @@ def _is_course(result) -> bool:
 def _course_stop_reason(result) -> str:
     sets = result.sets
     K = sets.K
+    if sets.robust and sets.fixed_point:
+        return f"stopped at k = {K}: every stage's C_{K} = C_{K - 1}, so the robust sets have stopped growing (fixed point)"
     if sets.fixed_point and sets.repeats is None:
         return f"stopped at k = {K}: every stage's R_{K} is empty, so every later R_k is empty (fixed point)"
     if sets.fixed_point:
@@ -333,11 +335,15 @@ def _sets_table(result) -> Table:
 
 def _stage_table(stage) -> Table:
     table = Table(box=None, pad_edge=False)
-    for col in ["k", "R pieces", "R area", "P pieces", "P area", "P vertices"]:
+    # A robust course's R holds the cumulative C^(s)_k; E = C (-) W is where controls land.
+    E = stage.sets.E
+    name = "R" if E is None else "C"
+    for col in ["k", f"{name} pieces", f"{name} area", "P pieces", "P area", "P vertices", *([] if E is None else ["E area"])]:
         table.add_column(col, justify="right")
     for k, (Rk, Pk) in enumerate(zip(stage.R, stage.P)):
         verts = sum(len(p.vertices) for p in Pk.pieces)
-        table.add_row(str(k), str(len(Rk)), f"{Rk.volume():.6g}", str(len(Pk)), f"{Pk.volume():.6g}", str(verts))
+        row = [str(k), str(len(Rk)), f"{Rk.volume():.6g}", str(len(Pk)), f"{Pk.volume():.6g}", str(verts)]
+        table.add_row(*row, *([] if E is None else [f"{E[k].volume():.6g}"]))
     return table
 
 
@@ -440,11 +446,22 @@ def _print_course_info(result) -> None:
         ("state", ", ".join(f"{n} [{u}]" if u else n for n, u in zip(sc.state_names, sc.units))),
         ("controls", ", ".join(sc.control_names)),
         ("stages", ", ".join(f"{s.index}: {s.name} (direction {s.problem.direction})" for s in result.stages)),
-        ("sets", "nominal course (R^(s)_k per stage)"),
+        ("sets", _course_sets_kind(result)),
         ("computed by", f"navreach {result.navreach_version} in {result.seconds:.3f} s"),
     ]
     for key, value in rows:
         out.print(f"{key}: {value}", markup=False)
+
+
+def _course_sets_kind(result) -> str:
+    if not result.robust:
+        if result.scenario.disturbance is not None:
+            return "nominal course (R^(s)_k per stage; the scenario's disturbance was left out with --nominal)"
+        return "nominal course (R^(s)_k per stage)"
+    V = result.problem.disturbance.vertices.astype(float)
+    names = result.scenario.state_names
+    box = ", ".join(f"{n} in [{lo:g}, {hi:g}]" for n, lo, hi in zip(names, V.min(axis=0), V.max(axis=0)))
+    return f"robust course (C^(s)_k and E^(s)_k per stage), W: {box}"
 
 
 def _read_one_obstacle(path: Path, command: str):

@@ -103,7 +103,8 @@ def exported_pieces(result: ReachResult | CourseResult) -> list[ExportedPiece]:
     D, G and O first, then the family ``R_0 .. R_K`` (robust: ``C_0 .. C_K``, then
     ``E_0 .. E_K``), then ``P_0 .. P_K``; within a set, its pieces in stored order.  An
     empty set has no pieces and so no entries.  An obstacle course: D, then stage by
-    stage G, O, B, A, L, ``R^(s)_0 .. R^(s)_K``, ``P^(s)_0 .. P^(s)_K`` and DL.
+    stage G, O, B, A, L, ``R^(s)_0 .. R^(s)_K`` (robust: ``C^(s)_k``, then ``E^(s)_k``),
+    ``P^(s)_0 .. P^(s)_K`` and DL.
     """
     if isinstance(result, CourseResult):
         out = [_piece("D", None, 0, result.problem.domain)]
@@ -116,7 +117,11 @@ def exported_pieces(result: ReachResult | CourseResult) -> list[ExportedPiece]:
                 ("A", None, stage.avoid.pieces),
                 ("L", None, stage.leap.pieces),
             ]
-            stage_sets += [("R", k, Rk.pieces) for k, Rk in enumerate(stage.R)]
+            if stage.sets.E is not None:  # a robust course: C^(s)_k and E^(s)_k, as for one obstacle
+                stage_sets += [("C", k, Ck.pieces) for k, Ck in enumerate(stage.R)]
+                stage_sets += [("E", k, Ek.pieces) for k, Ek in enumerate(stage.sets.E)]
+            else:
+                stage_sets += [("R", k, Rk.pieces) for k, Rk in enumerate(stage.R)]
             stage_sets += [("P", k, Pk.pieces) for k, Pk in enumerate(stage.P)]
             stage_sets.append(("DL", None, stage.deadlock.pieces))
             out += [_piece(name, k, i, p, s) for name, k, pieces in stage_sets for i, p in enumerate(pieces)]

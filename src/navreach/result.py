@@ -239,14 +239,18 @@ def compute_course(
     arithmetic: str = "float",
     max_steps: int | None = None,
     progress: Callable[[CourseStepReport], None] | None = None,
+    nominal: bool = False,
 ) -> CourseResult:
     """Build the stages of the obstacle course *scenario* and compute their sets.
+
+    A course with a ``disturbance`` key gets the robust sets (see :mod:`navreach.course`)
+    unless *nominal*.
 
     Parameters
     ----------
     scenario
         A scenario with ``task.obstacles``.
-    arithmetic, max_steps
+    arithmetic, max_steps, nominal
         As for :func:`compute_reach`.
     progress
         Called after each step of the course recursion with a
@@ -259,6 +263,8 @@ def compute_course(
     arith = _arithmetic(arithmetic)
     t0 = time.perf_counter()
     problem = build_course_problem(scenario, arith)
+    if nominal:
+        problem = dataclasses.replace(problem, disturbance=None)
     sets = course_sets(problem, scenario.max_steps, progress)
     return CourseResult(scenario, arith.name, problem, sets, scenario.max_steps, time.perf_counter() - t0, __version__)
 
@@ -274,8 +280,7 @@ def compute_reach(
 
     An obstacle course is computed by :func:`compute_course` and gives a
     :class:`CourseResult` (*progress* then gets a
-    :class:`~navreach.course.CourseStepReport`; *nominal* changes nothing, as a course
-    has no disturbance).
+    :class:`~navreach.course.CourseStepReport`).
 
     Parameters
     ----------
@@ -295,7 +300,7 @@ def compute_reach(
     from ._version import __version__
 
     if scenario.course is not None:
-        return compute_course(scenario, arithmetic, max_steps, progress)  # type: ignore[arg-type]
+        return compute_course(scenario, arithmetic, max_steps, progress, nominal)  # type: ignore[arg-type]
     if max_steps is not None:
         scenario = scenario.with_max_steps(max_steps)
     arith = _arithmetic(arithmetic)

@@ -1157,8 +1157,6 @@ def _hopper_fields(r: _Reader, given: dict[str, Any]) -> dict[str, Any]:
     domain = tuple(task["domain"][name] for name in _HOPPER_STATE_NAMES)
     if course:
         _check_course(r, obstacles, domain[0])
-        if given["disturbance"] is not None:
-            r.fail("disturbance", "robust courses are not yet supported: a course (task.obstacles) takes no disturbance yet")
     start, start_stage = None, 0
     if given["start"] is not None:
         start = tuple(given["start"][name] for name in _HOPPER_STATE_NAMES)

@@ -52,8 +52,9 @@ __all__ = ["FORMAT_VERSION", "Verification", "write_result", "read_result", "ver
 #: The layout version this navreach writes; it reads every version up to this one.
 #: Version 2 added robust results (``robust`` attribute, groups ``W``, ``C`` and ``E``);
 #: a nominal result is laid out as in version 1.  Version 3 added the digests
-#: (dataset ``digests`` and attribute ``content_sha256`` at the root).
-FORMAT_VERSION = 4
+#: (dataset ``digests`` and attribute ``content_sha256`` at the root).  Version 4 added
+#: obstacle courses, version 5 robust courses (see :data:`ROBUST_COURSE_VERSION`).
+FORMAT_VERSION = 5
 
 #: The first format version with a ``robust`` root attribute.
 ROBUST_VERSION = 2
@@ -64,6 +65,11 @@ DIGEST_VERSION = 3
 #: The first format version with obstacle courses (root attribute ``stages``, group
 #: ``course``); a result that is no course is laid out as in version 3.
 COURSE_VERSION = 4
+
+#: The first format version with robust courses (a course with ``robust`` true: ``/sets/W``
+#: and an ``E`` sequence in every stage and its ``alone`` group); any other result is laid
+#: out as in version 4.
+ROBUST_COURSE_VERSION = 5
 
 #: Attribute names every group carries (anndata's convention, with our prefix).
 TYPE_ATTR = "navreach-type"
@@ -213,6 +219,9 @@ def _write_root(f: h5py.File, result: ReachResult | CourseResult, digests: dict[
     _write_polytope(g.create_group("U"), problem.controls, exact, digests)
     _write_polytope(g.create_group("D"), problem.domain, exact, digests)
     if isinstance(result, CourseResult):
+        if result.sets.robust:
+            assert result.problem.disturbance is not None
+            _write_polytope(g.create_group("W"), result.problem.disturbance, exact, digests)
         _write_array(g, "step_seconds", np.asarray(result.sets.step_seconds, dtype=np.float64).reshape(-1), False, digests)
         _write_course(f, result, exact, digests)
         return
@@ -242,11 +251,15 @@ def _write_course(f: h5py.File, result: CourseResult, exact: bool, digests: dict
             _write_union(g.create_group(key), union, exact, digests)
         _write_sequence(g.create_group("R"), sets.R, exact, digests)
         _write_sequence(g.create_group("P"), sets.P, exact, digests)
+        if sets.E is not None:  # a robust course: R holds the C^(s)_k
+            _write_sequence(g.create_group("E"), sets.E, exact, digests)
         alone = g.create_group("alone")
         repeats = NO_REPEAT if sets.alone.repeats is None else int(sets.alone.repeats)
         _write_group(alone, "alone", digests, {"steps": sets.alone.K, "fixed_point": bool(sets.alone.fixed_point), "repeats": repeats})
         _write_sequence(alone.create_group("R"), sets.alone.R, exact, digests)
         _write_sequence(alone.create_group("P"), sets.alone.P, exact, digests)
+        if sets.alone.E is not None:
+            _write_sequence(alone.create_group("E"), sets.alone.E, exact, digests)
         _write_union(alone.create_group("W"), sets.alone_won, exact, digests)
         _write_array(alone, "step_seconds", np.asarray(sets.alone.step_seconds, dtype=np.float64).reshape(-1), False, digests)
 
@@ -742,9 +755,9 @@ class _Checker:
             if len(root[key]) != size:
                 raise _Bad("/", f"attribute {key!r} has {len(root[key])} entries, expected {size}")
         if self.course:
-            if robust:
-                raise _Bad("/", "attribute 'robust' is true, but robust courses are not part of the format")
-            self.course_sets(f, n, m, steps, root["stages"])
+            if robust and version < ROBUST_COURSE_VERSION:
+                raise _Bad("/", f"attribute 'robust' is true, but robust courses are not part of format {version} (only from {ROBUST_COURSE_VERSION} on)")
+            self.course_sets(f, n, m, steps, root["stages"], robust)
         else:
             self.sets(f, n, m, steps, robust)
         if version >= DIGEST_VERSION:
@@ -777,12 +790,15 @@ class _Checker:
             self.sequence(g, "/sets", name, steps + 1, n)
         self.dataset(g, "/sets", "step_seconds", (steps + 1,), _FLOAT64)
 
-    def course_sets(self, f: Any, n: int, m: int, steps: int, stages: int) -> None:
-        """``/sets`` of a course (U, D, step_seconds) and ``/course``: one group per stage."""
+    def course_sets(self, f: Any, n: int, m: int, steps: int, stages: int, robust: bool = False) -> None:
+        """``/sets`` of a course (U, D, step_seconds; W when robust) and ``/course``: one
+        group per stage (with ``E`` sequences when robust)."""
         g = self.group(f, "/", "sets", "sets")
-        self.members(g, "/sets", ["U", "D", "step_seconds"])
+        self.members(g, "/sets", ["U", "D", *(["W"] if robust else []), "step_seconds"])
         self.polytope(g, "/sets", "U", m)
         self.polytope(g, "/sets", "D", n)
+        if robust:
+            self.polytope(g, "/sets", "W", n)
         self.dataset(g, "/sets", "step_seconds", (steps + 1,), _FLOAT64)
         if stages < 1:
             raise _Bad("/", f"attribute 'stages' is {stages}, expected at least 1")
@@ -793,19 +809,23 @@ class _Checker:
         for s in range(stages):
             path = f"/course/{s}"
             stage = self.group(course, "/course", str(s), "stage")
-            self.members(stage, path, [*_STAGE_UNIONS, "R", "P", "alone"])
+            self.members(stage, path, [*_STAGE_UNIONS, "R", "P", *(["E"] if robust else []), "alone"])
             for key in _STAGE_UNIONS:
                 self.union(stage, path, key, n)
             self.sequence(stage, path, "R", steps + 1, n)
             self.sequence(stage, path, "P", steps + 1, n)
+            if robust:
+                self.sequence(stage, path, "E", steps + 1, n)
             alone = self.group(stage, path, "alone", "alone")
             a_path = f"{path}/alone"
             a_steps = self.groups[a_path]["steps"]
             if a_steps < 0 or a_steps > steps:
                 raise _Bad(a_path, f"attribute 'steps' is {a_steps}, expected 0 to the course's {steps}")
-            self.members(alone, a_path, ["R", "P", "W", "step_seconds"])
+            self.members(alone, a_path, ["R", "P", *(["E"] if robust else []), "W", "step_seconds"])
             self.sequence(alone, a_path, "R", a_steps + 1, n)
             self.sequence(alone, a_path, "P", a_steps + 1, n)
+            if robust:
+                self.sequence(alone, a_path, "E", a_steps + 1, n)
             self.union(alone, a_path, "W", n)
             self.dataset(alone, a_path, "step_seconds", (a_steps + 1,), _FLOAT64)
 
@@ -1103,7 +1123,7 @@ class _Checker:
         controls = self.polytope_of("/sets/U", arith)
         domain = self.polytope_of("/sets/D", arith)
         if self.course:
-            return self.build_course(scenario, arith, system, controls, domain)
+            return self.build_course(scenario, arith, system, controls, domain, robust)
         goal = self.union_of("/sets/G", arith)
         obstacle = self.union_of("/sets/O", arith)
         disturbance, E = None, None
@@ -1122,7 +1142,9 @@ class _Checker:
             scenario, arith.name, problem, sets, root["max_steps"], root["seconds"], root["navreach_version"]
         )
 
-    def build_course(self, scenario: Any, arith: Arithmetic, system: AffineSystem, controls: Polytope, domain: Polytope) -> CourseResult:
+    def build_course(
+        self, scenario: Any, arith: Arithmetic, system: AffineSystem, controls: Polytope, domain: Polytope, robust: bool = False
+    ) -> CourseResult:
         root = self.groups["/"]
         count = root["stages"]
         if scenario.course is None or len(scenario.course) != count:
@@ -1140,6 +1162,7 @@ class _Checker:
                 alone_attrs["fixed_point"],
                 None if repeats == NO_REPEAT else repeats,
                 [float(v) for v in self.values(f"{path}/alone/step_seconds", arith)],
+                self.sequence_of(f"{path}/alone/E", arith) if robust else None,
             )
             stages.append(
                 CourseStage(
@@ -1151,12 +1174,14 @@ class _Checker:
                 StageSets(
                     self.sequence_of(f"{path}/R", arith), self.sequence_of(f"{path}/P", arith), unions["W"],
                     alone, self.union_of(f"{path}/alone/W", arith), unions["DL"],
+                    self.sequence_of(f"{path}/E", arith) if robust else None,
                 )
             )
         repeats = root["repeats"]
         step_seconds = [float(v) for v in self.values("/sets/step_seconds", arith)]
         sets = CourseSets(stage_sets, root["fixed_point"], None if repeats == NO_REPEAT else repeats, step_seconds)
-        problem = CourseProblem(system, controls, domain, tuple(stages))
+        disturbance = self.polytope_of("/sets/W", arith) if robust else None
+        problem = CourseProblem(system, controls, domain, tuple(stages), disturbance)
         return CourseResult(scenario, arith.name, problem, sets, root["max_steps"], root["seconds"], root["navreach_version"])
 
     def values(self, path: str, arith: Arithmetic) -> np.ndarray:
