@@ -1049,7 +1049,7 @@ def test_info_verify(tmp_path: Path, tiny_h5: Path) -> None:
     assert result.exit_code == 0, result.stderr
     assert result.stderr == ""
     assert re.fullmatch(
-        rf"{re.escape(str(tiny_h5))}: verified: format 4, \d+ groups, \d+ datasets, "
+        rf"{re.escape(str(tiny_h5))}: verified: format 5, \d+ groups, \d+ datasets, "
         r"the SHA-256 of every dataset and attribute matches\n",
         result.stdout,
     ), result.stdout
@@ -1241,7 +1241,7 @@ def _course_cases():
 
     cases = [(case_id, course_changed(edit), key) for case_id, edit, key, _ in COURSE_CASES]
     # What only the geometry tells: no state of D leaps over the gap forwards.
-    cases.append(("leap-set-outside-domain", COURSE_FILE.read_text(encoding="utf-8").replace("xdot: [-1.5, 1.5]", "xdot: [-1.5, -0.1]").replace("xdot: 0.3}", "xdot: -0.3}"), "task.obstacles[0]"))
+    cases.append(("leap-set-outside-domain", COURSE_FILE.read_text(encoding="utf-8").replace("xdot: [-1.5, 1.5]", "xdot: [-1.5, -0.1]").replace("xdot: 0.6}", "xdot: -0.6}"), "task.obstacles[0]"))
     return cases
 
 
