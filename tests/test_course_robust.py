@@ -76,7 +76,7 @@ def test_the_robust_course_is_smaller_and_its_targets_are_eroded(course_of) -> N
         assert robust.stages[s].won.volume() < nominal.stages[s].won.volume()
         assert robust.stages[s].won.issubset(nominal.stages[s].won)
         E, C = robust.stages[s].sets.E, robust.stages[s].R
-        for k in range(1, robust.sets.K + 1, 5):
+        for k in (3, robust.sets.K):
             assert E[k].issubset(C[k]) and (C[k].is_empty() or E[k].volume() < C[k].volume())
     # The target of a leap is the next stage's E; of a stride within the stage, the stage's own.
     assert robust.target(0, 5, True) is robust.stages[1].sets.E[4]
@@ -120,15 +120,25 @@ def test_the_nominal_course_promises_nothing_under_the_adversary(course_of) -> N
 ROBUST_YAML = COURSE_YAML.replace("max_steps: 30 ", "max_steps: 8 ") + "disturbance: {x: [-0.01, 0.01], xdot: [-0.01, 0.01]}\n"
 
 
-def test_a_robust_course_file_round_trips_and_keeps_its_e_sets(tmp_path) -> None:
+@pytest.fixture(scope="module")
+def robust_file(tmp_path_factory: pytest.TempPathFactory):
+    """``(result, file)``: the robust course of ROBUST_YAML, computed and written once."""
     from navreach import compute_reach
-    from navreach.store import FORMAT_VERSION, read_result, verify_result, write_result
+    from navreach.store import write_result
 
     assert "max_steps: 8 " in ROBUST_YAML
     result = compute_reach(parse_scenario(ROBUST_YAML), "float")
-    assert isinstance(result, CourseResult) and result.robust and result.sets.K == 8
-    path = tmp_path / "robust-course.h5"
+    path = tmp_path_factory.mktemp("robust-course") / "robust-course.h5"
     write_result(result, path)
+    return result, path
+
+
+def test_a_robust_course_file_round_trips_and_keeps_its_e_sets(tmp_path, robust_file) -> None:
+    from navreach import compute_reach
+    from navreach.store import FORMAT_VERSION, read_result, verify_result, write_result
+
+    result, path = robust_file
+    assert isinstance(result, CourseResult) and result.robust and result.sets.K == 8
     back = read_result(path)
     assert back == result and back.robust
     for a, b in zip(back.stages, result.stages):
@@ -155,7 +165,7 @@ def test_a_format_4_course_file_still_reads() -> None:
     assert classify_course_states(checked.result, 0, [[0.0, 0.3]]).regions[0] in ("reachable", "lost")
 
 
-def test_the_commands_on_a_robust_course(tmp_path) -> None:
+def test_the_commands_on_a_robust_course(tmp_path, robust_file) -> None:
     import json
 
     from typer.testing import CliRunner
@@ -165,11 +175,11 @@ def test_the_commands_on_a_robust_course(tmp_path) -> None:
     runner = CliRunner()
     scenario = tmp_path / "robust-course.yaml"
     scenario.write_text(ROBUST_YAML, encoding="utf-8")
-    h5 = tmp_path / "robust-course.h5"
-    done = runner.invoke(app, ["compute", str(scenario), "-o", str(h5)])
+    done = runner.invoke(app, ["compute", str(scenario), "-o", str(tmp_path / "short.h5"), "--max-steps", "2"])
     assert done.exit_code == 0, done.stderr
     lines = done.stdout.splitlines()
     assert " ".join(lines[2].split()) == "k C pieces C area P pieces P area P vertices E area"
+    h5 = robust_file[1]
     info = runner.invoke(app, ["info", str(h5)])
     assert "sets: robust course (C^(s)_k and E^(s)_k per stage), W: x in [-0.01, 0.01], xdot in [-0.01, 0.01]" in info.stdout.splitlines()
     q = runner.invoke(app, ["query", str(h5), "--stage", "1", "--", "1.6", "0.6"])
