@@ -392,10 +392,16 @@ def test_compute_failure_leaves_an_existing_output_alone(tmp_path: Path, tiny_fi
     assert target.read_bytes() == b"precious"
 
 
-def test_compute_output_in_missing_folder(tmp_path: Path, tiny_file: Path) -> None:
-    target = tmp_path / "nope" / "x.h5"
-    assert_error(invoke("compute", tiny_file, "-o", target), f"{target}: cannot write: folder")
-    assert not (tmp_path / "nope").exists()
+def test_compute_output_in_missing_folder_is_made(tmp_path: Path, tiny_file: Path) -> None:
+    target = tmp_path / "nope" / "deeper" / "x.h5"
+    assert invoke("compute", "-q", tiny_file, "-o", target).exit_code == 0
+    assert target.is_file()
+
+
+def test_compute_output_through_a_file_is_refused_before_work(tmp_path: Path, tiny_file: Path) -> None:
+    (tmp_path / "notes.txt").write_text("x", encoding="utf-8")
+    target = tmp_path / "notes.txt" / "x.h5"
+    assert_error(invoke("compute", tiny_file, "-o", target), f"{target}: cannot write: {tmp_path / 'notes.txt'} is a file, not a folder")
 
 
 def test_endpoints_out_of_order_warn_and_go_on(tmp_path: Path, tiny_text: str) -> None:
@@ -797,10 +803,10 @@ def test_simulate_trials_errors(tmp_path: Path, robust_h5: dict, tiny_h5: Path) 
     assert_error(invoke("simulate", tiny_h5, "--start=-0.5,0.3", "--noise-mode", "vertices", "--trials", 3), "noise mode vertices needs noise")
     assert_error(invoke("simulate", tiny_h5, "--start=-0.5,0.3", "--noise", "w"), "--noise takes 2 comma-separated half-widths (x,xdot) or W (the scenario's disturbance set); got w")
     assert_error(
-        invoke("simulate", robust_h5["robust"], "--start=-0.5,0.3", "--trials", 2, "-o", tmp_path / "no" / "trials.json"),
-        "does not exist",
+        invoke("simulate", tiny_h5, "--start=-0.5,0.3", "--noise", "W", "--trials", 2, "-o", tmp_path / "no" / "trials.json"),
+        "has no disturbance key",
     )
-    assert list(tmp_path.iterdir()) == []
+    assert list(tmp_path.iterdir()) == []  # the folder of a failed output is not made
     assert_usage_error(invoke("simulate", tiny_h5, "--start=-0.5,0.3", "--trials", 0), "--trials")
     assert_usage_error(invoke("simulate", tiny_h5, "--start=-0.5,0.3", "--noise-mode", "gaussian"), "--noise-mode")
     text = plain(invoke("simulate", "--help").stdout)
@@ -1164,17 +1170,22 @@ def test_validate_a_course() -> None:
 @pytest.mark.parametrize(
     "command",
     [
-        ["plot", "{h5}", "-o", "{out}/c.png"],
         ["plot", "{tiny}", "--compare", "{h5}", "-o", "{out}/c.png"],
-        ["export-firmware", "{h5}", "-o", "{out}/fw"],
+        ["plot", "{h5}", "--run", "{run}", "--animate", "{out}/c.gif"],
     ],
-    ids=["plot", "plot-compare", "export-firmware"],
+    ids=["plot-compare", "plot-animate"],
 )
 def test_commands_not_yet_for_courses_refuse_them(tmp_path: Path, course_h5: Path, tiny_h5: Path, command: list[str]) -> None:
-    args = [a.format(h5=course_h5, tiny=tiny_h5, out=tmp_path) for a in command]
+    runs = tmp_path / "runs"
+    runs.mkdir()
+    run = runs / "course.json"
+    assert invoke("simulate", course_h5, "-o", run).exit_code == 0
+    out = tmp_path / "out"
+    out.mkdir()
+    args = [a.format(h5=course_h5, tiny=tiny_h5, out=out, run=run) for a in command]
     line = assert_error(invoke(*args), f"{course_h5}: navreach {command[0]} is not yet supported for courses")
     assert line.endswith("('course-gap-hurdle' is a course of 2 obstacles)")
-    assert list(tmp_path.iterdir()) == []
+    assert list(out.iterdir()) == []
 
 
 def test_query_a_course_by_stage(tmp_path: Path, course_h5: Path) -> None:
@@ -1241,7 +1252,9 @@ def _course_cases():
 
     cases = [(case_id, course_changed(edit), key) for case_id, edit, key, _ in COURSE_CASES]
     # What only the geometry tells: no state of D leaps over the gap forwards.
-    cases.append(("leap-set-outside-domain", COURSE_FILE.read_text(encoding="utf-8").replace("xdot: [-1.5, 1.5]", "xdot: [-1.5, -0.1]").replace("xdot: 0.6}", "xdot: -0.6}"), "task.obstacles[0]"))
+    # (The start moves into the narrowed domain, so that only the leap set is wrong.)
+    text = re.sub(r"^start: .*$", "start: {x: -0.4, xdot: -0.3}", COURSE_FILE.read_text(encoding="utf-8"), flags=re.M)
+    cases.append(("leap-set-outside-domain", text.replace("xdot: [-1.5, 1.5]", "xdot: [-1.5, -0.1]"), "task.obstacles[0]"))
     return cases
 
 
