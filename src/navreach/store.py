@@ -55,7 +55,8 @@ __all__ = ["FORMAT_VERSION", "Verification", "write_result", "read_result", "ver
 #: a nominal result is laid out as in version 1.  Version 3 added the digests
 #: (dataset ``digests`` and attribute ``content_sha256`` at the root).  Version 4 added
 #: obstacle courses; version 5 packs the pieces of each union and sequence into a few
-#: datasets per group (:data:`PACKED_VERSION`).
+#: datasets per group (:data:`PACKED_VERSION`) and adds robust courses
+#: (:data:`ROBUST_COURSE_VERSION`).
 FORMAT_VERSION = 5
 
 #: The first format version with a ``robust`` root attribute.
@@ -72,6 +73,10 @@ COURSE_VERSION = 4
 #: group whose pieces are concatenated in ``A``, ``b`` and ``vertices`` with an ``index``
 #: of their sizes (before, one group per polytope); stage groups are zero-padded.
 PACKED_VERSION = 5
+
+#: The first format version with robust courses (a course with ``robust`` true: ``/sets/W``
+#: and an ``E`` sequence in every stage and its ``alone`` group).
+ROBUST_COURSE_VERSION = 5
 
 #: Attribute names every group carries (anndata's convention, with our prefix).
 TYPE_ATTR = "navreach-type"
@@ -232,8 +237,28 @@ _STAGE = (*(_Member(key, _UNION) for key in _STAGE_UNIONS[:5]), _Member("R", _SE
 _ALONE = (_Member("R", _SEQUENCE), _Member("P", _SEQUENCE), _Member("W", _UNION), _STEP_SECONDS)
 
 
+#: A robust course: W beside U and D, and an E sequence after each R and P.
+_ROBUST_COURSE_SETS = (_U, _D, _Member("W", _POLYTOPE), _STEP_SECONDS)
+_ROBUST_STAGE = (*_STAGE[:7], _Member("E", _SEQUENCE), *_STAGE[7:])
+_ROBUST_ALONE = (*_ALONE[:2], _Member("E", _SEQUENCE), *_ALONE[2:])
+
+
 def _sets_table(robust: bool, course: bool) -> tuple[_Member, ...]:
-    return _COURSE_SETS if course else _ROBUST_SETS if robust else _NOMINAL_SETS
+    if course:
+        return _course_sets_table(robust)
+    return _ROBUST_SETS if robust else _NOMINAL_SETS
+
+
+def _course_sets_table(robust: bool) -> tuple[_Member, ...]:
+    return _ROBUST_COURSE_SETS if robust else _COURSE_SETS
+
+
+def _stage_table(robust: bool) -> tuple[_Member, ...]:
+    return _ROBUST_STAGE if robust else _STAGE
+
+
+def _alone_table(robust: bool) -> tuple[_Member, ...]:
+    return _ROBUST_ALONE if robust else _ALONE
 
 
 def _stage_name(s: int, stages: int, version: int = 5) -> str:
@@ -276,7 +301,10 @@ def _write_root(f: h5py.File, result: ReachResult | CourseResult, digests: dict[
     _write_group(g, "sets", digests)
     values: dict[str, Any] = {"U": problem.controls, "D": problem.domain, "step_seconds": result.sets.step_seconds}
     if isinstance(result, CourseResult):
-        _write_members(g, _COURSE_SETS, values, exact, digests)
+        if result.sets.robust:
+            assert result.problem.disturbance is not None
+            values["W"] = result.problem.disturbance
+        _write_members(g, _course_sets_table(result.sets.robust), values, exact, digests)
         _write_course(f, result, exact, digests)
         return
     problem, sets = result.problem, result.sets  # a one-obstacle result from here on
@@ -297,13 +325,13 @@ def _write_course(f: h5py.File, result: CourseResult, exact: bool, digests: dict
         g = course.create_group(_stage_name(s, count))
         _write_group(g, "stage", digests, {"name": stage.name, "direction": int(stage.direction)})
         values: dict[str, Any] = dict(_stage_unions(stage, sets))
-        values.update(R=sets.R, P=sets.P)
-        _write_members(g, _STAGE, values, exact, digests)
+        values.update(R=sets.R, P=sets.P, E=sets.E)
+        _write_members(g, _stage_table(sets.E is not None), values, exact, digests)
         alone = g.create_group("alone")
         repeats = NO_REPEAT if sets.alone.repeats is None else int(sets.alone.repeats)
         _write_group(alone, "alone", digests, {"steps": sets.alone.K, "fixed_point": bool(sets.alone.fixed_point), "repeats": repeats})
-        alone_values = {"R": sets.alone.R, "P": sets.alone.P, "W": sets.alone_won, "step_seconds": sets.alone.step_seconds}
-        _write_members(alone, _ALONE, alone_values, exact, digests)
+        alone_values = {"R": sets.alone.R, "P": sets.alone.P, "E": sets.alone.E, "W": sets.alone_won, "step_seconds": sets.alone.step_seconds}
+        _write_members(alone, _alone_table(sets.alone.E is not None), alone_values, exact, digests)
 
 
 def _stage_unions(stage: CourseStage, sets: StageSets) -> tuple[tuple[str, Union], ...]:
@@ -887,9 +915,9 @@ class _Checker:
             if len(root[key]) != size:
                 raise _Bad("/", f"attribute {key!r} has {len(root[key])} entries, expected {size}")
         if self.course:
-            if robust:
-                raise _Bad("/", "attribute 'robust' is true, but robust courses are not part of the format")
-            self.course_sets(f, n, m, steps, root["stages"])
+            if robust and version < ROBUST_COURSE_VERSION:
+                raise _Bad("/", f"attribute 'robust' is true, but robust courses are not part of format {version} (only from {ROBUST_COURSE_VERSION} on)")
+            self.course_sets(f, n, m, steps, root["stages"], robust)
         else:
             self.sets(f, n, m, steps, robust)
         if version >= DIGEST_VERSION:
@@ -927,11 +955,12 @@ class _Checker:
             else:
                 self.dataset(g, path, member.name, (steps + 1,), _FLOAT64)
 
-    def course_sets(self, f: Any, n: int, m: int, steps: int, stages: int) -> None:
-        """``/sets`` of a course (U, D, step_seconds) and ``/course``: one group per stage."""
+    def course_sets(self, f: Any, n: int, m: int, steps: int, stages: int, robust: bool = False) -> None:
+        """``/sets`` of a course (U, D, step_seconds; W when robust) and ``/course``: one
+        group per stage (with ``E`` sequences when robust)."""
         g = self.group(f, "/", "sets", "sets")
         dims = {"n": n, "m": m}
-        self.table_members(g, "/sets", _COURSE_SETS, dims, steps)
+        self.table_members(g, "/sets", _course_sets_table(robust), dims, steps)
         if stages < 1:
             raise _Bad("/", f"attribute 'stages' is {stages}, expected at least 1")
         course = self.group(f, "/", "course", "course")
@@ -942,13 +971,13 @@ class _Checker:
             name = _stage_name(s, stages, self.version)
             path = f"/course/{name}"
             stage = self.group(course, "/course", name, "stage")
-            self.table_members(stage, path, _STAGE, dims, steps, more=("alone",))
+            self.table_members(stage, path, _stage_table(robust), dims, steps, more=("alone",))
             alone = self.group(stage, path, "alone", "alone")
             a_path = f"{path}/alone"
             a_steps = self.groups[a_path]["steps"]
             if a_steps < 0 or a_steps > steps:
                 raise _Bad(a_path, f"attribute 'steps' is {a_steps}, expected 0 to the course's {steps}")
-            self.table_members(alone, a_path, _ALONE, dims, a_steps)
+            self.table_members(alone, a_path, _alone_table(robust), dims, a_steps)
 
     def polytope(self, parent: Any, where: str, name: str, dim: int) -> None:
         path = _join(where, name)
@@ -1307,7 +1336,7 @@ class _Checker:
         system = AffineSystem(A, B, c, arith)
         sets = self.read_members("/sets", _sets_table(robust, self.course), arith)
         if self.course:
-            return self.build_course(scenario, arith, system, sets)
+            return self.build_course(scenario, arith, system, sets, robust)
         R = sets["C"] if robust else sets["R"]
         repeats = root["repeats"]
         reach = ReachSets(R, sets["P"], root["fixed_point"], None if repeats == NO_REPEAT else repeats, sets["step_seconds"], sets.get("E"))
@@ -1316,7 +1345,7 @@ class _Checker:
             scenario, arith.name, problem, reach, root["max_steps"], root["seconds"], root["navreach_version"]
         )
 
-    def build_course(self, scenario: Any, arith: Arithmetic, system: AffineSystem, sets: dict[str, Any]) -> CourseResult:
+    def build_course(self, scenario: Any, arith: Arithmetic, system: AffineSystem, sets: dict[str, Any], robust: bool = False) -> CourseResult:
         root = self.groups["/"]
         count = root["stages"]
         if scenario.course is None or len(scenario.course) != count:
@@ -1325,13 +1354,13 @@ class _Checker:
         for s in range(count):
             path = f"/course/{_stage_name(s, count, self.version)}"
             attrs = self.groups[path]
-            unions = self.read_members(path, _STAGE, arith)
+            unions = self.read_members(path, _stage_table(robust), arith)
             alone_attrs = self.groups[f"{path}/alone"]
-            alone_sets = self.read_members(f"{path}/alone", _ALONE, arith)
+            alone_sets = self.read_members(f"{path}/alone", _alone_table(robust), arith)
             repeats = alone_attrs["repeats"]
             alone = ReachSets(
                 alone_sets["R"], alone_sets["P"], alone_attrs["fixed_point"], None if repeats == NO_REPEAT else repeats,
-                alone_sets["step_seconds"],
+                alone_sets["step_seconds"], alone_sets.get("E"),
             )
             stages.append(
                 CourseStage(
@@ -1339,10 +1368,10 @@ class _Checker:
                     back=unions["B"], avoid=unions["A"], leap=unions["L"],
                 )
             )
-            stage_sets.append(StageSets(unions["R"], unions["P"], unions["W"], alone, alone_sets["W"], unions["DL"]))
+            stage_sets.append(StageSets(unions["R"], unions["P"], unions["W"], alone, alone_sets["W"], unions["DL"], unions.get("E")))
         repeats = root["repeats"]
         course = CourseSets(stage_sets, root["fixed_point"], None if repeats == NO_REPEAT else repeats, sets["step_seconds"])
-        problem = CourseProblem(system, sets["U"], sets["D"], tuple(stages))
+        problem = CourseProblem(system, sets["U"], sets["D"], tuple(stages), sets.get("W"))
         return CourseResult(scenario, arith.name, problem, course, root["max_steps"], root["seconds"], root["navreach_version"])
 
     def read_members(self, path: str, table: tuple[_Member, ...], arith: Arithmetic) -> dict[str, Any]:
