@@ -660,7 +660,13 @@ def test_a_literal_beyond_the_precision_is_refused() -> None:
 # Obstacle courses: navreach_course_control(stage, q, u, steps, next_stage)
 
 #: The bundled obstacle courses; the three-stage one has the issue's budgets.
-COURSES = [p.stem for p in sorted((Path(__file__).resolve().parent.parent / "scenarios").glob("*.yaml")) if load_scenario(p).course is not None]
+# The scanned course (scan-course) is left out: its stage controllers split into more
+# levels than the tables' 8-bit counts hold, and its export is refused in one line.
+COURSES = [
+    p.stem
+    for p in sorted((Path(__file__).resolve().parent.parent / "scenarios").glob("*.yaml"))
+    if load_scenario(p).course is not None and p.stem != "scan-course"
+]
 COURSE_BUDGET_BYTES, COURSE_BUDGET_US = 128 * 1024, 50.0
 #: States per stage of a course export checked against the sets.
 N_COURSE_RANDOM, N_COURSE_NEAR = 3000, 2000
