@@ -190,3 +190,14 @@ def test_the_commands_on_a_robust_course(tmp_path, robust_file) -> None:
     assert "trials: 4 from x=1.6000 xdot=0.6000 (stage 1), policy navreach, robust sets, at most 18 strides" in trials.stdout.splitlines()
     exported = json.loads(runner.invoke(app, ["export", str(h5), "-o", "-"]).stdout)
     assert exported["robust"] and {"C", "E", "P", "DL"} <= {s["set"] for s in exported["sets"]} and "R" not in {s["set"] for s in exported["sets"]}
+
+
+def test_the_firmware_of_a_robust_course_says_it_is_robust(tmp_path, robust_file) -> None:
+    import json
+
+    from navreach.firmware import export_firmware
+
+    result, _ = robust_file
+    export_firmware(result, tmp_path)
+    report = json.loads((tmp_path / "navreach_report.json").read_text(encoding="utf-8"))
+    assert report["robust"] is True and report["stages"] == len(result.stages)

@@ -165,7 +165,7 @@ def render_course(result: CourseResult, prefix: str = "navreach", precision: str
         "table_bytes": table_bytes, "worst_rows": worst["worst_rows"], "worst_multiply_adds": worst["worst_multiply_adds"],
         "worst_cycles": cycles, "worst_microseconds": cycles / CLOCK_HZ * MICROSECONDS_PER_SECOND,
         "class_margin": max(r["class_margin"] for r in reports), "control_margin": max(r["control_margin"] for r in reports),
-        "stack_bytes": max(r["stack_bytes"] for r in reports), "robust": False,
+        "stack_bytes": max(r["stack_bytes"] for r in reports), "robust": result.robust,
         "per_stage": [
             {key: r[key] for key in ("table_bytes", "worst_rows", "worst_multiply_adds", "worst_cycles", "worst_microseconds", "stack_bytes", "stage_sets", "class_margin", "control_margin")}
             for r in reports
