@@ -129,3 +129,33 @@ def test_cli_plot_sweep(tmp_path: Path, table: Path) -> None:
     assert f"(20 scenarios, {feasible} feasible)" in done.output and (tmp_path / "c.png").stat().st_size > 1000
     bad = runner.invoke(app, ["plot-sweep", str(table), "--x", X, "--measure", "start0_steps", "-o", str(tmp_path / "c.txt")])
     assert bad.exit_code == 1 and "a figure file ends in" in bad.stderr
+
+
+def test_where_cuts_a_study_of_more_axes(tmp_path: Path) -> None:
+    axes = [{"key": X, "values": XS}, {"key": Y, "values": YS}, {"key": "hopper.stance_time", "values": [0.2, 0.25]}]
+    columns = row_columns(parse_study(yaml.safe_dump({"base": SWEEP_BASE, "axes": axes, "start": [[-0.5, 0.0]]})), 4)
+    rows, i = [], 0
+    for x in XS:
+        for y in YS:
+            for t in (0.2, 0.25):
+                steps = _steps(x, y) if t == 0.2 else None  # the longer stance clears nothing
+                rows.append({**_row(i, x, y, steps), "hopper.stance_time": t})
+                i += 1
+    write_table(tmp_path / "three.parquet", columns, rows)
+    with pytest.raises(NavreachError, match="give --where KEY=VALUE for hopper.stance_time"):
+        save_sweep_plot(tmp_path / "three.parquet", tmp_path / "a.png", X, "start0_steps", Y)
+    short = save_sweep_plot(tmp_path / "three.parquet", tmp_path / "a.png", X, "start0_steps", Y, where={"hopper.stance_time": 0.2})
+    long = save_sweep_plot(tmp_path / "three.parquet", tmp_path / "b.png", X, "start0_steps", Y, where={"hopper.stance_time": 0.25})
+    assert (short.cells, long.cells, long.feasible) == (20, 20, 0)
+    assert short.feasible == sum(1 for x in XS for y in YS if _steps(x, y) is not None)
+    assert _close(_pixel(imread(long.path), long.pixels[(1.1, 0.5)]), EMPTY_COLOR)
+    with pytest.raises(NavreachError, match=r"--where hopper.stance_time=0.3: no such value \(the study has 0.2, 0.25\)"):
+        save_sweep_plot(tmp_path / "three.parquet", tmp_path / "c.png", X, "start0_steps", Y, where={"hopper.stance_time": 0.3})
+    from typer.testing import CliRunner
+
+    from navreach.cli import app
+
+    done = CliRunner().invoke(app, ["plot-sweep", str(tmp_path / "three.parquet"), "--x", X, "--y", Y, "--measure", "start0_steps", "--where", "hopper.stance_time=0.25", "-o", str(tmp_path / "d.png")])
+    assert done.exit_code == 0 and "(20 scenarios, 0 feasible)" in done.output
+    bad = CliRunner().invoke(app, ["plot-sweep", str(tmp_path / "three.parquet"), "--x", X, "--measure", "start0_steps", "--where", "stance"])
+    assert bad.exit_code == 2 and "KEY=VALUE" in bad.stderr

@@ -875,15 +875,22 @@ def plot_sweep(
     title: str | None = typer.Option(None, "--title", help="The figure's title. Default: the measure, the table and how many scenarios are feasible."),
     xlabel: str | None = typer.Option(None, "--xlabel", help="The label across. Default: the --x key."),
     ylabel: str | None = typer.Option(None, "--ylabel", help="The label up. Default: the --y key (the measure for a line)."),
+    where: list[str] | None = typer.Option(None, "--where", metavar="KEY=VALUE", help="Keep the rows where another axis has this value (repeatable), for a study of more axes."),
 ) -> None:
     """Draw a measure of a study over one or two of its axes, with the feasibility contour."""
     target = output if output is not None else Path(f"{table.stem}-{measure}.png")
+    cuts: dict[str, float] = {}
+    for item in where or []:
+        key, sep, value = item.rpartition("=")
+        if not sep or not key or not _is_number(value):
+            raise typer.BadParameter(f"takes KEY=VALUE with a number for VALUE, got {item!r}", param_hint="--where")
+        cuts[key.strip()] = float(value)
 
     def action() -> None:
         from .plotting.sweep import save_sweep_plot
 
         refuse_inputs_as_outputs([target], [table])
-        done = save_sweep_plot(table, target, x, measure, y, dpi, title, xlabel, ylabel)
+        done = save_sweep_plot(table, target, x, measure, y, dpi, title, xlabel, ylabel, cuts)
         out.print(f"{table} -> {target} ({done.cells} scenarios, {done.feasible} feasible)", markup=False)
 
     _run(action)

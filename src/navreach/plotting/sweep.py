@@ -26,6 +26,7 @@ from matplotlib.patches import Patch
 
 from ..errors import NavreachError
 from ..files import atomic_output
+from ..sweep import STEP_DIGITS
 from ..sweep_table import read_sweep_table
 from .canvas import new_figure
 from .figure import FORMATS
@@ -74,6 +75,10 @@ def _number(value: Any) -> float | None:
     return x if math.isfinite(x) else None
 
 
+def _same(value: float | None, wanted: float) -> bool:
+    return value is not None and (value == wanted or f"{value:.{STEP_DIGITS}g}" == f"{wanted:.{STEP_DIGITS}g}")
+
+
 def _feasible(row: Mapping[str, Any], columns: Sequence[str]) -> bool:
     if row.get("status") != "ok":
         return False
@@ -93,11 +98,15 @@ def save_sweep_plot(
     title: str | None = None,
     xlabel: str | None = None,
     ylabel: str | None = None,
+    where: Mapping[str, float] | None = None,
 ) -> SweepPlot:
     """Draw *measure* of the sweep table *table* over the axis *x* (and *y*) into *output*.
 
     The axes are labelled with their key paths and the title names the measure and the
-    table, unless *xlabel*, *ylabel* or *title* say otherwise.
+    table, unless *xlabel*, *ylabel* or *title* say otherwise.  A study of more axes is
+    cut by *where*: a value for each of the other axes (``{"hopper.stance_time": 0.2}``);
+    a value matches when it is the same number to :data:`navreach.sweep.STEP_DIGITS`
+    significant digits.
 
     Raises
     ------
@@ -123,6 +132,16 @@ def save_sweep_plot(
         raise NavreachError(f"{table}: --measure {measure}: no such column (measures: {', '.join(numeric[:12])}, ...)")
     if measure in axes or any(rows and r.get(measure) not in (None, "") and _number(r.get(measure)) is None for r in rows):
         raise NavreachError(f"{table}: --measure {measure}: not a numeric measure")
+    for cut, value in (where or {}).items():
+        if cut not in axes:
+            raise NavreachError(f"{table}: --where {cut}: not an axis of the study (its axes: {', '.join(axes)})")
+        if cut in (x, y):
+            raise NavreachError(f"{table}: --where {cut}: is drawn as --x or --y; cut by the other axes")
+        values = sorted({v for r in rows if (v := _number(r[cut])) is not None})
+        rows = [r for r in rows if _same(_number(r[cut]), value)]
+        if not rows:
+            shown = ", ".join(f"{v:g}" for v in values[:8]) + (", ..." if len(values) > 8 else "")
+            raise NavreachError(f"{table}: --where {cut}={value:g}: no such value (the study has {shown})")
     if not rows:
         raise NavreachError(f"{table}: the table has no rows to draw")
     cells: dict[tuple[float, float | None], Mapping[str, Any]] = {}
@@ -134,7 +153,7 @@ def save_sweep_plot(
         if (cx, cy) in cells:
             others = [a for a in axes if a not in (x, y) and r[a] != cells[(cx, cy)][a]]
             raise NavreachError(
-                f"{table}: several rows have {x} = {cx:g}" + (f" and {y} = {cy:g}" if y is not None else "") + f"; the study has more axes ({', '.join(others)}): plot a table of two axes"
+                f"{table}: several rows have {x} = {cx:g}" + (f" and {y} = {cy:g}" if y is not None else "") + f"; the study has more axes: give --where KEY=VALUE for {', '.join(others)}"
             )
         cells[(cx, cy)] = r
     fig = new_figure((7.0, 5.0) if y is not None else (7.0, 4.0))
