@@ -311,3 +311,16 @@ def test_exact_rows_agree_with_float_rows() -> None:
             assert rf[name] == re_[name]
         for name in ["area_G", "area_O", "area_winning"] + [f"area_R{k}" for k in range(5)]:
             assert math.isclose(rf[name], re_[name], rel_tol=AGREEMENT_TOL), name
+
+
+def test_affine_studies_have_their_k_columns() -> None:
+    from texts import SLIDER_YAML
+
+    base = yaml.safe_load(SLIDER_YAML)
+    study = parse_study(study_text({"base": base, "axes": [{"key": "max_steps", "values": [1, 2]}]}))
+    tasks = expand_study(study)
+    assert [t.max_k for t in tasks] == [2, 2]
+    rows = [compute_row(t) for t in tasks]
+    assert all(r["status"] == "ok" for r in rows)
+    assert rows[0]["area_R2"] is None and rows[1]["area_R2"] is not None
+    assert set(rows[1]) <= {name for name, _ in row_columns(study, 2)}

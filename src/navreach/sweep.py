@@ -494,6 +494,9 @@ def expand_study(study: Study, arithmetic: str = "float", validate: bool = True)
         file, the axis values and the scenario reader's key and problem.
     """
     paths = [parse_key_path(k) for axis in study.axes for k in axis.keys]
+    # K is the base's unless an axis moves it (task.max_steps, or max_steps of an affine
+    # system): the table has area columns up to the largest
+    moved = [i for i, parts in enumerate(paths) if parts[-1] == "max_steps"]
     max_k = 0
     tasks = []
     for row, combo in enumerate(itertools.product(*(axis.values for axis in study.axes))):
@@ -509,17 +512,9 @@ def expand_study(study: Study, arithmetic: str = "float", validate: bool = True)
                 raise scenario_error(study, task, *failure[1:])
         # the scenario's own start is in its text, and so in the key; the worker reads it
         starts = () if study.starts_from_scenario else study.starts
-        max_k = max(max_k, int(_dig(mapping, ("task", "max_steps")) or 0))
+        max_k = max([max_k] + ([int(values[i]) for i in moved] if moved else [study.base.max_steps]))
         tasks.append(SweepTask(row, values, text, task.source, arithmetic, starts, study.starts_from_scenario, 0, _row_key(text, arithmetic, starts)))
     return [_with_max_k(t, max_k) for t in tasks]
-
-
-def _dig(mapping: Any, parts: Sequence[str]) -> Any:
-    for part in parts:
-        if not isinstance(mapping, dict) or part not in mapping:
-            return None
-        mapping = mapping[part]
-    return mapping
 
 
 def check_texts(tasks: Sequence[SweepTask]) -> tuple[int, str, str] | None:
