@@ -112,6 +112,22 @@ def tiny_results() -> dict[str, ReachResult]:
     return {mode: cached_result(TINY_YAML, mode) for mode in MODES}
 
 
+# --------------------------------------------------------------------------------------
+# Obstacle courses (CourseResult), computed once per text, mode and step bound.
+
+from navreach.result import CourseResult, compute_course  # noqa: E402
+
+
+@functools.cache
+def cached_course(text: str, mode: str, max_steps: int | None = None) -> CourseResult:
+    """The ``CourseResult`` of the course scenario *text*, computed once."""
+    return compute_course(parse_scenario(text), mode, max_steps)
+
+
+@pytest.fixture(scope="session")
+def course_of() -> Callable[..., CourseResult]:
+    """``course_of(yaml_text, "float" | "exact"[, max_steps])``: a ``CourseResult``, cached."""
+    return cached_course
 @pytest.fixture(scope="session")
 def sweep_small_rows(tmp_path_factory: pytest.TempPathFactory) -> list[dict]:
     """The rows of texts.SWEEP_SMALL on a local pool of two processes, read back from Parquet."""

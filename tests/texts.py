@@ -67,6 +67,14 @@ def bundled(name: str) -> str:
     return (SCENARIOS / f"{name}.yaml").read_text(encoding="utf-8")
 
 
+def as_course(text: str) -> str:
+    """A one-obstacle hopper scenario written as a course of that one obstacle."""
+    import yaml
+
+    doc = yaml.safe_load(text)
+    task = doc["task"]
+    task["obstacles"] = [{"direction": task.pop("direction"), "segments": task.pop("obstacle")}]
+    return yaml.safe_dump(doc, sort_keys=False)
 #: A study's base (as data, the way a study file holds it inline): the gap of Figure 6(b)
 #: with a short K, each scenario a few tens of milliseconds.
 SWEEP_BASE = {

@@ -65,6 +65,16 @@ class ReachResult:
     exact_retries: int = field(default=0, compare=False)
     cache: dict[Any, Any] = field(default_factory=dict, init=False, repr=False, compare=False)
 
+    def __repr__(self) -> str:
+        from .summary import describe_result
+
+        return describe_result(self)
+
+    def _repr_html_(self) -> str:
+        from .summary import result_html
+
+        return result_html(self)
+
     @property
     def R(self):
         return self.sets.R
@@ -182,6 +192,10 @@ class CourseResult:
         Wall-clock time of the computation (course recursion and the one-obstacle problems).
     navreach_version
         The navreach version that computed it.
+    cache
+        What readers derive from the sets once and reuse (as :attr:`ReachResult.cache`):
+        stacked halfspace rows and boundary segments of the stage sets.  Neither compared
+        nor stored.
     """
 
     scenario: Scenario
@@ -191,6 +205,17 @@ class CourseResult:
     max_steps: int
     seconds: float
     navreach_version: str
+    cache: dict[Any, Any] = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    def __repr__(self) -> str:
+        from .summary import describe_result
+
+        return describe_result(self)
+
+    def _repr_html_(self) -> str:
+        from .summary import result_html
+
+        return result_html(self)
 
     @property
     def stages(self) -> tuple[StageResult, ...]:

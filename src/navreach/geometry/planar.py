@@ -24,6 +24,7 @@ __all__ = [
     "convex_hull",
     "counter_clockwise",
     "exposed_edges",
+    "DISC_ENUMERATION_EDGES",
     "inscribed_disc",
     "polygon_area",
     "polygon_meets",
@@ -60,19 +61,47 @@ def convex_hull(points: np.ndarray, arith: Arithmetic, merge_tol: float | None =
                 kept.append(p)
         pts = kept
     chain: list = []
-    for seq in (pts, pts[::-1]):
+    # Exact mode decides each turn in floats first (see _turns_left), points by index.
+    floats = _float_points(pts) if arith.exact else None
+    order = list(range(len(pts)))
+    for seq in (order, order[::-1]):
         part: list = []
-        for p in seq:
-            while len(part) >= 2 and _cross(part[-2], part[-1], p) <= 0:
+        for i in seq:
+            while len(part) >= 2 and not _turns_left(pts, floats, part[-2], part[-1], i):
                 part.pop()
-            part.append(p)
-        chain += part[:-1]
+            part.append(i)
+        chain += [pts[i] for i in part[:-1]]
     if arith.exact:
         out = np.empty((len(chain), 2), dtype=object)
         for i, pt in enumerate(chain):
             out[i, :] = pt
         return out
     return np.array(chain, dtype=np.float64).reshape(-1, 2)
+
+
+def _float_points(pts: list) -> list[tuple[float, float]] | None:
+    """The points as float pairs, or None when one does not fit in a double."""
+    try:
+        return [(float(x), float(y)) for x, y in pts]
+    except OverflowError:
+        return None
+
+
+def _turns_left(pts: list, floats: list[tuple[float, float]] | None, o: int, a: int, b: int) -> bool:
+    """Whether points o, a, b (indices) turn strictly left, exactly.
+
+    With *floats* (exact mode) the cross product is evaluated in doubles first; only when
+    it is within ``EXACT_FILTER`` of zero, relative to the sizes of its terms, is it
+    evaluated again with the rationals (the float sign is the exact one elsewhere: each
+    term's rounding errs by a few 2^-53 of that size).
+    """
+    if floats is not None:
+        (ox, oy), (ax, ay), (bx, by) = floats[o], floats[a], floats[b]
+        approx = (ax - ox) * (by - oy) - (ay - oy) * (bx - ox)
+        size = (abs(ax) + abs(ox)) * (abs(by) + abs(oy)) + (abs(ay) + abs(oy)) * (abs(bx) + abs(ox))
+        if abs(approx) > tolerances.EXACT_FILTER * size:
+            return approx > 0
+    return bool(_cross(pts[o], pts[a], pts[b]) > 0)
 
 
 def polygon_area(V: np.ndarray, arith: Arithmetic) -> Any:
@@ -92,6 +121,44 @@ def counter_clockwise(V: np.ndarray) -> np.ndarray:
     return V[order]
 
 
+def _exact_slacks(pts: list, a0: Any, a1: Any, beta: Any) -> list | None:
+    """The slacks ``beta - a . p`` of exact points as clipping uses them, or None when
+    every one is >= 0 (nothing to cut).
+
+    Decided in floats first, as in :func:`_turns_left`: a slack whose float value is
+    farther from zero than ``EXACT_FILTER`` of its terms' size has that sign.  The exact
+    value is computed only where the sign is not clear, and at the two ends of each edge
+    that the line crosses (their values place the new vertex); elsewhere the list holds
+    the sign alone (-1 or 1), which is all that clipping reads there.
+    """
+    try:
+        f0, f1, fb = float(a0), float(a1), float(beta)
+        floats = [(float(x), float(y)) for x, y in pts]
+    except OverflowError:
+        floats = None
+    if floats is None:
+        s = [beta - (a0 * x + a1 * y) for x, y in pts]
+        return None if all(v >= 0 for v in s) else s
+    out: list = []
+    for (x, y), (fx, fy) in zip(pts, floats):
+        approx = fb - (f0 * fx + f1 * fy)
+        if abs(approx) > tolerances.EXACT_FILTER * (abs(fb) + abs(f0 * fx) + abs(f1 * fy)):
+            out.append(1 if approx > 0 else -1)
+        else:
+            out.append(beta - (a0 * x + a1 * y))
+    if all(v >= 0 for v in out):
+        return None
+    m = len(out)
+    for i in range(m):
+        j = (i + 1) % m
+        if (out[i] > 0 > out[j]) or (out[i] < 0 < out[j]):
+            for k in (i, j):
+                if isinstance(out[k], int):
+                    x, y = pts[k]
+                    out[k] = beta - (a0 * x + a1 * y)
+    return out
+
+
 def clip_polygon(V: np.ndarray, a: Any, beta: Any, arith: Arithmetic, snap: float | None = None) -> np.ndarray:
     """The vertices (counter-clockwise) of the convex polygon *V* cut by ``a . x <= beta``.
 
@@ -103,7 +170,12 @@ def clip_polygon(V: np.ndarray, a: Any, beta: Any, arith: Arithmetic, snap: floa
         return V
     pts = V.tolist()
     a0, a1 = a.tolist() if hasattr(a, "tolist") else a
-    s = [beta - (a0 * x + a1 * y) for x, y in pts]
+    if arith.exact:
+        s = _exact_slacks(pts, a0, a1, beta)
+        if s is None:
+            return V
+    else:
+        s = [beta - (a0 * x + a1 * y) for x, y in pts]
     if not arith.exact:
         tol = tolerances.CLIP_TOL if snap is None else snap
         s = [0.0 if abs(v) <= tol else float(v) for v in s]
@@ -233,26 +305,68 @@ def exposed_edges(polygons: list[np.ndarray], tol: float) -> np.ndarray:
     return np.array(out, dtype=np.float64).reshape(-1, 2, 2)
 
 
+#: The most edges :func:`inscribed_disc` enumerates the vertices of its LP for (their
+#: number grows as the cube of the edges); a polygon with more goes to scipy's LP.
+DISC_ENUMERATION_EDGES = 48
+
+
 def inscribed_disc(V: np.ndarray) -> tuple[np.ndarray, float]:
     """Centre and radius of the largest disc inside the convex polygon *V* (counter-clockwise).
 
-    One LP (scipy's HiGHS); the vertex mean and radius 0 if it fails.
+    The LP ``max r`` subject to ``n_i . c + r |n_i| <= n_i . v_i`` (one row per edge) has
+    three variables, so its optimum is where three of the rows hold with equality: every
+    three edges are solved at once (numpy, no LP solver) and the best feasible solution
+    kept; where the optimum is not unique (a rectangle's discs slide along its length) the
+    centre is the middle of the optimal centres.  A polygon of more than
+    :data:`DISC_ENUMERATION_EDGES` edges is solved by scipy's HiGHS.  The vertex mean and
+    radius 0 if there is no disc (a degenerate polygon).
 
     >>> centre, radius = inscribed_disc(np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]]))
     >>> round(radius, 9), np.round(centre, 9).tolist()
     (1.0, [1.0, 1.0])
+    >>> centre, radius = inscribed_disc(np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 1.0], [0.0, 1.0]]))
+    >>> round(radius, 9), np.round(centre, 9).tolist()
+    (0.5, [2.0, 0.5])
     """
-    from scipy.optimize import linprog
-
+    V = np.asarray(V, dtype=np.float64)
     E = np.roll(V, -1, axis=0) - V
     normals = np.column_stack([E[:, 1], -E[:, 0]])  # outward for counter-clockwise vertices
     lengths = np.linalg.norm(normals, axis=1)
     keep = lengths > 0
     normals, lengths, V = normals[keep], lengths[keep], V[keep]
-    # max r  s.t.  n_i . c + r |n_i| <= n_i . v_i
-    A = np.column_stack([normals, lengths])
-    b = np.einsum("ij,ij->i", normals, V)
-    res = linprog([0, 0, -1], A_ub=A, b_ub=b, bounds=[(None, None), (None, None), (0, None)], method="highs")
+    if len(V) < 3:
+        return (V.mean(axis=0) if len(V) else np.zeros(2)), 0.0
+    # max r  s.t.  n_i . c + r |n_i| <= n_i . v_i, with unit normals: u_i . c + r <= h_i.
+    U = normals / lengths[:, None]
+    h = np.einsum("ij,ij->i", U, V)
+    if len(U) > DISC_ENUMERATION_EDGES:
+        return _inscribed_disc_lp(U, h, V)
+    i, j, k = (idx.ravel() for idx in np.meshgrid(*(np.arange(len(U)),) * 3, indexing="ij"))
+    pick = (i < j) & (j < k)
+    i, j, k = i[pick], j[pick], k[pick]
+    M = np.stack([np.column_stack([U[idx], np.ones(len(idx))]) for idx in (i, j, k)], axis=1)
+    rhs = np.stack([h[i], h[j], h[k]], axis=1)
+    det = np.linalg.det(M)
+    ok = np.abs(det) > tolerances.DISC_TOL
+    if not ok.any():
+        return V.mean(axis=0), 0.0
+    sol = np.linalg.solve(M[ok], rhs[ok][:, :, None])[:, :, 0]  # (c_x, c_y, r)
+    scale = 1.0 + np.abs(h).max()
+    feasible = np.all(sol[:, :2] @ U.T + sol[:, 2:3] <= h[None, :] + tolerances.DISC_TOL * scale, axis=1) & (sol[:, 2] >= 0)
+    if not feasible.any():
+        return V.mean(axis=0), 0.0
+    sol = sol[feasible]
+    best = sol[:, 2].max()
+    top = sol[sol[:, 2] >= best - tolerances.DISC_TOL * scale]
+    return top[:, :2].mean(axis=0), float(best)
+
+
+def _inscribed_disc_lp(U: np.ndarray, h: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, float]:
+    """:func:`inscribed_disc` by scipy's HiGHS, for polygons of many edges."""
+    from scipy.optimize import linprog
+
+    A = np.column_stack([U, np.ones(len(U))])
+    res = linprog([0, 0, -1], A_ub=A, b_ub=h, bounds=[(None, None), (None, None), (0, None)], method="highs")
     if not res.success:
         return V.mean(axis=0), 0.0
     return res.x[:2], float(res.x[2])

@@ -1,7 +1,7 @@
 """The sagittal-plane figure (Figure 6, right column; Figure 1, left and middle).
 
 The x-y plane of the hopper: the terrain polyline in black, the encoded obstacle segments
-in red, and the mass-center path of each run, rebuilt from its apex states and controls
+in red (of every obstacle of a course, each named), and the mass-center path of each run, rebuilt from its apex states and controls
 with the model of Section 4 (Equation 2):
 
 - flight: from an apex ``(x_n, y)`` at speed ``xdot_n`` the mass center falls ballistically
@@ -14,9 +14,12 @@ The model fixes only the touchdown and lift-off height, not the vertical motion 
 stance; the figure draws stance as a shallow dip below ``y_TD`` (a half sine of depth
 ``STANCE_DIP`` times ``y - y_TD``) so that touchdown and lift-off stay apart where the
 hopper reverses.  The last apex state (no control) gets a final ballistic arc down to one
-leg length ``y_TD`` above the terrain, where the foot would meet the ground (to ``y_TD``
-where the scenario has no terrain): a leap into a gap ends in the gap.  The touchdowns of
-the controlled strides are at ``y_TD`` whatever the terrain, as in Equation 2.
+leg length above the terrain, where the foot would meet the ground (to ``y_TD`` where the
+scenario has no terrain): a leap into a gap ends in the gap.  The leg length is ``y_TD``
+less the ground height under the run's start (:func:`navreach.heights.leg_length`): the
+terrain, ``y`` and ``y_TD`` are heights in one frame whatever its origin, so the same
+scenario moved up or down draws the same figure, moved.  The touchdowns of the controlled
+strides are at ``y_TD`` whatever the terrain, as in Equation 2.
 
 Each flight and stance ends where the recorded states say: the rising flight ends at the
 next recorded apex, and stance absorbs any difference from the model (apex noise of
@@ -26,15 +29,17 @@ next recorded apex, and stance absorbs any difference from the model (apex noise
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from ..errors import NavreachError
+from ..heights import leg_length
 from ..hopper import fall_time
-from ..result import ReachResult
+from ..result import CourseResult, ReachResult
 from ..runs import Run, checked_runs
 from ..scenario import HopperModel
 from .canvas import new_figure
@@ -50,7 +55,7 @@ STANCE_DIP = 0.15
 _SAMPLES = 32
 
 
-def check_sagittal(result: ReachResult) -> None:
+def check_sagittal(result: ReachResult | CourseResult) -> None:
     """Raise NavreachError unless *result* is of a hopper scenario (the figure needs one)."""
     sc = result.scenario
     if sc.hopper is None:
@@ -98,22 +103,22 @@ def timed_mass_center_path(model: HopperModel, run: Run) -> tuple[np.ndarray, np
         parts.append(np.column_stack([stance, dip]))
         parts.append(np.column_stack([x_lo + v1 * t, fall[::-1]]))
         times += [n * stride + t, n * stride + s + tau, n * stride + s + uT + t]
-    t_last, last = _final_fall(model, X[-1], s)
+    t_last, last = _final_fall(model, X[-1], s, leg_length(model, float(X[0][0])))
     parts.append(last)
     times.append(run.strides * stride + t_last)
     # Where two phases meet, the sums above may differ in the last bit: no step back.
     return np.maximum.accumulate(np.concatenate(times)), np.concatenate(parts)
 
 
-def _final_fall(model: HopperModel, apex: np.ndarray, s: float) -> tuple[np.ndarray, np.ndarray]:
-    """The last apex's ballistic arc, down to y_TD above the terrain (or to y_TD), and
+def _final_fall(model: HopperModel, apex: np.ndarray, s: float, leg: float) -> tuple[np.ndarray, np.ndarray]:
+    """The last apex's ballistic arc, down to *leg* above the terrain (or to y_TD), and
     the time of each of its points after the apex."""
-    g, y, y_td = model.gravity, model.apex_height, model.touchdown_height
+    g, y = model.gravity, model.apex_height
     x0, v0 = float(apex[0]), float(apex[1])
     if not model.terrain:
         t = np.linspace(0.0, s, _SAMPLES)
         return t, np.column_stack([x0 + v0 * t, y - g * t**2 / 2])
-    T = np.asarray(model.terrain, dtype=np.float64) + [0.0, y_td]  # mass center one leg above ground
+    T = np.asarray(model.terrain, dtype=np.float64) + [0.0, leg]  # mass center one leg above ground
     lowest = float(T[:, 1].min())
     end = float(np.sqrt(2.0 / g * (y - lowest))) if lowest < y else s
     t = np.linspace(0.0, max(end, s), 8 * _SAMPLES)
@@ -145,7 +150,13 @@ def _first_crossing(a: np.ndarray, b: np.ndarray, T: np.ndarray) -> tuple[float,
     return None if best is None or point is None else (float(best), point)
 
 
-def plot_sagittal(result: ReachResult, runs: Sequence[Any] = (), ax: Axes | None = None) -> Axes:
+@overload
+def plot_sagittal(result: ReachResult, runs: Sequence[Any] = (), ax: None = None) -> Figure: ...
+@overload
+def plot_sagittal(result: ReachResult, runs: Sequence[Any], ax: Axes) -> Axes: ...
+@overload
+def plot_sagittal(result: ReachResult, runs: Sequence[Any] = (), *, ax: Axes) -> Axes: ...
+def plot_sagittal(result: ReachResult, runs: Sequence[Any] = (), ax: Axes | None = None) -> Figure | Axes:
     """Draw the sagittal plane of *result*'s hopper scenario and the mass-center path of
     each run.
 
@@ -161,8 +172,9 @@ def plot_sagittal(result: ReachResult, runs: Sequence[Any] = (), ax: Axes | None
 
     Returns
     -------
-    Axes
-        The axes drawn in.
+    Figure or Axes
+        The new figure (which a notebook displays: ``fig.axes[0]`` is the sagittal
+        plane), or *ax* when given.
 
     Raises
     ------
@@ -171,18 +183,17 @@ def plot_sagittal(result: ReachResult, runs: Sequence[Any] = (), ax: Axes | None
     """
     check_sagittal(result)
     plotted = checked_runs(result, runs)
-    own = ax is None
     if ax is None:
-        ax = new_figure((8.0, 4.0)).add_subplot()
+        fig = new_figure((8.0, 4.0))
+        handles = draw_sagittal(fig.add_subplot(), result, plotted)
+        fig.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=8, frameon=False)
+        return fig
     handles = draw_sagittal(ax, result, plotted)
-    if own:
-        ax.figure.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=8, frameon=False)
-    else:
-        ax.legend(handles=handles, fontsize=8)
+    ax.legend(handles=handles, fontsize=8)
     return ax
 
 
-def draw_sagittal(ax: Axes, result: ReachResult, runs: Sequence[Run], named: bool = True, draw_runs: bool = True) -> list[Any]:
+def draw_sagittal(ax: Axes, result: ReachResult | CourseResult, runs: Sequence[Run], named: bool = True, draw_runs: bool = True) -> list[Any]:
     """Draw the sagittal plane in *ax* (the arguments checked already); return the legend
     handles.  The title names the scenario when *named*.
 
@@ -199,9 +210,15 @@ def draw_sagittal(ax: Axes, result: ReachResult, runs: Sequence[Run], named: boo
         T = np.asarray(model.terrain, dtype=np.float64)
         ax.plot(T[:, 0], T[:, 1], color=TERRAIN_COLOR, linewidth=1.8, solid_joinstyle="miter", zorder=2)
         handles.append(Line2D([], [], color=TERRAIN_COLOR, linewidth=1.8, label="terrain"))
-    segments = [np.array([seg.start, seg.end], dtype=np.float64) for seg in model.obstacle]
+    # Every obstacle's segments (a course has several obstacles, each named above its own).
+    segments = [np.array([seg.start, seg.end], dtype=np.float64) for ob in model.obstacles for seg in ob.segments]
     for S in segments:
         ax.plot(S[:, 0], S[:, 1], color=SEGMENT_COLOR, linewidth=3.0, solid_capstyle="butt", zorder=3)
+    if model.course:
+        for i, ob in enumerate(model.obstacles):
+            S = np.array([p for seg in ob.segments for p in (seg.start, seg.end)], dtype=np.float64)
+            ax.annotate(ob.name or f"obstacle {i + 1}", (float(S[:, 0].mean()), float(S[:, 1].max())), xytext=(0, 4),
+                        textcoords="offset points", ha="center", va="bottom", fontsize=7, color=SEGMENT_COLOR, zorder=6)
     handles.append(Line2D([], [], color=SEGMENT_COLOR, linewidth=3.0, label="encoded obstacle"))
     for height, name in ((model.apex_height, "apex height y"), (model.touchdown_height, "touchdown height $y_{TD}$")):
         ax.axhline(height, color="0.6", linewidth=0.7, linestyle=(0, (2, 3)), zorder=1)
