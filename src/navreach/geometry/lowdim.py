@@ -17,6 +17,7 @@ constraints taken as equations.  Polyhedra with many rows are left to the LP
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from fractions import Fraction
 from itertools import combinations
@@ -34,22 +35,32 @@ def _rationals(A: Sequence[Sequence[float]], b: Sequence[float]) -> tuple[list[R
     return [tuple(Fraction(v) for v in row) for row in A], [Fraction(v) for v in b]
 
 
-def _solve(M: list[list[Fraction]], rhs: list[Fraction]) -> list[Fraction] | None:
-    """The solution of the square system ``M y = rhs`` (Gauss-Jordan), None if singular."""
-    n = len(M)
-    aug = [list(row) + [r] for row, r in zip(M, rhs)]
-    for col in range(n):
-        pivot = next((r for r in range(col, n) if aug[r][col] != 0), None)
-        if pivot is None:
-            return None
-        aug[col], aug[pivot] = aug[pivot], aug[col]
-        p = aug[col][col]
-        aug[col] = [v / p for v in aug[col]]
-        for r in range(n):
-            if r != col and aug[r][col] != 0:
-                f = aug[r][col]
-                aug[r] = [v - f * u for v, u in zip(aug[r], aug[col])]
-    return [aug[r][n] for r in range(n)]
+def _integer_row(values: Sequence[Fraction]) -> list[int]:
+    """The row scaled by the least common denominator of its entries: the same halfspace
+    (a positive scale), in integers, so that the enumeration below needs no fractions."""
+    den = 1
+    for v in values:
+        den = den * v.denominator // math.gcd(den, v.denominator)
+    return [int(v * den) for v in values]
+
+
+def _det(M: list[list[int]]) -> int:
+    if len(M) == 2:
+        return M[0][0] * M[1][1] - M[0][1] * M[1][0]
+    (a, b, c), (d, e, f), (g, h, i) = M
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+
+
+def _cramer(M: list[list[int]], rhs: list[int]) -> tuple[list[int], int] | None:
+    """The solution of ``M y = rhs`` as integer numerators over a positive integer
+    denominator (Cramer's rule), or None if M is singular."""
+    D = _det(M)
+    if D == 0:
+        return None
+    nums = [_det([row[:j] + [r] + row[j + 1 :] for row, r in zip(M, rhs)]) for j in range(len(M))]
+    if D < 0:
+        D, nums = -D, [-v for v in nums]
+    return nums, D
 
 
 def _line_of(rows: list[Row]) -> list[Fraction] | None:
@@ -89,17 +100,21 @@ def cube_half_width(A: Sequence[Sequence[float]], b: Sequence[float], cap: float
             # Rows along one direction a: only s = a . x matters, a 1-D problem in s.
             rows = [(f,) for f in factors]
     d = len(rows[0])
-    # The constraints of (y, t), y in R^d: rows[i] . y + weights[i] t <= rhs[i], and t <= cap.
-    cons = [(list(row) + [w], r) for row, w, r in zip(rows, weights, rhs)]
-    cons.append(([Fraction(0)] * d + [Fraction(1)], Fraction(cap)))
+    # The constraints of (y, t), y in R^d: rows[i] . y + weights[i] t <= rhs[i], and t <= cap;
+    # each as integers [coefficients..., bound].
+    cons = [_integer_row([*row, w, r]) for row, w, r in zip(rows, weights, rhs)]
+    cons.append(_integer_row([Fraction(0)] * d + [Fraction(1), Fraction(cap)]))
     best: Fraction | None = None
     for chosen in combinations(cons, d + 1):
-        point = _solve([list(c) for c, _ in chosen], [r for _, r in chosen])
-        if point is None:
+        solved = _cramer([c[:-1] for c in chosen], [c[-1] for c in chosen])
+        if solved is None:
             continue
-        if all(sum(c * v for c, v in zip(coef, point)) <= r for coef, r in cons):
-            if best is None or point[-1] > best:
-                best = point[-1]
+        nums, D = solved
+        # Feasible: every constraint holds at y = nums / D (D > 0), cleared of D.
+        if all(sum(a * v for a, v in zip(c, nums)) <= c[-1] * D for c in cons):
+            t = Fraction(nums[-1], D)
+            if best is None or t > best:
+                best = t
     # The rows span the space, so a vertex exists and is the optimum.
     assert best is not None
     return best
