@@ -128,3 +128,17 @@ def cached_course(text: str, mode: str, max_steps: int | None = None) -> CourseR
 def course_of() -> Callable[..., CourseResult]:
     """``course_of(yaml_text, "float" | "exact"[, max_steps])``: a ``CourseResult``, cached."""
     return cached_course
+@pytest.fixture(scope="session")
+def sweep_small_rows(tmp_path_factory: pytest.TempPathFactory) -> list[dict]:
+    """The rows of texts.SWEEP_SMALL on a local pool of two processes, read back from Parquet."""
+    import yaml
+
+    from navreach.sweep_run import run_sweep
+    from navreach.sweep_table import read_sweep_table
+
+    from texts import SWEEP_SMALL
+
+    folder = tmp_path_factory.mktemp("sweep-small")
+    (folder / "study.yaml").write_text(yaml.safe_dump(SWEEP_SMALL, sort_keys=False), encoding="utf-8")
+    run_sweep(folder / "study.yaml", folder / "small.parquet", workers=2)
+    return read_sweep_table(folder / "small.parquet")[1]

@@ -4,6 +4,8 @@ engine says what building the whole problem (navreach.problem.check_problem) say
 from __future__ import annotations
 
 import re
+import shutil
+from pathlib import Path
 
 import pytest
 from hypothesis import given, settings
@@ -12,7 +14,7 @@ from hypothesis import strategies as st
 from navreach.errors import ScenarioError
 from navreach.precheck import check_scenario_sets
 from navreach.problem import check_problem
-from navreach.scenario import parse_scenario
+from navreach.scenario import load_scenario, parse_scenario
 
 from texts import CUBE_YAML, SCENARIOS, SLIDER_YAML, bundled
 
@@ -27,7 +29,7 @@ def _outcome(check, scenario) -> str | None:  # type: ignore[no-untyped-def]
 
 @pytest.mark.parametrize("path", sorted(SCENARIOS.glob("*.yaml")), ids=lambda p: p.stem)
 def test_bundled_scenarios_pass(path) -> None:  # type: ignore[no-untyped-def]
-    scenario = parse_scenario(path.read_text(encoding="utf-8"))
+    scenario = load_scenario(path)  # from the file: a scenario may read a scan beside it
     assert _outcome(check_scenario_sets, scenario) is None is _outcome(check_problem, scenario)
 
 
@@ -62,3 +64,16 @@ def test_higher_dimensions_are_checked_by_the_problem() -> None:
     assert _outcome(check_scenario_sets, scenario) is None
     missing = parse_scenario(CUBE_YAML.replace("{lower: [-0.5, -0.5, -0.5], upper: [0.5, 0.5, 0.5]}", "{lower: [3, 3, 3], upper: [4, 4, 4]}"))
     assert "does not meet the domain" in (_outcome(check_scenario_sets, missing) or "")
+
+
+@pytest.mark.parametrize("xdot_hi, met", [(1.5, True), (0.05, False)])
+def test_an_obstacle_of_many_segments_is_checked_by_the_problem(tmp_path: Path, xdot_hi: float, met: bool) -> None:
+    """A hurdle of six segments has more rows than the enumeration takes (lowdim.MAX_ROWS):
+    the answer then comes from building the problem, never from the row limit."""
+    shutil.copy(SCENARIOS / "scan-course.csv", tmp_path)
+    path = tmp_path / "scan-course.yaml"
+    path.write_text(re.sub(r"^start:.*\n", "", bundled("scan-course"), flags=re.MULTILINE).replace("xdot: [-1.5, 1.5]", f"xdot: [-1.5, {xdot_hi}]"), encoding="utf-8")
+    scenario = load_scenario(path)
+    outcome = _outcome(check_scenario_sets, scenario)
+    assert outcome == _outcome(check_problem, scenario)
+    assert outcome is None if met else "does not meet the domain D" in (outcome or "")

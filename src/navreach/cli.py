@@ -22,7 +22,7 @@ from ._version import __version__
 from .choices import ArithmeticName, ExportFormat, FigureKind, ImageFormat, NoiseMode, Policy, Precision
 from .errors import NavreachError, QueryError
 from .files import Interrupted, check_output_folder, interruption, is_stdout, note_interruption, refuse_inputs_as_outputs
-from .limits import MAX_SEED, MAX_STEPS, MAX_STRIDES, MAX_TRIALS
+from .limits import MAX_SEED, MAX_STEPS, MAX_STRIDES, MAX_TRIALS, MAX_WORKERS
 from .vectors import Flaw, VectorFlaw, parse_vector
 
 if TYPE_CHECKING:
@@ -579,6 +579,41 @@ def validate(
     _run(action)
 
 
+@app.command()
+def terrain(
+    profile: Path = typer.Argument(..., metavar="PROFILE", help="A scan (.csv, header x,y) or a YAML file with a terrain key."),
+    hopper: Path = typer.Option(..., "--hopper", metavar="HOPPER.yaml", help="A hopper mapping (leg_length optional) and optional gravity; a scenario will do."),
+    output: Path = typer.Option(..., "-o", "--output", metavar="SCENARIO.yaml", help="The scenario or course to write."),
+    plot: Path | None = typer.Option(None, "--plot", metavar="FIG.png", help="Draw the profile, points, features and segments (.png, .pdf, .svg)."),
+    threshold: float = typer.Option(0.02, "--threshold", metavar="T", help="How far (m) the profile must leave the ground level to be an obstacle."),
+    direction: int = typer.Option(1, "--direction", metavar="SIGMA", help="sigma: 1 to cross forwards in x, -1 backwards."),
+    speed: float = typer.Option(1.5, "--speed", metavar="V", help="The apex speed bound of the domain (m/s); the ground run is a stride at it."),
+    max_steps: int = typer.Option(30, "--max-steps", metavar="K", min=1, max=MAX_STEPS, help="K of the written scenario."),
+    bin_width: float = typer.Option(0.02, "--bin-width", metavar="WIDTH", help="A scan's bin width in x (m)."),
+    quantile: float = typer.Option(0.9, "--quantile", metavar="Q", help="A scan bin's height: this quantile of its returns."),
+    max_dropout: float = typer.Option(0.05, "--max-dropout", metavar="WIDTH", help="A scan's widest run of no returns (m) that is still ground."),
+) -> None:
+    """Find the obstacles of a terrain and write them as a scenario (one) or a course."""
+    from .terrain import ScanRule
+    from .terrain_scenario import write_terrain_scenario
+
+    def action() -> None:
+        rule = ScanRule(bin_width=bin_width, quantile=quantile, max_dropout=max_dropout)
+        made = write_terrain_scenario(
+            profile, hopper, output, plot, threshold=threshold, direction=direction, speed=speed, max_steps=max_steps, rule=rule
+        )
+        found = made.detection
+        report = err if is_stdout(output) else out  # the scenario itself may be on stdout
+        for feature in found.features:
+            report.print(feature.describe(found.apex_height, found.leg_length), markup=False)
+        kind = "course" if len(found.features) > 1 else "scenario"
+        report.print(f"{profile} -> {output} ({kind} of {len(found.features)} obstacle{'s' if len(found.features) != 1 else ''})", markup=False)
+        if plot is not None:
+            report.print(f"  figure -> {plot}", markup=False)
+
+    _run(action)
+
+
 @app.command(context_settings={"ignore_unknown_options": True})
 def query(
     result_file: Path = typer.Argument(..., metavar="RESULT", help="A result file (.h5) written by navreach compute."),
@@ -859,6 +894,7 @@ def plot(
     """
     from .plotting import save_animation, save_figure
     from .runs import read_run
+    from .store import read_result
 
     if compare_runs and compare is None:
         raise typer.BadParameter("needs --compare OTHER.h5, the result of the panel it is drawn on", param_hint="--compare-run")
@@ -891,7 +927,8 @@ def plot(
         refuse_inputs_as_outputs(written, inputs)
         for path in written:
             check_output_folder(path)
-        result = _read_one_obstacle(result_file, "plot")
+        # A course draws its stages; a comparison or an animation of one is refused.
+        result = read_result(result_file) if compare is None and animate is None else _read_one_obstacle(result_file, "plot")
         other = _read_one_obstacle(compare, "plot") if compare is not None else None
         loaded = [read_run(path) for path in runs or []]
         loaded_other = [read_run(path) for path in compare_runs or []]
@@ -971,8 +1008,10 @@ def export_firmware(
     ),
     precision: Precision = typer.Option(Precision.FLOAT, "--precision", help="Arithmetic of the generated C: float or double."),
 ) -> None:
-    """Write the sets and the robust controller as a self-contained C99 module."""
+    """Write the sets and the robust controller as a self-contained C99 module (for an
+    obstacle course: one controller per stage behind <prefix>_course_control)."""
     from .firmware import export_firmware as _export
+    from .store import read_result
 
     _refuse_stdout(output, "the firmware is several files (<prefix>.h, <prefix>.c, <prefix>_report.json) in a folder")
 
@@ -980,9 +1019,83 @@ def export_firmware(
         targets = [output / f"{prefix}{end}" for end in (".h", ".c", "_report.json")]
         refuse_inputs_as_outputs(targets, [result_file])
         check_output_folder(targets[0])
-        result = _read_one_obstacle(result_file, "export-firmware")
+        result = read_result(result_file)  # a course exports navreach_course_control
         done = _export(result, output, prefix=prefix, precision=precision.value)
         out.print(f"{done.summary()} -> {output}", markup=False)
+
+    _run(action)
+
+
+@app.command()
+def sweep(
+    study: Path = typer.Argument(..., metavar="STUDY", help="A study file: a base scenario and axes over its keys (docs in navreach.sweep)."),
+    output: Path = typer.Option(..., "-o", "--output", metavar="TABLE", help="The table, .parquet or .csv; rows already in it for the same scenarios are kept."),
+    workers: int | None = typer.Option(None, "--workers", metavar="N", min=1, max=MAX_WORKERS, help="Local worker processes. Default: one per core."),
+    scheduler: str | None = typer.Option(None, "--scheduler", metavar="ADDRESS", help="A running dask.distributed scheduler (tcp://host:8786) instead of the local pool."),
+    arithmetic: ArithmeticName = typer.Option(ArithmeticName.FLOAT, "--arithmetic", help="float or exact (GMP rationals)."),
+    flush_seconds: float | None = typer.Option(
+        None, "--flush-seconds", metavar="S", min=0.0, max=3600.0, help="Write the table with the rows done so far at most this often (0: after every row). Default: 2 s."
+    ),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar and no summary."),
+) -> None:
+    """Compute every scenario of a design study, one table row each, on all local cores
+    or on a dask cluster."""
+    from .sweep_run import run_sweep
+
+    if workers is not None and scheduler is not None:
+        raise typer.BadParameter("the workers are the scheduler's with --scheduler; leave --workers out", param_hint="--workers")
+
+    def action() -> None:
+        done = _sweep_with_progress(run_sweep, study, output, workers, scheduler, arithmetic.value, flush_seconds, quiet)
+        if not quiet:
+            counts = ", ".join(f"{n} {status}" for status, n in done.counts.items() if n)
+            work = f"{done.computed} computed on the {done.workers} ({done.compute_seconds:.1f} s of scenarios)" if done.computed else "nothing to compute"
+            out.print(f"{study} -> {output}: {done.rows} rows ({counts or 'none'}); {work}, {done.reused} kept from the table; {done.seconds:.1f} s", markup=False)
+
+    _run(action)
+
+
+def _sweep_with_progress(run_sweep, study: Path, output: Path, workers, scheduler, arithmetic: str, flush_seconds: float | None, quiet: bool):
+    if quiet or not err.is_terminal:
+        return run_sweep(study, output, workers, scheduler, arithmetic, flush_seconds=flush_seconds)
+    import time
+
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    columns = (TextColumn(study.name), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[rate]}"), TimeElapsedColumn(), TextColumn("left"), TimeRemainingColumn())
+    with Progress(*columns, console=err, transient=True) as bar:
+        task = bar.add_task("rows", total=None, rate="")
+        t0 = time.perf_counter()
+
+        def report(p) -> None:
+            computed = p.done - p.reused
+            rate = f"{computed / (time.perf_counter() - t0):.1f} rows/s" if computed else ""
+            bar.update(task, completed=p.done, total=p.total, rate=rate)
+
+        return run_sweep(study, output, workers, scheduler, arithmetic, progress=report, flush_seconds=flush_seconds)
+
+
+@app.command("plot-sweep")
+def plot_sweep(
+    table: Path = typer.Argument(..., metavar="TABLE", help="A table written by navreach sweep (.parquet or .csv)."),
+    x: str = typer.Option(..., "--x", metavar="KEY", help="The axis across: a key path of the study, as in its table's columns."),
+    y: str | None = typer.Option(None, "--y", metavar="KEY", help="The axis up (a heat map). Leave out for a line plot of the measure over --x."),
+    measure: str = typer.Option(..., "--measure", metavar="NAME", help="A numeric column: area_winning, area_G, start0_steps, start0_margin, K, seconds, ..."),
+    output: Path | None = typer.Option(None, "-o", "--output", metavar="FIG", help="The figure: .png, .pdf or .svg. Default: <stem>-<measure>.png here."),
+    dpi: int = typer.Option(100, "--dpi", metavar="N", min=10, max=1200, help="Resolution of a PNG."),
+    title: str | None = typer.Option(None, "--title", metavar="T", help="The figure's title. Default: the measure, the table and how many scenarios are feasible."),
+    xlabel: str | None = typer.Option(None, "--xlabel", metavar="T", help="The label across. Default: the --x key."),
+    ylabel: str | None = typer.Option(None, "--ylabel", metavar="T", help="The label up. Default: the --y key (the measure for a line)."),
+) -> None:
+    """Draw a measure of a study over one or two of its axes, with the feasibility contour."""
+    target = output if output is not None else Path(f"{table.stem}-{measure}.png")
+
+    def action() -> None:
+        from .plotting.sweep import save_sweep_plot
+
+        refuse_inputs_as_outputs([target], [table])
+        done = save_sweep_plot(table, target, x, measure, y, dpi, title, xlabel, ylabel)
+        out.print(f"{table} -> {target} ({done.cells} scenarios, {done.feasible} feasible)", markup=False)
 
     _run(action)
 

@@ -39,11 +39,19 @@ def check_scenario_sets(scenario: Scenario) -> None:
         if width <= INTERIOR_TOL:
             raise ScenarioError(scenario.source, "task.domain", f"has empty interior (the sliver rule asks for intervals wider than {2 * INTERIOR_TOL:g})")
         if scenario.course is None:
-            if not _meets(box, [_hopper_goal(model, None)]):
+            met = _meets(box, [_hopper_goal(model, None)])
+            if met is None:
+                _check_by_building(scenario)
+            elif not met:
                 raise ScenarioError(scenario.source, "task", "the goal set G does not meet the domain D (nothing to reach)")
             return
         for s, ob in enumerate(scenario.course):
-            if not _meets(box, [_hopper_goal(model, ob)]):
+            met = _meets(box, [_hopper_goal(model, ob)])
+            if met is None:
+                # Too many rows to enumerate here (an obstacle of many segments).
+                _check_by_building(scenario)
+                return
+            if not met:
                 raise ScenarioError(
                     scenario.source, f"task.obstacles[{s}]", "its leap set G does not meet the domain D (no state leaps over it)"
                 )
@@ -54,11 +62,16 @@ def check_scenario_sets(scenario: Scenario) -> None:
     goals = [(g.A, g.b) for g in aff.goal]
     met = _meets(domain, goals)
     if met is None:
-        from .problem import check_problem
-
-        check_problem(scenario)
+        _check_by_building(scenario)
     elif not met:
         raise ScenarioError(scenario.source, "goal", "the goal set G does not meet the domain D (nothing to reach)")
+
+
+def _check_by_building(scenario: Scenario) -> None:
+    """The full check, with the geometry engine: for what is too big to decide here."""
+    from .problem import check_problem
+
+    check_problem(scenario)
 
 
 def _hopper_goal(model: HopperModel, obstacle: Obstacle | None) -> tuple[list[list[float]], list[float]]:
