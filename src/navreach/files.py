@@ -13,10 +13,7 @@ Two rules hold for every output of every command and of the library's writers:
 from __future__ import annotations
 
 import os
-import secrets
-import shutil
 import sys
-import tempfile
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -165,6 +162,8 @@ def _create_temp(target: Path) -> Path:
     Temporary files of *target* left by a process that no longer runs (one killed with
     SIGKILL, or by a power cut) are removed first: their name carries the writer's pid.
     """
+    import secrets  # here, not at the top: the command line's start does without it
+
     _remove_stale_temps(target)
     while True:
         tmp = target.with_name(f".{target.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
@@ -188,6 +187,9 @@ def _remove_quietly(tmp: Path | None) -> None:
 @contextmanager
 def _streamed_output(target: Path) -> Iterator[Path]:
     """A private temporary file, copied into the device or FIFO *target* after the block."""
+    import shutil
+    import tempfile
+
     folder = Path(tempfile.mkdtemp(prefix="navreach-"))
     tmp = folder / target.name
     try:
@@ -204,6 +206,9 @@ def _streamed_output(target: Path) -> Iterator[Path]:
 @contextmanager
 def _stdout_output() -> Iterator[Path]:
     """A private temporary file, its bytes copied to standard output after the block."""
+    import shutil
+    import tempfile
+
     folder = Path(tempfile.mkdtemp(prefix="navreach-"))
     tmp = folder / "stdout"
     try:
