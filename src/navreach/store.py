@@ -1226,6 +1226,9 @@ class _Checker:
         flat = out.ravel()
         floats = None if array.companion is None else self.arrays[array.companion].values
         floats = None if floats is None else floats.ravel()
+        # The same number recurs (a vertex shared by neighbouring pieces, 0, 1 and -1 in
+        # the rows): each distinct string is parsed once, with its nearest double.
+        parsed: dict[str, tuple[Fraction, float]] = {}
         for i, item in enumerate(raw.ravel()):
             try:
                 text = _text(item)
@@ -1234,11 +1237,15 @@ class _Checker:
             if floats is None:
                 flat[i] = text
                 continue
-            value = _parse_exact(text, array.path, _index(i, raw.shape))
-            try:
-                nearest = float(value)
-            except OverflowError:
-                nearest = math.inf
+            known = parsed.get(text)
+            if known is None:
+                value = _parse_exact(text, array.path, i, raw.shape)
+                try:
+                    nearest = float(value)
+                except OverflowError:
+                    nearest = math.inf
+                known = parsed[text] = (value, nearest)
+            value, nearest = known
             if nearest != floats[i]:
                 raise _Bad(
                     array.path,
@@ -1403,8 +1410,10 @@ class _Checker:
         ]
 
 
-def _parse_exact(text: str, path: str, index: tuple[int, ...]) -> Fraction:
-    """The rational an ``_exact`` string holds, its length checked before it is parsed."""
+def _parse_exact(text: str, path: str, flat: int, shape: tuple[int, ...]) -> Fraction:
+    """The rational an ``_exact`` string holds, its length checked before it is parsed
+    (element *flat* of an array of *shape*, named in messages)."""
+    index = _Lazy(lambda: str(_index(flat, shape)))
     if len(text) > MAX_EXACT_CHARS:
         raise _Bad(path, f"element {index} has {len(text)} characters, more than the {MAX_EXACT_CHARS} allowed")
     match = _RATIONAL.fullmatch(text)
@@ -1419,6 +1428,16 @@ def _parse_exact(text: str, path: str, index: tuple[int, ...]) -> Fraction:
     if den == 1 or math.gcd(num, den) != 1:
         raise _Bad(path, f"element {index} is {_clip(text)!r}, not in lowest terms")
     return Fraction(num, den)
+
+
+class _Lazy:
+    """Text made only when a message is formatted (an element's index, on refusal)."""
+
+    def __init__(self, make: Any) -> None:
+        self.make = make
+
+    def __format__(self, spec: str) -> str:
+        return format(self.make(), spec)
 
 
 def _link_problem(gid: Any, name: str) -> str:
