@@ -874,3 +874,13 @@ def test_exact_slack_signs_are_the_signs_of_the_rational_slacks(rows: list, deno
     X = EXACT.array([[Fraction(i, denominator), Fraction(j, 2)] for i in range(-3, 4) for j in range(-3, 4)])
     exact = np.array([[int(np.sign(beta - (a[0] * x[0] + a[1] * x[1]))) for x in X] for a, beta in zip(A, b)])
     assert np.array_equal(p.slack_signs(X), exact)
+
+
+@given(st.lists(st.tuples(st.integers(-10**20, 10**20), st.integers(1, 10**20)), min_size=5, max_size=5))
+def test_slack_sign_is_the_sign_of_the_rational_slack(numbers: list) -> None:
+    from navreach.geometry.arithmetic import slack_sign
+
+    beta, a0, a1, x, y = (Fraction(p, q) for p, q in numbers)
+    value = beta - (a0 * x + a1 * y)
+    assert slack_sign(beta, (a0, a1), (x, y)) == (value > 0) - (value < 0)
+    assert slack_sign(a0 * x + a1 * y, (a0, a1), (x, y)) == 0

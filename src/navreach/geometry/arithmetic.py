@@ -27,7 +27,7 @@ from .. import tolerances
 from ..choices import ArithmeticName
 from ..errors import GeometryError, OptionError
 
-__all__ = ["Arithmetic", "FLOAT", "EXACT", "arithmetic", "to_rational"]
+__all__ = ["Arithmetic", "FLOAT", "EXACT", "arithmetic", "to_rational", "slack_sign"]
 
 
 def to_rational(value: Any) -> Fraction:
@@ -40,6 +40,20 @@ def to_rational(value: Any) -> Fraction:
     if not np.isfinite(number):
         raise GeometryError(f"cannot convert {value!r} to a rational")
     return Fraction(repr(number))
+
+
+def slack_sign(beta: Any, row: Any, point: Any) -> int:
+    """The sign (-1, 0 or 1) of ``beta - row . point`` for rationals (or ints), exactly.
+
+    The sum is kept over a common denominator of plain integers, without reducing it
+    after each step as :class:`~fractions.Fraction` arithmetic does (its gcds are most of
+    the cost); the denominator stays positive, so the numerator's sign is the answer.
+    """
+    num, den = beta.numerator, beta.denominator
+    for a, v in zip(row, point):
+        tn, td = a.numerator * v.numerator, a.denominator * v.denominator
+        num, den = num * td - tn * den, den * td
+    return (num > 0) - (num < 0)
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from .. import tolerances
-from .arithmetic import Arithmetic
+from .arithmetic import Arithmetic, slack_sign
 
 __all__ = [
     "clip_polygon",
@@ -128,7 +128,7 @@ def _exact_slacks(pts: list, a0: Any, a1: Any, beta: Any) -> list | None:
     farther from zero than ``EXACT_FILTER`` of its terms' size has that sign.  The exact
     value is computed only where the sign is not clear, and at the two ends of each edge
     that the line crosses (their values place the new vertex); elsewhere the list holds
-    the sign alone (-1 or 1), which is all that clipping reads there.
+    the sign alone (-1, 0 or 1), which is all that clipping reads there.
     """
     try:
         f0, f1, fb = float(a0), float(a1), float(beta)
@@ -144,7 +144,7 @@ def _exact_slacks(pts: list, a0: Any, a1: Any, beta: Any) -> list | None:
         if abs(approx) > tolerances.EXACT_FILTER * (abs(fb) + abs(f0 * fx) + abs(f1 * fy)):
             out.append(1 if approx > 0 else -1)
         else:
-            out.append(beta - (a0 * x + a1 * y))
+            out.append(slack_sign(beta, (a0, a1), (x, y)))
     if all(v >= 0 for v in out):
         return None
     m = len(out)

@@ -10,7 +10,7 @@ import numpy as np
 
 from .. import tolerances
 from ..errors import GeometryError
-from .arithmetic import FLOAT, Arithmetic
+from .arithmetic import FLOAT, Arithmetic, slack_sign
 from .enumeration import chebyshev_ball, h_to_v, v_to_h
 from .planar import clip_polygon, counter_clockwise, unit_rows
 
@@ -322,8 +322,7 @@ def exact_slack_signs(
     for i, j in zip(*np.nonzero(np.abs(approx) <= tolerances.EXACT_FILTER * size)):
         if j not in exact_rows:
             exact_rows[j] = V[j] if exact_point is None else exact_point(V[j])
-        value = b[i] - sum(a * v for a, v in zip(A[i], exact_rows[j]))
-        signs[i, j] = (value > 0) - (value < 0)
+        signs[i, j] = slack_sign(b[i], A[i], exact_rows[j])
     return signs
 
 
