@@ -1156,3 +1156,12 @@ def test_damaged_global_heap_is_refused_not_walked_forever(tmp_path: Path, writt
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
     child = subprocess.run([sys.executable, "-c", code, str(damaged)], capture_output=True, text=True, timeout=120, env=env)
     assert child.stdout.strip().startswith(f"{damaged}: damaged or truncated navreach file: the global heap at byte {start} "), child.stdout + child.stderr
+
+
+def test_stage_groups_sort_in_numeric_order() -> None:
+    """Format 5 pads stage names to one width, so HDF5's alphabetical order is numeric;
+    files before format 5 keep their plain names."""
+    names = [store._stage_name(s, 12) for s in range(12)]
+    assert names[:3] == ["00", "01", "02"] and names[-1] == "11" and sorted(names) == names
+    assert [store._stage_name(s, 10) for s in (0, 9)] == ["0", "9"]
+    assert store._stage_name(3, 12, version=4) == "3"
