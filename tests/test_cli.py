@@ -1167,11 +1167,10 @@ def test_validate_a_course() -> None:
         ["query", "{h5}", "--", "0.0", "0.3"],
         ["simulate", "{h5}", "--start", "0.0,0.3", "-o", "{out}/run.json"],
         ["simulate", "{h5}", "--start", "0.0,0.3", "--trials", "3"],
-        ["plot", "{h5}", "-o", "{out}/c.png"],
+        ["plot", "{h5}", "--animate", "{out}/c.gif", "--run", "{out}/run.json"],
         ["plot", "{tiny}", "--compare", "{h5}", "-o", "{out}/c.png"],
-        ["export-firmware", "{h5}", "-o", "{out}/fw"],
     ],
-    ids=["query", "simulate", "trials", "plot", "plot-compare", "export-firmware"],
+    ids=["query", "simulate", "trials", "plot-animate", "plot-compare"],
 )
 def test_commands_not_yet_for_courses_refuse_them(tmp_path: Path, course_h5: Path, tiny_h5: Path, command: list[str]) -> None:
     args = [a.format(h5=course_h5, tiny=tiny_h5, out=tmp_path) for a in command]

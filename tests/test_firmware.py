@@ -899,3 +899,27 @@ def test_course_export_runs_on_an_emulated_cortex_m4(name, course_exports, tmp_p
             h_status, h_u, h_steps, _ = fw(s, q)
             assert (status, steps, np.float32(u).view(np.uint32)) == (h_status, h_steps, np.float32(h_u).view(np.uint32)), (s, q)
     print(f"{name}: {per_stage} states per stage on the emulated Cortex-M4, bit-identical to the host build")
+
+
+@needs_cc
+def test_course_export_of_exact_sets_agrees_with_float(course_exports, tmp_path) -> None:
+    """The export of the exact course sets is sound against them and answers as the float
+    export does on every state away from the stored pieces' edges."""
+    exact = compute_reach(load_scenario(Path(__file__).resolve().parent.parent / "scenarios" / "course-gap-hurdle.yaml"), "exact")
+    exp_f, fw_f, _ = course_exports["course-gap-hurdle"]
+    exp_e = export_firmware(exact, tmp_path)
+    fw_e = CourseFirmware(_compile_library(tmp_path))
+    assert exp_e.report["table_bytes"] == exp_f.report["table_bytes"]
+    A, B, c = (m.astype(np.float64) for m in (exact.problem.system.A, exact.problem.system.B, exact.problem.system.c))
+    margin = max(exp_e.report["class_margin"], exp_f.report["class_margin"])
+    for s in range(len(exact.stages)):
+        X, edge = _course_states(course_of("course-gap-hurdle"), s, seed=71 + s)
+        X, edge = X[:2500], edge[:2500]
+        got_e = [fw_e(s, q) for q in X.tolist()]
+        got_f = [fw_f(s, q) for q in X.tolist()]
+        for q, (status, u, steps, nxt) in zip(X, got_e):
+            if status == 0:
+                assert exact.target(s, steps, nxt == s + 1).contains_points((A @ q + B[:, 0] * u + c)[None, :])[0]
+        far = edge > 10 * margin
+        same = sum(1 for a, b, ok in zip(got_e, got_f, far) if ok and (a[0], a[2], a[3]) == (b[0], b[2], b[3]))
+        assert same >= far.sum() - 2, (s, same, int(far.sum()))

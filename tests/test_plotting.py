@@ -1177,6 +1177,11 @@ def test_course_runs_are_drawn_in_the_panel_of_their_stage(course: Any) -> None:
             middle = (np.asarray(seg.start) + np.asarray(seg.end)) / 2
             assert _same_color(_pixel(sagittal, image, middle), OBSTACLE_COLOR), ob.name
     assert {t.get_text() for t in sagittal.texts} >= {"gap", "hurdle"}
+    # The sagittal figure alone, and the stages' outlines of R^(s)_k instead of the bands.
+    alone = draw_figure(course, "sagittal", [run])
+    assert [ax.get_title() for ax in alone.axes] == ["sagittal plane, mass-center paths"]
+    outlined = draw_figure(course, "funnel", outlines=True, max_k=4)
+    assert all(len(ax.collections) >= 4 for ax in outlined.axes if ax.get_title().startswith("stage "))
 
 
 def test_a_course_run_without_stages_is_drawn_in_stage_0(course: Any) -> None:
@@ -1203,6 +1208,8 @@ def test_course_figure_errors(course: Any, gap: ReachResult, tmp_path: Path) -> 
             save_figure(course, tmp_path / "c.png", runs=[bad])
     with pytest.raises(NavreachError, match="unknown figure kind"):
         save_figure(course, tmp_path / "c.png", kind="apex")
+    with pytest.raises(NavreachError, match="max_k must be an integer >= 1"):
+        save_figure(course, tmp_path / "c.png", max_k=0)
     with pytest.raises(NavreachError, match="a comparison is not yet supported for courses"):
         save_figure(gap, tmp_path / "c.png", compare=course)
     assert not list(tmp_path.iterdir())
@@ -1213,8 +1220,5 @@ def test_cli_plots_a_course(course: Any, tmp_path: Path) -> None:
     done = runner.invoke(app, ["plot", str(tmp_path / "course.h5"), "-o", str(tmp_path / "course.png")])
     assert done.exit_code == 0, done.output
     assert (tmp_path / "course.png").read_bytes().startswith(PNG_MAGIC)
-    for kind in ("funnel", "sagittal"):
-        done = runner.invoke(app, ["plot", str(tmp_path / "course.h5"), "--kind", kind, "-o", str(tmp_path / f"{kind}.png")])
-        assert done.exit_code == 0, done.output
     done = runner.invoke(app, ["plot", str(tmp_path / "course.h5"), "--compare", str(tmp_path / "course.h5"), "-o", str(tmp_path / "x.png")])
     assert done.exit_code == 1 and "not yet supported for courses" in done.output and not (tmp_path / "x.png").exists()

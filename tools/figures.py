@@ -47,7 +47,7 @@ def navreach(*args: object, optional: bool = False) -> bool:
     """Run ``navreach ARGS`` with this interpreter; stop on failure, or with *optional*
     say why it failed and return False (True when it succeeds)."""
     command = [sys.executable, "-m", "navreach.cli", *(str(a) for a in args)]
-    done = subprocess.run(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    done = subprocess.run(command, capture_output=True, text=True)
     if done.returncode == 0:
         return True
     if optional:
