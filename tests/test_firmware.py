@@ -923,3 +923,23 @@ def test_course_export_of_exact_sets_agrees_with_float(course_exports, tmp_path)
         far = edge > 10 * margin
         same = sum(1 for a, b, ok in zip(got_e, got_f, far) if ok and (a[0], a[2], a[3]) == (b[0], b[2], b[3]))
         assert same >= far.sum() - 2, (s, same, int(far.sum()))
+
+
+@needs_cc
+def test_double_precision_course_export_compiles_and_is_sound(tmp_path) -> None:
+    course = course_of("course-gap-hurdle")
+    export_firmware(course, tmp_path, prefix="hopd", precision="double")
+    dll = ctypes.CDLL(str(_compile_library(tmp_path, "hopd")))
+    fn = dll.hopd_course_control
+    fn.restype = ctypes.c_int
+    fn.argtypes = [ctypes.c_int, ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_int)]
+    A, B, c = (m.astype(np.float64) for m in (course.problem.system.A, course.problem.system.B, course.problem.system.c))
+    reached = 0
+    for s in range(len(course.stages)):
+        X, _ = _course_states(course, s, seed=81 + s)
+        for q in X[:1500]:
+            u, steps, nxt = ctypes.c_double(), ctypes.c_int(), ctypes.c_int()
+            if fn(s, (ctypes.c_double * 2)(*q), ctypes.byref(u), ctypes.byref(steps), ctypes.byref(nxt)) == 0:
+                assert course.target(s, steps.value, nxt.value == s + 1).contains_points((A @ q + B[:, 0] * u.value + c)[None, :])[0]
+                reached += 1
+    assert reached > 150
