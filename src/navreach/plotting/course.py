@@ -9,7 +9,7 @@ green (from there the next stride passes over obstacle s+1; in the last stage it
 goal), its avoid set ``A_s = O_{s+1} u B_s`` red, and its deadlock set ``DL_s`` (obstacle
 s+1 alone can be crossed from there, the course cannot be finished) hatched.  Each run's
 apex states are drawn in the panel of their stage: a run records the stage of each apex
-state in ``stages`` (a run without it is drawn in stage 0).  The sagittal panel shows the
+state (:attr:`navreach.Run.stages`; all 0 in a run file without them).  The sagittal panel shows the
 whole course: the terrain, every obstacle's segments with its name, and the runs.
 """
 
@@ -28,14 +28,14 @@ from ..errors import NavreachError
 from ..problem import NavigationProblem
 from ..reach import ReachSets
 from ..result import CourseResult, ReachResult
-from ..runs import Run, as_run, check_run
+from ..runs import Run, checked_runs
 from .canvas import figure_legend, new_figure
 from .colors import DEADLOCK_COLOR, GOAL_COLOR, LOST_COLOR, OBSTACLE_COLOR, policy_style
 from .funnel import FunnelScale, domain_limits, draw_band_colorbar, draw_funnel, draw_hatched, run_legend_handles, shown_bands
 from .labels import figure_number
 from .sagittal import check_sagittal, draw_sagittal
 
-__all__ = ["stage_view", "run_stages", "checked_course_runs", "draw_course_figure", "COURSE_KINDS"]
+__all__ = ["stage_view", "draw_course_figure", "COURSE_KINDS"]
 
 #: The figure kinds of a course (as for one obstacle; a course has no comparison).
 COURSE_KINDS = ("funnel", "sagittal", "both")
@@ -55,46 +55,6 @@ def stage_view(result: CourseResult, s: int) -> ReachResult:
     problem = NavigationProblem(pb.system, pb.controls, pb.domain, stage.leap, stage.avoid)
     sets = ReachSets(list(stage.R), list(stage.P), result.sets.fixed_point, result.sets.repeats)
     return ReachResult(result.scenario, result.arithmetic, problem, sets, result.max_steps, 0.0, result.navreach_version)
-
-
-def run_stages(run: Run) -> list[int]:
-    """The stage of each apex state of *run*: its ``stages`` when it records them, else 0."""
-    stages = getattr(run, "stages", None)
-    if stages is None:
-        return [0] * len(run.records)
-    return [int(s) for s in stages]
-
-
-def checked_course_runs(result: CourseResult, runs: Sequence[Any]) -> list[Run]:
-    """Each of *runs* read and checked against the course *result*.
-
-    A run of a course must record its scenario's SHA-256 (the check of
-    :func:`navreach.runs.check_run`), and its stages must be one per apex state, each a
-    stage of the course, never going back.
-
-    Raises
-    ------
-    NavreachError
-        One line naming the run and what is wrong.
-    """
-    count = len(result.stages)
-    out = []
-    for given in runs:
-        run = as_run(given)
-        where = run.source if run.source is not None else f"<{run.policy} run>"
-        if run.scenario_sha256 is None:
-            raise NavreachError(f"{where}: records no scenario SHA-256; a run drawn on an obstacle course must (run files of format 2 or later)")
-        check_run(result, run)  # type: ignore[arg-type]  # with a SHA-256 only the scenario is compared
-        stages = run_stages(run)
-        if len(stages) != len(run.records):
-            raise NavreachError(f"{where}: stages: {len(stages)} entries for {len(run.records)} apex states")
-        bad = [s for s in stages if not 0 <= s < count]
-        if bad:
-            raise NavreachError(f"{where}: stages: stage {bad[0]} is not a stage of this course (0 to {count - 1})")
-        if any(b < a for a, b in zip(stages, stages[1:])):
-            raise NavreachError(f"{where}: stages: the stages of a run never go back")
-        out.append(run)
-    return out
 
 
 def draw_course_figure(result: CourseResult, kind: str | None, runs: Sequence[Any], options: dict[str, Any]) -> Figure:
@@ -121,7 +81,7 @@ def draw_course_figure(result: CourseResult, kind: str | None, runs: Sequence[An
         shown_bands(view, max_k)
     if kind in ("sagittal", "both"):
         check_sagittal(result)
-    plotted = checked_course_runs(result, runs)
+    plotted = checked_runs(result, runs)  # a course run records its SHA-256 and stages
     n = len(views)
     handles: list[Any] = []
     if kind == "sagittal":
@@ -192,7 +152,7 @@ def _draw_stage_runs(ax: Axes, runs: Sequence[Run], s: int) -> None:
     others: list[str] = []
     for run in runs:
         color, marker = policy_style(run.policy, others)
-        X, stages = run.apex_array, run_stages(run)
+        X, stages = run.apex_array, run.stages
         mine = [i for i, st in enumerate(stages) if st == s]
         if not mine:
             continue
