@@ -1210,6 +1210,8 @@ def test_course_figure_errors(course: Any, gap: ReachResult, tmp_path: Path) -> 
         save_figure(course, tmp_path / "c.png", max_k=0)
     with pytest.raises(NavreachError, match="a comparison is not yet supported for courses"):
         save_figure(gap, tmp_path / "c.png", compare=course)
+    with pytest.raises(NavreachError, match="an animation is not yet supported for courses"):
+        save_animation(course, tmp_path / "c.gif", [run])
     assert not list(tmp_path.iterdir())
 
 

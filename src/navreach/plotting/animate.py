@@ -47,7 +47,7 @@ from matplotlib.figure import Figure
 from ..control import classify_states
 from ..errors import NavreachError
 from ..files import atomic_output
-from ..result import ReachResult
+from ..result import ReachResult, refuse_course
 from ..runs import Run, checked_runs
 from ..scenario import HopperModel
 from .canvas import new_figure
@@ -126,7 +126,9 @@ class AnimationInfo:
 
 def check_animation(result: ReachResult, runs: Sequence[Any]) -> None:
     """Raise NavreachError unless *result* can be animated with *runs*: a hopper
-    scenario (for the sagittal plane) and at least one run."""
+    scenario (for the sagittal plane) and at least one run; an obstacle course is refused
+    (UnsupportedError: not yet supported)."""
+    refuse_course(result, "an animation")
     check_sagittal(result)
     check_funnel(result)
     if not len(runs):
