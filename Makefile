@@ -28,7 +28,7 @@ $(STAMP): pyproject.toml
 	$(MAKE) deps
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test,bench]'
+	$(BIN)/python -m pip install --quiet -e '.[test,bench,cluster]'
 	touch $(STAMP)
 
 run: $(STAMP)
@@ -64,6 +64,9 @@ fuzz: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python bench/run.py $(BENCH_ARGS)
 	$(BIN)/python bench/query.py
+	$(BIN)/python bench/terrain.py
+	$(BIN)/python bench/sweep.py
+	$(BIN)/python bench/startup.py
 
 # The funnel and sagittal figures of every bundled scenario, with the navreach and
 # max-accel runs from its documented start, into figures/ (see docs/figures.md).  A

@@ -325,7 +325,8 @@ def test_float_and_exact_agree_on_the_bundled_course() -> None:
 # -- what is not yet supported ------------------------------------------------------------------
 
 
-def test_one_obstacle_functions_refuse_a_course() -> None:
+def test_one_obstacle_accessors_refuse_a_course() -> None:
+    # A course has one direction and one obstacle per stage: the hopper's single ones are refused.
     course = course_result(COURSE_YAML, "float")
     with pytest.raises(UnsupportedError, match="not yet supported for courses"):
         course.scenario.hopper.direction  # noqa: B018

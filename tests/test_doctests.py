@@ -17,6 +17,9 @@ MODULES = [
     "navreach.firmware.emulation",
     "navreach.firmware.template",
     "navreach.geometry.planar",
+    "navreach.terrain",
+    "navreach.sweep",
+    "navreach.sweep_table",
 ]
 
 

@@ -848,7 +848,7 @@ def test_animation_errors(gap: ReachResult, integrator: ReachResult, gap_runs: d
         (gap, "a.gif/a.gif", [run], "is a file, not a folder"),
     ]
     long = parse_run({**run.to_json(), "apex_states": [run.start] * (MAX_ANIMATED_STRIDES + 2), "controls": [0.0] * (MAX_ANIMATED_STRIDES + 1),
-                      "outcome": "max-strides", "strides": MAX_ANIMATED_STRIDES + 1}, "long.json")
+                      "stages": [0] * (MAX_ANIMATED_STRIDES + 2), "outcome": "max-strides", "strides": MAX_ANIMATED_STRIDES + 1}, "long.json")
     cases.append((gap, "a.gif", [long], f"cannot animate a run of {MAX_ANIMATED_STRIDES + 1} strides (navreach); an animation shows at most {MAX_ANIMATED_STRIDES}"))
     for result, name, runs, fragment in cases:
         blocker = _write(tmp_path / name.split("/")[0], "a file") if "/" in name else None
@@ -1196,7 +1196,7 @@ def test_a_course_run_file_without_stages_is_drawn_in_stage_0(course: Any, tmp_p
 
 def test_course_figure_errors(course: Any, gap: ReachResult, tmp_path: Path) -> None:
     run = _course_run(course, (-0.5, 0.3))
-    beyond = tuple(dataclasses.replace(r, stage=2) if r.index == 7 else r for r in run.records)
+    beyond = tuple(dataclasses.replace(r, stage=2) if r is run.records[-1] else r for r in run.records)
     cases = [
         (dataclasses.replace(run, scenario_sha256=None), "a run of a course records its scenario's SHA-256"),
         (dataclasses.replace(run, records=beyond), "it reaches stage 2, this course has stages 0 to 1"),

@@ -12,19 +12,21 @@ import sys
 import traceback
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import typer
 from rich.console import Console
-from rich.table import Table
 from typer.core import TyperGroup
 
 from ._version import __version__
 from .choices import ArithmeticName, ExportFormat, FigureKind, ImageFormat, NoiseMode, Policy, Precision
 from .errors import NavreachError, QueryError
 from .files import Interrupted, check_output_folder, interruption, is_stdout, note_interruption, refuse_inputs_as_outputs
-from .limits import MAX_SEED, MAX_STEPS, MAX_STRIDES, MAX_TRIALS
+from .limits import MAX_SEED, MAX_STEPS, MAX_STRIDES, MAX_TRIALS, MAX_WORKERS
 from .vectors import Flaw, VectorFlaw, parse_vector
+
+if TYPE_CHECKING:
+    from rich.table import Table
 
 #: Exit codes besides 0: a user's error, a usage error, a bug (navreach's own), and
 #: interruptions, 128 + the signal's number as shells report them.
@@ -383,6 +385,8 @@ def _stop_reason(result) -> str:
 
 
 def _sets_table(result) -> Table:
+    from rich.table import Table
+
     table = Table(box=None, pad_edge=False)
     measure = "area" if result.problem.system.n == 2 else "volume"
     # A robust result's R holds the cumulative C_k; E_k = C_k (-) W is where controls land.
@@ -402,6 +406,8 @@ def _sets_table(result) -> Table:
 
 
 def _stage_table(stage) -> Table:
+    from rich.table import Table
+
     table = Table(box=None, pad_edge=False)
     for col in ["k", "R pieces", "R area", "P pieces", "P area", "P vertices"]:
         table.add_column(col, justify="right")
@@ -547,13 +553,13 @@ def validate(
 ) -> None:
     """Check scenario files without computing anything."""
     from .heights import scenario_warnings
-    from .problem import check_problem
+    from .precheck import check_scenario_sets
     from .scenario import load_scenario
 
     def action() -> None:
         for path in scenarios:
             scenario = load_scenario(path)
-            check_problem(scenario)
+            check_scenario_sets(scenario)
             for warning in scenario_warnings(scenario):
                 err.print(f"navreach: warning: {scenario.source}: {warning}", markup=False)
             if as_json:
@@ -569,6 +575,41 @@ def validate(
                 continue
             robust = ", robust to its disturbance W" if scenario.disturbance is not None else ""
             out.print(f"{path}: ok ({scenario.kind} scenario {scenario.name!r}, K = {scenario.max_steps}{robust})", markup=False)
+
+    _run(action)
+
+
+@app.command()
+def terrain(
+    profile: Path = typer.Argument(..., metavar="PROFILE", help="A scan (.csv, header x,y) or a YAML file with a terrain key."),
+    hopper: Path = typer.Option(..., "--hopper", metavar="HOPPER.yaml", help="A hopper mapping (leg_length optional) and optional gravity; a scenario will do."),
+    output: Path = typer.Option(..., "-o", "--output", metavar="SCENARIO.yaml", help="The scenario or course to write."),
+    plot: Path | None = typer.Option(None, "--plot", metavar="FIG.png", help="Draw the profile, points, features and segments (.png, .pdf, .svg)."),
+    threshold: float = typer.Option(0.02, "--threshold", help="How far (m) the profile must leave the ground level to be an obstacle."),
+    direction: int = typer.Option(1, "--direction", help="sigma: 1 to cross forwards in x, -1 backwards."),
+    speed: float = typer.Option(1.5, "--speed", help="The apex speed bound of the domain (m/s); the ground run is a stride at it."),
+    max_steps: int = typer.Option(30, "--max-steps", min=1, max=MAX_STEPS, help="K of the written scenario."),
+    bin_width: float = typer.Option(0.02, "--bin-width", help="A scan's bin width in x (m)."),
+    quantile: float = typer.Option(0.9, "--quantile", help="A scan bin's height: this quantile of its returns."),
+    max_dropout: float = typer.Option(0.05, "--max-dropout", help="A scan's widest run of no returns (m) that is still ground."),
+) -> None:
+    """Find the obstacles of a terrain and write them as a scenario (one) or a course."""
+    from .terrain import ScanRule
+    from .terrain_scenario import write_terrain_scenario
+
+    def action() -> None:
+        rule = ScanRule(bin_width=bin_width, quantile=quantile, max_dropout=max_dropout)
+        made = write_terrain_scenario(
+            profile, hopper, output, plot, threshold=threshold, direction=direction, speed=speed, max_steps=max_steps, rule=rule
+        )
+        found = made.detection
+        report = err if is_stdout(output) else out  # the scenario itself may be on stdout
+        for feature in found.features:
+            report.print(feature.describe(found.apex_height, found.leg_length), markup=False)
+        kind = "course" if len(found.features) > 1 else "scenario"
+        report.print(f"{profile} -> {output} ({kind} of {len(found.features)} obstacle{'s' if len(found.features) != 1 else ''})", markup=False)
+        if plot is not None:
+            report.print(f"  figure -> {plot}", markup=False)
 
     _run(action)
 
@@ -590,7 +631,7 @@ def query(
     as they are computed.  For an obstacle course each row also has the state's stage and
     the stage of the next apex, and steps count the strides to the end of the course.
     """
-    from .query import iter_points_csv, iter_staged_points_csv, query_states
+    from .query import iter_points_csv, iter_staged_points_csv, query_lines
 
     for token in state or []:
         if token.startswith("-") and not _is_number(token):
@@ -621,7 +662,7 @@ def query(
         for rows, stages, from_file in chunks:
             if from_file and stage is not None:
                 raise QueryError(f"{points}: line 1: the file has a stage column: give --stage or the column, not both")
-            lines = [json.dumps(report.to_json(), allow_nan=False) for report in query_states(result, rows, stages)]
+            lines = query_lines(result, rows, stages)
             if lines:
                 sys.stdout.write("\n".join(lines) + "\n")
                 sys.stdout.flush()
@@ -981,6 +1022,80 @@ def export_firmware(
         result = read_result(result_file)  # a course exports navreach_course_control
         done = _export(result, output, prefix=prefix, precision=precision.value)
         out.print(f"{done.summary()} -> {output}", markup=False)
+
+    _run(action)
+
+
+@app.command()
+def sweep(
+    study: Path = typer.Argument(..., metavar="STUDY", help="A study file: a base scenario and axes over its keys (docs in navreach.sweep)."),
+    output: Path = typer.Option(..., "-o", "--output", metavar="TABLE", help="The table, .parquet or .csv; rows already in it for the same scenarios are kept."),
+    workers: int | None = typer.Option(None, "--workers", min=1, max=MAX_WORKERS, help="Local worker processes. Default: one per core."),
+    scheduler: str | None = typer.Option(None, "--scheduler", metavar="ADDRESS", help="A running dask.distributed scheduler (tcp://host:8786) instead of the local pool."),
+    arithmetic: ArithmeticName = typer.Option(ArithmeticName.FLOAT, "--arithmetic", help="float or exact (GMP rationals)."),
+    flush_seconds: float | None = typer.Option(
+        None, "--flush-seconds", min=0.0, max=3600.0, help="Write the table with the rows done so far at most this often (0: after every row). Default: 2 s."
+    ),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar and no summary."),
+) -> None:
+    """Compute every scenario of a design study, one table row each, on all local cores
+    or on a dask cluster."""
+    from .sweep_run import run_sweep
+
+    if workers is not None and scheduler is not None:
+        raise typer.BadParameter("the workers are the scheduler's with --scheduler; leave --workers out", param_hint="--workers")
+
+    def action() -> None:
+        done = _sweep_with_progress(run_sweep, study, output, workers, scheduler, arithmetic.value, flush_seconds, quiet)
+        if not quiet:
+            counts = ", ".join(f"{n} {status}" for status, n in done.counts.items() if n)
+            work = f"{done.computed} computed on the {done.workers} ({done.compute_seconds:.1f} s of scenarios)" if done.computed else "nothing to compute"
+            out.print(f"{study} -> {output}: {done.rows} rows ({counts or 'none'}); {work}, {done.reused} kept from the table; {done.seconds:.1f} s", markup=False)
+
+    _run(action)
+
+
+def _sweep_with_progress(run_sweep, study: Path, output: Path, workers, scheduler, arithmetic: str, flush_seconds: float | None, quiet: bool):
+    if quiet or not err.is_terminal:
+        return run_sweep(study, output, workers, scheduler, arithmetic, flush_seconds=flush_seconds)
+    import time
+
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    columns = (TextColumn(study.name), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[rate]}"), TimeElapsedColumn(), TextColumn("left"), TimeRemainingColumn())
+    with Progress(*columns, console=err, transient=True) as bar:
+        task = bar.add_task("rows", total=None, rate="")
+        t0 = time.perf_counter()
+
+        def report(p) -> None:
+            computed = p.done - p.reused
+            rate = f"{computed / (time.perf_counter() - t0):.1f} rows/s" if computed else ""
+            bar.update(task, completed=p.done, total=p.total, rate=rate)
+
+        return run_sweep(study, output, workers, scheduler, arithmetic, progress=report, flush_seconds=flush_seconds)
+
+
+@app.command("plot-sweep")
+def plot_sweep(
+    table: Path = typer.Argument(..., metavar="TABLE", help="A table written by navreach sweep (.parquet or .csv)."),
+    x: str = typer.Option(..., "--x", metavar="KEY", help="The axis across: a key path of the study, as in its table's columns."),
+    y: str | None = typer.Option(None, "--y", metavar="KEY", help="The axis up (a heat map). Leave out for a line plot of the measure over --x."),
+    measure: str = typer.Option(..., "--measure", metavar="NAME", help="A numeric column: area_winning, area_G, start0_steps, start0_margin, K, seconds, ..."),
+    output: Path | None = typer.Option(None, "-o", "--output", help="The figure: .png, .pdf or .svg. Default: <stem>-<measure>.png here."),
+    dpi: int = typer.Option(100, "--dpi", min=10, max=1200, help="Resolution of a PNG."),
+    title: str | None = typer.Option(None, "--title", help="The figure's title. Default: the measure, the table and how many scenarios are feasible."),
+    xlabel: str | None = typer.Option(None, "--xlabel", help="The label across. Default: the --x key."),
+    ylabel: str | None = typer.Option(None, "--ylabel", help="The label up. Default: the --y key (the measure for a line)."),
+) -> None:
+    """Draw a measure of a study over one or two of its axes, with the feasibility contour."""
+    target = output if output is not None else Path(f"{table.stem}-{measure}.png")
+
+    def action() -> None:
+        from .plotting.sweep import save_sweep_plot
+
+        refuse_inputs_as_outputs([target], [table])
+        done = save_sweep_plot(table, target, x, measure, y, dpi, title, xlabel, ylabel)
+        out.print(f"{table} -> {target} ({done.cells} scenarios, {done.feasible} feasible)", markup=False)
 
     _run(action)
 

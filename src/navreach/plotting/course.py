@@ -9,7 +9,7 @@ green (from there the next stride passes over obstacle s+1; in the last stage it
 goal), its avoid set ``A_s = O_{s+1} u B_s`` red, and its deadlock set ``DL_s`` (obstacle
 s+1 alone can be crossed from there, the course cannot be finished) hatched.  Each run's
 apex states are drawn in the panel of their stage: a run records the stage of each apex
-state (:attr:`navreach.Run.stages`; all 0 in a run file without them).  The sagittal panel shows the
+state in ``stages`` (a run without it is drawn in stage 0).  The sagittal panel shows the
 whole course: the terrain, every obstacle's segments with its name, and the runs.
 """
 
@@ -28,14 +28,14 @@ from ..errors import NavreachError
 from ..problem import NavigationProblem
 from ..reach import ReachSets
 from ..result import CourseResult, ReachResult
-from ..runs import Run, checked_runs
+from ..runs import Run, as_run, check_run
 from .canvas import figure_legend, new_figure
 from .colors import DEADLOCK_COLOR, GOAL_COLOR, LOST_COLOR, OBSTACLE_COLOR, policy_style
 from .funnel import FunnelScale, domain_limits, draw_band_colorbar, draw_funnel, draw_hatched, run_legend_handles, shown_bands
 from .labels import figure_number
 from .sagittal import check_sagittal, draw_sagittal
 
-__all__ = ["stage_view", "draw_course_figure", "COURSE_KINDS"]
+__all__ = ["stage_view", "checked_course_runs", "draw_course_figure", "COURSE_KINDS"]
 
 #: The figure kinds of a course (as for one obstacle; a course has no comparison).
 COURSE_KINDS = ("funnel", "sagittal", "both")
@@ -55,6 +55,23 @@ def stage_view(result: CourseResult, s: int) -> ReachResult:
     problem = NavigationProblem(pb.system, pb.controls, pb.domain, stage.leap, stage.avoid)
     sets = ReachSets(list(stage.R), list(stage.P), result.sets.fixed_point, result.sets.repeats)
     return ReachResult(result.scenario, result.arithmetic, problem, sets, result.max_steps, 0.0, result.navreach_version)
+
+
+def checked_course_runs(result: CourseResult, runs: Sequence[Any]) -> list[Run]:
+    """Each of *runs* read and checked against the course *result*
+    (:func:`navreach.runs.check_run`: its scenario's SHA-256, and stages of the course).
+
+    Raises
+    ------
+    NavreachError
+        One line naming the run and what is wrong.
+    """
+    out = []
+    for given in runs:
+        run = as_run(given)
+        check_run(result, run)
+        out.append(run)
+    return out
 
 
 def draw_course_figure(result: CourseResult, kind: str | None, runs: Sequence[Any], options: dict[str, Any]) -> Figure:
@@ -81,7 +98,7 @@ def draw_course_figure(result: CourseResult, kind: str | None, runs: Sequence[An
         shown_bands(view, max_k)
     if kind in ("sagittal", "both"):
         check_sagittal(result)
-    plotted = checked_runs(result, runs)  # a course run records its SHA-256 and stages
+    plotted = checked_course_runs(result, runs)
     n = len(views)
     handles: list[Any] = []
     if kind == "sagittal":
