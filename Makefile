@@ -97,7 +97,9 @@ firmware-check: $(STAMP)
 	@set -e; for f in scenarios/*.yaml; do \
 		name=$$(basename $$f .yaml); \
 		$(BIN)/navreach compute $$f -o $(FIRMWARE)/$$name.h5 >/dev/null; \
-		$(BIN)/navreach export-firmware $(FIRMWARE)/$$name.h5 -o $(FIRMWARE)/$$name; \
+		if ! $(BIN)/navreach export-firmware $(FIRMWARE)/$$name.h5 -o $(FIRMWARE)/$$name; then \
+			echo "$$name: not exported (the line above says why)"; continue; \
+		fi; \
 		$(ARM_CC) $(ARM_FLAGS) -c $(FIRMWARE)/$$name/navreach.c -o $(FIRMWARE)/$$name/navreach.o; \
 		arm-none-eabi-size $(FIRMWARE)/$$name/navreach.o | tail -n 1 | awk -v n=$$name \
 			'{ printf "%s: flash %d bytes (text %d + data %d), RAM %d bytes (data %d + bss %d)\n", n, $$1 + $$2, $$1, $$2, $$2 + $$3, $$2, $$3 }'; \

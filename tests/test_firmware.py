@@ -659,8 +659,9 @@ def test_a_literal_beyond_the_precision_is_refused() -> None:
 # --------------------------------------------------------------------------------------
 # Obstacle courses: navreach_course_control(stage, q, u, steps, next_stage)
 
-#: The bundled obstacle courses; the three-stage one has the issue's budgets.
-COURSES = [p.stem for p in sorted((Path(__file__).resolve().parent.parent / "scenarios").glob("*.yaml")) if load_scenario(p).course is not None]
+#: The bundled obstacle courses made for the export; the three-stage one has the issue's
+#: budgets.  (scan-course, found in a scan, has too many pieces: its export is refused.)
+COURSES = ["course-gap-hurdle", "course-three"]
 COURSE_BUDGET_BYTES, COURSE_BUDGET_US = 128 * 1024, 50.0
 #: States per stage of a course export checked against the sets.
 N_COURSE_RANDOM, N_COURSE_NEAR = 3000, 2000
@@ -943,3 +944,12 @@ def test_double_precision_course_export_compiles_and_is_sound(tmp_path) -> None:
                 assert course.target(s, steps.value, nxt.value == s + 1).contains_points((A @ q + B[:, 0] * u.value + c)[None, :])[0]
                 reached += 1
     assert reached > 150
+
+
+def test_a_course_stage_with_too_many_sets_is_refused_in_one_line(tmp_path) -> None:
+    from navreach.errors import FirmwareError
+
+    course = course_of("scan-course")  # its first stage's R_k have up to 21 pieces
+    with pytest.raises(FirmwareError, match=r"^stage 0 of 'scan-course' \(gap next\) has \d+ sets to test .* use a smaller K$"):
+        export_firmware(course, tmp_path / "fw")
+    assert not (tmp_path / "fw").exists()

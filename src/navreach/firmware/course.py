@@ -40,7 +40,11 @@ from .ctext import MAX_COURSE_PREFIX, check_prefix, comment_text
 from .render import render
 from .template import C_NAMES, COURSE_HEADER, COURSE_SOURCE
 
-__all__ = ["StageView", "stage_views", "render_course"]
+__all__ = ["StageView", "stage_views", "render_course", "MAX_STAGE_SETS"]
+
+#: The most sets a stage's controller can test after D, its goal and A_s: the set number
+#: is stored in 8 bits (:mod:`navreach.firmware.render`).
+MAX_STAGE_SETS = 253
 
 
 @dataclass(frozen=True)
@@ -130,8 +134,9 @@ def render_course(result: CourseResult, prefix: str = "navreach", precision: str
     Raises
     ------
     FirmwareError
-        For a result that is not planar with one control, a bad prefix or precision, or
-        tables too large for their 16-bit indices.
+        For a result that is not planar with one control, a bad prefix or precision, a
+        stage with more than :data:`MAX_STAGE_SETS` sets, or tables too large for their
+        16-bit indices.
     """
     check_prefix(prefix, C_NAMES)
     if len(prefix) > MAX_COURSE_PREFIX:
@@ -139,6 +144,12 @@ def render_course(result: CourseResult, prefix: str = "navreach", precision: str
     P, p = prefix.upper(), prefix
     sources, cases, reports = [], [], []
     for sv in stage_views(result):
+        if len(sv.steps) > MAX_STAGE_SETS:
+            name = result.stages[sv.stage].name or f"obstacle {sv.stage + 1}"
+            raise FirmwareError(
+                f"stage {sv.stage} of {result.scenario.name!r} ({name} next) has {len(sv.steps)} sets to test (its R^(s)_k split by the "
+                f"piece of their target), more than the {MAX_STAGE_SETS} a stage's controller holds: use a smaller K"
+            )
         sub = f"{p}_s{sv.stage}"
         _, source, report = render(sv.view, sub, precision, embedded=True)
         report["table_bytes"] += 2 * INDEX_BYTES * len(sv.steps)  # the two maps below
