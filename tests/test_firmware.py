@@ -659,14 +659,9 @@ def test_a_literal_beyond_the_precision_is_refused() -> None:
 # --------------------------------------------------------------------------------------
 # Obstacle courses: navreach_course_control(stage, q, u, steps, next_stage)
 
-#: The bundled obstacle courses; the three-stage one has the issue's budgets.
-# The scanned course (scan-course) is left out: its stage controllers split into more
-# levels than the tables' 8-bit counts hold, and its export is refused in one line.
-COURSES = [
-    p.stem
-    for p in sorted((Path(__file__).resolve().parent.parent / "scenarios").glob("*.yaml"))
-    if load_scenario(p).course is not None and p.stem != "scan-course"
-]
+#: The bundled obstacle courses made for the export; the three-stage one has the issue's
+#: budgets.  (scan-course, found in a scan, has too many pieces: its export is refused.)
+COURSES = ["course-gap-hurdle", "course-three"]
 COURSE_BUDGET_BYTES, COURSE_BUDGET_US = 128 * 1024, 50.0
 #: States per stage of a course export checked against the sets.
 N_COURSE_RANDOM, N_COURSE_NEAR = 3000, 2000
@@ -905,3 +900,56 @@ def test_course_export_runs_on_an_emulated_cortex_m4(name, course_exports, tmp_p
             h_status, h_u, h_steps, _ = fw(s, q)
             assert (status, steps, np.float32(u).view(np.uint32)) == (h_status, h_steps, np.float32(h_u).view(np.uint32)), (s, q)
     print(f"{name}: {per_stage} states per stage on the emulated Cortex-M4, bit-identical to the host build")
+
+
+@needs_cc
+def test_course_export_of_exact_sets_agrees_with_float(course_exports, tmp_path) -> None:
+    """The export of the exact course sets is sound against them and answers as the float
+    export does on every state away from the stored pieces' edges."""
+    exact = compute_reach(load_scenario(Path(__file__).resolve().parent.parent / "scenarios" / "course-gap-hurdle.yaml"), "exact")
+    exp_f, fw_f, _ = course_exports["course-gap-hurdle"]
+    exp_e = export_firmware(exact, tmp_path)
+    fw_e = CourseFirmware(_compile_library(tmp_path))
+    assert exp_e.report["table_bytes"] == exp_f.report["table_bytes"]
+    A, B, c = (m.astype(np.float64) for m in (exact.problem.system.A, exact.problem.system.B, exact.problem.system.c))
+    margin = max(exp_e.report["class_margin"], exp_f.report["class_margin"])
+    for s in range(len(exact.stages)):
+        X, edge = _course_states(course_of("course-gap-hurdle"), s, seed=71 + s)
+        X, edge = X[:2500], edge[:2500]
+        got_e = [fw_e(s, q) for q in X.tolist()]
+        got_f = [fw_f(s, q) for q in X.tolist()]
+        for q, (status, u, steps, nxt) in zip(X, got_e):
+            if status == 0:
+                assert exact.target(s, steps, nxt == s + 1).contains_points((A @ q + B[:, 0] * u + c)[None, :])[0]
+        far = edge > 10 * margin
+        same = sum(1 for a, b, ok in zip(got_e, got_f, far) if ok and (a[0], a[2], a[3]) == (b[0], b[2], b[3]))
+        assert same >= far.sum() - 2, (s, same, int(far.sum()))
+
+
+@needs_cc
+def test_double_precision_course_export_compiles_and_is_sound(tmp_path) -> None:
+    course = course_of("course-gap-hurdle")
+    export_firmware(course, tmp_path, prefix="hopd", precision="double")
+    dll = ctypes.CDLL(str(_compile_library(tmp_path, "hopd")))
+    fn = dll.hopd_course_control
+    fn.restype = ctypes.c_int
+    fn.argtypes = [ctypes.c_int, ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_int)]
+    A, B, c = (m.astype(np.float64) for m in (course.problem.system.A, course.problem.system.B, course.problem.system.c))
+    reached = 0
+    for s in range(len(course.stages)):
+        X, _ = _course_states(course, s, seed=81 + s)
+        for q in X[:1500]:
+            u, steps, nxt = ctypes.c_double(), ctypes.c_int(), ctypes.c_int()
+            if fn(s, (ctypes.c_double * 2)(*q), ctypes.byref(u), ctypes.byref(steps), ctypes.byref(nxt)) == 0:
+                assert course.target(s, steps.value, nxt.value == s + 1).contains_points((A @ q + B[:, 0] * u.value + c)[None, :])[0]
+                reached += 1
+    assert reached > 150
+
+
+def test_a_course_stage_with_too_many_sets_is_refused_in_one_line(tmp_path) -> None:
+    from navreach.errors import FirmwareError
+
+    course = course_of("scan-course")  # its first stage's R_k have up to 21 pieces
+    with pytest.raises(FirmwareError, match=r"^stage 0 of 'scan-course' \(gap next\) has \d+ sets to test .* use a smaller K$"):
+        export_firmware(course, tmp_path / "fw")
+    assert not (tmp_path / "fw").exists()

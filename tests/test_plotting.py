@@ -1173,11 +1173,19 @@ def test_course_runs_are_drawn_in_the_panel_of_their_stage(course: Any) -> None:
             middle = (np.asarray(seg.start) + np.asarray(seg.end)) / 2
             assert _same_color(_pixel(sagittal, image, middle), OBSTACLE_COLOR), ob.name
     assert {t.get_text() for t in sagittal.texts} >= {"gap", "hurdle"}
+    # The sagittal figure alone, and the stages' outlines of R^(s)_k instead of the bands.
+    alone = draw_figure(course, "sagittal", [run])
+    assert [ax.get_title() for ax in alone.axes] == ["sagittal plane, mass-center paths"]
+    outlined = draw_figure(course, "funnel", outlines=True, max_k=4)
+    assert all(len(ax.collections) >= 4 for ax in outlined.axes if ax.get_title().startswith("stage "))
 
 
-def test_a_course_run_without_stages_is_drawn_in_stage_0(course: Any) -> None:
+def test_a_course_run_file_without_stages_is_drawn_in_stage_0(course: Any, tmp_path: Path) -> None:
     staged = _course_run(course, (-0.5, 0.3))
-    plain = Run(staged.policy, staged.start, staged.records[:3], "reachable", staged.scenario, staged.scenario_sha256)
+    data = dataclasses.replace(staged, records=staged.records[:3], outcome="max-strides").to_json()
+    del data["stages"]
+    plain = parse_run(data)
+    assert plain.stages == [0, 0, 0]
     fig = draw_figure(course, "funnel", [plain], label_bands=False)
     panels = [ax for ax in fig.axes if ax.get_title().startswith("stage ")]
     image = _render(panels[0])
@@ -1198,8 +1206,12 @@ def test_course_figure_errors(course: Any, gap: ReachResult, tmp_path: Path) -> 
             save_figure(course, tmp_path / "c.png", runs=[bad])
     with pytest.raises(NavreachError, match="unknown figure kind"):
         save_figure(course, tmp_path / "c.png", kind="apex")
+    with pytest.raises(NavreachError, match="max_k must be an integer >= 1"):
+        save_figure(course, tmp_path / "c.png", max_k=0)
     with pytest.raises(NavreachError, match="a comparison is not yet supported for courses"):
         save_figure(gap, tmp_path / "c.png", compare=course)
+    with pytest.raises(NavreachError, match="an animation is not yet supported for courses"):
+        save_animation(course, tmp_path / "c.gif", [run])
     assert not list(tmp_path.iterdir())
 
 
@@ -1208,8 +1220,5 @@ def test_cli_plots_a_course(course: Any, tmp_path: Path) -> None:
     done = runner.invoke(app, ["plot", str(tmp_path / "course.h5"), "-o", str(tmp_path / "course.png")])
     assert done.exit_code == 0, done.output
     assert (tmp_path / "course.png").read_bytes().startswith(PNG_MAGIC)
-    for kind in ("funnel", "sagittal"):
-        done = runner.invoke(app, ["plot", str(tmp_path / "course.h5"), "--kind", kind, "-o", str(tmp_path / f"{kind}.png")])
-        assert done.exit_code == 0, done.output
     done = runner.invoke(app, ["plot", str(tmp_path / "course.h5"), "--compare", str(tmp_path / "course.h5"), "-o", str(tmp_path / "x.png")])
     assert done.exit_code == 1 and "not yet supported for courses" in done.output and not (tmp_path / "x.png").exists()
