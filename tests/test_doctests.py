@@ -14,7 +14,7 @@ MODULES = [
     "navreach.course",
     "navreach.export",
     "navreach.files",
-    "navreach.heights",
+    "navreach.frame",
     "navreach.summary",
     "navreach.firmware.ctext",
     "navreach.firmware.emulation",

@@ -303,7 +303,7 @@ def compute(
     A scenario with a disturbance key gets the robust sets C_0..C_K instead (unless
     --nominal is given).
     """
-    from .heights import scenario_warnings
+    from .frame import scenario_warnings
     from .problem import check_problem
     from .result import compute_reach
     from .scenario import load_scenario
@@ -569,7 +569,7 @@ def validate(
     as_json: bool = typer.Option(False, "--json", help="Print one JSON summary per file (docs/summaries.md) instead of the ok line."),
 ) -> None:
     """Check scenario files without computing anything."""
-    from .heights import scenario_warnings
+    from .frame import scenario_warnings
     from .precheck import check_scenario_sets
     from .scenario import load_scenario
 

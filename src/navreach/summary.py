@@ -60,9 +60,9 @@ def scenario_summary(scenario: Scenario) -> dict[str, Any]:
     ``robust`` or ``course``), ``max_steps`` (K), ``state``, ``units``, ``controls``,
     ``start`` (or null), ``obstacles`` (a course's obstacle names in crossing order, or
     null), ``sha256`` and ``warnings`` (the one-line notices, also printed on stderr; see
-    :func:`navreach.heights.scenario_warnings`).
+    :func:`navreach.frame.scenario_warnings`).
     """
-    from .heights import scenario_warnings
+    from .frame import scenario_warnings
 
     course = scenario.course
     if course is not None:

@@ -7,7 +7,7 @@ future work.  This module does that step by one documented rule, in numpy throug
 Python loop over points; the loops that remain run over ground runs and features).
 
 Heights
-    ``y`` is measured in the one height frame of a hopper scenario (navreach.heights): the
+    ``y`` is measured in the one height frame of a hopper scenario (navreach.frame): the
     frame of the touchdown height ``y_TD`` and of the apex height.  Its origin is free; the
     bundled scenarios put the ground the hopper runs on at ``y = 0``.  A scan must be given
     in that frame (its ``y`` is the height of the surface, not a range).

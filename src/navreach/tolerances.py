@@ -114,7 +114,7 @@ TERRAIN_HULL_TOL
 HEIGHT_TOL
     Heights of a hopper scenario (metres: the terrain, y_TD, the obstacle segments) that
     differ by no more than this are taken to be equal when ``navreach validate`` checks
-    them against one another (``navreach.heights``): a segment lying on the terrain, or a
+    them against one another (``navreach.frame``): a segment lying on the terrain, or a
     terrain exactly at y_TD, is no warning.  Far below any height a scenario gives.
 SWEEP_STEP_TOL
     An axis ``{from, to, step}`` of a study file includes ``to`` when it lies within this

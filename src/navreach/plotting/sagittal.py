@@ -16,7 +16,7 @@ stance; the figure draws stance as a shallow dip below ``y_TD`` (a half sine of 
 hopper reverses.  The last apex state (no control) gets a final ballistic arc down to one
 leg length above the terrain, where the foot would meet the ground (to ``y_TD`` where the
 scenario has no terrain): a leap into a gap ends in the gap.  The leg length is ``y_TD``
-less the ground height under the run's start (:func:`navreach.heights.leg_length`): the
+less the ground height under the run's start (:func:`navreach.frame.leg_length`): the
 terrain, ``y`` and ``y_TD`` are heights in one frame whatever its origin, so the same
 scenario moved up or down draws the same figure, moved.  The touchdowns of the controlled
 strides are at ``y_TD`` whatever the terrain, as in Equation 2.
@@ -37,7 +37,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from ..errors import NavreachError
-from ..heights import leg_length
+from ..frame import leg_length
 from ..hopper import fall_time
 from ..result import CourseResult, ReachResult
 from ..runs import Run, checked_runs

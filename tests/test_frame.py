@@ -1,4 +1,4 @@
-"""Tests of navreach.heights (one height frame for terrain, y, y_TD and the segments), of
+"""Tests of navreach.frame (one height frame for terrain, y, y_TD and the segments), of
 the warnings ``navreach validate`` prints, and of the sagittal figure in any frame."""
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from matplotlib.colors import to_rgba
 from typer.testing import CliRunner
 
 from navreach.cli import app
-from navreach.heights import ground_height, height_warnings, leg_length, terrain_heights
+from navreach.frame import ground_height, height_warnings, leg_length, terrain_heights
 from navreach.plotting import mass_center_path, plot_sagittal
 from navreach.plotting.colors import policy_style
 from navreach.result import compute_reach
