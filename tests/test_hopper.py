@@ -18,9 +18,12 @@ from scipy.integrate import solve_ivp
 from navreach.geometry import EXACT, FLOAT, Polytope
 from navreach.hopper import (
     apex_map,
+    apex_map_between,
+    at_height,
     fall_time,
     goal_halfspaces,
     goal_polytope,
+    height_transitions,
     obstacle_halfspaces,
     obstacle_polytopes,
 )
@@ -361,3 +364,100 @@ def test_leaping_back_over_an_obstacle_is_leaping_over_it_backwards() -> None:
     mirrored = np.column_stack([2 * c - X[:, 0], -X[:, 1]])
     assert (forward.contains_points(X) == reverse.contains_points(mirrored)).mean() > 0.999
     assert forward.contains_points(X).any() and not (forward.contains_points(X) & reverse.contains_points(X)).any()
+
+
+# -- apex-height modes: the map between heights and the LBA sets per height -----------------
+
+#: The gap hopper with three apex heights, 0.1 m apart, and any change allowed.
+HEIGHTS_TEXT = hopper_text().replace("apex_height: 0.65", "apex_heights: [0.65, 0.75, 0.85]")
+
+
+def simulate_between_heights(model: HopperModel, y_from: float, y_to: float, q: tuple[float, float], u: float) -> tuple[float, float, float]:
+    """One stride of the hybrid model from an apex at *y_from* to the next apex, integrated.
+
+    Flight from the apex ``(x, y_from, xdot, 0)`` until ``y = y_TD``; stance of ``u_T``
+    seconds with the constant horizontal force ``x'' = u`` and a vertical force linear in
+    time, ``y'' = a + b t``, chosen so that the mass center is back at ``y_TD`` at lift-off
+    with the upward speed ``sqrt(2 g (y_to - y_TD))``; flight until ``ydot = 0``.  Returns
+    the next apex ``(x, xdot, y)``.
+    """
+    g, y_td, u_t = model.gravity, model.touchdown_height, model.stance_time
+    v_down, v_up = -math.sqrt(2 * g * (y_from - y_td)), math.sqrt(2 * g * (y_to - y_td))
+    # y(u_T) = y_TD: v_down T + a T^2/2 + b T^3/6 = 0;  ydot(u_T) = v_up: v_down + a T + b T^2/2 = v_up.
+    M = np.array([[u_t**2 / 2, u_t**3 / 6], [u_t, u_t**2 / 2]])
+    a, b = np.linalg.solve(M, [-v_down * u_t, v_up - v_down])
+
+    def flight(t, s):
+        return [s[2], s[3], 0.0, -g]
+
+    def stance(t, s):
+        return [s[2], s[3], u, a + b * t]
+
+    def touchdown(t, s):
+        return s[1] - y_td
+
+    touchdown.terminal, touchdown.direction = True, -1
+
+    def apex(t, s):
+        return s[3]
+
+    apex.terminal, apex.direction = True, -1
+    opts = dict(rtol=1e-12, atol=1e-13, max_step=0.05)
+    down = solve_ivp(flight, (0.0, 10.0), [q[0], y_from, q[1], 0.0], events=touchdown, **opts)
+    assert down.status == 1
+    on = solve_ivp(stance, (0.0, u_t), down.y_events[0][0], **opts)
+    x_lo, y_lo, xdot_lo, ydot_lo = on.y[:, -1]
+    assert (y_lo, ydot_lo) == pytest.approx((y_td, v_up), abs=1e-9)
+    up = solve_ivp(flight, (0.0, 10.0), [x_lo, y_lo, xdot_lo, ydot_lo], events=apex, **opts)
+    assert up.status == 1
+    x_apex, y_apex, xdot_apex, _ = up.y_events[0][0]
+    return float(x_apex), float(xdot_apex), float(y_apex)
+
+
+@pytest.mark.parametrize("h", range(3))
+@pytest.mark.parametrize("h_next", range(3))
+def test_the_map_between_heights_is_one_stride_of_the_hybrid_model(h, h_next) -> None:
+    model = model_of(HEIGHTS_TEXT)
+    y, y_next = model.heights[h], model.heights[h_next]
+    rng = np.random.default_rng(10 * h + h_next)
+    f, f_exact = apex_map_between(model, h, h_next, FLOAT), apex_map_between(model, h, h_next, EXACT)
+    for x, xdot, u in zip(rng.uniform(-1, 2, 5), rng.uniform(-1.5, 1.5, 5), rng.uniform(-0.5, 0.5, 5)):
+        x_next, xdot_next, y_apex = simulate_between_heights(model, y, y_next, (x, xdot), u)
+        assert y_apex == pytest.approx(y_next, abs=1e-9)
+        got = f.step(np.array([x, xdot]), np.array([u]))
+        assert got == pytest.approx([x_next, xdot_next], abs=1e-8)
+        exact = f_exact.step(EXACT.array([x, xdot]), EXACT.array([u]))
+        assert [float(v) for v in exact] == pytest.approx(list(got), abs=1e-12)
+
+
+@pytest.mark.parametrize("mode", [FLOAT, EXACT], ids=["float", "exact"])
+def test_the_map_that_keeps_the_height_is_equation_2_of_that_height(mode) -> None:
+    model = model_of(HEIGHTS_TEXT)
+    for h, y in enumerate(model.heights):
+        single = model_of(hopper_text(apex=y))
+        assert apex_map_between(model, h, h, mode) == apex_map(single, mode)
+
+
+def test_the_lba_sets_of_a_height_are_those_of_that_constant_apex_height() -> None:
+    model = model_of(HEIGHTS_TEXT)
+    for y in model.heights:
+        single = model_of(hopper_text(apex=y))
+        mode = at_height(model, y)
+        assert goal_halfspaces(mode) == goal_halfspaces(single)
+        assert obstacle_halfspaces(mode) == obstacle_halfspaces(single)
+    # Higher apexes stay above the segment longer: the leap window in x widens.
+    low, high = (goal_polytope(at_height(model, y), FLOAT) for y in (0.65, 0.85))
+    assert low.intersect(Polytope.from_box([-1.0, 0.8], [2.0, 0.8 + 1e-3])).volume() < high.intersect(
+        Polytope.from_box([-1.0, 0.8], [2.0, 0.8 + 1e-3])
+    ).volume()
+
+
+def test_height_transitions_follow_the_largest_change() -> None:
+    model = model_of(HEIGHTS_TEXT)
+    assert height_transitions(model) == ((0, 1, 2),) * 3
+    bounded = model_of(HEIGHTS_TEXT.replace("stance_time", "max_height_change: 0.1, stance_time"))
+    # 0.75 - 0.65 is 0.09999999999999998 in floats; the numbers as written differ by 0.1.
+    assert height_transitions(bounded) == ((0, 1), (0, 1, 2), (1, 2))
+    tight = model_of(HEIGHTS_TEXT.replace("stance_time", "max_height_change: 0.05, stance_time"))
+    assert height_transitions(tight) == ((0,), (1,), (2,))
+    assert height_transitions(model_of(hopper_text())) == ((0,),)

@@ -115,7 +115,7 @@ HOPPER_CASES = [
     ("empty-file", "", "", "top level must be a mapping"),
     ("unknown-top", changed(HOPPER, "colour", "red"), "colour", "unknown key; expected one of: hopper, task"),
     ("non-string-key", changed(HOPPER, "name", "gap") + "1: x\n", "1", "unknown key"),
-    ("unknown-hopper", changed(HOPPER, "hopper.apex", 0.6), "hopper.apex", "unknown key; expected one of: apex_height"),
+    ("unknown-hopper", changed(HOPPER, "hopper.apex", 0.6), "hopper.apex", "unknown key; expected one of: touchdown_height"),
     ("unknown-task", changed(HOPPER, "task.sigma", 1), "task.sigma", "unknown key"),
     ("unknown-domain", changed(HOPPER, "task.domain.y", [0, 1]), "task.domain.y", "expected one of: x, xdot"),
     ("missing-hopper", changed(HOPPER, "hopper", DELETE), "hopper", "missing required key"),
@@ -242,7 +242,7 @@ def test_unknown_key_lists_allowed_keys() -> None:
         parse_scenario(changed(HOPPER, "hopper.apex", 0.6), "gap.yaml")
     assert str(info.value) == (
         "gap.yaml: hopper.apex: unknown key; expected one of: "
-        "apex_height, touchdown_height, stance_time, accel_limits"
+        "touchdown_height, stance_time, accel_limits, apex_height, apex_heights, max_height_change"
     )
 
 
@@ -253,6 +253,71 @@ def test_apex_message_matches_documentation() -> None:
     assert str(info.value) == (
         "gap.yaml: hopper.apex_height: must be above every obstacle endpoint (task.obstacle[0] reaches y = 0.7)"
     )
+
+
+# -- apex-height modes -------------------------------------------------------------------
+
+
+def with_heights(heights: Any, **hopper: Any) -> dict[str, Any]:
+    """The gap scenario with ``hopper.apex_heights`` instead of ``apex_height``."""
+    doc = copy.deepcopy(HOPPER)
+    del doc["hopper"]["apex_height"]
+    doc["hopper"]["apex_heights"] = heights
+    doc["hopper"].update(hopper)
+    return doc
+
+
+HEIGHTS = with_heights([0.65, 0.85])
+
+HEIGHT_CASES = [
+    ("unsorted", with_heights([0.85, 0.65]), "hopper.apex_heights[1]", "0.65 is below hopper.apex_heights[0] = 0.85"),
+    ("repeated", with_heights([0.65, 0.65]), "hopper.apex_heights[1]", "0.65 repeats hopper.apex_heights[0]"),
+    ("empty", with_heights([]), "hopper.apex_heights", "must be a non-empty list of apex heights"),
+    ("scalar", with_heights(0.65), "hopper.apex_heights", "must be a non-empty list of apex heights"),
+    ("text", with_heights([0.65, "high"]), "hopper.apex_heights[1]", "must be a number"),
+    ("below-touchdown", with_heights([0.3, 0.85]), "hopper.apex_heights[0]", "must be above touchdown_height (0.32)"),
+    (
+        "below-obstacle",
+        yaml.safe_load(changed(with_heights([0.5, 0.85]), "task.obstacle", segments(((1.0, 0.32), (1.3, 0.6))))),
+        "hopper.apex_heights[0]",
+        "must be above every obstacle endpoint (task.obstacle[0] reaches y = 0.6)",
+    ),
+    ("both", with_heights([0.65, 0.85], apex_height=0.65), "hopper.apex_heights", "give either apex_height"),
+    ("neither", yaml.safe_load(changed(HOPPER, "hopper.apex_height", DELETE)), "hopper.apex_height", "missing required key"),
+    ("change-zero", with_heights([0.65, 0.85], max_height_change=0), "hopper.max_height_change", "must be positive"),
+    ("change-without-heights", yaml.safe_load(changed(HOPPER, "hopper.max_height_change", 0.1)), "hopper.max_height_change", "only for apex-height modes"),
+    ("start-height-unknown", yaml.safe_load(changed(HEIGHTS, "start", {"x": 0.0, "xdot": 0.0, "height": 0.7})), "start.height", "0.7 is not one of hopper.apex_heights (0.65, 0.85)"),
+    ("start-height-without-heights", yaml.safe_load(changed(HOPPER, "start", {"x": 0.0, "xdot": 0.0, "height": 0.65})), "start.height", "only for apex-height modes"),
+    ("robust", yaml.safe_load(changed(HEIGHTS, "disturbance", {"x": [0, 0], "xdot": [0, 0]})), "disturbance", "robust apex-height modes are not yet supported"),
+]
+
+
+@pytest.mark.parametrize(("doc", "key", "phrase"), [case[1:] for case in HEIGHT_CASES], ids=[case[0] for case in HEIGHT_CASES])
+def test_bad_apex_heights(tmp_path: Path, doc: dict[str, Any], key: str, phrase: str) -> None:
+    error = load_error(tmp_path, yaml.safe_dump(doc))
+    assert error.key == key
+    assert phrase in error.problem
+
+
+def test_apex_heights_are_read_as_modes() -> None:
+    doc = yaml.safe_load(changed(with_heights([0.65, 0.75, 0.85], max_height_change=0.1), "start", {"x": 0.0, "xdot": 0.3, "height": 0.75}))
+    scenario = parse_scenario(yaml.safe_dump(doc))
+    model = scenario.hopper
+    assert model is not None and scenario.heights == model.heights == model.apex_heights == (0.65, 0.75, 0.85)
+    assert (model.apex_height, model.max_height_change, model.start_height) == (0.65, 0.1, 0.75)
+    # One constant apex height is no mode scenario, though it has one height.
+    single = parse_scenario(yaml.safe_dump(HOPPER))
+    assert single.heights is None and single.hopper is not None and single.hopper.heights == (0.65,)
+    assert parse_scenario(yaml.safe_dump(with_heights([0.65]))).heights == (0.65,)
+
+
+def test_apex_heights_are_not_yet_for_courses() -> None:
+    doc = with_heights([0.65, 0.85])
+    task = doc["task"]
+    task["obstacles"] = [{"direction": task.pop("direction"), "segments": task.pop("obstacle")}]
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(yaml.safe_dump(doc))
+    assert info.value.key == "hopper.apex_heights" and "not yet supported for courses" in info.value.problem
 
 
 # -- bad affine input --------------------------------------------------------------------

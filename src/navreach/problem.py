@@ -143,10 +143,13 @@ def build_problem(scenario: Scenario, arith: Arithmetic) -> NavigationProblem:
     ScenarioError
         When the goal set does not meet the domain (there is nothing to reach).
     OptionError
-        For an obstacle course, whose problem :func:`build_course_problem` builds.
+        For an obstacle course, whose problem :func:`build_course_problem` builds, and
+        for apex-height modes (:func:`build_height_problem`).
     """
     if scenario.course is not None:
         raise OptionError(f"{scenario.source}: an obstacle course has a problem per stage: build it with build_course_problem")
+    if scenario.heights is not None:
+        raise OptionError(f"{scenario.source}: apex-height modes have a problem per height: build it with build_height_problem")
     if scenario.hopper is not None:
         model = scenario.hopper
         system, controls, domain = _hopper_box(model, arith)

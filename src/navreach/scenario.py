@@ -239,6 +239,16 @@ class HopperModel:
     course
         True for an obstacle course (``task.obstacles``), even of one obstacle; False for
         the paper's one-obstacle form (``task.obstacle`` and ``task.direction``).
+    apex_heights
+        The apex heights ``y_1 < ... < y_m`` of a scenario with apex-height modes
+        (``hopper.apex_heights``, even of one height); empty for the paper's one constant
+        apex height.  With heights, `apex_height` is the lowest of them.
+    max_height_change
+        The most the apex height may change in one stride (m), or None for any change
+        (``hopper.max_height_change``; only with `apex_heights`).
+    start_height
+        The documented start's apex height (``start.height``, one of `apex_heights`), or
+        None.
     """
 
     apex_height: float
@@ -250,6 +260,14 @@ class HopperModel:
     domain: tuple[tuple[float, float], tuple[float, float]]
     terrain: tuple[tuple[float, float], ...] | None
     course: bool = False
+    apex_heights: tuple[float, ...] = ()
+    max_height_change: float | None = None
+    start_height: float | None = None
+
+    @property
+    def heights(self) -> tuple[float, ...]:
+        """The apex heights of the modes: `apex_heights`, or the one `apex_height`."""
+        return self.apex_heights or (self.apex_height,)
 
     @property
     def direction(self) -> int:
@@ -380,6 +398,14 @@ class Scenario:
         if self.hopper is None or not self.hopper.course:
             return None
         return self.hopper.obstacles
+
+    @property
+    def heights(self) -> tuple[float, ...] | None:
+        """The apex heights of a scenario with apex-height modes (``hopper.apex_heights``),
+        lowest first, or None for any other scenario (one apex height, or affine)."""
+        if self.hopper is None or not self.hopper.apex_heights:
+            return None
+        return self.hopper.apex_heights
 
     def with_max_steps(self, k: int) -> Scenario:
         """Return a copy with another step bound ``K``.
@@ -892,6 +918,17 @@ def _obstacle(r: _Reader, value: Any, key: str) -> tuple[Segment, ...]:
     return tuple(segments)
 
 
+def _apex_heights(r: _Reader, value: Any, key: str) -> tuple[float, ...]:
+    """Read the apex heights of the modes: a non-empty list of numbers, strictly increasing."""
+    items = r.sequence(value, key, "a non-empty list of apex heights [y_1, ..., y_m] (m)", min_len=1)
+    heights = tuple(r.number(item, f"{key}[{i}]") for i, item in enumerate(items))
+    for i in range(1, len(heights)):
+        if not heights[i - 1] < heights[i]:
+            same = "repeats" if heights[i - 1] == heights[i] else "is below"
+            r.fail(f"{key}[{i}]", f"{heights[i]} {same} {key}[{i - 1}] = {heights[i - 1]}: list distinct heights from lowest to highest")
+    return heights
+
+
 def _course(r: _Reader, value: Any, key: str) -> tuple[Obstacle, ...]:
     """Read a course's obstacles (``task.obstacles``), each by `_COURSE_OBSTACLE`."""
     items = r.sequence(value, key, "a non-empty list of obstacles {direction, segments, name}", min_len=1)
@@ -1075,17 +1112,20 @@ _COURSE_TASK: _Table = {
 #: A hopper scenario (Section 4 of the paper).
 _HOPPER_FILE: _Table = {
     "hopper": {
-        "apex_height": _Reader.number,
+        # One of the two: the paper's constant apex height, or the apex-height modes.
+        "apex_height": _Optional(_Reader.number),
+        "apex_heights": _Optional(_apex_heights),
         "touchdown_height": _Reader.number,
         "stance_time": _Reader.positive,
         "accel_limits": _with(_Reader.numbers, 2, "[u_min, u_max]"),
+        "max_height_change": _Optional(_Reader.positive),
     },
     # One obstacle (_SINGLE_TASK) or an obstacle course (_COURSE_TASK).
     "task": _task,
     **_COMMON_KEYS,
     "gravity": _Optional(_Reader.positive, DEFAULT_GRAVITY),
     "terrain": _Optional(_terrain),
-    "start": _Optional({name: _Reader.number for name in _HOPPER_STATE_NAMES}),
+    "start": _Optional({**{name: _Reader.number for name in _HOPPER_STATE_NAMES}, "height": _Optional(_Reader.number)}),
     "metric": _Optional(_metric),
     # The disturbance box W: {x: [lo, hi], xdot: [lo, hi]} (m, m/s).
     "disturbance": _Optional({name: _bounds for name in _HOPPER_STATE_NAMES}),
@@ -1118,8 +1158,11 @@ _AFFINE_FILE: _Table = {
 def _hopper_fields(r: _Reader, given: dict[str, Any]) -> dict[str, Any]:
     """The checks across keys of a hopper scenario, and its `Scenario` fields."""
     hop, task = given["hopper"], given["task"]
-    apex, touchdown = hop["apex_height"], hop["touchdown_height"]
+    heights, apex_key = _heights_of(r, hop)
+    apex, touchdown = heights[0], hop["touchdown_height"]
     if not touchdown < apex:
+        if hop["apex_heights"] is not None:
+            r.fail(apex_key, f"must be above touchdown_height ({touchdown}), as every apex height must")
         r.fail("hopper.touchdown_height", f"must be below apex_height ({apex})")
     u_min, u_max = hop["accel_limits"]
     if u_min > u_max:
@@ -1139,17 +1182,28 @@ def _hopper_fields(r: _Reader, given: dict[str, Any]) -> dict[str, Any]:
     highest, top_y = max(enumerate(tops), key=lambda item: item[1])
     if not apex > top_y:
         r.fail(
-            "hopper.apex_height",
+            apex_key,
             f"must be above every obstacle endpoint ({segment_keys[highest]} reaches y = {top_y})",
         )
+    if hop["apex_heights"] is not None:
+        if course:
+            r.fail("hopper.apex_heights", "apex-height modes are not yet supported for courses: give task.obstacle and task.direction")
+        if given["disturbance"] is not None:
+            r.fail("disturbance", "robust apex-height modes are not yet supported: hopper.apex_heights takes no disturbance yet")
     domain = tuple(task["domain"][name] for name in _HOPPER_STATE_NAMES)
     if course:
         _check_course(r, obstacles, domain[0])
         if given["disturbance"] is not None:
             r.fail("disturbance", "robust courses are not yet supported: a course (task.obstacles) takes no disturbance yet")
-    start = None
+    start, start_height = None, None
     if given["start"] is not None:
         start = tuple(given["start"][name] for name in _HOPPER_STATE_NAMES)
+        start_height = given["start"]["height"]
+        if start_height is not None and start_height not in (hop["apex_heights"] or ()):
+            if hop["apex_heights"] is None:
+                r.fail("start.height", "is only for apex-height modes (hopper.apex_heights)")
+            listed = ", ".join(str(y) for y in heights)
+            r.fail("start.height", f"{start_height} is not one of hopper.apex_heights ({listed})")
         for name, value, (lo, hi) in zip(_HOPPER_STATE_NAMES, start, domain):
             if not lo <= value <= hi:
                 r.fail(f"start.{name}", f"{value} is outside task.domain.{name} [{lo}, {hi}]")
@@ -1167,6 +1221,9 @@ def _hopper_fields(r: _Reader, given: dict[str, Any]) -> dict[str, Any]:
         domain=domain,  # type: ignore[arg-type]
         terrain=given["terrain"],
         course=course,
+        apex_heights=() if hop["apex_heights"] is None else heights,
+        max_height_change=hop["max_height_change"],
+        start_height=start_height,
     )
     return {
         "max_steps": task["max_steps"],
@@ -1179,6 +1236,24 @@ def _hopper_fields(r: _Reader, given: dict[str, Any]) -> dict[str, Any]:
         "metric": _given_or(given["metric"], (1.0,) * len(_HOPPER_STATE_NAMES)),
         "disturbance": disturbance,
     }
+
+
+def _heights_of(r: _Reader, hop: dict[str, Any]) -> tuple[tuple[float, ...], str]:
+    """The apex heights (one, or the modes'), and the key of the lowest for messages.
+
+    Exactly one of ``apex_height`` and ``apex_heights`` is given; ``max_height_change``
+    only with the second.
+    """
+    one, many = hop["apex_height"], hop["apex_heights"]
+    if one is not None and many is not None:
+        r.fail("hopper.apex_heights", "give either apex_height (one apex height) or apex_heights (apex-height modes), not both")
+    if many is None:
+        if one is None:
+            r.fail("hopper.apex_height", "missing required key (or give apex_heights, a list of apex heights)")
+        if hop["max_height_change"] is not None:
+            r.fail("hopper.max_height_change", "is only for apex-height modes (hopper.apex_heights)")
+        return (one,), "hopper.apex_height"
+    return many, "hopper.apex_heights[0]"
 
 
 def _check_course(r: _Reader, obstacles: tuple[Obstacle, ...], x_domain: tuple[float, float]) -> None:
