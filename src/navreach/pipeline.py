@@ -60,7 +60,7 @@ def run_scenario(path: str | os.PathLike[str], folder: str | os.PathLike[str] = 
     """
     from .plotting import default_kind, save_figure
     from .problem import check_problem
-    from .result import ReachResult, compute_reach, refuse_course
+    from .result import HeightResult, ReachResult, compute_reach, refuse_course, refuse_heights
     from .runs import write_run
     from .scenario import load_scenario
     from .simulate import simulate
@@ -84,6 +84,8 @@ def run_scenario(path: str | os.PathLike[str], folder: str | os.PathLike[str] = 
     targets = [out / f"{stem}.h5", *(out / f"{stem}-{p}.json" for p in policies), out / f"{stem}.png"]
     refuse_inputs_as_outputs(targets, [path])
     computed = compute_reach(scenario, arithmetic)
+    refuse_heights(computed, f"{path}: navreach run")
+    assert not isinstance(computed, HeightResult)
     refuse_course(computed, f"{path}: navreach run")
     assert isinstance(computed, ReachResult)
     result = computed

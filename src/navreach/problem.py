@@ -14,6 +14,10 @@ obstacle s in the reverse direction ``-sigma_s``; ``B_0`` is empty); the states 
 ``A_s = O_{s+1} u B_s``; and the leap states ``L_s = G_{s+1} \\ A_s``, from which the flight
 passes over obstacle s+1 and the next apex is in stage s+1 (in the last stage: the course
 is done).
+
+A :class:`HeightProblem` is the hopper with apex-height modes (``hopper.apex_heights``): the
+same U and D, and one :class:`HeightMode` per apex height y_h with its LBA sets ``G_h`` and
+``O_h`` and the maps ``f_{h,h'}`` to every allowed next height (:mod:`navreach.hopper`).
 """
 
 from __future__ import annotations
@@ -25,7 +29,17 @@ from .errors import OptionError, ScenarioError
 from .geometry import FLOAT, AffineSystem, Arithmetic, Polytope, Union, disjoint_union, keep_piece, merge_pieces, subtract
 from .scenario import Halfspaces, HopperModel, Scenario
 
-__all__ = ["NavigationProblem", "CourseStage", "CourseProblem", "build_problem", "build_course_problem", "check_problem"]
+__all__ = [
+    "NavigationProblem",
+    "CourseStage",
+    "CourseProblem",
+    "HeightMode",
+    "HeightProblem",
+    "build_problem",
+    "build_course_problem",
+    "build_height_problem",
+    "check_problem",
+]
 
 
 @dataclass(eq=True)
@@ -123,6 +137,67 @@ class CourseProblem:
         """
         stage = self.stages[s]
         return NavigationProblem(self.system, self.controls, self.domain, stage.leap, stage.avoid)
+
+
+@dataclass(eq=True)
+class HeightMode:
+    """Mode h of the apex-height modes: the apex is at height y_h.
+
+    Attributes
+    ----------
+    height
+        ``y_h`` (m).
+    goal, obstacle
+        ``G_h`` and ``O_h``: the LBA sets of Section 4 for the orbit through an apex at
+        y_h, within D.
+    transitions
+        The modes h' the next apex may be in (:func:`navreach.hopper.height_transitions`),
+        lowest first; h itself is one of them.
+    systems
+        ``f_{h,h'}`` for each of `transitions`, in the same order
+        (:func:`navreach.hopper.apex_map_between`).
+    """
+
+    height: float
+    goal: Union
+    obstacle: Union
+    transitions: tuple[int, ...]
+    systems: tuple[AffineSystem, ...]
+
+    def system(self, h_next: int) -> AffineSystem:
+        """``f_{h,h'}``: the apex map to mode *h_next*, which must be allowed."""
+        return self.systems[self.transitions.index(h_next)]
+
+
+@dataclass(eq=True)
+class HeightProblem:
+    """The hopper with apex-height modes: ``q+ = f_{h,h'}(q, u)``, ``u in U``, within D.
+
+    Attributes
+    ----------
+    controls, domain
+        U and D, as in :class:`NavigationProblem` (the same in every mode).
+    modes
+        One :class:`HeightMode` per apex height, lowest first.
+    """
+
+    controls: Polytope
+    domain: Polytope
+    modes: tuple[HeightMode, ...]
+
+    @property
+    def arith(self) -> Arithmetic:
+        return self.domain.arith
+
+    @property
+    def heights(self) -> tuple[float, ...]:
+        """``y_1 .. y_m``."""
+        return tuple(mode.height for mode in self.modes)
+
+    def height_problem(self, h: int) -> NavigationProblem:
+        """The paper's problem at the one constant apex height y_h (the map that keeps it)."""
+        mode = self.modes[h]
+        return NavigationProblem(mode.system(h), self.controls, self.domain, mode.goal, mode.obstacle)
 
 
 def _polytope(h: Halfspaces, arith: Arithmetic) -> Polytope:
@@ -239,6 +314,40 @@ def build_course_problem(scenario: Scenario, arith: Arithmetic) -> CourseProblem
     return CourseProblem(system, controls, domain, tuple(stages))
 
 
+def build_height_problem(scenario: Scenario, arith: Arithmetic) -> HeightProblem:
+    """The apex-height modes of *scenario* in arithmetic *arith*.
+
+    Each mode's G_h and O_h are built as :func:`build_problem` builds G and O, at the
+    mode's height: for one height the mode's sets and map are that problem's, piece for
+    piece.
+
+    Raises
+    ------
+    ScenarioError
+        When no mode's goal set meets the domain (key ``task``).
+    OptionError
+        When *scenario* has no apex-height modes.
+    """
+    heights = scenario.heights
+    model = scenario.hopper
+    if heights is None or model is None:
+        raise OptionError(f"{scenario.source}: no apex-height modes (no hopper.apex_heights): build it with build_problem")
+    _, controls, domain = _hopper_box(model, arith)
+    domain, controls = domain.reduced(), controls.reduced()
+    n = 2
+    transitions = hopper.height_transitions(model)
+    modes = []
+    for h, y in enumerate(heights):
+        at = hopper.at_height(model, y)
+        goal = _within(domain, [hopper.goal_polytope(at, arith)])
+        obstacle = _within(domain, hopper.obstacle_polytopes(at, arith))
+        systems = tuple(hopper.apex_map_between(model, h, j, arith) for j in transitions[h])
+        modes.append(HeightMode(y, Union(goal, arith, n), Union(obstacle, arith, n), transitions[h], systems))
+    if all(mode.goal.is_empty() for mode in modes):
+        raise ScenarioError(scenario.source, "task", "the goal set G does not meet the domain D at any apex height (nothing to reach)")
+    return HeightProblem(controls, domain, tuple(modes))
+
+
 def check_problem(scenario: Scenario) -> None:
     """Check what only the geometry can tell (G meets D), without computing any R_k.
 
@@ -249,5 +358,7 @@ def check_problem(scenario: Scenario) -> None:
     """
     if scenario.course is not None:
         build_course_problem(scenario, FLOAT)
+    elif scenario.heights is not None:
+        build_height_problem(scenario, FLOAT)
     else:
         build_problem(scenario, FLOAT)

@@ -3,6 +3,10 @@
 An obstacle course gets a :class:`CourseResult` instead, with its sets stage by stage
 (:attr:`CourseResult.stages`).  Query, simulate, plot and firmware do not read courses yet;
 :func:`refuse_course` is how they say so.
+
+A scenario with apex-height modes gets a :class:`HeightResult`, with its sets mode by mode
+(:attr:`HeightResult.modes`); :func:`refuse_heights` is how the commands that do not read
+them yet say so.
 """
 
 from __future__ import annotations
@@ -17,11 +21,23 @@ from .course import CourseSets, CourseStepReport, StageSets, course_sets
 from .errors import UnsupportedError
 from .geometry import Union, exact_retries
 from .geometry import arithmetic as _arithmetic
-from .problem import CourseProblem, CourseStage, NavigationProblem, build_course_problem, build_problem
+from .heights import HeightSets, HeightStepReport, ModeSets, height_sets
+from .problem import CourseProblem, CourseStage, HeightMode, HeightProblem, NavigationProblem, build_course_problem, build_height_problem, build_problem
 from .reach import ReachSets, StepReport, reach_sets
 from .scenario import Scenario
 
-__all__ = ["ReachResult", "CourseResult", "StageResult", "compute_reach", "compute_course", "refuse_course"]
+__all__ = [
+    "ReachResult",
+    "CourseResult",
+    "StageResult",
+    "HeightResult",
+    "ModeResult",
+    "compute_reach",
+    "compute_course",
+    "compute_heights",
+    "refuse_course",
+    "refuse_heights",
+]
 
 
 @dataclass(eq=True)
@@ -207,6 +223,167 @@ class CourseResult:
         return self.sets.target(s, k, leap)
 
 
+@dataclass(frozen=True)
+class ModeResult:
+    """Mode h of a height-mode result: its apex height, problem sets and computed sets.
+
+    Attributes
+    ----------
+    index
+        h, counting from 0 at the lowest apex height.
+    problem
+        The mode's ``G_h``, ``O_h``, allowed next heights and maps.
+    sets
+        The mode's ``R^h_k``, ``P^h_k`` and winning set.
+    """
+
+    index: int
+    problem: HeightMode
+    sets: ModeSets
+
+    @property
+    def height(self) -> float:
+        """``y_h``, the apex height of the mode."""
+        return self.problem.height
+
+    @property
+    def R(self) -> list[Union]:
+        """``R^h_0 .. R^h_K``."""
+        return self.sets.R
+
+    @property
+    def P(self) -> list[Union]:
+        """The minimum-step partition ``P^h_0 .. P^h_K``."""
+        return self.sets.P
+
+    @property
+    def goal(self) -> Union:
+        """``G_h``."""
+        return self.problem.goal
+
+    @property
+    def obstacle(self) -> Union:
+        """``O_h``."""
+        return self.problem.obstacle
+
+    @property
+    def won(self) -> Union:
+        """From where the task can be done within K, starting at this height."""
+        return self.sets.won
+
+    @property
+    def transitions(self) -> tuple[int, ...]:
+        """The modes h' the next apex may be in."""
+        return self.problem.transitions
+
+
+@dataclass(eq=True)
+class HeightResult:
+    """Everything computed for a scenario with apex-height modes, with its provenance.
+
+    Attributes
+    ----------
+    scenario
+        The validated scenario (``scenario.heights`` holds its apex heights).
+    arithmetic
+        ``"float"`` or ``"exact"``.
+    problem
+        U, D and the sets and maps of every mode.
+    sets
+        The R^h_k recursion of every mode (:func:`navreach.heights.height_sets`).
+    max_steps
+        The K that was asked for.
+    seconds
+        Wall-clock time of the computation.
+    navreach_version
+        The navreach version that computed it.
+    exact_retries
+        As for :class:`ReachResult`.
+    cache
+        As for :class:`ReachResult`: what readers derive once, not compared nor stored.
+    """
+
+    scenario: Scenario
+    arithmetic: str
+    problem: HeightProblem
+    sets: HeightSets
+    max_steps: int
+    seconds: float
+    navreach_version: str
+    exact_retries: int = field(default=0, compare=False)
+    cache: dict[Any, Any] = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    @property
+    def heights(self) -> tuple[float, ...]:
+        """``y_1 .. y_m``, lowest first."""
+        return self.problem.heights
+
+    @property
+    def modes(self) -> tuple[ModeResult, ...]:
+        """Mode h's problem and sets, for ``h = 0 .. m-1``."""
+        return tuple(ModeResult(h, mode, sets) for h, (mode, sets) in enumerate(zip(self.problem.modes, self.sets.modes)))
+
+    @property
+    def robust(self) -> bool:
+        """False: robust apex-height modes are not yet supported."""
+        return False
+
+    def target(self, h: int, k: int, h_next: int) -> Union:
+        """Where ``f_{h,h'}(q, u)`` must land from a state of ``P^h_k`` (:meth:`HeightSets.target`)."""
+        return self.sets.target(h, k, h_next)
+
+
+def refuse_heights(result: object, action: str) -> None:
+    """Refuse apex-height modes where only one-height results are supported yet.
+
+    Parameters
+    ----------
+    result
+        A result.
+    action
+        What was asked, for the message (``"export_firmware"``, or a file and a command).
+
+    Raises
+    ------
+    UnsupportedError
+        When *result* is a :class:`HeightResult`.
+    """
+    if isinstance(result, HeightResult):
+        heights = ", ".join(f"{y:g}" for y in result.heights)
+        raise UnsupportedError(
+            f"{action} is not yet supported for apex-height modes ({result.scenario.name!r} has apex heights {heights} m)"
+        )
+
+
+def compute_heights(
+    scenario: Scenario,
+    arithmetic: str = "float",
+    max_steps: int | None = None,
+    progress: Callable[[HeightStepReport], None] | None = None,
+) -> HeightResult:
+    """Build the apex-height modes of *scenario* and compute their sets.
+
+    Parameters
+    ----------
+    scenario
+        A scenario with ``hopper.apex_heights``.
+    arithmetic, max_steps
+        As for :func:`compute_reach`.
+    progress
+        Called after each step with a :class:`~navreach.heights.HeightStepReport`.
+    """
+    from ._version import __version__
+
+    if max_steps is not None:
+        scenario = scenario.with_max_steps(max_steps)
+    arith = _arithmetic(arithmetic)
+    t0, retries = time.perf_counter(), exact_retries()
+    problem = build_height_problem(scenario, arith)
+    sets = height_sets(problem, scenario.max_steps, progress)
+    seconds = time.perf_counter() - t0
+    return HeightResult(scenario, arith.name, problem, sets, scenario.max_steps, seconds, __version__, exact_retries() - retries)
+
+
 def refuse_course(result: ReachResult | CourseResult, action: str) -> None:
     """Refuse an obstacle course where only one-obstacle results are supported yet.
 
@@ -264,13 +441,15 @@ def compute_reach(
     max_steps: int | None = None,
     progress: Callable[[StepReport], None] | None = None,
     nominal: bool = False,
-) -> ReachResult | CourseResult:
+) -> ReachResult | CourseResult | HeightResult:
     """Build the discrete navigation problem of *scenario* and compute its sets.
 
     An obstacle course is computed by :func:`compute_course` and gives a
     :class:`CourseResult` (*progress* then gets a
     :class:`~navreach.course.CourseStepReport`; *nominal* changes nothing, as a course
-    has no disturbance).
+    has no disturbance).  Apex-height modes are computed by :func:`compute_heights` and
+    give a :class:`HeightResult` (*progress* gets a
+    :class:`~navreach.heights.HeightStepReport`).
 
     Parameters
     ----------
@@ -291,6 +470,8 @@ def compute_reach(
 
     if scenario.course is not None:
         return compute_course(scenario, arithmetic, max_steps, progress)  # type: ignore[arg-type]
+    if scenario.heights is not None:
+        return compute_heights(scenario, arithmetic, max_steps, progress)  # type: ignore[arg-type]
     if max_steps is not None:
         scenario = scenario.with_max_steps(max_steps)
     arith = _arithmetic(arithmetic)

@@ -1,0 +1,235 @@
+"""The R^h_k recursion of apex-height modes and its minimum-step partition per mode.
+
+The hopper's apex height is a discrete mode h beside the planar state q = (x, xdot): each
+stride picks u and an allowed next height h' (see :mod:`navreach.problem`,
+:class:`~navreach.problem.HeightProblem`).  Mode h has its LBA goal and obstacle sets
+``G_h`` and ``O_h``, and one affine map ``f_{h,h'}`` per allowed h'.  The sets::
+
+    R^h_0 = G_h,
+    R^h_{k+1} = U_{h'} Pre_{h,h'}(R^{h'}_k, U) n D \\ (O_h u G_h)
+
+hold the states of mode h from which a sequence of controls and heights first completes
+the task in exactly k strides.  For one height this is the paper's recursion of Section 3
+(:func:`navreach.reach.reach_sets`), set for set and piece for piece.  The names ``R``,
+``P``, ``G``, ``O`` follow the paper.
+
+``P^h_k = R^h_k \\ (R^h_0 u ... u R^h_{k-1})``: the states of mode h whose fewest strides
+are k.  Theorem 1's relation becomes one set of controls per next height:
+``U_{(h,q),k} = {(h', u) : f_{h,h'}(q, u) in R^{h'}_{k-1}}`` (:meth:`HeightSets.target`).
+
+Stopping rule, as for a course (:mod:`navreach.course`): the modes' sets at step k depend
+only on the modes' sets at step k-1, so once the tuple ``(R^1_k, ..., R^m_k)`` equals an
+earlier tuple (every mode repeats at the same j) or every mode's R_k is empty, no new set
+can appear: the recursion stops there (a fixed point), or at K = ``max_steps``.
+
+The cost of a step is one pre-image per allowed pair (h, h'): at most m^2 of them.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+from . import tolerances
+from .geometry import Arithmetic, Polytope, Union, disjoint_union, exact_retries, intersect_unions, merge_pieces, preimage_union, subtract
+from .problem import HeightMode, HeightProblem
+
+__all__ = ["ModeSets", "HeightSets", "HeightStepReport", "height_sets", "mode_free_space"]
+
+
+@dataclass(frozen=True)
+class HeightStepReport:
+    """What one step of the mode recursion produced (passed to the progress callback)."""
+
+    k: int
+    R: tuple[Union, ...]
+    P: tuple[Union, ...]
+    seconds: float
+    exact_retries: int = 0
+
+
+@dataclass(eq=True)
+class ModeSets:
+    """The sets of one apex-height mode up to step K.
+
+    Attributes
+    ----------
+    R
+        ``R[k]`` = ``R^h_k`` for ``k = 0 .. K`` (``R[0] = G_h``).
+    P
+        The minimum-step partition ``P^h_k``.
+    won
+        The union of every ``R^h_k``, from where the task can be done (within K), as the
+        interior-disjoint pieces of the partition.
+    """
+
+    R: list[Union]
+    P: list[Union]
+    won: Union
+
+
+@dataclass(eq=True)
+class HeightSets:
+    """The sets of every apex-height mode up to step K (one K for all modes).
+
+    Attributes
+    ----------
+    modes
+        One :class:`ModeSets` per apex height, lowest first.
+    transitions
+        For each mode h, the allowed next modes h' (as in the problem).
+    fixed_point
+        True when the recursion stopped because no new set can appear (see the module
+        docstring).
+    repeats
+        The j with ``R^h_K = R^h_j`` for every h (None when every R_K is empty or no fixed
+        point was reached).
+    step_seconds
+        Seconds spent on step k (entry 0 is 0).
+    """
+
+    modes: list[ModeSets]
+    transitions: tuple[tuple[int, ...], ...]
+    fixed_point: bool
+    repeats: int | None = None
+    step_seconds: list[float] = field(default_factory=list)
+
+    @property
+    def K(self) -> int:
+        """The number of steps computed (the same in every mode)."""
+        return len(self.modes[0].R) - 1
+
+    @property
+    def robust(self) -> bool:
+        """Whether these are robust sets: not yet for apex-height modes."""
+        return False
+
+    def target(self, h: int, k: int, h_next: int) -> Union:
+        """Where ``f_{h,h'}(q, u)`` must land from a state q of ``P^h_k`` (``k >= 1``) that
+        goes to height h': ``R^{h'}_{k-1}``.
+
+        Parameters
+        ----------
+        h
+            The current mode.
+        k
+            The fewest strides from q, at least 1.
+        h_next
+            The next mode, one of ``transitions[h]``.
+        """
+        if k < 1:
+            raise ValueError(f"k = {k}: a state of P_0 has done the task and needs no control")
+        if h_next not in self.transitions[h]:
+            raise ValueError(f"mode {h_next} cannot follow mode {h} (allowed: {list(self.transitions[h])})")
+        return self.modes[h_next].R[k - 1]
+
+
+def mode_free_space(domain: Polytope, mode: HeightMode) -> list[Polytope]:
+    """Interior-disjoint pieces of ``D \\ (O_h u G_h)``, where R^h_k for k >= 1 must lie.
+
+    Built as :func:`navreach.reach.free_space` builds ``D \\ (O u G)``, so that one height
+    has the same pieces.
+    """
+    return merge_pieces(subtract([domain], list(mode.obstacle.pieces) + list(mode.goal.pieces)))
+
+
+def _repeat(history: Sequence[Sequence[Union]], new: Sequence[Union]) -> int | None:
+    """The first j >= 1 with ``history[h][j] = new[h]`` as sets for every mode h (a cheap
+    volume screen first, as in :mod:`navreach.reach`)."""
+    volumes = [u.volume() for u in new]
+    for j in range(1, len(history[0])):
+        olds = [R[j] for R in history]
+        if any(abs(old.volume() - v) > tolerances.VOLUME_SCREEN_TOL * (1.0 + v) for old, v in zip(olds, volumes)):
+            continue
+        if all(old.same_set(u) for old, u in zip(olds, new)):
+            return j
+    return None
+
+
+def _pre_of_mode(problem: HeightProblem, h: int, previous: Sequence[Union]) -> list[Polytope]:
+    """Interior-disjoint pieces of ``U_{h'} Pre_{h,h'}(R^{h'}_{k-1}, U) n D``.
+
+    With one allowed h' these are :func:`navreach.geometry.preimage_union`'s pieces as
+    they are (so that one height is the paper's recursion piece for piece); with several,
+    the pre-images of different maps overlap and are made disjoint, largest first.
+    """
+    mode = problem.modes[h]
+    parts = [
+        pre
+        for h_next, system in zip(mode.transitions, mode.systems)
+        if (pre := preimage_union(previous[h_next].pieces, system, problem.controls, problem.domain))
+    ]
+    if len(parts) <= 1:
+        return parts[0] if parts else []
+    pieces = sorted((p for part in parts for p in part), key=Polytope.volume, reverse=True)
+    return merge_pieces(disjoint_union(merge_pieces(pieces, disjoint=False)))
+
+
+def height_sets(
+    problem: HeightProblem,
+    max_steps: int,
+    progress: Callable[[HeightStepReport], None] | None = None,
+) -> HeightSets:
+    """Compute ``R^h_0 .. R^h_K`` and ``P^h_k`` of every apex-height mode.
+
+    Stops early, with ``fixed_point=True``, by the stopping rule of the module docstring.
+
+    Parameters
+    ----------
+    problem
+        The modes, from :func:`navreach.problem.build_height_problem`.
+    max_steps
+        K, the largest number of strides to compute.
+    progress
+        Called once per step with a :class:`HeightStepReport`.
+
+    Examples
+    --------
+    The paper's gap with a second, higher apex height:
+
+    >>> from navreach.geometry import FLOAT
+    >>> from navreach.problem import build_height_problem
+    >>> from navreach.scenario import parse_scenario
+    >>> text = ("{hopper: {apex_heights: [0.65, 0.85], touchdown_height: 0.32, stance_time: 0.2, accel_limits: [-0.5, 0.5]},"
+    ...         " task: {direction: 1, obstacle: [[[1.0, 0.32], [1.3, 0.32]]], domain: {x: [-1.0, 2.0], xdot: [-1.5, 1.5]},"
+    ...         " max_steps: 3}}")
+    >>> sets = height_sets(build_height_problem(parse_scenario(text), FLOAT), 3)
+    >>> sets.K, sets.fixed_point, sets.transitions
+    (3, False, ((0, 1), (0, 1)))
+    >>> [round(mode.won.volume(), 3) for mode in sets.modes]
+    [0.734, 0.925]
+    """
+    arith: Arithmetic = problem.arith
+    n = problem.domain.dim
+    count = len(problem.modes)
+    free = [mode_free_space(problem.domain, mode) for mode in problem.modes]
+    R: list[list[Union]] = [[mode.goal] for mode in problem.modes]
+    P: list[list[Union]] = [[mode.goal] for mode in problem.modes]
+    seconds: list[float] = [0.0]
+    fixed, repeats = False, None
+    for k in range(1, max_steps + 1):
+        t0, retries = time.perf_counter(), exact_retries()
+        previous = [Rh[-1] for Rh in R]
+        new = [Union(merge_pieces(intersect_unions(_pre_of_mode(problem, h, previous), free[h])), arith, n) for h in range(count)]
+        for h in range(count):
+            # P^h_k = R^h_k \ (R^h_0 u ... u R^h_{k-1}), the larger earlier sets first (as
+            # reach_sets does: it fragments less).
+            earlier = [p for Rj in sorted(R[h], key=Union.volume, reverse=True) for p in Rj.pieces]
+            P[h].append(Union(merge_pieces(subtract(list(new[h].pieces), earlier)), arith, n))
+        if all(Rk.is_empty() for Rk in new):
+            fixed = True
+        else:
+            repeats = _repeat(R, new)
+            fixed = repeats is not None
+        for h in range(count):
+            R[h].append(new[h])
+        seconds.append(time.perf_counter() - t0)
+        if progress is not None:
+            progress(HeightStepReport(k, tuple(new), tuple(Ph[-1] for Ph in P), seconds[-1], exact_retries() - retries))
+        if fixed:
+            break
+    # The partition's pieces are interior-disjoint: their union needs no merging.
+    modes = [ModeSets(R[h], P[h], Union([p for Pk in P[h] for p in Pk.pieces], arith, n)) for h in range(count)]
+    transitions = tuple(mode.transitions for mode in problem.modes)
+    return HeightSets(modes, transitions, fixed, repeats, seconds)
