@@ -862,3 +862,24 @@ def test_silent_float_cdd_failures_are_caught_and_redone_exactly(case) -> None:
     assert exact_retries() - before == 1
     assert len(V) == len(exact) > A.shape[1]
     assert np.all(np.abs(np.sort(V, axis=0) - np.sort(exact, axis=0)) <= CLOSE * np.maximum(1.0, np.abs(exact).max()))
+
+
+def test_a_tiny_polygon_far_from_the_origin_is_a_sliver() -> None:
+    """Three vertices 1e-11 apart near (-0.94, 0.65): in absolute coordinates the shoelace
+    terms cancel and their rounding looks like an area, which once let such a point-like
+    piece (met in a pre-image of apex-height modes) pass the sliver rule and reach
+    ``reduced`` with no facet left."""
+    V = np.array([[-0.9402337971941241, 0.6536486767306384], [-0.940233797205676, 0.6536486767330056], [-0.9402337971940916, 0.6536486767305624]])
+    # The rows through the edges, outward: the triangle V.
+    rows, rhs = [], []
+    for i in range(3):
+        p, q, r = V[i], V[(i + 1) % 3], V[(i + 2) % 3]
+        normal = np.array([q[1] - p[1], p[0] - q[0]])
+        normal /= np.linalg.norm(normal)
+        if normal @ r > normal @ p:
+            normal = -normal
+        rows.append(normal)
+        rhs.append(normal @ p)
+    piece = Polytope.from_arrays(np.array(rows), np.array(rhs), FLOAT, vertices=V)
+    assert not piece.has_interior()
+    assert keep_piece(piece) is None

@@ -393,7 +393,11 @@ def _polygon_has_interior(V: np.ndarray, arith: Arithmetic) -> bool | None:
     """
     if len(V) < 3:
         return False
-    pts = np.asarray(V, dtype=np.float64).tolist()
+    # Relative to the first vertex: the shoelace terms of a tiny polygon far from the
+    # origin would otherwise cancel, and their rounding (1e-16 of the coordinates) pass
+    # for the area of a polygon whose sides are 1e-11 long.
+    F = np.asarray(V, dtype=np.float64)
+    pts = (F - F[0]).tolist()
     nxt = pts[1:] + pts[:1]
     twice = abs(sum(p[0] * q[1] - q[0] * p[1] for p, q in zip(pts, nxt)))
     perimeter = sum(math.hypot(q[0] - p[0], q[1] - p[1]) for p, q in zip(pts, nxt))
