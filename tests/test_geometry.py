@@ -883,3 +883,23 @@ def test_a_tiny_polygon_far_from_the_origin_is_a_sliver() -> None:
     piece = Polytope.from_arrays(np.array(rows), np.array(rhs), FLOAT, vertices=V)
     assert not piece.has_interior()
     assert keep_piece(piece) is None
+
+
+def test_float_halfspace_enumeration_of_a_thin_hexagon_is_checked_and_redone() -> None:
+    """Eight points of a long thin hexagon (a target piece moved by -B U) for which float cdd
+    returns a triangle: each of its rows touches two points, but one corner is none of
+    them.  The check of the planar hull catches it and the enumeration is redone exactly."""
+    V = np.array([
+        [-0.9986156876737075, -0.20175653030894586], [-0.9267395708329978, -0.00175653030894585],
+        [-0.9985833779636688, -0.2017975275491482], [-0.9267072611229592, -0.00179752754914819],
+        [0.5922283676239014, -0.43819823564087335], [0.664104484464611, -0.23819823564087336],
+        [0.5904045558890969, -0.43312336010510577], [0.6622806727298065, -0.23312336010510573],
+    ])
+    before = exact_retries()
+    A, b, full = enumeration.v_to_h(FLOAT, V)
+    assert full and exact_retries() == before + 1
+    Ae, be, _ = enumeration.v_to_h(EXACT, EXACT.array(V.tolist()))
+    assert len(b) == len(be) == 6
+    hull = Polytope(A, b, FLOAT)
+    assert hull.volume() == pytest.approx(Polytope(Ae, be, EXACT).volume(), rel=1e-12)
+    assert hull.contains_points(V).all()

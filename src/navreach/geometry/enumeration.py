@@ -186,7 +186,32 @@ def v_to_h(arith: Arithmetic, V: np.ndarray) -> tuple[np.ndarray, np.ndarray, bo
     GeometryError
         If cdd fails in exact arithmetic.
     """
-    return _guarded("halfspace enumeration", _v_to_h, arith, V)
+    A, b, full = _guarded("halfspace enumeration", _v_to_h, arith, V)
+    if not arith.exact and full and V.shape[1] == 2 and not _polygon_hull_holds(V, A, b):
+        return _exactly("halfspace enumeration", _v_to_h, V)  # type: ignore[no-any-return]
+    return A, b, full
+
+
+def _polygon_hull_holds(V: np.ndarray, A: np.ndarray, b: np.ndarray) -> bool:
+    """Whether float cdd's facets ``A x <= b`` can be the convex hull of the planar points *V*.
+
+    Every point lies within every row, and each two facets next to each other (by the
+    angle of their normals) meet at one of the points: a corner of the hull is a point.
+    Float cdd has returned, for eight points of a long thin hexagon, a triangle whose
+    every row touches two points but whose third corner is none of them (a pre-image
+    seven times too large).  Up to ``CONTAINS_TOL`` in units of the points' size; a
+    refusal only costs an exact enumeration.
+    """
+    if len(b) < 3:
+        return False
+    norms = np.linalg.norm(A, axis=1)
+    tol = tolerances.CONTAINS_TOL * max(1.0, float(np.abs(V).max()))
+    slack = (b / norms)[:, None] - (A / norms[:, None]) @ V.T
+    if np.any(slack < -tol):
+        return False
+    tight = slack <= tol
+    order = np.argsort(np.arctan2(A[:, 1], A[:, 0]))
+    return all(np.any(tight[i] & tight[j]) for i, j in zip(order, np.roll(order, -1)))
 
 
 def _v_to_h(arith: Arithmetic, V: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
