@@ -1049,7 +1049,7 @@ def test_info_verify(tmp_path: Path, tiny_h5: Path) -> None:
     assert result.exit_code == 0, result.stderr
     assert result.stderr == ""
     assert re.fullmatch(
-        rf"{re.escape(str(tiny_h5))}: verified: format 4, \d+ groups, \d+ datasets, "
+        rf"{re.escape(str(tiny_h5))}: verified: format 5, \d+ groups, \d+ datasets, "
         r"the SHA-256 of every dataset and attribute matches\n",
         result.stdout,
     ), result.stdout

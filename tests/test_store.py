@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 from navreach import store
 from navreach.errors import FormatError, NavreachError
 from navreach.geometry import Union
-from navreach.result import CourseResult, ReachResult, compute_reach
+from navreach.result import CourseResult, HeightResult, ReachResult, compute_reach
 from navreach.scenario import load_scenario, parse_scenario
 from navreach.store import FORMAT_VERSION, read_result, write_result
 
@@ -490,13 +490,13 @@ def _same_sets(back: ReachResult, result: ReachResult) -> bool:
 def test_verify_result_says_what_was_checked(written: Path, float_result: ReachResult) -> None:
     checked = store.verify_result(written)
     assert _same_sets(checked.result, float_result)
-    assert checked.format_version == FORMAT_VERSION == 4
+    assert checked.format_version == FORMAT_VERSION == 5
     with h5py.File(written, "r") as f:
         assert checked.digest == f.attrs["content_sha256"]
         table = f["digests"].asstr()[()]
     assert checked.groups + checked.datasets == len(table)
     assert checked.summary() == (
-        f"{written}: verified: format 4, {checked.groups} groups, {checked.datasets} datasets, "
+        f"{written}: verified: format 5, {checked.groups} groups, {checked.datasets} datasets, "
         "the SHA-256 of every dataset and attribute matches"
     )
 
@@ -764,11 +764,11 @@ def test_future_version_on_a_subgroup(written: Path) -> None:
     with h5py.File(written, "r+") as f:
         f["sets/R/2"].attrs["navreach-version"] = np.int64(99)
     assert _bad_path(written, "/sets/R/2") == (
-        "written by a newer navreach (format version 99); this navreach reads format versions up to 4"
+        f"written by a newer navreach (format version 99); this navreach reads format versions up to {FORMAT_VERSION}"
     )
     with h5py.File(written, "r+") as f:
         f["sets/R/2"].attrs["navreach-version"] = np.int64(2)
-    assert _bad_path(written, "/sets/R/2") == "navreach-version is 2, but the file is format version 4"
+    assert _bad_path(written, "/sets/R/2") == "navreach-version is 2, but the file is format version 5"
 
 
 def test_control_characters_in_a_damaged_name_stay_on_one_line(written: Path) -> None:
@@ -1028,3 +1028,93 @@ def test_format_version_3_files_still_read(mode: str) -> None:
     fresh = compute_reach(checked.result.scenario, arithmetic=mode)
     for old, new in zip(checked.result.R + checked.result.P, fresh.R + fresh.P):
         assert old.same_set(new)
+
+
+# -- apex-height modes (format 5) -------------------------------------------------------------
+
+HEIGHTS = """\
+name: two-heights
+hopper: {apex_heights: [0.65, 0.85], touchdown_height: 0.32, stance_time: 0.2, accel_limits: [-0.5, 0.5]}
+task:
+  direction: 1
+  obstacle: [[[1.0, 0.62], [1.1, 0.62]]]
+  domain: {x: [-1.0, 2.0], xdot: [-1.5, 1.5]}
+  max_steps: 3
+"""
+
+HEIGHT_GROUP_TYPES = GROUP_TYPES | {"heights", "height", "maps"}
+
+
+@pytest.fixture(scope="module", params=["float", "exact"])
+def height_result(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory):
+    path = tmp_path_factory.mktemp("heights") / "two-heights.yaml"
+    path.write_text(HEIGHTS, encoding="utf-8")
+    return compute_reach(load_scenario(path), arithmetic=request.param)
+
+
+@pytest.fixture
+def height_written(tmp_path: Path, height_result) -> Path:
+    path = tmp_path / "heights.h5"
+    write_result(height_result, path)
+    return path
+
+
+def test_height_round_trip_is_equal(height_written: Path, height_result) -> None:
+    back = read_result(height_written)
+    assert isinstance(back, HeightResult)
+    assert back == height_result
+    assert back.problem == height_result.problem and back.sets == height_result.sets
+    assert back.heights == (0.65, 0.85) and back.sets.transitions == ((0, 1), (0, 1))
+    for mode, again in zip(height_result.modes, back.modes):
+        assert again.problem.systems == mode.problem.systems and again.won == mode.won
+
+
+def test_height_layout(height_written: Path, height_result) -> None:
+    groups = _group_types(height_written)
+    with h5py.File(height_written, "r") as f:
+        assert f.attrs["heights"] == 2 and f["heights"].attrs["modes"] == 2 and "stages" not in f.attrs
+        assert f.attrs["steps"] == height_result.sets.K == 3
+        assert list(f["sets"]) == ["D", "U", "step_seconds"]
+        assert [f[f"heights/{h}"].attrs["height"] for h in (0, 1)] == [0.65, 0.85]
+        assert sorted(f["heights/1"]) == ["G", "O", "P", "R", "W", "f"]
+        assert sorted(f["heights/0/f"]) == ["0", "1"] and f["heights/0/f"].attrs["count"] == 2
+    assert set(groups.values()) <= HEIGHT_GROUP_TYPES
+    assert groups["heights"] == "heights" and groups["heights/0"] == "height" and groups["heights/1/f"] == "maps"
+    assert groups["heights/1/f/0"] == groups["system"] == "system"
+    assert groups["heights/0/R"] == "union-sequence" and groups["heights/0/W"] == "union"
+
+
+@pytest.mark.parametrize(
+    "damage, fragment",
+    [
+        (lambda f: f["heights/1"].__delitem__("W"), "/heights/1/W: missing"),
+        (lambda f: f["heights"].attrs.__setitem__("modes", np.int64(3)), "/heights: attribute 'modes' is 3, the root's heights is 2"),
+        (lambda f: f["heights/0/f"].move("1", "7"), "/heights/0/f: members must be the allowed next modes"),
+        (lambda f: f["heights/0/f"].__delitem__("1"), "/heights/0/f: members must be the allowed next modes"),
+        (lambda f: f["heights/1"].attrs.__setitem__("height", 0.9), "/heights/1: digest mismatch"),
+        (lambda f: f.attrs.__delitem__("heights"), "/heights: not part of the format (unexpected member)"),
+        (lambda f: f["heights/0"].attrs.__setitem__("navreach-type", "stage"), "/heights/0: navreach-type is 'stage', expected 'height'"),
+    ],
+    ids=["won-set", "modes", "map-name", "map-missing", "height", "root-heights", "mode-type"],
+)
+def test_damaged_height_files(height_written: Path, damage, fragment: str) -> None:
+    with h5py.File(height_written, "r+") as f:
+        damage(f)
+    message = _format_error(height_written)
+    assert message.startswith(f"{height_written}: ") and fragment in message, message
+
+
+@pytest.mark.parametrize("name", ["tiny-float", "tiny-exact", "tiny-course-float"])
+def test_format_version_4_files_still_read(name: str) -> None:
+    """Files before apex-height modes (format 4), one obstacle and a course, read and verify."""
+    path = FIXTURES / f"format-v4-{name}.h5"
+    with h5py.File(path, "r") as f:
+        assert f.attrs["navreach-version"] == 4 and "heights" not in f.attrs
+    checked = store.verify_result(path)
+    assert checked.format_version == 4 and checked.digest is not None
+    fresh = compute_reach(checked.result.scenario, arithmetic=checked.result.arithmetic)
+    assert type(fresh) is type(checked.result)
+    old_sets = [stage.sets for stage in checked.result.stages] if isinstance(fresh, CourseResult) else [checked.result.sets]
+    new_sets = [stage.sets for stage in fresh.stages] if isinstance(fresh, CourseResult) else [fresh.sets]
+    for old, new in zip(old_sets, new_sets):
+        assert old.R == new.R and old.P == new.P

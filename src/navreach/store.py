@@ -42,9 +42,11 @@ from .course import CourseSets, StageSets
 from .errors import FormatError, NavreachError, ScenarioError
 from .files import atomic_output, refuse_inputs_as_outputs
 from .geometry import AffineSystem, Arithmetic, Polytope, Union, arithmetic
-from .problem import CourseProblem, CourseStage, NavigationProblem
+from .heights import HeightSets, ModeSets
+from .hopper import height_transitions
+from .problem import CourseProblem, CourseStage, HeightMode, HeightProblem, NavigationProblem
 from .reach import ReachSets
-from .result import CourseResult, ReachResult
+from .result import CourseResult, HeightResult, ReachResult
 from .scenario import parse_scenario
 
 __all__ = ["FORMAT_VERSION", "Verification", "write_result", "read_result", "verify_result"]
@@ -52,8 +54,9 @@ __all__ = ["FORMAT_VERSION", "Verification", "write_result", "read_result", "ver
 #: The layout version this navreach writes; it reads every version up to this one.
 #: Version 2 added robust results (``robust`` attribute, groups ``W``, ``C`` and ``E``);
 #: a nominal result is laid out as in version 1.  Version 3 added the digests
-#: (dataset ``digests`` and attribute ``content_sha256`` at the root).
-FORMAT_VERSION = 4
+#: (dataset ``digests`` and attribute ``content_sha256`` at the root).  Version 4 added
+#: obstacle courses, version 5 apex-height modes.
+FORMAT_VERSION = 5
 
 #: The first format version with a ``robust`` root attribute.
 ROBUST_VERSION = 2
@@ -64,6 +67,13 @@ DIGEST_VERSION = 3
 #: The first format version with obstacle courses (root attribute ``stages``, group
 #: ``course``); a result that is no course is laid out as in version 3.
 COURSE_VERSION = 4
+
+#: The first format version with apex-height modes (root attribute ``heights``, group
+#: ``heights``); any other result is laid out as in version 4.
+HEIGHTS_VERSION = 5
+
+#: Any result: what :func:`write_result` writes and :func:`read_result` reads.
+AnyResult = ReachResult | CourseResult | HeightResult
 
 #: Attribute names every group carries (anndata's convention, with our prefix).
 TYPE_ATTR = "navreach-type"
@@ -120,7 +130,7 @@ class _Unwritable(Exception):
     """A value the format cannot hold; becomes a NavreachError naming the target."""
 
 
-def write_result(result: ReachResult | CourseResult, path: str | os.PathLike[str]) -> None:
+def write_result(result: AnyResult, path: str | os.PathLike[str]) -> None:
     """Write *result* to the HDF5 file *path* (format version :data:`FORMAT_VERSION`).
 
     The file is written to a temporary file in the same folder and renamed to *path*
@@ -178,9 +188,11 @@ def _write_group(group: h5py.Group, kind: str, digests: dict[str, str], attrs: d
     digests[group.name] = _sha256(_group_record(values))
 
 
-def _write_root(f: h5py.File, result: ReachResult | CourseResult, digests: dict[str, str]) -> None:
+def _write_root(f: h5py.File, result: AnyResult, digests: dict[str, str]) -> None:
     scenario, sets = result.scenario, result.sets
     course = {"stages": len(result.problem.stages)} if isinstance(result, CourseResult) else {}
+    if isinstance(result, HeightResult):
+        course = {"heights": len(result.problem.modes)}
     _write_group(
         f,
         "result",
@@ -207,11 +219,19 @@ def _write_root(f: h5py.File, result: ReachResult | CourseResult, digests: dict[
     )
     exact = arithmetic(result.arithmetic).exact
     problem = result.problem
-    _write_system(f.create_group("system"), problem.system, exact, digests)
+    if isinstance(problem, HeightProblem):
+        # /system is the map that keeps the lowest apex height; /heights holds every map.
+        _write_system(f.create_group("system"), problem.modes[0].system(0), exact, digests)
+    else:
+        _write_system(f.create_group("system"), problem.system, exact, digests)
     g = f.create_group("sets")
     _write_group(g, "sets", digests)
     _write_polytope(g.create_group("U"), problem.controls, exact, digests)
     _write_polytope(g.create_group("D"), problem.domain, exact, digests)
+    if isinstance(result, HeightResult):
+        _write_array(g, "step_seconds", np.asarray(result.sets.step_seconds, dtype=np.float64).reshape(-1), False, digests)
+        _write_heights(f, result, exact, digests)
+        return
     if isinstance(result, CourseResult):
         _write_array(g, "step_seconds", np.asarray(result.sets.step_seconds, dtype=np.float64).reshape(-1), False, digests)
         _write_course(f, result, exact, digests)
@@ -249,6 +269,24 @@ def _write_course(f: h5py.File, result: CourseResult, exact: bool, digests: dict
         _write_sequence(alone.create_group("P"), sets.alone.P, exact, digests)
         _write_union(alone.create_group("W"), sets.alone_won, exact, digests)
         _write_array(alone, "step_seconds", np.asarray(sets.alone.step_seconds, dtype=np.float64).reshape(-1), False, digests)
+
+
+def _write_heights(f: h5py.File, result: HeightResult, exact: bool, digests: dict[str, str]) -> None:
+    """The apex-height modes: group ``heights`` (``docs/hdf5-format.md``)."""
+    group = f.create_group("heights")
+    _write_group(group, "heights", digests, {"modes": len(result.problem.modes)})
+    for h, (mode, sets) in enumerate(zip(result.problem.modes, result.sets.modes)):
+        g = group.create_group(str(h))
+        _write_group(g, "height", digests, {"height": float(mode.height)})
+        _write_union(g.create_group("G"), mode.goal, exact, digests)
+        _write_union(g.create_group("O"), mode.obstacle, exact, digests)
+        _write_sequence(g.create_group("R"), sets.R, exact, digests)
+        _write_sequence(g.create_group("P"), sets.P, exact, digests)
+        _write_union(g.create_group("W"), sets.won, exact, digests)
+        maps = g.create_group("f")
+        _write_group(maps, "maps", digests, {"count": len(mode.transitions)})
+        for h_next, system in zip(mode.transitions, mode.systems):
+            _write_system(maps.create_group(str(h_next)), system, exact, digests)
 
 
 #: The unions of a stage group, in the format's order.
@@ -493,7 +531,7 @@ class Verification:
         before digests), whose layout and values alone were checked.
     """
 
-    result: ReachResult | CourseResult = field(repr=False)
+    result: AnyResult = field(repr=False)
     path: str
     format_version: int
     groups: int
@@ -518,7 +556,7 @@ class Verification:
         return f"{self.path}: verified: format {self.format_version}, {counted}, the SHA-256 of every dataset and attribute matches"
 
 
-def read_result(path: str | os.PathLike[str]) -> ReachResult | CourseResult:
+def read_result(path: str | os.PathLike[str]) -> AnyResult:
     """Read a result written by :func:`write_result`, verified as :func:`verify_result` does.
 
     The sets come back exactly as written (bit for bit in float mode, the same rationals
@@ -642,12 +680,15 @@ _GROUP_ATTRS: dict[str, dict[str, str]] = {
     "course": {"stages": _A_INT},
     "stage": {"name": _A_STRING, "direction": _A_INT},
     "alone": {"steps": _A_INT, "fixed_point": _A_BOOL, "repeats": _A_INT},
+    "heights": {"modes": _A_INT},
+    "height": {"height": _A_FLOAT},
+    "maps": {"count": _A_INT},
 }
 
 
-def _root_attrs(version: int, course: bool = False) -> dict[str, str]:
-    """The root's attributes in format *version* (a *course*'s from format 4 on), besides
-    navreach-type and -version."""
+def _root_attrs(version: int, course: bool = False, heights: bool = False) -> dict[str, str]:
+    """The root's attributes in format *version* (a *course*'s from format 4 on, apex-height
+    modes' from format 5 on), besides navreach-type and -version."""
     attrs = {
         "navreach_version": _A_STRING,
         "scenario_name": _A_STRING,
@@ -671,6 +712,8 @@ def _root_attrs(version: int, course: bool = False) -> dict[str, str]:
         attrs[DIGEST_ATTR] = _A_STRING
     if course:
         attrs["stages"] = _A_INT
+    if heights:
+        attrs["heights"] = _A_INT
     return attrs
 
 
@@ -708,6 +751,9 @@ class _Checker:
         self.at = "/"
         self.exact = False
         self.course = False
+        self.heights = False
+        #: The next modes of each ``/heights/h/f`` group, as its members name them.
+        self.maps: dict[str, tuple[int, ...]] = {}
         self.groups: dict[str, dict[str, Any]] = {}
         self.arrays: dict[str, _Array] = {}
         self.table: _Array | None = None
@@ -717,7 +763,10 @@ class _Checker:
     def check_layout(self) -> None:
         version, f = self.version, self.root
         self.course = version >= COURSE_VERSION and b"stages" in _attribute_names(f)
-        root = self.group_attributes(f, "/", "result", _root_attrs(version, self.course))
+        self.heights = version >= HEIGHTS_VERSION and b"heights" in _attribute_names(f)
+        root = self.group_attributes(f, "/", "result", _root_attrs(version, self.course, self.heights))
+        if self.course and self.heights:
+            raise _Bad("/", "attributes 'stages' and 'heights' both given, but courses with apex-height modes are not part of the format")
         name = root["arithmetic"]
         if name not in ("float", "exact"):
             raise _Bad("/", f"attribute 'arithmetic' is {name!r}, expected 'float' or 'exact'")
@@ -735,7 +784,8 @@ class _Checker:
             raise _Bad("/", "attribute 'seconds' is not finite")
         robust = version >= ROBUST_VERSION and root["robust"]
 
-        top = ["system", "sets"] + (["course"] if self.course else []) + ([DIGESTS] if version >= DIGEST_VERSION else [])
+        modes = ["course"] if self.course else ["heights"] if self.heights else []
+        top = ["system", "sets", *modes] + ([DIGESTS] if version >= DIGEST_VERSION else [])
         self.members(f, "/", top)
         n, m = self.system(f)
         for key, size in (("state_names", n), ("units", n), ("control_names", m)):
@@ -745,23 +795,64 @@ class _Checker:
             if robust:
                 raise _Bad("/", "attribute 'robust' is true, but robust courses are not part of the format")
             self.course_sets(f, n, m, steps, root["stages"])
+        elif self.heights:
+            if robust:
+                raise _Bad("/", "attribute 'robust' is true, but robust apex-height modes are not part of the format")
+            self.height_sets(f, n, m, steps, root["heights"])
         else:
             self.sets(f, n, m, steps, robust)
         if version >= DIGEST_VERSION:
             self.table = self.dataset(f, "/", DIGESTS, ("rows", 2), _STRING, register=False)
 
-    def system(self, f: Any) -> tuple[int, int]:
-        """Check ``/system``; the state and control dimensions n and m."""
-        g = self.group(f, "/", "system", "system")
-        self.members(g, "/system", self.array_names(("A", "B", "c")))
-        n, cols = self.array(g, "/system", "A", ("n", "n"))
+    def system(self, f: Any, where: str = "/", name: str = "system") -> tuple[int, int]:
+        """Check ``/system`` (or the system group *name* of *where*); the state and
+        control dimensions n and m."""
+        path = _join(where, name)
+        g = self.group(f, where, name, "system")
+        self.members(g, path, self.array_names(("A", "B", "c")))
+        n, cols = self.array(g, path, "A", ("n", "n"))
         if cols != n or n < 1:
-            raise _Bad("/system/A", f"shape {(n, cols)}, expected (n, n) with n >= 1")
-        m = self.array(g, "/system", "B", (n, "m"))[1]
+            raise _Bad(f"{path}/A", f"shape {(n, cols)}, expected (n, n) with n >= 1")
+        m = self.array(g, path, "B", (n, "m"))[1]
         if m < 1:
-            raise _Bad("/system/B", f"shape {(n, m)}, expected (n, m) with m >= 1")
-        self.array(g, "/system", "c", (n,))
+            raise _Bad(f"{path}/B", f"shape {(n, m)}, expected (n, m) with m >= 1")
+        self.array(g, path, "c", (n,))
         return n, m
+
+    def height_sets(self, f: Any, n: int, m: int, steps: int, count: int) -> None:
+        """``/sets`` of apex-height modes (U, D, step_seconds) and ``/heights``: one group
+        per mode, with its sets and its maps to the allowed next modes."""
+        g = self.group(f, "/", "sets", "sets")
+        self.members(g, "/sets", ["U", "D", "step_seconds"])
+        self.polytope(g, "/sets", "U", m)
+        self.polytope(g, "/sets", "D", n)
+        self.dataset(g, "/sets", "step_seconds", (steps + 1,), _FLOAT64)
+        if count < 1:
+            raise _Bad("/", f"attribute 'heights' is {count}, expected at least 1")
+        heights = self.group(f, "/", "heights", "heights")
+        if self.groups["/heights"]["modes"] != count:
+            raise _Bad("/heights", f"attribute 'modes' is {self.groups['/heights']['modes']}, the root's heights is {count}")
+        self.numbered_members(heights, "/heights", "modes", count)
+        for h in range(count):
+            path = f"/heights/{h}"
+            mode = self.group(heights, "/heights", str(h), "height")
+            if not math.isfinite(self.groups[path]["height"]):
+                raise _Bad(path, "attribute 'height' is not finite")
+            self.members(mode, path, ["G", "O", "R", "P", "W", "f"])
+            self.union(mode, path, "G", n)
+            self.union(mode, path, "O", n)
+            self.sequence(mode, path, "R", steps + 1, n)
+            self.sequence(mode, path, "P", steps + 1, n)
+            self.union(mode, path, "W", n)
+            maps = self.group(mode, path, "f", "maps")
+            names = self.members(maps, f"{path}/f", None)
+            allowed = sorted(int(name) for name in names if name.isdigit() and str(int(name)) == name and int(name) < count)
+            if len(allowed) != len(names) or self.groups[f"{path}/f"]["count"] != len(names) or h not in allowed:
+                raise _Bad(f"{path}/f", f"members must be the allowed next modes (0 to {count - 1}, {h} among them), one per 'count'")
+            self.maps[f"{path}/f"] = tuple(allowed)
+            for h_next in allowed:
+                if self.system(maps, f"{path}/f", str(h_next)) != (n, m):
+                    raise _Bad(f"{path}/f/{h_next}", f"a system of another shape than /system's {(n, m)}")
 
     def sets(self, f: Any, n: int, m: int, steps: int, robust: bool) -> None:
         g = self.group(f, "/", "sets", "sets")
@@ -1073,7 +1164,7 @@ class _Checker:
 
     # -- the result --------------------------------------------------------------------
 
-    def build(self, where: str) -> ReachResult | CourseResult:
+    def build(self, where: str) -> AnyResult:
         root = self.groups["/"]
         arith = arithmetic(root["arithmetic"])
         self.at = "/"
@@ -1104,6 +1195,10 @@ class _Checker:
         domain = self.polytope_of("/sets/D", arith)
         if self.course:
             return self.build_course(scenario, arith, system, controls, domain)
+        if self.heights:
+            return self.build_heights(scenario, arith, controls, domain)
+        if scenario.heights is not None:
+            raise _Bad("/", "no attribute 'heights', but the stored scenario has apex-height modes")
         goal = self.union_of("/sets/G", arith)
         obstacle = self.union_of("/sets/O", arith)
         disturbance, E = None, None
@@ -1158,6 +1253,36 @@ class _Checker:
         sets = CourseSets(stage_sets, root["fixed_point"], None if repeats == NO_REPEAT else repeats, step_seconds)
         problem = CourseProblem(system, controls, domain, tuple(stages))
         return CourseResult(scenario, arith.name, problem, sets, root["max_steps"], root["seconds"], root["navreach_version"])
+
+    def build_heights(self, scenario: Any, arith: Arithmetic, controls: Polytope, domain: Polytope) -> HeightResult:
+        root = self.groups["/"]
+        count = root["heights"]
+        if scenario.heights is None or len(scenario.heights) != count:
+            raise _Bad("/", f"attribute 'heights' is {count}, but the stored scenario does not have {count} apex heights")
+        transitions = height_transitions(scenario.hopper)
+        modes, mode_sets = [], []
+        for h in range(count):
+            path = f"/heights/{h}"
+            height = self.groups[path]["height"]
+            if height != float(scenario.heights[h]):
+                raise _Bad(path, f"attribute 'height' is {height}, but the stored scenario's apex height {h} is {scenario.heights[h]}")
+            allowed = self.maps[f"{path}/f"]
+            if allowed != transitions[h]:
+                raise _Bad(f"{path}/f", f"maps to modes {list(allowed)}, but the stored scenario allows {list(transitions[h])}")
+            systems = tuple(self.system_of(f"{path}/f/{j}", arith) for j in allowed)
+            modes.append(HeightMode(height, self.union_of(f"{path}/G", arith), self.union_of(f"{path}/O", arith), allowed, systems))
+            mode_sets.append(
+                ModeSets(self.sequence_of(f"{path}/R", arith), self.sequence_of(f"{path}/P", arith), self.union_of(f"{path}/W", arith))
+            )
+        repeats = root["repeats"]
+        step_seconds = [float(v) for v in self.values("/sets/step_seconds", arith)]
+        sets = HeightSets(mode_sets, transitions, root["fixed_point"], None if repeats == NO_REPEAT else repeats, step_seconds)
+        problem = HeightProblem(controls, domain, tuple(modes))
+        return HeightResult(scenario, arith.name, problem, sets, root["max_steps"], root["seconds"], root["navreach_version"])
+
+    def system_of(self, path: str, arith: Arithmetic) -> AffineSystem:
+        A, B, c = (self.values(f"{path}/{key}", arith) for key in ("A", "B", "c"))
+        return AffineSystem(A, B, c, arith)
 
     def values(self, path: str, arith: Arithmetic) -> np.ndarray:
         """The checked values at *path* in *arith*'s number type (the ``_exact`` ones in
