@@ -60,6 +60,7 @@ fuzz: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python bench/run.py $(BENCH_ARGS)
+	$(BIN)/python bench/heights.py
 	$(BIN)/python bench/query.py
 
 # The funnel and sagittal figures of every bundled scenario, with the navreach and
@@ -92,6 +93,9 @@ firmware-check: $(STAMP)
 		name=$$(basename $$f .yaml); \
 		if $(BIN)/python -c 'import sys, navreach; sys.exit(navreach.load_scenario(sys.argv[1]).course is None)' $$f; then \
 			echo "$$name: skipped (obstacle courses are not exported yet)"; continue; \
+		fi; \
+		if $(BIN)/python -c 'import sys, navreach; sys.exit(navreach.load_scenario(sys.argv[1]).heights is None)' $$f; then \
+			echo "$$name: skipped (apex-height modes are not exported yet)"; continue; \
 		fi; \
 		$(BIN)/navreach compute $$f -o $(FIRMWARE)/$$name.h5 >/dev/null; \
 		$(BIN)/navreach export-firmware $(FIRMWARE)/$$name.h5 -o $(FIRMWARE)/$$name; \

@@ -156,6 +156,8 @@ def main(argv: list[str] | None = None) -> int:
         if scenario.course is not None:
             course_rows.append(_course_row(scenario, args))
             continue
+        if scenario.heights is not None:
+            continue  # apex-height modes: bench/heights.py
         if scenario.disturbance is not None:
             robust_rows.append(_robust_row(scenario, args))
             continue

@@ -19,8 +19,9 @@ from navreach import compute_reach, load_scenario
 from navreach.tolerances import AGREEMENT_TOL
 from test_reach import NEAR, boundary_distance, forward_search, min_steps, sample_states, task_of
 
-#: The one-obstacle and affine scenarios; the bundled courses are tested in test_course.py.
-SCENARIOS = [p for p in sorted((Path(__file__).resolve().parent.parent / "scenarios").glob("*.yaml")) if load_scenario(p).course is None]
+#: The one-obstacle and affine scenarios; the bundled courses are tested in test_course.py,
+#: the apex-height modes in test_heights.py.
+SCENARIOS = [p for p in sorted((Path(__file__).resolve().parent.parent / "scenarios").glob("*.yaml")) if load_scenario(p).course is None and load_scenario(p).heights is None]
 NAMES = [p.stem for p in SCENARIOS]
 #: Pieces and area of every set per k of the bundled scenarios, pinned by tools/pin_pieces.py.
 PINNED = json.loads((Path(__file__).resolve().parent / "fixtures" / "bundled-pieces.json").read_text(encoding="utf-8"))

@@ -26,7 +26,7 @@ from navreach import __version__, cli
 from navreach.cli import app
 from navreach.errors import ScenarioError
 from navreach.query import query_states
-from navreach.result import CourseResult, ReachResult
+from navreach.result import CourseResult, HeightResult, ReachResult
 from navreach.store import read_result
 
 from clicheck import assert_error, assert_usage_error, plain
@@ -1195,5 +1195,124 @@ def test_every_malformed_course_is_one_line_naming_file_and_key(tmp_path: Path, 
     path.write_text(text, encoding="utf-8")
     target = tmp_path / "course.h5"
     assert_error(invoke("compute", path, "-o", target), f"navreach: error: {path}: {key}: ")
+    assert h5_files(tmp_path) == []
+    assert_error(invoke("validate", path), f"navreach: error: {path}: {key}: ")
+
+
+# --------------------------------------------------------------------------------------
+# apex-height modes: compute, info and validate; the commands that cannot read them refuse
+# --------------------------------------------------------------------------------------
+
+#: The tiny gap with a second apex height (K = 3).
+HEIGHTS_TEXT = """\
+name: two-heights
+hopper: {apex_heights: [0.65, 0.85], max_height_change: 0.2, touchdown_height: 0.32, stance_time: 0.2, accel_limits: [-0.5, 0.5]}
+task:
+  direction: 1
+  obstacle: [[[1.0, 0.32], [1.3, 0.32]]]
+  domain: {x: [-1.0, 2.0], xdot: [-1.5, 1.5]}
+  max_steps: 3
+start: {x: -0.5, xdot: 0.3, height: 0.85}
+"""
+
+
+@pytest.fixture(scope="module")
+def heights_files(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    """The scenario file and its result, computed once by ``navreach compute`` (float)."""
+    folder = tmp_path_factory.mktemp("heights")
+    scenario = folder / "two-heights.yaml"
+    scenario.write_text(HEIGHTS_TEXT, encoding="utf-8")
+    target = folder / "two-heights.h5"
+    result = invoke("compute", scenario, "-o", target, "-q")
+    assert result.exit_code == 0, result.stderr
+    return scenario, target
+
+
+#: What compute and info print for the two heights, height by height.
+HEIGHT_LINES = [
+    "height 0: apex at 0.65 m, next apex at 0.65, 0.85 m; goal area 0.220351, obstacle area 3.36325",
+    "height 0 winning area 1.76405 (8 pieces)",
+    "height 1: apex at 0.85 m, next apex at 0.65, 0.85 m; goal area 0.358055, obstacle area 3.38155",
+    "height 1 winning area 1.83767 (8 pieces)",
+]
+
+
+def test_compute_prints_every_height(tmp_path: Path, heights_files: tuple[Path, Path]) -> None:
+    scenario, _ = heights_files
+    target = tmp_path / "h.h5"
+    result = invoke("compute", scenario, "-o", target)
+    assert result.exit_code == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert lines[0] == f"two-heights: {scenario} -> {target}"
+    for line in HEIGHT_LINES:
+        assert line in lines, line
+    assert plain(lines[2]) == "k R pieces R area P pieces P area P vertices"
+    assert plain(lines[3]) == "0 1 0.220351 1 0.220351 3"
+    assert lines[-1].startswith("computed up to K = 3 (max_steps) without reaching a fixed point (--max-steps goes further); float arithmetic, ")
+    assert isinstance(read_result(target), HeightResult)
+
+
+def test_info_of_height_modes(heights_files: tuple[Path, Path]) -> None:
+    scenario, target = heights_files
+    result = invoke("info", target)
+    assert result.exit_code == 0, result.stderr
+    lines = result.stdout.splitlines()
+    for line in HEIGHT_LINES + [
+        f"scenario: two-heights (hopper with apex-height modes) from {scenario}",
+        "apex heights: 0.65, 0.85 m, at most 0.2 m of change per stride",
+        "state: x [m], xdot [m/s], apex height [m]",
+        "sets: nominal (R^h_k per apex height)",
+        "max_steps: 3",
+    ]:
+        assert line in lines, line
+    verified = invoke("info", target, "--verify")
+    assert verified.exit_code == 0 and "verified: format 5" in verified.stdout
+
+
+def test_validate_height_modes(heights_files: tuple[Path, Path]) -> None:
+    scenario, _ = heights_files
+    result = invoke("validate", scenario)
+    assert result.exit_code == 0, result.stderr
+    assert result.stdout.splitlines() == [f"{scenario}: ok (hopper 'two-heights' with apex heights 0.65, 0.85 m; K = 3)"]
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["plot", "{h5}", "-o", "{out}/c.png"],
+        ["plot", "{tiny}", "--compare", "{h5}", "-o", "{out}/c.png"],
+        ["export-firmware", "{h5}", "-o", "{out}/fw"],
+        ["export", "{h5}", "-o", "{out}/sets.json"],
+    ],
+    ids=["plot", "plot-compare", "export-firmware", "export"],
+)
+def test_commands_not_yet_for_heights_refuse_them(tmp_path: Path, heights_files: tuple[Path, Path], tiny_h5: Path, command: list[str]) -> None:
+    _, target = heights_files
+    args = [a.format(h5=target, tiny=tiny_h5, out=tmp_path) for a in command]
+    line = assert_error(invoke(*args), f"{target}: navreach {command[0]} is not yet supported for apex-height modes")
+    assert line.endswith("('two-heights' has apex heights 0.65, 0.85 m)")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_run_refuses_height_modes(tmp_path: Path, heights_files: tuple[Path, Path]) -> None:
+    scenario, _ = heights_files
+    assert_error(invoke("run", scenario, "-o", tmp_path / "out"), f"{scenario}: navreach run is not yet supported for apex-height modes")
+    assert h5_files(tmp_path / "out") == []
+
+
+@pytest.mark.parametrize(
+    ("edit", "key"),
+    [
+        (("apex_heights: [0.65, 0.85]", "apex_heights: [0.85, 0.65]"), "hopper.apex_heights[1]"),
+        (("apex_heights: [0.65, 0.85]", "apex_heights: [0.3, 0.85]"), "hopper.apex_heights[0]"),
+        (("max_height_change: 0.2", "max_height_change: -0.2"), "hopper.max_height_change"),
+        (("height: 0.85}", "height: 0.75}"), "start.height"),
+    ],
+    ids=["unsorted", "below-touchdown", "negative-change", "start-height"],
+)
+def test_every_malformed_height_scenario_is_one_line_naming_file_and_key(tmp_path: Path, edit: tuple[str, str], key: str) -> None:
+    path = tmp_path / "h.yaml"
+    path.write_text(HEIGHTS_TEXT.replace(*edit), encoding="utf-8")
+    assert_error(invoke("compute", path, "-o", tmp_path / "h.h5"), f"navreach: error: {path}: {key}: ")
     assert h5_files(tmp_path) == []
     assert_error(invoke("validate", path), f"navreach: error: {path}: {key}: ")

@@ -7,7 +7,17 @@ import importlib
 
 import pytest
 
-MODULES = ["navreach.course", "navreach.export", "navreach.files", "navreach.firmware.ctext", "navreach.firmware.emulation", "navreach.firmware.template", "navreach.geometry.planar"]
+MODULES = [
+    "navreach.course",
+    "navreach.heights",
+    "navreach.hopper",
+    "navreach.export",
+    "navreach.files",
+    "navreach.firmware.ctext",
+    "navreach.firmware.emulation",
+    "navreach.firmware.template",
+    "navreach.geometry.planar",
+]
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -33,7 +33,7 @@ from navreach.scenario import parse_scenario
 from texts import SLIDER_YAML
 
 #: Courses are left out: the firmware does not export them yet (test_course.py checks that).
-SCENARIOS = [p for p in sorted((Path(__file__).resolve().parent.parent / "scenarios").glob("*.yaml")) if load_scenario(p).course is None]
+SCENARIOS = [p for p in sorted((Path(__file__).resolve().parent.parent / "scenarios").glob("*.yaml")) if load_scenario(p).course is None and load_scenario(p).heights is None]
 NAMES = [p.stem for p in SCENARIOS]
 #: The paper's scenarios (Figures 1 and 6): the issue's hard budget applies to them.
 PAPER = ["gap", "ledge", "hurdle", "reversal"]

@@ -369,3 +369,50 @@ def test_the_modes_stop_when_every_mode_repeats_together() -> None:
         for i in range(1, k):
             if all(abs(v[k] - v[i]) < 1e-9 for v in volumes):
                 assert not all(m.R[k].same_set(m.R[i]) for m in result.modes), (k, i)
+
+
+# -- the bundled scenario --------------------------------------------------------------------
+
+HURDLE_HIGH_YAML = bundled("hurdle-high")
+
+
+def test_the_high_hurdle_needs_the_second_height() -> None:
+    """From the documented start the one-height problem (0.65 m) is solvable in no number of
+    strides, the two-height one in 4, and the plan rises for the leap."""
+    scenario = parse_scenario(HURDLE_HIGH_YAML)
+    assert scenario.heights == (0.65, 0.85) and scenario.hopper.start_height == 0.65
+    start = np.array([scenario.start])
+    one = reach_sets(build_problem(parse_scenario(with_one_height(HURDLE_HIGH_YAML)), FLOAT), scenario.max_steps)
+    assert one.fixed_point and min_steps(one.R, start)[0] == -1
+    two = height_result(HURDLE_HIGH_YAML, "float")
+    low, high = two.modes
+    assert two.sets.fixed_point and min_steps(low.R, start)[0] == 4
+    # The hurdle is leapt only from the high apex: G_0 is a sliver of G_1.
+    assert low.goal.volume() < 0.02 * high.goal.volume()
+    one_won = Union([p for Pk in one.P for p in Pk.pieces], FLOAT, 2)
+    assert one_won.volume() < 0.1 < 2.9 < low.won.volume()
+
+
+def with_one_height(text: str) -> str:
+    """The bundled two-height scenario with the one apex height 0.65 m (and no start height)."""
+    doc = yaml.safe_load(text)
+    del doc["hopper"]["apex_heights"]
+    doc["hopper"]["apex_height"] = 0.65
+    del doc["start"]["height"]
+    return yaml.safe_dump(doc, sort_keys=False)
+
+
+@pytest.mark.slow
+def test_the_high_hurdle_in_exact_arithmetic_agrees_with_float() -> None:
+    """Up to k = 10: float cdd once made a pre-image of R_8 seven times too large here."""
+    f, e = height_result(HURDLE_HIGH_YAML, "float", 10), height_result(HURDLE_HIGH_YAML, "exact", 10)
+    assert f.sets.K == e.sets.K == 10
+    for mf, me in zip(f.modes, e.modes):
+        assert [R.volume() for R in mf.R] == pytest.approx([R.volume() for R in me.R], abs=1e-9)
+    rng = np.random.default_rng(5)
+    X = np.column_stack([rng.uniform(-1, 2, 2000), rng.uniform(-1.5, 1.5, 2000)])
+    for mf, me in zip(f.modes, e.modes):
+        assert mf.won.volume() == pytest.approx(me.won.volume(), abs=1e-9)
+        far = distance_to_boundaries(mf.R + me.R, X) > AGREEMENT_TOL
+        assert far.mean() > 0.8
+        assert min_steps(mf.R, X[far]).tolist() == min_steps(me.R, X[far]).tolist()

@@ -82,6 +82,9 @@ def main(out: Path, scenarios: list[Path]) -> None:
         if scenario.course is not None:
             print(f"{path}: skipped (figures of obstacle courses are not yet supported)")
             continue
+        if scenario.heights is not None:
+            print(f"{path}: skipped (figures of apex-height modes are not yet supported)")
+            continue
         result = out / f"{path.stem}.h5"
         navreach("compute", path, "-o", result, "-q")
         runs: list[object] = []

@@ -35,6 +35,8 @@ def main() -> int:
     pins: dict[str, dict] = {}
     for path in sorted((ROOT / "scenarios").glob("*.yaml")):
         scenario = load_scenario(path)
+        if scenario.course is not None or scenario.heights is not None:
+            continue  # courses and apex-height modes are checked in their own tests
         pins[path.stem] = {mode: _families(compute_reach(scenario, mode)) for mode in ("float", "exact")}
         print(path.stem, {f: sum(n for n, _ in seq) for f, seq in pins[path.stem]["float"].items()})
     # One line per set family, keyed "scenario/mode/family", so that a diff shows which changed.

@@ -295,9 +295,27 @@ def _course_stop_reason(result) -> str:
     return f"computed up to K = {K} (max_steps) without reaching a fixed point"
 
 
+def _is_heights(result) -> bool:
+    from .result import HeightResult
+
+    return isinstance(result, HeightResult)
+
+
+def _heights_stop_reason(result) -> str:
+    sets = result.sets
+    K = sets.K
+    if sets.fixed_point and sets.repeats is None:
+        return f"stopped at k = {K}: every height's R_{K} is empty, so every later R_k is empty (fixed point)"
+    if sets.fixed_point:
+        return f"stopped at k = {K}: every height's R_{K} = R_{sets.repeats}, so no new R_k can appear (fixed point)"
+    return f"computed up to K = {K} (max_steps) without reaching a fixed point (--max-steps goes further)"
+
+
 def _stop_reason(result) -> str:
     if _is_course(result):
         return _course_stop_reason(result)
+    if _is_heights(result):
+        return _heights_stop_reason(result)
     sets = result.sets
     if sets.robust and sets.fixed_point:
         return f"stopped at k = {sets.K}: C_{sets.K} = C_{sets.K - 1}, so the robust sets have stopped growing (fixed point)"
@@ -357,10 +375,26 @@ def _print_stages(result) -> None:
         )
 
 
+def _print_heights(result) -> None:
+    """Per apex height: the heights it may go to, its R^h_k and P^h_k table, its winning area."""
+    heights = result.heights
+    for mode in result.modes:
+        nexts = ", ".join(f"{heights[j]:g}" for j in mode.transitions)
+        out.print(
+            f"height {mode.index}: apex at {mode.height:g} m, next apex at {nexts} m; "
+            f"goal area {mode.goal.volume():.6g}, obstacle area {mode.obstacle.volume():.6g}",
+            markup=False,
+        )
+        out.print(_stage_table(mode))
+        out.print(f"height {mode.index} winning area {mode.won.volume():.6g} ({len(mode.won)} pieces)", markup=False)
+
+
 def _print_summary(result, target: Path) -> None:
     out.print(f"{result.scenario.name}: {result.scenario.source} -> {target}", markup=False)
     if _is_course(result):
         _print_stages(result)
+    elif _is_heights(result):
+        _print_heights(result)
     else:
         out.print(_sets_table(result))
     out.print(f"{_stop_reason(result)}; {result.arithmetic} arithmetic, {result.seconds:.3f} s", markup=False)
@@ -400,6 +434,9 @@ def info(
         sc = result.scenario
         if _is_course(result):
             _print_course_info(result)
+            return
+        if _is_heights(result):
+            _print_height_info(result, checked.status)
             return
         out.print(_sets_table(result))
         out.print(_stop_reason(result), markup=False)
@@ -443,13 +480,37 @@ def _print_course_info(result) -> None:
         out.print(f"{key}: {value}", markup=False)
 
 
+def _print_height_info(result, status: str) -> None:
+    sc = result.scenario
+    _print_heights(result)
+    out.print(_stop_reason(result), markup=False)
+    change = sc.hopper.max_height_change
+    rows = [
+        ("scenario", f"{sc.name} (hopper with apex-height modes) from {sc.source}"),
+        ("description", sc.description or "-"),
+        ("scenario sha256", sc.sha256),
+        ("digest", status),
+        ("arithmetic", result.arithmetic),
+        ("max_steps", str(result.max_steps)),
+        ("state", ", ".join(f"{n} [{u}]" if u else n for n, u in zip(sc.state_names, sc.units)) + ", apex height [m]"),
+        ("controls", ", ".join(sc.control_names) + ", next apex height"),
+        ("apex heights", ", ".join(f"{y:g}" for y in result.heights) + (f" m, at most {change:g} m of change per stride" if change is not None else " m, any change")),
+        ("sets", "nominal (R^h_k per apex height)"),
+        ("computed by", f"navreach {result.navreach_version} in {result.seconds:.3f} s"),
+    ]
+    for key, value in rows:
+        out.print(f"{key}: {value}", markup=False)
+
+
 def _read_one_obstacle(path: Path, command: str):
-    """The result in *path*, refused (UnsupportedError) if it is an obstacle course."""
-    from .result import refuse_course
+    """The result in *path*, refused (UnsupportedError) if it is an obstacle course or has
+    apex-height modes."""
+    from .result import refuse_course, refuse_heights
     from .store import read_result
 
     result = read_result(path)
-    refuse_course(result, f"{path}: navreach {command}")
+    refuse_heights(result, f"{path}: navreach {command}")
+    refuse_course(result, f"{path}: navreach {command}")  # type: ignore[arg-type]  # not a HeightResult now
     return result
 
 
@@ -470,6 +531,10 @@ def validate(scenarios: list[Path] = typer.Argument(..., help="Scenario YAML fil
                 count = len(scenario.course)
                 stages = f"{count} obstacle{'' if count == 1 else 's'}: {names}"
                 out.print(f"{path}: ok (hopper course {scenario.name!r} of {stages}; K = {scenario.max_steps})", markup=False)
+                continue
+            if scenario.heights is not None:
+                heights = ", ".join(f"{y:g}" for y in scenario.heights)
+                out.print(f"{path}: ok (hopper {scenario.name!r} with apex heights {heights} m; K = {scenario.max_steps})", markup=False)
                 continue
             robust = ", robust to its disturbance W" if scenario.disturbance is not None else ""
             out.print(f"{path}: ok ({scenario.kind} scenario {scenario.name!r}, K = {scenario.max_steps}{robust})", markup=False)

@@ -1,0 +1,75 @@
+"""`make bench`: the cost of apex-height modes as the number of heights m grows.
+
+The bundled high hurdle (``scenarios/hurdle-high.yaml``) with m = 1, 2, 3 and 5 apex
+heights evenly spaced from 0.85 m down to 0.65 m (m = 1 is 0.85 m alone, at which the
+hurdle can be leapt), any change of height allowed: m^2 maps, so a step of the recursion
+takes m^2 pre-images.  Goal: the cost per step grows at most like m^2, i.e. the last
+column (per-step time over m^2 times that of m = 1) stays at or below 1.  CPU-time
+medians, since the machine is shared.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent / "src"))
+
+import yaml  # noqa: E402
+
+import navreach  # noqa: E402
+
+#: The apex heights of each row, m = 1, 2, 3, 5.
+HEIGHTS = {1: [0.85], 2: [0.65, 0.85], 3: [0.65, 0.75, 0.85], 5: [0.65, 0.7, 0.75, 0.8, 0.85]}
+
+
+def scenario_with(heights: list[float]) -> navreach.Scenario:
+    """The bundled high hurdle with these apex heights (and no start height)."""
+    doc = yaml.safe_load((HERE.parent / "scenarios" / "hurdle-high.yaml").read_text(encoding="utf-8"))
+    doc["hopper"]["apex_heights"] = heights
+    doc["start"].pop("height", None)
+    doc["name"] = f"hurdle-high-{len(heights)}"
+    return navreach.parse_scenario(yaml.safe_dump(doc, sort_keys=False))
+
+
+def _cpu(fn, repeat: int) -> tuple[float, object]:
+    times, out = [], None
+    for _ in range(repeat):
+        t0 = time.process_time()
+        out = fn()
+        times.append(time.process_time() - t0)
+    return statistics.median(times), out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=3, help="float runs per row (median)")
+    parser.add_argument("--exact", action="store_true", help="also time exact mode (one run per row)")
+    args = parser.parse_args(argv)
+    print("\napex-height modes on the high hurdle: m heights, m^2 maps (CPU medians)")
+    cols = f"{'m':>3}{'K':>4}{'pieces R':>10}{'float':>12}{'per step':>12}{'exact':>10}{'won area (lowest)':>19}{'per step / (m^2 x m=1)':>25}"
+    print(cols)
+    print("-" * len(cols))
+    base = None
+    for m, heights in HEIGHTS.items():
+        scenario = scenario_with(heights)
+        t_float, res = _cpu(lambda s=scenario: navreach.compute_reach(s, "float"), args.repeat)
+        t_exact = _cpu(lambda s=scenario: navreach.compute_reach(s, "exact"), 1)[0] if args.exact else None
+        K = res.sets.K
+        per_step = t_float / K
+        base = per_step if base is None else base
+        pieces = sum(len(R) for mode in res.modes for R in mode.R)
+        exact = f"{t_exact:>9.2f}s" if t_exact is not None else f"{'-':>10}"
+        print(
+            f"{m:>3}{K:>4}{pieces:>10}{t_float * 1e3:>9.0f} ms{per_step * 1e3:>9.1f} ms{exact}"
+            f"{res.modes[0].won.volume():>19.4f}{per_step / (m * m * base):>25.2f}"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
