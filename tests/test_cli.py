@@ -1316,3 +1316,25 @@ def test_every_malformed_height_scenario_is_one_line_naming_file_and_key(tmp_pat
     assert_error(invoke("compute", path, "-o", tmp_path / "h.h5"), f"navreach: error: {path}: {key}: ")
     assert h5_files(tmp_path) == []
     assert_error(invoke("validate", path), f"navreach: error: {path}: {key}: ")
+
+
+def test_query_height_modes(heights_files: tuple[Path, Path]) -> None:
+    """Rows gain the current height, the relation per next height and the robust choice's
+    next height; the default height is the lowest."""
+    _, target = heights_files
+    result = invoke("query", target, "--", "0.5", "1.0")
+    assert result.exit_code == 0, result.stderr
+    (row,) = [json.loads(line) for line in result.stdout.splitlines()]
+    assert row["state"] == [0.5, 1.0] and row["height"] == 0.65 and row["region"] == "reachable" and row["steps"] == 1
+    assert [entry["height"] for entry in row["controls"]] == [0.65, 0.85]
+    assert row["next_height"] in (0.65, 0.85) and row["u"] is not None
+    high = invoke("query", target, "--height", "0.85", "--", "0.5", "1.0", "5.0", "0.0")
+    assert high.exit_code == 0, high.stderr
+    rows = [json.loads(line) for line in high.stdout.splitlines()]
+    assert [r["height"] for r in rows] == [0.85, 0.85] and rows[1]["region"] == "outside" and rows[1]["controls"] is None
+
+
+def test_query_refuses_a_height_that_is_not_the_results(heights_files: tuple[Path, Path], tiny_h5: Path) -> None:
+    _, target = heights_files
+    assert_error(invoke("query", target, "--height", "0.7", "--", "0.5", "1.0"), f"{target}: --height: apex height 0.7 is not one of the result's apex heights (0.65, 0.85 m)")
+    assert_error(invoke("query", tiny_h5, "--height", "0.65", "--", "0.5", "1.0"), f"{tiny_h5}: navreach query --height is for results with apex-height modes")

@@ -502,15 +502,27 @@ def _print_height_info(result, status: str) -> None:
         out.print(f"{key}: {value}", markup=False)
 
 
-def _read_one_obstacle(path: Path, command: str):
-    """The result in *path*, refused (UnsupportedError) if it is an obstacle course or has
-    apex-height modes."""
+def _read_one_obstacle(path: Path, command: str, heights: bool = False):
+    """The result in *path*, refused (UnsupportedError) if it is an obstacle course or, unless
+    the command reads them (*heights*), has apex-height modes."""
     from .result import refuse_course, refuse_heights
     from .store import read_result
 
     result = read_result(path)
+    if heights and _is_heights(result):
+        return result
     refuse_heights(result, f"{path}: navreach {command}")
     refuse_course(result, f"{path}: navreach {command}")  # type: ignore[arg-type]  # not a HeightResult now
+    return result
+
+
+def _read_heights(path: Path, command: str):
+    """The apex-height result in *path*, for a command given a height option."""
+    from .store import read_result
+
+    result = read_result(path)
+    if not _is_heights(result):
+        raise QueryError(f"{path}: navreach {command} --height is for results with apex-height modes (hopper.apex_heights)")
     return result
 
 
@@ -551,6 +563,9 @@ def query(
     points: Path | None = typer.Option(
         None, "--points", metavar="FILE", help="CSV file of states, with a header naming the components (any order); - reads standard input."
     ),
+    height: float | None = typer.Option(
+        None, "--height", metavar="Y", help="Apex-height modes: the apex height of the states, m (default: the lowest)."
+    ),
 ) -> None:
     """Region, minimum steps and control relation of states, one JSON object per line.
 
@@ -568,7 +583,7 @@ def query(
         raise typer.BadParameter("give a state (its components) or --points FILE.csv", param_hint="STATE")
 
     def action() -> None:
-        result = _read_one_obstacle(result_file, "query")
+        result = _read_heights(result_file, "query") if height is not None else _read_one_obstacle(result_file, "query", heights=True)
         names = result.scenario.state_names
         chunks: Any
         if points is not None:
@@ -576,8 +591,18 @@ def query(
         else:
             assert state is not None
             chunks = [_states_from_tokens(state, names)]
+        answer: Any = query_states
+        if _is_heights(result):
+            from .heightcontrol import height_index, query_height_states
+
+            y = result.heights[0] if height is None else height
+            try:
+                height_index(result, y)
+            except QueryError as exc:
+                raise QueryError(f"{result_file}: --height: {exc}") from None
+            answer = lambda r, chunk: query_height_states(r, chunk, y)  # noqa: E731
         for chunk in chunks:
-            lines = [json.dumps(report.to_json(), allow_nan=False) for report in query_states(result, chunk)]
+            lines = [json.dumps(report.to_json(), allow_nan=False) for report in answer(result, chunk)]
             if lines:
                 sys.stdout.write("\n".join(lines) + "\n")
                 sys.stdout.flush()
