@@ -15,6 +15,8 @@ MODULES = [
     "navreach.export",
     "navreach.files",
     "navreach.frame",
+    "navreach.heights",
+    "navreach.hopper",
     "navreach.summary",
     "navreach.firmware.ctext",
     "navreach.firmware.emulation",

@@ -884,3 +884,42 @@ def test_slack_sign_is_the_sign_of_the_rational_slack(numbers: list) -> None:
     value = beta - (a0 * x + a1 * y)
     assert slack_sign(beta, (a0, a1), (x, y)) == (value > 0) - (value < 0)
     assert slack_sign(a0 * x + a1 * y, (a0, a1), (x, y)) == 0
+def test_a_tiny_polygon_far_from_the_origin_is_a_sliver() -> None:
+    """Three vertices 1e-11 apart near (-0.94, 0.65): in absolute coordinates the shoelace
+    terms cancel and their rounding looks like an area, which once let such a point-like
+    piece (met in a pre-image of apex-height modes) pass the sliver rule and reach
+    ``reduced`` with no facet left."""
+    V = np.array([[-0.9402337971941241, 0.6536486767306384], [-0.940233797205676, 0.6536486767330056], [-0.9402337971940916, 0.6536486767305624]])
+    # The rows through the edges, outward: the triangle V.
+    rows, rhs = [], []
+    for i in range(3):
+        p, q, r = V[i], V[(i + 1) % 3], V[(i + 2) % 3]
+        normal = np.array([q[1] - p[1], p[0] - q[0]])
+        normal /= np.linalg.norm(normal)
+        if normal @ r > normal @ p:
+            normal = -normal
+        rows.append(normal)
+        rhs.append(normal @ p)
+    piece = Polytope.from_arrays(np.array(rows), np.array(rhs), FLOAT, vertices=V)
+    assert not piece.has_interior()
+    assert keep_piece(piece) is None
+
+
+def test_float_halfspace_enumeration_of_a_thin_hexagon_is_checked_and_redone() -> None:
+    """Eight points of a long thin hexagon (a target piece moved by -B U) for which float cdd
+    returns a triangle: each of its rows touches two points, but one corner is none of
+    them.  The check of the planar hull catches it and the enumeration is redone exactly."""
+    V = np.array([
+        [-0.9986156876737075, -0.20175653030894586], [-0.9267395708329978, -0.00175653030894585],
+        [-0.9985833779636688, -0.2017975275491482], [-0.9267072611229592, -0.00179752754914819],
+        [0.5922283676239014, -0.43819823564087335], [0.664104484464611, -0.23819823564087336],
+        [0.5904045558890969, -0.43312336010510577], [0.6622806727298065, -0.23312336010510573],
+    ])
+    before = exact_retries()
+    A, b, full = enumeration.v_to_h(FLOAT, V)
+    assert full and exact_retries() == before + 1
+    Ae, be, _ = enumeration.v_to_h(EXACT, EXACT.array(V.tolist()))
+    assert len(b) == len(be) == 6
+    hull = Polytope(A, b, FLOAT)
+    assert hull.volume() == pytest.approx(Polytope(Ae, be, EXACT).volume(), rel=1e-12)
+    assert hull.contains_points(V).all()

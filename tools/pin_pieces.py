@@ -59,6 +59,8 @@ def main(names: list[str]) -> int:
         if names and path.stem not in names:
             continue
         scenario = load_scenario(path)
+        if scenario.course is not None or scenario.heights is not None:
+            continue  # courses and apex-height modes are checked in their own tests
         pins[path.stem] = {mode: _families(compute_reach(scenario, mode)) for mode in ("float", "exact")}
         print(path.stem, {f: sum(n for n, _ in seq) for f, seq in pins[path.stem]["float"].items()})
     fresh = {f"{name}/{mode}/{fam}": seq for name, modes in pins.items() for mode, fams in modes.items() for fam, seq in fams.items()}

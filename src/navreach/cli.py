@@ -373,9 +373,27 @@ def _course_stop_reason(result) -> str:
     return f"computed up to K = {K} (max_steps) without reaching a fixed point"
 
 
+def _is_heights(result) -> bool:
+    from .result import HeightResult
+
+    return isinstance(result, HeightResult)
+
+
+def _heights_stop_reason(result) -> str:
+    sets = result.sets
+    K = sets.K
+    if sets.fixed_point and sets.repeats is None:
+        return f"stopped at k = {K}: every height's R_{K} is empty, so every later R_k is empty (fixed point)"
+    if sets.fixed_point:
+        return f"stopped at k = {K}: every height's R_{K} = R_{sets.repeats}, so no new R_k can appear (fixed point)"
+    return f"computed up to K = {K} (max_steps) without reaching a fixed point (--max-steps goes further)"
+
+
 def _stop_reason(result) -> str:
     if _is_course(result):
         return _course_stop_reason(result)
+    if _is_heights(result):
+        return _heights_stop_reason(result)
     sets = result.sets
     if sets.robust and sets.fixed_point:
         return f"stopped at k = {sets.K}: C_{sets.K} = C_{sets.K - 1}, so the robust sets have stopped growing (fixed point)"
@@ -412,7 +430,7 @@ def _stage_table(stage) -> Table:
 
     table = Table(box=None, pad_edge=False)
     # A robust course's R holds the cumulative C^(s)_k; E = C (-) W is where controls land.
-    E = stage.sets.E
+    E = getattr(stage.sets, "E", None)  # an apex-height mode has none
     name = "R" if E is None else "C"
     for col in ["k", f"{name} pieces", f"{name} area", "P pieces", "P area", "P vertices", *([] if E is None else ["E area"])]:
         table.add_column(col, justify="right")
@@ -449,11 +467,27 @@ def _print_stages(result, out: Console = out) -> None:
         )
 
 
+def _print_heights(result, out: Console = out) -> None:
+    """Per apex height: the heights it may go to, its R^h_k and P^h_k table, its winning area."""
+    heights = result.heights
+    for mode in result.modes:
+        nexts = ", ".join(f"{heights[j]:g}" for j in mode.transitions)
+        out.print(
+            f"height {mode.index}: apex at {mode.height:g} m, next apex at {nexts} m; "
+            f"goal area {mode.goal.volume():.6g}, obstacle area {mode.obstacle.volume():.6g}",
+            markup=False,
+        )
+        out.print(_stage_table(mode))
+        out.print(f"height {mode.index} winning area {mode.won.volume():.6g} ({len(mode.won)} pieces)", markup=False)
+
+
 def _print_summary(result, target: Path, out: Console = out) -> None:
     shown = "standard output" if is_stdout(target) else target
     out.print(f"{result.scenario.name}: {result.scenario.source} -> {shown}", markup=False)
     if _is_course(result):
         _print_stages(result, out)
+    elif _is_heights(result):
+        _print_heights(result, out)
     else:
         out.print(_sets_table(result))
     out.print(f"{_stop_reason(result)}; {result.arithmetic} arithmetic, {result.seconds:.3f} s", markup=False)
@@ -499,6 +533,9 @@ def info(
         sc = result.scenario
         if _is_course(result):
             _print_course_info(result)
+            return
+        if _is_heights(result):
+            _print_height_info(result, checked.status)
             return
         out.print(_sets_table(result))
         out.print(_stop_reason(result), markup=False)
@@ -553,13 +590,60 @@ def _course_sets_kind(result) -> str:
     return f"robust course (C^(s)_k and E^(s)_k per stage), W: {box}"
 
 
-def _read_one_obstacle(path: Path, command: str):
-    """The result in *path*, refused (UnsupportedError) if it is an obstacle course."""
-    from .result import refuse_course
+def _print_height_info(result, status: str) -> None:
+    sc = result.scenario
+    _print_heights(result)
+    out.print(_stop_reason(result), markup=False)
+    change = sc.hopper.max_height_change
+    rows = [
+        ("scenario", f"{sc.name} (hopper with apex-height modes) from {sc.source}"),
+        ("description", sc.description or "-"),
+        ("scenario sha256", sc.sha256),
+        ("digest", status),
+        ("arithmetic", result.arithmetic),
+        ("max_steps", str(result.max_steps)),
+        ("state", ", ".join(f"{n} [{u}]" if u else n for n, u in zip(sc.state_names, sc.units)) + ", apex height [m]"),
+        ("controls", ", ".join(sc.control_names) + ", next apex height"),
+        ("apex heights", ", ".join(f"{y:g}" for y in result.heights) + (f" m, at most {change:g} m of change per stride" if change is not None else " m, any change")),
+        ("sets", "nominal (R^h_k per apex height)"),
+        ("computed by", f"navreach {result.navreach_version} in {result.seconds:.3f} s"),
+    ]
+    for key, value in rows:
+        out.print(f"{key}: {value}", markup=False)
+
+
+def _read_one_obstacle(path: Path, command: str, heights: bool = False):
+    """The result in *path*, refused (UnsupportedError) if it is an obstacle course or, unless
+    the command reads them (*heights*), has apex-height modes."""
+    from .result import refuse_course, refuse_heights
     from .store import read_result
 
     result = read_result(path)
-    refuse_course(result, f"{path}: navreach {command}")
+    if heights and _is_heights(result):
+        return result
+    refuse_heights(result, f"{path}: navreach {command}")
+    refuse_course(result, f"{path}: navreach {command}")  # type: ignore[arg-type]  # not a HeightResult now
+    return result
+
+
+def _read_no_heights(path: Path, command: str):
+    """The result in *path* (one obstacle or a course), refused (UnsupportedError) if it has
+    apex-height modes, which *command* does not take yet."""
+    from .result import refuse_heights
+    from .store import read_result
+
+    result = read_result(path)
+    refuse_heights(result, f"{path}: navreach {command}")
+    return result
+
+
+def _read_heights(path: Path, command: str):
+    """The apex-height result in *path*, for a command given a height option."""
+    from .store import read_result
+
+    result = read_result(path)
+    if not _is_heights(result):
+        raise QueryError(f"{path}: navreach {command} --height is for results with apex-height modes (hopper.apex_heights)")
     return result
 
 
@@ -589,6 +673,10 @@ def validate(
                 count = len(scenario.course)
                 stages = f"{count} obstacle{'' if count == 1 else 's'}: {names}"
                 out.print(f"{path}: ok (hopper course {scenario.name!r} of {stages}; K = {scenario.max_steps})", markup=False)
+                continue
+            if scenario.heights is not None:
+                heights = ", ".join(f"{y:g}" for y in scenario.heights)
+                out.print(f"{path}: ok (hopper {scenario.name!r} with apex heights {heights} m; K = {scenario.max_steps})", markup=False)
                 continue
             robust = ", robust to its disturbance W" if scenario.disturbance is not None else ""
             out.print(f"{path}: ok ({scenario.kind} scenario {scenario.name!r}, K = {scenario.max_steps}{robust})", markup=False)
@@ -641,6 +729,9 @@ def query(
         None, "--points", metavar="FILE|-", help="CSV file of states, with a header naming the components (any order; for a course also an optional stage column); - reads standard input."
     ),
     stage: int | None = typer.Option(None, "--stage", metavar="S", help="The stage of the states in an obstacle course (0 to n-1). Default: 0."),
+    height: float | None = typer.Option(
+        None, "--height", metavar="Y", help="Apex-height modes: the apex height of the states, m (default: the lowest)."
+    ),
 ) -> None:
     """Region, minimum steps and control relation of states, one JSON object per line.
 
@@ -662,7 +753,12 @@ def query(
         from .problem import CourseProblem
         from .store import read_result
 
-        result = read_result(result_file)
+        result = _read_heights(result_file, "query") if height is not None else read_result(result_file)
+        if _is_heights(result):
+            if stage is not None:
+                raise typer.BadParameter("is for obstacle courses; this result has apex-height modes (see --height)", param_hint="--stage")
+            _query_heights(result, result_file, state, points, height)
+            return
         names = result.scenario.state_names
         count = len(result.problem.stages) if isinstance(result.problem, CourseProblem) else 1
         if stage is not None and not 0 <= stage < count:
@@ -679,12 +775,31 @@ def query(
         for rows, stages, from_file in chunks:
             if from_file and stage is not None:
                 raise QueryError(f"{points}: line 1: the file has a stage column: give --stage or the column, not both")
-            lines = query_lines(result, rows, stages)
+            lines = query_lines(result, rows, stages)  # type: ignore[arg-type]  # not a HeightResult here
             if lines:
                 sys.stdout.write("\n".join(lines) + "\n")
                 sys.stdout.flush()
 
     _run(action)
+
+
+def _query_heights(result, result_file: Path, state: list[str] | None, points: Path | None, height: float | None) -> None:
+    """``navreach query`` of a result with apex-height modes: the states at one apex height."""
+    from .heightcontrol import height_index, query_height_states
+    from .query import iter_points_csv
+
+    names = result.scenario.state_names
+    y = result.heights[0] if height is None else height
+    try:
+        height_index(result, y)
+    except QueryError as exc:
+        raise QueryError(f"{result_file}: --height: {exc}") from None
+    chunks: Any = iter_points_csv(points, names) if points is not None else [_states_from_tokens(state or [], names)]
+    for chunk in chunks:
+        lines = [json.dumps(report.to_json(), allow_nan=False) for report in query_height_states(result, chunk, y)]
+        if lines:
+            sys.stdout.write("\n".join(lines) + "\n")
+            sys.stdout.flush()
 
 
 def _states_from_tokens(tokens: list[str], names) -> list[list[float]]:
@@ -745,12 +860,11 @@ def simulate(
 
     def action() -> None:
         from .problem import CourseProblem
-        from .store import read_result
 
         refuse_inputs_as_outputs([output] if output is not None else [], [result_file])
         if output is not None:
             check_output_folder(output)
-        result = read_result(result_file)
+        result = _read_no_heights(result_file, "simulate")
         course = isinstance(result.problem, CourseProblem)
         count = len(result.problem.stages) if isinstance(result.problem, CourseProblem) else 1
         if stage is not None and not 0 <= stage < count:
@@ -911,7 +1025,6 @@ def plot(
     """
     from .plotting import save_animation, save_figure
     from .runs import read_run
-    from .store import read_result
 
     if compare_runs and compare is None:
         raise typer.BadParameter("needs --compare OTHER.h5, the result of the panel it is drawn on", param_hint="--compare-run")
@@ -945,7 +1058,7 @@ def plot(
         for path in written:
             check_output_folder(path)
         # A course draws its stages; a comparison or an animation of one is refused.
-        result = read_result(result_file) if compare is None and animate is None else _read_one_obstacle(result_file, "plot")
+        result = _read_no_heights(result_file, "plot") if compare is None and animate is None else _read_one_obstacle(result_file, "plot")
         other = _read_one_obstacle(compare, "plot") if compare is not None else None
         loaded = [read_run(path) for path in runs or []]
         loaded_other = [read_run(path) for path in compare_runs or []]
@@ -1005,9 +1118,8 @@ def export(
         if not streamed:
             refuse_inputs_as_outputs([target], [result_file])
             check_output_folder(target)
-        from .store import read_result
 
-        result = read_result(result_file)
+        result = _read_no_heights(result_file, "export")
         count = export_sets(result, target, chosen)
         if not streamed:
             pieces = f"{count} piece" + ("" if count == 1 else "s")
@@ -1028,7 +1140,6 @@ def export_firmware(
     """Write the sets and the robust controller as a self-contained C99 module (for an
     obstacle course: one controller per stage behind <prefix>_course_control)."""
     from .firmware import export_firmware as _export
-    from .store import read_result
 
     _refuse_stdout(output, "the firmware is several files (<prefix>.h, <prefix>.c, <prefix>_report.json) in a folder")
 
@@ -1036,7 +1147,7 @@ def export_firmware(
         targets = [output / f"{prefix}{end}" for end in (".h", ".c", "_report.json")]
         refuse_inputs_as_outputs(targets, [result_file])
         check_output_folder(targets[0])
-        result = read_result(result_file)  # a course exports navreach_course_control
+        result = _read_no_heights(result_file, "export-firmware")  # a course exports navreach_course_control
         done = _export(result, output, prefix=prefix, precision=precision.value)
         out.print(f"{done.summary()} -> {output}", markup=False)
 

@@ -73,7 +73,7 @@ def run_scenario(path: str | os.PathLike[str], folder: str | os.PathLike[str] = 
     """
     from .plotting import default_kind, save_figure
     from .problem import check_problem
-    from .result import compute_reach
+    from .result import HeightResult, compute_reach, refuse_heights
     from .runs import write_run
     from .scenario import load_scenario
     from .simulate import simulate
@@ -91,7 +91,10 @@ def run_scenario(path: str | os.PathLike[str], folder: str | os.PathLike[str] = 
     targets = [out / f"{stem}.h5", *(out / f"{stem}-{p}.json" for p in policies), out / f"{stem}.png"]
     refuse_inputs_as_outputs(targets, [path])
     check_output_folder(targets[0])  # the folder itself is made when the first file is written
-    result = compute_reach(scenario, arithmetic)
+    computed = compute_reach(scenario, arithmetic)
+    refuse_heights(computed, f"{path}: navreach run")
+    assert not isinstance(computed, HeightResult)
+    result = computed
     write_result(result, targets[0])
     runs, hits = [], []
     for policy, target in zip(policies, targets[1:3]):

@@ -43,9 +43,11 @@ from .course import CourseSets, StageSets
 from .errors import FormatError, NavreachError, ScenarioError
 from .files import atomic_output, refuse_inputs_as_outputs
 from .geometry import AffineSystem, Arithmetic, Polytope, Union, arithmetic
-from .problem import CourseProblem, CourseStage, NavigationProblem
+from .heights import HeightSets, ModeSets
+from .hopper import height_transitions
+from .problem import CourseProblem, CourseStage, HeightMode, HeightProblem, NavigationProblem
 from .reach import ReachSets
-from .result import CourseResult, ReachResult
+from .result import CourseResult, HeightResult, ReachResult
 from .scenario import parse_scenario
 
 __all__ = ["FORMAT_VERSION", "Verification", "write_result", "read_result", "verify_result"]
@@ -56,7 +58,7 @@ __all__ = ["FORMAT_VERSION", "Verification", "write_result", "read_result", "ver
 #: (dataset ``digests`` and attribute ``content_sha256`` at the root).  Version 4 added
 #: obstacle courses; version 5 packs the pieces of each union and sequence into a few
 #: datasets per group (:data:`PACKED_VERSION`) and adds robust courses
-#: (:data:`ROBUST_COURSE_VERSION`).
+#: (:data:`ROBUST_COURSE_VERSION`) and apex-height modes (:data:`HEIGHTS_VERSION`).
 FORMAT_VERSION = 5
 
 #: The first format version with a ``robust`` root attribute.
@@ -77,6 +79,13 @@ PACKED_VERSION = 5
 #: The first format version with robust courses (a course with ``robust`` true: ``/sets/W``
 #: and an ``E`` sequence in every stage and its ``alone`` group).
 ROBUST_COURSE_VERSION = 5
+
+#: The first format version with apex-height modes (root attribute ``heights``, group
+#: ``heights``).
+HEIGHTS_VERSION = 5
+
+#: Any result: what :func:`write_result` writes and :func:`read_result` reads.
+AnyResult = ReachResult | CourseResult | HeightResult
 
 #: Attribute names every group carries (anndata's convention, with our prefix).
 TYPE_ATTR = "navreach-type"
@@ -133,7 +142,7 @@ class _Unwritable(Exception):
     """A value the format cannot hold; becomes a NavreachError naming the target."""
 
 
-def write_result(result: ReachResult | CourseResult, path: str | os.PathLike[str]) -> None:
+def write_result(result: AnyResult, path: str | os.PathLike[str]) -> None:
     """Write *result* to the HDF5 file *path* (format version :data:`FORMAT_VERSION`).
 
     The file is written to a temporary file in the same folder and renamed to *path*
@@ -237,6 +246,9 @@ _STAGE = (*(_Member(key, _UNION) for key in _STAGE_UNIONS[:5]), _Member("R", _SE
 _ALONE = (_Member("R", _SEQUENCE), _Member("P", _SEQUENCE), _Member("W", _UNION), _STEP_SECONDS)
 
 
+#: A mode group ``/heights/<h>`` of apex-height modes (the group ``f`` of its maps last).
+_HEIGHT = (_Member("G", _UNION), _Member("O", _UNION), _Member("R", _SEQUENCE), _Member("P", _SEQUENCE), _Member("W", _UNION))
+
 #: A robust course: W beside U and D, and an E sequence after each R and P.
 _ROBUST_COURSE_SETS = (_U, _D, _Member("W", _POLYTOPE), _STEP_SECONDS)
 _ROBUST_STAGE = (*_STAGE[:7], _Member("E", _SEQUENCE), *_STAGE[7:])
@@ -267,9 +279,11 @@ def _stage_name(s: int, stages: int, version: int = 5) -> str:
     return str(s).zfill(len(str(stages - 1))) if version >= PACKED_VERSION else str(s)
 
 
-def _write_root(f: h5py.File, result: ReachResult | CourseResult, digests: dict[str, str]) -> None:
+def _write_root(f: h5py.File, result: AnyResult, digests: dict[str, str]) -> None:
     scenario, sets = result.scenario, result.sets
     course = {"stages": len(result.problem.stages)} if isinstance(result, CourseResult) else {}
+    if isinstance(result, HeightResult):
+        course = {"heights": len(result.problem.modes)}
     _write_group(
         f,
         "result",
@@ -296,10 +310,18 @@ def _write_root(f: h5py.File, result: ReachResult | CourseResult, digests: dict[
     )
     exact = arithmetic(result.arithmetic).exact
     problem = result.problem
-    _write_system(f.create_group("system"), problem.system, exact, digests)
+    if isinstance(problem, HeightProblem):
+        # /system is the map that keeps the lowest apex height; /heights holds every map.
+        _write_system(f.create_group("system"), problem.modes[0].system(0), exact, digests)
+    else:
+        _write_system(f.create_group("system"), problem.system, exact, digests)
     g = f.create_group("sets")
     _write_group(g, "sets", digests)
     values: dict[str, Any] = {"U": problem.controls, "D": problem.domain, "step_seconds": result.sets.step_seconds}
+    if isinstance(result, HeightResult):
+        _write_members(g, _COURSE_SETS, values, exact, digests)
+        _write_heights(f, result, exact, digests)
+        return
     if isinstance(result, CourseResult):
         if result.sets.robust:
             assert result.problem.disturbance is not None
@@ -332,6 +354,21 @@ def _write_course(f: h5py.File, result: CourseResult, exact: bool, digests: dict
         _write_group(alone, "alone", digests, {"steps": sets.alone.K, "fixed_point": bool(sets.alone.fixed_point), "repeats": repeats})
         alone_values = {"R": sets.alone.R, "P": sets.alone.P, "E": sets.alone.E, "W": sets.alone_won, "step_seconds": sets.alone.step_seconds}
         _write_members(alone, _alone_table(sets.alone.E is not None), alone_values, exact, digests)
+
+
+def _write_heights(f: h5py.File, result: HeightResult, exact: bool, digests: dict[str, str]) -> None:
+    """The apex-height modes: group ``heights`` (``docs/hdf5-format.md``)."""
+    group = f.create_group("heights")
+    count = len(result.problem.modes)
+    _write_group(group, "heights", digests, {"modes": count})
+    for h, (mode, sets) in enumerate(zip(result.problem.modes, result.sets.modes)):
+        g = group.create_group(_stage_name(h, count))
+        _write_group(g, "height", digests, {"height": float(mode.height)})
+        _write_members(g, _HEIGHT, {"G": mode.goal, "O": mode.obstacle, "R": sets.R, "P": sets.P, "W": sets.won}, exact, digests)
+        maps = g.create_group("f")
+        _write_group(maps, "maps", digests, {"count": len(mode.transitions)})
+        for h_next, system in zip(mode.transitions, mode.systems):
+            _write_system(maps.create_group(_stage_name(h_next, count)), system, exact, digests)
 
 
 def _stage_unions(stage: CourseStage, sets: StageSets) -> tuple[tuple[str, Union], ...]:
@@ -613,7 +650,7 @@ class Verification:
         before digests), whose layout and values alone were checked.
     """
 
-    result: ReachResult | CourseResult = field(repr=False)
+    result: AnyResult = field(repr=False)
     path: str
     format_version: int
     groups: int
@@ -638,7 +675,7 @@ class Verification:
         return f"{self.path}: verified: format {self.format_version}, {counted}, the SHA-256 of every dataset and attribute matches"
 
 
-def read_result(path: str | os.PathLike[str]) -> ReachResult | CourseResult:
+def read_result(path: str | os.PathLike[str]) -> AnyResult:
     """Read a result written by :func:`write_result`, verified as :func:`verify_result` does.
 
     The sets come back exactly as written (bit for bit in float mode, the same rationals
@@ -804,6 +841,9 @@ _GROUP_ATTRS: dict[str, dict[str, str]] = {
     "course": {"stages": _A_INT},
     "stage": {"name": _A_STRING, "direction": _A_INT},
     "alone": {"steps": _A_INT, "fixed_point": _A_BOOL, "repeats": _A_INT},
+    "heights": {"modes": _A_INT},
+    "height": {"height": _A_FLOAT},
+    "maps": {"count": _A_INT},
 }
 
 #: Group attributes of formats before :data:`PACKED_VERSION` where they differ.
@@ -816,9 +856,9 @@ def _group_attrs(kind: str, version: int) -> dict[str, str]:
     return _GROUP_ATTRS[kind]
 
 
-def _root_attrs(version: int, course: bool = False) -> dict[str, str]:
-    """The root's attributes in format *version* (a *course*'s from format 4 on), besides
-    navreach-type and -version."""
+def _root_attrs(version: int, course: bool = False, heights: bool = False) -> dict[str, str]:
+    """The root's attributes in format *version* (a *course*'s from format 4 on, apex-height
+    modes' from format 5 on), besides navreach-type and -version."""
     attrs = {
         "navreach_version": _A_STRING,
         "scenario_name": _A_STRING,
@@ -842,6 +882,8 @@ def _root_attrs(version: int, course: bool = False) -> dict[str, str]:
         attrs[DIGEST_ATTR] = _A_STRING
     if course:
         attrs["stages"] = _A_INT
+    if heights:
+        attrs["heights"] = _A_INT
     return attrs
 
 
@@ -879,6 +921,9 @@ class _Checker:
         self.at = "/"
         self.exact = False
         self.course = False
+        self.heights = False
+        #: The next modes of each ``/heights/h/f`` group, as its members name them.
+        self.maps: dict[str, tuple[int, ...]] = {}
         self.groups: dict[str, dict[str, Any]] = {}
         self.arrays: dict[str, _Array] = {}
         self.table: _Array | None = None
@@ -890,7 +935,10 @@ class _Checker:
     def check_layout(self) -> None:
         version, f = self.version, self.root
         self.course = version >= COURSE_VERSION and b"stages" in _attribute_names(f)
-        root = self.group_attributes(f, "/", "result", _root_attrs(version, self.course))
+        self.heights = version >= HEIGHTS_VERSION and b"heights" in _attribute_names(f)
+        root = self.group_attributes(f, "/", "result", _root_attrs(version, self.course, self.heights))
+        if self.course and self.heights:
+            raise _Bad("/", "attributes 'stages' and 'heights' both given, but courses with apex-height modes are not part of the format")
         name = root["arithmetic"]
         if name not in ("float", "exact"):
             raise _Bad("/", f"attribute 'arithmetic' is {name!r}, expected 'float' or 'exact'")
@@ -908,7 +956,8 @@ class _Checker:
             raise _Bad("/", "attribute 'seconds' is not finite")
         robust = version >= ROBUST_VERSION and root["robust"]
 
-        top = ["system", "sets"] + (["course"] if self.course else []) + ([DIGESTS] if version >= DIGEST_VERSION else [])
+        modes = ["course"] if self.course else ["heights"] if self.heights else []
+        top = ["system", "sets", *modes] + ([DIGESTS] if version >= DIGEST_VERSION else [])
         self.members(f, "/", top)
         n, m = self.system(f)
         for key, size in (("state_names", n), ("units", n), ("control_names", m)):
@@ -918,23 +967,58 @@ class _Checker:
             if robust and version < ROBUST_COURSE_VERSION:
                 raise _Bad("/", f"attribute 'robust' is true, but robust courses are not part of format {version} (only from {ROBUST_COURSE_VERSION} on)")
             self.course_sets(f, n, m, steps, root["stages"], robust)
+        elif self.heights:
+            if robust:
+                raise _Bad("/", "attribute 'robust' is true, but robust apex-height modes are not part of the format")
+            self.height_sets(f, n, m, steps, root["heights"])
         else:
             self.sets(f, n, m, steps, robust)
         if version >= DIGEST_VERSION:
             self.table = self.dataset(f, "/", DIGESTS, ("rows", 2), _STRING, register=False)
 
-    def system(self, f: Any) -> tuple[int, int]:
-        """Check ``/system``; the state and control dimensions n and m."""
-        g = self.group(f, "/", "system", "system")
-        self.members(g, "/system", self.array_names(("A", "B", "c")))
-        n, cols = self.array(g, "/system", "A", ("n", "n"))
+    def system(self, f: Any, where: str = "/", name: str = "system") -> tuple[int, int]:
+        """Check ``/system`` (or the system group *name* of *where*); the state and
+        control dimensions n and m."""
+        path = _join(where, name)
+        g = self.group(f, where, name, "system")
+        self.members(g, path, self.array_names(("A", "B", "c")))
+        n, cols = self.array(g, path, "A", ("n", "n"))
         if cols != n or n < 1:
-            raise _Bad("/system/A", f"shape {(n, cols)}, expected (n, n) with n >= 1")
-        m = self.array(g, "/system", "B", (n, "m"))[1]
+            raise _Bad(f"{path}/A", f"shape {(n, cols)}, expected (n, n) with n >= 1")
+        m = self.array(g, path, "B", (n, "m"))[1]
         if m < 1:
-            raise _Bad("/system/B", f"shape {(n, m)}, expected (n, m) with m >= 1")
-        self.array(g, "/system", "c", (n,))
+            raise _Bad(f"{path}/B", f"shape {(n, m)}, expected (n, m) with m >= 1")
+        self.array(g, path, "c", (n,))
         return n, m
+
+    def height_sets(self, f: Any, n: int, m: int, steps: int, count: int) -> None:
+        """``/sets`` of apex-height modes (U, D, step_seconds) and ``/heights``: one group
+        per mode, with its sets and its maps to the allowed next modes."""
+        g = self.group(f, "/", "sets", "sets")
+        dims = {"n": n, "m": m}
+        self.table_members(g, "/sets", _COURSE_SETS, dims, steps)
+        if count < 1:
+            raise _Bad("/", f"attribute 'heights' is {count}, expected at least 1")
+        heights = self.group(f, "/", "heights", "heights")
+        if self.groups["/heights"]["modes"] != count:
+            raise _Bad("/heights", f"attribute 'modes' is {self.groups['/heights']['modes']}, the root's heights is {count}")
+        self.numbered_members(heights, "/heights", "modes", count, lambda h: _stage_name(h, count))
+        for h in range(count):
+            name = _stage_name(h, count)
+            path = f"/heights/{name}"
+            mode = self.group(heights, "/heights", name, "height")
+            if not math.isfinite(self.groups[path]["height"]):
+                raise _Bad(path, "attribute 'height' is not finite")
+            self.table_members(mode, path, _HEIGHT, dims, steps, more=("f",))
+            maps = self.group(mode, path, "f", "maps")
+            names = self.members(maps, f"{path}/f", None)
+            allowed = sorted(int(name) for name in names if name.isdigit() and _stage_name(int(name), count) == name and int(name) < count)
+            if len(allowed) != len(names) or self.groups[f"{path}/f"]["count"] != len(names) or h not in allowed:
+                raise _Bad(f"{path}/f", f"members must be the allowed next modes (0 to {count - 1}, {h} among them), one per 'count'")
+            self.maps[f"{path}/f"] = tuple(allowed)
+            for h_next in allowed:
+                if self.system(maps, f"{path}/f", _stage_name(h_next, count)) != (n, m):
+                    raise _Bad(f"{path}/f/{h_next}", f"a system of another shape than /system's {(n, m)}")
 
     def sets(self, f: Any, n: int, m: int, steps: int, robust: bool) -> None:
         g = self.group(f, "/", "sets", "sets")
@@ -1314,7 +1398,7 @@ class _Checker:
 
     # -- the result --------------------------------------------------------------------
 
-    def build(self, where: str) -> ReachResult | CourseResult:
+    def build(self, where: str) -> AnyResult:
         root = self.groups["/"]
         arith = arithmetic(root["arithmetic"])
         self.at = "/"
@@ -1341,9 +1425,13 @@ class _Checker:
 
         A, B, c = (self.values(f"/system/{key}", arith) for key in ("A", "B", "c"))
         system = AffineSystem(A, B, c, arith)
-        sets = self.read_members("/sets", _sets_table(robust, self.course), arith)
+        sets = self.read_members("/sets", _COURSE_SETS if self.heights else _sets_table(robust, self.course), arith)
         if self.course:
             return self.build_course(scenario, arith, system, sets, robust)
+        if self.heights:
+            return self.build_heights(scenario, arith, sets["U"], sets["D"])
+        if scenario.heights is not None:
+            raise _Bad("/", "no attribute 'heights', but the stored scenario has apex-height modes")
         R = sets["C"] if robust else sets["R"]
         repeats = root["repeats"]
         reach = ReachSets(R, sets["P"], root["fixed_point"], None if repeats == NO_REPEAT else repeats, sets["step_seconds"], sets.get("E"))
@@ -1396,6 +1484,35 @@ class _Checker:
             else:
                 out[member.name] = [float(v) for v in self.values(where, arith)]
         return out
+
+    def build_heights(self, scenario: Any, arith: Arithmetic, controls: Polytope, domain: Polytope) -> HeightResult:
+        root = self.groups["/"]
+        count = root["heights"]
+        if scenario.heights is None or len(scenario.heights) != count:
+            raise _Bad("/", f"attribute 'heights' is {count}, but the stored scenario does not have {count} apex heights")
+        transitions = height_transitions(scenario.hopper)
+        modes, mode_sets = [], []
+        for h in range(count):
+            path = f"/heights/{_stage_name(h, count)}"
+            height = self.groups[path]["height"]
+            if height != float(scenario.heights[h]):
+                raise _Bad(path, f"attribute 'height' is {height}, but the stored scenario's apex height {h} is {scenario.heights[h]}")
+            allowed = self.maps[f"{path}/f"]
+            if allowed != transitions[h]:
+                raise _Bad(f"{path}/f", f"maps to modes {list(allowed)}, but the stored scenario allows {list(transitions[h])}")
+            systems = tuple(self.system_of(f"{path}/f/{_stage_name(j, count)}", arith) for j in allowed)
+            members = self.read_members(path, _HEIGHT, arith)
+            modes.append(HeightMode(height, members["G"], members["O"], allowed, systems))
+            mode_sets.append(ModeSets(members["R"], members["P"], members["W"]))
+        repeats = root["repeats"]
+        step_seconds = [float(v) for v in self.values("/sets/step_seconds", arith)]
+        sets = HeightSets(mode_sets, transitions, root["fixed_point"], None if repeats == NO_REPEAT else repeats, step_seconds)
+        problem = HeightProblem(controls, domain, tuple(modes))
+        return HeightResult(scenario, arith.name, problem, sets, root["max_steps"], root["seconds"], root["navreach_version"])
+
+    def system_of(self, path: str, arith: Arithmetic) -> AffineSystem:
+        A, B, c = (self.values(f"{path}/{key}", arith) for key in ("A", "B", "c"))
+        return AffineSystem(A, B, c, arith)
 
     def values(self, path: str, arith: Arithmetic) -> np.ndarray:
         """The checked values at *path* in *arith*'s number type (the ``_exact`` ones in

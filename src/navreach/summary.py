@@ -20,7 +20,7 @@ from html import escape
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from .result import CourseResult, ReachResult
+    from .result import CourseResult, HeightResult, ReachResult
     from .scenario import Scenario
     from .store import Verification
 
@@ -57,7 +57,7 @@ def scenario_summary(scenario: Scenario) -> dict[str, Any]:
 
     Keys: ``summary`` (``"scenario"``), ``summary_version``, ``file``, ``name``,
     ``description``, ``kind`` (``hopper`` or ``affine``), ``sets`` (``nominal``,
-    ``robust`` or ``course``), ``max_steps`` (K), ``state``, ``units``, ``controls``,
+    ``robust``, ``course`` or ``heights``), ``max_steps`` (K), ``state``, ``units``, ``controls``,
     ``start`` (or null), ``obstacles`` (a course's obstacle names in crossing order, or
     null), ``sha256`` and ``warnings`` (the one-line notices, also printed on stderr; see
     :func:`navreach.frame.scenario_warnings`).
@@ -67,6 +67,8 @@ def scenario_summary(scenario: Scenario) -> dict[str, Any]:
     course = scenario.course
     if course is not None:
         sets = "course"
+    elif scenario.heights is not None:
+        sets = "heights"
     elif scenario.disturbance is not None:
         sets = "robust"
     else:
@@ -90,7 +92,7 @@ def scenario_summary(scenario: Scenario) -> dict[str, Any]:
     }
 
 
-def stop_kind(result: ReachResult | CourseResult) -> str:
+def stop_kind(result: ReachResult | CourseResult | HeightResult) -> str:
     """Why the recursion stopped: ``empty`` (the last R_k is empty: every later one is),
     ``repeat`` (the last R_k repeats an earlier R_j; robust: C_K = C_{K-1}) or
     ``max-steps`` (K was reached without a fixed point)."""
@@ -104,7 +106,7 @@ def stop_kind(result: ReachResult | CourseResult) -> str:
     return "repeat"
 
 
-def result_summary(result: ReachResult | CourseResult, path: str | os.PathLike[str] | None = None) -> dict[str, Any]:
+def result_summary(result: ReachResult | CourseResult | HeightResult, path: str | os.PathLike[str] | None = None) -> dict[str, Any]:
     """The summary of a computed or read result (``navreach compute --json``, and the
     body of ``navreach info --json``).
 
@@ -114,17 +116,19 @@ def result_summary(result: ReachResult | CourseResult, path: str | os.PathLike[s
     ``max_steps`` (the K asked for), ``K`` (the last k computed), ``stop``
     (:func:`stop_kind`), ``repeats`` (the j with R_K = R_j, or null), ``seconds``,
     ``exact_retries``, ``navreach_version``, ``state``, ``units``, ``controls``, and
-    ``steps`` (one row per k, see :func:`_steps`) or, for a course, ``stages``.
+    ``steps`` (one row per k, see :func:`_steps`) or, for a course, ``stages`` or, for
+    apex-height modes, ``heights``.
     """
     sc = result.scenario
     course = _is_course(result)
+    heights = _is_heights(result)
     data: dict[str, Any] = {
         "summary": "result",
         "summary_version": SUMMARY_VERSION,
         "file": None if path is None else os.fspath(path),
         "scenario": {"name": sc.name, "kind": sc.kind, "source": sc.source, "sha256": sc.sha256, "description": sc.description},
         "arithmetic": result.arithmetic,
-        "sets": "course" if course else "robust" if result.robust else "nominal",
+        "sets": "course" if course else "heights" if heights else "robust" if result.robust else "nominal",
         "max_steps": result.max_steps,
         "K": result.sets.K,
         "stop": stop_kind(result),
@@ -138,6 +142,8 @@ def result_summary(result: ReachResult | CourseResult, path: str | os.PathLike[s
     }
     if course:
         data["stages"] = [_stage(stage) for stage in result.stages]  # type: ignore[union-attr]
+    elif heights:
+        data["heights"] = [_height(mode, result.heights) for mode in result.modes]  # type: ignore[union-attr]
     else:
         targets = result.targets if result.robust else None  # type: ignore[union-attr]
         data["steps"] = _steps(result.R, result.P, targets)  # type: ignore[union-attr]
@@ -186,6 +192,21 @@ def _stage(stage: Any) -> dict[str, Any]:
         "deadlock_pieces": len(stage.deadlock),
         "steps": _steps(stage.R, stage.P, None),
     }
+
+
+def _height(mode: Any, heights: tuple[float, ...]) -> dict[str, Any]:
+    return {
+        "index": mode.index,
+        "height": float(mode.height),
+        "next_heights": [float(heights[j]) for j in mode.transitions],
+        "won_measure": float(mode.won.volume()),
+        "steps": _steps(mode.R, mode.P, None),
+    }
+
+
+def _is_heights(result: Any) -> bool:
+    """Whether *result* is a HeightResult (by its modes)."""
+    return hasattr(result, "modes")
 
 
 def _is_course(result: Any) -> bool:
