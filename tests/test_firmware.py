@@ -660,7 +660,14 @@ def test_a_literal_beyond_the_precision_is_refused() -> None:
 # Obstacle courses: navreach_course_control(stage, q, u, steps, next_stage)
 
 #: The bundled obstacle courses; the three-stage one has the issue's budgets.
-COURSES = [p.stem for p in sorted((Path(__file__).resolve().parent.parent / "scenarios").glob("*.yaml")) if load_scenario(p).course is not None]
+#: The bundled courses but scan-course (the course navreach terrain finds in the bundled
+#: scan): export-firmware refuses it in one line, as its tables exceed the 8-bit row counts
+#: of a cell ("a cell tests more than 255 rows, or K is above 253").
+COURSES = [
+    p.stem
+    for p in sorted((Path(__file__).resolve().parent.parent / "scenarios").glob("*.yaml"))
+    if load_scenario(p).course is not None and p.stem != "scan-course"
+]
 COURSE_BUDGET_BYTES, COURSE_BUDGET_US = 128 * 1024, 50.0
 #: States per stage of a course export checked against the sets.
 N_COURSE_RANDOM, N_COURSE_NEAR = 3000, 2000
