@@ -1086,7 +1086,7 @@ def plot_sweep(
     title: str | None = typer.Option(None, "--title", metavar="T", help="The figure's title. Default: the measure, the table and how many scenarios are feasible."),
     xlabel: str | None = typer.Option(None, "--xlabel", metavar="T", help="The label across. Default: the --x key."),
     ylabel: str | None = typer.Option(None, "--ylabel", metavar="T", help="The label up. Default: the --y key (the measure for a line)."),
-    where: list[str] | None = typer.Option(None, "--where", metavar="KEY=VALUE", help="Keep the rows where another axis has this value (repeatable), for a study of more axes."),
+    where: list[str] | None = typer.Option(None, "--where", metavar="CUT", help="KEY=VALUE: keep the rows where the axis KEY has this VALUE (repeatable), for a study of more axes."),
 ) -> None:
     """Draw a measure of a study over one or two of its axes, with the feasibility contour."""
     target = output if output is not None else Path(f"{table.stem}-{measure}.png")
