@@ -20,7 +20,7 @@ README = Path(__file__).resolve().parent.parent / "README.md"
 
 #: A metavar of words: upper-case names, file patterns and alternatives (``FILE|-``,
 #: ``X,XDOT``, ``RUN.gif|RUN.mp4``, ``SX,SXDOT|W``).
-WORDS = re.compile(r"^[A-Z][A-Z0-9_]*(\.[a-z0-9]+)?([,|=]([A-Z][A-Z0-9_]*(\.[a-z0-9]+)?|-))*$")
+WORDS = re.compile(r"^[A-Z][A-Z0-9_]*(\.[a-z0-9]+)?([,|]([A-Z][A-Z0-9_]*(\.[a-z0-9]+)?|-))*$")
 
 
 def invoke(*args: Any, **kwargs: Any) -> Result:
