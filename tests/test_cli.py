@@ -1366,7 +1366,7 @@ def test_commands_not_yet_for_heights_refuse_them(tmp_path: Path, heights_files:
 def test_run_refuses_height_modes(tmp_path: Path, heights_files: tuple[Path, Path]) -> None:
     scenario, _ = heights_files
     assert_error(invoke("run", scenario, "-o", tmp_path / "out"), f"{scenario}: navreach run is not yet supported for apex-height modes")
-    assert h5_files(tmp_path / "out") == []
+    assert not (tmp_path / "out").exists()  # nothing written, so no folder made either
 
 
 @pytest.mark.parametrize(

@@ -84,7 +84,7 @@ def test_compute_json_matches_the_file_written(files: dict[str, Path], tmp_path:
     assert [row["R_measure"] for row in data["steps"]] == [float(R.volume()) for R in result.R]
     assert [row["P_pieces"] for row in data["steps"]] == [len(P) for P in result.P]
     assert data["scenario"]["sha256"] == result.scenario.sha256 and data["arithmetic"] == "float"
-    assert set(data) == documented("`compute --json`") - {"stages"}
+    assert set(data) == documented("`compute --json`") - {"stages", "heights"}
     assert set(data["steps"][0]) == {"k", "R_pieces", "R_measure", "P_pieces", "P_measure", "P_vertices"}
 
 
@@ -101,7 +101,7 @@ def test_info_json(files: dict[str, Path], tmp_path: Path) -> None:
     assert data["summary"] == "info" and data["file"] == str(target)
     verified = data["verified"]
     assert verified["digest"] is not None and len(verified["digest"]) == 64 and verified["groups"] > 1 and verified["datasets"] > 1
-    assert set(data) == documented("`compute --json`") - {"stages"} | documented("`info --json`")
+    assert set(data) == documented("`compute --json`") - {"stages", "heights"} | documented("`info --json`")
     (computed,) = objects(invoke("compute", "--json", files["tiny"], "-o", tmp_path / "again.h5"))
     assert data["steps"] == computed["steps"]  # the same summary, read back
 
@@ -118,7 +118,18 @@ def test_a_course_summary_has_stages(tmp_path: Path) -> None:
     assert data["sets"] == "course" and "steps" not in data
     assert [s["name"] for s in data["stages"]] == ["gap", "hurdle"]
     assert set(data["stages"][0]) == {"index", "name", "direction", "leap_measure", "avoid_measure", "deadlock_measure", "deadlock_pieces", "steps"}
-    assert set(data) == documented("`compute --json`") - {"steps"}
+    assert set(data) == documented("`compute --json`") - {"steps", "heights"}
+
+
+def test_a_heights_summary_has_heights(tmp_path: Path) -> None:
+    (data,) = objects(invoke("compute", "--json", SCENARIOS / "hurdle-high.yaml", "--max-steps", "2", "-o", tmp_path / "h.h5"))
+    assert data["sets"] == "heights" and "steps" not in data and "stages" not in data
+    assert [(h["index"], h["height"], h["next_heights"]) for h in data["heights"]] == [(0, 0.65, [0.65, 0.85]), (1, 0.85, [0.65, 0.85])]
+    assert set(data["heights"][0]) == {"index", "height", "next_heights", "won_measure", "steps"}
+    assert [row["k"] for row in data["heights"][1]["steps"]] == [0, 1, 2]
+    assert set(data) == documented("`compute --json`") - {"steps", "stages"}
+    (checked,) = objects(invoke("validate", "--json", SCENARIOS / "hurdle-high.yaml"))
+    assert checked["sets"] == "heights"
 
 
 def test_compute_json_refuses_stdout_as_the_result(files: dict[str, Path]) -> None:
