@@ -41,6 +41,9 @@ run: $(STAMP)
 	$(BIN)/navreach simulate $(OUT)/course-gap-hurdle.h5 --start=-0.4,0.6
 	$(BIN)/navreach simulate $(OUT)/course-gap-hurdle.h5 --start=-0.4,0.6 --policy max-accel
 	$(BIN)/navreach query $(OUT)/gap.h5 -- -0.5 0.3
+	$(BIN)/navreach query $(OUT)/hurdle-high.h5 --height 0.65 -- -0.5 0.3
+	$(BIN)/navreach terrain scenarios/scan-course.csv --hopper scenarios/gap.yaml -o $(OUT)/scan-course-found.yaml --plot $(OUT)/scan-course-found.png
+	$(BIN)/navreach simulate $(OUT)/scan-course.h5 --start=-0.5,0.3
 	$(BIN)/navreach simulate $(OUT)/reversal.h5 --start 0.6,0.2
 	$(BIN)/navreach simulate $(OUT)/reversal.h5 --start 0.6,0.2 --policy max-accel
 	$(BIN)/navreach plot $(OUT)/reversal.h5 -o $(OUT)/reversal.png
