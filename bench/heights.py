@@ -6,6 +6,11 @@ hurdle can be leapt), any change of height allowed: m^2 maps, so a step of the r
 takes m^2 pre-images.  Goal: the cost per step grows at most like m^2, i.e. the last
 column (per-step time over m^2 times that of m = 1) stays at or below 1.  CPU-time
 medians, since the machine is shared.
+
+Every row stops at the same K (``--max-steps``, default 4), so that the rows compare the
+same steps: the sets fragment as m grows (the pooled pre-images of different heights cut
+each set into many pieces), and the full K = 20 recursion takes minutes at m = 3 and far
+longer at m = 5 (measured: m = 3 at K = 6 takes 7.6 s, m = 5 at K = 4 takes 3.4 s).
 """
 
 from __future__ import annotations
@@ -49,6 +54,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3, help="float runs per row (median)")
     parser.add_argument("--exact", action="store_true", help="also time exact mode (one run per row)")
+    parser.add_argument("--max-steps", type=int, default=4, help="K of every row (the same for all, see above)")
     args = parser.parse_args(argv)
     print("\napex-height modes on the high hurdle: m heights, m^2 maps (CPU medians)")
     cols = f"{'m':>3}{'K':>4}{'pieces R':>10}{'float':>12}{'per step':>12}{'exact':>10}{'won area (lowest)':>19}{'per step / (m^2 x m=1)':>25}"
@@ -56,7 +62,7 @@ def main(argv: list[str] | None = None) -> int:
     print("-" * len(cols))
     base = None
     for m, heights in HEIGHTS.items():
-        scenario = scenario_with(heights)
+        scenario = scenario_with(heights).with_max_steps(args.max_steps)
         t_float, res = _cpu(lambda s=scenario: navreach.compute_reach(s, "float"), args.repeat)
         t_exact = _cpu(lambda s=scenario: navreach.compute_reach(s, "exact"), 1)[0] if args.exact else None
         K = res.sets.K
