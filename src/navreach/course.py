@@ -172,8 +172,9 @@ def _free_space(problem: CourseProblem, s: int) -> list[Polytope]:
     return merge_pieces(subtract([problem.domain], list(stage.avoid.pieces) + list(stage.goal.pieces)))
 
 
-def _repeat(history: Sequence[Sequence[Union]], new: Sequence[Union]) -> int | None:
-    """The first j >= 1 with ``history[s][j] = new[s]`` as sets for every stage s.
+def first_repeat(history: Sequence[Sequence[Union]], new: Sequence[Union]) -> int | None:
+    """The first j >= 1 with ``history[s][j] = new[s]`` as sets for every s (every stage
+    of a course, every mode of apex-height modes).
 
     A cheap volume screen first, as in :mod:`navreach.reach`.
     """
@@ -214,7 +215,7 @@ def _last_stage_alone(R: list[Union], P: list[Union]) -> ReachSets:
     for k in range(1, len(R)):
         if R[k].is_empty():
             return ReachSets(R[: k + 1], P[: k + 1], True, None, [0.0] * (k + 1))
-        j = _repeat([R[:k]], [R[k]])
+        j = first_repeat([R[:k]], [R[k]])
         if j is not None:
             return ReachSets(R[: k + 1], P[: k + 1], True, j, [0.0] * (k + 1))
     return ReachSets(list(R), list(P), False, None, [0.0] * len(R))
@@ -283,7 +284,7 @@ def course_sets(
         if all(Rk.is_empty() for Rk in new):
             fixed = True
         else:
-            repeats = _repeat(R, new)
+            repeats = first_repeat(R, new)
             fixed = repeats is not None
         for s in range(count):
             P[s].append(_partition(new[s], R[s]))

@@ -31,7 +31,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
-from . import tolerances
+from .course import first_repeat
 from .geometry import Arithmetic, Polytope, Union, disjoint_union, exact_retries, intersect_unions, merge_pieces, preimage, subtract
 from .problem import HeightMode, HeightProblem
 
@@ -134,19 +134,6 @@ def mode_free_space(domain: Polytope, mode: HeightMode) -> list[Polytope]:
     return merge_pieces(subtract([domain], list(mode.obstacle.pieces) + list(mode.goal.pieces)))
 
 
-def _repeat(history: Sequence[Sequence[Union]], new: Sequence[Union]) -> int | None:
-    """The first j >= 1 with ``history[h][j] = new[h]`` as sets for every mode h (a cheap
-    volume screen first, as in :mod:`navreach.reach`)."""
-    volumes = [u.volume() for u in new]
-    for j in range(1, len(history[0])):
-        olds = [R[j] for R in history]
-        if any(abs(old.volume() - v) > tolerances.VOLUME_SCREEN_TOL * (1.0 + v) for old, v in zip(olds, volumes)):
-            continue
-        if all(old.same_set(u) for old, u in zip(olds, new)):
-            return j
-    return None
-
-
 def _pre_of_mode(problem: HeightProblem, h: int, previous: Sequence[Union]) -> list[Polytope]:
     """Interior-disjoint pieces of ``U_{h'} Pre_{h,h'}(R^{h'}_{k-1}, U) n D``, merged.
 
@@ -225,7 +212,7 @@ def height_sets(
         if all(Rk.is_empty() for Rk in new):
             fixed = True
         else:
-            repeats = _repeat(R, new)
+            repeats = first_repeat(R, new)
             fixed = repeats is not None
         for h in range(count):
             R[h].append(new[h])
