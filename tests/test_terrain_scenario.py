@@ -263,6 +263,26 @@ def test_a_scenario_from_a_scan_is_stored_resolved_and_reads_back_without_the_sc
     assert stored.scenario.hopper == scenario.hopper
 
 
+def test_a_resolved_scenario_records_the_sha256_of_its_original_text_and_of_its_scan(tmp_path: Path) -> None:
+    import hashlib
+
+    scan = _scan(tmp_path / "gap scan.csv")
+    text = _auto("gap").replace(
+        "terrain: [[-1.5, 0.0], [1.0, 0.0], [1.0, -0.6], [1.3, -0.6], [1.3, 0.0], [2.5, 0.0]]",
+        "terrain: {points: gap scan.csv}",
+    )
+    path = tmp_path / "gap-scan.yaml"
+    path.write_text(text, encoding="utf-8")
+    scenario = load_scenario(path)
+    header = [line for line in scenario.text.splitlines() if line.startswith("#")]
+    assert f"# original scenario text SHA-256 {hashlib.sha256(text.encode()).hexdigest()}" in header
+    assert f'# scan "gap scan.csv" SHA-256 {hashlib.sha256(scan.read_bytes()).hexdigest()}' in header
+    # Another scan gives another record, and so another resolved text and SHA-256.
+    scan.write_bytes(scan.read_bytes() + b"\n")
+    again = load_scenario(path)
+    assert again.sha256 != scenario.sha256 and again.hopper == scenario.hopper
+
+
 @pytest.mark.parametrize(
     ("option", "value", "fragment"),
     [

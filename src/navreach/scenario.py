@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import json
 import os
 import re
 import stat
@@ -514,7 +515,7 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
     given = reader.section(top, "", layout.keys)
     fields = layout.fields(reader, given)
     if reader.from_terrain:
-        text = _resolved_text(top, fields["hopper"], source)
+        text = _resolved_text(top, fields["hopper"], source, text, reader.scans)
     default_name = "scenario" if source == "<string>" else Path(source).stem
     return Scenario(
         name=default_name if given["name"] is None else given["name"],
@@ -716,8 +717,10 @@ class _Reader:
         self.source = source
         self.warnings: list[str] = []
         self.dims: dict[str, int] = {}
-        # Whether the scenario reads a scan or detects its obstacles (see _resolved_text).
+        # Whether the scenario reads a scan or detects its obstacles (see _resolved_text),
+        # and the scans it read: (the file as named in the scenario, SHA-256 of its bytes).
         self.from_terrain = False
+        self.scans: list[tuple[str, str]] = []
 
     def error(self, key: str, problem: str) -> ScenarioError:
         return ScenarioError(self.source, key, problem)
@@ -1496,9 +1499,12 @@ def _scan_terrain(r: _Reader, value: dict[Any, Any], key: str) -> Profile:
         rule[field_name] = number
     base = Path(r.source).parent if r.source != "<string>" else Path()
     try:
-        return scan_profile(base / name, ScanRule(**rule))
+        profile = scan_profile(base / name, ScanRule(**rule))
     except TerrainError as exc:
         raise r.error(f"{key}.points", str(exc)) from None
+    if profile.sha256 is not None:
+        r.scans.append((name, profile.sha256))
+    return profile
 
 
 def _auto_obstacles(r: _Reader, given: dict[str, Any], terrain: Any, profile: Profile | None) -> tuple[Obstacle, ...]:
@@ -1617,9 +1623,19 @@ def load_terrain(path: str | os.PathLike[str]) -> tuple[tuple[tuple[float, float
     return _terrain(reader, top["terrain"], "terrain")
 
 
-def _resolved_text(top: dict[Any, Any], model: HopperModel, source: str) -> str:
+def _comment_safe(name: str) -> str:
+    """*name* as one line of a YAML comment: JSON-quoted, so that no newline or control
+    character of a file name can end the comment and add keys to the resolved text."""
+    return json.dumps(name)
+
+
+def _resolved_text(top: dict[Any, Any], model: HopperModel, source: str, original: str, scans: list[tuple[str, str]]) -> str:
     """The scenario *top* with its terrain as the profile's polyline and its obstacles as
-    found: the same scenario, computable without the scan and without detection."""
+    found: the same scenario, computable without the scan and without detection.
+
+    Its header comments record the provenance: the SHA-256 of the *original* text and of
+    each scan's bytes, so that a result says which file and which scan it was made from
+    even though its own SHA-256 is that of the resolved text."""
     data = dict(top)
     data["terrain"] = [list(point) for point in (model.terrain or ())]
     task = {name: value for name, value in top["task"].items() if name not in ("obstacles", "direction", "terrain_threshold", "ground_run")}
@@ -1634,4 +1650,7 @@ def _resolved_text(top: dict[Any, Any], model: HopperModel, source: str) -> str:
         task["obstacle"] = [[list(seg.start), list(seg.end)] for seg in ob.segments]
     data["task"] = task
     header = f"# {Path(source).name}, resolved by navreach: the terrain's height profile and the obstacles found in it.\n"
+    header += f"# original scenario text SHA-256 {hashlib.sha256(original.encode('utf-8', 'surrogatepass')).hexdigest()}\n"
+    for name, digest in scans:
+        header += f"# scan {_comment_safe(name)} SHA-256 {digest}\n"
     return header + yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=100)

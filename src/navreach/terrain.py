@@ -67,6 +67,8 @@ Segments
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import io
 import math
 import os
@@ -183,6 +185,9 @@ class Profile:
         The measured points ``(n, 2)`` it was made from, or None for a given polyline.
     rule
         The `ScanRule` it was made by, or None for a given polyline.
+    sha256
+        The SHA-256 of the scan file's bytes as read, or None for a given polyline: the
+        provenance a resolved scenario records (see `navreach.scenario`).
     """
 
     x: np.ndarray
@@ -190,6 +195,7 @@ class Profile:
     source: str
     points: np.ndarray | None = None
     rule: ScanRule | None = None
+    sha256: str | None = None
 
     @property
     def extent(self) -> tuple[float, float]:
@@ -347,6 +353,11 @@ def read_scan(path: str | os.PathLike[str]) -> np.ndarray:
     TerrainError
         One line naming the file (and the line) and what is wrong.
     """
+    return _read_scan(path)[0]
+
+
+def _read_scan(path: str | os.PathLike[str]) -> tuple[np.ndarray, str]:
+    """`read_scan`'s points and the SHA-256 of the bytes they were read from."""
     label = str(path)
     try:
         mode = os.stat(path).st_mode
@@ -372,7 +383,7 @@ def read_scan(path: str | os.PathLike[str]) -> np.ndarray:
         raise TerrainError(f"{label}: fewer than two points ({len(points)}): a profile needs at least two")
     if header[0] == "y":
         points = points[:, ::-1].copy()
-    return points
+    return points, hashlib.sha256(data).hexdigest()
 
 
 def _parse_rows(label: str, body: str) -> np.ndarray:
@@ -796,5 +807,7 @@ def _named(features: list[Feature]) -> list[Feature]:
 
 
 def scan_profile(path: str | os.PathLike[str], rule: ScanRule = ScanRule()) -> Profile:
-    """`read_scan` then `profile_from_points`, the profile named after the file."""
-    return profile_from_points(read_scan(path), rule, source=str(Path(path)))
+    """`read_scan` then `profile_from_points`, the profile named after the file and
+    carrying the SHA-256 of the bytes read."""
+    points, digest = _read_scan(path)
+    return dataclasses.replace(profile_from_points(points, rule, source=str(Path(path))), sha256=digest)
