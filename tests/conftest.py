@@ -142,3 +142,39 @@ def sweep_small_rows(tmp_path_factory: pytest.TempPathFactory) -> list[dict]:
     (folder / "study.yaml").write_text(yaml.safe_dump(SWEEP_SMALL, sort_keys=False), encoding="utf-8")
     run_sweep(folder / "study.yaml", folder / "small.parquet", workers=2)
     return read_sweep_table(folder / "small.parquet")[1]
+
+
+# --------------------------------------------------------------------------------------
+# Apex-height modes (HeightResult): the bundled high hurdle, computed once.
+
+from navreach.result import HeightResult  # noqa: E402
+
+#: Steps of the high hurdle computed for the tests: its documented start needs 4.
+HURDLE_HIGH_STEPS = 5
+
+
+@functools.cache
+def cached_heights(text: str, mode: str = "float", max_steps: int | None = None) -> HeightResult:
+    """The ``HeightResult`` of the apex-height scenario *text*, computed once."""
+    from navreach.result import compute_heights
+
+    return compute_heights(parse_scenario(text), mode, max_steps)
+
+
+@pytest.fixture(scope="session")
+def hurdle_high() -> HeightResult:
+    """``scenarios/hurdle-high.yaml`` up to K = 5 (float): its start takes 4 strides, rising
+    from 0.65 m to 0.85 m for the leap."""
+    from texts import bundled
+
+    return cached_heights(bundled("hurdle-high"), "float", HURDLE_HIGH_STEPS)
+
+
+@pytest.fixture(scope="session")
+def hurdle_high_h5(hurdle_high: HeightResult, tmp_path_factory: pytest.TempPathFactory):
+    """:func:`hurdle_high` written to a result file (``hurdle-high.h5``)."""
+    from navreach.store import write_result
+
+    path = tmp_path_factory.mktemp("hurdle-high") / "hurdle-high.h5"
+    write_result(hurdle_high, path)
+    return path

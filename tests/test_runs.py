@@ -39,6 +39,7 @@ V1_KEYS = ["policy", "start", "apex_states", "controls", "outcome", "strides"]
 #: The keys of a run file of format 2, in order.
 V2_KEYS = ["format", *V1_KEYS, "scenario", "scenario_sha256", "noise", "noise_mode", "seed", "trial"]
 V3_KEYS = [*V2_KEYS, "stages", "hit"]
+V4_KEYS = [*V3_KEYS, "heights"]
 
 
 GOOD_RUN = {"policy": "navreach", "start": [0.0, 0.5], "apex_states": [[0.0, 0.5], [0.5, 0.5]], "controls": [0.0], "outcome": "max-strides", "strides": 1}
@@ -89,9 +90,9 @@ def test_write_run_records_the_scenario_the_noise_and_the_seed(tmp_path: Path, g
     path = tmp_path / "run.json"
     write_run(run, path)
     data = json.loads(path.read_text(encoding="utf-8"))
-    assert list(data) == V3_KEYS and data == run.to_json()
-    assert data["stages"] == [0] * len(data["apex_states"]) and data["hit"] is None
-    assert data["format"] == RUN_FORMAT == 3 and data["policy"] == "navreach" and data["start"] == list(GAP_START)
+    assert list(data) == V4_KEYS and data == run.to_json()
+    assert data["stages"] == [0] * len(data["apex_states"]) and data["hit"] is None and data["heights"] is None
+    assert data["format"] == RUN_FORMAT == 4 and data["policy"] == "navreach" and data["start"] == list(GAP_START)
     assert data["strides"] == len(data["controls"]) == len(data["apex_states"]) - 1
     assert data["scenario"] == "gap" and data["scenario_sha256"] == gap.scenario.sha256
     assert data["noise"] == [0.002, 0.001] and data["noise_mode"] == "uniform" and data["seed"] == 4 and data["trial"] is None
@@ -116,8 +117,8 @@ def test_write_summary(tmp_path: Path, gap: ReachResult) -> None:
     path = tmp_path / "trials.json"
     write_summary(s, path)
     data = json.loads(path.read_text(encoding="utf-8"))
-    assert data == s.to_json() and data["format"] == SUMMARY_FORMAT == 3
-    assert data["start_stage"] == 0 and data["hits"] == {}
+    assert data == s.to_json() and data["format"] == SUMMARY_FORMAT == 4
+    assert data["start_stage"] == 0 and data["hits"] == {} and data["start_height"] is None
     assert data["scenario"] == "gap" and data["scenario_sha256"] == gap.scenario.sha256
     assert [p.name for p in tmp_path.iterdir()] == ["trials.json"]
     with pytest.raises(NavreachError, match="trials.json is a file, not a folder"):
@@ -180,9 +181,9 @@ def test_a_format_1_run_file_still_reads() -> None:
     assert (run.scenario, run.scenario_sha256, run.noise, run.noise_mode, run.seed, run.trial) == (None,) * 6
     noisy = read_run(FIXTURES / "run-v1-gap-robust-nominal-noise.json")
     assert noisy.noise == (0.01, 0.01) and noisy.seed == 2 and noisy.noise_mode is None and noisy.outcome == "lost"
-    # Written again, an old run becomes format 3 with what it does not know left null.
+    # Written again, an old run becomes format 4 with what it does not know left null.
     again = run.to_json()
-    assert list(again) == V3_KEYS and again["format"] == 3 and again["scenario_sha256"] is None
+    assert list(again) == V4_KEYS and again["format"] == 4 and again["scenario_sha256"] is None and again["heights"] is None
     assert {key: again[key] for key in V1_KEYS} == data
     assert again["stages"] == [0] * 6 and again["hit"] is None
 
@@ -197,6 +198,19 @@ def test_a_format_2_run_file_still_reads_as_a_run_of_stage_0() -> None:
     assert {key: again[key] for key in V2_KEYS if key != "format"} == {key: data[key] for key in V2_KEYS if key != "format"}
     # Stages and hit are format 3's: a format-2 file that has them is read without them.
     assert parse_run({**data, "stages": [1] * 7}).stages == [0] * 7
+
+
+def test_a_format_3_run_file_still_reads_as_a_run_of_one_apex_height() -> None:
+    path = FIXTURES / "run-v3-course-gap-hurdle-max-accel.json"
+    data = json.loads(path.read_text(encoding="utf-8"))
+    assert list(data) == V3_KEYS and data["format"] == 3  # the fixture is an old file
+    run = read_run(path)
+    assert run.stages == [0, 0, 0, 0, 1] and run.hit == "hurdle" and run.heights is None
+    again = run.to_json()
+    assert {key: again[key] for key in V3_KEYS if key != "format"} == {key: data[key] for key in V3_KEYS if key != "format"}
+    assert again["format"] == 4 and again["heights"] is None
+    # Heights are format 4's: a format-3 file that has them is read without them.
+    assert parse_run({**data, "heights": [0.65] * 5}).heights is None
 
 
 @pytest.mark.parametrize(
@@ -249,7 +263,7 @@ def test_bad_stages_of_a_format_3_run_are_one_line_errors(tmp_path: Path, edit: 
         ({**GOOD_RUN, "scenario_sha256": "abc"}, "'scenario_sha256' must be 64 lowercase hexadecimal digits"),
         ({**GOOD_RUN, "format": 0}, "'format' must be an integer >= 1; got 0"),
         ({**GOOD_RUN, "format": "2"}, "'format' must be an integer >= 1; got '2'"),
-        ({**GOOD_RUN, "format": 4}, "run format 4 is newer than this navreach reads (up to 3)"),
+        ({**GOOD_RUN, "format": 5}, "run format 5 is newer than this navreach reads (up to 4)"),
         ({**GOOD_RUN, "format": 10**4000}, "run format 100000000000000000...0000000000000000000 is newer"),
     ],
 )

@@ -601,9 +601,9 @@ def test_trial_summary(gap_robust: dict) -> None:
     data = s.to_json()
     assert list(data) == [
         *("format", "trials", "policy", "sets", "start", "steps", "noise", "noise_mode", "seed", "outcomes", "success_rate", "strides"),
-        *("worst_margin", "scenario", "scenario_sha256", "start_stage", "hits"),
+        *("worst_margin", "scenario", "scenario_sha256", "start_stage", "hits", "start_height"),
     ]
-    assert data["format"] == 3 and data["scenario"] == "gap-robust" and data["scenario_sha256"] == r.scenario.sha256
+    assert data["format"] == 4 and data["start_height"] is None and data["scenario"] == "gap-robust" and data["scenario_sha256"] == r.scenario.sha256
     assert data["sets"] == "nominal" and data["noise"] == "W" and data["noise_mode"] == "uniform" and data["seed"] == 5
     assert data["start"] == [-0.5, 0.3] and data["steps"] == r.sets.K + 10 and data["policy"] == "navreach"
     assert data["strides"] == {"min": 5, "median": 5.0, "max": 5, "histogram": [[5, s.counts["goal"]]]}

@@ -828,7 +828,8 @@ def _state_numbers(tokens: list[str], names) -> list[float]:
 def simulate(
     result_file: Path = typer.Argument(..., metavar="RESULT", help="A result file (.h5) written by navreach compute."),
     start: str | None = typer.Option(
-        None, "--start", metavar="X,XDOT", help="The start apex state, comma-separated (X,XDOT for the hopper). Default: the scenario's start."
+        None, "--start", metavar="X,XDOT|X,XDOT,HEIGHT",
+        help="The start apex state, comma-separated (X,XDOT for the hopper; with apex-height modes also its apex height, else start.height, else the lowest). Default: the scenario's start.",
     ),
     policy: Policy = typer.Option(Policy.NAVREACH, "--policy", help="How u is chosen each stride."),
     steps: int | None = typer.Option(None, "--steps", metavar="N", min=0, max=MAX_STRIDES, help="The most strides to take. Default: K + 10."),
@@ -850,7 +851,8 @@ def simulate(
 ) -> None:
     """Run the closed loop apex to apex from a start state, one line per stride.
 
-    An obstacle course is run stage by stage, to the end of the course.
+    An obstacle course is run stage by stage, to the end of the course; with apex-height
+    modes each stride also picks the next apex height.
     With --trials N: N runs under the same noise, each with its own seeded stream, and a summary instead of the strides.
     """
     from .runs import write_run, write_summary
@@ -864,14 +866,31 @@ def simulate(
         refuse_inputs_as_outputs([output] if output is not None else [], [result_file])
         if output is not None:
             check_output_folder(output)
-        result = _read_no_heights(result_file, "simulate")
+        from .store import read_result
+
+        result = read_result(result_file)
         course = isinstance(result.problem, CourseProblem)
         count = len(result.problem.stages) if isinstance(result.problem, CourseProblem) else 1
         if stage is not None and not 0 <= stage < count:
             kind = f"a course of {count} obstacles has stages 0 to {count - 1}" if count > 1 else "a one-obstacle result has the one stage 0"
             raise typer.BadParameter(f"stage {stage} is out of range: {kind}", param_hint="--stage")
         names = result.scenario.state_names
-        if start is not None:
+        height: float | None = None
+        if start is not None and _is_heights(result):
+            count = len(start.split(","))
+            if count not in (len(names), len(names) + 1):
+                wanted = ",".join(names)
+                raise QueryError(f"--start needs {len(names)} or {len(names) + 1} comma-separated numbers ({wanted}[,height]); got {count}: {start}")
+            q = _numbers(start, "--start", [*names, "height"][:count])
+            if count > len(names):
+                height = q.pop()
+                from .heightcontrol import height_index
+
+                try:
+                    height_index(result, height)  # type: ignore[arg-type]  # a HeightResult here
+                except QueryError as exc:
+                    raise QueryError(f"{result_file}: --start: {exc}") from None
+        elif start is not None:
             q = _numbers(start, "--start", names)
         elif result.scenario.start is not None:
             q = list(result.scenario.start)
@@ -879,13 +898,13 @@ def simulate(
             raise QueryError(f"scenario {result.scenario.name!r} has no start key: give --start {','.join(n.upper() for n in names)}")
         amplitude = _noise_option(noise, names)
         if trials is not None:
-            summary = _trials_with_progress(result, q, policy.value, trials, steps, amplitude, seed, noise_mode.value, stage)
+            summary = _trials_with_progress(result, q, policy.value, trials, steps, amplitude, seed, noise_mode.value, stage, height)
             if output is not None:
                 write_summary(summary, output)  # before any output, so that a failure prints one line only
             for line in _summary_lines(summary, names):
                 report.print(line, markup=False)
             return
-        run = run_closed_loop(result, q, policy.value, steps, amplitude, seed, noise_mode=noise_mode.value, stage=stage)
+        run = run_closed_loop(result, q, policy.value, steps, amplitude, seed, noise_mode=noise_mode.value, stage=stage, height=height)
         if output is not None:
             write_run(run, output)  # before any output, so that a failure prints one line only
         for record in run.records:
@@ -910,16 +929,18 @@ def _noise_option(text: str | None, names):
     return _numbers(text, "--noise", names)
 
 
-def _trials_with_progress(result, q, policy: str, trials: int, steps, noise, seed: int, noise_mode: str, stage: int | None = None):
+def _trials_with_progress(result, q, policy: str, trials: int, steps, noise, seed: int, noise_mode: str, stage: int | None = None, height: float | None = None):
     from .simulate import simulate_trials
 
     if not err.is_terminal:
-        return simulate_trials(result, q, policy, trials, steps, noise, seed, noise_mode, stage=stage)
+        return simulate_trials(result, q, policy, trials, steps, noise, seed, noise_mode, stage=stage, height=height)
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     with Progress(TextColumn("trials"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=err, transient=True) as bar:
         task = bar.add_task("trials", total=trials)
-        return simulate_trials(result, q, policy, trials, steps, noise, seed, noise_mode, on_trial=lambda i, run: bar.update(task, completed=i + 1), stage=stage)
+        return simulate_trials(
+            result, q, policy, trials, steps, noise, seed, noise_mode, on_trial=lambda i, run: bar.update(task, completed=i + 1), stage=stage, height=height
+        )
 
 
 def _summary_lines(summary, names) -> list[str]:
@@ -941,6 +962,8 @@ def _summary_lines(summary, names) -> list[str]:
         strides = "- (no trial reached G)"
     margin = "-" if summary.worst_margin is None else f"{summary.worst_margin:.6g}"
     stage = f" (stage {summary.start_stage})" if summary.start_stage else ""
+    if summary.start_height is not None:
+        stage += f" at apex height {summary.start_height:g} m"
     lines = [
         f"trials: {summary.trials} from {start}{stage}, policy {summary.policy}, {summary.sets} sets, at most {summary.steps} strides",
         f"noise: {noise}, seed {summary.seed}",
@@ -972,6 +995,8 @@ def _stride_line(stride, names, course: bool = False) -> str:
     state = " ".join(f"{name}={value:.4f}" for name, value in zip(names, stride.state))
     if course:
         state = f"stage={stride.stage} {state}"
+    if stride.height is not None:
+        state = f"{state} height={stride.height:g}"
     steps = "-" if stride.steps is None else str(stride.steps)
     if stride.u is None:
         u = "-"

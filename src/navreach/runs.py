@@ -6,21 +6,23 @@
 checks a run against the result it is drawn on (:func:`check_run`).  It imports neither
 matplotlib nor h5py.  ``docs/run-format.md`` specifies the files.
 
-A run file is one JSON object.  Format 3 (:data:`RUN_FORMAT`, written since runs went
-through obstacle courses)::
+A run file is one JSON object.  Format 4 (:data:`RUN_FORMAT`, written since runs went
+through apex-height modes)::
 
-    {"format": 3, "policy": "navreach", "start": [x, xdot],
+    {"format": 4, "policy": "navreach", "start": [x, xdot],
      "apex_states": [[x, xdot], ...], "controls": [u, ...], "outcome": "goal",
      "strides": 5, "scenario": "gap", "scenario_sha256": "...", "noise": null,
      "noise_mode": "uniform", "seed": 0, "trial": null,
-     "stages": [0, 0, ...], "hit": null}
+     "stages": [0, 0, ...], "hit": null, "heights": null}
 
 ``stages`` has the stage of each apex state (all 0 for one obstacle) and ``hit`` the name
-of the obstacle a course run ended on (outcome ``obstacle``), else null.  Format 2 is the
-same object without the last two keys, format 1 without ``format`` and with the first six
-keys only (those of a run file written before), optionally with ``noise`` (half-widths)
-and ``seed``, or ``scenario`` and ``scenario_sha256``; both are still read, as runs of
-stage 0.  A run read from a file has no regions, steps to go or margins (those fields of
+of the obstacle a course run ended on (outcome ``obstacle``), else null.  ``heights`` has
+the apex height (m) of each apex state of a run with apex-height modes, null for a run of
+one apex height.  Format 3 is the same object without ``heights``, format 2 also without
+``stages`` and ``hit``, format 1 without ``format`` and with the first six keys only
+(those of a run file written before), optionally with ``noise`` (half-widths) and
+``seed``, or ``scenario`` and ``scenario_sha256``; all are still read (formats 1 and 2 as
+runs of stage 0, formats 1 to 3 as runs of one apex height).  A run read from a file has no regions, steps to go or margins (those fields of
 its :class:`Stride` records are None).
 
 A run that records ``scenario_sha256`` is of the scenario file with that SHA-256, and
@@ -52,8 +54,8 @@ from .choices import NoiseMode, Outcome, choice_values
 from .errors import FormatError, NavreachError
 from .files import atomic_output
 from .geometry.planar import unit_rows
-from .problem import CourseProblem, NavigationProblem
-from .result import CourseResult, ReachResult
+from .problem import CourseProblem, HeightProblem, NavigationProblem
+from .result import CourseResult, HeightResult, ReachResult
 from .tolerances import AGREEMENT_TOL
 from .vectors import Flaw, VectorFlaw, parse_vector
 
@@ -75,12 +77,13 @@ __all__ = [
 ]
 
 #: The run file format :func:`write_run` writes (1 is the unversioned file of before; 3
-#: added the stages of a course run).
-RUN_FORMAT = 3
+#: added the stages of a course run, 4 the apex heights of a run with apex-height modes).
+RUN_FORMAT = 4
 
 #: The trial summary format :func:`write_summary` writes (1 is the unversioned file of
-#: before; 3 added the start's stage and the obstacles hit in a course).
-SUMMARY_FORMAT = 3
+#: before; 3 added the start's stage and the obstacles hit in a course, 4 the start's
+#: apex height).
+SUMMARY_FORMAT = 4
 
 #: The largest run file :func:`read_run` reads, in bytes (64 MiB: a run of a million
 #: strides is about 60 MB).  A larger file is refused before it is read.
@@ -125,6 +128,10 @@ class Stride:
     stage
         The stage of the state in an obstacle course (0 for one obstacle).  For a course,
         *steps* counts the strides to the end of the whole course.
+    height
+        The apex height of the state (m) in a run with apex-height modes (then *u* is
+        applied with the stride to the next state's height, and *steps* and *region* are
+        those of the state at this height); None for one apex height.
     """
 
     index: int
@@ -134,6 +141,7 @@ class Stride:
     u: Any = None
     margin: float | None = None
     stage: int = 0
+    height: float | None = None
 
 
 @dataclass(frozen=True)
@@ -206,6 +214,15 @@ class Run:
         return [s.stage for s in self.records]
 
     @property
+    def heights(self) -> list[float] | None:
+        """The apex height (m) of each apex state of a run with apex-height modes; None
+        for a run of one apex height."""
+        heights = [s.height for s in self.records]
+        if any(y is None for y in heights):
+            return None
+        return [float(y) for y in heights if y is not None]
+
+    @property
     def steps_to_go(self) -> list[int | None]:
         """``min J_q`` of each apex state."""
         return [s.steps for s in self.records]
@@ -227,11 +244,11 @@ class Run:
         return np.array(rows, dtype=np.float64).reshape(len(rows), len(rows[0]) if rows else 0)
 
     def to_json(self) -> dict:
-        """The run as the JSON object of a format-3 run file (see the module docstring).
+        """The run as the JSON object of a format-4 run file (see the module docstring).
 
         >>> run = Run("max-accel", (0.0, 0.5), (Stride(0, (0.0, 0.5), "reachable", 1, 0.5), Stride(1, (0.5, 0.5), "goal", 0)), "goal")
-        >>> run.to_json()["controls"], run.to_json()["format"], run.to_json()["stages"]
-        ([0.5], 3, [0, 0])
+        >>> run.to_json()["controls"], run.to_json()["format"], run.to_json()["stages"], run.to_json()["heights"]
+        ([0.5], 4, [0, 0], None)
         """
         return {
             "format": RUN_FORMAT,
@@ -249,6 +266,7 @@ class Run:
             "trial": self.trial,
             "stages": self.stages,
             "hit": self.hit,
+            "heights": self.heights,
         }
 
 
@@ -290,6 +308,9 @@ class TrialSummary:
         None; empty when not known.
     start_stage
         The stage of the start state (0 for one obstacle).
+    start_height
+        The apex height of the start state (m) with apex-height modes; None for one apex
+        height.
     """
 
     policy: str
@@ -306,6 +327,7 @@ class TrialSummary:
     scenario_sha256: str | None = None
     hits: tuple[str | None, ...] = ()
     start_stage: int = 0
+    start_height: float | None = None
 
     @property
     def trials(self) -> int:
@@ -352,7 +374,7 @@ class TrialSummary:
 
         ``{"format", "trials", "policy", "sets", "start", "steps", "noise", "noise_mode",
         "seed", "outcomes", "success_rate", "strides", "worst_margin", "scenario",
-        "scenario_sha256", "start_stage", "hits"}``: ``format`` is :data:`SUMMARY_FORMAT`;
+        "scenario_sha256", "start_stage", "hits", "start_height"}``: ``format`` is :data:`SUMMARY_FORMAT`;
         ``outcomes`` maps every outcome to its count; ``strides`` has the ``min``,
         ``median`` and ``max`` strides of the successful trials (None when there is none)
         and their ``histogram`` as ``[strides, trials]`` pairs; ``hits`` maps each
@@ -382,6 +404,7 @@ class TrialSummary:
             "scenario_sha256": self.scenario_sha256,
             "start_stage": self.start_stage,
             "hits": self.hit_counts,
+            "start_height": self.start_height,
         }
 
 
@@ -426,7 +449,7 @@ def _write_json(data: dict, path: str | os.PathLike[str]) -> None:
 
 
 def read_run(path: str | os.PathLike[str]) -> Run:
-    """Read a run file written by ``navreach simulate -o`` (format 1 or 2).
+    """Read a run file written by ``navreach simulate -o`` (formats 1 to 4).
 
     Only a regular file of at most :data:`MAX_RUN_BYTES` is read: a FIFO, a device or a
     larger file is refused before reading, so that reading always ends.
@@ -565,9 +588,20 @@ def parse_run(data: Any, where: str = "<run>") -> Run:
     hit = _optional_string(data, "hit", bad) if version >= 3 else None
     if hit is not None and outcome != "obstacle":
         raise bad(f"'hit' names an obstacle, but the outcome is {outcome}")
+    # Formats 1 to 3 are runs of one apex height.
+    heights: list[float | None] = [None] * len(rows)
+    if version >= 4 and data.get("heights") is not None:
+        given = data["heights"]
+        if not isinstance(given, list) or len(given) != len(rows):
+            raise bad(f"'heights' must be null or a list of {len(rows)} apex heights, one per apex state")
+        heights = list(_numbers(given, "'heights'", bad))
+        if any(y <= 0 for y in heights):  # type: ignore[operator]  # numbers here
+            raise bad("'heights' must hold apex heights > 0 (m)")
     # One control is a number, as navreach.simulate gives it; several are a tuple.
     applied: list[Any] = [u[0] if len(u) == 1 else tuple(u) for u in us] + [None]
-    records = tuple(Stride(i, tuple(q), None, None, u, None, stage) for i, (q, u, stage) in enumerate(zip(rows, applied, stages)))
+    records = tuple(
+        Stride(i, tuple(q), None, None, u, None, stage, y) for i, (q, u, stage, y) in enumerate(zip(rows, applied, stages, heights))
+    )
     return Run(policy, tuple(start), records, outcome, scenario, sha256, noise, noise_mode, seed, trial, where, hit)
 
 
@@ -580,7 +614,7 @@ def as_run(run: Any) -> Run:
     return parse_run(run)
 
 
-def checked_runs(result: ReachResult | CourseResult, runs: Any) -> list[Run]:
+def checked_runs(result: ReachResult | CourseResult | HeightResult, runs: Any) -> list[Run]:
     """Each of *runs* read (:func:`as_run`) and checked against *result* (:func:`check_run`)."""
     plotted = [as_run(r) for r in runs]
     for run in plotted:
@@ -592,7 +626,7 @@ def checked_runs(result: ReachResult | CourseResult, runs: Any) -> list[Run]:
 # Checking a run against a result
 
 
-def check_run(result: ReachResult | CourseResult, run: Run) -> None:
+def check_run(result: ReachResult | CourseResult | HeightResult, run: Run) -> None:
     """Check that *run* is a run of *result*'s scenario (see the module docstring).
 
     A run that records ``scenario_sha256`` must have the SHA-256 of the result's
@@ -601,7 +635,9 @@ def check_run(result: ReachResult | CourseResult, run: Run) -> None:
     before runs recorded their scenario: components, controls in U, and each apex state
     in the region its outcome implies; a ``scenario`` name it records must match.  Its
     stages must be the result's (0 for one obstacle); a run of a course must record its
-    scenario's SHA-256.
+    scenario's SHA-256.  A run of apex-height modes must record its scenario's SHA-256 and
+    an apex height per state, each one of the result's, each change of height one the
+    modes allow (``hopper.max_height_change``); a run of one apex height records none.
 
     Raises
     ------
@@ -619,7 +655,7 @@ def check_run(result: ReachResult | CourseResult, run: Run) -> None:
     if run.scenario_sha256 is None and run.scenario is not None and run.scenario != sc.name:
         raise NavreachError(f"{other}: it records scenario {run.scenario!r}")
     X, U = run.apex_array, run.control_array
-    n, m = pb.system.n, pb.system.m
+    n, m = pb.domain.dim, pb.controls.dim
     if X.shape[1] != n:
         raise NavreachError(f"{other}: its states have {X.shape[1]} components, this scenario's {n} ({' '.join(sc.state_names)})")
     if run.strides and U.shape[1] != m:
@@ -631,6 +667,11 @@ def check_run(result: ReachResult | CourseResult, run: Run) -> None:
         if run.scenario_sha256 is None:
             raise NavreachError(f"{other}: a run of a course records its scenario's SHA-256, this one does not")
         return
+    if isinstance(pb, HeightProblem):
+        _check_heights(result, run, other)
+        return
+    if run.heights is not None:
+        raise NavreachError(f"{other}: it records apex heights, and this scenario has the one apex height")
     assert isinstance(pb, NavigationProblem)
     if run.scenario_sha256 is not None:
         return
@@ -663,6 +704,24 @@ def check_run(result: ReachResult | CourseResult, run: Run) -> None:
             wrong = None
         if wrong:
             raise NavreachError(f"{other}: {wrong}")
+
+
+def _check_heights(result: Any, run: Run, other: str) -> None:
+    """The apex heights of a run of apex-height modes (see :func:`check_run`)."""
+    if run.scenario_sha256 is None:
+        raise NavreachError(f"{other}: a run of apex-height modes records its scenario's SHA-256, this one does not")
+    heights = run.heights
+    if heights is None:
+        raise NavreachError(f"{other}: it records no apex heights, and this scenario has apex-height modes")
+    listed = [float(y) for y in result.heights]
+    modes = []
+    for i, y in enumerate(heights):
+        if y not in listed:
+            raise NavreachError(f"{other}: its apex height {y:g} m at stride {i} is not one of the scenario's ({', '.join(f'{v:g}' for v in listed)} m)")
+        modes.append(listed.index(y))
+    for i, (h, j) in enumerate(zip(modes, modes[1:])):
+        if j not in result.sets.transitions[h]:
+            raise NavreachError(f"{other}: its apex height changes from {listed[h]:g} to {listed[j]:g} m at stride {i}, more than the scenario allows")
 
 
 def _violation(pieces: Sequence[Any], X: np.ndarray) -> np.ndarray:

@@ -90,6 +90,19 @@ last stage's leap set, ``obstacle`` is ``A_s`` (the run records which obstacle,
 state too (J is empty there).  The adversary measures the next state against the next
 stage's ``R_{k-1}`` after a leap.
 
+Apex-height modes (a :class:`~navreach.result.HeightResult`): a run keeps the apex height
+of its apex state (the start's is *height*, else the scenario's ``start.height``, else the
+lowest) and classifies each state in its height's sets
+(:func:`navreach.heightcontrol.classify_height_states`).  Each stride ``navreach`` picks u
+and the next height by :func:`navreach.heightcontrol.choose_height_control` (the largest
+margin over every allowed next height), ``relation-random`` a next height of the relation
+at random (with probability proportional to the length of its controls) and then a
+control of it as above, and the constant policies keep the current height.  The stride
+is the map between the two heights (:func:`navreach.hopper.apex_map_between`), and the
+run records the apex height of every state (:attr:`navreach.runs.Stride.height`).  Noise
+is added to ``(x, xdot)`` as for one height; the adversary measures the next state
+against ``R^{h'}_{k-1}`` of the next height.
+
 Monte Carlo (:func:`simulate_trials`, ``--trials N``): N runs from one start under the
 same noise, summarized by a :class:`TrialSummary`: the count of every outcome, the
 success rate (the fraction that reach G), the strides of the successful runs and the
@@ -123,9 +136,11 @@ from .control import (
     course_target_distance,
 )
 from .errors import QueryError
-from .geometry import FLOAT, Polytope
+from .geometry import FLOAT, AffineSystem, Polytope
+from .heightcontrol import choose_height_control, classify_height_states, height_index, height_relation, mode_view
 from .limits import MAX_SEED, MAX_STRIDES, MAX_TRIALS
-from .result import CourseResult, ReachResult
+from .problem import HeightProblem
+from .result import CourseResult, HeightResult, ReachResult
 from .runs import Run, Stride, TrialSummary
 from .tolerances import INTERIOR_TOL, RELATION_INSET
 from .vectors import Flaw, VectorFlaw, parse_vector
@@ -157,7 +172,7 @@ _SET_POLICIES = ("navreach", "relation-random")
 
 
 def simulate(
-    result: ReachResult | CourseResult,
+    result: ReachResult | CourseResult | HeightResult,
     start: Sequence[float],
     policy: str = "navreach",
     steps: int | None = None,
@@ -166,6 +181,7 @@ def simulate(
     on_stride: Callable[[Stride], None] | None = None,
     noise_mode: str = "uniform",
     stage: int | None = None,
+    height: float | None = None,
 ) -> Run:
     """Run the closed loop from *start* until an outcome (see the module docstring).
 
@@ -195,6 +211,10 @@ def simulate(
         For an obstacle course, the stage of the start state (default: the scenario's
         ``start.stage``, else 0); the run goes through the rest of the course (see
         :mod:`navreach.simulate`).  A one-obstacle result has the one stage 0.
+    height
+        For apex-height modes, the apex height of the start state (m), one of the
+        result's (default: the scenario's ``start.height``, else the lowest).  Only for
+        results with apex-height modes.
 
     Returns
     -------
@@ -211,16 +231,17 @@ def simulate(
         negative noise, noise ``"W"`` for a scenario without a disturbance, an unknown
         policy or noise mode, a noise mode other than ``uniform`` without noise, a
         constant policy with a vector control, a negative stride limit or a seed that is
-        not an integer >= 0.
+        not an integer >= 0; a start height that is not one of the result's apex heights,
+        or one given to a result without apex-height modes.
     """
     if not isinstance(seed, np.random.SeedSequence):
         _check_seed(seed)
-    loop = _ClosedLoop(result, start, policy, steps, noise, noise_mode, stage)
+    loop = _ClosedLoop(result, start, policy, steps, noise, noise_mode, stage, height)
     return loop.run(np.random.default_rng(seed), _recorded_seed(seed), on_stride)
 
 
 def simulate_trials(
-    result: ReachResult | CourseResult,
+    result: ReachResult | CourseResult | HeightResult,
     start: Sequence[float],
     policy: str = "navreach",
     trials: int = 100,
@@ -230,6 +251,7 @@ def simulate_trials(
     noise_mode: str = "uniform",
     on_trial: Callable[[int, Run], None] | None = None,
     stage: int | None = None,
+    height: float | None = None,
 ) -> TrialSummary:
     """Monte Carlo: *trials* closed-loop runs from *start*, summarized.
 
@@ -238,7 +260,7 @@ def simulate_trials(
 
     Parameters
     ----------
-    result, start, policy, steps, noise, noise_mode, stage
+    result, start, policy, steps, noise, noise_mode, stage, height
         As for :func:`simulate`.
     trials
         N, the number of runs (at least 1).
@@ -256,7 +278,7 @@ def simulate_trials(
     if isinstance(trials, bool) or not isinstance(trials, (int, np.integer)) or not 1 <= trials <= MAX_TRIALS:
         raise QueryError(f"the number of trials must be an integer from 1 to {MAX_TRIALS:,}, got {trials!r}")
     _check_seed(seed)
-    loop = _ClosedLoop(result, start, policy, steps, noise, noise_mode, stage)
+    loop = _ClosedLoop(result, start, policy, steps, noise, noise_mode, stage, height)
     outcomes: list[str] = []
     hits: list[str | None] = []
     strides: list[int] = []
@@ -296,6 +318,7 @@ def simulate_trials(
         scenario_sha256=result.scenario.sha256,
         hits=tuple(hits),
         start_stage=loop.start_stage,
+        start_height=loop.height_of(loop.start_mode),
     )
 
 
@@ -332,19 +355,21 @@ class _ClosedLoop:
 
     def __init__(
         self,
-        result: ReachResult | CourseResult,
+        result: ReachResult | CourseResult | HeightResult,
         start: Sequence[float],
         policy: str,
         steps: int | None,
         noise: Sequence[float] | str | None,
         noise_mode: str,
         stage: int | None = None,
+        height: float | None = None,
     ) -> None:
         pb = result.problem
-        n = pb.system.n
+        n = pb.domain.dim
         names = " ".join(result.scenario.state_names)
         self.result = result
         self.course = result if isinstance(result, CourseResult) else None
+        self.heights = result if isinstance(result, HeightResult) else None
         self.start = _vector(start, n, f"a start state has {n} numbers ({names})", "start state components must be finite numbers")
         if stage is None:
             stage = result.scenario.start_stage if result.scenario.start is not None and list(self.start) == list(result.scenario.start) else 0
@@ -354,6 +379,13 @@ class _ClosedLoop:
             raise QueryError(f"scenario {result.scenario.name!r} has one obstacle: its only stage is 0, got stage {stage!r}")
         else:
             self.start_stage = 0
+        self.start_mode = 0
+        if self.heights is not None:
+            hopper = result.scenario.hopper
+            given = height if height is not None else (hopper.start_height if hopper is not None and hopper.start_height is not None else self.heights.heights[0])
+            self.start_mode = height_index(self.heights, given)
+        elif height is not None:
+            raise QueryError(f"a start apex height is for results with apex-height modes (hopper.apex_heights); scenario {result.scenario.name!r} has the one apex height")
         self.noise_spec, self.noise = _noise_set(result, noise)
         if policy not in POLICIES:
             raise QueryError(f"unknown policy {policy!r}; expected one of: {', '.join(POLICIES)}")
@@ -361,8 +393,8 @@ class _ClosedLoop:
             raise QueryError(f"unknown noise mode {noise_mode!r}; expected one of: {', '.join(NOISE_MODES)}")
         if noise_mode != "uniform" and noise is None:
             raise QueryError(f"noise mode {noise_mode} needs noise (half-widths or W)")
-        if policy in ("max-accel", "max-decel") and pb.system.m != 1:
-            raise QueryError(f"policy {policy} needs a scalar control; this scenario has {pb.system.m}")
+        if policy in ("max-accel", "max-decel") and pb.controls.dim != 1:
+            raise QueryError(f"policy {policy} needs a scalar control; this scenario has {pb.controls.dim}")
         self.limit = result.sets.K + 10 if steps is None else steps
         if self.limit > MAX_STRIDES:
             raise QueryError(f"the stride limit must be at most {MAX_STRIDES:,}, got {self.limit}")
@@ -370,8 +402,21 @@ class _ClosedLoop:
             raise QueryError(f"the stride limit must be >= 0, got {self.limit}")
         self.policy = policy
         self.noise_mode = noise_mode
-        self.system = pb.system.to(FLOAT)
+        # The float map of each stride: (h, h') -> f_{h,h'} with apex-height modes, else
+        # the one system under (0, 0).
+        self.systems: dict[tuple[int, int], AffineSystem] = {}
+        if self.heights is not None:
+            for h, mode in enumerate(self.heights.problem.modes):
+                for j in mode.transitions:
+                    self.systems[h, j] = mode.system(j).to(FLOAT)
+        else:
+            assert not isinstance(pb, HeightProblem)
+            self.systems[0, 0] = pb.system.to(FLOAT)
         self.u_range = _u_range(result)
+
+    def height_of(self, mode: int) -> float | None:
+        """The apex height (m) of *mode*; None without apex-height modes."""
+        return None if self.heights is None else float(self.heights.heights[mode])
 
     def run(
         self,
@@ -399,23 +444,29 @@ class _ClosedLoop:
         hits: list[str | None] = [None] * len(rngs)
         states = {i: self.start for i in range(len(rngs))}
         stages = dict.fromkeys(range(len(rngs)), self.start_stage)
+        modes = dict.fromkeys(range(len(rngs)), self.start_mode)
         runs: list[Run | None] = [None] * len(rngs)
         for index in range(self.limit + 1):
             if not states:
                 break
             going = sorted(states)
-            classes = self._classify(np.array([states[i] for i in going]), np.array([stages[i] for i in going], dtype=np.int64))
+            classes = self._classify(
+                np.array([states[i] for i in going]),
+                np.array([stages[i] for i in going], dtype=np.int64),
+                np.array([modes[i] for i in going], dtype=np.int64),
+            )
             for row, i in enumerate(going):
                 region, k, leap, hit = classes[row]
-                state, stage = states[i], stages[i]
+                state, stage, mode = states[i], stages[i], modes[i]
                 here = tuple(float(v) for v in state)
+                y = self.height_of(mode)
                 # A set policy stops where J is empty: lost, or deadlocked in a course.
                 stop = region in ("goal", "obstacle", "outside") or (region in ("lost", "deadlock") and policy in _SET_POLICIES)
                 if stop or index == self.limit:
                     outcomes[i] = ("lost" if region == "deadlock" else region) if stop else "max-strides"
                     if region == "obstacle" and self.course is not None and hit is not None:
                         hits[i] = self.course.stages[hit].name
-                    strides[i].append(Stride(index, here, region, k, stage=stage))
+                    strides[i].append(Stride(index, here, region, k, stage=stage, height=y))
                     if on_stride is not None:
                         on_stride(strides[i][-1])
                     del states[i]
@@ -423,21 +474,30 @@ class _ClosedLoop:
                     if on_run is not None:
                         on_run(i, ended)
                     continue
-                u, margin, leap = self._control(here, stage, k, leap, rngs[i])
-                strides[i].append(Stride(index, here, region, k, u, margin, stage))
+                u, margin, leap, after = self._control(here, stage, mode, k, leap, rngs[i])
+                strides[i].append(Stride(index, here, region, k, u, margin, stage, y))
                 if on_stride is not None:
                     on_stride(strides[i][-1])
                 u_vec = np.atleast_1d(np.asarray(u, dtype=np.float64))
-                state = self.system.step(state, u_vec).astype(np.float64)
+                state = self.systems[mode, after].step(state, u_vec).astype(np.float64)
                 # The stride from a leap state crosses obstacle s+1: the next apex is in stage s+1.
                 into = stage + 1 if leap and self.course is not None and stage + 1 < len(self.course.stages) else stage
                 if self.noise is not None:
-                    state = state + self.noise.draw(self.noise_mode, rngs[i], state, self._distance(into, k))
-                states[i], stages[i] = state, into
+                    state = state + self.noise.draw(self.noise_mode, rngs[i], state, self._distance(into, k, mode=mode, after=after))
+                states[i], stages[i], modes[i] = state, into, after
         return [run for run in runs if run is not None]
 
-    def _classify(self, X: np.ndarray, stages: np.ndarray) -> list[tuple[str, int | None, bool, int | None]]:
-        """``(region, steps, leap, obstacle hit)`` of each state, in its stage."""
+    def _classify(self, X: np.ndarray, stages: np.ndarray, modes: np.ndarray) -> list[tuple[str, int | None, bool, int | None]]:
+        """``(region, steps, leap, obstacle hit)`` of each state, in its stage (its apex
+        height's sets with apex-height modes)."""
+        if self.heights is not None:
+            out: list[tuple[str, int | None, bool, int | None]] = [("outside", None, False, None)] * len(X)
+            for h in np.unique(modes).tolist():
+                rows = np.flatnonzero(modes == h)
+                classes = classify_height_states(self.heights, h, X[rows])
+                for j, row in enumerate(rows.tolist()):
+                    out[row] = (*classes[j], False, None)
+            return out
         if self.course is None:
             assert isinstance(self.result, ReachResult)
             classes = classify_states(self.result, X)
@@ -445,29 +505,35 @@ class _ClosedLoop:
         course_classes = classify_course_states(self.course, stages, X)
         return [(c.region, c.steps, c.leap, c.hit) for c in (course_classes[row] for row in range(len(course_classes)))]
 
-    def _distance(self, into: int, k: int | None, sets: str = "R") -> Callable[[np.ndarray], np.ndarray] | None:
+    def _distance(self, into: int, k: int | None, sets: str = "R", mode: int = 0, after: int = 0) -> Callable[[np.ndarray], np.ndarray] | None:
         """The signed distance to the set the next state must lie in to finish in time
         (*sets* ``"R"``: ``R_{k-1}``, or the cumulative ``C_{k-1}`` of a robust result) or
         where the controller makes it land (``"targets"``); ``R^(into)_{k-1}`` in a
-        course.  None without k (a lost state)."""
+        course, ``R^{after}_{k-1}`` of the next apex height with apex-height modes.  None
+        without k (a lost state)."""
         if k is None or k < 1:
             return None
         j = k - 1
         if self.course is not None:
             course = self.course
             return lambda P: course_boundary_distance(course, into, j, P)
+        if self.heights is not None:
+            view = mode_view(self.heights, mode, after)
+            return lambda P: boundary_distance(view, j, P, sets=sets)
         result = self.result
         assert isinstance(result, ReachResult)
         return lambda P: boundary_distance(result, j, P, sets=sets)
 
-    def _control(self, here: tuple[float, ...], stage: int, k: int | None, leap: bool, rng: np.random.Generator) -> tuple[Any, float | None, bool]:
+    def _control(self, here: tuple[float, ...], stage: int, mode: int, k: int | None, leap: bool, rng: np.random.Generator) -> tuple[Any, float | None, bool, int]:
         """The policy's u at a state that does not stop the run, with its margin (navreach),
-        and whether the stride leaps into the next stage."""
+        whether the stride leaps into the next stage, and the next apex height's mode."""
         if self.policy == "max-accel":
-            return self.u_range[1], None, leap
+            return self.u_range[1], None, leap, mode
         if self.policy == "max-decel":
-            return self.u_range[0], None, leap
+            return self.u_range[0], None, leap, mode
         assert k is not None
+        if self.heights is not None:
+            return self._height_control(here, mode, k, rng)
         if self.course is not None:
             relation, leap = course_relation(self.course, stage, here, k, leap)
         else:
@@ -475,10 +541,35 @@ class _ClosedLoop:
             _, relation = control_relation(self.result, here, k)
         if self.policy == "navreach":
             choice = self._choose(here, stage, k, leap, relation)
-            return choice.u, choice.margin, leap
+            return choice.u, choice.margin, leap, mode
         distance = self._target_distance(stage, k, leap)
-        u = _random_control(self.result, here, k, relation, rng, distance, lambda: self._choose(here, stage, k, leap, relation))
-        return u, None, leap
+        u = _random_control(self.systems[0, 0], here, k, relation, rng, distance, lambda: self._choose(here, stage, k, leap, relation).u)
+        return u, None, leap, mode
+
+    def _height_control(self, here: tuple[float, ...], mode: int, k: int, rng: np.random.Generator) -> tuple[Any, float | None, bool, int]:
+        """u and the next height of a set policy with apex-height modes (module docstring)."""
+        assert self.heights is not None
+        result = self.heights
+        relation = height_relation(result, mode, here, k)
+        if self.policy == "navreach":
+            choice = choose_height_control(result, mode, here, k, relation)
+            return choice.u, choice.margin, False, choice.next_height
+        if not relation:
+            raise QueryError(f"no control and next height map {list(here)} into an R_{k - 1}: it lies on the boundary of R_{k} within rounding")
+        lengths = np.array([sum(hi - lo for lo, hi in controls) for _, controls in relation], dtype=np.float64)
+        p = lengths / lengths.sum() if lengths.sum() > 0 else None
+        after, controls = relation[int(rng.choice(len(relation), p=p))]
+        distance = self._distance(0, k, "targets", mode, after)
+        assert distance is not None
+
+        def robust() -> Any:
+            return choose_height_control(result, mode, here, k, relation)
+
+        u = _random_control(self.systems[mode, after], here, k, controls, rng, distance, lambda: None)
+        if u is None:  # no draw away from the rounding layer: the robust choice, height and all
+            choice = robust()
+            return choice.u, None, False, choice.next_height
+        return u, None, False, after
 
     def _target_distance(self, stage: int, k: int, leap: bool) -> Callable[[np.ndarray], np.ndarray]:
         """The signed distance to where the controller makes the next state land (the
@@ -514,7 +605,7 @@ class _ClosedLoop:
         )
 
 
-def _noise_set(result: ReachResult | CourseResult, noise: Sequence[float] | str | None) -> tuple[tuple[float, ...] | str | None, _NoiseSet | None]:
+def _noise_set(result: ReachResult | CourseResult | HeightResult, noise: Sequence[float] | str | None) -> tuple[tuple[float, ...] | str | None, _NoiseSet | None]:
     """``(noise as given, normalized; the noise set or None for no noise)``."""
     if noise is None:
         return None, None
@@ -525,7 +616,7 @@ def _noise_set(result: ReachResult | CourseResult, noise: Sequence[float] | str 
         if W is None:
             raise QueryError(f"noise W is the scenario's disturbance set, but scenario {result.scenario.name!r} has no disturbance key")
         return "W", _NoiseSet.polytope(Polytope(W.A, W.b, FLOAT))
-    n = result.problem.system.n
+    n = result.problem.domain.dim
     names = " ".join(result.scenario.state_names)
     amplitude = _vector(noise, n, f"the noise has {n} numbers ({names})", "noise half-widths must be finite numbers")
     if np.any(amplitude < 0):
@@ -635,9 +726,9 @@ def _vector(values: Sequence[float], n: int, count_message: str, finite_message:
     return np.array(parse_vector(values, n, bad), dtype=np.float64)
 
 
-def _u_range(result: ReachResult | CourseResult) -> tuple[Any, Any]:
+def _u_range(result: ReachResult | CourseResult | HeightResult) -> tuple[Any, Any]:
     """``(u_min, u_max)`` of a scalar U, as floats (None, None for a vector control)."""
-    if result.problem.system.m != 1:
+    if result.problem.controls.dim != 1:
         return None, None
     V = result.problem.controls.vertices.astype(np.float64)
     return float(V.min()), float(V.max())
@@ -648,7 +739,7 @@ _DRAWS = 64
 
 
 def _random_control(
-    result: ReachResult | CourseResult,
+    system: AffineSystem,
     q: tuple[float, ...],
     k: int,
     relation: list,
@@ -657,12 +748,13 @@ def _random_control(
     choose: Callable[[], Any],
 ) -> Any:
     """A random control of the relation, away from its rounding layer (see the module
-    docstring): *distance* measures the next states against the relation's target, and
-    *choose* is the robust choice to fall back on."""
+    docstring): *system* is the stride's float map, *distance* measures the next states
+    against the relation's target, and *choose* gives the control to fall back on (the
+    robust choice's u)."""
     if not relation:
         raise QueryError(f"no control maps {list(q)} into R_{k - 1}: it lies on the boundary of R_{k} within rounding")
-    pb = result.problem
-    if pb.system.m == 1:
+    m = system.m
+    if m == 1:
         lengths = np.array([hi - lo for lo, hi in relation], dtype=np.float64)
         p = lengths / lengths.sum() if lengths.sum() > 0 else None
         which = rng.choice(len(relation), size=_DRAWS, p=p)
@@ -670,15 +762,14 @@ def _random_control(
         draws = ends[:, 0] + rng.uniform(size=_DRAWS) * (ends[:, 1] - ends[:, 0])
         controls = draws[:, None]
     else:
-        controls = np.empty((_DRAWS, pb.system.m))
+        controls = np.empty((_DRAWS, m))
         vertices = [Polytope(p["A"], p["b"], FLOAT).vertices.astype(np.float64) for p in relation]
         for i, which in enumerate(rng.integers(len(relation), size=_DRAWS)):
             V = vertices[which]
             controls[i] = rng.dirichlet(np.ones(len(V))) @ V
-    system = pb.system.to(FLOAT)
     nxt = system.step(np.tile(np.asarray(q, dtype=np.float64), (_DRAWS, 1)), controls)
     inside = np.flatnonzero(distance(nxt) >= RELATION_INSET)
     if len(inside) == 0:
-        return choose().u
+        return choose()
     u = controls[inside[0]]
-    return float(u[0]) if pb.system.m == 1 else tuple(float(v) for v in u)
+    return float(u[0]) if m == 1 else tuple(float(v) for v in u)
