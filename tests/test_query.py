@@ -650,3 +650,63 @@ def test_points_csv_refuses_devices_and_fifos(tmp_path: Path) -> None:
     for path in (Path("/dev/zero"), fifo):
         with pytest.raises(QueryError, match="not a regular file"):
             read_points_csv(path, ("x", "xdot"))
+
+
+# --------------------------------------------------------------------------------------
+# Apex-height modes: a points file with a height column
+
+
+def test_each_row_is_answered_at_its_own_apex_height(hurdle_high) -> None:
+    from navreach.heightcontrol import query_height_states
+    from navreach.query import query_height_rows
+
+    rng = np.random.default_rng(8)
+    X = np.column_stack([rng.uniform(-1, 1.5, 40), rng.uniform(-0.5, 1.0, 40)])
+    Y = rng.choice(hurdle_high.heights, size=40)
+    rows = query_height_rows(hurdle_high, X, Y)
+    assert [r.height for r in rows] == Y.tolist() and [r.state for r in rows] == [tuple(q) for q in X.tolist()]
+    for y in hurdle_high.heights:
+        mine = np.flatnonzero(Y == y)
+        assert [rows[i] for i in mine] == query_height_states(hurdle_high, X[mine], y)
+    assert {r.region for r in rows} >= {"reachable", "obstacle"}
+    assert query_height_rows(hurdle_high, X[:3], 0.85) == query_height_states(hurdle_high, X[:3], 0.85)
+    with pytest.raises(QueryError, match=r"apex height 0.7 is not one of the result's apex heights \(0.65, 0.85 m\)"):
+        query_height_rows(hurdle_high, X[:2], [0.65, 0.7])
+
+
+def test_query_points_with_a_height_column(tmp_path: Path, hurdle_high, hurdle_high_h5: Path) -> None:
+    from typer.testing import CliRunner
+
+    from navreach.cli import app
+    from navreach.heightcontrol import query_height_states
+
+    def invoke(*args: object):
+        return CliRunner().invoke(app, [str(a) for a in args])
+
+    points = tmp_path / "points.csv"
+    points.write_text("height,xdot,x\n0.85,0.3,-0.5\n0.65,0.3,-0.5\n\n0.65,5,5\n", encoding="utf-8")
+    result = invoke("query", hurdle_high_h5, "--points", points)
+    assert result.exit_code == 0, result.stderr
+    rows = [json.loads(line) for line in result.stdout.splitlines()]
+    expected = [query_height_states(hurdle_high, [q], y)[0].to_json() for q, y in (([-0.5, 0.3], 0.85), ([-0.5, 0.3], 0.65), ([5.0, 5.0], 0.65))]
+    assert rows == json.loads(json.dumps(expected))
+    assert [r["height"] for r in rows] == [0.85, 0.65, 0.65] and rows[2]["region"] == "outside"
+    # Without the column every row is at --height (default the lowest).
+    plain = tmp_path / "plain.csv"
+    plain.write_text("x,xdot\n-0.5,0.3\n", encoding="utf-8")
+    high = invoke("query", hurdle_high_h5, "--points", plain, "--height", "0.85")
+    assert high.exit_code == 0 and json.loads(high.stdout) == rows[0]
+    for text, message in [
+        ("x,xdot,height\n-0.5,0.3,0.65\n-0.5,0.3,0.7\n", "line 3: column height: apex height 0.7 is not one of the result's apex heights (0.65, 0.85 m)"),
+        ("x,xdot,height\n-0.5,0.3,high\n", "line 2: column height: not a number: 'high'"),
+        ("x,xdot,height\n-0.5,0.3\n", "line 2: expected 3 values, got 2"),
+        ("x,xdot,stage\n-0.5,0.3,0\n", "line 1: header must name the columns x,xdot and optionally height (in any order)"),
+    ]:
+        bad = tmp_path / "bad.csv"
+        bad.write_text(text, encoding="utf-8")
+        answer = invoke("query", hurdle_high_h5, "--points", bad)
+        assert answer.exit_code == 1 and answer.stdout == ""
+        (line,) = answer.stderr.splitlines()
+        assert line.startswith(f"navreach: error: {bad}: {message}"), line
+    both = invoke("query", hurdle_high_h5, "--points", points, "--height", "0.65")
+    assert both.exit_code == 1 and both.stderr.splitlines() == [f"navreach: error: {points}: line 1: the file has a height column: give --height or the column, not both"]

@@ -726,7 +726,8 @@ def query(
         None, metavar="STATE", help="States, their components in order (x xdot for the hopper); several states one after another."
     ),
     points: Path | None = typer.Option(
-        None, "--points", metavar="FILE|-", help="CSV file of states, with a header naming the components (any order; for a course also an optional stage column); - reads standard input."
+        None, "--points", metavar="FILE|-",
+        help="CSV file of states, with a header naming the components (any order; for a course also an optional stage column, with apex-height modes an optional height column); - reads standard input.",
     ),
     stage: int | None = typer.Option(None, "--stage", metavar="S", help="The stage of the states in an obstacle course (0 to n-1). Default: 0."),
     height: float | None = typer.Option(
@@ -784,9 +785,11 @@ def query(
 
 
 def _query_heights(result, result_file: Path, state: list[str] | None, points: Path | None, height: float | None) -> None:
-    """``navreach query`` of a result with apex-height modes: the states at one apex height."""
-    from .heightcontrol import height_index, query_height_states
-    from .query import iter_points_csv
+    """``navreach query`` of a result with apex-height modes: the states at one apex height
+    (``--height``, default the lowest), or a points file's at the heights of its ``height``
+    column."""
+    from .heightcontrol import height_index
+    from .query import iter_height_points_csv, query_height_rows
 
     names = result.scenario.state_names
     y = result.heights[0] if height is None else height
@@ -794,9 +797,16 @@ def _query_heights(result, result_file: Path, state: list[str] | None, points: P
         height_index(result, y)
     except QueryError as exc:
         raise QueryError(f"{result_file}: --height: {exc}") from None
-    chunks: Any = iter_points_csv(points, names) if points is not None else [_states_from_tokens(state or [], names)]
-    for chunk in chunks:
-        lines = [json.dumps(report.to_json(), allow_nan=False) for report in query_height_states(result, chunk, y)]
+    chunks: Any
+    if points is not None:
+        chunks = iter_height_points_csv(points, names, result.heights)
+    else:
+        chunks = [(_states_from_tokens(state or [], names), None)]
+    for chunk, heights in chunks:
+        if heights is not None and height is not None:
+            raise QueryError(f"{points}: line 1: the file has a height column: give --height or the column, not both")
+        rows = query_height_rows(result, chunk, y if heights is None else heights)
+        lines = [json.dumps(report.to_json(), allow_nan=False) for report in rows]
         if lines:
             sys.stdout.write("\n".join(lines) + "\n")
             sys.stdout.flush()

@@ -13,7 +13,7 @@ import json
 import os
 import stat
 import sys
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -32,7 +32,8 @@ from .control import (
     course_relations,
 )
 from .errors import QueryError
-from .result import CourseResult, ReachResult
+from .heightcontrol import HeightReport, height_index, query_height_states
+from .result import CourseResult, HeightResult, ReachResult
 from .vectors import Flaw, VectorFlaw, parse_vector
 
 __all__ = [
@@ -40,9 +41,12 @@ __all__ = [
     "REGIONS",
     "COURSE_REGIONS",
     "STAGE_COLUMN",
+    "HEIGHT_COLUMN",
     "StateReport",
     "iter_points_csv",
     "iter_staged_points_csv",
+    "iter_height_points_csv",
+    "query_height_rows",
     "query_lines",
     "query_states",
     "read_points_csv",
@@ -50,6 +54,10 @@ __all__ = [
 
 #: The optional column of a points file that gives each state's stage (obstacle courses).
 STAGE_COLUMN = "stage"
+
+#: The optional column of a points file that gives each state's apex height, m
+#: (apex-height modes).
+HEIGHT_COLUMN = "height"
 
 
 @dataclass(frozen=True)
@@ -199,6 +207,33 @@ def _query_course(result: CourseResult, states: Any, stages: Any) -> list[StateR
     return reports
 
 
+def query_height_rows(result: HeightResult, states: Any, heights: Any) -> list[HeightReport]:
+    """:func:`navreach.heightcontrol.query_height_states` of each state at its own apex height.
+
+    *heights* is one apex height (m) for all the states (rows of *states*) or one per
+    state, each one of the result's; the reports are in the order of the states, answered
+    height by height.
+
+    Raises
+    ------
+    QueryError
+        When a height is not one of the result's, or a state is malformed.
+    """
+    if np.ndim(heights) == 0:
+        return query_height_states(result, states, float(heights))
+    per_row = np.asarray(heights, dtype=np.float64).reshape(-1)
+    rows = np.asarray(states, dtype=np.float64)
+    if rows.ndim != 2 or len(rows) != len(per_row):
+        raise QueryError(f"one apex height per state: {len(per_row)} heights for states of shape {rows.shape}")
+    reports: list[HeightReport | None] = [None] * len(rows)
+    for y in dict.fromkeys(per_row.tolist()):
+        height_index(result, y)
+        mine = np.flatnonzero(per_row == y)
+        for i, report in zip(mine.tolist(), query_height_states(result, rows[mine], y)):
+            reports[i] = report
+    return [r for r in reports if r is not None]
+
+
 #: Rows of a points file read, classified and answered at a time: ``navreach query
 #: --points`` prints each chunk's answers before it reads the next, so memory stays bounded
 #: and the first answers come at once, whatever the file's length.
@@ -239,6 +274,16 @@ def iter_points_csv(path: str | Path, state_names: Sequence[str], chunk: int = P
         yield states
 
 
+@dataclass(frozen=True)
+class _Column:
+    """An optional column of a points file beside the state's: its name, how one field is
+    read (label, line and text to the value) and the dtype of a chunk of them."""
+
+    name: str
+    read: Callable[[str, int, str], Any]
+    dtype: Any
+
+
 def iter_staged_points_csv(
     path: str | Path, state_names: Sequence[str], stage_count: int, chunk: int = POINTS_CHUNK
 ) -> Iterator[tuple[np.ndarray, np.ndarray | None]]:
@@ -254,13 +299,33 @@ def iter_staged_points_csv(
     QueryError
         Naming the file and line when the file, the header, a value or a stage is wrong.
     """
-    yield from _read_points(path, state_names, chunk, stage_count)
+    column = _Column(STAGE_COLUMN, lambda label, lineno, text: _stage_value(label, lineno, text, stage_count), np.int64)
+    yield from _read_points(path, state_names, chunk, column)
+
+
+def iter_height_points_csv(
+    path: str | Path, state_names: Sequence[str], heights: Sequence[float], chunk: int = POINTS_CHUNK
+) -> Iterator[tuple[np.ndarray, np.ndarray | None]]:
+    """``(states, heights)`` of a points file that may have a ``height`` column, *chunk* rows at a time.
+
+    As :func:`iter_points_csv`, and the header may also name the column ``height``
+    (:data:`HEIGHT_COLUMN`): the apex height (m) of each state of a result with apex-height
+    modes, one of *heights*.  The second item is a float array, or None when the file has
+    no height column.
+
+    Raises
+    ------
+    QueryError
+        Naming the file and line when the file, the header, a value or a height is wrong.
+    """
+    column = _Column(HEIGHT_COLUMN, lambda label, lineno, text: _height_value(label, lineno, text, heights), np.float64)
+    yield from _read_points(path, state_names, chunk, column)
 
 
 def _read_points(
-    path: str | Path, state_names: Sequence[str], chunk: int, stage_count: int | None
+    path: str | Path, state_names: Sequence[str], chunk: int, column: _Column | None
 ) -> Iterator[tuple[np.ndarray, np.ndarray | None]]:
-    """The reader of both: a stage column is allowed when *stage_count* is given."""
+    """The reader of all three: the optional *column* is allowed beside the state's."""
     label = "<stdin>" if str(path) == "-" else str(path)
     try:
         if str(path) == "-":
@@ -277,37 +342,41 @@ def _read_points(
         lineno = 1
         rows: list[list[str]] = []
         lines: list[int] = []
-        stages: list[int] = []
+        extra: list[Any] = []
         order: list[int] = []
         try:
             header = next(reader, None)
             if header is None:
                 raise QueryError(f"{label}: empty points file; expected a header line {','.join(state_names)}")
             names = [h.strip() for h in header]
-            stage_at = names.index(STAGE_COLUMN) if stage_count is not None and STAGE_COLUMN in names else None
-            if stage_at is not None:
-                names = names[:stage_at] + names[stage_at + 1 :]
-            order = _columns(label, names, state_names, stage_count is not None)
+            at = names.index(column.name) if column is not None and column.name in names else None
+            if at is not None:
+                names = names[:at] + names[at + 1 :]
+            order = _columns(label, names, state_names, None if column is None else column.name)
+
+            def values() -> np.ndarray | None:
+                return np.array(extra, dtype=column.dtype) if at is not None and column is not None else None
+
             for lineno, row in enumerate(reader, start=2):
                 if not row or (not row[0].strip() and all(not c.strip() for c in row)):
                     continue
-                if stage_at is not None:
-                    assert stage_count is not None
+                if at is not None:
+                    assert column is not None
                     try:
                         if len(row) != len(state_names) + 1:
                             raise QueryError(f"{label}: line {lineno}: expected {len(state_names) + 1} values, got {len(row)}")
-                        stages.append(_stage_value(label, lineno, row[stage_at], stage_count))
+                        extra.append(column.read(label, lineno, row[at]))
                     except QueryError:
                         _chunk_values(label, rows, lines, state_names, order)  # a bad row before it is reported first
                         raise
-                    row = row[:stage_at] + row[stage_at + 1 :]
+                    row = row[:at] + row[at + 1 :]
                 rows.append(row)
                 lines.append(lineno)
                 if len(rows) == chunk:
-                    yield _chunk_values(label, rows, lines, state_names, order), (np.array(stages, dtype=np.int64) if stage_at is not None else None)
-                    rows, lines, stages = [], [], []
+                    yield _chunk_values(label, rows, lines, state_names, order), values()
+                    rows, lines, extra = [], [], []
             if rows:
-                yield _chunk_values(label, rows, lines, state_names, order), (np.array(stages, dtype=np.int64) if stage_at is not None else None)
+                yield _chunk_values(label, rows, lines, state_names, order), values()
         except csv.Error as exc:
             _chunk_values(label, rows, lines, state_names, order)  # a bad row before it is reported first
             raise QueryError(f"{label}: line {lineno + 1}: not CSV: {exc}") from None
@@ -344,13 +413,26 @@ def _chunk_values(label: str, rows: list[list[str]], lines: list[int], state_nam
     raise AssertionError("a chunk that float() refuses has a row that parse_vector refuses")
 
 
-def _columns(label: str, header: list[str], state_names: Sequence[str], staged: bool = False) -> list[int]:
+def _columns(label: str, header: list[str], state_names: Sequence[str], optional: str | None = None) -> list[int]:
     """For each state component, the column holding it (the header names every one once;
-    *header* is without the stage column)."""
+    *header* is without the *optional* column)."""
     if sorted(header) != sorted(state_names) or len(set(header)) != len(header):
-        also = f" and optionally {STAGE_COLUMN}" if staged else ""
+        also = f" and optionally {optional}" if optional is not None else ""
         raise QueryError(f"{label}: line 1: header must name the columns {','.join(state_names)}{also} (in any order); got {','.join(header)[:200]}")
     return [header.index(name) for name in state_names]
+
+
+def _height_value(label: str, lineno: int, text: str, heights: Sequence[float]) -> float:
+    """The apex height in the height column of one line: one of *heights* (m)."""
+    value = text.strip()
+    listed = ", ".join(f"{y:g}" for y in heights)
+    try:
+        y = float(value)
+    except ValueError:
+        raise QueryError(f"{label}: line {lineno}: column {HEIGHT_COLUMN}: not a number: {value[:40]!r}; expected one of the apex heights {listed} m") from None
+    if y not in [float(v) for v in heights]:
+        raise QueryError(f"{label}: line {lineno}: column {HEIGHT_COLUMN}: apex height {value[:40]} is not one of the result's apex heights ({listed} m)")
+    return y
 
 
 def _stage_value(label: str, lineno: int, text: str, stage_count: int) -> int:
