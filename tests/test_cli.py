@@ -1183,7 +1183,7 @@ def test_commands_not_yet_for_courses_refuse_them(tmp_path: Path, course_h5: Pat
     out = tmp_path / "out"
     out.mkdir()
     args = [a.format(h5=course_h5, tiny=tiny_h5, out=out, run=run) for a in command]
-    line = assert_error(invoke(*args), f"{course_h5}: navreach {command[0]} is not yet supported for courses")
+    line = assert_error(invoke(*args), f"{course_h5}: navreach plot {'--compare' if '--compare' in command else '--animate'} is not yet supported for courses")
     assert line.endswith("('course-gap-hurdle' is a course of 2 obstacles)")
     assert list(out.iterdir()) == []
 
@@ -1346,27 +1346,37 @@ def test_validate_height_modes(heights_files: tuple[Path, Path]) -> None:
 
 
 @pytest.mark.parametrize(
-    "command",
+    ("command", "what"),
     [
-        ["plot", "{h5}", "-o", "{out}/c.png"],
-        ["plot", "{tiny}", "--compare", "{h5}", "-o", "{out}/c.png"],
-        ["export-firmware", "{h5}", "-o", "{out}/fw"],
-        ["export", "{h5}", "-o", "{out}/sets.json"],
+        (["plot", "{tiny}", "--compare", "{h5}", "-o", "{out}/c.png"], "plot --compare"),
+        (["plot", "{h5}", "--compare", "{tiny}", "-o", "{out}/c.png"], "plot --compare"),
+        (["plot", "{h5}", "--run", "{out}/none.json", "--animate", "{out}/c.gif"], "plot --animate"),
+        (["export-firmware", "{h5}", "-o", "{out}/fw"], "export-firmware"),
     ],
-    ids=["plot", "plot-compare", "export-firmware", "export"],
+    ids=["plot-compare", "plot-compare-first", "plot-animate", "export-firmware"],
 )
-def test_commands_not_yet_for_heights_refuse_them(tmp_path: Path, heights_files: tuple[Path, Path], tiny_h5: Path, command: list[str]) -> None:
+def test_commands_not_yet_for_heights_refuse_them(tmp_path: Path, heights_files: tuple[Path, Path], tiny_h5: Path, command: list[str], what: str) -> None:
     _, target = heights_files
     args = [a.format(h5=target, tiny=tiny_h5, out=tmp_path) for a in command]
-    line = assert_error(invoke(*args), f"{target}: navreach {command[0]} is not yet supported for apex-height modes")
+    line = assert_error(invoke(*args), f"{target}: navreach {what} is not yet supported for apex-height modes")
     assert line.endswith("('two-heights' has apex heights 0.65, 0.85 m)")
     assert list(tmp_path.iterdir()) == []
 
 
-def test_run_refuses_height_modes(tmp_path: Path, heights_files: tuple[Path, Path]) -> None:
+def test_run_takes_height_modes(tmp_path: Path, heights_files: tuple[Path, Path]) -> None:
+    """The result, both runs from the start's apex height (start.height: 0.85 m) and the
+    figure; the baseline keeps its height."""
     scenario, _ = heights_files
-    assert_error(invoke("run", scenario, "-o", tmp_path / "out"), f"{scenario}: navreach run is not yet supported for apex-height modes")
-    assert not (tmp_path / "out").exists()  # nothing written, so no folder made either
+    out = tmp_path / "out"
+    result = invoke("run", scenario, "-o", out, "--dpi", "30")
+    assert result.exit_code == 0, result.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["two-heights-max-accel.json", "two-heights-navreach.json", "two-heights.h5", "two-heights.png"]
+    assert isinstance(read_result(out / "two-heights.h5"), HeightResult)
+    navreach = json.loads((out / "two-heights-navreach.json").read_text(encoding="utf-8"))
+    baseline = json.loads((out / "two-heights-max-accel.json").read_text(encoding="utf-8"))
+    assert navreach["heights"][0] == 0.85 and set(navreach["heights"]) <= {0.65, 0.85}
+    assert set(baseline["heights"]) == {0.85}
+    assert result.stdout.splitlines()[-1] == f"  figure -> {out / 'two-heights.png'}"
 
 
 @pytest.mark.parametrize(

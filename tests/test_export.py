@@ -354,3 +354,37 @@ def test_one_obstacle_exports_have_no_stage(tiny: ReachResult) -> None:
     data = json.loads(format_sets(tiny, "json"))
     assert "stages" not in data and all("stage" not in entry for entry in data["sets"])
     assert format_sets(tiny, "csv").splitlines()[0] == ",".join([*CSV_COLUMNS, "x", "xdot"])
+
+
+# --------------------------------------------------------------------------------------
+# Apex-height modes: every height's sets, with the height
+
+
+def test_height_modes_export_every_height_set_with_its_height(tmp_path: Path, hurdle_high, hurdle_high_h5: Path) -> None:
+    from navreach.export import HEIGHT_CSV_COLUMNS
+
+    data = json.loads(format_sets(hurdle_high, "json"))
+    assert data["K"] == hurdle_high.sets.K and "stages" not in data
+    assert data["heights"] == [{"height": 0.65, "next_heights": [0.65, 0.85]}, {"height": 0.85, "next_heights": [0.65, 0.85]}]
+    assert data["sets"][0]["set"] == "D" and data["sets"][0]["height"] is None
+    by_key: dict[tuple[str, float | None, int | None], list[dict]] = defaultdict(list)
+    for entry in data["sets"]:
+        assert list(entry)[:3] == ["set", "height", "k"]
+        by_key[(entry["set"], entry["height"], entry["k"])].append(entry)
+    for mode in hurdle_high.modes:
+        named = {("G", None): mode.goal, ("O", None): mode.obstacle}
+        named |= {("R", k): Rk for k, Rk in enumerate(mode.R)} | {("P", k): Pk for k, Pk in enumerate(mode.P)}
+        for (family, k), union in named.items():
+            entries = by_key.get((family, mode.height, k), [])
+            assert len(entries) == len(union.pieces), (family, k, mode.height)
+            area = sum(_shoelace(np.array(e["vertices"])) for e in entries)
+            assert area == pytest.approx(union.volume(), abs=1e-9), (family, k, mode.height)
+    assert sum(len(v) for v in by_key.values()) == len(exported_pieces(hurdle_high))
+    rows = list(csv.reader(io.StringIO(format_sets(hurdle_high, "csv"))))
+    assert rows[0] == [*HEIGHT_CSV_COLUMNS, "x", "xdot"] and rows[1][:3] == ["D", "", ""]
+    assert {(r[0], r[1]) for r in rows[1:]} >= {("G", "0.65"), ("P", "0.85"), ("O", "0.85")}
+    geo = json.loads(format_sets(hurdle_high, "geojson"))
+    assert geo["features"][1]["properties"]["height"] == 0.65 and geo["navreach"]["heights"][1]["height"] == 0.85
+    done = runner.invoke(app, ["export", str(hurdle_high_h5), "-o", str(tmp_path / "hh.geojson")])
+    assert done.exit_code == 0, done.stderr
+    assert json.loads((tmp_path / "hh.geojson").read_text(encoding="utf-8")) == geo

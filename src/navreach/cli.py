@@ -1092,9 +1092,15 @@ def plot(
         refuse_inputs_as_outputs(written, inputs)
         for path in written:
             check_output_folder(path)
-        # A course draws its stages; a comparison or an animation of one is refused.
-        result = _read_no_heights(result_file, "plot") if compare is None and animate is None else _read_one_obstacle(result_file, "plot")
-        other = _read_one_obstacle(compare, "plot") if compare is not None else None
+        # A course draws its stages and apex-height modes their heights; a comparison or an
+        # animation of either is refused.
+        if compare is None and animate is None:
+            from .store import read_result
+
+            result = read_result(result_file)
+        else:
+            result = _read_one_obstacle(result_file, "plot --compare" if compare is not None else "plot --animate")
+        other = _read_one_obstacle(compare, "plot --compare") if compare is not None else None
         loaded = [read_run(path) for path in runs or []]
         loaded_other = [read_run(path) for path in compare_runs or []]
         if target is not None:
@@ -1154,7 +1160,9 @@ def export(
             refuse_inputs_as_outputs([target], [result_file])
             check_output_folder(target)
 
-        result = _read_no_heights(result_file, "export")
+        from .store import read_result
+
+        result = read_result(result_file)
         count = export_sets(result, target, chosen)
         if not streamed:
             pieces = f"{count} piece" + ("" if count == 1 else "s")

@@ -16,6 +16,11 @@ s its sets G, O, B, A and L (``G_{s+1}``, ``O_{s+1}``, ``B_s``, ``A_s``, ``L_s``
 ``R^(s)_k`` and ``P^(s)_k``, and its deadlock set DL, each piece with its stage as well
 (a ``stage`` key, column or property that one-obstacle exports do not have).
 
+Apex-height modes (:class:`~navreach.result.HeightResult`) write D, then for each apex
+height y_h, lowest first, its sets G and O (``G_h``, ``O_h``), every ``R^h_k`` and
+``P^h_k``, each piece with its apex height in m (a ``height`` key, column or property
+that other exports do not have).
+
 CSV and GeoJSON describe polygons, so they need a planar state (two components).  The
 vertices of a planar piece are counter-clockwise.  Numbers are the doubles of the result
 (an exact result's rationals rounded to the nearest double), written in the shortest
@@ -39,9 +44,9 @@ import numpy as np
 from .choices import ExportFormat, choice_values
 from .errors import NavreachError, OptionError
 from .files import atomic_output
-from .result import CourseResult, ReachResult
+from .result import CourseResult, HeightResult, ReachResult
 
-__all__ = ["EXPORT_FORMAT", "FORMATS", "SUFFIXES", "CSV_COLUMNS", "COURSE_CSV_COLUMNS", "ExportedPiece", "exported_pieces", "format_sets", "export_sets"]
+__all__ = ["EXPORT_FORMAT", "FORMATS", "SUFFIXES", "CSV_COLUMNS", "COURSE_CSV_COLUMNS", "HEIGHT_CSV_COLUMNS", "ExportedPiece", "exported_pieces", "format_sets", "export_sets"]
 
 #: The version of the layout of every export format (a reader checks it).
 EXPORT_FORMAT = 1
@@ -57,6 +62,12 @@ CSV_COLUMNS = ("set", "k", "piece", "vertex")
 
 #: The leading columns of the CSV format of an obstacle course.
 COURSE_CSV_COLUMNS = ("set", "stage", "k", "piece", "vertex")
+
+#: The leading columns of the CSV format of apex-height modes.
+HEIGHT_CSV_COLUMNS = ("set", "height", "k", "piece", "vertex")
+
+#: Any result export writes.
+_Result = ReachResult | CourseResult | HeightResult
 
 #: Said in every GeoJSON file, since GIS tools take the first two coordinates for
 #: longitude and latitude.
@@ -86,6 +97,9 @@ class ExportedPiece:
         For an obstacle course, the stage s of a stage's set (None for D and for one
         obstacle); the set is then also ``B``, ``A``, ``L`` or ``DL`` (see the module
         docstring).
+    height
+        For apex-height modes, the apex height y_h (m) of a mode's set (None for D and
+        without modes).
     """
 
     set: str
@@ -95,17 +109,28 @@ class ExportedPiece:
     A: np.ndarray
     b: np.ndarray
     stage: int | None = None
+    height: float | None = None
 
 
-def exported_pieces(result: ReachResult | CourseResult) -> list[ExportedPiece]:
+def exported_pieces(result: ReachResult | CourseResult | HeightResult) -> list[ExportedPiece]:
     """Every piece of the sets of *result*, in the order the formats write them.
 
     D, G and O first, then the family ``R_0 .. R_K`` (robust: ``C_0 .. C_K``, then
     ``E_0 .. E_K``), then ``P_0 .. P_K``; within a set, its pieces in stored order.  An
     empty set has no pieces and so no entries.  An obstacle course: D, then stage by
     stage G, O, B, A, L, ``R^(s)_0 .. R^(s)_K`` (robust: ``C^(s)_k``, then ``E^(s)_k``),
-    ``P^(s)_0 .. P^(s)_K`` and DL.
+    ``P^(s)_0 .. P^(s)_K`` and DL.  Apex-height modes: D, then height by height G, O,
+    ``R^h_0 .. R^h_K`` and ``P^h_0 .. P^h_K``.
     """
+    if isinstance(result, HeightResult):
+        out = [_piece("D", None, 0, result.problem.domain)]
+        for mode in result.modes:
+            y = float(mode.height)
+            mode_sets: list[tuple[str, int | None, Any]] = [("G", None, mode.goal.pieces), ("O", None, mode.obstacle.pieces)]
+            mode_sets += [("R", k, Rk.pieces) for k, Rk in enumerate(mode.R)]
+            mode_sets += [("P", k, Pk.pieces) for k, Pk in enumerate(mode.P)]
+            out += [_piece(name, k, i, p, height=y) for name, k, pieces in mode_sets for i, p in enumerate(pieces)]
+        return out
     if isinstance(result, CourseResult):
         out = [_piece("D", None, 0, result.problem.domain)]
         for stage in result.stages:
@@ -137,14 +162,14 @@ def exported_pieces(result: ReachResult | CourseResult) -> list[ExportedPiece]:
     return [_piece(name, k, i, p) for name, k, pieces in families for i, p in enumerate(pieces)]
 
 
-def _piece(name: str, k: int | None, index: int, p: Any, stage: int | None = None) -> ExportedPiece:
+def _piece(name: str, k: int | None, index: int, p: Any, stage: int | None = None, height: float | None = None) -> ExportedPiece:
     facets = p.reduced()
     V = np.asarray(facets.vertices).astype(np.float64).reshape(-1, p.dim)
     if p.dim == _PLANAR and _signed_area(V) < 0:
         V = V[::-1]
     A = np.asarray(facets.A).astype(np.float64).reshape(-1, p.dim)
     b = np.asarray(facets.b).astype(np.float64).reshape(-1)
-    return ExportedPiece(name, k, index, V, A, b, stage)
+    return ExportedPiece(name, k, index, V, A, b, stage, height)
 
 
 def _signed_area(V: np.ndarray) -> float:
@@ -152,7 +177,7 @@ def _signed_area(V: np.ndarray) -> float:
     return float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))) / 2.0
 
 
-def format_sets(result: ReachResult | CourseResult, fmt: str) -> str:
+def format_sets(result: _Result, fmt: str) -> str:
     """The text of the sets of *result* in the format *fmt* (``json``, ``csv`` or
     ``geojson``), as :func:`export_sets` writes it.
 
@@ -179,11 +204,11 @@ def format_sets(result: ReachResult | CourseResult, fmt: str) -> str:
     return _render(result, fmt)[0]
 
 
-def _render(result: ReachResult | CourseResult, fmt: str) -> tuple[str, int]:
+def _render(result: _Result, fmt: str) -> tuple[str, int]:
     """The text of :func:`format_sets` and the number of pieces in it."""
     if fmt not in FORMATS:
         raise OptionError(f"unknown export format {fmt!r}; expected one of: {', '.join(FORMATS)}")
-    n = result.problem.system.n
+    n = result.problem.domain.dim
     if fmt != ExportFormat.JSON and n != _PLANAR:
         raise NavreachError(
             f"the {fmt} export draws polygons and needs a planar state (2 components); scenario {result.scenario.name!r} has {n}; json works in any dimension"
@@ -198,7 +223,7 @@ def _render(result: ReachResult | CourseResult, fmt: str) -> tuple[str, int]:
     return text, len(pieces)
 
 
-def export_sets(result: ReachResult | CourseResult, path: str | os.PathLike[str], fmt: str) -> int:
+def export_sets(result: _Result, path: str | os.PathLike[str], fmt: str) -> int:
     """Write the sets of *result* to *path* in the format *fmt*; return the number of
     pieces written.
 
@@ -243,7 +268,7 @@ def _floats(X: np.ndarray) -> list[Any]:
     return (X + 0.0).tolist()
 
 
-def _provenance(result: ReachResult | CourseResult) -> dict[str, Any]:
+def _provenance(result: _Result) -> dict[str, Any]:
     sc = result.scenario
     meta: dict[str, Any] = {
         "format": EXPORT_FORMAT,
@@ -259,10 +284,14 @@ def _provenance(result: ReachResult | CourseResult) -> dict[str, Any]:
     if isinstance(result, CourseResult):
         # An obstacle course: its stages, each named by the obstacle it crosses.
         meta["stages"] = [{"stage": stage.index, "obstacle": stage.name, "direction": stage.problem.direction} for stage in result.stages]
+    if isinstance(result, HeightResult):
+        # Apex-height modes: each height and the heights its next apex may be at.
+        heights = [float(y) for y in result.heights]
+        meta["heights"] = [{"height": heights[h], "next_heights": [heights[j] for j in result.sets.transitions[h]]} for h in range(len(heights))]
     return meta
 
 
-def _json_text(result: ReachResult | CourseResult, pieces: list[ExportedPiece]) -> str:
+def _json_text(result: _Result, pieces: list[ExportedPiece]) -> str:
     sets = [
         {"set": p.set, **_stage_key(result, p), "k": p.k, "piece": p.piece, "vertices": _floats(p.vertices), "A": _floats(p.A), "b": _floats(p.b)}
         for p in pieces
@@ -270,35 +299,40 @@ def _json_text(result: ReachResult | CourseResult, pieces: list[ExportedPiece]) 
     return json.dumps({**_provenance(result), "sets": sets}, allow_nan=False) + "\n"
 
 
-def _stage_key(result: ReachResult | CourseResult, p: ExportedPiece) -> dict[str, Any]:
-    """``{"stage": s}`` for a piece of an obstacle course (null for D), nothing otherwise."""
+def _stage_key(result: _Result, p: ExportedPiece) -> dict[str, Any]:
+    """``{"stage": s}`` for a piece of an obstacle course, ``{"height": y_h}`` for one of
+    apex-height modes (null for D), nothing otherwise."""
+    if isinstance(result, HeightResult):
+        return {"height": p.height}
     return {"stage": p.stage} if isinstance(result, CourseResult) else {}
 
 
-def _csv_text(result: ReachResult | CourseResult, pieces: list[ExportedPiece]) -> str:
+def _csv_text(result: _Result, pieces: list[ExportedPiece]) -> str:
     names = list(result.scenario.state_names)
     course = isinstance(result, CourseResult)
-    columns = COURSE_CSV_COLUMNS if course else CSV_COLUMNS
+    heights = isinstance(result, HeightResult)
+    columns = COURSE_CSV_COLUMNS if course else HEIGHT_CSV_COLUMNS if heights else CSV_COLUMNS
     clash = sorted(set(names) & set(columns))
     if clash:
         raise NavreachError(f"cannot write csv: the state component {clash[0]!r} has the name of a column of the format ({', '.join(columns)})")
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow([*columns, *names])
-    for row in _csv_rows(pieces, course):
+    for row in _csv_rows(pieces, course, heights):
         writer.writerow(row)
     return buffer.getvalue()
 
 
-def _csv_rows(pieces: list[ExportedPiece], course: bool = False) -> Iterator[list[Any]]:
+def _csv_rows(pieces: list[ExportedPiece], course: bool = False, heights: bool = False) -> Iterator[list[Any]]:
     for p in pieces:
         k = "" if p.k is None else p.k
         stage = ["" if p.stage is None else p.stage] if course else []
+        height = ["" if p.height is None else p.height] if heights else []
         for i, vertex in enumerate(_floats(p.vertices)):
-            yield [p.set, *stage, k, p.piece, i, *vertex]
+            yield [p.set, *stage, *height, k, p.piece, i, *vertex]
 
 
-def _geojson_text(result: ReachResult | CourseResult, pieces: list[ExportedPiece]) -> str:
+def _geojson_text(result: _Result, pieces: list[ExportedPiece]) -> str:
     features = []
     for p in pieces:
         ring = _floats(p.vertices)

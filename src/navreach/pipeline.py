@@ -6,7 +6,9 @@ acceleration, toward the obstacle), write both runs, and draw the Figure-6 pair 
 apex-plane funnel and, for a hopper, the sagittal paths).
 
 An obstacle course is run the same way, through its stages (the baseline accelerates in
-the course's one direction).  Where the figure cannot be drawn yet (plotting a course),
+the course's one direction), and apex-height modes from the start's apex height
+(``start.height``, else the lowest): the navreach run picks the next height each stride,
+the baseline keeps it.  Where the figure cannot be drawn yet (plotting a course),
 the result and the runs are still written and :attr:`ScenarioRun.note` says why the
 figure was left out.
 """
@@ -73,7 +75,7 @@ def run_scenario(path: str | os.PathLike[str], folder: str | os.PathLike[str] = 
     """
     from .plotting import default_kind, save_figure
     from .problem import check_problem
-    from .result import HeightResult, compute_reach, refuse_heights
+    from .result import compute_reach
     from .runs import write_run
     from .scenario import load_scenario
     from .simulate import simulate
@@ -91,10 +93,7 @@ def run_scenario(path: str | os.PathLike[str], folder: str | os.PathLike[str] = 
     targets = [out / f"{stem}.h5", *(out / f"{stem}-{p}.json" for p in policies), out / f"{stem}.png"]
     refuse_inputs_as_outputs(targets, [path])
     check_output_folder(targets[0])  # the folder itself is made when the first file is written
-    computed = compute_reach(scenario, arithmetic)
-    refuse_heights(computed, f"{path}: navreach run")
-    assert not isinstance(computed, HeightResult)
-    result = computed
+    result = compute_reach(scenario, arithmetic)
     write_result(result, targets[0])
     runs, hits = [], []
     for policy, target in zip(policies, targets[1:3]):
@@ -103,7 +102,7 @@ def run_scenario(path: str | os.PathLike[str], folder: str | os.PathLike[str] = 
         runs.append((policy, target, run.outcome, run.strides))
         hits.append(run.hit)
     try:
-        figure = save_figure(result, targets[3], default_kind(result), [target for _, target, _, _ in runs], dpi)  # type: ignore[arg-type]
+        figure = save_figure(result, targets[3], default_kind(result), [target for _, target, _, _ in runs], dpi)
     except UnsupportedError as exc:
         # Plotting does not take this result yet (an obstacle course): the sets and the
         # runs are written all the same.

@@ -23,7 +23,7 @@ from matplotlib.lines import Line2D
 from ..choices import FigureKind, ImageFormat, choice_values
 from ..errors import NavreachError
 from ..files import atomic_output, check_output_folder, is_stdout
-from ..result import CourseResult, ReachResult, refuse_course
+from ..result import CourseResult, HeightResult, ReachResult, refuse_course, refuse_heights
 from ..runs import checked_runs
 from .canvas import figure_legend, new_figure
 from .course import draw_course_figure
@@ -38,6 +38,7 @@ from .funnel import (
     sets_text,
     shown_bands,
 )
+from .heights import draw_height_figure
 from .sagittal import check_sagittal, draw_sagittal
 
 __all__ = ["KINDS", "FORMATS", "new_figure", "draw_figure", "save_figure", "default_kind", "check_same_state", "panel_names"]
@@ -52,7 +53,7 @@ FORMATS = {f".{fmt.value}": fmt.value for fmt in ImageFormat}
 _NO_DATE = {"pdf": {"CreationDate": None}, "svg": {"Date": None}, "png": {}}
 
 
-def default_kind(result: ReachResult) -> str:
+def default_kind(result: ReachResult | CourseResult | HeightResult) -> str:
     """``both`` for a hopper scenario, ``funnel`` otherwise."""
     return "both" if result.scenario.hopper is not None else "funnel"
 
@@ -167,7 +168,7 @@ def _draw_comparison(
 
 
 def draw_figure(
-    result: ReachResult | CourseResult,
+    result: ReachResult | CourseResult | HeightResult,
     kind: str | None = None,
     runs: Sequence[Any] = (),
     compare: ReachResult | None = None,
@@ -181,7 +182,9 @@ def draw_figure(
     result
         The computed sets.  An obstacle course is drawn by
         :func:`~navreach.plotting.course.draw_course_figure`: a funnel panel per stage,
-        and the whole course in the sagittal plane.
+        and the whole course in the sagittal plane; apex-height modes by
+        :func:`~navreach.plotting.heights.draw_height_figure`: a funnel panel per apex
+        height, and each flight through its own apex in the sagittal plane.
     kind
         ``funnel`` (apex plane), ``sagittal`` (x-y plane) or ``both`` side by side, as in
         a row of the paper's Figure 6; default :func:`default_kind` (``both`` for a
@@ -206,15 +209,19 @@ def draw_figure(
         For an unknown kind, a funnel of a state that is not planar, a sagittal figure
         of a scenario that is not a hopper, a run of another scenario, a comparison of
         another kind than ``funnel``, of two different state spaces, or *compare_runs*
-        without *compare*; a comparison of an obstacle course (not yet supported).
+        without *compare*; a comparison of an obstacle course or of apex-height modes
+        (not yet supported).
     """
     if compare is None and len(compare_runs):
         raise NavreachError("runs for a second panel need a result to compare with")
     if isinstance(result, CourseResult) and compare is None:
         return draw_course_figure(result, kind, runs, options)
+    if isinstance(result, HeightResult) and compare is None:
+        return draw_height_figure(result, kind, runs, options)
     for drawn in (result, compare):
         if drawn is not None:
-            refuse_course(drawn, "a comparison")
+            refuse_heights(drawn, "a comparison")
+            refuse_course(drawn, "a comparison")  # type: ignore[arg-type]  # not a HeightResult now
     assert isinstance(result, ReachResult)  # a course is drawn or refused above
     kind = _check(result, kind, options, compare)
     if compare is not None:
@@ -243,7 +250,7 @@ def draw_figure(
 
 
 def save_figure(
-    result: ReachResult | CourseResult,
+    result: ReachResult | CourseResult | HeightResult,
     path: str | os.PathLike[str],
     kind: str | None = None,
     runs: Sequence[Any] = (),

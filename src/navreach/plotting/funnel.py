@@ -32,7 +32,7 @@ from matplotlib.path import Path
 from ..control import boundary_segments, classify_states
 from ..errors import NavreachError
 from ..geometry.planar import inscribed_disc
-from ..result import ReachResult
+from ..result import HeightResult, ReachResult
 from ..runs import Run, checked_runs
 from .canvas import new_figure
 from .colors import (
@@ -221,8 +221,14 @@ def plot_funnel(
     Raises
     ------
     NavreachError
-        For a state that is not planar, a *max_k* below 1 or a run of another scenario.
+        For a state that is not planar, a *max_k* below 1 or a run of another scenario;
+        for apex-height modes, which have a funnel per height (:func:`draw_figure`, or
+        one height's panel with :func:`navreach.plotting.heights.height_panel`).
     """
+    if isinstance(result, HeightResult):
+        raise NavreachError(
+            f"{result.scenario.name!r} has a funnel per apex height: draw them with draw_figure(result, 'funnel'), or one with plot_funnel(height_panel(result, h))"
+        )
     check_funnel(result)
     shown_bands(result, max_k)
     plotted = checked_runs(result, runs)

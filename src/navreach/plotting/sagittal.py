@@ -24,6 +24,13 @@ strides are at ``y_TD`` whatever the terrain, as in Equation 2.
 Each flight and stance ends where the recorded states say: the rising flight ends at the
 next recorded apex, and stance absorbs any difference from the model (apex noise of
 ``navreach simulate --noise``).
+
+With apex-height modes (``hopper.apex_heights``) a run records the apex height of each
+state (:attr:`navreach.runs.Run.heights`), and each flight goes through its own apex:
+the fall from apex n takes ``sqrt(2/g (y_n - y_TD))`` and the rise to apex n+1
+``sqrt(2/g (y_{n+1} - y_TD))``, the map between the two heights
+(:func:`navreach.hopper.apex_map_between`).  The figure then draws every apex height
+dashed, and each run's apex markers at their own heights.
 """
 
 from __future__ import annotations
@@ -39,14 +46,14 @@ from matplotlib.lines import Line2D
 from ..errors import NavreachError
 from ..frame import leg_length
 from ..hopper import fall_time
-from ..result import CourseResult, ReachResult
+from ..result import CourseResult, HeightResult, ReachResult
 from ..runs import Run, checked_runs
 from ..scenario import HopperModel
 from .canvas import new_figure
 from .colors import SEGMENT_COLOR, TERRAIN_COLOR, policy_style
 from .labels import run_label
 
-__all__ = ["plot_sagittal", "draw_sagittal", "mass_center_path", "timed_mass_center_path", "stride_time", "check_sagittal", "STANCE_DIP"]
+__all__ = ["plot_sagittal", "draw_sagittal", "mass_center_path", "timed_mass_center_path", "apex_heights", "stride_time", "check_sagittal", "STANCE_DIP"]
 
 #: Depth of the drawn stance dip below y_TD, as a fraction of ``y - y_TD`` (schematic).
 STANCE_DIP = 0.15
@@ -55,7 +62,7 @@ STANCE_DIP = 0.15
 _SAMPLES = 32
 
 
-def check_sagittal(result: ReachResult | CourseResult) -> None:
+def check_sagittal(result: ReachResult | CourseResult | HeightResult) -> None:
     """Raise NavreachError unless *result* is of a hopper scenario (the figure needs one)."""
     sc = result.scenario
     if sc.hopper is None:
@@ -66,9 +73,18 @@ def check_sagittal(result: ReachResult | CourseResult) -> None:
 def mass_center_path(model: HopperModel, run: Run) -> np.ndarray:
     """The drawn mass-center path of *run*, shape ``(N, 2)`` (see the module docstring).
 
-    The apex states of the run lie on the path, in order.
+    The apex states of the run lie on the path, in order, each at its apex height.
     """
     return timed_mass_center_path(model, run)[1]
+
+
+def apex_heights(model: HopperModel, run: Run) -> np.ndarray:
+    """The apex height of each apex state of *run*: those it records with apex-height
+    modes, else the model's one apex height."""
+    recorded = run.heights
+    if recorded is None:
+        return np.full(len(run.records), float(model.apex_height))
+    return np.asarray(recorded, dtype=np.float64)
 
 
 def stride_time(model: HopperModel) -> float:
@@ -80,40 +96,45 @@ def timed_mass_center_path(model: HopperModel, run: Run) -> tuple[np.ndarray, np
     """``(t, path)``: the path of :func:`mass_center_path` and the time of each point.
 
     ``t`` starts at 0 at the first apex and does not decrease; apex n is reached at
-    ``n`` times :func:`stride_time`, and the last entry is when the final fall ends.
+    ``n`` times :func:`stride_time` (with apex-height modes: after the falls, stances and
+    rises of the strides before it), and the last entry is when the final fall ends.
     (Where two phases meet the point is repeated, with the same time.)
     """
-    g, y, y_td, uT = model.gravity, model.apex_height, model.touchdown_height, model.stance_time
-    s = fall_time(model, y_td)
-    t = np.linspace(0.0, s, _SAMPLES)
+    g, y_td, uT = model.gravity, model.touchdown_height, model.stance_time
+    Y = apex_heights(model, run)
+    S = np.sqrt(2.0 / g * (Y - y_td))  # the flight time between apex n and touchdown
+    base = np.linspace(0.0, 1.0, _SAMPLES)
     tau = np.linspace(0.0, uT, _SAMPLES)
-    fall = y - g * t**2 / 2  # heights while falling from the apex, t after it
-    dip = y_td - STANCE_DIP * (y - y_td) * np.sin(np.pi * tau / uT)
     X, U = run.apex_array, run.control_array
-    stride = 2.0 * s + uT
     parts, times = [], []
+    start = 0.0
     for n in range(run.strides):
         (x0, v0), (x1, v1) = X[n], X[n + 1]
+        y0, y1, s0, s1 = float(Y[n]), float(Y[n + 1]), float(S[n]), float(S[n + 1])
         u = float(U[n][0])
-        x_td = x0 + v0 * s
-        x_lo = x1 - v1 * s
+        t0, t1 = s0 * base, s1 * base
+        x_td = x0 + v0 * s0
+        x_lo = x1 - v1 * s1
         stance = x_td + v0 * tau + u * tau**2 / 2
         stance += (x_lo - stance[-1]) * tau / uT  # zero for a noise-free run
-        parts.append(np.column_stack([x0 + v0 * t, fall]))
+        dip = y_td - STANCE_DIP * (min(y0, y1) - y_td) * np.sin(np.pi * tau / uT)
+        parts.append(np.column_stack([x0 + v0 * t0, y0 - g * t0**2 / 2]))
         parts.append(np.column_stack([stance, dip]))
-        parts.append(np.column_stack([x_lo + v1 * t, fall[::-1]]))
-        times += [n * stride + t, n * stride + s + tau, n * stride + s + uT + t]
-    t_last, last = _final_fall(model, X[-1], s, leg_length(model, float(X[0][0])))
+        parts.append(np.column_stack([x_lo + v1 * t1, (y1 - g * t1**2 / 2)[::-1]]))
+        times += [start + t0, start + s0 + tau, start + s0 + uT + t1]
+        start += s0 + uT + s1
+    t_last, last = _final_fall(model, X[-1], float(Y[-1]), leg_length(model, float(X[0][0])))
     parts.append(last)
-    times.append(run.strides * stride + t_last)
+    times.append(start + t_last)
     # Where two phases meet, the sums above may differ in the last bit: no step back.
     return np.maximum.accumulate(np.concatenate(times)), np.concatenate(parts)
 
 
-def _final_fall(model: HopperModel, apex: np.ndarray, s: float, leg: float) -> tuple[np.ndarray, np.ndarray]:
-    """The last apex's ballistic arc, down to *leg* above the terrain (or to y_TD), and
-    the time of each of its points after the apex."""
-    g, y = model.gravity, model.apex_height
+def _final_fall(model: HopperModel, apex: np.ndarray, y: float, leg: float) -> tuple[np.ndarray, np.ndarray]:
+    """The last apex's ballistic arc from apex height *y*, down to *leg* above the terrain
+    (or to y_TD), and the time of each of its points after the apex."""
+    g = model.gravity
+    s = float(np.sqrt(2.0 / g * (y - model.touchdown_height)))
     x0, v0 = float(apex[0]), float(apex[1])
     if not model.terrain:
         t = np.linspace(0.0, s, _SAMPLES)
@@ -193,7 +214,7 @@ def plot_sagittal(result: ReachResult, runs: Sequence[Any] = (), ax: Axes | None
     return ax
 
 
-def draw_sagittal(ax: Axes, result: ReachResult | CourseResult, runs: Sequence[Run], named: bool = True, draw_runs: bool = True) -> list[Any]:
+def draw_sagittal(ax: Axes, result: ReachResult | CourseResult | HeightResult, runs: Sequence[Run], named: bool = True, draw_runs: bool = True) -> list[Any]:
     """Draw the sagittal plane in *ax* (the arguments checked already); return the legend
     handles.  The title names the scenario when *named*.
 
@@ -220,7 +241,11 @@ def draw_sagittal(ax: Axes, result: ReachResult | CourseResult, runs: Sequence[R
             ax.annotate(ob.name or f"obstacle {i + 1}", (float(S[:, 0].mean()), float(S[:, 1].max())), xytext=(0, 4),
                         textcoords="offset points", ha="center", va="bottom", fontsize=7, color=SEGMENT_COLOR, zorder=6)
     handles.append(Line2D([], [], color=SEGMENT_COLOR, linewidth=3.0, label="encoded obstacle"))
-    for height, name in ((model.apex_height, "apex height y"), (model.touchdown_height, "touchdown height $y_{TD}$")):
+    if model.apex_heights:
+        levels = [(y, f"apex height $y_{{{h + 1}}}$ = {y:g} m") for h, y in enumerate(model.apex_heights)]
+    else:
+        levels = [(model.apex_height, "apex height y")]
+    for height, name in [*levels, (model.touchdown_height, "touchdown height $y_{TD}$")]:
         ax.axhline(height, color="0.6", linewidth=0.7, linestyle=(0, (2, 3)), zorder=1)
         ax.annotate(name, (1.0, height), xycoords=("axes fraction", "data"), xytext=(-3, 2), textcoords="offset points",
                     ha="right", va="bottom", fontsize=7, color="0.45")
@@ -239,10 +264,10 @@ def draw_sagittal(ax: Axes, result: ReachResult | CourseResult, runs: Sequence[R
                 continue
             ax.plot(path[:, 0], path[:, 1], color=color, linewidth=1.5, zorder=4)
             _direction_arrows(ax, model, run, color)
-            X = run.apex_array
-            ax.plot(X[:, 0], np.full(len(X), model.apex_height), linestyle="none", marker=marker, markersize=4,
+            X, Y = run.apex_array, apex_heights(model, run)
+            ax.plot(X[:, 0], Y, linestyle="none", marker=marker, markersize=4,
                     color=color, markeredgecolor="black", markeredgewidth=0.5, zorder=5)
-            ax.plot(X[0, 0], model.apex_height, linestyle="none", marker="*", markersize=12, color=color,
+            ax.plot(X[0, 0], Y[0], linestyle="none", marker="*", markersize=12, color=color,
                     markeredgecolor="black", markeredgewidth=0.7, zorder=6)
         if draw_runs:
             handles.append(Line2D([], [], color=color, linewidth=1.5, marker=marker, markersize=4,
@@ -259,7 +284,7 @@ def draw_sagittal(ax: Axes, result: ReachResult | CourseResult, runs: Sequence[R
         room = VIEW_ROOM * (model.apex_height - model.touchdown_height) + 0.15 * (focus[:, 0].max() - focus[:, 0].min())
         xlo, xhi = max(xlo, focus[:, 0].min() - room), min(xhi, focus[:, 0].max() + room)
     ylo = min(everything[:, 1].min(), model.touchdown_height)
-    yhi = max(everything[:, 1].max(), model.apex_height)
+    yhi = max(everything[:, 1].max(), *model.heights)
     pad = 0.05 * max(xhi - xlo, yhi - ylo)
     ax.set_xlim(xlo - pad, xhi + pad)
     ax.set_ylim(ylo - pad, yhi + 1.5 * pad)
@@ -280,9 +305,9 @@ VIEW_ROOM = 1.0
 def _direction_arrows(ax: Axes, model: HopperModel, run: Run, color: Any) -> None:
     """An arrowhead half way down each flight from an apex, pointing the way the hopper
     moves (so that a reversal shows)."""
-    g, y, y_td = model.gravity, model.apex_height, model.touchdown_height
-    s = float(np.sqrt(2.0 / g * (y - y_td)))
-    for x0, v0 in run.apex_array:
+    g, y_td = model.gravity, model.touchdown_height
+    for (x0, v0), y in zip(run.apex_array, apex_heights(model, run)):
+        s = float(np.sqrt(2.0 / g * (y - y_td)))
         if abs(v0) * s < STILL:  # hopping in place: no direction to show
             continue
         t0, t1 = 0.45 * s, 0.55 * s

@@ -1,0 +1,165 @@
+"""Tests of navreach.plotting.heights and of the sagittal paths of apex-height runs.
+
+The funnel panels are read back by the colour of their pixels at known states (G_h green,
+O_h red, P^h_k its band's shade, on one colour scale for every height), as the one-height
+funnel tests do; the sagittal path is checked against the flights written out from the
+apex heights a run records.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from matplotlib.colors import to_rgba
+
+from navreach.errors import NavreachError, UnsupportedError
+from navreach.plotting import GOAL_COLOR, OBSTACLE_COLOR, band_colors, draw_figure, mass_center_path, save_figure
+from navreach.plotting.colors import policy_style
+from navreach.plotting.funnel import shown_bands
+from navreach.plotting.heights import height_panel
+from navreach.result import HeightResult
+from navreach.runs import parse_run
+from navreach.simulate import simulate
+
+START = (-0.5, 0.3)
+
+
+@pytest.fixture(scope="module")
+def runs(hurdle_high: HeightResult) -> dict[str, Any]:
+    """The navreach run from the documented start (it rises to 0.85 m) and max-accel's,
+    as read back from their files."""
+    return {policy: parse_run(simulate(hurdle_high, START, policy).to_json()) for policy in ("navreach", "max-accel")}
+
+
+def _render(fig: Any) -> np.ndarray:
+    fig.canvas.draw()
+    return np.asarray(fig.canvas.buffer_rgba()).astype(float) / 255.0
+
+
+def _pixel(ax: Any, image: np.ndarray, q: Any) -> np.ndarray:
+    x, y = ax.transData.transform(np.asarray(q, dtype=float))
+    return image[int(round(image.shape[0] - y)), int(round(x))]
+
+
+def _deep_point(ax: Any, union: Any) -> np.ndarray:
+    """The centre of the largest inscribed disc of *union*'s pieces, at least 4 pixels deep."""
+    radius, center = max((p.chebyshev() for p in union.pieces), key=lambda rc: float(rc[0]))
+    (x0, y0), (x1, y1) = ax.transData.transform([[0.0, 0.0], [1.0, 1.0]])
+    assert float(radius) * min(abs(x1 - x0), abs(y1 - y0)) > 4, "no piece is wide enough to sample"
+    return np.asarray(center).astype(float)
+
+
+def _same_color(pixel: np.ndarray, color: Any) -> bool:
+    return bool(np.abs(pixel - np.asarray(to_rgba(color))).max() < 2.5 / 255)
+
+
+def test_one_funnel_panel_per_height_on_one_colour_scale(hurdle_high: HeightResult, runs: dict[str, Any]) -> None:
+    fig = draw_figure(hurdle_high, "funnel", list(runs.values()), label_bands=False)
+    panels = [ax for ax in fig.axes if ax.get_title().startswith("apex height")]
+    assert [ax.get_title().splitlines()[0] for ax in panels] == ["apex height $y_{1}$ = 0.65 m", "apex height $y_{2}$ = 0.85 m"]
+    assert panels[0].get_xlim() == panels[1].get_xlim() and panels[0].get_ylim() == panels[1].get_ylim()
+    image = _render(fig)
+    count = max(shown_bands(height_panel(hurdle_high, h)) for h in range(2))
+    colors = band_colors(count)
+    for h, ax in enumerate(panels):
+        mode = hurdle_high.modes[h]
+        expected = [(_deep_point(ax, mode.obstacle), OBSTACLE_COLOR)]
+        if h == 1:  # G_0 is a sliver too thin to sample (the hurdle is leapt from the high apex)
+            expected.append((_deep_point(ax, mode.goal), GOAL_COLOR))
+        expected += [(_deep_point(ax, mode.P[k]), colors[k - 1]) for k in range(1, count + 1) if not mode.P[k].is_empty()]
+        for q, color in expected:
+            assert _same_color(_pixel(ax, image, q), color), (h, q, _pixel(ax, image, q), to_rgba(color))
+    # The navreach run's states at 0.85 m are drawn, filled, in the 0.85 m panel.
+    navreach = runs["navreach"]
+    color, _ = policy_style("navreach", [])
+    for state, y in zip(navreach.apex_states[1:-1], navreach.heights[1:-1]):
+        assert y == 0.85 and _same_color(_pixel(panels[1], image, state), color), state
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert "stride to another apex height" in labels and "$G_h$ (goal at this apex height)" in labels
+
+
+def test_each_flight_goes_through_its_own_apex(hurdle_high: HeightResult, runs: dict[str, Any]) -> None:
+    model = hurdle_high.scenario.hopper
+    run = runs["navreach"]
+    path = mass_center_path(model, run)
+    g, y_td, uT = model.gravity, model.touchdown_height, model.stance_time
+    Y = run.heights
+    assert Y[0] == 0.65 and max(Y) == 0.85
+    for (x, _), y in zip(run.apex_states, Y):
+        assert np.min(np.hypot(path[:, 0] - x, path[:, 1] - y)) < 1e-9
+    at_td = np.flatnonzero(np.isclose(path[:, 1], y_td))
+    for n, ((x, v), u) in enumerate(zip(run.apex_states[:-1], run.control_array[:, 0])):
+        fall, rise = math.sqrt(2 * (Y[n] - y_td) / g), math.sqrt(2 * (Y[n + 1] - y_td) / g)
+        touchdown = x + v * fall
+        liftoff = touchdown + v * uT + u * uT**2 / 2
+        assert np.min(np.abs(path[at_td, 0] - touchdown)) < 1e-9
+        assert np.min(np.abs(path[at_td, 0] - liftoff)) < 1e-9
+        assert np.isclose(liftoff + (v + u * uT) * rise, run.apex_states[n + 1][0])
+    assert path[:, 1].max() == pytest.approx(0.85, abs=1e-12)
+    # A run that keeps the low height never rises above it.
+    assert mass_center_path(model, runs["max-accel"])[:, 1].max() == pytest.approx(0.65, abs=1e-12)
+
+
+def test_the_sagittal_panel_shows_the_run_rising_for_the_leap(hurdle_high: HeightResult, runs: dict[str, Any]) -> None:
+    fig = draw_figure(hurdle_high, "sagittal", [runs["navreach"]])
+    (ax,) = fig.axes
+    assert ax.get_ylim()[1] > 0.85
+    image = _render(fig)
+    color, _ = policy_style("navreach", [])
+    x1 = runs["navreach"].apex_states[1][0]
+    assert _same_color(_pixel(ax, image, (x1, 0.85)), color)  # the apex marker, at 0.85 m
+    assert _same_color(_pixel(ax, image, (x1, 0.75)), "white")  # nothing between the apexes
+    texts = [t.get_text() for t in ax.texts]
+    assert "apex height $y_{1}$ = 0.65 m" in texts and "apex height $y_{2}$ = 0.85 m" in texts
+
+
+def test_both_kinds_and_the_files(hurdle_high: HeightResult, runs: dict[str, Any], tmp_path: Path) -> None:
+    fig = draw_figure(hurdle_high, None, list(runs.values()))
+    assert len([ax for ax in fig.axes if ax.get_title().startswith("apex height")]) == 2
+    assert any(ax.get_title().startswith("sagittal plane") for ax in fig.axes)
+    target = save_figure(hurdle_high, tmp_path / "made" / "hurdle-high.png", runs=[runs["navreach"]], dpi=30)
+    assert target.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and sorted(p.name for p in target.parent.iterdir()) == ["hurdle-high.png"]
+
+
+def test_what_the_height_figure_refuses(hurdle_high: HeightResult, runs: dict[str, Any], tiny_results) -> None:
+    with pytest.raises(NavreachError, match="unknown figure kind 'apex'"):
+        draw_figure(hurdle_high, "apex")
+    with pytest.raises(UnsupportedError, match="a comparison is not yet supported for apex-height modes"):
+        draw_figure(hurdle_high, "funnel", compare=hurdle_high)
+    with pytest.raises(UnsupportedError, match="a comparison is not yet supported for apex-height modes"):
+        draw_figure(tiny_results["float"], "funnel", compare=hurdle_high)
+    # A run of the tiny gap is not a run of the high hurdle.
+    tiny_run = simulate(tiny_results["float"], [0.5, 1.0])
+    with pytest.raises(NavreachError, match="not a run of scenario 'hurdle-high'"):
+        draw_figure(hurdle_high, "funnel", [tiny_run])
+
+
+def test_cli_plots_height_modes_with_a_run(hurdle_high_h5: Path, tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from navreach.cli import app
+
+    def invoke(*args: object):
+        return CliRunner().invoke(app, [str(a) for a in args])
+
+    run = tmp_path / "run.json"
+    assert invoke("simulate", hurdle_high_h5, "-o", run).exit_code == 0
+    figure = tmp_path / "hurdle-high.png"
+    done = invoke("plot", hurdle_high_h5, "--run", run, "--kind", "sagittal", "--dpi", "30", "-o", figure)
+    assert done.exit_code == 0, done.stderr
+    assert done.stdout.splitlines() == [f"hurdle-high: {hurdle_high_h5} -> {figure}"]
+    assert figure.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_plot_funnel_draws_one_height_and_plot_sagittal_every_apex(hurdle_high: HeightResult, runs: dict[str, Any]) -> None:
+    from navreach.plotting import plot_funnel, plot_sagittal
+
+    with pytest.raises(NavreachError, match="has a funnel per apex height"):
+        plot_funnel(hurdle_high)
+    assert plot_funnel(height_panel(hurdle_high, 1)).axes[0].get_xlabel() == "x [m]"
+    ax = plot_sagittal(hurdle_high, [runs["navreach"]]).axes[0]
+    assert ax.get_ylim()[1] > 0.85
