@@ -65,6 +65,20 @@ def test_navreach_rises_for_the_leap_and_clears_the_hurdle(hurdle_high: HeightRe
         assert s.margin is not None and s.margin > 0
 
 
+def test_exact_arithmetic_runs_as_float() -> None:
+    """The same heights, steps and outcome, and controls within rounding (K = 4 suffices
+    for the documented start)."""
+    from conftest import cached_heights
+
+    from texts import bundled
+
+    text = bundled("hurdle-high")
+    exact, floating = (simulate(cached_heights(text, mode, 4), START) for mode in ("exact", "float"))
+    assert exact.outcome == floating.outcome == "goal"
+    assert exact.heights == floating.heights and exact.steps_to_go == floating.steps_to_go
+    assert np.allclose(exact.control_array, floating.control_array, atol=1e-9, rtol=0)
+
+
 def test_the_start_height_is_given_or_the_scenarios_or_the_lowest(hurdle_high: HeightResult) -> None:
     high = simulate(hurdle_high, START, height=0.85)
     assert high.heights[0] == 0.85 and high.outcome == "goal"

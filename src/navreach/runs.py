@@ -22,8 +22,8 @@ one apex height.  Format 3 is the same object without ``heights``, format 2 also
 ``stages`` and ``hit``, format 1 without ``format`` and with the first six keys only
 (those of a run file written before), optionally with ``noise`` (half-widths) and
 ``seed``, or ``scenario`` and ``scenario_sha256``; all are still read (formats 1 and 2 as
-runs of stage 0, formats 1 to 3 as runs of one apex height).  A run read from a file has no regions, steps to go or margins (those fields of
-its :class:`Stride` records are None).
+runs of stage 0, formats 1 to 3 as runs of one apex height).  A run read from a file has
+no regions, steps to go or margins (those fields of its :class:`Stride` records are None).
 
 A run that records ``scenario_sha256`` is of the scenario file with that SHA-256, and
 :func:`check_run` compares the hash with the result's.  A format-1 run without it does
@@ -374,11 +374,13 @@ class TrialSummary:
 
         ``{"format", "trials", "policy", "sets", "start", "steps", "noise", "noise_mode",
         "seed", "outcomes", "success_rate", "strides", "worst_margin", "scenario",
-        "scenario_sha256", "start_stage", "hits", "start_height"}``: ``format`` is :data:`SUMMARY_FORMAT`;
-        ``outcomes`` maps every outcome to its count; ``strides`` has the ``min``,
-        ``median`` and ``max`` strides of the successful trials (None when there is none)
-        and their ``histogram`` as ``[strides, trials]`` pairs; ``hits`` maps each
-        obstacle of a course that trials ended on to their count (empty for one obstacle).
+        "scenario_sha256", "start_stage", "hits", "start_height"}``: ``format`` is
+        :data:`SUMMARY_FORMAT`; ``outcomes`` maps every outcome to its count; ``strides``
+        has the ``min``, ``median`` and ``max`` strides of the successful trials (None
+        when there is none) and their ``histogram`` as ``[strides, trials]`` pairs;
+        ``hits`` maps each obstacle of a course that trials ended on to their count (empty
+        for one obstacle); ``start_height`` is the start's apex height with apex-height
+        modes (None for one apex height).
         """
         low, median, high = self.stride_range or (None, None, None)
         return {
@@ -594,9 +596,10 @@ def parse_run(data: Any, where: str = "<run>") -> Run:
         given = data["heights"]
         if not isinstance(given, list) or len(given) != len(rows):
             raise bad(f"'heights' must be null or a list of {len(rows)} apex heights, one per apex state")
-        heights = list(_numbers(given, "'heights'", bad))
-        if any(y <= 0 for y in heights):  # type: ignore[operator]  # numbers here
+        recorded = _numbers(given, "'heights'", bad)
+        if any(y <= 0 for y in recorded):
             raise bad("'heights' must hold apex heights > 0 (m)")
+        heights = list(recorded)
     # One control is a number, as navreach.simulate gives it; several are a tuple.
     applied: list[Any] = [u[0] if len(u) == 1 else tuple(u) for u in us] + [None]
     records = tuple(

@@ -138,10 +138,11 @@ def _draw_height_funnels(
 
 def _draw_height_runs(ax: Axes, runs: Sequence[Run], y: float) -> None:
     """The apex states of *runs* at apex height *y*, and the strides from them (see the
-    module docstring)."""
+    module docstring).  The first run is drawn on top (runs often share their start)."""
     others: list[str] = []
-    for run in runs:
+    for index, run in enumerate(runs):
         color, marker = policy_style(run.policy, others)
+        lift = (len(runs) - index) * 0.01
         X, heights = run.apex_array, run.heights or []
         mine = [i for i, here in enumerate(heights) if here == y]
         if not mine:
@@ -150,12 +151,12 @@ def _draw_height_runs(ax: Axes, runs: Sequence[Run], y: float) -> None:
             if i + 1 >= len(heights):
                 continue
             stays = heights[i + 1] == y
-            ax.plot(X[i:i + 2, 0], X[i:i + 2, 1], color=color, linewidth=1.4, zorder=4, linestyle="-" if stays else (0, (3, 2)))
+            ax.plot(X[i:i + 2, 0], X[i:i + 2, 1], color=color, linewidth=1.4, zorder=4 + lift, linestyle="-" if stays else (0, (3, 2)))
             if not stays:
                 ax.plot(X[i + 1, 0], X[i + 1, 1], linestyle="none", marker=marker, markersize=4.5, markerfacecolor="white",
-                        markeredgecolor=color, markeredgewidth=1.0, zorder=4)
+                        markeredgecolor=color, markeredgewidth=1.0, zorder=4 + lift)
         ax.plot(X[mine, 0], X[mine, 1], linestyle="none", color=color, marker=marker, markersize=4.5,
-                markeredgecolor="white", markeredgewidth=0.6, zorder=4)
+                markeredgecolor="white", markeredgewidth=0.6, zorder=4 + lift)
         if heights[0] == y:
             ax.plot(X[0, 0], X[0, 1], linestyle="none", marker="*", markersize=13, color=color,
-                    markeredgecolor="black", markeredgewidth=0.7, zorder=5)
+                    markeredgecolor="black", markeredgewidth=0.7, zorder=5 + lift)
