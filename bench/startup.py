@@ -27,7 +27,7 @@ from pathlib import Path
 import navreach
 
 HERE = Path(__file__).resolve().parent
-HEAVY = ("numpy", "h5py", "cdd", "scipy", "matplotlib")
+HEAVY = ("numpy", "h5py", "cdd", "scipy", "matplotlib", "pydantic", "rich", "typer")
 
 
 #: The children run as an installed navreach does: with bytecode caches (the first,
@@ -46,11 +46,11 @@ def _run(argv: list[str]) -> tuple[float, float]:
 
 
 def _imports(args: list[str]) -> str:
-    """The heavy libraries ``navreach ARGS`` leaves in sys.modules."""
+    """The heavy libraries ``navreach ARGS`` leaves in sys.modules (run as the entry point)."""
     code = (
-        "import sys\nfrom navreach.cli import app\n"
+        "import sys\nfrom navreach.entry import main\n"
         f"sys.argv = ['navreach', *{args!r}]\n"
-        "try:\n    app()\nexcept SystemExit:\n    pass\n"
+        "try:\n    main()\nexcept SystemExit:\n    pass\n"
         f"print(' '.join(m for m in {HEAVY!r} if m in sys.modules) or '-', file=sys.stderr)\n"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=ENV)
@@ -60,9 +60,10 @@ def _imports(args: list[str]) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=7, help="runs of each command (median)")
+    parser.add_argument("--program", type=Path, default=Path(sys.executable).parent / "navreach", help="the navreach program to time (default: this environment's)")
     args = parser.parse_args(argv)
 
-    cli = str(Path(sys.executable).parent / "navreach")
+    cli = str(args.program)
     gap = HERE.parent / "scenarios" / "gap.yaml"
     with tempfile.TemporaryDirectory() as tmp:
         h5 = Path(tmp) / "gap.h5"

@@ -129,20 +129,23 @@ def test_the_command_line_starts_without_the_heavy_libraries() -> None:
 
 #: What each command may not import, whatever it is given (issue: start time).
 _NOT_AT_START = ("h5py", "cdd", "scipy", "matplotlib")
+#: What the start time also watches: the command line's own libraries, and pydantic, which
+#: typer would import to read the options (navreach.cliparams reads them instead).
+_WATCHED = (*_NOT_AT_START, "numpy", "typer", "rich", "pydantic")
 
 
-def _modules_after(argv: list[str], prints: str = "") -> set[str]:
-    """The heavy libraries in sys.modules after ``navreach ARGV`` ran in a fresh interpreter
-    (and printed *prints*)."""
+def _modules_after(argv: list[str], prints: str = "", watched: tuple[str, ...] = _NOT_AT_START) -> set[str]:
+    """The *watched* libraries in sys.modules after ``navreach ARGV`` ran in a fresh
+    interpreter through the program's entry point (and printed *prints*)."""
     import subprocess
     import sys
 
     code = (
         "import sys\n"
-        "from navreach.cli import app\n"
+        "from navreach.entry import main\n"
         f"sys.argv = ['navreach', *{argv!r}]\n"
-        "try:\n    app()\nexcept SystemExit:\n    pass\n"
-        f"print(' '.join(m for m in {_NOT_AT_START!r} if m in sys.modules), file=sys.stderr)\n"
+        "try:\n    main()\nexcept SystemExit:\n    pass\n"
+        f"print(' '.join(m for m in {watched!r} if m in sys.modules), file=sys.stderr)\n"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert prints in done.stdout, done.stdout + done.stderr
@@ -151,7 +154,12 @@ def _modules_after(argv: list[str], prints: str = "") -> set[str]:
 
 @pytest.mark.parametrize("argv, prints", [(["--help"], "Usage"), (["--version"], "navreach"), (["validate", "--help"], "Usage")])
 def test_help_and_version_import_no_heavy_library(argv: list[str], prints: str) -> None:
-    assert _modules_after(argv, prints) == set()
+    assert _modules_after(argv, prints) & {*_NOT_AT_START, "numpy", "pydantic"} == set()
+
+
+def test_version_imports_not_even_the_command_line() -> None:
+    assert _modules_after(["--version"], "navreach 0.", _WATCHED) == set()
+    assert _modules_after(["--debug", "--version"], "navreach 0.", _WATCHED) == {"typer", "rich"}  # typer's own --version
 
 
 def test_validate_imports_no_heavy_library() -> None:
@@ -170,7 +178,8 @@ def test_query_and_simulate_import_no_matplotlib(tmp_path: Path) -> None:
 
     result_file = tmp_path / "tiny.h5"
     write_result(compute_reach(parse_scenario(TINY_YAML)), result_file)
-    assert "matplotlib" not in _modules_after(["query", str(result_file), "0.5", "1.0"], '"region": "reachable"')
+    # A query prints its JSON lines itself: no rich, and no pydantic to read its options.
+    assert _modules_after(["query", str(result_file), "0.5", "1.0"], '"region": "reachable"', _WATCHED) == {"numpy", "h5py", "cdd", "typer"}
     assert "matplotlib" not in _modules_after(["simulate", str(result_file), "--start", "0.5,1.0"], "outcome:")
 
 

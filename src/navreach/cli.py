@@ -12,12 +12,12 @@ import sys
 import traceback
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import typer
-from rich.console import Console
 from typer.core import TyperGroup
 
+from . import cliparams
 from ._version import __version__
 from .choices import ArithmeticName, ExportFormat, FigureKind, ImageFormat, NoiseMode, Policy, Precision
 from .errors import NavreachError, QueryError
@@ -26,6 +26,7 @@ from .limits import MAX_SEED, MAX_STEPS, MAX_STRIDES, MAX_TRIALS, MAX_WORKERS
 from .vectors import Flaw, VectorFlaw, parse_vector
 
 if TYPE_CHECKING:
+    from rich.console import Console
     from rich.table import Table
 
 #: Exit codes besides 0: a user's error, a usage error, a bug (navreach's own), and
@@ -115,6 +116,7 @@ def _worded(params: list[Any]) -> list[Any]:
     option has a metavar of words (``FILE|-``, ``X,XDOT``, ``K``) or lists its choices
     (``tests/test_cli_conventions.py`` checks every command's help).
     """
+    cliparams.install(params)  # and values read without pydantic (start time)
     for param in params:
         if getattr(param, "is_flag", False) and param.metavar is None:
             param.metavar = ""
@@ -132,8 +134,26 @@ app = typer.Typer(
     cls=_Boundary,
     context_settings={"help_option_names": ["-h", "--help"]},
 )
-out = Console(highlight=False, soft_wrap=True)
-err = Console(stderr=True, highlight=False, soft_wrap=True)
+
+
+class _LazyConsole:
+    """A rich Console made on first use: importing rich takes about 0.05 s, and most
+    answers (``query``'s JSON lines, ``--version``) print through none."""
+
+    def __init__(self, stderr: bool) -> None:
+        self._stderr = stderr
+        self._console: Console | None = None
+
+    def __getattr__(self, name: str) -> Any:
+        if self._console is None:
+            from rich.console import Console
+
+            self._console = Console(stderr=self._stderr, highlight=False, soft_wrap=True)
+        return getattr(self._console, name)
+
+
+out = cast("Console", _LazyConsole(stderr=False))
+err = cast("Console", _LazyConsole(stderr=True))
 
 _debug = False
 

@@ -1,0 +1,31 @@
+"""The ``navreach`` program's entry point: answer ``--version`` at once, else run the CLI.
+
+Importing the command line (typer, its vendored click and the coercion of its options)
+costs more than most answers do, and ``navreach --version`` is asked by scripts and
+package managers that want one line.  :func:`main` prints that line from
+:mod:`navreach._version` alone; every other command line goes to :mod:`navreach.cli`
+(which prints the same line for ``--version`` among other options).
+"""
+
+from __future__ import annotations
+
+import sys
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run ``navreach`` with *argv* (default: the process's arguments) and return its exit
+    code; the CLI itself ends with :class:`SystemExit`, as typer does."""
+    args = sys.argv[1:] if argv is None else argv
+    if args == ["--version"]:
+        from ._version import __version__
+
+        sys.stdout.write(f"navreach {__version__}\n")
+        return 0
+    from .cli import app
+
+    app(args=args)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
