@@ -14,6 +14,7 @@ MODULES = [
     "navreach.course",
     "navreach.export",
     "navreach.files",
+    "navreach.lazyload",
     "navreach.frame",
     "navreach.heights",
     "navreach.hopper",

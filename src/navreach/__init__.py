@@ -27,12 +27,12 @@ Typical use::
 
 from __future__ import annotations
 
-import importlib
 import sys
 import types
 from typing import TYPE_CHECKING, Any
 
 from ._version import __version__
+from .lazyload import lazy_exports
 
 #: Where each public name lives.  They are imported on first use (PEP 562), so that
 #: ``navreach --help`` or ``navreach validate`` does not import cdd, h5py or scipy.
@@ -113,17 +113,7 @@ class _Package(types.ModuleType):
 sys.modules[__name__].__class__ = _Package
 
 
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'navreach' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{module}", __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals(), __all__)
 
 
 if TYPE_CHECKING:  # the same names, for type checkers and editors (re-exported through __all__)

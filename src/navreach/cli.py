@@ -424,41 +424,35 @@ def _stop_reason(result) -> str:
     return f"computed up to K = {sets.K} (max_steps) without reaching a fixed point (--max-steps goes further)"
 
 
-def _sets_table(result) -> Table:
+def _sets_table(R: Sequence[Any], P: Sequence[Any], E: Sequence[Any] | None = None, measure: str = "area") -> Table:
+    """The table of k, R_k and P_k (pieces, *measure*, P's vertices) of a result or of
+    one part of it (a stage, an apex-height mode); with *E* a robust one's: R holds the
+    cumulative C_k, and E_k = C_k (-) W, where the controls land, has a column too."""
     from rich.table import Table
 
     table = Table(box=None, pad_edge=False)
-    measure = "area" if result.problem.system.n == 2 else "volume"
-    # A robust result's R holds the cumulative C_k; E_k = C_k (-) W is where controls land.
-    name = "C" if result.robust else "R"
-    columns = ["k", f"{name} pieces", f"{name} {measure}", "P pieces", f"P {measure}", "P vertices"]
-    if result.robust:
-        columns.append(f"E {measure}")
-    for col in columns:
-        table.add_column(col, justify="right")
-    for k, (Rk, Pk) in enumerate(zip(result.R, result.P)):
-        verts = sum(len(p.vertices) for p in Pk.pieces)
-        row = [str(k), str(len(Rk)), f"{Rk.volume():.6g}", str(len(Pk)), f"{Pk.volume():.6g}", str(verts)]
-        if result.robust:
-            row.append(f"{result.targets[k].volume():.6g}")
-        table.add_row(*row)
-    return table
-
-
-def _stage_table(stage) -> Table:
-    from rich.table import Table
-
-    table = Table(box=None, pad_edge=False)
-    # A robust course's R holds the cumulative C^(s)_k; E = C (-) W is where controls land.
-    E = getattr(stage.sets, "E", None)  # an apex-height mode has none
     name = "R" if E is None else "C"
-    for col in ["k", f"{name} pieces", f"{name} area", "P pieces", "P area", "P vertices", *([] if E is None else ["E area"])]:
+    for col in ["k", f"{name} pieces", f"{name} {measure}", "P pieces", f"P {measure}", "P vertices", *([] if E is None else [f"E {measure}"])]:
         table.add_column(col, justify="right")
-    for k, (Rk, Pk) in enumerate(zip(stage.R, stage.P)):
+    for k, (Rk, Pk) in enumerate(zip(R, P)):
         verts = sum(len(p.vertices) for p in Pk.pieces)
         row = [str(k), str(len(Rk)), f"{Rk.volume():.6g}", str(len(Pk)), f"{Pk.volume():.6g}", str(verts)]
         table.add_row(*row, *([] if E is None else [f"{E[k].volume():.6g}"]))
     return table
+
+
+def _result_table(result) -> Table:
+    measure = "area" if result.problem.system.n == 2 else "volume"
+    return _sets_table(result.R, result.P, result.targets if result.robust else None, measure)
+
+
+def _print_parts(parts: Sequence[Any], header: Callable[[Any], str], footer: Callable[[Any], str], out: Console = out) -> None:
+    """Per part of a result (a stage of a course, a mode of apex heights): a *header*
+    line, the part's table of R_k and P_k, a *footer* line."""
+    for part in parts:
+        out.print(header(part), markup=False)
+        out.print(_sets_table(part.R, part.P, getattr(part.sets, "E", None)))  # an apex-height mode has no E
+        out.print(footer(part), markup=False)
 
 
 def _print_json(data: dict) -> None:
@@ -470,35 +464,40 @@ def _print_json(data: dict) -> None:
 def _print_stages(result, out: Console = out) -> None:
     """Per stage: what it crosses, its R^(s)_k and P^(s)_k table and its deadlock set."""
     count = len(result.stages)
-    for stage in result.stages:
+
+    def header(stage) -> str:
         crossed = "start" if stage.index == 0 else f"{result.stages[stage.index - 1].name} crossed"
         finish = "the course ends beyond it" if stage.index == count - 1 else f"then stage {stage.index + 1}"
-        out.print(
+        return (
             f"stage {stage.index}: {crossed}, {stage.name} next (direction {stage.problem.direction}), {finish}; "
-            f"leap area {stage.leap.volume():.6g}, avoid area {stage.avoid.volume():.6g}",
-            markup=False,
+            f"leap area {stage.leap.volume():.6g}, avoid area {stage.avoid.volume():.6g}"
         )
-        out.print(_stage_table(stage))
-        out.print(
+
+    def footer(stage) -> str:
+        return (
             f"stage {stage.index} deadlock area {stage.deadlock.volume():.6g} ({len(stage.deadlock)} pieces): "
             f"{stage.name} alone can be crossed from {stage.sets.alone_won.volume():.6g}, "
-            f"the course finished from {stage.won.volume():.6g}",
-            markup=False,
+            f"the course finished from {stage.won.volume():.6g}"
         )
+
+    _print_parts(result.stages, header, footer, out)
 
 
 def _print_heights(result, out: Console = out) -> None:
     """Per apex height: the heights it may go to, its R^h_k and P^h_k table, its winning area."""
     heights = result.heights
-    for mode in result.modes:
+
+    def header(mode) -> str:
         nexts = ", ".join(f"{heights[j]:g}" for j in mode.transitions)
-        out.print(
+        return (
             f"height {mode.index}: apex at {mode.height:g} m, next apex at {nexts} m; "
-            f"goal area {mode.goal.volume():.6g}, obstacle area {mode.obstacle.volume():.6g}",
-            markup=False,
+            f"goal area {mode.goal.volume():.6g}, obstacle area {mode.obstacle.volume():.6g}"
         )
-        out.print(_stage_table(mode))
-        out.print(f"height {mode.index} winning area {mode.won.volume():.6g} ({len(mode.won)} pieces)", markup=False)
+
+    def footer(mode) -> str:
+        return f"height {mode.index} winning area {mode.won.volume():.6g} ({len(mode.won)} pieces)"
+
+    _print_parts(result.modes, header, footer, out)
 
 
 def _print_summary(result, target: Path, out: Console = out) -> None:
@@ -509,7 +508,7 @@ def _print_summary(result, target: Path, out: Console = out) -> None:
     elif _is_heights(result):
         _print_heights(result, out)
     else:
-        out.print(_sets_table(result))
+        out.print(_result_table(result))
     out.print(f"{_stop_reason(result)}; {result.arithmetic} arithmetic, {result.seconds:.3f} s", markup=False)
     retries = getattr(result, "exact_retries", 0)  # obstacle courses do not count them yet
     if retries:
@@ -557,7 +556,7 @@ def info(
         if _is_heights(result):
             _print_height_info(result, checked.status)
             return
-        out.print(_sets_table(result))
+        out.print(_result_table(result))
         out.print(_stop_reason(result), markup=False)
         pb: Any = result.problem
         rows = [

@@ -195,6 +195,14 @@ def classify_states(result: ReachResult, states: Any) -> Classification:
     return Classification(regions, steps)
 
 
+def _distinct(values: np.ndarray) -> list:
+    """The distinct entries of *values* (rows, for a 2-D array) in increasing order, as
+    Python numbers: ``np.unique(values, axis=0).tolist()`` without the import of numpy.ma
+    that np.unique makes (a tenth of a one-state query's start)."""
+    rows = values.tolist()
+    return sorted(set(map(tuple, rows)) if values.ndim == 2 else set(rows))
+
+
 def _classify_in_order(result: ReachResult | CourseResult, X: np.ndarray, tests: Sequence[tuple[Hashable, Any, str, int]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(regions, steps, which test)`` of the states *X* (rows): ``outside`` when not in D,
     else the region and steps of the first of *tests* (``(cache name, union, region,
@@ -790,7 +798,7 @@ def classify_course_states(result: CourseResult, stages: Any, states: Any) -> Co
     steps = np.full(len(X), -1, dtype=np.int64)
     next_stages = S.copy()
     hits = np.full(len(X), -1, dtype=np.int64)
-    for s in np.unique(S).tolist():
+    for s in _distinct(S):
         rows = np.flatnonzero(S == s)
         stage = result.stages[s]
         tests: list[tuple[Hashable, Any, str, int]] = []
@@ -966,7 +974,7 @@ def control_relations(result: ReachResult, states: Any, steps: Any) -> list[list
         for i, (q, k) in enumerate(zip(X.tolist(), ks.tolist())):
             out[i] = control_relation(result, q, int(k))[1]
         return out
-    for k in np.unique(ks).tolist():
+    for k in _distinct(ks):
         group = np.flatnonzero(ks == k)
         for lo in range(0, len(group), BATCH_CHUNK):
             part = group[lo : lo + BATCH_CHUNK]
@@ -1045,7 +1053,7 @@ def choose_controls(result: ReachResult, states: Any, steps: Any, relations: Seq
             choice = choose_control(result, X[i].tolist(), int(ks[i]), relations[i])
             us[i], margins[i] = choice.u, choice.margin
         return ControlChoices(us, margins)
-    for k in np.unique(ks[todo]).tolist():
+    for k in _distinct(ks[todo]):
         group = todo[ks[todo] == k]
         for lo in range(0, len(group), BATCH_CHUNK):
             part = group[lo : lo + BATCH_CHUNK]
@@ -1163,7 +1171,7 @@ def course_relations(result: CourseResult, stages: Any, states: Any, steps: Any,
         return out, flags
     last = len(result.problem.stages) - 1
     keys = np.stack([S, ks, flags.astype(np.int64)], axis=1)
-    for s, k, leap in np.unique(keys, axis=0).tolist():
+    for s, k, leap in _distinct(keys):
         group = np.flatnonzero((S == s) & (ks == k) & (flags == bool(leap)))
         for lo in range(0, len(group), BATCH_CHUNK):
             part = group[lo : lo + BATCH_CHUNK]
@@ -1204,7 +1212,7 @@ def choose_course_controls(result: CourseResult, stages: Any, states: Any, steps
     if len(todo) == 0:
         return ControlChoices(us, margins)
     keys = np.stack([S[todo], ks[todo], flags[todo].astype(np.int64)], axis=1)
-    for s, k, leap in np.unique(keys, axis=0).tolist():
+    for s, k, leap in _distinct(keys):
         group = todo[(S[todo] == s) & (ks[todo] == k) & (flags[todo] == bool(leap))]
         target = _course_target(result, s, k, bool(leap))
         for lo in range(0, len(group), BATCH_CHUNK):

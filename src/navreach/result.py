@@ -15,7 +15,7 @@ import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Generic, Protocol, TypeVar
 
 from .course import CourseSets, CourseStepReport, StageSets, course_sets
 from .errors import UnsupportedError
@@ -114,8 +114,76 @@ class ReachResult:
         return self.sets.E if self.sets.E is not None else self.sets.R
 
 
+class _PartProblem(Protocol):
+    """The problem sets a part of a result has: a stage's or an apex-height mode's."""
+
+    @property
+    def goal(self) -> Union: ...
+    @property
+    def obstacle(self) -> Union: ...
+
+
+class _PartSets(Protocol):
+    """The computed sets a part of a result has."""
+
+    @property
+    def R(self) -> list[Union]: ...
+    @property
+    def P(self) -> list[Union]: ...
+    @property
+    def won(self) -> Union: ...
+
+
+_ProblemT = TypeVar("_ProblemT", bound=_PartProblem)
+_SetsT = TypeVar("_SetsT", bound=_PartSets)
+
+
 @dataclass(frozen=True)
-class StageResult:
+class _PartResult(Generic[_ProblemT, _SetsT]):
+    """One part of a result with several: a stage of a course (:class:`StageResult`) or
+    a mode of apex heights (:class:`ModeResult`), as one result's view reads it.
+
+    Attributes
+    ----------
+    index
+        The part's number, from 0.
+    problem
+        The part's problem sets (its G and O among them).
+    sets
+        The part's computed sets (its R_k, P_k and winning set among them).
+    """
+
+    index: int
+    problem: _ProblemT
+    sets: _SetsT
+
+    @property
+    def R(self) -> list[Union]:
+        """The part's ``R_0 .. R_K``."""
+        return self.sets.R
+
+    @property
+    def P(self) -> list[Union]:
+        """The part's minimum-step partition ``P_0 .. P_K``."""
+        return self.sets.P
+
+    @property
+    def goal(self) -> Union:
+        """The part's goal set."""
+        return self.problem.goal
+
+    @property
+    def obstacle(self) -> Union:
+        """The part's obstacle set."""
+        return self.problem.obstacle
+
+    @property
+    def won(self) -> Union:
+        """From where the whole task can be done within K, starting in this part."""
+        return self.sets.won
+
+
+class StageResult(_PartResult[CourseStage, StageSets]):
     """Stage s of a course result: the stage's problem sets and its computed sets.
 
     Attributes
@@ -126,36 +194,16 @@ class StageResult:
         The stage's sets ``G_{s+1}``, ``O_{s+1}``, ``B_s``, ``A_s`` and ``L_s``.
     sets
         The stage's ``R^(s)_k``, ``P^(s)_k``, winning and deadlock sets.
-    """
 
-    index: int
-    problem: CourseStage
-    sets: StageSets
+    ``R``, ``P``, ``goal`` (``G_{s+1}``, the leap set of obstacle s+1), ``obstacle``
+    (``O_{s+1}``) and ``won`` (``W_s``, from where the course can be finished within K)
+    are those of every part of a result.
+    """
 
     @property
     def name(self) -> str:
         """The name of obstacle s+1, the one this stage crosses."""
         return self.problem.name
-
-    @property
-    def R(self) -> list[Union]:
-        """``R^(s)_0 .. R^(s)_K``."""
-        return self.sets.R
-
-    @property
-    def P(self) -> list[Union]:
-        """The minimum-step partition ``P^(s)_0 .. P^(s)_K``."""
-        return self.sets.P
-
-    @property
-    def goal(self) -> Union:
-        """``G_{s+1}``, the leap set of obstacle s+1."""
-        return self.problem.goal
-
-    @property
-    def obstacle(self) -> Union:
-        """``O_{s+1}``, the obstacle set of obstacle s+1."""
-        return self.problem.obstacle
 
     @property
     def back(self) -> Union:
@@ -171,11 +219,6 @@ class StageResult:
     def leap(self) -> Union:
         """``L_s = G_{s+1} \\ A_s``, the leap states."""
         return self.problem.leap
-
-    @property
-    def won(self) -> Union:
-        """``W_s``: from where the course can be finished within K."""
-        return self.sets.won
 
     @property
     def alone(self) -> ReachSets:
@@ -248,8 +291,7 @@ class CourseResult:
         return self.sets.target(s, k, leap)
 
 
-@dataclass(frozen=True)
-class ModeResult:
+class ModeResult(_PartResult[HeightMode, ModeSets]):
     """Mode h of a height-mode result: its apex height, problem sets and computed sets.
 
     Attributes
@@ -260,41 +302,16 @@ class ModeResult:
         The mode's ``G_h``, ``O_h``, allowed next heights and maps.
     sets
         The mode's ``R^h_k``, ``P^h_k`` and winning set.
-    """
 
-    index: int
-    problem: HeightMode
-    sets: ModeSets
+    ``R`` (``R^h_0 .. R^h_K``), ``P``, ``goal`` (``G_h``), ``obstacle`` (``O_h``) and
+    ``won`` (from where the task can be done within K, starting at this height) are those
+    of every part of a result.
+    """
 
     @property
     def height(self) -> float:
         """``y_h``, the apex height of the mode."""
         return self.problem.height
-
-    @property
-    def R(self) -> list[Union]:
-        """``R^h_0 .. R^h_K``."""
-        return self.sets.R
-
-    @property
-    def P(self) -> list[Union]:
-        """The minimum-step partition ``P^h_0 .. P^h_K``."""
-        return self.sets.P
-
-    @property
-    def goal(self) -> Union:
-        """``G_h``."""
-        return self.problem.goal
-
-    @property
-    def obstacle(self) -> Union:
-        """``O_h``."""
-        return self.problem.obstacle
-
-    @property
-    def won(self) -> Union:
-        """From where the task can be done within K, starting at this height."""
-        return self.sets.won
 
     @property
     def transitions(self) -> tuple[int, ...]:

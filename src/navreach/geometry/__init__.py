@@ -8,9 +8,9 @@ scenario) does not load cdd and the polytope engine.
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
+from ..lazyload import lazy_exports
 from .arithmetic import EXACT, FLOAT, Arithmetic, arithmetic, to_rational
 
 #: Where each name that is not in :mod:`.arithmetic` lives.
@@ -35,17 +35,7 @@ _EXPORTS = {
 __all__ = ["Arithmetic", "FLOAT", "EXACT", "arithmetic", "to_rational", *_EXPORTS]
 
 
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'navreach.geometry' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{module}", __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals(), __all__)
 
 
 if TYPE_CHECKING:  # the same names, for type checkers and editors (re-exported through __all__)
