@@ -337,3 +337,33 @@ def test_one_obstacle_accessors_refuse_a_course() -> None:
 def test_the_bundled_course_is_bundled() -> None:
     assert (SCENARIOS / "course-gap-hurdle.yaml").is_file()
     assert parse_scenario(COURSE_YAML).course is not None
+
+
+def test_a_course_counts_its_float_operations_redone_exactly(monkeypatch) -> None:
+    """Float cdd made to give up on every halfspace enumeration: each one is redone with
+    rationals, and the course result counts them as the one-obstacle result does."""
+    from navreach import compute_reach
+    from navreach.geometry import enumeration, exact_retries
+
+    text = as_course(TINY_YAML)
+    plain = course_result(text, "float")
+    single_plain = compute_reach(parse_scenario(TINY_YAML), "float")
+    assert plain.exact_retries == 0 and single_plain.exact_retries == 0
+    v_to_h = enumeration._v_to_h
+
+    def giving_up(arith, V):
+        if not arith.exact:
+            raise RuntimeError("Numerical inconsistency is found.  Use the GMP exact arithmetic.")
+        return v_to_h(arith, V)
+
+    monkeypatch.setattr(enumeration, "_v_to_h", giving_up)
+    reports: list = []
+    before = exact_retries()
+    course = compute_reach(parse_scenario(text), "float", progress=reports.append)
+    single = compute_reach(parse_scenario(TINY_YAML), "float")
+    assert course.exact_retries == exact_retries() - before - single.exact_retries
+    assert 0 < sum(r.exact_retries for r in reports) <= course.exact_retries
+    assert all(r.exact_retries > 0 for r in reports)
+    assert single.exact_retries > 0
+    for a, b in zip(course.stages[0].R, plain.stages[0].R):
+        assert a.volume() == pytest.approx(b.volume(), abs=AGREEMENT_TOL)

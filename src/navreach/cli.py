@@ -491,7 +491,7 @@ def _print_summary(result, target: Path, out: Console = out) -> None:
     else:
         out.print(_sets_table(result))
     out.print(f"{_stop_reason(result)}; {result.arithmetic} arithmetic, {result.seconds:.3f} s", markup=False)
-    retries = getattr(result, "exact_retries", 0)  # obstacle courses do not count them yet
+    retries = getattr(result, "exact_retries", 0)
     if retries:
         out.print(f"{retries} cdd operations retried in exact arithmetic", markup=False)
 

@@ -55,7 +55,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from . import tolerances
-from .geometry import Arithmetic, Polytope, Union, intersect_unions, merge_pieces, pontryagin_difference, preimage_union, subtract
+from .geometry import Arithmetic, Polytope, Union, exact_retries, intersect_unions, merge_pieces, pontryagin_difference, preimage_union, subtract
 from .problem import CourseProblem
 from .reach import ReachSets, reach_sets
 
@@ -64,12 +64,17 @@ __all__ = ["StageSets", "CourseSets", "CourseStepReport", "course_sets"]
 
 @dataclass(frozen=True)
 class CourseStepReport:
-    """What one step of the course recursion produced (passed to the progress callback)."""
+    """What one step of the course recursion produced (passed to the progress callback).
+
+    ``exact_retries`` counts the float cdd operations of the step that were redone in
+    exact arithmetic, as :class:`navreach.reach.StepReport` does.
+    """
 
     k: int
     R: tuple[Union, ...]
     P: tuple[Union, ...]
     seconds: float
+    exact_retries: int = 0
 
 
 @dataclass(eq=True)
@@ -270,7 +275,7 @@ def course_sets(
     seconds: list[float] = [0.0]
     fixed, repeats = False, None
     for k in range(1, max_steps + 1):
-        t0 = time.perf_counter()
+        t0, retries = time.perf_counter(), exact_retries()
         # Pre(R^(s)_{k-1}, U) n D, once per stage: stage s strides into it, and the leap
         # states of stage s-1 land in it.
         pre = [preimage_union(R[s][-1].pieces, problem.system, problem.controls, problem.domain) for s in range(count)]
@@ -291,7 +296,7 @@ def course_sets(
             R[s].append(new[s])
         seconds.append(time.perf_counter() - t0)
         if progress is not None:
-            progress(CourseStepReport(k, tuple(new), tuple(Ps[-1] for Ps in P), seconds[-1]))
+            progress(CourseStepReport(k, tuple(new), tuple(Ps[-1] for Ps in P), seconds[-1], exact_retries() - retries))
         if fixed:
             break
     stages = []
@@ -325,7 +330,7 @@ def _robust_course_sets(
     seconds: list[float] = [0.0]
     fixed = False
     for k in range(1, max_steps + 1):
-        t0 = time.perf_counter()
+        t0, retries = time.perf_counter(), exact_retries()
         # Pre(E^(s)_{k-1}, U) n D, once per stage: stage s strides into it, and the leap
         # states of stage s-1 land in it.
         pre = [
@@ -351,7 +356,7 @@ def _robust_course_sets(
         fixed = all(same)
         seconds.append(time.perf_counter() - t0)
         if progress is not None:
-            progress(CourseStepReport(k, tuple(Cs[-1] for Cs in C), tuple(Ps[-1] for Ps in P), seconds[-1]))
+            progress(CourseStepReport(k, tuple(Cs[-1] for Cs in C), tuple(Ps[-1] for Ps in P), seconds[-1], exact_retries() - retries))
         if fixed:
             break
     stages = []

@@ -208,6 +208,10 @@ class CourseResult:
         Wall-clock time of the computation (course recursion and the one-obstacle problems).
     navreach_version
         The navreach version that computed it.
+    exact_retries
+        As for :class:`ReachResult`: the float cdd operations of the computation (the
+        stages, the course recursion and the one-obstacle problems) redone in exact
+        arithmetic.  Not compared, and not stored.
     cache
         What readers derive from the sets once and reuse (as :attr:`ReachResult.cache`):
         stacked halfspace rows and boundary segments of the stage sets.  Neither compared
@@ -221,6 +225,7 @@ class CourseResult:
     max_steps: int
     seconds: float
     navreach_version: str
+    exact_retries: int = field(default=0, compare=False)
     cache: dict[Any, Any] = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __repr__(self) -> str:
@@ -458,12 +463,13 @@ def compute_course(
     if max_steps is not None:
         scenario = scenario.with_max_steps(max_steps)
     arith = _arithmetic(arithmetic)
-    t0 = time.perf_counter()
+    t0, retries = time.perf_counter(), exact_retries()
     problem = build_course_problem(scenario, arith)
     if nominal:
         problem = dataclasses.replace(problem, disturbance=None)
     sets = course_sets(problem, scenario.max_steps, progress)
-    return CourseResult(scenario, arith.name, problem, sets, scenario.max_steps, time.perf_counter() - t0, __version__)
+    seconds = time.perf_counter() - t0
+    return CourseResult(scenario, arith.name, problem, sets, scenario.max_steps, seconds, __version__, exact_retries() - retries)
 
 
 def compute_reach(
