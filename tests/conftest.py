@@ -128,6 +128,17 @@ def cached_course(text: str, mode: str, max_steps: int | None = None) -> CourseR
 def course_of() -> Callable[..., CourseResult]:
     """``course_of(yaml_text, "float" | "exact"[, max_steps])``: a ``CourseResult``, cached."""
     return cached_course
+
+
+@functools.cache
+def cached_bundled(name: str, mode: str) -> object:
+    """The result of the bundled scenario ``scenarios/<name>.yaml``, read from its file (a
+    scanned course reads its scan beside it), computed once for the whole session."""
+    from pathlib import Path
+
+    from navreach import compute_reach, load_scenario
+
+    return compute_reach(load_scenario(Path(__file__).resolve().parent.parent / "scenarios" / f"{name}.yaml"), mode)
 @pytest.fixture(scope="session")
 def sweep_small_rows(tmp_path_factory: pytest.TempPathFactory) -> list[dict]:
     """The rows of texts.SWEEP_SMALL on a local pool of two processes, read back from Parquet."""

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import cached_bundled
 from navreach import compute_reach, load_scenario
 from navreach.tolerances import AGREEMENT_TOL
 from test_reach import NEAR, boundary_distance, forward_search, min_steps, sample_states, task_of
@@ -109,15 +110,7 @@ COURSES = [p.stem for p in sorted((Path(__file__).resolve().parent.parent / "sce
 
 @pytest.fixture(scope="module")
 def courses() -> dict:
-    cache: dict = {}
-
-    def get(name: str, mode: str):
-        if (name, mode) not in cache:
-            path = Path(__file__).resolve().parent.parent / "scenarios" / f"{name}.yaml"
-            cache[name, mode] = compute_reach(load_scenario(path), mode)
-        return cache[name, mode]
-
-    return get
+    return cached_bundled
 
 
 def _stage_families(stage) -> dict[str, list]:

@@ -367,3 +367,22 @@ def test_a_course_counts_its_float_operations_redone_exactly(monkeypatch) -> Non
     assert single.exact_retries > 0
     for a, b in zip(course.stages[0].R, plain.stages[0].R):
         assert a.volume() == pytest.approx(b.volume(), abs=AGREEMENT_TOL)
+
+
+def test_the_obstacles_alone_share_the_course_preimages_and_keep_their_sets() -> None:
+    """course-three's one-obstacle recursions ask the course's cache of pre-images (some of
+    their R_k are R^(s)_j of the course); alone, without it, they give the same sets."""
+    from conftest import cached_bundled
+
+    course = cached_bundled("course-three", "float")
+    assert isinstance(course, CourseResult)
+    for s, stage in enumerate(course.stages):
+        alone = reach_sets(course.problem.stage_problem(s), course.max_steps)
+        assert (alone.K, alone.fixed_point, alone.repeats) == (stage.alone.K, stage.alone.fixed_point, stage.alone.repeats)
+        for a, b in zip(alone.R + alone.P, stage.alone.R + stage.alone.P):
+            assert a.same_set(b)
+    # A stage whose R^(s)_{k-1} (and R^(s+1)_{k-1}) repeat an earlier step is not computed
+    # again: it is the earlier R^(s)_k, with nothing new in P^(s)_k.
+    last = course.stages[-1]
+    j = next(k for k in range(1, len(last.R)) if last.R[k].same_set(last.R[k - 1]))
+    assert all(last.R[k] is last.R[j] and last.P[k].is_empty() for k in range(j + 1, course.sets.K + 1))

@@ -24,6 +24,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from conftest import cached_bundled
 from navreach import compute_reach, load_scenario
 from navreach.control import boundary_distance, choose_control, classify_states, control_relation
 from navreach.firmware import export_firmware
@@ -668,9 +669,7 @@ N_COURSE_RANDOM, N_COURSE_NEAR = 3000, 2000
 
 
 def course_of(name: str):
-    if name not in _RESULTS:
-        _RESULTS[name] = compute_reach(load_scenario(Path(__file__).resolve().parent.parent / "scenarios" / f"{name}.yaml"), "float")
-    return _RESULTS[name]
+    return cached_bundled(name, "float")
 
 
 class CourseFirmware:

@@ -57,7 +57,7 @@ from dataclasses import dataclass, field
 from . import tolerances
 from .geometry import Arithmetic, Polytope, Union, exact_retries, intersect_unions, merge_pieces, pontryagin_difference, preimage_union, subtract
 from .problem import CourseProblem
-from .reach import ReachSets, reach_sets
+from .reach import PreimageCache, ReachSets, reach_sets
 
 __all__ = ["StageSets", "CourseSets", "CourseStepReport", "course_sets"]
 
@@ -193,6 +193,28 @@ def first_repeat(history: Sequence[Sequence[Union]], new: Sequence[Union]) -> in
     return None
 
 
+def _first_same(Rs: Sequence[Union], new: Union, k: int) -> int:
+    """The first j < k with ``Rs[j] = new`` as sets, or k (a volume screen first)."""
+    vol = new.volume()
+    for j, old in enumerate(Rs):
+        if abs(old.volume() - vol) <= tolerances.VOLUME_SCREEN_TOL * (1.0 + vol) and old.same_set(new):
+            return j
+    return k
+
+
+def _seen_at(same: Sequence[Sequence[int]], s: int, k: int, last: int) -> int | None:
+    """A j <= k with ``R^(s)_j = R^(s)_{k+1}`` known without computing it, or None.
+
+    ``R^(s)_{k+1}`` is a function of ``R^(s)_k`` and ``R^(s+1)_k`` (of ``R^(s)_k`` alone
+    in the last stage): when the pair equals the pair at an earlier step i, it is
+    ``R^(s)_{i+1}``.
+    """
+    for i in range(k):
+        if same[s][i] == same[s][k] and (s == last or same[s + 1][i] == same[s + 1][k]):
+            return i + 1
+    return None
+
+
 def _partition(Rk: Union, earlier: Sequence[Union]) -> Union:
     """``R_k \\ (R_0 u ... u R_{k-1})``, subtracting the larger earlier sets first (as
     :func:`navreach.reach.reach_sets` does: it fragments less)."""
@@ -272,19 +294,36 @@ def course_sets(
     empty = Union([], arith, n)
     R: list[list[Union]] = [[empty] for _ in range(last)] + [[problem.stages[last].leap]]
     P: list[list[Union]] = [list(Rs) for Rs in R]
+    # One cache of pre-images for every stage and the obstacles alone (same f, U and D).
+    preimages = PreimageCache(problem.system, problem.controls, problem.domain)
+    # same[s][k]: the first j with R^(s)_j = R^(s)_k as sets (k itself when there is none).
+    same: list[list[int]] = [[0] for _ in range(count)]
     seconds: list[float] = [0.0]
     fixed, repeats = False, None
     for k in range(1, max_steps + 1):
         t0, retries = time.perf_counter(), exact_retries()
+        # R^(s)_k depends on R^(s)_{k-1} and R^(s+1)_{k-1} only: a stage whose pair of
+        # sets was seen at an earlier step j-1 has R^(s)_k = R^(s)_j, and P^(s)_k empty.
+        again = [_seen_at(same, s, k - 1, last) for s in range(count)]
         # Pre(R^(s)_{k-1}, U) n D, once per stage: stage s strides into it, and the leap
         # states of stage s-1 land in it.
-        pre = [preimage_union(R[s][-1].pieces, problem.system, problem.controls, problem.domain) for s in range(count)]
+        pre = [
+            None if again[s] is not None and (s == 0 or again[s - 1] is not None) else preimages.preimage(R[s][-1])
+            for s in range(count)
+        ]
         new = []
         for s in range(count):
-            pieces = intersect_unions(pre[s], free[s])
+            j = again[s]
+            if j is not None:
+                new.append(R[s][j])
+                continue
+            pre_s, pre_next = pre[s], pre[s + 1] if s < last else None
+            assert pre_s is not None
+            pieces = intersect_unions(pre_s, free[s])
             if s < last:
                 # L_s lies in G_{s+1}, outside the free space: the two parts are disjoint.
-                pieces += intersect_unions(problem.stages[s].leap.pieces, pre[s + 1])
+                assert pre_next is not None
+                pieces += intersect_unions(problem.stages[s].leap.pieces, pre_next)
             new.append(Union(merge_pieces(pieces), arith, n))
         if all(Rk.is_empty() for Rk in new):
             fixed = True
@@ -292,7 +331,9 @@ def course_sets(
             repeats = first_repeat(R, new)
             fixed = repeats is not None
         for s in range(count):
-            P[s].append(_partition(new[s], R[s]))
+            j = again[s]
+            P[s].append(Union([], arith, n) if j is not None else _partition(new[s], R[s]))
+            same[s].append(same[s][j] if j is not None else _first_same(R[s], new[s], k))
             R[s].append(new[s])
         seconds.append(time.perf_counter() - t0)
         if progress is not None:
@@ -301,7 +342,7 @@ def course_sets(
             break
     stages = []
     for s in range(count):
-        alone = _last_stage_alone(R[s], P[s]) if s == last else reach_sets(problem.stage_problem(s), max_steps)
+        alone = _last_stage_alone(R[s], P[s]) if s == last else reach_sets(problem.stage_problem(s), max_steps, preimages=preimages)
         won = _union_of(P[s], arith, n)
         alone_won = _union_of(alone.P, arith, n)
         # Subtract the few large R_k rather than the many pieces of W_s.

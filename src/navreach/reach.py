@@ -21,10 +21,10 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from . import tolerances
-from .geometry import Polytope, Union, exact_retries, intersect_unions, merge_pieces, pontryagin_difference, preimage_union, subtract
+from .geometry import AffineSystem, Polytope, Union, exact_retries, intersect_unions, merge_pieces, pontryagin_difference, preimage_union, subtract
 from .problem import NavigationProblem
 
-__all__ = ["ReachSets", "StepReport", "reach_sets", "free_space"]
+__all__ = ["ReachSets", "StepReport", "PreimageCache", "reach_sets", "free_space"]
 
 
 @dataclass(frozen=True)
@@ -87,6 +87,47 @@ def free_space(problem: NavigationProblem) -> list[Polytope]:
     return merge_pieces(subtract([problem.domain], list(problem.obstacle.pieces) + list(problem.goal.pieces)))
 
 
+class PreimageCache:
+    """``Pre(X, U) n D`` of every union X asked for, found again by the set X.
+
+    Pre-images depend on f, U and D only, not on the goal or the obstacles, so one cache
+    serves every recursion on the same system: the stages of an obstacle course and the
+    one-obstacle problems of its deadlock sets, where the same set often comes back (a
+    stage that repeats, an obstacle alone whose R_k is a course's R^(s)_j).  A union is
+    found again when it is the same set (:meth:`Union.same_set`, a volume screen first) as
+    one asked for before, whatever its pieces; its pre-image is then the one computed
+    for that earlier union.
+
+    Parameters
+    ----------
+    system, controls, domain
+        f, U and D.
+    """
+
+    def __init__(self, system: AffineSystem, controls: Polytope, domain: Polytope) -> None:
+        self.system, self.controls, self.domain = system, controls, domain
+        self.entries: list[tuple[float, Union, list[Polytope]]] = []
+        self.hits = 0
+
+    def find(self, X: Union) -> list[Polytope] | None:
+        """The pre-image of a union asked for before that is the same set as *X*, or None."""
+        vol = X.volume()
+        for old_vol, old, pre in self.entries:
+            if abs(old_vol - vol) <= tolerances.VOLUME_SCREEN_TOL * (1.0 + vol) and (old is X or old.same_set(X)):
+                return pre
+        return None
+
+    def preimage(self, X: Union) -> list[Polytope]:
+        """Interior-disjoint pieces of ``Pre(X, U) n D`` (:func:`navreach.geometry.preimage_union`)."""
+        pre = self.find(X)
+        if pre is not None:
+            self.hits += 1
+            return pre
+        pre = preimage_union(X.pieces, self.system, self.controls, self.domain)
+        self.entries.append((X.volume(), X, pre))
+        return pre
+
+
 def _find_repeat(R: list[Union], new: Union) -> int | None:
     """The first j >= 1 with ``R_j = new`` as sets (cheap volume screen first)."""
     vol = new.volume()
@@ -103,6 +144,7 @@ def reach_sets(
     problem: NavigationProblem,
     max_steps: int,
     progress: Callable[[StepReport], None] | None = None,
+    preimages: PreimageCache | None = None,
 ) -> ReachSets:
     """Compute ``R_0 .. R_K`` and ``P_0 .. P_K`` for ``K <= max_steps``.
 
@@ -121,6 +163,10 @@ def reach_sets(
         K, the largest number of steps to compute.
     progress
         Called once per step with a :class:`StepReport`.
+    preimages
+        Pre-images already computed on the same f, U and D (nominal sets only): a
+        :class:`PreimageCache` that this recursion asks and adds to.  The sets are the
+        same with or without it.
     """
     if problem.disturbance is not None:
         return _robust_sets(problem, max_steps, progress)
@@ -132,7 +178,10 @@ def reach_sets(
     fixed, repeats = False, None
     for k in range(1, max_steps + 1):
         t0, retries = time.perf_counter(), exact_retries()
-        pre = preimage_union(R[-1].pieces, problem.system, problem.controls, problem.domain)
+        if preimages is None:
+            pre = preimage_union(R[-1].pieces, problem.system, problem.controls, problem.domain)
+        else:
+            pre = preimages.preimage(R[-1])
         Rk = Union(merge_pieces(intersect_unions(pre, free)), arith, n)
         # P_k = R_k \ (R_0 u ... u R_{k-1}): subtracting the few large R_j pieces, largest
         # first, fragments less than subtracting the partition built so far.
