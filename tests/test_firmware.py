@@ -661,7 +661,7 @@ def test_a_literal_beyond_the_precision_is_refused() -> None:
 # Obstacle courses: navreach_course_control(stage, q, u, steps, next_stage)
 
 #: The bundled obstacle courses made for the export; the three-stage one has the issue's
-#: budgets.  (scan-course, found in a scan, has too many pieces: its export is refused.)
+#: budgets.  (scan-course, found in a scan, has many pieces: tested on its own below.)
 COURSES = ["course-gap-hurdle", "course-three"]
 COURSE_BUDGET_BYTES, COURSE_BUDGET_US = 128 * 1024, 50.0
 #: States per stage of a course export checked against the sets.
@@ -705,11 +705,14 @@ def _stage_pieces(course, s: int) -> list:
     of every R^(s)_k split by target piece (:func:`navreach.firmware.course.stage_views`)."""
     from navreach.firmware.course import stage_views
 
-    view = stage_views(course)[s].view
+    key = ("stage views", id(course))
+    if key not in _RESULTS:
+        _RESULTS[key] = (course, stage_views(course))
+    view = _RESULTS[key][1][s].view
     return [course.problem.domain, *view.problem.goal.pieces, *view.problem.obstacle.pieces, *(p for R in view.R[1:] for p in R.pieces)]
 
 
-def _course_states(course, s: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+def _course_states(course, s: int, seed: int, n_random: int = N_COURSE_RANDOM, n_near: int = N_COURSE_NEAR) -> tuple[np.ndarray, np.ndarray]:
     """Random states of D's box (a little beyond) and states near the stage's piece edges,
     in float32, with each one's distance to the nearest piece edge."""
     rng = np.random.default_rng(seed)
@@ -717,12 +720,12 @@ def _course_states(course, s: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     pad = 0.05 * (hi - lo)
     pieces = _stage_pieces(course, s)
     near = []
-    for _ in range(N_COURSE_NEAR):
+    for _ in range(n_near):
         V = pieces[rng.integers(len(pieces))].vertices.astype(np.float64)
         i = rng.integers(len(V))
         p = V[i] + rng.uniform() * (V[(i + 1) % len(V)] - V[i])
         near.append(p + rng.normal(size=2) * 10.0 ** rng.uniform(-7, -2))
-    X = np.vstack([rng.uniform(lo - pad, hi + pad, size=(N_COURSE_RANDOM, 2)), near]).astype(np.float32).astype(np.float64)
+    X = np.vstack([rng.uniform(lo - pad, hi + pad, size=(n_random, 2)), *near]).astype(np.float32).astype(np.float64)
     best = np.full(len(X), np.inf)
     for p in pieces:
         V = p.vertices.astype(np.float64)
@@ -945,10 +948,73 @@ def test_double_precision_course_export_compiles_and_is_sound(tmp_path) -> None:
     assert reached > 150
 
 
-def test_a_course_stage_with_too_many_sets_is_refused_in_one_line(tmp_path) -> None:
-    from navreach.errors import FirmwareError
+#: States per stage of the scanned course's export checked on the host, and on the
+#: emulated Cortex-M4F for its stage 0 (the one with 16-bit entries).
+N_SCAN_HOST, N_SCAN_EMULATED = 400, 60
 
-    course = course_of("scan-course")  # its first stage's R_k have up to 21 pieces
-    with pytest.raises(FirmwareError, match=r"^stage 0 of 'scan-course' \(gap next\) has \d+ sets to test .* use a smaller K$"):
-        export_firmware(course, tmp_path / "fw")
-    assert not (tmp_path / "fw").exists()
+
+@pytest.fixture(scope="module")
+def scan_export(tmp_path_factory) -> tuple:
+    """``navreach export-firmware`` of the scanned course, whose stage 0 has more than 253
+    sets (its R^(0)_k have up to 21 pieces), compiled for the host."""
+    if CC is None:
+        pytest.skip("no C compiler (gcc or cc) on PATH")
+    from navreach.cli import app
+    from navreach.store import write_result
+
+    d = tmp_path_factory.mktemp("scan")
+    write_result(course_of("scan-course"), d / "scan.h5")
+    done = CliRunner().invoke(app, ["export-firmware", str(d / "scan.h5"), "-o", str(d / "fw")])
+    assert done.exit_code == 0, done.output
+    report = json.loads((d / "fw" / "navreach_report.json").read_text())
+    return report, CourseFirmware(_compile_library(d / "fw")), d / "fw"
+
+
+@needs_cc
+def test_a_stage_of_more_than_253_sets_takes_16_bit_entries_and_stays_sound(scan_export) -> None:
+    """Tables typed by need: only the stage with more than 253 sets stores each entry's set
+    number and row count in 16-bit words of their own; every stage answers soundly."""
+    report, fw, d = scan_export
+    course = course_of("scan-course")
+    sets = [stage["stage_sets"] for stage in report["per_stage"]]
+    assert sets[0] > 253 and max(sets[1:]) <= 253
+    source = (d / "navreach.c").read_text()
+    wide = "entries: set (0 = D, 1 = G, 2 = O, 2 + k = R_k), number of rows,"
+    assert source.count(wide) == 1 and source.index(wide) < source.index("navreach_s1_control")
+    assert report["table_bytes"] == sum(stage["table_bytes"] for stage in report["per_stage"])
+    # The scanned course is beyond the three-stage course's budgets (128 KB, 50 us).
+    assert report["table_bytes"] > COURSE_BUDGET_BYTES and report["worst_microseconds"] > COURSE_BUDGET_US
+    A, B, c = (m.astype(np.float64) for m in (course.problem.system.A, course.problem.system.B, course.problem.system.c))
+    for s in range(len(course.stages)):
+        X, edge = _course_states(course, s, seed=81 + s, n_random=N_SCAN_HOST // 2, n_near=N_SCAN_HOST // 2)
+        got = [fw(s, q) for q in X.tolist()]
+        expected = _course_expected(course, s, X)
+        reached = 0
+        for q, (status, u, steps, nxt) in zip(X, got):
+            if status == 0:
+                target = course.target(s, steps, nxt == s + 1)
+                assert target.contains_points((A @ q + B[:, 0] * u + c)[None, :])[0], (s, steps)
+                reached += 1
+        far = edge > 10 * report["class_margin"]
+        agree = sum(1 for (status, _, steps, nxt), want, ok in zip(got, expected, far) if ok and (status, steps, nxt) == want)
+        assert agree >= far.sum() - 2, (s, agree, int(far.sum()))
+        assert reached > 50
+        assert len(_RESULTS["stage views", id(course)][1][s].steps) == sets[s]
+
+
+@needs_cc
+@pytest.mark.skipif(QEMU is None or ARM_CC is None, reason="no qemu-system-arm or arm-none-eabi-gcc (make firmware-emulate installs them)")
+def test_the_16_bit_stage_runs_on_an_emulated_cortex_m4(scan_export, tmp_path) -> None:
+    report, fw, d = scan_export
+    course = course_of("scan-course")
+    shutil.copy(d / "navreach.h", tmp_path / "navreach_course.h")
+    shutil.copy(d / "navreach.c", tmp_path / "navreach.c")
+    (tmp_path / "navreach.h").write_text(COURSE_SHIM_H)
+    (tmp_path / "shim.c").write_text(COURSE_SHIM_C)
+    X, _ = _course_states(course, 0, seed=91, n_random=N_SCAN_EMULATED // 2, n_near=N_SCAN_EMULATED // 2)
+    got = _run_emulated(tmp_path, X, extra=(("shim.c", ["-std=c99", "-Wall", "-Wextra", "-Werror", "-DEMU_STAGE=0"]),))
+    assert len(got) == len(X)
+    for q, (status, steps, u) in zip(X.tolist(), got):
+        h_status, h_u, h_steps, _ = fw(0, q)
+        assert (status, steps, np.float32(u).view(np.uint32)) == (h_status, h_steps, np.float32(h_u).view(np.uint32)), q
+    assert sum(status == 0 for status, _, _ in got) > 5

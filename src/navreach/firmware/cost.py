@@ -151,7 +151,7 @@ def build_report(result: ReachResult, t: FirmwareTables, prefix: str) -> dict:
         search, the stack bound and the cycle model itself.
     """
     real = REAL_BYTES[t.precision]
-    shorts = 2 * len(t.nodes) + 3 * len(t.entries) + 3 * len(t.csub) + len(t.rowidx) + len(t.crowidx)
+    shorts = 2 * len(t.nodes) + t.entry_words * len(t.entries) + 3 * len(t.csub) + len(t.rowidx) + len(t.crowidx)
     reals = len(t.rows) * 3 + len(t.crows) * 4
     if t.segs:
         shorts += len(t.termidx) + 3 * len(t.zdim) + 3 * len(t.zcells)

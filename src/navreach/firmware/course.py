@@ -38,13 +38,15 @@ from ..result import CourseResult, ReachResult
 from .cost import CLOCK_HZ, CYCLES_PER_STAGE_CALL, INDEX_BYTES, MICROSECONDS_PER_SECOND
 from .ctext import MAX_COURSE_PREFIX, check_prefix, comment_text
 from .render import render
+from .tables import CSUB_NONE
 from .template import C_NAMES, COURSE_HEADER, COURSE_SOURCE
 
 __all__ = ["StageView", "stage_views", "render_course", "MAX_STAGE_SETS"]
 
-#: The most sets a stage's controller can test after D, its goal and A_s: the set number
-#: is stored in 8 bits (:mod:`navreach.firmware.render`).
-MAX_STAGE_SETS = 253
+#: The most sets a stage's controller can test after D, its goal and A_s: set numbers are
+#: 16-bit, 0xFFFF excluded (:mod:`navreach.firmware.render`; beyond 253 sets a stage's cell
+#: entries take a word more each).
+MAX_STAGE_SETS = CSUB_NONE - 3
 
 
 @dataclass(frozen=True)

@@ -109,7 +109,6 @@ def render(result: ReachResult, prefix: str = "navreach", precision: str = "floa
         For a result that is not planar with one control, a bad prefix or precision, or
         tables too large for their 16-bit indices.
     """
-
     check_prefix(prefix, C_NAMES)
     t = build_tables(result, precision)
     report = build_report(result, t, prefix)
@@ -125,9 +124,18 @@ def render(result: ReachResult, prefix: str = "navreach", precision: str = "floa
     sizes = [len(t.entries), len(t.rowidx), len(t.crowidx), len(t.termidx), len(t.crows), len(t.rows), len(t.csub), len(t.zcells)]
     if max(sizes) >= CSUB_NONE or t.n_seg + len(t.verts) >= CSUB_NONE or len(t.cpieces) >= CSUB_TERMS:
         raise FirmwareError("the tables exceed 65535 entries: use a smaller K")
-    if max((n for _, _, n, *_ in t.entries), default=0) > 255 or t.K + 2 > 255:
-        raise FirmwareError("a cell tests more than 255 rows, or K is above 253: use a smaller K")
-    entries = [[(s << 8) | n, first, csub] for s, first, n, csub, *_ in t.entries]
+    if t.K + 2 >= CSUB_NONE:
+        raise FirmwareError(f"{t.K} sets to test are more than the {CSUB_NONE - 3} a controller's 16-bit set numbers hold: use a smaller K")
+    if t.wide_entries:
+        # Set and count of rows each in a 16-bit word (more than 253 sets, or a cell with
+        # more than 255 rows to test).
+        entries = [[s, n, first, csub] for s, first, n, csub, *_ in t.entries]
+        fields = {"eset": "(unsigned)t[0]", "erows": "t[1]", "efirst": "t[2]", "ecsub": "t[3]",
+                  "elayout": "set (0 = D, 1 = G, 2 = O, 2 + k = R_k), number of rows"}
+    else:
+        entries = [[(s << 8) | n, first, csub] for s, first, n, csub, *_ in t.entries]
+        fields = {"eset": "(unsigned)t[0] >> 8", "erows": "t[0] & 0xFFu", "efirst": "t[1]", "ecsub": "t[2]",
+                  "elayout": "set (0 = D, 1 = G, 2 = O, 2 + k = R_k) << 8 | number of rows"}
     tables = [
         _array(f"{p}_rows", real, t.rows, lit),
         _array(f"{p}_crows", real, t.crows, lit),
@@ -171,7 +179,7 @@ def render(result: ReachResult, prefix: str = "navreach", precision: str = "floa
         "ww": lit(t.wz[0] ** 2 + t.wz[1] ** 2), "quad": lit(QUAD_FACTOR * UNIT[precision]),
         "last": f"0x{CSUB_LAST:04X}u", "terms": f"0x{CSUB_TERMS:04X}u", "none": f"0x{CSUB_NONE:04X}u",
         "dom": comment_text(dom),
-    }
+    } | fields
     subs["tables"] = "".join(tables)
     subs["linkage"] = "static " if embedded else ""
     # Each search only when some target takes it (no unused static function).

@@ -291,6 +291,22 @@ class FirmwareTables:
     tie_tol: float
     choice_tol: float
 
+    @property
+    def wide_entries(self) -> bool:
+        """Whether a cell entry needs 16 bits for its set number or its count of rows.
+
+        The C packs an entry's set and count into one 16-bit word (``set << 8 | count``)
+        when both fit in 8 bits, as for every one-obstacle export; otherwise (a stage of a
+        course with more than 253 sets, a cell testing more than 255 rows) each has a
+        16-bit word of its own: the tables are typed by need.
+        """
+        return self.K + 2 > 255 or max((e[2] for e in self.entries), default=0) > 255
+
+    @property
+    def entry_words(self) -> int:
+        """The 16-bit words of one cell entry in the C (:attr:`wide_entries`)."""
+        return 4 if self.wide_entries else 3
+
     def leaves(self) -> Iterator[list[list[int]]]:
         """The entries of each cell of the tree that is not split, cell by cell."""
         for first, count in self.nodes:
@@ -477,6 +493,10 @@ def build_tables(result: ReachResult, precision: str = "float", grid: int = GRID
     inv = [_round(grid / (hi[i] - lo[i]), precision, 0) for i in range(2)]
     uc, uh = (ulo + uhi) / 2, (uhi - ulo) / 2
     R_arr = np.array(rows, dtype=np.float64)
+    # The rows of the pieces, without the last (``never``, stored but not tested in cells).
+    tested = R_arr[: len(row_tol)]
+    neg_a, tol_arr = -tested[:, :2], np.array(row_tol, dtype=np.float64)
+    abs_a = np.abs(neg_a)
     C_arr = np.array(crows, dtype=np.float64).reshape(-1, 4)
     store: dict[str, Any] = {"rowidx": [], "csub": [], "crowidx": [], "seen": {}}
     stats = {"max_kept": 1, "max_terms": max_terms, "max_cand": 1, "max_pieces": 1}
@@ -533,15 +553,19 @@ def build_tables(result: ReachResult, precision: str = "float", grid: int = GRID
         entries: list[list[int]] = []
         rows_cost = CYCLES_PER_CALL
         ctrl_worst = 0
+        # The range of every row's slack over the cell at once, each as _extent gives it.
+        mid = tested[:, 2] + (neg_a[:, 0] * center[0] + neg_a[:, 1] * center[1])
+        spread = abs_a[:, 0] * half[0] + abs_a[:, 1] * half[1]
+        holds = (mid - spread > tol_arr).tolist()  # the row holds in all of the cell
+        fails = (mid + spread < -tol_arr).tolist()  # the row fails in all of the cell
         for s, (pfirst, pcount) in enumerate(sets):
             for pi in range(pfirst, pfirst + pcount):
                 r0, n = pieces[pi]
                 crossing, empty = [], False
                 for j in range(r0, r0 + n):
-                    smin, smax = _extent(-R_arr[j, :2], center, half, R_arr[j, 2])
-                    if smin > row_tol[j]:
+                    if holds[j]:
                         continue
-                    if smax < -row_tol[j]:
+                    if fails[j]:
                         empty = True
                         break
                     crossing.append(j)
@@ -685,15 +709,15 @@ def _control_subsets(k, center, half, uc, uh, csets, cpieces, C_arr, crow_err) -
     out = []
     for pi in range(first, first + count):
         r0, n = cpieces[pi]
-        lo_r, hi_r = [], []
-        for j in range(r0, r0 + n):
-            h1, h2, g, r = C_arr[j]
-            a, b = _extent(-np.array([h1, h2, g]), box_c, box_h, r)
-            lo_r.append(a - crow_err[j])
-            hi_r.append(b + crow_err[j])
-        top = min(hi_r)
+        # _extent of each row (eta1, eta2, gamma, rho) over the box, for all rows at once.
+        rows, err = C_arr[r0:r0 + n], np.asarray(crow_err[r0:r0 + n], dtype=np.float64)
+        neg = -rows[:, :3]
+        mid = rows[:, 3] + (neg[:, 0] * box_c[0] + neg[:, 1] * box_c[1] + neg[:, 2] * box_c[2])
+        spread = np.abs(neg[:, 0]) * box_h[0] + np.abs(neg[:, 1]) * box_h[1] + np.abs(neg[:, 2]) * box_h[2]
+        lo_r, hi_r = mid - spread - err, mid + spread + err
+        top = hi_r.min()
         if top < 0:
             continue
-        out.append((pi, [r0 + j for j in range(n) if lo_r[j] <= top]))
+        out.append((pi, [r0 + j for j in np.flatnonzero(lo_r <= top).tolist()]))
     return out
 
