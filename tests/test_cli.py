@@ -1167,24 +1167,12 @@ def test_validate_a_course() -> None:
     assert result.stdout.splitlines() == [f"{COURSE_FILE}: ok (hopper course 'course-gap-hurdle' of 2 obstacles: gap, hurdle; K = 30)"]
 
 
-@pytest.mark.parametrize(
-    "command",
-    [
-        ["plot", "{tiny}", "--compare", "{h5}", "-o", "{out}/c.png"],
-        ["plot", "{h5}", "--run", "{run}", "--animate", "{out}/c.gif"],
-    ],
-    ids=["plot-compare", "plot-animate"],
-)
-def test_commands_not_yet_for_courses_refuse_them(tmp_path: Path, course_h5: Path, tiny_h5: Path, command: list[str]) -> None:
-    runs = tmp_path / "runs"
-    runs.mkdir()
-    run = runs / "course.json"
-    assert invoke("simulate", course_h5, "-o", run).exit_code == 0
+def test_plot_compares_a_course_only_with_a_course(tmp_path: Path, course_h5: Path, tiny_h5: Path) -> None:
     out = tmp_path / "out"
     out.mkdir()
-    args = [a.format(h5=course_h5, tiny=tiny_h5, out=out, run=run) for a in command]
-    line = assert_error(invoke(*args), f"{course_h5}: navreach {command[0]} is not yet supported for courses")
-    assert line.endswith("('course-gap-hurdle' is a course of 2 obstacles)")
+    for first, second in ((tiny_h5, course_h5), (course_h5, tiny_h5)):
+        line = assert_error(invoke("plot", first, "--compare", second, "-o", out / "c.png"), f"{tiny_h5}: cannot compare a one-obstacle result with the course in {course_h5}")
+        assert line.endswith("a course is compared with a course, stage by stage")
     assert list(out.iterdir()) == []
 
 

@@ -1088,7 +1088,18 @@ def test_cli_plot_animate_errors(gap_file: Path, gap_runs: dict[str, Path], robu
 
 @pytest.fixture(scope="module")
 def course() -> Any:
-    return compute_reach(load_scenario(SCENARIOS / "course-gap-hurdle.yaml"))
+    from conftest import cached_bundled
+
+    return cached_bundled("course-gap-hurdle", "float")
+
+
+@pytest.fixture(scope="module")
+def robust_course(course: Any) -> Any:
+    """The bundled course with W = +-1 cm, +-1 cm/s (as gap-robust), to K = 12."""
+    from conftest import cached_course
+
+    text = (SCENARIOS / "course-gap-hurdle.yaml").read_text(encoding="utf-8") + "disturbance: {x: [-0.01, 0.01], xdot: [-0.01, 0.01]}\n"
+    return cached_course(text, "float", 12)
 
 
 def _course_run(course: Any, start: tuple[float, float]) -> Run:
@@ -1208,11 +1219,151 @@ def test_course_figure_errors(course: Any, gap: ReachResult, tmp_path: Path) -> 
         save_figure(course, tmp_path / "c.png", kind="apex")
     with pytest.raises(NavreachError, match="max_k must be an integer >= 1"):
         save_figure(course, tmp_path / "c.png", max_k=0)
-    with pytest.raises(NavreachError, match="a comparison is not yet supported for courses"):
-        save_figure(gap, tmp_path / "c.png", compare=course)
-    with pytest.raises(NavreachError, match="an animation is not yet supported for courses"):
-        save_animation(course, tmp_path / "c.gif", [run])
+    for first, second in ((gap, course), (course, gap)):
+        with pytest.raises(NavreachError, match="cannot compare the course 'course-gap-hurdle' with the one-obstacle scenario 'gap': a course is compared with a course"):
+            save_figure(first, tmp_path / "c.png", compare=second)
+    with pytest.raises(NavreachError, match="a course of 2 obstacles against one of 1"):
+        save_figure(course, tmp_path / "c.png", compare=_one_obstacle_course())
+    with pytest.raises(NavreachError, match="kind 'both' cannot be compared"):
+        save_figure(course, tmp_path / "c.png", kind="both", compare=course)
+    with pytest.raises(NavreachError, match="an animation needs at least one run to move"):
+        save_animation(course, tmp_path / "c.gif", [])
+    with pytest.raises(NavreachError, match="it reaches stage 2"):
+        save_animation(course, tmp_path / "c.gif", [cases[1][0]])
     assert not list(tmp_path.iterdir())
+
+
+def _one_obstacle_course() -> Any:
+    from conftest import cached_course
+
+    from texts import TINY_YAML, as_course
+
+    return cached_course(as_course(TINY_YAML), "float")
+
+
+def _short_course_run(course: Any) -> Run:
+    """A run of 4 strides from deep inside P^(0)_4 (an animation draws 12 frames a stride)."""
+    from navreach.geometry import Union, subtract
+
+    stage = course.stages[0]
+    band = Union(subtract(list(stage.P[4].pieces), list(stage.deadlock.pieces)), stage.leap.arith, 2)
+    piece = max(band.pieces, key=lambda p: float(p.chebyshev()[0]))
+    return _course_run(course, tuple(float(v) for v in piece.chebyshev()[1]))
+
+
+def _stage_panels(fig: Any) -> list[Any]:
+    return [ax for ax in fig.axes if "stage " in ax.get_title()]
+
+
+def test_a_robust_course_is_drawn_with_its_robust_sets(robust_course: Any) -> None:
+    """As the robust one-obstacle funnel: the bands P^(s)_k = C^(s)_k minus C^(s)_{k-1}, W's
+    size in every stage's title and W to scale in a corner, the colour bar of robust steps."""
+    from matplotlib.offsetbox import AnchoredOffsetbox
+
+    from navreach.geometry import Union, subtract
+
+    assert robust_course.robust
+    fig = draw_figure(robust_course, "funnel", label_bands=False)
+    panels = _stage_panels(fig)
+    assert len(panels) == 2
+    for ax in panels:
+        assert "robust, against W: x" in ax.get_title()
+        assert any(isinstance(a, AnchoredOffsetbox) for a in ax.artists)  # W, to scale
+    assert any("robust steps, the course done within k strides whatever W" in ax.get_ylabel() for ax in fig.axes)
+    image = _render(panels[0])
+    stage = robust_course.stages[0]
+    count = max(max(k for k, P in enumerate(st.P) if not P.is_empty()) for st in robust_course.stages)
+    colors = band_colors(count)
+    drawn = 0
+    for k in range(1, count + 1):
+        # The band of k is C_k minus C_{k-1}: a state of C_{k-1} is drawn in an earlier band.
+        band = Union(subtract(list(stage.R[k].pieces), list(stage.R[k - 1].pieces) + list(stage.leap.pieces) + list(stage.deadlock.pieces)), stage.leap.arith, 2)
+        if band.is_empty() or max(float(p.chebyshev()[0]) for p in band.pieces) * _pixels_per_unit(panels[0]) <= 4:
+            continue
+        assert _same_color(_pixel(panels[0], image, _deep_point(panels[0], band)), colors[k - 1]), k
+        drawn += 1
+    assert drawn >= 3
+
+
+def test_two_courses_are_compared_stage_by_stage(course: Any, robust_course: Any) -> None:
+    """A row of stage panels per course, on the same axes and colour scale of k; each
+    row's runs in the panels of their stages."""
+    from navreach.geometry import Union, subtract
+
+    run = _course_run(course, (-0.5, 0.3))
+    fig = draw_figure(course, "funnel", [run], compare=robust_course, label_bands=False)
+    panels = _stage_panels(fig)
+    assert [ax.get_title().split("\n")[0] for ax in panels] == [
+        "nominal: stage 0: gap next (1 of 2)", "nominal: stage 1: hurdle next (2 of 2)",
+        "robust: stage 0: gap next (1 of 2)", "robust: stage 1: hurdle next (2 of 2)",
+    ]
+    assert len({(ax.get_xlim(), ax.get_ylim()) for ax in panels}) == 1
+    image = _render(panels[0])
+    count = max(max(k for k, P in enumerate(st.P) if not P.is_empty()) for r in (course, robust_course) for st in r.stages)
+    colors = band_colors(count)
+    for row, result in ((panels[:2], course), (panels[2:], robust_course)):
+        stage = result.stages[0]
+        k = 3
+        band = Union(subtract(list(stage.P[k].pieces), list(stage.leap.pieces) + list(stage.deadlock.pieces)), stage.leap.arith, 2)
+        assert _same_color(_pixel(row[0], image, _deep_point(row[0], band)), colors[k - 1]), result.robust
+    for i, (state, s) in enumerate(zip(run.apex_array, run.stages)):
+        if i:
+            assert _same_color(_pixel(panels[s], image, state), "#0b2c7a"), (i, s)
+            assert not _same_color(_pixel(panels[2 + s], image, state), "#0b2c7a"), (i, s)
+
+
+def _frame_writer() -> Any:
+    """A movie writer (matplotlib's AbstractMovieWriter) that keeps each frame's pixels."""
+    from matplotlib.animation import AbstractMovieWriter
+
+    class Frames(AbstractMovieWriter):
+        def __init__(self) -> None:
+            super().__init__(fps=20)
+            self.frames: list[np.ndarray] = []
+
+        def setup(self, fig: Any, outfile: Any, dpi: Any = None) -> None:
+            super().setup(fig, outfile, dpi)
+
+        def grab_frame(self, **kwargs: Any) -> None:
+            self.fig.canvas.draw()
+            self.frames.append(np.asarray(self.fig.canvas.buffer_rgba()).astype(float) / 255.0)
+
+        def finish(self) -> None:
+            pass
+
+    return Frames()
+
+
+def test_a_course_run_is_animated_stage_panel_by_stage_panel(course: Any, tmp_path: Path) -> None:
+    """Each apex state appears, when the run reaches it, in the panel of its stage: the
+    run is seen leaping from the gap's panel into the hurdle's."""
+    from navreach.plotting import draw_animation
+    from navreach.plotting.animate import FRAMES_PER_STRIDE
+
+    whole = _short_course_run(course)
+    leap = whole.stages.index(1)  # the first apex state past the gap
+    assert whole.strides == 4 and leap >= 1
+    # From the apex state before the leap: at most two strides (12 frames each).
+    run = _course_run(course, tuple(whole.apex_array[leap - 1]))
+    leap = run.stages.index(1)
+    assert leap == 1 and run.strides <= 2, run.stages
+    anim = draw_animation(course, [run], label_bands=False, dpi=50)
+    writer = _frame_writer()
+    anim.save(tmp_path / "unused.gif", writer=writer, dpi=50)  # type: ignore[arg-type]
+    assert not list(tmp_path.iterdir())
+    fig = writer.fig
+    panels = _stage_panels(fig)
+    assert len(panels) == 2
+    before, at = writer.frames[(leap - 1) * FRAMES_PER_STRIDE], writer.frames[leap * FRAMES_PER_STRIDE]
+    color = "#0b2c7a"
+    q = run.apex_array[leap]
+    assert not _same_color(_pixel(panels[1], before, q), color)
+    assert _same_color(_pixel(panels[1], at, q), color)
+    assert _same_color(_pixel(panels[0], at, run.apex_array[leap - 1]), color)
+    assert not _same_color(_pixel(panels[0], at, q), color)
+    # The x-t panel shades the x range of both obstacles.
+    clock = next(ax for ax in fig.axes if ax.get_title() == "mass-center x against time")
+    assert "red bands: x of the encoded obstacles" in clock.get_xlabel()
 
 
 def test_cli_plots_a_course(course: Any, tmp_path: Path) -> None:
@@ -1221,4 +1372,19 @@ def test_cli_plots_a_course(course: Any, tmp_path: Path) -> None:
     assert done.exit_code == 0, done.output
     assert (tmp_path / "course.png").read_bytes().startswith(PNG_MAGIC)
     done = runner.invoke(app, ["plot", str(tmp_path / "course.h5"), "--compare", str(tmp_path / "course.h5"), "-o", str(tmp_path / "x.png")])
-    assert done.exit_code == 1 and "not yet supported for courses" in done.output and not (tmp_path / "x.png").exists()
+    assert done.exit_code == 0, done.output
+    assert (tmp_path / "x.png").read_bytes().startswith(PNG_MAGIC)
+    from conftest import cached_result
+
+    from texts import TINY_YAML
+
+    write_result(cached_result(TINY_YAML, "float"), tmp_path / "tiny.h5")
+    done = runner.invoke(app, ["plot", str(tmp_path / "course.h5"), "--compare", str(tmp_path / "tiny.h5"), "-o", str(tmp_path / "y.png")])
+    assert done.exit_code == 1 and "tiny.h5: cannot compare a one-obstacle result with the course in" in done.output
+    assert not (tmp_path / "y.png").exists()
+    run = _short_course_run(course)
+    run = dataclasses.replace(run, records=run.records[:2], outcome="max-strides")  # one stride: 20 frames
+    (tmp_path / "run.json").write_text(json.dumps(run.to_json()))
+    done = runner.invoke(app, ["plot", str(tmp_path / "course.h5"), "--run", str(tmp_path / "run.json"), "--animate", str(tmp_path / "run.gif"), "--dpi", "20"])
+    assert done.exit_code == 0, done.output
+    assert (tmp_path / "run.gif").read_bytes().startswith(b"GIF8")

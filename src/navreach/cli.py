@@ -1057,9 +1057,12 @@ def plot(
         refuse_inputs_as_outputs(written, inputs)
         for path in written:
             check_output_folder(path)
-        # A course draws its stages; a comparison or an animation of one is refused.
-        result = _read_no_heights(result_file, "plot") if compare is None and animate is None else _read_one_obstacle(result_file, "plot")
-        other = _read_one_obstacle(compare, "plot") if compare is not None else None
+        # A course draws its stages (compared and animated stage by stage too).
+        result = _read_no_heights(result_file, "plot")
+        other = _read_no_heights(compare, "plot") if compare is not None else None
+        if other is not None and _is_course(result) != _is_course(other):
+            course_file, one_file = (result_file, compare) if _is_course(result) else (compare, result_file)
+            raise NavreachError(f"{one_file}: cannot compare a one-obstacle result with the course in {course_file}: a course is compared with a course, stage by stage")
         loaded = [read_run(path) for path in runs or []]
         loaded_other = [read_run(path) for path in compare_runs or []]
         if target is not None:

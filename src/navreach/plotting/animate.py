@@ -23,6 +23,13 @@ hopper takes 0.72 s), and a run of n strides has ``12 n + ceil(final fall / step
 distinct frames; a GIF merges the repeated last frame into one frame shown
 ``HOLD_FRAMES / FRAMES_PER_SECOND`` seconds longer.
 
+An obstacle course is animated the same way with its stage panels in place of the one
+funnel (:func:`~navreach.plotting.course.draw_stage_funnels`, a row above the sagittal
+plane and x(t)): each apex state appears in the panel of its stage, the current one
+ringed there, so that a run is seen stepping down one stage's bands and leaping into the
+next panel; the x-t panel shades every obstacle's x range and says in which stage and set
+each run is.
+
 GIF files are written by Pillow (always available with matplotlib); MP4 files need
 ffmpeg on the ``PATH``.
 """
@@ -44,14 +51,15 @@ from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from ..control import classify_states
+from ..control import classify_course_states, classify_states
 from ..errors import NavreachError
 from ..files import atomic_output
-from ..result import ReachResult, refuse_course
+from ..result import CourseResult, ReachResult
 from ..runs import Run, checked_runs
 from ..scenario import HopperModel
 from .canvas import new_figure
 from .colors import SEGMENT_COLOR, policy_style
+from .course import draw_stage_funnels, stage_view
 from .funnel import check_funnel, draw_funnel, run_legend_handles, shown_bands
 from .labels import figure_number
 from .sagittal import check_sagittal, draw_sagittal, stride_time, timed_mass_center_path
@@ -97,6 +105,9 @@ ANIMATION_DPI = 60
 #: The figure's size in inches: the funnel on the left, the sagittal plane and x(t) on the right.
 ANIMATION_SIZE = (13.0, 5.6)
 
+#: The figure's size of a course: the stage panels in a row above the sagittal plane and x(t).
+COURSE_ANIMATION_SIZE = (13.0, 8.4)
+
 #: Resolutions an animation may be drawn at (dots per inch).
 _DPI_RANGE = (10, 600)
 
@@ -124,15 +135,21 @@ class AnimationInfo:
     model_seconds: float
 
 
-def check_animation(result: ReachResult, runs: Sequence[Any]) -> None:
+def check_animation(result: ReachResult | CourseResult, runs: Sequence[Any]) -> None:
     """Raise NavreachError unless *result* can be animated with *runs*: a hopper
-    scenario (for the sagittal plane) and at least one run; an obstacle course is refused
-    (UnsupportedError: not yet supported)."""
-    refuse_course(result, "an animation")
+    scenario or course (for the sagittal plane) and at least one run."""
     check_sagittal(result)
-    check_funnel(result)
+    for view in _views(result):
+        check_funnel(view)
     if not len(runs):
         raise NavreachError("an animation needs at least one run to move")
+
+
+def _views(result: ReachResult | CourseResult) -> list[ReachResult]:
+    """What the funnel panels draw: the result, or each stage of a course."""
+    if isinstance(result, CourseResult):
+        return [stage_view(result, s) for s in range(len(result.stages))]
+    return [result]
 
 
 def _check_lengths(runs: Sequence[Run]) -> None:
@@ -164,7 +181,7 @@ def frame_times(model: HopperModel, runs: Sequence[Run]) -> np.ndarray:
 
 
 def draw_animation(
-    result: ReachResult,
+    result: ReachResult | CourseResult,
     runs: Sequence[Any],
     max_k: int | None = None,
     outlines: bool = False,
@@ -180,11 +197,12 @@ def draw_animation(
     Parameters
     ----------
     result
-        A result of a hopper scenario.
+        A result of a hopper scenario, or of an obstacle course (a funnel panel per
+        stage).
     runs
         At least one run, as for :func:`~navreach.plotting.plot_funnel`.
     max_k, outlines, label_bands
-        As for :func:`~navreach.plotting.plot_funnel`, for the funnel panel.
+        As for :func:`~navreach.plotting.plot_funnel`, for the funnel panels.
     dpi
         The resolution it will be saved at; the figure's size is rounded to an even
         number of pixels each way (video codecs need it).
@@ -201,18 +219,32 @@ def draw_animation(
         scenario or of more than ``MAX_ANIMATED_STRIDES`` strides, or a *max_k* below 1.
     """
     check_animation(result, runs)
-    shown_bands(result, max_k)
+    views = _views(result)
+    for view in views:
+        shown_bands(view, max_k)
     plotted = checked_runs(result, runs)
     _check_lengths(plotted)
     model = result.scenario.hopper
     assert model is not None
     times = frame_times(model, plotted)
 
-    fig = new_figure(_even_size(dpi))
+    course = isinstance(result, CourseResult)
+    fig = new_figure(_even_size(dpi, COURSE_ANIMATION_SIZE if course else ANIMATION_SIZE))
     fig.set_dpi(dpi)
-    grid = fig.add_gridspec(2, 2, width_ratios=[1.0, 1.3], height_ratios=[1.25, 1.0])
-    funnel, sagittal, clock = fig.add_subplot(grid[:, 0]), fig.add_subplot(grid[0, 1]), fig.add_subplot(grid[1, 1])
-    handles = draw_funnel(funnel, result, plotted, max_k, outlines, label_bands, named=False, draw_runs=False)
+    if isinstance(result, CourseResult):
+        # The stage panels in a row; below, the sagittal plane and x(t).
+        n = len(views)
+        cols = 2 * max(n, 2)
+        grid = fig.add_gridspec(2, cols, height_ratios=[1.15, 1.0])
+        step = cols // n
+        funnels = [fig.add_subplot(grid[0, s * step:(s + 1) * step]) for s in range(n)]
+        sagittal, clock = fig.add_subplot(grid[1, : cols // 2 + 1]), fig.add_subplot(grid[1, cols // 2 + 1:])
+        handles = draw_stage_funnels(funnels, result, views, [], max_k, outlines, label_bands)
+    else:
+        grid = fig.add_gridspec(2, 2, width_ratios=[1.0, 1.3], height_ratios=[1.25, 1.0])
+        funnel, sagittal, clock = fig.add_subplot(grid[:, 0]), fig.add_subplot(grid[0, 1]), fig.add_subplot(grid[1, 1])
+        funnels = [funnel]
+        handles = draw_funnel(funnel, result, plotted, max_k, outlines, label_bands, named=False, draw_runs=False)
     handles += draw_sagittal(sagittal, result, plotted, named=False, draw_runs=False)
     handles += run_legend_handles(plotted)
     _draw_clock(clock, model, plotted, float(times[-1]))
@@ -220,7 +252,7 @@ def draw_animation(
     movers = []
     for i, run in enumerate(plotted):
         color, marker = policy_style(run.policy, others)  # the colours the legend gives the runs
-        movers.append(_Mover(result, model, run, (color, marker), i, (funnel, sagittal, clock)))
+        movers.append(_Mover(result, model, run, (color, marker), i, (funnels, sagittal, clock)))
 
     unique: dict[str, Any] = {}
     for handle in handles:
@@ -253,7 +285,7 @@ def draw_animation(
 
 
 def save_animation(
-    result: ReachResult,
+    result: ReachResult | CourseResult,
     path: str | os.PathLike[str],
     runs: Sequence[Any],
     dpi: float | None = None,
@@ -297,7 +329,8 @@ def save_animation(
     if unknown:
         raise TypeError(f"unknown animation options: {', '.join(sorted(unknown))}")
     check_animation(result, runs)
-    shown_bands(result, options.get("max_k"))
+    for view in _views(result):
+        shown_bands(view, options.get("max_k"))
     model = result.scenario.hopper
     assert model is not None
     plotted = checked_runs(result, runs)
@@ -316,9 +349,9 @@ def save_animation(
     return AnimationInfo(target, count, (count + HOLD_FRAMES) / FRAMES_PER_SECOND, float(times[-1]))
 
 
-def _even_size(dpi: float) -> tuple[float, float]:
-    """ANIMATION_SIZE, rounded to an even number of pixels each way at *dpi*."""
-    return tuple(2 * round(side * dpi / 2) / dpi for side in ANIMATION_SIZE)  # type: ignore[return-value]
+def _even_size(dpi: float, size: tuple[float, float] = ANIMATION_SIZE) -> tuple[float, float]:
+    """*size* (inches), rounded to an even number of pixels each way at *dpi*."""
+    return tuple(2 * round(side * dpi / 2) / dpi for side in size)  # type: ignore[return-value]
 
 
 class _Backdrop(Artist):
@@ -366,9 +399,9 @@ def _clock_text(t: float) -> str:
 
 
 def _draw_clock(ax: Axes, model: HopperModel, runs: Sequence[Run], end: float) -> None:
-    """The x-t panel: the axes, the apex times and the encoded obstacle's x range."""
+    """The x-t panel: the axes, the apex times and the encoded obstacles' x ranges."""
     xs = np.concatenate([timed_mass_center_path(model, run)[1][:, 0] for run in runs])
-    segments = np.array([[seg.start[0], seg.end[0]] for seg in model.obstacle], dtype=np.float64)
+    segments = np.array([[seg.start[0], seg.end[0]] for ob in model.obstacles for seg in ob.segments], dtype=np.float64)
     lo, hi = min(xs.min(), segments.min()), max(xs.max(), segments.max())
     pad = 0.08 * max(hi - lo, 1e-3)
     ax.set_xlim(0.0, end)
@@ -378,28 +411,44 @@ def _draw_clock(ax: Axes, model: HopperModel, runs: Sequence[Run], end: float) -
     T = stride_time(model)
     for n in range(1, int(end // T) + 1):
         ax.axvline(n * T, color="0.85", linewidth=0.6, zorder=0)
-    ax.set_xlabel(f"t [s] (grey lines: apex times, every {figure_number(T)} s; red band: x of the encoded obstacle)")
+    bands = "red bands: x of the encoded obstacles" if model.course else "red band: x of the encoded obstacle"
+    ax.set_xlabel(f"t [s] (grey lines: apex times, every {figure_number(T)} s; {bands})")
     ax.set_ylabel("x [m]")
 
 
 class _Mover:
-    """One run's moving artists in the three panels, and what they show at time t."""
+    """One run's moving artists in the panels (the funnel, or one per stage of a course,
+    the sagittal plane and x(t)), and what they show at time t."""
 
-    def __init__(self, result: ReachResult, model: HopperModel, run: Run, style: tuple[Any, str], index: int, panels: tuple[Axes, Axes, Axes]) -> None:
+    def __init__(
+        self,
+        result: ReachResult | CourseResult,
+        model: HopperModel,
+        run: Run,
+        style: tuple[Any, str],
+        index: int,
+        panels: tuple[list[Axes], Axes, Axes],
+    ) -> None:
         self.run, self.model = run, model
         self.times, self.path = timed_mass_center_path(model, run)
         self.stride = stride_time(model)
         self.X = run.apex_array
-        classes = classify_states(result, self.X)
-        self.places = [_place(region, steps) for region, steps in zip(classes.regions.tolist(), classes.steps.tolist())]
+        # The stage of each apex state (0 throughout for one obstacle): its panel.
+        self.stages = np.asarray(run.stages, dtype=np.int64) if isinstance(result, CourseResult) else np.zeros(len(self.X), dtype=np.int64)
+        if isinstance(result, CourseResult):
+            cc = classify_course_states(result, self.stages, self.X)
+            self.places = [_course_place(r, k, s) for r, k, s in zip(cc.regions.tolist(), cc.steps.tolist(), self.stages.tolist())]
+        else:
+            classes = classify_states(result, self.X)
+            self.places = [_place(region, steps) for region, steps in zip(classes.regions.tolist(), classes.steps.tolist())]
         color, marker = style
-        funnel, sagittal, clock = panels
+        funnels, sagittal, clock = panels
         edge: dict[str, Any] = {"markeredgecolor": "black", "markeredgewidth": 0.6}
-        self.trace = funnel.plot([], [], color=color, linewidth=1.4, marker=marker, markersize=4.5,
-                                 markeredgecolor="white", markeredgewidth=0.6, zorder=4)[0]
-        funnel.plot(*self.X[0], linestyle="none", marker="*", markersize=13, color=color, zorder=5, **edge)
-        self.current = funnel.plot([], [], linestyle="none", marker="o", markersize=11, markerfacecolor="none",
-                                   markeredgecolor="black", markeredgewidth=1.4, zorder=6)[0]
+        self.traces = [funnel.plot([], [], color=color, linewidth=1.4, marker=marker, markersize=4.5,
+                                   markeredgecolor="white", markeredgewidth=0.6, zorder=4)[0] for funnel in funnels]
+        funnels[int(self.stages[0])].plot(*self.X[0], linestyle="none", marker="*", markersize=13, color=color, zorder=5, **edge)
+        self.rings = [funnel.plot([], [], linestyle="none", marker="o", markersize=11, markerfacecolor="none",
+                                  markeredgecolor="black", markeredgewidth=1.4, zorder=6)[0] for funnel in funnels]
         self.line = sagittal.plot([], [], color=color, linewidth=1.5, zorder=4)[0]
         self.apexes = sagittal.plot([], [], linestyle="none", marker=marker, markersize=4, color=color, zorder=5, **edge)[0]
         sagittal.plot(self.X[0, 0], model.apex_height, linestyle="none", marker="*", markersize=12, color=color, zorder=6, **edge)
@@ -414,8 +463,11 @@ class _Mover:
         n = min(int(t / self.stride + _APEX_SLACK), self.run.strides)  # the last apex reached
         drawn = self._path_until(t)
         X = self.X[: n + 1]
-        self.trace.set_data(X[:, 0], X[:, 1])
-        self.current.set_data([X[-1, 0]], [X[-1, 1]])
+        stages = self.stages[: n + 1]
+        for s, (trace, ring) in enumerate(zip(self.traces, self.rings)):
+            mine = X[stages == s]  # a run's states of one stage are consecutive
+            trace.set_data(mine[:, 0], mine[:, 1])
+            ring.set_data(([X[-1, 0]], [X[-1, 1]]) if stages[-1] == s else ([], []))
         self.line.set_data(drawn[:, 0], drawn[:, 1])
         self.apexes.set_data(X[:, 0], np.full(len(X), self.model.apex_height))
         self.body.set_data([drawn[-1, 0]], [drawn[-1, 1]])
@@ -423,7 +475,7 @@ class _Mover:
         self.x_line.set_data(clock_t, drawn[:, 0])
         self.x_now.set_data([clock_t[-1]], [drawn[-1, 0]])
         self.text.set_text(f"{self.run.policy}: apex {n} of {self.run.strides}, {self.places[n]}")
-        return [self.trace, self.current, self.line, self.apexes, self.body, self.x_line, self.x_now, self.text]
+        return [*self.traces, *self.rings, self.line, self.apexes, self.body, self.x_line, self.x_now, self.text]
 
     def _path_until(self, t: float) -> np.ndarray:
         """The drawn path up to time *t*, its last point the mass center at *t*."""
@@ -438,6 +490,16 @@ class _Mover:
 
 #: A frame at apex n's time, up to rounding, shows apex n as reached.
 _APEX_SLACK = 1e-9
+
+
+def _course_place(region: str, steps: int, stage: int) -> str:
+    """Where an apex state of a course is: ``stage 1, in P_3 (3 to the end)``, ``done``."""
+    if region == "reachable":
+        return f"stage {stage}, in $P^{{({stage})}}_{{{steps}}}$ ({steps} to the end)"
+    if region == "goal":
+        return "past the last obstacle: done"
+    return f"stage {stage}, " + {"obstacle": "in the avoid set", "deadlock": "in the deadlock set", "lost": "lost (in no set)",
+                                 "outside": "outside D"}.get(region, region)
 
 
 def _place(region: str, steps: int) -> str:

@@ -11,6 +11,15 @@ s+1 alone can be crossed from there, the course cannot be finished) hatched.  Ea
 apex states are drawn in the panel of their stage: a run records the stage of each apex
 state in ``stages`` (a run without it is drawn in stage 0).  The sagittal panel shows the
 whole course: the terrain, every obstacle's segments with its name, and the runs.
+
+A robust course (a ``disturbance`` key) is drawn as the robust one-obstacle funnel is: the
+bands are each stage's robust partition ``P^(s)_k = C^(s)_k \\ C^(s)_{k-1}`` (from there the
+course is finished within k strides whatever the disturbance), the titles state W's size
+and W is drawn to scale in a corner of every panel.
+
+Two courses (the nominal and the robust sets of one course, say) are compared stage by
+stage (:func:`draw_course_comparison`): a row of stage panels per course, on one colour
+scale of k and the same axes.
 """
 
 from __future__ import annotations
@@ -31,13 +40,13 @@ from ..result import CourseResult, ReachResult
 from ..runs import Run, as_run, check_run
 from .canvas import figure_legend, new_figure
 from .colors import DEADLOCK_COLOR, GOAL_COLOR, LOST_COLOR, OBSTACLE_COLOR, policy_style
-from .funnel import FunnelScale, domain_limits, draw_band_colorbar, draw_funnel, draw_hatched, run_legend_handles, shown_bands
-from .labels import figure_number
+from .funnel import FunnelScale, disturbance_text, domain_limits, draw_band_colorbar, draw_funnel, draw_hatched, run_legend_handles, shown_bands
+from .labels import check_same_state, figure_number, panel_names
 from .sagittal import check_sagittal, draw_sagittal
 
-__all__ = ["stage_view", "checked_course_runs", "draw_course_figure", "COURSE_KINDS"]
+__all__ = ["stage_view", "checked_course_runs", "draw_course_figure", "draw_course_comparison", "draw_stage_funnels", "COURSE_KINDS"]
 
-#: The figure kinds of a course (as for one obstacle; a course has no comparison).
+#: The figure kinds of a course (as for one obstacle; a comparison draws funnels only).
 COURSE_KINDS = ("funnel", "sagittal", "both")
 
 #: Width and height (inches) of one stage's funnel panel.
@@ -49,11 +58,15 @@ def stage_view(result: CourseResult, s: int) -> ReachResult:
 
     Its goal is the stage's leap set ``L_s``, its obstacle the avoid set ``A_s``, its
     ``R_k`` and ``P_k`` the stage's ``R^(s)_k`` and ``P^(s)_k`` (``P^(s)_0`` is empty but
-    in the last stage).  Only for drawing: its targets are not those of the course.
+    in the last stage).  A robust course's view is robust too: its R holds the
+    ``C^(s)_k``, its targets the stage's ``E^(s)_k`` and its problem the disturbance W, so
+    that it is drawn as a robust one-obstacle result is.  Only for drawing: a leap
+    state's targets are not those of the course.
     """
     pb, stage = result.problem, result.stages[s]
-    problem = NavigationProblem(pb.system, pb.controls, pb.domain, stage.leap, stage.avoid)
-    sets = ReachSets(list(stage.R), list(stage.P), result.sets.fixed_point, result.sets.repeats)
+    problem = NavigationProblem(pb.system, pb.controls, pb.domain, stage.leap, stage.avoid, pb.disturbance if result.robust else None)
+    E = list(stage.sets.E) if stage.sets.E is not None else None
+    sets = ReachSets(list(stage.R), list(stage.P), result.sets.fixed_point, result.sets.repeats, [], E)
     return ReachResult(result.scenario, result.arithmetic, problem, sets, result.max_steps, 0.0, result.navreach_version)
 
 
@@ -114,7 +127,7 @@ def draw_course_figure(result: CourseResult, kind: str | None, runs: Sequence[An
         else:
             fig = new_figure((width * n + 1.2, height + 0.9))
             panels = list(np.atleast_1d(fig.subplots(1, n)))
-        handles += _draw_stage_funnels(panels, result, views, plotted, max_k, outlines, label_bands)
+        handles += draw_stage_funnels(panels, result, views, plotted, max_k, outlines, label_bands)
         if kind == "both":
             handles += draw_sagittal(sagittal, result, plotted, named=False)
     unique: dict[str, Any] = {}
@@ -127,7 +140,7 @@ def draw_course_figure(result: CourseResult, kind: str | None, runs: Sequence[An
     return fig
 
 
-def _draw_stage_funnels(
+def draw_stage_funnels(
     panels: list[Axes],
     result: CourseResult,
     views: list[ReachResult],
@@ -135,33 +148,130 @@ def _draw_stage_funnels(
     max_k: int | None,
     outlines: bool,
     label_bands: bool,
+    scale: FunnelScale | None = None,
+    colorbar: bool = True,
+    ids: str = "navreach",
+    row: str = "",
 ) -> list[Any]:
-    """One funnel per stage, one colour scale and the same limits; the legend handles."""
+    """One funnel per stage of *result* in *panels*, one colour scale and the same limits;
+    the legend handles.
+
+    *views* are the stages' :func:`stage_view`.  The *runs* are drawn in the panel of
+    their stage (none: an animation moves them itself).  With a *scale* (a comparison)
+    the colours and limits are the scale's and, without *colorbar*, the caller draws the
+    colour bar; *ids* names the panels' patches (``<ids>-s<stage>-...``) and *row*, when
+    given, starts each title (which course of a comparison).
+    """
     count = max(shown_bands(view, max_k) for view in views)
-    scale = FunnelScale(count, domain_limits(views[0]))
+    if scale is None:
+        scale = FunnelScale(count, domain_limits(views[0]))
     n = len(views)
     for s, (ax, view, stage) in enumerate(zip(panels, views, result.stages)):
         name = stage.name or f"obstacle {s + 1}"
         leap = f"green: past {name}, the goal" if s == n - 1 else f"green: the next stride leaps {name}"
-        title = f"stage {s}: {name} next ({s + 1} of {n})\n{leap}"
-        draw_funnel(ax, view, [], max_k, outlines, label_bands, named=False, scale=scale, title=title, ids=f"navreach-s{s}", draw_runs=False)
-        draw_hatched(ax, stage.deadlock, DEADLOCK_COLOR, 1.7, gid=f"navreach-s{s}-DL")
+        title = f"{row + ': ' if row else ''}stage {s}: {name} next ({s + 1} of {n})\n{leap}"
+        if view.robust:
+            title += f"\n{'' if row == 'robust' else 'robust, '}against {disturbance_text(view)}"
+        draw_funnel(ax, view, [], max_k, outlines, label_bands, named=False, scale=scale, title=title, ids=f"{ids}-s{s}", draw_runs=False)
+        draw_hatched(ax, stage.deadlock, DEADLOCK_COLOR, 1.7, gid=f"{ids}-s{s}-DL")
         area = stage.deadlock.volume()
         ax.text(0.98, 0.02, f"deadlock area {figure_number(area)}", transform=ax.transAxes, ha="right", va="bottom", fontsize=7,
                 color="0.2", bbox={"facecolor": "white", "edgecolor": "0.6", "linewidth": 0.5, "pad": 2}, zorder=6)
         if s:
             ax.set_ylabel("")
         _draw_stage_runs(ax, runs, s)
-    if count:
+    if count and colorbar:
         bar = draw_band_colorbar(panels, views, count, outlines)
-        bar.set_label("k: fewest strides to the end of the course" if not outlines else "k: boundary of $R^{(s)}_k$")
+        bar.set_label(band_label([result], outlines))
     handles: list[Any] = [
         Patch(facecolor=GOAL_COLOR, label="leap set $L_s$ (last stage: goal)"),
         Patch(facecolor=OBSTACLE_COLOR, label="avoid set $A_s$"),
         Patch(facecolor=LOST_COLOR, edgecolor=DEADLOCK_COLOR, hatch="///", linewidth=0.6, label="deadlock set $DL_s$"),
-        Patch(facecolor=LOST_COLOR, edgecolor="0.4", linewidth=0.6, label="lost (in no $R^{(s)}_k$)"),
+        Patch(facecolor=LOST_COLOR, edgecolor="0.4", linewidth=0.6, label=_lost_label([result])),
     ]
     return handles + run_legend_handles(runs)
+
+
+def band_label(results: Sequence[CourseResult], outlines: bool) -> str:
+    """The colour bar's label of k for the stage panels of *results* (nominal, robust or both)."""
+    kinds = frozenset(result.robust for result in results)
+    if outlines:
+        return {frozenset([False]): "k: boundary of $R^{(s)}_k$", frozenset([True]): "k: boundary of $C^{(s)}_k$"}.get(
+            kinds, "k: boundary of $R^{(s)}_k$ (nominal) and of $C^{(s)}_k$ (robust)"
+        )
+    return {
+        frozenset([False]): "k: fewest strides to the end of the course",
+        frozenset([True]): "k: robust steps, the course done within k strides whatever W",
+    }.get(kinds, "k: fewest strides to the end (nominal), robust steps (robust)")
+
+
+def _lost_label(results: Sequence[CourseResult]) -> str:
+    names = []
+    for result in results:
+        name = "$C^{(s)}_k$" if result.robust else "$R^{(s)}_k$"
+        if name not in names:
+            names.append(name)
+    return f"lost (in no {' / '.join(names)})"
+
+
+def draw_course_comparison(
+    first: CourseResult,
+    second: CourseResult,
+    runs: Sequence[Any],
+    compare_runs: Sequence[Any],
+    options: dict[str, Any],
+) -> Figure:
+    """The stage funnels of two courses, a row each: the same stages side by side.
+
+    Both rows share the axes (the union of the two domains' boxes) and one colour scale
+    of k; each row's runs are drawn in the panels of their stages, and the rows are told
+    apart as in a one-obstacle comparison (``nominal`` and ``robust``, or the scenario
+    and its arithmetic).
+
+    Raises
+    ------
+    NavreachError
+        For courses of different numbers of obstacles or state spaces, a *max_k* below 1,
+        or a run that is not of its row's course.
+    """
+    if len(first.stages) != len(second.stages):
+        raise NavreachError(
+            f"cannot compare {first.scenario.name!r} with {second.scenario.name!r} stage by stage: "
+            f"a course of {len(first.stages)} obstacles against one of {len(second.stages)}"
+        )
+    max_k, outlines, label_bands = options.get("max_k"), options.get("outlines", False), options.get("label_bands", True)
+    views = [[stage_view(result, s) for s in range(len(result.stages))] for result in (first, second)]
+    check_same_state(views[0][0], views[1][0])
+    for row in views:
+        for view in row:
+            shown_bands(view, max_k)
+    plotted = [checked_course_runs(first, runs), checked_course_runs(second, compare_runs)]
+    count = max(shown_bands(view, max_k) for row in views for view in row)
+    (xlo, xhi, ylo, yhi), (xlo2, xhi2, ylo2, yhi2) = domain_limits(views[0][0]), domain_limits(views[1][0])
+    scale = FunnelScale(count, (min(xlo, xlo2), max(xhi, xhi2), min(ylo, ylo2), max(yhi, yhi2)))
+    names = panel_names(views[0][0], views[1][0])
+    n = len(first.stages)
+    width, height = PANEL_SIZE
+    fig = new_figure((width * n + 1.2, 2 * height + 1.2))
+    grid = np.atleast_2d(fig.subplots(2, n))
+    handles: list[Any] = []
+    for r, (result, row_views, drawn, name) in enumerate(zip((first, second), views, plotted, names)):
+        panels = list(grid[r])
+        handles += draw_stage_funnels(panels, result, row_views, drawn, max_k, outlines, label_bands, scale=scale,
+                                      colorbar=False, ids=f"navreach-{'top' if r == 0 else 'bottom'}", row=name)
+    if count:
+        bar = draw_band_colorbar(list(grid.ravel()), [v for row in views for v in row], count, outlines)
+        bar.set_label(band_label([first, second], outlines))
+    unique: dict[str, Any] = {}
+    for handle in handles:
+        if handle.get_label().startswith("lost ("):
+            handle.set_label(_lost_label([first, second]))
+        unique.setdefault(handle.get_label(), handle)
+    figure_legend(fig, list(unique.values()))
+    a, b = first.scenario, second.scenario
+    title = (f"{a.name}: {a.description}" if a.description else a.name) if a.name == b.name else f"{a.name} and {b.name}"
+    fig.suptitle(textwrap.fill(title, int(11 * fig.get_figwidth())), fontsize=11)
+    return fig
 
 
 def _draw_stage_runs(ax: Axes, runs: Sequence[Run], s: int) -> None:

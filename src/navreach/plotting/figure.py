@@ -23,10 +23,10 @@ from matplotlib.lines import Line2D
 from ..choices import FigureKind, ImageFormat, choice_values
 from ..errors import NavreachError
 from ..files import atomic_output, check_output_folder, is_stdout
-from ..result import CourseResult, ReachResult, refuse_course
+from ..result import CourseResult, ReachResult
 from ..runs import checked_runs
 from .canvas import figure_legend, new_figure
-from .course import draw_course_figure
+from .course import draw_course_comparison, draw_course_figure
 from .funnel import (
     FunnelScale,
     check_funnel,
@@ -38,6 +38,7 @@ from .funnel import (
     sets_text,
     shown_bands,
 )
+from .labels import check_same_state, panel_names
 from .sagittal import check_sagittal, draw_sagittal
 
 __all__ = ["KINDS", "FORMATS", "new_figure", "draw_figure", "save_figure", "default_kind", "check_same_state", "panel_names"]
@@ -57,12 +58,16 @@ def default_kind(result: ReachResult) -> str:
     return "both" if result.scenario.hopper is not None else "funnel"
 
 
-def _check(result: ReachResult, kind: str | None, options: dict[str, Any], compare: ReachResult | None = None) -> str:
-    if kind is not None and kind not in KINDS:
-        raise NavreachError(f"unknown figure kind {kind!r}; expected one of: {', '.join(KINDS)}")
+def _check_options(options: dict[str, Any]) -> None:
     unknown = set(options) - {"max_k", "outlines", "label_bands"}
     if unknown:
         raise TypeError(f"unknown figure options: {', '.join(sorted(unknown))}")
+
+
+def _check(result: ReachResult, kind: str | None, options: dict[str, Any], compare: ReachResult | None = None) -> str:
+    if kind is not None and kind not in KINDS:
+        raise NavreachError(f"unknown figure kind {kind!r}; expected one of: {', '.join(KINDS)}")
+    _check_options(options)
     if compare is not None:
         if kind not in (None, "funnel"):
             raise NavreachError(f"a comparison draws the two funnels only; kind {kind!r} cannot be compared")
@@ -78,39 +83,6 @@ def _check(result: ReachResult, kind: str | None, options: dict[str, Any], compa
     if kind in ("sagittal", "both"):
         check_sagittal(result)
     return kind
-
-
-def check_same_state(first: ReachResult, second: ReachResult) -> None:
-    """Raise NavreachError unless the two results have the same state space: as many
-    components, with the same names and units (their funnels share the axes)."""
-
-    def state(result: ReachResult) -> str:
-        sc = result.scenario
-        return ", ".join(f"{n} [{u}]" if u else n for n, u in zip(sc.state_names, sc.units))
-
-    a, b = first.scenario, second.scenario
-    if (first.problem.system.n, tuple(a.state_names), tuple(a.units)) != (second.problem.system.n, tuple(b.state_names), tuple(b.units)):
-        raise NavreachError(
-            f"cannot compare {a.name!r} with {b.name!r}: their state spaces differ ({state(first)} against {state(second)})"
-        )
-
-
-def panel_names(first: ReachResult, second: ReachResult) -> tuple[str, str]:
-    """What tells the two panels of a comparison apart.
-
-    ``nominal`` and ``robust`` when one result is robust and the other not (with the
-    scenario names when those differ too); otherwise the scenario name and arithmetic,
-    ``gap (float)``, with K added when that is all that differs.
-    """
-    if first.robust != second.robust:
-        names = ["robust" if r.robust else "nominal" for r in (first, second)]
-        if first.scenario.name != second.scenario.name:
-            names = [f"{r.scenario.name}, {n}" for r, n in zip((first, second), names)]
-        return names[0], names[1]
-    names = [f"{r.scenario.name} ({r.arithmetic})" for r in (first, second)]
-    if names[0] == names[1]:
-        names = [f"{r.scenario.name} ({r.arithmetic}, K = {r.sets.K})" for r in (first, second)]
-    return names[0], names[1]
 
 
 def _panel_title(result: ReachResult, name: str, outlines: bool, max_k: int | None) -> str:
@@ -170,7 +142,7 @@ def draw_figure(
     result: ReachResult | CourseResult,
     kind: str | None = None,
     runs: Sequence[Any] = (),
-    compare: ReachResult | None = None,
+    compare: ReachResult | CourseResult | None = None,
     compare_runs: Sequence[Any] = (),
     **options: Any,
 ) -> Figure:
@@ -193,7 +165,9 @@ def draw_figure(
     compare
         A second result with the same state space: its funnel is drawn on the right, with
         the same axes limits and the same colour of each k, and each panel is titled by
-        what tells the two apart (:func:`panel_names`).
+        what tells the two apart (:func:`panel_names`).  Two courses of as many obstacles
+        are compared stage by stage, a row of stage panels each
+        (:func:`~navreach.plotting.course.draw_course_comparison`).
     compare_runs
         Runs drawn on the second panel (checked against *compare*).
     **options
@@ -205,17 +179,27 @@ def draw_figure(
     NavreachError
         For an unknown kind, a funnel of a state that is not planar, a sagittal figure
         of a scenario that is not a hopper, a run of another scenario, a comparison of
-        another kind than ``funnel``, of two different state spaces, or *compare_runs*
-        without *compare*; a comparison of an obstacle course (not yet supported).
+        another kind than ``funnel``, of two different state spaces, of a course with
+        a one-obstacle result or with a course of another number of obstacles, or
+        *compare_runs* without *compare*.
     """
     if compare is None and len(compare_runs):
         raise NavreachError("runs for a second panel need a result to compare with")
     if isinstance(result, CourseResult) and compare is None:
         return draw_course_figure(result, kind, runs, options)
-    for drawn in (result, compare):
-        if drawn is not None:
-            refuse_course(drawn, "a comparison")
-    assert isinstance(result, ReachResult)  # a course is drawn or refused above
+    if isinstance(result, CourseResult) or isinstance(compare, CourseResult):
+        if not (isinstance(result, CourseResult) and isinstance(compare, CourseResult)):
+            course, one = (result, compare) if isinstance(result, CourseResult) else (compare, result)
+            assert course is not None and one is not None
+            raise NavreachError(
+                f"cannot compare the course {course.scenario.name!r} with the one-obstacle scenario {one.scenario.name!r}: "
+                "a course is compared with a course, stage by stage"
+            )
+        _check_options(options)
+        if kind not in (None, "funnel"):
+            raise NavreachError(f"a comparison draws the funnels only; kind {kind!r} cannot be compared")
+        return draw_course_comparison(result, compare, runs, compare_runs, options)
+    assert isinstance(result, ReachResult) and not isinstance(compare, CourseResult)
     kind = _check(result, kind, options, compare)
     if compare is not None:
         return _draw_comparison(result, compare, runs, compare_runs, options)
@@ -248,7 +232,7 @@ def save_figure(
     kind: str | None = None,
     runs: Sequence[Any] = (),
     dpi: float = 100,
-    compare: ReachResult | None = None,
+    compare: ReachResult | CourseResult | None = None,
     compare_runs: Sequence[Any] = (),
     fmt: str | None = None,
     **options: Any,

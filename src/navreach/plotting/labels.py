@@ -1,16 +1,19 @@
-"""The words and numbers of the figures: axis labels, state names, run legends.
+"""The words and numbers of the figures: axis labels, state names, run legends, and what
+tells the two panels (or rows) of a comparison apart.
 
-Shared by the funnel and the sagittal plane (both name their runs the same way), so that
-neither imports the other.
+Shared by the funnel and the sagittal plane (both name their runs the same way), and by
+the comparisons of one-obstacle results and of courses, so that none imports the other.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 
+from ..errors import NavreachError
+from ..result import ReachResult
 from ..runs import Run
 
-__all__ = ["run_label", "axis_label", "math_name", "figure_number"]
+__all__ = ["run_label", "axis_label", "math_name", "figure_number", "check_same_state", "panel_names"]
 
 
 def run_label(policy: str, group: Sequence[Run]) -> str:
@@ -59,3 +62,36 @@ def figure_number(value: float) -> str:
     """A number as the figures print it: 3 significant digits, no minus zero."""
     text = f"{float(value):.3g}"
     return "0" if text == "-0" else text
+
+
+def check_same_state(first: ReachResult, second: ReachResult) -> None:
+    """Raise NavreachError unless the two results have the same state space: as many
+    components, with the same names and units (their funnels share the axes)."""
+
+    def state(result: ReachResult) -> str:
+        sc = result.scenario
+        return ", ".join(f"{n} [{u}]" if u else n for n, u in zip(sc.state_names, sc.units))
+
+    a, b = first.scenario, second.scenario
+    if (first.problem.system.n, tuple(a.state_names), tuple(a.units)) != (second.problem.system.n, tuple(b.state_names), tuple(b.units)):
+        raise NavreachError(
+            f"cannot compare {a.name!r} with {b.name!r}: their state spaces differ ({state(first)} against {state(second)})"
+        )
+
+
+def panel_names(first: ReachResult, second: ReachResult) -> tuple[str, str]:
+    """What tells the two panels of a comparison apart.
+
+    ``nominal`` and ``robust`` when one result is robust and the other not (with the
+    scenario names when those differ too); otherwise the scenario name and arithmetic,
+    ``gap (float)``, with K added when that is all that differs.
+    """
+    if first.robust != second.robust:
+        names = ["robust" if r.robust else "nominal" for r in (first, second)]
+        if first.scenario.name != second.scenario.name:
+            names = [f"{r.scenario.name}, {n}" for r, n in zip((first, second), names)]
+        return names[0], names[1]
+    names = [f"{r.scenario.name} ({r.arithmetic})" for r in (first, second)]
+    if names[0] == names[1]:
+        names = [f"{r.scenario.name} ({r.arithmetic}, K = {r.sets.K})" for r in (first, second)]
+    return names[0], names[1]
