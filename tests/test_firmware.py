@@ -791,6 +791,47 @@ def test_course_firmware_is_sound_and_agrees_with_the_sets(name, course_exports)
             assert leaps > 20, (s, leaps)
 
 
+#: Random states per stage whose firmware u is compared with query's.
+N_CHOICE_STATES = 600
+
+
+@needs_cc
+def test_course_firmware_u_is_querys_where_the_target_is_one_piece(course_exports) -> None:
+    """The firmware keeps f(q, u) deepest in one convex piece T of the target, query
+    farthest from the boundary of the whole target.  Inside one convex piece the two
+    margins are the same function of u, so where the target is one piece the firmware's
+    margin is query's within the report's choice_tol; where it has several, it is never
+    above query's (the maximum).  It can be below it only where query's best next state
+    lies across an edge two pieces share (docs/firmware.md says why the firmware does not
+    take query's rule); the count of such sampled states is printed."""
+    from navreach.control import course_target_distance, robust_course_control
+
+    name = "course-three"
+    course = course_of(name)
+    exp, fw, _ = course_exports[name]
+    tol = exp.report["choice_tol"]
+    A, B, c = (m.astype(np.float64) for m in (course.problem.system.A, course.problem.system.B, course.problem.system.c))
+    one, several, below = 0, 0, 0
+    for s in range(len(course.stages)):
+        X, edge = _course_states(course, s, seed=101 + s, n_random=N_CHOICE_STATES, n_near=0)
+        for q, far in zip(X, edge > 10 * exp.report["class_margin"]):
+            status, u, steps, nxt = fw(s, q.tolist())
+            if status != 0 or not far:
+                continue
+            leap = nxt == s + 1
+            choice = robust_course_control(course, s, q.tolist())
+            got = float(course_target_distance(course, s, steps, leap, (A @ q + B[:, 0] * u + c)[None, :])[0])
+            assert got <= choice.margin + 1e-9, (s, q.tolist(), got, choice.margin)
+            if len(course.target(s, steps, leap).pieces) == 1:
+                assert got >= choice.margin - tol, (s, q.tolist(), u, choice.u, got, choice.margin)
+                one += 1
+            else:
+                several += 1
+                below += got < choice.margin - tol
+    print(f"{name}: {one} states with a one-piece target, {several} with several ({below} where the firmware's margin is below query's)")
+    assert one > 50 and several > 20, (one, several, below)
+
+
 @needs_cc
 def test_course_firmware_budgets_and_interface(course_exports) -> None:
     exp, _, d = course_exports["course-three"]

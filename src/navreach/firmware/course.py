@@ -19,10 +19,12 @@ convex piece, the controller's choice is the concave search of a one-obstacle ex
 control whose next state lies deepest in T, sound in float by the same margins.  Small
 tables map the view's set number back to k and to the stage of the next apex state.
 
-The choice is not that of a one-obstacle export's union rule (the margin to the boundary
-of the union ``R^(s)_{k-1}``): a target of several pieces would take the union search,
-several times dearer than the 50 us budget allows.  It is sound all the same: u keeps the
-next state in the right stage's set.
+The choice is not quite query's union rule (the margin to the boundary of the union
+``R^(s)_{k-1}``): the two agree where the target is one convex piece, and can differ only
+where query's best next state lies across an edge two pieces share.  Query's rule would
+take the union search, which costs course-three 1.9 ms in its worst stage by the cycle
+model, 38 times the 50 us budget (docs/firmware.md).  Both are sound: u keeps the next
+state in the right stage's set.
 """
 
 from __future__ import annotations
@@ -178,6 +180,7 @@ def render_course(result: CourseResult, prefix: str = "navreach", precision: str
         "table_bytes": table_bytes, "worst_rows": worst["worst_rows"], "worst_multiply_adds": worst["worst_multiply_adds"],
         "worst_cycles": cycles, "worst_microseconds": cycles / CLOCK_HZ * MICROSECONDS_PER_SECOND,
         "class_margin": max(r["class_margin"] for r in reports), "control_margin": max(r["control_margin"] for r in reports),
+        "choice_tol": max(r["choice_tol"] for r in reports),
         "stack_bytes": max(r["stack_bytes"] for r in reports), "robust": result.robust,
         "per_stage": [
             {key: r[key] for key in ("table_bytes", "worst_rows", "worst_multiply_adds", "worst_cycles", "worst_microseconds", "stack_bytes", "stage_sets", "class_margin", "control_margin")}
