@@ -199,9 +199,12 @@ def _course_row(scenario: navreach.Scenario, args: argparse.Namespace) -> tuple:
     build_exact, alone_exact = one(EXACT, args.repeat_slow)
     one_float = build / n + statistics.mean(alone)
     one_exact = build_exact / n + statistics.mean(alone_exact)
-    # The recursion's share from the wall-clock step times of the timed run's own clock.
+    # The recursion's share, and that of the one-obstacle recursions of the deadlock sets
+    # as the course runs them (sharing the course's pre-images), from the wall-clock step
+    # times of the timed run's own clock.
     recursion = sum(res.sets.step_seconds) / res.seconds * t_float
-    shares = {"build": build, "recursion": recursion, "deadlock problems": sum(alone[:-1])}
+    deadlock_problems = sum(sum(stage.sets.alone.step_seconds) for stage in res.stages) / res.seconds * t_float
+    shares = {"build": build, "recursion": recursion, "deadlock problems": deadlock_problems}
     shares["rest"] = max(t_float - sum(shares.values()), 0.0)
     deadlock = " ".join(f"{stage.deadlock.volume():.4g}" for stage in res.stages)
     return scenario.name, n, res.sets.K, t_float, t_exact, one_float, one_exact, shares, deadlock
