@@ -510,7 +510,7 @@ def _print_summary(result, target: Path, out: Console = out) -> None:
     else:
         out.print(_result_table(result))
     out.print(f"{_stop_reason(result)}; {result.arithmetic} arithmetic, {result.seconds:.3f} s", markup=False)
-    retries = getattr(result, "exact_retries", 0)  # obstacle courses do not count them yet
+    retries = getattr(result, "exact_retries", 0)
     if retries:
         out.print(f"{retries} cdd operations retried in exact arithmetic", markup=False)
 
@@ -629,20 +629,6 @@ def _print_height_info(result, status: str) -> None:
     ]
     for key, value in rows:
         out.print(f"{key}: {value}", markup=False)
-
-
-def _read_one_obstacle(path: Path, command: str, heights: bool = False):
-    """The result in *path*, refused (UnsupportedError) if it is an obstacle course or, unless
-    the command reads them (*heights*), has apex-height modes."""
-    from .result import refuse_course, refuse_heights
-    from .store import read_result
-
-    result = read_result(path)
-    if heights and _is_heights(result):
-        return result
-    refuse_heights(result, f"{path}: navreach {command}")
-    refuse_course(result, f"{path}: navreach {command}")  # type: ignore[arg-type]  # not a HeightResult now
-    return result
 
 
 def _read_no_heights(path: Path, command: str):
@@ -1111,15 +1097,18 @@ def plot(
         refuse_inputs_as_outputs(written, inputs)
         for path in written:
             check_output_folder(path)
-        # A course draws its stages and apex-height modes their heights; a comparison or an
-        # animation of either is refused.
+        # A course draws its stages (compared and animated stage by stage too) and
+        # apex-height modes their heights; a comparison or an animation of heights is refused.
         if compare is None and animate is None:
             from .store import read_result
 
             result = read_result(result_file)
         else:
-            result = _read_one_obstacle(result_file, "plot --compare" if compare is not None else "plot --animate")
-        other = _read_one_obstacle(compare, "plot --compare") if compare is not None else None
+            result = _read_no_heights(result_file, "plot --compare" if compare is not None else "plot --animate")
+        other = _read_no_heights(compare, "plot --compare") if compare is not None else None
+        if other is not None and _is_course(result) != _is_course(other):
+            course_file, one_file = (result_file, compare) if _is_course(result) else (compare, result_file)
+            raise NavreachError(f"{one_file}: cannot compare a one-obstacle result with the course in {course_file}: a course is compared with a course, stage by stage")
         loaded = [read_run(path) for path in runs or []]
         loaded_other = [read_run(path) for path in compare_runs or []]
         if target is not None:
