@@ -21,6 +21,7 @@ MODULES = [
     "navreach.firmware.ctext",
     "navreach.firmware.emulation",
     "navreach.firmware.template",
+    "navreach.geometry.affine",
     "navreach.geometry.planar",
     "navreach.terrain",
     "navreach.sweep",

@@ -31,6 +31,7 @@ from navreach.geometry import (
     exact_retries,
     intersect_unions,
     keep_piece,
+    linear_image,
     merge_pieces,
     preimage,
     preimage_union,
@@ -323,6 +324,28 @@ def test_preimage_that_overlaps_the_domain_by_a_thin_strip(arith) -> None:
 
 def test_preimage_that_overlaps_the_domain_by_a_sliver_is_none_in_float() -> None:
     assert strip_preimage(INTERIOR_TOL, FLOAT) is None
+
+
+@by_mode
+@pytest.mark.parametrize("M", [[[1, 2], [0, 1]], [[0, 1], [1, 0]], [[2, 1], [1, 1]]], ids=["shear", "swap", "general"])
+def test_linear_image_is_the_polytope_of_the_mapped_vertices(arith, M) -> None:
+    """The image's rows and vertices agree with the hull of the mapped vertices (cdd), it
+    is reduced, counter-clockwise, and a reflection (the swap) keeps it so."""
+    P = Polytope([[1, 0], [0, 1], [-1, -1], [1, 1]], [1, 2, 1, 10], arith)  # a redundant last row
+    Mq = np.array([[Fraction(v) for v in row] for row in M], dtype=object)
+    M_inv = np.array([[Fraction(v) for v in row] for row in np.linalg.inv(np.array(M, dtype=float)).round(12).tolist()], dtype=object)
+    if not arith.exact:
+        Mq, M_inv = Mq.astype(float), M_inv.astype(float)
+    image = linear_image(P, Mq, M_inv)
+    mapped = P.vertices.dot(Mq.T)
+    hull = Polytope.from_vertices(mapped, arith)
+    assert point_set(image.vertices, arith) == point_set(hull.vertices, arith)
+    assert image.reduced() is image and len(image.b) == len(P.reduced().b) == 3
+    assert signed_area(image.vertices) > 0
+    assert image.volume() == pytest.approx(abs(float(np.linalg.det(np.array(M, dtype=float)))) * P.volume(), rel=1e-12)
+    # The rows describe the mapped set: the image's vertices enumerated from them alone.
+    fresh = Polytope(image.A, image.b, arith)
+    assert point_set(fresh.vertices, arith) == point_set(image.vertices, arith)
 
 
 @by_mode

@@ -19,8 +19,8 @@ import yaml
 
 from navreach import compute_reach, parse_scenario
 from navreach.errors import OptionError
-from navreach.geometry import EXACT, FLOAT, Union
-from navreach.heights import HeightSets, height_sets
+from navreach.geometry import EXACT, FLOAT, Union, disjoint_union, intersect_unions, preimage
+from navreach.heights import HeightSets, height_sets, mode_free_space
 from navreach.hopper import at_height, goal_halfspaces, obstacle_halfspaces
 from navreach.problem import build_height_problem, build_problem
 from navreach.reach import reach_sets
@@ -98,6 +98,27 @@ def test_heights_that_cannot_change_are_separate_paper_problems(mode) -> None:
         sets = reach_sets(build_problem(one, MODES[mode]), 3)
         assert mode_result.transitions == (mode_result.index,)
         assert [R.same_set(S) for R, S in zip(mode_result.R, sets.R)] == [True] * 4
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_the_shared_pre_image_of_the_modes_is_each_modes_own(mode) -> None:
+    """The modes that may go to the same heights share one pooled pre-image, sheared into
+    each mode's frame; every R^h_k is the set of the definition, with each pair's own map
+    and D: ``U_{h'} Pre_{h,h'}(R^{h'}_{k-1}, U) n D \\ (O_h u G_h)``."""
+    arith = MODES[mode]
+    problem = build_height_problem(parse_scenario(TWO_YAML), arith)
+    sets = height_sets(problem, 3)
+    for k in range(1, sets.K + 1):
+        for h, mode_problem in enumerate(problem.modes):
+            pres = [
+                pre
+                for h_next in mode_problem.transitions
+                for target in sets.modes[h_next].R[k - 1].pieces
+                if (pre := preimage(target, mode_problem.system(h_next), problem.controls, problem.domain)) is not None
+            ]
+            own = Union(intersect_unions(disjoint_union(pres), mode_free_space(problem.domain, mode_problem)), arith, 2)
+            assert sets.modes[h].R[k].same_set(own), (k, h)
+            assert sets.modes[h].R[k].volume() == pytest.approx(own.volume(), abs=1e-12)
 
 
 def test_each_problem_builder_refuses_the_other_kind_of_scenario() -> None:

@@ -22,7 +22,15 @@ only on the modes' sets at step k-1, so once the tuple ``(R^1_k, ..., R^m_k)`` e
 earlier tuple (every mode repeats at the same j) or every mode's R_k is empty, no new set
 can appear: the recursion stops there (a fixed point), or at K = ``max_steps``.
 
-The cost of a step is one pre-image per allowed pair (h, h'): at most m^2 of them.
+The maps of two modes differ only in the fall from the apex: ``f_{h,h'}`` is ``f_{j,h'}``
+after a shear of x by xdot (:class:`_Group`).  So the modes that may go to the same next
+heights (all of them, without ``max_height_change``) share one pooled pre-image per step,
+computed once and sheared into each mode's frame: a step costs one pre-image per piece of
+every ``R^{h'}_{k-1}`` and one disjoint union, not m of each.  The sets themselves grow
+with m: the union of the pre-images of m maps has a sawtooth boundary (one tooth per plan
+of heights, a few tenths of a millimetre each), and each tooth needs a convex piece of its
+own (a convex piece meets at most one edge of a reflex chain), so the pieces, and the cost
+of a step, grow with the number of height plans until the sets reach the domain's edges.
 """
 
 from __future__ import annotations
@@ -30,9 +38,25 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
+import numpy as np
+
+from . import tolerances
 from .course import first_repeat
-from .geometry import Arithmetic, Polytope, Union, disjoint_union, exact_retries, intersect_unions, merge_pieces, preimage, subtract
+from .geometry import (
+    Arithmetic,
+    Polytope,
+    Union,
+    disjoint_union,
+    exact_retries,
+    intersect_unions,
+    linear_image,
+    merge_pieces,
+    preimage,
+    subtract,
+)
+from .geometry.polytope import BOX_SLACK
 from .problem import HeightMode, HeightProblem
 
 __all__ = ["ModeSets", "HeightSets", "HeightStepReport", "height_sets", "mode_free_space"]
@@ -134,20 +158,105 @@ def mode_free_space(domain: Polytope, mode: HeightMode) -> list[Polytope]:
     return merge_pieces(subtract([domain], list(mode.obstacle.pieces) + list(mode.goal.pieces)))
 
 
-def _pre_of_mode(problem: HeightProblem, h: int, previous: Sequence[Union]) -> list[Polytope]:
-    """Interior-disjoint pieces of ``U_{h'} Pre_{h,h'}(R^{h'}_{k-1}, U) n D``, merged.
+@dataclass(frozen=True)
+class _Group:
+    """Modes that may go to the same next heights, and so share one pooled pre-image.
+
+    Mode h's maps are those of a reference mode j of the group after a shear:
+    ``f_{h,h'}(q, u) = f_{j,h'}(N_h q, u)`` with ``N_h = [[1, d_h], [0, 1]]`` and
+    ``d_h = tau_d(h) - tau_d(j)`` (the maps differ only in the fall from the apex, see
+    :func:`navreach.hopper.apex_map_between`).  So
+    ``Pre_{h,h'}(S) n D = N_h^-1 (Pre_{j,h'}(S) n N_h D)``: the union over h' is computed
+    once, in mode j's frame, within `bound` (a polytope containing every ``N_h D``), and
+    mapped to each mode of the group by ``N_h^-1``.  ``shears[i]`` is ``(N_h, N_h^-1)``
+    of ``modes[i]``, None for the identity.
+    """
+
+    transitions: tuple[int, ...]
+    reference: int
+    modes: tuple[int, ...]
+    shears: tuple[tuple[Any, Any] | None, ...]
+    bound: Polytope
+
+
+def _shear_between(problem: HeightProblem, h: int, j: int) -> Any | None:
+    """d with ``f_{h,h'}(q, u) = f_{j,h'}(N q, u)``, ``N = [[1, d], [0, 1]]``, for every
+    allowed h' of both modes (which must be the same), or None when the maps are not so
+    related."""
+    arith = problem.arith
+    ours, theirs = problem.modes[h].systems, problem.modes[j].systems
+    d = ours[0].A[0, 1] - theirs[0].A[0, 1]
+    for f, g in zip(ours, theirs):
+        if arith.exact:
+            same = bool(np.all(f.B == g.B)) and bool(np.all(f.c == g.c))
+            same = same and f.A[0, 0] == g.A[0, 0] == 1 and f.A[1, 0] == g.A[1, 0] == 0 and f.A[1, 1] == g.A[1, 1] == 1
+            same = same and f.A[0, 1] - g.A[0, 1] == d
+        else:
+            close = tolerances.SHEAR_MATCH_TOL
+            same = (
+                np.allclose(f.B, g.B, rtol=0, atol=close)
+                and np.allclose(f.c, g.c, rtol=0, atol=close)
+                and np.allclose(f.A - g.A, [[0, d], [0, 0]], rtol=0, atol=close)
+                and f.A[0, 0] == 1 and f.A[1, 0] == 0 and f.A[1, 1] == 1
+            )
+        if not same:
+            return None
+    return d
+
+
+def _groups(problem: HeightProblem) -> list[_Group]:
+    """The modes grouped by their allowed next heights (see :class:`_Group`).
+
+    A mode whose maps are not a shear of its group's reference mode's forms a group of its
+    own; so does every mode when each has its own next heights (a bound on the change of
+    height).  A group of one mode has the identity and ``bound = D``: its pre-images are
+    computed exactly as for one height.
+    """
+    arith = problem.arith
+    by_transitions: dict[tuple[int, ...], list[int]] = {}
+    for h, mode in enumerate(problem.modes):
+        by_transitions.setdefault(mode.transitions, []).append(h)
+    groups = []
+    for transitions, members in by_transitions.items():
+        j = members[0]
+        shared, alone = [j], []
+        shears: list[tuple[Any, Any] | None] = [None]
+        for h in members[1:]:
+            d = _shear_between(problem, h, j)
+            if d is None:
+                alone.append(h)
+            elif d == 0:
+                shared.append(h)
+                shears.append(None)
+            else:
+                shared.append(h)
+                shears.append((arith.array([[1, d], [0, 1]]), arith.array([[1, -d], [0, 1]])))
+        if len(shared) == 1:
+            bound = problem.domain
+        else:
+            V = problem.domain.vertices
+            images = [V] + [V.dot(shear[0].T) for shear in shears if shear is not None]
+            bound = Polytope.from_vertices(np.vstack(images), arith)
+        groups.append(_Group(transitions, j, tuple(shared), tuple(shears), bound))
+        groups.extend(_Group(transitions, h, (h,), (None,), problem.domain) for h in alone)
+    return groups
+
+
+def _pooled_preimage(problem: HeightProblem, group: _Group, previous: Sequence[Union]) -> list[Polytope]:
+    """Interior-disjoint pieces of ``U_{h'} Pre_{j,h'}(R^{h'}_{k-1}, U) n bound``, merged,
+    for the reference mode j of *group*.
 
     The pre-images of every piece of every allowed ``R^{h'}_{k-1}`` are pooled and made
     disjoint in one go, as :func:`navreach.geometry.preimage_union` does for one map: for
     one allowed height these are its pieces exactly (so that one height is the paper's
     recursion piece for piece), and for several the pieces are not cut and merged twice.
     """
-    mode = problem.modes[h]
+    mode = problem.modes[group.reference]
     pres = [
         pre
         for h_next, system in zip(mode.transitions, mode.systems)
         for target in previous[h_next].pieces
-        if (pre := preimage(target, system, problem.controls, problem.domain)) is not None
+        if (pre := preimage(target, system, problem.controls, group.bound)) is not None
     ]
     if len(mode.transitions) == 1:
         return merge_pieces(disjoint_union(merge_pieces(pres, disjoint=False)))
@@ -155,7 +264,35 @@ def _pre_of_mode(problem: HeightProblem, h: int, previous: Sequence[Union]) -> l
     # union tests every overlapping pair and costs more than it saves (as for the robust
     # sets' many targets); the disjoint union, largest first, then one merge, is faster.
     pres.sort(key=Polytope.volume, reverse=True)
-    return merge_pieces(disjoint_union(pres))
+    return merge_pieces(_disjoint_union_near(pres))
+
+
+def _disjoint_union_near(polytopes: Sequence[Polytope]) -> list[Polytope]:
+    """:func:`navreach.geometry.disjoint_union`, each polytope cut only by the pieces
+    whose bounding boxes meet its own.
+
+    The same pieces (a piece whose box is apart does not cut it), at a cost that follows
+    the neighbours of each piece rather than all pieces so far: the pooled pre-images
+    of many heights are many small teeth along the boundary of a few large pieces.
+    """
+    result: list[Polytope] = []
+    lows = np.empty((0, 0))
+    highs = np.empty((0, 0))
+    for Q in polytopes:
+        lo, hi = Q.box
+        if result:
+            # As boxes_overlap decides it, for all the pieces so far at once.
+            slack = BOX_SLACK * (1.0 + np.abs(lo) + np.abs(hi) + np.abs(lows) + np.abs(highs))
+            near = np.flatnonzero(np.all(lows <= hi + slack, axis=1) & np.all(highs >= lo - slack, axis=1)).tolist()
+            pieces = subtract([Q], [result[i] for i in near])
+        else:
+            pieces = [Q]
+        if pieces:
+            result.extend(pieces)
+            boxes = [p.box for p in pieces]
+            lows = np.vstack([lows.reshape(-1, len(lo))] + [b[0][None, :] for b in boxes])
+            highs = np.vstack([highs.reshape(-1, len(lo))] + [b[1][None, :] for b in boxes])
+    return result
 
 
 def height_sets(
@@ -196,6 +333,7 @@ def height_sets(
     n = problem.domain.dim
     count = len(problem.modes)
     free = [mode_free_space(problem.domain, mode) for mode in problem.modes]
+    groups = _groups(problem)
     R: list[list[Union]] = [[mode.goal] for mode in problem.modes]
     P: list[list[Union]] = [[mode.goal] for mode in problem.modes]
     seconds: list[float] = [0.0]
@@ -203,7 +341,12 @@ def height_sets(
     for k in range(1, max_steps + 1):
         t0, retries = time.perf_counter(), exact_retries()
         previous = [Rh[-1] for Rh in R]
-        new = [Union(merge_pieces(intersect_unions(_pre_of_mode(problem, h, previous), free[h])), arith, n) for h in range(count)]
+        new: list[Union] = [Union([], arith, n)] * count
+        for group in groups:
+            pooled = _pooled_preimage(problem, group, previous)
+            for h, shear in zip(group.modes, group.shears):
+                pre = pooled if shear is None else [linear_image(p, shear[1], shear[0]) for p in pooled]
+                new[h] = Union(merge_pieces(intersect_unions(pre, free[h])), arith, n)
         for h in range(count):
             # P^h_k = R^h_k \ (R^h_0 u ... u R^h_{k-1}), the larger earlier sets first (as
             # reach_sets does: it fragments less).

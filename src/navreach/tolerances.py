@@ -116,6 +116,12 @@ HEIGHT_TOL
     differ by no more than this are taken to be equal when ``navreach validate`` checks
     them against one another (``navreach.frame``): a segment lying on the terrain, or a
     terrain exactly at y_TD, is no warning.  Far below any height a scenario gives.
+SHEAR_MATCH_TOL
+    Apex-height modes (``navreach.heights``): the float maps ``f_{h,h'}`` and ``f_{j,h'}``
+    of two modes are taken as one map after a shear of x by xdot (they differ only in the
+    fall from the apex) when their entries agree to this, so that the pre-images of both
+    modes are computed once.  The entries are the same sums of flight times, rounded in a
+    different order (differences of about 1e-16); exact mode compares them exactly.
 SWEEP_STEP_TOL
     An axis ``{from, to, step}`` of a study file includes ``to`` when it lies within this
     fraction of a step beyond the last whole step: ``from: 0.1, to: 0.8, step: 0.1``
@@ -139,6 +145,7 @@ EXACT_FILTER: float = 1e-10
 TERRAIN_LENGTH_TOL: float = 1e-9
 TERRAIN_HULL_TOL: float = 1e-9
 HEIGHT_TOL: float = 1e-9
+SHEAR_MATCH_TOL: float = 1e-12
 SWEEP_STEP_TOL: float = 1e-9
 DISC_TOL: float = 1e-12
 
@@ -158,6 +165,7 @@ __all__ = [
     "TERRAIN_LENGTH_TOL",
     "TERRAIN_HULL_TOL",
     "HEIGHT_TOL",
+    "SHEAR_MATCH_TOL",
     "SWEEP_STEP_TOL",
     "DISC_TOL",
 ]

@@ -21,6 +21,7 @@ _EXPORTS = {
     "AffineSystem": "affine",
     "preimage": "affine",
     "preimage_union": "affine",
+    "linear_image": "affine",
     "keep_piece": "union",
     "difference": "union",
     "subtract": "union",
@@ -49,7 +50,7 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:  # the same names, for type checkers and editors (re-exported through __all__)
-    from .affine import AffineSystem, preimage, preimage_union  # noqa: F401
+    from .affine import AffineSystem, linear_image, preimage, preimage_union  # noqa: F401
     from .enumeration import exact_retries  # noqa: F401
     from .polytope import Polytope  # noqa: F401
     from .pontryagin import minkowski_sum, pontryagin_difference  # noqa: F401

@@ -14,7 +14,7 @@ from .enumeration import v_to_h
 from .polytope import Polytope
 from .union import disjoint_union, keep_piece, merge_pieces
 
-__all__ = ["AffineSystem", "preimage", "preimage_union"]
+__all__ = ["AffineSystem", "preimage", "preimage_union", "linear_image"]
 
 
 class AffineSystem:
@@ -115,3 +115,32 @@ def preimage_union(
         return merge_pieces(disjoint_union(merge_pieces(pres, disjoint=False)))
     pres.sort(key=Polytope.volume, reverse=True)
     return merge_pieces(disjoint_union(pres))
+
+
+def linear_image(polytope: Polytope, M: Any, M_inv: Any) -> Polytope:
+    """``M P = {M q : q in P}`` for an invertible matrix M, given with its inverse.
+
+    The rows are ``A M^-1 q <= b`` and the vertices ``M v``: no enumeration.  A linear
+    bijection maps facets to facets, so the image of the reduced polytope is reduced; its
+    rows are scaled as :meth:`Polytope.reduced` scales them (unit length in float, a
+    largest entry of 1 in exact mode).  *M* and *M_inv* must be in the polytope's number
+    type (exact inverses in exact mode).
+
+    >>> square = Polytope.from_box([0, 0], [1, 1])
+    >>> sheared = linear_image(square, [[1.0, 2.0], [0.0, 1.0]], [[1.0, -2.0], [0.0, 1.0]])
+    >>> sorted(map(tuple, sheared.vertices.round(6).tolist())), round(sheared.volume(), 6)
+    ([(0.0, 0.0), (1.0, 0.0), (2.0, 1.0), (3.0, 1.0)], 1.0)
+    """
+    arith = polytope.arith
+    P = polytope.reduced()
+    A, b = P.A.dot(arith.array(M_inv)), P.b
+    if arith.exact:
+        scale = np.array([max(abs(v) for v in row) for row in A], dtype=object)
+    else:
+        scale = np.linalg.norm(A, axis=1)
+    A, b = A / scale[:, None], b / scale
+    M = arith.array(M)
+    V = P.vertices.dot(M.T)
+    if P.dim == 2 and M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0] < 0:
+        V = V[::-1]  # a reflection: the vertices stay counter-clockwise
+    return Polytope.from_arrays(A, b, arith, vertices=V, minimal=True)
