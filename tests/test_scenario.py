@@ -288,7 +288,6 @@ HEIGHT_CASES = [
     ("change-without-heights", yaml.safe_load(changed(HOPPER, "hopper.max_height_change", 0.1)), "hopper.max_height_change", "only for apex-height modes"),
     ("start-height-unknown", yaml.safe_load(changed(HEIGHTS, "start", {"x": 0.0, "xdot": 0.0, "height": 0.7})), "start.height", "0.7 is not one of hopper.apex_heights (0.65, 0.85)"),
     ("start-height-without-heights", yaml.safe_load(changed(HOPPER, "start", {"x": 0.0, "xdot": 0.0, "height": 0.65})), "start.height", "only for apex-height modes"),
-    ("robust", yaml.safe_load(changed(HEIGHTS, "disturbance", {"x": [0, 0], "xdot": [0, 0]})), "disturbance", "robust apex-height modes are not yet supported"),
 ]
 
 

@@ -382,6 +382,8 @@ def _is_heights(result) -> bool:
 def _heights_stop_reason(result) -> str:
     sets = result.sets
     K = sets.K
+    if sets.robust and sets.fixed_point:
+        return f"stopped at k = {K}: every height's C_{K} = C_{K - 1}, so the robust sets have stopped growing (fixed point)"
     if sets.fixed_point and sets.repeats is None:
         return f"stopped at k = {K}: every height's R_{K} is empty, so every later R_k is empty (fixed point)"
     if sets.fixed_point:
@@ -590,6 +592,17 @@ def _course_sets_kind(result) -> str:
     return f"robust course (C^(s)_k and E^(s)_k per stage), W: {box}"
 
 
+def _height_sets_kind(result) -> str:
+    if not result.robust:
+        if result.scenario.disturbance is not None:
+            return "nominal (R^h_k per apex height; the scenario's disturbance was left out with --nominal)"
+        return "nominal (R^h_k per apex height)"
+    V = result.problem.disturbance.vertices.astype(float)
+    names = result.scenario.state_names
+    box = ", ".join(f"{n} in [{lo:g}, {hi:g}]" for n, lo, hi in zip(names, V.min(axis=0), V.max(axis=0)))
+    return f"robust (C^h_k and E^h_k per apex height), W: {box}"
+
+
 def _print_height_info(result, status: str) -> None:
     sc = result.scenario
     _print_heights(result)
@@ -605,7 +618,7 @@ def _print_height_info(result, status: str) -> None:
         ("state", ", ".join(f"{n} [{u}]" if u else n for n, u in zip(sc.state_names, sc.units)) + ", apex height [m]"),
         ("controls", ", ".join(sc.control_names) + ", next apex height"),
         ("apex heights", ", ".join(f"{y:g}" for y in result.heights) + (f" m, at most {change:g} m of change per stride" if change is not None else " m, any change")),
-        ("sets", "nominal (R^h_k per apex height)"),
+        ("sets", _height_sets_kind(result)),
         ("computed by", f"navreach {result.navreach_version} in {result.seconds:.3f} s"),
     ]
     for key, value in rows:
@@ -676,7 +689,8 @@ def validate(
                 continue
             if scenario.heights is not None:
                 heights = ", ".join(f"{y:g}" for y in scenario.heights)
-                out.print(f"{path}: ok (hopper {scenario.name!r} with apex heights {heights} m; K = {scenario.max_steps})", markup=False)
+                robust = ", robust to its disturbance W" if scenario.disturbance is not None else ""
+                out.print(f"{path}: ok (hopper {scenario.name!r} with apex heights {heights} m; K = {scenario.max_steps}{robust})", markup=False)
                 continue
             robust = ", robust to its disturbance W" if scenario.disturbance is not None else ""
             out.print(f"{path}: ok ({scenario.kind} scenario {scenario.name!r}, K = {scenario.max_steps}{robust})", markup=False)

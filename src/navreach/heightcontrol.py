@@ -4,7 +4,8 @@ A state of mode h (apex height y_h) with ``min J = k`` has one relation per allo
 height h': ``U_{(h,q),k,h'} = {u in U : f_{h,h'}(q, u) in R^{h'}_{k-1}}``
 (:meth:`navreach.heights.HeightSets.target`), empty for the heights that cannot keep it on
 a minimum-step path.  The robust choice maximizes, over every allowed h' and every u of
-its relation, the margin of the next state inside ``R^{h'}_{k-1}`` (the rule of
+its relation, the margin of the next state inside ``R^{h'}_{k-1}`` (robust modes: inside
+``E^{h'}_{k-1}``, so that every disturbed next state lies in ``C^{h'}_{k-1}``; the rule of
 :func:`navreach.control.choose_control` per h'); margins within ``ROBUST_TOL`` of the best
 are ties, broken towards keeping the height, then towards the lower next height.
 
@@ -104,15 +105,18 @@ def mode_view(result: HeightResult, h: int, h_next: int) -> ReachResult:
     """The one-height result that answers Theorem 1 from mode *h* to mode *h_next*.
 
     Its map is ``f_{h,h'}``, its G and O are mode h's, and its sets are mode h''s, which
-    are the targets of the strides to y_h'; with ``h_next = h`` it classifies the states
-    of mode h.  Views are kept in ``result.cache``, so the boundaries the robust choice
+    are the targets of the strides to y_h' (robust modes: with W and the ``E^{h'}_k``, so
+    that the relation and the margin are those of the robust one-height result); with
+    ``h_next = h`` it classifies the states of mode h.  Views are kept in ``result.cache``, so the boundaries the robust choice
     measures are computed once.
     """
     key = ("mode_view", h, h_next)
     if key not in result.cache:
         mode, target = result.problem.modes[h], result.sets.modes[h_next]
-        problem = NavigationProblem(mode.system(h_next), result.problem.controls, result.problem.domain, mode.goal, mode.obstacle)
-        sets = ReachSets(target.R, target.P, result.sets.fixed_point, result.sets.repeats)
+        problem = NavigationProblem(
+            mode.system(h_next), result.problem.controls, result.problem.domain, mode.goal, mode.obstacle, result.problem.disturbance
+        )
+        sets = ReachSets(target.R, target.P, result.sets.fixed_point, result.sets.repeats, E=target.E)
         result.cache[key] = ReachResult(result.scenario, result.arithmetic, problem, sets, result.max_steps, result.seconds, result.navreach_version)
     view: ReachResult = result.cache[key]
     return view

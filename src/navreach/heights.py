@@ -22,6 +22,20 @@ only on the modes' sets at step k-1, so once the tuple ``(R^1_k, ..., R^m_k)`` e
 earlier tuple (every mode repeats at the same j) or every mode's R_k is empty, no new set
 can appear: the recursion stops there (a fixed point), or at K = ``max_steps``.
 
+Robust modes (a problem with a disturbance set W, ``q+ = f_{h,h'}(q, u) + w``): the same
+recursion with the robust pre-image of :mod:`navreach.reach`, on cumulative sets.  With
+``E^h_k = C^h_k (-) W``::
+
+    C^h_0 = G_h,
+    C^h_{k+1} = G_h u [U_{h'} Pre_{h,h'}(E^{h'}_k, U) n D \\ O_h]
+
+From a state of ``C^h_k`` the task is done within k strides whatever the disturbance,
+choosing the next height each stride.  The sets only grow; the recursion stops when every
+mode's ``C_k = C_{k-1}``.  ``R`` holds the ``C^h_k``, ``P^h_k = C^h_k \\ C^h_{k-1}`` and
+``E`` the ``E^h_k``, where a stride from ``P^h_{k+1}`` to height h' must put
+``f_{h,h'}(q, u)``.  For one height these are :func:`navreach.reach.reach_sets`' robust
+sets, piece for piece.
+
 The maps of two modes differ only in the fall from the apex: ``f_{h,h'}`` is ``f_{j,h'}``
 after a shear of x by xdot (:class:`_Group`).  So the modes that may go to the same next
 heights (all of them, without ``max_height_change``) share one pooled pre-image per step,
@@ -48,12 +62,13 @@ from .geometry import (
     Arithmetic,
     Polytope,
     Union,
-    disjoint_union,
     exact_retries,
     intersect_unions,
     linear_image,
     merge_pieces,
+    pontryagin_difference,
     preimage,
+    preimage_union,
     subtract,
 )
 from .geometry.polytope import BOX_SLACK
@@ -86,11 +101,16 @@ class ModeSets:
     won
         The union of every ``R^h_k``, from where the task can be done (within K), as the
         interior-disjoint pieces of the partition.
+    E
+        Robust modes only (None otherwise): ``E[k] = C^h_k (-) W``, where a stride from a
+        state of ``P^{h''}_{k+1}`` to this height must land (``R`` then holds the
+        cumulative ``C^h_k``).
     """
 
     R: list[Union]
     P: list[Union]
     won: Union
+    E: list[Union] | None = None
 
 
 @dataclass(eq=True)
@@ -126,12 +146,13 @@ class HeightSets:
 
     @property
     def robust(self) -> bool:
-        """Whether these are robust sets: not yet for apex-height modes."""
-        return False
+        """Whether these are robust sets (every mode then has ``E``)."""
+        return self.modes[0].E is not None
 
     def target(self, h: int, k: int, h_next: int) -> Union:
         """Where ``f_{h,h'}(q, u)`` must land from a state q of ``P^h_k`` (``k >= 1``) that
-        goes to height h': ``R^{h'}_{k-1}``.
+        goes to height h': ``R^{h'}_{k-1}`` (robust: ``E^{h'}_{k-1}``, so that
+        ``f_{h,h'}(q, u) + w`` lies in ``C^{h'}_{k-1}`` for every w in W).
 
         Parameters
         ----------
@@ -146,7 +167,8 @@ class HeightSets:
             raise ValueError(f"k = {k}: a state of P_0 has done the task and needs no control")
         if h_next not in self.transitions[h]:
             raise ValueError(f"mode {h_next} cannot follow mode {h} (allowed: {list(self.transitions[h])})")
-        return self.modes[h_next].R[k - 1]
+        target = self.modes[h_next]
+        return target.E[k - 1] if target.E is not None else target.R[k - 1]
 
 
 def mode_free_space(domain: Polytope, mode: HeightMode) -> list[Polytope]:
@@ -242,7 +264,7 @@ def _groups(problem: HeightProblem) -> list[_Group]:
     return groups
 
 
-def _pooled_preimage(problem: HeightProblem, group: _Group, previous: Sequence[Union]) -> list[Polytope]:
+def _pooled_preimage(problem: HeightProblem, group: _Group, previous: Sequence[Union], robust: bool = False) -> list[Polytope]:
     """Interior-disjoint pieces of ``U_{h'} Pre_{j,h'}(R^{h'}_{k-1}, U) n bound``, merged,
     for the reference mode j of *group*.
 
@@ -250,16 +272,20 @@ def _pooled_preimage(problem: HeightProblem, group: _Group, previous: Sequence[U
     disjoint in one go, as :func:`navreach.geometry.preimage_union` does for one map: for
     one allowed height these are its pieces exactly (so that one height is the paper's
     recursion piece for piece), and for several the pieces are not cut and merged twice.
+    *previous* holds the ``E^{h'}_{k-1}`` of robust modes (*robust*).
     """
     mode = problem.modes[group.reference]
+    if len(mode.transitions) == 1:
+        # One height: exactly the paper's pre-image (robust: of the eroded set, as
+        # navreach.reach computes it).
+        (h_next,), (system,) = mode.transitions, mode.systems
+        return preimage_union(previous[h_next].pieces, system, problem.controls, group.bound, envelope_merge=not robust)
     pres = [
         pre
         for h_next, system in zip(mode.transitions, mode.systems)
         for target in previous[h_next].pieces
         if (pre := preimage(target, system, problem.controls, group.bound)) is not None
     ]
-    if len(mode.transitions) == 1:
-        return merge_pieces(disjoint_union(merge_pieces(pres, disjoint=False)))
     # Many overlapping pre-images: merging them pairwise by envelopes before the disjoint
     # union tests every overlapping pair and costs more than it saves (as for the robust
     # sets' many targets); the disjoint union, largest first, then one merge, is faster.
@@ -329,6 +355,8 @@ def height_sets(
     >>> [round(mode.won.volume(), 3) for mode in sets.modes]
     [1.764, 1.838]
     """
+    if problem.disturbance is not None:
+        return _robust_height_sets(problem, max_steps, progress)
     arith: Arithmetic = problem.arith
     n = problem.domain.dim
     count = len(problem.modes)
@@ -368,3 +396,51 @@ def height_sets(
     modes = [ModeSets(R[h], P[h], Union([p for Pk in P[h] for p in Pk.pieces], arith, n)) for h in range(count)]
     transitions = tuple(mode.transitions for mode in problem.modes)
     return HeightSets(modes, transitions, fixed, repeats, seconds)
+
+
+def _robust_height_sets(
+    problem: HeightProblem,
+    max_steps: int,
+    progress: Callable[[HeightStepReport], None] | None,
+) -> HeightSets:
+    """``C^h_0 .. C^h_K``, their partition and ``E^h_k = C^h_k (-) W`` (module docstring)."""
+    W = problem.disturbance
+    assert W is not None
+    arith: Arithmetic = problem.arith
+    n = problem.domain.dim
+    count = len(problem.modes)
+    free = [mode_free_space(problem.domain, mode) for mode in problem.modes]
+    groups = _groups(problem)
+    C: list[list[Union]] = [[mode.goal] for mode in problem.modes]
+    P: list[list[Union]] = [[mode.goal] for mode in problem.modes]
+    E: list[list[Union]] = [[Union(pontryagin_difference(mode.goal.pieces, W), arith, n)] for mode in problem.modes]
+    seconds: list[float] = [0.0]
+    fixed = False
+    for k in range(1, max_steps + 1):
+        t0, retries = time.perf_counter(), exact_retries()
+        previous = [Eh[-1] for Eh in E]
+        same = [False] * count
+        for group in groups:
+            pooled = _pooled_preimage(problem, group, previous, robust=True)
+            for h, shear in zip(group.modes, group.shears):
+                pre = pooled if shear is None else [linear_image(p, shear[1], shear[0]) for p in pooled]
+                # Pre_W(...) n D \ O_h without G_h: G_h is added whole, so the pieces stay
+                # disjoint (as in navreach.reach).
+                new = merge_pieces(intersect_unions(pre, free[h]))
+                Ck = Union(merge_pieces(list(problem.modes[h].goal.pieces) + new), arith, n)
+                Pk = Union(merge_pieces(subtract(new, list(C[h][-1].pieces))), arith, n)
+                # C_k contains C_{k-1} (by induction from C_0 = G_h within C_1): nothing
+                # new means the mode's C_k = C_{k-1}.
+                same[h] = Pk.is_empty() or Ck.same_set(C[h][-1])
+                C[h].append(C[h][-1] if same[h] else Ck)
+                P[h].append(Pk)
+                E[h].append(E[h][-1] if same[h] else Union(pontryagin_difference(Ck.pieces, W), arith, n))
+        fixed = all(same)
+        seconds.append(time.perf_counter() - t0)
+        if progress is not None:
+            progress(HeightStepReport(k, tuple(Ch[-1] for Ch in C), tuple(Ph[-1] for Ph in P), seconds[-1], exact_retries() - retries))
+        if fixed:
+            break
+    modes = [ModeSets(C[h], P[h], Union([p for Pk in P[h] for p in Pk.pieces], arith, n), E[h]) for h in range(count)]
+    transitions = tuple(mode.transitions for mode in problem.modes)
+    return HeightSets(modes, transitions, fixed, (len(seconds) - 2) if fixed else None, seconds)

@@ -182,11 +182,15 @@ class HeightProblem:
         U and D, as in :class:`NavigationProblem` (the same in every mode).
     modes
         One :class:`HeightMode` per apex height, lowest first.
+    disturbance
+        W of robust apex-height modes (``q+ = f_{h,h'}(q, u) + w``, :mod:`navreach.heights`),
+        or None.
     """
 
     controls: Polytope
     domain: Polytope
     modes: tuple[HeightMode, ...]
+    disturbance: Polytope | None = None
 
     @property
     def arith(self) -> Arithmetic:
@@ -349,7 +353,8 @@ def build_height_problem(scenario: Scenario, arith: Arithmetic) -> HeightProblem
         modes.append(HeightMode(y, Union(goal, arith, n), Union(obstacle, arith, n), transitions[h], systems))
     if all(mode.goal.is_empty() for mode in modes):
         raise ScenarioError(scenario.source, "task", "the goal set G does not meet the domain D at any apex height (nothing to reach)")
-    return HeightProblem(controls, domain, tuple(modes))
+    disturbance = None if scenario.disturbance is None else _polytope(scenario.disturbance, arith)
+    return HeightProblem(controls, domain, tuple(modes), disturbance)
 
 
 def check_problem(scenario: Scenario) -> None:

@@ -301,6 +301,11 @@ class ModeResult:
         """The modes h' the next apex may be in."""
         return self.problem.transitions
 
+    @property
+    def E(self) -> list[Union] | None:
+        """Robust modes: ``E^h_k = C^h_k (-) W`` (``R`` holds the cumulative C^h_k); else None."""
+        return self.sets.E
+
 
 @dataclass(eq=True)
 class HeightResult:
@@ -350,8 +355,8 @@ class HeightResult:
 
     @property
     def robust(self) -> bool:
-        """False: robust apex-height modes are not yet supported."""
-        return False
+        """Whether the sets are robust to the disturbance W of the modes."""
+        return self.sets.robust
 
     def target(self, h: int, k: int, h_next: int) -> Union:
         """Where ``f_{h,h'}(q, u)`` must land from a state of ``P^h_k`` (:meth:`HeightSets.target`)."""
@@ -385,14 +390,18 @@ def compute_heights(
     arithmetic: str = "float",
     max_steps: int | None = None,
     progress: Callable[[HeightStepReport], None] | None = None,
+    nominal: bool = False,
 ) -> HeightResult:
     """Build the apex-height modes of *scenario* and compute their sets.
+
+    A scenario with a ``disturbance`` key gets the robust sets (see
+    :mod:`navreach.heights`) unless *nominal*.
 
     Parameters
     ----------
     scenario
         A scenario with ``hopper.apex_heights``.
-    arithmetic, max_steps
+    arithmetic, max_steps, nominal
         As for :func:`compute_reach`.
     progress
         Called after each step with a :class:`~navreach.heights.HeightStepReport`.
@@ -404,6 +413,8 @@ def compute_heights(
     arith = _arithmetic(arithmetic)
     t0, retries = time.perf_counter(), exact_retries()
     problem = build_height_problem(scenario, arith)
+    if nominal:
+        problem = dataclasses.replace(problem, disturbance=None)
     sets = height_sets(problem, scenario.max_steps, progress)
     seconds = time.perf_counter() - t0
     return HeightResult(scenario, arith.name, problem, sets, scenario.max_steps, seconds, __version__, exact_retries() - retries)
@@ -501,7 +512,7 @@ def compute_reach(
     if scenario.course is not None:
         return compute_course(scenario, arithmetic, max_steps, progress, nominal)  # type: ignore[arg-type]
     if scenario.heights is not None:
-        return compute_heights(scenario, arithmetic, max_steps, progress)  # type: ignore[arg-type]
+        return compute_heights(scenario, arithmetic, max_steps, progress, nominal)  # type: ignore[arg-type]
     if max_steps is not None:
         scenario = scenario.with_max_steps(max_steps)
     arith = _arithmetic(arithmetic)

@@ -1262,8 +1262,6 @@ def _hopper_fields(r: _Reader, given: dict[str, Any]) -> dict[str, Any]:
     if hop["apex_heights"] is not None:
         if course:
             r.fail("hopper.apex_heights", "apex-height modes are not yet supported for courses: give task.obstacle and task.direction")
-        if given["disturbance"] is not None:
-            r.fail("disturbance", "robust apex-height modes are not yet supported: hopper.apex_heights takes no disturbance yet")
     domain = tuple(task["domain"][name] for name in _HOPPER_STATE_NAMES)
     if course:
         _check_course(r, obstacles, domain[0])

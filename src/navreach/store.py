@@ -249,6 +249,10 @@ _ALONE = (_Member("R", _SEQUENCE), _Member("P", _SEQUENCE), _Member("W", _UNION)
 #: A mode group ``/heights/<h>`` of apex-height modes (the group ``f`` of its maps last).
 _HEIGHT = (_Member("G", _UNION), _Member("O", _UNION), _Member("R", _SEQUENCE), _Member("P", _SEQUENCE), _Member("W", _UNION))
 
+#: Robust apex-height modes: /sets as for a robust course, and an E sequence after each
+#: mode's R (the cumulative C^h_k) and P.
+_ROBUST_HEIGHT = (*_HEIGHT[:4], _Member("E", _SEQUENCE), *_HEIGHT[4:])
+
 #: A robust course: W beside U and D, and an E sequence after each R and P.
 _ROBUST_COURSE_SETS = (_U, _D, _Member("W", _POLYTOPE), _STEP_SECONDS)
 _ROBUST_STAGE = (*_STAGE[:7], _Member("E", _SEQUENCE), *_STAGE[7:])
@@ -271,6 +275,10 @@ def _stage_table(robust: bool) -> tuple[_Member, ...]:
 
 def _alone_table(robust: bool) -> tuple[_Member, ...]:
     return _ROBUST_ALONE if robust else _ALONE
+
+
+def _height_table(robust: bool) -> tuple[_Member, ...]:
+    return _ROBUST_HEIGHT if robust else _HEIGHT
 
 
 def _stage_name(s: int, stages: int, version: int = 5) -> str:
@@ -319,7 +327,10 @@ def _write_root(f: h5py.File, result: AnyResult, digests: dict[str, str]) -> Non
     _write_group(g, "sets", digests)
     values: dict[str, Any] = {"U": problem.controls, "D": problem.domain, "step_seconds": result.sets.step_seconds}
     if isinstance(result, HeightResult):
-        _write_members(g, _COURSE_SETS, values, exact, digests)
+        if result.sets.robust:
+            assert result.problem.disturbance is not None
+            values["W"] = result.problem.disturbance
+        _write_members(g, _course_sets_table(result.sets.robust), values, exact, digests)
         _write_heights(f, result, exact, digests)
         return
     if isinstance(result, CourseResult):
@@ -364,7 +375,8 @@ def _write_heights(f: h5py.File, result: HeightResult, exact: bool, digests: dic
     for h, (mode, sets) in enumerate(zip(result.problem.modes, result.sets.modes)):
         g = group.create_group(_stage_name(h, count))
         _write_group(g, "height", digests, {"height": float(mode.height)})
-        _write_members(g, _HEIGHT, {"G": mode.goal, "O": mode.obstacle, "R": sets.R, "P": sets.P, "W": sets.won}, exact, digests)
+        values = {"G": mode.goal, "O": mode.obstacle, "R": sets.R, "P": sets.P, "E": sets.E, "W": sets.won}
+        _write_members(g, _height_table(sets.E is not None), values, exact, digests)
         maps = g.create_group("f")
         _write_group(maps, "maps", digests, {"count": len(mode.transitions)})
         for h_next, system in zip(mode.transitions, mode.systems):
@@ -968,9 +980,7 @@ class _Checker:
                 raise _Bad("/", f"attribute 'robust' is true, but robust courses are not part of format {version} (only from {ROBUST_COURSE_VERSION} on)")
             self.course_sets(f, n, m, steps, root["stages"], robust)
         elif self.heights:
-            if robust:
-                raise _Bad("/", "attribute 'robust' is true, but robust apex-height modes are not part of the format")
-            self.height_sets(f, n, m, steps, root["heights"])
+            self.height_sets(f, n, m, steps, root["heights"], robust)
         else:
             self.sets(f, n, m, steps, robust)
         if version >= DIGEST_VERSION:
@@ -991,12 +1001,13 @@ class _Checker:
         self.array(g, path, "c", (n,))
         return n, m
 
-    def height_sets(self, f: Any, n: int, m: int, steps: int, count: int) -> None:
-        """``/sets`` of apex-height modes (U, D, step_seconds) and ``/heights``: one group
-        per mode, with its sets and its maps to the allowed next modes."""
+    def height_sets(self, f: Any, n: int, m: int, steps: int, count: int, robust: bool = False) -> None:
+        """``/sets`` of apex-height modes (U, D, step_seconds; W when robust) and
+        ``/heights``: one group per mode, with its sets (``E`` sequences when robust) and
+        its maps to the allowed next modes."""
         g = self.group(f, "/", "sets", "sets")
         dims = {"n": n, "m": m}
-        self.table_members(g, "/sets", _COURSE_SETS, dims, steps)
+        self.table_members(g, "/sets", _course_sets_table(robust), dims, steps)
         if count < 1:
             raise _Bad("/", f"attribute 'heights' is {count}, expected at least 1")
         heights = self.group(f, "/", "heights", "heights")
@@ -1009,7 +1020,7 @@ class _Checker:
             mode = self.group(heights, "/heights", name, "height")
             if not math.isfinite(self.groups[path]["height"]):
                 raise _Bad(path, "attribute 'height' is not finite")
-            self.table_members(mode, path, _HEIGHT, dims, steps, more=("f",))
+            self.table_members(mode, path, _height_table(robust), dims, steps, more=("f",))
             maps = self.group(mode, path, "f", "maps")
             names = self.members(maps, f"{path}/f", None)
             allowed = sorted(int(name) for name in names if name.isdigit() and _stage_name(int(name), count) == name and int(name) < count)
@@ -1425,11 +1436,11 @@ class _Checker:
 
         A, B, c = (self.values(f"/system/{key}", arith) for key in ("A", "B", "c"))
         system = AffineSystem(A, B, c, arith)
-        sets = self.read_members("/sets", _COURSE_SETS if self.heights else _sets_table(robust, self.course), arith)
+        sets = self.read_members("/sets", _course_sets_table(robust) if self.heights else _sets_table(robust, self.course), arith)
         if self.course:
             return self.build_course(scenario, arith, system, sets, robust)
         if self.heights:
-            return self.build_heights(scenario, arith, sets["U"], sets["D"])
+            return self.build_heights(scenario, arith, sets["U"], sets["D"], sets.get("W"))
         if scenario.heights is not None:
             raise _Bad("/", "no attribute 'heights', but the stored scenario has apex-height modes")
         R = sets["C"] if robust else sets["R"]
@@ -1485,7 +1496,7 @@ class _Checker:
                 out[member.name] = [float(v) for v in self.values(where, arith)]
         return out
 
-    def build_heights(self, scenario: Any, arith: Arithmetic, controls: Polytope, domain: Polytope) -> HeightResult:
+    def build_heights(self, scenario: Any, arith: Arithmetic, controls: Polytope, domain: Polytope, disturbance: Polytope | None = None) -> HeightResult:
         root = self.groups["/"]
         count = root["heights"]
         if scenario.heights is None or len(scenario.heights) != count:
@@ -1501,13 +1512,13 @@ class _Checker:
             if allowed != transitions[h]:
                 raise _Bad(f"{path}/f", f"maps to modes {list(allowed)}, but the stored scenario allows {list(transitions[h])}")
             systems = tuple(self.system_of(f"{path}/f/{_stage_name(j, count)}", arith) for j in allowed)
-            members = self.read_members(path, _HEIGHT, arith)
+            members = self.read_members(path, _height_table(disturbance is not None), arith)
             modes.append(HeightMode(height, members["G"], members["O"], allowed, systems))
-            mode_sets.append(ModeSets(members["R"], members["P"], members["W"]))
+            mode_sets.append(ModeSets(members["R"], members["P"], members["W"], members.get("E")))
         repeats = root["repeats"]
         step_seconds = [float(v) for v in self.values("/sets/step_seconds", arith)]
         sets = HeightSets(mode_sets, transitions, root["fixed_point"], None if repeats == NO_REPEAT else repeats, step_seconds)
-        problem = HeightProblem(controls, domain, tuple(modes))
+        problem = HeightProblem(controls, domain, tuple(modes), disturbance)
         return HeightResult(scenario, arith.name, problem, sets, root["max_steps"], root["seconds"], root["navreach_version"])
 
     def system_of(self, path: str, arith: Arithmetic) -> AffineSystem:

@@ -99,7 +99,8 @@ def stop_kind(result: ReachResult | CourseResult | HeightResult) -> str:
     sets = result.sets
     if not sets.fixed_point:
         return "max-steps"
-    if _is_course(result):
+    if _is_course(result) or _is_heights(result):
+        # Robust sets that stopped growing repeat the one before (repeats = K - 1).
         return "empty" if sets.repeats is None else "repeat"
     if not sets.robust and sets.R[-1].is_empty():  # type: ignore[union-attr]  # a ReachSets here
         return "empty"
@@ -200,7 +201,7 @@ def _height(mode: Any, heights: tuple[float, ...]) -> dict[str, Any]:
         "height": float(mode.height),
         "next_heights": [float(heights[j]) for j in mode.transitions],
         "won_measure": float(mode.won.volume()),
-        "steps": _steps(mode.R, mode.P, None),
+        "steps": _steps(mode.R, mode.P, mode.E),
     }
 
 
