@@ -100,13 +100,19 @@ def test_heights_that_cannot_change_are_separate_paper_problems(mode) -> None:
         assert [R.same_set(S) for R, S in zip(mode_result.R, sets.R)] == [True] * 4
 
 
+#: Three heights of which the lower two may go to each other only: they share a pooled
+#: pre-image, the highest has its own.
+PAIRED_YAML = THREE_YAML.replace("[0.65, 0.75, 0.85], max_height_change: 0.1", "[0.65, 0.7, 0.85], max_height_change: 0.05")
+
+
 @pytest.mark.parametrize("mode", MODES)
-def test_the_shared_pre_image_of_the_modes_is_each_modes_own(mode) -> None:
+@pytest.mark.parametrize("text", [TWO_YAML, PAIRED_YAML], ids=["two", "paired"])
+def test_the_shared_pre_image_of_the_modes_is_each_modes_own(text, mode) -> None:
     """The modes that may go to the same heights share one pooled pre-image, sheared into
     each mode's frame; every R^h_k is the set of the definition, with each pair's own map
     and D: ``U_{h'} Pre_{h,h'}(R^{h'}_{k-1}, U) n D \\ (O_h u G_h)``."""
     arith = MODES[mode]
-    problem = build_height_problem(parse_scenario(TWO_YAML), arith)
+    problem = build_height_problem(parse_scenario(text), arith)
     sets = height_sets(problem, 3)
     for k in range(1, sets.K + 1):
         for h, mode_problem in enumerate(problem.modes):
