@@ -849,11 +849,13 @@ def test_a_failure_in_exact_arithmetic_too_is_a_one_line_geometry_error(monkeypa
         enumeration.h_to_v(EXACT, EXACT.array(np.eye(2)), EXACT.array([1, 1]))
 
 
-@pytest.mark.parametrize("case", ["false_ray_4d", "lost_vertices_5d"])
+@pytest.mark.parametrize("case", ["false_ray_4d", "false_ray_3d", "lost_vertices_5d"])
 def test_silent_float_cdd_failures_are_caught_and_redone_exactly(case) -> None:
     """Recorded from the 4-D and 5-D integrator chains: float cdd called a bounded (if
     huge) polytope unbounded, with a "ray" 8e-15 outside it, and returned 3 of a thin
-    polytope's 14 vertices."""
+    polytope's 14 vertices.  From the triple integrator at k = 4: a piece of a bounded
+    merge envelope called unbounded, with a ray within 1e-15 of every row (the compute
+    failed with "the polyhedron is unbounded")."""
     A, b = (np.array(FAILURES[case][key]) for key in ("A", "b"))
     as_is = np.vectorize(Fraction, otypes=[object])  # each double's own value
     exact = enumeration.h_to_v(EXACT, as_is(A), as_is(b)).astype(float)

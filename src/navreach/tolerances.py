@@ -32,14 +32,6 @@ CDD_ZERO
     magnitude is the trivial row ``1 >= 0`` with rounding noise, and is dropped.  In a
     pre-image ``H A`` under a singular ``A``, a row shorter than this relative to its
     inputs is rounding noise too, and is taken to be zero.
-CDD_RAY_TOL
-    A direction that float cdd returns as a ray (or line) of ``A x <= b`` must have
-    ``a . r <= CDD_RAY_TOL |a| |r|`` for every row; the double rounding of a genuine one
-    errs by a few 1e-17.  One that leaves the polyhedron by more is taken for a numerical
-    failure and the enumeration is redone in exact arithmetic, which settles it: in four
-    dimensions float cdd reported bounded polytopes unbounded, with "rays" 8e-15 and
-    1e-12 outside.  Set low on purpose: a genuine ray taken for a failure costs one exact
-    enumeration, a failure taken for a ray would stop the computation.
 VOLUME_SCREEN_TOL
     Before two unions are compared as sets (the fixed-point test of the recursion), their
     float volumes are compared; volumes that differ by more than this, relative to
@@ -128,7 +120,6 @@ INTERIOR_TOL: float = 1e-6
 CONTAINS_TOL: float = 1e-9
 CLIP_TOL: float = 1e-12
 CDD_ZERO: float = 1e-12
-CDD_RAY_TOL: float = 1e-15
 VOLUME_SCREEN_TOL: float = 1e-9
 AGREEMENT_TOL: float = 1e-6
 SHARED_FACET_TOL: float = 1e-7
@@ -147,7 +138,6 @@ __all__ = [
     "CONTAINS_TOL",
     "CLIP_TOL",
     "CDD_ZERO",
-    "CDD_RAY_TOL",
     "VOLUME_SCREEN_TOL",
     "AGREEMENT_TOL",
     "SHARED_FACET_TOL",

@@ -125,8 +125,9 @@ def _nonzero(arith: Arithmetic, normal: list) -> bool:
 def h_to_v(arith: Arithmetic, A: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Vertices of the bounded polytope ``A x <= b`` (vertex enumeration).
 
-    Float mode redoes the enumeration with rationals when float cdd gives up, and also
-    when it returns at most n vertices (a set without interior) for a polytope that the
+    Float mode redoes the enumeration with rationals when float cdd gives up, when it
+    reports a ray or line (unboundedness is only ever decided exactly), and when it
+    returns at most n vertices (a set without interior) for a polytope that the
     interior LP finds a cube of half-width ``INTERIOR_TOL`` in: float cdd can lose
     vertices of a thin polytope with many rows without saying so (seen in five
     dimensions).
@@ -152,26 +153,18 @@ def _h_to_v(arith: Arithmetic, A: np.ndarray, b: np.ndarray) -> np.ndarray:
     n = A.shape[1]
     # cdd scales vertex rows to t = 1 and ray rows to t = 0; float mode leaves rounding
     # noise of order 1e-17 in a ray's t, so the test is t > 1/2, not t != 0.
-    directions = [row[1:] for row in rows if row[0] < 0.5]
-    if gen.lin_set or directions:
-        if not arith.exact and not _recede(A, directions, [rows[i][1:] for i in gen.lin_set]):
-            raise RuntimeError("float cdd returned a ray or line that leaves the polyhedron")
+    if gen.lin_set or any(row[0] < 0.5 for row in rows):
+        if not arith.exact:
+            # A float "ray" can be no direction of the rows at all: in four dimensions
+            # float cdd reported a ray 8e-15 outside a bounded polytope, and in three one
+            # that every row's rounding let through (a piece of a bounded merge envelope),
+            # so no tolerance on the ray decides it.  The retry with the doubles' own
+            # values does; unbounded sets are rare (an envelope that is no merge).
+            raise RuntimeError("float cdd returned a ray or line")
         raise GeometryError("the polyhedron is unbounded; intersect it with a bounded domain first")
     if not rows:
         return arith.zeros((0, n))
     return _as_array(arith, [row[1:] for row in rows])
-
-
-def _recede(A: np.ndarray, rays: list, lines: list) -> bool:
-    """Whether float rays (``A r <= 0``) and lines (``A l = 0``) are directions of ``A x <= b``.
-
-    Up to ``CDD_RAY_TOL`` relative to ``|a| |r|``: float cdd can report a direction
-    that is none, for a bounded polytope, and only exact arithmetic can then tell.
-    """
-    D = np.array(rays + lines + [[-v for v in line] for line in lines], dtype=np.float64).reshape(-1, A.shape[1])
-    F = np.asarray(A, dtype=np.float64)
-    size = np.linalg.norm(F, axis=1)[:, None] * np.linalg.norm(D, axis=1)[None, :]
-    return bool(np.all(F @ D.T <= tolerances.CDD_RAY_TOL * size))
 
 
 def v_to_h(arith: Arithmetic, V: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:

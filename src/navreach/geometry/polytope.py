@@ -354,45 +354,37 @@ def _facet_rows(A: np.ndarray, S: np.ndarray, V: np.ndarray, arith: Arithmetic) 
         first = np.argmax(on_edge, axis=0)
         _, where = np.unique(first, return_index=True)
         return first[np.sort(where)].tolist()
+    if n > 2:
+        return _maximal_rows(tight_matrix, n)
     seen: set[frozenset[int]] = set()
     keep: list[int] = []
     for i, row in enumerate(tight_matrix):
         tight = frozenset(np.flatnonzero(row).tolist())
         if len(tight) < n or tight in seen:
             continue
-        # In the plane two distinct vertices always span a line; above, check the rank.
-        if n <= 2 or _affine_rank(V[sorted(tight)], arith) == n - 1:
-            seen.add(tight)
-            keep.append(i)
+        # In the plane (and on a line) n distinct vertices always span a facet.
+        seen.add(tight)
+        keep.append(i)
     return keep
 
 
-def _affine_rank(P: np.ndarray, arith: Arithmetic) -> int:
-    """Affine rank of the points *P* (exact Gaussian elimination in exact mode)."""
-    D = P[1:] - P[0]
-    n = P.shape[1]
-    if len(D) == 0:
-        return 0
-    if n <= 1:
-        return int(any(v != 0 for v in D.ravel()))
-    if not arith.exact:
-        F = D.astype(np.float64)
-        scale = max(1.0, float(np.abs(F).max()))
-        return int(np.linalg.matrix_rank(F, tol=arith.contains_tol * scale))
-    M = [list(r) for r in D]
-    rank, col = 0, 0
-    while rank < len(M) and col < n:
-        pivot = next((r for r in range(rank, len(M)) if M[r][col] != 0), None)
-        if pivot is None:
-            col += 1
-            continue
-        M[rank], M[pivot] = M[pivot], M[rank]
-        for r in range(rank + 1, len(M)):
-            f = M[r][col] / M[rank][col]
-            M[r] = [a - f * c for a, c in zip(M[r], M[rank])]
-        rank += 1
-        col += 1
-    return rank
+def _maximal_rows(tight: np.ndarray, n: int) -> list[int]:
+    """The facet rows of a full-dimensional polytope from its row-by-vertex incidence.
+
+    The vertices on a valid row's hyperplane are those of a face, and a proper face that
+    is no facet lies in a facet, whose row (every description has one) is tight at more
+    vertices.  So a row is a facet exactly when at least n vertices are tight at it and
+    no other row is tight at a strict superset of them: no rank computation, one integer
+    matrix product.  Rows with the same tight set are the same facet, kept once (the
+    first).
+    """
+    T = tight.astype(np.float64)  # counts below 2^53 are exact in floats, and BLAS is fast
+    counts = T.sum(axis=1)
+    inside = (T @ T.T) == counts[:, None]  # inside[i, j]: row i's tight set within row j's
+    strictly = inside & (counts[None, :] > counts[:, None])
+    facet = (counts >= n) & ~strictly.any(axis=1)
+    repeated = np.tril(inside & inside.T, -1).any(axis=1)  # the same set as an earlier row
+    return np.flatnonzero(facet & ~repeated).tolist()
 
 
 def _polygon_has_interior(V: np.ndarray, arith: Arithmetic) -> bool | None:
