@@ -66,6 +66,7 @@ fuzz: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python bench/run.py $(BENCH_ARGS)
+	$(BIN)/python bench/nd.py
 	$(BIN)/python bench/heights.py
 	$(BIN)/python bench/query.py
 	$(BIN)/python bench/terrain.py

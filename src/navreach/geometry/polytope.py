@@ -127,6 +127,13 @@ class Polytope:
         return self._box
 
     @property
+    def known_box(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """:attr:`box` when the vertices are known, else None (no vertex enumeration)."""
+        if self._vertices is None or len(self._vertices) == 0:
+            return None
+        return self.box
+
+    @property
     def box_intervals(self) -> list[tuple[float, float]]:
         """The bounding box as ``(lower, upper)`` per coordinate, Python floats (cached)."""
         if self._intervals is None:
@@ -430,8 +437,14 @@ def _volume(V: np.ndarray) -> float:
         return float(abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))) / 2.0)
     from scipy.spatial import ConvexHull, QhullError
 
-    try:
-        return float(ConvexHull(F).volume)
-    except QhullError:
-        return 0.0
+    # Qhull can stop with a topology error ("dupridge") on the many nearly coincident
+    # vertices of a piece of the 5-D chain, and the piece would count as empty; Q12
+    # allows those merges and QJ joggles the points (an error far below 1e-9 of the
+    # volume), each tried only when the one before fails.
+    for options in (None, "Q12", "QJ"):
+        try:
+            return float(ConvexHull(F, qhull_options=options).volume)
+        except QhullError:
+            continue
+    return 0.0
 

@@ -16,7 +16,7 @@ from ..errors import GeometryError
 from .arithmetic import FLOAT, Arithmetic
 from .candidates import PieceTable, clearly_not_convex
 from .planar import convex_hull, polygon_area
-from .polytope import Polytope, boxes_overlap, exact_slack_signs
+from .polytope import BOX_SLACK, Polytope, boxes_overlap, exact_slack_signs
 
 __all__ = [
     "Union",
@@ -131,12 +131,43 @@ def subtract(pieces: list[Polytope], others: Sequence[Polytope]) -> list[Polytop
     Each piece is tested against all of *others* at once, from the slacks of its vertices
     in every row: a Q that contains it removes it, a Q with a row that leaves all its
     vertices outside is apart from it, and the first remaining Q cuts it (region
-    difference); the cut pieces go on with the Q after that one.
+    difference); the cut pieces go on with the Q after that one.  Only the Q whose
+    bounding boxes meet the piece's take part (every other one misses the piece and all
+    its cut pieces, and would be passed over), so the cost follows the neighbours of a
+    piece, not the length of *others*.
     """
     others = list(others)
     if not others or not pieces:
         return list(pieces)
-    arith = pieces[0].arith
+    lower, upper = _known_boxes(others)
+    result: list[Polytope] = []
+    for P in pieces:
+        if len(P.vertices) == 0:
+            continue
+        lo, hi = P.box
+        slack = BOX_SLACK * (1.0 + np.abs(lo) + np.abs(hi) + np.abs(lower) + np.abs(upper))
+        near = ~np.any((lo > upper + slack) | (lower > hi + slack), axis=1)
+        result.extend(_subtract_near(P, [others[j] for j in np.flatnonzero(near).tolist()]))
+    return result
+
+
+def _known_boxes(polytopes: Sequence[Polytope]) -> tuple[np.ndarray, np.ndarray]:
+    """The bounding boxes of those polytopes whose vertices are known; infinite for the rest
+    (a box that meets every other), so that no vertex enumeration is spent on a screen."""
+    n = polytopes[0].dim
+    lower, upper = np.full((len(polytopes), n), -np.inf), np.full((len(polytopes), n), np.inf)
+    for i, Q in enumerate(polytopes):
+        box = Q.known_box
+        if box is not None:
+            lower[i], upper[i] = box
+    return lower, upper
+
+
+def _subtract_near(P: Polytope, others: list[Polytope]) -> list[Polytope]:
+    """:func:`subtract` for one piece and the *others* near it."""
+    if not others:
+        return [P]
+    arith = P.arith
     A_all = np.vstack([Q.A for Q in others])
     b_all = np.concatenate([Q.b for Q in others])
     starts = np.cumsum([0] + [len(Q.b) for Q in others[:-1]])
@@ -144,7 +175,7 @@ def subtract(pieces: list[Polytope], others: Sequence[Polytope]) -> list[Polytop
     if arith.exact:
         A_float, b_float = A_all.astype(np.float64), b_all.astype(np.float64)
     result: list[Polytope] = []
-    todo = [(P, 0) for P in reversed(pieces)]
+    todo = [(P, 0)]
     while todo:
         P, first = todo.pop()
         V = P.vertices
