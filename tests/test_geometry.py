@@ -925,3 +925,23 @@ def test_float_halfspace_enumeration_of_a_thin_hexagon_is_checked_and_redone() -
     hull = Polytope(A, b, FLOAT)
     assert hull.volume() == pytest.approx(Polytope(Ae, be, EXACT).volume(), rel=1e-12)
     assert hull.contains_points(V).all()
+
+
+@given(st.integers(-10**15 + 1, 10**15 - 1), st.integers(-20, 20))
+def test_a_decimal_of_at_most_15_digits_is_read_as_written(digits: int, exponent: int) -> None:
+    text = f"{digits}e{exponent}"
+    assert to_rational(float(text)) == Fraction(text)
+
+
+@given(st.integers(1, 10**6), st.integers(1, 10**6))
+def test_a_fraction_printed_to_17_digits_is_read_as_the_fraction(p: int, q: int) -> None:
+    """``1/6`` written out by a program is 0.16666666666666666; exact mode reads 1/6 (the
+    simplest rational that rounds to that double), and every answer rounds to its input."""
+    value = p / q
+    r = to_rational(value)
+    assert float(r) == value
+    if len(repr(value).split("e")[0].replace(".", "").strip("0")) > 15:
+        # Two fractions with denominators up to 10^6 differ by far more than a rounding.
+        assert r == Fraction(p, q)
+    else:
+        assert r == Fraction(repr(value))  # 1/118 prints in 15 digits: read as written

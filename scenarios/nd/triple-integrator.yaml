@@ -1,8 +1,7 @@
 # The triple integrator (jerk control), discretized exactly with time step 1:
 # q = (p, v, a), q+ = exp(J) q + (1/6, 1/2, 1) u, |u| <= 1.  Bring the state near rest at
-# the origin from anywhere in the box |q| <= 5.  B's first entry is written as the fraction
-# it is: exact mode reads 1/6 itself (a float written out to 17 digits is read as the
-# rational that digit string names).
+# the origin from anywhere in the box |q| <= 5.  B's first entry is 1/6 as Python prints
+# it; exact mode reads it as 1/6 (the simplest rational that rounds to that double).
 kind: affine
 name: triple-integrator
 description: Bring a triple integrator near rest at the origin

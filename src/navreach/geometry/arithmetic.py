@@ -11,12 +11,17 @@ it the same is what makes the two modes compute the same sets.
 Input numbers are converted to exact rationals by :func:`to_rational`: a float becomes the
 rational with the shortest decimal expansion that rounds to it (``0.65`` becomes
 ``13/20``, the number the user wrote), so that exact mode computes exactly what the scenario
-file says.  Irrational inputs (the square roots of Section 4) are first rounded to the
+file says.  A float whose shortest decimal needs more than ``SHORT_DIGITS`` significant
+digits was printed by a program, not typed (``0.16666666666666666`` is ``1/6`` written out
+by Python): it becomes the rational of smallest denominator that rounds to it, ``1/6``.
+Every decimal of at most 15 digits is read as itself, since no simpler rational lies that
+close to it.  Irrational inputs (the square roots of Section 4) are first rounded to the
 nearest double, then converted the same way.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
@@ -31,7 +36,12 @@ __all__ = ["Arithmetic", "FLOAT", "EXACT", "arithmetic", "to_rational", "slack_s
 
 
 def to_rational(value: Any) -> Fraction:
-    """Convert a number to an exact rational (shortest decimal that rounds to a float)."""
+    """Convert a number to an exact rational: the shortest decimal that rounds to the float,
+    or, when that needs more than ``SHORT_DIGITS`` digits, the simplest rational that does.
+
+    >>> to_rational(0.65), to_rational(1 / 6), to_rational(2.5e-7)
+    (Fraction(13, 20), Fraction(1, 6), Fraction(1, 4000000))
+    """
     if isinstance(value, Fraction):
         return value
     if isinstance(value, (int, np.integer)):
@@ -39,7 +49,40 @@ def to_rational(value: Any) -> Fraction:
     number = float(value)
     if not np.isfinite(number):
         raise GeometryError(f"cannot convert {value!r} to a rational")
-    return Fraction(repr(number))
+    text = repr(number)
+    mantissa = text.split("e")[0].replace("-", "").replace(".", "").strip("0")
+    if len(mantissa) <= SHORT_DIGITS:
+        return Fraction(text)
+    return _simplest_rounding_to(number)
+
+
+#: Decimals of at most this many significant digits are read as written (every one of
+#: them is the shortest decimal of the double it rounds to).
+SHORT_DIGITS = 15
+
+
+def _simplest_rounding_to(number: float) -> Fraction:
+    """The rational of smallest denominator that rounds to the double *number* (not 0)."""
+    size = abs(number)
+    # The doubles' rounding interval: halfway to each neighbour (a tie may round away,
+    # so the answer is checked and the double's shortest decimal is the fallback).
+    lower = (Fraction(size) + Fraction(math.nextafter(size, 0.0))) / 2
+    upper = (Fraction(size) + Fraction(math.nextafter(size, math.inf))) / 2
+    simplest = _simplest_between(lower, upper)
+    if float(simplest) != size:
+        simplest = Fraction(repr(size))
+    return simplest if number > 0 else -simplest
+
+
+def _simplest_between(lower: Fraction, upper: Fraction) -> Fraction:
+    """The rational of smallest denominator in ``[lower, upper]``, ``0 < lower <= upper``
+    (continued fractions: the integer parts agree until an integer fits in between)."""
+    whole = math.floor(lower)
+    if whole == lower:
+        return Fraction(whole)
+    if whole + 1 <= upper:
+        return Fraction(whole + 1)
+    return whole + 1 / _simplest_between(1 / (upper - whole), 1 / (lower - whole))
 
 
 def slack_sign(beta: Any, row: Any, point: Any) -> int:

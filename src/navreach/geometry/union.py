@@ -207,10 +207,18 @@ def _subtract_near(P: Polytope, others: list[Polytope]) -> list[Polytope]:
 
 
 def disjoint_union(polytopes: Iterable[Polytope]) -> list[Polytope]:
-    """Interior-disjoint pieces whose union is the union of possibly overlapping *polytopes*."""
+    """Interior-disjoint pieces whose union is the union of possibly overlapping *polytopes*.
+
+    Each polytope in turn loses what the earlier ones cover.  In the plane it loses the
+    pieces kept so far; above, it loses the earlier polytopes themselves, which cover the
+    same set with far fewer hyperplanes to cut along: the pieces kept so far are their
+    fragments, and every fragment's facets would cut it again (in 3-D, a quarter of the
+    fragments and a third of the time).
+    """
+    polytopes = list(polytopes)
     result: list[Polytope] = []
-    for Q in polytopes:
-        result.extend(subtract([Q], result))
+    for i, Q in enumerate(polytopes):
+        result.extend(subtract([Q], polytopes[:i] if Q.dim > 2 else result))
     return result
 
 
