@@ -1,4 +1,5 @@
-"""Quick hand-run check of bench/reference_polytope.py (not part of the suite).
+"""Quick hand-run check of bench/reference_polytope.py and bench/reference_cdd.py (not part
+of the suite).
 
 Run ``python bench/test_reference_smoke.py`` (or point pytest at this file).
 """
@@ -47,7 +48,31 @@ def test_hopper_gap():
     assert np.allclose(_areas(out["P"]), _areas(out["R"]), atol=1e-9)
 
 
+def test_cdd_reference_integrator_and_triple_integrator():
+    """bench/reference_cdd.py: hand-computed areas in the plane, navreach's volumes in 3-D."""
+    import reference_cdd
+
+    A, B, c = np.eye(2), np.array([[1.0], [0.0]]), np.zeros(2)
+    U, D, G = _box([-1], [1]), _box([-10, -1], [10, 1]), [_box([-1, -1], [1, 1])]
+    out = reference_cdd.compute_reference(A, B, c, U, D, G, [], 2)
+    assert np.allclose([reference_cdd.union_volume(r) for r in out["R"]], [4, 4, 8])
+    assert np.allclose([reference_cdd.union_volume(p) for p in out["P"]], [4, 4, 4])
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
+    import navreach
+
+    scenario = navreach.load_scenario(Path(__file__).resolve().parents[1] / "scenarios" / "nd" / "triple-integrator.yaml")
+    ours = navreach.compute_reach(scenario.with_max_steps(2), "float")
+    a = scenario.affine
+    pair = lambda h: (np.array(h.A, float), np.array(h.b, float))  # noqa: E731
+    out = reference_cdd.compute_reference(a.A, a.B, a.c, pair(a.controls), pair(a.domain), [pair(g) for g in a.goal], [], 2)
+    for theirs, mine in zip(out["R"] + out["P"], ours.R + ours.P):
+        assert abs(reference_cdd.union_volume(theirs) - mine.volume()) < 1e-9 * (1 + mine.volume())
+
+
+
 if __name__ == "__main__":
     test_integrator_with_unbounded_obstacle()
     test_hopper_gap()
+    test_cdd_reference_integrator_and_triple_integrator()
     print("ok")
