@@ -872,11 +872,13 @@ def test_a_failure_in_exact_arithmetic_too_is_a_one_line_geometry_error(monkeypa
         enumeration.h_to_v(EXACT, EXACT.array(np.eye(2)), EXACT.array([1, 1]))
 
 
-@pytest.mark.parametrize("case", ["false_ray_4d", "lost_vertices_5d"])
+@pytest.mark.parametrize("case", ["false_ray_4d", "false_ray_3d", "lost_vertices_5d"])
 def test_silent_float_cdd_failures_are_caught_and_redone_exactly(case) -> None:
     """Recorded from the 4-D and 5-D integrator chains: float cdd called a bounded (if
     huge) polytope unbounded, with a "ray" 8e-15 outside it, and returned 3 of a thin
-    polytope's 14 vertices."""
+    polytope's 14 vertices.  From the triple integrator at k = 4: a piece of a bounded
+    merge envelope called unbounded, with a ray within 1e-15 of every row (the compute
+    failed with "the polyhedron is unbounded")."""
     A, b = (np.array(FAILURES[case][key]) for key in ("A", "b"))
     as_is = np.vectorize(Fraction, otypes=[object])  # each double's own value
     exact = enumeration.h_to_v(EXACT, as_is(A), as_is(b)).astype(float)
@@ -946,3 +948,23 @@ def test_float_halfspace_enumeration_of_a_thin_hexagon_is_checked_and_redone() -
     hull = Polytope(A, b, FLOAT)
     assert hull.volume() == pytest.approx(Polytope(Ae, be, EXACT).volume(), rel=1e-12)
     assert hull.contains_points(V).all()
+
+
+@given(st.integers(-10**15 + 1, 10**15 - 1), st.integers(-20, 20))
+def test_a_decimal_of_at_most_15_digits_is_read_as_written(digits: int, exponent: int) -> None:
+    text = f"{digits}e{exponent}"
+    assert to_rational(float(text)) == Fraction(text)
+
+
+@given(st.integers(1, 10**6), st.integers(1, 10**6))
+def test_a_fraction_printed_to_17_digits_is_read_as_the_fraction(p: int, q: int) -> None:
+    """``1/6`` written out by a program is 0.16666666666666666; exact mode reads 1/6 (the
+    simplest rational that rounds to that double), and every answer rounds to its input."""
+    value = p / q
+    r = to_rational(value)
+    assert float(r) == value
+    if len(repr(value).split("e")[0].replace(".", "").strip("0")) > 15:
+        # Two fractions with denominators up to 10^6 differ by far more than a rounding.
+        assert r == Fraction(p, q)
+    else:
+        assert r == Fraction(repr(value))  # 1/118 prints in 15 digits: read as written
