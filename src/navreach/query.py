@@ -218,6 +218,20 @@ def query_height_rows(result: HeightResult, states: Any, heights: Any) -> list[H
     ------
     QueryError
         When a height is not one of the result's, or a state is malformed.
+
+    Examples
+    --------
+    The paper's gap with a second, higher apex height; one state at both heights:
+
+    >>> from navreach.result import compute_heights
+    >>> from navreach.scenario import parse_scenario
+    >>> text = ("{hopper: {apex_heights: [0.65, 0.85], touchdown_height: 0.32, stance_time: 0.2, accel_limits: [-0.5, 0.5]},"
+    ...         " task: {direction: 1, obstacle: [[[1.0, 0.32], [1.3, 0.32]]], domain: {x: [-1.0, 2.0], xdot: [-1.5, 1.5]},"
+    ...         " max_steps: 2}}")
+    >>> result = compute_heights(parse_scenario(text))
+    >>> rows = query_height_rows(result, [[0.5, 1.0], [0.5, 1.0], [5.0, 0.0]], [0.65, 0.85, 0.85])
+    >>> [(r.height, r.region, r.steps, r.next_height) for r in rows]
+    [(0.65, 'reachable', 1, 0.65), (0.85, 'lost', None, None), (0.85, 'outside', None, None)]
     """
     if np.ndim(heights) == 0:
         return query_height_states(result, states, float(heights))
