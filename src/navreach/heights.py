@@ -293,6 +293,22 @@ def _pooled_preimage(problem: HeightProblem, group: _Group, previous: Sequence[U
     return merge_pieces(_disjoint_union_near(pres))
 
 
+def _merged(pieces: list[Polytope], merged: Sequence[Polytope], skip: bool) -> list[Polytope]:
+    """``merge_pieces(pieces)``, or *pieces* as they are when *skip* and every one of them
+    is a piece of *merged* (pieces already merged, of which an intersection or a
+    difference kept some whole and dropped the others): no two of them can merge then.
+
+    Most pieces of the modes' sets lie clear of ``O_h`` and ``G_h`` and of the earlier
+    sets, and a merge that finds nothing costs a search over all of them per mode.  One
+    height (*skip* false) keeps the paper's recursion, merge for merge.
+    """
+    if skip:
+        kept = {id(p) for p in merged}
+        if all(id(p) in kept for p in pieces):
+            return list(pieces)
+    return merge_pieces(pieces)
+
+
 def _disjoint_union_near(polytopes: Sequence[Polytope]) -> list[Polytope]:
     """:func:`navreach.geometry.disjoint_union`, each polytope cut only by the pieces
     whose bounding boxes meet its own.
@@ -374,12 +390,12 @@ def height_sets(
             pooled = _pooled_preimage(problem, group, previous)
             for h, shear in zip(group.modes, group.shears):
                 pre = pooled if shear is None else [linear_image(p, shear[1], shear[0]) for p in pooled]
-                new[h] = Union(merge_pieces(intersect_unions(pre, free[h])), arith, n)
+                new[h] = Union(_merged(intersect_unions(pre, free[h]), pre, count > 1), arith, n)
         for h in range(count):
             # P^h_k = R^h_k \ (R^h_0 u ... u R^h_{k-1}), the larger earlier sets first (as
             # reach_sets does: it fragments less).
             earlier = [p for Rj in sorted(R[h], key=Union.volume, reverse=True) for p in Rj.pieces]
-            P[h].append(Union(merge_pieces(subtract(list(new[h].pieces), earlier)), arith, n))
+            P[h].append(Union(_merged(subtract(list(new[h].pieces), earlier), new[h].pieces, count > 1), arith, n))
         if all(Rk.is_empty() for Rk in new):
             fixed = True
         else:
@@ -426,9 +442,9 @@ def _robust_height_sets(
                 pre = pooled if shear is None else [linear_image(p, shear[1], shear[0]) for p in pooled]
                 # Pre_W(...) n D \ O_h without G_h: G_h is added whole, so the pieces stay
                 # disjoint (as in navreach.reach).
-                new = merge_pieces(intersect_unions(pre, free[h]))
+                new = _merged(intersect_unions(pre, free[h]), pre, count > 1)
                 Ck = Union(merge_pieces(list(problem.modes[h].goal.pieces) + new), arith, n)
-                Pk = Union(merge_pieces(subtract(new, list(C[h][-1].pieces))), arith, n)
+                Pk = Union(_merged(subtract(new, list(C[h][-1].pieces)), new, count > 1), arith, n)
                 # C_k contains C_{k-1} (by induction from C_0 = G_h within C_1): nothing
                 # new means the mode's C_k = C_{k-1}.
                 same[h] = Pk.is_empty() or Ck.same_set(C[h][-1])
