@@ -1248,6 +1248,46 @@ def test_damaged_height_files(height_written: Path, damage, fragment: str) -> No
     assert message.startswith(f"{height_written}: ") and fragment in message, message
 
 
+@pytest.fixture(scope="module")
+def robust_height_written(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, HeightResult]:
+    folder = tmp_path_factory.mktemp("robust-heights")
+    scenario = folder / "robust-two-heights.yaml"
+    scenario.write_text(HEIGHTS.replace("max_steps: 3", "max_steps: 2") + "disturbance: {x: [-0.01, 0.01], xdot: [-0.01, 0.01]}\n", encoding="utf-8")
+    result = compute_reach(load_scenario(scenario), arithmetic="float")
+    assert isinstance(result, HeightResult) and result.robust
+    path = folder / "robust-heights.h5"
+    write_result(result, path)
+    return path, result
+
+
+def test_robust_height_layout_and_round_trip(robust_height_written) -> None:
+    path, result = robust_height_written
+    back = read_result(path)
+    assert isinstance(back, HeightResult) and back.robust and back.sets == result.sets and back.problem == result.problem
+    with h5py.File(path, "r") as f:
+        assert bool(f.attrs["robust"]) and list(f["sets"]) == ["D", "U", "W", "step_seconds"]
+        assert sorted(f["heights/0"]) == ["E", "G", "O", "P", "R", "W", "f"]
+        assert f["heights/1/E"].attrs["navreach-type"] == "union-sequence"
+    assert set(_group_types(path).values()) <= HEIGHT_GROUP_TYPES
+
+
+@pytest.mark.parametrize(
+    "damage, fragment",
+    [
+        (lambda f: f["heights/1"].__delitem__("E"), "/heights/1/E: missing"),
+        (lambda f: f["sets"].__delitem__("W"), "/sets/W: missing"),
+    ],
+    ids=["E", "W"],
+)
+def test_damaged_robust_height_files(robust_height_written, tmp_path: Path, damage, fragment: str) -> None:
+    damaged = tmp_path / "damaged.h5"
+    damaged.write_bytes(robust_height_written[0].read_bytes())
+    with h5py.File(damaged, "r+") as f:
+        damage(f)
+    message = _format_error(damaged)
+    assert message.startswith(f"{damaged}: ") and fragment in message, message
+
+
 @pytest.mark.parametrize("name", ["tiny-float", "tiny-exact", "tiny-course-float"])
 def test_format_version_4_tiny_files_still_read(name: str) -> None:
     """Files before apex-height modes (format 4), one obstacle and a course, read and verify."""
