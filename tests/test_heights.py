@@ -25,6 +25,7 @@ from navreach.hopper import at_height, goal_halfspaces, obstacle_halfspaces
 from navreach.problem import build_height_problem, build_problem
 from navreach.reach import reach_sets
 from navreach.result import HeightResult
+from navreach.summary import result_summary
 from navreach.tolerances import AGREEMENT_TOL, INTERIOR_TOL
 
 from texts import TINY_YAML, bundled
@@ -391,6 +392,10 @@ def test_the_modes_stop_when_every_mode_repeats_together() -> None:
     K, j = sets.K, sets.repeats
     assert sets.fixed_point and j is not None and 1 <= j < K < 30
     assert all(m.R[K].same_set(m.R[j]) for m in result.modes)
+    # The summary of compute --json and info --json says so (it once read R of the modes'
+    # sets, which have none, and failed).
+    summary = result_summary(result)
+    assert (summary["stop"], summary["repeats"], summary["K"]) == ("repeat", j, K)
     volumes = [[R.volume() for R in m.R] for m in result.modes]
     for k in range(2, K):
         for i in range(1, k):
