@@ -116,7 +116,7 @@ def _worded(params: list[Any]) -> list[Any]:
     option has a metavar of words (``FILE|-``, ``X,XDOT``, ``K``) or lists its choices
     (``tests/test_cli_conventions.py`` checks every command's help).
     """
-    cliparams.install(params)  # and values read without pydantic (start time)
+    cliparams.install(params)  # their values are read without pydantic (start time)
     for param in params:
         if getattr(param, "is_flag", False) and param.metavar is None:
             param.metavar = ""
