@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from navreach.geometry import EXACT, FLOAT, to_rational
 from navreach.geometry.planar import (
+    SPLIT_ARRAY_VERTICES,
     clip_polygon,
     convex_hull,
     counter_clockwise,
@@ -20,6 +21,7 @@ from navreach.geometry.planar import (
     polygon_meets,
     segment_distances,
     segment_segment_distances,
+    split_polygon,
     unit_rows,
 )
 
@@ -175,3 +177,40 @@ def test_filtered_clip_of_a_tiny_offset_decides_in_rationals() -> None:
     cut = clip_polygon(square, a, 2 - tiny, EXACT)
     assert len(cut) == 5 and [Fraction(1), 1 - tiny] in cut.tolist()
     assert clip_polygon(square, a, Fraction(2), EXACT) is square  # touches only: nothing to cut
+
+
+@given(
+    st.integers(3, 2 * SPLIT_ARRAY_VERTICES),
+    st.integers(0, 2**32 - 1),
+    st.sampled_from(["through a vertex", "through an edge", "anywhere", "along an edge"]),
+)
+def test_split_gives_both_clips_bit_for_bit(corners: int, seed: int, line: str) -> None:
+    """Both sides of one pass are the two clips, for small polygons (lists) and large ones
+    (arrays), lines through vertices and along edges (snapped slacks) included."""
+    rng = np.random.default_rng(seed)
+    angles = np.sort(rng.uniform(0.0, 2.0 * np.pi, corners))
+    V = convex_hull(np.column_stack([np.cos(angles), np.sin(angles)]) * rng.uniform(0.1, 5.0) + rng.normal(size=2), FLOAT)
+    assume(len(V) >= 3)
+    a = rng.normal(size=2)
+    i, j = rng.integers(0, len(V), 2)
+    if line == "along an edge":
+        d = V[(i + 1) % len(V)] - V[i]
+        a = np.array([-d[1], d[0]])
+    if line in ("along an edge", "through a vertex"):
+        beta = a @ V[i]
+    elif line == "through an edge":
+        beta = a @ (V[i] + V[j]) / 2.0
+    else:
+        beta = a @ rng.normal(size=2)
+    below, above = split_polygon(V, a, np.float64(beta), FLOAT)
+    for side, clipped in ((below, clip_polygon(V, a, np.float64(beta), FLOAT)), (above, clip_polygon(V, -a, -np.float64(beta), FLOAT))):
+        assert side.shape == clipped.shape and side.dtype == clipped.dtype
+        assert np.array_equal(side, clipped)
+
+
+def test_split_of_an_exact_square() -> None:
+    square = np.array([[to_rational(v) for v in row] for row in SQUARE], dtype=object)
+    a = np.array([Fraction(1), Fraction(0)], dtype=object)
+    left, right = split_polygon(square, a, Fraction(1, 3), EXACT)
+    assert left.tolist() == [[0, 0], [Fraction(1, 3), 0], [Fraction(1, 3), 1], [0, 1]]
+    assert right.tolist() == [[Fraction(1, 3), 0], [1, 0], [1, 1], [Fraction(1, 3), 1]]

@@ -30,6 +30,8 @@ __all__ = [
     "polygon_meets",
     "segment_distances",
     "segment_segment_distances",
+    "split_polygon",
+    "SPLIT_ARRAY_VERTICES",
     "unit_rows",
 ]
 
@@ -198,6 +200,85 @@ def clip_polygon(V: np.ndarray, a: Any, beta: Any, arith: Arithmetic, snap: floa
         arr[:, :] = out
         return arr
     return np.array(out, dtype=np.float64)
+
+
+#: From this many vertices on, :func:`split_polygon` works on numpy arrays; below it a
+#: loop over Python floats is faster.  Both give the same numbers (elementwise IEEE
+#: operations in the same order), so the threshold only moves time.
+SPLIT_ARRAY_VERTICES = 64
+
+
+def split_polygon(V: np.ndarray, a: Any, beta: Any, arith: Arithmetic) -> tuple[np.ndarray, np.ndarray]:
+    """Both sides of the convex polygon *V* cut by the line ``a . x = beta``, in one pass.
+
+    Returns ``(clip_polygon(V, a, beta), clip_polygon(V, -a, -beta))``, the same arrays
+    as those two calls: negating a slack is exact in floating point, so the two sides
+    share their slacks, snapping and the new vertices on the line.  Region difference
+    cuts the rest of a piece this way row after row, and the rest can have many vertices.
+
+    >>> from navreach.geometry import FLOAT
+    >>> square = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]])
+    >>> left, right = split_polygon(square, np.array([1.0, 0.0]), 1.0, FLOAT)
+    >>> left.tolist(), right.tolist()
+    ([[0.0, 0.0], [1.0, 0.0], [1.0, 2.0], [0.0, 2.0]], [[1.0, 0.0], [2.0, 0.0], [2.0, 2.0], [1.0, 2.0]])
+    """
+    if arith.exact or len(V) == 0:
+        neg = (-a[0], -a[1]) if not hasattr(a, "tolist") else -a
+        return clip_polygon(V, a, beta, arith), clip_polygon(V, neg, -beta, arith)
+    a0, a1 = a.tolist() if hasattr(a, "tolist") else a
+    tol = tolerances.CLIP_TOL
+    if len(V) >= SPLIT_ARRAY_VERTICES:
+        return _split_arrays(np.asarray(V, dtype=np.float64), a0, a1, beta, tol)
+    pts = V.tolist()
+    s = [beta - (a0 * x + a1 * y) for x, y in pts]
+    s = [0.0 if abs(v) <= tol else float(v) for v in s]
+    if all(v >= 0 for v in s):
+        below = [p for p, v in zip(pts, s) if v == 0]
+        return V, np.array(below, dtype=np.float64).reshape(-1, 2)
+    if all(v <= 0 for v in s):
+        above = [p for p, v in zip(pts, s) if v == 0]
+        return np.array(above, dtype=np.float64).reshape(-1, 2), V
+    inside, outside = [], []
+    m = len(pts)
+    for i in range(m):
+        p, sp = pts[i], s[i]
+        q, sq = pts[(i + 1) % m], s[(i + 1) % m]
+        if sp >= 0:
+            inside.append(p)
+        if sp <= 0:
+            outside.append(p)
+        if (sp > 0 > sq) or (sp < 0 < sq):
+            t = sp / (sp - sq)
+            new = [p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])]
+            inside.append(new)
+            outside.append(new)
+    return np.array(inside, dtype=np.float64).reshape(-1, 2), np.array(outside, dtype=np.float64).reshape(-1, 2)
+
+
+def _split_arrays(V: np.ndarray, a0: float, a1: float, beta: Any, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`split_polygon` in float mode on arrays (the same operations elementwise)."""
+    s = beta - (a0 * V[:, 0] + a1 * V[:, 1])
+    s[np.abs(s) <= tol] = 0.0
+    ge, le = s >= 0, s <= 0
+    if ge.all():
+        return V, V[~(s > 0)]
+    if le.all():
+        return V[~(s < 0)], V
+    m = len(V)
+    nxt = np.arange(1, m + 1)
+    nxt[-1] = 0
+    # Slacks are snapped away from zero by CLIP_TOL, so their product has no underflow:
+    # a negative product is a strict change of sign, as the loop tests it.
+    cross = np.flatnonzero(s * s[nxt] < 0)
+    p, q, sp = V[cross], V[nxt[cross]], s[cross]
+    t = sp / (sp - s[nxt[cross]])
+    new = np.column_stack([p[:, 0] + t * (q[:, 0] - p[:, 0]), p[:, 1] + t * (q[:, 1] - p[:, 1])])
+    sides = []
+    for keep in (ge, le):
+        kept = np.flatnonzero(keep)
+        order = np.argsort(np.concatenate([2 * kept, 2 * cross + 1]), kind="stable")
+        sides.append(np.concatenate([V[kept], new])[order])
+    return sides[0], sides[1]
 
 
 def polygon_meets(V: np.ndarray, A: np.ndarray, b: np.ndarray) -> bool:

@@ -12,7 +12,7 @@ from .. import tolerances
 from ..errors import GeometryError
 from .arithmetic import FLOAT, Arithmetic, slack_sign
 from .enumeration import chebyshev_ball, h_to_v, v_to_h
-from .planar import clip_polygon, counter_clockwise, unit_rows
+from .planar import clip_polygon, counter_clockwise, split_polygon, unit_rows
 
 __all__ = ["Polytope", "boxes_overlap", "BOX_SLACK"]
 
@@ -269,6 +269,20 @@ class Polytope:
                 V = clip_polygon(V, a, beta, self.arith)
             p._vertices = V
         return p
+
+    def split(self, a: np.ndarray, beta: np.ndarray) -> tuple[Polytope, Polytope]:
+        """``(self n {a x <= beta}, self n {a x >= beta})`` for one row *a*, *beta* (1 x n, 1).
+
+        The same polytopes as ``clip(a, beta)`` and ``clip(-a, -beta)``; in the plane, with
+        the vertices known, both sides come from one pass over them
+        (:func:`~navreach.geometry.planar.split_polygon`).
+        """
+        if self.dim != 2 or self._vertices is None:
+            return self.clip(a, beta), self.clip(-a, -beta)
+        inside, outside = split_polygon(self._vertices, a[0], beta[0], self.arith)
+        lo = Polytope.from_arrays(np.vstack([self.A, a]), np.concatenate([self.b, beta]), self.arith, vertices=inside)
+        hi = Polytope.from_arrays(np.vstack([self.A, -a]), np.concatenate([self.b, -beta]), self.arith, vertices=outside)
+        return lo, hi
 
     def same_set(self, other: Polytope) -> bool:
         """Whether both describe the same set (mutual containment)."""

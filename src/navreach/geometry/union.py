@@ -143,6 +143,8 @@ def subtract(pieces: list[Polytope], others: Sequence[Polytope]) -> list[Polytop
     tol = arith.contains_tol
     if arith.exact:
         A_float, b_float = A_all.astype(np.float64), b_all.astype(np.float64)
+    else:
+        A_T = np.ascontiguousarray(A_all.T)
     result: list[Polytope] = []
     todo = [(P, 0) for P in reversed(pieces)]
     while todo:
@@ -150,12 +152,14 @@ def subtract(pieces: list[Polytope], others: Sequence[Polytope]) -> list[Polytop
         V = P.vertices
         if len(V) == 0:
             continue
+        # The slacks by vertex (rows of S) and row of the others (columns): reducing over
+        # the few vertices of P along axis 0 is many times faster than along a short axis 1.
         if arith.exact:
-            S = exact_slack_signs(A_all, b_all, V, A_float, b_float)
+            S = np.ascontiguousarray(exact_slack_signs(A_all, b_all, V, A_float, b_float).T)
         else:
-            S = b_all[:, None] - A_all @ V.T
-        row_in = np.asarray(np.all(S >= -tol, axis=1), dtype=bool)  # P within the row
-        row_out = np.asarray(np.all(S <= tol, axis=1), dtype=bool)  # P outside the row
+            S = b_all[None, :] - V @ A_T
+        row_in = np.asarray(np.all(S >= -tol, axis=0), dtype=bool)  # P within the row
+        row_out = np.asarray(np.all(S <= tol, axis=0), dtype=bool)  # P outside the row
         contained = np.logical_and.reduceat(row_in, starts)
         apart = np.logical_or.reduceat(row_out, starts)
         if contained[first:].any():
@@ -310,11 +314,10 @@ def _cut(E: Polytope, P: Polytope, rows: Sequence[int]) -> tuple[list[Polytope],
     pieces: list[Polytope] = []
     rest = E
     for i in rows:
-        a, beta = P.A[i : i + 1], P.b[i : i + 1]
-        piece = keep_piece(rest.clip(-a, -beta))
+        rest, beyond = rest.split(P.A[i : i + 1], P.b[i : i + 1])
+        piece = keep_piece(beyond)
         if piece is not None:
             pieces.append(piece)
-        rest = rest.clip(a, beta)
     return pieces, rest
 
 
