@@ -39,7 +39,7 @@ from navreach.geometry import (
     try_merge,
     union,
 )
-from navreach.geometry.candidates import clearly_not_convex
+from navreach.geometry.candidates import PieceTable, clearly_not_convex
 from navreach.tolerances import INTERIOR_TOL
 
 MODES = [FLOAT, EXACT]
@@ -806,6 +806,33 @@ def test_merge_pieces_tries_each_pair_once_and_keeps_the_set(arith, monkeypatch)
     assert len(merged) <= 6 + 6 and total_volume(merged) == pytest.approx(42.0, abs=1e-12)
     assert interior_disjoint(merged)
     assert Union(merged, arith).same_set(Union(cells, arith))
+
+
+@by_mode
+def test_pair_candidates_are_the_per_piece_tests_for_every_pair(arith) -> None:
+    """All pairs at once give, for every piece, the candidates after it that meeting,
+    share_facet and not_convex give piece by piece: pieces of different sizes (triangles,
+    boxes, a many-sided polygon, so padding shows), touching, apart, and sharing facets."""
+    rng = np.random.default_rng(11)
+    pieces = [box([i, j], [i + 1, j + 1], arith) for i in range(4) for j in range(3)]
+    pieces += [box([0, 3], [2, 4], arith), box([5, 0], [6, 1], arith)]
+    angles = np.linspace(0.0, 2.0 * np.pi, 13)[:-1]
+    ring = np.column_stack([4.5 + 0.5 * np.cos(angles), 3.5 + 0.5 * np.sin(angles)])
+    pieces.append(Polytope.from_vertices([[to_rational(v) for v in row] for row in ring] if arith.exact else ring, arith))
+    pieces.append(Polytope.from_vertices([[4, 0], [5, 0], [4, 1]], arith))
+    pieces = [pieces[i].reduced() for i in rng.permutation(len(pieces))]
+    table = PieceTable(pieces)
+    everyone = np.ones(len(pieces), dtype=bool)
+    for disjoint in (True, False):
+        first = table.pair_candidates(disjoint)
+        for i in range(len(pieces)):
+            J = table.meeting(i, everyone)
+            J = J[J > i]
+            if disjoint:
+                J = J[table.share_facet(i, J)]
+            J = J[~table.not_convex(i, J)]
+            assert first[i].tolist() == J.tolist()
+    assert sum(len(J) for J in table.pair_candidates(True)) >= 12  # the grid's neighbours
 
 
 # -- cdd's numerical failures --------------------------------------------------------------

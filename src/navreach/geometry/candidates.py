@@ -174,6 +174,100 @@ class PieceTable:
         return out
 
 
+    def pair_candidates(self, disjoint: bool) -> list[np.ndarray]:
+        """For every slot i, the slots j > i that pass all three tests with it, ascending.
+
+        The tests of :meth:`meeting`, :meth:`share_facet` (with *disjoint*) and
+        :meth:`not_convex` for every pair of slots at once, in a few array operations per
+        chunk of pairs rather than a few per slot: the first look of merging at each piece
+        (against pieces that have not changed) takes its candidates from here.  Each test
+        rules out only pairs that merging refuses, as there.
+        """
+        count = len(self.rows)
+        size = np.abs(self.lower) + np.abs(self.upper)
+        I_parts, J_parts = [], []
+        step = max(1, CHUNK_FLOATS // max(1, count * self.dim))
+        for start in range(0, count, step):
+            rows = np.arange(start, min(start + step, count))
+            slack = BOX_SLACK * (1.0 + size[None, :, :] + size[rows, None, :])
+            meets = np.all(
+                (self.lower[None, :, :] <= self.upper[rows, None, :] + slack)
+                & (self.lower[rows, None, :] <= self.upper[None, :, :] + slack),
+                axis=2,
+            )
+            meets &= np.arange(count)[None, :] > rows[:, None]
+            i, j = np.nonzero(meets)
+            I_parts.append(rows[i])
+            J_parts.append(j)
+        I, J = np.concatenate(I_parts), np.concatenate(J_parts)
+        if disjoint and len(I):
+            cost = np.maximum(self.rows[I], self.rows[J])
+            I, J = self._pairs_where(I, J, cost, cost * cost * self.dim, self._share_facet_pairs)
+        if len(I):
+            cost = np.maximum(self.corners[I], self.corners[J])
+            size = cost * cost * np.maximum(np.maximum(self.rows[I], self.rows[J]), self.dim)
+            I, J = self._pairs_where(I, J, cost, size, self._not_convex_pairs, keep=False)
+        order = np.lexsort((J, I))
+        I, J = I[order], J[order]
+        split = np.searchsorted(I, np.arange(count + 1))
+        return [J[split[i] : split[i + 1]] for i in range(count)]
+
+    def _pairs_where(self, I: np.ndarray, J: np.ndarray, key: np.ndarray, size: np.ndarray, test, keep: bool = True):
+        """The pairs ``(I[p], J[p])`` where *test* is *keep*.
+
+        The pairs are taken in chunks of similar *key* (the padded size they need; *size*
+        is the floats one pair costs), so that a piece with many vertices or rows does not
+        pad every other pair to its size.
+        """
+        order = np.argsort(key, kind="stable")
+        I, J, size = I[order], J[order], size[order]
+        mask = np.zeros(len(I), dtype=bool)
+        start = 0
+        while start < len(I):
+            step = max(1, CHUNK_FLOATS // max(1, int(size[min(start + 255, len(I) - 1)])))
+            stop = min(start + min(step, 256), len(I))
+            mask[start:stop] = test(I[start:stop], J[start:stop])
+            start = stop
+        if not keep:
+            mask = ~mask
+        return I[mask], J[mask]
+
+    def _share_facet_pairs(self, I: np.ndarray, J: np.ndarray) -> np.ndarray:
+        """:meth:`share_facet` for the pairs ``(I[p], J[p])`` (padded rows never match)."""
+        tol = tolerances.CONTAINS_TOL
+        ri, rj = int(self.rows[I].max()), int(self.rows[J].max())
+        dA = np.abs(self.FA[I, :ri][:, :, None, :] + self.FA[J, :rj][:, None, :, :]).max(axis=3)
+        db = np.abs(self.Fb[I, :ri][:, :, None] + self.Fb[J, :rj][:, None, :])
+        return np.asarray(((dA <= tol) & (db <= tol)).any(axis=(1, 2)), dtype=bool)
+
+    def _not_convex_pairs(self, I: np.ndarray, J: np.ndarray) -> np.ndarray:
+        """:meth:`not_convex` for the pairs ``(I[p], J[p])``.
+
+        The same bound on padded arrays: padded rows (``0 x <= inf``) have slack -inf and
+        never give the largest violation, padded vertices repeat a piece's first vertex.
+        """
+        n = self.dim
+        ri, rj = int(self.rows[I].max()), int(self.rows[J].max())
+        mi, mj = int(self.corners[I].max()), int(self.corners[J].max())
+        VI, AI, bI = self.V[I, :mi], self.A[I, :ri], self.b[I, :ri]
+        VJ, AJ, bJ = self.V[J, :mj], self.A[J, :rj], self.b[J, :rj]
+        own_i = np.swapaxes(self.own[I, :ri, :mi], 1, 2)  # (p, mi, ri): i's vertices in i's rows
+        at_j = np.einsum("pvn,prn->pvr", VJ, AI) - bI[:, None, :]  # (p, mj, ri): j's vertices in i's rows
+        out_i = (own_i[:, :, None, :] + at_j[:, None, :, :]).max(axis=3)  # (p, mi, mj), doubled
+        on_i = np.einsum("prn,pvn->prv", AJ, VI) - bJ[:, :, None]  # (p, rj, mi): i's vertices in j's rows
+        out_j = (on_i[:, :, :, None] + self.own[J, :rj, :mj][:, :, None, :]).max(axis=1)  # (p, mi, mj), doubled
+        outside = np.maximum(np.minimum(out_i, out_j) / 2.0, 0.0)
+        mid = (VI[:, :, None, :] + VJ[:, None, :, :]) / 2.0  # (p, mi, mj, n)
+        rho_i = np.maximum(self.radius[I], 0.0)[:, None, None]
+        rho_j = np.maximum(self.radius[J], 0.0)[:, None, None]
+        to_i = np.linalg.norm(mid - self.center[I][:, None, None, :], axis=3)
+        to_j = np.linalg.norm(mid - self.center[J][:, None, None, :], axis=3)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            witness = np.maximum(outside * rho_i / (rho_i + to_i), outside * rho_j / (rho_j + to_j)).max(axis=(1, 2))
+        needed = n**1.5 * self.rows[I] * self.rows[J] * tolerances.INTERIOR_TOL
+        return np.asarray(witness - tolerances.CONTAINS_TOL > needed, dtype=bool)
+
+
 def clearly_not_convex(P: Polytope, Q: Polytope) -> bool:
     """Whether ``P u Q`` is certainly not convex, even up to slivers: a test in floats.
 

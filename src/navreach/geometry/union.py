@@ -370,15 +370,24 @@ def merge_pieces(pieces: list[Polytope], disjoint: bool = True) -> list[Polytope
             Q = slots[j]
             if any(not exact or P.contains(Q) for P in (slots[i] for i in table.containers(j, alive))):
                 slots[j], alive[j] = None, False
+    # A piece's first look is at the pieces after it, none of which has changed yet (a
+    # merge goes to the earlier place, and every place before the piece has been taken):
+    # interior-disjoint pieces take those candidates from the first table, found for all
+    # pairs at once (the shared facet leaves few).  Overlapping pieces merge often, and
+    # most of their pairs would be tested for pieces that are gone by their turn.
+    first = table.pair_candidates(disjoint) if disjoint else None
     for start in np.flatnonzero(alive).tolist():
         if not alive[start]:
             continue  # merged into an earlier piece meanwhile
         i, grown = start, False
         while True:
-            J = table.meeting(i, alive if grown else alive & ~taken)
-            if disjoint:
-                J = J[table.share_facet(i, J)]
-            J = J[~table.not_convex(i, J)]
+            if first is not None and not grown:
+                J = first[i][alive[first[i]]]
+            else:
+                J = table.meeting(i, alive if grown else alive & ~taken)
+                if disjoint:
+                    J = J[table.share_facet(i, J)]
+                J = J[~table.not_convex(i, J)]
             # The pieces after this one first, then those before, each in their order.
             P, merged = slots[i], None
             assert P is not None
