@@ -40,6 +40,7 @@ from navreach.geometry import (
     union,
 )
 from navreach.geometry.candidates import PieceTable, clearly_not_convex
+from navreach.geometry.polytope import reduce_all
 from navreach.tolerances import INTERIOR_TOL
 
 MODES = [FLOAT, EXACT]
@@ -833,6 +834,23 @@ def test_pair_candidates_are_the_per_piece_tests_for_every_pair(arith) -> None:
             J = J[~table.not_convex(i, J)]
             assert first[i].tolist() == J.tolist()
     assert sum(len(J) for J in table.pair_candidates(True)) >= 12  # the grid's neighbours
+
+
+def test_reduce_all_is_reduced_piece_by_piece() -> None:
+    """The polygons reduced together get exactly the rows, vertices and boxes that
+    reduced() gives each: fragments of region difference carry every row they were cut
+    from (redundant rows, rows repeated, rows through a vertex only), mixed with pieces
+    that are already minimal, a triangle and a 3-D box (reduced one by one)."""
+    rng = np.random.default_rng(3)
+    big = Polytope.from_vertices(np.column_stack([np.cos(np.linspace(0, 6, 9)), np.sin(np.linspace(0, 6, 9))]), FLOAT)
+    cutter = Polytope.from_vertices(rng.normal(scale=0.1, size=(7, 2)), FLOAT)  # inside: a hole
+    fragments = subtract([big.reduced().clip(big.A[:3], big.b[:3])], [cutter])
+    assert len(fragments) >= 3
+    pieces = [*fragments, big.reduced(), Polytope.from_vertices([[0, 0], [1, 0], [0, 1]], FLOAT), cube([0, 0, 0], [1, 1, 1], FLOAT)]
+    together = reduce_all(pieces)
+    for p, q in zip(together, (p.reduced() for p in pieces)):
+        assert p.A.tolist() == q.A.tolist() and p.b.tolist() == q.b.tolist()
+        assert np.array_equal(p.vertices, q.vertices) and p.reduced() is p
 
 
 # -- cdd's numerical failures --------------------------------------------------------------

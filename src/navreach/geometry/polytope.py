@@ -14,7 +14,7 @@ from .arithmetic import FLOAT, Arithmetic, slack_sign
 from .enumeration import chebyshev_ball, h_to_v, v_to_h
 from .planar import clip_polygon, counter_clockwise, split_polygon, unit_rows
 
-__all__ = ["Polytope", "boxes_overlap", "BOX_SLACK"]
+__all__ = ["Polytope", "boxes_overlap", "reduce_all", "BOX_SLACK"]
 
 #: Relative slack of the bounding-box pre-screens.  A box test only ever skips work when the
 #: boxes are apart by more than this, so it never changes a result, in either mode.
@@ -338,6 +338,69 @@ def exact_slack_signs(
             exact_rows[j] = V[j] if exact_point is None else exact_point(V[j])
         signs[i, j] = slack_sign(b[i], A[i], exact_rows[j])
     return signs
+
+
+def reduce_all(pieces: Sequence[Polytope]) -> list[Polytope]:
+    """``[p.reduced() for p in pieces]``, with the float polygons among them done together.
+
+    Merging reduces every piece it is given, and region difference hands it many small
+    polygons that carry every row of the piece they were cut from.  Their facets are found
+    here for all at once, by the rule of :meth:`Polytope.reduced` (each edge's facet is
+    the first row tight at both its ends) on padded arrays, and their rows scaled as the
+    constructor scales them; other pieces, and any polygon the rule does not settle (an
+    edge on no row: :meth:`Polytope.reduced` raises), are reduced one by one.
+    """
+    out = list(pieces)
+    batch = [i for i, p in enumerate(pieces) if not p._minimal and p.dim == 2 and not p.arith.exact and len(p.vertices) >= 3]
+    if len(batch) < 2:
+        return [p.reduced() for p in pieces]
+    polys = [pieces[i] for i in batch]
+    count, M, R = len(polys), max(len(p.vertices) for p in polys), max(len(p.b) for p in polys)
+    corners = np.array([len(p.vertices) for p in polys])
+    V = np.zeros((count, M, 2))
+    A = np.zeros((count, R, 2))
+    b = np.full((count, R), np.inf)  # padded rows are tight nowhere
+    for k, p in enumerate(polys):
+        V[k, : len(p.vertices)] = p.vertices
+        V[k, len(p.vertices) :] = p.vertices[0]
+        A[k, : len(p.b)], b[k, : len(p.b)] = p.A, p.b
+    tol = tolerances.CONTAINS_TOL
+    S = b[:, :, None] - A @ np.swapaxes(V, 1, 2)  # (count, R, M)
+    tight = (S <= tol) & (S >= -tol)
+    tight &= ((A[:, :, 0] != 0) | (A[:, :, 1] != 0))[:, :, None]
+    edge = np.arange(M)[None, :]
+    nxt = np.where(edge + 1 < corners[:, None], edge + 1, 0)  # (count, M): each edge's end
+    on_edge = tight & np.take_along_axis(tight, nxt[:, None, :], axis=2)
+    ends = np.take_along_axis(V, nxt[:, :, None], axis=1)
+    proper = (np.hypot(ends[:, :, 0] - V[:, :, 0], ends[:, :, 1] - V[:, :, 1]) > tol) & (edge < corners[:, None])
+    has = on_edge.any(axis=1)
+    first = np.argmax(on_edge, axis=1)  # (count, M)
+    settled = np.all(has | ~proper, axis=1)
+    keeps: list[list[int]] = []
+    for k in range(count):
+        if not settled[k]:
+            keeps.append([])
+            continue
+        keeps.append(list(dict.fromkeys(first[k, proper[k]].tolist())))  # once each, in edge order
+    # The constructor's scaling to unit rows, for every kept row at once.
+    rows = np.concatenate([polys[k].A[keep] for k, keep in enumerate(keeps) if settled[k]] or [np.zeros((0, 2))])
+    rhs = np.concatenate([polys[k].b[keep] for k, keep in enumerate(keeps) if settled[k]] or [np.zeros(0)])
+    norms = np.linalg.norm(rows, axis=1)
+    norms[norms == 0] = 1.0
+    rows, rhs = rows / norms[:, None], rhs / norms
+    at = 0
+    for k, i in enumerate(batch):
+        p = polys[k]
+        if not settled[k]:
+            out[i] = p.reduced()
+            continue
+        r = len(keeps[k])
+        q = Polytope.from_arrays(rows[at : at + r], rhs[at : at + r], p.arith, vertices=p.vertices, minimal=True)
+        q._box = p._box
+        out[i] = q
+        at += r
+    done = set(batch)
+    return [q if i in done else q.reduced() for i, q in enumerate(out)]
 
 
 def boxes_overlap(p: Polytope, q: Polytope) -> bool:

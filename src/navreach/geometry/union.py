@@ -16,7 +16,7 @@ from ..errors import GeometryError
 from .arithmetic import FLOAT, Arithmetic
 from .candidates import PieceTable, clearly_not_convex
 from .planar import convex_hull, polygon_area
-from .polytope import Polytope, boxes_overlap, exact_slack_signs
+from .polytope import Polytope, boxes_overlap, exact_slack_signs, reduce_all
 
 __all__ = [
     "Union",
@@ -355,7 +355,7 @@ def merge_pieces(pieces: list[Polytope], disjoint: bool = True) -> list[Polytope
     first time only meets those not taken yet, which have not met it.  So the cost
     follows the pairs of neighbours, not all pairs again after every merge.
     """
-    pieces = [p.reduced() for p in pieces]
+    pieces = reduce_all(pieces)
     count = len(pieces)
     if count < 2:
         return pieces
