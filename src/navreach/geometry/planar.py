@@ -264,21 +264,25 @@ def _split_arrays(V: np.ndarray, a0: float, a1: float, beta: Any, tol: float) ->
         return V, V[~(s > 0)]
     if le.all():
         return V[~(s < 0)], V
-    m = len(V)
-    nxt = np.arange(1, m + 1)
-    nxt[-1] = 0
+    s_next = np.concatenate((s[1:], s[:1]))
     # Slacks are snapped away from zero by CLIP_TOL, so their product has no underflow:
     # a negative product is a strict change of sign, as the loop tests it.
-    cross = np.flatnonzero(s * s[nxt] < 0)
-    p, q, sp = V[cross], V[nxt[cross]], s[cross]
-    t = sp / (sp - s[nxt[cross]])
-    new = np.column_stack([p[:, 0] + t * (q[:, 0] - p[:, 0]), p[:, 1] + t * (q[:, 1] - p[:, 1])])
-    sides = []
-    for keep in (ge, le):
-        kept = np.flatnonzero(keep)
-        order = np.argsort(np.concatenate([2 * kept, 2 * cross + 1]), kind="stable")
-        sides.append(np.concatenate([V[kept], new])[order])
-    return sides[0], sides[1]
+    cross = np.flatnonzero(s * s_next < 0)
+    p, q = V[cross], V[(cross + 1) % len(V)]
+    t = (s[cross] / (s[cross] - s_next[cross]))[:, None]
+    new = p + t * (q - p)
+    return _with_inserted(V, ge, cross, new), _with_inserted(V, le, cross, new)
+
+
+def _with_inserted(V: np.ndarray, keep: np.ndarray, cross: np.ndarray, new: np.ndarray) -> np.ndarray:
+    """The vertices ``V[keep]`` with ``new[j]`` placed after vertex ``cross[j]``, in order."""
+    at = np.cumsum(keep)[cross] + np.arange(len(cross))
+    out = np.empty((int(keep.sum()) + len(cross), 2))
+    placed = np.zeros(len(out), dtype=bool)
+    placed[at] = True
+    out[placed] = new
+    out[~placed] = V[keep]
+    return out
 
 
 def polygon_meets(V: np.ndarray, A: np.ndarray, b: np.ndarray) -> bool:
