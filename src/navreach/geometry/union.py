@@ -16,7 +16,7 @@ from ..errors import GeometryError
 from .arithmetic import FLOAT, Arithmetic
 from .candidates import PieceTable, clearly_not_convex
 from .planar import convex_hull, polygon_area
-from .polytope import BOX_SLACK, Polytope, boxes_overlap, exact_slack_signs
+from .polytope import BOX_SLACK, Polytope, boxes_overlap, exact_slack_signs, reduce_all
 
 __all__ = [
     "Union",
@@ -174,6 +174,8 @@ def _subtract_near(P: Polytope, others: list[Polytope]) -> list[Polytope]:
     tol = arith.contains_tol
     if arith.exact:
         A_float, b_float = A_all.astype(np.float64), b_all.astype(np.float64)
+    else:
+        A_T = np.ascontiguousarray(A_all.T)
     result: list[Polytope] = []
     todo = [(P, 0)]
     while todo:
@@ -181,12 +183,14 @@ def _subtract_near(P: Polytope, others: list[Polytope]) -> list[Polytope]:
         V = P.vertices
         if len(V) == 0:
             continue
+        # The slacks by vertex (rows of S) and row of the others (columns): reducing over
+        # the few vertices of P along axis 0 is many times faster than along a short axis 1.
         if arith.exact:
-            S = exact_slack_signs(A_all, b_all, V, A_float, b_float)
+            S = np.ascontiguousarray(exact_slack_signs(A_all, b_all, V, A_float, b_float).T)
         else:
-            S = b_all[:, None] - A_all @ V.T
-        row_in = np.asarray(np.all(S >= -tol, axis=1), dtype=bool)  # P within the row
-        row_out = np.asarray(np.all(S <= tol, axis=1), dtype=bool)  # P outside the row
+            S = b_all[None, :] - V @ A_T
+        row_in = np.asarray(np.all(S >= -tol, axis=0), dtype=bool)  # P within the row
+        row_out = np.asarray(np.all(S <= tol, axis=0), dtype=bool)  # P outside the row
         contained = np.logical_and.reduceat(row_in, starts)
         apart = np.logical_or.reduceat(row_out, starts)
         if contained[first:].any():
@@ -349,11 +353,10 @@ def _cut(E: Polytope, P: Polytope, rows: Sequence[int]) -> tuple[list[Polytope],
     pieces: list[Polytope] = []
     rest = E
     for i in rows:
-        a, beta = P.A[i : i + 1], P.b[i : i + 1]
-        piece = keep_piece(rest.clip(-a, -beta))
+        rest, beyond = rest.split(P.A[i : i + 1], P.b[i : i + 1])
+        piece = keep_piece(beyond)
         if piece is not None:
             pieces.append(piece)
-        rest = rest.clip(a, beta)
     return pieces, rest
 
 
@@ -391,7 +394,7 @@ def merge_pieces(pieces: list[Polytope], disjoint: bool = True) -> list[Polytope
     first time only meets those not taken yet, which have not met it.  So the cost
     follows the pairs of neighbours, not all pairs again after every merge.
     """
-    pieces = [p.reduced() for p in pieces]
+    pieces = reduce_all(pieces)
     count = len(pieces)
     if count < 2:
         return pieces
@@ -406,15 +409,24 @@ def merge_pieces(pieces: list[Polytope], disjoint: bool = True) -> list[Polytope
             Q = slots[j]
             if any(not exact or P.contains(Q) for P in (slots[i] for i in table.containers(j, alive))):
                 slots[j], alive[j] = None, False
+    # A piece's first look is at the pieces after it, none of which has changed yet (a
+    # merge goes to the earlier place, and every place before the piece has been taken):
+    # interior-disjoint pieces take those candidates from the first table, found for all
+    # pairs at once (the shared facet leaves few).  Overlapping pieces merge often, and
+    # most of their pairs would be tested for pieces that are gone by their turn.
+    first = table.pair_candidates(disjoint) if disjoint else None
     for start in np.flatnonzero(alive).tolist():
         if not alive[start]:
             continue  # merged into an earlier piece meanwhile
         i, grown = start, False
         while True:
-            J = table.meeting(i, alive if grown else alive & ~taken)
-            if disjoint:
-                J = J[table.share_facet(i, J)]
-            J = J[~table.not_convex(i, J)]
+            if first is not None and not grown:
+                J = first[i][alive[first[i]]]
+            else:
+                J = table.meeting(i, alive if grown else alive & ~taken)
+                if disjoint:
+                    J = J[table.share_facet(i, J)]
+                J = J[~table.not_convex(i, J)]
             # The pieces after this one first, then those before, each in their order.
             P, merged = slots[i], None
             assert P is not None
