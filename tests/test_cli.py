@@ -1350,10 +1350,9 @@ def test_validate_height_modes(heights_files: tuple[Path, Path]) -> None:
     [
         ["plot", "{h5}", "-o", "{out}/c.png"],
         ["plot", "{tiny}", "--compare", "{h5}", "-o", "{out}/c.png"],
-        ["export-firmware", "{h5}", "-o", "{out}/fw"],
         ["export", "{h5}", "-o", "{out}/sets.json"],
     ],
-    ids=["plot", "plot-compare", "export-firmware", "export"],
+    ids=["plot", "plot-compare", "export"],
 )
 def test_commands_not_yet_for_heights_refuse_them(tmp_path: Path, heights_files: tuple[Path, Path], tiny_h5: Path, command: list[str]) -> None:
     _, target = heights_files

@@ -20,6 +20,8 @@ MODULES = [
     "navreach.summary",
     "navreach.firmware.ctext",
     "navreach.firmware.emulation",
+    "navreach.firmware.heights",
+    "navreach.firmware.render",
     "navreach.firmware.template",
     "navreach.geometry.planar",
     "navreach.terrain",

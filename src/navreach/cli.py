@@ -1138,7 +1138,8 @@ def export_firmware(
     precision: Precision = typer.Option(Precision.FLOAT, "--precision", help="Arithmetic of the generated C: float or double."),
 ) -> None:
     """Write the sets and the robust controller as a self-contained C99 module (for an
-    obstacle course: one controller per stage behind <prefix>_course_control)."""
+    obstacle course: one controller per stage behind <prefix>_course_control; for apex-height
+    modes: one per apex height behind <prefix>_height_control)."""
     from .firmware import export_firmware as _export
 
     _refuse_stdout(output, "the firmware is several files (<prefix>.h, <prefix>.c, <prefix>_report.json) in a folder")
@@ -1147,7 +1148,9 @@ def export_firmware(
         targets = [output / f"{prefix}{end}" for end in (".h", ".c", "_report.json")]
         refuse_inputs_as_outputs(targets, [result_file])
         check_output_folder(targets[0])
-        result = _read_no_heights(result_file, "export-firmware")  # a course exports navreach_course_control
+        from .store import read_result
+
+        result = read_result(result_file)  # a course exports navreach_course_control, apex heights navreach_height_control
         done = _export(result, output, prefix=prefix, precision=precision.value)
         out.print(f"{done.summary()} -> {output}", markup=False)
 

@@ -3,8 +3,9 @@
 See ``docs/firmware.md`` for the generated interface, the rounding margins and the cycle
 model of the report.  The stages, one module each: ``tables`` (the numbers the C stores),
 ``cost`` (the cycle model and the report), ``render`` (the C text, from the templates that
-``template`` loads out of ``templates/``), ``course`` (an obstacle course, stage by
-stage), ``emit`` (the files), and ``emulation`` (a
+``template`` loads out of ``templates/``), ``modes`` (one controller per discrete mode),
+``course`` (an obstacle course, stage by stage), ``heights`` (apex-height modes, height by
+height), ``emit`` (the files), and ``emulation`` (a
 bare-metal harness for QEMU, used by the tests).
 """
 

@@ -17,7 +17,8 @@ over T is ``R^(s)_k`` (a state of ``R^(s)_k`` reaches its target, so some piece 
 so the first set the firmware finds gives the fewest strides k, and every target being one
 convex piece, the controller's choice is the concave search of a one-obstacle export: the
 control whose next state lies deepest in T, sound in float by the same margins.  Small
-tables map the view's set number back to k and to the stage of the next apex state.
+tables map the view's set number back to k and to the stage of the next apex state.  The
+machinery is that of every mode export (:mod:`navreach.firmware.modes`).
 
 The choice is not that of a one-obstacle export's union rule (the margin to the boundary
 of the union ``R^(s)_{k-1}``): a target of several pieces would take the union search,
@@ -27,17 +28,11 @@ next state in the right stage's set.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
-from .._version import __version__
 from ..errors import FirmwareError
-from ..geometry import Union, intersect_unions, merge_pieces, preimage_union, subtract
-from ..problem import NavigationProblem
-from ..reach import ReachSets
-from ..result import CourseResult, ReachResult
-from .cost import CLOCK_HZ, CYCLES_PER_STAGE_CALL, INDEX_BYTES, MICROSECONDS_PER_SECOND
+from ..geometry import Union, intersect_unions, subtract
+from ..result import CourseResult
 from .ctext import MAX_COURSE_PREFIX, check_prefix, comment_text
-from .render import render
+from .modes import ModeView, combine_reports, common_subs, mode_view, render_modes, split_by_target
 from .template import C_NAMES, COURSE_HEADER, COURSE_SOURCE
 
 __all__ = ["StageView", "stage_views", "render_course", "MAX_STAGE_SETS"]
@@ -46,44 +41,22 @@ __all__ = ["StageView", "stage_views", "render_course", "MAX_STAGE_SETS"]
 #: is stored in 8 bits (:mod:`navreach.firmware.render`).
 MAX_STAGE_SETS = 253
 
-
-@dataclass(frozen=True)
-class StageView:
-    """One stage of a course as the firmware exports it (see the module docstring).
-
-    Attributes
-    ----------
-    stage
-        s.
-    view
-        The stage as a one-obstacle result: ``R[j]`` for j >= 1 is the j-th set the
-        firmware tests, ``targets[j-1]`` its one convex target.
-    steps
-        ``steps[j-1]``: the k of set j, the fewest strides to the end of the course.
-    next_stage
-        ``next_stage[j-1]``: the stage of the next apex state from set j (s + 1 for the
-        leap states, else s).
-    """
-
-    stage: int
-    view: ReachResult
-    steps: list[int]
-    next_stage: list[int]
+#: One stage of a course as the firmware exports it: a :class:`~navreach.firmware.modes.ModeView`
+#: whose mode is the stage s and whose next mode is s + 1 for the leap states, else s.
+StageView = ModeView
 
 
-def stage_views(result: CourseResult) -> list[StageView]:
+def stage_views(result: CourseResult) -> list[ModeView]:
     """The stage views of every stage of *result* (see the module docstring)."""
     pb = result.problem
-    arith, n = pb.arith, pb.system.n
+    n = pb.system.n
     if n != 2 or pb.system.m != 1:
         raise FirmwareError(f"export-firmware supports planar states and one control; {result.scenario.name} has n={n}, m={pb.system.m}")
-    empty = Union([], arith, n)
     count = len(result.stages)
     out = []
     for s, stage in enumerate(result.stages):
         leap = list(stage.leap.pieces)
-        R: list[Union] = [stage.R[0]]
-        targets: list[Union] = []
+        sets: list[tuple[Union, Union]] = []
         steps: list[int] = []
         nexts: list[int] = []
         for k in range(1, len(stage.R)):
@@ -95,27 +68,13 @@ def stage_views(result: CourseResult) -> list[StageView]:
             for part, leaps in parts:
                 if not part:
                     continue
-                for T in result.target(s, k, leaps).pieces:
-                    reach = merge_pieces(intersect_unions(part, preimage_union([T], pb.system, pb.controls, pb.domain)))
-                    if not reach:
-                        continue
-                    R.append(Union(reach, arith, n))
-                    targets.append(Union([T], arith, n))
+                for states, T in split_by_target(part, result.target(s, k, leaps), pb.system, pb.controls, pb.domain):
+                    sets.append((states, T))
                     steps.append(k)
                     nexts.append(s + 1 if leaps else s)
-        problem = NavigationProblem(pb.system, pb.controls, pb.domain, stage.R[0], stage.avoid)
-        # E holds the targets: set j aims at E[j - 1] (one convex piece), not at R[j - 1].
-        sets = ReachSets(R, R, result.sets.fixed_point, None, [], targets + [empty])
-        view = ReachResult(result.scenario, result.arithmetic, problem, sets, result.max_steps, 0.0, result.navreach_version)
-        out.append(StageView(s, view, steps, nexts))
+        view = mode_view(result, pb.system, stage.R[0], stage.avoid, sets)
+        out.append(ModeView(s, view, steps, nexts))
     return out
-
-
-def _vector(name: str, values: list[int]) -> str:
-    """A static const table of small unsigned integers, 16 a line (one zero when empty)."""
-    items = [f"{v}u" for v in values] or ["0u"]
-    lines = [", ".join(items[i:i + 16]) for i in range(0, len(items), 16)]
-    return f"static const unsigned short {name}[{len(items)}] = {{\n    " + ",\n    ".join(lines) + "\n};\n"
 
 
 def render_course(result: CourseResult, prefix: str = "navreach", precision: str = "float") -> tuple[str, str, dict]:
@@ -141,66 +100,17 @@ def render_course(result: CourseResult, prefix: str = "navreach", precision: str
     check_prefix(prefix, C_NAMES)
     if len(prefix) > MAX_COURSE_PREFIX:
         raise FirmwareError(f"prefix of a course export must be at most {MAX_COURSE_PREFIX} characters (<prefix>_course_control stays within C99's 31); got {len(prefix)}")
-    P, p = prefix.upper(), prefix
-    sources, cases, reports = [], [], []
-    for sv in stage_views(result):
+    views = stage_views(result)
+    for sv in views:
         if len(sv.steps) > MAX_STAGE_SETS:
-            name = result.stages[sv.stage].name or f"obstacle {sv.stage + 1}"
+            name = result.stages[sv.mode].name or f"obstacle {sv.mode + 1}"
             raise FirmwareError(
-                f"stage {sv.stage} of {result.scenario.name!r} ({name} next) has {len(sv.steps)} sets to test (its R^(s)_k split by the "
+                f"stage {sv.mode} of {result.scenario.name!r} ({name} next) has {len(sv.steps)} sets to test (its R^(s)_k split by the "
                 f"piece of their target), more than the {MAX_STAGE_SETS} a stage's controller holds: use a smaller K"
             )
-        sub = f"{p}_s{sv.stage}"
-        _, source, report = render(sv.view, sub, precision, embedded=True)
-        report["table_bytes"] += 2 * INDEX_BYTES * len(sv.steps)  # the two maps below
-        report["stage_sets"] = len(sv.steps)
-        reports.append(report)
-        sources.append(source + "\n" + _vector(f"{sub}_k", sv.steps) + _vector(f"{sub}_next", sv.next_stage))
-        S = sub.upper()
-        cases.append(
-            f"    case {sv.stage}:\n"
-            f"        status = (int){sub}_control(q, u, &v);\n"
-            f"        if (status == (int){S}_REACHABLE) {{\n"
-            f"            *next_stage = (int){sub}_next[v - 1];\n"
-            f"            v = (int){sub}_k[v - 1];\n"
-            f"        }}\n"
-            f"        break;"
-        )
-    first = reports[0]
-    cycles = max(r["worst_cycles"] for r in reports) + CYCLES_PER_STAGE_CALL
-    worst = max(reports, key=lambda r: r["worst_cycles"])
-    sc = result.scenario
-    table_bytes = sum(r["table_bytes"] for r in reports)
-    report = {
-        "scenario": sc.name, "prefix": prefix, "precision": precision, "K": result.sets.K, "stages": len(reports),
-        "table_bytes": table_bytes, "worst_rows": worst["worst_rows"], "worst_multiply_adds": worst["worst_multiply_adds"],
-        "worst_cycles": cycles, "worst_microseconds": cycles / CLOCK_HZ * MICROSECONDS_PER_SECOND,
-        "class_margin": max(r["class_margin"] for r in reports), "control_margin": max(r["control_margin"] for r in reports),
-        "stack_bytes": max(r["stack_bytes"] for r in reports), "robust": result.robust,
-        "per_stage": [
-            {key: r[key] for key in ("table_bytes", "worst_rows", "worst_multiply_adds", "worst_cycles", "worst_microseconds", "stack_bytes", "stage_sets", "class_margin", "control_margin")}
-            for r in reports
-        ],
-        "cycle_model": first["cycle_model"] | {"per_stage_call": CYCLES_PER_STAGE_CALL},
-    }
-    units = ", ".join(f"{name} [{unit}]" for name, unit in zip(sc.state_names, sc.units))
-    dom = ", ".join(f"{float(a):g} <= {name} <= {float(b):g}" for name, a, b in zip(sc.state_names, *result.problem.domain.box))
-    names = ", ".join(f"{s} before {stage.name or f'obstacle {s + 1}'}" for s, stage in enumerate(result.stages))
-    subs = {
-        "P": P, "p": p, "real": "float" if precision == "float" else "double", "version": comment_text(__version__),
-        "scenario": comment_text(sc.name), "sha": comment_text(sc.sha256), "K": result.sets.K, "stages": len(reports),
-        "precision": precision, "units": comment_text(units), "dom": comment_text(dom), "stage_names": comment_text(names),
-        "ulo": _stage_macro(sources[0], f"{p}_s0", "U_MIN"), "uhi": _stage_macro(sources[0], f"{p}_s0", "U_MAX"),
-        "cm": f"{report['class_margin']:.8e}", "um": f"{report['control_margin']:.8e}",
-        "bytes": table_bytes, "rows": report["worst_rows"], "macs": report["worst_multiply_adds"],
-        "us": f"{report['worst_microseconds']:.1f}", "stage_sources": "\n".join(sources), "cases": "\n".join(cases),
-    }
+    sources, cases, reports = render_modes(views, prefix, "s", precision, "next_stage")
+    report = combine_reports(result, reports, prefix, precision, "stages", "per_stage")
+    subs = common_subs(result, report, sources, cases, prefix, "s", precision)
+    subs["stages"] = len(reports)
+    subs["stage_names"] = comment_text(", ".join(f"{s} before {stage.name or f'obstacle {s + 1}'}" for s, stage in enumerate(result.stages)))
     return COURSE_HEADER.substitute(subs), COURSE_SOURCE.substitute(subs), report
-
-
-def _stage_macro(source: str, sub: str, name: str) -> str:
-    """The value of ``<SUB>_<name>`` as stage *sub*'s embedded header defines it: the
-    course's U limits are the very literals of its stages (every stage has the same U)."""
-    key = f"#define {sub.upper()}_{name} ("
-    line = next(line for line in source.splitlines() if line.startswith(key))
-    return line[len(key):-1]

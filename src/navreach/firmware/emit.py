@@ -21,8 +21,9 @@ from pathlib import Path
 
 from ..errors import FirmwareError
 from ..files import atomic_output
-from ..result import CourseResult, ReachResult
+from ..result import CourseResult, HeightResult, ReachResult
 from .course import render_course
+from .heights import render_heights
 from .render import render
 
 __all__ = ["FirmwareError", "FirmwareExport", "export_firmware"]
@@ -38,18 +39,20 @@ class FirmwareExport:
     def summary(self) -> str:
         """One line: the table size, the worst case per call and its estimated time."""
         r = self.report
-        stages = f" ({r['stages']} stages)" if "stages" in r else ""
+        stages = f" ({r['stages']} stages)" if "stages" in r else (f" ({r['heights']} apex heights)" if "heights" in r else "")
         return (
             f"{r['scenario']}{stages}: {r['table_bytes']} bytes of tables, worst case {r['worst_rows']} rows and "
             f"{r['worst_multiply_adds']} multiply-adds, about {r['worst_microseconds']:.1f} us at 72 MHz"
         )
 
 
-def export_firmware(result: ReachResult | CourseResult, directory: str | os.PathLike[str], prefix: str = "navreach", precision: str = "float") -> FirmwareExport:
+def export_firmware(result: ReachResult | CourseResult | HeightResult, directory: str | os.PathLike[str], prefix: str = "navreach", precision: str = "float") -> FirmwareExport:
     """Write ``<prefix>.h``, ``<prefix>.c`` and ``<prefix>_report.json`` into *directory*.
 
     An obstacle course gets ``<prefix>_course_control(stage, q, u, steps, next_stage)``
-    (:mod:`navreach.firmware.course`) instead of ``<prefix>_control(q, u, steps)``.
+    (:mod:`navreach.firmware.course`) instead of ``<prefix>_control(q, u, steps)``, and
+    apex-height modes ``<prefix>_height_control(h, q, u, steps, next_h)``
+    (:mod:`navreach.firmware.heights`).
 
     Raises
     ------
@@ -58,6 +61,8 @@ def export_firmware(result: ReachResult | CourseResult, directory: str | os.Path
     """
     if isinstance(result, CourseResult):
         header, source, report = render_course(result, prefix, precision)
+    elif isinstance(result, HeightResult):
+        header, source, report = render_heights(result, prefix, precision)
     else:
         header, source, report = render(result, prefix, precision)
     out = Path(directory)

@@ -12,18 +12,20 @@ index formatter; scenario text (names, units) only inside comments, through
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
 from .._version import __version__
 from ..errors import FirmwareError
+from ..geometry import AffineSystem
 from ..result import ReachResult
 from .cost import MAX_ITER, build_report
 from .ctext import check_prefix, comment_text
 from .tables import CSUB_LAST, CSUB_NONE, CSUB_TERMS, UNIT, build_tables
 from .template import C_NAMES, CONCAVE_SOURCE, HEADER, SOURCE, UNION_SOURCE
 
-__all__ = ["render"]
+__all__ = ["c_literal", "render"]
 
 #: The ends of a relation interval, computed by a division, are moved inward by
 #: INTERVAL_SHRINK u_r of their magnitude (plus the smallest normal number): then every
@@ -58,6 +60,15 @@ def _lit(x: float, precision: str) -> str:
     return f"{value:.8e}f" if precision == "float" else f"{value:.16e}"
 
 
+def c_literal(x: float, precision: str) -> str:
+    """*x* as a C literal of *precision*, as every table of the export writes its numbers.
+
+    >>> c_literal(0.65, "float")
+    '6.49999976e-01f'
+    """
+    return _lit(x, precision)
+
+
 def _sets_line(result: ReachResult) -> str:
     """What the sets are, for the header: nominal R_k, or robust C_k with W's box."""
     W = result.problem.disturbance
@@ -82,7 +93,7 @@ def _vector(name: str, ctype: str, values: list, fmt) -> str:
     return f"static const {ctype} {name}[{len(items)}] = {{\n    " + ",\n    ".join(lines) + "\n};\n"
 
 
-def render(result: ReachResult, prefix: str = "navreach", precision: str = "float", embedded: bool = False) -> tuple[str, str, dict]:
+def render(result: ReachResult, prefix: str = "navreach", precision: str = "float", embedded: bool = False, maps: Sequence[AffineSystem] | None = None) -> tuple[str, str, dict]:
     """The header text, the source text and the report of an export of *result*.
 
     Parameters
@@ -97,6 +108,10 @@ def render(result: ReachResult, prefix: str = "navreach", precision: str = "floa
         For one stage of a course export (:mod:`navreach.firmware.course`): the header
         text goes into the source instead of its ``#include``, and ``<prefix>_control``
         is ``static``, so that several such sources make one translation unit.
+    maps
+        Per set, the map to its target, for a mode view whose sets aim along different
+        maps (:mod:`navreach.firmware.modes`); see
+        :func:`~navreach.firmware.tables.build_tables`.
 
     Returns
     -------
@@ -111,7 +126,7 @@ def render(result: ReachResult, prefix: str = "navreach", precision: str = "floa
     """
 
     check_prefix(prefix, C_NAMES)
-    t = build_tables(result, precision)
+    t = build_tables(result, precision, maps=maps)
     report = build_report(result, t, prefix)
     P, p = prefix.upper(), prefix
     real = CTYPE[precision]

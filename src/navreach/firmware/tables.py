@@ -33,7 +33,7 @@ cycle model that decides where a cell is split.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -41,7 +41,7 @@ import numpy as np
 
 from ..control import boundary_segments
 from ..errors import FirmwareError
-from ..geometry import FLOAT
+from ..geometry import FLOAT, AffineSystem
 from ..geometry.planar import convex_hull, polygon_meets, segment_distances, unit_rows
 from ..result import ReachResult
 from ..tolerances import ROBUST_TOL, SHARED_FACET_TOL
@@ -298,7 +298,7 @@ class FirmwareTables:
                 yield self.entries[first:first + count]
 
 
-def build_tables(result: ReachResult, precision: str = "float", grid: int = GRID) -> FirmwareTables:
+def build_tables(result: ReachResult, precision: str = "float", grid: int = GRID, maps: Sequence[AffineSystem] | None = None) -> FirmwareTables:
     """The tables of the export of *result* as plain Python numbers.
 
     Rows, pieces and sets as stored, the boundary of every target with several pieces, and
@@ -314,6 +314,10 @@ def build_tables(result: ReachResult, precision: str = "float", grid: int = GRID
         numbers and the margins depend on it.
     grid
         Cells per axis of the index's top level over D's box.
+    maps
+        Per k = 1 .. K, the map whose next state must lie in ``targets[k-1]``, when it is
+        not the result's own (the sets of an apex-height mode aim at other apex heights,
+        :mod:`navreach.firmware.heights`); only for targets of one piece each.
 
     Returns
     -------
@@ -323,7 +327,8 @@ def build_tables(result: ReachResult, precision: str = "float", grid: int = GRID
     Raises
     ------
     FirmwareError
-        For a result that is not planar with one control, or another precision.
+        For a result that is not planar with one control, or another precision, or
+        *maps* with a target of several pieces.
     """
     pb = result.problem
     if pb.system.n != 2 or pb.system.m != 1:
@@ -383,14 +388,17 @@ def build_tables(result: ReachResult, precision: str = "float", grid: int = GRID
     cpieces: list[list[int]] = []
     csets: list[list[int]] = []
     delta: list[float] = []
+    if maps is not None and (len(maps) != K or any(len(result.targets[k].pieces) > 1 for k in range(K))):
+        raise FirmwareError("per-set maps need one map and a target of at most one piece per set")
     for k in range(1, K + 1):
         first = len(cpieces)
         scaled = []
+        Ak, Bk, ck = (A, B, c) if maps is None else (maps[k - 1].A.astype(np.float64), maps[k - 1].B.astype(np.float64)[:, 0], maps[k - 1].c.astype(np.float64))
         for p in result.targets[k - 1].pieces:
             part = []
             for a, b in zip(p.A.astype(np.float64), p.b.astype(np.float64)):
                 w = 1.0 / float(np.linalg.norm(a * metric))
-                part.append((w * (a @ A), w * float(a @ B), w * float(b - a @ c)))
+                part.append((w * (a @ Ak), w * float(a @ Bk), w * float(b - a @ ck)))
             scaled.append(part)
         size = max((abs(h[0]) * Q[0] + abs(h[1]) * Q[1] + abs(g) * umax + abs(r) for part in scaled for h, g, r in part), default=0.0)
         d_k = SAFETY * unit * size * (1 + 4 * unit)  # (1 + 4 u_r): the bound's second-order terms

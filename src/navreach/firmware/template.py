@@ -5,7 +5,9 @@ The C text lives in real files so that a C programmer can read and edit it:
 takes the concave search (``concave.c.in``) and the union search (``union.c.in``) as
 ``${concave}`` and ``${union}``, each only when some target needs it, so that no unused
 function or table is emitted; ``course_header.h.in`` and ``course_source.c.in`` for an
-obstacle course (``${stage_sources}``: each stage's ``source.c.in``, its header inline); and the emulation harness (``emu_main.c.in``,
+obstacle course (``${mode_sources}``: each stage's ``source.c.in``, its header inline),
+``height_header.h.in`` and ``height_source.c.in`` for apex-height modes (the same, one
+controller per apex height); and the emulation harness (``emu_main.c.in``,
 ``emu_startup.c.in``, ``emu_link.ld.in``: a bare-metal program for the Cortex-M4 of QEMU's
 mps2-an386 board that calls the controller on a fixed list of states and prints each answer
 over semihosting; not part of the export).
@@ -32,6 +34,8 @@ __all__ = [
     "EMU_MAIN",
     "EMU_STARTUP",
     "HEADER",
+    "HEIGHT_HEADER",
+    "HEIGHT_SOURCE",
     "SOURCE",
     "UNION_SOURCE",
     "load_template",
@@ -67,6 +71,8 @@ CONCAVE_SOURCE = load_template("concave.c.in")
 UNION_SOURCE = load_template("union.c.in")
 COURSE_HEADER = load_template("course_header.h.in")
 COURSE_SOURCE = load_template("course_source.c.in")
+HEIGHT_HEADER = load_template("height_header.h.in")
+HEIGHT_SOURCE = load_template("height_source.c.in")
 EMU_MAIN = load_template("emu_main.c.in")
 EMU_STARTUP = load_template("emu_startup.c.in")
 EMU_LINKER = load_template("emu_link.ld.in")
@@ -74,6 +80,6 @@ EMU_LINKER = load_template("emu_link.ld.in")
 #: The suffixes of every identifier the templates define or use (``control`` of
 #: ``${p}_control``, ``H`` of ``${P}_H``), for :func:`~navreach.firmware.ctext.check_prefix`.
 C_NAMES = tuple(
-    sorted({name for t in (HEADER, SOURCE, CONCAVE_SOURCE, UNION_SOURCE, COURSE_HEADER, COURSE_SOURCE, EMU_MAIN, EMU_STARTUP, EMU_LINKER)
+    sorted({name for t in (HEADER, SOURCE, CONCAVE_SOURCE, UNION_SOURCE, COURSE_HEADER, COURSE_SOURCE, HEIGHT_HEADER, HEIGHT_SOURCE, EMU_MAIN, EMU_STARTUP, EMU_LINKER)
             for name in re.findall(r"\$\{[pP]\}_([A-Za-z0-9_]+)", t.template)})
 )

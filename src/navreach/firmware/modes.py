@@ -1,0 +1,188 @@
+"""One controller per discrete mode: what the course and the apex-height exports share.
+
+An obstacle course (:mod:`~navreach.firmware.course`, the mode is the stage) and apex-height
+modes (:mod:`~navreach.firmware.heights`, the mode is the apex height) both put a finite mode
+beside the planar apex state.  Both are exported the same way: each mode as a one-obstacle
+controller (:func:`navreach.firmware.render.render`, embedded under the prefix
+``<prefix>_<tag><mode>``) of a *mode view*: a :class:`~navreach.result.ReachResult` whose
+sets, in the order the firmware tests them, are D, the mode's goal, the set it must avoid as
+its obstacle, and then the mode's reachable sets split so that each aims at one convex target
+piece T (its ``targets`` entry): ``part n Pre_f(T)`` (:func:`split_by_target`).  Two small
+tables per mode map the view's set number to k, the fewest strides, and to the mode of the
+next apex state.  The first set found gives the fewest strides, and its target being one
+convex piece, the control is the concave search of a one-obstacle export (the control whose
+next state lies deepest in T), sound in float by the same margins.
+
+A view's sets may aim along different maps (the map of a stride depends on the next apex
+height): :attr:`ModeView.maps` gives each set's map, with which the tables write its
+target's control rows (:func:`navreach.firmware.tables.build_tables`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from .._version import __version__
+from ..geometry import AffineSystem, Polytope, Union, intersect_unions, merge_pieces, preimage_union
+from ..problem import NavigationProblem
+from ..reach import ReachSets
+from ..result import CourseResult, HeightResult, ReachResult
+from .cost import CLOCK_HZ, CYCLES_PER_STAGE_CALL, INDEX_BYTES, MICROSECONDS_PER_SECOND
+from .ctext import comment_text
+from .render import render
+
+__all__ = ["ModeView", "split_by_target", "mode_view", "render_modes", "combine_reports", "common_subs", "mode_macro"]
+
+#: The report keys kept per mode (``per_stage``, ``per_height``).
+PER_MODE_KEYS = ("table_bytes", "worst_rows", "worst_multiply_adds", "worst_cycles", "worst_microseconds", "stack_bytes", "stage_sets", "class_margin", "control_margin")
+
+
+@dataclass(frozen=True)
+class ModeView:
+    """One mode as the firmware exports it (see the module docstring).
+
+    Attributes
+    ----------
+    mode
+        The mode's index (the stage s, or the apex height's h).
+    view
+        The mode as a one-obstacle result: ``R[j]`` for j >= 1 is the j-th set the
+        firmware tests, ``targets[j-1]`` its one convex target.
+    steps
+        ``steps[j-1]``: the k of set j, the fewest strides to the end of the task.
+    next_mode
+        ``next_mode[j-1]``: the mode of the next apex state from set j.
+    maps
+        ``maps[j-1]``: the map from set j to its target, or None when every set aims
+        along the view's own map.
+    """
+
+    mode: int
+    view: ReachResult
+    steps: list[int]
+    next_mode: list[int]
+    maps: list[AffineSystem] | None = None
+
+
+def split_by_target(part: list[Polytope], target: Union, system: AffineSystem, controls: Polytope, domain: Polytope) -> list[tuple[Union, Union]]:
+    """``(part n Pre_f(T), T)`` for each piece T of *target* that some state of *part* reaches.
+
+    With f = *system*, ``Pre_f(T) = {q in D : f(q, u) in T for some u in U}``.  The first
+    sets cover *part* wherever *part* lies in ``Pre_f(target)``; each aims at one convex T.
+    """
+    arith, n = domain.arith, domain.dim
+    out = []
+    for T in target.pieces:
+        reach = merge_pieces(intersect_unions(part, preimage_union([T], system, controls, domain)))
+        if reach:
+            out.append((Union(reach, arith, n), Union([T], arith, n)))
+    return out
+
+
+def mode_view(result: CourseResult | HeightResult, system: AffineSystem, goal: Union, avoid: Union, sets: list[tuple[Union, Union]]) -> ReachResult:
+    """The one-obstacle result of a mode: ``R = [goal, *states]``, the targets beside them.
+
+    Parameters
+    ----------
+    result
+        The course or apex-height result (for the scenario, U, D and the provenance).
+    system
+        The view's own map (the one of its sets' maps it is built with).
+    goal, avoid
+        The mode's goal and the set it must avoid (its obstacle).
+    sets
+        ``(states, target)`` per set, in the order the firmware tests them.
+    """
+    pb = result.problem
+    empty = Union([], pb.domain.arith, pb.domain.dim)
+    R = [goal] + [states for states, _ in sets]
+    targets = [target for _, target in sets]
+    problem = NavigationProblem(system, pb.controls, pb.domain, goal, avoid)
+    # E holds the targets: set j aims at E[j - 1] (one convex piece), not at R[j - 1].
+    reach = ReachSets(R, R, result.sets.fixed_point, None, [], targets + [empty])
+    return ReachResult(result.scenario, result.arithmetic, problem, reach, result.max_steps, 0.0, result.navreach_version)
+
+
+def _vector(name: str, values: list[int]) -> str:
+    """A static const table of small unsigned integers, 16 a line (one zero when empty)."""
+    items = [f"{v}u" for v in values] or ["0u"]
+    lines = [", ".join(items[i:i + 16]) for i in range(0, len(items), 16)]
+    return f"static const unsigned short {name}[{len(items)}] = {{\n    " + ",\n    ".join(lines) + "\n};\n"
+
+
+def render_modes(views: list[ModeView], prefix: str, tag: str, precision: str, next_name: str) -> tuple[list[str], list[str], list[dict]]:
+    """Each mode's embedded source, its case of the dispatching ``switch`` and its report.
+
+    Mode i is rendered under the prefix ``<prefix>_<tag><i>`` with its tables
+    ``<prefix>_<tag><i>_k`` and ``_next``; its case calls its controller and, for a
+    reachable state, maps the set number ``v`` to k and the next mode to ``*<next_name>``.
+    """
+    sources, cases, reports = [], [], []
+    for mv in views:
+        sub = f"{prefix}_{tag}{mv.mode}"
+        _, source, report = render(mv.view, sub, precision, embedded=True, maps=mv.maps)
+        report["table_bytes"] += 2 * INDEX_BYTES * len(mv.steps)  # the two maps below
+        report["stage_sets"] = len(mv.steps)
+        reports.append(report)
+        sources.append(source + "\n" + _vector(f"{sub}_k", mv.steps) + _vector(f"{sub}_next", mv.next_mode))
+        S = sub.upper()
+        cases.append(
+            f"    case {mv.mode}:\n"
+            f"        status = (int){sub}_control(q, u, &v);\n"
+            f"        if (status == (int){S}_REACHABLE) {{\n"
+            f"            *{next_name} = (int){sub}_next[v - 1];\n"
+            f"            v = (int){sub}_k[v - 1];\n"
+            f"        }}\n"
+            f"        break;"
+        )
+    return sources, cases, reports
+
+
+def combine_reports(result: CourseResult | HeightResult, reports: list[dict], prefix: str, precision: str, count_key: str, per_key: str) -> dict:
+    """The report of a mode export: the totals over its modes and each mode's numbers.
+
+    The tables are the sum over the modes; the worst case is the dearest mode's plus
+    :data:`~navreach.firmware.cost.CYCLES_PER_STAGE_CALL` of the dispatching function; the
+    margins and the stack are the largest.  *count_key* holds the number of modes and
+    *per_key* the list of :data:`PER_MODE_KEYS` of each.
+    """
+    cycles = max(r["worst_cycles"] for r in reports) + CYCLES_PER_STAGE_CALL
+    worst = max(reports, key=lambda r: r["worst_cycles"])
+    return {
+        "scenario": result.scenario.name, "prefix": prefix, "precision": precision, "K": result.sets.K, count_key: len(reports),
+        "table_bytes": sum(r["table_bytes"] for r in reports), "worst_rows": worst["worst_rows"], "worst_multiply_adds": worst["worst_multiply_adds"],
+        "worst_cycles": cycles, "worst_microseconds": cycles / CLOCK_HZ * MICROSECONDS_PER_SECOND,
+        "class_margin": max(r["class_margin"] for r in reports), "control_margin": max(r["control_margin"] for r in reports),
+        "stack_bytes": max(r["stack_bytes"] for r in reports), "robust": result.robust,
+        per_key: [{key: r[key] for key in PER_MODE_KEYS} for r in reports],
+        "cycle_model": reports[0]["cycle_model"] | {"per_stage_call": CYCLES_PER_STAGE_CALL},
+    }
+
+
+def common_subs(result: CourseResult | HeightResult, report: dict, sources: list[str], cases: list[str], prefix: str, tag: str, precision: str) -> dict[str, Any]:
+    """The template substitutions every mode export's header and source take.
+
+    The U limits are the very literals of mode 0's embedded header (every mode has the
+    same U), read back by :func:`mode_macro`.
+    """
+    sc = result.scenario
+    units = ", ".join(f"{name} [{unit}]" for name, unit in zip(sc.state_names, sc.units))
+    dom = ", ".join(f"{float(a):g} <= {name} <= {float(b):g}" for name, a, b in zip(sc.state_names, *result.problem.domain.box))
+    first = f"{prefix}_{tag}0"
+    return {
+        "P": prefix.upper(), "p": prefix, "real": "float" if precision == "float" else "double", "version": comment_text(__version__),
+        "scenario": comment_text(sc.name), "sha": comment_text(sc.sha256), "K": result.sets.K,
+        "precision": precision, "units": comment_text(units), "dom": comment_text(dom),
+        "ulo": mode_macro(sources[0], first, "U_MIN"), "uhi": mode_macro(sources[0], first, "U_MAX"),
+        "cm": f"{report['class_margin']:.8e}", "um": f"{report['control_margin']:.8e}",
+        "bytes": report["table_bytes"], "rows": report["worst_rows"], "macs": report["worst_multiply_adds"],
+        "us": f"{report['worst_microseconds']:.1f}", "mode_sources": "\n".join(sources), "cases": "\n".join(cases),
+    }
+
+
+def mode_macro(source: str, sub: str, name: str) -> str:
+    """The value of ``<SUB>_<name>`` as the embedded header of the mode *sub* defines it."""
+    key = f"#define {sub.upper()}_{name} ("
+    line = next(line for line in source.splitlines() if line.startswith(key))
+    return line[len(key):-1]
