@@ -100,9 +100,6 @@ firmware-check: $(STAMP)
 	mkdir -p $(FIRMWARE)
 	@set -e; for f in scenarios/*.yaml; do \
 		name=$$(basename $$f .yaml); \
-		if $(BIN)/python -c 'import sys, navreach; sys.exit(navreach.load_scenario(sys.argv[1]).heights is None)' $$f; then \
-			echo "$$name: skipped (apex-height modes are not exported yet)"; continue; \
-		fi; \
 		$(BIN)/navreach compute $$f -o $(FIRMWARE)/$$name.h5 >/dev/null; \
 		if ! $(BIN)/navreach export-firmware $(FIRMWARE)/$$name.h5 -o $(FIRMWARE)/$$name; then \
 			echo "$$name: not exported (the line above says why)"; continue; \

@@ -26,7 +26,7 @@ from navreach.control import control_relations
 from navreach.errors import FirmwareError
 from navreach.firmware import export_firmware
 from navreach.firmware.course import MAX_STAGE_SETS
-from navreach.firmware.heights import height_views, next_height_order
+from navreach.firmware.heights import check_height_sets, height_views, next_height_order
 from navreach.heightcontrol import classify_height_states, height_relation, mode_view
 from test_firmware import ARM_CC, CC, QEMU, _compile_library, _run_emulated
 from test_heights import HURDLE_HIGH_YAML, TWO_YAML, height_result, modes_of
@@ -286,14 +286,12 @@ def test_double_precision_height_export_compiles_and_is_sound(tmp_path) -> None:
     assert reached > 300
 
 
-def test_too_many_sets_for_a_mode_are_refused_in_one_line(tmp_path) -> None:
-    views = _views(_high(None))
-    count = max(len(mv.steps) for mv in views)
-    if count <= MAX_STAGE_SETS:
-        pytest.skip(f"every apex height of the full high hurdle fits ({count} sets)")
-    with pytest.raises(FirmwareError, match=r"^apex height 0\.\d+ m of 'hurdle-high' has \d+ sets to test .* use a smaller K$"):
-        export_firmware(_high(None), tmp_path / "fw")
-    assert not (tmp_path / "fw").exists()
+def test_an_apex_height_with_too_many_sets_is_refused_in_one_line() -> None:
+    views = _views(_high())
+    counts = [len(mv.steps) for mv in views]
+    check_height_sets(_high(), views, limit=max(counts))
+    with pytest.raises(FirmwareError, match=rf"^apex height 0.65 m of 'hurdle-high' has {counts[0]} sets to test .* more than the {counts[0] - 1} .* use a smaller K$"):
+        check_height_sets(_high(), views, limit=counts[0] - 1)
 
 
 #: The emulation harness calls <prefix>_control(q, u, steps); for an apex-height export this

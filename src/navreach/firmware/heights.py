@@ -44,7 +44,7 @@ from .modes import ModeView, combine_reports, common_subs, mode_view, render_mod
 from .render import c_literal
 from .template import C_NAMES, HEIGHT_HEADER, HEIGHT_SOURCE
 
-__all__ = ["height_views", "render_heights", "next_height_order"]
+__all__ = ["check_height_sets", "height_views", "next_height_order", "render_heights"]
 
 
 def next_height_order(h: int, transitions: tuple[int, ...]) -> list[int]:
@@ -125,6 +125,23 @@ def _split_step(result: HeightResult, h: int, k: int) -> list[tuple[tuple[int, P
     return [(candidates[i][0], groups[i]) for i in sorted(groups)]
 
 
+def check_height_sets(result: HeightResult, views: list[ModeView], limit: int = MAX_STAGE_SETS) -> None:
+    """Refuse, in one line naming the apex height, a mode with more than *limit* sets.
+
+    Raises
+    ------
+    FirmwareError
+        When an apex height's controller would test more than *limit* sets after D, G_h
+        and O_h (by default the most a mode's controller holds).
+    """
+    for mv in views:
+        if len(mv.steps) > limit:
+            raise FirmwareError(
+                f"apex height {result.heights[mv.mode]:g} m of {result.scenario.name!r} has {len(mv.steps)} sets to test (its R^(h)_k split by "
+                f"next height and target piece), more than the {limit} a mode's controller holds: use a smaller K"
+            )
+
+
 def render_heights(result: HeightResult, prefix: str = "navreach", precision: str = "float") -> tuple[str, str, dict]:
     """The header text, the source text and the report of the export of apex-height modes.
 
@@ -150,12 +167,7 @@ def render_heights(result: HeightResult, prefix: str = "navreach", precision: st
     if len(prefix) > MAX_COURSE_PREFIX:
         raise FirmwareError(f"prefix of an apex-height export must be at most {MAX_COURSE_PREFIX} characters (<prefix>_height_control stays within C99's 31); got {len(prefix)}")
     views = height_views(result)
-    for mv in views:
-        if len(mv.steps) > MAX_STAGE_SETS:
-            raise FirmwareError(
-                f"apex height {result.heights[mv.mode]:g} m of {result.scenario.name!r} has {len(mv.steps)} sets to test (its R^(h)_k split by "
-                f"next height and target piece), more than the {MAX_STAGE_SETS} a mode's controller holds: use a smaller K"
-            )
+    check_height_sets(result, views)
     sources, cases, reports = render_modes(views, prefix, "h", precision, "next_h")
     report = combine_reports(result, reports, prefix, precision, "heights", "per_height")
     report["apex_heights"] = [float(y) for y in result.heights]
