@@ -27,6 +27,7 @@ from navreach.errors import FirmwareError
 from navreach.firmware import export_firmware
 from navreach.firmware.course import MAX_STAGE_SETS
 from navreach.firmware.heights import check_height_sets, height_views, next_height_order
+from navreach.geometry.planar import segment_distances
 from navreach.heightcontrol import classify_height_states, height_relation, mode_view
 from test_firmware import ARM_CC, CC, QEMU, _compile_library, _run_emulated
 from test_heights import HURDLE_HIGH_YAML, TWO_YAML, height_result, modes_of
@@ -95,26 +96,17 @@ def _states(result, h: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     apex height h tests, in float32, with each one's distance to the nearest such edge."""
     view = _views(result)[h].view
     pieces = [result.problem.domain, *view.problem.goal.pieces, *view.problem.obstacle.pieces, *(p for R in view.R[1:] for p in R.pieces)]
+    starts = np.vstack([p.vertices.astype(np.float64) for p in pieces])
+    ends = np.vstack([np.roll(p.vertices.astype(np.float64), -1, axis=0) for p in pieces])
     rng = np.random.default_rng(seed)
     lo, hi = (np.asarray(v, dtype=np.float64) for v in result.problem.domain.box)
     pad = 0.05 * (hi - lo)
-    near = []
-    for _ in range(N_NEAR):
-        V = pieces[rng.integers(len(pieces))].vertices.astype(np.float64)
-        i = rng.integers(len(V))
-        p = V[i] + rng.uniform() * (V[(i + 1) % len(V)] - V[i])
-        near.append(p + rng.normal(size=2) * 10.0 ** rng.uniform(-7, -2))
+    edge = rng.integers(len(starts), size=N_NEAR)
+    on = starts[edge] + rng.uniform(size=(N_NEAR, 1)) * (ends[edge] - starts[edge])
+    near = on + rng.normal(size=(N_NEAR, 2)) * 10.0 ** rng.uniform(-7, -2, size=(N_NEAR, 1))
     X = np.vstack([rng.uniform(lo - pad, hi + pad, size=(N_RANDOM, 2)), near]).astype(np.float32).astype(np.float64)
-    best = np.full(len(X), np.inf)
-    for p in pieces:
-        V = p.vertices.astype(np.float64)
-        E = np.roll(V, -1, axis=0) - V
-        ee = np.maximum(np.einsum("ij,ij->i", E, E), 1e-300)
-        R = X[:, None, :] - V[None]
-        t = np.clip(np.einsum("pij,ij->pi", R, E) / ee, 0, 1)
-        D = R - t[..., None] * E[None]
-        best = np.minimum(best, np.sqrt(np.einsum("pij,pij->pi", D, D)).min(axis=1))
-    return X, best
+    distance = np.concatenate([segment_distances(X[i:i + 500], starts, ends).min(axis=1) for i in range(0, len(X), 500)])
+    return X, distance
 
 
 def _in_relation(relation: list, u: float) -> bool:

@@ -31,9 +31,9 @@ from __future__ import annotations
 from ..errors import FirmwareError
 from ..geometry import Union, intersect_unions, subtract
 from ..result import CourseResult
-from .ctext import MAX_COURSE_PREFIX, check_prefix, comment_text
-from .modes import ModeView, combine_reports, common_subs, mode_view, render_modes, split_by_target
-from .template import C_NAMES, COURSE_HEADER, COURSE_SOURCE
+from .ctext import comment_text
+from .modes import ModeView, check_mode_prefix, mode_view, render_mode_export, split_by_target
+from .template import COURSE_HEADER, COURSE_SOURCE
 
 __all__ = ["StageView", "stage_views", "render_course", "MAX_STAGE_SETS"]
 
@@ -97,9 +97,7 @@ def render_course(result: CourseResult, prefix: str = "navreach", precision: str
         stage with more than :data:`MAX_STAGE_SETS` sets, or tables too large for their
         16-bit indices.
     """
-    check_prefix(prefix, C_NAMES)
-    if len(prefix) > MAX_COURSE_PREFIX:
-        raise FirmwareError(f"prefix of a course export must be at most {MAX_COURSE_PREFIX} characters (<prefix>_course_control stays within C99's 31); got {len(prefix)}")
+    check_mode_prefix(prefix, "a course export", "course_control")
     views = stage_views(result)
     for sv in views:
         if len(sv.steps) > MAX_STAGE_SETS:
@@ -108,9 +106,7 @@ def render_course(result: CourseResult, prefix: str = "navreach", precision: str
                 f"stage {sv.mode} of {result.scenario.name!r} ({name} next) has {len(sv.steps)} sets to test (its R^(s)_k split by the "
                 f"piece of their target), more than the {MAX_STAGE_SETS} a stage's controller holds: use a smaller K"
             )
-    sources, cases, reports = render_modes(views, prefix, "s", precision, "next_stage")
-    report = combine_reports(result, reports, prefix, precision, "stages", "per_stage")
-    subs = common_subs(result, report, sources, cases, prefix, "s", precision)
-    subs["stages"] = len(reports)
+    subs, report = render_mode_export(result, views, prefix, "s", precision, "next_stage", "stages", "per_stage")
+    subs["stages"] = len(views)
     subs["stage_names"] = comment_text(", ".join(f"{s} before {stage.name or f'obstacle {s + 1}'}" for s, stage in enumerate(result.stages)))
     return COURSE_HEADER.substitute(subs), COURSE_SOURCE.substitute(subs), report

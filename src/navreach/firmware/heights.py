@@ -39,10 +39,10 @@ from ..errors import FirmwareError
 from ..geometry import AffineSystem, Polytope, Union, intersect_unions, merge_pieces, preimage, subtract
 from ..result import HeightResult
 from .course import MAX_STAGE_SETS
-from .ctext import MAX_COURSE_PREFIX, check_prefix, comment_text
-from .modes import ModeView, combine_reports, common_subs, mode_view, render_modes
+from .ctext import comment_text
+from .modes import ModeView, check_mode_prefix, mode_view, render_mode_export
 from .render import c_literal
-from .template import C_NAMES, HEIGHT_HEADER, HEIGHT_SOURCE
+from .template import HEIGHT_HEADER, HEIGHT_SOURCE
 
 __all__ = ["check_height_sets", "height_views", "next_height_order", "render_heights"]
 
@@ -163,16 +163,12 @@ def render_heights(result: HeightResult, prefix: str = "navreach", precision: st
         (:data:`~navreach.firmware.course.MAX_STAGE_SETS`), or tables too large for their
         16-bit indices.
     """
-    check_prefix(prefix, C_NAMES)
-    if len(prefix) > MAX_COURSE_PREFIX:
-        raise FirmwareError(f"prefix of an apex-height export must be at most {MAX_COURSE_PREFIX} characters (<prefix>_height_control stays within C99's 31); got {len(prefix)}")
+    check_mode_prefix(prefix, "an apex-height export", "height_control")
     views = height_views(result)
     check_height_sets(result, views)
-    sources, cases, reports = render_modes(views, prefix, "h", precision, "next_h")
-    report = combine_reports(result, reports, prefix, precision, "heights", "per_height")
+    subs, report = render_mode_export(result, views, prefix, "h", precision, "next_h", "heights", "per_height")
     report["apex_heights"] = [float(y) for y in result.heights]
-    subs = common_subs(result, report, sources, cases, prefix, "h", precision)
-    subs["heights"] = len(reports)
+    subs["heights"] = len(views)
     subs["height_list"] = comment_text(", ".join(f"{h}: {y:g} m" for h, y in enumerate(result.heights)))
     subs["transitions"] = comment_text("; ".join(f"{h} -> {', '.join(map(str, t))}" for h, t in enumerate(result.sets.transitions)))
     subs["height_table"] = ", ".join(c_literal(y, precision) for y in result.heights)

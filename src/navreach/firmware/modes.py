@@ -24,15 +24,17 @@ from dataclasses import dataclass
 from typing import Any
 
 from .._version import __version__
+from ..errors import FirmwareError
 from ..geometry import AffineSystem, Polytope, Union, intersect_unions, merge_pieces, preimage_union
 from ..problem import NavigationProblem
 from ..reach import ReachSets
 from ..result import CourseResult, HeightResult, ReachResult
 from .cost import CLOCK_HZ, CYCLES_PER_STAGE_CALL, INDEX_BYTES, MICROSECONDS_PER_SECOND
-from .ctext import comment_text
+from .ctext import MAX_COURSE_PREFIX, check_prefix, comment_text
 from .render import render
+from .template import C_NAMES
 
-__all__ = ["ModeView", "split_by_target", "mode_view", "render_modes", "combine_reports", "common_subs", "mode_macro"]
+__all__ = ["ModeView", "check_mode_prefix", "split_by_target", "mode_view", "render_modes", "render_mode_export", "combine_reports", "common_subs", "mode_macro"]
 
 #: The report keys kept per mode (``per_stage``, ``per_height``).
 PER_MODE_KEYS = ("table_bytes", "worst_rows", "worst_multiply_adds", "worst_cycles", "worst_microseconds", "stack_bytes", "stage_sets", "class_margin", "control_margin")
@@ -63,6 +65,16 @@ class ModeView:
     steps: list[int]
     next_mode: list[int]
     maps: list[AffineSystem] | None = None
+
+
+def check_mode_prefix(prefix: str, kind: str, function: str) -> str:
+    """*prefix* if it makes safe C identifiers and ``<prefix>_<function>`` stays within
+    C99's 31 significant characters, else a :class:`FirmwareError` naming the *kind* of
+    export (at most :data:`~navreach.firmware.ctext.MAX_COURSE_PREFIX` characters)."""
+    check_prefix(prefix, C_NAMES)
+    if len(prefix) > MAX_COURSE_PREFIX:
+        raise FirmwareError(f"prefix of {kind} must be at most {MAX_COURSE_PREFIX} characters (<prefix>_{function} stays within C99's 31); got {len(prefix)}")
+    return prefix
 
 
 def split_by_target(part: list[Polytope], target: Union, system: AffineSystem, controls: Polytope, domain: Polytope) -> list[tuple[Union, Union]]:
@@ -137,6 +149,17 @@ def render_modes(views: list[ModeView], prefix: str, tag: str, precision: str, n
             f"        break;"
         )
     return sources, cases, reports
+
+
+def render_mode_export(
+    result: CourseResult | HeightResult, views: list[ModeView], prefix: str, tag: str, precision: str, next_name: str, count_key: str, per_key: str
+) -> tuple[dict[str, Any], dict]:
+    """The template substitutions and the report of a mode export (:func:`render_modes`,
+    :func:`combine_reports`, :func:`common_subs`); the caller adds its own and fills its
+    templates."""
+    sources, cases, reports = render_modes(views, prefix, tag, precision, next_name)
+    report = combine_reports(result, reports, prefix, precision, count_key, per_key)
+    return common_subs(result, report, sources, cases, prefix, tag, precision), report
 
 
 def combine_reports(result: CourseResult | HeightResult, reports: list[dict], prefix: str, precision: str, count_key: str, per_key: str) -> dict:
