@@ -124,4 +124,4 @@ firmware-emulate: $(STAMP)
 		SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
 		$$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq qemu-system-arm gcc-arm-none-eabi; \
 	fi
-	$(BIN)/python -m pytest -q -s tests/test_firmware.py -k emulated
+	$(BIN)/python -m pytest -q -s tests/test_firmware.py tests/test_firmware_heights.py -k emulated
