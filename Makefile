@@ -104,9 +104,6 @@ firmware-check: $(STAMP)
 	mkdir -p $(FIRMWARE)
 	@set -e; for f in scenarios/*.yaml; do \
 		name=$$(basename $$f .yaml); \
-		if $(BIN)/python -c 'import sys, navreach; sys.exit(navreach.load_scenario(sys.argv[1]).heights is None)' $$f; then \
-			echo "$$name: skipped (apex-height modes are not exported yet)"; continue; \
-		fi; \
 		$(BIN)/navreach compute $$f -o $(FIRMWARE)/$$name.h5 >/dev/null; \
 		if ! $(BIN)/navreach export-firmware $(FIRMWARE)/$$name.h5 -o $(FIRMWARE)/$$name; then \
 			echo "$$name: not exported (the line above says why)"; continue; \
@@ -131,4 +128,4 @@ firmware-emulate: $(STAMP)
 		SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
 		$$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq qemu-system-arm gcc-arm-none-eabi; \
 	fi
-	$(BIN)/python -m pytest -q -s tests/test_firmware.py -k emulated
+	$(BIN)/python -m pytest -q -s tests/test_firmware.py tests/test_firmware_heights.py -k emulated

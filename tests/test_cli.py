@@ -1339,9 +1339,8 @@ def test_validate_height_modes(heights_files: tuple[Path, Path]) -> None:
         (["plot", "{tiny}", "--compare", "{h5}", "-o", "{out}/c.png"], "plot --compare"),
         (["plot", "{h5}", "--compare", "{tiny}", "-o", "{out}/c.png"], "plot --compare"),
         (["plot", "{h5}", "--run", "{out}/none.json", "--animate", "{out}/c.gif"], "plot --animate"),
-        (["export-firmware", "{h5}", "-o", "{out}/fw"], "export-firmware"),
     ],
-    ids=["plot-compare", "plot-compare-first", "plot-animate", "export-firmware"],
+    ids=["plot-compare", "plot-compare-first", "plot-animate"],
 )
 def test_commands_not_yet_for_heights_refuse_them(tmp_path: Path, heights_files: tuple[Path, Path], tiny_h5: Path, command: list[str], what: str) -> None:
     _, target = heights_files

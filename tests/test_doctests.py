@@ -21,6 +21,8 @@ MODULES = [
     "navreach.summary",
     "navreach.firmware.ctext",
     "navreach.firmware.emulation",
+    "navreach.firmware.heights",
+    "navreach.firmware.render",
     "navreach.firmware.template",
     "navreach.geometry.affine",
     "navreach.geometry.planar",
