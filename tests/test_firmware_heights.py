@@ -1,6 +1,7 @@
 """The C export of apex-height modes: ``navreach_height_control(h, q, u, steps, next_h)``.
 
-The high hurdle's export (its sets up to k = 10, shared with test_heights) is compiled and
+The bundled high hurdle's export (its sets, to its fixed point at K = 19, are shared with
+test_heights) is compiled and
 called on random states in D and states near every stored piece's edges, per apex height,
 in float32.  Every REACHABLE answer is checked with the apex map between the two heights
 written from its formula (test_heights.Modes): the next state lies in ``R^(h')_{k-1}``;
@@ -32,10 +33,10 @@ from navreach.heightcontrol import classify_height_states, height_relation, mode
 from test_firmware import ARM_CC, CC, QEMU, _compile_library, _run_emulated
 from test_heights import HURDLE_HIGH_YAML, TWO_YAML, height_result, modes_of
 
-#: The steps of the high hurdle's sets in these tests (its start needs 4).
-K_TESTED = 10
-#: The budgets of a mode export, as for the bundled three-stage course.
-BUDGET_BYTES, BUDGET_US = 128 * 1024, 50.0
+#: The flash of the hopper's microcontroller (an STM32F303, 256 KB) and the time budget of
+#: a call.  (The course budget of 128 KB of tables holds for the high hurdle up to K = 10,
+#: 117 KB, not at its own K = 19, 174 KB: docs/firmware.md.)
+FLASH_BYTES, BUDGET_US = 256 * 1024, 50.0
 #: States per apex height checked against the sets.
 N_RANDOM, N_NEAR = 2500, 1500
 #: States per apex height whose (h', u) is checked against heightcontrol.height_relation
@@ -67,8 +68,8 @@ class HeightFirmware:
         return np.array([self(h, q) for q in X.tolist()], dtype=np.float64).reshape(-1, 4)
 
 
-def _high(max_steps: int | None = K_TESTED):
-    return height_result(HURDLE_HIGH_YAML, "float", max_steps)
+def _high():
+    return height_result(HURDLE_HIGH_YAML, "float")
 
 
 @pytest.fixture(scope="module")
@@ -156,7 +157,7 @@ def test_height_firmware_takes_the_high_hurdle_from_the_documented_start(high_ex
     _, fw, _ = high_export
     modes = modes_of(HURDLE_HIGH_YAML)
     q, h, path = np.array([-0.5, 0.3]), 0, []
-    for _ in range(K_TESTED):
+    for _ in range(_high().sets.K):
         status, u, steps, nxt = fw(h, np.float32(q).tolist())
         path.append((h, status, steps))
         if status != 0:
@@ -173,7 +174,9 @@ def test_height_firmware_budgets_and_interface(high_export) -> None:
     r = exp.report
     assert r["heights"] == 2 and r["apex_heights"] == [0.65, 0.85] and len(r["per_height"]) == 2
     assert r["table_bytes"] == sum(mode["table_bytes"] for mode in r["per_height"])
-    assert r["table_bytes"] <= BUDGET_BYTES and r["worst_microseconds"] <= BUDGET_US, (r["table_bytes"], r["worst_microseconds"])
+    assert r["K"] == 19 and r["worst_microseconds"] <= BUDGET_US, r["worst_microseconds"]
+    # Tables and code within the flash: the code is about 3.5 KB (docs/firmware.md).
+    assert r["table_bytes"] + 8 * 1024 <= FLASH_BYTES, r["table_bytes"]
     assert max(mode["stage_sets"] for mode in r["per_height"]) <= MAX_STAGE_SETS
     assert json.loads((d / "navreach_report.json").read_text())["per_height"] == r["per_height"]
     header = (d / "navreach.h").read_text()
@@ -332,3 +335,28 @@ def test_height_export_runs_on_an_emulated_cortex_m4(high_export, tmp_path) -> N
             packed = h_steps + (h_next << 16) if h_status == 0 else h_steps
             assert (status, steps, np.float32(u).view(np.uint32)) == (h_status, packed, np.float32(h_u).view(np.uint32)), (h, q)
     print(f"hurdle-high: {per_height} states per apex height on the emulated Cortex-M4, bit-identical to the host build")
+
+
+@needs_cc
+def test_robust_height_export_keeps_every_disturbed_next_state_in_its_set(tmp_path) -> None:
+    """Robust modes: the target is E^(h')_{k-1} = C^(h')_{k-1} (-) W, so the next apex with
+    the apex error at any corner of W lies in C^(h')_{k-1} (the map from its formula)."""
+    from test_heights_robust import HALF_WIDTH, ROBUST_TWO_YAML, robust_result
+
+    result = robust_result(ROBUST_TWO_YAML, "float")
+    modes = modes_of(ROBUST_TWO_YAML)
+    exp = export_firmware(result, tmp_path)
+    assert exp.report["robust"] is True
+    fw = HeightFirmware(_compile_library(tmp_path))
+    corners = np.array([[sx, sy] for sx in (-1, 1) for sy in (-1, 1)]) * HALF_WIDTH
+    reached = 0
+    for h in range(2):
+        X, _ = _states(result, h, seed=91 + h)
+        got = fw.many(h, X[:2000])
+        for q, (status, u, k, h_next) in zip(X, got.tolist()):
+            if status != 0:
+                continue
+            Y = modes.step(h, int(h_next), q[None, :], np.array([u]))[0] + corners
+            assert result.modes[int(h_next)].R[int(k) - 1].contains_points(Y).all(), (h, q, k, h_next, u)
+            reached += 1
+    assert reached > 500
