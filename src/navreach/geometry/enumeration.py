@@ -30,7 +30,7 @@ from .. import tolerances
 from ..errors import GeometryError
 from .arithmetic import EXACT, Arithmetic
 
-__all__ = ["h_to_v", "v_to_h", "chebyshev_ball", "exact_retries"]
+__all__ = ["h_to_v", "bounded_h_to_v", "v_to_h", "chebyshev_ball", "exact_retries"]
 
 
 class _Retries(threading.local):
@@ -137,33 +137,55 @@ def h_to_v(arith: Arithmetic, A: np.ndarray, b: np.ndarray) -> np.ndarray:
     GeometryError
         If the polyhedron is unbounded (has rays or lines), or cdd fails in exact arithmetic.
     """
-    V = _guarded("vertex enumeration", _h_to_v, arith, A, b)
+    return _all_there(arith, A, b, _guarded("vertex enumeration", _h_to_v, arith, A, b))
+
+
+def bounded_h_to_v(arith: Arithmetic, A: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+    """:func:`h_to_v`, or None when cdd reports a ray or line.
+
+    For callers that only skip work on an unbounded polyhedron (a merge envelope that is
+    no merge): a float ray is taken as it is, without the exact confirmation that
+    :func:`h_to_v` spends on it, so a wrong float ray only costs a merge.
+    """
+    V = _guarded("vertex enumeration", _h_to_v_or_none, arith, A, b)
+    return None if V is None else _all_there(arith, A, b, V)
+
+
+def _all_there(arith: Arithmetic, A: np.ndarray, b: np.ndarray, V: np.ndarray) -> np.ndarray:
+    """*V*, or the vertices enumerated again exactly when float cdd lost some."""
     if not arith.exact and 0 < len(V) <= A.shape[1]:
         half_width = float(chebyshev_ball(arith, A, b)[0])  # type: ignore[arg-type]
         if half_width > tolerances.INTERIOR_TOL:
-            V = _exactly("vertex enumeration", _h_to_v, A, b)
+            return _exactly("vertex enumeration", _h_to_v, A, b)  # type: ignore[no-any-return]
     return V
 
 
 def _h_to_v(arith: Arithmetic, A: np.ndarray, b: np.ndarray) -> np.ndarray:
-    mod = _module(arith)
-    mat = mod.matrix_from_array(_h_array(A, b), rep_type=cdd.RepType.INEQUALITY)
-    gen = mod.copy_generators(mod.polyhedron_from_matrix(mat))
-    rows = gen.array
-    n = A.shape[1]
-    # cdd scales vertex rows to t = 1 and ray rows to t = 0; float mode leaves rounding
-    # noise of order 1e-17 in a ray's t, so the test is t > 1/2, not t != 0.
-    if gen.lin_set or any(row[0] < 0.5 for row in rows):
+    V = _h_to_v_or_none(arith, A, b)
+    if V is None:
         if not arith.exact:
             # A float "ray" can be no direction of the rows at all: in four dimensions
             # float cdd reported a ray 8e-15 outside a bounded polytope, and in three one
             # that every row's rounding let through (a piece of a bounded merge envelope),
             # so no tolerance on the ray decides it.  The retry with the doubles' own
-            # values does; unbounded sets are rare (an envelope that is no merge).
+            # values does.
             raise RuntimeError("float cdd returned a ray or line")
         raise GeometryError("the polyhedron is unbounded; intersect it with a bounded domain first")
+    return V
+
+
+def _h_to_v_or_none(arith: Arithmetic, A: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+    """The vertices by cdd, or None when it reports a ray or line."""
+    mod = _module(arith)
+    mat = mod.matrix_from_array(_h_array(A, b), rep_type=cdd.RepType.INEQUALITY)
+    gen = mod.copy_generators(mod.polyhedron_from_matrix(mat))
+    rows = gen.array
+    # cdd scales vertex rows to t = 1 and ray rows to t = 0; float mode leaves rounding
+    # noise of order 1e-17 in a ray's t, so the test is t > 1/2, not t != 0.
+    if gen.lin_set or any(row[0] < 0.5 for row in rows):
+        return None
     if not rows:
-        return arith.zeros((0, n))
+        return arith.zeros((0, A.shape[1]))
     return _as_array(arith, [row[1:] for row in rows])
 
 

@@ -11,7 +11,7 @@ import numpy as np
 from .. import tolerances
 from ..errors import GeometryError
 from .arithmetic import FLOAT, Arithmetic, slack_sign
-from .enumeration import chebyshev_ball, h_to_v, v_to_h
+from .enumeration import bounded_h_to_v, chebyshev_ball, h_to_v, v_to_h
 from .planar import clip_polygon, counter_clockwise, unit_rows
 
 __all__ = ["Polytope", "boxes_overlap", "BOX_SLACK"]
@@ -114,6 +114,21 @@ class Polytope:
                 V = counter_clockwise(V)
             self._vertices = V
         return self._vertices
+
+    def is_bounded(self) -> bool:
+        """Whether the vertex enumeration finds no ray or line (the vertices are kept).
+
+        In float mode a ray that float cdd reports is believed without the exact check
+        that :attr:`vertices` makes: for callers that only skip work on an unbounded set.
+        """
+        if self._vertices is None:
+            V = bounded_h_to_v(self.arith, self.A, self.b)
+            if V is None:
+                return False
+            if self.dim == 2 and len(V) > 2:
+                V = counter_clockwise(V)
+            self._vertices = V
+        return True
 
     @property
     def box(self) -> tuple[np.ndarray, np.ndarray]:

@@ -296,9 +296,10 @@ def _merge_pair(P: Polytope, Q: Polytope, disjoint: bool) -> Polytope | None:
         return None
     E, drop_p, drop_q = env
     try:
-        E.vertices
+        if not E.is_bounded():
+            return None  # an unbounded envelope exceeds the bounded union
     except GeometryError:
-        return None  # an unbounded envelope exceeds the bounded union
+        return None  # cdd failed on it in both modes: no merge, as for an unbounded one
     # E \ P lies in the rows of P that E left out; check E \ P \ Q has no interior.
     for piece in difference_rows(E, P, drop_p):
         if subtract([piece], [Q]):
