@@ -182,6 +182,16 @@ def hurdle_high() -> HeightResult:
 
 
 @pytest.fixture(scope="session")
+def hurdle_high_robust() -> HeightResult:
+    """:func:`hurdle_high` robust to an apex error of 1 cm and 1 cm/s (the gap-robust W),
+    up to the same K: the sets C^h_k that a comparison draws beside the nominal ones."""
+    from texts import bundled
+
+    text = bundled("hurdle-high") + "disturbance: {x: [-0.01, 0.01], xdot: [-0.01, 0.01]}\n"
+    return cached_heights(text, "float", HURDLE_HIGH_STEPS)
+
+
+@pytest.fixture(scope="session")
 def hurdle_high_h5(hurdle_high: HeightResult, tmp_path_factory: pytest.TempPathFactory):
     """:func:`hurdle_high` written to a result file (``hurdle-high.h5``)."""
     from navreach.store import write_result

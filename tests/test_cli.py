@@ -1336,18 +1336,27 @@ def test_validate_height_modes(heights_files: tuple[Path, Path]) -> None:
 @pytest.mark.parametrize(
     ("command", "what"),
     [
-        (["plot", "{tiny}", "--compare", "{h5}", "-o", "{out}/c.png"], "plot --compare"),
-        (["plot", "{h5}", "--compare", "{tiny}", "-o", "{out}/c.png"], "plot --compare"),
-        (["plot", "{h5}", "--run", "{out}/none.json", "--animate", "{out}/c.gif"], "plot --animate"),
         (["export-firmware", "{h5}", "-o", "{out}/fw"], "export-firmware"),
     ],
-    ids=["plot-compare", "plot-compare-first", "plot-animate", "export-firmware"],
+    ids=["export-firmware"],
 )
 def test_commands_not_yet_for_heights_refuse_them(tmp_path: Path, heights_files: tuple[Path, Path], tiny_h5: Path, command: list[str], what: str) -> None:
     _, target = heights_files
     args = [a.format(h5=target, tiny=tiny_h5, out=tmp_path) for a in command]
     line = assert_error(invoke(*args), f"{target}: navreach {what} is not yet supported for apex-height modes")
     assert line.endswith("('two-heights' has apex heights 0.65, 0.85 m)")
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("first", ["tiny", "heights"])
+def test_plot_compare_of_heights_with_one_height_is_one_line(tmp_path: Path, heights_files: tuple[Path, Path], tiny_h5: Path, first: str) -> None:
+    _, target = heights_files
+    pair = [tiny_h5, target] if first == "tiny" else [target, tiny_h5]
+    line = assert_error(invoke("plot", pair[0], "--compare", pair[1], "-o", tmp_path / "c.png"), "navreach: error: ")
+    assert line == (
+        f"navreach: error: {tiny_h5}: cannot compare a one-height result with the apex-height modes in {target}: "
+        "apex-height modes are compared with apex-height modes, height by height"
+    )
     assert list(tmp_path.iterdir()) == []
 
 

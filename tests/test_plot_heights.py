@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from matplotlib.colors import to_rgba
 
-from navreach.errors import NavreachError, UnsupportedError
+from navreach.errors import NavreachError
 from navreach.plotting import GOAL_COLOR, OBSTACLE_COLOR, band_colors, draw_figure, mass_center_path, save_figure
 from navreach.plotting.colors import policy_style
 from navreach.plotting.funnel import shown_bands
@@ -126,12 +126,28 @@ def test_both_kinds_and_the_files(hurdle_high: HeightResult, runs: dict[str, Any
 
 
 def test_what_the_height_figure_refuses(hurdle_high: HeightResult, runs: dict[str, Any], tiny_results) -> None:
+    from conftest import cached_bundled, cached_heights
+
+    from texts import TINY_YAML
+
     with pytest.raises(NavreachError, match="unknown figure kind 'apex'"):
         draw_figure(hurdle_high, "apex")
-    with pytest.raises(UnsupportedError, match="a comparison is not yet supported for apex-height modes"):
-        draw_figure(hurdle_high, "funnel", compare=hurdle_high)
-    with pytest.raises(UnsupportedError, match="a comparison is not yet supported for apex-height modes"):
-        draw_figure(tiny_results["float"], "funnel", compare=hurdle_high)
+    modes = "apex-height modes are compared with apex-height modes of the same heights, height by height"
+    course = cached_bundled("course-gap-hurdle", "float")
+    other = cached_heights(TINY_YAML.replace("apex_height: 0.65", "apex_heights: [0.65, 0.75]"))
+    cases = [
+        (tiny_results["float"], hurdle_high, f"cannot compare the apex-height modes of 'hurdle-high' with the one-height scenario 'tiny': {modes}"),
+        (hurdle_high, tiny_results["float"], f"cannot compare the apex-height modes of 'hurdle-high' with the one-height scenario 'tiny': {modes}"),
+        (hurdle_high, course, f"cannot compare the apex-height modes of 'hurdle-high' with the course 'course-gap-hurdle': {modes}"),
+        (course, hurdle_high, f"cannot compare the apex-height modes of 'hurdle-high' with the course 'course-gap-hurdle': {modes}"),
+        (hurdle_high, other, "cannot compare 'hurdle-high' with 'tiny' height by height: apex heights 0.65, 0.85 m against 0.65, 0.75 m"),
+    ]
+    for first, second, message in cases:
+        with pytest.raises(NavreachError) as info:
+            draw_figure(first, "funnel", compare=second)
+        assert str(info.value) == message
+    with pytest.raises(NavreachError, match="a comparison draws the funnels only; kind 'both' cannot be compared"):
+        draw_figure(hurdle_high, "both", compare=hurdle_high)
     # A run of the tiny gap is not a run of the high hurdle.
     tiny_run = simulate(tiny_results["float"], [0.5, 1.0])
     with pytest.raises(NavreachError, match="not a run of scenario 'hurdle-high'"):
@@ -155,6 +171,43 @@ def test_cli_plots_height_modes_with_a_run(hurdle_high_h5: Path, tmp_path: Path)
     assert figure.read_bytes()[:4] == b"\x89PNG"
 
 
+def test_cli_compares_and_animates_height_modes(hurdle_high_h5: Path, hurdle_high_robust: HeightResult, runs: dict[str, Any], tmp_path: Path) -> None:
+    import json
+
+    from typer.testing import CliRunner
+
+    from navreach.cli import app
+    from navreach.store import write_result
+
+    def invoke(*args: object):
+        return CliRunner().invoke(app, [str(a) for a in args])
+
+    robust = tmp_path / "robust.h5"
+    write_result(hurdle_high_robust, robust)
+    figure = tmp_path / "compare.png"
+    done = invoke("plot", hurdle_high_h5, "--compare", robust, "--dpi", "20", "-o", figure)
+    assert done.exit_code == 0, done.stderr
+    assert done.stdout.splitlines() == [f"hurdle-high: {hurdle_high_h5} and {robust} -> {figure}"]
+    assert figure.read_bytes()[:4] == b"\x89PNG"
+    run = tmp_path / "run.json"
+    run.write_text(json.dumps(_first_strides(runs["navreach"], 1).to_json()), encoding="utf-8")
+    gif = tmp_path / "run.gif"
+    done = invoke("plot", hurdle_high_h5, "--run", run, "--animate", gif, "--dpi", "20")
+    assert done.exit_code == 0, done.stderr
+    assert done.stdout.startswith(f"hurdle-high: {hurdle_high_h5} -> {gif} (") and gif.read_bytes()[:4] == b"GIF8"
+    # A course is not compared with apex-height modes either: one line, no file.
+    from conftest import cached_bundled
+
+    course = tmp_path / "course.h5"
+    write_result(cached_bundled("course-gap-hurdle", "float"), course)
+    done = invoke("plot", course, "--compare", hurdle_high_h5, "-o", tmp_path / "no.png")
+    assert done.exit_code == 1 and done.stderr.strip() == (
+        f"navreach: error: {course}: cannot compare a course with the apex-height modes in {hurdle_high_h5}: "
+        "apex-height modes are compared with apex-height modes, height by height"
+    )
+    assert not (tmp_path / "no.png").exists()
+
+
 def test_plot_funnel_draws_one_height_and_plot_sagittal_every_apex(hurdle_high: HeightResult, runs: dict[str, Any]) -> None:
     from navreach.plotting import plot_funnel, plot_sagittal
 
@@ -163,3 +216,121 @@ def test_plot_funnel_draws_one_height_and_plot_sagittal_every_apex(hurdle_high: 
     assert plot_funnel(height_panel(hurdle_high, 1)).axes[0].get_xlabel() == "x [m]"
     ax = plot_sagittal(hurdle_high, [runs["navreach"]]).axes[0]
     assert ax.get_ylim()[1] > 0.85
+
+
+# --------------------------------------------------------------------------------------
+# Comparisons height by height, and animations of runs that change their apex height
+
+
+def test_two_height_results_are_compared_height_by_height(hurdle_high: HeightResult, hurdle_high_robust: HeightResult, runs: dict[str, Any]) -> None:
+    """A row of height panels per result, on the same axes and colour scale of k; each
+    row's runs in the panels of their apex heights, and only in its own row."""
+    navreach = runs["navreach"]
+    fig = draw_figure(hurdle_high, "funnel", [navreach], compare=hurdle_high_robust, label_bands=False)
+    panels = [ax for ax in fig.axes if "apex height" in ax.get_title()]
+    assert [ax.get_title().split("\n")[0] for ax in panels] == [
+        "nominal: apex height $y_{1}$ = 0.65 m", "nominal: apex height $y_{2}$ = 0.85 m",
+        "robust: apex height $y_{1}$ = 0.65 m", "robust: apex height $y_{2}$ = 0.85 m",
+    ]
+    assert all(ax.get_title().endswith("against W: x ±0.01 m, $\\dot{x}$ ±0.01 m/s") for ax in panels[2:]), panels[2].get_title()
+    assert len({(ax.get_xlim(), ax.get_ylim()) for ax in panels}) == 1
+    image = _render(fig)
+    count = max(shown_bands(height_panel(r, h)) for r in (hurdle_high, hurdle_high_robust) for h in range(2))
+    colors = band_colors(count)
+    sampled = 0
+    for row, result in ((panels[:2], hurdle_high), (panels[2:], hurdle_high_robust)):
+        for h, ax in enumerate(row):
+            mode = result.modes[h]
+            assert _same_color(_pixel(ax, image, _deep_point(ax, mode.obstacle)), OBSTACLE_COLOR), (result.robust, h)
+            for k in range(1, count + 1):
+                if not mode.P[k].is_empty() and max(float(p.chebyshev()[0]) for p in mode.P[k].pieces) > 0.03:
+                    q = _deep_point(ax, mode.P[k])
+                    assert _same_color(_pixel(ax, image, q), colors[k - 1]), (result.robust, h, k)
+                    sampled += 1
+    assert sampled >= 8
+    # The robust bands are smaller: a state deep in a nominal band but in no C^h_k is white there.
+    color, _ = policy_style("navreach", [])
+    for state, y in zip(navreach.apex_states[1:-1], navreach.heights[1:-1]):
+        assert y == 0.85 and _same_color(_pixel(panels[1], image, state), color), state
+        assert not _same_color(_pixel(panels[3], image, state), color), state
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert "lost (in no $R^h_k$ / $C^h_k$)" in labels
+
+
+def _frame_writer() -> Any:
+    """A movie writer (matplotlib's AbstractMovieWriter) that keeps each frame's pixels."""
+    from matplotlib.animation import AbstractMovieWriter
+
+    class Frames(AbstractMovieWriter):
+        def setup(self, fig: Any, outfile: Any, dpi: Any = None) -> None:
+            super().setup(fig, outfile, dpi)
+            self.frames: list[np.ndarray] = []
+
+        def grab_frame(self, **kwargs: Any) -> None:
+            self.fig.canvas.draw()
+            self.frames.append(np.asarray(self.fig.canvas.buffer_rgba()).astype(float) / 255.0)
+
+        def finish(self) -> None:
+            pass
+
+    return Frames(fps=20)
+
+
+def test_frame_times_follow_strides_of_each_apex_height(hurdle_high: HeightResult, runs: dict[str, Any]) -> None:
+    """Every apex of the run whose last apex comes latest is a frame, with
+    FRAMES_PER_STRIDE frames evenly over each of its strides, whatever their lengths."""
+    from navreach.plotting import FRAMES_PER_STRIDE, frame_times
+    from navreach.plotting.sagittal import apex_times, stride_time, timed_mass_center_path
+
+    model = hurdle_high.scenario.hopper
+    navreach = runs["navreach"]
+    apexes = apex_times(model, navreach)
+    g, y_td, uT = model.gravity, model.touchdown_height, model.stance_time
+    written = np.cumsum([0.0] + [math.sqrt(2 * (a - y_td) / g) + uT + math.sqrt(2 * (b - y_td) / g)
+                                 for a, b in zip(navreach.heights[:-1], navreach.heights[1:])])
+    assert np.allclose(apexes, written) and apexes[1] - apexes[0] > stride_time(model) + 0.05  # the rise to 0.85 m is longer
+    times = frame_times(model, [navreach])
+    assert np.array_equal(times[: FRAMES_PER_STRIDE * navreach.strides + 1 : FRAMES_PER_STRIDE], apexes)
+    for n in range(navreach.strides):
+        within = np.diff(times[n * FRAMES_PER_STRIDE:(n + 1) * FRAMES_PER_STRIDE + 1])
+        assert np.allclose(within, (apexes[n + 1] - apexes[n]) / FRAMES_PER_STRIDE)
+    assert times[-1] == pytest.approx(float(timed_mass_center_path(model, navreach)[0][-1]))
+    # With max-accel's run (5 strides at 0.65 m, its last apex later) the frames follow that one.
+    both = frame_times(model, [navreach, runs["max-accel"]])
+    assert np.allclose(both[: 5 * FRAMES_PER_STRIDE + 1], np.arange(5 * FRAMES_PER_STRIDE + 1) * stride_time(model) / FRAMES_PER_STRIDE)
+
+
+def test_a_height_run_is_animated_height_panel_by_height_panel(hurdle_high: HeightResult, runs: dict[str, Any], tmp_path: Path) -> None:
+    """Each apex state appears, when the run reaches it, in the panel of its apex height,
+    and at its own apex height in the sagittal plane: the run is seen rising for the leap."""
+    from navreach.plotting import FRAMES_PER_STRIDE, HOLD_FRAMES, draw_animation, frame_times
+
+    run = _first_strides(runs["navreach"], 1)
+    assert run.heights == [0.65, 0.85]
+    anim = draw_animation(hurdle_high, [run], label_bands=False, dpi=40)
+    writer = _frame_writer()
+    anim.save(tmp_path / "unused.gif", writer=writer, dpi=40)  # type: ignore[arg-type]
+    assert not list(tmp_path.iterdir())
+    fig = writer.fig
+    panels = [ax for ax in fig.axes if ax.get_title().startswith("apex height")]
+    sagittal = next(ax for ax in fig.axes if ax.get_title().startswith("sagittal plane"))
+    clock = next(ax for ax in fig.axes if ax.get_title() == "mass-center x against time")
+    assert len(panels) == 2 and clock.get_xlabel().startswith("t [s] (grey lines: apex times; ")
+    color, _ = policy_style("navreach", [])
+    before, at = writer.frames[FRAMES_PER_STRIDE - 1], writer.frames[FRAMES_PER_STRIDE]
+    q0, q1 = run.apex_array[0], run.apex_array[1]
+    assert not _same_color(_pixel(panels[1], before, q1), color)
+    assert _same_color(_pixel(panels[1], at, q1), color)  # filled in the 0.85 m panel
+    assert not _same_color(_pixel(panels[0], at, q1), color)  # hollow where the stride lands in the 0.65 m one
+    assert _same_color(_pixel(panels[0], at, q0), color)
+    # The apex marker at 0.85 m in the sagittal plane appears with the apex.
+    assert not _same_color(_pixel(sagittal, before, (q1[0], 0.85)), color)
+    assert _same_color(_pixel(sagittal, at, (q1[0], 0.85)), color)
+    assert len(writer.frames) == len(frame_times(hurdle_high.scenario.hopper, [run])) + HOLD_FRAMES
+
+
+def _first_strides(run: Any, strides: int) -> Any:
+    """*run* cut after *strides* strides (an animation of a few strides is cheap)."""
+    import dataclasses
+
+    return dataclasses.replace(run, records=run.records[: strides + 1], outcome="max-strides")

@@ -1111,15 +1111,18 @@ def plot(
         refuse_inputs_as_outputs(written, inputs)
         for path in written:
             check_output_folder(path)
-        # A course draws its stages (compared and animated stage by stage too) and
-        # apex-height modes their heights; a comparison or an animation of heights is refused.
-        if compare is None and animate is None:
-            from .store import read_result
+        # A course draws its stages and apex-height modes their heights (compared and
+        # animated stage by stage, or height by height, too).
+        from .store import read_result
 
-            result = read_result(result_file)
-        else:
-            result = _read_no_heights(result_file, "plot --compare" if compare is not None else "plot --animate")
-        other = _read_no_heights(compare, "plot --compare") if compare is not None else None
+        result = read_result(result_file)
+        other = read_result(compare) if compare is not None else None
+        if other is not None and _is_heights(result) != _is_heights(other):
+            modes_file, one_file = (result_file, compare) if _is_heights(result) else (compare, result_file)
+            what = "a course" if _is_course(result) or _is_course(other) else "a one-height result"
+            raise NavreachError(
+                f"{one_file}: cannot compare {what} with the apex-height modes in {modes_file}: apex-height modes are compared with apex-height modes, height by height"
+            )
         if other is not None and _is_course(result) != _is_course(other):
             course_file, one_file = (result_file, compare) if _is_course(result) else (compare, result_file)
             raise NavreachError(f"{one_file}: cannot compare a one-obstacle result with the course in {course_file}: a course is compared with a course, stage by stage")

@@ -30,6 +30,16 @@ ringed there, so that a run is seen stepping down one stage's bands and leaping 
 next panel; the x-t panel shades every obstacle's x range and says in which stage and set
 each run is.
 
+Apex-height modes are animated with their height panels in the same place
+(:func:`~navreach.plotting.heights.draw_height_funnels`): each apex state appears in the
+panel of its apex height, a stride to another height dashed to where it lands (hollow
+there; filled in its own panel), and the sagittal plane shows each flight through its
+own apex.  The strides then differ in length (a fall and a rise of
+``sqrt(2/g (y - y_TD))`` each, :func:`~navreach.plotting.sagittal.apex_times`), so the
+frames follow the strides of the run whose last apex comes latest, ``FRAMES_PER_STRIDE``
+evenly spread over each of them; the x-t panel marks every run's apex times and says at
+which apex height and in which set each run is.
+
 GIF files are written by Pillow (always available with matplotlib); MP4 files need
 ffmpeg on the ``PATH``.
 """
@@ -54,15 +64,17 @@ from matplotlib.figure import Figure
 from ..control import classify_course_states, classify_states
 from ..errors import NavreachError
 from ..files import atomic_output
-from ..result import CourseResult, ReachResult
+from ..heightcontrol import classify_height_states
+from ..result import CourseResult, HeightResult, ReachResult
 from ..runs import Run, checked_runs
 from ..scenario import HopperModel
 from .canvas import new_figure
 from .colors import SEGMENT_COLOR, policy_style
 from .course import draw_stage_funnels, stage_view
 from .funnel import check_funnel, draw_funnel, run_legend_handles, shown_bands
+from .heights import HOP_STYLE, draw_height_funnels, height_panel
 from .labels import figure_number
-from .sagittal import check_sagittal, draw_sagittal, stride_time, timed_mass_center_path
+from .sagittal import apex_heights, apex_times, check_sagittal, draw_sagittal, stride_time, timed_mass_center_path
 
 __all__ = [
     "ANIMATION_FORMATS",
@@ -105,7 +117,8 @@ ANIMATION_DPI = 60
 #: The figure's size in inches: the funnel on the left, the sagittal plane and x(t) on the right.
 ANIMATION_SIZE = (13.0, 5.6)
 
-#: The figure's size of a course: the stage panels in a row above the sagittal plane and x(t).
+#: The figure's size of a course (or of apex-height modes): the stage (height) panels in a
+#: row above the sagittal plane and x(t).
 COURSE_ANIMATION_SIZE = (13.0, 8.4)
 
 #: Resolutions an animation may be drawn at (dots per inch).
@@ -135,9 +148,9 @@ class AnimationInfo:
     model_seconds: float
 
 
-def check_animation(result: ReachResult | CourseResult, runs: Sequence[Any]) -> None:
+def check_animation(result: ReachResult | CourseResult | HeightResult, runs: Sequence[Any]) -> None:
     """Raise NavreachError unless *result* can be animated with *runs*: a hopper
-    scenario or course (for the sagittal plane) and at least one run."""
+    scenario, course or apex-height modes (for the sagittal plane) and at least one run."""
     check_sagittal(result)
     for view in _views(result):
         check_funnel(view)
@@ -145,10 +158,12 @@ def check_animation(result: ReachResult | CourseResult, runs: Sequence[Any]) -> 
         raise NavreachError("an animation needs at least one run to move")
 
 
-def _views(result: ReachResult | CourseResult) -> list[ReachResult]:
-    """What the funnel panels draw: the result, or each stage of a course."""
+def _views(result: ReachResult | CourseResult | HeightResult) -> list[ReachResult]:
+    """What the funnel panels draw: the result, each stage of a course, or each apex height."""
     if isinstance(result, CourseResult):
         return [stage_view(result, s) for s in range(len(result.stages))]
+    if isinstance(result, HeightResult):
+        return [height_panel(result, h) for h in range(len(result.heights))]
     return [result]
 
 
@@ -165,15 +180,24 @@ def frame_times(model: HopperModel, runs: Sequence[Run]) -> np.ndarray:
     """The model time of each distinct frame, from 0 (the first apex) to the end of the
     last run's final fall (see the module docstring).
 
-    ``FRAMES_PER_STRIDE`` frames per stride of the longest run, evenly spaced by
-    ``step = stride_time(model) / FRAMES_PER_STRIDE``; then ``ceil(tail / step)`` frames
-    spread evenly over the tail, the time after the longest run's last apex until every
-    run has landed; and the frame at 0.
+    ``FRAMES_PER_STRIDE`` frames per stride of the longest run (the one whose last apex
+    comes latest), evenly spaced over each stride: by
+    ``step = stride_time(model) / FRAMES_PER_STRIDE`` for one apex height, by the stride's
+    own length over ``FRAMES_PER_STRIDE`` with apex-height modes; then
+    ``ceil(tail / step)`` frames spread evenly over the tail, the time after the longest
+    run's last apex until every run has landed; and the frame at 0.  (With apex-height
+    modes ``stride_time`` is that of the lowest height, the shortest stride.)
     """
     step = stride_time(model) / FRAMES_PER_STRIDE
-    longest = max(run.strides for run in runs)
     end = max(float(timed_mass_center_path(model, run)[0][-1]) for run in runs)
-    strides = np.arange(longest * FRAMES_PER_STRIDE + 1) * step
+    if all(run.heights is None for run in runs):
+        longest = max(run.strides for run in runs)
+        strides = np.arange(longest * FRAMES_PER_STRIDE + 1) * step
+    else:
+        apexes = max((apex_times(model, run) for run in runs), key=lambda t: float(t[-1]))
+        spread = np.arange(FRAMES_PER_STRIDE) / FRAMES_PER_STRIDE
+        within = (apexes[:-1, None] + np.diff(apexes)[:, None] * spread).ravel()
+        strides = np.append(within, apexes[-1])
     tail = end - float(strides[-1])
     count = max(0, math.ceil(tail / step))
     rest = float(strides[-1]) + np.arange(1, count + 1) * (tail / count) if count else np.empty(0)
@@ -181,7 +205,7 @@ def frame_times(model: HopperModel, runs: Sequence[Run]) -> np.ndarray:
 
 
 def draw_animation(
-    result: ReachResult | CourseResult,
+    result: ReachResult | CourseResult | HeightResult,
     runs: Sequence[Any],
     max_k: int | None = None,
     outlines: bool = False,
@@ -197,8 +221,8 @@ def draw_animation(
     Parameters
     ----------
     result
-        A result of a hopper scenario, or of an obstacle course (a funnel panel per
-        stage).
+        A result of a hopper scenario, of an obstacle course (a funnel panel per
+        stage) or of apex-height modes (a funnel panel per apex height).
     runs
         At least one run, as for :func:`~navreach.plotting.plot_funnel`.
     max_k, outlines, label_bands
@@ -228,22 +252,27 @@ def draw_animation(
     assert model is not None
     times = frame_times(model, plotted)
 
-    course = isinstance(result, CourseResult)
+    course = isinstance(result, (CourseResult, HeightResult))
     fig = new_figure(_even_size(dpi, COURSE_ANIMATION_SIZE if course else ANIMATION_SIZE))
     fig.set_dpi(dpi)
-    if isinstance(result, CourseResult):
-        # The stage panels in a row; below, the sagittal plane and x(t).
+    if course:
+        # The stage (or height) panels in a row; below, the sagittal plane and x(t).
         n = len(views)
         cols = 2 * max(n, 2)
         grid = fig.add_gridspec(2, cols, height_ratios=[1.15, 1.0])
         step = cols // n
         funnels = [fig.add_subplot(grid[0, s * step:(s + 1) * step]) for s in range(n)]
         sagittal, clock = fig.add_subplot(grid[1, : cols // 2 + 1]), fig.add_subplot(grid[1, cols // 2 + 1:])
-        handles = draw_stage_funnels(funnels, result, views, [], max_k, outlines, label_bands)
+        if isinstance(result, HeightResult):
+            handles = draw_height_funnels(funnels, result, views, plotted, max_k, outlines, label_bands, draw_runs=False)
+        else:
+            assert isinstance(result, CourseResult)
+            handles = draw_stage_funnels(funnels, result, views, [], max_k, outlines, label_bands)
     else:
         grid = fig.add_gridspec(2, 2, width_ratios=[1.0, 1.3], height_ratios=[1.25, 1.0])
         funnel, sagittal, clock = fig.add_subplot(grid[:, 0]), fig.add_subplot(grid[0, 1]), fig.add_subplot(grid[1, 1])
         funnels = [funnel]
+        assert isinstance(result, ReachResult)
         handles = draw_funnel(funnel, result, plotted, max_k, outlines, label_bands, named=False, draw_runs=False)
     handles += draw_sagittal(sagittal, result, plotted, named=False, draw_runs=False)
     handles += run_legend_handles(plotted)
@@ -285,7 +314,7 @@ def draw_animation(
 
 
 def save_animation(
-    result: ReachResult | CourseResult,
+    result: ReachResult | CourseResult | HeightResult,
     path: str | os.PathLike[str],
     runs: Sequence[Any],
     dpi: float | None = None,
@@ -408,21 +437,27 @@ def _draw_clock(ax: Axes, model: HopperModel, runs: Sequence[Run], end: float) -
     ax.set_ylim(lo - pad, hi + pad)
     for a, b in segments:
         ax.axhspan(min(a, b), max(a, b), color=SEGMENT_COLOR, alpha=0.15, linewidth=0, zorder=0)
+    bands = "red bands: x of the encoded obstacles" if model.course else "red band: x of the encoded obstacle"
+    if model.apex_heights:
+        # The strides differ in length with the apex heights: each run's own apex times.
+        for t in sorted({float(t) for run in runs for t in apex_times(model, run)[1:]}):
+            ax.axvline(t, color="0.85", linewidth=0.6, zorder=0)
+        ax.set_xlabel(f"t [s] (grey lines: apex times; {bands})")
+        return
     T = stride_time(model)
     for n in range(1, int(end // T) + 1):
         ax.axvline(n * T, color="0.85", linewidth=0.6, zorder=0)
-    bands = "red bands: x of the encoded obstacles" if model.course else "red band: x of the encoded obstacle"
     ax.set_xlabel(f"t [s] (grey lines: apex times, every {figure_number(T)} s; {bands})")
     ax.set_ylabel("x [m]")
 
 
 class _Mover:
-    """One run's moving artists in the panels (the funnel, or one per stage of a course,
-    the sagittal plane and x(t)), and what they show at time t."""
+    """One run's moving artists in the panels (the funnel, or one per stage of a course
+    or per apex height, the sagittal plane and x(t)), and what they show at time t."""
 
     def __init__(
         self,
-        result: ReachResult | CourseResult,
+        result: ReachResult | CourseResult | HeightResult,
         model: HopperModel,
         run: Run,
         style: tuple[Any, str],
@@ -432,13 +467,27 @@ class _Mover:
         self.run, self.model = run, model
         self.times, self.path = timed_mass_center_path(model, run)
         self.stride = stride_time(model)
+        self.apex_times = apex_times(model, run)
+        self.heights = apex_heights(model, run)
         self.X = run.apex_array
-        # The stage of each apex state (0 throughout for one obstacle): its panel.
-        self.stages = np.asarray(run.stages, dtype=np.int64) if isinstance(result, CourseResult) else np.zeros(len(self.X), dtype=np.int64)
+        # The panel of each apex state: its stage of a course, its apex height's index
+        # with apex-height modes, 0 throughout for one obstacle.
         if isinstance(result, CourseResult):
+            self.stages = np.asarray(run.stages, dtype=np.int64)
             cc = classify_course_states(result, self.stages, self.X)
             self.places = [_course_place(r, k, s) for r, k, s in zip(cc.regions.tolist(), cc.steps.tolist(), self.stages.tolist())]
+        elif isinstance(result, HeightResult):
+            levels = [float(y) for y in result.heights]
+            self.stages = np.asarray([levels.index(float(y)) for y in self.heights], dtype=np.int64)
+            self.places = [""] * len(self.X)
+            for h, y in enumerate(levels):
+                mine = np.flatnonzero(self.stages == h)
+                if len(mine):
+                    hc = classify_height_states(result, h, self.X[mine])
+                    for i, region, steps in zip(mine.tolist(), hc.regions.tolist(), hc.steps.tolist()):
+                        self.places[i] = _height_place(region, steps, y)
         else:
+            self.stages = np.zeros(len(self.X), dtype=np.int64)
             classes = classify_states(result, self.X)
             self.places = [_place(region, steps) for region, steps in zip(classes.regions.tolist(), classes.steps.tolist())]
         color, marker = style
@@ -446,12 +495,18 @@ class _Mover:
         edge: dict[str, Any] = {"markeredgecolor": "black", "markeredgewidth": 0.6}
         self.traces = [funnel.plot([], [], color=color, linewidth=1.4, marker=marker, markersize=4.5,
                                    markeredgecolor="white", markeredgewidth=0.6, zorder=4)[0] for funnel in funnels]
+        # With apex-height modes, the strides from a panel's height to another: dashed, to
+        # a hollow marker where they land (that state is drawn, filled, in its own panel).
+        modes = isinstance(result, HeightResult)
+        self.hops = [funnel.plot([], [], color=color, linewidth=1.4, linestyle=HOP_STYLE, zorder=4)[0] for funnel in funnels] if modes else []
+        self.landings = [funnel.plot([], [], linestyle="none", marker=marker, markersize=4.5, markerfacecolor="white",
+                                     markeredgecolor=color, markeredgewidth=1.0, zorder=4)[0] for funnel in funnels] if modes else []
         funnels[int(self.stages[0])].plot(*self.X[0], linestyle="none", marker="*", markersize=13, color=color, zorder=5, **edge)
         self.rings = [funnel.plot([], [], linestyle="none", marker="o", markersize=11, markerfacecolor="none",
                                   markeredgecolor="black", markeredgewidth=1.4, zorder=6)[0] for funnel in funnels]
         self.line = sagittal.plot([], [], color=color, linewidth=1.5, zorder=4)[0]
         self.apexes = sagittal.plot([], [], linestyle="none", marker=marker, markersize=4, color=color, zorder=5, **edge)[0]
-        sagittal.plot(self.X[0, 0], model.apex_height, linestyle="none", marker="*", markersize=12, color=color, zorder=6, **edge)
+        sagittal.plot(self.X[0, 0], self.heights[0], linestyle="none", marker="*", markersize=12, color=color, zorder=6, **edge)
         self.body = sagittal.plot([], [], linestyle="none", marker="o", markersize=8, color=color, zorder=7, **edge)[0]
         self.x_line = clock.plot([], [], color=color, linewidth=1.5, zorder=3)[0]
         self.x_now = clock.plot([], [], linestyle="none", marker="o", markersize=6, color=color, zorder=4, **edge)[0]
@@ -460,22 +515,29 @@ class _Mover:
 
     def show(self, t: float) -> list[Any]:
         """Move the artists to time *t*; return them."""
-        n = min(int(t / self.stride + _APEX_SLACK), self.run.strides)  # the last apex reached
+        # The last apex reached (apex n at n strides for one apex height).
+        n = int(np.searchsorted(self.apex_times, t + _APEX_SLACK * self.stride, side="right")) - 1
+        n = min(max(n, 0), self.run.strides)
         drawn = self._path_until(t)
         X = self.X[: n + 1]
         stages = self.stages[: n + 1]
         for s, (trace, ring) in enumerate(zip(self.traces, self.rings)):
-            mine = X[stages == s]  # a run's states of one stage are consecutive
-            trace.set_data(mine[:, 0], mine[:, 1])
+            mine = np.flatnonzero(stages == s)
+            trace.set_data(*_broken(X, mine))
             ring.set_data(([X[-1, 0]], [X[-1, 1]]) if stages[-1] == s else ([], []))
+        for s, (hop, landing) in enumerate(zip(self.hops, self.landings)):
+            away = [i for i in range(n) if stages[i] == s and stages[i + 1] != s]
+            pairs = [X[i:i + 2] for i in away]
+            hop.set_data(*(np.vstack([np.vstack([p, [np.nan, np.nan]]) for p in pairs]).T if pairs else ([], [])))
+            landing.set_data(X[[i + 1 for i in away], 0], X[[i + 1 for i in away], 1])
         self.line.set_data(drawn[:, 0], drawn[:, 1])
-        self.apexes.set_data(X[:, 0], np.full(len(X), self.model.apex_height))
+        self.apexes.set_data(X[:, 0], self.heights[: n + 1])
         self.body.set_data([drawn[-1, 0]], [drawn[-1, 1]])
         clock_t = np.append(self.times[: len(drawn) - 1], min(t, float(self.times[-1])))
         self.x_line.set_data(clock_t, drawn[:, 0])
         self.x_now.set_data([clock_t[-1]], [drawn[-1, 0]])
         self.text.set_text(f"{self.run.policy}: apex {n} of {self.run.strides}, {self.places[n]}")
-        return [*self.traces, *self.rings, self.line, self.apexes, self.body, self.x_line, self.x_now, self.text]
+        return [*self.traces, *self.hops, *self.landings, *self.rings, self.line, self.apexes, self.body, self.x_line, self.x_now, self.text]
 
     def _path_until(self, t: float) -> np.ndarray:
         """The drawn path up to time *t*, its last point the mass center at *t*."""
@@ -490,6 +552,23 @@ class _Mover:
 
 #: A frame at apex n's time, up to rounding, shows apex n as reached.
 _APEX_SLACK = 1e-9
+
+
+def _broken(X: np.ndarray, mine: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The states ``X[mine]`` as a line's data, broken (a NaN) where *mine* skips an index:
+    a run's states of one apex height need not be consecutive (a course's stage are)."""
+    if not len(mine):
+        return np.empty(0), np.empty(0)
+    parts = np.split(X[mine], np.flatnonzero(np.diff(mine) > 1) + 1)
+    joined = np.vstack([np.vstack([part, [np.nan, np.nan]]) for part in parts])[:-1]
+    return joined[:, 0], joined[:, 1]
+
+
+def _height_place(region: str, steps: int, y: float) -> str:
+    """Where an apex state of apex-height modes is: ``0.85 m, in P^h_3 (3 to G)``."""
+    if region == "reachable":
+        return f"{y:g} m, in $P^h_{{{steps}}}$ ({steps} to G)"
+    return f"{y:g} m, " + {"goal": "in $G_h$", "obstacle": "in $O_h$", "lost": "lost (in no set)", "outside": "outside D"}.get(region, region)
 
 
 def _course_place(region: str, steps: int, stage: int) -> str:

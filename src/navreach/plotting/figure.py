@@ -23,7 +23,7 @@ from matplotlib.lines import Line2D
 from ..choices import FigureKind, ImageFormat, choice_values
 from ..errors import NavreachError
 from ..files import atomic_output, check_output_folder, is_stdout
-from ..result import CourseResult, HeightResult, ReachResult, refuse_heights
+from ..result import CourseResult, HeightResult, ReachResult
 from ..runs import checked_runs
 from .canvas import figure_legend, new_figure
 from .course import draw_course_comparison, draw_course_figure
@@ -38,7 +38,7 @@ from .funnel import (
     sets_text,
     shown_bands,
 )
-from .heights import draw_height_figure
+from .heights import check_height_comparison, draw_height_comparison, draw_height_figure
 from .labels import check_same_state, panel_names
 from .sagittal import check_sagittal, draw_sagittal
 
@@ -143,7 +143,7 @@ def draw_figure(
     result: ReachResult | CourseResult | HeightResult,
     kind: str | None = None,
     runs: Sequence[Any] = (),
-    compare: ReachResult | CourseResult | None = None,
+    compare: ReachResult | CourseResult | HeightResult | None = None,
     compare_runs: Sequence[Any] = (),
     **options: Any,
 ) -> Figure:
@@ -170,7 +170,9 @@ def draw_figure(
         the same axes limits and the same colour of each k, and each panel is titled by
         what tells the two apart (:func:`panel_names`).  Two courses of as many obstacles
         are compared stage by stage, a row of stage panels each
-        (:func:`~navreach.plotting.course.draw_course_comparison`).
+        (:func:`~navreach.plotting.course.draw_course_comparison`), and two results of
+        apex-height modes of the same heights height by height
+        (:func:`~navreach.plotting.heights.draw_height_comparison`).
     compare_runs
         Runs drawn on the second panel (checked against *compare*).
     **options
@@ -184,7 +186,8 @@ def draw_figure(
         of a scenario that is not a hopper, a run of another scenario, a comparison of
         another kind than ``funnel``, of two different state spaces, of a course with
         a one-obstacle result or with a course of another number of obstacles, of
-        apex-height modes (not yet supported), or *compare_runs* without *compare*.
+        apex-height modes with anything but apex-height modes of the same heights, or
+        *compare_runs* without *compare*.
     """
     if compare is None and len(compare_runs):
         raise NavreachError("runs for a second panel need a result to compare with")
@@ -192,9 +195,13 @@ def draw_figure(
         return draw_course_figure(result, kind, runs, options)
     if isinstance(result, HeightResult) and compare is None:
         return draw_height_figure(result, kind, runs, options)
-    for drawn in (result, compare):
-        if drawn is not None:
-            refuse_heights(drawn, "a comparison")
+    if isinstance(result, HeightResult) or isinstance(compare, HeightResult):
+        check_height_comparison(result, compare)
+        assert isinstance(result, HeightResult) and isinstance(compare, HeightResult)
+        _check_options(options)
+        if kind not in (None, "funnel"):
+            raise NavreachError(f"a comparison draws the funnels only; kind {kind!r} cannot be compared")
+        return draw_height_comparison(result, compare, runs, compare_runs, options)
     if isinstance(result, CourseResult) or isinstance(compare, CourseResult):
         if not (isinstance(result, CourseResult) and isinstance(compare, CourseResult)):
             course, one = (result, compare) if isinstance(result, CourseResult) else (compare, result)
@@ -240,7 +247,7 @@ def save_figure(
     kind: str | None = None,
     runs: Sequence[Any] = (),
     dpi: float = 100,
-    compare: ReachResult | CourseResult | None = None,
+    compare: ReachResult | CourseResult | HeightResult | None = None,
     compare_runs: Sequence[Any] = (),
     fmt: str | None = None,
     **options: Any,

@@ -10,6 +10,13 @@ height is a solid line within the panel, one that changes it a dashed line to wh
 next apex lies (a hollow marker: that state is drawn, filled, in the panel of its own
 height).  The sagittal panel draws every apex height and each flight through its own
 apex (:mod:`navreach.plotting.sagittal`).
+
+Robust modes (a ``disturbance`` key) are drawn as the robust one-height funnel is: the
+bands are each height's robust partition ``C^h_k \\ C^h_{k-1}``, the titles state W's size
+and W is drawn to scale in a corner of every panel.  Two results of the same apex heights
+(the nominal and the robust sets of a scenario, say) are compared height by height
+(:func:`draw_height_comparison`): a row of height panels per result, on one colour scale
+of k and the same axes.
 """
 
 from __future__ import annotations
@@ -26,16 +33,26 @@ from matplotlib.patches import Patch
 
 from ..errors import NavreachError
 from ..heightcontrol import mode_view
-from ..result import HeightResult, ReachResult
+from ..result import CourseResult, HeightResult, ReachResult
 from ..runs import Run, checked_runs
 from .canvas import figure_legend, new_figure
 from .colors import GOAL_COLOR, LOST_COLOR, OBSTACLE_COLOR, policy_style
-from .funnel import FunnelScale, domain_limits, draw_band_colorbar, draw_funnel, run_legend_handles, shown_bands
+from .funnel import FunnelScale, disturbance_text, domain_limits, draw_band_colorbar, draw_funnel, run_legend_handles, shown_bands
+from .labels import check_same_state, panel_names
 from .sagittal import check_sagittal, draw_sagittal
 
-__all__ = ["height_panel", "draw_height_figure", "HEIGHT_KINDS"]
+__all__ = [
+    "height_panel",
+    "draw_height_figure",
+    "draw_height_funnels",
+    "draw_height_comparison",
+    "check_height_comparison",
+    "height_band_label",
+    "height_change_handle",
+    "HEIGHT_KINDS",
+]
 
-#: The figure kinds of apex-height modes (as for one height; there is no comparison).
+#: The figure kinds of apex-height modes (as for one height; a comparison draws funnels only).
 HEIGHT_KINDS = ("funnel", "sagittal", "both")
 
 #: Width and height (inches) of one apex height's funnel panel.
@@ -88,7 +105,7 @@ def draw_height_figure(result: HeightResult, kind: str | None, runs: Sequence[An
         else:
             fig = new_figure((width * m + 1.2, height + 0.9))
             panels = list(np.atleast_1d(fig.subplots(1, m)))
-        handles += _draw_height_funnels(panels, result, views, plotted, max_k, outlines, label_bands)
+        handles += draw_height_funnels(panels, result, views, plotted, max_k, outlines, label_bands)
         if kind == "both":
             handles += draw_sagittal(sagittal, result, plotted, named=False)
     unique: dict[str, Any] = {}
@@ -101,7 +118,7 @@ def draw_height_figure(result: HeightResult, kind: str | None, runs: Sequence[An
     return fig
 
 
-def _draw_height_funnels(
+def draw_height_funnels(
     panels: list[Axes],
     result: HeightResult,
     views: list[ReachResult],
@@ -109,31 +126,159 @@ def _draw_height_funnels(
     max_k: int | None,
     outlines: bool,
     label_bands: bool,
+    scale: FunnelScale | None = None,
+    colorbar: bool = True,
+    ids: str = "navreach",
+    row: str = "",
+    draw_runs: bool = True,
 ) -> list[Any]:
-    """One funnel per apex height, one colour scale and the same limits; the legend handles."""
+    """One funnel per apex height of *result* in *panels*, one colour scale and the same
+    limits; the legend handles.
+
+    *views* are the heights' :func:`height_panel`.  The *runs* are drawn in the panels of
+    their apex heights (without *draw_runs* only named in the handles: an animation moves
+    them itself).  With a *scale* (a comparison) the colours and limits are the scale's
+    and, without *colorbar*, the caller draws the colour bar; *ids* names the panels'
+    patches (``<ids>-h<height>-...``) and *row*, when given, starts each title (which
+    result of a comparison).
+    """
     count = max(shown_bands(view, max_k) for view in views)
-    scale = FunnelScale(count, domain_limits(views[0]))
+    if scale is None:
+        scale = FunnelScale(count, domain_limits(views[0]))
     heights = [float(y) for y in result.heights]
     for h, (ax, view) in enumerate(zip(panels, views)):
         nexts = ", ".join(f"{heights[j]:g}" for j in result.sets.transitions[h])
-        title = f"apex height $y_{{{h + 1}}}$ = {heights[h]:g} m\nnext apex at {nexts} m"
-        draw_funnel(ax, view, [], max_k, outlines, label_bands, named=False, scale=scale, title=title, ids=f"navreach-h{h}", draw_runs=False)
+        title = f"{row + ': ' if row else ''}apex height $y_{{{h + 1}}}$ = {heights[h]:g} m\nnext apex at {nexts} m"
+        if view.robust:
+            title += f"\n{'' if row == 'robust' else 'robust, '}against {disturbance_text(view)}"
+        draw_funnel(ax, view, [], max_k, outlines, label_bands, named=False, scale=scale, title=title, ids=f"{ids}-h{h}", draw_runs=False)
         if h:
             ax.set_ylabel("")
-        _draw_height_runs(ax, runs, heights[h])
-    if count:
+        if draw_runs:
+            _draw_height_runs(ax, runs, heights[h])
+    if count and colorbar:
         bar = draw_band_colorbar(panels, views, count, outlines)
-        bar.set_label("k: fewest strides to the goal, any heights" if not outlines else "k: boundary of $R^h_k$")
+        bar.set_label(height_band_label([result], outlines))
     handles: list[Any] = [
         Patch(facecolor=GOAL_COLOR, label="$G_h$ (goal at this apex height)"),
         Patch(facecolor=OBSTACLE_COLOR, label="$O_h$ (obstacle at this apex height)"),
-        Patch(facecolor=LOST_COLOR, edgecolor="0.4", linewidth=0.6, label="lost (in no $R^h_k$)"),
+        Patch(facecolor=LOST_COLOR, edgecolor="0.4", linewidth=0.6, label=_lost_label([result])),
     ]
     handles += run_legend_handles(runs)
     if any(run.heights is not None and len(set(run.heights)) > 1 for run in runs):
-        handles.append(Line2D([], [], color="0.4", linewidth=1.2, linestyle=(0, (3, 2)), marker="o", markerfacecolor="white",
-                              markersize=4.5, label="stride to another apex height"))
+        handles.append(height_change_handle())
     return handles
+
+
+def height_change_handle() -> Line2D:
+    """The legend entry of a stride to another apex height: dashed, to a hollow marker."""
+    return Line2D([], [], color="0.4", linewidth=1.2, linestyle=HOP_STYLE, marker="o", markerfacecolor="white",
+                  markersize=4.5, label="stride to another apex height")
+
+
+#: The line style of a stride to another apex height in a funnel panel.
+HOP_STYLE = (0, (3, 2))
+
+
+def height_band_label(results: Sequence[HeightResult], outlines: bool) -> str:
+    """The colour bar's label of k for the height panels of *results* (nominal, robust or both)."""
+    kinds = frozenset(result.robust for result in results)
+    if outlines:
+        return {frozenset([False]): "k: boundary of $R^h_k$", frozenset([True]): "k: boundary of $C^h_k$"}.get(
+            kinds, "k: boundary of $R^h_k$ (nominal) and of $C^h_k$ (robust)"
+        )
+    return {
+        frozenset([False]): "k: fewest strides to the goal, any heights",
+        frozenset([True]): "k: robust steps, the goal within k strides whatever W",
+    }.get(kinds, "k: fewest strides to the goal (nominal), robust steps (robust)")
+
+
+def _lost_label(results: Sequence[HeightResult]) -> str:
+    names = []
+    for result in results:
+        name = "$C^h_k$" if result.robust else "$R^h_k$"
+        if name not in names:
+            names.append(name)
+    return f"lost (in no {' / '.join(names)})"
+
+
+def check_height_comparison(first: object, second: object) -> None:
+    """Raise NavreachError unless *first* and *second* can be compared height by height:
+    both of apex-height modes, with the same apex heights (or neither of them)."""
+    if not isinstance(first, HeightResult) and not isinstance(second, HeightResult):
+        return
+    if isinstance(first, HeightResult) and isinstance(second, HeightResult):
+        if tuple(map(float, first.heights)) != tuple(map(float, second.heights)):
+            a, b = (", ".join(f"{y:g}" for y in r.heights) for r in (first, second))
+            raise NavreachError(
+                f"cannot compare {first.scenario.name!r} with {second.scenario.name!r} height by height: "
+                f"apex heights {a} m against {b} m"
+            )
+        return
+    modes, other = (first, second) if isinstance(first, HeightResult) else (second, first)
+    assert isinstance(modes, HeightResult)
+    what = "the course" if isinstance(other, CourseResult) else "the one-height scenario"
+    name = getattr(getattr(other, "scenario", None), "name", "?")
+    raise NavreachError(
+        f"cannot compare the apex-height modes of {modes.scenario.name!r} with {what} {name!r}: "
+        "apex-height modes are compared with apex-height modes of the same heights, height by height"
+    )
+
+
+def draw_height_comparison(
+    first: HeightResult,
+    second: HeightResult,
+    runs: Sequence[Any],
+    compare_runs: Sequence[Any],
+    options: dict[str, Any],
+) -> Figure:
+    """The height funnels of two results of apex-height modes, a row each: the same apex
+    heights one above the other.
+
+    Both rows share the axes (the union of the two domains' boxes) and one colour scale
+    of k; each row's runs are drawn in the panels of their apex heights, and the rows are
+    told apart as in a one-height comparison (``nominal`` and ``robust``, or the scenario
+    and its arithmetic).
+
+    Raises
+    ------
+    NavreachError
+        For results of different apex heights or state spaces, a *max_k* below 1, or a
+        run that is not of its row's result.
+    """
+    check_height_comparison(first, second)
+    max_k, outlines, label_bands = options.get("max_k"), options.get("outlines", False), options.get("label_bands", True)
+    views = [[height_panel(result, h) for h in range(len(result.heights))] for result in (first, second)]
+    check_same_state(views[0][0], views[1][0])
+    for row in views:
+        for view in row:
+            shown_bands(view, max_k)
+    plotted = [checked_runs(first, runs), checked_runs(second, compare_runs)]
+    count = max(shown_bands(view, max_k) for row in views for view in row)
+    (xlo, xhi, ylo, yhi), (xlo2, xhi2, ylo2, yhi2) = domain_limits(views[0][0]), domain_limits(views[1][0])
+    scale = FunnelScale(count, (min(xlo, xlo2), max(xhi, xhi2), min(ylo, ylo2), max(yhi, yhi2)))
+    names = panel_names(views[0][0], views[1][0])
+    m = len(first.heights)
+    width, height = PANEL_SIZE
+    fig = new_figure((width * m + 1.2, 2 * height + 1.4))
+    grid = np.atleast_2d(fig.subplots(2, m))
+    handles: list[Any] = []
+    for r, (result, row_views, drawn, name) in enumerate(zip((first, second), views, plotted, names)):
+        handles += draw_height_funnels(list(grid[r]), result, row_views, drawn, max_k, outlines, label_bands, scale=scale,
+                                       colorbar=False, ids=f"navreach-{'top' if r == 0 else 'bottom'}", row=name)
+    if count:
+        bar = draw_band_colorbar(list(grid.ravel()), [v for row in views for v in row], count, outlines)
+        bar.set_label(height_band_label([first, second], outlines))
+    unique: dict[str, Any] = {}
+    for handle in handles:
+        if handle.get_label().startswith("lost ("):
+            handle.set_label(_lost_label([first, second]))
+        unique.setdefault(handle.get_label(), handle)
+    figure_legend(fig, list(unique.values()))
+    a, b = first.scenario, second.scenario
+    title = (f"{a.name}: {a.description}" if a.description else a.name) if a.name == b.name else f"{a.name} and {b.name}"
+    fig.suptitle(textwrap.fill(title, int(11 * fig.get_figwidth())), fontsize=11)
+    return fig
 
 
 def _draw_height_runs(ax: Axes, runs: Sequence[Run], y: float) -> None:
@@ -151,7 +296,7 @@ def _draw_height_runs(ax: Axes, runs: Sequence[Run], y: float) -> None:
             if i + 1 >= len(heights):
                 continue
             stays = heights[i + 1] == y
-            ax.plot(X[i:i + 2, 0], X[i:i + 2, 1], color=color, linewidth=1.4, zorder=4 + lift, linestyle="-" if stays else (0, (3, 2)))
+            ax.plot(X[i:i + 2, 0], X[i:i + 2, 1], color=color, linewidth=1.4, zorder=4 + lift, linestyle="-" if stays else HOP_STYLE)
             if not stays:
                 ax.plot(X[i + 1, 0], X[i + 1, 1], linestyle="none", marker=marker, markersize=4.5, markerfacecolor="white",
                         markeredgecolor=color, markeredgewidth=1.0, zorder=4 + lift)

@@ -53,7 +53,7 @@ from .canvas import new_figure
 from .colors import SEGMENT_COLOR, TERRAIN_COLOR, policy_style
 from .labels import run_label
 
-__all__ = ["plot_sagittal", "draw_sagittal", "mass_center_path", "timed_mass_center_path", "apex_heights", "stride_time", "check_sagittal", "STANCE_DIP"]
+__all__ = ["plot_sagittal", "draw_sagittal", "mass_center_path", "timed_mass_center_path", "apex_heights", "apex_times", "stride_time", "check_sagittal", "STANCE_DIP"]
 
 #: Depth of the drawn stance dip below y_TD, as a fraction of ``y - y_TD`` (schematic).
 STANCE_DIP = 0.15
@@ -85,6 +85,17 @@ def apex_heights(model: HopperModel, run: Run) -> np.ndarray:
     if recorded is None:
         return np.full(len(run.records), float(model.apex_height))
     return np.asarray(recorded, dtype=np.float64)
+
+
+def apex_times(model: HopperModel, run: Run) -> np.ndarray:
+    """The time at which *run* reaches each of its apex states, from 0 at the first: as
+    in :func:`timed_mass_center_path`, stride n lasts its fall from y_n, the stance and
+    its rise to y_{n+1} (``n`` times :func:`stride_time` for one apex height)."""
+    S = np.sqrt(2.0 / model.gravity * (apex_heights(model, run) - model.touchdown_height))
+    times = [0.0]
+    for n in range(run.strides):
+        times.append(times[-1] + (float(S[n]) + model.stance_time + float(S[n + 1])))
+    return np.asarray(times, dtype=np.float64)
 
 
 def stride_time(model: HopperModel) -> float:
