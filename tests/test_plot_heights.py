@@ -185,14 +185,14 @@ def test_cli_compares_and_animates_height_modes(hurdle_high_h5: Path, hurdle_hig
     robust = tmp_path / "robust.h5"
     write_result(hurdle_high_robust, robust)
     figure = tmp_path / "compare.png"
-    done = invoke("plot", hurdle_high_h5, "--compare", robust, "--dpi", "20", "-o", figure)
+    done = invoke("plot", hurdle_high_h5, "--compare", robust, "--dpi", "10", "-o", figure)
     assert done.exit_code == 0, done.stderr
     assert done.stdout.splitlines() == [f"hurdle-high: {hurdle_high_h5} and {robust} -> {figure}"]
     assert figure.read_bytes()[:4] == b"\x89PNG"
     run = tmp_path / "run.json"
     run.write_text(json.dumps(_first_strides(runs["navreach"], 1).to_json()), encoding="utf-8")
     gif = tmp_path / "run.gif"
-    done = invoke("plot", hurdle_high_h5, "--run", run, "--animate", gif, "--dpi", "20")
+    done = invoke("plot", hurdle_high_h5, "--run", run, "--animate", gif, "--dpi", "10")
     assert done.exit_code == 0, done.stderr
     assert done.stdout.startswith(f"hurdle-high: {hurdle_high_h5} -> {gif} (") and gif.read_bytes()[:4] == b"GIF8"
     # A course is not compared with apex-height modes either: one line, no file.
