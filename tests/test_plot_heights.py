@@ -3,7 +3,9 @@
 The funnel panels are read back by the colour of their pixels at known states (G_h green,
 O_h red, P^h_k its band's shade, on one colour scale for every height), as the one-height
 funnel tests do; the sagittal path is checked against the flights written out from the
-apex heights a run records.
+apex heights a run records.  Comparisons (nominal above robust) are read back the same
+way, row by row, and animations frame by frame: an apex state appears in the panel of its
+apex height, and at that height in the sagittal plane, in the frame of its apex time.
 """
 
 from __future__ import annotations

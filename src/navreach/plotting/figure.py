@@ -196,7 +196,7 @@ def draw_figure(
     if isinstance(result, HeightResult) and compare is None:
         return draw_height_figure(result, kind, runs, options)
     if isinstance(result, HeightResult) or isinstance(compare, HeightResult):
-        check_height_comparison(result, compare)
+        check_height_comparison(result, compare)  # compare is not None here: see above
         assert isinstance(result, HeightResult) and isinstance(compare, HeightResult)
         _check_options(options)
         if kind not in (None, "funnel"):

@@ -202,10 +202,11 @@ def _lost_label(results: Sequence[HeightResult]) -> str:
     return f"lost (in no {' / '.join(names)})"
 
 
-def check_height_comparison(first: object, second: object) -> None:
+def check_height_comparison(first: ReachResult | CourseResult | HeightResult, second: ReachResult | CourseResult | HeightResult | None) -> None:
     """Raise NavreachError unless *first* and *second* can be compared height by height:
-    both of apex-height modes, with the same apex heights (or neither of them)."""
-    if not isinstance(first, HeightResult) and not isinstance(second, HeightResult):
+    both of apex-height modes, with the same apex heights (or neither of them, or no
+    *second*)."""
+    if second is None or not (isinstance(first, HeightResult) or isinstance(second, HeightResult)):
         return
     if isinstance(first, HeightResult) and isinstance(second, HeightResult):
         if tuple(map(float, first.heights)) != tuple(map(float, second.heights)):
@@ -218,9 +219,8 @@ def check_height_comparison(first: object, second: object) -> None:
     modes, other = (first, second) if isinstance(first, HeightResult) else (second, first)
     assert isinstance(modes, HeightResult)
     what = "the course" if isinstance(other, CourseResult) else "the one-height scenario"
-    name = getattr(getattr(other, "scenario", None), "name", "?")
     raise NavreachError(
-        f"cannot compare the apex-height modes of {modes.scenario.name!r} with {what} {name!r}: "
+        f"cannot compare the apex-height modes of {modes.scenario.name!r} with {what} {other.scenario.name!r}: "
         "apex-height modes are compared with apex-height modes of the same heights, height by height"
     )
 
