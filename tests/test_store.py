@@ -916,12 +916,21 @@ def test_flipped_bytes_are_refused_or_harmless(
 def fuzz_files(tmp_path_factory: pytest.TempPathFactory, float_result: ReachResult, exact_result: ReachResult):
     """Per mode: the result, its file's bytes, its datasets' paths, and a scratch path."""
     folder = tmp_path_factory.mktemp("fuzz")
-    out = {}
+    out = _FuzzFiles()
     for mode, result in (("float", float_result), ("exact", exact_result)):
         good = folder / f"{mode}.h5"
         write_result(result, good)
         out[mode] = (result, good.read_bytes(), _dataset_names(good), folder / f"{mode}-damaged.h5")
     return out
+
+
+class _FuzzFiles(dict):
+    """The fuzz tests' files by mode, with a short repr: Hypothesis reprs the arguments of
+    an example it replays, and the files' bytes would make a repr of hundreds of kB, whose
+    warning (an error in this suite) stopped some replays early (a flaky-strategy error)."""
+
+    def __repr__(self) -> str:
+        return f"<fuzz files: {', '.join(self)}>"
 
 
 def _dataset_names(path: Path) -> list[str]:
@@ -952,23 +961,27 @@ def test_fuzz_truncated(fuzz_files, mode: str, where: float) -> None:
 
 @given(
     mode=MODE,
-    pick=st.data(),
+    # The dataset and its element as plain numbers (taken modulo the counts): every example
+    # draws the same choices whatever the file holds.
+    which=st.integers(0, 2**31 - 1),
+    element=st.integers(0, 2**31 - 1),
     number=st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-3, 3).map(float)),
-    # HDF5's variable-length strings cannot hold NUL.
-    text=st.text(st.characters(blacklist_characters="\x00"), max_size=30),
+    # HDF5's variable-length strings cannot hold NUL, and they are UTF-8, which has no
+    # surrogates.
+    text=st.text(st.characters(blacklist_characters="\x00", blacklist_categories=("Cs",)), max_size=30),
 )
-def test_fuzz_overwritten_element(fuzz_files, mode: str, pick: st.DataObject, number: float, text: str) -> None:
+def test_fuzz_overwritten_element(fuzz_files, mode: str, which: int, element: int, number: float, text: str) -> None:
     result, data, datasets, path = fuzz_files[mode]
     path.write_bytes(data)
-    name = pick.draw(st.sampled_from(datasets), label="dataset")
+    name = datasets[which % len(datasets)]
     with h5py.File(path, "r+") as f:
         ds = f[name]
-        index = tuple(pick.draw(st.integers(0, n - 1), label="index") for n in ds.shape)
+        index = np.unravel_index(element % ds.size, ds.shape)
         if ds.dtype == np.float64:
             unchanged = np.float64(ds[index]).tobytes() == np.float64(number).tobytes()  # -0.0 is a change
             ds[index] = number
         elif ds.dtype == np.int64:
-            value = int(number) if np.isfinite(number) else -1
+            value = int(np.clip(number, -(2**63), 2**63 - 1024)) if np.isfinite(number) else -1  # an int64
             unchanged = int(ds[index]) == value
             ds[index] = value
         else:
