@@ -929,16 +929,21 @@ def test_float_halfspace_enumeration_of_a_thin_hexagon_is_checked_and_redone() -
 
 @given(st.integers(-10**15 + 1, 10**15 - 1), st.integers(-20, 20))
 def test_a_decimal_of_at_most_15_digits_is_read_as_written(digits: int, exponent: int) -> None:
+    from navreach.geometry.arithmetic import read_rational
+
     text = f"{digits}e{exponent}"
-    assert to_rational(float(text)) == Fraction(text)
+    assert read_rational(float(text)) == to_rational(float(text)) == Fraction(text)
 
 
 @given(st.integers(1, 10**6), st.integers(1, 10**6))
 def test_a_fraction_printed_to_17_digits_is_read_as_the_fraction(p: int, q: int) -> None:
-    """``1/6`` written out by a program is 0.16666666666666666; exact mode reads 1/6 (the
-    simplest rational that rounds to that double), and every answer rounds to its input."""
+    """``1/6`` written out by a program is 0.16666666666666666; exact mode reads it in a
+    scenario file as 1/6 (the simplest rational that rounds to that double), and every
+    answer rounds to its input."""
+    from navreach.geometry.arithmetic import read_rational
+
     value = p / q
-    r = to_rational(value)
+    r = read_rational(value)
     assert float(r) == value
     if len(repr(value).split("e")[0].replace(".", "").strip("0")) > 15:
         # Two fractions with denominators up to 10^6 differ by far more than a rounding.

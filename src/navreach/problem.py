@@ -204,7 +204,9 @@ class HeightProblem:
 
 
 def _polytope(h: Halfspaces, arith: Arithmetic) -> Polytope:
-    return Polytope(h.A, h.b, arith)
+    # The file's numbers as typed (exact mode: read_rational, so that 1/6 printed to 17
+    # digits is 1/6).
+    return Polytope(arith.read(h.A), arith.read(h.b), arith)
 
 
 def _within(domain: Polytope, polys: list[Polytope]) -> list[Polytope]:
@@ -237,7 +239,7 @@ def build_problem(scenario: Scenario, arith: Arithmetic) -> NavigationProblem:
     else:
         aff = scenario.affine
         assert aff is not None
-        system = AffineSystem(aff.A, aff.B, aff.c, arith)
+        system = AffineSystem(arith.read(aff.A), arith.read(aff.B), arith.read(aff.c), arith)
         controls = _polytope(aff.controls, arith)
         domain = _polytope(aff.domain, arith)
         goals = [_polytope(g, arith) for g in aff.goal]

@@ -11,12 +11,14 @@ it the same is what makes the two modes compute the same sets.
 Input numbers are converted to exact rationals by :func:`to_rational`: a float becomes the
 rational with the shortest decimal expansion that rounds to it (``0.65`` becomes
 ``13/20``, the number the user wrote), so that exact mode computes exactly what the scenario
-file says.  A float whose shortest decimal needs more than ``SHORT_DIGITS`` significant
-digits was printed by a program, not typed (``0.16666666666666666`` is ``1/6`` written out
-by Python): it becomes the rational of smallest denominator that rounds to it, ``1/6``.
+file says.  Irrational inputs (the square roots of Section 4) are first rounded to the
+nearest double, then converted the same way.  The numbers of a scenario file's matrices
+and halfspaces are read by :func:`read_rational`, which differs for one kind of number: a
+float whose shortest decimal needs more than ``SHORT_DIGITS`` significant digits was
+printed by a program, not typed (``0.16666666666666666`` is ``1/6`` written out by
+Python), and it becomes the rational of smallest denominator that rounds to it, ``1/6``.
 Every decimal of at most 15 digits is read as itself, since no simpler rational lies that
-close to it.  Irrational inputs (the square roots of Section 4) are first rounded to the
-nearest double, then converted the same way.
+close to it.
 """
 
 from __future__ import annotations
@@ -32,16 +34,11 @@ from .. import tolerances
 from ..choices import ArithmeticName
 from ..errors import GeometryError, OptionError
 
-__all__ = ["Arithmetic", "FLOAT", "EXACT", "arithmetic", "to_rational", "slack_sign"]
+__all__ = ["Arithmetic", "FLOAT", "EXACT", "arithmetic", "to_rational", "read_rational", "slack_sign"]
 
 
 def to_rational(value: Any) -> Fraction:
-    """Convert a number to an exact rational: the shortest decimal that rounds to the float,
-    or, when that needs more than ``SHORT_DIGITS`` digits, the simplest rational that does.
-
-    >>> to_rational(0.65), to_rational(1 / 6), to_rational(2.5e-7)
-    (Fraction(13, 20), Fraction(1, 6), Fraction(1, 4000000))
-    """
+    """Convert a number to an exact rational (shortest decimal that rounds to a float)."""
     if isinstance(value, Fraction):
         return value
     if isinstance(value, (int, np.integer)):
@@ -49,11 +46,25 @@ def to_rational(value: Any) -> Fraction:
     number = float(value)
     if not np.isfinite(number):
         raise GeometryError(f"cannot convert {value!r} to a rational")
-    text = repr(number)
+    return Fraction(repr(number))
+
+
+def read_rational(value: Any) -> Fraction:
+    """A number of a scenario file as a rational: :func:`to_rational`, except that a float
+    whose shortest decimal needs more than ``SHORT_DIGITS`` digits becomes the simplest
+    rational that rounds to it.
+
+    >>> read_rational(0.65), read_rational(1 / 6), read_rational(2.5e-7)
+    (Fraction(13, 20), Fraction(1, 6), Fraction(1, 4000000))
+    """
+    exact = to_rational(value)
+    if isinstance(value, (Fraction, int, np.integer)):
+        return exact
+    text = repr(float(value))
     mantissa = text.split("e")[0].replace("-", "").replace(".", "").strip("0")
     if len(mantissa) <= SHORT_DIGITS:
-        return Fraction(text)
-    return _simplest_rounding_to(number)
+        return exact
+    return _simplest_rounding_to(float(value))
 
 
 #: Decimals of at most this many significant digits are read as written (every one of
@@ -141,6 +152,15 @@ class Arithmetic:
         flat = [to_rational(v) for v in raw.ravel()]
         out = np.empty(raw.shape, dtype=object)
         out.ravel()[:] = flat
+        return out
+
+    def read(self, values: Any) -> np.ndarray:
+        """Numbers of a scenario file as an array of this mode (exact: :func:`read_rational`)."""
+        if not self.exact:
+            return np.array(values, dtype=np.float64)
+        raw = np.array(values, dtype=object)
+        out = np.empty(raw.shape, dtype=object)
+        out.ravel()[:] = [read_rational(v) for v in raw.ravel()]
         return out
 
     def zeros(self, shape: Any) -> np.ndarray:
