@@ -701,7 +701,8 @@ def test_robust_step_over_the_seam_of_a_union_by_hand(mode, problem_of, reach_of
 # -- cdd's numerical failures in higher dimensions ------------------------------------------
 
 #: The triple integrator, discretized exactly with time step 1 (B = (1/6, 1/2, 1)): float
-#: cdd gives up on some of its pre-images at k = 3, which are redone exactly.
+#: cdd gave up on some of its pre-images at k = 3, which were redone exactly (the retry
+#: itself is tested in test_geometry.py, on recorded failures).
 TRIPLE_INTEGRATOR_YAML = """\
 kind: affine
 name: triple-integrator
@@ -719,11 +720,12 @@ max_steps: 3
 
 
 @pytest.mark.slow
-def test_float_cdd_failures_are_retried_and_the_sets_agree_with_exact_ones() -> None:
-    """About 2 s float (with retries) and 20 s exact."""
+def test_the_triple_integrator_sets_agree_with_exact_ones() -> None:
+    """About 2 s float and 7 s exact; the float sets have needed exact retries."""
     scenario = parse_scenario(TRIPLE_INTEGRATOR_YAML)
     f, e = compute_reach(scenario, "float"), compute_reach(scenario, "exact")
-    assert f.exact_retries > 0 and e.exact_retries == 0
+    assert e.exact_retries == 0
+    assert [len(R) for R in f.R] == [len(R) for R in e.R]  # B's 1/6 is read as 1/6
     assert f.sets.K == e.sets.K == 3
     for Rf, Re in zip(f.R + f.P, e.R + e.P):
         assert Rf.volume() == pytest.approx(Re.volume(), abs=1e-9)
