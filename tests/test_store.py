@@ -1314,13 +1314,4 @@ def test_format_version_4_tiny_files_still_read(name: str) -> None:
     old_sets = [stage.sets for stage in checked.result.stages] if isinstance(fresh, CourseResult) else [checked.result.sets]
     new_sets = [stage.sets for stage in fresh.stages] if isinstance(fresh, CourseResult) else [fresh.sets]
     for old, new in zip(old_sets, new_sets):
-        if checked.result.arithmetic == "float":
-            assert old.R == new.R and old.P == new.P
-            continue
-        # Exact mode now reads a double that no one typed (a square root of Section 4) as
-        # the simplest rational that rounds to it, where format 4 files used its shortest
-        # decimal: the same doubles, so the same sets to within a rounding of the inputs.
-        for old_union, new_union in zip(old.R + old.P, new.R + new.P):
-            assert len(old_union) == len(new_union)
-            for p, q in zip(old_union, new_union):
-                assert np.allclose(np.sort(p.vertices.astype(float), axis=0), np.sort(q.vertices.astype(float), axis=0), rtol=0, atol=1e-12)
+        assert old.R == new.R and old.P == new.P
