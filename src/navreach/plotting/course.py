@@ -42,12 +42,12 @@ from .canvas import figure_legend, new_figure
 from .colors import DEADLOCK_COLOR, GOAL_COLOR, LOST_COLOR, OBSTACLE_COLOR, policy_style
 from .funnel import FunnelScale, disturbance_text, domain_limits, draw_band_colorbar, draw_funnel, draw_hatched, run_legend_handles, shown_bands
 from .labels import check_same_state, figure_number, panel_names
-from .sagittal import check_sagittal, draw_sagittal
+from .modes import MODE_KINDS, band_label_of, draw_mode_figure, figure_options, lost_label_of
 
 __all__ = ["stage_view", "checked_course_runs", "draw_course_figure", "draw_course_comparison", "draw_stage_funnels", "COURSE_KINDS"]
 
 #: The figure kinds of a course (as for one obstacle; a comparison draws funnels only).
-COURSE_KINDS = ("funnel", "sagittal", "both")
+COURSE_KINDS = MODE_KINDS
 
 #: Width and height (inches) of one stage's funnel panel.
 PANEL_SIZE = (4.6, 4.4)
@@ -99,45 +99,13 @@ def draw_course_figure(result: CourseResult, kind: str | None, runs: Sequence[An
     NavreachError
         For an unknown kind, a *max_k* below 1 or a run that is not of this course.
     """
-    kind = "both" if kind is None else kind
-    if kind not in COURSE_KINDS:
-        raise NavreachError(f"unknown figure kind {kind!r}; expected one of: {', '.join(COURSE_KINDS)}")
-    unknown = set(options) - {"max_k", "outlines", "label_bands"}
-    if unknown:
-        raise TypeError(f"unknown figure options: {', '.join(sorted(unknown))}")
-    max_k, outlines, label_bands = options.get("max_k"), options.get("outlines", False), options.get("label_bands", True)
+    figure_options(kind, options)  # the kind and options before any work
     views = [stage_view(result, s) for s in range(len(result.stages))]
-    for view in views:
-        shown_bands(view, max_k)
-    if kind in ("sagittal", "both"):
-        check_sagittal(result)
-    plotted = checked_course_runs(result, runs)
-    n = len(views)
-    handles: list[Any] = []
-    if kind == "sagittal":
-        fig = new_figure((9.0, 4.2))
-        handles += draw_sagittal(fig.add_subplot(), result, plotted, named=False)
-    else:
-        width, height = PANEL_SIZE
-        if kind == "both":
-            fig = new_figure((width * n + 1.2, height + 3.6))
-            grid = fig.add_gridspec(2, n, height_ratios=[height, 3.0])
-            panels = [fig.add_subplot(grid[0, s]) for s in range(n)]
-            sagittal = fig.add_subplot(grid[1, :])
-        else:
-            fig = new_figure((width * n + 1.2, height + 0.9))
-            panels = list(np.atleast_1d(fig.subplots(1, n)))
-        handles += draw_stage_funnels(panels, result, views, plotted, max_k, outlines, label_bands)
-        if kind == "both":
-            handles += draw_sagittal(sagittal, result, plotted, named=False)
-    unique: dict[str, Any] = {}
-    for handle in handles:
-        unique.setdefault(handle.get_label(), handle)  # runs and start appear in several panels
-    figure_legend(fig, list(unique.values()))
-    sc = result.scenario
-    title = f"{sc.name}: {sc.description}" if sc.description else sc.name
-    fig.suptitle(textwrap.fill(title, int(11 * fig.get_figwidth())), fontsize=11)
-    return fig
+
+    def funnels(panels: list[Axes], views: list[Any], plotted: Sequence[Any], max_k: int | None, outlines: bool, label_bands: bool) -> list[Any]:
+        return draw_stage_funnels(panels, result, views, plotted, max_k, outlines, label_bands)
+
+    return draw_mode_figure(result, kind, options, views, runs, checked_course_runs, funnels, PANEL_SIZE, sagittal_height=3.0)
 
 
 def draw_stage_funnels(
@@ -194,24 +162,24 @@ def draw_stage_funnels(
 
 def band_label(results: Sequence[CourseResult], outlines: bool) -> str:
     """The colour bar's label of k for the stage panels of *results* (nominal, robust or both)."""
-    kinds = frozenset(result.robust for result in results)
-    if outlines:
-        return {frozenset([False]): "k: boundary of $R^{(s)}_k$", frozenset([True]): "k: boundary of $C^{(s)}_k$"}.get(
-            kinds, "k: boundary of $R^{(s)}_k$ (nominal) and of $C^{(s)}_k$ (robust)"
-        )
-    return {
-        frozenset([False]): "k: fewest strides to the end of the course",
-        frozenset([True]): "k: robust steps, the course done within k strides whatever W",
-    }.get(kinds, "k: fewest strides to the end (nominal), robust steps (robust)")
+    return band_label_of(
+        results,
+        outlines,
+        _SETS,
+        (
+            "k: fewest strides to the end of the course",
+            "k: robust steps, the course done within k strides whatever W",
+            "k: fewest strides to the end (nominal), robust steps (robust)",
+        ),
+    )
+
+
+#: The names of a stage's nominal and robust sets in labels.
+_SETS = ("$R^{(s)}_k$", "$C^{(s)}_k$")
 
 
 def _lost_label(results: Sequence[CourseResult]) -> str:
-    names = []
-    for result in results:
-        name = "$C^{(s)}_k$" if result.robust else "$R^{(s)}_k$"
-        if name not in names:
-            names.append(name)
-    return f"lost (in no {' / '.join(names)})"
+    return lost_label_of(results, _SETS)
 
 
 def draw_course_comparison(

@@ -39,7 +39,7 @@ from .canvas import figure_legend, new_figure
 from .colors import GOAL_COLOR, LOST_COLOR, OBSTACLE_COLOR, policy_style
 from .funnel import FunnelScale, disturbance_text, domain_limits, draw_band_colorbar, draw_funnel, run_legend_handles, shown_bands
 from .labels import check_same_state, panel_names
-from .sagittal import check_sagittal, draw_sagittal
+from .modes import MODE_KINDS, band_label_of, draw_mode_figure, figure_options, lost_label_of
 
 __all__ = [
     "height_panel",
@@ -53,7 +53,7 @@ __all__ = [
 ]
 
 #: The figure kinds of apex-height modes (as for one height; a comparison draws funnels only).
-HEIGHT_KINDS = ("funnel", "sagittal", "both")
+HEIGHT_KINDS = MODE_KINDS
 
 #: Width and height (inches) of one apex height's funnel panel.
 PANEL_SIZE = (5.2, 4.6)
@@ -77,45 +77,13 @@ def draw_height_figure(result: HeightResult, kind: str | None, runs: Sequence[An
     NavreachError
         For an unknown kind, a *max_k* below 1 or a run that is not of this result.
     """
-    kind = "both" if kind is None else kind
-    if kind not in HEIGHT_KINDS:
-        raise NavreachError(f"unknown figure kind {kind!r}; expected one of: {', '.join(HEIGHT_KINDS)}")
-    unknown = set(options) - {"max_k", "outlines", "label_bands"}
-    if unknown:
-        raise TypeError(f"unknown figure options: {', '.join(sorted(unknown))}")
-    max_k, outlines, label_bands = options.get("max_k"), options.get("outlines", False), options.get("label_bands", True)
+    figure_options(kind, options)  # the kind and options before any work
     views = [height_panel(result, h) for h in range(len(result.heights))]
-    for view in views:
-        shown_bands(view, max_k)
-    if kind in ("sagittal", "both"):
-        check_sagittal(result)
-    plotted = checked_runs(result, runs)
-    m = len(views)
-    handles: list[Any] = []
-    if kind == "sagittal":
-        fig = new_figure((9.0, 4.6))
-        handles += draw_sagittal(fig.add_subplot(), result, plotted, named=False)
-    else:
-        width, height = PANEL_SIZE
-        if kind == "both":
-            fig = new_figure((width * m + 1.2, height + 4.0))
-            grid = fig.add_gridspec(2, m, height_ratios=[height, 3.4])
-            panels = [fig.add_subplot(grid[0, h]) for h in range(m)]
-            sagittal = fig.add_subplot(grid[1, :])
-        else:
-            fig = new_figure((width * m + 1.2, height + 0.9))
-            panels = list(np.atleast_1d(fig.subplots(1, m)))
-        handles += draw_height_funnels(panels, result, views, plotted, max_k, outlines, label_bands)
-        if kind == "both":
-            handles += draw_sagittal(sagittal, result, plotted, named=False)
-    unique: dict[str, Any] = {}
-    for handle in handles:
-        unique.setdefault(handle.get_label(), handle)  # runs and start appear in several panels
-    figure_legend(fig, list(unique.values()))
-    sc = result.scenario
-    title = f"{sc.name}: {sc.description}" if sc.description else sc.name
-    fig.suptitle(textwrap.fill(title, int(11 * fig.get_figwidth())), fontsize=11)
-    return fig
+
+    def funnels(panels: list[Axes], views: list[Any], plotted: Sequence[Any], max_k: int | None, outlines: bool, label_bands: bool) -> list[Any]:
+        return draw_height_funnels(panels, result, views, plotted, max_k, outlines, label_bands)
+
+    return draw_mode_figure(result, kind, options, views, runs, checked_runs, funnels, PANEL_SIZE, sagittal_height=3.4)
 
 
 def draw_height_funnels(
@@ -182,24 +150,24 @@ HOP_STYLE = (0, (3, 2))
 
 def height_band_label(results: Sequence[HeightResult], outlines: bool) -> str:
     """The colour bar's label of k for the height panels of *results* (nominal, robust or both)."""
-    kinds = frozenset(result.robust for result in results)
-    if outlines:
-        return {frozenset([False]): "k: boundary of $R^h_k$", frozenset([True]): "k: boundary of $C^h_k$"}.get(
-            kinds, "k: boundary of $R^h_k$ (nominal) and of $C^h_k$ (robust)"
-        )
-    return {
-        frozenset([False]): "k: fewest strides to the goal, any heights",
-        frozenset([True]): "k: robust steps, the goal within k strides whatever W",
-    }.get(kinds, "k: fewest strides to the goal (nominal), robust steps (robust)")
+    return band_label_of(
+        results,
+        outlines,
+        _SETS,
+        (
+            "k: fewest strides to the goal, any heights",
+            "k: robust steps, the goal within k strides whatever W",
+            "k: fewest strides to the goal (nominal), robust steps (robust)",
+        ),
+    )
+
+
+#: The names of a height's nominal and robust sets in labels.
+_SETS = ("$R^h_k$", "$C^h_k$")
 
 
 def _lost_label(results: Sequence[HeightResult]) -> str:
-    names = []
-    for result in results:
-        name = "$C^h_k$" if result.robust else "$R^h_k$"
-        if name not in names:
-            names.append(name)
-    return f"lost (in no {' / '.join(names)})"
+    return lost_label_of(results, _SETS)
 
 
 def check_height_comparison(first: ReachResult | CourseResult | HeightResult, second: ReachResult | CourseResult | HeightResult | None) -> None:
