@@ -17,6 +17,7 @@ MODULES = [
     "navreach.lazyload",
     "navreach.frame",
     "navreach.heights",
+    "navreach.courseheights",
     "navreach.hopper",
     "navreach.summary",
     "navreach.firmware.ctext",

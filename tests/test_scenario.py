@@ -310,13 +310,12 @@ def test_apex_heights_are_read_as_modes() -> None:
     assert parse_scenario(yaml.safe_dump(with_heights([0.65]))).heights == (0.65,)
 
 
-def test_apex_heights_are_not_yet_for_courses() -> None:
+def test_apex_heights_read_for_courses() -> None:
     doc = with_heights([0.65, 0.85])
     task = doc["task"]
     task["obstacles"] = [{"direction": task.pop("direction"), "segments": task.pop("obstacle")}]
-    with pytest.raises(ScenarioError) as info:
-        parse_scenario(yaml.safe_dump(doc))
-    assert info.value.key == "hopper.apex_heights" and "not yet supported for courses" in info.value.problem
+    scenario = parse_scenario(yaml.safe_dump(doc))
+    assert scenario.course is not None and scenario.heights == (0.65, 0.85)
 
 
 # -- bad affine input --------------------------------------------------------------------

@@ -74,7 +74,7 @@ from .geometry import (
 from .geometry.polytope import BOX_SLACK
 from .problem import HeightMode, HeightProblem
 
-__all__ = ["ModeSets", "HeightSets", "HeightStepReport", "height_sets", "mode_free_space"]
+__all__ = ["ModeSets", "HeightSets", "HeightStepReport", "ModePreimages", "height_sets", "mode_free_space"]
 
 
 @dataclass(frozen=True)
@@ -291,6 +291,29 @@ def _pooled_preimage(problem: HeightProblem, group: _Group, previous: Sequence[U
     # sets' many targets); the disjoint union, largest first, then one merge, is faster.
     pres.sort(key=Polytope.volume, reverse=True)
     return merge_pieces(_disjoint_union_near(pres))
+
+
+class ModePreimages:
+    """``U_{h'} Pre_{h,h'}(S_{h'}, U) n D`` for every mode h at once, as one step of
+    :func:`height_sets` computes it (one pooled pre-image per :class:`_Group`, sheared into
+    each mode's frame), for any sets ``S_{h'}`` per mode.
+
+    Only the maps, U and D of *problem* are used, so that a course with apex heights
+    (:mod:`navreach.courseheights`) takes, stage by stage, the pre-images the modes take.
+    """
+
+    def __init__(self, problem: HeightProblem) -> None:
+        self.problem = problem
+        self.groups = _groups(problem)
+
+    def __call__(self, previous: Sequence[Union]) -> list[list[Polytope]]:
+        """Interior-disjoint pieces of ``U_{h'} Pre_{h,h'}(previous[h'], U) n D``, per mode h."""
+        result: list[list[Polytope]] = [[] for _ in self.problem.modes]
+        for group in self.groups:
+            pooled = _pooled_preimage(self.problem, group, previous)
+            for h, shear in zip(group.modes, group.shears):
+                result[h] = pooled if shear is None else [linear_image(p, shear[1], shear[0]) for p in pooled]
+        return result
 
 
 def _merged(pieces: list[Polytope], merged: Sequence[Polytope], skip: bool) -> list[Polytope]:

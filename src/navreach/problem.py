@@ -22,10 +22,11 @@ same U and D, and one :class:`HeightMode` per apex height y_h with its LBA sets 
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 from . import hopper
-from .errors import OptionError, ScenarioError
+from .errors import OptionError, ScenarioError, UnsupportedError
 from .geometry import FLOAT, AffineSystem, Arithmetic, Polytope, Union, disjoint_union, keep_piece, merge_pieces, subtract
 from .scenario import Halfspaces, HopperModel, Scenario
 
@@ -38,6 +39,8 @@ __all__ = [
     "build_problem",
     "build_course_problem",
     "build_height_problem",
+    "CourseHeightProblem",
+    "build_course_height_problem",
     "check_problem",
 ]
 
@@ -287,6 +290,10 @@ def build_course_problem(scenario: Scenario, arith: Arithmetic) -> CourseProblem
     obstacles = scenario.course
     if obstacles is None:
         raise OptionError(f"{scenario.source}: not an obstacle course (no task.obstacles): build it with build_problem")
+    if scenario.heights is not None:
+        raise OptionError(
+            f"{scenario.source}: a course with apex heights has a problem per stage and height: build it with build_course_height_problem"
+        )
     model = scenario.hopper
     assert model is not None
     system, controls, domain = _hopper_box(model, arith)
@@ -340,6 +347,10 @@ def build_height_problem(scenario: Scenario, arith: Arithmetic) -> HeightProblem
     model = scenario.hopper
     if heights is None or model is None:
         raise OptionError(f"{scenario.source}: no apex-height modes (no hopper.apex_heights): build it with build_problem")
+    if scenario.course is not None:
+        raise OptionError(
+            f"{scenario.source}: a course with apex heights has a problem per stage and height: build it with build_course_height_problem"
+        )
     _, controls, domain = _hopper_box(model, arith)
     domain, controls = domain.reduced(), controls.reduced()
     n = 2
@@ -357,6 +368,88 @@ def build_height_problem(scenario: Scenario, arith: Arithmetic) -> HeightProblem
     return HeightProblem(controls, domain, tuple(modes), disturbance)
 
 
+@dataclass(eq=True)
+class CourseHeightProblem:
+    """An obstacle course of the hopper with apex-height modes.
+
+    Attributes
+    ----------
+    courses
+        ``courses[h]``: the course at the one apex height y_h (its stages' sets are
+        ``A_{s,h}``, ``G_{s+1,h}``, ``L_{s,h}``), as :func:`build_course_problem` builds it.
+    stages
+        ``stages[s]``: obstacle s+1 alone with apex heights, the modes' problem with
+        ``G_h = L_{s,h}`` and ``O_h = A_{s,h}``; its maps ``f_{h,h'}``, U and D are those
+        of every stage.
+    """
+
+    courses: tuple[CourseProblem, ...]
+    stages: tuple[HeightProblem, ...]
+
+    @property
+    def arith(self) -> Arithmetic:
+        return self.stages[0].arith
+
+    @property
+    def domain(self) -> Polytope:
+        return self.stages[0].domain
+
+    @property
+    def controls(self) -> Polytope:
+        return self.stages[0].controls
+
+    @property
+    def heights(self) -> tuple[float, ...]:
+        """``y_1 .. y_m``."""
+        return self.stages[0].heights
+
+    @property
+    def transitions(self) -> tuple[tuple[int, ...], ...]:
+        """For each height h, the allowed next heights h'."""
+        return tuple(mode.transitions for mode in self.stages[0].modes)
+
+
+def build_course_height_problem(scenario: Scenario, arith: Arithmetic) -> CourseHeightProblem:
+    """The stages of the course of *scenario* at each of its apex heights, in *arith*.
+
+    Raises
+    ------
+    ScenarioError
+        When the leap set of an obstacle does not meet the domain at some apex height
+        (key ``task.obstacles[i]``).
+    OptionError
+        When *scenario* is not a course with apex heights.
+    UnsupportedError
+        For a disturbance (robust sets of the combination are not built yet).
+    """
+    model, heights = scenario.hopper, scenario.heights
+    if scenario.course is None or heights is None or model is None:
+        raise OptionError(f"{scenario.source}: not an obstacle course with apex heights (task.obstacles and hopper.apex_heights)")
+    if scenario.disturbance is not None:
+        raise UnsupportedError(f"{scenario.source}: robust sets (disturbance) are not yet supported for courses with apex heights")
+    courses = []
+    for y in heights:
+        try:
+            courses.append(build_course_problem(dataclasses.replace(scenario, hopper=hopper.at_height(model, y)), arith))
+        except ScenarioError as error:
+            raise ScenarioError(error.source, error.key, f"at apex height {y}: {error.problem}") from None
+    transitions = hopper.height_transitions(model)
+    systems = [tuple(hopper.apex_map_between(model, h, j, arith) for j in transitions[h]) for h in range(len(heights))]
+    first = courses[0]
+    stages = tuple(
+        HeightProblem(
+            first.controls,
+            first.domain,
+            tuple(
+                HeightMode(y, course.stages[s].leap, course.stages[s].avoid, transitions[h], systems[h])
+                for h, (y, course) in enumerate(zip(heights, courses))
+            ),
+        )
+        for s in range(len(first.stages))
+    )
+    return CourseHeightProblem(tuple(courses), stages)
+
+
 def check_problem(scenario: Scenario) -> None:
     """Check what only the geometry can tell (G meets D), without computing any R_k.
 
@@ -365,7 +458,9 @@ def check_problem(scenario: Scenario) -> None:
     ScenarioError
         As :func:`build_problem` (or, for a course, :func:`build_course_problem`) does.
     """
-    if scenario.course is not None:
+    if scenario.course is not None and scenario.heights is not None:
+        build_course_height_problem(scenario, FLOAT)
+    elif scenario.course is not None:
         build_course_problem(scenario, FLOAT)
     elif scenario.heights is not None:
         build_height_problem(scenario, FLOAT)

@@ -532,6 +532,11 @@ def compute_reach(
     """
     from ._version import __version__
 
+    if scenario.course is not None and scenario.heights is not None:
+        raise UnsupportedError(
+            f"{scenario.source}: computing a course with apex heights as a result is not yet supported"
+            " (navreach.courseheights.course_height_sets computes its sets)"
+        )
     if scenario.course is not None:
         return compute_course(scenario, arithmetic, max_steps, progress, nominal)  # type: ignore[arg-type]
     if scenario.heights is not None:

@@ -1262,9 +1262,6 @@ def _hopper_fields(r: _Reader, given: dict[str, Any]) -> dict[str, Any]:
             apex_key,
             f"must be above every obstacle endpoint ({segment_keys[highest]} reaches y = {top_y})",
         )
-    if hop["apex_heights"] is not None:
-        if course:
-            r.fail("hopper.apex_heights", "apex-height modes are not yet supported for courses: give task.obstacle and task.direction")
     domain = tuple(task["domain"][name] for name in _HOPPER_STATE_NAMES)
     if course:
         _check_course(r, obstacles, domain[0])
