@@ -267,3 +267,28 @@ def test_a_forward_search_over_controls_and_heights_agrees_with_the_step_counts(
                 same += count == k_grid
     assert found >= 20
     assert same >= 0.8 * found, (same, found)
+
+
+# -- the command line --------------------------------------------------------------------------
+
+
+def test_validate_names_the_combination_and_compute_refuses_it_in_one_line(tmp_path) -> None:
+    import json
+
+    from typer.testing import CliRunner
+
+    from navreach.cli import app
+
+    runner = CliRunner()
+    scenario = tmp_path / "two.yaml"
+    scenario.write_text(TWO_YAML)
+    checked = runner.invoke(app, ["validate", "--json", str(scenario)])
+    assert checked.exit_code == 0, checked.output
+    data = json.loads(checked.stdout)
+    assert data["sets"] == "course-heights" and data["obstacles"] == ["gap", "hurdle"]
+    for command in (["compute", str(scenario), "-o", str(tmp_path / "out.h5")], ["compute", "--json", str(scenario), "-o", str(tmp_path / "out.h5")]):
+        refused = runner.invoke(app, command)
+        assert refused.exit_code == 1
+        (line,) = refused.stderr.strip().splitlines()
+        assert str(scenario) in line and "course with apex heights" in line and "not yet supported" in line
+        assert not (tmp_path / "out.h5").exists()

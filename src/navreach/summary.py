@@ -57,7 +57,7 @@ def scenario_summary(scenario: Scenario) -> dict[str, Any]:
 
     Keys: ``summary`` (``"scenario"``), ``summary_version``, ``file``, ``name``,
     ``description``, ``kind`` (``hopper`` or ``affine``), ``sets`` (``nominal``,
-    ``robust``, ``course`` or ``heights``), ``max_steps`` (K), ``state``, ``units``, ``controls``,
+    ``robust``, ``course``, ``heights`` or ``course-heights``), ``max_steps`` (K), ``state``, ``units``, ``controls``,
     ``start`` (or null), ``obstacles`` (a course's obstacle names in crossing order, or
     null), ``sha256`` and ``warnings`` (the one-line notices, also printed on stderr; see
     :func:`navreach.frame.scenario_warnings`).
@@ -65,7 +65,9 @@ def scenario_summary(scenario: Scenario) -> dict[str, Any]:
     from .frame import scenario_warnings
 
     course = scenario.course
-    if course is not None:
+    if course is not None and scenario.heights is not None:
+        sets = "course-heights"
+    elif course is not None:
         sets = "course"
     elif scenario.heights is not None:
         sets = "heights"
