@@ -292,3 +292,24 @@ def test_validate_names_the_combination_and_compute_refuses_it_in_one_line(tmp_p
         (line,) = refused.stderr.strip().splitlines()
         assert str(scenario) in line and "course with apex heights" in line and "not yet supported" in line
         assert not (tmp_path / "out.h5").exists()
+
+
+def test_the_result_and_its_summary_go_per_stage_and_height() -> None:
+    from navreach.result import CourseHeightResult, compute_course_heights
+    from navreach.summary import result_summary
+
+    result = compute_course_heights(parse_scenario(TWO_YAML), "float", max_steps=2)
+    assert isinstance(result, CourseHeightResult) and result.heights == (0.65, 0.85) and result.sets.K == 2
+    assert result.target(0, 1, 1, 0, leap=False) is result.sets.stages[0][0].R[0]
+    data = result_summary(result)
+    assert data["sets"] == "course-heights" and data["K"] == 2 and data["stop"] == "max-steps"
+    assert [stage["name"] for stage in data["stages"]] == ["gap", "hurdle"]
+    for s, stage in enumerate(data["stages"]):
+        assert [row["height"] for row in stage["heights"]] == [0.65, 0.85]
+        for h, row in enumerate(stage["heights"]):
+            mode = result.sets.stages[s][h]
+            assert row["next_heights"] == [0.65, 0.85] and len(row["steps"]) == 3
+            assert row["won_measure"] == pytest.approx(mode.won.volume())
+            assert [r["R_measure"] for r in row["steps"]] == [float(Rk.volume()) for Rk in mode.R]
+    # Stage 1's leap set grows with the height (the hurdle is cleared at lower speeds).
+    assert data["stages"][1]["heights"][1]["leap_measure"] > data["stages"][1]["heights"][0]["leap_measure"]

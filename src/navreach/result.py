@@ -18,11 +18,23 @@ from dataclasses import dataclass, field
 from typing import Any, Generic, Protocol, TypeVar
 
 from .course import CourseSets, CourseStepReport, StageSets, course_sets
+from .courseheights import CourseHeightSets, CourseHeightStepReport, course_height_sets
 from .errors import UnsupportedError
 from .geometry import Union, exact_retries
 from .geometry import arithmetic as _arithmetic
 from .heights import HeightSets, HeightStepReport, ModeSets, height_sets
-from .problem import CourseProblem, CourseStage, HeightMode, HeightProblem, NavigationProblem, build_course_problem, build_height_problem, build_problem
+from .problem import (
+    CourseHeightProblem,
+    CourseProblem,
+    CourseStage,
+    HeightMode,
+    HeightProblem,
+    NavigationProblem,
+    build_course_height_problem,
+    build_course_problem,
+    build_height_problem,
+    build_problem,
+)
 from .reach import ReachSets, StepReport, reach_sets
 from .scenario import Scenario
 
@@ -35,6 +47,8 @@ __all__ = [
     "compute_reach",
     "compute_course",
     "compute_heights",
+    "CourseHeightResult",
+    "compute_course_heights",
     "refuse_course",
     "refuse_heights",
 ]
@@ -442,6 +456,79 @@ def compute_heights(
     return HeightResult(scenario, arith.name, problem, sets, scenario.max_steps, seconds, __version__, exact_retries() - retries)
 
 
+@dataclass(eq=True)
+class CourseHeightResult:
+    """Everything computed for an obstacle course with apex heights, with its provenance.
+
+    Attributes
+    ----------
+    scenario
+        The validated scenario (``scenario.course`` and ``scenario.heights`` are both set).
+    arithmetic
+        ``"float"`` or ``"exact"``.
+    problem
+        The stages of the course at every apex height, and the maps between heights.
+    sets
+        The R^(s,h)_k recursion of every mode (:func:`navreach.courseheights.course_height_sets`).
+    max_steps, seconds, navreach_version, exact_retries
+        As for :class:`CourseResult`.
+    """
+
+    scenario: Scenario
+    arithmetic: str
+    problem: CourseHeightProblem
+    sets: CourseHeightSets
+    max_steps: int
+    seconds: float
+    navreach_version: str
+    exact_retries: int = field(default=0, compare=False)
+    cache: dict[Any, Any] = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    @property
+    def heights(self) -> tuple[float, ...]:
+        """``y_1 .. y_m``, lowest first."""
+        return self.problem.heights
+
+    @property
+    def robust(self) -> bool:
+        """Always False: robust sets are not built for the combination yet."""
+        return False
+
+    def target(self, s: int, h: int, k: int, h_next: int, leap: bool) -> Union:
+        """Where ``f_{h,h'}(q, u)`` must land (:meth:`CourseHeightSets.target`)."""
+        return self.sets.target(s, h, k, h_next, leap)
+
+
+def compute_course_heights(
+    scenario: Scenario,
+    arithmetic: str = "float",
+    max_steps: int | None = None,
+    progress: Callable[[CourseHeightStepReport], None] | None = None,
+) -> CourseHeightResult:
+    """Build the stages of a course at every apex height and compute the sets per mode
+    (stage, height).
+
+    Parameters
+    ----------
+    scenario
+        A course (``task.obstacles``) with ``hopper.apex_heights``.
+    arithmetic, max_steps
+        As for :func:`compute_reach`.
+    progress
+        Called after each step with a :class:`~navreach.courseheights.CourseHeightStepReport`.
+    """
+    from ._version import __version__
+
+    if max_steps is not None:
+        scenario = scenario.with_max_steps(max_steps)
+    arith = _arithmetic(arithmetic)
+    t0, retries = time.perf_counter(), exact_retries()
+    problem = build_course_height_problem(scenario, arith)
+    sets = course_height_sets(problem, scenario.max_steps, progress)
+    seconds = time.perf_counter() - t0
+    return CourseHeightResult(scenario, arith.name, problem, sets, scenario.max_steps, seconds, __version__, exact_retries() - retries)
+
+
 def refuse_course(result: ReachResult | CourseResult, action: str) -> None:
     """Refuse an obstacle course where only one-obstacle results are supported yet.
 
@@ -534,8 +621,8 @@ def compute_reach(
 
     if scenario.course is not None and scenario.heights is not None:
         raise UnsupportedError(
-            f"{scenario.source}: computing a course with apex heights as a result is not yet supported"
-            " (navreach.courseheights.course_height_sets computes its sets)"
+            f"{scenario.source}: a result file of a course with apex heights is not yet supported"
+            " (navreach.result.compute_course_heights computes its sets in the library)"
         )
     if scenario.course is not None:
         return compute_course(scenario, arithmetic, max_steps, progress, nominal)  # type: ignore[arg-type]

@@ -101,7 +101,7 @@ def stop_kind(result: ReachResult | CourseResult | HeightResult) -> str:
     sets = result.sets
     if not sets.fixed_point:
         return "max-steps"
-    if _is_course(result) or _is_heights(result):
+    if _is_course(result) or _is_heights(result) or _is_course_heights(result):
         # Robust sets that stopped growing repeat the one before (repeats = K - 1).
         return "empty" if sets.repeats is None else "repeat"
     if not sets.robust and sets.R[-1].is_empty():  # type: ignore[union-attr]  # a ReachSets here
@@ -115,14 +115,17 @@ def result_summary(result: ReachResult | CourseResult | HeightResult, path: str 
 
     Keys: ``summary`` (``"result"``), ``summary_version``, ``file`` (*path*, or null for
     standard output), ``scenario`` (its ``name``, ``kind``, ``source``, ``sha256``,
-    ``description``), ``arithmetic``, ``sets`` (``nominal``, ``robust`` or ``course``),
+    ``description``), ``arithmetic``, ``sets`` (``nominal``, ``robust``, ``course``,
+    ``heights`` or ``course-heights``),
     ``max_steps`` (the K asked for), ``K`` (the last k computed), ``stop``
     (:func:`stop_kind`), ``repeats`` (the j with R_K = R_j, or null), ``seconds``,
     ``exact_retries``, ``navreach_version``, ``state``, ``units``, ``controls``, and
     ``steps`` (one row per k, see :func:`_steps`) or, for a course, ``stages`` or, for
-    apex-height modes, ``heights``.
+    apex-height modes, ``heights`` (a course with apex heights: ``stages``, each with
+    one row per height).
     """
     sc = result.scenario
+    both = _is_course_heights(result)
     course = _is_course(result)
     heights = _is_heights(result)
     data: dict[str, Any] = {
@@ -131,7 +134,7 @@ def result_summary(result: ReachResult | CourseResult | HeightResult, path: str 
         "file": None if path is None else os.fspath(path),
         "scenario": {"name": sc.name, "kind": sc.kind, "source": sc.source, "sha256": sc.sha256, "description": sc.description},
         "arithmetic": result.arithmetic,
-        "sets": "course" if course else "heights" if heights else "robust" if result.robust else "nominal",
+        "sets": "course-heights" if both else "course" if course else "heights" if heights else "robust" if result.robust else "nominal",
         "max_steps": result.max_steps,
         "K": result.sets.K,
         "stop": stop_kind(result),
@@ -143,7 +146,9 @@ def result_summary(result: ReachResult | CourseResult | HeightResult, path: str 
         "units": list(sc.units),
         "controls": list(sc.control_names),
     }
-    if course:
+    if both:
+        data["stages"] = _course_height_stages(result)
+    elif course:
         data["stages"] = [_stage(stage) for stage in result.stages]  # type: ignore[union-attr]
     elif heights:
         data["heights"] = [_height(mode, result.heights) for mode in result.modes]  # type: ignore[union-attr]
@@ -205,6 +210,38 @@ def _height(mode: Any, heights: tuple[float, ...]) -> dict[str, Any]:
         "won_measure": float(mode.won.volume()),
         "steps": _steps(mode.R, mode.P, mode.E),
     }
+
+
+def _course_height_stages(result: Any) -> list[dict[str, Any]]:
+    """The stages of a course with apex heights, each with one row per height."""
+    problem, sets = result.problem, result.sets
+    heights = problem.heights
+    stages = []
+    for s, row in enumerate(sets.stages):
+        first = problem.courses[0].stages[s]
+        modes = []
+        for h, mode in enumerate(row):
+            stage = problem.courses[h].stages[s]
+            modes.append(
+                {
+                    "index": h,
+                    "height": float(heights[h]),
+                    "next_heights": [float(heights[j]) for j in problem.transitions[h]],
+                    "leap_measure": float(stage.leap.volume()),
+                    "avoid_measure": float(stage.avoid.volume()),
+                    "won_measure": float(mode.won.volume()),
+                    "deadlock_measure": float(mode.deadlock.volume()),
+                    "deadlock_pieces": len(mode.deadlock),
+                    "steps": _steps(mode.R, mode.P, None),
+                }
+            )
+        stages.append({"index": s, "name": first.name, "direction": first.direction, "heights": modes})
+    return stages
+
+
+def _is_course_heights(result: Any) -> bool:
+    """Whether *result* is a CourseHeightResult (by its sets' modes per stage)."""
+    return hasattr(result.sets, "alone") and hasattr(result.sets, "transitions")
 
 
 def _is_heights(result: Any) -> bool:
