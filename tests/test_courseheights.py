@@ -272,7 +272,7 @@ def test_a_forward_search_over_controls_and_heights_agrees_with_the_step_counts(
 # -- the command line --------------------------------------------------------------------------
 
 
-def test_validate_names_the_combination_and_compute_refuses_it_in_one_line(tmp_path) -> None:
+def test_validate_compute_and_info_go_per_stage_and_height(tmp_path) -> None:
     import json
 
     from typer.testing import CliRunner
@@ -281,35 +281,38 @@ def test_validate_names_the_combination_and_compute_refuses_it_in_one_line(tmp_p
 
     runner = CliRunner()
     scenario = tmp_path / "two.yaml"
-    scenario.write_text(TWO_YAML)
+    scenario.write_text(TWO_YAML.replace("max_steps: 3", "max_steps: 2"))
     checked = runner.invoke(app, ["validate", "--json", str(scenario)])
     assert checked.exit_code == 0, checked.output
     data = json.loads(checked.stdout)
     assert data["sets"] == "course-heights" and data["obstacles"] == ["gap", "hurdle"]
-    for command in (["compute", str(scenario), "-o", str(tmp_path / "out.h5")], ["compute", "--json", str(scenario), "-o", str(tmp_path / "out.h5")]):
+    out = tmp_path / "out.h5"
+    computed = runner.invoke(app, ["compute", "--json", str(scenario), "-o", str(out)])
+    assert computed.exit_code == 0, computed.output
+    summary = json.loads(computed.stdout)
+    assert summary["sets"] == "course-heights" and summary["K"] == 2
+    assert [[row["height"] for row in stage["heights"]] for stage in summary["stages"]] == [[0.65, 0.85], [0.65, 0.85]]
+    info = runner.invoke(app, ["info", "--json", str(out)])
+    assert info.exit_code == 0, info.output
+    read_back = json.loads(info.stdout)
+    assert read_back["stages"] == summary["stages"] and read_back["summary"] == "info"
+    text = runner.invoke(app, ["info", str(out)])
+    assert text.exit_code == 0 and "stage 1 at height 1" in text.stdout and "deadlock area" in text.stdout
+    for command in (
+        ["query", str(out), "0,0.5"],
+        ["simulate", str(out), "--start", "0,0.5", "-o", str(tmp_path / "run.json")],
+        ["plot", str(out), "-o", str(tmp_path / "fig.png")],
+        ["export", str(out), "-o", str(tmp_path / "sets.json")],
+        ["export-firmware", str(out), "-o", str(tmp_path / "fw")],
+    ):
         refused = runner.invoke(app, command)
-        assert refused.exit_code == 1
+        assert refused.exit_code == 1, (command, refused.output)
         (line,) = refused.stderr.strip().splitlines()
-        assert str(scenario) in line and "course with apex heights" in line and "not yet supported" in line
-        assert not (tmp_path / "out.h5").exists()
-
-
-def test_the_result_and_its_summary_go_per_stage_and_height() -> None:
-    from navreach.result import CourseHeightResult, compute_course_heights
-    from navreach.summary import result_summary
-
-    result = compute_course_heights(parse_scenario(TWO_YAML), "float", max_steps=2)
-    assert isinstance(result, CourseHeightResult) and result.heights == (0.65, 0.85) and result.sets.K == 2
-    assert result.target(0, 1, 1, 0, leap=False) is result.sets.stages[0][0].R[0]
-    data = result_summary(result)
-    assert data["sets"] == "course-heights" and data["K"] == 2 and data["stop"] == "max-steps"
-    assert [stage["name"] for stage in data["stages"]] == ["gap", "hurdle"]
-    for s, stage in enumerate(data["stages"]):
-        assert [row["height"] for row in stage["heights"]] == [0.65, 0.85]
-        for h, row in enumerate(stage["heights"]):
-            mode = result.sets.stages[s][h]
-            assert row["next_heights"] == [0.65, 0.85] and len(row["steps"]) == 3
-            assert row["won_measure"] == pytest.approx(mode.won.volume())
-            assert [r["R_measure"] for r in row["steps"]] == [float(Rk.volume()) for Rk in mode.R]
-    # Stage 1's leap set grows with the height (the hurdle is cleared at lower speeds).
-    assert data["stages"][1]["heights"][1]["leap_measure"] > data["stages"][1]["heights"][0]["leap_measure"]
+        assert f"navreach {command[0]} is not yet supported for courses with apex heights" in line, line
+        assert not any(p.name != "out.h5" and p.name != "two.yaml" for p in tmp_path.iterdir())
+    # A disturbance: robust sets of the combination are not built yet.
+    robust = tmp_path / "robust.yaml"
+    robust.write_text(TWO_YAML + "disturbance: {x: [-0.01, 0.01], xdot: [-0.01, 0.01]}\n")
+    refused = runner.invoke(app, ["compute", str(robust), "-o", str(tmp_path / "robust.h5")])
+    assert refused.exit_code == 1 and "robust sets (disturbance) are not yet supported" in refused.stderr
+    assert not (tmp_path / "robust.h5").exists()

@@ -1311,3 +1311,74 @@ def test_format_version_4_tiny_files_still_read(name: str) -> None:
             assert len(old_union) == len(new_union)
             for p, q in zip(old_union, new_union):
                 assert np.allclose(np.sort(p.vertices.astype(float), axis=0), np.sort(q.vertices.astype(float), axis=0), rtol=0, atol=1e-12)
+
+
+# -- courses with apex heights (format 5) ------------------------------------------------------
+
+COURSE_HEIGHTS = """\
+name: gap-then-high-hurdle
+hopper: {apex_heights: [0.65, 0.85], touchdown_height: 0.32, stance_time: 0.2, accel_limits: [-0.5, 0.5]}
+task:
+  domain: {x: [-1.0, 3.0], xdot: [-1.5, 1.5]}
+  max_steps: 2
+  obstacles:
+    - {name: gap, direction: 1, segments: [[[1.0, 0.32], [1.3, 0.32]]]}
+    - {name: hurdle, direction: 1, segments: [[[2.0, 0.62], [2.1, 0.62]]]}
+"""
+
+
+@pytest.fixture(scope="module", params=["float", "exact"])
+def course_height_result(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory):
+    path = tmp_path_factory.mktemp("course-heights") / "gap-then-high-hurdle.yaml"
+    path.write_text(COURSE_HEIGHTS, encoding="utf-8")
+    return compute_reach(load_scenario(path), arithmetic=request.param)
+
+
+@pytest.fixture
+def course_height_written(tmp_path: Path, course_height_result) -> Path:
+    path = tmp_path / "course-heights.h5"
+    write_result(course_height_result, path)
+    return path
+
+
+def test_course_height_round_trip_is_equal(course_height_written: Path, course_height_result) -> None:
+    from navreach.result import CourseHeightResult
+
+    back = read_result(course_height_written)
+    assert isinstance(back, CourseHeightResult) and isinstance(course_height_result, CourseHeightResult)
+    assert back == course_height_result
+    assert back.problem == course_height_result.problem and back.sets == course_height_result.sets
+    assert back.heights == (0.65, 0.85) and back.sets.transitions == ((0, 1), (0, 1))
+    for row, again in zip(course_height_result.sets.stages, back.sets.stages):
+        for mode, other in zip(row, again):
+            assert all(a.same_set(b) for a, b in zip(mode.R, other.R)) and mode.deadlock.same_set(other.deadlock)
+
+
+def test_course_height_layout(course_height_written: Path) -> None:
+    groups = _group_types(course_height_written)
+    with h5py.File(course_height_written, "r") as f:
+        assert f.attrs["stages"] == 2 and f.attrs["heights"] == 2
+        assert sorted(f) == sorted(["system", "sets", "course", "heights", store.DIGESTS])
+        assert sorted(f["heights/1"]) == ["f"] and sorted(f["heights/0/f"]) == ["0", "1"]
+        assert sorted(f["course/1"]) == ["0", "1"] and f["course/1/1"].attrs["height"] == 0.85
+        assert sorted(f["course/0/1"]) == ["A", "B", "DL", "G", "L", "O", "P", "R", "W", "alone"]
+    assert groups["course/0"] == "stage" and groups["course/0/1"] == "stage-height" and groups["course/0/1/alone"] == "alone"
+
+
+@pytest.mark.parametrize(
+    "damage, fragment",
+    [
+        (lambda f: f["course/1/0"].__delitem__("DL"), "/course/1/0/DL: missing"),
+        (lambda f: f["course/0"].move("1", "2"), "/course/0/1: missing"),
+        (lambda f: f["course/0/1"].attrs.__setitem__("height", 0.9), "/course/0/1: attribute 'height' is 0.9, but /heights/1 has 0.85"),
+        (lambda f: f["heights/1"].__delitem__("f"), "/heights/1/f: missing"),
+        (lambda f: f.attrs.__delitem__("heights"), "/heights: not part of the format (unexpected member)"),
+        (lambda f: f["course/0/0"].attrs.__setitem__("navreach-type", "stage"), "/course/0/0: navreach-type is 'stage', expected 'stage-height'"),
+    ],
+    ids=["deadlock", "height-name", "height", "maps", "root-heights", "type"],
+)
+def test_damaged_course_height_files(course_height_written: Path, damage, fragment: str) -> None:
+    with h5py.File(course_height_written, "r+") as f:
+        damage(f)
+    message = _format_error(course_height_written)
+    assert message.startswith(f"{course_height_written}: ") and fragment in message, message

@@ -411,8 +411,14 @@ def _heights_stop_reason(result) -> str:
     return f"computed up to K = {K} (max_steps) without reaching a fixed point (--max-steps goes further)"
 
 
+def _is_course_heights(result) -> bool:
+    from .result import CourseHeightResult
+
+    return isinstance(result, CourseHeightResult)
+
+
 def _stop_reason(result) -> str:
-    if _is_course(result):
+    if _is_course(result) or _is_course_heights(result):
         return _course_stop_reason(result)
     if _is_heights(result):
         return _heights_stop_reason(result)
@@ -502,10 +508,32 @@ def _print_heights(result, out: Console = out) -> None:
     _print_parts(result.modes, header, footer, out)
 
 
+def _print_course_heights(result, out: Console = out) -> None:
+    """Per stage and apex height: its R^(s,h)_k and P^(s,h)_k table and its deadlock set."""
+    problem, sets, heights = result.problem, result.sets, result.heights
+    for s, row in enumerate(sets.stages):
+        for h, mode in enumerate(row):
+            stage = problem.courses[h].stages[s]
+            nexts = ", ".join(f"{heights[j]:g}" for j in problem.transitions[h])
+            out.print(
+                f"stage {s} at height {h}: {stage.name} next, apex at {heights[h]:g} m, next apex at {nexts} m; "
+                f"leap area {stage.leap.volume():.6g}, avoid area {stage.avoid.volume():.6g}",
+                markup=False,
+            )
+            out.print(_sets_table(mode.R, mode.P))
+            out.print(
+                f"stage {s} at height {h} deadlock area {mode.deadlock.volume():.6g} ({len(mode.deadlock)} pieces), "
+                f"the course finished from {mode.won.volume():.6g}",
+                markup=False,
+            )
+
+
 def _print_summary(result, target: Path, out: Console = out) -> None:
     shown = "standard output" if is_stdout(target) else target
     out.print(f"{result.scenario.name}: {result.scenario.source} -> {shown}", markup=False)
-    if _is_course(result):
+    if _is_course_heights(result):
+        _print_course_heights(result, out)
+    elif _is_course(result):
         _print_stages(result, out)
     elif _is_heights(result):
         _print_heights(result, out)
@@ -552,6 +580,13 @@ def info(
             return
         result = checked.result
         sc = result.scenario
+        if _is_course_heights(result):
+            _print_course_heights(result)
+            out.print(_stop_reason(result), markup=False)
+            out.print(f"scenario: {sc.name} (hopper course with apex heights) from {sc.source}", markup=False)
+            out.print(f"digest: {checked.status}", markup=False)
+            out.print(f"arithmetic: {result.arithmetic}", markup=False)
+            return
         if _is_course(result):
             _print_course_info(result)
             return
@@ -644,22 +679,31 @@ def _print_height_info(result, status: str) -> None:
         out.print(f"{key}: {value}", markup=False)
 
 
+def _read_for(path: Path, command: str):
+    """The result in *path*, refused (UnsupportedError) if it is a course with apex heights,
+    which *command* does not take yet."""
+    from .result import refuse_course_heights
+    from .store import read_result
+
+    result = read_result(path)
+    refuse_course_heights(result, f"{path}: navreach {command}")
+    return result
+
+
 def _read_no_heights(path: Path, command: str):
     """The result in *path* (one obstacle or a course), refused (UnsupportedError) if it has
     apex-height modes, which *command* does not take yet."""
     from .result import refuse_heights
-    from .store import read_result
 
-    result = read_result(path)
+    result = _read_for(path, command)
     refuse_heights(result, f"{path}: navreach {command}")
     return result
 
 
 def _read_heights(path: Path, command: str):
     """The apex-height result in *path*, for a command given a height option."""
-    from .store import read_result
 
-    result = read_result(path)
+    result = _read_for(path, command)
     if not _is_heights(result):
         raise QueryError(f"{path}: navreach {command} --height is for results with apex-height modes (hopper.apex_heights)")
     return result
@@ -771,9 +815,8 @@ def query(
 
     def action() -> None:
         from .problem import CourseProblem
-        from .store import read_result
 
-        result = _read_heights(result_file, "query") if height is not None else read_result(result_file)
+        result = _read_heights(result_file, "query") if height is not None else _read_for(result_file, "query")
         if _is_heights(result):
             if stage is not None:
                 raise typer.BadParameter("is for obstacle courses; this result has apex-height modes (see --height)", param_hint="--stage")
@@ -895,9 +938,7 @@ def simulate(
         refuse_inputs_as_outputs([output] if output is not None else [], [result_file])
         if output is not None:
             check_output_folder(output)
-        from .store import read_result
-
-        result = read_result(result_file)
+        result = _read_for(result_file, "simulate")
         course = isinstance(result.problem, CourseProblem)
         count = len(result.problem.stages) if isinstance(result.problem, CourseProblem) else 1
         if stage is not None and not 0 <= stage < count:
@@ -1114,9 +1155,7 @@ def plot(
         # A course draws its stages (compared and animated stage by stage too) and
         # apex-height modes their heights; a comparison or an animation of heights is refused.
         if compare is None and animate is None:
-            from .store import read_result
-
-            result = read_result(result_file)
+            result = _read_for(result_file, "plot")
         else:
             result = _read_no_heights(result_file, "plot --compare" if compare is not None else "plot --animate")
         other = _read_no_heights(compare, "plot --compare") if compare is not None else None
@@ -1182,9 +1221,7 @@ def export(
             refuse_inputs_as_outputs([target], [result_file])
             check_output_folder(target)
 
-        from .store import read_result
-
-        result = read_result(result_file)
+        result = _read_for(result_file, "export")
         count = export_sets(result, target, chosen)
         if not streamed:
             pieces = f"{count} piece" + ("" if count == 1 else "s")

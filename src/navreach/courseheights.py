@@ -104,6 +104,11 @@ class CourseHeightSets:
         """The number of steps computed."""
         return len(self.stages[0][0].R) - 1
 
+    @property
+    def robust(self) -> bool:
+        """Always False: robust sets are not built for the combination yet."""
+        return False
+
     def target(self, s: int, h: int, k: int, h_next: int, leap: bool) -> Union:
         """Where ``f_{h,h'}(q, u)`` must land from a state q of ``P^(s,h)_k`` (``k >= 1``)
         that goes to height *h_next*: ``R^(s,h')_{k-1}``, or ``R^(s+1,h')_{k-1}`` when q

@@ -75,7 +75,7 @@ def run_scenario(path: str | os.PathLike[str], folder: str | os.PathLike[str] = 
     """
     from .plotting import default_kind, save_figure
     from .problem import check_problem
-    from .result import compute_reach
+    from .result import CourseHeightResult, compute_reach
     from .runs import write_run
     from .scenario import load_scenario
     from .simulate import simulate
@@ -83,6 +83,8 @@ def run_scenario(path: str | os.PathLike[str], folder: str | os.PathLike[str] = 
 
     scenario = load_scenario(path)
     check_problem(scenario)
+    if scenario.course is not None and scenario.heights is not None:
+        raise UnsupportedError(f"{path}: navreach run is not yet supported for courses with apex heights (compute and info take them)")
     if scenario.start is None:
         raise NavreachError(f"{path}: start: navreach run needs the scenario's start state (add a start key, or use compute, simulate and plot)")
     if scenario.affine is not None and scenario.affine.B and len(scenario.affine.B[0]) != 1:
@@ -94,6 +96,7 @@ def run_scenario(path: str | os.PathLike[str], folder: str | os.PathLike[str] = 
     refuse_inputs_as_outputs(targets, [path])
     check_output_folder(targets[0])  # the folder itself is made when the first file is written
     result = compute_reach(scenario, arithmetic)
+    assert not isinstance(result, CourseHeightResult)
     write_result(result, targets[0])
     runs, hits = [], []
     for policy, target in zip(policies, targets[1:3]):

@@ -49,6 +49,7 @@ __all__ = [
     "compute_heights",
     "CourseHeightResult",
     "compute_course_heights",
+    "refuse_course_heights",
     "refuse_course",
     "refuse_heights",
 ]
@@ -529,6 +530,22 @@ def compute_course_heights(
     return CourseHeightResult(scenario, arith.name, problem, sets, scenario.max_steps, seconds, __version__, exact_retries() - retries)
 
 
+def refuse_course_heights(result: object, action: str) -> None:
+    """Refuse a course with apex heights where it is not supported yet.
+
+    Raises
+    ------
+    UnsupportedError
+        When *result* is a :class:`CourseHeightResult`.
+    """
+    if isinstance(result, CourseHeightResult):
+        heights = ", ".join(f"{y:g}" for y in result.heights)
+        raise UnsupportedError(
+            f"{action} is not yet supported for courses with apex heights ({result.scenario.name!r} has"
+            f" {len(result.problem.stages)} obstacles and apex heights {heights} m)"
+        )
+
+
 def refuse_course(result: ReachResult | CourseResult, action: str) -> None:
     """Refuse an obstacle course where only one-obstacle results are supported yet.
 
@@ -593,7 +610,7 @@ def compute_reach(
     max_steps: int | None = None,
     progress: Callable[[StepReport], None] | None = None,
     nominal: bool = False,
-) -> ReachResult | CourseResult | HeightResult:
+) -> ReachResult | CourseResult | HeightResult | CourseHeightResult:
     """Build the discrete navigation problem of *scenario* and compute its sets.
 
     An obstacle course is computed by :func:`compute_course` and gives a
@@ -620,10 +637,9 @@ def compute_reach(
     from ._version import __version__
 
     if scenario.course is not None and scenario.heights is not None:
-        raise UnsupportedError(
-            f"{scenario.source}: a result file of a course with apex heights is not yet supported"
-            " (navreach.result.compute_course_heights computes its sets in the library)"
-        )
+        if scenario.disturbance is not None and not nominal:
+            raise UnsupportedError(f"{scenario.source}: robust sets (disturbance) are not yet supported for courses with apex heights")
+        return compute_course_heights(dataclasses.replace(scenario, disturbance=None), arithmetic, max_steps, progress)  # type: ignore[arg-type]
     if scenario.course is not None:
         return compute_course(scenario, arithmetic, max_steps, progress, nominal)  # type: ignore[arg-type]
     if scenario.heights is not None:

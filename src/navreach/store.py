@@ -40,14 +40,15 @@ import h5py
 import numpy as np
 
 from .course import CourseSets, StageSets
+from .courseheights import CourseHeightSets, StageModeSets
 from .errors import FormatError, NavreachError, ScenarioError
 from .files import atomic_output, refuse_inputs_as_outputs
 from .geometry import AffineSystem, Arithmetic, Polytope, Union, arithmetic
 from .heights import HeightSets, ModeSets
 from .hopper import height_transitions
-from .problem import CourseProblem, CourseStage, HeightMode, HeightProblem, NavigationProblem
+from .problem import CourseHeightProblem, CourseProblem, CourseStage, HeightMode, HeightProblem, NavigationProblem
 from .reach import ReachSets
-from .result import CourseResult, HeightResult, ReachResult
+from .result import CourseHeightResult, CourseResult, HeightResult, ReachResult
 from .scenario import parse_scenario
 
 __all__ = ["FORMAT_VERSION", "Verification", "write_result", "read_result", "verify_result"]
@@ -85,7 +86,7 @@ ROBUST_COURSE_VERSION = 5
 HEIGHTS_VERSION = 5
 
 #: Any result: what :func:`write_result` writes and :func:`read_result` reads.
-AnyResult = ReachResult | CourseResult | HeightResult
+AnyResult = ReachResult | CourseResult | HeightResult | CourseHeightResult
 
 #: Attribute names every group carries (anndata's convention, with our prefix).
 TYPE_ATTR = "navreach-type"
@@ -259,6 +260,11 @@ _ROBUST_STAGE = (*_STAGE[:7], _Member("E", _SEQUENCE), *_STAGE[7:])
 _ROBUST_ALONE = (*_ALONE[:2], _Member("E", _SEQUENCE), *_ALONE[2:])
 
 
+#: A course with apex heights: ``/heights/<h>`` holds only the maps ``f`` of mode h, and
+#: ``/course/<s>/<h>`` the stage table of stage s at height h (with its ``alone`` group).
+_HEIGHT_MAPS_ONLY: tuple[_Member, ...] = ()
+
+
 def _sets_table(robust: bool, course: bool) -> tuple[_Member, ...]:
     if course:
         return _course_sets_table(robust)
@@ -292,6 +298,8 @@ def _write_root(f: h5py.File, result: AnyResult, digests: dict[str, str]) -> Non
     course = {"stages": len(result.problem.stages)} if isinstance(result, CourseResult) else {}
     if isinstance(result, HeightResult):
         course = {"heights": len(result.problem.modes)}
+    if isinstance(result, CourseHeightResult):
+        course = {"stages": len(result.problem.stages), "heights": len(result.problem.heights)}
     _write_group(
         f,
         "result",
@@ -321,11 +329,18 @@ def _write_root(f: h5py.File, result: AnyResult, digests: dict[str, str]) -> Non
     if isinstance(problem, HeightProblem):
         # /system is the map that keeps the lowest apex height; /heights holds every map.
         _write_system(f.create_group("system"), problem.modes[0].system(0), exact, digests)
+    elif isinstance(problem, CourseHeightProblem):
+        _write_system(f.create_group("system"), problem.courses[0].system, exact, digests)
     else:
         _write_system(f.create_group("system"), problem.system, exact, digests)
     g = f.create_group("sets")
     _write_group(g, "sets", digests)
     values: dict[str, Any] = {"U": problem.controls, "D": problem.domain, "step_seconds": result.sets.step_seconds}
+    if isinstance(result, CourseHeightResult):
+        _write_members(g, _course_sets_table(False), values, exact, digests)
+        _write_height_maps(f, result.problem.stages[0], exact, digests, with_sets=None)
+        _write_course_heights(f, result, exact, digests)
+        return
     if isinstance(result, HeightResult):
         if result.sets.robust:
             assert result.problem.disturbance is not None
@@ -369,21 +384,55 @@ def _write_course(f: h5py.File, result: CourseResult, exact: bool, digests: dict
 
 def _write_heights(f: h5py.File, result: HeightResult, exact: bool, digests: dict[str, str]) -> None:
     """The apex-height modes: group ``heights`` (``docs/hdf5-format.md``)."""
+    _write_height_maps(f, result.problem, exact, digests, with_sets=result.sets)
+
+
+def _write_height_maps(f: h5py.File, problem: HeightProblem, exact: bool, digests: dict[str, str], with_sets: HeightSets | None) -> None:
+    """Group ``heights``: one group per mode with its maps ``f``, and its sets *with_sets*
+    (None for a course with apex heights, whose sets are in ``course``)."""
     group = f.create_group("heights")
-    count = len(result.problem.modes)
+    count = len(problem.modes)
     _write_group(group, "heights", digests, {"modes": count})
-    for h, (mode, sets) in enumerate(zip(result.problem.modes, result.sets.modes)):
+    for h, mode in enumerate(problem.modes):
         g = group.create_group(_stage_name(h, count))
         _write_group(g, "height", digests, {"height": float(mode.height)})
-        values = {"G": mode.goal, "O": mode.obstacle, "R": sets.R, "P": sets.P, "E": sets.E, "W": sets.won}
-        _write_members(g, _height_table(sets.E is not None), values, exact, digests)
+        if with_sets is not None:
+            sets = with_sets.modes[h]
+            values = {"G": mode.goal, "O": mode.obstacle, "R": sets.R, "P": sets.P, "E": sets.E, "W": sets.won}
+            _write_members(g, _height_table(sets.E is not None), values, exact, digests)
         maps = g.create_group("f")
         _write_group(maps, "maps", digests, {"count": len(mode.transitions)})
         for h_next, system in zip(mode.transitions, mode.systems):
             _write_system(maps.create_group(_stage_name(h_next, count)), system, exact, digests)
 
 
-def _stage_unions(stage: CourseStage, sets: StageSets) -> tuple[tuple[str, Union], ...]:
+def _write_course_heights(f: h5py.File, result: CourseHeightResult, exact: bool, digests: dict[str, str]) -> None:
+    """The stages of a course with apex heights: group ``course``, one group per stage and
+    in it one per height (``docs/hdf5-format.md``)."""
+    course = f.create_group("course")
+    problem, sets = result.problem, result.sets
+    count, heights = len(problem.stages), len(problem.heights)
+    _write_group(course, "course", digests, {"stages": count})
+    for s in range(count):
+        first = problem.courses[0].stages[s]
+        g = course.create_group(_stage_name(s, count))
+        _write_group(g, "stage", digests, {"name": first.name, "direction": int(first.direction)})
+        alone = sets.alone[s]
+        for h in range(heights):
+            stage, mode = problem.courses[h].stages[s], sets.stages[s][h]
+            sub = g.create_group(_stage_name(h, heights))
+            _write_group(sub, "stage-height", digests, {"height": float(problem.heights[h])})
+            values: dict[str, Any] = dict(_stage_unions(stage, mode))
+            values.update(R=mode.R, P=mode.P)
+            _write_members(sub, _STAGE, values, exact, digests)
+            a = sub.create_group("alone")
+            repeats = NO_REPEAT if alone.repeats is None else int(alone.repeats)
+            _write_group(a, "alone", digests, {"steps": alone.K, "fixed_point": bool(alone.fixed_point), "repeats": repeats})
+            a_values = {"R": alone.modes[h].R, "P": alone.modes[h].P, "W": mode.alone_won, "step_seconds": alone.step_seconds}
+            _write_members(a, _ALONE, a_values, exact, digests)
+
+
+def _stage_unions(stage: CourseStage, sets: StageSets | StageModeSets) -> tuple[tuple[str, Union], ...]:
     return tuple(
         zip(_STAGE_UNIONS, (stage.goal, stage.obstacle, stage.back, stage.avoid, stage.leap, sets.won, sets.deadlock), strict=True)
     )
@@ -855,6 +904,7 @@ _GROUP_ATTRS: dict[str, dict[str, str]] = {
     "alone": {"steps": _A_INT, "fixed_point": _A_BOOL, "repeats": _A_INT},
     "heights": {"modes": _A_INT},
     "height": {"height": _A_FLOAT},
+    "stage-height": {"height": _A_FLOAT},
     "maps": {"count": _A_INT},
 }
 
@@ -949,8 +999,6 @@ class _Checker:
         self.course = version >= COURSE_VERSION and b"stages" in _attribute_names(f)
         self.heights = version >= HEIGHTS_VERSION and b"heights" in _attribute_names(f)
         root = self.group_attributes(f, "/", "result", _root_attrs(version, self.course, self.heights))
-        if self.course and self.heights:
-            raise _Bad("/", "attributes 'stages' and 'heights' both given, but courses with apex-height modes are not part of the format")
         name = root["arithmetic"]
         if name not in ("float", "exact"):
             raise _Bad("/", f"attribute 'arithmetic' is {name!r}, expected 'float' or 'exact'")
@@ -968,14 +1016,19 @@ class _Checker:
             raise _Bad("/", "attribute 'seconds' is not finite")
         robust = version >= ROBUST_VERSION and root["robust"]
 
-        modes = ["course"] if self.course else ["heights"] if self.heights else []
+        modes = ["course", "heights"] if self.course and self.heights else ["course"] if self.course else ["heights"] if self.heights else []
         top = ["system", "sets", *modes] + ([DIGESTS] if version >= DIGEST_VERSION else [])
         self.members(f, "/", top)
         n, m = self.system(f)
         for key, size in (("state_names", n), ("units", n), ("control_names", m)):
             if len(root[key]) != size:
                 raise _Bad("/", f"attribute {key!r} has {len(root[key])} entries, expected {size}")
-        if self.course:
+        if self.course and self.heights:
+            if robust:
+                raise _Bad("/", "attribute 'robust' is true, but robust courses with apex heights are not part of the format")
+            self.height_sets(f, n, m, steps, root["heights"], maps_only=True)
+            self.course_height_sets(f, n, steps, root["stages"], root["heights"])
+        elif self.course:
             if robust and version < ROBUST_COURSE_VERSION:
                 raise _Bad("/", f"attribute 'robust' is true, but robust courses are not part of format {version} (only from {ROBUST_COURSE_VERSION} on)")
             self.course_sets(f, n, m, steps, root["stages"], robust)
@@ -1001,10 +1054,11 @@ class _Checker:
         self.array(g, path, "c", (n,))
         return n, m
 
-    def height_sets(self, f: Any, n: int, m: int, steps: int, count: int, robust: bool = False) -> None:
+    def height_sets(self, f: Any, n: int, m: int, steps: int, count: int, robust: bool = False, maps_only: bool = False) -> None:
         """``/sets`` of apex-height modes (U, D, step_seconds; W when robust) and
-        ``/heights``: one group per mode, with its sets (``E`` sequences when robust) and
-        its maps to the allowed next modes."""
+        ``/heights``: one group per mode, with its sets (``E`` sequences when robust; none
+        when *maps_only*, a course with apex heights) and its maps to the allowed next
+        modes."""
         g = self.group(f, "/", "sets", "sets")
         dims = {"n": n, "m": m}
         self.table_members(g, "/sets", _course_sets_table(robust), dims, steps)
@@ -1020,7 +1074,7 @@ class _Checker:
             mode = self.group(heights, "/heights", name, "height")
             if not math.isfinite(self.groups[path]["height"]):
                 raise _Bad(path, "attribute 'height' is not finite")
-            self.table_members(mode, path, _height_table(robust), dims, steps, more=("f",))
+            self.table_members(mode, path, _HEIGHT_MAPS_ONLY if maps_only else _height_table(robust), dims, steps, more=("f",))
             maps = self.group(mode, path, "f", "maps")
             names = self.members(maps, f"{path}/f", None)
             allowed = sorted(int(name) for name in names if name.isdigit() and _stage_name(int(name), count) == name and int(name) < count)
@@ -1073,6 +1127,35 @@ class _Checker:
             if a_steps < 0 or a_steps > steps:
                 raise _Bad(a_path, f"attribute 'steps' is {a_steps}, expected 0 to the course's {steps}")
             self.table_members(alone, a_path, _alone_table(robust), dims, a_steps)
+
+    def course_height_sets(self, f: Any, n: int, steps: int, stages: int, heights: int) -> None:
+        """``/course`` of a course with apex heights: one group per stage, and in it one
+        ``stage-height`` group per apex height (the stage table and its ``alone``)."""
+        if stages < 1:
+            raise _Bad("/", f"attribute 'stages' is {stages}, expected at least 1")
+        course = self.group(f, "/", "course", "course")
+        if self.groups["/course"]["stages"] != stages:
+            raise _Bad("/course", f"attribute 'stages' is {self.groups['/course']['stages']}, the root's is {stages}")
+        self.numbered_members(course, "/course", "stages", stages, lambda s: _stage_name(s, stages))
+        dims = {"n": n}
+        for s in range(stages):
+            name = _stage_name(s, stages)
+            path = f"/course/{name}"
+            stage = self.group(course, "/course", name, "stage")
+            self.numbered_members(stage, path, "heights", heights, lambda h: _stage_name(h, heights))
+            for h in range(heights):
+                h_name = _stage_name(h, heights)
+                h_path = f"{path}/{h_name}"
+                sub = self.group(stage, path, h_name, "stage-height")
+                if self.groups[h_path]["height"] != self.groups[f"/heights/{h_name}"]["height"]:
+                    raise _Bad(h_path, f"attribute 'height' is {self.groups[h_path]['height']}, but /heights/{h_name} has {self.groups[f'/heights/{h_name}']['height']}")
+                self.table_members(sub, h_path, _STAGE, dims, steps, more=("alone",))
+                alone = self.group(sub, h_path, "alone", "alone")
+                a_path = f"{h_path}/alone"
+                a_steps = self.groups[a_path]["steps"]
+                if a_steps < 0 or a_steps > steps:
+                    raise _Bad(a_path, f"attribute 'steps' is {a_steps}, expected 0 to the course's {steps}")
+                self.table_members(alone, a_path, _ALONE, dims, a_steps)
 
     def polytope(self, parent: Any, where: str, name: str, dim: int) -> None:
         path = _join(where, name)
@@ -1437,7 +1520,11 @@ class _Checker:
         A, B, c = (self.values(f"/system/{key}", arith) for key in ("A", "B", "c"))
         system = AffineSystem(A, B, c, arith)
         sets = self.read_members("/sets", _course_sets_table(robust) if self.heights else _sets_table(robust, self.course), arith)
+        if self.course and self.heights:
+            return self.build_course_heights(scenario, arith, sets)
         if self.course:
+            if scenario.heights is not None:
+                raise _Bad("/", "no attribute 'heights', but the stored scenario has apex-height modes")
             return self.build_course(scenario, arith, system, sets, robust)
         if self.heights:
             return self.build_heights(scenario, arith, sets["U"], sets["D"], sets.get("W"))
@@ -1479,6 +1566,60 @@ class _Checker:
         course = CourseSets(stage_sets, root["fixed_point"], None if repeats == NO_REPEAT else repeats, sets["step_seconds"])
         problem = CourseProblem(system, sets["U"], sets["D"], tuple(stages), sets.get("W"))
         return CourseResult(scenario, arith.name, problem, course, root["max_steps"], root["seconds"], root["navreach_version"])
+
+    def build_course_heights(self, scenario: Any, arith: Arithmetic, sets: dict[str, Any]) -> CourseHeightResult:
+        root = self.groups["/"]
+        count, m = root["stages"], root["heights"]
+        if scenario.course is None or len(scenario.course) != count or scenario.heights is None or len(scenario.heights) != m:
+            raise _Bad("/", f"attributes 'stages' {count} and 'heights' {m}, but the stored scenario is not a course of {count} obstacles with {m} apex heights")
+        transitions = height_transitions(scenario.hopper)
+        systems = []
+        for h in range(m):
+            path = f"/heights/{_stage_name(h, m)}"
+            if self.groups[path]["height"] != float(scenario.heights[h]):
+                raise _Bad(path, f"attribute 'height' is {self.groups[path]['height']}, but the stored scenario's apex height {h} is {scenario.heights[h]}")
+            allowed = self.maps[f"{path}/f"]
+            if allowed != transitions[h]:
+                raise _Bad(f"{path}/f", f"maps to modes {list(allowed)}, but the stored scenario allows {list(transitions[h])}")
+            systems.append(tuple(self.system_of(f"{path}/f/{_stage_name(j, m)}", arith) for j in allowed))
+        per_height: list[list[CourseStage]] = [[] for _ in range(m)]
+        stage_sets: list[list[StageModeSets]] = []
+        alone_sets: list[HeightSets] = []
+        for s in range(count):
+            path = f"/course/{_stage_name(s, count)}"
+            attrs = self.groups[path]
+            row, alone_modes = [], []
+            for h in range(m):
+                h_path = f"{path}/{_stage_name(h, m)}"
+                unions = self.read_members(h_path, _STAGE, arith)
+                a = self.read_members(f"{h_path}/alone", _ALONE, arith)
+                per_height[h].append(
+                    CourseStage(
+                        name=attrs["name"], direction=attrs["direction"], goal=unions["G"], obstacle=unions["O"],
+                        back=unions["B"], avoid=unions["A"], leap=unions["L"],
+                    )
+                )
+                row.append(StageModeSets(unions["R"], unions["P"], unions["W"], a["W"], unions["DL"]))
+                alone_modes.append(ModeSets(a["R"], a["P"], a["W"]))
+                a_attrs = self.groups[f"{h_path}/alone"]
+            repeats = a_attrs["repeats"]
+            alone_sets.append(
+                HeightSets(alone_modes, transitions, a_attrs["fixed_point"], None if repeats == NO_REPEAT else repeats, a["step_seconds"])
+            )
+            stage_sets.append(row)
+        controls, domain = sets["U"], sets["D"]
+        courses = tuple(CourseProblem(systems[h][transitions[h].index(h)], controls, domain, tuple(per_height[h])) for h in range(m))
+        stages = tuple(
+            HeightProblem(
+                controls, domain,
+                tuple(HeightMode(float(scenario.heights[h]), per_height[h][s].leap, per_height[h][s].avoid, transitions[h], systems[h]) for h in range(m)),
+            )
+            for s in range(count)
+        )
+        repeats = root["repeats"]
+        result_sets = CourseHeightSets(stage_sets, alone_sets, transitions, root["fixed_point"], None if repeats == NO_REPEAT else repeats, sets["step_seconds"])
+        problem = CourseHeightProblem(courses, stages)
+        return CourseHeightResult(scenario, arith.name, problem, result_sets, root["max_steps"], root["seconds"], root["navreach_version"])
 
     def read_members(self, path: str, table: tuple[_Member, ...], arith: Arithmetic) -> dict[str, Any]:
         """The members of the group *path* as *table* lists them, by name: polytopes,

@@ -20,7 +20,7 @@ from html import escape
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from .result import CourseResult, HeightResult, ReachResult
+    from .result import CourseHeightResult, CourseResult, HeightResult, ReachResult
     from .scenario import Scenario
     from .store import Verification
 
@@ -94,7 +94,7 @@ def scenario_summary(scenario: Scenario) -> dict[str, Any]:
     }
 
 
-def stop_kind(result: ReachResult | CourseResult | HeightResult) -> str:
+def stop_kind(result: ReachResult | CourseResult | HeightResult | CourseHeightResult) -> str:
     """Why the recursion stopped: ``empty`` (the last R_k is empty: every later one is),
     ``repeat`` (the last R_k repeats an earlier R_j; robust: C_K = C_{K-1}) or
     ``max-steps`` (K was reached without a fixed point)."""
@@ -109,7 +109,7 @@ def stop_kind(result: ReachResult | CourseResult | HeightResult) -> str:
     return "repeat"
 
 
-def result_summary(result: ReachResult | CourseResult | HeightResult, path: str | os.PathLike[str] | None = None) -> dict[str, Any]:
+def result_summary(result: ReachResult | CourseResult | HeightResult | CourseHeightResult, path: str | os.PathLike[str] | None = None) -> dict[str, Any]:
     """The summary of a computed or read result (``navreach compute --json``, and the
     body of ``navreach info --json``).
 
