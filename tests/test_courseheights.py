@@ -298,8 +298,17 @@ def test_validate_compute_and_info_go_per_stage_and_height(tmp_path) -> None:
     assert read_back["stages"] == summary["stages"] and read_back["summary"] == "info"
     text = runner.invoke(app, ["info", str(out)])
     assert text.exit_code == 0 and "stage 1 at height 1" in text.stdout and "deadlock area" in text.stdout
+    queried = runner.invoke(app, ["query", str(out), "1.2", "1.0", "5", "0", "--stage", "0", "--height", "0.85"])
+    assert queried.exit_code == 0, queried.output
+    inside, outside = (json.loads(line) for line in queried.stdout.splitlines())
+    assert set(inside) == {"state", "stage", "height", "region", "steps", "controls", "u", "next_height", "next_stage"}
+    assert (inside["stage"], inside["height"], inside["region"], inside["next_stage"]) == (0, 0.85, "reachable", 1)
+    assert inside["next_height"] in (0.65, 0.85) and {entry["height"] for entry in inside["controls"]} <= {0.65, 0.85}
+    assert outside["region"] == "outside" and outside["controls"] is None
+    for bad, fragment in ((["--stage", "2"], "--stage: stage 2 is out of range"), (["--height", "0.7"], "--height: apex height 0.7 is not one")):
+        refused = runner.invoke(app, ["query", str(out), "1.2", "1.0", *bad])
+        assert refused.exit_code == 1 and fragment in refused.stderr, refused.output
     for command in (
-        ["query", str(out), "0,0.5"],
         ["simulate", str(out), "--start", "0,0.5", "-o", str(tmp_path / "run.json")],
         ["plot", str(out), "-o", str(tmp_path / "fig.png")],
         ["export", str(out), "-o", str(tmp_path / "sets.json")],
@@ -316,3 +325,28 @@ def test_validate_compute_and_info_go_per_stage_and_height(tmp_path) -> None:
     refused = runner.invoke(app, ["compute", str(robust), "-o", str(tmp_path / "robust.h5")])
     assert refused.exit_code == 1 and "robust sets (disturbance) are not yet supported" in refused.stderr
     assert not (tmp_path / "robust.h5").exists()
+
+
+def test_the_query_choice_strides_into_its_target_by_the_formulas() -> None:
+    """From sampled states of P^(s,h)_k the chosen u and next height, applied with the
+    issue's apex map (not the engine's), land in R^(t,h')_{k-1} of the next stage t."""
+    from navreach.courseheightcontrol import query_course_height_states
+    from navreach.result import compute_course_heights
+
+    result = compute_course_heights(parse_scenario(TWO_YAML), "float")
+    maps = maps_of(TWO_YAML)
+    rng = np.random.default_rng(23)
+    checked = 0
+    for s, row in enumerate(result.sets.stages):
+        for h, mode in enumerate(row):
+            X = np.vstack([inside_samples(mode.P[k], 2, rng) for k in range(1, result.sets.K + 1)])
+            X = X[distance_to_boundaries(mode.R + [result.problem.courses[h].stages[s].leap], X) > 1e-4]
+            for report in query_course_height_states(result, X, s, result.heights[h]):
+                assert report.region == "reachable" and report.u is not None and report.next_height is not None
+                j = result.heights.index(report.next_height)
+                A, B = maps[h, j]
+                after = A @ np.asarray(report.state) + B * report.u
+                t = report.next_stage if report.next_stage < len(result.sets.stages) else s
+                assert result.sets.stages[t][j].R[report.steps - 1].contains_points(after[None, :])[0], report
+                checked += 1
+    assert checked >= 20

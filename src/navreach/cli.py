@@ -20,7 +20,7 @@ from typer.core import TyperGroup
 from . import cliparams
 from ._version import __version__
 from .choices import ArithmeticName, ExportFormat, FigureKind, ImageFormat, NoiseMode, Policy, Precision
-from .errors import NavreachError, QueryError
+from .errors import NavreachError, QueryError, UnsupportedError
 from .files import Interrupted, check_output_folder, interruption, is_stdout, note_interruption, refuse_inputs_as_outputs
 from .limits import MAX_SEED, MAX_STEPS, MAX_STRIDES, MAX_TRIALS, MAX_WORKERS
 from .vectors import Flaw, VectorFlaw, parse_vector
@@ -815,8 +815,14 @@ def query(
 
     def action() -> None:
         from .problem import CourseProblem
+        from .store import read_result
 
-        result = _read_heights(result_file, "query") if height is not None else _read_for(result_file, "query")
+        result = read_result(result_file)
+        if _is_course_heights(result):
+            _query_course_heights(result, result_file, state, points, stage, height)
+            return
+        if height is not None:
+            result = _read_heights(result_file, "query")
         if _is_heights(result):
             if stage is not None:
                 raise typer.BadParameter("is for obstacle courses; this result has apex-height modes (see --height)", param_hint="--stage")
@@ -844,6 +850,31 @@ def query(
                 sys.stdout.flush()
 
     _run(action)
+
+
+def _query_course_heights(result, result_file: Path, state: list[str] | None, points: Path | None, stage: int | None, height: float | None) -> None:
+    """``navreach query`` of a course with apex heights: the states of one stage at one apex
+    height (``--stage``, default 0; ``--height``, default the lowest)."""
+    from .courseheightcontrol import check_stage, query_course_height_states
+    from .heightcontrol import height_index
+
+    if points is not None:
+        raise UnsupportedError(f"{result_file}: navreach query --points is not yet supported for courses with apex heights (give the states)")
+    s = 0 if stage is None else stage
+    y = result.heights[0] if height is None else height
+    try:
+        check_stage(result, s)
+    except QueryError as exc:
+        raise QueryError(f"{result_file}: --stage: {exc}") from None
+    try:
+        height_index(result, y)
+    except QueryError as exc:
+        raise QueryError(f"{result_file}: --height: {exc}") from None
+    rows = query_course_height_states(result, _states_from_tokens(state or [], result.scenario.state_names), s, y)
+    lines = [json.dumps(report.to_json(), allow_nan=False) for report in rows]
+    if lines:
+        sys.stdout.write("\n".join(lines) + "\n")
+        sys.stdout.flush()
 
 
 def _query_heights(result, result_file: Path, state: list[str] | None, points: Path | None, height: float | None) -> None:
