@@ -20,7 +20,7 @@ from typer.core import TyperGroup
 from . import cliparams
 from ._version import __version__
 from .choices import ArithmeticName, ExportFormat, FigureKind, ImageFormat, NoiseMode, Policy, Precision
-from .errors import NavreachError, QueryError
+from .errors import NavreachError, QueryError, UnsupportedError
 from .files import Interrupted, check_output_folder, interruption, is_stdout, note_interruption, refuse_inputs_as_outputs
 from .limits import MAX_SEED, MAX_STEPS, MAX_STRIDES, MAX_TRIALS, MAX_WORKERS
 from .vectors import Flaw, VectorFlaw, parse_vector
@@ -411,8 +411,14 @@ def _heights_stop_reason(result) -> str:
     return f"computed up to K = {K} (max_steps) without reaching a fixed point (--max-steps goes further)"
 
 
+def _is_course_heights(result) -> bool:
+    from .result import CourseHeightResult
+
+    return isinstance(result, CourseHeightResult)
+
+
 def _stop_reason(result) -> str:
-    if _is_course(result):
+    if _is_course(result) or _is_course_heights(result):
         return _course_stop_reason(result)
     if _is_heights(result):
         return _heights_stop_reason(result)
@@ -502,10 +508,32 @@ def _print_heights(result, out: Console = out) -> None:
     _print_parts(result.modes, header, footer, out)
 
 
+def _print_course_heights(result, out: Console = out) -> None:
+    """Per stage and apex height: its R^(s,h)_k and P^(s,h)_k table and its deadlock set."""
+    problem, sets, heights = result.problem, result.sets, result.heights
+    for s, row in enumerate(sets.stages):
+        for h, mode in enumerate(row):
+            stage = problem.courses[h].stages[s]
+            nexts = ", ".join(f"{heights[j]:g}" for j in problem.transitions[h])
+            out.print(
+                f"stage {s} at height {h}: {stage.name} next, apex at {heights[h]:g} m, next apex at {nexts} m; "
+                f"leap area {stage.leap.volume():.6g}, avoid area {stage.avoid.volume():.6g}",
+                markup=False,
+            )
+            out.print(_sets_table(mode.R, mode.P))
+            out.print(
+                f"stage {s} at height {h} deadlock area {mode.deadlock.volume():.6g} ({len(mode.deadlock)} pieces), "
+                f"the course finished from {mode.won.volume():.6g}",
+                markup=False,
+            )
+
+
 def _print_summary(result, target: Path, out: Console = out) -> None:
     shown = "standard output" if is_stdout(target) else target
     out.print(f"{result.scenario.name}: {result.scenario.source} -> {shown}", markup=False)
-    if _is_course(result):
+    if _is_course_heights(result):
+        _print_course_heights(result, out)
+    elif _is_course(result):
         _print_stages(result, out)
     elif _is_heights(result):
         _print_heights(result, out)
@@ -552,6 +580,13 @@ def info(
             return
         result = checked.result
         sc = result.scenario
+        if _is_course_heights(result):
+            _print_course_heights(result)
+            out.print(_stop_reason(result), markup=False)
+            out.print(f"scenario: {sc.name} (hopper course with apex heights) from {sc.source}", markup=False)
+            out.print(f"digest: {checked.status}", markup=False)
+            out.print(f"arithmetic: {result.arithmetic}", markup=False)
+            return
         if _is_course(result):
             _print_course_info(result)
             return
@@ -644,11 +679,20 @@ def _print_height_info(result, status: str) -> None:
         out.print(f"{key}: {value}", markup=False)
 
 
-def _read_heights(path: Path, command: str):
-    """The apex-height result in *path*, for a command given a height option."""
+def _read_for(path: Path, command: str):
+    """The result in *path*, refused (UnsupportedError) if it is a course with apex heights,
+    which *command* does not take yet."""
+    from .result import refuse_course_heights
     from .store import read_result
 
     result = read_result(path)
+    refuse_course_heights(result, f"{path}: navreach {command}")
+    return result
+
+
+def _read_heights(path: Path, command: str):
+    """The apex-height result in *path*, for a command given a height option."""
+    result = _read_for(path, command)
     if not _is_heights(result):
         raise QueryError(f"{path}: navreach {command} --height is for results with apex-height modes (hopper.apex_heights)")
     return result
@@ -762,7 +806,12 @@ def query(
         from .problem import CourseProblem
         from .store import read_result
 
-        result = _read_heights(result_file, "query") if height is not None else read_result(result_file)
+        result = read_result(result_file)
+        if _is_course_heights(result):
+            _query_course_heights(result, result_file, state, points, stage, height)
+            return
+        if height is not None:
+            result = _read_heights(result_file, "query")
         if _is_heights(result):
             if stage is not None:
                 raise typer.BadParameter("is for obstacle courses; this result has apex-height modes (see --height)", param_hint="--stage")
@@ -790,6 +839,31 @@ def query(
                 sys.stdout.flush()
 
     _run(action)
+
+
+def _query_course_heights(result, result_file: Path, state: list[str] | None, points: Path | None, stage: int | None, height: float | None) -> None:
+    """``navreach query`` of a course with apex heights: the states of one stage at one apex
+    height (``--stage``, default 0; ``--height``, default the lowest)."""
+    from .courseheightcontrol import check_stage, query_course_height_states
+    from .heightcontrol import height_index
+
+    if points is not None:
+        raise UnsupportedError(f"{result_file}: navreach query --points is not yet supported for courses with apex heights (give the states)")
+    s = 0 if stage is None else stage
+    y = result.heights[0] if height is None else height
+    try:
+        check_stage(result, s)
+    except QueryError as exc:
+        raise QueryError(f"{result_file}: --stage: {exc}") from None
+    try:
+        height_index(result, y)
+    except QueryError as exc:
+        raise QueryError(f"{result_file}: --height: {exc}") from None
+    rows = query_course_height_states(result, _states_from_tokens(state or [], result.scenario.state_names), s, y)
+    lines = [json.dumps(report.to_json(), allow_nan=False) for report in rows]
+    if lines:
+        sys.stdout.write("\n".join(lines) + "\n")
+        sys.stdout.flush()
 
 
 def _query_heights(result, result_file: Path, state: list[str] | None, points: Path | None, height: float | None) -> None:
@@ -884,9 +958,7 @@ def simulate(
         refuse_inputs_as_outputs([output] if output is not None else [], [result_file])
         if output is not None:
             check_output_folder(output)
-        from .store import read_result
-
-        result = read_result(result_file)
+        result = _read_for(result_file, "simulate")
         course = isinstance(result.problem, CourseProblem)
         count = len(result.problem.stages) if isinstance(result.problem, CourseProblem) else 1
         if stage is not None and not 0 <= stage < count:
@@ -1102,10 +1174,8 @@ def plot(
             check_output_folder(path)
         # A course draws its stages and apex-height modes their heights (compared and
         # animated stage by stage, or height by height, too).
-        from .store import read_result
-
-        result = read_result(result_file)
-        other = read_result(compare) if compare is not None else None
+        result = _read_for(result_file, "plot")
+        other = _read_for(compare, "plot --compare") if compare is not None else None
         if other is not None and _is_heights(result) != _is_heights(other):
             modes_file, one_file = (result_file, compare) if _is_heights(result) else (compare, result_file)
             what = "a course" if _is_course(result) or _is_course(other) else "a one-height result"
@@ -1174,9 +1244,7 @@ def export(
             refuse_inputs_as_outputs([target], [result_file])
             check_output_folder(target)
 
-        from .store import read_result
-
-        result = read_result(result_file)
+        result = _read_for(result_file, "export")
         count = export_sets(result, target, chosen)
         if not streamed:
             pieces = f"{count} piece" + ("" if count == 1 else "s")
@@ -1205,9 +1273,8 @@ def export_firmware(
         targets = [output / f"{prefix}{end}" for end in (".h", ".c", "_report.json")]
         refuse_inputs_as_outputs(targets, [result_file])
         check_output_folder(targets[0])
-        from .store import read_result
-
-        result = read_result(result_file)  # a course exports navreach_course_control, apex heights navreach_height_control
+        # A course exports navreach_course_control, apex heights navreach_height_control.
+        result = _read_for(result_file, "export-firmware")
         done = _export(result, output, prefix=prefix, precision=precision.value)
         out.print(f"{done.summary()} -> {output}", markup=False)
 
