@@ -58,7 +58,7 @@ run: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check src tests bench tools
 	$(BIN)/mypy
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n auto
 
 # The damaged-file tests of tests/test_store.py (flipped bytes, truncation, overwritten
 # values: each file must be refused in one line or read unchanged) with many more
