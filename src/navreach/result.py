@@ -1,12 +1,10 @@
 """Computing a scenario end to end: the :class:`ReachResult` every other command reads.
 
 An obstacle course gets a :class:`CourseResult` instead, with its sets stage by stage
-(:attr:`CourseResult.stages`).  Query, simulate, plot and firmware do not read courses yet;
-:func:`refuse_course` is how they say so.
-
-A scenario with apex-height modes gets a :class:`HeightResult`, with its sets mode by mode
-(:attr:`HeightResult.modes`); :func:`refuse_heights` is how the commands that do not read
-them yet say so.
+(:attr:`CourseResult.stages`), and a scenario with apex-height modes a
+:class:`HeightResult`, with its sets mode by mode (:attr:`HeightResult.modes`); every
+command reads both.  A course with apex heights gets a :class:`CourseHeightResult`;
+:func:`refuse_course_heights` is how the commands that do not read it yet say so.
 """
 
 from __future__ import annotations
@@ -50,8 +48,6 @@ __all__ = [
     "CourseHeightResult",
     "compute_course_heights",
     "refuse_course_heights",
-    "refuse_course",
-    "refuse_heights",
 ]
 
 
@@ -400,28 +396,6 @@ class HeightResult:
         return self.sets.target(h, k, h_next)
 
 
-def refuse_heights(result: object, action: str) -> None:
-    """Refuse apex-height modes where only one-height results are supported yet.
-
-    Parameters
-    ----------
-    result
-        A result.
-    action
-        What was asked, for the message (``"export_firmware"``, or a file and a command).
-
-    Raises
-    ------
-    UnsupportedError
-        When *result* is a :class:`HeightResult`.
-    """
-    if isinstance(result, HeightResult):
-        heights = ", ".join(f"{y:g}" for y in result.heights)
-        raise UnsupportedError(
-            f"{action} is not yet supported for apex-height modes ({result.scenario.name!r} has apex heights {heights} m)"
-        )
-
-
 def compute_heights(
     scenario: Scenario,
     arithmetic: str = "float",
@@ -543,28 +517,6 @@ def refuse_course_heights(result: object, action: str) -> None:
         raise UnsupportedError(
             f"{action} is not yet supported for courses with apex heights ({result.scenario.name!r} has"
             f" {len(result.problem.stages)} obstacles and apex heights {heights} m)"
-        )
-
-
-def refuse_course(result: ReachResult | CourseResult, action: str) -> None:
-    """Refuse an obstacle course where only one-obstacle results are supported yet.
-
-    Parameters
-    ----------
-    result
-        A result.
-    action
-        What was asked, for the message (``"query_states"``, or a file and a command).
-
-    Raises
-    ------
-    UnsupportedError
-        When *result* is a :class:`CourseResult`.
-    """
-    if isinstance(result, CourseResult):
-        stages = len(result.problem.stages)
-        raise UnsupportedError(
-            f"{action} is not yet supported for courses ({result.scenario.name!r} is a course of {stages} obstacle{'' if stages == 1 else 's'})"
         )
 
 
