@@ -24,11 +24,9 @@ scale of k and the same axes.
 
 from __future__ import annotations
 
-import textwrap
 from collections.abc import Sequence
 from typing import Any
 
-import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
@@ -38,11 +36,10 @@ from ..problem import NavigationProblem
 from ..reach import ReachSets
 from ..result import CourseResult, ReachResult
 from ..runs import Run, as_run, check_run
-from .canvas import figure_legend, new_figure
 from .colors import DEADLOCK_COLOR, GOAL_COLOR, LOST_COLOR, OBSTACLE_COLOR, policy_style
 from .funnel import FunnelScale, disturbance_text, domain_limits, draw_band_colorbar, draw_funnel, draw_hatched, run_legend_handles, shown_bands
-from .labels import check_same_state, figure_number, panel_names
-from .modes import MODE_KINDS, band_label_of, draw_mode_figure, figure_options, lost_label_of
+from .labels import figure_number
+from .modes import MODE_KINDS, ModeFigure, band_label_of, draw_mode_comparison, draw_mode_figure, lost_label_of
 
 __all__ = ["stage_view", "checked_course_runs", "draw_course_figure", "draw_course_comparison", "draw_stage_funnels", "COURSE_KINDS"]
 
@@ -99,13 +96,7 @@ def draw_course_figure(result: CourseResult, kind: str | None, runs: Sequence[An
     NavreachError
         For an unknown kind, a *max_k* below 1 or a run that is not of this course.
     """
-    figure_options(kind, options)  # the kind and options before any work
-    views = [stage_view(result, s) for s in range(len(result.stages))]
-
-    def funnels(panels: list[Axes], views: list[Any], plotted: Sequence[Any], max_k: int | None, outlines: bool, label_bands: bool) -> list[Any]:
-        return draw_stage_funnels(panels, result, views, plotted, max_k, outlines, label_bands)
-
-    return draw_mode_figure(result, kind, options, views, runs, checked_course_runs, funnels, PANEL_SIZE, sagittal_height=3.0)
+    return draw_mode_figure(result, kind, runs, options, _FIGURE)
 
 
 def draw_stage_funnels(
@@ -207,39 +198,7 @@ def draw_course_comparison(
             f"cannot compare {first.scenario.name!r} with {second.scenario.name!r} stage by stage: "
             f"a course of {len(first.stages)} obstacles against one of {len(second.stages)}"
         )
-    max_k, outlines, label_bands = options.get("max_k"), options.get("outlines", False), options.get("label_bands", True)
-    views = [[stage_view(result, s) for s in range(len(result.stages))] for result in (first, second)]
-    check_same_state(views[0][0], views[1][0])
-    for row in views:
-        for view in row:
-            shown_bands(view, max_k)
-    plotted = [checked_course_runs(first, runs), checked_course_runs(second, compare_runs)]
-    count = max(shown_bands(view, max_k) for row in views for view in row)
-    (xlo, xhi, ylo, yhi), (xlo2, xhi2, ylo2, yhi2) = domain_limits(views[0][0]), domain_limits(views[1][0])
-    scale = FunnelScale(count, (min(xlo, xlo2), max(xhi, xhi2), min(ylo, ylo2), max(yhi, yhi2)))
-    names = panel_names(views[0][0], views[1][0])
-    n = len(first.stages)
-    width, height = PANEL_SIZE
-    fig = new_figure((width * n + 1.2, 2 * height + 1.2))
-    grid = np.atleast_2d(fig.subplots(2, n))
-    handles: list[Any] = []
-    for r, (result, row_views, drawn, name) in enumerate(zip((first, second), views, plotted, names)):
-        panels = list(grid[r])
-        handles += draw_stage_funnels(panels, result, row_views, drawn, max_k, outlines, label_bands, scale=scale,
-                                      colorbar=False, ids=f"navreach-{'top' if r == 0 else 'bottom'}", row=name)
-    if count:
-        bar = draw_band_colorbar(list(grid.ravel()), [v for row in views for v in row], count, outlines)
-        bar.set_label(band_label([first, second], outlines))
-    unique: dict[str, Any] = {}
-    for handle in handles:
-        if handle.get_label().startswith("lost ("):
-            handle.set_label(_lost_label([first, second]))
-        unique.setdefault(handle.get_label(), handle)
-    figure_legend(fig, list(unique.values()))
-    a, b = first.scenario, second.scenario
-    title = (f"{a.name}: {a.description}" if a.description else a.name) if a.name == b.name else f"{a.name} and {b.name}"
-    fig.suptitle(textwrap.fill(title, int(11 * fig.get_figwidth())), fontsize=11)
-    return fig
+    return draw_mode_comparison(first, second, runs, compare_runs, options, _FIGURE)
 
 
 def _draw_stage_runs(ax: Axes, runs: Sequence[Run], s: int) -> None:
@@ -259,3 +218,16 @@ def _draw_stage_runs(ax: Axes, runs: Sequence[Run], s: int) -> None:
         if stages[0] == s:
             ax.plot(X[0, 0], X[0, 1], linestyle="none", marker="*", markersize=13, color=color,
                     markeredgecolor="black", markeredgewidth=0.7, zorder=5)
+
+
+#: How a course draws its figures (a panel per stage).
+_FIGURE = ModeFigure(
+    views_of=lambda result: [stage_view(result, s) for s in range(len(result.stages))],
+    check_runs=checked_course_runs,
+    draw_funnels=draw_stage_funnels,
+    band_label=band_label,
+    lost_label=_lost_label,
+    panel_size=PANEL_SIZE,
+    sagittal_height=3.0,
+    comparison_margin=1.2,
+)

@@ -21,11 +21,9 @@ of k and the same axes.
 
 from __future__ import annotations
 
-import textwrap
 from collections.abc import Sequence
 from typing import Any
 
-import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
@@ -35,11 +33,9 @@ from ..errors import NavreachError
 from ..heightcontrol import mode_view
 from ..result import CourseResult, HeightResult, ReachResult
 from ..runs import Run, checked_runs
-from .canvas import figure_legend, new_figure
 from .colors import GOAL_COLOR, LOST_COLOR, OBSTACLE_COLOR, policy_style
 from .funnel import FunnelScale, disturbance_text, domain_limits, draw_band_colorbar, draw_funnel, run_legend_handles, shown_bands
-from .labels import check_same_state, panel_names
-from .modes import MODE_KINDS, band_label_of, draw_mode_figure, figure_options, lost_label_of
+from .modes import MODE_KINDS, ModeFigure, band_label_of, draw_mode_comparison, draw_mode_figure, lost_label_of
 
 __all__ = [
     "height_panel",
@@ -77,13 +73,7 @@ def draw_height_figure(result: HeightResult, kind: str | None, runs: Sequence[An
     NavreachError
         For an unknown kind, a *max_k* below 1 or a run that is not of this result.
     """
-    figure_options(kind, options)  # the kind and options before any work
-    views = [height_panel(result, h) for h in range(len(result.heights))]
-
-    def funnels(panels: list[Axes], views: list[Any], plotted: Sequence[Any], max_k: int | None, outlines: bool, label_bands: bool) -> list[Any]:
-        return draw_height_funnels(panels, result, views, plotted, max_k, outlines, label_bands)
-
-    return draw_mode_figure(result, kind, options, views, runs, checked_runs, funnels, PANEL_SIZE, sagittal_height=3.4)
+    return draw_mode_figure(result, kind, runs, options, _FIGURE)
 
 
 def draw_height_funnels(
@@ -215,38 +205,7 @@ def draw_height_comparison(
         run that is not of its row's result.
     """
     check_height_comparison(first, second)
-    max_k, outlines, label_bands = options.get("max_k"), options.get("outlines", False), options.get("label_bands", True)
-    views = [[height_panel(result, h) for h in range(len(result.heights))] for result in (first, second)]
-    check_same_state(views[0][0], views[1][0])
-    for row in views:
-        for view in row:
-            shown_bands(view, max_k)
-    plotted = [checked_runs(first, runs), checked_runs(second, compare_runs)]
-    count = max(shown_bands(view, max_k) for row in views for view in row)
-    (xlo, xhi, ylo, yhi), (xlo2, xhi2, ylo2, yhi2) = domain_limits(views[0][0]), domain_limits(views[1][0])
-    scale = FunnelScale(count, (min(xlo, xlo2), max(xhi, xhi2), min(ylo, ylo2), max(yhi, yhi2)))
-    names = panel_names(views[0][0], views[1][0])
-    m = len(first.heights)
-    width, height = PANEL_SIZE
-    fig = new_figure((width * m + 1.2, 2 * height + 1.4))
-    grid = np.atleast_2d(fig.subplots(2, m))
-    handles: list[Any] = []
-    for r, (result, row_views, drawn, name) in enumerate(zip((first, second), views, plotted, names)):
-        handles += draw_height_funnels(list(grid[r]), result, row_views, drawn, max_k, outlines, label_bands, scale=scale,
-                                       colorbar=False, ids=f"navreach-{'top' if r == 0 else 'bottom'}", row=name)
-    if count:
-        bar = draw_band_colorbar(list(grid.ravel()), [v for row in views for v in row], count, outlines)
-        bar.set_label(height_band_label([first, second], outlines))
-    unique: dict[str, Any] = {}
-    for handle in handles:
-        if handle.get_label().startswith("lost ("):
-            handle.set_label(_lost_label([first, second]))
-        unique.setdefault(handle.get_label(), handle)
-    figure_legend(fig, list(unique.values()))
-    a, b = first.scenario, second.scenario
-    title = (f"{a.name}: {a.description}" if a.description else a.name) if a.name == b.name else f"{a.name} and {b.name}"
-    fig.suptitle(textwrap.fill(title, int(11 * fig.get_figwidth())), fontsize=11)
-    return fig
+    return draw_mode_comparison(first, second, runs, compare_runs, options, _FIGURE)
 
 
 def _draw_height_runs(ax: Axes, runs: Sequence[Run], y: float) -> None:
@@ -273,3 +232,16 @@ def _draw_height_runs(ax: Axes, runs: Sequence[Run], y: float) -> None:
         if heights[0] == y:
             ax.plot(X[0, 0], X[0, 1], linestyle="none", marker="*", markersize=13, color=color,
                     markeredgecolor="black", markeredgewidth=0.7, zorder=5 + lift)
+
+
+#: How apex-height modes draw their figures (a panel per height).
+_FIGURE = ModeFigure(
+    views_of=lambda result: [height_panel(result, h) for h in range(len(result.heights))],
+    check_runs=checked_runs,
+    draw_funnels=draw_height_funnels,
+    band_label=height_band_label,
+    lost_label=_lost_label,
+    panel_size=PANEL_SIZE,
+    sagittal_height=3.4,
+    comparison_margin=1.4,
+)
