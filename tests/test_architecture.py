@@ -178,8 +178,10 @@ def test_query_and_simulate_import_no_matplotlib(tmp_path: Path) -> None:
 
     result_file = tmp_path / "tiny.h5"
     write_result(compute_reach(parse_scenario(TINY_YAML)), result_file)
-    # A query prints its JSON lines itself: no rich, and no pydantic to read its options.
-    assert _modules_after(["query", str(result_file), "0.5", "1.0"], '"region": "reachable"', _WATCHED) == {"numpy", "h5py", "cdd", "typer"}
+    # A query of states is answered by navreach.fastquery: no typer, rich or pydantic; with
+    # an option it goes to the command line, which prints its JSON lines itself (no rich).
+    assert _modules_after(["query", str(result_file), "0.5", "1.0"], '"region": "reachable"', _WATCHED) == {"numpy", "h5py", "cdd"}
+    assert _modules_after(["query", str(result_file), "0.5", "1.0", "--stage", "0"], '"region": "reachable"', _WATCHED) == {"numpy", "h5py", "cdd", "typer"}
     assert "matplotlib" not in _modules_after(["simulate", str(result_file), "--start", "0.5,1.0"], "outcome:")
 
 

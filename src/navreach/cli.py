@@ -21,7 +21,18 @@ from . import cliparams
 from ._version import __version__
 from .choices import ArithmeticName, ExportFormat, FigureKind, ImageFormat, NoiseMode, Policy, Precision
 from .errors import NavreachError, QueryError, UnsupportedError
-from .files import Interrupted, check_output_folder, interruption, is_stdout, note_interruption, refuse_inputs_as_outputs
+from .files import (
+    EXIT_SIGNAL_BASE,
+    Interrupted,
+    check_output_folder,
+    install_signal_handlers,
+    interrupted_line,
+    interruption,
+    is_stdout,
+    note_interruption,
+    refuse_inputs_as_outputs,
+    restore_signal_handlers,
+)
 from .limits import MAX_SEED, MAX_STEPS, MAX_STRIDES, MAX_TRIALS, MAX_WORKERS
 from .vectors import Flaw, VectorFlaw, parse_vector
 
@@ -32,7 +43,6 @@ if TYPE_CHECKING:
 #: Exit codes besides 0: a user's error, a usage error, a bug (navreach's own), and
 #: interruptions, 128 + the signal's number as shells report them.
 EXIT_ERROR, EXIT_USAGE, EXIT_BUG = 1, 2, 70
-EXIT_SIGNAL_BASE = 128
 
 # click's exception classes, as typer's public BadParameter descends from them (typer may
 # vendor click or depend on it).
@@ -72,11 +82,11 @@ class _Boundary(TyperGroup):
         **extra: Any,
     ) -> Any:
         note_interruption(None)  # a new run: no signal of an earlier one in this process counts
-        previous = _install_signal_handlers()
+        previous = install_signal_handlers()
         try:
             code = self._main(args, prog_name, complete_var, **extra)
         finally:
-            _restore_signal_handlers(previous)
+            restore_signal_handlers(previous)
         if standalone_mode:
             sys.exit(code)
         return code
@@ -102,7 +112,7 @@ class _Boundary(TyperGroup):
         code = code if isinstance(code, int) else 0
         signum = interruption()
         if signum is not None:
-            _line("navreach: interrupted" + (f" (signal {signum})" if signum != signal.SIGINT else ""))
+            _line(interrupted_line(signum))
             return EXIT_SIGNAL_BASE + signum
         return code
 
@@ -171,28 +181,6 @@ def _message(exc: Exception) -> str:
 def _flat(text: str) -> str:
     """*text* on one line (click's messages may hold newlines)."""
     return " ".join(text.split())
-
-
-def _interrupt(signum: int, frame: Any) -> None:
-    note_interruption(signum)
-    if signum == signal.SIGINT:
-        raise KeyboardInterrupt
-    raise Interrupted(signum)
-
-
-def _install_signal_handlers() -> dict[int, Any]:
-    previous: dict[int, Any] = {}
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        try:
-            previous[signum] = signal.signal(signum, _interrupt)
-        except ValueError:  # not the main thread (a test runner's worker): leave them
-            pass
-    return previous
-
-
-def _restore_signal_handlers(previous: dict[int, Any]) -> None:
-    for signum, handler in previous.items():
-        signal.signal(signum, handler)
 
 
 def _fail(message: str) -> None:
@@ -792,7 +780,7 @@ def query(
     as they are computed.  For an obstacle course each row also has the state's stage and
     the stage of the next apex, and steps count the strides to the end of the course.
     """
-    from .query import iter_points_csv, iter_staged_points_csv, query_lines
+    from .query import iter_points_csv, iter_staged_points_csv, query_lines, states_from_tokens
 
     for token in state or []:
         if token.startswith("-") and not _is_number(token):
@@ -829,7 +817,7 @@ def query(
             chunks = ((X, stage, False) for X in iter_points_csv(points, names))
         else:
             assert state is not None
-            chunks = [(_states_from_tokens(state, names), stage, False)]
+            chunks = [(states_from_tokens(state, names), stage, False)]
         for rows, stages, from_file in chunks:
             if from_file and stage is not None:
                 raise QueryError(f"{points}: line 1: the file has a stage column: give --stage or the column, not both")
@@ -846,6 +834,7 @@ def _query_course_heights(result, result_file: Path, state: list[str] | None, po
     height (``--stage``, default 0; ``--height``, default the lowest)."""
     from .courseheightcontrol import check_stage, query_course_height_states
     from .heightcontrol import height_index
+    from .query import states_from_tokens
 
     if points is not None:
         raise UnsupportedError(f"{result_file}: navreach query --points is not yet supported for courses with apex heights (give the states)")
@@ -859,7 +848,7 @@ def _query_course_heights(result, result_file: Path, state: list[str] | None, po
         height_index(result, y)
     except QueryError as exc:
         raise QueryError(f"{result_file}: --height: {exc}") from None
-    rows = query_course_height_states(result, _states_from_tokens(state or [], result.scenario.state_names), s, y)
+    rows = query_course_height_states(result, states_from_tokens(state or [], result.scenario.state_names), s, y)
     lines = [json.dumps(report.to_json(), allow_nan=False) for report in rows]
     if lines:
         sys.stdout.write("\n".join(lines) + "\n")
@@ -871,7 +860,7 @@ def _query_heights(result, result_file: Path, state: list[str] | None, points: P
     (``--height``, default the lowest), or a points file's at the heights of its ``height``
     column."""
     from .heightcontrol import height_index
-    from .query import iter_height_points_csv, query_height_rows
+    from .query import iter_height_points_csv, query_height_rows, states_from_tokens
 
     names = result.scenario.state_names
     y = result.heights[0] if height is None else height
@@ -883,7 +872,7 @@ def _query_heights(result, result_file: Path, state: list[str] | None, points: P
     if points is not None:
         chunks = iter_height_points_csv(points, names, result.heights)
     else:
-        chunks = [(_states_from_tokens(state or [], names), None)]
+        chunks = [(states_from_tokens(state or [], names), None)]
     for chunk, heights in chunks:
         if heights is not None and height is not None:
             raise QueryError(f"{points}: line 1: the file has a height column: give --height or the column, not both")
@@ -892,28 +881,6 @@ def _query_heights(result, result_file: Path, state: list[str] | None, points: P
         if lines:
             sys.stdout.write("\n".join(lines) + "\n")
             sys.stdout.flush()
-
-
-def _states_from_tokens(tokens: list[str], names) -> list[list[float]]:
-    """The STATE arguments of ``navreach query``: one or more states, each one number per
-    component, finite."""
-    n = len(names)
-    if len(tokens) % n:
-        raise QueryError(f"a state has {n} numbers ({' '.join(names)}); got {len(tokens)}, not a multiple of {n}")
-    return [_state_numbers(tokens[i : i + n], names) for i in range(0, len(tokens), n)]
-
-
-def _state_numbers(tokens: list[str], names) -> list[float]:
-    """One state of the STATE arguments: one number per state component, finite."""
-
-    def bad(flaw: VectorFlaw) -> QueryError:
-        if flaw.kind is Flaw.LENGTH:
-            return QueryError(f"a state has {len(names)} numbers ({' '.join(names)}); got {len(tokens)}")
-        if flaw.kind is Flaw.NOT_A_NUMBER:
-            return QueryError(f"state components must be numbers; got {' '.join(tokens)}")
-        return QueryError("state components must be finite numbers")
-
-    return list(parse_vector(tokens, len(names), bad, text=True))
 
 
 @app.command()

@@ -4,7 +4,9 @@ Importing the command line (typer, its vendored click and the coercion of its op
 costs more than most answers do, and ``navreach --version`` is asked by scripts and
 package managers that want one line.  :func:`main` prints that line from
 :mod:`navreach._version` alone; every other command line goes to :mod:`navreach.cli`
-(which prints the same line for ``--version`` among other options).
+(which prints the same line for ``--version`` among other options), except the plainest
+``query`` (a result file and states), which :mod:`navreach.fastquery` answers without
+it when it can.
 """
 
 from __future__ import annotations
@@ -21,6 +23,12 @@ def main(argv: list[str] | None = None) -> int:
 
         sys.stdout.write(f"navreach {__version__}\n")
         return 0
+    if args[:1] == ["query"]:
+        from .fastquery import answer
+
+        code = answer(args[1:])
+        if code is not None:
+            return code
     from .cli import app
 
     app(args=args)

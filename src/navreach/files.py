@@ -13,10 +13,12 @@ Two rules hold for every output of every command and of the library's writers:
 from __future__ import annotations
 
 import os
+import signal
 import sys
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 from .errors import NavreachError
 
@@ -304,6 +306,41 @@ class Interrupted(BaseException):
     def __init__(self, signum: int) -> None:
         self.signum = signum
         super().__init__(f"interrupted by signal {signum}")
+
+
+#: A run ended by a signal exits with 128 + the signal's number, as shells report it.
+EXIT_SIGNAL_BASE = 128
+
+
+def _interrupt(signum: int, frame: Any) -> None:
+    note_interruption(signum)
+    if signum == signal.SIGINT:
+        raise KeyboardInterrupt
+    raise Interrupted(signum)
+
+
+def install_signal_handlers() -> dict[int, Any]:
+    """Note SIGINT and SIGTERM and raise them (``KeyboardInterrupt``, :class:`Interrupted`)
+    for the length of a command line; the handlers replaced, for
+    :func:`restore_signal_handlers`."""
+    previous: dict[int, Any] = {}
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        try:
+            previous[signum] = signal.signal(signum, _interrupt)
+        except ValueError:  # not the main thread (a test runner's worker): leave them
+            pass
+    return previous
+
+
+def restore_signal_handlers(previous: dict[int, Any]) -> None:
+    """Put back the handlers :func:`install_signal_handlers` replaced."""
+    for signum, handler in previous.items():
+        signal.signal(signum, handler)
+
+
+def interrupted_line(signum: int) -> str:
+    """The one line a command line interrupted by the signal *signum* ends with."""
+    return "navreach: interrupted" + (f" (signal {signum})" if signum != signal.SIGINT else "")
 
 
 def note_interruption(signum: int | None) -> None:

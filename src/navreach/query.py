@@ -50,6 +50,7 @@ __all__ = [
     "query_lines",
     "query_states",
     "read_points_csv",
+    "states_from_tokens",
 ]
 
 #: The optional column of a points file that gives each state's stage (obstacle courses).
@@ -268,6 +269,37 @@ def read_points_csv(path: str | Path, state_names: Sequence[str]) -> np.ndarray:
     if not chunks:
         return np.zeros((0, len(state_names)))
     return np.vstack(chunks)
+
+
+def states_from_tokens(tokens: Sequence[str], names: Sequence[str]) -> list[list[float]]:
+    """The STATE arguments of ``navreach query``: one or more states, each one finite
+    number per component (*names*).
+
+    Raises
+    ------
+    QueryError
+        If the count is not a multiple of the components' or a token is not a finite number.
+
+    >>> states_from_tokens(["-0.5", "0.3", "1", "0"], ["x", "xdot"])
+    [[-0.5, 0.3], [1.0, 0.0]]
+    """
+    n = len(names)
+    if len(tokens) % n:
+        raise QueryError(f"a state has {n} numbers ({' '.join(names)}); got {len(tokens)}, not a multiple of {n}")
+    return [_state_numbers(tokens[i : i + n], names) for i in range(0, len(tokens), n)]
+
+
+def _state_numbers(tokens: Sequence[str], names: Sequence[str]) -> list[float]:
+    """One state of the STATE arguments: one number per state component, finite."""
+
+    def bad(flaw: VectorFlaw) -> QueryError:
+        if flaw.kind is Flaw.LENGTH:
+            return QueryError(f"a state has {len(names)} numbers ({' '.join(names)}); got {len(tokens)}")
+        if flaw.kind is Flaw.NOT_A_NUMBER:
+            return QueryError(f"state components must be numbers; got {' '.join(tokens)}")
+        return QueryError("state components must be finite numbers")
+
+    return list(parse_vector(tokens, len(names), bad, text=True))
 
 
 def iter_points_csv(path: str | Path, state_names: Sequence[str], chunk: int = POINTS_CHUNK) -> Iterator[np.ndarray]:
