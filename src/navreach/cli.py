@@ -1105,7 +1105,10 @@ def plot(
     The apex-plane funnel and the sagittal-plane figure of a result, or the funnels of two
     results side by side (--compare), or runs animated (--animate).
     """
-    from .plotting import save_animation, save_figure
+    from .plotting.lean import lean_artists
+
+    lean_artists()  # before matplotlib's artists are made (start time)
+    from .plotting.figure import save_figure
     from .runs import read_run
 
     if compare_runs and compare is None:
@@ -1161,6 +1164,8 @@ def plot(
             shown = f"standard output ({fmt})" if streamed else target
             report.print(f"{result.scenario.name}: {both} -> {shown}", markup=False)
         if animate is not None:
+            from .plotting.animate import save_animation
+
             info = _animate_with_progress(save_animation, result, animate, loaded, dpi, options)
             report.print(f"{result.scenario.name}: {result_file} -> {animate} ({info.frames} frames, {info.seconds:.1f} s)", markup=False)
 
