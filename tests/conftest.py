@@ -199,3 +199,23 @@ def hurdle_high_h5(hurdle_high: HeightResult, tmp_path_factory: pytest.TempPathF
     path = tmp_path_factory.mktemp("hurdle-high") / "hurdle-high.h5"
     write_result(hurdle_high, path)
     return path
+
+
+from navreach.result import CourseHeightResult  # noqa: E402
+
+
+@functools.cache
+def cached_course_heights(text: str, mode: str = "float", max_steps: int | None = None) -> CourseHeightResult:
+    """The ``CourseHeightResult`` of the course-with-apex-heights scenario *text*, computed once."""
+    from navreach.result import compute_course_heights
+
+    return compute_course_heights(parse_scenario(text), mode, max_steps)
+
+
+@pytest.fixture(scope="session")
+def course_heights_small() -> CourseHeightResult:
+    """test_courseheights' gap, then a 0.62 m hurdle, with apex heights 0.65 and 0.85 m, up
+    to its K = 3 (float): four modes (stage, height) of a few pieces each."""
+    from test_courseheights import TWO_YAML
+
+    return cached_course_heights(TWO_YAML, "float")

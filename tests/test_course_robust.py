@@ -201,3 +201,8 @@ def test_the_firmware_of_a_robust_course_says_it_is_robust(tmp_path, robust_file
     export_firmware(result, tmp_path)
     report = json.loads((tmp_path / "navreach_report.json").read_text(encoding="utf-8"))
     assert report["robust"] is True and report["stages"] == len(result.stages)
+    # Each stage's embedded header says so too.
+    source = (tmp_path / "navreach.c").read_text(encoding="utf-8")
+    for s in range(len(result.stages)):
+        assert f"#define NAVREACH_S{s}_ROBUST 1" in source
+    assert source.count("; robust (C_k: done within k strides for every w in W;") == len(result.stages) and "nominal" not in source

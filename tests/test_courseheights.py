@@ -312,7 +312,6 @@ def test_validate_compute_and_info_go_per_stage_and_height(tmp_path) -> None:
         ["simulate", str(out), "--start", "0,0.5", "-o", str(tmp_path / "run.json")],
         ["plot", str(out), "-o", str(tmp_path / "fig.png")],
         ["export", str(out), "-o", str(tmp_path / "sets.json")],
-        ["export-firmware", str(out), "-o", str(tmp_path / "fw")],
     ):
         refused = runner.invoke(app, command)
         assert refused.exit_code == 1, (command, refused.output)

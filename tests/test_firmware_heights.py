@@ -182,6 +182,10 @@ def test_height_firmware_budgets_and_interface(high_export) -> None:
     header = (d / "navreach.h").read_text()
     assert "#define NAVREACH_HEIGHTS 2" in header and "navreach_height_control(int h" in header
     assert "navreach_control(" not in header and _high().scenario.sha256 in header
+    source = (d / "navreach.c").read_text()
+    for h in range(2):
+        assert f"#define NAVREACH_H{h}_ROBUST 0" in source
+    assert source.count("; nominal (the R_k of the paper; no disturbance).") == 2 and "robust (C_k" not in source
     heights = (ctypes.c_float * 2).in_dll(fw.dll, "navreach_apex_heights")
     assert list(heights) == [float(np.float32(0.65)), float(np.float32(0.85))]
     symbols = subprocess.run(["nm", "-g", "--defined-only", str(d / "libnavreach.so")], capture_output=True, text=True, check=True).stdout
@@ -347,6 +351,12 @@ def test_robust_height_export_keeps_every_disturbed_next_state_in_its_set(tmp_pa
     modes = modes_of(ROBUST_TWO_YAML)
     exp = export_firmware(result, tmp_path)
     assert exp.report["robust"] is True
+    # Each apex height's embedded header says what its sets are: robust, with W.
+    source = exp.files[1].read_text()
+    for h, y in enumerate(result.heights):
+        assert f" * Sets: apex height {y:g} m (h = {h} of 2), its R^(h)_k, split by next height and target piece; robust (C_k: " in source
+        assert f"#define NAVREACH_H{h}_ROBUST 1" in source
+    assert "nominal" not in source
     fw = HeightFirmware(_compile_library(tmp_path))
     corners = np.array([[sx, sy] for sx in (-1, 1) for sy in (-1, 1)]) * HALF_WIDTH
     reached = 0

@@ -1258,14 +1258,20 @@ def export_firmware(
     result_file: Path = typer.Argument(..., metavar="RESULT", help="A result file (.h5) written by navreach compute."),
     output: Path = typer.Option(..., "-o", "--output", metavar="DIR", help="The folder for <prefix>.h, <prefix>.c and <prefix>_report.json (made if missing)."),
     prefix: str = typer.Option(
-        "navreach", "--prefix", metavar="NAME", help="Prefix of every C symbol and file name (lower-case letters, digits and single underscores, starting with a letter; at most 23 characters)."
+        "navreach",
+        "--prefix",
+        metavar="NAME",
+        help="Prefix of every C symbol and file name (lower-case letters, digits and single underscores, starting with a letter; at most 23 characters: "
+        "16 for a course or apex heights, 9 for a course with apex heights).",
     ),
     precision: Precision = typer.Option(Precision.FLOAT, "--precision", help="Arithmetic of the generated C: float or double."),
 ) -> None:
     """Write the sets and the robust controller as a self-contained C99 module (for an
     obstacle course: one controller per stage behind <prefix>_course_control; for apex-height
-    modes: one per apex height behind <prefix>_height_control)."""
+    modes: one per apex height behind <prefix>_height_control; for a course with apex
+    heights: one per stage and height behind <prefix>_course_height_control)."""
     from .firmware import export_firmware as _export
+    from .store import read_result
 
     _refuse_stdout(output, "the firmware is several files (<prefix>.h, <prefix>.c, <prefix>_report.json) in a folder")
 
@@ -1273,8 +1279,9 @@ def export_firmware(
         targets = [output / f"{prefix}{end}" for end in (".h", ".c", "_report.json")]
         refuse_inputs_as_outputs(targets, [result_file])
         check_output_folder(targets[0])
-        # A course exports navreach_course_control, apex heights navreach_height_control.
-        result = _read_for(result_file, "export-firmware")
+        # A course exports navreach_course_control, apex heights navreach_height_control,
+        # a course with apex heights navreach_course_height_control.
+        result = read_result(result_file)
         done = _export(result, output, prefix=prefix, precision=precision.value)
         out.print(f"{done.summary()} -> {output}", markup=False)
 

@@ -5,8 +5,8 @@ model of the report.  The stages, one module each: ``tables`` (the numbers the C
 ``cost`` (the cycle model and the report), ``render`` (the C text, from the templates that
 ``template`` loads out of ``templates/``), ``modes`` (one controller per discrete mode),
 ``course`` (an obstacle course, stage by stage), ``heights`` (apex-height modes, height by
-height), ``emit`` (the files), and ``emulation`` (a
-bare-metal harness for QEMU, used by the tests).
+height), ``courseheights`` (a course with apex heights, per stage and height), ``emit``
+(the files), and ``emulation`` (a bare-metal harness for QEMU, used by the tests).
 """
 
 from .emit import FirmwareError, FirmwareExport, export_firmware

@@ -61,6 +61,10 @@ CYCLES_PER_PIECE = 80
 #: cycles a course export adds to its stage's call (checks of the stage and the outputs,
 #: the switch, two table loads at 3 cycles that map the stage's set to k and next stage).
 CYCLES_PER_STAGE_CALL = 30
+#: cycles an export of a course with apex heights adds instead: the same, and a second
+#: index checked, the mode's number ``stage * heights + h`` formed, the next mode split
+#: into stage and height (a shift and a mask) and one more output stored.
+CYCLES_PER_PAIR_CALL = 38
 CLOCK_HZ = 72e6
 #: Bytes of a ``static const`` index (``unsigned short``) and of a real per precision.
 INDEX_BYTES = 2

@@ -77,7 +77,8 @@ def stage_views(result: CourseResult) -> list[ModeView]:
                     steps.append(k)
                     nexts.append(s + 1 if leaps else s)
         view = mode_view(result, pb.system, stage.R[0], stage.avoid, sets)
-        out.append(ModeView(s, view, steps, nexts))
+        title = f"stage {s} of {count} ({stage.name or f'obstacle {s + 1}'} next), its R^(s)_k, each split by the target piece it reaches"
+        out.append(ModeView(s, view, steps, nexts, title=title))
     return out
 
 
@@ -110,7 +111,7 @@ def render_course(result: CourseResult, prefix: str = "navreach", precision: str
                 f"stage {sv.mode} of {result.scenario.name!r} ({name} next) has {len(sv.steps)} sets to test (its R^(s)_k split by the "
                 f"piece of their target), more than the {MAX_STAGE_SETS} a stage's controller holds: use a smaller K"
             )
-    subs, report = render_mode_export(result, views, prefix, "s", precision, "next_stage", "stages", "per_stage")
+    subs, report = render_mode_export(result, views, prefix, "s", precision, "*next_stage", "stages", "per_stage")
     subs["stages"] = len(views)
     subs["stage_names"] = comment_text(", ".join(f"{s} before {stage.name or f'obstacle {s + 1}'}" for s, stage in enumerate(result.stages)))
     return COURSE_HEADER.substitute(subs), COURSE_SOURCE.substitute(subs), report

@@ -13,7 +13,7 @@ import re
 
 from ..errors import FirmwareError
 
-__all__ = ["MAX_PREFIX", "MAX_COURSE_PREFIX", "check_prefix", "comment_text"]
+__all__ = ["MAX_PREFIX", "MAX_COURSE_PREFIX", "MAX_COURSE_HEIGHT_PREFIX", "check_prefix", "comment_text"]
 
 #: The longest accepted ``--prefix``.  C99 guarantees 31 significant characters of an
 #: external identifier; the longest exported name is ``<prefix>_control``.
@@ -21,6 +21,9 @@ MAX_PREFIX = 23
 #: The longest prefix of an obstacle-course export, whose longest exported name is
 #: ``<prefix>_course_control``.
 MAX_COURSE_PREFIX = 16
+#: The longest prefix of an export of a course with apex heights, whose longest exported
+#: name is ``<prefix>_course_height_control`` (``navreach`` fits).
+MAX_COURSE_HEIGHT_PREFIX = 9
 
 _PREFIX = re.compile(r"[a-z][a-z0-9]*(?:_[a-z0-9]+)*")
 

@@ -21,8 +21,9 @@ from pathlib import Path
 
 from ..errors import FirmwareError
 from ..files import atomic_output
-from ..result import CourseResult, HeightResult, ReachResult
+from ..result import CourseHeightResult, CourseResult, HeightResult, ReachResult
 from .course import render_course
+from .courseheights import render_course_heights
 from .heights import render_heights
 from .render import render
 
@@ -39,27 +40,32 @@ class FirmwareExport:
     def summary(self) -> str:
         """One line: the table size, the worst case per call and its estimated time."""
         r = self.report
-        stages = f" ({r['stages']} stages)" if "stages" in r else (f" ({r['heights']} apex heights)" if "heights" in r else "")
+        kinds = [f"{r[key]} {name}" for key, name in (("stages", "stages"), ("heights", "apex heights")) if key in r]
+        stages = f" ({' x '.join(kinds)})" if kinds else ""
         return (
             f"{r['scenario']}{stages}: {r['table_bytes']} bytes of tables, worst case {r['worst_rows']} rows and "
             f"{r['worst_multiply_adds']} multiply-adds, about {r['worst_microseconds']:.1f} us at 72 MHz"
         )
 
 
-def export_firmware(result: ReachResult | CourseResult | HeightResult, directory: str | os.PathLike[str], prefix: str = "navreach", precision: str = "float") -> FirmwareExport:
+def export_firmware(result: ReachResult | CourseResult | HeightResult | CourseHeightResult, directory: str | os.PathLike[str], prefix: str = "navreach", precision: str = "float") -> FirmwareExport:
     """Write ``<prefix>.h``, ``<prefix>.c`` and ``<prefix>_report.json`` into *directory*.
 
     An obstacle course gets ``<prefix>_course_control(stage, q, u, steps, next_stage)``
     (:mod:`navreach.firmware.course`) instead of ``<prefix>_control(q, u, steps)``, and
     apex-height modes ``<prefix>_height_control(h, q, u, steps, next_h)``
-    (:mod:`navreach.firmware.heights`).
+    (:mod:`navreach.firmware.heights`), and a course with apex heights
+    ``<prefix>_course_height_control(stage, h, q, u, steps, next_stage, next_h)``
+    (:mod:`navreach.firmware.courseheights`).
 
     Raises
     ------
     FirmwareError
         For a result that is not planar with one control, a bad prefix or precision.
     """
-    if isinstance(result, CourseResult):
+    if isinstance(result, CourseHeightResult):
+        header, source, report = render_course_heights(result, prefix, precision)
+    elif isinstance(result, CourseResult):
         header, source, report = render_course(result, prefix, precision)
     elif isinstance(result, HeightResult):
         header, source, report = render_heights(result, prefix, precision)

@@ -36,11 +36,11 @@ it returns is in query's relation all the same.
 from __future__ import annotations
 
 from ..errors import FirmwareError
-from ..geometry import AffineSystem, Polytope, Union, intersect_unions, merge_pieces, preimage, subtract
+from ..geometry import AffineSystem, Polytope, Union, merge_pieces
 from ..result import HeightResult
 from .course import MAX_STAGE_SETS
 from .ctext import comment_text
-from .modes import ModeView, check_mode_prefix, mode_view, render_mode_export
+from .modes import ModeView, check_mode_prefix, mode_view, render_mode_export, split_by_aims
 from .render import c_literal
 from .template import HEIGHT_HEADER, HEIGHT_SOURCE
 
@@ -87,7 +87,8 @@ def height_views(result: HeightResult) -> list[ModeView]:
                 nexts.append(h_next)
                 maps.append(mode.system(h_next))
         view = mode_view(result, mode.system(h), mode.goal, mode.obstacle, sets)
-        out.append(ModeView(h, view, steps, nexts, maps))
+        title = f"apex height {result.heights[h]:g} m (h = {h} of {len(pb.modes)}), its R^(h)_k, split by next height and target piece"
+        out.append(ModeView(h, view, steps, nexts, maps, title=title))
     result.cache[key] = out
     return out
 
@@ -102,27 +103,10 @@ def _split_step(result: HeightResult, h: int, k: int) -> list[tuple[tuple[int, P
     do not hold.
     """
     pb, mode = result.problem, result.problem.modes[h]
-    new = list(result.sets.modes[h].P[k].pieces)
-    part = [p for p in result.sets.modes[h].R[k].pieces if any(intersect_unions([p], [q]) for q in new)]
-    candidates = [
-        ((h_next, T), pre)
-        for h_next in next_height_order(h, mode.transitions)
-        for T in result.target(h, k, h_next).pieces
-        if (pre := preimage(T, mode.system(h_next), pb.controls, pb.domain)) is not None
-    ]
-    groups: dict[int, list[Polytope]] = {}
-    for p in part:
-        whole = next((i for i, (_, pre) in enumerate(candidates) if pre.contains(p)), None)
-        if whole is not None:
-            groups.setdefault(whole, []).append(p)
-            continue
-        held: list[Polytope] = []
-        for i, (_, pre) in enumerate(candidates):
-            share = intersect_unions([p], [pre])
-            if share and (not held or subtract(share, held)):
-                groups.setdefault(i, []).extend(share)
-                held.extend(share)
-    return [(candidates[i][0], groups[i]) for i in sorted(groups)]
+    aims = [((h_next, T), mode.system(h_next)) for h_next in next_height_order(h, mode.transitions) for T in result.target(h, k, h_next).pieces]
+    sets = result.sets.modes[h]
+    groups = split_by_aims(list(sets.R[k].pieces), list(sets.P[k].pieces), [(T, system) for (_, T), system in aims], pb.controls, pb.domain)
+    return [(aims[i][0], pieces) for i, pieces in groups]
 
 
 def check_height_sets(result: HeightResult, views: list[ModeView], limit: int = MAX_STAGE_SETS) -> None:
@@ -166,7 +150,7 @@ def render_heights(result: HeightResult, prefix: str = "navreach", precision: st
     check_mode_prefix(prefix, "an apex-height export", "height_control")
     views = height_views(result)
     check_height_sets(result, views)
-    subs, report = render_mode_export(result, views, prefix, "h", precision, "next_h", "heights", "per_height")
+    subs, report = render_mode_export(result, views, prefix, "h", precision, "*next_h", "heights", "per_height")
     report["apex_heights"] = [float(y) for y in result.heights]
     subs["heights"] = len(views)
     subs["height_list"] = comment_text(", ".join(f"{h}: {y:g} m" for h, y in enumerate(result.heights)))

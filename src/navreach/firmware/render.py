@@ -69,14 +69,23 @@ def c_literal(x: float, precision: str) -> str:
     return _lit(x, precision)
 
 
-def _sets_line(result: ReachResult) -> str:
-    """What the sets are, for the header: nominal R_k, or robust C_k with W's box."""
+def _robust(result: ReachResult) -> bool:
+    """Whether the exported sets are robust.  A mode view (:mod:`navreach.firmware.modes`)
+    keeps its targets in ``E`` whether or not it is robust; its problem's W says which."""
+    return result.robust and result.problem.disturbance is not None
+
+
+def _sets_line(result: ReachResult, mode: str | None = None) -> str:
+    """What the sets are, for the header: nominal R_k, or robust C_k with W's box; for an
+    embedded mode controller, what the *mode* is first."""
     W = result.problem.disturbance
-    if W is None:
-        return "nominal (the R_k of the paper; no disturbance)"
-    V = W.vertices.astype(np.float64)
-    box = ", ".join(f"{n} in [{a:g}, {b:g}]" for n, a, b in zip(result.scenario.state_names, V.min(axis=0), V.max(axis=0)))
-    return f"robust (C_k: done within k strides for every w in W; W has {len(V)} vertices, box {box})"
+    if not _robust(result) or W is None:
+        line = "nominal (the R_k of the paper; no disturbance)"
+    else:
+        V = W.vertices.astype(np.float64)
+        box = ", ".join(f"{n} in [{a:g}, {b:g}]" for n, a, b in zip(result.scenario.state_names, V.min(axis=0), V.max(axis=0)))
+        line = f"robust (C_k: done within k strides for every w in W; W has {len(V)} vertices, box {box})"
+    return line if mode is None else f"{mode}; {line}"
 
 
 def _array(name: str, ctype: str, rows: list, fmt, width: int = 1) -> str:
@@ -93,7 +102,9 @@ def _vector(name: str, ctype: str, values: list, fmt) -> str:
     return f"static const {ctype} {name}[{len(items)}] = {{\n    " + ",\n    ".join(lines) + "\n};\n"
 
 
-def render(result: ReachResult, prefix: str = "navreach", precision: str = "float", embedded: bool = False, maps: Sequence[AffineSystem] | None = None) -> tuple[str, str, dict]:
+def render(
+    result: ReachResult, prefix: str = "navreach", precision: str = "float", embedded: bool = False, maps: Sequence[AffineSystem] | None = None, mode: str | None = None
+) -> tuple[str, str, dict]:
     """The header text, the source text and the report of an export of *result*.
 
     Parameters
@@ -112,6 +123,9 @@ def render(result: ReachResult, prefix: str = "navreach", precision: str = "floa
         Per set, the map to its target, for a mode view whose sets aim along different
         maps (:mod:`navreach.firmware.modes`); see
         :func:`~navreach.firmware.tables.build_tables`.
+    mode
+        For an embedded mode controller: what the mode is (its stage, its apex height),
+        said first on the header's line of what the sets are.
 
     Returns
     -------
@@ -177,7 +191,7 @@ def render(result: ReachResult, prefix: str = "navreach", precision: str = "floa
     subs = {
         "P": P, "p": p, "real": real, "version": comment_text(__version__), "scenario": comment_text(result.scenario.name),
         "sha": comment_text(result.scenario.sha256), "K": t.K, "precision": precision, "units": comment_text(units),
-        "sets": comment_text(_sets_line(result)), "robust": 1 if result.robust else 0,
+        "sets": comment_text(_sets_line(result, mode)), "robust": 1 if _robust(result) else 0,
         "pieces_per_k": pieces_per_k, "ulo": lit(t.ulo), "uhi": lit(t.uhi),
         "lo0": lit(t.lo[0]), "lo1": lit(t.lo[1]), "hi0": lit(t.hi[0]), "hi1": lit(t.hi[1]),
         "inv0": lit(t.inv[0]), "inv1": lit(t.inv[1]),

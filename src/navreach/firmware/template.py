@@ -7,7 +7,9 @@ takes the concave search (``concave.c.in``) and the union search (``union.c.in``
 function or table is emitted; ``course_header.h.in`` and ``course_source.c.in`` for an
 obstacle course (``${mode_sources}``: each stage's ``source.c.in``, its header inline),
 ``height_header.h.in`` and ``height_source.c.in`` for apex-height modes (the same, one
-controller per apex height); and the emulation harness (``emu_main.c.in``,
+controller per apex height), ``course_height_header.h.in`` and ``course_height_source.c.in``
+for a course with apex heights (one controller per pair of stage and apex height); and the
+emulation harness (``emu_main.c.in``,
 ``emu_startup.c.in``, ``emu_link.ld.in``: a bare-metal program for the Cortex-M4 of QEMU's
 mps2-an386 board that calls the controller on a fixed list of states and prints each answer
 over semihosting; not part of the export).
@@ -28,6 +30,8 @@ from string import Template
 __all__ = [
     "CONCAVE_SOURCE",
     "COURSE_HEADER",
+    "COURSE_HEIGHT_HEADER",
+    "COURSE_HEIGHT_SOURCE",
     "COURSE_SOURCE",
     "C_NAMES",
     "EMU_LINKER",
@@ -73,6 +77,8 @@ COURSE_HEADER = load_template("course_header.h.in")
 COURSE_SOURCE = load_template("course_source.c.in")
 HEIGHT_HEADER = load_template("height_header.h.in")
 HEIGHT_SOURCE = load_template("height_source.c.in")
+COURSE_HEIGHT_HEADER = load_template("course_height_header.h.in")
+COURSE_HEIGHT_SOURCE = load_template("course_height_source.c.in")
 EMU_MAIN = load_template("emu_main.c.in")
 EMU_STARTUP = load_template("emu_startup.c.in")
 EMU_LINKER = load_template("emu_link.ld.in")
@@ -80,6 +86,7 @@ EMU_LINKER = load_template("emu_link.ld.in")
 #: The suffixes of every identifier the templates define or use (``control`` of
 #: ``${p}_control``, ``H`` of ``${P}_H``), for :func:`~navreach.firmware.ctext.check_prefix`.
 C_NAMES = tuple(
-    sorted({name for t in (HEADER, SOURCE, CONCAVE_SOURCE, UNION_SOURCE, COURSE_HEADER, COURSE_SOURCE, HEIGHT_HEADER, HEIGHT_SOURCE, EMU_MAIN, EMU_STARTUP, EMU_LINKER)
+    sorted({name for t in (HEADER, SOURCE, CONCAVE_SOURCE, UNION_SOURCE, COURSE_HEADER, COURSE_SOURCE, HEIGHT_HEADER, HEIGHT_SOURCE,
+                         COURSE_HEIGHT_HEADER, COURSE_HEIGHT_SOURCE, EMU_MAIN, EMU_STARTUP, EMU_LINKER)
             for name in re.findall(r"\$\{[pP]\}_([A-Za-z0-9_]+)", t.template)})
 )
