@@ -257,6 +257,11 @@ def test_every_state_of_fewest_strides_k_is_in_a_set_of_k(course_heights_small) 
         for R, code in zip(mv.view.R[1:], mv.next_mode):
             inside = R.intersect(leap).volume() if s < 1 else 0.0
             assert (code >> NEXT_SHIFT == s + 1) == (inside > 0.5 * R.volume()), (s, h, code)
+        # Within a step and a side of L, the sets that keep the height come first.
+        for k in range(1, result.sets.K + 1):
+            for t in (s, s + 1):
+                order = [code & 0xFF for j, code in enumerate(mv.next_mode) if mv.steps[j] == k and code >> NEXT_SHIFT == t]
+                assert order == sorted(order, key=lambda j: (j != h, j)), (s, h, k, t, order)
 
 
 def test_a_mode_with_too_many_sets_is_refused_in_one_line(course_heights_small) -> None:
