@@ -199,3 +199,54 @@ def hurdle_high_h5(hurdle_high: HeightResult, tmp_path_factory: pytest.TempPathF
     path = tmp_path_factory.mktemp("hurdle-high") / "hurdle-high.h5"
     write_result(hurdle_high, path)
     return path
+
+
+# -- a course with apex heights --------------------------------------------------------------
+
+from navreach.result import CourseHeightResult  # noqa: E402
+
+#: A course with apex heights: the paper's gap, then a hurdle at 0.62 m that the 0.65 m
+#: apex clears only fast, with a second apex height 0.85 m.  From the start (-0.9, 1.0) at
+#: 0.65 m navreach rises to 0.85 m, leaps the gap and then the hurdle in 3 strides; its
+#: stage 0 has deadlock states at both heights (the gap crossed too fast for the hurdle).
+COURSE_HIGH_YAML = """\
+name: course-high-test
+hopper: {apex_heights: [0.65, 0.85], touchdown_height: 0.32, stance_time: 0.2, accel_limits: [-0.5, 0.5]}
+task:
+  domain: {x: [-1.0, 3.0], xdot: [-1.5, 1.5]}
+  max_steps: 3
+  obstacles:
+    - {name: gap, direction: 1, segments: [[[1.0, 0.32], [1.3, 0.32]]]}
+    - {name: hurdle, direction: 1, segments: [[[2.0, 0.62], [2.1, 0.62]]]}
+start: {x: -0.9, xdot: 1.0, height: 0.65}
+"""
+
+
+@functools.cache
+def cached_course_heights(text: str, mode: str = "float", max_steps: int | None = None) -> CourseHeightResult:
+    """The ``CourseHeightResult`` of the course-height scenario *text*, computed once."""
+    from navreach.result import compute_course_heights
+
+    return compute_course_heights(parse_scenario(text), mode, max_steps)
+
+
+@pytest.fixture(scope="session")
+def course_high() -> CourseHeightResult:
+    """:data:`COURSE_HIGH_YAML` at K = 3 in float (about 0.2 s): 2 stages x 2 heights."""
+    return cached_course_heights(COURSE_HIGH_YAML, "float")
+
+
+@pytest.fixture(scope="session")
+def course_high_exact() -> CourseHeightResult:
+    """:data:`COURSE_HIGH_YAML` at K = 3 in exact arithmetic (about 0.6 s)."""
+    return cached_course_heights(COURSE_HIGH_YAML, "exact")
+
+
+@pytest.fixture(scope="session")
+def course_high_h5(course_high: CourseHeightResult, tmp_path_factory: pytest.TempPathFactory):
+    """:func:`course_high` written to a result file (``course-high.h5``)."""
+    from navreach.store import write_result
+
+    path = tmp_path_factory.mktemp("course-high") / "course-high.h5"
+    write_result(course_high, path)
+    return path

@@ -777,7 +777,8 @@ def test_simulate_noise_mode_without_trials_keeps_the_run_file(tmp_path: Path, r
     lines = _ok_lines(invoke("simulate", robust_h5["robust"], _start_option(q), "--noise", "W", "--noise-mode", "adversarial", "-o", target))
     run = run_closed_loop(stored, q, noise="W", noise_mode="adversarial")
     data = json.loads(target.read_text(encoding="utf-8"))
-    assert list(data) == ["format", "policy", "start", "apex_states", "controls", "outcome", "strides", "scenario", "scenario_sha256", "noise", "noise_mode", "seed", "trial", "stages", "hit", "heights"]
+    assert list(data) == ["format", "policy", "start", "apex_states", "controls", "outcome", "strides", "scenario", "scenario_sha256", "noise", "noise_mode", "seed", "trial",
+                          "stages", "hit", "heights", "regions"]
     assert data["noise"] == "W" and data["noise_mode"] == "adversarial" and data["scenario_sha256"] == stored.scenario.sha256
     assert data == run.to_json() and run.outcome == "goal" and run.strides <= 3
     assert len(lines) == run.strides + 2 and lines[0].startswith("stride 0: x=") and lines[-1].startswith("outcome: goal after")

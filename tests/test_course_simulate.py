@@ -107,7 +107,7 @@ def test_a_course_run_file_keeps_its_stages_and_what_it_hit(tmp_path: Path, cour
     path = tmp_path / "run.json"
     write_run(run, path)
     data = json.loads(path.read_text(encoding="utf-8"))
-    assert data["format"] == 4 and data["heights"] is None and data["stages"] == [0, 0, 0, 0, 1] and data["hit"] == "hurdle"
+    assert data["format"] == 5 and data["heights"] is None and data["stages"] == [0, 0, 0, 0, 1] and data["hit"] == "hurdle"
     again = read_run(path)
     assert (again.stages, again.hit, again.apex_states) == (run.stages, run.hit, run.apex_states)
     check_run(course, again)

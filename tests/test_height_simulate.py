@@ -1,5 +1,5 @@
 """Closed-loop runs with apex-height modes (navreach.simulate on a HeightResult), their run
-files (format 4) and ``navreach simulate`` on such a result.
+files (format 5) and ``navreach simulate`` on such a result.
 
 Every stride of a run is checked against the map between apex heights written out here
 from its formula (the fall from y_h, the stance, the rise to y_h'), not taken from the
@@ -133,7 +133,7 @@ def test_a_run_file_keeps_the_heights_and_is_checked_against_them(tmp_path: Path
     path = tmp_path / "run.json"
     write_run(run, path)
     data = json.loads(path.read_text(encoding="utf-8"))
-    assert data["format"] == 4 and data["heights"] == run.heights == [0.65, 0.85, 0.85, 0.85, 0.85]
+    assert data["format"] == 5 and data["heights"] == run.heights == [0.65, 0.85, 0.85, 0.85, 0.85]
     back = read_run(path)
     assert back.heights == run.heights and back.apex_states == run.apex_states
     check_run(hurdle_high, back)

@@ -848,7 +848,7 @@ def test_animation_errors(gap: ReachResult, integrator: ReachResult, gap_runs: d
         (gap, "a.gif/a.gif", [run], "is a file, not a folder"),
     ]
     long = parse_run({**run.to_json(), "apex_states": [run.start] * (MAX_ANIMATED_STRIDES + 2), "controls": [0.0] * (MAX_ANIMATED_STRIDES + 1),
-                      "stages": [0] * (MAX_ANIMATED_STRIDES + 2), "outcome": "max-strides", "strides": MAX_ANIMATED_STRIDES + 1}, "long.json")
+                      "stages": [0] * (MAX_ANIMATED_STRIDES + 2), "regions": None, "outcome": "max-strides", "strides": MAX_ANIMATED_STRIDES + 1}, "long.json")
     cases.append((gap, "a.gif", [long], f"cannot animate a run of {MAX_ANIMATED_STRIDES + 1} strides (navreach); an animation shows at most {MAX_ANIMATED_STRIDES}"))
     for result, name, runs, fragment in cases:
         blocker = _write(tmp_path / name.split("/")[0], "a file") if "/" in name else None

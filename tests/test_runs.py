@@ -40,6 +40,7 @@ V1_KEYS = ["policy", "start", "apex_states", "controls", "outcome", "strides"]
 V2_KEYS = ["format", *V1_KEYS, "scenario", "scenario_sha256", "noise", "noise_mode", "seed", "trial"]
 V3_KEYS = [*V2_KEYS, "stages", "hit"]
 V4_KEYS = [*V3_KEYS, "heights"]
+V5_KEYS = [*V4_KEYS, "regions"]
 
 
 GOOD_RUN = {"policy": "navreach", "start": [0.0, 0.5], "apex_states": [[0.0, 0.5], [0.5, 0.5]], "controls": [0.0], "outcome": "max-strides", "strides": 1}
@@ -90,9 +91,9 @@ def test_write_run_records_the_scenario_the_noise_and_the_seed(tmp_path: Path, g
     path = tmp_path / "run.json"
     write_run(run, path)
     data = json.loads(path.read_text(encoding="utf-8"))
-    assert list(data) == V4_KEYS and data == run.to_json()
+    assert list(data) == V5_KEYS and data == run.to_json()
     assert data["stages"] == [0] * len(data["apex_states"]) and data["hit"] is None and data["heights"] is None
-    assert data["format"] == RUN_FORMAT == 4 and data["policy"] == "navreach" and data["start"] == list(GAP_START)
+    assert data["format"] == RUN_FORMAT == 5 and data["policy"] == "navreach" and data["start"] == list(GAP_START)
     assert data["strides"] == len(data["controls"]) == len(data["apex_states"]) - 1
     assert data["scenario"] == "gap" and data["scenario_sha256"] == gap.scenario.sha256
     assert data["noise"] == [0.002, 0.001] and data["noise_mode"] == "uniform" and data["seed"] == 4 and data["trial"] is None
@@ -153,7 +154,7 @@ def test_a_run_reads_back_as_it_was_written(tmp_path: Path, gap: ReachResult, tw
         assert back.to_json() == run.to_json()  # every key, the new ones included
         assert back.apex_states == run.apex_states and back.controls == run.controls
         assert (back.noise, back.noise_mode, back.seed, back.trial) == (run.noise, run.noise_mode, run.seed, run.trial)
-        assert back.regions == [None] * len(run.records) and back.steps_to_go == [None] * len(run.records)
+        assert back.regions == run.regions and back.steps_to_go == [None] * len(run.records)
         assert back.apex_array.shape == (run.strides + 1, 2) and back.control_array.shape == (run.strides, 1)
         assert np.array_equal(back.apex_array, run.apex_states)
         check_run(result, back)
@@ -181,9 +182,10 @@ def test_a_format_1_run_file_still_reads() -> None:
     assert (run.scenario, run.scenario_sha256, run.noise, run.noise_mode, run.seed, run.trial) == (None,) * 6
     noisy = read_run(FIXTURES / "run-v1-gap-robust-nominal-noise.json")
     assert noisy.noise == (0.01, 0.01) and noisy.seed == 2 and noisy.noise_mode is None and noisy.outcome == "lost"
-    # Written again, an old run becomes format 4 with what it does not know left null.
+    # Written again, an old run becomes format 5 with what it does not know left null.
     again = run.to_json()
-    assert list(again) == V4_KEYS and again["format"] == 4 and again["scenario_sha256"] is None and again["heights"] is None
+    assert list(again) == V5_KEYS and again["format"] == 5 and again["scenario_sha256"] is None and again["heights"] is None
+    assert again["regions"] is None
     assert {key: again[key] for key in V1_KEYS} == data
     assert again["stages"] == [0] * 6 and again["hit"] is None
 
@@ -208,9 +210,47 @@ def test_a_format_3_run_file_still_reads_as_a_run_of_one_apex_height() -> None:
     assert run.stages == [0, 0, 0, 0, 1] and run.hit == "hurdle" and run.heights is None
     again = run.to_json()
     assert {key: again[key] for key in V3_KEYS if key != "format"} == {key: data[key] for key in V3_KEYS if key != "format"}
-    assert again["format"] == 4 and again["heights"] is None
+    assert again["format"] == 5 and again["heights"] is None and again["regions"] is None
     # Heights are format 4's: a format-3 file that has them is read without them.
     assert parse_run({**data, "heights": [0.65] * 5}).heights is None
+
+
+def test_a_format_4_run_file_still_reads_without_regions() -> None:
+    path = FIXTURES / "run-v4-hurdle-high-navreach.json"
+    data = json.loads(path.read_text(encoding="utf-8"))
+    assert list(data) == V4_KEYS and data["format"] == 4  # the fixture is an old file
+    run = read_run(path)
+    assert run.heights == [0.65, 0.85, 0.85, 0.85, 0.85] and run.stages == [0] * 5 and run.outcome == "goal"
+    assert run.regions == [None] * 5 and run.known_regions is None
+    again = run.to_json()
+    assert {key: again[key] for key in V4_KEYS if key != "format"} == {key: data[key] for key in V4_KEYS if key != "format"}
+    assert again["format"] == 5 and again["regions"] is None
+    # Regions are format 5's: a format-4 file that has them is read without them.
+    assert parse_run({**data, "regions": ["reachable"] * 4 + ["goal"]}).regions == [None] * 5
+
+
+@pytest.mark.parametrize(
+    ("edit", "fragment"),
+    [
+        ({"regions": ["reachable", "goal"]}, "'regions' must be null or a list of 3 regions"),
+        ({"regions": ["reachable", "inside", "goal"]}, "'regions' must be null or a list of 3 regions"),
+        ({"regions": ["reachable", 1, "goal"]}, "'regions' must be null or a list of 3 regions"),
+        ({"regions": ["reachable", "goal", "goal"]}, "'regions'[1] is goal, where the run would have stopped"),
+        ({"regions": ["reachable", "reachable", "lost"]}, "'regions' ends in lost, but the outcome is goal"),
+        ({"outcome": "lost"}, "'regions' ends in goal, but the outcome is lost"),
+        ({"outcome": "max-strides"}, "'regions' ends in goal, where the run would have stopped, but the outcome is max-strides"),
+    ],
+    ids=["short", "unknown", "number", "goal-early", "lost-for-goal", "goal-for-lost", "goal-for-max-strides"],
+)
+def test_bad_regions_of_a_format_5_run_are_one_line_errors(tmp_path: Path, edit: dict, fragment: str) -> None:
+    data = {"format": 5, "policy": "navreach", "start": [0.0, 0.5], "apex_states": [[0.0, 0.5], [0.5, 0.5], [1.0, 0.5]],
+            "controls": [0.0, 0.0], "outcome": "goal", "regions": ["reachable", "reachable", "goal"]}
+    assert parse_run(data).regions == ["reachable", "reachable", "goal"]
+    assert parse_run({**data, "outcome": "lost", "regions": ["reachable", "reachable", "deadlock"]}).regions[-1] == "deadlock"
+    path = _write(tmp_path / "run.json", {**data, **edit})
+    with pytest.raises(FormatError) as info:
+        read_run(path)
+    _one_line(info, path, fragment)
 
 
 @pytest.mark.parametrize(
@@ -263,7 +303,7 @@ def test_bad_stages_of_a_format_3_run_are_one_line_errors(tmp_path: Path, edit: 
         ({**GOOD_RUN, "scenario_sha256": "abc"}, "'scenario_sha256' must be 64 lowercase hexadecimal digits"),
         ({**GOOD_RUN, "format": 0}, "'format' must be an integer >= 1; got 0"),
         ({**GOOD_RUN, "format": "2"}, "'format' must be an integer >= 1; got '2'"),
-        ({**GOOD_RUN, "format": 5}, "run format 5 is newer than this navreach reads (up to 4)"),
+        ({**GOOD_RUN, "format": 6}, "run format 6 is newer than this navreach reads (up to 5)"),
         ({**GOOD_RUN, "format": 10**4000}, "run format 100000000000000000...0000000000000000000 is newer"),
     ],
 )

@@ -953,20 +953,22 @@ def simulate(
     report = _reporter(is_stdout(output))
 
     def action() -> None:
-        from .problem import CourseProblem
+        from .problem import CourseHeightProblem, CourseProblem
 
         refuse_inputs_as_outputs([output] if output is not None else [], [result_file])
         if output is not None:
             check_output_folder(output)
-        result = _read_for(result_file, "simulate")
-        course = isinstance(result.problem, CourseProblem)
-        count = len(result.problem.stages) if isinstance(result.problem, CourseProblem) else 1
+        from .store import read_result
+
+        result = read_result(result_file)
+        course = isinstance(result.problem, (CourseProblem, CourseHeightProblem))
+        count = len(result.problem.stages) if isinstance(result.problem, (CourseProblem, CourseHeightProblem)) else 1
         if stage is not None and not 0 <= stage < count:
             kind = f"a course of {count} obstacles has stages 0 to {count - 1}" if count > 1 else "a one-obstacle result has the one stage 0"
             raise typer.BadParameter(f"stage {stage} is out of range: {kind}", param_hint="--stage")
         names = result.scenario.state_names
         height: float | None = None
-        if start is not None and _is_heights(result):
+        if start is not None and (_is_heights(result) or _is_course_heights(result)):
             count = len(start.split(","))
             if count not in (len(names), len(names) + 1):
                 wanted = ",".join(names)

@@ -16,12 +16,13 @@ per (s, h, h') (:func:`stride_view`) gives the relation and the margin as
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from .control import all_controls, choose_control, classify_course_states, control_relation
+from .control import CourseClassification, all_controls, choose_control, classify_course_states, control_relation
 from .course import CourseSets, StageSets
 from .errors import QueryError
 from .heightcontrol import height_index
@@ -30,7 +31,46 @@ from .reach import ReachSets
 from .result import CourseHeightResult, CourseResult, ReachResult
 from .tolerances import ROBUST_TOL
 
-__all__ = ["CourseHeightReport", "course_view", "stride_view", "query_course_height_states"]
+__all__ = [
+    "CourseHeightChoice",
+    "CourseHeightReport",
+    "course_view",
+    "stride_view",
+    "next_stage",
+    "classify_course_height_states",
+    "course_height_relation",
+    "choose_course_height_control",
+    "query_course_height_states",
+]
+
+
+@dataclass(frozen=True)
+class CourseHeightChoice:
+    """The robust choice for one state of mode (stage, height).
+
+    Attributes
+    ----------
+    u
+        The control.
+    next_height
+        h', the index of the next apex height.
+    next_stage
+        The stage of the next apex (s + 1 after a leap of a stage before the last).
+    leap
+        Whether the relation's target is the next stage's (the flag of
+        :func:`course_height_relation`).
+    k
+        ``min J``: ``f_{h,h'}(q, u)`` lies in ``R^(t,h')_{k-1}``, t the next stage.
+    margin
+        The distance of the next state to the boundary of that set.
+    """
+
+    u: float
+    next_height: int
+    next_stage: int
+    leap: bool
+    k: int
+    margin: float
 
 
 @dataclass(frozen=True)
@@ -110,9 +150,8 @@ def stride_view(result: CourseHeightResult, s: int, h: int, h_next: int, leap: b
     """The one-height result whose ``R_{k-1}`` are the targets of a stride from mode
     (s, h) to height *h_next*: the map ``f_{h,h'}``, and the sets of mode (t, h') with
     t = s+1 for a leap state (*leap*) of a stage before the last, else t = s."""
-    last = len(result.sets.stages) - 1
-    t = s + 1 if leap and s < last else s
-    key = ("stride_view", t, h, h_next)
+    t = next_stage(result, s, leap)
+    key = ("stride_view", s, t, h, h_next)
     if key not in result.cache:
         stage = result.problem.courses[h].stages[s]
         problem = NavigationProblem(
@@ -123,6 +162,67 @@ def stride_view(result: CourseHeightResult, s: int, h: int, h_next: int, leap: b
         result.cache[key] = ReachResult(result.scenario, result.arithmetic, problem, sets, result.max_steps, result.seconds, result.navreach_version)
     view: ReachResult = result.cache[key]
     return view
+
+
+def next_stage(result: CourseHeightResult, s: int, leap: bool) -> int:
+    """The stage of the next apex from stage *s*: s + 1 after a leap (*leap*) of a stage
+    before the last, else s (the last stage's leap finishes the course)."""
+    return s + 1 if leap and s + 1 < len(result.sets.stages) else s
+
+
+def classify_course_height_states(result: CourseHeightResult, h: int, stages: Any, states: Any) -> CourseClassification:
+    """Region, strides to finish and next stage of every (stage, state) pair at apex height
+    y_h (:func:`navreach.control.classify_course_states` on the course at that height)."""
+    return classify_course_states(course_view(result, h), stages, states)
+
+
+def course_height_relation(result: CourseHeightResult, s: int, h: int, q: Sequence[float], k: int, leap: bool) -> tuple[list[tuple[int, list]], bool]:
+    """``(h', U)`` for every allowed next height h' whose relation from the state q of mode
+    (s, h) with ``min J = k >= 1`` is not empty, and whether its target is the next stage's.
+
+    As :func:`navreach.control.course_relation` does for a course: a state within the
+    float tolerance of the boundary of ``L_{s,h}`` may be in ``R^(s,h)_k`` by the part of
+    the recursion it is not classified by; when no next height has a control into the
+    targets of the part it is classified by, the relations into the other part's targets
+    are returned (and the flag says which).
+    """
+    if k < 1:
+        raise QueryError(f"k = {k}: a state of P_0 has finished the course and needs no control")
+    relation = _relations_per_height(result, s, h, q, k, leap)
+    if not relation and s + 1 < len(result.sets.stages) and not result.problem.arith.exact:
+        other = _relations_per_height(result, s, h, q, k, not leap)
+        if other:
+            return other, not leap
+    return relation, leap
+
+
+def _relations_per_height(result: CourseHeightResult, s: int, h: int, q: Sequence[float], k: int, leap: bool) -> list[tuple[int, list]]:
+    out = []
+    for j in result.sets.transitions[h]:
+        _, controls = control_relation(stride_view(result, s, h, j, leap), q, k)
+        if controls:
+            out.append((j, controls))
+    return out
+
+
+def choose_course_height_control(
+    result: CourseHeightResult, s: int, h: int, q: Sequence[float], k: int, leap: bool, relation: list[tuple[int, list]]
+) -> CourseHeightChoice:
+    """The robust choice over every next height of *relation* (see the module docstring);
+    *leap* is the flag :func:`course_height_relation` returned with it.
+
+    Raises
+    ------
+    QueryError
+        When no next height has a control.
+    """
+    if not relation:
+        raise QueryError(f"no control and next height map {list(q)} of stage {s} into an R_{k - 1}: it lies on the boundary of R^({s})_{k} within rounding")
+    choices = [(j, choose_control(stride_view(result, s, h, j, leap), q, k, controls)) for j, controls in relation]
+    best = max(choice.margin for _, choice in choices)
+    ties = [(j, choice) for j, choice in choices if choice.margin >= best - ROBUST_TOL]
+    j, choice = min(ties, key=lambda item: (item[0] != h, item[0]))
+    return CourseHeightChoice(float(choice.u), j, next_stage(result, s, leap), leap, k, float(choice.margin))
 
 
 def query_course_height_states(result: CourseHeightResult, states: Any, stage: int, height: float) -> list[CourseHeightReport]:
@@ -137,8 +237,7 @@ def query_course_height_states(result: CourseHeightResult, states: Any, stage: i
     """
     h = height_index(result, height)  # type: ignore[arg-type]  # it reads result.heights only
     y = float(result.heights[h])
-    view = course_view(result, h)
-    classes = classify_course_states(view, stage, states)
+    classes = classify_course_height_states(result, h, stage, states)
     rows = np.asarray(states, dtype=np.float64).reshape(len(classes), -1)
     transitions = result.sets.transitions[h]
     reports = []
@@ -153,22 +252,15 @@ def query_course_height_states(result: CourseHeightResult, states: Any, stage: i
             continue
         k = where.steps
         assert k is not None
-        choices = []
-        for j in transitions:
-            target = stride_view(result, stage, h, j, where.leap)
-            _, controls = control_relation(target, q, k)
-            if controls:
-                choices.append((j, controls, choose_control(target, q, k, controls)))
-        relation = [(float(result.heights[j]), controls) for j, controls, _ in choices]
-        if not choices:
-            reports.append(CourseHeightReport(tuple(q), stage, y, where.region, k, where.next_stage, relation))
+        relation, leap = course_height_relation(result, stage, h, q, k, where.leap)
+        controls = [(float(result.heights[j]), c) for j, c in relation]
+        if not relation:
+            reports.append(CourseHeightReport(tuple(q), stage, y, where.region, k, where.next_stage, controls))
             continue
-        best = max(choice.margin for _, _, choice in choices)
-        ties = [(j, choice) for j, _, choice in choices if choice.margin >= best - ROBUST_TOL]
-        j, choice = min(ties, key=lambda item: (item[0] != h, item[0]))
+        choice = choose_course_height_control(result, stage, h, q, k, leap, relation)
         reports.append(
             CourseHeightReport(
-                tuple(q), stage, y, where.region, k, where.next_stage, relation, float(choice.u), float(result.heights[j]), float(choice.margin)
+                tuple(q), stage, y, where.region, k, choice.next_stage, controls, choice.u, float(result.heights[choice.next_height]), choice.margin
             )
         )
     return reports

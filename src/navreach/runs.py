@@ -6,24 +6,30 @@
 checks a run against the result it is drawn on (:func:`check_run`).  It imports neither
 matplotlib nor h5py.  ``docs/run-format.md`` specifies the files.
 
-A run file is one JSON object.  Format 4 (:data:`RUN_FORMAT`, written since runs went
-through apex-height modes)::
+A run file is one JSON object.  Format 5 (:data:`RUN_FORMAT`, written since runs went
+through courses with apex heights)::
 
-    {"format": 4, "policy": "navreach", "start": [x, xdot],
+    {"format": 5, "policy": "navreach", "start": [x, xdot],
      "apex_states": [[x, xdot], ...], "controls": [u, ...], "outcome": "goal",
      "strides": 5, "scenario": "gap", "scenario_sha256": "...", "noise": null,
      "noise_mode": "uniform", "seed": 0, "trial": null,
-     "stages": [0, 0, ...], "hit": null, "heights": null}
+     "stages": [0, 0, ...], "hit": null, "heights": null,
+     "regions": ["reachable", ..., "goal"]}
 
 ``stages`` has the stage of each apex state (all 0 for one obstacle) and ``hit`` the name
 of the obstacle a course run ended on (outcome ``obstacle``), else null.  ``heights`` has
-the apex height (m) of each apex state of a run with apex-height modes, null for a run of
-one apex height.  Format 3 is the same object without ``heights``, format 2 also without
-``stages`` and ``hit``, format 1 without ``format`` and with the first six keys only
-(those of a run file written before), optionally with ``noise`` (half-widths) and
-``seed``, or ``scenario`` and ``scenario_sha256``; all are still read (formats 1 and 2 as
-runs of stage 0, formats 1 to 3 as runs of one apex height).  A run read from a file has
-no regions, steps to go or margins (those fields of its :class:`Stride` records are None).
+the apex height (m) of each apex state of a run with apex-height modes (in a course too:
+then each apex state has both its stage and its height, the mode (stage, height)), null
+for a run of one apex height.  ``regions`` has the region each apex state was classified
+in while simulating (a run that stops in a deadlock state of a course ends ``lost`` with
+the last region ``deadlock``), null where not known (a run read from an older file).
+Format 4 is the same object without ``regions``, format 3 also without ``heights``,
+format 2 also without ``stages`` and ``hit``, format 1 without ``format`` and with the
+first six keys only (those of a run file written before), optionally with ``noise``
+(half-widths) and ``seed``, or ``scenario`` and ``scenario_sha256``; all are still read
+(formats 1 and 2 as runs of stage 0, formats 1 to 3 as runs of one apex height, formats
+1 to 4 without regions).  A run read from a file has no steps to go or margins (those
+fields of its :class:`Stride` records are None), and regions only from format 5 on.
 
 A run that records ``scenario_sha256`` is of the scenario file with that SHA-256, and
 :func:`check_run` compares the hash with the result's.  A format-1 run without it does
@@ -50,12 +56,12 @@ from typing import Any
 
 import numpy as np
 
-from .choices import NoiseMode, Outcome, choice_values
+from .choices import NoiseMode, Outcome, Region, choice_values
 from .errors import FormatError, NavreachError
 from .files import atomic_output
 from .geometry.planar import unit_rows
-from .problem import CourseProblem, HeightProblem, NavigationProblem
-from .result import CourseResult, HeightResult, ReachResult
+from .problem import CourseHeightProblem, CourseProblem, HeightProblem, NavigationProblem
+from .result import CourseHeightResult, CourseResult, HeightResult, ReachResult
 from .tolerances import AGREEMENT_TOL
 from .vectors import Flaw, VectorFlaw, parse_vector
 
@@ -77,8 +83,9 @@ __all__ = [
 ]
 
 #: The run file format :func:`write_run` writes (1 is the unversioned file of before; 3
-#: added the stages of a course run, 4 the apex heights of a run with apex-height modes).
-RUN_FORMAT = 4
+#: added the stages of a course run, 4 the apex heights of a run with apex-height modes,
+#: 5 the region of every apex state, for courses with apex heights).
+RUN_FORMAT = 5
 
 #: The trial summary format :func:`write_summary` writes (1 is the unversioned file of
 #: before; 3 added the start's stage and the obstacles hit in a course, 4 the start's
@@ -92,6 +99,12 @@ MAX_RUN_BYTES = 64 * 1024 * 1024
 #: The outcomes and noise modes a run may record (those of :mod:`navreach.choices`).
 _OUTCOMES = choice_values(Outcome)
 _NOISE_MODES = choice_values(NoiseMode)
+
+#: The regions a run may record for its apex states (those of :mod:`navreach.choices`).
+_REGIONS = choice_values(Region)
+
+#: The regions where every run stops: its last apex state's region is the outcome.
+_STOPPING = ("goal", "obstacle", "outside")
 
 #: The keys every run file has (format 1 and 2); ``strides`` may be left out.
 _RUN_KEYS = ("policy", "start", "apex_states", "controls", "outcome")
@@ -223,6 +236,15 @@ class Run:
         return [float(y) for y in heights if y is not None]
 
     @property
+    def known_regions(self) -> list[str] | None:
+        """The region of every apex state, or None when one is not known (a run read from
+        a file of format 4 or older)."""
+        regions = self.regions
+        if any(r is None for r in regions):
+            return None
+        return [str(r) for r in regions]
+
+    @property
     def steps_to_go(self) -> list[int | None]:
         """``min J_q`` of each apex state."""
         return [s.steps for s in self.records]
@@ -244,11 +266,13 @@ class Run:
         return np.array(rows, dtype=np.float64).reshape(len(rows), len(rows[0]) if rows else 0)
 
     def to_json(self) -> dict:
-        """The run as the JSON object of a format-4 run file (see the module docstring).
+        """The run as the JSON object of a format-5 run file (see the module docstring).
 
         >>> run = Run("max-accel", (0.0, 0.5), (Stride(0, (0.0, 0.5), "reachable", 1, 0.5), Stride(1, (0.5, 0.5), "goal", 0)), "goal")
         >>> run.to_json()["controls"], run.to_json()["format"], run.to_json()["stages"], run.to_json()["heights"]
-        ([0.5], 4, [0, 0], None)
+        ([0.5], 5, [0, 0], None)
+        >>> run.to_json()["regions"]
+        ['reachable', 'goal']
         """
         return {
             "format": RUN_FORMAT,
@@ -267,6 +291,7 @@ class Run:
             "stages": self.stages,
             "hit": self.hit,
             "heights": self.heights,
+            "regions": self.known_regions,
         }
 
 
@@ -600,12 +625,32 @@ def parse_run(data: Any, where: str = "<run>") -> Run:
         if any(y <= 0 for y in recorded):
             raise bad("'heights' must hold apex heights > 0 (m)")
         heights = list(recorded)
+    # Formats 1 to 4 do not record regions.
+    regions: list[str | None] = [None] * len(rows)
+    if version >= 5 and data.get("regions") is not None:
+        regions = _regions(data["regions"], len(rows), outcome, bad)
     # One control is a number, as navreach.simulate gives it; several are a tuple.
     applied: list[Any] = [u[0] if len(u) == 1 else tuple(u) for u in us] + [None]
     records = tuple(
-        Stride(i, tuple(q), None, None, u, None, stage, y) for i, (q, u, stage, y) in enumerate(zip(rows, applied, stages, heights))
+        Stride(i, tuple(q), region, None, u, None, stage, y) for i, (q, u, stage, y, region) in enumerate(zip(rows, applied, stages, heights, regions))
     )
     return Run(policy, tuple(start), records, outcome, scenario, sha256, noise, noise_mode, seed, trial, where, hit)
+
+
+def _regions(given: Any, count: int, outcome: str, bad: Any) -> list[str | None]:
+    """The ``regions`` of a format-5 run: one region per apex state, where a run stops at
+    the first state in G, in O or outside D, and its outcome says where the last one is."""
+    if not isinstance(given, list) or len(given) != count or not all(isinstance(r, str) and r in _REGIONS for r in given):
+        raise bad(f"'regions' must be null or a list of {count} regions ({', '.join(_REGIONS)}), one per apex state")
+    early = next((i for i, r in enumerate(given[:-1]) if r in _STOPPING), None)
+    if early is not None:
+        raise bad(f"'regions'[{early}] is {given[early]}, where the run would have stopped")
+    last = given[-1]
+    if outcome in _STOPPING and last != outcome or outcome == "lost" and last not in ("lost", "deadlock"):
+        raise bad(f"'regions' ends in {last}, but the outcome is {outcome}")
+    if outcome == "max-strides" and last in _STOPPING:
+        raise bad(f"'regions' ends in {last}, where the run would have stopped, but the outcome is max-strides")
+    return list(given)
 
 
 def as_run(run: Any) -> Run:
@@ -617,7 +662,7 @@ def as_run(run: Any) -> Run:
     return parse_run(run)
 
 
-def checked_runs(result: ReachResult | CourseResult | HeightResult, runs: Any) -> list[Run]:
+def checked_runs(result: ReachResult | CourseResult | HeightResult | CourseHeightResult, runs: Any) -> list[Run]:
     """Each of *runs* read (:func:`as_run`) and checked against *result* (:func:`check_run`)."""
     plotted = [as_run(r) for r in runs]
     for run in plotted:
@@ -629,7 +674,7 @@ def checked_runs(result: ReachResult | CourseResult | HeightResult, runs: Any) -
 # Checking a run against a result
 
 
-def check_run(result: ReachResult | CourseResult | HeightResult, run: Run) -> None:
+def check_run(result: ReachResult | CourseResult | HeightResult | CourseHeightResult, run: Run) -> None:
     """Check that *run* is a run of *result*'s scenario (see the module docstring).
 
     A run that records ``scenario_sha256`` must have the SHA-256 of the result's
@@ -641,6 +686,7 @@ def check_run(result: ReachResult | CourseResult | HeightResult, run: Run) -> No
     scenario's SHA-256.  A run of apex-height modes must record its scenario's SHA-256 and
     an apex height per state, each one of the result's, each change of height one the
     modes allow (``hopper.max_height_change``); a run of one apex height records none.
+    A run of a course with apex heights is checked both ways.
 
     Raises
     ------
@@ -663,14 +709,14 @@ def check_run(result: ReachResult | CourseResult | HeightResult, run: Run) -> No
         raise NavreachError(f"{other}: its states have {X.shape[1]} components, this scenario's {n} ({' '.join(sc.state_names)})")
     if run.strides and U.shape[1] != m:
         raise NavreachError(f"{other}: its controls have {U.shape[1]} components, this scenario's {m}")
-    count = len(pb.stages) if isinstance(pb, CourseProblem) else 1
+    count = len(pb.stages) if isinstance(pb, (CourseProblem, CourseHeightProblem)) else 1
     if max(run.stages) >= count:
         raise NavreachError(f"{other}: it reaches stage {max(run.stages)}, this {'course has stages 0 to ' + str(count - 1) if count > 1 else 'scenario has the one stage 0'}")
     if isinstance(pb, CourseProblem):
         if run.scenario_sha256 is None:
             raise NavreachError(f"{other}: a run of a course records its scenario's SHA-256, this one does not")
         return
-    if isinstance(pb, HeightProblem):
+    if isinstance(pb, (HeightProblem, CourseHeightProblem)):
         _check_heights(result, run, other)
         return
     if run.heights is not None:

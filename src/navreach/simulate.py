@@ -103,6 +103,17 @@ run records the apex height of every state (:attr:`navreach.runs.Stride.height`)
 is added to ``(x, xdot)`` as for one height; the adversary measures the next state
 against ``R^{h'}_{k-1}`` of the next height.
 
+Courses with apex heights (a :class:`~navreach.result.CourseHeightResult`): the mode is
+the pair (stage, height), and a run is both of the above at once.  Each state is
+classified in the course at its height (:func:`navreach.courseheightcontrol.classify_course_height_states`);
+``navreach`` takes u, the next height and the next stage from
+:func:`navreach.courseheightcontrol.choose_course_height_control` (the relation of
+:func:`~navreach.courseheightcontrol.course_height_relation`, retried into the other
+stage's targets on the rounding boundary of ``L_s`` as for a course), ``relation-random``
+draws a next height and a control of it as for heights, and the constant policies keep
+the height and leap as for a course.  The start is in the stage given (else
+``start.stage``, else 0) at the height given (else ``start.height``, else the lowest).
+
 Monte Carlo (:func:`simulate_trials`, ``--trials N``): N runs from one start under the
 same noise, summarized by a :class:`TrialSummary`: the count of every outcome, the
 success rate (the fraction that reach G), the strides of the successful runs and the
@@ -135,12 +146,19 @@ from .control import (
     course_stages,
     course_target_distance,
 )
+from .courseheightcontrol import (
+    choose_course_height_control,
+    classify_course_height_states,
+    course_height_relation,
+    course_view,
+    stride_view,
+)
 from .errors import QueryError
 from .geometry import FLOAT, AffineSystem, Polytope
 from .heightcontrol import choose_height_control, classify_height_states, height_index, height_relation, mode_view
 from .limits import MAX_SEED, MAX_STRIDES, MAX_TRIALS
-from .problem import HeightProblem
-from .result import CourseResult, HeightResult, ReachResult
+from .problem import CourseHeightProblem, HeightProblem
+from .result import CourseHeightResult, CourseResult, HeightResult, ReachResult
 from .runs import Run, Stride, TrialSummary
 from .tolerances import INTERIOR_TOL, RELATION_INSET
 from .vectors import Flaw, VectorFlaw, parse_vector
@@ -172,7 +190,7 @@ _SET_POLICIES = ("navreach", "relation-random")
 
 
 def simulate(
-    result: ReachResult | CourseResult | HeightResult,
+    result: ReachResult | CourseResult | HeightResult | CourseHeightResult,
     start: Sequence[float],
     policy: str = "navreach",
     steps: int | None = None,
@@ -241,7 +259,7 @@ def simulate(
 
 
 def simulate_trials(
-    result: ReachResult | CourseResult | HeightResult,
+    result: ReachResult | CourseResult | HeightResult | CourseHeightResult,
     start: Sequence[float],
     policy: str = "navreach",
     trials: int = 100,
@@ -355,7 +373,7 @@ class _ClosedLoop:
 
     def __init__(
         self,
-        result: ReachResult | CourseResult | HeightResult,
+        result: ReachResult | CourseResult | HeightResult | CourseHeightResult,
         start: Sequence[float],
         policy: str,
         steps: int | None,
@@ -370,20 +388,28 @@ class _ClosedLoop:
         self.result = result
         self.course = result if isinstance(result, CourseResult) else None
         self.heights = result if isinstance(result, HeightResult) else None
+        # A course with apex heights: the mode is (stage, height), each stage a course at
+        # every height (course_view) and each stride a one-height view (stride_view).
+        self.course_heights = result if isinstance(result, CourseHeightResult) else None
+        staged = self.course if self.course is not None else (course_view(self.course_heights, 0) if self.course_heights is not None else None)
+        self.stage_count = 1 if staged is None else len(staged.stages)
+        self.obstacle_names = () if staged is None else tuple(stage.name for stage in staged.stages)
+        moded = self.heights if self.heights is not None else self.course_heights
+        self.mode_heights = None if moded is None else tuple(float(y) for y in moded.heights)
         self.start = _vector(start, n, f"a start state has {n} numbers ({names})", "start state components must be finite numbers")
         if stage is None:
             stage = result.scenario.start_stage if result.scenario.start is not None and list(self.start) == list(result.scenario.start) else 0
-        if self.course is not None:
-            self.start_stage = int(course_stages(self.course, stage, 1)[0])
+        if staged is not None:
+            self.start_stage = int(course_stages(staged, stage, 1)[0])
         elif isinstance(stage, bool) or stage != 0:
             raise QueryError(f"scenario {result.scenario.name!r} has one obstacle: its only stage is 0, got stage {stage!r}")
         else:
             self.start_stage = 0
         self.start_mode = 0
-        if self.heights is not None:
+        if moded is not None:
             hopper = result.scenario.hopper
-            given = height if height is not None else (hopper.start_height if hopper is not None and hopper.start_height is not None else self.heights.heights[0])
-            self.start_mode = height_index(self.heights, given)
+            given = height if height is not None else (hopper.start_height if hopper is not None and hopper.start_height is not None else moded.heights[0])
+            self.start_mode = height_index(moded, given)  # type: ignore[arg-type]  # it reads .heights only
         elif height is not None:
             raise QueryError(f"a start apex height is for results with apex-height modes (hopper.apex_heights); scenario {result.scenario.name!r} has the one apex height")
         self.noise_spec, self.noise = _noise_set(result, noise)
@@ -405,18 +431,20 @@ class _ClosedLoop:
         # The float map of each stride: (h, h') -> f_{h,h'} with apex-height modes, else
         # the one system under (0, 0).
         self.systems: dict[tuple[int, int], AffineSystem] = {}
-        if self.heights is not None:
-            for h, mode in enumerate(self.heights.problem.modes):
+        if moded is not None:
+            # Every stage's modes share the maps f_{h,h'} (see navreach.courseheights).
+            modes = moded.problem.modes if isinstance(moded, HeightResult) else moded.problem.stages[0].modes
+            for h, mode in enumerate(modes):
                 for j in mode.transitions:
                     self.systems[h, j] = mode.system(j).to(FLOAT)
         else:
-            assert not isinstance(pb, HeightProblem)
+            assert not isinstance(pb, (HeightProblem, CourseHeightProblem))
             self.systems[0, 0] = pb.system.to(FLOAT)
         self.u_range = _u_range(result)
 
     def height_of(self, mode: int) -> float | None:
         """The apex height (m) of *mode*; None without apex-height modes."""
-        return None if self.heights is None else float(self.heights.heights[mode])
+        return None if self.mode_heights is None else self.mode_heights[mode]
 
     def run(
         self,
@@ -464,8 +492,8 @@ class _ClosedLoop:
                 stop = region in ("goal", "obstacle", "outside") or (region in ("lost", "deadlock") and policy in _SET_POLICIES)
                 if stop or index == self.limit:
                     outcomes[i] = ("lost" if region == "deadlock" else region) if stop else "max-strides"
-                    if region == "obstacle" and self.course is not None and hit is not None:
-                        hits[i] = self.course.stages[hit].name
+                    if region == "obstacle" and self.obstacle_names and hit is not None:
+                        hits[i] = self.obstacle_names[hit]
                     strides[i].append(Stride(index, here, region, k, stage=stage, height=y))
                     if on_stride is not None:
                         on_stride(strides[i][-1])
@@ -481,7 +509,7 @@ class _ClosedLoop:
                 u_vec = np.atleast_1d(np.asarray(u, dtype=np.float64))
                 state = self.systems[mode, after].step(state, u_vec).astype(np.float64)
                 # The stride from a leap state crosses obstacle s+1: the next apex is in stage s+1.
-                into = stage + 1 if leap and self.course is not None and stage + 1 < len(self.course.stages) else stage
+                into = stage + 1 if leap and stage + 1 < self.stage_count else stage
                 if self.noise is not None:
                     state = state + self.noise.draw(self.noise_mode, rngs[i], state, self._distance(into, k, mode=mode, after=after))
                 states[i], stages[i], modes[i] = state, into, after
@@ -490,6 +518,15 @@ class _ClosedLoop:
     def _classify(self, X: np.ndarray, stages: np.ndarray, modes: np.ndarray) -> list[tuple[str, int | None, bool, int | None]]:
         """``(region, steps, leap, obstacle hit)`` of each state, in its stage (its apex
         height's sets with apex-height modes)."""
+        if self.course_heights is not None:
+            staged: list[tuple[str, int | None, bool, int | None]] = [("outside", None, False, None)] * len(X)
+            for h in np.unique(modes).tolist():
+                rows = np.flatnonzero(modes == h)
+                found = classify_course_height_states(self.course_heights, h, stages[rows], X[rows])
+                for j, row in enumerate(rows.tolist()):
+                    c = found[j]
+                    staged[row] = (c.region, c.steps, c.leap, c.hit)
+            return staged
         if self.heights is not None:
             out: list[tuple[str, int | None, bool, int | None]] = [("outside", None, False, None)] * len(X)
             for h in np.unique(modes).tolist():
@@ -517,6 +554,10 @@ class _ClosedLoop:
         if self.course is not None:
             course = self.course
             return lambda P: course_boundary_distance(course, into, j, P)
+        if self.course_heights is not None:
+            # R^(into, after)_{k-1}: the sets of the stride view that stays in stage *into*.
+            target = stride_view(self.course_heights, into, mode, after, False)
+            return lambda P: boundary_distance(target, j, P, sets=sets)
         if self.heights is not None:
             view = mode_view(self.heights, mode, after)
             return lambda P: boundary_distance(view, j, P, sets=sets)
@@ -532,8 +573,8 @@ class _ClosedLoop:
         if self.policy == "max-decel":
             return self.u_range[0], None, leap, mode
         assert k is not None
-        if self.heights is not None:
-            return self._height_control(here, mode, k, rng)
+        if self.mode_heights is not None:
+            return self._height_control(here, stage, mode, k, leap, rng)
         if self.course is not None:
             relation, leap = course_relation(self.course, stage, here, k, leap)
         else:
@@ -546,30 +587,45 @@ class _ClosedLoop:
         u = _random_control(self.systems[0, 0], here, k, relation, rng, distance, lambda: self._choose(here, stage, k, leap, relation).u)
         return u, None, leap, mode
 
-    def _height_control(self, here: tuple[float, ...], mode: int, k: int, rng: np.random.Generator) -> tuple[Any, float | None, bool, int]:
-        """u and the next height of a set policy with apex-height modes (module docstring)."""
-        assert self.heights is not None
-        result = self.heights
-        relation = height_relation(result, mode, here, k)
+    def _height_control(self, here: tuple[float, ...], stage: int, mode: int, k: int, leap: bool, rng: np.random.Generator) -> tuple[Any, float | None, bool, int]:
+        """u, margin, leap flag and next height of a set policy with apex-height modes, in
+        a course too (module docstring)."""
+        relation: list[tuple[int, list]]
+        if self.course_heights is not None:
+            both = self.course_heights
+            relation, leap = course_height_relation(both, stage, mode, here, k, leap)
+
+            def robust() -> tuple[Any, float, int]:
+                choice = choose_course_height_control(both, stage, mode, here, k, leap, relation)
+                return choice.u, choice.margin, choice.next_height
+
+            def view(after: int) -> ReachResult:
+                return stride_view(both, stage, mode, after, leap)
+        else:
+            assert self.heights is not None
+            result = self.heights
+            relation = height_relation(result, mode, here, k)
+
+            def robust() -> tuple[Any, float, int]:
+                choice = choose_height_control(result, mode, here, k, relation)
+                return choice.u, choice.margin, choice.next_height
+
+            def view(after: int) -> ReachResult:
+                return mode_view(result, mode, after)
+
         if self.policy == "navreach":
-            choice = choose_height_control(result, mode, here, k, relation)
-            return choice.u, choice.margin, False, choice.next_height
+            u, margin, after = robust()
+            return u, margin, leap, after
         if not relation:
             raise QueryError(f"no control and next height map {list(here)} into an R_{k - 1}: it lies on the boundary of R_{k} within rounding")
         lengths = np.array([sum(hi - lo for lo, hi in controls) for _, controls in relation], dtype=np.float64)
         p = lengths / lengths.sum() if lengths.sum() > 0 else None
         after, controls = relation[int(rng.choice(len(relation), p=p))]
-        distance = self._distance(0, k, "targets", mode, after)
-        assert distance is not None
-
-        def robust() -> Any:
-            return choose_height_control(result, mode, here, k, relation)
-
-        u = _random_control(self.systems[mode, after], here, k, controls, rng, distance, lambda: None)
+        target = view(after)
+        u = _random_control(self.systems[mode, after], here, k, controls, rng, lambda P: boundary_distance(target, k - 1, P, sets="targets"), lambda: None)
         if u is None:  # no draw away from the rounding layer: the robust choice, height and all
-            choice = robust()
-            return choice.u, None, False, choice.next_height
-        return u, None, False, after
+            u, _, after = robust()
+        return u, None, leap, after
 
     def _target_distance(self, stage: int, k: int, leap: bool) -> Callable[[np.ndarray], np.ndarray]:
         """The signed distance to where the controller makes the next state land (the
@@ -605,7 +661,7 @@ class _ClosedLoop:
         )
 
 
-def _noise_set(result: ReachResult | CourseResult | HeightResult, noise: Sequence[float] | str | None) -> tuple[tuple[float, ...] | str | None, _NoiseSet | None]:
+def _noise_set(result: ReachResult | CourseResult | HeightResult | CourseHeightResult, noise: Sequence[float] | str | None) -> tuple[tuple[float, ...] | str | None, _NoiseSet | None]:
     """``(noise as given, normalized; the noise set or None for no noise)``."""
     if noise is None:
         return None, None
@@ -726,7 +782,7 @@ def _vector(values: Sequence[float], n: int, count_message: str, finite_message:
     return np.array(parse_vector(values, n, bad), dtype=np.float64)
 
 
-def _u_range(result: ReachResult | CourseResult | HeightResult) -> tuple[Any, Any]:
+def _u_range(result: ReachResult | CourseResult | HeightResult | CourseHeightResult) -> tuple[Any, Any]:
     """``(u_min, u_max)`` of a scalar U, as floats (None, None for a vector control)."""
     if result.problem.controls.dim != 1:
         return None, None
