@@ -1,7 +1,7 @@
 """The C export of a course with apex heights: ``navreach_course_height_control(stage, h, q, ...)``.
 
 The small course of test_courseheights (a gap, then a 0.62 m hurdle, apex heights 0.65 and
-0.85 m, K = 3; the session fixture ``course_heights_small``) is exported, compiled and
+0.85 m, K = 3; the session fixture ``course_high``) is exported, compiled and
 called in every mode (stage, height) on float32 states, random in D and near every stored
 piece's edges.  Every REACHABLE answer is checked with the apex map between the two heights
 written from its formula (test_courseheights.maps_of): the next state lies in the target of
@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from conftest import cached_course_heights
+from conftest import COURSE_HIGH_YAML
 from navreach.control import classify_course_states, control_relations
 from navreach.courseheightcontrol import course_view, query_course_height_states, stride_view
 from navreach.errors import FirmwareError
@@ -33,7 +33,7 @@ from navreach.firmware.courseheights import NEXT_SHIFT, check_course_height_sets
 from navreach.firmware.modes import split_by_preimages
 from navreach.geometry import FLOAT, Polytope
 from navreach.geometry.planar import segment_distances
-from test_courseheights import TWO_YAML, maps_of
+from test_courseheights import maps_of
 from test_firmware import ARM_CC, CC, QEMU, _compile_library, _run_emulated
 
 #: The budgets of a course export (issue 11), which a course with apex heights is held to.
@@ -71,11 +71,11 @@ class CourseHeightFirmware:
 
 
 @pytest.fixture(scope="module")
-def small_export(course_heights_small, tmp_path_factory) -> tuple:
+def small_export(course_high, tmp_path_factory) -> tuple:
     if CC is None:
         pytest.skip("no C compiler (gcc or cc) on PATH")
     d = tmp_path_factory.mktemp("course-heights")
-    exp = export_firmware(course_heights_small, d)
+    exp = export_firmware(course_high, d)
     return exp, CourseHeightFirmware(_compile_library(d)), d
 
 
@@ -111,11 +111,11 @@ def _step(maps: dict, h: int, j: int, X: np.ndarray, u: np.ndarray) -> np.ndarra
 
 @needs_cc
 @pytest.mark.parametrize("mode", MODES, ids=[f"s{s}h{h}" for s, h in MODES])
-def test_course_height_firmware_is_sound_and_agrees_with_query(mode, course_heights_small, small_export) -> None:
+def test_course_height_firmware_is_sound_and_agrees_with_query(mode, course_high, small_export) -> None:
     s, h = mode
-    result = course_heights_small
+    result = course_high
     exp, fw, _ = small_export
-    maps = maps_of(TWO_YAML)
+    maps = maps_of(COURSE_HIGH_YAML)
     last = len(result.sets.stages) - 1
     X, edge = _states(result, s, h, seed=51 + 2 * s + h)
     got = fw.many(s, h, X)
@@ -158,12 +158,12 @@ def test_course_height_firmware_is_sound_and_agrees_with_query(mode, course_heig
 
 
 @needs_cc
-def test_course_height_firmware_finishes_the_course_in_the_closed_loop(course_heights_small, small_export) -> None:
+def test_course_height_firmware_finishes_the_course_in_the_closed_loop(course_high, small_export) -> None:
     """From states of every P^(0,h)_3 the firmware's strides, with the formula's maps, take
     one stride fewer each time, cross into stage 1 and end in the goal."""
-    result = course_heights_small
+    result = course_high
     _, fw, _ = small_export
-    maps = maps_of(TWO_YAML)
+    maps = maps_of(COURSE_HIGH_YAML)
     rng = np.random.default_rng(3)
     finished = 0
     for h in range(2):
@@ -185,7 +185,7 @@ def test_course_height_firmware_finishes_the_course_in_the_closed_loop(course_he
 
 
 @needs_cc
-def test_course_height_firmware_budgets_and_interface(course_heights_small, small_export) -> None:
+def test_course_height_firmware_budgets_and_interface(course_high, small_export) -> None:
     exp, fw, d = small_export
     r = exp.report
     assert (r["stages"], r["heights"], r["modes"], r["apex_heights"], r["K"]) == (2, 2, 4, [0.65, 0.85], 3)
@@ -196,7 +196,7 @@ def test_course_height_firmware_budgets_and_interface(course_heights_small, smal
     assert json.loads((d / "navreach_report.json").read_text())["per_mode"] == r["per_mode"]
     header, source = (d / "navreach.h").read_text(), (d / "navreach.c").read_text()
     assert "#define NAVREACH_STAGES 2" in header and "#define NAVREACH_HEIGHTS 2" in header
-    assert "navreach_course_height_control(int stage, int h" in header and course_heights_small.scenario.sha256 in header
+    assert "navreach_course_height_control(int stage, int h" in header and course_high.scenario.sha256 in header
     assert " * Sets: stage 1 of 2 (hurdle next) at apex height 0.85 m (h = 1 of 2)" in source and "#define NAVREACH_S1H1_ROBUST 0" in source
     heights = (ctypes.c_float * 2).in_dll(fw.dll, "navreach_apex_heights")
     assert list(heights) == [float(np.float32(0.65)), float(np.float32(0.85))]
@@ -204,13 +204,13 @@ def test_course_height_firmware_budgets_and_interface(course_heights_small, smal
     assert sorted((line.split()[1], line.split()[-1]) for line in symbols.splitlines()) == [("R", "navreach_apex_heights"), ("T", "navreach_course_height_control")]
     # Every set's next mode is its stage and next height, packed; its k grows.
     for s, h in MODES:
-        mv = _view(course_heights_small, s, h)
+        mv = _view(course_high, s, h)
         assert mv.steps == sorted(mv.steps) and len(mv.maps) == len(mv.steps)
         assert {(code >> NEXT_SHIFT, code & 0xFF) for code in mv.next_mode} <= {(t, j) for t in (s, min(s + 1, 1)) for j in (0, 1)}
 
 
 @needs_cc
-def test_course_height_firmware_bad_inputs_goal_and_outside(course_heights_small, small_export) -> None:
+def test_course_height_firmware_bad_inputs_goal_and_outside(course_high, small_export) -> None:
     _, fw, _ = small_export
     for s, h in ((-1, 0), (2, 0), (0, -1), (0, 2), (1 << 30, 1)):
         assert fw(s, h, (0.0, 0.3)) == (5, 0.0, -1, -1, -1)
@@ -222,9 +222,9 @@ def test_course_height_firmware_bad_inputs_goal_and_outside(course_heights_small
     assert fw.fn(0, 1, q, ctypes.byref(u), ctypes.byref(steps), ctypes.byref(stage), None) == 5
     assert (u.value, steps.value, stage.value) == (0.0, -1, 0)
     for h in range(2):
-        goal = course_heights_small.sets.stages[1][h].R[0].pieces[0].chebyshev()[1]
+        goal = course_high.sets.stages[1][h].R[0].pieces[0].chebyshev()[1]
         assert fw(1, h, np.asarray(goal).astype(float).tolist()) == (1, 0.0, 0, 2, h)
-        avoid = course_heights_small.problem.courses[h].stages[0].avoid.pieces[0].chebyshev()[1]
+        avoid = course_high.problem.courses[h].stages[0].avoid.pieces[0].chebyshev()[1]
         assert fw(0, h, np.asarray(avoid).astype(float).tolist()) == (2, 0.0, -1, 0, h)
 
 
@@ -242,12 +242,12 @@ def test_pieces_go_to_the_first_pre_image_that_holds_them() -> None:
     assert split_by_preimages([across], [first, first]) == {0: split_by_preimages([across], [first])[0]}
 
 
-def test_every_state_of_fewest_strides_k_is_in_a_set_of_k(course_heights_small) -> None:
+def test_every_state_of_fewest_strides_k_is_in_a_set_of_k(course_high) -> None:
     """The sets of step k of mode (s, h) cover P^(s,h)_k, and a leap state's sets aim at the
     next stage (a test of the split, without C)."""
     from navreach.geometry import subtract
 
-    result = course_heights_small
+    result = course_high
     for s, h in MODES:
         mv = _view(result, s, h)
         leap = result.problem.courses[h].stages[s].leap
@@ -264,24 +264,22 @@ def test_every_state_of_fewest_strides_k_is_in_a_set_of_k(course_heights_small) 
                 assert order == sorted(order, key=lambda j: (j != h, j)), (s, h, k, t, order)
 
 
-def test_a_mode_with_too_many_sets_is_refused_in_one_line(course_heights_small) -> None:
-    views = course_height_views(course_heights_small)
+def test_a_mode_with_too_many_sets_is_refused_in_one_line(course_high) -> None:
+    views = course_height_views(course_high)
     counts = [len(mv.steps) for mv in views]
-    check_course_height_sets(course_heights_small, views, limit=max(counts))
+    check_course_height_sets(course_high, views, limit=max(counts))
     over = next(i for i, c in enumerate(counts) if c == max(counts))
     s, h = divmod(over, 2)
-    y = course_heights_small.heights[h]
-    with pytest.raises(FirmwareError, match=rf"^stage {s} at apex height {y:g} m of 'gap-then-high-hurdle' has {counts[over]} sets to test .* use a smaller K$"):
-        check_course_height_sets(course_heights_small, views, limit=max(counts) - 1)
+    y = course_high.heights[h]
+    with pytest.raises(FirmwareError, match=rf"^stage {s} at apex height {y:g} m of 'course-high-test' has {counts[over]} sets to test .* use a smaller K$"):
+        check_course_height_sets(course_high, views, limit=max(counts) - 1)
 
 
 @needs_cc
-def test_cli_export_firmware_of_a_course_with_apex_heights(course_heights_small, tmp_path) -> None:
+def test_cli_export_firmware_of_a_course_with_apex_heights(course_high_h5, tmp_path) -> None:
     from navreach.cli import app
-    from navreach.store import write_result
 
-    h5 = tmp_path / "ch.h5"
-    write_result(course_heights_small, h5)
+    h5 = course_high_h5
     runner = CliRunner()
     done = runner.invoke(app, ["export-firmware", str(h5), "-o", str(tmp_path / "fw")])
     assert done.exit_code == 0, done.output
@@ -295,11 +293,11 @@ def test_cli_export_firmware_of_a_course_with_apex_heights(course_heights_small,
 
 
 @needs_cc
-def test_course_height_export_of_exact_sets_agrees_with_float(course_heights_small, small_export, tmp_path) -> None:
+def test_course_height_export_of_exact_sets_agrees_with_float(course_high, course_high_exact, small_export, tmp_path) -> None:
     """The export of the exact sets is sound against them and answers as the float export
     does away from the stored pieces' edges."""
-    flt, exact = course_heights_small, cached_course_heights(TWO_YAML, "exact")
-    maps = maps_of(TWO_YAML)
+    flt, exact = course_high, course_high_exact
+    maps = maps_of(COURSE_HIGH_YAML)
     exp_f, fw_f, _ = small_export
     exp_e = export_firmware(exact, tmp_path)
     fw_e = CourseHeightFirmware(_compile_library(tmp_path))
@@ -318,9 +316,9 @@ def test_course_height_export_of_exact_sets_agrees_with_float(course_heights_sma
 
 
 @needs_cc
-def test_double_precision_course_height_export_compiles_and_is_sound(course_heights_small, tmp_path) -> None:
-    result = course_heights_small
-    maps = maps_of(TWO_YAML)
+def test_double_precision_course_height_export_compiles_and_is_sound(course_high, tmp_path) -> None:
+    result = course_high
+    maps = maps_of(COURSE_HIGH_YAML)
     export_firmware(result, tmp_path, prefix="chd", precision="double")
     fw = CourseHeightFirmware(_compile_library(tmp_path, "chd"), "chd", ctypes.c_double)
     reached = 0
@@ -359,7 +357,7 @@ navreach_status navreach_control(const navreach_real q[NAVREACH_NX], navreach_re
 
 @needs_cc
 @pytest.mark.skipif(QEMU is None or ARM_CC is None, reason="no qemu-system-arm or arm-none-eabi-gcc (make firmware-emulate installs them)")
-def test_course_height_export_runs_on_an_emulated_cortex_m4(course_heights_small, small_export, tmp_path) -> None:
+def test_course_height_export_runs_on_an_emulated_cortex_m4(course_high, small_export, tmp_path) -> None:
     # Every mode of the export on QEMU's Cortex-M4F in one run: status, steps, next stage,
     # next height and u bit-identical to the host build, which the tests above check.
     exp, fw, _ = small_export
@@ -371,7 +369,7 @@ def test_course_height_export_runs_on_an_emulated_cortex_m4(course_heights_small
     X = []
     for s, h in MODES:
         # Half of them reachable (their u and next mode are compared too), half any state.
-        states, _ = _states(course_heights_small, s, h, seed=61 + 2 * s + h)
+        states, _ = _states(course_high, s, h, seed=61 + 2 * s + h)
         reachable = np.flatnonzero(fw.many(s, h, states)[:, 0] == 0)
         rng = np.random.default_rng(61 + 2 * s + h)
         X.append(np.vstack([states[rng.choice(reachable, size=per_mode // 2, replace=False)], states[rng.choice(len(states), size=per_mode - per_mode // 2, replace=False)]]))
