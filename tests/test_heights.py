@@ -20,10 +20,10 @@ import yaml
 from navreach import compute_reach, parse_scenario
 from navreach.errors import OptionError
 from navreach.geometry import EXACT, FLOAT, Union, disjoint_union, intersect_unions, preimage
-from navreach.heights import HeightSets, height_sets, mode_free_space
+from navreach.heights import HeightSets, height_sets
 from navreach.hopper import at_height, goal_halfspaces, obstacle_halfspaces
 from navreach.problem import build_height_problem, build_problem
-from navreach.reach import reach_sets
+from navreach.reach import free_space, reach_sets
 from navreach.result import HeightResult
 from navreach.summary import result_summary
 from navreach.tolerances import AGREEMENT_TOL, INTERIOR_TOL
@@ -123,7 +123,7 @@ def test_the_shared_pre_image_of_the_modes_is_each_modes_own(text, mode) -> None
                 for target in sets.modes[h_next].R[k - 1].pieces
                 if (pre := preimage(target, mode_problem.system(h_next), problem.controls, problem.domain)) is not None
             ]
-            own = Union(intersect_unions(disjoint_union(pres), mode_free_space(problem.domain, mode_problem)), arith, 2)
+            own = Union(intersect_unions(disjoint_union(pres), free_space(problem.domain, mode_problem.obstacle, mode_problem.goal)), arith, 2)
             assert sets.modes[h].R[k].same_set(own), (k, h)
             assert sets.modes[h].R[k].volume() == pytest.approx(own.volume(), abs=1e-12)
 

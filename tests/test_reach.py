@@ -476,7 +476,7 @@ def test_crossing_backwards_gives_the_mirror_image_sets(tiny_yaml, reach_of) -> 
 
 
 def test_free_space_is_the_domain_minus_goal_and_obstacle(tiny_problem) -> None:
-    free = free_space(tiny_problem)
+    free = free_space(tiny_problem.domain, tiny_problem.obstacle, tiny_problem.goal)
     assert all(not P.intersect(Q).has_interior() for i, P in enumerate(free) for Q in free[i + 1 :])
     expected = tiny_problem.domain.volume() - tiny_problem.obstacle.volume() - tiny_problem.goal.volume()
     assert sum(p.volume() for p in free) == pytest.approx(expected, abs=1e-9)
@@ -530,7 +530,7 @@ def test_double_integrator_fixed_point_repeats(problem_of, reach_of) -> None:
     assert sets.R[K].same_set(sets.R[j])
     assert all(not sets.R[i].same_set(sets.R[K]) for i in range(1, j))
     # One more step from R_K gives R_{j+1} again: the sequence repeats, the union is complete.
-    free = free_space(problem)
+    free = free_space(problem.domain, problem.obstacle, problem.goal)
     pre = preimage_union(sets.R[K].pieces, problem.system, problem.controls, problem.domain)
     nxt = Union(intersect_unions(pre, free), problem.arith, 2)
     assert nxt.same_set(sets.R[j + 1])
@@ -645,7 +645,7 @@ def test_robust_sets_grow_and_stop_when_nothing_is_added(mode, tiny_yaml, proble
         assert sets.R[k].issubset(Union([problem.domain], problem.arith))
     # Every later set would repeat: one more step from E_K adds nothing.
     pre = preimage_union(sets.E[sets.K].pieces, problem.system, problem.controls, problem.domain)
-    more = Union(intersect_unions(pre, free_space(problem)), problem.arith, 2)
+    more = Union(intersect_unions(pre, free_space(problem.domain, problem.obstacle, problem.goal)), problem.arith, 2)
     assert more.issubset(sets.R[sets.K])
 
 

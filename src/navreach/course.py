@@ -55,11 +55,12 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from . import tolerances
-from .geometry import Arithmetic, Polytope, Union, exact_retries, intersect_unions, merge_pieces, pontryagin_difference, preimage_union, subtract
+from .geometry import Polytope, Union, exact_retries, intersect_unions, merge_pieces, pontryagin_difference, preimage_union, subtract
 from .problem import CourseProblem
-from .reach import PreimageCache, ReachSets, reach_sets
+from .reach import PreimageCache, ReachSets, first_repeat, fixed_point, free_space, largest_first, partition_step, reach_sets, stopping_step, union_of
 
-__all__ = ["StageSets", "CourseSets", "CourseStepReport", "course_sets"]
+# first_repeat lived here before the recursions shared it (navreach.reach): kept importable from here.
+__all__ = ["StageSets", "CourseSets", "CourseStepReport", "course_sets", "deadlock_set", "first_repeat"]
 
 
 @dataclass(frozen=True)
@@ -168,29 +169,9 @@ class CourseSets:
 
 
 def _free_space(problem: CourseProblem, s: int) -> list[Polytope]:
-    """Interior-disjoint pieces of ``D \\ (A_s u G_{s+1})``, where stage s's strides stay.
-
-    Built as :func:`navreach.reach.free_space` builds ``D \\ (O u G)``, so that a course of
-    one obstacle has the same pieces.
-    """
+    """Interior-disjoint pieces of ``D \\ (A_s u G_{s+1})``, where stage s's strides stay."""
     stage = problem.stages[s]
-    return merge_pieces(subtract([problem.domain], list(stage.avoid.pieces) + list(stage.goal.pieces)))
-
-
-def first_repeat(history: Sequence[Sequence[Union]], new: Sequence[Union]) -> int | None:
-    """The first j >= 1 with ``history[s][j] = new[s]`` as sets for every s (every stage
-    of a course, every mode of apex-height modes).
-
-    A cheap volume screen first, as in :mod:`navreach.reach`.
-    """
-    volumes = [u.volume() for u in new]
-    for j in range(1, len(history[0])):
-        olds = [R[j] for R in history]
-        if any(abs(old.volume() - v) > tolerances.VOLUME_SCREEN_TOL * (1.0 + v) for old, v in zip(olds, volumes)):
-            continue
-        if all(old.same_set(u) for old, u in zip(olds, new)):
-            return j
-    return None
+    return free_space(problem.domain, stage.avoid, stage.goal)
 
 
 def _first_same(Rs: Sequence[Union], new: Union, k: int) -> int:
@@ -215,20 +196,10 @@ def _seen_at(same: Sequence[Sequence[int]], s: int, k: int, last: int) -> int | 
     return None
 
 
-def _partition(Rk: Union, earlier: Sequence[Union]) -> Union:
-    """``R_k \\ (R_0 u ... u R_{k-1})``, subtracting the larger earlier sets first (as
-    :func:`navreach.reach.reach_sets` does: it fragments less)."""
-    pieces = [p for Rj in sorted(earlier, key=Union.volume, reverse=True) for p in Rj.pieces]
-    return Union(merge_pieces(subtract(list(Rk.pieces), pieces)), Rk.arith, Rk.dim)
-
-
-def _union_of(partition: Sequence[Union], arith: Arithmetic, dim: int) -> Union:
-    """The union of the interior-disjoint members of a partition, piece by piece.
-
-    Not merged: the pieces are already interior-disjoint, and merging them (pairs that
-    share a facet, a quadratic search) would cost more than the whole recursion.
-    """
-    return Union([p for Pk in partition for p in Pk.pieces], arith, dim)
+def deadlock_set(alone_won: Union, R: Sequence[Union]) -> Union:
+    """``DL = W1 \\ W``: the winning set *alone_won* of an obstacle alone less the course's
+    ``R_0 .. R_K`` of the same stage (the few large R_k rather than the many pieces of W)."""
+    return Union(merge_pieces(subtract(list(alone_won.pieces), largest_first(R))), alone_won.arith, alone_won.dim)
 
 
 def _last_stage_alone(R: list[Union], P: list[Union]) -> ReachSets:
@@ -236,16 +207,10 @@ def _last_stage_alone(R: list[Union], P: list[Union]) -> ReachSets:
 
     The last stage's recursion is that of its one-obstacle problem (nothing leaps out of
     it), so the one-obstacle sets are its first sets, up to where
-    :func:`navreach.reach.reach_sets` would stop: the first empty R_k, or the first R_k
-    equal to an earlier one.  They have no computing time of their own.
+    :func:`navreach.reach.reach_sets` would stop.  They have no computing time of their own.
     """
-    for k in range(1, len(R)):
-        if R[k].is_empty():
-            return ReachSets(R[: k + 1], P[: k + 1], True, None, [0.0] * (k + 1))
-        j = first_repeat([R[:k]], [R[k]])
-        if j is not None:
-            return ReachSets(R[: k + 1], P[: k + 1], True, j, [0.0] * (k + 1))
-    return ReachSets(list(R), list(P), False, None, [0.0] * len(R))
+    K, fixed, repeats = stopping_step([R])
+    return ReachSets(R[: K + 1], P[: K + 1], fixed, repeats, [0.0] * (K + 1))
 
 
 def course_sets(
@@ -325,14 +290,10 @@ def course_sets(
                 assert pre_next is not None
                 pieces += intersect_unions(problem.stages[s].leap.pieces, pre_next)
             new.append(Union(merge_pieces(pieces), arith, n))
-        if all(Rk.is_empty() for Rk in new):
-            fixed = True
-        else:
-            repeats = first_repeat(R, new)
-            fixed = repeats is not None
+        fixed, repeats = fixed_point(R, new)
         for s in range(count):
             j = again[s]
-            P[s].append(Union([], arith, n) if j is not None else _partition(new[s], R[s]))
+            P[s].append(Union([], arith, n) if j is not None else partition_step(new[s], R[s]))
             same[s].append(same[s][j] if j is not None else _first_same(R[s], new[s], k))
             R[s].append(new[s])
         seconds.append(time.perf_counter() - t0)
@@ -343,11 +304,9 @@ def course_sets(
     stages = []
     for s in range(count):
         alone = _last_stage_alone(R[s], P[s]) if s == last else reach_sets(problem.stage_problem(s), max_steps, preimages=preimages)
-        won = _union_of(P[s], arith, n)
-        alone_won = _union_of(alone.P, arith, n)
-        # Subtract the few large R_k rather than the many pieces of W_s.
-        course_pieces = [p for Rk in sorted(R[s], key=Union.volume, reverse=True) for p in Rk.pieces]
-        deadlock = Union(merge_pieces(subtract(list(alone_won.pieces), course_pieces)), arith, n)
+        won = union_of(P[s], arith, n)
+        alone_won = union_of(alone.P, arith, n)
+        deadlock = deadlock_set(alone_won, R[s])
         stages.append(StageSets(R[s], P[s], won, alone, alone_won, deadlock))
     return CourseSets(stages, fixed, repeats, seconds)
 
@@ -403,8 +362,8 @@ def _robust_course_sets(
     stages = []
     for s in range(count):
         alone = reach_sets(problem.stage_problem(s), max_steps)
-        won = _union_of(P[s], arith, n)
-        alone_won = _union_of(alone.P, arith, n)
+        won = union_of(P[s], arith, n)
+        alone_won = union_of(alone.P, arith, n)
         deadlock = Union(merge_pieces(subtract(list(alone_won.pieces), list(C[s][-1].pieces))), arith, n)
         stages.append(StageSets(C[s], P[s], won, alone, alone_won, deadlock, E[s]))
     return CourseSets(stages, fixed, (len(seconds) - 2) if fixed else None, seconds)

@@ -16,7 +16,7 @@ per mode, and Theorem 1's relation asks for ``f_{h,h'}(q, u)`` in ``R^(s,h')_{k-
 in ``R^(s+1,h')_{k-1}`` from a leap state (:meth:`CourseHeightSets.target`).
 
 Stopping rule, as for courses and for heights: once the tuple of every mode's R_k equals
-an earlier tuple (:func:`navreach.course.first_repeat`) or every R_k is empty, the
+an earlier tuple (:func:`navreach.reach.fixed_point`) or every R_k is empty, the
 recursion stops (a fixed point), or at K = ``max_steps``.
 
 The deadlock set of mode (s, h) holds the states from which obstacle s+1 alone can be
@@ -31,13 +31,14 @@ Robust sets (a disturbance W) are not built for the combination yet.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from .course import first_repeat
-from .geometry import Union, exact_retries, intersect_unions, merge_pieces, subtract
-from .heights import HeightSets, ModePreimages, ModeSets, height_sets, mode_free_space
-from .problem import CourseHeightProblem, HeightMode, HeightProblem
+from .course import deadlock_set
+from .geometry import Union, exact_retries, intersect_unions, merge_pieces
+from .heights import HeightSets, ModePreimages, ModeSets, height_sets
+from .problem import CourseHeightProblem, HeightProblem
+from .reach import fixed_point, free_space, partition_step, stopping_step, union_of
 
 __all__ = ["CourseHeightSets", "CourseHeightStepReport", "StageModeSets", "course_height_sets"]
 
@@ -122,30 +123,14 @@ class CourseHeightSets:
         return self.stages[stage][h_next].R[k - 1]
 
 
-def _partition(Rk: Union, earlier: Sequence[Union]) -> Union:
-    """``R_k \\ (R_0 u ... u R_{k-1})``, the larger earlier sets first (as the course does)."""
-    pieces = [p for Rj in sorted(earlier, key=Union.volume, reverse=True) for p in Rj.pieces]
-    return Union(merge_pieces(subtract(list(Rk.pieces), pieces)), Rk.arith, Rk.dim)
-
-
 def _last_stage_alone(problem: HeightProblem, R: list[list[Union]], P: list[list[Union]]) -> HeightSets:
     """The last obstacle alone with apex heights, read off the course's last stage (its
     recursion is the modes' recursion), up to where :func:`height_sets` would stop."""
     arith, n = problem.arith, problem.domain.dim
     transitions = tuple(mode.transitions for mode in problem.modes)
-
-    def cut(k: int, fixed: bool, repeats: int | None) -> HeightSets:
-        modes = [ModeSets(Rh[: k + 1], Ph[: k + 1], Union([p for Pk in Ph[: k + 1] for p in Pk.pieces], arith, n)) for Rh, Ph in zip(R, P)]
-        return HeightSets(modes, transitions, fixed, repeats, [0.0] * (k + 1))
-
-    for k in range(1, len(R[0])):
-        new = [Rh[k] for Rh in R]
-        if all(Rk.is_empty() for Rk in new):
-            return cut(k, True, None)
-        j = first_repeat([Rh[:k] for Rh in R], new)
-        if j is not None:
-            return cut(k, True, j)
-    return cut(len(R[0]) - 1, False, None)
+    K, fixed, repeats = stopping_step(R)
+    modes = [ModeSets(Rh[: K + 1], Ph[: K + 1], union_of(Ph[: K + 1], arith, n)) for Rh, Ph in zip(R, P)]
+    return HeightSets(modes, transitions, fixed, repeats, [0.0] * (K + 1))
 
 
 def course_height_sets(
@@ -180,10 +165,7 @@ def course_height_sets(
     heights = len(problem.heights)
     last = count - 1
     # D \ (A_{s,h} u G_{s+1,h}), where stage s's strides stay (as the course builds it).
-    free = [
-        [mode_free_space(problem.domain, HeightMode(0.0, course.stages[s].goal, course.stages[s].avoid, (), ())) for course in problem.courses]
-        for s in range(count)
-    ]
+    free = [[free_space(problem.domain, course.stages[s].avoid, course.stages[s].goal) for course in problem.courses] for s in range(count)]
     pre_of = ModePreimages(problem.stages[0])
     empty = Union([], arith, n)
     R: list[list[list[Union]]] = [[[empty] for _ in range(heights)] for _ in range(last)]
@@ -206,15 +188,10 @@ def course_height_sets(
                     pieces += intersect_unions(problem.courses[h].stages[s].leap.pieces, pre[s + 1][h])
                 row.append(Union(merge_pieces(pieces), arith, n))
             new.append(row)
-        flat = [Rk for row in new for Rk in row]
-        if all(Rk.is_empty() for Rk in flat):
-            fixed = True
-        else:
-            repeats = first_repeat([Rh for Rs in R for Rh in Rs], flat)
-            fixed = repeats is not None
+        fixed, repeats = fixed_point([Rh for Rs in R for Rh in Rs], [Rk for row in new for Rk in row])
         for s in range(count):
             for h in range(heights):
-                P[s][h].append(_partition(new[s][h], R[s][h]))
+                P[s][h].append(partition_step(new[s][h], R[s][h]))
                 R[s][h].append(new[s][h])
         seconds.append(time.perf_counter() - t0)
         if progress is not None:
@@ -232,10 +209,9 @@ def course_height_sets(
     for s in range(count):
         row_sets = []
         for h in range(heights):
-            won = Union([p for Pk in P[s][h] for p in Pk.pieces], arith, n)
+            won = union_of(P[s][h], arith, n)
             alone_won = alone[s].modes[h].won
-            course_pieces = [p for Rk in sorted(R[s][h], key=Union.volume, reverse=True) for p in Rk.pieces]
-            deadlock = Union(merge_pieces(subtract(list(alone_won.pieces), course_pieces)), arith, n)
+            deadlock = deadlock_set(alone_won, R[s][h])
             row_sets.append(StageModeSets(R[s][h], P[s][h], won, alone_won, deadlock))
         stages.append(row_sets)
     return CourseHeightSets(stages, alone, problem.transitions, fixed, repeats, seconds)

@@ -57,7 +57,6 @@ from typing import Any
 import numpy as np
 
 from . import tolerances
-from .course import first_repeat
 from .geometry import (
     Arithmetic,
     Polytope,
@@ -72,9 +71,10 @@ from .geometry import (
     subtract,
 )
 from .geometry.polytope import BOX_SLACK
-from .problem import HeightMode, HeightProblem
+from .problem import HeightProblem
+from .reach import fixed_point, free_space, largest_first, union_of
 
-__all__ = ["ModeSets", "HeightSets", "HeightStepReport", "ModePreimages", "height_sets", "mode_free_space"]
+__all__ = ["ModeSets", "HeightSets", "HeightStepReport", "ModePreimages", "height_sets"]
 
 
 @dataclass(frozen=True)
@@ -169,15 +169,6 @@ class HeightSets:
             raise ValueError(f"mode {h_next} cannot follow mode {h} (allowed: {list(self.transitions[h])})")
         target = self.modes[h_next]
         return target.E[k - 1] if target.E is not None else target.R[k - 1]
-
-
-def mode_free_space(domain: Polytope, mode: HeightMode) -> list[Polytope]:
-    """Interior-disjoint pieces of ``D \\ (O_h u G_h)``, where R^h_k for k >= 1 must lie.
-
-    Built as :func:`navreach.reach.free_space` builds ``D \\ (O u G)``, so that one height
-    has the same pieces.
-    """
-    return merge_pieces(subtract([domain], list(mode.obstacle.pieces) + list(mode.goal.pieces)))
 
 
 @dataclass(frozen=True)
@@ -399,7 +390,7 @@ def height_sets(
     arith: Arithmetic = problem.arith
     n = problem.domain.dim
     count = len(problem.modes)
-    free = [mode_free_space(problem.domain, mode) for mode in problem.modes]
+    free = [free_space(problem.domain, mode.obstacle, mode.goal) for mode in problem.modes]
     groups = _groups(problem)
     R: list[list[Union]] = [[mode.goal] for mode in problem.modes]
     P: list[list[Union]] = [[mode.goal] for mode in problem.modes]
@@ -415,15 +406,9 @@ def height_sets(
                 pre = pooled if shear is None else [linear_image(p, shear[1], shear[0]) for p in pooled]
                 new[h] = Union(_merged(intersect_unions(pre, free[h]), pre, count > 1), arith, n)
         for h in range(count):
-            # P^h_k = R^h_k \ (R^h_0 u ... u R^h_{k-1}), the larger earlier sets first (as
-            # reach_sets does: it fragments less).
-            earlier = [p for Rj in sorted(R[h], key=Union.volume, reverse=True) for p in Rj.pieces]
-            P[h].append(Union(_merged(subtract(list(new[h].pieces), earlier), new[h].pieces, count > 1), arith, n))
-        if all(Rk.is_empty() for Rk in new):
-            fixed = True
-        else:
-            repeats = first_repeat(R, new)
-            fixed = repeats is not None
+            # P^h_k = R^h_k \ (R^h_0 u ... u R^h_{k-1}), as reach.partition_step builds it.
+            P[h].append(Union(_merged(subtract(list(new[h].pieces), largest_first(R[h])), new[h].pieces, count > 1), arith, n))
+        fixed, repeats = fixed_point(R, new)
         for h in range(count):
             R[h].append(new[h])
         seconds.append(time.perf_counter() - t0)
@@ -432,7 +417,7 @@ def height_sets(
         if fixed:
             break
     # The partition's pieces are interior-disjoint: their union needs no merging.
-    modes = [ModeSets(R[h], P[h], Union([p for Pk in P[h] for p in Pk.pieces], arith, n)) for h in range(count)]
+    modes = [ModeSets(R[h], P[h], union_of(P[h], arith, n)) for h in range(count)]
     transitions = tuple(mode.transitions for mode in problem.modes)
     return HeightSets(modes, transitions, fixed, repeats, seconds)
 
@@ -448,7 +433,7 @@ def _robust_height_sets(
     arith: Arithmetic = problem.arith
     n = problem.domain.dim
     count = len(problem.modes)
-    free = [mode_free_space(problem.domain, mode) for mode in problem.modes]
+    free = [free_space(problem.domain, mode.obstacle, mode.goal) for mode in problem.modes]
     groups = _groups(problem)
     C: list[list[Union]] = [[mode.goal] for mode in problem.modes]
     P: list[list[Union]] = [[mode.goal] for mode in problem.modes]
@@ -480,6 +465,6 @@ def _robust_height_sets(
             progress(HeightStepReport(k, tuple(Ch[-1] for Ch in C), tuple(Ph[-1] for Ph in P), seconds[-1], exact_retries() - retries))
         if fixed:
             break
-    modes = [ModeSets(C[h], P[h], Union([p for Pk in P[h] for p in Pk.pieces], arith, n), E[h]) for h in range(count)]
+    modes = [ModeSets(C[h], P[h], union_of(P[h], arith, n), E[h]) for h in range(count)]
     transitions = tuple(mode.transitions for mode in problem.modes)
     return HeightSets(modes, transitions, fixed, (len(seconds) - 2) if fixed else None, seconds)

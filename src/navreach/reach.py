@@ -17,14 +17,26 @@ done within k strides whatever the disturbance.  The robust partition is
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from . import tolerances
-from .geometry import AffineSystem, Polytope, Union, exact_retries, intersect_unions, merge_pieces, pontryagin_difference, preimage_union, subtract
+from .geometry import AffineSystem, Arithmetic, Polytope, Union, exact_retries, intersect_unions, merge_pieces, pontryagin_difference, preimage_union, subtract
 from .problem import NavigationProblem
 
-__all__ = ["ReachSets", "StepReport", "PreimageCache", "reach_sets", "free_space"]
+__all__ = [
+    "ReachSets",
+    "StepReport",
+    "PreimageCache",
+    "reach_sets",
+    "free_space",
+    "first_repeat",
+    "fixed_point",
+    "stopping_step",
+    "largest_first",
+    "partition_step",
+    "union_of",
+]
 
 
 @dataclass(frozen=True)
@@ -82,9 +94,78 @@ class ReachSets:
         return len(self.R) - 1
 
 
-def free_space(problem: NavigationProblem) -> list[Polytope]:
-    """Interior-disjoint pieces of ``D \\ (O u G)``, where R_k for k >= 1 must lie."""
-    return merge_pieces(subtract([problem.domain], list(problem.obstacle.pieces) + list(problem.goal.pieces)))
+def free_space(domain: Polytope, avoid: Union, goal: Union) -> list[Polytope]:
+    """Interior-disjoint pieces of ``D \\ (O u G)``, where R_k for k >= 1 must lie.
+
+    The one construction of every recursion's free space: the paper's ``D \\ (O u G)``, a
+    course stage's ``D \\ (A_s u G_{s+1})`` and an apex-height mode's
+    ``D \\ (O_h u G_h)`` (*avoid* is O, A_s or O_h), so that a course of one obstacle or
+    one apex height has the paper's pieces.
+    """
+    return merge_pieces(subtract([domain], list(avoid.pieces) + list(goal.pieces)))
+
+
+def first_repeat(history: Sequence[Sequence[Union]], new: Sequence[Union]) -> int | None:
+    """The first j >= 1 with ``history[s][j] = new[s]`` as sets for every s (the one set
+    of the paper's recursion, every stage of a course, every mode of apex-height modes).
+
+    A cheap volume screen first.
+    """
+    volumes = [u.volume() for u in new]
+    for j in range(1, len(history[0])):
+        olds = [R[j] for R in history]
+        if any(abs(old.volume() - v) > tolerances.VOLUME_SCREEN_TOL * (1.0 + v) for old, v in zip(olds, volumes)):
+            continue
+        if all(old.same_set(u) for old, u in zip(olds, new)):
+            return j
+    return None
+
+
+def fixed_point(history: Sequence[Sequence[Union]], new: Sequence[Union]) -> tuple[bool, int | None]:
+    """The stopping rule of every nominal recursion: ``(fixed, repeats)`` for the new
+    sets of a step (one per stage or mode, each following its *history*).
+
+    The sets of step k depend only on those of step k-1, so when every new set is empty,
+    or the tuple of new sets equals the tuple at an earlier step j (the same j for all),
+    no new set can appear: ``(True, None)``, or ``(True, j)``.  Else ``(False, None)``.
+    """
+    if all(Rk.is_empty() for Rk in new):
+        return True, None
+    repeats = first_repeat(history, new)
+    return repeats is not None, repeats
+
+
+def stopping_step(history: Sequence[Sequence[Union]]) -> tuple[int, bool, int | None]:
+    """Where a nominal recursion whose sets are *history* (``history[s][k]``) would have
+    stopped: ``(K, fixed, repeats)``, with K the first step at which :func:`fixed_point`
+    holds, or the last step computed (``fixed`` false)."""
+    steps = len(history[0]) - 1
+    for k in range(1, steps + 1):
+        fixed, repeats = fixed_point([R[:k] for R in history], [R[k] for R in history])
+        if fixed:
+            return k, True, repeats
+    return steps, False, None
+
+
+def largest_first(earlier: Sequence[Union]) -> list[Polytope]:
+    """The pieces of the sets *earlier*, the larger sets first: subtracting the few
+    large R_j pieces largest first fragments less than subtracting the partition built
+    so far."""
+    return [p for Rj in sorted(earlier, key=Union.volume, reverse=True) for p in Rj.pieces]
+
+
+def partition_step(Rk: Union, earlier: Sequence[Union]) -> Union:
+    """``P_k = R_k \\ (R_0 u ... u R_{k-1})``, with *earlier* the sets ``R_0 .. R_{k-1}``."""
+    return Union(merge_pieces(subtract(list(Rk.pieces), largest_first(earlier))), Rk.arith, Rk.dim)
+
+
+def union_of(partition: Sequence[Union], arith: Arithmetic, dim: int) -> Union:
+    """The union of the interior-disjoint members of a partition, piece by piece.
+
+    Not merged: the pieces are already interior-disjoint, and merging them (pairs that
+    share a facet, a quadratic search) would cost more than the whole recursion.
+    """
+    return Union([p for Pk in partition for p in Pk.pieces], arith, dim)
 
 
 class PreimageCache:
@@ -128,18 +209,6 @@ class PreimageCache:
         return pre
 
 
-def _find_repeat(R: list[Union], new: Union) -> int | None:
-    """The first j >= 1 with ``R_j = new`` as sets (cheap volume screen first)."""
-    vol = new.volume()
-    for j in range(1, len(R)):
-        old = R[j]
-        if abs(old.volume() - vol) > tolerances.VOLUME_SCREEN_TOL * (1.0 + vol):
-            continue
-        if old.same_set(new):
-            return j
-    return None
-
-
 def reach_sets(
     problem: NavigationProblem,
     max_steps: int,
@@ -171,7 +240,7 @@ def reach_sets(
     if problem.disturbance is not None:
         return _robust_sets(problem, max_steps, progress)
     arith, n = problem.arith, problem.system.n
-    free = free_space(problem)
+    free = free_space(problem.domain, problem.obstacle, problem.goal)
     R = [problem.goal]
     P = [problem.goal]
     seconds: list[float] = [0.0]
@@ -183,15 +252,8 @@ def reach_sets(
         else:
             pre = preimages.preimage(R[-1])
         Rk = Union(merge_pieces(intersect_unions(pre, free)), arith, n)
-        # P_k = R_k \ (R_0 u ... u R_{k-1}): subtracting the few large R_j pieces, largest
-        # first, fragments less than subtracting the partition built so far.
-        earlier = [p for Rj in sorted(R, key=Union.volume, reverse=True) for p in Rj.pieces]
-        Pk = Union(merge_pieces(subtract(list(Rk.pieces), earlier)), arith, n)
-        if Rk.is_empty():
-            fixed = True
-        else:
-            repeats = _find_repeat(R, Rk)
-            fixed = repeats is not None
+        Pk = partition_step(Rk, R)
+        fixed, repeats = fixed_point([R], [Rk])
         R.append(Rk)
         P.append(Pk)
         seconds.append(time.perf_counter() - t0)
@@ -211,7 +273,7 @@ def _robust_sets(
     arith, n = problem.arith, problem.system.n
     W = problem.disturbance
     assert W is not None
-    free = free_space(problem)
+    free = free_space(problem.domain, problem.obstacle, problem.goal)
     goal = list(problem.goal.pieces)
     C = [problem.goal]
     P = [problem.goal]
