@@ -24,11 +24,10 @@ import numpy as np
 from .control import all_controls, choose_control, classify_course_states, control_relation
 from .course import CourseSets, StageSets
 from .errors import QueryError
-from .heightcontrol import height_index
+from .heightcontrol import best_next_height, controls_json, height_index
 from .problem import NavigationProblem
 from .reach import ReachSets
 from .result import CourseHeightResult, CourseResult, ReachResult
-from .tolerances import ROBUST_TOL
 
 __all__ = ["CourseHeightReport", "course_view", "stride_view", "query_course_height_states"]
 
@@ -65,15 +64,16 @@ class CourseHeightReport:
     margin: float | None = None
 
     def to_json(self) -> dict:
-        """The JSON object ``navreach query`` prints."""
-        controls = None if self.controls is None else [{"height": y, "controls": c} for y, c in self.controls]
+        """The JSON object ``navreach query`` prints (the keys of
+        :meth:`navreach.heightcontrol.HeightReport.to_json`, with ``stage`` after the
+        state and ``next_stage`` last)."""
         return {
             "state": list(self.state),
             "stage": self.stage,
             "height": self.height,
             "region": self.region,
             "steps": self.steps,
-            "controls": controls,
+            "controls": controls_json(self.controls),
             "u": self.u,
             "next_height": self.next_height,
             "next_stage": self.next_stage,
@@ -163,9 +163,7 @@ def query_course_height_states(result: CourseHeightResult, states: Any, stage: i
         if not choices:
             reports.append(CourseHeightReport(tuple(q), stage, y, where.region, k, where.next_stage, relation))
             continue
-        best = max(choice.margin for _, _, choice in choices)
-        ties = [(j, choice) for j, _, choice in choices if choice.margin >= best - ROBUST_TOL]
-        j, choice = min(ties, key=lambda item: (item[0] != h, item[0]))
+        j, choice = best_next_height([(j, choice) for j, _, choice in choices], h)
         reports.append(
             CourseHeightReport(
                 tuple(q), stage, y, where.region, k, where.next_stage, relation, float(choice.u), float(result.heights[j]), float(choice.margin)

@@ -23,14 +23,25 @@ from typing import Any
 
 import numpy as np
 
-from .control import Classification, all_controls, choose_control, classify_states, control_relation
+from .control import Classification, ControlChoice, all_controls, choose_control, classify_states, control_relation
 from .errors import QueryError
 from .problem import NavigationProblem
 from .reach import ReachSets
 from .result import HeightResult, ReachResult
 from .tolerances import ROBUST_TOL
 
-__all__ = ["HeightChoice", "HeightReport", "mode_view", "height_index", "classify_height_states", "height_relation", "choose_height_control", "query_height_states"]
+__all__ = [
+    "HeightChoice",
+    "HeightReport",
+    "mode_view",
+    "height_index",
+    "classify_height_states",
+    "height_relation",
+    "best_next_height",
+    "choose_height_control",
+    "controls_json",
+    "query_height_states",
+]
 
 
 @dataclass(frozen=True)
@@ -89,16 +100,21 @@ class HeightReport:
 
     def to_json(self) -> dict:
         """The JSON object ``navreach query`` prints."""
-        controls = None if self.controls is None else [{"height": y, "controls": c} for y, c in self.controls]
         return {
             "state": list(self.state),
             "height": self.height,
             "region": self.region,
             "steps": self.steps,
-            "controls": controls,
+            "controls": controls_json(self.controls),
             "u": self.u,
             "next_height": self.next_height,
         }
+
+
+def controls_json(controls: list[tuple[float, list]] | None) -> list[dict] | None:
+    """A query row's relation per next height as JSON: ``{"height": y_h', "controls": [...]}``
+    entries (None outside D), for apex-height modes and courses with apex heights alike."""
+    return None if controls is None else [{"height": y, "controls": c} for y, c in controls]
 
 
 def mode_view(result: HeightResult, h: int, h_next: int) -> ReachResult:
@@ -163,10 +179,18 @@ def choose_height_control(result: HeightResult, h: int, q: Sequence[float], k: i
     if not relation:
         raise QueryError(f"no control and next height map {list(q)} into an R_{k - 1}: it lies on the boundary of R_{k} within rounding")
     choices = [(h_next, choose_control(mode_view(result, h, h_next), q, k, controls)) for h_next, controls in relation]
+    h_next, choice = best_next_height(choices, h)
+    return HeightChoice(float(choice.u), h_next, k, float(choice.margin))
+
+
+def best_next_height(choices: Sequence[tuple[int, ControlChoice]], h: int) -> tuple[int, ControlChoice]:
+    """The robust choice among each allowed next height's own (``(h', choice)`` pairs,
+    not empty): the largest margin, margins within ``ROBUST_TOL`` of it being ties, broken
+    towards keeping the height h, then towards the lower next height.  The one rule of
+    apex-height modes and of courses with apex heights."""
     best = max(choice.margin for _, choice in choices)
     ties = [(h_next, choice) for h_next, choice in choices if choice.margin >= best - ROBUST_TOL]
-    h_next, choice = min(ties, key=lambda item: (item[0] != h, item[0]))
-    return HeightChoice(float(choice.u), h_next, k, float(choice.margin))
+    return min(ties, key=lambda item: (item[0] != h, item[0]))
 
 
 def query_height_states(result: HeightResult, states: Any, height: float) -> list[HeightReport]:

@@ -307,6 +307,25 @@ class CourseResult:
         return self.sets.target(s, k, leap)
 
 
+class _HeightsView:
+    """What results with apex heights (:class:`HeightResult`, :class:`CourseHeightResult`)
+    read alike from their problem and sets."""
+
+    problem: Any
+    sets: Any
+
+    @property
+    def heights(self) -> tuple[float, ...]:
+        """``y_1 .. y_m``, lowest first."""
+        heights: tuple[float, ...] = self.problem.heights
+        return heights
+
+    @property
+    def robust(self) -> bool:
+        """Whether the sets are robust to the disturbance W (:attr:`HeightSets.robust`)."""
+        return bool(self.sets.robust)
+
+
 class ModeResult(_PartResult[HeightMode, ModeSets]):
     """Mode h of a height-mode result: its apex height, problem sets and computed sets.
 
@@ -341,7 +360,7 @@ class ModeResult(_PartResult[HeightMode, ModeSets]):
 
 
 @dataclass(eq=True)
-class HeightResult:
+class HeightResult(_HeightsView):
     """Everything computed for a scenario with apex-height modes, with its provenance.
 
     Attributes
@@ -377,19 +396,9 @@ class HeightResult:
     cache: dict[Any, Any] = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @property
-    def heights(self) -> tuple[float, ...]:
-        """``y_1 .. y_m``, lowest first."""
-        return self.problem.heights
-
-    @property
     def modes(self) -> tuple[ModeResult, ...]:
         """Mode h's problem and sets, for ``h = 0 .. m-1``."""
         return tuple(ModeResult(h, mode, sets) for h, (mode, sets) in enumerate(zip(self.problem.modes, self.sets.modes)))
-
-    @property
-    def robust(self) -> bool:
-        """Whether the sets are robust to the disturbance W of the modes."""
-        return self.sets.robust
 
     def target(self, h: int, k: int, h_next: int) -> Union:
         """Where ``f_{h,h'}(q, u)`` must land from a state of ``P^h_k`` (:meth:`HeightSets.target`)."""
@@ -432,7 +441,7 @@ def compute_heights(
 
 
 @dataclass(eq=True)
-class CourseHeightResult:
+class CourseHeightResult(_HeightsView):
     """Everything computed for an obstacle course with apex heights, with its provenance.
 
     Attributes
@@ -458,16 +467,6 @@ class CourseHeightResult:
     navreach_version: str
     exact_retries: int = field(default=0, compare=False)
     cache: dict[Any, Any] = field(default_factory=dict, init=False, repr=False, compare=False)
-
-    @property
-    def heights(self) -> tuple[float, ...]:
-        """``y_1 .. y_m``, lowest first."""
-        return self.problem.heights
-
-    @property
-    def robust(self) -> bool:
-        """Always False: robust sets are not built for the combination yet."""
-        return False
 
     def target(self, s: int, h: int, k: int, h_next: int, leap: bool) -> Union:
         """Where ``f_{h,h'}(q, u)`` must land (:meth:`CourseHeightSets.target`)."""
