@@ -45,6 +45,8 @@ run: $(STAMP)
 	$(BIN)/navreach simulate $(OUT)/hurdle-high.h5 --start=-0.5,0.3,0.65 -o $(OUT)/hurdle-high-navreach.json
 	$(BIN)/navreach simulate $(OUT)/hurdle-high.h5 --start=-0.5,0.3,0.65 --policy max-accel -o $(OUT)/hurdle-high-max-accel.json
 	$(BIN)/navreach plot $(OUT)/hurdle-high.h5 --run $(OUT)/hurdle-high-navreach.json --run $(OUT)/hurdle-high-max-accel.json -o $(OUT)/hurdle-high.png
+	$(BIN)/navreach info $(OUT)/course-high.h5
+	$(BIN)/navreach query $(OUT)/course-high.h5 -- -0.5 0.3
 	$(BIN)/navreach terrain scenarios/scan-course.csv --hopper scenarios/gap.yaml -o $(OUT)/scan-course-found.yaml --plot $(OUT)/scan-course-found.png
 	$(BIN)/navreach simulate $(OUT)/scan-course.h5 --start=-0.5,0.3
 	$(BIN)/navreach simulate $(OUT)/reversal.h5 --start 0.6,0.2

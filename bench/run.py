@@ -251,11 +251,11 @@ def main(argv: list[str] | None = None) -> int:
     course_rows = []
     for path in args.scenarios:
         scenario = navreach.load_scenario(path)
+        if scenario.heights is not None:
+            continue  # apex-height modes, with courses too: bench/heights.py
         if scenario.course is not None:
             course_rows.append(_course_row(scenario, args))
             continue
-        if scenario.heights is not None:
-            continue  # apex-height modes: bench/heights.py
         if scenario.disturbance is not None:
             robust_rows.append(_robust_row(scenario, args))
             continue

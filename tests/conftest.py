@@ -199,3 +199,26 @@ def hurdle_high_h5(hurdle_high: HeightResult, tmp_path_factory: pytest.TempPathF
     path = tmp_path_factory.mktemp("hurdle-high") / "hurdle-high.h5"
     write_result(hurdle_high, path)
     return path
+
+
+# --------------------------------------------------------------------------------------
+# Courses with apex heights (CourseHeightResult): the bundled course-high, computed once.
+
+from navreach.result import CourseHeightResult  # noqa: E402
+
+
+@functools.cache
+def cached_course_heights(text: str, mode: str = "float", max_steps: int | None = None) -> CourseHeightResult:
+    """The ``CourseHeightResult`` of the course-with-heights scenario *text*, computed once."""
+    from navreach.result import compute_course_heights
+
+    return compute_course_heights(parse_scenario(text), mode, max_steps)
+
+
+@pytest.fixture(scope="session")
+def course_high() -> CourseHeightResult:
+    """``scenarios/course-high.yaml`` at its own K = 6 (float): its start takes 6 strides,
+    which the course at the one apex height 0.65 m cannot do at all."""
+    from texts import bundled
+
+    return cached_course_heights(bundled("course-high"), "float")

@@ -104,8 +104,13 @@ def test_piece_counts_never_grow_and_the_sets_stay(name, mode, results) -> None:
 
 # -- the bundled obstacle courses ---------------------------------------------------------
 
-#: The bundled obstacle courses (their recursion is tested in test_course.py).
-COURSES = [p.stem for p in sorted((Path(__file__).resolve().parent.parent / "scenarios").glob("*.yaml")) if load_scenario(p).course is not None]
+#: The bundled obstacle courses at one apex height (their recursion is tested in
+#: test_course.py; courses with apex heights in test_courseheights.py).
+COURSES = [
+    p.stem
+    for p in sorted((Path(__file__).resolve().parent.parent / "scenarios").glob("*.yaml"))
+    if load_scenario(p).course is not None and load_scenario(p).heights is None
+]
 
 
 @pytest.fixture(scope="module")

@@ -15,6 +15,7 @@ from navreach.errors import OptionError, ScenarioError
 from navreach.geometry import EXACT, FLOAT, Union
 from navreach.heights import height_sets
 from navreach.problem import CourseHeightProblem, build_course_height_problem, build_course_problem, build_height_problem
+from navreach.result import compute_course_heights
 
 MODES = {"float": FLOAT, "exact": EXACT}
 
@@ -350,3 +351,31 @@ def test_the_query_choice_strides_into_its_target_by_the_formulas() -> None:
                 assert result.sets.stages[t][j].R[report.steps - 1].contains_points(after[None, :])[0], report
                 checked += 1
     assert checked >= 20
+
+
+# -- the bundled course ------------------------------------------------------------------------
+
+
+def test_the_bundled_course_high_needs_its_second_height_from_its_start(course_high) -> None:
+    """From the documented start, the course at the one apex height 0.65 m is not
+    solvable within K (it reaches its fixed point, empty, first), and with 0.85 m too it
+    takes 6 strides, rising for the leap over the hurdle."""
+    from navreach.courseheightcontrol import query_course_height_states
+
+    from texts import bundled
+
+    scenario = course_high.scenario
+    assert scenario.heights == (0.65, 0.85) and scenario.max_steps == course_high.sets.K == 6
+    assert scenario.hopper.start_height == 0.65
+    start = np.array([scenario.start])
+    (two,) = query_course_height_states(course_high, start, 0, 0.65)
+    assert (two.region, two.steps, two.next_stage) == ("reachable", 6, 0)
+    assert {y for y, _ in two.controls} == {0.65, 0.85}
+    one_text = bundled("course-high").replace("apex_heights: [0.65, 0.85]", "apex_heights: [0.65]")
+    one = compute_course_heights(parse_scenario(one_text), "float")
+    assert one.sets.fixed_point and one.sets.K < 6 and all(row[0].R[-1].is_empty() for row in one.sets.stages)
+    (alone,) = query_course_height_states(one, start, 0, 0.65)
+    assert alone.region == "deadlock" and alone.steps is None
+    # The second height only adds states, and many: the README's areas.
+    for row_one, row_two in zip(one.sets.stages, course_high.sets.stages):
+        assert row_two[0].won.volume() > 5 * row_one[0].won.volume()
