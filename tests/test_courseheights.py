@@ -14,7 +14,8 @@ from navreach.courseheights import CourseHeightSets, course_height_sets
 from navreach.errors import OptionError, ScenarioError
 from navreach.geometry import EXACT, FLOAT, Union
 from navreach.heights import height_sets
-from navreach.problem import CourseHeightProblem, build_course_height_problem, build_course_problem, build_height_problem
+from navreach.precheck import check_scenario_sets
+from navreach.problem import CourseHeightProblem, build_course_height_problem, build_course_problem, build_height_problem, missing_leaps
 from navreach.result import compute_course_heights
 
 MODES = {"float": FLOAT, "exact": EXACT}
@@ -78,7 +79,33 @@ def test_a_leap_set_that_misses_the_domain_names_the_obstacle_and_the_height() -
     text = text.replace("xdot: [-1.5, 1.5]", "xdot: [-0.05, 0.05]")
     with pytest.raises(ScenarioError) as info:
         build_course_height_problem(parse_scenario(text), FLOAT)
-    assert info.value.key.startswith("task.obstacles[") and "at apex height" in info.value.problem
+    assert info.value.key.startswith("task.obstacles[") and "at any apex height" in info.value.problem
+    with pytest.raises(ScenarioError) as checked:
+        check_scenario_sets(parse_scenario(text))
+    assert str(checked.value) == str(info.value)
+
+
+#: TWO_YAML at walking speeds: at 0.65 m no state passes over the hurdle (0.64 m/s needed).
+SLOW_YAML = TWO_YAML.replace("xdot: [-1.5, 1.5]", "xdot: [-1.5, 0.6]")
+
+
+def test_a_leap_set_that_misses_the_domain_at_one_height_leaves_that_height_without_a_leap() -> None:
+    """States at that height must change height first; at every height it is an error."""
+    problem = build_course_height_problem(parse_scenario(SLOW_YAML), FLOAT)
+    low, high = (course.stages[1] for course in problem.courses)
+    assert low.goal.is_empty() and low.leap.is_empty() and not high.leap.is_empty()
+    assert missing_leaps(problem) == [
+        "task.obstacles[1] (hurdle): at apex height 0.65 m its leap set G does not meet the domain D:"
+        " no leap over it at that height (states there must change height first)"
+    ]
+    check_scenario_sets(parse_scenario(SLOW_YAML))  # validate agrees
+    sets = course_height_sets(problem, 2)
+    before = sets.stages[1][0]
+    assert before.R[0].is_empty() and before.R[1].volume() > 0.01
+    # Every stride from R^(1,0.65)_1 finishes at 0.85 m: only the higher height's leap set is a target.
+    assert sets.target(1, 0, 1, 0, leap=False).is_empty() and not sets.target(1, 0, 1, 1, leap=False).is_empty()
+    with pytest.raises(ScenarioError, match=r"task\.obstacles\[1\]: its leap set G does not meet the domain D at any apex height"):
+        build_course_height_problem(parse_scenario(SLOW_YAML.replace("apex_heights: [0.65, 0.85]", "apex_heights: [0.65]")), FLOAT)
 
 
 # -- one height is the course; one obstacle is the modes ---------------------------------------
@@ -320,6 +347,15 @@ def test_validate_compute_and_info_go_per_stage_and_height(tmp_path) -> None:
         (line,) = refused.stderr.strip().splitlines()
         assert f"navreach {command[0]} is not yet supported for courses with apex heights" in line, line
         assert not any(p.name != "out.h5" and p.name != "two.yaml" for p in tmp_path.iterdir())
+    # A height without a leap over the hurdle: compute and info say so on stderr.
+    slow = tmp_path / "slow.yaml"
+    slow.write_text(SLOW_YAML.replace("max_steps: 3", "max_steps: 1"))
+    slow_out = tmp_path / "slow.h5"
+    for command in (["compute", "-q", str(slow), "-o", str(slow_out)], ["info", str(slow_out)]):
+        done = runner.invoke(app, command)
+        assert done.exit_code == 0, done.output
+        (line,) = [line for line in done.stderr.splitlines() if "warning" in line]
+        assert line.startswith("navreach: warning: ") and "task.obstacles[1] (hurdle): at apex height 0.65 m its leap set" in line
     # A disturbance: robust sets of the combination are not built yet.
     robust = tmp_path / "robust.yaml"
     robust.write_text(TWO_YAML + "disturbance: {x: [-0.01, 0.01], xdot: [-0.01, 0.01]}\n")

@@ -18,11 +18,12 @@ import pytest
 import yaml
 
 from navreach import compute_reach, parse_scenario
-from navreach.errors import OptionError
+from navreach.errors import OptionError, ScenarioError
 from navreach.geometry import EXACT, FLOAT, Union, disjoint_union, intersect_unions, preimage
 from navreach.heights import HeightSets, height_sets
 from navreach.hopper import at_height, goal_halfspaces, obstacle_halfspaces
-from navreach.problem import build_height_problem, build_problem
+from navreach.precheck import check_scenario_sets
+from navreach.problem import build_height_problem, build_problem, missing_leaps
 from navreach.reach import free_space, reach_sets
 from navreach.result import HeightResult
 from navreach.summary import result_summary
@@ -423,6 +424,25 @@ def test_the_high_hurdle_needs_the_second_height() -> None:
     assert low.goal.volume() < 0.02 * high.goal.volume()
     one_won = Union([p for Pk in one.P for p in Pk.pieces], FLOAT, 2)
     assert one_won.volume() < 0.1 < 2.9 < low.won.volume()
+
+
+def test_a_goal_set_that_misses_the_domain_at_one_height_is_a_height_without_a_leap() -> None:
+    """At walking speeds the 0.65 m apex cannot pass over the high hurdle (1.28 m/s): that
+    height has no leap and its states rise first.  validate once refused what compute took."""
+    text = bundled("hurdle-high").replace("xdot: [-1.5, 1.5]", "xdot: [-1.2, 1.2]")
+    scenario = parse_scenario(text)
+    check_scenario_sets(scenario)
+    problem = build_height_problem(scenario, FLOAT)
+    assert problem.modes[0].goal.is_empty() and not problem.modes[1].goal.is_empty()
+    assert missing_leaps(problem) == [
+        "task: at apex height 0.65 m the goal set G does not meet the domain D: no leap at that height (states there must change height first)"
+    ]
+    sets = height_sets(problem, 2)
+    assert sets.modes[0].R[0].is_empty() and sets.modes[0].R[1].volume() > 0.01
+    nowhere = parse_scenario(text.replace("xdot: [-1.2, 1.2]", "xdot: [-1.0, 1.0]").replace("apex_heights: [0.65, 0.85]", "apex_heights: [0.65, 0.66]"))
+    for check in (check_scenario_sets, lambda s: build_height_problem(s, FLOAT)):
+        with pytest.raises(ScenarioError, match="the goal set G does not meet the domain D at any apex height"):
+            check(nowhere)
 
 
 def with_one_height(text: str) -> str:

@@ -325,7 +325,7 @@ def compute(
     """
     from .frame import scenario_warnings
     from .problem import check_problem
-    from .result import compute_reach
+    from .result import compute_reach, result_warnings
     from .scenario import load_scenario
     from .store import write_result
     from .summary import result_summary
@@ -354,6 +354,8 @@ def compute(
                 if str(exc).startswith(f"{scenario.source}:"):
                     raise
                 raise NavreachError(f"{scenario.source}: cannot compute the sets: {exc}") from None
+            for warning in result_warnings(result):
+                err.print(f"navreach: warning: {scenario.source}: {warning}", markup=False)
             write_result(result, target)
             if as_json:
                 _print_json(result_summary(result, None if streamed else target))
@@ -580,6 +582,10 @@ def info(
             return
         result = checked.result
         sc = result.scenario
+        from .result import result_warnings
+
+        for warning in result_warnings(result):
+            err.print(f"navreach: warning: {result_file}: {warning}", markup=False)
         if _is_course_heights(result):
             _print_course_heights(result)
             out.print(_stop_reason(result), markup=False)

@@ -38,22 +38,27 @@ def check_scenario_sets(scenario: Scenario) -> None:
         assert width is not None
         if width <= INTERIOR_TOL:
             raise ScenarioError(scenario.source, "task.domain", f"has empty interior (the sliver rule asks for intervals wider than {2 * INTERIOR_TOL:g})")
+        # Apex-height modes: a goal or leap set that misses D at some heights leaves
+        # those heights without a leap; only at every height is it an error (as the
+        # builders of navreach.problem decide).
+        models = [model] if scenario.heights is None else [_at_height(model, y) for y in scenario.heights]
+        anywhere = "" if scenario.heights is None else " at any apex height"
         if scenario.course is None:
-            met = _meets(box, [_hopper_goal(model, None)])
+            met = _meets(box, [_hopper_goal(m, None) for m in models])
             if met is None:
                 _check_by_building(scenario)
             elif not met:
-                raise ScenarioError(scenario.source, "task", "the goal set G does not meet the domain D (nothing to reach)")
+                raise ScenarioError(scenario.source, "task", f"the goal set G does not meet the domain D{anywhere} (nothing to reach)")
             return
         for s, ob in enumerate(scenario.course):
-            met = _meets(box, [_hopper_goal(model, ob)])
+            met = _meets(box, [_hopper_goal(m, ob) for m in models])
             if met is None:
                 # Too many rows to enumerate here (an obstacle of many segments).
                 _check_by_building(scenario)
                 return
             if not met:
                 raise ScenarioError(
-                    scenario.source, f"task.obstacles[{s}]", "its leap set G does not meet the domain D (no state leaps over it)"
+                    scenario.source, f"task.obstacles[{s}]", f"its leap set G does not meet the domain D{anywhere} (no state leaps over it)"
                 )
         return
     aff = scenario.affine
@@ -78,6 +83,12 @@ def _hopper_goal(model: HopperModel, obstacle: Obstacle | None) -> tuple[list[li
     from .hopper import goal_halfspaces
 
     return goal_halfspaces(model, obstacle)
+
+
+def _at_height(model: HopperModel, height: float) -> HopperModel:
+    from .hopper import at_height
+
+    return at_height(model, height)
 
 
 def _meets(domain: tuple[Sequence, Sequence], goals: Sequence[tuple[Sequence, Sequence]]) -> bool | None:

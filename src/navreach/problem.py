@@ -22,7 +22,6 @@ same U and D, and one :class:`HeightMode` per apex height y_h with its LBA sets 
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 from . import hopper
@@ -38,6 +37,7 @@ __all__ = [
     "HeightProblem",
     "build_problem",
     "build_course_problem",
+    "missing_leaps",
     "build_height_problem",
     "CourseHeightProblem",
     "build_course_height_problem",
@@ -298,13 +298,25 @@ def build_course_problem(scenario: Scenario, arith: Arithmetic) -> CourseProblem
         )
     model = scenario.hopper
     assert model is not None
+    return _course_problem(scenario, model, arith, require_leaps=True)
+
+
+def _course_problem(scenario: Scenario, model: HopperModel, arith: Arithmetic, require_leaps: bool) -> CourseProblem:
+    """The stages of the course of *scenario* for the one-height hopper *model*.
+
+    With *require_leaps* an obstacle whose leap set misses D is an error; without, its
+    stage has an empty leap set (a course with apex heights, where another height may
+    leap it).
+    """
+    obstacles = scenario.course
+    assert obstacles is not None
     system, controls, domain = _hopper_box(model, arith)
     domain, controls = domain.reduced(), controls.reduced()
     n = system.n
     stages = []
     for s, ob in enumerate(obstacles):
         goal = _within(domain, [hopper.goal_polytope(model, arith, ob)])
-        if not goal:
+        if not goal and require_leaps:
             raise ScenarioError(
                 scenario.source, f"task.obstacles[{s}]", "its leap set G does not meet the domain D (no state leaps over it)"
             )
@@ -417,8 +429,9 @@ def build_course_height_problem(scenario: Scenario, arith: Arithmetic) -> Course
     Raises
     ------
     ScenarioError
-        When the leap set of an obstacle does not meet the domain at some apex height
-        (key ``task.obstacles[i]``).
+        When the leap set of an obstacle does not meet the domain at any apex height
+        (key ``task.obstacles[i]``).  At some heights only, those heights have no leap
+        over it (:func:`missing_leaps` says which).
     OptionError
         When *scenario* is not a course with apex heights.
     UnsupportedError
@@ -429,12 +442,14 @@ def build_course_height_problem(scenario: Scenario, arith: Arithmetic) -> Course
         raise OptionError(f"{scenario.source}: not an obstacle course with apex heights (task.obstacles and hopper.apex_heights)")
     if scenario.disturbance is not None:
         raise UnsupportedError(f"{scenario.source}: robust sets (disturbance) are not yet supported for courses with apex heights")
-    courses = []
-    for y in heights:
-        try:
-            courses.append(build_course_problem(dataclasses.replace(scenario, hopper=hopper.at_height(model, y)), arith))
-        except ScenarioError as error:
-            raise ScenarioError(error.source, error.key, f"at apex height {y}: {error.problem}") from None
+    # A leap set that misses D at some heights leaves those heights without a leap (states
+    # there must change height first, see missing_leaps); at every height, nothing leaps.
+    courses = [_course_problem(scenario, hopper.at_height(model, y), arith, require_leaps=False) for y in heights]
+    for s in range(len(scenario.course)):
+        if all(course.stages[s].goal.is_empty() for course in courses):
+            raise ScenarioError(
+                scenario.source, f"task.obstacles[{s}]", "its leap set G does not meet the domain D at any apex height (no state leaps over it)"
+            )
     transitions = hopper.height_transitions(model)
     systems = [tuple(hopper.apex_map_between(model, h, j, arith) for j in transitions[h]) for h in range(len(heights))]
     first = courses[0]
@@ -450,6 +465,33 @@ def build_course_height_problem(scenario: Scenario, arith: Arithmetic) -> Course
         for s in range(len(first.stages))
     )
     return CourseHeightProblem(tuple(courses), stages)
+
+
+def missing_leaps(problem: HeightProblem | CourseHeightProblem) -> list[str]:
+    """One-line notices of the apex heights at which a leap set misses D.
+
+    Such a height simply has no leap over that obstacle: its states must change height
+    before they can leap.  The builders allow it as long as some height leaps (an error
+    otherwise); ``navreach compute`` and ``info`` print these as warnings.
+    """
+    notes = []
+    if isinstance(problem, HeightProblem):
+        for mode in problem.modes:
+            if mode.goal.is_empty():
+                notes.append(
+                    f"task: at apex height {mode.height:g} m the goal set G does not meet the domain D:"
+                    " no leap at that height (states there must change height first)"
+                )
+        return notes
+    for s in range(len(problem.stages)):
+        for y, course in zip(problem.heights, problem.courses):
+            stage = course.stages[s]
+            if stage.goal.is_empty():
+                notes.append(
+                    f"task.obstacles[{s}] ({stage.name}): at apex height {y:g} m its leap set G does not meet the domain D:"
+                    " no leap over it at that height (states there must change height first)"
+                )
+    return notes
 
 
 def check_problem(scenario: Scenario) -> None:

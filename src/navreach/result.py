@@ -32,6 +32,7 @@ from .problem import (
     build_course_problem,
     build_height_problem,
     build_problem,
+    missing_leaps,
 )
 from .reach import ReachSets, StepReport, reach_sets
 from .scenario import Scenario
@@ -48,6 +49,7 @@ __all__ = [
     "CourseHeightResult",
     "compute_course_heights",
     "refuse_course_heights",
+    "result_warnings",
 ]
 
 
@@ -501,6 +503,15 @@ def compute_course_heights(
     sets = course_height_sets(problem, scenario.max_steps, progress)
     seconds = time.perf_counter() - t0
     return CourseHeightResult(scenario, arith.name, problem, sets, scenario.max_steps, seconds, __version__, exact_retries() - retries)
+
+
+def result_warnings(result: ReachResult | CourseResult | HeightResult | CourseHeightResult) -> list[str]:
+    """The one-line notices about a computed or read result, which ``compute`` and
+    ``info`` print as warnings: the apex heights without a leap over an obstacle (its leap
+    set misses D there, :func:`navreach.problem.missing_leaps`)."""
+    if isinstance(result, (HeightResult, CourseHeightResult)):
+        return missing_leaps(result.problem)
+    return []
 
 
 def refuse_course_heights(result: object, action: str) -> None:
