@@ -337,7 +337,6 @@ def test_validate_compute_and_info_go_per_stage_and_height(tmp_path) -> None:
         refused = runner.invoke(app, ["query", str(out), "1.2", "1.0", *bad])
         assert refused.exit_code == 1 and fragment in refused.stderr, refused.output
     for command in (
-        ["simulate", str(out), "--start", "0,0.5", "-o", str(tmp_path / "run.json")],
         ["plot", str(out), "-o", str(tmp_path / "fig.png")],
         ["export", str(out), "-o", str(tmp_path / "sets.json")],
         ["export-firmware", str(out), "-o", str(tmp_path / "fw")],
@@ -392,7 +391,7 @@ def test_the_query_choice_strides_into_its_target_by_the_formulas() -> None:
 # -- the bundled course ------------------------------------------------------------------------
 
 
-def test_the_bundled_course_high_needs_its_second_height_from_its_start(course_high) -> None:
+def test_the_bundled_course_high_needs_its_second_height_from_its_start(course_high_bundled) -> None:
     """From the documented start, the course at the one apex height 0.65 m is not
     solvable within K (it reaches its fixed point, empty, first), and with 0.85 m too it
     takes 6 strides, rising for the leap over the hurdle."""
@@ -400,11 +399,11 @@ def test_the_bundled_course_high_needs_its_second_height_from_its_start(course_h
 
     from texts import bundled
 
-    scenario = course_high.scenario
-    assert scenario.heights == (0.65, 0.85) and scenario.max_steps == course_high.sets.K == 6
+    scenario = course_high_bundled.scenario
+    assert scenario.heights == (0.65, 0.85) and scenario.max_steps == course_high_bundled.sets.K == 6
     assert scenario.hopper.start_height == 0.65
     start = np.array([scenario.start])
-    (two,) = query_course_height_states(course_high, start, 0, 0.65)
+    (two,) = query_course_height_states(course_high_bundled, start, 0, 0.65)
     assert (two.region, two.steps, two.next_stage) == ("reachable", 6, 0)
     assert {y for y, _ in two.controls} == {0.65, 0.85}
     one_text = bundled("course-high").replace("apex_heights: [0.65, 0.85]", "apex_heights: [0.65]")
@@ -413,5 +412,13 @@ def test_the_bundled_course_high_needs_its_second_height_from_its_start(course_h
     (alone,) = query_course_height_states(one, start, 0, 0.65)
     assert alone.region == "deadlock" and alone.steps is None
     # The second height only adds states, and many: the README's areas.
-    for row_one, row_two in zip(one.sets.stages, course_high.sets.stages):
+    for row_one, row_two in zip(one.sets.stages, course_high_bundled.sets.stages):
         assert row_two[0].won.volume() > 5 * row_one[0].won.volume()
+    # make run's runs: navreach rises on its first stride and finishes in 6; max-accel
+    # keeps the low apex and falls into the gap.
+    from navreach.simulate import simulate
+
+    run = simulate(course_high_bundled, tuple(scenario.start))
+    assert (run.outcome, run.strides) == ("goal", 6) and run.heights[:2] == [0.65, 0.85] and run.stages[-1] == 1
+    failed = simulate(course_high_bundled, tuple(scenario.start), policy="max-accel")
+    assert failed.outcome == "obstacle" and set(failed.heights) == {0.65}
