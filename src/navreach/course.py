@@ -55,9 +55,9 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from . import tolerances
-from .geometry import Arithmetic, Polytope, Union, exact_retries, intersect_unions, merge_pieces, pontryagin_difference, preimage_union, subtract
+from .geometry import Arithmetic, Polytope, Union, exact_retries, intersect_unions, merge_pieces, preimage_union, subtract
 from .problem import CourseProblem
-from .reach import PreimageCache, ReachSets, reach_sets
+from .reach import ModeRows, PreimageCache, ReachSets, reach_sets, robust_mode_sets
 
 __all__ = ["StageSets", "CourseSets", "CourseStepReport", "course_sets"]
 
@@ -357,54 +357,33 @@ def _robust_course_sets(
     max_steps: int,
     progress: Callable[[CourseStepReport], None] | None,
 ) -> CourseSets:
-    """The robust sets of a course: ``C^(s)_k``, their partition and ``E^(s)_k`` (module docstring)."""
+    """The robust sets of a course: ``C^(s)_k``, their partition and ``E^(s)_k`` (module
+    docstring), by :func:`navreach.reach.robust_mode_sets` with one mode per stage."""
     W = problem.disturbance
     assert W is not None
     arith, n = problem.arith, problem.system.n
     count = len(problem.stages)
     last = count - 1
-    free = [_free_space(problem, s) for s in range(count)]
+    system, controls, domain = problem.system, problem.controls, problem.domain
     empty = Union([], arith, n)
-    C: list[list[Union]] = [[empty] for _ in range(last)] + [[problem.stages[last].leap]]
-    P: list[list[Union]] = [list(Cs) for Cs in C]
-    E: list[list[Union]] = [[Union(pontryagin_difference(Cs[0].pieces, W), arith, n)] for Cs in C]
-    seconds: list[float] = [0.0]
-    fixed = False
-    for k in range(1, max_steps + 1):
-        t0, retries = time.perf_counter(), exact_retries()
-        # Pre(E^(s)_{k-1}, U) n D, once per stage: stage s strides into it, and the leap
-        # states of stage s-1 land in it.
-        pre = [
-            preimage_union(E[s][-1].pieces, problem.system, problem.controls, problem.domain, envelope_merge=False) for s in range(count)
-        ]
-        same = []
-        for s in range(count):
-            new = intersect_unions(pre[s], free[s])
-            if s < last:
-                new += intersect_unions(problem.stages[s].leap.pieces, pre[s + 1])
-            new = merge_pieces(new)
-            # C^(s)_0 (the last stage's L_{n-1}, empty before) is added whole: it lies in
-            # G_{s+1}, outside the free space, so the pieces stay disjoint.
-            Ck = Union(merge_pieces(list(C[s][0].pieces) + new), arith, n)
-            Pk = Union(merge_pieces(subtract(new, list(C[s][-1].pieces))), arith, n)
-            # C_k contains C_{k-1} (by induction, as in navreach.reach): nothing new means
-            # the stage's C_k = C_{k-1}.
-            unchanged = Pk.is_empty() or Ck.same_set(C[s][-1])
-            same.append(unchanged)
-            C[s].append(C[s][-1] if unchanged else Ck)
-            P[s].append(Pk)
-            E[s].append(E[s][-1] if unchanged else Union(pontryagin_difference(Ck.pieces, W), arith, n))
-        fixed = all(same)
-        seconds.append(time.perf_counter() - t0)
+    start = [[empty] for _ in range(last)] + [[problem.stages[last].leap]]
+    free = [[_free_space(problem, s)] for s in range(count)]
+    leaps = [[problem.stages[s].leap] for s in range(last)]
+
+    def pre(E: Sequence[Union]) -> list[list[Polytope]]:
+        return [preimage_union(E[0].pieces, system, controls, domain, envelope_merge=False)]
+
+    def report(k: int, C: ModeRows, P: ModeRows, seconds: float, retries: int) -> None:
         if progress is not None:
-            progress(CourseStepReport(k, tuple(Cs[-1] for Cs in C), tuple(Ps[-1] for Ps in P), seconds[-1], exact_retries() - retries))
-        if fixed:
-            break
+            progress(CourseStepReport(k, tuple(row[0] for row in C), tuple(row[0] for row in P), seconds, retries))
+
+    sets = robust_mode_sets(start, free, leaps, pre, W, max_steps, report)
     stages = []
     for s in range(count):
+        C, P, E = sets.C[s][0], sets.P[s][0], sets.E[s][0]
         alone = reach_sets(problem.stage_problem(s), max_steps)
-        won = _union_of(P[s], arith, n)
+        won = _union_of(P, arith, n)
         alone_won = _union_of(alone.P, arith, n)
-        deadlock = Union(merge_pieces(subtract(list(alone_won.pieces), list(C[s][-1].pieces))), arith, n)
-        stages.append(StageSets(C[s], P[s], won, alone, alone_won, deadlock, E[s]))
-    return CourseSets(stages, fixed, (len(seconds) - 2) if fixed else None, seconds)
+        deadlock = Union(merge_pieces(subtract(list(alone_won.pieces), list(C[-1].pieces))), arith, n)
+        stages.append(StageSets(C, P, won, alone, alone_won, deadlock, E))
+    return CourseSets(stages, sets.fixed_point, sets.repeats, sets.step_seconds)

@@ -66,13 +66,13 @@ from .geometry import (
     intersect_unions,
     linear_image,
     merge_pieces,
-    pontryagin_difference,
     preimage,
     preimage_union,
     subtract,
 )
 from .geometry.polytope import BOX_SLACK
 from .problem import HeightMode, HeightProblem
+from .reach import ModeRows, merge_unless_kept, robust_mode_sets
 
 __all__ = ["ModeSets", "HeightSets", "HeightStepReport", "ModePreimages", "height_sets", "mode_free_space"]
 
@@ -300,36 +300,23 @@ class ModePreimages:
 
     Only the maps, U and D of *problem* are used, so that a course with apex heights
     (:mod:`navreach.courseheights`) takes, stage by stage, the pre-images the modes take.
+    *robust*: the pre-images of robust sets (of the ``E^{h'}``), as
+    :func:`navreach.reach.robust_mode_sets` asks for them.
     """
 
-    def __init__(self, problem: HeightProblem) -> None:
+    def __init__(self, problem: HeightProblem, robust: bool = False) -> None:
         self.problem = problem
+        self.robust = robust
         self.groups = _groups(problem)
 
     def __call__(self, previous: Sequence[Union]) -> list[list[Polytope]]:
         """Interior-disjoint pieces of ``U_{h'} Pre_{h,h'}(previous[h'], U) n D``, per mode h."""
         result: list[list[Polytope]] = [[] for _ in self.problem.modes]
         for group in self.groups:
-            pooled = _pooled_preimage(self.problem, group, previous)
+            pooled = _pooled_preimage(self.problem, group, previous, self.robust)
             for h, shear in zip(group.modes, group.shears):
                 result[h] = pooled if shear is None else [linear_image(p, shear[1], shear[0]) for p in pooled]
         return result
-
-
-def _merged(pieces: list[Polytope], merged: Sequence[Polytope], skip: bool) -> list[Polytope]:
-    """``merge_pieces(pieces)``, or *pieces* as they are when *skip* and every one of them
-    is a piece of *merged* (pieces already merged, of which an intersection or a
-    difference kept some whole and dropped the others): no two of them can merge then.
-
-    Most pieces of the modes' sets lie clear of ``O_h`` and ``G_h`` and of the earlier
-    sets, and a merge that finds nothing costs a search over all of them per mode.  One
-    height (*skip* false) keeps the paper's recursion, merge for merge.
-    """
-    if skip:
-        kept = {id(p) for p in merged}
-        if all(id(p) in kept for p in pieces):
-            return list(pieces)
-    return merge_pieces(pieces)
 
 
 def _disjoint_union_near(polytopes: Sequence[Polytope]) -> list[Polytope]:
@@ -413,12 +400,12 @@ def height_sets(
             pooled = _pooled_preimage(problem, group, previous)
             for h, shear in zip(group.modes, group.shears):
                 pre = pooled if shear is None else [linear_image(p, shear[1], shear[0]) for p in pooled]
-                new[h] = Union(_merged(intersect_unions(pre, free[h]), pre, count > 1), arith, n)
+                new[h] = Union(merge_unless_kept(intersect_unions(pre, free[h]), pre, count > 1), arith, n)
         for h in range(count):
             # P^h_k = R^h_k \ (R^h_0 u ... u R^h_{k-1}), the larger earlier sets first (as
             # reach_sets does: it fragments less).
             earlier = [p for Rj in sorted(R[h], key=Union.volume, reverse=True) for p in Rj.pieces]
-            P[h].append(Union(_merged(subtract(list(new[h].pieces), earlier), new[h].pieces, count > 1), arith, n))
+            P[h].append(Union(merge_unless_kept(subtract(list(new[h].pieces), earlier), new[h].pieces, count > 1), arith, n))
         if all(Rk.is_empty() for Rk in new):
             fixed = True
         else:
@@ -442,44 +429,20 @@ def _robust_height_sets(
     max_steps: int,
     progress: Callable[[HeightStepReport], None] | None,
 ) -> HeightSets:
-    """``C^h_0 .. C^h_K``, their partition and ``E^h_k = C^h_k (-) W`` (module docstring)."""
+    """``C^h_0 .. C^h_K``, their partition and ``E^h_k = C^h_k (-) W`` (module docstring):
+    :func:`navreach.reach.robust_mode_sets` with one stage whose modes are the heights."""
     W = problem.disturbance
     assert W is not None
     arith: Arithmetic = problem.arith
     n = problem.domain.dim
-    count = len(problem.modes)
     free = [mode_free_space(problem.domain, mode) for mode in problem.modes]
-    groups = _groups(problem)
-    C: list[list[Union]] = [[mode.goal] for mode in problem.modes]
-    P: list[list[Union]] = [[mode.goal] for mode in problem.modes]
-    E: list[list[Union]] = [[Union(pontryagin_difference(mode.goal.pieces, W), arith, n)] for mode in problem.modes]
-    seconds: list[float] = [0.0]
-    fixed = False
-    for k in range(1, max_steps + 1):
-        t0, retries = time.perf_counter(), exact_retries()
-        previous = [Eh[-1] for Eh in E]
-        same = [False] * count
-        for group in groups:
-            pooled = _pooled_preimage(problem, group, previous, robust=True)
-            for h, shear in zip(group.modes, group.shears):
-                pre = pooled if shear is None else [linear_image(p, shear[1], shear[0]) for p in pooled]
-                # Pre_W(...) n D \ O_h without G_h: G_h is added whole, so the pieces stay
-                # disjoint (as in navreach.reach).
-                new = _merged(intersect_unions(pre, free[h]), pre, count > 1)
-                Ck = Union(merge_pieces(list(problem.modes[h].goal.pieces) + new), arith, n)
-                Pk = Union(_merged(subtract(new, list(C[h][-1].pieces)), new, count > 1), arith, n)
-                # C_k contains C_{k-1} (by induction from C_0 = G_h within C_1): nothing
-                # new means the mode's C_k = C_{k-1}.
-                same[h] = Pk.is_empty() or Ck.same_set(C[h][-1])
-                C[h].append(C[h][-1] if same[h] else Ck)
-                P[h].append(Pk)
-                E[h].append(E[h][-1] if same[h] else Union(pontryagin_difference(Ck.pieces, W), arith, n))
-        fixed = all(same)
-        seconds.append(time.perf_counter() - t0)
+
+    def report(k: int, C: ModeRows, P: ModeRows, seconds: float, retries: int) -> None:
         if progress is not None:
-            progress(HeightStepReport(k, tuple(Ch[-1] for Ch in C), tuple(Ph[-1] for Ph in P), seconds[-1], exact_retries() - retries))
-        if fixed:
-            break
-    modes = [ModeSets(C[h], P[h], Union([p for Pk in P[h] for p in Pk.pieces], arith, n), E[h]) for h in range(count)]
+            progress(HeightStepReport(k, C[0], P[0], seconds, retries))
+
+    start = [[mode.goal for mode in problem.modes]]
+    sets = robust_mode_sets(start, [free], [], ModePreimages(problem, robust=True), W, max_steps, report)
+    modes = [ModeSets(C, P, Union([p for Pk in P for p in Pk.pieces], arith, n), E) for C, P, E in zip(sets.C[0], sets.P[0], sets.E[0])]
     transitions = tuple(mode.transitions for mode in problem.modes)
-    return HeightSets(modes, transitions, fixed, (len(seconds) - 2) if fixed else None, seconds)
+    return HeightSets(modes, transitions, sets.fixed_point, sets.repeats, sets.step_seconds)

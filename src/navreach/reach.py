@@ -17,14 +17,14 @@ done within k strides whatever the disturbance.  The robust partition is
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from . import tolerances
 from .geometry import AffineSystem, Polytope, Union, exact_retries, intersect_unions, merge_pieces, pontryagin_difference, preimage_union, subtract
 from .problem import NavigationProblem
 
-__all__ = ["ReachSets", "StepReport", "PreimageCache", "reach_sets", "free_space"]
+__all__ = ["ReachSets", "StepReport", "PreimageCache", "RobustModeSets", "reach_sets", "free_space", "robust_mode_sets", "merge_unless_kept"]
 
 
 @dataclass(frozen=True)
@@ -207,33 +207,151 @@ def _robust_sets(
     max_steps: int,
     progress: Callable[[StepReport], None] | None,
 ) -> ReachSets:
-    """``C_0 .. C_K``, their partition and ``E_k = C_k (-) W`` (see the module docstring)."""
-    arith, n = problem.arith, problem.system.n
+    """``C_0 .. C_K``, their partition and ``E_k = C_k (-) W`` (see the module docstring):
+    :func:`robust_mode_sets` with one stage of one mode."""
     W = problem.disturbance
     assert W is not None
-    free = free_space(problem)
-    goal = list(problem.goal.pieces)
-    C = [problem.goal]
-    P = [problem.goal]
-    E = [Union(pontryagin_difference(goal, W), arith, n)]
+    system, controls, domain = problem.system, problem.controls, problem.domain
+
+    def pre(E: Sequence[Union]) -> list[list[Polytope]]:
+        return [preimage_union(E[0].pieces, system, controls, domain, envelope_merge=False)]
+
+    def report(k: int, C: ModeRows, P: ModeRows, seconds: float, retries: int) -> None:
+        if progress is not None:
+            progress(StepReport(k, C[0][0], P[0][0], seconds, retries))
+
+    sets = robust_mode_sets([[problem.goal]], [[free_space(problem)]], [], pre, W, max_steps, report)
+    return ReachSets(sets.C[0][0], sets.P[0][0], sets.fixed_point, sets.repeats, sets.step_seconds, sets.E[0][0])
+
+
+#: The sets of one step per stage s and mode h, ``rows[s][h]`` (what a robust step reports).
+ModeRows = tuple[tuple[Union, ...], ...]
+
+
+@dataclass(eq=True)
+class RobustModeSets:
+    """The robust sets of a finite mode beside the state, ``C[s][h][k]`` for stage s
+    (of a course; one stage otherwise) and mode h (an apex height; one otherwise), up to
+    step K (one K for all), with ``P[s][h][k]`` and ``E[s][h][k]`` laid out alike.
+
+    ``fixed_point`` is True when every mode's ``C_K = C_{K-1}``; ``repeats`` is then
+    ``K - 1``, as for :class:`ReachSets`.
+    """
+
+    C: list[list[list[Union]]]
+    P: list[list[list[Union]]]
+    E: list[list[list[Union]]]
+    fixed_point: bool
+    step_seconds: list[float]
+
+    @property
+    def repeats(self) -> int | None:
+        """``K - 1`` at a fixed point, else None."""
+        return len(self.step_seconds) - 2 if self.fixed_point else None
+
+
+def robust_mode_sets(
+    start: Sequence[Sequence[Union]],
+    free: Sequence[Sequence[list[Polytope]]],
+    leaps: Sequence[Sequence[Union]],
+    preimage: Callable[[Sequence[Union]], Sequence[list[Polytope]]],
+    W: Polytope,
+    max_steps: int,
+    progress: Callable[[int, ModeRows, ModeRows, float, int], None] | None = None,
+) -> RobustModeSets:
+    """The robust recursion of every robust result: one obstacle, a course (stages s),
+    apex heights (modes h) and a course with apex heights (the pairs (s, h)).
+
+    With ``E^(s,h)_k = C^(s,h)_k (-) W``::
+
+        C^(s,h)_{k+1} = C^(s,h)_0 u [Pre_h(E^(s)_k) n free_{s,h}] u [L_{s,h} n Pre_h(E^(s+1)_k)]
+
+    the last part only for stages s before the last, where ``Pre_h(E^(s)_k)`` is
+    ``U_{h'} Pre_{h,h'}(E^(s,h')_k, U) n D`` (*preimage* of the row of E sets of stage s,
+    which gives one list of interior-disjoint pieces per mode).  A mode's sets only grow;
+    the recursion stops when every mode's ``C_k = C_{k-1}``, or at K = *max_steps*.  For
+    one stage of one mode this is :mod:`navreach.reach`'s robust recursion, for one mode
+    per stage :mod:`navreach.course`'s, for one stage :mod:`navreach.heights`'.
+
+    Parameters
+    ----------
+    start
+        ``C^(s,h)_0``, per stage and mode: the goal (the last stage's leap states ``L``
+        for a course; empty for its other stages).
+    free
+        Interior-disjoint pieces of the free space of each mode, ``D \\ (O u G)`` (a
+        course: ``D \\ (A_s u G_{s+1})``), disjoint from *start* and *leaps*.
+    leaps
+        ``L_{s,h}`` for every stage but the last: the states whose stride lands in stage
+        s+1.
+    preimage
+        ``Pre_h`` of a row of E sets (see above).
+    W
+        The disturbance set.
+    max_steps
+        K, the largest number of steps.
+    progress
+        Called after each step with k, the rows of C_k and of P_k, the seconds of the
+        step and its exact retries.
+    """
+    arith, n = W.arith, W.dim
+    count, modes = len(start), len(start[0])
+    last = count - 1
+    # With several modes most pieces pass an intersection or a difference whole, and a
+    # merge that finds nothing costs a search per mode (merge_unless_kept); one mode
+    # merges as the one-obstacle recursion does, merge for merge.
+    skip = modes > 1
+    C: list[list[list[Union]]] = [[[C0] for C0 in row] for row in start]
+    P: list[list[list[Union]]] = [[[C0] for C0 in row] for row in start]
+    E: list[list[list[Union]]] = [[[Union(pontryagin_difference(C0.pieces, W), arith, n)] for C0 in row] for row in start]
     seconds: list[float] = [0.0]
     fixed = False
     for k in range(1, max_steps + 1):
         t0, retries = time.perf_counter(), exact_retries()
-        pre = preimage_union(E[-1].pieces, problem.system, problem.controls, problem.domain, envelope_merge=False)
-        # Pre_W(C_{k-1}) n D \ O, without G: G is added whole, so the pieces stay disjoint.
-        new = merge_pieces(intersect_unions(pre, free))
-        Ck = Union(merge_pieces(goal + new), arith, n)
-        Pk = Union(merge_pieces(subtract(new, list(C[-1].pieces))), arith, n)
-        # C_k contains C_{k-1} (by induction from C_0 = G within C_1), so nothing new
-        # means C_k = C_{k-1}, and every later set repeats it.
-        fixed = Pk.is_empty() or Ck.same_set(C[-1])
-        C.append(C[-1] if fixed else Ck)
-        P.append(Pk)
-        E.append(E[-1] if fixed else Union(pontryagin_difference(Ck.pieces, W), arith, n))
+        # Pre_h(E^(s)_{k-1}) once per stage: stage s strides into it, and the leap states
+        # of stage s-1 land in it.
+        pre = [preimage([Eh[-1] for Eh in E[s]]) for s in range(count)]
+        fixed = True
+        for s in range(count):
+            for h in range(modes):
+                new = intersect_unions(pre[s][h], free[s][h])
+                if s < last:
+                    # L_{s,h} lies outside the free space: the two parts are disjoint.
+                    new = merge_pieces(new + intersect_unions(leaps[s][h].pieces, pre[s + 1][h]))
+                else:
+                    new = merge_unless_kept(new, pre[s][h], skip)
+                # C_0 is added whole: it lies outside the free space, so the pieces stay
+                # disjoint.
+                Ck = Union(merge_pieces(list(C[s][h][0].pieces) + new), arith, n)
+                Pk = Union(merge_unless_kept(subtract(new, list(C[s][h][-1].pieces)), new, skip), arith, n)
+                # C_k contains C_{k-1} (by induction from C_1 containing C_0), so nothing
+                # new means C_k = C_{k-1}.
+                unchanged = Pk.is_empty() or Ck.same_set(C[s][h][-1])
+                fixed = fixed and unchanged
+                C[s][h].append(C[s][h][-1] if unchanged else Ck)
+                P[s][h].append(Pk)
+                E[s][h].append(E[s][h][-1] if unchanged else Union(pontryagin_difference(Ck.pieces, W), arith, n))
         seconds.append(time.perf_counter() - t0)
         if progress is not None:
-            progress(StepReport(k, C[-1], Pk, seconds[-1], exact_retries() - retries))
+            rows_C = tuple(tuple(Ch[-1] for Ch in Cs) for Cs in C)
+            rows_P = tuple(tuple(Ph[-1] for Ph in Ps) for Ps in P)
+            progress(k, rows_C, rows_P, seconds[-1], exact_retries() - retries)
         if fixed:
             break
-    return ReachSets(C, P, fixed, (len(C) - 2) if fixed else None, seconds, E)
+    return RobustModeSets(C, P, E, fixed, seconds)
+
+
+def merge_unless_kept(pieces: list[Polytope], merged: Sequence[Polytope], skip: bool) -> list[Polytope]:
+    """``merge_pieces(pieces)``, or *pieces* as they are when *skip* and every one of them
+    is a piece of *merged* (pieces already merged, of which an intersection or a
+    difference kept some whole and dropped the others): no two of them can merge then.
+
+    Most pieces of the apex-height modes' sets lie clear of ``O_h`` and ``G_h`` and of
+    the earlier sets, and a merge that finds nothing costs a search over all of them per
+    mode.  One mode (*skip* false) keeps the paper's recursion, merge for merge.
+    """
+    if skip:
+        kept = {id(p) for p in merged}
+        if all(id(p) in kept for p in pieces):
+            return list(pieces)
+    return merge_pieces(pieces)
