@@ -199,3 +199,24 @@ def hurdle_high_h5(hurdle_high: HeightResult, tmp_path_factory: pytest.TempPathF
     path = tmp_path_factory.mktemp("hurdle-high") / "hurdle-high.h5"
     write_result(hurdle_high, path)
     return path
+
+
+# --------------------------------------------------------------------------------------
+# Courses with apex heights (CourseHeightResult), computed once per text, mode and K.
+
+from navreach.result import CourseHeightResult  # noqa: E402
+
+
+@functools.cache
+def cached_course_heights(text: str, mode: str = "float", max_steps: int | None = None) -> CourseHeightResult:
+    """The ``CourseHeightResult`` of the course-with-apex-heights scenario *text*, computed once."""
+    from navreach.result import compute_course_heights
+
+    return compute_course_heights(parse_scenario(text), mode, max_steps)
+
+
+@pytest.fixture(scope="session")
+def course_heights_of() -> Callable[..., CourseHeightResult]:
+    """``course_heights_of(yaml_text, "float" | "exact"[, max_steps])``: a
+    ``CourseHeightResult`` (robust when the text has a disturbance), cached."""
+    return cached_course_heights

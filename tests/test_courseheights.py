@@ -319,12 +319,6 @@ def test_validate_compute_and_info_go_per_stage_and_height(tmp_path) -> None:
         (line,) = refused.stderr.strip().splitlines()
         assert f"navreach {command[0]} is not yet supported for courses with apex heights" in line, line
         assert not any(p.name != "out.h5" and p.name != "two.yaml" for p in tmp_path.iterdir())
-    # A disturbance: robust sets of the combination are not built yet.
-    robust = tmp_path / "robust.yaml"
-    robust.write_text(TWO_YAML + "disturbance: {x: [-0.01, 0.01], xdot: [-0.01, 0.01]}\n")
-    refused = runner.invoke(app, ["compute", str(robust), "-o", str(tmp_path / "robust.h5")])
-    assert refused.exit_code == 1 and "robust sets (disturbance) are not yet supported" in refused.stderr
-    assert not (tmp_path / "robust.h5").exists()
 
 
 def test_the_query_choice_strides_into_its_target_by_the_formulas() -> None:

@@ -520,7 +520,7 @@ def _print_course_heights(result, out: Console = out) -> None:
                 f"leap area {stage.leap.volume():.6g}, avoid area {stage.avoid.volume():.6g}",
                 markup=False,
             )
-            out.print(_sets_table(mode.R, mode.P))
+            out.print(_sets_table(mode.R, mode.P, mode.E))
             out.print(
                 f"stage {s} at height {h} deadlock area {mode.deadlock.volume():.6g} ({len(mode.deadlock)} pieces), "
                 f"the course finished from {mode.won.volume():.6g}",
@@ -586,6 +586,7 @@ def info(
             out.print(f"scenario: {sc.name} (hopper course with apex heights) from {sc.source}", markup=False)
             out.print(f"digest: {checked.status}", markup=False)
             out.print(f"arithmetic: {result.arithmetic}", markup=False)
+            out.print(f"sets: {_course_height_sets_kind(result)}", markup=False)
             return
         if _is_course(result):
             _print_course_info(result)
@@ -644,6 +645,21 @@ def _course_sets_kind(result) -> str:
     names = result.scenario.state_names
     box = ", ".join(f"{n} in [{lo:g}, {hi:g}]" for n, lo, hi in zip(names, V.min(axis=0), V.max(axis=0)))
     return f"robust course (C^(s)_k and E^(s)_k per stage), W: {box}"
+
+
+def _course_height_sets_kind(result) -> str:
+    if not result.robust:
+        if result.scenario.disturbance is not None:
+            return "nominal (R^(s,h)_k per stage and apex height; the scenario's disturbance was left out with --nominal)"
+        return "nominal (R^(s,h)_k per stage and apex height)"
+    return f"robust (C^(s,h)_k and E^(s,h)_k per stage and apex height), W: {_box_of(result)}"
+
+
+def _box_of(result) -> str:
+    """The bounding box of the result's disturbance set W, per state component."""
+    V = result.problem.disturbance.vertices.astype(float)
+    names = result.scenario.state_names
+    return ", ".join(f"{n} in [{lo:g}, {hi:g}]" for n, lo, hi in zip(names, V.min(axis=0), V.max(axis=0)))
 
 
 def _height_sets_kind(result) -> str:
@@ -723,7 +739,8 @@ def validate(
                 names = ", ".join(ob.name if ob.name is not None else f"obstacle {i + 1}" for i, ob in enumerate(scenario.course))
                 count = len(scenario.course)
                 stages = f"{count} obstacle{'' if count == 1 else 's'}: {names}"
-                out.print(f"{path}: ok (hopper course {scenario.name!r} of {stages}; K = {scenario.max_steps})", markup=False)
+                robust = ", robust to its disturbance W" if scenario.disturbance is not None else ""
+                out.print(f"{path}: ok (hopper course {scenario.name!r} of {stages}; K = {scenario.max_steps}{robust})", markup=False)
                 continue
             if scenario.heights is not None:
                 heights = ", ".join(f"{y:g}" for y in scenario.heights)

@@ -2,8 +2,10 @@
 
 A state q of mode (s, h) with ``min J = k`` has one relation per allowed next height h':
 ``{u : f_{h,h'}(q, u) in R^(t,h')_{k-1}}`` with t = s+1 for a leap state of stage s < n-1
-and t = s otherwise (:meth:`navreach.courseheights.CourseHeightSets.target`).  The robust
-choice maximizes the margin over every allowed h', ties (within ``ROBUST_TOL``) broken
+and t = s otherwise (:meth:`navreach.courseheights.CourseHeightSets.target`; a robust
+result asks for ``E^(t,h')_{k-1}``, so that every disturbed next state lies in
+``C^(t,h')_{k-1}``).  The robust choice maximizes the margin over every allowed h' and
+next stage, ties (within ``ROBUST_TOL``) broken
 towards keeping the height, then towards the lower next height, as
 :mod:`navreach.heightcontrol` breaks them.
 
@@ -92,9 +94,10 @@ def course_view(result: CourseHeightResult, h: int) -> CourseResult:
                 row[h].R,
                 row[h].P,
                 row[h].won,
-                ReachSets(alone.modes[h].R, alone.modes[h].P, alone.fixed_point, alone.repeats),
+                ReachSets(alone.modes[h].R, alone.modes[h].P, alone.fixed_point, alone.repeats, E=alone.modes[h].E),
                 row[h].alone_won,
                 row[h].deadlock,
+                row[h].E,
             )
             for row, alone in zip(sets.stages, sets.alone)
         ]
@@ -109,17 +112,24 @@ def course_view(result: CourseHeightResult, h: int) -> CourseResult:
 def stride_view(result: CourseHeightResult, s: int, h: int, h_next: int, leap: bool) -> ReachResult:
     """The one-height result whose ``R_{k-1}`` are the targets of a stride from mode
     (s, h) to height *h_next*: the map ``f_{h,h'}``, and the sets of mode (t, h') with
-    t = s+1 for a leap state (*leap*) of a stage before the last, else t = s."""
+    t = s+1 for a leap state (*leap*) of a stage before the last, else t = s.  Robust
+    sets: with W and the ``E`` of mode (t, h'), so that the relation and the margin are
+    those of the robust one-height result."""
     last = len(result.sets.stages) - 1
     t = s + 1 if leap and s < last else s
     key = ("stride_view", t, h, h_next)
     if key not in result.cache:
         stage = result.problem.courses[h].stages[s]
         problem = NavigationProblem(
-            result.problem.stages[s].modes[h].system(h_next), result.problem.controls, result.problem.domain, stage.leap, stage.avoid
+            result.problem.stages[s].modes[h].system(h_next),
+            result.problem.controls,
+            result.problem.domain,
+            stage.leap,
+            stage.avoid,
+            result.problem.disturbance,
         )
         target = result.sets.stages[t][h_next]
-        sets = ReachSets(target.R, target.P, result.sets.fixed_point, result.sets.repeats)
+        sets = ReachSets(target.R, target.P, result.sets.fixed_point, result.sets.repeats, E=target.E)
         result.cache[key] = ReachResult(result.scenario, result.arithmetic, problem, sets, result.max_steps, result.seconds, result.navreach_version)
     view: ReachResult = result.cache[key]
     return view

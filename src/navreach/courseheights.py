@@ -25,7 +25,22 @@ crossed with apex heights (the modes' problem with ``G_h = L_{s,h}`` and
 ``DL_(s,h) = W1_(s,h) \\ W_(s,h)``.  The last stage is its own one-obstacle problem, so
 its deadlock sets are empty.
 
-Robust sets (a disturbance W) are not built for the combination yet.
+Robust courses with apex heights (a problem with a disturbance set W,
+``q+ = f_{h,h'}(q, u) + w``): the robust recursion of courses and of heights at once, on
+cumulative sets (:func:`navreach.reach.robust_mode_sets`, whose stages are the course's
+and whose modes are the heights).  With ``E^(s,h)_k = C^(s,h)_k (-) W``::
+
+    C^(n-1,h)_0 = L_{n-1,h},   C^(s,h)_0 = {} for s < n-1,
+    C^(s,h)_{k+1} = C^(s,h)_0 u [U_{h'} Pre_{h,h'}(E^(s,h')_k) n D \\ (A_{s,h} u G_{s+1,h})]
+                    u [L_{s,h} n U_{h'} Pre_{h,h'}(E^(s+1,h')_k)]
+
+From a state of ``C^(s,h)_k`` the course is finished within k strides whatever the
+disturbance, choosing the next height each stride.  ``R`` holds the ``C^(s,h)_k``,
+``P^(s,h)_k = C^(s,h)_k \\ C^(s,h)_{k-1}`` and ``E`` the ``E^(s,h)_k``, where a stride
+from ``P^(s,h)_{k+1}`` to height h' must put ``f_{h,h'}(q, u)`` (of stage s+1 from a leap
+state).  The deadlock sets compare with the robust sets of each obstacle alone with apex
+heights.  For one height these are the robust course's sets; for one obstacle, the robust
+apex-height modes'.
 """
 
 from __future__ import annotations
@@ -35,9 +50,10 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from .course import first_repeat
-from .geometry import Union, exact_retries, intersect_unions, merge_pieces, subtract
+from .geometry import Polytope, Union, exact_retries, intersect_unions, merge_pieces, subtract
 from .heights import HeightSets, ModePreimages, ModeSets, height_sets, mode_free_space
 from .problem import CourseHeightProblem, HeightMode, HeightProblem
+from .reach import ModeRows, RobustModeSets, robust_mode_sets
 
 __all__ = ["CourseHeightSets", "CourseHeightStepReport", "StageModeSets", "course_height_sets"]
 
@@ -67,6 +83,10 @@ class StageModeSets:
         ``W1_(s,h)``: the union of every R_k of obstacle s+1 alone with apex heights.
     deadlock
         ``DL_(s,h) = W1_(s,h) \\ W_(s,h)``.
+    E
+        Robust courses only (None otherwise): ``E[k] = C^(s,h)_k (-) W``, where a stride
+        to this mode from a state of ``P_{k+1}`` must land (``R`` then holds the
+        cumulative ``C^(s,h)_k``).
     """
 
     R: list[Union]
@@ -74,6 +94,7 @@ class StageModeSets:
     won: Union
     alone_won: Union
     deadlock: Union
+    E: list[Union] | None = None
 
 
 @dataclass(eq=True)
@@ -106,20 +127,23 @@ class CourseHeightSets:
 
     @property
     def robust(self) -> bool:
-        """Always False: robust sets are not built for the combination yet."""
-        return False
+        """Whether these are robust sets (every mode then has ``E``)."""
+        return self.stages[0][0].E is not None
 
     def target(self, s: int, h: int, k: int, h_next: int, leap: bool) -> Union:
         """Where ``f_{h,h'}(q, u)`` must land from a state q of ``P^(s,h)_k`` (``k >= 1``)
         that goes to height *h_next*: ``R^(s,h')_{k-1}``, or ``R^(s+1,h')_{k-1}`` when q
-        is a leap state of stage s (*leap*) and s is not the last.
+        is a leap state of stage s (*leap*) and s is not the last.  Robust sets: the
+        ``E`` of that mode, so that ``f_{h,h'}(q, u) + w`` lies in its ``C_{k-1}`` for
+        every w in W.
         """
         if k < 1:
             raise ValueError(f"k = {k}: a state of P_0 has finished the course and needs no control")
         if h_next not in self.transitions[h]:
             raise ValueError(f"height {h_next} cannot follow height {h} (allowed: {list(self.transitions[h])})")
         stage = s + 1 if leap and s + 1 < len(self.stages) else s
-        return self.stages[stage][h_next].R[k - 1]
+        mode = self.stages[stage][h_next]
+        return mode.E[k - 1] if mode.E is not None else mode.R[k - 1]
 
 
 def _partition(Rk: Union, earlier: Sequence[Union]) -> Union:
@@ -148,6 +172,15 @@ def _last_stage_alone(problem: HeightProblem, R: list[list[Union]], P: list[list
     return cut(len(R[0]) - 1, False, None)
 
 
+def _free_spaces(problem: CourseHeightProblem) -> list[list[list[Polytope]]]:
+    """``D \\ (A_{s,h} u G_{s+1,h})`` per stage and height, where stage s's strides stay
+    (built as the course builds it)."""
+    return [
+        [mode_free_space(problem.domain, HeightMode(0.0, course.stages[s].goal, course.stages[s].avoid, (), ())) for course in problem.courses]
+        for s in range(len(problem.stages))
+    ]
+
+
 def course_height_sets(
     problem: CourseHeightProblem,
     max_steps: int,
@@ -174,16 +207,14 @@ def course_height_sets(
     >>> sets.K, len(sets.stages), len(sets.stages[0]), sets.transitions
     (3, 2, 2, ((0, 1), (0, 1)))
     """
+    if problem.disturbance is not None:
+        return _robust_course_height_sets(problem, max_steps, progress)
     arith = problem.arith
     n = problem.domain.dim
     count = len(problem.stages)
     heights = len(problem.heights)
     last = count - 1
-    # D \ (A_{s,h} u G_{s+1,h}), where stage s's strides stay (as the course builds it).
-    free = [
-        [mode_free_space(problem.domain, HeightMode(0.0, course.stages[s].goal, course.stages[s].avoid, (), ())) for course in problem.courses]
-        for s in range(count)
-    ]
+    free = _free_spaces(problem)
     pre_of = ModePreimages(problem.stages[0])
     empty = Union([], arith, n)
     R: list[list[list[Union]]] = [[[empty] for _ in range(heights)] for _ in range(last)]
@@ -239,3 +270,58 @@ def course_height_sets(
             row_sets.append(StageModeSets(R[s][h], P[s][h], won, alone_won, deadlock))
         stages.append(row_sets)
     return CourseHeightSets(stages, alone, problem.transitions, fixed, repeats, seconds)
+
+
+def _robust_course_height_sets(
+    problem: CourseHeightProblem,
+    max_steps: int,
+    progress: Callable[[CourseHeightStepReport], None] | None,
+) -> CourseHeightSets:
+    """``C^(s,h)_k``, their partition and ``E^(s,h)_k`` (module docstring): the robust
+    recursion of :func:`navreach.reach.robust_mode_sets` with the course's stages and the
+    heights' pooled pre-images."""
+    W = problem.disturbance
+    assert W is not None
+    arith, n = problem.arith, problem.domain.dim
+    count, last = len(problem.stages), len(problem.stages) - 1
+    empty = Union([], arith, n)
+    start = [[empty for _ in problem.courses] for _ in range(last)] + [[course.stages[last].leap for course in problem.courses]]
+    leaps = [[course.stages[s].leap for course in problem.courses] for s in range(last)]
+
+    def report(k: int, C: ModeRows, P: ModeRows, seconds: float, retries: int) -> None:
+        if progress is not None:
+            progress(CourseHeightStepReport(k, C, P, seconds, retries))
+
+    sets = robust_mode_sets(start, _free_spaces(problem), leaps, ModePreimages(problem.stages[0], robust=True), W, max_steps, report)
+    transitions = problem.transitions
+    alone = [_robust_last_stage_alone(sets, transitions) if s == last else height_sets(problem.stages[s], max_steps) for s in range(count)]
+    stages = []
+    for s in range(count):
+        row = []
+        for h in range(len(problem.heights)):
+            C, P, E = sets.C[s][h], sets.P[s][h], sets.E[s][h]
+            won = Union([p for Pk in P for p in Pk.pieces], arith, n)
+            alone_won = alone[s].modes[h].won
+            deadlock = Union(merge_pieces(subtract(list(alone_won.pieces), list(C[-1].pieces))), arith, n)
+            row.append(StageModeSets(C, P, won, alone_won, deadlock, E))
+        stages.append(row)
+    return CourseHeightSets(stages, alone, transitions, sets.fixed_point, sets.repeats, sets.step_seconds)
+
+
+def _robust_last_stage_alone(sets: RobustModeSets, transitions: tuple[tuple[int, ...], ...]) -> HeightSets:
+    """The last obstacle alone with apex heights, robust, read off the course's last stage.
+
+    Its recursion is the robust modes' recursion of that obstacle (nothing leaps out of
+    the last stage), step for step, until every height's ``C_k = C_{k-1}``, where
+    :func:`height_sets` would stop (:func:`navreach.reach.robust_mode_sets` keeps the
+    very set ``C_{k-1}`` then).
+    """
+    C, P, E = sets.C[-1], sets.P[-1], sets.E[-1]
+    K = len(C[0]) - 1
+    stop = next((k for k in range(1, K + 1) if all(Ch[k] is Ch[k - 1] for Ch in C)), None)
+    end = K if stop is None else stop
+    modes = [
+        ModeSets(Ch[: end + 1], Ph[: end + 1], Union([p for Pk in Ph[: end + 1] for p in Pk.pieces], Ch[0].arith, Ch[0].dim), Eh[: end + 1])
+        for Ch, Ph, Eh in zip(C, P, E)
+    ]
+    return HeightSets(modes, transitions, stop is not None, None if stop is None else stop - 1, [0.0] * (end + 1))

@@ -26,7 +26,7 @@ import dataclasses
 from dataclasses import dataclass
 
 from . import hopper
-from .errors import OptionError, ScenarioError, UnsupportedError
+from .errors import OptionError, ScenarioError
 from .geometry import FLOAT, AffineSystem, Arithmetic, Polytope, Union, disjoint_union, keep_piece, merge_pieces, subtract
 from .scenario import Halfspaces, HopperModel, Scenario
 
@@ -410,6 +410,19 @@ class CourseHeightProblem:
         """For each height h, the allowed next heights h'."""
         return tuple(mode.transitions for mode in self.stages[0].modes)
 
+    @property
+    def disturbance(self) -> Polytope | None:
+        """W of a robust course with apex heights (``q+ = f_{h,h'}(q, u) + w``,
+        :mod:`navreach.courseheights`), or None; every course and stage carries it."""
+        return self.stages[0].disturbance
+
+    def without_disturbance(self) -> CourseHeightProblem:
+        """The same course with W left out: its nominal problem."""
+        return CourseHeightProblem(
+            tuple(dataclasses.replace(course, disturbance=None) for course in self.courses),
+            tuple(dataclasses.replace(stage, disturbance=None) for stage in self.stages),
+        )
+
 
 def build_course_height_problem(scenario: Scenario, arith: Arithmetic) -> CourseHeightProblem:
     """The stages of the course of *scenario* at each of its apex heights, in *arith*.
@@ -421,14 +434,10 @@ def build_course_height_problem(scenario: Scenario, arith: Arithmetic) -> Course
         (key ``task.obstacles[i]``).
     OptionError
         When *scenario* is not a course with apex heights.
-    UnsupportedError
-        For a disturbance (robust sets of the combination are not built yet).
     """
     model, heights = scenario.hopper, scenario.heights
     if scenario.course is None or heights is None or model is None:
         raise OptionError(f"{scenario.source}: not an obstacle course with apex heights (task.obstacles and hopper.apex_heights)")
-    if scenario.disturbance is not None:
-        raise UnsupportedError(f"{scenario.source}: robust sets (disturbance) are not yet supported for courses with apex heights")
     courses = []
     for y in heights:
         try:
@@ -446,6 +455,7 @@ def build_course_height_problem(scenario: Scenario, arith: Arithmetic) -> Course
                 HeightMode(y, course.stages[s].leap, course.stages[s].avoid, transitions[h], systems[h])
                 for h, (y, course) in enumerate(zip(heights, courses))
             ),
+            first.disturbance,
         )
         for s in range(len(first.stages))
     )

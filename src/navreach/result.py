@@ -466,8 +466,8 @@ class CourseHeightResult:
 
     @property
     def robust(self) -> bool:
-        """Always False: robust sets are not built for the combination yet."""
-        return False
+        """Whether the sets are robust to the disturbance W of the course."""
+        return self.sets.robust
 
     def target(self, s: int, h: int, k: int, h_next: int, leap: bool) -> Union:
         """Where ``f_{h,h'}(q, u)`` must land (:meth:`CourseHeightSets.target`)."""
@@ -479,15 +479,19 @@ def compute_course_heights(
     arithmetic: str = "float",
     max_steps: int | None = None,
     progress: Callable[[CourseHeightStepReport], None] | None = None,
+    nominal: bool = False,
 ) -> CourseHeightResult:
     """Build the stages of a course at every apex height and compute the sets per mode
     (stage, height).
+
+    A course with a ``disturbance`` key gets the robust sets (see
+    :mod:`navreach.courseheights`) unless *nominal*.
 
     Parameters
     ----------
     scenario
         A course (``task.obstacles``) with ``hopper.apex_heights``.
-    arithmetic, max_steps
+    arithmetic, max_steps, nominal
         As for :func:`compute_reach`.
     progress
         Called after each step with a :class:`~navreach.courseheights.CourseHeightStepReport`.
@@ -499,6 +503,8 @@ def compute_course_heights(
     arith = _arithmetic(arithmetic)
     t0, retries = time.perf_counter(), exact_retries()
     problem = build_course_height_problem(scenario, arith)
+    if nominal:
+        problem = problem.without_disturbance()
     sets = course_height_sets(problem, scenario.max_steps, progress)
     seconds = time.perf_counter() - t0
     return CourseHeightResult(scenario, arith.name, problem, sets, scenario.max_steps, seconds, __version__, exact_retries() - retries)
@@ -589,9 +595,7 @@ def compute_reach(
     from ._version import __version__
 
     if scenario.course is not None and scenario.heights is not None:
-        if scenario.disturbance is not None and not nominal:
-            raise UnsupportedError(f"{scenario.source}: robust sets (disturbance) are not yet supported for courses with apex heights")
-        return compute_course_heights(dataclasses.replace(scenario, disturbance=None), arithmetic, max_steps, progress)  # type: ignore[arg-type]
+        return compute_course_heights(scenario, arithmetic, max_steps, progress, nominal)  # type: ignore[arg-type]
     if scenario.course is not None:
         return compute_course(scenario, arithmetic, max_steps, progress, nominal)  # type: ignore[arg-type]
     if scenario.heights is not None:

@@ -337,7 +337,10 @@ def _write_root(f: h5py.File, result: AnyResult, digests: dict[str, str]) -> Non
     _write_group(g, "sets", digests)
     values: dict[str, Any] = {"U": problem.controls, "D": problem.domain, "step_seconds": result.sets.step_seconds}
     if isinstance(result, CourseHeightResult):
-        _write_members(g, _course_sets_table(False), values, exact, digests)
+        if result.sets.robust:
+            assert result.problem.disturbance is not None
+            values["W"] = result.problem.disturbance
+        _write_members(g, _course_sets_table(result.sets.robust), values, exact, digests)
         _write_height_maps(f, result.problem.stages[0], exact, digests, with_sets=None)
         _write_course_heights(f, result, exact, digests)
         return
@@ -423,13 +426,14 @@ def _write_course_heights(f: h5py.File, result: CourseHeightResult, exact: bool,
             sub = g.create_group(_stage_name(h, heights))
             _write_group(sub, "stage-height", digests, {"height": float(problem.heights[h])})
             values: dict[str, Any] = dict(_stage_unions(stage, mode))
-            values.update(R=mode.R, P=mode.P)
-            _write_members(sub, _STAGE, values, exact, digests)
+            values.update(R=mode.R, P=mode.P, E=mode.E)
+            _write_members(sub, _stage_table(mode.E is not None), values, exact, digests)
             a = sub.create_group("alone")
             repeats = NO_REPEAT if alone.repeats is None else int(alone.repeats)
             _write_group(a, "alone", digests, {"steps": alone.K, "fixed_point": bool(alone.fixed_point), "repeats": repeats})
-            a_values = {"R": alone.modes[h].R, "P": alone.modes[h].P, "W": mode.alone_won, "step_seconds": alone.step_seconds}
-            _write_members(a, _ALONE, a_values, exact, digests)
+            a_mode = alone.modes[h]
+            a_values = {"R": a_mode.R, "P": a_mode.P, "E": a_mode.E, "W": mode.alone_won, "step_seconds": alone.step_seconds}
+            _write_members(a, _alone_table(a_mode.E is not None), a_values, exact, digests)
 
 
 def _stage_unions(stage: CourseStage, sets: StageSets | StageModeSets) -> tuple[tuple[str, Union], ...]:
@@ -1024,10 +1028,8 @@ class _Checker:
             if len(root[key]) != size:
                 raise _Bad("/", f"attribute {key!r} has {len(root[key])} entries, expected {size}")
         if self.course and self.heights:
-            if robust:
-                raise _Bad("/", "attribute 'robust' is true, but robust courses with apex heights are not part of the format")
-            self.height_sets(f, n, m, steps, root["heights"], maps_only=True)
-            self.course_height_sets(f, n, steps, root["stages"], root["heights"])
+            self.height_sets(f, n, m, steps, root["heights"], robust, maps_only=True)
+            self.course_height_sets(f, n, steps, root["stages"], root["heights"], robust)
         elif self.course:
             if robust and version < ROBUST_COURSE_VERSION:
                 raise _Bad("/", f"attribute 'robust' is true, but robust courses are not part of format {version} (only from {ROBUST_COURSE_VERSION} on)")
@@ -1128,9 +1130,10 @@ class _Checker:
                 raise _Bad(a_path, f"attribute 'steps' is {a_steps}, expected 0 to the course's {steps}")
             self.table_members(alone, a_path, _alone_table(robust), dims, a_steps)
 
-    def course_height_sets(self, f: Any, n: int, steps: int, stages: int, heights: int) -> None:
+    def course_height_sets(self, f: Any, n: int, steps: int, stages: int, heights: int, robust: bool = False) -> None:
         """``/course`` of a course with apex heights: one group per stage, and in it one
-        ``stage-height`` group per apex height (the stage table and its ``alone``)."""
+        ``stage-height`` group per apex height (the stage table and its ``alone``; with
+        ``E`` sequences when robust)."""
         if stages < 1:
             raise _Bad("/", f"attribute 'stages' is {stages}, expected at least 1")
         course = self.group(f, "/", "course", "course")
@@ -1149,13 +1152,13 @@ class _Checker:
                 sub = self.group(stage, path, h_name, "stage-height")
                 if self.groups[h_path]["height"] != self.groups[f"/heights/{h_name}"]["height"]:
                     raise _Bad(h_path, f"attribute 'height' is {self.groups[h_path]['height']}, but /heights/{h_name} has {self.groups[f'/heights/{h_name}']['height']}")
-                self.table_members(sub, h_path, _STAGE, dims, steps, more=("alone",))
+                self.table_members(sub, h_path, _stage_table(robust), dims, steps, more=("alone",))
                 alone = self.group(sub, h_path, "alone", "alone")
                 a_path = f"{h_path}/alone"
                 a_steps = self.groups[a_path]["steps"]
                 if a_steps < 0 or a_steps > steps:
                     raise _Bad(a_path, f"attribute 'steps' is {a_steps}, expected 0 to the course's {steps}")
-                self.table_members(alone, a_path, _ALONE, dims, a_steps)
+                self.table_members(alone, a_path, _alone_table(robust), dims, a_steps)
 
     def polytope(self, parent: Any, where: str, name: str, dim: int) -> None:
         path = _join(where, name)
@@ -1521,7 +1524,7 @@ class _Checker:
         system = AffineSystem(A, B, c, arith)
         sets = self.read_members("/sets", _course_sets_table(robust) if self.heights else _sets_table(robust, self.course), arith)
         if self.course and self.heights:
-            return self.build_course_heights(scenario, arith, sets)
+            return self.build_course_heights(scenario, arith, sets, robust)
         if self.course:
             if scenario.heights is not None:
                 raise _Bad("/", "no attribute 'heights', but the stored scenario has apex-height modes")
@@ -1567,7 +1570,7 @@ class _Checker:
         problem = CourseProblem(system, sets["U"], sets["D"], tuple(stages), sets.get("W"))
         return CourseResult(scenario, arith.name, problem, course, root["max_steps"], root["seconds"], root["navreach_version"])
 
-    def build_course_heights(self, scenario: Any, arith: Arithmetic, sets: dict[str, Any]) -> CourseHeightResult:
+    def build_course_heights(self, scenario: Any, arith: Arithmetic, sets: dict[str, Any], robust: bool = False) -> CourseHeightResult:
         root = self.groups["/"]
         count, m = root["stages"], root["heights"]
         if scenario.course is None or len(scenario.course) != count or scenario.heights is None or len(scenario.heights) != m:
@@ -1591,28 +1594,29 @@ class _Checker:
             row, alone_modes = [], []
             for h in range(m):
                 h_path = f"{path}/{_stage_name(h, m)}"
-                unions = self.read_members(h_path, _STAGE, arith)
-                a = self.read_members(f"{h_path}/alone", _ALONE, arith)
+                unions = self.read_members(h_path, _stage_table(robust), arith)
+                a = self.read_members(f"{h_path}/alone", _alone_table(robust), arith)
                 per_height[h].append(
                     CourseStage(
                         name=attrs["name"], direction=attrs["direction"], goal=unions["G"], obstacle=unions["O"],
                         back=unions["B"], avoid=unions["A"], leap=unions["L"],
                     )
                 )
-                row.append(StageModeSets(unions["R"], unions["P"], unions["W"], a["W"], unions["DL"]))
-                alone_modes.append(ModeSets(a["R"], a["P"], a["W"]))
+                row.append(StageModeSets(unions["R"], unions["P"], unions["W"], a["W"], unions["DL"], unions.get("E")))
+                alone_modes.append(ModeSets(a["R"], a["P"], a["W"], a.get("E")))
                 a_attrs = self.groups[f"{h_path}/alone"]
             repeats = a_attrs["repeats"]
             alone_sets.append(
                 HeightSets(alone_modes, transitions, a_attrs["fixed_point"], None if repeats == NO_REPEAT else repeats, a["step_seconds"])
             )
             stage_sets.append(row)
-        controls, domain = sets["U"], sets["D"]
-        courses = tuple(CourseProblem(systems[h][transitions[h].index(h)], controls, domain, tuple(per_height[h])) for h in range(m))
+        controls, domain, W = sets["U"], sets["D"], sets.get("W")
+        courses = tuple(CourseProblem(systems[h][transitions[h].index(h)], controls, domain, tuple(per_height[h]), W) for h in range(m))
         stages = tuple(
             HeightProblem(
                 controls, domain,
                 tuple(HeightMode(float(scenario.heights[h]), per_height[h][s].leap, per_height[h][s].avoid, transitions[h], systems[h]) for h in range(m)),
+                W,
             )
             for s in range(count)
         )

@@ -232,7 +232,7 @@ def _course_height_stages(result: Any) -> list[dict[str, Any]]:
                     "won_measure": float(mode.won.volume()),
                     "deadlock_measure": float(mode.deadlock.volume()),
                     "deadlock_pieces": len(mode.deadlock),
-                    "steps": _steps(mode.R, mode.P, None),
+                    "steps": _steps(mode.R, mode.P, mode.E),
                 }
             )
         stages.append({"index": s, "name": first.name, "direction": first.direction, "heights": modes})
