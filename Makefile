@@ -71,6 +71,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/run.py $(BENCH_ARGS)
 	$(BIN)/python bench/nd.py
 	$(BIN)/python bench/heights.py
+	$(BIN)/python bench/courseheights.py
 	$(BIN)/python bench/query.py
 	$(BIN)/python bench/terrain.py
 	$(BIN)/python bench/sweep.py
