@@ -190,7 +190,9 @@ def course_height_sets(
 
     Stops early by the stopping rule of the module docstring; then obstacle s+1 alone with
     apex heights is computed (:func:`navreach.heights.height_sets`, the same
-    ``max_steps``) for the deadlock sets of every stage but the last.
+    ``max_steps``) for the deadlock sets of every stage but the last.  A problem with a
+    disturbance set W gets the robust sets instead (module docstring), which stop when
+    every mode's ``C_k = C_{k-1}``.
 
     Examples
     --------

@@ -383,6 +383,9 @@ class CourseHeightProblem:
         ``stages[s]``: obstacle s+1 alone with apex heights, the modes' problem with
         ``G_h = L_{s,h}`` and ``O_h = A_{s,h}``; its maps ``f_{h,h'}``, U and D are those
         of every stage.
+
+    Every course and stage carries the disturbance set W of a robust course with apex
+    heights (:attr:`disturbance`), or None.
     """
 
     courses: tuple[CourseProblem, ...]
