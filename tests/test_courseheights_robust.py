@@ -211,3 +211,18 @@ def test_a_course_with_heights_without_w_gives_the_cumulative_nominal_sets(cours
             for k in range(3):
                 assert r.R[k].same_set(Union([p for Rj in m.R[: k + 1] for p in Rj.pieces], FLOAT, 2)), k
                 assert r.E[k].same_set(r.R[k]), k
+
+
+def test_simulated_trials_with_w_at_its_corners_all_finish_the_course(course_heights_of) -> None:
+    """simulate takes the robust sets: from a state of C^(0,0)_3, trials disturbed at W's
+    corners and the adversary all finish the course within 3 strides."""
+    from navreach.simulate import simulate, simulate_trials
+
+    result = robust(course_heights_of, ROBUST_TWO_YAML)
+    start = (-0.2, 0.9)
+    (report,) = query_course_height_states(result, np.array([start]), 0, 0.65)
+    assert (report.region, report.steps) == ("reachable", 3)
+    summary = simulate_trials(result, start, trials=6, noise="W", seed=5, noise_mode="vertices", height=0.65)
+    assert list(summary.outcomes) == ["goal"] * 6 and max(summary.strides) <= 3, summary
+    adversarial = simulate(result, start, noise="W", noise_mode="adversarial", height=0.65)
+    assert adversarial.outcome == "goal" and adversarial.strides <= 3 and adversarial.stages[-1] == 1
