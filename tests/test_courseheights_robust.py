@@ -226,3 +226,35 @@ def test_simulated_trials_with_w_at_its_corners_all_finish_the_course(course_hei
     assert list(summary.outcomes) == ["goal"] * 6 and max(summary.strides) <= 3, summary
     adversarial = simulate(result, start, noise="W", noise_mode="adversarial", height=0.65)
     assert adversarial.outcome == "goal" and adversarial.strides <= 3 and adversarial.stages[-1] == 1
+
+
+def test_the_robust_firmware_keeps_every_disturbed_next_apex_in_c(course_heights_of, tmp_path) -> None:
+    """export-firmware takes the robust sets: from every state it answers, its (h', u)
+    puts f(q, u) in E of the next mode, so every corner of W keeps the next apex in C."""
+    from navreach.firmware import export_firmware
+    from test_firmware import CC, _compile_library
+    from test_firmware_courseheights import CourseHeightFirmware
+
+    if CC is None:
+        pytest.skip("no C compiler (gcc or cc) on PATH")
+    result = robust(course_heights_of, ROBUST_TWO_YAML)
+    exp = export_firmware(result, tmp_path)
+    assert exp.report["robust"] is True
+    fw = CourseHeightFirmware(_compile_library(tmp_path))
+    maps, last = maps_of(ROBUST_TWO_YAML), len(result.sets.stages) - 1
+    corners = np.array([[sx, sv] for sx in (-1, 1) for sv in (-1, 1)]) * HALF_WIDTH
+    rng = np.random.default_rng(43)
+    answered = 0
+    for s in range(last + 1):
+        for h in range(len(result.heights)):
+            X = np.column_stack([rng.uniform(-1, 3, 800), rng.uniform(-1.5, 1.5, 800)]).astype(np.float32).astype(np.float64)
+            for q, (status, u, steps, t, j) in zip(X, fw.many(s, h, X).tolist()):
+                if status != 0:
+                    continue
+                A, B = maps[h, int(j)]
+                after = A @ q + B * u
+                mode = result.sets.stages[min(int(t), last)][int(j)]
+                assert mode.E[int(steps) - 1].contains_points(after[None, :])[0], (s, h, q, u, j)
+                assert mode.R[int(steps) - 1].contains_points(after + corners).all(), (s, h, q, u, j)
+                answered += 1
+    assert answered > 100, answered
