@@ -354,12 +354,6 @@ def test_validate_compute_and_info_go_per_stage_and_height(tmp_path) -> None:
         assert done.exit_code == 0, done.output
         (line,) = [line for line in done.stderr.splitlines() if "warning" in line]
         assert line.startswith("navreach: warning: ") and "task.obstacles[1] (hurdle): at apex height 0.65 m its leap set" in line
-    # A disturbance: robust sets of the combination are not built yet.
-    robust = tmp_path / "robust.yaml"
-    robust.write_text(TWO_YAML + "disturbance: {x: [-0.01, 0.01], xdot: [-0.01, 0.01]}\n")
-    refused = runner.invoke(app, ["compute", str(robust), "-o", str(tmp_path / "robust.h5")])
-    assert refused.exit_code == 1 and "robust sets (disturbance) are not yet supported" in refused.stderr
-    assert not (tmp_path / "robust.h5").exists()
 
 
 def test_the_query_choice_strides_into_its_target_by_the_formulas() -> None:

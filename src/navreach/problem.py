@@ -22,10 +22,11 @@ same U and D, and one :class:`HeightMode` per apex height y_h with its LBA sets 
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 from . import hopper
-from .errors import OptionError, ScenarioError, UnsupportedError
+from .errors import OptionError, ScenarioError
 from .geometry import FLOAT, AffineSystem, Arithmetic, Polytope, Union, disjoint_union, keep_piece, merge_pieces, subtract
 from .scenario import Halfspaces, HopperModel, Scenario
 
@@ -395,6 +396,9 @@ class CourseHeightProblem:
         ``stages[s]``: obstacle s+1 alone with apex heights, the modes' problem with
         ``G_h = L_{s,h}`` and ``O_h = A_{s,h}``; its maps ``f_{h,h'}``, U and D are those
         of every stage.
+
+    Every course and stage carries the disturbance set W of a robust course with apex
+    heights (:attr:`disturbance`), or None.
     """
 
     courses: tuple[CourseProblem, ...]
@@ -422,6 +426,19 @@ class CourseHeightProblem:
         """For each height h, the allowed next heights h'."""
         return tuple(mode.transitions for mode in self.stages[0].modes)
 
+    @property
+    def disturbance(self) -> Polytope | None:
+        """W of a robust course with apex heights (``q+ = f_{h,h'}(q, u) + w``,
+        :mod:`navreach.courseheights`), or None; every course and stage carries it."""
+        return self.stages[0].disturbance
+
+    def without_disturbance(self) -> CourseHeightProblem:
+        """The same course with W left out: its nominal problem."""
+        return CourseHeightProblem(
+            tuple(dataclasses.replace(course, disturbance=None) for course in self.courses),
+            tuple(dataclasses.replace(stage, disturbance=None) for stage in self.stages),
+        )
+
 
 def build_course_height_problem(scenario: Scenario, arith: Arithmetic) -> CourseHeightProblem:
     """The stages of the course of *scenario* at each of its apex heights, in *arith*.
@@ -434,14 +451,10 @@ def build_course_height_problem(scenario: Scenario, arith: Arithmetic) -> Course
         over it (:func:`missing_leaps` says which).
     OptionError
         When *scenario* is not a course with apex heights.
-    UnsupportedError
-        For a disturbance (robust sets of the combination are not built yet).
     """
     model, heights = scenario.hopper, scenario.heights
     if scenario.course is None or heights is None or model is None:
         raise OptionError(f"{scenario.source}: not an obstacle course with apex heights (task.obstacles and hopper.apex_heights)")
-    if scenario.disturbance is not None:
-        raise UnsupportedError(f"{scenario.source}: robust sets (disturbance) are not yet supported for courses with apex heights")
     # A leap set that misses D at some heights leaves those heights without a leap (states
     # there must change height first, see missing_leaps); at every height, nothing leaps.
     courses = [_course_problem(scenario, hopper.at_height(model, y), arith, require_leaps=False) for y in heights]
@@ -461,6 +474,7 @@ def build_course_height_problem(scenario: Scenario, arith: Arithmetic) -> Course
                 HeightMode(y, course.stages[s].leap, course.stages[s].avoid, transitions[h], systems[h])
                 for h, (y, course) in enumerate(zip(heights, courses))
             ),
+            first.disturbance,
         )
         for s in range(len(first.stages))
     )
