@@ -32,6 +32,7 @@ from navreach.geometry import (
     intersect_unions,
     keep_piece,
     linear_image,
+    merge_new,
     merge_pieces,
     preimage,
     preimage_union,
@@ -1018,3 +1019,27 @@ def test_a_fraction_printed_to_17_digits_is_read_as_the_fraction(p: int, q: int)
         assert r == Fraction(p, q)
     else:
         assert r == Fraction(repr(value))  # 1/118 prints in 15 digits: read as written
+
+
+@by_mode
+def test_merge_new_skips_only_the_merges_that_find_nothing(arith, monkeypatch) -> None:
+    """What a difference leaves of merged pieces: kept whole, merge_new returns them as
+    they are, with no merge, and they are what merge_pieces returns; one piece cut, it
+    merges as merge_pieces does."""
+    rng = np.random.default_rng(3)
+    cells = [box([i, j], [i + 1, j + 1], arith) for i in range(4) for j in range(4)]
+    cells += [box([2 * i, 5], [2 * i + 1, 6], arith) for i in range(4)]
+    merged = merge_pieces([cells[i] for i in rng.permutation(len(cells))])
+    assert len(merged) < len(cells)
+    calls: list[int] = []
+    original = union.merge_pieces
+    monkeypatch.setattr(union, "merge_pieces", lambda pieces, disjoint=True: calls.append(len(pieces)) or original(pieces, disjoint))
+    apart = box([20, 20], [21, 21], arith)
+    whole = subtract(list(merged), [apart])
+    assert merge_new(whole, merged) == original(list(whole)) == list(merged) and calls == []
+    some = subtract(list(merged), [box([6, 5], [7, 6], arith)])  # drops one square whole
+    assert len(some) == len(merged) - 1
+    assert merge_new(some, merged) == original(list(some)) and calls == []
+    # A cut through every piece of the top row: its fragments go through the merge.
+    cut = subtract(list(merged), [box([-1, 5.25], [9, 5.75], arith)])
+    assert merge_new(cut, merged) == original(list(cut)) and calls == [len(cut)]

@@ -55,7 +55,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from . import tolerances
-from .geometry import Arithmetic, Polytope, Union, exact_retries, intersect_unions, merge_pieces, pontryagin_difference, preimage_union, subtract
+from .geometry import Arithmetic, Polytope, Union, exact_retries, intersect_unions, merge_new, merge_pieces, pontryagin_difference, preimage_union, subtract
 from .problem import CourseProblem
 from .reach import PreimageCache, ReachSets, reach_sets
 
@@ -219,7 +219,7 @@ def _partition(Rk: Union, earlier: Sequence[Union]) -> Union:
     """``R_k \\ (R_0 u ... u R_{k-1})``, subtracting the larger earlier sets first (as
     :func:`navreach.reach.reach_sets` does: it fragments less)."""
     pieces = [p for Rj in sorted(earlier, key=Union.volume, reverse=True) for p in Rj.pieces]
-    return Union(merge_pieces(subtract(list(Rk.pieces), pieces)), Rk.arith, Rk.dim)
+    return Union(merge_new(subtract(list(Rk.pieces), pieces), Rk.pieces), Rk.arith, Rk.dim)
 
 
 def _union_of(partition: Sequence[Union], arith: Arithmetic, dim: int) -> Union:
@@ -324,7 +324,7 @@ def course_sets(
                 # L_s lies in G_{s+1}, outside the free space: the two parts are disjoint.
                 assert pre_next is not None
                 pieces += intersect_unions(problem.stages[s].leap.pieces, pre_next)
-            new.append(Union(merge_pieces(pieces), arith, n))
+            new.append(Union(merge_new(pieces, pre_s), arith, n))
         if all(Rk.is_empty() for Rk in new):
             fixed = True
         else:

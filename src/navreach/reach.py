@@ -21,7 +21,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from . import tolerances
-from .geometry import AffineSystem, Polytope, Union, exact_retries, intersect_unions, merge_pieces, pontryagin_difference, preimage_union, subtract
+from .geometry import AffineSystem, Polytope, Union, exact_retries, intersect_unions, merge_new, merge_pieces, pontryagin_difference, preimage_union, subtract
 from .problem import NavigationProblem
 
 __all__ = ["ReachSets", "StepReport", "PreimageCache", "reach_sets", "free_space"]
@@ -182,11 +182,12 @@ def reach_sets(
             pre = preimage_union(R[-1].pieces, problem.system, problem.controls, problem.domain)
         else:
             pre = preimages.preimage(R[-1])
-        Rk = Union(merge_pieces(intersect_unions(pre, free)), arith, n)
+        # A pre-image that lies clear of O and G keeps its merged pieces whole.
+        Rk = Union(merge_new(intersect_unions(pre, free), pre), arith, n)
         # P_k = R_k \ (R_0 u ... u R_{k-1}): subtracting the few large R_j pieces, largest
         # first, fragments less than subtracting the partition built so far.
         earlier = [p for Rj in sorted(R, key=Union.volume, reverse=True) for p in Rj.pieces]
-        Pk = Union(merge_pieces(subtract(list(Rk.pieces), earlier)), arith, n)
+        Pk = Union(merge_new(subtract(list(Rk.pieces), earlier), Rk.pieces), arith, n)
         if Rk.is_empty():
             fixed = True
         else:

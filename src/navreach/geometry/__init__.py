@@ -28,6 +28,7 @@ _EXPORTS = {
     "disjoint_union": "union",
     "intersect_unions": "union",
     "merge_pieces": "union",
+    "merge_new": "union",
     "try_merge": "union",
     "minkowski_sum": "pontryagin",
     "pontryagin_difference": "pontryagin",
@@ -44,4 +45,4 @@ if TYPE_CHECKING:  # the same names, for type checkers and editors (re-exported 
     from .enumeration import exact_retries  # noqa: F401
     from .polytope import Polytope  # noqa: F401
     from .pontryagin import minkowski_sum, pontryagin_difference  # noqa: F401
-    from .union import Union, difference, disjoint_union, intersect_unions, keep_piece, merge_pieces, subtract, try_merge  # noqa: F401
+    from .union import Union, difference, disjoint_union, intersect_unions, keep_piece, merge_new, merge_pieces, subtract, try_merge  # noqa: F401

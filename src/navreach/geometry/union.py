@@ -25,6 +25,7 @@ __all__ = [
     "subtract",
     "disjoint_union",
     "merge_pieces",
+    "merge_new",
     "try_merge",
     "intersect_unions",
 ]
@@ -377,6 +378,23 @@ def _share_facet(P: Polytope, Q: Polytope) -> bool:
     dA = np.abs(P.A[:, None, :] + Q.A[None, :, :]).max(axis=2)
     db = np.abs(P.b[:, None] + Q.b[None, :])
     return bool(np.any((dA <= tol) & (db <= tol)))
+
+
+def merge_new(pieces: list[Polytope], merged: Sequence[Polytope]) -> list[Polytope]:
+    """``merge_pieces(pieces)``, or *pieces* as they are when every one is a piece of *merged*.
+
+    *merged* is an output of :func:`merge_pieces`, and *pieces* what an intersection or a
+    difference left of it: when each piece is one of *merged*, kept whole (the same
+    object), every pair of them was tried by that merge as it stands and refused, so a
+    merge would find nothing and return them unchanged.  A merge that finds nothing
+    still builds its table and screens every pair, which is most of the cost of the
+    partition's difference, where most pieces of R_k lie clear of the earlier sets.
+    """
+    if pieces:
+        kept = {id(p) for p in merged}
+        if all(id(p) in kept for p in pieces):
+            return list(pieces)
+    return merge_pieces(pieces)
 
 
 def merge_pieces(pieces: list[Polytope], disjoint: bool = True) -> list[Polytope]:
