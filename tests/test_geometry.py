@@ -1043,3 +1043,30 @@ def test_merge_new_skips_only_the_merges_that_find_nothing(arith, monkeypatch) -
     # A cut through every piece of the top row: its fragments go through the merge.
     cut = subtract(list(merged), [box([-1, 5.25], [9, 5.75], arith)])
     assert merge_new(cut, merged) == original(list(cut)) and calls == [len(cut)]
+
+
+@by_mode
+def test_a_few_polygons_merge_pair_by_pair_as_through_the_table(arith, monkeypatch) -> None:
+    """Up to FEW_PIECES polygons merge without the candidate table, merge for merge as
+    with it: squares of a grid in scrambled orders, triangles that make squares, an L,
+    strips that touch without sharing a facet, and a plus, whose centre taken first joins
+    the arms it meets first."""
+    rng = np.random.default_rng(7)
+    half = Fraction(1, 2) if arith.exact else 0.5
+    grid = [box([i, j], [i + 1, j + 1], arith) for i in range(3) for j in range(3)]
+    triangles = [Polytope.from_vertices(v, arith) for v in ([[0, 0], [1, 0], [0, 1]], [[1, 0], [1, 1], [0, 1]], [[1, 0], [2, 0], [1, 1]])]
+    strips = [box([0, 0], [1, 3], arith), box([1, half], [2, 1], arith), box([2, 0], [3, 1], arith), box([1, 2], [3, 3], arith)]
+    plus = [box([1, 1], [2, 2], arith), box([0, 1], [1, 2], arith), box([2, 1], [3, 2], arith), box([1, 0], [2, 1], arith), box([1, 2], [2, 3], arith)]
+    cases = [grid, triangles, strips, plus, grid[:3] + [box([3, 0], [4, 2], arith)]]
+    assert union.FEW_PIECES >= max(len(c) for c in cases)
+    merges = []
+    for pieces in cases:
+        for order in [pieces] + [[pieces[i] for i in rng.permutation(len(pieces))] for _ in range(3)]:
+            few = merge_pieces(list(order))
+            with monkeypatch.context() as patch:
+                patch.setattr(union, "FEW_PIECES", 0)
+                table = merge_pieces(list(order))
+            assert few == table
+            assert Union(few, arith).same_set(Union(pieces, arith))
+            merges.append(len(pieces) - len(few))
+    assert min(merges) >= 0 and max(merges) >= 6  # the grid merges

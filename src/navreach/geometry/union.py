@@ -417,6 +417,8 @@ def merge_pieces(pieces: list[Polytope], disjoint: bool = True) -> list[Polytope
     count = len(pieces)
     if count < 2:
         return pieces
+    if disjoint and count <= FEW_PIECES and pieces[0].dim == 2:
+        return _merge_few_polygons(pieces)
     slots: list[Polytope | None] = list(pieces)
     table = PieceTable(pieces)
     alive = np.ones(count, dtype=bool)
@@ -464,5 +466,66 @@ def merge_pieces(pieces: list[Polytope], disjoint: bool = True) -> list[Polytope
             slots[i], slots[gone] = merged, None
             alive[gone] = False
             table.put(i, merged)
+            grown = True
+    return [p for p in slots if p is not None]
+
+
+#: Up to this many interior-disjoint polygons, :func:`merge_pieces` screens its pairs one by
+#: one (:func:`_merge_few_polygons`) rather than through a
+#: :class:`~navreach.geometry.candidates.PieceTable`, whose arrays cost more to build than
+#: the few pairs cost to screen.  Most merges of the planar recursion are of two to a
+#: dozen pieces.
+FEW_PIECES = 12
+
+
+def _facing_rows(P: Polytope, Q: Polytope) -> bool:
+    """Whether a row of P and a row of Q may be one hyperplane facing both ways.
+
+    :meth:`PieceTable.share_facet <navreach.geometry.candidates.PieceTable.share_facet>`
+    for one pair, on the same rows (a float piece's own unit rows, the unit float rows of
+    an exact one) with the same tolerance: exactly the pairwise test for float pieces, a
+    pre-test for exact ones.
+    """
+    FA, Fb = (P.A, P.b) if not P.arith.exact else P.float_rows
+    GA, Gb = (Q.A, Q.b) if not Q.arith.exact else Q.float_rows
+    tol = tolerances.CONTAINS_TOL
+    dA = np.abs(FA[:, None, :] + GA[None, :, :]).max(axis=2)
+    db = np.abs(Fb[:, None] + Gb[None, :])
+    return bool(((dA <= tol) & (db <= tol)).any())
+
+
+def _merge_few_polygons(pieces: list[Polytope]) -> list[Polytope]:
+    """:func:`merge_pieces` for a few reduced interior-disjoint polygons, pair by pair.
+
+    The same greedy order as there, merge for merge: each piece in turn, first against the
+    pieces after it, then, once it has grown, against every piece alive (after it first,
+    then before it); the union takes the earlier place.  A pair is tried when the boxes
+    meet and a facet is shared (:func:`_facing_rows`, then exactly in exact mode), as
+    there; the convexity screen, which only ever refuses pairs the hull test refuses, is
+    left to the hull test itself, which in the plane costs no more.
+    """
+    slots: list[Polytope | None] = list(pieces)
+    count = len(slots)
+    exact = pieces[0].arith.exact
+    for start in range(count):
+        if slots[start] is None:
+            continue  # merged into an earlier piece meanwhile
+        i, grown = start, False
+        while True:
+            P = slots[i]
+            assert P is not None
+            order = list(range(i + 1, count)) + (list(range(i)) if grown else [])
+            merged, j = None, -1
+            for j in order:
+                Q = slots[j]
+                if Q is None or not boxes_overlap(P, Q) or not _facing_rows(P, Q) or (exact and not _share_facet(P, Q)):
+                    continue
+                merged = _merge_pair(P, Q, True)
+                if merged is not None:
+                    break
+            if merged is None:
+                break
+            i, gone = min(i, j), max(i, j)
+            slots[i], slots[gone] = merged, None
             grown = True
     return [p for p in slots if p is not None]
