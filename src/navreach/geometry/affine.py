@@ -96,6 +96,10 @@ def preimage(target: Polytope, system: AffineSystem, controls: Polytope, domain:
         size = float(np.abs(system.A).max()) or 1.0
         HA[np.linalg.norm(HA, axis=1) <= tolerances.CDD_ZERO * size * np.linalg.norm(H, axis=1)] = 0.0
     pre = Polytope(np.vstack([HA, domain.A]), np.concatenate([h - H.dot(system.c), domain.b]), arith)
+    if pre.dim == 2:
+        # The vertices, which every use of the piece needs, decide the sliver rule in the
+        # plane without the interior LP (Polytope.has_interior).
+        pre.vertices
     return keep_piece(pre)
 
 

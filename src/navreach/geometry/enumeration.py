@@ -226,7 +226,7 @@ def _polygon_hull_holds(V: np.ndarray, A: np.ndarray, b: np.ndarray) -> bool:
         return False
     tight = slack <= tol
     order = np.argsort(np.arctan2(A[:, 1], A[:, 0]))
-    return all(np.any(tight[i] & tight[j]) for i, j in zip(order, np.roll(order, -1)))
+    return bool(np.all(np.any(tight[order] & tight[np.roll(order, -1)], axis=1)))
 
 
 def _v_to_h(arith: Arithmetic, V: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
@@ -236,8 +236,15 @@ def _v_to_h(arith: Arithmetic, V: np.ndarray) -> tuple[np.ndarray, np.ndarray, b
     mat = mod.matrix_from_array(rows, rep_type=cdd.RepType.GENERATOR)
     ineq = mod.copy_inequalities(mod.polyhedron_from_matrix(mat))
     full = not ineq.lin_set
-    keep = [row for i, row in enumerate(ineq.array) if i not in ineq.lin_set and _nonzero(arith, row[1:])]
     n = V.shape[1]
+    if not arith.exact:
+        # _nonzero's test for all rows at once.
+        arr = np.array(ineq.array, dtype=np.float64).reshape(-1, n + 1)
+        mask = np.abs(arr[:, 1:]).max(axis=1, initial=0.0) > tolerances.CDD_ZERO
+        mask[list(ineq.lin_set)] = False
+        arr = arr[mask]
+        return -arr[:, 1:], arr[:, 0], full
+    keep = [row for i, row in enumerate(ineq.array) if i not in ineq.lin_set and _nonzero(arith, row[1:])]
     if not keep:
         return arith.zeros((0, n)), arith.zeros((0,)), full
     arr = _as_array(arith, keep)

@@ -302,8 +302,10 @@ class Polytope:
         if self.dim != 2 or self._vertices is None:
             return self.clip(a, beta), self.clip(-a, -beta)
         inside, outside = split_polygon(self._vertices, a[0], beta[0], self.arith)
-        lo = Polytope.from_arrays(np.vstack([self.A, a]), np.concatenate([self.b, beta]), self.arith, vertices=inside)
-        hi = Polytope.from_arrays(np.vstack([self.A, -a]), np.concatenate([self.b, -beta]), self.arith, vertices=outside)
+        # np.concatenate rather than np.vstack: the same arrays, without vstack's checks,
+        # on the hottest path of region difference.
+        lo = Polytope.from_arrays(np.concatenate((self.A, a)), np.concatenate((self.b, beta)), self.arith, vertices=inside)
+        hi = Polytope.from_arrays(np.concatenate((self.A, -a)), np.concatenate((self.b, -beta)), self.arith, vertices=outside)
         return lo, hi
 
     def same_set(self, other: Polytope) -> bool:

@@ -169,7 +169,7 @@ def _subtract_near(P: Polytope, others: list[Polytope]) -> list[Polytope]:
     if not others:
         return [P]
     arith = P.arith
-    A_all = np.vstack([Q.A for Q in others])
+    A_all = np.concatenate([Q.A for Q in others])
     b_all = np.concatenate([Q.b for Q in others])
     starts = np.cumsum([0] + [len(Q.b) for Q in others[:-1]])
     tol = arith.contains_tol
@@ -190,8 +190,8 @@ def _subtract_near(P: Polytope, others: list[Polytope]) -> list[Polytope]:
             S = np.ascontiguousarray(exact_slack_signs(A_all, b_all, V, A_float, b_float).T)
         else:
             S = b_all[None, :] - V @ A_T
-        row_in = np.asarray(np.all(S >= -tol, axis=0), dtype=bool)  # P within the row
-        row_out = np.asarray(np.all(S <= tol, axis=0), dtype=bool)  # P outside the row
+        row_in = np.asarray((S >= -tol).all(axis=0), dtype=bool)  # P within the row
+        row_out = np.asarray((S <= tol).all(axis=0), dtype=bool)  # P outside the row
         contained = np.logical_and.reduceat(row_in, starts)
         apart = np.logical_or.reduceat(row_out, starts)
         if contained[first:].any():
