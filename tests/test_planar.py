@@ -13,6 +13,7 @@ from navreach.geometry import EXACT, FLOAT, to_rational
 from navreach.geometry.planar import (
     SPLIT_ARRAY_VERTICES,
     clip_polygon,
+    clip_polygon_rows,
     convex_hull,
     counter_clockwise,
     exposed_edges,
@@ -214,3 +215,23 @@ def test_split_of_an_exact_square() -> None:
     left, right = split_polygon(square, a, Fraction(1, 3), EXACT)
     assert left.tolist() == [[0, 0], [Fraction(1, 3), 0], [Fraction(1, 3), 1], [0, 1]]
     assert right.tolist() == [[Fraction(1, 3), 0], [1, 0], [1, 1], [Fraction(1, 3), 1]]
+
+
+@given(st.integers(3, 12), st.integers(0, 2**31), st.integers(1, 8))
+def test_clipping_by_rows_is_clipping_row_by_row_bit_for_bit(corners: int, seed: int, rows: int) -> None:
+    """One pass over several rows gives the arrays of one clip_polygon per row: rows that
+    cut, rows that miss, rows through vertices (snapped slacks) and rows that leave nothing."""
+    rng = np.random.default_rng(seed)
+    angles = np.sort(rng.uniform(0.0, 2.0 * np.pi, corners))
+    V = convex_hull(np.column_stack([np.cos(angles), np.sin(angles)]) * rng.uniform(0.1, 5.0) + rng.normal(size=2), FLOAT)
+    assume(len(V) >= 3)
+    A = rng.normal(size=(rows, 2))
+    A /= np.linalg.norm(A, axis=1)[:, None]
+    b = A @ V.mean(axis=0) + rng.uniform(-1.0, 3.0, rows)
+    b[0] = A[0] @ V[0]  # through a vertex
+    expected = V
+    for a, beta in zip(A, b):
+        expected = clip_polygon(expected, a, beta, FLOAT)
+    got = clip_polygon_rows(V, A, b, FLOAT)
+    assert got.shape == expected.shape and got.dtype == expected.dtype
+    assert np.array_equal(got, expected)

@@ -22,6 +22,7 @@ from .arithmetic import Arithmetic, slack_sign
 __all__ = [
     "clip_polygon",
     "convex_hull",
+    "clip_polygon_rows",
     "counter_clockwise",
     "exposed_edges",
     "DISC_ENUMERATION_EDGES",
@@ -200,6 +201,47 @@ def clip_polygon(V: np.ndarray, a: Any, beta: Any, arith: Arithmetic, snap: floa
         arr[:, :] = out
         return arr
     return np.array(out, dtype=np.float64)
+
+
+def clip_polygon_rows(V: np.ndarray, A: np.ndarray, b: np.ndarray, arith: Arithmetic) -> np.ndarray:
+    """:func:`clip_polygon` by each row ``A[i] . x <= b[i]`` in turn, the same arrays.
+
+    Float mode keeps the vertices as Python floats from row to row (the same operations as
+    one call per row, which convert to and from arrays each time); intersecting two
+    pieces clips by every row of one of them.
+
+    >>> from navreach.geometry import FLOAT
+    >>> square = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]])
+    >>> clip_polygon_rows(square, np.array([[1.0, 0.0], [0.0, 1.0]]), np.array([1.0, 1.0]), FLOAT).tolist()
+    [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]
+    """
+    if arith.exact:
+        for a, beta in zip(A, b):
+            V = clip_polygon(V, a, beta, arith)
+        return V
+    pts, changed = V.tolist(), False
+    tol = tolerances.CLIP_TOL
+    for (a0, a1), beta in zip(A.tolist(), b.tolist()):
+        if not pts:
+            break
+        s = [beta - (a0 * x + a1 * y) for x, y in pts]
+        s = [0.0 if abs(v) <= tol else float(v) for v in s]
+        if all(v >= 0 for v in s):
+            continue
+        out = []
+        m = len(pts)
+        for i in range(m):
+            p, sp = pts[i], s[i]
+            q, sq = pts[(i + 1) % m], s[(i + 1) % m]
+            if sp >= 0:
+                out.append(p)
+            if (sp > 0 > sq) or (sp < 0 < sq):
+                t = sp / (sp - sq)
+                out.append([p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])])
+        pts, changed = out, True
+    if not changed:
+        return V
+    return np.array(pts, dtype=np.float64).reshape(-1, 2)
 
 
 #: From this many vertices on, :func:`split_polygon` works on numpy arrays; below it a

@@ -12,7 +12,7 @@ from .. import tolerances
 from ..errors import GeometryError
 from .arithmetic import FLOAT, Arithmetic, slack_sign
 from .enumeration import bounded_h_to_v, chebyshev_ball, h_to_v, v_to_h
-from .planar import clip_polygon, counter_clockwise, split_polygon, unit_rows
+from .planar import clip_polygon_rows, counter_clockwise, split_polygon, unit_rows
 
 __all__ = ["Polytope", "boxes_overlap", "reduce_all", "BOX_SLACK"]
 
@@ -286,10 +286,7 @@ class Polytope:
         """
         p = Polytope.from_arrays(np.vstack([self.A, A]), np.concatenate([self.b, b]), self.arith)
         if self.dim == 2 and self._vertices is not None:
-            V = self._vertices
-            for a, beta in zip(A, b):
-                V = clip_polygon(V, a, beta, self.arith)
-            p._vertices = V
+            p._vertices = clip_polygon_rows(self._vertices, A, b, self.arith)
         return p
 
     def split(self, a: np.ndarray, beta: np.ndarray) -> tuple[Polytope, Polytope]:

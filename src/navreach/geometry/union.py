@@ -230,10 +230,18 @@ def disjoint_union(polytopes: Iterable[Polytope]) -> list[Polytope]:
 def intersect_unions(first: Sequence[Polytope], second: Sequence[Polytope]) -> list[Polytope]:
     """Pieces of ``(u first) n (u second)``; interior-disjoint if both inputs are."""
     out: list[Polytope] = []
+    if not first or not second:
+        return out
+    # boxes_overlap for each P against every Q at once (the same sums, elementwise).
+    lows = np.array([Q.box[0] for Q in second])
+    highs = np.array([Q.box[1] for Q in second])
     for P in first:
-        for Q in second:
-            if not boxes_overlap(P, Q):
-                continue
+        a, b = P.box
+        with np.errstate(invalid="ignore"):  # the infinite box of an empty piece, as boxes_overlap takes it
+            slack = BOX_SLACK * (1.0 + np.abs(a) + np.abs(b) + np.abs(lows) + np.abs(highs))
+            meets = ~((a > highs + slack) | (lows > b + slack)).any(axis=1)
+        for j in np.flatnonzero(meets).tolist():
+            Q = second[j]
             if Q.contains(P):
                 out.append(P)
                 continue
