@@ -1070,3 +1070,26 @@ def test_a_few_polygons_merge_pair_by_pair_as_through_the_table(arith, monkeypat
             assert Union(few, arith).same_set(Union(pieces, arith))
             merges.append(len(pieces) - len(few))
     assert min(merges) >= 0 and max(merges) >= 6  # the grid merges
+
+
+@by_mode
+def test_planar_disjoint_union_is_each_polytope_minus_the_pieces_before(arith) -> None:
+    """The planar disjoint union, which keeps the boxes of its pieces as they grow, gives the
+    pieces of subtracting from each polytope the pieces kept so far: overlapping squares
+    and triangles, some without their vertices enumerated yet (unknown boxes)."""
+    rng = np.random.default_rng(13)
+    polytopes = []
+    for k in range(40):
+        lo = rng.integers(0, 12, 2)
+        if k % 3 == 0:
+            polytopes.append(Polytope.from_vertices([lo.tolist(), (lo + [3, 0]).tolist(), (lo + [0, 3]).tolist()], arith))
+        else:
+            polytopes.append(box(lo.tolist(), (lo + rng.integers(1, 4, 2)).tolist(), arith))
+    for P in polytopes[::4]:
+        P.vertices  # these know their boxes before the union, the others only when cut
+    expected: list[Polytope] = []
+    for Q in polytopes:
+        expected.extend(subtract([Q], list(expected)))
+    pieces = disjoint_union(polytopes)
+    assert pieces == expected
+    assert len(pieces) > len(polytopes) and interior_disjoint(pieces)

@@ -141,6 +141,11 @@ def subtract(pieces: list[Polytope], others: Sequence[Polytope]) -> list[Polytop
     if not others or not pieces:
         return list(pieces)
     lower, upper = _known_boxes(others)
+    return _subtract_boxed(pieces, others, lower, upper)
+
+
+def _subtract_boxed(pieces: list[Polytope], others: list[Polytope], lower: np.ndarray, upper: np.ndarray) -> list[Polytope]:
+    """:func:`subtract` with the boxes of *others* given (:func:`_known_boxes`)."""
     result: list[Polytope] = []
     for P in pieces:
         if len(P.vertices) == 0:
@@ -222,8 +227,31 @@ def disjoint_union(polytopes: Iterable[Polytope]) -> list[Polytope]:
     """
     polytopes = list(polytopes)
     result: list[Polytope] = []
-    for i, Q in enumerate(polytopes):
-        result.extend(subtract([Q], polytopes[:i] if Q.dim > 2 else result))
+    if not polytopes or polytopes[0].dim > 2:
+        for i, Q in enumerate(polytopes):
+            result.extend(subtract([Q], polytopes[:i]))
+        return result
+    # The boxes of the pieces kept so far grow with them (as _known_boxes finds them: a
+    # piece whose vertices are not known yet has an infinite box until they are).
+    n = polytopes[0].dim
+    lower, upper = np.empty((len(polytopes), n)), np.empty((len(polytopes), n))
+    unknown: list[int] = []
+    for Q in polytopes:
+        for i in [i for i in unknown if result[i].known_box is not None]:
+            lower[i], upper[i] = result[i].box
+            unknown.remove(i)
+        count = len(result)
+        pieces = _subtract_boxed([Q], result, lower[:count], upper[:count]) if result else [Q]
+        while count + len(pieces) > len(lower):
+            lower, upper = (np.concatenate([X, np.empty_like(X)]) for X in (lower, upper))
+        for i, piece in enumerate(pieces, start=count):
+            box = piece.known_box
+            if box is None:
+                lower[i], upper[i] = -np.inf, np.inf
+                unknown.append(i)
+            else:
+                lower[i], upper[i] = box
+        result.extend(pieces)
     return result
 
 
