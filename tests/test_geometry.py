@@ -32,6 +32,7 @@ from navreach.geometry import (
     intersect_unions,
     keep_piece,
     linear_image,
+    merge_new,
     merge_pieces,
     preimage,
     preimage_union,
@@ -1018,3 +1019,77 @@ def test_a_fraction_printed_to_17_digits_is_read_as_the_fraction(p: int, q: int)
         assert r == Fraction(p, q)
     else:
         assert r == Fraction(repr(value))  # 1/118 prints in 15 digits: read as written
+
+
+@by_mode
+def test_merge_new_skips_only_the_merges_that_find_nothing(arith, monkeypatch) -> None:
+    """What a difference leaves of merged pieces: kept whole, merge_new returns them as
+    they are, with no merge, and they are what merge_pieces returns; one piece cut, it
+    merges as merge_pieces does."""
+    rng = np.random.default_rng(3)
+    cells = [box([i, j], [i + 1, j + 1], arith) for i in range(4) for j in range(4)]
+    cells += [box([2 * i, 5], [2 * i + 1, 6], arith) for i in range(4)]
+    merged = merge_pieces([cells[i] for i in rng.permutation(len(cells))])
+    assert len(merged) < len(cells)
+    calls: list[int] = []
+    original = union.merge_pieces
+    monkeypatch.setattr(union, "merge_pieces", lambda pieces, disjoint=True: calls.append(len(pieces)) or original(pieces, disjoint))
+    apart = box([20, 20], [21, 21], arith)
+    whole = subtract(list(merged), [apart])
+    assert merge_new(whole, merged) == original(list(whole)) == list(merged) and calls == []
+    some = subtract(list(merged), [box([6, 5], [7, 6], arith)])  # drops one square whole
+    assert len(some) == len(merged) - 1
+    assert merge_new(some, merged) == original(list(some)) and calls == []
+    # A cut through every piece of the top row: its fragments go through the merge.
+    cut = subtract(list(merged), [box([-1, 5.25], [9, 5.75], arith)])
+    assert merge_new(cut, merged) == original(list(cut)) and calls == [len(cut)]
+
+
+@by_mode
+def test_a_few_polygons_merge_pair_by_pair_as_through_the_table(arith, monkeypatch) -> None:
+    """Up to FEW_PIECES polygons merge without the candidate table, merge for merge as
+    with it: squares of a grid in scrambled orders, triangles that make squares, an L,
+    strips that touch without sharing a facet, and a plus, whose centre taken first joins
+    the arms it meets first."""
+    rng = np.random.default_rng(7)
+    half = Fraction(1, 2) if arith.exact else 0.5
+    grid = [box([i, j], [i + 1, j + 1], arith) for i in range(3) for j in range(3)]
+    triangles = [Polytope.from_vertices(v, arith) for v in ([[0, 0], [1, 0], [0, 1]], [[1, 0], [1, 1], [0, 1]], [[1, 0], [2, 0], [1, 1]])]
+    strips = [box([0, 0], [1, 3], arith), box([1, half], [2, 1], arith), box([2, 0], [3, 1], arith), box([1, 2], [3, 3], arith)]
+    plus = [box([1, 1], [2, 2], arith), box([0, 1], [1, 2], arith), box([2, 1], [3, 2], arith), box([1, 0], [2, 1], arith), box([1, 2], [2, 3], arith)]
+    cases = [grid, triangles, strips, plus, grid[:3] + [box([3, 0], [4, 2], arith)]]
+    assert union.FEW_PIECES >= max(len(c) for c in cases)
+    merges = []
+    for pieces in cases:
+        for order in [pieces] + [[pieces[i] for i in rng.permutation(len(pieces))] for _ in range(3)]:
+            few = merge_pieces(list(order))
+            with monkeypatch.context() as patch:
+                patch.setattr(union, "FEW_PIECES", 0)
+                table = merge_pieces(list(order))
+            assert few == table
+            assert Union(few, arith).same_set(Union(pieces, arith))
+            merges.append(len(pieces) - len(few))
+    assert min(merges) >= 0 and max(merges) >= 6  # the grid merges
+
+
+@by_mode
+def test_planar_disjoint_union_is_each_polytope_minus_the_pieces_before(arith) -> None:
+    """The planar disjoint union, which keeps the boxes of its pieces as they grow, gives the
+    pieces of subtracting from each polytope the pieces kept so far: overlapping squares
+    and triangles, some without their vertices enumerated yet (unknown boxes)."""
+    rng = np.random.default_rng(13)
+    polytopes = []
+    for k in range(40):
+        lo = rng.integers(0, 12, 2)
+        if k % 3 == 0:
+            polytopes.append(Polytope.from_vertices([lo.tolist(), (lo + [3, 0]).tolist(), (lo + [0, 3]).tolist()], arith))
+        else:
+            polytopes.append(box(lo.tolist(), (lo + rng.integers(1, 4, 2)).tolist(), arith))
+    for P in polytopes[::4]:
+        P.vertices  # these know their boxes before the union, the others only when cut
+    expected: list[Polytope] = []
+    for Q in polytopes:
+        expected.extend(subtract([Q], list(expected)))
+    pieces = disjoint_union(polytopes)
+    assert pieces == expected
+    assert len(pieces) > len(polytopes) and interior_disjoint(pieces)

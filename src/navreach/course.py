@@ -55,7 +55,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from . import tolerances
-from .geometry import Polytope, Union, exact_retries, intersect_unions, merge_pieces, preimage_union, subtract
+from .geometry import Polytope, Union, exact_retries, intersect_unions, merge_new, merge_pieces, preimage_union, subtract
 from .problem import CourseProblem
 from .reach import (
     ModeRows,
@@ -302,7 +302,7 @@ def course_sets(
                 # L_s lies in G_{s+1}, outside the free space: the two parts are disjoint.
                 assert pre_next is not None
                 pieces += intersect_unions(problem.stages[s].leap.pieces, pre_next)
-            new.append(Union(merge_pieces(pieces), arith, n))
+            new.append(Union(merge_new(pieces, pre_s), arith, n))
         fixed, repeats = fixed_point(R, new)
         for s in range(count):
             j = again[s]

@@ -21,7 +21,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from . import tolerances
-from .geometry import AffineSystem, Arithmetic, Polytope, Union, exact_retries, intersect_unions, merge_pieces, pontryagin_difference, preimage_union, subtract
+from .geometry import AffineSystem, Arithmetic, Polytope, Union, exact_retries, intersect_unions, merge_new, merge_pieces, pontryagin_difference, preimage_union, subtract
 from .problem import NavigationProblem
 
 __all__ = [
@@ -159,7 +159,8 @@ def largest_first(earlier: Sequence[Union]) -> list[Polytope]:
 
 def partition_step(Rk: Union, earlier: Sequence[Union]) -> Union:
     """``P_k = R_k \\ (R_0 u ... u R_{k-1})``, with *earlier* the sets ``R_0 .. R_{k-1}``."""
-    return Union(merge_pieces(subtract(list(Rk.pieces), largest_first(earlier))), Rk.arith, Rk.dim)
+    # Pieces of R_k that lie clear of the earlier sets stay whole: no merge to redo.
+    return Union(merge_new(subtract(list(Rk.pieces), largest_first(earlier)), Rk.pieces), Rk.arith, Rk.dim)
 
 
 def union_of(partition: Sequence[Union], arith: Arithmetic, dim: int) -> Union:
@@ -254,7 +255,8 @@ def reach_sets(
             pre = preimage_union(R[-1].pieces, problem.system, problem.controls, problem.domain)
         else:
             pre = preimages.preimage(R[-1])
-        Rk = Union(merge_pieces(intersect_unions(pre, free)), arith, n)
+        # A pre-image that lies clear of O and G keeps its merged pieces whole.
+        Rk = Union(merge_new(intersect_unions(pre, free), pre), arith, n)
         Pk = partition_step(Rk, R)
         fixed, repeats = fixed_point([R], [Rk])
         R.append(Rk)

@@ -12,7 +12,7 @@ from .. import tolerances
 from ..errors import GeometryError
 from .arithmetic import FLOAT, Arithmetic, slack_sign
 from .enumeration import bounded_h_to_v, chebyshev_ball, h_to_v, v_to_h
-from .planar import clip_polygon, counter_clockwise, split_polygon, unit_rows
+from .planar import clip_polygon_rows, counter_clockwise, split_polygon, unit_rows
 
 __all__ = ["Polytope", "boxes_overlap", "reduce_all", "BOX_SLACK"]
 
@@ -286,10 +286,7 @@ class Polytope:
         """
         p = Polytope.from_arrays(np.vstack([self.A, A]), np.concatenate([self.b, b]), self.arith)
         if self.dim == 2 and self._vertices is not None:
-            V = self._vertices
-            for a, beta in zip(A, b):
-                V = clip_polygon(V, a, beta, self.arith)
-            p._vertices = V
+            p._vertices = clip_polygon_rows(self._vertices, A, b, self.arith)
         return p
 
     def split(self, a: np.ndarray, beta: np.ndarray) -> tuple[Polytope, Polytope]:
@@ -302,8 +299,10 @@ class Polytope:
         if self.dim != 2 or self._vertices is None:
             return self.clip(a, beta), self.clip(-a, -beta)
         inside, outside = split_polygon(self._vertices, a[0], beta[0], self.arith)
-        lo = Polytope.from_arrays(np.vstack([self.A, a]), np.concatenate([self.b, beta]), self.arith, vertices=inside)
-        hi = Polytope.from_arrays(np.vstack([self.A, -a]), np.concatenate([self.b, -beta]), self.arith, vertices=outside)
+        # np.concatenate rather than np.vstack: the same arrays, without vstack's checks,
+        # on the hottest path of region difference.
+        lo = Polytope.from_arrays(np.concatenate((self.A, a)), np.concatenate((self.b, beta)), self.arith, vertices=inside)
+        hi = Polytope.from_arrays(np.concatenate((self.A, -a)), np.concatenate((self.b, -beta)), self.arith, vertices=outside)
         return lo, hi
 
     def same_set(self, other: Polytope) -> bool:

@@ -25,6 +25,7 @@ __all__ = [
     "subtract",
     "disjoint_union",
     "merge_pieces",
+    "merge_new",
     "try_merge",
     "intersect_unions",
 ]
@@ -140,6 +141,11 @@ def subtract(pieces: list[Polytope], others: Sequence[Polytope]) -> list[Polytop
     if not others or not pieces:
         return list(pieces)
     lower, upper = _known_boxes(others)
+    return _subtract_boxed(pieces, others, lower, upper)
+
+
+def _subtract_boxed(pieces: list[Polytope], others: list[Polytope], lower: np.ndarray, upper: np.ndarray) -> list[Polytope]:
+    """:func:`subtract` with the boxes of *others* given (:func:`_known_boxes`)."""
     result: list[Polytope] = []
     for P in pieces:
         if len(P.vertices) == 0:
@@ -168,7 +174,7 @@ def _subtract_near(P: Polytope, others: list[Polytope]) -> list[Polytope]:
     if not others:
         return [P]
     arith = P.arith
-    A_all = np.vstack([Q.A for Q in others])
+    A_all = np.concatenate([Q.A for Q in others])
     b_all = np.concatenate([Q.b for Q in others])
     starts = np.cumsum([0] + [len(Q.b) for Q in others[:-1]])
     tol = arith.contains_tol
@@ -189,8 +195,8 @@ def _subtract_near(P: Polytope, others: list[Polytope]) -> list[Polytope]:
             S = np.ascontiguousarray(exact_slack_signs(A_all, b_all, V, A_float, b_float).T)
         else:
             S = b_all[None, :] - V @ A_T
-        row_in = np.asarray(np.all(S >= -tol, axis=0), dtype=bool)  # P within the row
-        row_out = np.asarray(np.all(S <= tol, axis=0), dtype=bool)  # P outside the row
+        row_in = np.asarray((S >= -tol).all(axis=0), dtype=bool)  # P within the row
+        row_out = np.asarray((S <= tol).all(axis=0), dtype=bool)  # P outside the row
         contained = np.logical_and.reduceat(row_in, starts)
         apart = np.logical_or.reduceat(row_out, starts)
         if contained[first:].any():
@@ -221,18 +227,49 @@ def disjoint_union(polytopes: Iterable[Polytope]) -> list[Polytope]:
     """
     polytopes = list(polytopes)
     result: list[Polytope] = []
-    for i, Q in enumerate(polytopes):
-        result.extend(subtract([Q], polytopes[:i] if Q.dim > 2 else result))
+    if not polytopes or polytopes[0].dim > 2:
+        for i, Q in enumerate(polytopes):
+            result.extend(subtract([Q], polytopes[:i]))
+        return result
+    # The boxes of the pieces kept so far grow with them (as _known_boxes finds them: a
+    # piece whose vertices are not known yet has an infinite box until they are).
+    n = polytopes[0].dim
+    lower, upper = np.empty((len(polytopes), n)), np.empty((len(polytopes), n))
+    unknown: list[int] = []
+    for Q in polytopes:
+        for i in [i for i in unknown if result[i].known_box is not None]:
+            lower[i], upper[i] = result[i].box
+            unknown.remove(i)
+        count = len(result)
+        pieces = _subtract_boxed([Q], result, lower[:count], upper[:count]) if result else [Q]
+        while count + len(pieces) > len(lower):
+            lower, upper = (np.concatenate([X, np.empty_like(X)]) for X in (lower, upper))
+        for i, piece in enumerate(pieces, start=count):
+            box = piece.known_box
+            if box is None:
+                lower[i], upper[i] = -np.inf, np.inf
+                unknown.append(i)
+            else:
+                lower[i], upper[i] = box
+        result.extend(pieces)
     return result
 
 
 def intersect_unions(first: Sequence[Polytope], second: Sequence[Polytope]) -> list[Polytope]:
     """Pieces of ``(u first) n (u second)``; interior-disjoint if both inputs are."""
     out: list[Polytope] = []
+    if not first or not second:
+        return out
+    # boxes_overlap for each P against every Q at once (the same sums, elementwise).
+    lows = np.array([Q.box[0] for Q in second])
+    highs = np.array([Q.box[1] for Q in second])
     for P in first:
-        for Q in second:
-            if not boxes_overlap(P, Q):
-                continue
+        a, b = P.box
+        with np.errstate(invalid="ignore"):  # the infinite box of an empty piece, as boxes_overlap takes it
+            slack = BOX_SLACK * (1.0 + np.abs(a) + np.abs(b) + np.abs(lows) + np.abs(highs))
+            meets = ~((a > highs + slack) | (lows > b + slack)).any(axis=1)
+        for j in np.flatnonzero(meets).tolist():
+            Q = second[j]
             if Q.contains(P):
                 out.append(P)
                 continue
@@ -379,6 +416,23 @@ def _share_facet(P: Polytope, Q: Polytope) -> bool:
     return bool(np.any((dA <= tol) & (db <= tol)))
 
 
+def merge_new(pieces: list[Polytope], merged: Sequence[Polytope]) -> list[Polytope]:
+    """``merge_pieces(pieces)``, or *pieces* as they are when every one is a piece of *merged*.
+
+    *merged* is an output of :func:`merge_pieces`, and *pieces* what an intersection or a
+    difference left of it: when each piece is one of *merged*, kept whole (the same
+    object), every pair of them was tried by that merge as it stands and refused, so a
+    merge would find nothing and return them unchanged.  A merge that finds nothing
+    still builds its table and screens every pair, which is most of the cost of the
+    partition's difference, where most pieces of R_k lie clear of the earlier sets.
+    """
+    if pieces:
+        kept = {id(p) for p in merged}
+        if all(id(p) in kept for p in pieces):
+            return list(pieces)
+    return merge_pieces(pieces)
+
+
 def merge_pieces(pieces: list[Polytope], disjoint: bool = True) -> list[Polytope]:
     """Greedily merge pairs of pieces whose union is convex, until no pair is left.
 
@@ -399,6 +453,8 @@ def merge_pieces(pieces: list[Polytope], disjoint: bool = True) -> list[Polytope
     count = len(pieces)
     if count < 2:
         return pieces
+    if disjoint and count <= FEW_PIECES and pieces[0].dim == 2:
+        return _merge_few_polygons(pieces)
     slots: list[Polytope | None] = list(pieces)
     table = PieceTable(pieces)
     alive = np.ones(count, dtype=bool)
@@ -446,5 +502,66 @@ def merge_pieces(pieces: list[Polytope], disjoint: bool = True) -> list[Polytope
             slots[i], slots[gone] = merged, None
             alive[gone] = False
             table.put(i, merged)
+            grown = True
+    return [p for p in slots if p is not None]
+
+
+#: Up to this many interior-disjoint polygons, :func:`merge_pieces` screens its pairs one by
+#: one (:func:`_merge_few_polygons`) rather than through a
+#: :class:`~navreach.geometry.candidates.PieceTable`, whose arrays cost more to build than
+#: the few pairs cost to screen.  Most merges of the planar recursion are of two to a
+#: dozen pieces.
+FEW_PIECES = 12
+
+
+def _facing_rows(P: Polytope, Q: Polytope) -> bool:
+    """Whether a row of P and a row of Q may be one hyperplane facing both ways.
+
+    :meth:`PieceTable.share_facet <navreach.geometry.candidates.PieceTable.share_facet>`
+    for one pair, on the same rows (a float piece's own unit rows, the unit float rows of
+    an exact one) with the same tolerance: exactly the pairwise test for float pieces, a
+    pre-test for exact ones.
+    """
+    FA, Fb = (P.A, P.b) if not P.arith.exact else P.float_rows
+    GA, Gb = (Q.A, Q.b) if not Q.arith.exact else Q.float_rows
+    tol = tolerances.CONTAINS_TOL
+    dA = np.abs(FA[:, None, :] + GA[None, :, :]).max(axis=2)
+    db = np.abs(Fb[:, None] + Gb[None, :])
+    return bool(((dA <= tol) & (db <= tol)).any())
+
+
+def _merge_few_polygons(pieces: list[Polytope]) -> list[Polytope]:
+    """:func:`merge_pieces` for a few reduced interior-disjoint polygons, pair by pair.
+
+    The same greedy order as there, merge for merge: each piece in turn, first against the
+    pieces after it, then, once it has grown, against every piece alive (after it first,
+    then before it); the union takes the earlier place.  A pair is tried when the boxes
+    meet and a facet is shared (:func:`_facing_rows`, then exactly in exact mode), as
+    there; the convexity screen, which only ever refuses pairs the hull test refuses, is
+    left to the hull test itself, which in the plane costs no more.
+    """
+    slots: list[Polytope | None] = list(pieces)
+    count = len(slots)
+    exact = pieces[0].arith.exact
+    for start in range(count):
+        if slots[start] is None:
+            continue  # merged into an earlier piece meanwhile
+        i, grown = start, False
+        while True:
+            P = slots[i]
+            assert P is not None
+            order = list(range(i + 1, count)) + (list(range(i)) if grown else [])
+            merged, j = None, -1
+            for j in order:
+                Q = slots[j]
+                if Q is None or not boxes_overlap(P, Q) or not _facing_rows(P, Q) or (exact and not _share_facet(P, Q)):
+                    continue
+                merged = _merge_pair(P, Q, True)
+                if merged is not None:
+                    break
+            if merged is None:
+                break
+            i, gone = min(i, j), max(i, j)
+            slots[i], slots[gone] = merged, None
             grown = True
     return [p for p in slots if p is not None]
