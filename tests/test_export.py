@@ -388,3 +388,45 @@ def test_height_modes_export_every_height_set_with_its_height(tmp_path: Path, hu
     done = runner.invoke(app, ["export", str(hurdle_high_h5), "-o", str(tmp_path / "hh.geojson")])
     assert done.exit_code == 0, done.stderr
     assert json.loads((tmp_path / "hh.geojson").read_text(encoding="utf-8")) == geo
+
+
+# --------------------------------------------------------------------------------------
+# Courses with apex heights: every set of every (stage, height), with both
+
+
+def test_a_course_with_apex_heights_exports_every_mode_set_with_its_stage_and_height(tmp_path: Path, course_high, course_high_h5: Path) -> None:
+    from navreach.export import COURSE_HEIGHT_CSV_COLUMNS
+
+    data = json.loads(format_sets(course_high, "json"))
+    assert data["K"] == course_high.sets.K and [s["obstacle"] for s in data["stages"]] == ["gap", "hurdle"]
+    assert data["heights"] == [{"height": 0.65, "next_heights": [0.65, 0.85]}, {"height": 0.85, "next_heights": [0.65, 0.85]}]
+    assert data["sets"][0]["set"] == "D" and data["sets"][0]["stage"] is None and data["sets"][0]["height"] is None
+    by_key: dict[tuple[str, int | None, float | None, int | None], list[dict]] = defaultdict(list)
+    for entry in data["sets"]:
+        assert list(entry)[:4] == ["set", "stage", "height", "k"]
+        by_key[(entry["set"], entry["stage"], entry["height"], entry["k"])].append(entry)
+    # Every set of every mode, read from the result's own problem and sets (not the export's view).
+    for s, row in enumerate(course_high.sets.stages):
+        for h, mode in enumerate(row):
+            y = course_high.heights[h]
+            stage = course_high.problem.courses[h].stages[s]
+            named = {("G", None): stage.goal, ("O", None): stage.obstacle, ("B", None): stage.back, ("A", None): stage.avoid, ("L", None): stage.leap}
+            named |= {("DL", None): mode.deadlock} | {("R", k): Rk for k, Rk in enumerate(mode.R)} | {("P", k): Pk for k, Pk in enumerate(mode.P)}
+            for (family, k), union in named.items():
+                entries = by_key.get((family, s, y, k), [])
+                assert len(entries) == len(union.pieces), (family, k, s, y)
+                area = sum(_shoelace(np.array(e["vertices"])) for e in entries)
+                assert area == pytest.approx(union.volume(), abs=1e-9), (family, k, s, y)
+    assert sum(len(v) for v in by_key.values()) == len(exported_pieces(course_high))
+    assert by_key[("DL", 0, 0.65, None)] and by_key[("DL", 0, 0.85, None)] and not by_key.get(("DL", 1, 0.85, None))
+    rows = list(csv.reader(io.StringIO(format_sets(course_high, "csv"))))
+    assert rows[0] == [*COURSE_HEIGHT_CSV_COLUMNS, "x", "xdot"] and rows[1][:4] == ["D", "", "", ""]
+    assert {(r[0], r[1], r[2]) for r in rows[1:]} >= {("DL", "0", "0.65"), ("R", "1", "0.85"), ("L", "1", "0.65"), ("B", "1", "0.85")}
+    geo = json.loads(format_sets(course_high, "geojson"))
+    assert geo["features"][1]["properties"] == {"set": "G", "stage": 0, "height": 0.65, "k": None, "piece": 0}
+    assert geo["navreach"]["stages"][1]["obstacle"] == "hurdle" and geo["navreach"]["heights"][1]["height"] == 0.85
+    for suffix in ("json", "csv", "geojson"):
+        target = tmp_path / f"ch.{suffix}"
+        done = runner.invoke(app, ["export", str(course_high_h5), "-o", str(target)])
+        assert done.exit_code == 0, done.stderr
+        assert target.read_text(encoding="utf-8") == format_sets(course_high, suffix), suffix

@@ -710,3 +710,78 @@ def test_query_points_with_a_height_column(tmp_path: Path, hurdle_high, hurdle_h
         assert line.startswith(f"navreach: error: {bad}: {message}"), line
     both = invoke("query", hurdle_high_h5, "--points", points, "--height", "0.65")
     assert both.exit_code == 1 and both.stderr.splitlines() == [f"navreach: error: {points}: line 1: the file has a height column: give --height or the column, not both"]
+
+
+# --------------------------------------------------------------------------------------
+# Courses with apex heights: a points file with stage and height columns
+
+
+def test_each_row_is_answered_in_its_own_stage_and_height(course_high) -> None:
+    from navreach.courseheightcontrol import query_course_height_states
+    from navreach.query import query_course_height_rows
+
+    rng = np.random.default_rng(11)
+    X = np.column_stack([rng.uniform(-1, 2.5, 40), rng.uniform(-0.5, 1.5, 40)])
+    S = rng.integers(0, 2, size=40)
+    Y = rng.choice(course_high.heights, size=40)
+    rows = query_course_height_rows(course_high, X, S, Y)
+    assert [(r.stage, r.height) for r in rows] == list(zip(S.tolist(), Y.tolist()))
+    assert [r.state for r in rows] == [tuple(q) for q in X.tolist()]
+    for s in (0, 1):
+        for y in course_high.heights:
+            mine = np.flatnonzero((S == s) & (Y == y))
+            assert [rows[i] for i in mine] == query_course_height_states(course_high, X[mine], s, y)
+    assert {r.region for r in rows} >= {"reachable", "obstacle"}
+    assert query_course_height_rows(course_high, X[:3], 1, 0.85) == query_course_height_states(course_high, X[:3], 1, 0.85)
+    with pytest.raises(QueryError, match=r"apex height 0.7 is not one of the result's apex heights \(0.65, 0.85 m\)"):
+        query_course_height_rows(course_high, X[:2], 0, [0.65, 0.7])
+    with pytest.raises(QueryError, match="stage 2 is out of range"):
+        query_course_height_rows(course_high, X[:2], [0, 2], 0.65)
+
+
+def test_query_points_with_stage_and_height_columns(tmp_path: Path, course_high, course_high_h5: Path) -> None:
+    from typer.testing import CliRunner
+
+    from navreach.cli import app
+    from navreach.courseheightcontrol import query_course_height_states
+
+    def invoke(*args: object, stdin: str | None = None):
+        return CliRunner().invoke(app, [str(a) for a in args], input=stdin)
+
+    def expected(cases) -> list:
+        return json.loads(json.dumps([query_course_height_states(course_high, [q], s, y)[0].to_json() for q, s, y in cases]))
+
+    points = tmp_path / "points.csv"
+    points.write_text("height,xdot,stage,x\n0.85,0.9,1,1.6\n0.65,1.0,0,-0.9\n\n0.65,5,1,5\n", encoding="utf-8")
+    result = invoke("query", course_high_h5, "--points", points)
+    assert result.exit_code == 0, result.stderr
+    rows = [json.loads(line) for line in result.stdout.splitlines()]
+    assert rows == expected([([1.6, 0.9], 1, 0.85), ([-0.9, 1.0], 0, 0.65), ([5.0, 5.0], 1, 0.65)])
+    assert [(r["stage"], r["height"]) for r in rows] == [(1, 0.85), (0, 0.65), (1, 0.65)] and rows[2]["region"] == "outside"
+    assert rows[1]["region"] == "reachable" and rows[1]["steps"] == 3
+    # One column alone: the other comes from its option (default stage 0, the lowest height).
+    staged = tmp_path / "staged.csv"
+    staged.write_text("stage,x,xdot\n1,1.6,0.9\n", encoding="utf-8")
+    high = invoke("query", course_high_h5, "--points", staged, "--height", "0.85")
+    assert high.exit_code == 0, high.stderr
+    assert [json.loads(line) for line in high.stdout.splitlines()] == expected([([1.6, 0.9], 1, 0.85)])
+    heights = "x,height,xdot\n1.6,0.85,0.9\n"
+    piped = invoke("query", course_high_h5, "--points", "-", "--stage", "1", stdin=heights)
+    assert piped.exit_code == 0, piped.stderr
+    assert [json.loads(line) for line in piped.stdout.splitlines()] == expected([([1.6, 0.9], 1, 0.85)])
+    for text, message in [
+        ("x,xdot,stage,height\n1.6,0.9,1,0.65\n1.6,0.9,1,0.7\n", "line 3: column height: apex height 0.7 is not one of the result's apex heights (0.65, 0.85 m)"),
+        ("x,xdot,stage,height\n1.6,0.9,2,0.65\n", "line 2: column stage: stage 2 is out of range (stages 0 to 1)"),
+        ("x,xdot,stage,height\n1.6,0.9,1\n", "line 2: expected 4 values, got 3"),
+        ("x,xdot,speed\n1.6,0.9,1\n", "line 1: header must name the columns x,xdot and optionally stage and height (in any order)"),
+    ]:
+        bad = tmp_path / "bad.csv"
+        bad.write_text(text, encoding="utf-8")
+        answer = invoke("query", course_high_h5, "--points", bad)
+        assert answer.exit_code == 1 and answer.stdout == ""
+        (line,) = answer.stderr.splitlines()
+        assert line.startswith(f"navreach: error: {bad}: {message}"), line
+    for option, column in ((["--stage", "0"], "stage"), (["--height", "0.65"], "height")):
+        both = invoke("query", course_high_h5, "--points", points, *option)
+        assert both.exit_code == 1
+        assert both.stderr.splitlines() == [f"navreach: error: {points}: line 1: the file has a {column} column: give --{column} or the column, not both"]

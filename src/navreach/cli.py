@@ -20,7 +20,7 @@ from typer.core import TyperGroup
 from . import cliparams
 from ._version import __version__
 from .choices import ArithmeticName, ExportFormat, FigureKind, ImageFormat, NoiseMode, Policy, Precision
-from .errors import NavreachError, QueryError, UnsupportedError
+from .errors import NavreachError, QueryError
 from .files import Interrupted, check_output_folder, interruption, is_stdout, note_interruption, refuse_inputs_as_outputs
 from .limits import MAX_SEED, MAX_STEPS, MAX_STRIDES, MAX_TRIALS, MAX_WORKERS
 from .vectors import Flaw, VectorFlaw, parse_vector
@@ -779,7 +779,7 @@ def query(
     ),
     points: Path | None = typer.Option(
         None, "--points", metavar="FILE|-",
-        help="CSV file of states, with a header naming the components (any order; for a course also an optional stage column, with apex-height modes an optional height column); - reads standard input.",
+        help="CSV file of states, with a header naming the components (any order; optional stage column for a course, height column with apex-height modes); - reads standard input.",
     ),
     stage: int | None = typer.Option(None, "--stage", metavar="S", help="The stage of the states in an obstacle course (0 to n-1). Default: 0."),
     height: float | None = typer.Option(
@@ -843,12 +843,13 @@ def query(
 
 def _query_course_heights(result, result_file: Path, state: list[str] | None, points: Path | None, stage: int | None, height: float | None) -> None:
     """``navreach query`` of a course with apex heights: the states of one stage at one apex
-    height (``--stage``, default 0; ``--height``, default the lowest)."""
-    from .courseheightcontrol import check_stage, query_course_height_states
+    height (``--stage``, default 0; ``--height``, default the lowest), or a points file's in
+    the modes of its ``stage`` and ``height`` columns."""
+    from .courseheightcontrol import check_stage
     from .heightcontrol import height_index
+    from .query import iter_course_height_points_csv, query_course_height_rows
 
-    if points is not None:
-        raise UnsupportedError(f"{result_file}: navreach query --points is not yet supported for courses with apex heights (give the states)")
+    names = result.scenario.state_names
     s = 0 if stage is None else stage
     y = result.heights[0] if height is None else height
     try:
@@ -859,11 +860,21 @@ def _query_course_heights(result, result_file: Path, state: list[str] | None, po
         height_index(result, y)
     except QueryError as exc:
         raise QueryError(f"{result_file}: --height: {exc}") from None
-    rows = query_course_height_states(result, _states_from_tokens(state or [], result.scenario.state_names), s, y)
-    lines = [json.dumps(report.to_json(), allow_nan=False) for report in rows]
-    if lines:
-        sys.stdout.write("\n".join(lines) + "\n")
-        sys.stdout.flush()
+    chunks: Any
+    if points is not None:
+        chunks = iter_course_height_points_csv(points, names, len(result.sets.stages), result.heights)
+    else:
+        chunks = [(_states_from_tokens(state or [], names), None, None)]
+    for chunk, stages, heights in chunks:
+        if stages is not None and stage is not None:
+            raise QueryError(f"{points}: line 1: the file has a stage column: give --stage or the column, not both")
+        if heights is not None and height is not None:
+            raise QueryError(f"{points}: line 1: the file has a height column: give --height or the column, not both")
+        rows = query_course_height_rows(result, chunk, s if stages is None else stages, y if heights is None else heights)
+        lines = [json.dumps(report.to_json(), allow_nan=False) for report in rows]
+        if lines:
+            sys.stdout.write("\n".join(lines) + "\n")
+            sys.stdout.flush()
 
 
 def _query_heights(result, result_file: Path, state: list[str] | None, points: Path | None, height: float | None) -> None:
@@ -1246,7 +1257,9 @@ def export(
             refuse_inputs_as_outputs([target], [result_file])
             check_output_folder(target)
 
-        result = _read_for(result_file, "export")
+        from .store import read_result
+
+        result = read_result(result_file)
         count = export_sets(result, target, chosen)
         if not streamed:
             pieces = f"{count} piece" + ("" if count == 1 else "s")

@@ -21,6 +21,12 @@ height y_h, lowest first, its sets G and O (``G_h``, ``O_h``), every ``R^h_k`` a
 ``P^h_k``, each piece with its apex height in m (a ``height`` key, column or property
 that other exports do not have).
 
+A course with apex heights (:class:`~navreach.result.CourseHeightResult`) writes D, then
+for each stage s and, within it, each apex height y_h, lowest first, the stage's sets at
+that height as a course writes them (G, O, B, A, L, every ``R^(s,h)_k`` and
+``P^(s,h)_k``, and DL), each piece with both its stage and its apex height (``stage``
+and ``height`` keys, columns or properties).
+
 CSV and GeoJSON describe polygons, so they need a planar state (two components).  The
 vertices of a planar piece are counter-clockwise.  Numbers are the doubles of the result
 (an exact result's rationals rounded to the nearest double), written in the shortest
@@ -42,11 +48,24 @@ from typing import Any
 import numpy as np
 
 from .choices import ExportFormat, choice_values
+from .courseheightcontrol import course_view
 from .errors import NavreachError, OptionError
 from .files import atomic_output
-from .result import CourseResult, HeightResult, ReachResult
+from .result import CourseHeightResult, CourseResult, HeightResult, ReachResult, StageResult
 
-__all__ = ["EXPORT_FORMAT", "FORMATS", "SUFFIXES", "CSV_COLUMNS", "COURSE_CSV_COLUMNS", "HEIGHT_CSV_COLUMNS", "ExportedPiece", "exported_pieces", "format_sets", "export_sets"]
+__all__ = [
+    "EXPORT_FORMAT",
+    "FORMATS",
+    "SUFFIXES",
+    "CSV_COLUMNS",
+    "COURSE_CSV_COLUMNS",
+    "HEIGHT_CSV_COLUMNS",
+    "COURSE_HEIGHT_CSV_COLUMNS",
+    "ExportedPiece",
+    "exported_pieces",
+    "format_sets",
+    "export_sets",
+]
 
 #: The version of the layout of every export format (a reader checks it).
 EXPORT_FORMAT = 1
@@ -66,8 +85,11 @@ COURSE_CSV_COLUMNS = ("set", "stage", "k", "piece", "vertex")
 #: The leading columns of the CSV format of apex-height modes.
 HEIGHT_CSV_COLUMNS = ("set", "height", "k", "piece", "vertex")
 
+#: The leading columns of the CSV format of a course with apex heights.
+COURSE_HEIGHT_CSV_COLUMNS = ("set", "stage", "height", "k", "piece", "vertex")
+
 #: Any result export writes.
-_Result = ReachResult | CourseResult | HeightResult
+_Result = ReachResult | CourseResult | HeightResult | CourseHeightResult
 
 #: Said in every GeoJSON file, since GIS tools take the first two coordinates for
 #: longitude and latitude.
@@ -99,7 +121,7 @@ class ExportedPiece:
         docstring).
     height
         For apex-height modes, the apex height y_h (m) of a mode's set (None for D and
-        without modes).
+        without modes); a course with apex heights has both.
     """
 
     set: str
@@ -112,7 +134,7 @@ class ExportedPiece:
     height: float | None = None
 
 
-def exported_pieces(result: ReachResult | CourseResult | HeightResult) -> list[ExportedPiece]:
+def exported_pieces(result: _Result) -> list[ExportedPiece]:
     """Every piece of the sets of *result*, in the order the formats write them.
 
     D, G and O first, then the family ``R_0 .. R_K`` (robust: ``C_0 .. C_K``, then
@@ -120,8 +142,16 @@ def exported_pieces(result: ReachResult | CourseResult | HeightResult) -> list[E
     empty set has no pieces and so no entries.  An obstacle course: D, then stage by
     stage G, O, B, A, L, ``R^(s)_0 .. R^(s)_K`` (robust: ``C^(s)_k``, then ``E^(s)_k``),
     ``P^(s)_0 .. P^(s)_K`` and DL.  Apex-height modes: D, then height by height G, O,
-    ``R^h_0 .. R^h_K`` and ``P^h_0 .. P^h_K``.
+    ``R^h_0 .. R^h_K`` and ``P^h_0 .. P^h_K``.  A course with apex heights: D, then stage by
+    stage and, within a stage, height by height, the stage's sets as a course's.
     """
+    if isinstance(result, CourseHeightResult):
+        out = [_piece("D", None, 0, result.problem.domain)]
+        views = [course_view(result, h) for h in range(len(result.heights))]
+        for s in range(len(result.sets.stages)):
+            for y, view in zip(result.heights, views):
+                out += _stage_pieces(view.stages[s], float(y))
+        return out
     if isinstance(result, HeightResult):
         out = [_piece("D", None, 0, result.problem.domain)]
         for mode in result.modes:
@@ -134,22 +164,7 @@ def exported_pieces(result: ReachResult | CourseResult | HeightResult) -> list[E
     if isinstance(result, CourseResult):
         out = [_piece("D", None, 0, result.problem.domain)]
         for stage in result.stages:
-            s = stage.index
-            stage_sets: list[tuple[str, int | None, Any]] = [
-                ("G", None, stage.goal.pieces),
-                ("O", None, stage.obstacle.pieces),
-                ("B", None, stage.back.pieces),
-                ("A", None, stage.avoid.pieces),
-                ("L", None, stage.leap.pieces),
-            ]
-            if stage.sets.E is not None:  # a robust course: C^(s)_k and E^(s)_k, as for one obstacle
-                stage_sets += [("C", k, Ck.pieces) for k, Ck in enumerate(stage.R)]
-                stage_sets += [("E", k, Ek.pieces) for k, Ek in enumerate(stage.sets.E)]
-            else:
-                stage_sets += [("R", k, Rk.pieces) for k, Rk in enumerate(stage.R)]
-            stage_sets += [("P", k, Pk.pieces) for k, Pk in enumerate(stage.P)]
-            stage_sets.append(("DL", None, stage.deadlock.pieces))
-            out += [_piece(name, k, i, p, s) for name, k, pieces in stage_sets for i, p in enumerate(pieces)]
+            out += _stage_pieces(stage)
         return out
     pb = result.problem
     families: list[tuple[str, int | None, Any]] = [("D", None, [pb.domain]), ("G", None, pb.goal.pieces), ("O", None, pb.obstacle.pieces)]
@@ -160,6 +175,26 @@ def exported_pieces(result: ReachResult | CourseResult | HeightResult) -> list[E
         families += [("R", k, Rk.pieces) for k, Rk in enumerate(result.R)]
     families += [("P", k, Pk.pieces) for k, Pk in enumerate(result.P)]
     return [_piece(name, k, i, p) for name, k, pieces in families for i, p in enumerate(pieces)]
+
+
+def _stage_pieces(stage: StageResult, height: float | None = None) -> list[ExportedPiece]:
+    """The pieces of one stage of a course (at apex height *height*, for a course with apex
+    heights): G, O, B, A, L, the R or C and E family, P and DL."""
+    stage_sets: list[tuple[str, int | None, Any]] = [
+        ("G", None, stage.goal.pieces),
+        ("O", None, stage.obstacle.pieces),
+        ("B", None, stage.back.pieces),
+        ("A", None, stage.avoid.pieces),
+        ("L", None, stage.leap.pieces),
+    ]
+    if stage.sets.E is not None:  # a robust course: C^(s)_k and E^(s)_k, as for one obstacle
+        stage_sets += [("C", k, Ck.pieces) for k, Ck in enumerate(stage.R)]
+        stage_sets += [("E", k, Ek.pieces) for k, Ek in enumerate(stage.sets.E)]
+    else:
+        stage_sets += [("R", k, Rk.pieces) for k, Rk in enumerate(stage.R)]
+    stage_sets += [("P", k, Pk.pieces) for k, Pk in enumerate(stage.P)]
+    stage_sets.append(("DL", None, stage.deadlock.pieces))
+    return [_piece(name, k, i, p, stage.index, height) for name, k, pieces in stage_sets for i, p in enumerate(pieces)]
 
 
 def _piece(name: str, k: int | None, index: int, p: Any, stage: int | None = None, height: float | None = None) -> ExportedPiece:
@@ -281,10 +316,11 @@ def _provenance(result: _Result) -> dict[str, Any]:
         "state_names": list(sc.state_names),
         "units": list(sc.units),
     }
-    if isinstance(result, CourseResult):
+    if isinstance(result, (CourseResult, CourseHeightResult)):
         # An obstacle course: its stages, each named by the obstacle it crosses.
-        meta["stages"] = [{"stage": stage.index, "obstacle": stage.name, "direction": stage.problem.direction} for stage in result.stages]
-    if isinstance(result, HeightResult):
+        course = result if isinstance(result, CourseResult) else course_view(result, 0)
+        meta["stages"] = [{"stage": stage.index, "obstacle": stage.name, "direction": stage.problem.direction} for stage in course.stages]
+    if isinstance(result, (HeightResult, CourseHeightResult)):
         # Apex-height modes: each height and the heights its next apex may be at.
         heights = [float(y) for y in result.heights]
         meta["heights"] = [{"height": heights[h], "next_heights": [heights[j] for j in result.sets.transitions[h]]} for h in range(len(heights))]
@@ -301,7 +337,10 @@ def _json_text(result: _Result, pieces: list[ExportedPiece]) -> str:
 
 def _stage_key(result: _Result, p: ExportedPiece) -> dict[str, Any]:
     """``{"stage": s}`` for a piece of an obstacle course, ``{"height": y_h}`` for one of
-    apex-height modes (null for D), nothing otherwise."""
+    apex-height modes, both for a course with apex heights (null for D), nothing
+    otherwise."""
+    if isinstance(result, CourseHeightResult):
+        return {"stage": p.stage, "height": p.height}
     if isinstance(result, HeightResult):
         return {"height": p.height}
     return {"stage": p.stage} if isinstance(result, CourseResult) else {}
@@ -309,9 +348,10 @@ def _stage_key(result: _Result, p: ExportedPiece) -> dict[str, Any]:
 
 def _csv_text(result: _Result, pieces: list[ExportedPiece]) -> str:
     names = list(result.scenario.state_names)
-    course = isinstance(result, CourseResult)
-    heights = isinstance(result, HeightResult)
-    columns = COURSE_CSV_COLUMNS if course else HEIGHT_CSV_COLUMNS if heights else CSV_COLUMNS
+    both = isinstance(result, CourseHeightResult)
+    course = both or isinstance(result, CourseResult)
+    heights = both or isinstance(result, HeightResult)
+    columns = COURSE_HEIGHT_CSV_COLUMNS if both else COURSE_CSV_COLUMNS if course else HEIGHT_CSV_COLUMNS if heights else CSV_COLUMNS
     clash = sorted(set(names) & set(columns))
     if clash:
         raise NavreachError(f"cannot write csv: the state component {clash[0]!r} has the name of a column of the format ({', '.join(columns)})")

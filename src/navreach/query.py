@@ -31,9 +31,10 @@ from .control import (
     control_relations,
     course_relations,
 )
+from .courseheightcontrol import CourseHeightReport, check_stage, query_course_height_states
 from .errors import QueryError
 from .heightcontrol import HeightReport, height_index, query_height_states
-from .result import CourseResult, HeightResult, ReachResult
+from .result import CourseHeightResult, CourseResult, HeightResult, ReachResult
 from .vectors import Flaw, VectorFlaw, parse_vector
 
 __all__ = [
@@ -46,7 +47,9 @@ __all__ = [
     "iter_points_csv",
     "iter_staged_points_csv",
     "iter_height_points_csv",
+    "iter_course_height_points_csv",
     "query_height_rows",
+    "query_course_height_rows",
     "query_lines",
     "query_states",
     "read_points_csv",
@@ -248,6 +251,55 @@ def query_height_rows(result: HeightResult, states: Any, heights: Any) -> list[H
     return [r for r in reports if r is not None]
 
 
+def query_course_height_rows(result: CourseHeightResult, states: Any, stages: Any, heights: Any) -> list[CourseHeightReport]:
+    """:func:`navreach.courseheightcontrol.query_course_height_states` of each state in its
+    own mode (stage, height).
+
+    *stages* is one stage for all the states (rows of *states*) or one per state, and
+    *heights* one apex height (m) for all or one per state, each one of the result's; the
+    reports are in the order of the states, answered mode by mode.
+
+    Raises
+    ------
+    QueryError
+        When a stage is out of range, a height is not one of the result's, or a state is
+        malformed.
+
+    Examples
+    --------
+    The gap, then a hurdle, with a second apex height; one state in three modes:
+
+    >>> from navreach.result import compute_course_heights
+    >>> from navreach.scenario import parse_scenario
+    >>> text = ("{hopper: {apex_heights: [0.65, 0.85], touchdown_height: 0.32, stance_time: 0.2, accel_limits: [-0.5, 0.5]},"
+    ...         " task: {domain: {x: [-1.0, 3.0], xdot: [-1.5, 1.5]}, max_steps: 2, obstacles: ["
+    ...         "{name: gap, direction: 1, segments: [[[1.0, 0.32], [1.3, 0.32]]]},"
+    ...         " {name: hurdle, direction: 1, segments: [[[2.0, 0.62], [2.1, 0.62]]]}]}}")
+    >>> result = compute_course_heights(parse_scenario(text))
+    >>> rows = query_course_height_rows(result, [[1.6, 0.9]] * 3, [1, 1, 0], [0.65, 0.85, 0.85])
+    >>> [(r.stage, r.height, r.region, r.steps, r.next_stage) for r in rows]
+    [(1, 0.65, 'reachable', 1, 1), (1, 0.85, 'reachable', 1, 1), (0, 0.85, 'obstacle', None, 0)]
+    """
+    rows = np.asarray(states, dtype=np.float64)
+    if rows.ndim == 1:
+        rows = rows[None, :]
+    count = len(rows)
+    S = np.full(count, stages) if np.ndim(stages) == 0 else np.asarray(stages).reshape(-1)
+    H = np.full(count, heights, dtype=np.float64) if np.ndim(heights) == 0 else np.asarray(heights, dtype=np.float64).reshape(-1)
+    if len(S) != count or len(H) != count:
+        raise QueryError(f"one stage and one apex height per state: {len(S)} stages and {len(H)} heights for {count} states")
+    for s in dict.fromkeys(S.tolist()):
+        check_stage(result, s)
+    for y in dict.fromkeys(H.tolist()):
+        height_index(result, y)  # type: ignore[arg-type]  # it reads result.heights only
+    reports: list[CourseHeightReport | None] = [None] * count
+    for s, y in dict.fromkeys(zip(S.tolist(), H.tolist())):
+        mine = np.flatnonzero((S == s) & (H == y))
+        for i, report in zip(mine.tolist(), query_course_height_states(result, rows[mine], int(s), y)):
+            reports[i] = report
+    return [r for r in reports if r is not None]
+
+
 #: Rows of a points file read, classified and answered at a time: ``navreach query
 #: --points`` prints each chunk's answers before it reads the next, so memory stays bounded
 #: and the first answers come at once, whatever the file's length.
@@ -284,7 +336,7 @@ def iter_points_csv(path: str | Path, state_names: Sequence[str], chunk: int = P
     QueryError
         Naming the file and line when the file, the header or a value is wrong.
     """
-    for states, _ in _read_points(path, state_names, chunk, None):
+    for states, _ in _read_points(path, state_names, chunk, ()):
         yield states
 
 
@@ -313,8 +365,8 @@ def iter_staged_points_csv(
     QueryError
         Naming the file and line when the file, the header, a value or a stage is wrong.
     """
-    column = _Column(STAGE_COLUMN, lambda label, lineno, text: _stage_value(label, lineno, text, stage_count), np.int64)
-    yield from _read_points(path, state_names, chunk, column)
+    for states, (stages,) in _read_points(path, state_names, chunk, (_stage_column(stage_count),)):
+        yield states, stages
 
 
 def iter_height_points_csv(
@@ -332,14 +384,45 @@ def iter_height_points_csv(
     QueryError
         Naming the file and line when the file, the header, a value or a height is wrong.
     """
-    column = _Column(HEIGHT_COLUMN, lambda label, lineno, text: _height_value(label, lineno, text, heights), np.float64)
-    yield from _read_points(path, state_names, chunk, column)
+    for states, (values,) in _read_points(path, state_names, chunk, (_height_column(heights),)):
+        yield states, values
+
+
+def iter_course_height_points_csv(
+    path: str | Path, state_names: Sequence[str], stage_count: int, heights: Sequence[float], chunk: int = POINTS_CHUNK
+) -> Iterator[tuple[np.ndarray, np.ndarray | None, np.ndarray | None]]:
+    """``(states, stages, heights)`` of a points file of a course with apex heights, *chunk* rows at a time.
+
+    As :func:`iter_points_csv`, and the header may also name a ``stage`` column (as
+    :func:`iter_staged_points_csv` reads it) and a ``height`` column (as
+    :func:`iter_height_points_csv` reads it), either or both, in any order among the
+    state's columns; each is None when the file does not have it.
+
+    Raises
+    ------
+    QueryError
+        Naming the file and line when the file, the header, a value, a stage or a height
+        is wrong.
+    """
+    columns = (_stage_column(stage_count), _height_column(heights))
+    for states, (stages, values) in _read_points(path, state_names, chunk, columns):
+        yield states, stages, values
+
+
+def _stage_column(stage_count: int) -> _Column:
+    return _Column(STAGE_COLUMN, lambda label, lineno, text: _stage_value(label, lineno, text, stage_count), np.int64)
+
+
+def _height_column(heights: Sequence[float]) -> _Column:
+    return _Column(HEIGHT_COLUMN, lambda label, lineno, text: _height_value(label, lineno, text, heights), np.float64)
 
 
 def _read_points(
-    path: str | Path, state_names: Sequence[str], chunk: int, column: _Column | None
-) -> Iterator[tuple[np.ndarray, np.ndarray | None]]:
-    """The reader of all three: the optional *column* is allowed beside the state's."""
+    path: str | Path, state_names: Sequence[str], chunk: int, columns: Sequence[_Column]
+) -> Iterator[tuple[np.ndarray, tuple[np.ndarray | None, ...]]]:
+    """The reader of them all: the optional *columns* are allowed beside the state's, and
+    each chunk comes with one array per optional column (None when the file has not got
+    it)."""
     label = "<stdin>" if str(path) == "-" else str(path)
     try:
         if str(path) == "-":
@@ -356,39 +439,42 @@ def _read_points(
         lineno = 1
         rows: list[list[str]] = []
         lines: list[int] = []
-        extra: list[Any] = []
+        extra: list[list[Any]] = [[] for _ in columns]
         order: list[int] = []
         try:
             header = next(reader, None)
             if header is None:
                 raise QueryError(f"{label}: empty points file; expected a header line {','.join(state_names)}")
             names = [h.strip() for h in header]
-            at = names.index(column.name) if column is not None and column.name in names else None
-            if at is not None:
-                names = names[:at] + names[at + 1 :]
-            order = _columns(label, names, state_names, None if column is None else column.name)
+            # Where each optional column is in a line (None: not in the file).
+            where = [names.index(c.name) if c.name in names else None for c in columns]
+            present = sorted(i for i in where if i is not None)
+            names = [name for i, name in enumerate(names) if i not in present]
+            order = _columns(label, names, state_names, [c.name for c in columns])
+            width = len(state_names) + len(present)
 
-            def values() -> np.ndarray | None:
-                return np.array(extra, dtype=column.dtype) if at is not None and column is not None else None
+            def values() -> tuple[np.ndarray | None, ...]:
+                return tuple(np.array(got, dtype=c.dtype) if at is not None else None for c, at, got in zip(columns, where, extra))
 
             for lineno, row in enumerate(reader, start=2):
                 if not row or (not row[0].strip() and all(not c.strip() for c in row)):
                     continue
-                if at is not None:
-                    assert column is not None
+                if present:
                     try:
-                        if len(row) != len(state_names) + 1:
-                            raise QueryError(f"{label}: line {lineno}: expected {len(state_names) + 1} values, got {len(row)}")
-                        extra.append(column.read(label, lineno, row[at]))
+                        if len(row) != width:
+                            raise QueryError(f"{label}: line {lineno}: expected {width} values, got {len(row)}")
+                        for c, at, got in zip(columns, where, extra):
+                            if at is not None:
+                                got.append(c.read(label, lineno, row[at]))
                     except QueryError:
                         _chunk_values(label, rows, lines, state_names, order)  # a bad row before it is reported first
                         raise
-                    row = row[:at] + row[at + 1 :]
+                    row = [v for i, v in enumerate(row) if i not in present]
                 rows.append(row)
                 lines.append(lineno)
                 if len(rows) == chunk:
                     yield _chunk_values(label, rows, lines, state_names, order), values()
-                    rows, lines, extra = [], [], []
+                    rows, lines, extra = [], [], [[] for _ in columns]
             if rows:
                 yield _chunk_values(label, rows, lines, state_names, order), values()
         except csv.Error as exc:
@@ -427,11 +513,11 @@ def _chunk_values(label: str, rows: list[list[str]], lines: list[int], state_nam
     raise AssertionError("a chunk that float() refuses has a row that parse_vector refuses")
 
 
-def _columns(label: str, header: list[str], state_names: Sequence[str], optional: str | None = None) -> list[int]:
+def _columns(label: str, header: list[str], state_names: Sequence[str], optional: Sequence[str] = ()) -> list[int]:
     """For each state component, the column holding it (the header names every one once;
-    *header* is without the *optional* column)."""
+    *header* is without the *optional* columns)."""
     if sorted(header) != sorted(state_names) or len(set(header)) != len(header):
-        also = f" and optionally {optional}" if optional is not None else ""
+        also = f" and optionally {' and '.join(optional)}" if optional else ""
         raise QueryError(f"{label}: line 1: header must name the columns {','.join(state_names)}{also} (in any order); got {','.join(header)[:200]}")
     return [header.index(name) for name in state_names]
 
