@@ -7,6 +7,13 @@ choice maximizes the margin over every allowed h', ties (within ``ROBUST_TOL``) 
 towards keeping the height, then towards the lower next height, as
 :mod:`navreach.heightcontrol` breaks them.
 
+In float mode a state within the tolerance of the boundary of ``L_{s,h}`` may be in
+``R^(s,h)_k`` by the part of the recursion it is not classified by (the leap part, or the
+part that stays in stage s).  When no next height has a control into the targets of the
+part it is classified by, :func:`course_height_relation` answers with the other part's,
+as :func:`navreach.control.course_relation` does for a course; query and simulate both
+go through it.
+
 Each mode is answered by the existing machinery on views of the result: the course at
 height h (:func:`course_view`) classifies the states of stage s as
 :func:`navreach.control.classify_course_states` does for a course, and a one-height view
