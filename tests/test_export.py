@@ -430,3 +430,20 @@ def test_a_course_with_apex_heights_exports_every_mode_set_with_its_stage_and_he
         done = runner.invoke(app, ["export", str(course_high_h5), "-o", str(target)])
         assert done.exit_code == 0, done.stderr
         assert target.read_text(encoding="utf-8") == format_sets(course_high, suffix), suffix
+
+
+def test_a_robust_course_with_apex_heights_exports_C_E_and_P_per_mode(course_heights_of) -> None:
+    from conftest import COURSE_HIGH_YAML
+
+    robust = course_heights_of(COURSE_HIGH_YAML + "disturbance: {x: [-0.005, 0.005], xdot: [-0.005, 0.005]}\n", "float", 2)
+    data = json.loads(format_sets(robust, "json"))
+    assert data["robust"] is True
+    families = {(entry["set"], entry["stage"], entry["height"]) for entry in data["sets"]}
+    assert {"C", "E", "P"} <= {name for name, _, _ in families} and "R" not in {name for name, _, _ in families}
+    for s, row in enumerate(robust.sets.stages):
+        for h, mode in enumerate(row):
+            y = robust.heights[h]
+            for family, sets in (("C", mode.R), ("E", mode.E)):
+                for k, union in enumerate(sets):
+                    entries = [e for e in data["sets"] if (e["set"], e["stage"], e["height"], e["k"]) == (family, s, y, k)]
+                    assert len(entries) == len(union.pieces), (family, s, y, k)
