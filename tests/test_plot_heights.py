@@ -317,7 +317,7 @@ def test_a_height_run_is_animated_height_panel_by_height_panel(hurdle_high: Heig
     panels = [ax for ax in fig.axes if ax.get_title().startswith("apex height")]
     sagittal = next(ax for ax in fig.axes if ax.get_title().startswith("sagittal plane"))
     clock = next(ax for ax in fig.axes if ax.get_title() == "mass-center x against time")
-    assert len(panels) == 2 and clock.get_xlabel().startswith("t [s] (grey lines: apex times; ")
+    assert len(panels) == 2 and clock.get_xlabel().startswith("t [s] (grey lines: apex times; ") and clock.get_ylabel() == "x [m]"
     color, _ = policy_style("navreach", [])
     before, at = writer.frames[FRAMES_PER_STRIDE - 1], writer.frames[FRAMES_PER_STRIDE]
     q0, q1 = run.apex_array[0], run.apex_array[1]

@@ -1361,9 +1361,13 @@ def test_a_course_run_is_animated_stage_panel_by_stage_panel(course: Any, tmp_pa
     assert _same_color(_pixel(panels[1], at, q), color)
     assert _same_color(_pixel(panels[0], at, run.apex_array[leap - 1]), color)
     assert not _same_color(_pixel(panels[0], at, q), color)
-    # The x-t panel shades the x range of both obstacles.
+    # The x-t panel shades the x range of both obstacles, and its labels fit the figure
+    # (the x label wrapped to the panel's width).
     clock = next(ax for ax in fig.axes if ax.get_title() == "mass-center x against time")
-    assert "red bands: x of the encoded obstacles" in clock.get_xlabel()
+    assert "red bands: x of the encoded" in clock.get_xlabel() and clock.get_ylabel() == "x [m]"
+    renderer = fig.canvas.get_renderer()
+    label, room = clock.xaxis.label.get_window_extent(renderer), clock.get_window_extent(renderer)
+    assert 0 <= label.x0 and label.x1 <= fig.bbox.width and label.width <= room.width and label.y0 >= 0
 
 
 def test_cli_plots_a_course(course: Any, tmp_path: Path) -> None:

@@ -1172,10 +1172,19 @@ def plot(
         refuse_inputs_as_outputs(written, inputs)
         for path in written:
             check_output_folder(path)
-        # A course draws its stages and apex-height modes their heights (compared and
-        # animated stage by stage, or height by height, too).
-        result = _read_for(result_file, "plot")
-        other = _read_for(compare, "plot --compare") if compare is not None else None
+        # A course draws its stages, apex-height modes their heights and a course with
+        # apex heights its modes (stage, height) (compared and animated mode by mode too).
+        from .store import read_result
+
+        result = read_result(result_file)
+        other = read_result(compare) if compare is not None else None
+        if other is not None and _is_course_heights(result) != _is_course_heights(other):
+            both_file, one_file = (result_file, compare) if _is_course_heights(result) else (compare, result_file)
+            one = other if _is_course_heights(result) else result
+            what = "a course" if _is_course(one) else "apex-height modes" if _is_heights(one) else "a one-obstacle result"
+            raise NavreachError(
+                f"{one_file}: cannot compare {what} with the course with apex heights in {both_file}: a course with apex heights is compared with a course with apex heights, mode by mode"
+            )
         if other is not None and _is_heights(result) != _is_heights(other):
             modes_file, one_file = (result_file, compare) if _is_heights(result) else (compare, result_file)
             what = "a course" if _is_course(result) or _is_course(other) else "a one-height result"

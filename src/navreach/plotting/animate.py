@@ -40,6 +40,13 @@ frames follow the strides of the run whose last apex comes latest, ``FRAMES_PER_
 evenly spread over each of them; the x-t panel marks every run's apex times and says at
 which apex height and in which set each run is.
 
+A course with apex heights puts its grid of mode panels (a row per apex height, a
+column per stage: :func:`~navreach.plotting.courseheights.draw_course_height_funnels`)
+in the same place; navreach does not simulate such courses yet, so their runs are
+refused (:func:`~navreach.plotting.courseheights.checked_course_height_runs`).
+
+The x-t panel's x label is wrapped to the panel's width when it is wider.
+
 GIF files are written by Pillow (always available with matplotlib); MP4 files need
 ffmpeg on the ``PATH``.
 """
@@ -50,6 +57,7 @@ import math
 import os
 import shutil
 import tempfile
+import textwrap
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -62,18 +70,21 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from ..control import classify_course_states, classify_states
+from ..courseheightcontrol import course_view
 from ..errors import NavreachError
 from ..files import atomic_output
 from ..heightcontrol import classify_height_states
-from ..result import CourseResult, HeightResult, ReachResult
+from ..result import CourseHeightResult, CourseResult, HeightResult, ReachResult
 from ..runs import Run, checked_runs
 from ..scenario import HopperModel
 from .canvas import new_figure
 from .colors import SEGMENT_COLOR, policy_style
 from .course import draw_stage_funnels, stage_view
+from .courseheights import checked_course_height_runs, draw_course_height_funnels, mode_panels, mode_views
 from .funnel import check_funnel, draw_funnel, run_legend_handles, shown_bands
-from .heights import HOP_STYLE, draw_height_funnels, height_panel
+from .heights import draw_height_funnels, height_panel
 from .labels import figure_number
+from .modes import HOP_STYLE
 from .sagittal import apex_heights, apex_times, check_sagittal, draw_sagittal, stride_time, timed_mass_center_path
 
 __all__ = [
@@ -121,6 +132,10 @@ ANIMATION_SIZE = (13.0, 5.6)
 #: row above the sagittal plane and x(t).
 COURSE_ANIMATION_SIZE = (13.0, 8.4)
 
+#: The height (inches) each further row of mode panels adds (a course with apex heights
+#: has a row per apex height).
+GRID_ROW_HEIGHT = 3.6
+
 #: Resolutions an animation may be drawn at (dots per inch).
 _DPI_RANGE = (10, 600)
 
@@ -148,7 +163,11 @@ class AnimationInfo:
     model_seconds: float
 
 
-def check_animation(result: ReachResult | CourseResult | HeightResult, runs: Sequence[Any]) -> None:
+#: Any result an animation draws.
+_Result = ReachResult | CourseResult | HeightResult | CourseHeightResult
+
+
+def check_animation(result: _Result, runs: Sequence[Any]) -> None:
     """Raise NavreachError unless *result* can be animated with *runs*: a hopper
     scenario, course or apex-height modes (for the sagittal plane) and at least one run."""
     check_sagittal(result)
@@ -158,8 +177,11 @@ def check_animation(result: ReachResult | CourseResult | HeightResult, runs: Seq
         raise NavreachError("an animation needs at least one run to move")
 
 
-def _views(result: ReachResult | CourseResult | HeightResult) -> list[ReachResult]:
-    """What the funnel panels draw: the result, each stage of a course, or each apex height."""
+def _views(result: _Result) -> list[ReachResult]:
+    """What the funnel panels draw: the result, each stage of a course, each apex height,
+    or each mode (stage, height) of a course with apex heights."""
+    if isinstance(result, CourseHeightResult):
+        return mode_views(result)
     if isinstance(result, CourseResult):
         return [stage_view(result, s) for s in range(len(result.stages))]
     if isinstance(result, HeightResult):
@@ -204,8 +226,14 @@ def frame_times(model: HopperModel, runs: Sequence[Run]) -> np.ndarray:
     return np.concatenate([strides, rest])
 
 
+def _checked_runs(result: _Result, runs: Sequence[Any]) -> list[Run]:
+    if isinstance(result, CourseHeightResult):
+        return checked_course_height_runs(result, runs)
+    return checked_runs(result, runs)
+
+
 def draw_animation(
-    result: ReachResult | CourseResult | HeightResult,
+    result: _Result,
     runs: Sequence[Any],
     max_k: int | None = None,
     outlines: bool = False,
@@ -246,24 +274,28 @@ def draw_animation(
     views = _views(result)
     for view in views:
         shown_bands(view, max_k)
-    plotted = checked_runs(result, runs)
+    plotted = _checked_runs(result, runs)
     _check_lengths(plotted)
     model = result.scenario.hopper
     assert model is not None
     times = frame_times(model, plotted)
 
-    course = isinstance(result, (CourseResult, HeightResult))
-    fig = new_figure(_even_size(dpi, COURSE_ANIMATION_SIZE if course else ANIMATION_SIZE))
+    course = isinstance(result, (CourseResult, HeightResult, CourseHeightResult))
+    rows, n = (len(result.heights), len(result.sets.stages)) if isinstance(result, CourseHeightResult) else (1, len(views))
+    width, height = COURSE_ANIMATION_SIZE if course else ANIMATION_SIZE
+    fig = new_figure(_even_size(dpi, (width, height + GRID_ROW_HEIGHT * (rows - 1))))
     fig.set_dpi(dpi)
     if course:
-        # The stage (or height) panels in a row; below, the sagittal plane and x(t).
-        n = len(views)
+        # The stage (or height) panels in a row, or a grid of heights by stages; below,
+        # the sagittal plane and x(t), half the width each (x(t)'s label needs room).
         cols = 2 * max(n, 2)
-        grid = fig.add_gridspec(2, cols, height_ratios=[1.15, 1.0])
+        grid = fig.add_gridspec(rows + 1, cols, height_ratios=[1.15] * rows + [1.0])
         step = cols // n
-        funnels = [fig.add_subplot(grid[0, s * step:(s + 1) * step]) for s in range(n)]
-        sagittal, clock = fig.add_subplot(grid[1, : cols // 2 + 1]), fig.add_subplot(grid[1, cols // 2 + 1:])
-        if isinstance(result, HeightResult):
+        funnels = [fig.add_subplot(grid[r, s * step:(s + 1) * step]) for r in range(rows) for s in range(n)]
+        sagittal, clock = fig.add_subplot(grid[rows, : cols // 2]), fig.add_subplot(grid[rows, cols // 2:])
+        if isinstance(result, CourseHeightResult):
+            handles = draw_course_height_funnels(funnels, result, views, [], max_k, outlines, label_bands)
+        elif isinstance(result, HeightResult):
             handles = draw_height_funnels(funnels, result, views, plotted, max_k, outlines, label_bands, draw_runs=False)
         else:
             assert isinstance(result, CourseResult)
@@ -298,6 +330,8 @@ def draw_animation(
     timer = clock.text(0.99, 0.96, _clock_text(float(times[-1])), transform=clock.transAxes, ha="right", va="top", fontsize=8,
                        zorder=5, bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8, "pad": 1.5})
     fig.canvas.draw()
+    if _fit_xlabel(clock):
+        fig.canvas.draw()  # the layout again, with room for the wrapped label
     # The layout is fixed once: the texts that change from frame to frame must not move
     # the panels (and a figure with a layout engine is drawn twice per frame saved).
     fig.set_layout_engine(None)
@@ -314,7 +348,7 @@ def draw_animation(
 
 
 def save_animation(
-    result: ReachResult | CourseResult | HeightResult,
+    result: _Result,
     path: str | os.PathLike[str],
     runs: Sequence[Any],
     dpi: float | None = None,
@@ -362,7 +396,7 @@ def save_animation(
         shown_bands(view, options.get("max_k"))
     model = result.scenario.hopper
     assert model is not None
-    plotted = checked_runs(result, runs)
+    plotted = _checked_runs(result, runs)
     _check_lengths(plotted)
     times = frame_times(model, plotted)
     count = len(times)
@@ -438,6 +472,7 @@ def _draw_clock(ax: Axes, model: HopperModel, runs: Sequence[Run], end: float) -
     for a, b in segments:
         ax.axhspan(min(a, b), max(a, b), color=SEGMENT_COLOR, alpha=0.15, linewidth=0, zorder=0)
     bands = "red bands: x of the encoded obstacles" if model.course else "red band: x of the encoded obstacle"
+    ax.set_ylabel("x [m]")
     if model.apex_heights:
         # The strides differ in length with the apex heights: each run's own apex times.
         for t in sorted({float(t) for run in runs for t in apex_times(model, run)[1:]}):
@@ -448,7 +483,19 @@ def _draw_clock(ax: Axes, model: HopperModel, runs: Sequence[Run], end: float) -
     for n in range(1, int(end // T) + 1):
         ax.axvline(n * T, color="0.85", linewidth=0.6, zorder=0)
     ax.set_xlabel(f"t [s] (grey lines: apex times, every {figure_number(T)} s; {bands})")
-    ax.set_ylabel("x [m]")
+
+
+def _fit_xlabel(ax: Axes) -> bool:
+    """Wrap *ax*'s x label onto as many lines as it needs to be no wider than the axes
+    (the figure drawn once already, so that the layout has placed it); whether it changed."""
+    renderer = ax.figure.canvas.get_renderer()  # type: ignore[attr-defined]  # the Agg canvas of new_figure
+    label = ax.xaxis.label
+    wide, room = label.get_window_extent(renderer).width, ax.get_window_extent(renderer).width
+    text = label.get_text()
+    if wide <= room or not text:
+        return False
+    label.set_text(textwrap.fill(text, max(12, int(len(text) * room / wide))))
+    return True
 
 
 class _Mover:
@@ -457,7 +504,7 @@ class _Mover:
 
     def __init__(
         self,
-        result: ReachResult | CourseResult | HeightResult,
+        result: _Result,
         model: HopperModel,
         run: Run,
         style: tuple[Any, str],
@@ -471,14 +518,31 @@ class _Mover:
         self.heights = apex_heights(model, run)
         self.X = run.apex_array
         # The panel of each apex state: its stage of a course, its apex height's index
-        # with apex-height modes, 0 throughout for one obstacle.
-        if isinstance(result, CourseResult):
+        # with apex-height modes, its mode (stage, height) in the grid of a course with
+        # apex heights, 0 throughout for one obstacle.  hop[i]: stride i is drawn dashed
+        # from its panel to where it lands (to another apex height, within the stage).
+        self.hop = np.zeros(run.strides, dtype=bool)
+        if isinstance(result, CourseHeightResult):
+            levels = [float(y) for y in result.heights]
+            stages = np.asarray(run.stages, dtype=np.int64)
+            modes = np.asarray([levels.index(float(y)) for y in self.heights], dtype=np.int64)
+            self.stages = np.asarray([mode_panels(result).index((s, h)) for s, h in zip(stages.tolist(), modes.tolist())], dtype=np.int64)
+            self.hop = (stages[:-1] == stages[1:]) & (modes[:-1] != modes[1:])
+            self.places = [""] * len(self.X)
+            for h, y in enumerate(levels):
+                mine = np.flatnonzero(modes == h)
+                if len(mine):
+                    cc = classify_course_states(course_view(result, h), stages[mine], self.X[mine])
+                    for i, region, steps in zip(mine.tolist(), cc.regions.tolist(), cc.steps.tolist()):
+                        self.places[i] = f"{y:g} m, {_course_place(region, steps, int(stages[i]))}"
+        elif isinstance(result, CourseResult):
             self.stages = np.asarray(run.stages, dtype=np.int64)
             cc = classify_course_states(result, self.stages, self.X)
             self.places = [_course_place(r, k, s) for r, k, s in zip(cc.regions.tolist(), cc.steps.tolist(), self.stages.tolist())]
         elif isinstance(result, HeightResult):
             levels = [float(y) for y in result.heights]
             self.stages = np.asarray([levels.index(float(y)) for y in self.heights], dtype=np.int64)
+            self.hop = self.stages[:-1] != self.stages[1:]
             self.places = [""] * len(self.X)
             for h, y in enumerate(levels):
                 mine = np.flatnonzero(self.stages == h)
@@ -497,10 +561,10 @@ class _Mover:
                                    markeredgecolor="white", markeredgewidth=0.6, zorder=4)[0] for funnel in funnels]
         # With apex-height modes, the strides from a panel's height to another: dashed, to
         # a hollow marker where they land (that state is drawn, filled, in its own panel).
-        modes = isinstance(result, HeightResult)
-        self.hops = [funnel.plot([], [], color=color, linewidth=1.4, linestyle=HOP_STYLE, zorder=4)[0] for funnel in funnels] if modes else []
+        dashed = isinstance(result, (HeightResult, CourseHeightResult))
+        self.hops = [funnel.plot([], [], color=color, linewidth=1.4, linestyle=HOP_STYLE, zorder=4)[0] for funnel in funnels] if dashed else []
         self.landings = [funnel.plot([], [], linestyle="none", marker=marker, markersize=4.5, markerfacecolor="white",
-                                     markeredgecolor=color, markeredgewidth=1.0, zorder=4)[0] for funnel in funnels] if modes else []
+                                     markeredgecolor=color, markeredgewidth=1.0, zorder=4)[0] for funnel in funnels] if dashed else []
         funnels[int(self.stages[0])].plot(*self.X[0], linestyle="none", marker="*", markersize=13, color=color, zorder=5, **edge)
         self.rings = [funnel.plot([], [], linestyle="none", marker="o", markersize=11, markerfacecolor="none",
                                   markeredgecolor="black", markeredgewidth=1.4, zorder=6)[0] for funnel in funnels]
@@ -526,7 +590,7 @@ class _Mover:
             trace.set_data(*_broken(X, mine))
             ring.set_data(([X[-1, 0]], [X[-1, 1]]) if stages[-1] == s else ([], []))
         for s, (hop, landing) in enumerate(zip(self.hops, self.landings)):
-            away = [i for i in range(n) if stages[i] == s and stages[i + 1] != s]
+            away = [i for i in range(n) if stages[i] == s and self.hop[i]]
             pairs = [X[i:i + 2] for i in away]
             hop.set_data(*(np.vstack([np.vstack([p, [np.nan, np.nan]]) for p in pairs]).T if pairs else ([], [])))
             landing.set_data(X[[i + 1 for i in away], 0], X[[i + 1 for i in away], 1])

@@ -36,10 +36,10 @@ from ..problem import NavigationProblem
 from ..reach import ReachSets
 from ..result import CourseResult, ReachResult
 from ..runs import Run, as_run, check_run
-from .colors import DEADLOCK_COLOR, GOAL_COLOR, LOST_COLOR, OBSTACLE_COLOR, policy_style
+from .colors import DEADLOCK_COLOR, GOAL_COLOR, LOST_COLOR, OBSTACLE_COLOR
 from .funnel import FunnelScale, disturbance_text, domain_limits, draw_band_colorbar, draw_funnel, draw_hatched, run_legend_handles, shown_bands
 from .labels import figure_number
-from .modes import MODE_KINDS, ModeFigure, band_label_of, draw_mode_comparison, draw_mode_figure, lost_label_of
+from .modes import MODE_KINDS, ModeFigure, band_label_of, draw_mode_comparison, draw_mode_figure, draw_mode_runs, lost_label_of
 
 __all__ = ["stage_view", "checked_course_runs", "draw_course_figure", "draw_course_comparison", "draw_stage_funnels", "COURSE_KINDS"]
 
@@ -138,7 +138,7 @@ def draw_stage_funnels(
                 color="0.2", bbox={"facecolor": "white", "edgecolor": "0.6", "linewidth": 0.5, "pad": 2}, zorder=6)
         if s:
             ax.set_ylabel("")
-        _draw_stage_runs(ax, runs, s)
+        draw_mode_runs(ax, runs, s, _stages_of, _no_hop)
     if count and colorbar:
         bar = draw_band_colorbar(panels, views, count, outlines)
         bar.set_label(band_label([result], outlines))
@@ -201,23 +201,12 @@ def draw_course_comparison(
     return draw_mode_comparison(first, second, runs, compare_runs, options, _FIGURE)
 
 
-def _draw_stage_runs(ax: Axes, runs: Sequence[Run], s: int) -> None:
-    """The apex states of *runs* that are in stage *s*, joined where consecutive."""
-    others: list[str] = []
-    for run in runs:
-        color, marker = policy_style(run.policy, others)
-        X, stages = run.apex_array, run.stages
-        mine = [i for i, st in enumerate(stages) if st == s]
-        if not mine:
-            continue
-        for i in mine:
-            if i + 1 < len(stages) and stages[i + 1] == s:
-                ax.plot(X[i:i + 2, 0], X[i:i + 2, 1], color=color, linewidth=1.4, zorder=4)
-        ax.plot(X[mine, 0], X[mine, 1], linestyle="none", color=color, marker=marker, markersize=4.5,
-                markeredgecolor="white", markeredgewidth=0.6, zorder=4)
-        if stages[0] == s:
-            ax.plot(X[0, 0], X[0, 1], linestyle="none", marker="*", markersize=13, color=color,
-                    markeredgecolor="black", markeredgewidth=0.7, zorder=5)
+def _stages_of(run: Run) -> list[int]:
+    return run.stages
+
+
+def _no_hop(here: object, there: object) -> bool:
+    return False  # a leap's next apex state is drawn in the next stage's panel only
 
 
 #: How a course draws its figures (a panel per stage).

@@ -23,10 +23,11 @@ from matplotlib.lines import Line2D
 from ..choices import FigureKind, ImageFormat, choice_values
 from ..errors import NavreachError
 from ..files import atomic_output, check_output_folder, is_stdout
-from ..result import CourseResult, HeightResult, ReachResult
+from ..result import CourseHeightResult, CourseResult, HeightResult, ReachResult
 from ..runs import checked_runs
 from .canvas import figure_legend, new_figure
 from .course import draw_course_comparison, draw_course_figure
+from .courseheights import check_course_height_comparison, draw_course_height_comparison, draw_course_height_figure
 from .funnel import (
     FunnelScale,
     check_funnel,
@@ -54,7 +55,7 @@ FORMATS = {f".{fmt.value}": fmt.value for fmt in ImageFormat}
 _NO_DATE = {"pdf": {"CreationDate": None}, "svg": {"Date": None}, "png": {}}
 
 
-def default_kind(result: ReachResult | CourseResult | HeightResult) -> str:
+def default_kind(result: ReachResult | CourseResult | HeightResult | CourseHeightResult) -> str:
     """``both`` for a hopper scenario, ``funnel`` otherwise."""
     return "both" if result.scenario.hopper is not None else "funnel"
 
@@ -140,10 +141,10 @@ def _draw_comparison(
 
 
 def draw_figure(
-    result: ReachResult | CourseResult | HeightResult,
+    result: ReachResult | CourseResult | HeightResult | CourseHeightResult,
     kind: str | None = None,
     runs: Sequence[Any] = (),
-    compare: ReachResult | CourseResult | HeightResult | None = None,
+    compare: ReachResult | CourseResult | HeightResult | CourseHeightResult | None = None,
     compare_runs: Sequence[Any] = (),
     **options: Any,
 ) -> Figure:
@@ -156,7 +157,10 @@ def draw_figure(
         :func:`~navreach.plotting.course.draw_course_figure`: a funnel panel per stage,
         and the whole course in the sagittal plane; apex-height modes by
         :func:`~navreach.plotting.heights.draw_height_figure`: a funnel panel per apex
-        height, and each flight through its own apex in the sagittal plane.
+        height, and each flight through its own apex in the sagittal plane; a course
+        with apex heights by
+        :func:`~navreach.plotting.courseheights.draw_course_height_figure`: a grid of
+        funnel panels, a row per apex height and a column per stage.
     kind
         ``funnel`` (apex plane), ``sagittal`` (x-y plane) or ``both`` side by side, as in
         a row of the paper's Figure 6; default :func:`default_kind` (``both`` for a
@@ -172,7 +176,9 @@ def draw_figure(
         are compared stage by stage, a row of stage panels each
         (:func:`~navreach.plotting.course.draw_course_comparison`), and two results of
         apex-height modes of the same heights height by height
-        (:func:`~navreach.plotting.heights.draw_height_comparison`).
+        (:func:`~navreach.plotting.heights.draw_height_comparison`), and two courses with
+        the same apex heights mode by mode
+        (:func:`~navreach.plotting.courseheights.draw_course_height_comparison`).
     compare_runs
         Runs drawn on the second panel (checked against *compare*).
     **options
@@ -186,11 +192,21 @@ def draw_figure(
         of a scenario that is not a hopper, a run of another scenario, a comparison of
         another kind than ``funnel``, of two different state spaces, of a course with
         a one-obstacle result or with a course of another number of obstacles, of
-        apex-height modes with anything but apex-height modes of the same heights, or
-        *compare_runs* without *compare*.
+        apex-height modes with anything but apex-height modes of the same heights, of a
+        course with apex heights with anything but a course of as many obstacles and
+        the same heights, or *compare_runs* without *compare*.
     """
     if compare is None and len(compare_runs):
         raise NavreachError("runs for a second panel need a result to compare with")
+    if isinstance(result, CourseHeightResult) and compare is None:
+        return draw_course_height_figure(result, kind, runs, options)
+    if isinstance(result, CourseHeightResult) or isinstance(compare, CourseHeightResult):
+        check_course_height_comparison(result, compare)  # compare is not None here: see above
+        assert isinstance(result, CourseHeightResult) and isinstance(compare, CourseHeightResult)
+        _check_options(options)
+        if kind not in (None, "funnel"):
+            raise NavreachError(f"a comparison draws the funnels only; kind {kind!r} cannot be compared")
+        return draw_course_height_comparison(result, compare, runs, compare_runs, options)
     if isinstance(result, CourseResult) and compare is None:
         return draw_course_figure(result, kind, runs, options)
     if isinstance(result, HeightResult) and compare is None:
@@ -242,12 +258,12 @@ def draw_figure(
 
 
 def save_figure(
-    result: ReachResult | CourseResult | HeightResult,
+    result: ReachResult | CourseResult | HeightResult | CourseHeightResult,
     path: str | os.PathLike[str],
     kind: str | None = None,
     runs: Sequence[Any] = (),
     dpi: float = 100,
-    compare: ReachResult | CourseResult | HeightResult | None = None,
+    compare: ReachResult | CourseResult | HeightResult | CourseHeightResult | None = None,
     compare_runs: Sequence[Any] = (),
     fmt: str | None = None,
     **options: Any,

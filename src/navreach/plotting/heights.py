@@ -33,9 +33,9 @@ from ..errors import NavreachError
 from ..heightcontrol import mode_view
 from ..result import CourseResult, HeightResult, ReachResult
 from ..runs import Run, checked_runs
-from .colors import GOAL_COLOR, LOST_COLOR, OBSTACLE_COLOR, policy_style
+from .colors import GOAL_COLOR, LOST_COLOR, OBSTACLE_COLOR
 from .funnel import FunnelScale, disturbance_text, domain_limits, draw_band_colorbar, draw_funnel, run_legend_handles, shown_bands
-from .modes import MODE_KINDS, ModeFigure, band_label_of, draw_mode_comparison, draw_mode_figure, lost_label_of
+from .modes import HOP_STYLE, MODE_KINDS, ModeFigure, band_label_of, draw_mode_comparison, draw_mode_figure, draw_mode_runs, lost_label_of
 
 __all__ = [
     "height_panel",
@@ -113,7 +113,7 @@ def draw_height_funnels(
         if h:
             ax.set_ylabel("")
         if draw_runs:
-            _draw_height_runs(ax, runs, heights[h])
+            draw_mode_runs(ax, runs, heights[h], _heights_of, _any_hop)
     if count and colorbar:
         bar = draw_band_colorbar(panels, views, count, outlines)
         bar.set_label(height_band_label([result], outlines))
@@ -132,10 +132,6 @@ def height_change_handle() -> Line2D:
     """The legend entry of a stride to another apex height: dashed, to a hollow marker."""
     return Line2D([], [], color="0.4", linewidth=1.2, linestyle=HOP_STYLE, marker="o", markerfacecolor="white",
                   markersize=4.5, label="stride to another apex height")
-
-
-#: The line style of a stride to another apex height in a funnel panel.
-HOP_STYLE = (0, (3, 2))
 
 
 def height_band_label(results: Sequence[HeightResult], outlines: bool) -> str:
@@ -208,30 +204,12 @@ def draw_height_comparison(
     return draw_mode_comparison(first, second, runs, compare_runs, options, _FIGURE)
 
 
-def _draw_height_runs(ax: Axes, runs: Sequence[Run], y: float) -> None:
-    """The apex states of *runs* at apex height *y*, and the strides from them (see the
-    module docstring).  The first run is drawn on top (runs often share their start)."""
-    others: list[str] = []
-    for index, run in enumerate(runs):
-        color, marker = policy_style(run.policy, others)
-        lift = (len(runs) - index) * 0.01
-        X, heights = run.apex_array, run.heights or []
-        mine = [i for i, here in enumerate(heights) if here == y]
-        if not mine:
-            continue
-        for i in mine:
-            if i + 1 >= len(heights):
-                continue
-            stays = heights[i + 1] == y
-            ax.plot(X[i:i + 2, 0], X[i:i + 2, 1], color=color, linewidth=1.4, zorder=4 + lift, linestyle="-" if stays else HOP_STYLE)
-            if not stays:
-                ax.plot(X[i + 1, 0], X[i + 1, 1], linestyle="none", marker=marker, markersize=4.5, markerfacecolor="white",
-                        markeredgecolor=color, markeredgewidth=1.0, zorder=4 + lift)
-        ax.plot(X[mine, 0], X[mine, 1], linestyle="none", color=color, marker=marker, markersize=4.5,
-                markeredgecolor="white", markeredgewidth=0.6, zorder=4 + lift)
-        if heights[0] == y:
-            ax.plot(X[0, 0], X[0, 1], linestyle="none", marker="*", markersize=13, color=color,
-                    markeredgecolor="black", markeredgewidth=0.7, zorder=5 + lift)
+def _heights_of(run: Run) -> list[float]:
+    return run.heights or []
+
+
+def _any_hop(here: object, there: object) -> bool:
+    return True  # every stride to another apex height is drawn, dashed
 
 
 #: How apex-height modes draw their figures (a panel per height).

@@ -46,7 +46,7 @@ from matplotlib.lines import Line2D
 from ..errors import NavreachError
 from ..frame import leg_length
 from ..hopper import fall_time
-from ..result import CourseResult, HeightResult, ReachResult
+from ..result import CourseHeightResult, CourseResult, HeightResult, ReachResult
 from ..runs import Run, checked_runs
 from ..scenario import HopperModel
 from .canvas import new_figure
@@ -62,7 +62,7 @@ STANCE_DIP = 0.15
 _SAMPLES = 32
 
 
-def check_sagittal(result: ReachResult | CourseResult | HeightResult) -> None:
+def check_sagittal(result: ReachResult | CourseResult | HeightResult | CourseHeightResult) -> None:
     """Raise NavreachError unless *result* is of a hopper scenario (the figure needs one)."""
     sc = result.scenario
     if sc.hopper is None:
@@ -225,7 +225,7 @@ def plot_sagittal(result: ReachResult, runs: Sequence[Any] = (), ax: Axes | None
     return ax
 
 
-def draw_sagittal(ax: Axes, result: ReachResult | CourseResult | HeightResult, runs: Sequence[Run], named: bool = True, draw_runs: bool = True) -> list[Any]:
+def draw_sagittal(ax: Axes, result: ReachResult | CourseResult | HeightResult | CourseHeightResult, runs: Sequence[Run], named: bool = True, draw_runs: bool = True) -> list[Any]:
     """Draw the sagittal plane in *ax* (the arguments checked already); return the legend
     handles.  The title names the scenario when *named*.
 
