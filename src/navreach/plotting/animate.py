@@ -294,7 +294,7 @@ def draw_animation(
         funnels = [fig.add_subplot(grid[r, s * step:(s + 1) * step]) for r in range(rows) for s in range(n)]
         sagittal, clock = fig.add_subplot(grid[rows, : cols // 2]), fig.add_subplot(grid[rows, cols // 2:])
         if isinstance(result, CourseHeightResult):
-            handles = draw_course_height_funnels(funnels, result, views, [], max_k, outlines, label_bands)
+            handles = draw_course_height_funnels(funnels, result, views, plotted, max_k, outlines, label_bands, draw_runs=False)
         elif isinstance(result, HeightResult):
             handles = draw_height_funnels(funnels, result, views, plotted, max_k, outlines, label_bands, draw_runs=False)
         else:

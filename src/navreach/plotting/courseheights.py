@@ -118,6 +118,7 @@ def draw_course_height_funnels(
     colorbar: bool = True,
     ids: str = "navreach",
     row: str = "",
+    draw_runs: bool = True,
 ) -> list[Any]:
     """The grid of mode panels of *result* in *panels* (in the order of
     :func:`mode_panels`), one colour scale and the same limits; the legend handles.
@@ -126,7 +127,8 @@ def draw_course_height_funnels(
     stage panels (:func:`~navreach.plotting.course.draw_stage_funnels` on the course at
     y_h), its titles starting with the height (and *row*, which result of a comparison);
     the patches of the panel of (s, h) are named ``<ids>-h<h>-s<s>-...``.  The *runs*
-    are drawn in the panels of their modes (see the module docstring).  With a *scale*
+    are drawn in the panels of their modes (see the module docstring; without
+    *draw_runs* only named in the handles: an animation moves them itself).  With a *scale*
     (a comparison) the colours and limits are the scale's and, without *colorbar*, the
     caller draws the colour bar.
     """
@@ -145,8 +147,9 @@ def draw_course_height_funnels(
         if r + 1 < len(heights):
             for ax in panels[cells]:
                 ax.set_xlabel("")
-    for ax, (s, h) in zip(panels, modes):
-        draw_mode_runs(ax, runs, (s, heights[h]), _modes_of, _height_hop)
+    if draw_runs:
+        for ax, (s, h) in zip(panels, modes):
+            draw_mode_runs(ax, runs, (s, heights[h]), _modes_of, _height_hop)
     if count and colorbar:
         bar = draw_band_colorbar(panels, views, count, outlines)
         bar.set_label(course_height_band_label([result], outlines))
