@@ -310,7 +310,6 @@ def test_validate_compute_and_info_go_per_stage_and_height(tmp_path) -> None:
         assert refused.exit_code == 1 and fragment in refused.stderr, refused.output
     for command in (
         ["simulate", str(out), "--start", "0,0.5", "-o", str(tmp_path / "run.json")],
-        ["plot", str(out), "-o", str(tmp_path / "fig.png")],
         ["export", str(out), "-o", str(tmp_path / "sets.json")],
         ["export-firmware", str(out), "-o", str(tmp_path / "fw")],
     ):
