@@ -4,7 +4,8 @@ The funnel panels, a row per apex height (the highest on top) and a column per s
 are read back by the colour of their pixels at known states (``L_{s,h}`` green,
 ``A_{s,h}`` red, ``P^(s,h)_k`` its band's shade on one colour scale, ``DL_(s,h)``
 hatched), as the course and height funnel tests do; a comparison of float and exact is
-read back panel by panel.
+read back panel by panel, and an animation frame by frame: an apex state appears in the
+panel of its mode, and at its apex height in the sagittal plane, at its apex time.
 """
 
 from __future__ import annotations
@@ -16,38 +17,27 @@ import numpy as np
 import pytest
 from matplotlib.colors import to_rgba
 
+from conftest import COURSE_HIGH_YAML  # the course_high fixtures' scenario: 2 stages x 2 heights, K = 3
 from navreach import parse_scenario
-from navreach.errors import NavreachError, UnsupportedError
+from navreach.errors import NavreachError
 from navreach.geometry import Union, subtract
 from navreach.plotting import GOAL_COLOR, LOST_COLOR, OBSTACLE_COLOR, band_colors, draw_figure, save_animation, save_figure
-from navreach.plotting.colors import DEADLOCK_COLOR
+from navreach.plotting.colors import DEADLOCK_COLOR, policy_style
 from navreach.plotting.courseheights import mode_panels
 from navreach.plotting.labels import figure_number
 from navreach.result import CourseHeightResult, compute_course_heights
+from navreach.runs import Run, parse_run
+from navreach.simulate import simulate
 
-#: The paper's gap, then a hurdle at 0.62 m that the 0.65 m apex clears only fast, with a
-#: second apex height 0.85 m; K = 3 keeps it cheap (0.2 s float, 0.6 s exact).
-COURSE_HIGH_YAML = """\
-name: course-high-test
-hopper: {apex_heights: [0.65, 0.85], touchdown_height: 0.32, stance_time: 0.2, accel_limits: [-0.5, 0.5]}
-task:
-  domain: {x: [-1.0, 3.0], xdot: [-1.5, 1.5]}
-  max_steps: 3
-  obstacles:
-    - {name: gap, direction: 1, segments: [[[1.0, 0.32], [1.3, 0.32]]]}
-    - {name: hurdle, direction: 1, segments: [[[2.0, 0.62], [2.1, 0.62]]]}
-start: {x: -0.9, xdot: 1.0, height: 0.65}
-"""
+#: The scenario's start: navreach rises to 0.85 m in the first stride, leaps the gap and
+#: then the hurdle; max-accel keeps 0.65 m and falls into the gap.
+START = (-0.9, 1.0)
 
 
 @pytest.fixture(scope="module")
-def course_high() -> CourseHeightResult:
-    return compute_course_heights(parse_scenario(COURSE_HIGH_YAML), "float")
-
-
-@pytest.fixture(scope="module")
-def course_high_exact() -> CourseHeightResult:
-    return compute_course_heights(parse_scenario(COURSE_HIGH_YAML), "exact")
+def runs(course_high: CourseHeightResult) -> dict[str, Run]:
+    """The navreach and max-accel runs from the start, as read back from their files."""
+    return {policy: parse_run(simulate(course_high, START, policy).to_json()) for policy in ("navreach", "max-accel")}
 
 
 def _render(fig: Any) -> np.ndarray:
@@ -97,8 +87,8 @@ def _expected_colors(result: CourseHeightResult, ax: Any, s: int, h: int, colors
     return out
 
 
-def test_a_funnel_panel_per_mode_on_one_colour_scale_above_the_whole_course(course_high: CourseHeightResult) -> None:
-    fig = draw_figure(course_high, None, label_bands=False)  # both: the grid above the sagittal plane
+def test_a_funnel_panel_per_mode_on_one_colour_scale(course_high: CourseHeightResult) -> None:
+    fig = draw_figure(course_high, "funnel", label_bands=False)
     panels = _mode_panels(fig)
     assert [ax.get_title().splitlines()[0] for ax in panels] == [
         "$y_{2}$ = 0.85 m: stage 0: gap next (1 of 2)", "$y_{2}$ = 0.85 m: stage 1: hurdle next (2 of 2)",
@@ -143,7 +133,38 @@ def test_a_funnel_panel_per_mode_on_one_colour_scale_above_the_whole_course(cour
     assert labels[:4] == ["leap set $L_{s,h}$ (last stage: goal)", "avoid set $A_{s,h}$", "deadlock set $DL_{s,h}$", "lost (in no $R^{(s,h)}_k$)"]
     assert any(ax.get_ylabel() == "k: fewest strides to the end of the course, any heights" for ax in fig.axes)
     assert sum(1 for ax in fig.axes if ax.get_ylabel().startswith("k: ")) == 1  # one colour bar
-    # The sagittal panel shows the whole course, every obstacle named, and every apex height.
+
+
+def test_runs_are_drawn_in_the_panels_of_their_modes_above_the_whole_course(course_high: CourseHeightResult, runs: dict[str, Run]) -> None:
+    """A run's apex state is drawn, filled, in the panel of its mode (stage, height) only;
+    a stride to another height is dashed to a hollow marker in the panel it leaves, a
+    leap into the next stage is not drawn.  Below, the sagittal plane: the whole course,
+    every apex height, and each flight through its own apex."""
+    navreach, baseline = runs["navreach"], runs["max-accel"]
+    assert navreach.stages == [0, 0, 0, 1] and navreach.heights == [0.65, 0.85, 0.85, 0.85] and navreach.outcome == "goal"
+    assert set(baseline.heights) == {0.65} and baseline.outcome == "obstacle"
+    fig = draw_figure(course_high, None, [navreach, baseline], label_bands=False)  # both: the grid above the sagittal plane
+    panels = _mode_panels(fig)
+    image = _render(fig)
+    where = {mode: ax for ax, mode in zip(panels, mode_panels(course_high))}
+    color, _ = policy_style("navreach", [])
+    heights = [float(y) for y in course_high.heights]
+    for i, (q, s, y) in enumerate(zip(navreach.apex_array, navreach.stages, navreach.heights)):
+        h = heights.index(y)
+        if i:  # (the start is a star in the run's colour)
+            assert _same_color(_pixel(where[s, h], image, q), color), (i, s, h)
+        for other, ax in where.items():
+            if other != (s, h) and not (i == 1 and other == (0, 0)):
+                assert not _same_color(_pixel(ax, image, q), color), (i, other)
+    # The rise to 0.85 m leaves the 0.65 m panel dashed, to a hollow marker (white inside).
+    assert _same_color(_pixel(where[0, 0], image, navreach.apex_array[1]), "white")
+    # The leap over the gap is not drawn in stage 0: half way along it, no run colour.
+    middle = navreach.apex_array[2:4].mean(axis=0)
+    assert not _same_color(_pixel(where[0, 1], image, middle), color)
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert "stride to another apex height" in labels and "navreach: in G after 3 strides" in labels
+    # The sagittal panel shows the whole course, every obstacle named, every apex height,
+    # and the navreach run's apex markers at their own heights.
     sagittal = next(ax for ax in fig.axes if ax.get_title().startswith("sagittal plane"))
     for ob in course_high.scenario.course:
         for seg in ob.segments:
@@ -151,7 +172,8 @@ def test_a_funnel_panel_per_mode_on_one_colour_scale_above_the_whole_course(cour
             assert _same_color(_pixel(sagittal, image, middle), OBSTACLE_COLOR), ob.name
     texts = {t.get_text() for t in sagittal.texts}
     assert {"gap", "hurdle", "apex height $y_{1}$ = 0.65 m", "apex height $y_{2}$ = 0.85 m"} <= texts
-    assert sagittal.get_ylim()[1] > 0.85
+    x1 = float(navreach.apex_array[1][0])
+    assert _same_color(_pixel(sagittal, image, (x1, 0.85)), color) and not _same_color(_pixel(sagittal, image, (x1, 0.75)), color)
 
 
 def test_float_and_exact_are_compared_mode_by_mode(course_high: CourseHeightResult, course_high_exact: CourseHeightResult) -> None:
@@ -190,8 +212,8 @@ def _course_at_one_height() -> Any:
     return cached_course(text.replace(", height: 0.65}", "}"), "float", 1)
 
 
-def test_what_the_course_height_figure_refuses(course_high: CourseHeightResult, hurdle_high: Any, tmp_path: Path) -> None:
-    from navreach.simulate import simulate
+def test_what_the_course_height_figure_refuses(course_high: CourseHeightResult, hurdle_high: Any, runs: dict[str, Run], tmp_path: Path) -> None:
+    import dataclasses
 
     course, heights = _course_at_one_height(), hurdle_high
     assert [ax.get_title() for ax in draw_figure(course_high, "sagittal").axes] == ["sagittal plane, mass-center paths"]
@@ -214,50 +236,120 @@ def test_what_the_course_height_figure_refuses(course_high: CourseHeightResult, 
         save_figure(course_high, tmp_path / "c.png", kind="both", compare=course_high)
     with pytest.raises(NavreachError, match="unknown figure kind 'apex'"):
         save_figure(course_high, tmp_path / "c.png", kind="apex")
-    # No run is a run of a course with apex heights yet: drawn or animated, it is refused.
-    run = simulate(course, [-0.9, 1.0])
-    for draw in (lambda: save_figure(course_high, tmp_path / "c.png", runs=[run]), lambda: save_animation(course_high, tmp_path / "c.gif", [run])):
-        with pytest.raises(UnsupportedError) as refused:
-            draw()
-        assert str(refused.value) == (
-            "<navreach run>: runs on courses with apex heights cannot be drawn yet ('course-high-test'); draw the sets without --run"
-        )
+    # A run of the course at one height is not a run of this one; nor is one at a height it does not have.
+    alien = simulate(course, [-0.9, 1.0])
+    moved = dataclasses.replace(runs["navreach"], records=tuple(dataclasses.replace(r, height=0.7) for r in runs["navreach"].records))
+    for bad, message in ((alien, "not a run of scenario 'course-high-test'"), (moved, "its apex height 0.7 m at stride 0 is not one of the scenario's")):
+        with pytest.raises(NavreachError, match=message):
+            save_figure(course_high, tmp_path / "c.png", runs=[bad])
+        with pytest.raises(NavreachError, match=message):
+            save_animation(course_high, tmp_path / "c.gif", [bad])
+    with pytest.raises(NavreachError, match="an animation needs at least one run to move"):
+        save_animation(course_high, tmp_path / "c.gif", [])
     assert not list(tmp_path.iterdir())
 
 
-def test_cli_plots_a_course_with_apex_heights(course_high: CourseHeightResult, tmp_path: Path) -> None:
+def _frame_writer(wanted: set[int]) -> Any:
+    """A movie writer (matplotlib's AbstractMovieWriter) that keeps the pixels of the
+    frames numbered in *wanted* (None for the others, which it does not draw)."""
+    from matplotlib.animation import AbstractMovieWriter
+
+    class Frames(AbstractMovieWriter):
+        def setup(self, fig: Any, outfile: Any, dpi: Any = None) -> None:
+            super().setup(fig, outfile, dpi)
+            self.frames: list[np.ndarray | None] = []
+
+        def grab_frame(self, **kwargs: Any) -> None:
+            if len(self.frames) not in wanted:
+                self.frames.append(None)
+                return
+            self.fig.canvas.draw()
+            self.frames.append(np.asarray(self.fig.canvas.buffer_rgba()).astype(float) / 255.0)
+
+        def finish(self) -> None:
+            pass
+
+    return Frames(fps=20)
+
+
+def _first_strides(run: Run, strides: int) -> Run:
+    """*run* cut after *strides* strides (an animation of a few strides is cheap)."""
+    import dataclasses
+
+    return dataclasses.replace(run, records=run.records[: strides + 1], outcome="max-strides")
+
+
+def test_a_course_height_run_is_animated_mode_panel_by_mode_panel(course_high: CourseHeightResult, runs: dict[str, Run], tmp_path: Path) -> None:
+    """Each apex state appears, when the run reaches it, in the panel of its mode, and at
+    its own apex height in the sagittal plane: the run is seen rising for the gap."""
+    from navreach.plotting import FRAMES_PER_STRIDE, HOLD_FRAMES, draw_animation, frame_times
+
+    run = _first_strides(runs["navreach"], 1)
+    assert run.heights == [0.65, 0.85] and run.stages == [0, 0]
+    anim = draw_animation(course_high, [run], label_bands=False, dpi=30)
+    writer = _frame_writer({FRAMES_PER_STRIDE - 1, FRAMES_PER_STRIDE})
+    anim.save(tmp_path / "unused.gif", writer=writer, dpi=30)  # type: ignore[arg-type]
+    assert not list(tmp_path.iterdir())
+    fig = writer.fig
+    panels = _mode_panels(fig)
+    where = {mode: ax for ax, mode in zip(panels, mode_panels(course_high))}
+    sagittal = next(ax for ax in fig.axes if ax.get_title().startswith("sagittal plane"))
+    clock = next(ax for ax in fig.axes if ax.get_title() == "mass-center x against time")
+    assert len(panels) == 4 and clock.get_ylabel() == "x [m]"
+    color, _ = policy_style("navreach", [])
+    before, at = writer.frames[FRAMES_PER_STRIDE - 1], writer.frames[FRAMES_PER_STRIDE]
+    assert before is not None and at is not None
+    q0, q1 = run.apex_array
+    assert not _same_color(_pixel(where[0, 1], before, q1), color)
+    assert _same_color(_pixel(where[0, 1], at, q1), color)  # filled in the 0.85 m panel of stage 0
+    assert not _same_color(_pixel(where[0, 0], at, q1), color)  # hollow where the stride lands in the 0.65 m one
+    assert _same_color(_pixel(where[0, 0], at, q0), color)
+    for mode in ((1, 0), (1, 1)):
+        assert not _same_color(_pixel(where[mode], at, q1), color)
+    assert not _same_color(_pixel(sagittal, before, (q1[0], 0.85)), color)
+    assert _same_color(_pixel(sagittal, at, (q1[0], 0.85)), color)
+    assert len(writer.frames) == len(frame_times(course_high.scenario.hopper, [run])) + HOLD_FRAMES
+
+
+def test_cli_runs_and_plots_a_course_with_apex_heights(course_high: CourseHeightResult, tmp_path: Path) -> None:
+    """navreach run: the result, both runs through the modes and the figure; then plot
+    --run of the files it wrote."""
     import json
 
     from typer.testing import CliRunner
 
     from navreach.cli import app
-    from navreach.simulate import simulate
     from navreach.store import write_result
 
     def invoke(*args: object):
         return CliRunner().invoke(app, [str(a) for a in args])
 
-    h5 = tmp_path / "course-high.h5"
-    write_result(course_high, h5)
-    figure = tmp_path / "course-high.png"
-    done = invoke("plot", h5, "--kind", "sagittal", "--dpi", "20", "-o", figure)  # the grid is drawn above
+    scenario = tmp_path / "course-high.yaml"
+    scenario.write_text(COURSE_HIGH_YAML, encoding="utf-8")
+    out = tmp_path / "out"
+    done = invoke("run", scenario, "-o", out, "--dpi", "20")
     assert done.exit_code == 0, done.stderr
-    assert done.stdout.splitlines() == [f"course-high-test: {h5} -> {figure}"] and figure.read_bytes()[:4] == b"\x89PNG"
+    h5, figure = out / "course-high.h5", out / "course-high.png"
+    assert done.stdout.splitlines() == [
+        f"{scenario} -> {h5}",
+        f"  navreach: goal after 3 strides -> {out / 'course-high-navreach.json'}",
+        f"  max-accel: obstacle (gap) after 3 strides -> {out / 'course-high-max-accel.json'}",
+        f"  figure -> {figure}",
+    ]
+    navreach = json.loads((out / "course-high-navreach.json").read_text(encoding="utf-8"))
+    assert navreach["stages"] == [0, 0, 0, 1] and navreach["heights"] == [0.65, 0.85, 0.85, 0.85]
+    assert figure.read_bytes()[:4] == b"\x89PNG"
+    # plot --run takes the runs it wrote (the sagittal figure alone: the grid is drawn above).
+    again = tmp_path / "again.png"
+    done = invoke("plot", h5, "--run", out / "course-high-navreach.json", "--run", out / "course-high-max-accel.json", "--kind", "sagittal", "-o", again, "--dpi", "10")
+    assert done.exit_code == 0, done.stderr
+    assert done.stdout.splitlines() == [f"course-high-test: {h5} -> {again}"] and again.read_bytes()[:4] == b"\x89PNG"
     # A course is not compared with a course with apex heights: one line, exit 1, no file.
-    course = _course_at_one_height()
     course_h5 = tmp_path / "course.h5"
-    write_result(course, course_h5)
+    write_result(_course_at_one_height(), course_h5)
     done = invoke("plot", course_h5, "--compare", h5, "-o", tmp_path / "no.png")
     assert done.exit_code == 1 and done.stderr.strip() == (
         f"navreach: error: {course_h5}: cannot compare a course with the course with apex heights in {h5}: "
         "a course with apex heights is compared with a course with apex heights, mode by mode"
     )
-    # Runs are refused in one line, drawn or animated.
-    run = tmp_path / "run.json"
-    run.write_text(json.dumps(simulate(course, [-0.9, 1.0]).to_json()), encoding="utf-8")
-    for extra in (["-o", tmp_path / "no.png"], ["--animate", tmp_path / "no.gif"]):
-        done = invoke("plot", h5, "--run", run, *extra)
-        assert done.exit_code == 1 and done.stderr.strip() == (
-            f"navreach: error: {run}: runs on courses with apex heights cannot be drawn yet ('course-high-test'); draw the sets without --run"
-        ), done.stderr
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["course-high.h5", "course-high.png", "course.h5", "run.json"]
+    assert not (tmp_path / "no.png").exists()

@@ -8,9 +8,10 @@ apex-plane funnel and, for a hopper, the sagittal paths).
 An obstacle course is run the same way, through its stages (the baseline accelerates in
 the course's one direction), and apex-height modes from the start's apex height
 (``start.height``, else the lowest): the navreach run picks the next height each stride,
-the baseline keeps it.  Where the figure cannot be drawn yet (plotting a course),
-the result and the runs are still written and :attr:`ScenarioRun.note` says why the
-figure was left out.
+the baseline keeps it.  A course with apex heights combines both: the runs go through
+its stages from the start's height, and the figure is its grid of (stage, height)
+panels.  Where the figure cannot be drawn (plotting refuses the result), the result and
+the runs are still written and :attr:`ScenarioRun.note` says why the figure was left out.
 """
 
 from __future__ import annotations
@@ -75,7 +76,7 @@ def run_scenario(path: str | os.PathLike[str], folder: str | os.PathLike[str] = 
     """
     from .plotting import default_kind, save_figure
     from .problem import check_problem
-    from .result import CourseHeightResult, compute_reach
+    from .result import compute_reach
     from .runs import write_run
     from .scenario import load_scenario
     from .simulate import simulate
@@ -83,8 +84,6 @@ def run_scenario(path: str | os.PathLike[str], folder: str | os.PathLike[str] = 
 
     scenario = load_scenario(path)
     check_problem(scenario)
-    if scenario.course is not None and scenario.heights is not None:
-        raise UnsupportedError(f"{path}: navreach run is not yet supported for courses with apex heights (compute and info take them)")
     if scenario.start is None:
         raise NavreachError(f"{path}: start: navreach run needs the scenario's start state (add a start key, or use compute, simulate and plot)")
     if scenario.affine is not None and scenario.affine.B and len(scenario.affine.B[0]) != 1:
@@ -96,7 +95,6 @@ def run_scenario(path: str | os.PathLike[str], folder: str | os.PathLike[str] = 
     refuse_inputs_as_outputs(targets, [path])
     check_output_folder(targets[0])  # the folder itself is made when the first file is written
     result = compute_reach(scenario, arithmetic)
-    assert not isinstance(result, CourseHeightResult)
     write_result(result, targets[0])
     runs, hits = [], []
     for policy, target in zip(policies, targets[1:3]):

@@ -42,8 +42,11 @@ which apex height and in which set each run is.
 
 A course with apex heights puts its grid of mode panels (a row per apex height, a
 column per stage: :func:`~navreach.plotting.courseheights.draw_course_height_funnels`)
-in the same place; navreach does not simulate such courses yet, so their runs are
-refused (:func:`~navreach.plotting.courseheights.checked_course_height_runs`).
+in the same place: each apex state appears in the panel of its mode (stage, height), a
+stride to another height within the stage dashed to a hollow marker as for apex-height
+modes, a leap into the next stage's column as for a course; the sagittal plane and the
+x-t panel are those of apex-height modes, and the text says at which height, in which
+stage and set each run is.
 
 The x-t panel's x label is wrapped to the panel's width when it is wider.
 
@@ -70,7 +73,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from ..control import classify_course_states, classify_states
-from ..courseheightcontrol import course_view
+from ..courseheightcontrol import classify_course_height_states
 from ..errors import NavreachError
 from ..files import atomic_output
 from ..heightcontrol import classify_height_states
@@ -80,7 +83,7 @@ from ..scenario import HopperModel
 from .canvas import new_figure
 from .colors import SEGMENT_COLOR, policy_style
 from .course import draw_stage_funnels, stage_view
-from .courseheights import checked_course_height_runs, draw_course_height_funnels, mode_panels, mode_views
+from .courseheights import draw_course_height_funnels, mode_panels, mode_views
 from .funnel import check_funnel, draw_funnel, run_legend_handles, shown_bands
 from .heights import draw_height_funnels, height_panel
 from .labels import figure_number
@@ -226,12 +229,6 @@ def frame_times(model: HopperModel, runs: Sequence[Run]) -> np.ndarray:
     return np.concatenate([strides, rest])
 
 
-def _checked_runs(result: _Result, runs: Sequence[Any]) -> list[Run]:
-    if isinstance(result, CourseHeightResult):
-        return checked_course_height_runs(result, runs)
-    return checked_runs(result, runs)
-
-
 def draw_animation(
     result: _Result,
     runs: Sequence[Any],
@@ -274,7 +271,7 @@ def draw_animation(
     views = _views(result)
     for view in views:
         shown_bands(view, max_k)
-    plotted = _checked_runs(result, runs)
+    plotted = checked_runs(result, runs)
     _check_lengths(plotted)
     model = result.scenario.hopper
     assert model is not None
@@ -396,7 +393,7 @@ def save_animation(
         shown_bands(view, options.get("max_k"))
     model = result.scenario.hopper
     assert model is not None
-    plotted = _checked_runs(result, runs)
+    plotted = checked_runs(result, runs)
     _check_lengths(plotted)
     times = frame_times(model, plotted)
     count = len(times)
@@ -532,7 +529,7 @@ class _Mover:
             for h, y in enumerate(levels):
                 mine = np.flatnonzero(modes == h)
                 if len(mine):
-                    cc = classify_course_states(course_view(result, h), stages[mine], self.X[mine])
+                    cc = classify_course_height_states(result, h, stages[mine], self.X[mine])
                     for i, region, steps in zip(mine.tolist(), cc.regions.tolist(), cc.steps.tolist()):
                         self.places[i] = f"{y:g} m, {_course_place(region, steps, int(stages[i]))}"
         elif isinstance(result, CourseResult):

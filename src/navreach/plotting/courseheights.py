@@ -11,7 +11,7 @@ its avoid set ``A_{s,h}`` red and its deadlock set ``DL_(s,h)`` hatched, on one 
 scale of k (strides to the end of the whole course) and the same axes in every panel.
 
 A run's apex states are drawn in the panel of their mode (a run records the stage and
-the apex height of each).  A stride that keeps the mode is a solid line within the
+the apex height of each; :func:`navreach.runs.check_run` checks both against the result).  A stride that keeps the mode is a solid line within the
 panel; one to another apex height in the same stage is dashed to where the next apex
 lies, a hollow marker there (that state is drawn, filled, in the panel of its own
 height, as :mod:`navreach.plotting.heights` draws it); a leap into the next stage is not
@@ -34,9 +34,9 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
 from ..courseheightcontrol import course_view
-from ..errors import NavreachError, UnsupportedError
+from ..errors import NavreachError
 from ..result import CourseHeightResult, CourseResult, HeightResult, ReachResult
-from ..runs import Run, as_run
+from ..runs import Run, checked_runs
 from .colors import DEADLOCK_COLOR, GOAL_COLOR, LOST_COLOR, OBSTACLE_COLOR
 from .course import draw_stage_funnels, stage_view
 from .funnel import FunnelScale, domain_limits, draw_band_colorbar, run_legend_handles, shown_bands
@@ -46,7 +46,6 @@ from .modes import ModeFigure, band_label_of, draw_mode_comparison, draw_mode_fi
 __all__ = [
     "mode_panels",
     "mode_views",
-    "checked_course_height_runs",
     "draw_course_height_figure",
     "draw_course_height_funnels",
     "draw_course_height_comparison",
@@ -69,25 +68,6 @@ def mode_views(result: CourseHeightResult) -> list[ReachResult]:
     """Each panel's mode as a one-obstacle result (:func:`~navreach.plotting.course.stage_view`
     of stage s of the course at height y_h), in the order of :func:`mode_panels`."""
     return [stage_view(course_view(result, h), s) for s, h in mode_panels(result)]
-
-
-def checked_course_height_runs(result: CourseHeightResult, runs: Sequence[Any]) -> list[Run]:
-    """*runs* read and checked against *result*.
-
-    Raises
-    ------
-    UnsupportedError
-        For any run: navreach does not simulate courses with apex heights yet, so no
-        run file is one of them.
-    """
-    if not len(runs):
-        return []
-    run = as_run(runs[0])
-    where = run.source if run.source is not None else f"<{run.policy} run>"
-    raise UnsupportedError(
-        f"{where}: runs on courses with apex heights cannot be drawn yet ({result.scenario.name!r});"
-        " draw the sets without --run"
-    )
 
 
 def draw_course_height_figure(result: CourseHeightResult, kind: str | None, runs: Sequence[Any], options: dict[str, Any]) -> Figure:
@@ -256,7 +236,7 @@ def _shape(result: CourseHeightResult) -> tuple[int, int]:
 #: How a course with apex heights draws its figures (a grid of heights by stages).
 _FIGURE = ModeFigure(
     views_of=mode_views,
-    check_runs=checked_course_height_runs,
+    check_runs=checked_runs,
     draw_funnels=draw_course_height_funnels,
     band_label=course_height_band_label,
     lost_label=_lost_label,
