@@ -176,10 +176,23 @@ def test_runs_are_drawn_in_the_panels_of_their_modes_above_the_whole_course(cour
     assert _same_color(_pixel(sagittal, image, (x1, 0.85)), color) and not _same_color(_pixel(sagittal, image, (x1, 0.75)), color)
 
 
-def test_float_and_exact_are_compared_mode_by_mode(course_high: CourseHeightResult, course_high_exact: CourseHeightResult) -> None:
+def _near(ax: Any, q: np.ndarray, run: Run, pixels: float = 8.0) -> bool:
+    """Whether *q* is within *pixels* of *run*'s apex states or the strides between them in *ax*."""
+    P = ax.transData.transform(run.apex_array)
+    x = ax.transData.transform(np.asarray(q, dtype=float))
+    for a, b in zip(P[:-1], P[1:]):
+        t = float(np.clip(np.dot(x - a, b - a) / max(float(np.dot(b - a, b - a)), 1e-12), 0.0, 1.0))
+        if np.hypot(*(x - (a + t * (b - a)))) < pixels:
+            return True
+    return False
+
+
+def test_float_and_exact_are_compared_mode_by_mode(course_high: CourseHeightResult, course_high_exact: CourseHeightResult, runs: dict[str, Run]) -> None:
     """The grid of one above the grid of the other, on one colour scale and the same axes:
-    the exact sets are the float sets, so every sampled state has the same colour in both."""
-    fig = draw_figure(course_high, "funnel", compare=course_high_exact, label_bands=False)
+    the exact sets are the float sets, so every sampled state has the same colour in both.
+    Each grid's runs are drawn in it alone."""
+    navreach, baseline = runs["navreach"], runs["max-accel"]
+    fig = draw_figure(course_high, "funnel", [navreach], compare=course_high_exact, compare_runs=[baseline], label_bands=False)
     panels = _mode_panels(fig)
     assert len(panels) == 8 and len({(ax.get_xlim(), ax.get_ylim()) for ax in panels}) == 1
     assert [ax.get_title().splitlines()[:2] for ax in panels[::4]] == [
@@ -192,11 +205,21 @@ def test_float_and_exact_are_compared_mode_by_mode(course_high: CourseHeightResu
     for i, (s, h) in enumerate(mode_panels(course_high)):
         top, bottom = panels[i], panels[i + 4]
         for q, color in _expected_colors(course_high_exact, bottom, s, h, colors):
+            if _near(top, q, navreach) or _near(bottom, q, baseline):
+                continue
             assert _same_color(_pixel(bottom, image, q), color), (s, h, q)
             assert _same_color(_pixel(top, image, q), color), (s, h, q)
             sampled += 1
-    assert sampled >= 14
+    assert sampled >= 12
     assert sum(1 for ax in fig.axes if ax.get_ylabel().startswith("k: ")) == 1
+    # navreach's apex at 0.85 m in stage 0 is in the float grid's panel of that mode only,
+    # max-accel's at 0.65 m in the exact grid's.
+    where = [dict(zip(mode_panels(course_high), panels[r * 4:(r + 1) * 4])) for r in (0, 1)]
+    color, _ = policy_style("navreach", [])
+    other, _ = policy_style("max-accel", [])
+    q, b = navreach.apex_array[2], baseline.apex_array[2]
+    assert _same_color(_pixel(where[0][0, 1], image, q), color) and not _same_color(_pixel(where[1][0, 1], image, q), color)
+    assert _same_color(_pixel(where[1][0, 0], image, b), other) and not _same_color(_pixel(where[0][0, 0], image, b), other)
     # The lost states are white in both grids.
     sets, stage = course_high.sets.stages[0][0], course_high.problem.courses[0].stages[0]
     lost = _minus(Union([course_high.problem.domain], course_high.problem.arith, 2), sets.won, sets.deadlock, stage.avoid, stage.leap)
