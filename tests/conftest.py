@@ -250,3 +250,10 @@ def course_high_h5(course_high: CourseHeightResult, tmp_path_factory: pytest.Tem
     path = tmp_path_factory.mktemp("course-high") / "course-high.h5"
     write_result(course_high, path)
     return path
+
+
+@pytest.fixture(scope="session")
+def course_heights_of() -> Callable[..., CourseHeightResult]:
+    """``course_heights_of(yaml_text, "float" | "exact"[, max_steps])``: a
+    ``CourseHeightResult`` (robust when the text has a disturbance), cached."""
+    return cached_course_heights
