@@ -376,3 +376,22 @@ def test_cli_runs_and_plots_a_course_with_apex_heights(course_high: CourseHeight
         "a course with apex heights is compared with a course with apex heights, mode by mode"
     )
     assert not (tmp_path / "no.png").exists()
+
+
+def test_robust_sets_are_drawn_as_a_robust_course(course_heights_of: Any) -> None:
+    """A disturbance W: every panel is drawn as a robust course's stage panel, W's size in
+    its title and W to scale in a corner, under the colour bar of robust steps."""
+    from matplotlib.offsetbox import AnchoredOffsetbox
+
+    from test_courseheights_robust import ROBUST_TWO_YAML  # the robust tests' course (K = 3), computed once
+
+    result = course_heights_of(ROBUST_TWO_YAML, "float")
+    assert result.robust
+    fig = draw_figure(result, "funnel", label_bands=False)
+    panels = _mode_panels(fig)
+    assert len(panels) == 4
+    for ax in panels:
+        assert ax.get_title().endswith("robust, against W: x ±0.01 m, $\\dot{x}$ ±0.01 m/s"), ax.get_title()
+        assert any(isinstance(a, AnchoredOffsetbox) for a in ax.artists)
+    assert any(ax.get_ylabel() == "k: robust steps, the course done within k strides whatever W" for ax in fig.axes)
+    assert "lost (in no $C^{(s,h)}_k$)" in [t.get_text() for t in fig.legends[0].get_texts()]

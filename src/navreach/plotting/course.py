@@ -130,7 +130,9 @@ def draw_stage_funnels(
         leap = f"green: past {name}, the goal" if s == n - 1 else f"green: the next stride leaps {name}"
         title = f"{row + ': ' if row else ''}stage {s}: {name} next ({s + 1} of {n})\n{leap}"
         if view.robust:
-            title += f"\n{'' if row == 'robust' else 'robust, '}against {disturbance_text(view)}"
+            # A comparison's robust row says so already, on the title's first line.
+            said = row.partition("\n")[0] == "robust"
+            title += f"\n{'' if said else 'robust, '}against {disturbance_text(view)}"
         draw_funnel(ax, view, [], max_k, outlines, label_bands, named=False, scale=scale, title=title, ids=f"{ids}-s{s}", draw_runs=False)
         draw_hatched(ax, stage.deadlock, DEADLOCK_COLOR, 1.7, gid=f"{ids}-s{s}-DL")
         area = stage.deadlock.volume()
