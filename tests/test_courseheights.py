@@ -14,7 +14,9 @@ from navreach.courseheights import CourseHeightSets, course_height_sets
 from navreach.errors import OptionError, ScenarioError
 from navreach.geometry import EXACT, FLOAT, Union
 from navreach.heights import height_sets
-from navreach.problem import CourseHeightProblem, build_course_height_problem, build_course_problem, build_height_problem
+from navreach.precheck import check_scenario_sets
+from navreach.problem import CourseHeightProblem, build_course_height_problem, build_course_problem, build_height_problem, missing_leaps
+from navreach.result import compute_course_heights
 
 MODES = {"float": FLOAT, "exact": EXACT}
 
@@ -77,7 +79,33 @@ def test_a_leap_set_that_misses_the_domain_names_the_obstacle_and_the_height() -
     text = text.replace("xdot: [-1.5, 1.5]", "xdot: [-0.05, 0.05]")
     with pytest.raises(ScenarioError) as info:
         build_course_height_problem(parse_scenario(text), FLOAT)
-    assert info.value.key.startswith("task.obstacles[") and "at apex height" in info.value.problem
+    assert info.value.key.startswith("task.obstacles[") and "at any apex height" in info.value.problem
+    with pytest.raises(ScenarioError) as checked:
+        check_scenario_sets(parse_scenario(text))
+    assert str(checked.value) == str(info.value)
+
+
+#: TWO_YAML at walking speeds: at 0.65 m no state passes over the hurdle (0.64 m/s needed).
+SLOW_YAML = TWO_YAML.replace("xdot: [-1.5, 1.5]", "xdot: [-1.5, 0.6]")
+
+
+def test_a_leap_set_that_misses_the_domain_at_one_height_leaves_that_height_without_a_leap() -> None:
+    """States at that height must change height first; at every height it is an error."""
+    problem = build_course_height_problem(parse_scenario(SLOW_YAML), FLOAT)
+    low, high = (course.stages[1] for course in problem.courses)
+    assert low.goal.is_empty() and low.leap.is_empty() and not high.leap.is_empty()
+    assert missing_leaps(problem) == [
+        "task.obstacles[1] (hurdle): at apex height 0.65 m its leap set G does not meet the domain D:"
+        " no leap over it at that height (states there must change height first)"
+    ]
+    check_scenario_sets(parse_scenario(SLOW_YAML))  # validate agrees
+    sets = course_height_sets(problem, 2)
+    before = sets.stages[1][0]
+    assert before.R[0].is_empty() and before.R[1].volume() > 0.01
+    # Every stride from R^(1,0.65)_1 finishes at 0.85 m: only the higher height's leap set is a target.
+    assert sets.target(1, 0, 1, 0, leap=False).is_empty() and not sets.target(1, 0, 1, 1, leap=False).is_empty()
+    with pytest.raises(ScenarioError, match=r"task\.obstacles\[1\]: its leap set G does not meet the domain D at any apex height"):
+        build_course_height_problem(parse_scenario(SLOW_YAML.replace("apex_heights: [0.65, 0.85]", "apex_heights: [0.65]")), FLOAT)
 
 
 # -- one height is the course; one obstacle is the modes ---------------------------------------
@@ -316,6 +344,15 @@ def test_validate_compute_and_info_go_per_stage_and_height(tmp_path) -> None:
         (line,) = refused.stderr.strip().splitlines()
         assert f"navreach {command[0]} is not yet supported for courses with apex heights" in line, line
         assert not any(p.name != "out.h5" and p.name != "two.yaml" for p in tmp_path.iterdir())
+    # A height without a leap over the hurdle: compute and info say so on stderr.
+    slow = tmp_path / "slow.yaml"
+    slow.write_text(SLOW_YAML.replace("max_steps: 3", "max_steps: 1"))
+    slow_out = tmp_path / "slow.h5"
+    for command in (["compute", "-q", str(slow), "-o", str(slow_out)], ["info", str(slow_out)]):
+        done = runner.invoke(app, command)
+        assert done.exit_code == 0, done.output
+        (line,) = [line for line in done.stderr.splitlines() if "warning" in line]
+        assert line.startswith("navreach: warning: ") and "task.obstacles[1] (hurdle): at apex height 0.65 m its leap set" in line
 
 
 def test_the_query_choice_strides_into_its_target_by_the_formulas() -> None:
@@ -341,3 +378,39 @@ def test_the_query_choice_strides_into_its_target_by_the_formulas() -> None:
                 assert result.sets.stages[t][j].R[report.steps - 1].contains_points(after[None, :])[0], report
                 checked += 1
     assert checked >= 20
+
+
+# -- the bundled course ------------------------------------------------------------------------
+
+
+def test_the_bundled_course_high_needs_its_second_height_from_its_start(course_high_bundled) -> None:
+    """From the documented start, the course at the one apex height 0.65 m is not
+    solvable within K (it reaches its fixed point, empty, first), and with 0.85 m too it
+    takes 6 strides, rising for the leap over the hurdle."""
+    from navreach.courseheightcontrol import query_course_height_states
+
+    from texts import bundled
+
+    scenario = course_high_bundled.scenario
+    assert scenario.heights == (0.65, 0.85) and scenario.max_steps == course_high_bundled.sets.K == 6
+    assert scenario.hopper.start_height == 0.65
+    start = np.array([scenario.start])
+    (two,) = query_course_height_states(course_high_bundled, start, 0, 0.65)
+    assert (two.region, two.steps, two.next_stage) == ("reachable", 6, 0)
+    assert {y for y, _ in two.controls} == {0.65, 0.85}
+    one_text = bundled("course-high").replace("apex_heights: [0.65, 0.85]", "apex_heights: [0.65]")
+    one = compute_course_heights(parse_scenario(one_text), "float")
+    assert one.sets.fixed_point and one.sets.K < 6 and all(row[0].R[-1].is_empty() for row in one.sets.stages)
+    (alone,) = query_course_height_states(one, start, 0, 0.65)
+    assert alone.region == "deadlock" and alone.steps is None
+    # The second height only adds states, and many: the README's areas.
+    for row_one, row_two in zip(one.sets.stages, course_high_bundled.sets.stages):
+        assert row_two[0].won.volume() > 5 * row_one[0].won.volume()
+    # make run's runs: navreach rises on its first stride and finishes in 6; max-accel
+    # keeps the low apex and falls into the gap.
+    from navreach.simulate import simulate
+
+    run = simulate(course_high_bundled, tuple(scenario.start))
+    assert (run.outcome, run.strides) == ("goal", 6) and run.heights[:2] == [0.65, 0.85] and run.stages[-1] == 1
+    failed = simulate(course_high_bundled, tuple(scenario.start), policy="max-accel")
+    assert failed.outcome == "obstacle" and set(failed.heights) == {0.65}

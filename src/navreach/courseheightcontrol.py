@@ -27,11 +27,10 @@ import numpy as np
 from .control import CourseClassification, all_controls, choose_control, classify_course_states, control_relation
 from .course import CourseSets, StageSets
 from .errors import QueryError
-from .heightcontrol import height_index
+from .heightcontrol import best_next_height, controls_json, height_index
 from .problem import NavigationProblem
 from .reach import ReachSets
 from .result import CourseHeightResult, CourseResult, ReachResult
-from .tolerances import ROBUST_TOL
 
 __all__ = [
     "CourseHeightChoice",
@@ -107,15 +106,16 @@ class CourseHeightReport:
     margin: float | None = None
 
     def to_json(self) -> dict:
-        """The JSON object ``navreach query`` prints."""
-        controls = None if self.controls is None else [{"height": y, "controls": c} for y, c in self.controls]
+        """The JSON object ``navreach query`` prints (the keys of
+        :meth:`navreach.heightcontrol.HeightReport.to_json`, with ``stage`` after the
+        state and ``next_stage`` last)."""
         return {
             "state": list(self.state),
             "stage": self.stage,
             "height": self.height,
             "region": self.region,
             "steps": self.steps,
-            "controls": controls,
+            "controls": controls_json(self.controls),
             "u": self.u,
             "next_height": self.next_height,
             "next_stage": self.next_stage,
@@ -229,9 +229,7 @@ def choose_course_height_control(
     if not relation:
         raise QueryError(f"no control and next height map {list(q)} of stage {s} into an R_{k - 1}: it lies on the boundary of R^({s})_{k} within rounding")
     choices = [(j, choose_control(stride_view(result, s, h, j, leap), q, k, controls)) for j, controls in relation]
-    best = max(choice.margin for _, choice in choices)
-    ties = [(j, choice) for j, choice in choices if choice.margin >= best - ROBUST_TOL]
-    j, choice = min(ties, key=lambda item: (item[0] != h, item[0]))
+    j, choice = best_next_height(choices, h)
     return CourseHeightChoice(float(choice.u), j, next_stage(result, s, leap), leap, k, float(choice.margin))
 
 
