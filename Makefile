@@ -49,6 +49,7 @@ run: $(STAMP)
 	$(BIN)/navreach query $(OUT)/course-high.h5 -- -0.5 0.3
 	$(BIN)/navreach simulate $(OUT)/course-high.h5 --start=-0.5,0.3,0.65 -o $(OUT)/course-high-navreach.json
 	$(BIN)/navreach simulate $(OUT)/course-high.h5 --start=-0.5,0.3,0.65 --policy max-accel -o $(OUT)/course-high-max-accel.json
+	$(BIN)/navreach plot $(OUT)/course-high.h5 --run $(OUT)/course-high-navreach.json --run $(OUT)/course-high-max-accel.json -o $(OUT)/course-high.png
 	$(BIN)/navreach terrain scenarios/scan-course.csv --hopper scenarios/gap.yaml -o $(OUT)/scan-course-found.yaml --plot $(OUT)/scan-course-found.png
 	$(BIN)/navreach simulate $(OUT)/scan-course.h5 --start=-0.5,0.3
 	$(BIN)/navreach simulate $(OUT)/reversal.h5 --start 0.6,0.2
