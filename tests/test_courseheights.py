@@ -336,14 +336,6 @@ def test_validate_compute_and_info_go_per_stage_and_height(tmp_path) -> None:
     for bad, fragment in ((["--stage", "2"], "--stage: stage 2 is out of range"), (["--height", "0.7"], "--height: apex height 0.7 is not one")):
         refused = runner.invoke(app, ["query", str(out), "1.2", "1.0", *bad])
         assert refused.exit_code == 1 and fragment in refused.stderr, refused.output
-    for command in (
-        ["plot", str(out), "-o", str(tmp_path / "fig.png")],
-    ):
-        refused = runner.invoke(app, command)
-        assert refused.exit_code == 1, (command, refused.output)
-        (line,) = refused.stderr.strip().splitlines()
-        assert f"navreach {command[0]} is not yet supported for courses with apex heights" in line, line
-        assert not any(p.name != "out.h5" and p.name != "two.yaml" for p in tmp_path.iterdir())
     # A height without a leap over the hurdle: compute and info say so on stderr.
     slow = tmp_path / "slow.yaml"
     slow.write_text(SLOW_YAML.replace("max_steps: 3", "max_steps: 1"))

@@ -3,8 +3,8 @@
 An obstacle course gets a :class:`CourseResult` instead, with its sets stage by stage
 (:attr:`CourseResult.stages`), and a scenario with apex-height modes a
 :class:`HeightResult`, with its sets mode by mode (:attr:`HeightResult.modes`); every
-command reads both.  A course with apex heights gets a :class:`CourseHeightResult`;
-:func:`refuse_course_heights` is how the commands that do not read it yet say so.
+command reads both.  A course with apex heights gets a :class:`CourseHeightResult`,
+which every command reads too.
 """
 
 from __future__ import annotations
@@ -17,7 +17,6 @@ from typing import Any, Generic, Protocol, TypeVar
 
 from .course import CourseSets, CourseStepReport, StageSets, course_sets
 from .courseheights import CourseHeightSets, CourseHeightStepReport, course_height_sets
-from .errors import UnsupportedError
 from .geometry import Union, exact_retries
 from .geometry import arithmetic as _arithmetic
 from .heights import HeightSets, HeightStepReport, ModeSets, height_sets
@@ -48,7 +47,6 @@ __all__ = [
     "compute_heights",
     "CourseHeightResult",
     "compute_course_heights",
-    "refuse_course_heights",
     "result_warnings",
 ]
 
@@ -518,22 +516,6 @@ def result_warnings(result: ReachResult | CourseResult | HeightResult | CourseHe
     if isinstance(result, (HeightResult, CourseHeightResult)):
         return missing_leaps(result.problem)
     return []
-
-
-def refuse_course_heights(result: object, action: str) -> None:
-    """Refuse a course with apex heights where it is not supported yet.
-
-    Raises
-    ------
-    UnsupportedError
-        When *result* is a :class:`CourseHeightResult`.
-    """
-    if isinstance(result, CourseHeightResult):
-        heights = ", ".join(f"{y:g}" for y in result.heights)
-        raise UnsupportedError(
-            f"{action} is not yet supported for courses with apex heights ({result.scenario.name!r} has"
-            f" {len(result.problem.stages)} obstacles and apex heights {heights} m)"
-        )
 
 
 def compute_course(
