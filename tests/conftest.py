@@ -250,3 +250,19 @@ def course_high_h5(course_high: CourseHeightResult, tmp_path_factory: pytest.Tem
     path = tmp_path_factory.mktemp("course-high") / "course-high.h5"
     write_result(course_high, path)
     return path
+
+
+@pytest.fixture(scope="session")
+def course_heights_of() -> Callable[..., CourseHeightResult]:
+    """``course_heights_of(yaml_text, "float" | "exact"[, max_steps])``: a
+    ``CourseHeightResult`` (robust when the text has a disturbance), cached."""
+    return cached_course_heights
+
+
+@pytest.fixture(scope="session")
+def course_high_bundled() -> CourseHeightResult:
+    """``scenarios/course-high.yaml`` at its own K = 6 (float, about 1.5 s): its start takes
+    6 strides, which the course at the one apex height 0.65 m cannot do at all."""
+    from texts import bundled
+
+    return cached_course_heights(bundled("course-high"), "float")

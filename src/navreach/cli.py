@@ -20,7 +20,7 @@ from typer.core import TyperGroup
 from . import cliparams
 from ._version import __version__
 from .choices import ArithmeticName, ExportFormat, FigureKind, ImageFormat, NoiseMode, Policy, Precision
-from .errors import NavreachError, QueryError, UnsupportedError
+from .errors import NavreachError, QueryError
 from .files import (
     EXIT_SIGNAL_BASE,
     Interrupted,
@@ -313,7 +313,7 @@ def compute(
     """
     from .frame import scenario_warnings
     from .problem import check_problem
-    from .result import compute_reach
+    from .result import compute_reach, result_warnings
     from .scenario import load_scenario
     from .store import write_result
     from .summary import result_summary
@@ -342,6 +342,8 @@ def compute(
                 if str(exc).startswith(f"{scenario.source}:"):
                     raise
                 raise NavreachError(f"{scenario.source}: cannot compute the sets: {exc}") from None
+            for warning in result_warnings(result):
+                err.print(f"navreach: warning: {scenario.source}: {warning}", markup=False)
             write_result(result, target)
             if as_json:
                 _print_json(result_summary(result, None if streamed else target))
@@ -508,7 +510,7 @@ def _print_course_heights(result, out: Console = out) -> None:
                 f"leap area {stage.leap.volume():.6g}, avoid area {stage.avoid.volume():.6g}",
                 markup=False,
             )
-            out.print(_sets_table(mode.R, mode.P))
+            out.print(_sets_table(mode.R, mode.P, mode.E))
             out.print(
                 f"stage {s} at height {h} deadlock area {mode.deadlock.volume():.6g} ({len(mode.deadlock)} pieces), "
                 f"the course finished from {mode.won.volume():.6g}",
@@ -568,12 +570,17 @@ def info(
             return
         result = checked.result
         sc = result.scenario
+        from .result import result_warnings
+
+        for warning in result_warnings(result):
+            err.print(f"navreach: warning: {result_file}: {warning}", markup=False)
         if _is_course_heights(result):
             _print_course_heights(result)
             out.print(_stop_reason(result), markup=False)
             out.print(f"scenario: {sc.name} (hopper course with apex heights) from {sc.source}", markup=False)
             out.print(f"digest: {checked.status}", markup=False)
             out.print(f"arithmetic: {result.arithmetic}", markup=False)
+            out.print(f"sets: {_course_height_sets_kind(result)}", markup=False)
             return
         if _is_course(result):
             _print_course_info(result)
@@ -634,6 +641,21 @@ def _course_sets_kind(result) -> str:
     return f"robust course (C^(s)_k and E^(s)_k per stage), W: {box}"
 
 
+def _course_height_sets_kind(result) -> str:
+    if not result.robust:
+        if result.scenario.disturbance is not None:
+            return "nominal (R^(s,h)_k per stage and apex height; the scenario's disturbance was left out with --nominal)"
+        return "nominal (R^(s,h)_k per stage and apex height)"
+    return f"robust (C^(s,h)_k and E^(s,h)_k per stage and apex height), W: {_box_of(result)}"
+
+
+def _box_of(result) -> str:
+    """The bounding box of the result's disturbance set W, per state component."""
+    V = result.problem.disturbance.vertices.astype(float)
+    names = result.scenario.state_names
+    return ", ".join(f"{n} in [{lo:g}, {hi:g}]" for n, lo, hi in zip(names, V.min(axis=0), V.max(axis=0)))
+
+
 def _height_sets_kind(result) -> str:
     if not result.robust:
         if result.scenario.disturbance is not None:
@@ -667,20 +689,11 @@ def _print_height_info(result, status: str) -> None:
         out.print(f"{key}: {value}", markup=False)
 
 
-def _read_for(path: Path, command: str):
-    """The result in *path*, refused (UnsupportedError) if it is a course with apex heights,
-    which *command* does not take yet."""
-    from .result import refuse_course_heights
+def _read_heights(path: Path, command: str):
+    """The apex-height result in *path*, for a command given a height option."""
     from .store import read_result
 
     result = read_result(path)
-    refuse_course_heights(result, f"{path}: navreach {command}")
-    return result
-
-
-def _read_heights(path: Path, command: str):
-    """The apex-height result in *path*, for a command given a height option."""
-    result = _read_for(path, command)
     if not _is_heights(result):
         raise QueryError(f"{path}: navreach {command} --height is for results with apex-height modes (hopper.apex_heights)")
     return result
@@ -711,7 +724,8 @@ def validate(
                 names = ", ".join(ob.name if ob.name is not None else f"obstacle {i + 1}" for i, ob in enumerate(scenario.course))
                 count = len(scenario.course)
                 stages = f"{count} obstacle{'' if count == 1 else 's'}: {names}"
-                out.print(f"{path}: ok (hopper course {scenario.name!r} of {stages}; K = {scenario.max_steps})", markup=False)
+                robust = ", robust to its disturbance W" if scenario.disturbance is not None else ""
+                out.print(f"{path}: ok (hopper course {scenario.name!r} of {stages}; K = {scenario.max_steps}{robust})", markup=False)
                 continue
             if scenario.heights is not None:
                 heights = ", ".join(f"{y:g}" for y in scenario.heights)
@@ -767,7 +781,7 @@ def query(
     ),
     points: Path | None = typer.Option(
         None, "--points", metavar="FILE|-",
-        help="CSV file of states, with a header naming the components (any order; for a course also an optional stage column, with apex-height modes an optional height column); - reads standard input.",
+        help="CSV file of states, with a header naming the components (any order; optional stage column for a course, height column with apex-height modes); - reads standard input.",
     ),
     stage: int | None = typer.Option(None, "--stage", metavar="S", help="The stage of the states in an obstacle course (0 to n-1). Default: 0."),
     height: float | None = typer.Option(
@@ -831,13 +845,13 @@ def query(
 
 def _query_course_heights(result, result_file: Path, state: list[str] | None, points: Path | None, stage: int | None, height: float | None) -> None:
     """``navreach query`` of a course with apex heights: the states of one stage at one apex
-    height (``--stage``, default 0; ``--height``, default the lowest)."""
-    from .courseheightcontrol import check_stage, query_course_height_states
+    height (``--stage``, default 0; ``--height``, default the lowest), or a points file's in
+    the modes of its ``stage`` and ``height`` columns."""
+    from .courseheightcontrol import check_stage
     from .heightcontrol import height_index
-    from .query import states_from_tokens
+    from .query import iter_course_height_points_csv, query_course_height_rows, states_from_tokens
 
-    if points is not None:
-        raise UnsupportedError(f"{result_file}: navreach query --points is not yet supported for courses with apex heights (give the states)")
+    names = result.scenario.state_names
     s = 0 if stage is None else stage
     y = result.heights[0] if height is None else height
     try:
@@ -848,11 +862,21 @@ def _query_course_heights(result, result_file: Path, state: list[str] | None, po
         height_index(result, y)
     except QueryError as exc:
         raise QueryError(f"{result_file}: --height: {exc}") from None
-    rows = query_course_height_states(result, states_from_tokens(state or [], result.scenario.state_names), s, y)
-    lines = [json.dumps(report.to_json(), allow_nan=False) for report in rows]
-    if lines:
-        sys.stdout.write("\n".join(lines) + "\n")
-        sys.stdout.flush()
+    chunks: Any
+    if points is not None:
+        chunks = iter_course_height_points_csv(points, names, len(result.sets.stages), result.heights)
+    else:
+        chunks = [(states_from_tokens(state or [], names), None, None)]
+    for chunk, stages, heights in chunks:
+        if stages is not None and stage is not None:
+            raise QueryError(f"{points}: line 1: the file has a stage column: give --stage or the column, not both")
+        if heights is not None and height is not None:
+            raise QueryError(f"{points}: line 1: the file has a height column: give --height or the column, not both")
+        rows = query_course_height_rows(result, chunk, s if stages is None else stages, y if heights is None else heights)
+        lines = [json.dumps(report.to_json(), allow_nan=False) for report in rows]
+        if lines:
+            sys.stdout.write("\n".join(lines) + "\n")
+            sys.stdout.flush()
 
 
 def _query_heights(result, result_file: Path, state: list[str] | None, points: Path | None, height: float | None) -> None:
@@ -1144,10 +1168,19 @@ def plot(
         refuse_inputs_as_outputs(written, inputs)
         for path in written:
             check_output_folder(path)
-        # A course draws its stages and apex-height modes their heights (compared and
-        # animated stage by stage, or height by height, too).
-        result = _read_for(result_file, "plot")
-        other = _read_for(compare, "plot --compare") if compare is not None else None
+        # A course draws its stages, apex-height modes their heights and a course with
+        # apex heights its modes (stage, height) (compared and animated mode by mode too).
+        from .store import read_result
+
+        result = read_result(result_file)
+        other = read_result(compare) if compare is not None else None
+        if other is not None and _is_course_heights(result) != _is_course_heights(other):
+            both_file, one_file = (result_file, compare) if _is_course_heights(result) else (compare, result_file)
+            one = other if _is_course_heights(result) else result
+            what = "a course" if _is_course(one) else "apex-height modes" if _is_heights(one) else "a one-obstacle result"
+            raise NavreachError(
+                f"{one_file}: cannot compare {what} with the course with apex heights in {both_file}: a course with apex heights is compared with a course with apex heights, mode by mode"
+            )
         if other is not None and _is_heights(result) != _is_heights(other):
             modes_file, one_file = (result_file, compare) if _is_heights(result) else (compare, result_file)
             what = "a course" if _is_course(result) or _is_course(other) else "a one-height result"
@@ -1218,7 +1251,9 @@ def export(
             refuse_inputs_as_outputs([target], [result_file])
             check_output_folder(target)
 
-        result = _read_for(result_file, "export")
+        from .store import read_result
+
+        result = read_result(result_file)
         count = export_sets(result, target, chosen)
         if not streamed:
             pieces = f"{count} piece" + ("" if count == 1 else "s")

@@ -2,10 +2,19 @@
 
 A state q of mode (s, h) with ``min J = k`` has one relation per allowed next height h':
 ``{u : f_{h,h'}(q, u) in R^(t,h')_{k-1}}`` with t = s+1 for a leap state of stage s < n-1
-and t = s otherwise (:meth:`navreach.courseheights.CourseHeightSets.target`).  The robust
-choice maximizes the margin over every allowed h', ties (within ``ROBUST_TOL``) broken
+and t = s otherwise (:meth:`navreach.courseheights.CourseHeightSets.target`; a robust
+result asks for ``E^(t,h')_{k-1}``, so that every disturbed next state lies in
+``C^(t,h')_{k-1}``).  The robust choice maximizes the margin over every allowed h' and
+next stage, ties (within ``ROBUST_TOL``) broken
 towards keeping the height, then towards the lower next height, as
 :mod:`navreach.heightcontrol` breaks them.
+
+In float mode a state within the tolerance of the boundary of ``L_{s,h}`` may be in
+``R^(s,h)_k`` by the part of the recursion it is not classified by (the leap part, or the
+part that stays in stage s).  When no next height has a control into the targets of the
+part it is classified by, :func:`course_height_relation` answers with the other part's,
+as :func:`navreach.control.course_relation` does for a course; query and simulate both
+go through it.
 
 Each mode is answered by the existing machinery on views of the result: the course at
 height h (:func:`course_view`) classifies the states of stage s as
@@ -25,11 +34,10 @@ import numpy as np
 from .control import CourseClassification, all_controls, choose_control, classify_course_states, control_relation
 from .course import CourseSets, StageSets
 from .errors import QueryError
-from .heightcontrol import height_index
+from .heightcontrol import best_next_height, controls_json, height_index
 from .problem import NavigationProblem
 from .reach import ReachSets
 from .result import CourseHeightResult, CourseResult, ReachResult
-from .tolerances import ROBUST_TOL
 
 __all__ = [
     "CourseHeightChoice",
@@ -105,15 +113,16 @@ class CourseHeightReport:
     margin: float | None = None
 
     def to_json(self) -> dict:
-        """The JSON object ``navreach query`` prints."""
-        controls = None if self.controls is None else [{"height": y, "controls": c} for y, c in self.controls]
+        """The JSON object ``navreach query`` prints (the keys of
+        :meth:`navreach.heightcontrol.HeightReport.to_json`, with ``stage`` after the
+        state and ``next_stage`` last)."""
         return {
             "state": list(self.state),
             "stage": self.stage,
             "height": self.height,
             "region": self.region,
             "steps": self.steps,
-            "controls": controls,
+            "controls": controls_json(self.controls),
             "u": self.u,
             "next_height": self.next_height,
             "next_stage": self.next_stage,
@@ -132,9 +141,10 @@ def course_view(result: CourseHeightResult, h: int) -> CourseResult:
                 row[h].R,
                 row[h].P,
                 row[h].won,
-                ReachSets(alone.modes[h].R, alone.modes[h].P, alone.fixed_point, alone.repeats),
+                ReachSets(alone.modes[h].R, alone.modes[h].P, alone.fixed_point, alone.repeats, E=alone.modes[h].E),
                 row[h].alone_won,
                 row[h].deadlock,
+                row[h].E,
             )
             for row, alone in zip(sets.stages, sets.alone)
         ]
@@ -149,16 +159,23 @@ def course_view(result: CourseHeightResult, h: int) -> CourseResult:
 def stride_view(result: CourseHeightResult, s: int, h: int, h_next: int, leap: bool) -> ReachResult:
     """The one-height result whose ``R_{k-1}`` are the targets of a stride from mode
     (s, h) to height *h_next*: the map ``f_{h,h'}``, and the sets of mode (t, h') with
-    t = s+1 for a leap state (*leap*) of a stage before the last, else t = s."""
+    t = s+1 for a leap state (*leap*) of a stage before the last, else t = s.  Robust
+    sets: with W and the ``E`` of mode (t, h'), so that the relation and the margin are
+    those of the robust one-height result."""
     t = next_stage(result, s, leap)
     key = ("stride_view", s, t, h, h_next)
     if key not in result.cache:
         stage = result.problem.courses[h].stages[s]
         problem = NavigationProblem(
-            result.problem.stages[s].modes[h].system(h_next), result.problem.controls, result.problem.domain, stage.leap, stage.avoid
+            result.problem.stages[s].modes[h].system(h_next),
+            result.problem.controls,
+            result.problem.domain,
+            stage.leap,
+            stage.avoid,
+            result.problem.disturbance,
         )
         target = result.sets.stages[t][h_next]
-        sets = ReachSets(target.R, target.P, result.sets.fixed_point, result.sets.repeats)
+        sets = ReachSets(target.R, target.P, result.sets.fixed_point, result.sets.repeats, E=target.E)
         result.cache[key] = ReachResult(result.scenario, result.arithmetic, problem, sets, result.max_steps, result.seconds, result.navreach_version)
     view: ReachResult = result.cache[key]
     return view
@@ -219,9 +236,7 @@ def choose_course_height_control(
     if not relation:
         raise QueryError(f"no control and next height map {list(q)} of stage {s} into an R_{k - 1}: it lies on the boundary of R^({s})_{k} within rounding")
     choices = [(j, choose_control(stride_view(result, s, h, j, leap), q, k, controls)) for j, controls in relation]
-    best = max(choice.margin for _, choice in choices)
-    ties = [(j, choice) for j, choice in choices if choice.margin >= best - ROBUST_TOL]
-    j, choice = min(ties, key=lambda item: (item[0] != h, item[0]))
+    j, choice = best_next_height(choices, h)
     return CourseHeightChoice(float(choice.u), j, next_stage(result, s, leap), leap, k, float(choice.margin))
 
 

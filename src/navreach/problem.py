@@ -26,7 +26,7 @@ import dataclasses
 from dataclasses import dataclass
 
 from . import hopper
-from .errors import OptionError, ScenarioError, UnsupportedError
+from .errors import OptionError, ScenarioError
 from .geometry import FLOAT, AffineSystem, Arithmetic, Polytope, Union, disjoint_union, keep_piece, merge_pieces, subtract
 from .scenario import Halfspaces, HopperModel, Scenario
 
@@ -38,6 +38,7 @@ __all__ = [
     "HeightProblem",
     "build_problem",
     "build_course_problem",
+    "missing_leaps",
     "build_height_problem",
     "CourseHeightProblem",
     "build_course_height_problem",
@@ -298,13 +299,25 @@ def build_course_problem(scenario: Scenario, arith: Arithmetic) -> CourseProblem
         )
     model = scenario.hopper
     assert model is not None
+    return _course_problem(scenario, model, arith, require_leaps=True)
+
+
+def _course_problem(scenario: Scenario, model: HopperModel, arith: Arithmetic, require_leaps: bool) -> CourseProblem:
+    """The stages of the course of *scenario* for the one-height hopper *model*.
+
+    With *require_leaps* an obstacle whose leap set misses D is an error; without, its
+    stage has an empty leap set (a course with apex heights, where another height may
+    leap it).
+    """
+    obstacles = scenario.course
+    assert obstacles is not None
     system, controls, domain = _hopper_box(model, arith)
     domain, controls = domain.reduced(), controls.reduced()
     n = system.n
     stages = []
     for s, ob in enumerate(obstacles):
         goal = _within(domain, [hopper.goal_polytope(model, arith, ob)])
-        if not goal:
+        if not goal and require_leaps:
             raise ScenarioError(
                 scenario.source, f"task.obstacles[{s}]", "its leap set G does not meet the domain D (no state leaps over it)"
             )
@@ -383,6 +396,9 @@ class CourseHeightProblem:
         ``stages[s]``: obstacle s+1 alone with apex heights, the modes' problem with
         ``G_h = L_{s,h}`` and ``O_h = A_{s,h}``; its maps ``f_{h,h'}``, U and D are those
         of every stage.
+
+    Every course and stage carries the disturbance set W of a robust course with apex
+    heights (:attr:`disturbance`), or None.
     """
 
     courses: tuple[CourseProblem, ...]
@@ -410,6 +426,19 @@ class CourseHeightProblem:
         """For each height h, the allowed next heights h'."""
         return tuple(mode.transitions for mode in self.stages[0].modes)
 
+    @property
+    def disturbance(self) -> Polytope | None:
+        """W of a robust course with apex heights (``q+ = f_{h,h'}(q, u) + w``,
+        :mod:`navreach.courseheights`), or None; every course and stage carries it."""
+        return self.stages[0].disturbance
+
+    def without_disturbance(self) -> CourseHeightProblem:
+        """The same course with W left out: its nominal problem."""
+        return CourseHeightProblem(
+            tuple(dataclasses.replace(course, disturbance=None) for course in self.courses),
+            tuple(dataclasses.replace(stage, disturbance=None) for stage in self.stages),
+        )
+
 
 def build_course_height_problem(scenario: Scenario, arith: Arithmetic) -> CourseHeightProblem:
     """The stages of the course of *scenario* at each of its apex heights, in *arith*.
@@ -417,24 +446,23 @@ def build_course_height_problem(scenario: Scenario, arith: Arithmetic) -> Course
     Raises
     ------
     ScenarioError
-        When the leap set of an obstacle does not meet the domain at some apex height
-        (key ``task.obstacles[i]``).
+        When the leap set of an obstacle does not meet the domain at any apex height
+        (key ``task.obstacles[i]``).  At some heights only, those heights have no leap
+        over it (:func:`missing_leaps` says which).
     OptionError
         When *scenario* is not a course with apex heights.
-    UnsupportedError
-        For a disturbance (robust sets of the combination are not built yet).
     """
     model, heights = scenario.hopper, scenario.heights
     if scenario.course is None or heights is None or model is None:
         raise OptionError(f"{scenario.source}: not an obstacle course with apex heights (task.obstacles and hopper.apex_heights)")
-    if scenario.disturbance is not None:
-        raise UnsupportedError(f"{scenario.source}: robust sets (disturbance) are not yet supported for courses with apex heights")
-    courses = []
-    for y in heights:
-        try:
-            courses.append(build_course_problem(dataclasses.replace(scenario, hopper=hopper.at_height(model, y)), arith))
-        except ScenarioError as error:
-            raise ScenarioError(error.source, error.key, f"at apex height {y}: {error.problem}") from None
+    # A leap set that misses D at some heights leaves those heights without a leap (states
+    # there must change height first, see missing_leaps); at every height, nothing leaps.
+    courses = [_course_problem(scenario, hopper.at_height(model, y), arith, require_leaps=False) for y in heights]
+    for s in range(len(scenario.course)):
+        if all(course.stages[s].goal.is_empty() for course in courses):
+            raise ScenarioError(
+                scenario.source, f"task.obstacles[{s}]", "its leap set G does not meet the domain D at any apex height (no state leaps over it)"
+            )
     transitions = hopper.height_transitions(model)
     systems = [tuple(hopper.apex_map_between(model, h, j, arith) for j in transitions[h]) for h in range(len(heights))]
     first = courses[0]
@@ -446,10 +474,38 @@ def build_course_height_problem(scenario: Scenario, arith: Arithmetic) -> Course
                 HeightMode(y, course.stages[s].leap, course.stages[s].avoid, transitions[h], systems[h])
                 for h, (y, course) in enumerate(zip(heights, courses))
             ),
+            first.disturbance,
         )
         for s in range(len(first.stages))
     )
     return CourseHeightProblem(tuple(courses), stages)
+
+
+def missing_leaps(problem: HeightProblem | CourseHeightProblem) -> list[str]:
+    """One-line notices of the apex heights at which a leap set misses D.
+
+    Such a height simply has no leap over that obstacle: its states must change height
+    before they can leap.  The builders allow it as long as some height leaps (an error
+    otherwise); ``navreach compute`` and ``info`` print these as warnings.
+    """
+    notes = []
+    if isinstance(problem, HeightProblem):
+        for mode in problem.modes:
+            if mode.goal.is_empty():
+                notes.append(
+                    f"task: at apex height {mode.height:g} m the goal set G does not meet the domain D:"
+                    " no leap at that height (states there must change height first)"
+                )
+        return notes
+    for s in range(len(problem.stages)):
+        for y, course in zip(problem.heights, problem.courses):
+            stage = course.stages[s]
+            if stage.goal.is_empty():
+                notes.append(
+                    f"task.obstacles[{s}] ({stage.name}): at apex height {y:g} m its leap set G does not meet the domain D:"
+                    " no leap over it at that height (states there must change height first)"
+                )
+    return notes
 
 
 def check_problem(scenario: Scenario) -> None:
