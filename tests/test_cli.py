@@ -993,6 +993,36 @@ def test_a_signal_stops_compute_with_one_line_and_leaves_the_old_file(tmp_path: 
     assert sorted(p.name for p in tmp_path.iterdir()) == ["gap-robust.h5"]
 
 
+@pytest.mark.parametrize("signame, code", [("SIGINT", 130), ("SIGTERM", 143)])
+def test_a_signal_while_the_command_line_is_imported_is_one_line(tmp_path: Path, signame: str, code: int) -> None:
+    """Most of a start is imports: a signal then (sent by the process to itself as the
+    command line's module is looked up) ends the run as one during a command does."""
+    import subprocess
+    import sys
+
+    target = tmp_path / "gap.h5"
+    child = (
+        "import os, signal, sys\n"
+        "class SignalOnImport:\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name == 'navreach.cli':\n"
+        f"            os.kill(os.getpid(), signal.{signame})\n"
+        "        return None\n"
+        "sys.meta_path.insert(0, SignalOnImport())\n"
+        "from navreach.entry import main\n"
+        "sys.exit(main())\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", child, "compute", str(SCENARIOS / "gap.yaml"), "-q", "-o", str(target)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    line = "navreach: interrupted" + (" (signal 15)" if signame == "SIGTERM" else "")
+    assert (done.returncode, done.stdout, done.stderr) == (code, "", line + "\n")
+    assert not target.exists()
+
+
 def test_temporary_files_of_a_killed_run_are_removed_by_the_next(tmp_path: Path, tiny_file: Path) -> None:
     import subprocess
 

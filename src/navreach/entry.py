@@ -6,11 +6,13 @@ package managers that want one line.  :func:`main` prints that line from
 :mod:`navreach._version` alone; every other command line goes to :mod:`navreach.cli`
 (which prints the same line for ``--version`` among other options), except the plainest
 ``query`` (a result file and states), which :mod:`navreach.fastquery` answers without
-it when it can.
+it when it can.  A signal that arrives while those modules are still being imported ends
+the run as one during a command does: one line, exit 128 + the signal.
 """
 
 from __future__ import annotations
 
+import signal
 import sys
 
 
@@ -23,14 +25,24 @@ def main(argv: list[str] | None = None) -> int:
 
         sys.stdout.write(f"navreach {__version__}\n")
         return 0
-    if args[:1] == ["query"]:
-        from .fastquery import answer
+    from .files import EXIT_SIGNAL_BASE, Interrupted, install_signal_handlers, interrupted_line, interruption, restore_signal_handlers
 
-        code = answer(args[1:])
-        if code is not None:
-            return code
-    from .cli import app
+    # Imports take most of a start; Ctrl-C during them must not print a traceback.
+    previous = install_signal_handlers()
+    try:
+        if args[:1] == ["query"]:
+            from .fastquery import answer
 
+            code = answer(args[1:])
+            if code is not None:
+                return code
+        from .cli import app
+    except (KeyboardInterrupt, Interrupted):
+        signum = interruption() or signal.SIGINT
+        sys.stderr.write(interrupted_line(signum) + "\n")
+        return EXIT_SIGNAL_BASE + signum
+    finally:
+        restore_signal_handlers(previous)
     app(args=args)
     return 0
 
