@@ -40,7 +40,7 @@ from navreach.geometry import (
     try_merge,
     union,
 )
-from navreach.geometry.candidates import PieceTable, clearly_not_convex
+from navreach.geometry.candidates import PieceTable, clearly_not_convex, facet_not_convex
 from navreach.geometry.polytope import reduce_all
 from navreach.tolerances import INTERIOR_TOL
 
@@ -810,6 +810,71 @@ def _check_halves(p, axis, gap, step, arith) -> None:
 
 
 @by_mode
+def test_the_facet_screen_refuses_side_by_side_solids_whose_facets_differ(arith) -> None:
+    C = cube([0, 0, 0], [1, 1, 1], arith)
+    assert not facet_not_convex(C, cube([1, 0, 0], [2, 1, 1], arith))  # two halves of a box
+    assert not facet_not_convex(C, cube([0.5, 0, 0], [2, 1, 1], arith))  # overlapping, convex union
+    assert facet_not_convex(C, cube([1, 0, 0], [2, 2, 1], arith))  # an L: the facet on x = 1 differs
+    assert facet_not_convex(C, cube([1, 0, 0], [2, 0.5, 0.5], arith))  # a smaller block beside
+    # A wedge beside the cube: its facet on x = 1 is a triangle, half of the cube's face.
+    wedge = Polytope.from_vertices([[1, 0, 0], [1, 1, 0], [1, 0, 1], [2, 0, 0], [2, 1, 0], [2, 0, 1]], arith)
+    assert facet_not_convex(C, wedge) and facet_not_convex(wedge, C)
+    # A step far below the screen's margin is left to try_merge: a sliver step merges.
+    assert not facet_not_convex(C, cube([1, 0, 0], [2, 1, 1 + 10 * INTERIOR_TOL], arith))
+    assert try_merge(C, cube([1, 0, 0], [2, 1, 1 + INTERIOR_TOL], arith), disjoint=True) is not None
+
+
+def _solid(points, arith) -> Polytope:
+    """The hull of *points* in space, or the example is discarded (no interior)."""
+    try:
+        P = Polytope.from_vertices(np.array(points, dtype=float), arith)
+    except GeometryError:
+        assume(False)
+        raise
+    assume(P.volume() > 0.05)
+    return P
+
+
+#: A few points on a 1/25 grid in space: general facet directions, rational vertices.
+solid_points = st.lists(st.tuples(*[st.integers(-50, 50).map(lambda i: i / 25)] * 3), min_size=4, max_size=7)
+
+
+@given(solid_points, st.integers(0, 3), offsets, offsets, offsets, st.sampled_from(MODES))
+def test_the_facet_screen_never_refuses_nearly_convex_halves_of_a_solid(points, axis, gap, step, trim, arith) -> None:
+    """Two halves of a solid, moved apart by *gap*, one grown by *step* and trimmed by
+    *trim* along one of its facets, so that their facets on the cut differ by that much:
+    a pair the screen refuses does not merge (overlapping or interior-disjoint)."""
+    _unless_cdd_gives_up(lambda: _check_solid_halves(points, axis, gap, step, trim, arith))
+
+
+def _check_solid_halves(points, axis, gap, step, trim, arith) -> None:
+    P = _solid(points, arith)
+    lo, hi = P.box
+    a = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.6, 0.8, 0.0], [0.0, 0.6, -0.8]][axis])  # unit rows
+    beta = float(a @ ((lo + hi) / 2))
+    A, b = P.A.astype(float), P.b.astype(float)
+    norm = float(np.linalg.norm(A[0]))
+    first = keep_piece(P.clip(arith.array([a]), arith.array([beta])))
+    grown = Polytope(np.vstack([A, -a, A[:1]]), np.concatenate([b + step, [-beta - gap], b[:1] - trim * norm]), arith)
+    second = keep_piece(grown)
+    if first is None or second is None:
+        return
+    if facet_not_convex(first, second):
+        for disjoint in (False, True):
+            assert union._merge_pair(first.reduced(), second.reduced(), disjoint) is None
+
+
+@given(solid_points, solid_points, st.sampled_from(MODES))
+def test_the_facet_screen_never_refuses_a_pair_of_solids_that_merges(p, q, arith) -> None:
+    def check() -> None:
+        P, Q = _solid(p, arith), _solid(q, arith)
+        if facet_not_convex(P, Q):
+            assert union._merge_pair(P, Q, False) is None
+
+    _unless_cdd_gives_up(check)
+
+
+@by_mode
 def test_merge_pieces_tries_each_pair_once_and_keeps_the_set(arith, monkeypatch) -> None:
     """A 6 x 6 grid of squares in scrambled order, and a row of squares with gaps."""
     rng = np.random.default_rng(5)
@@ -845,6 +910,26 @@ def test_pair_candidates_are_the_per_piece_tests_for_every_pair(arith) -> None:
     pieces.append(Polytope.from_vertices([[to_rational(v) for v in row] for row in ring] if arith.exact else ring, arith))
     pieces.append(Polytope.from_vertices([[4, 0], [5, 0], [4, 1]], arith))
     pieces = [pieces[i].reduced() for i in rng.permutation(len(pieces))]
+    assert _pair_candidates_match(pieces) >= 12  # the grid's neighbours
+
+
+@by_mode
+def test_pair_candidates_are_the_per_piece_tests_for_every_pair_of_solids(arith) -> None:
+    """The same in space, where facets_differ takes part: a grid of cubes, blocks beside
+    them whose facets differ, and a wedge."""
+    rng = np.random.default_rng(12)
+    pieces = [cube([i, j, k], [i + 1, j + 1, k + 1], arith) for i in range(3) for j in range(2) for k in range(2)]
+    pieces += [cube([3, 0, 0], [4, 0.5, 0.5], arith), cube([0, 2, 0], [2, 3, 1], arith)]
+    pieces.append(Polytope.from_vertices([[3, 1, 0], [3, 2, 0], [3, 1, 1], [4, 1, 0], [4, 2, 0], [4, 1, 1]], arith))
+    pieces = [pieces[i].reduced() for i in rng.permutation(len(pieces))]
+    table = PieceTable(pieces)
+    everyone = np.ones(len(pieces), dtype=bool)
+    assert table.facets_differ(0, table.meeting(0, everyone)).any()  # the screen takes part
+    assert _pair_candidates_match(pieces) >= 12
+
+
+def _pair_candidates_match(pieces: list[Polytope]) -> int:
+    """Check pair_candidates against the per-piece tests; the number of candidate pairs."""
     table = PieceTable(pieces)
     everyone = np.ones(len(pieces), dtype=bool)
     for disjoint in (True, False):
@@ -854,9 +939,11 @@ def test_pair_candidates_are_the_per_piece_tests_for_every_pair(arith) -> None:
             J = J[J > i]
             if disjoint:
                 J = J[table.share_facet(i, J)]
+            if table.dim > 2:
+                J = J[~table.facets_differ(i, J)]
             J = J[~table.not_convex(i, J)]
             assert first[i].tolist() == J.tolist()
-    assert sum(len(J) for J in table.pair_candidates(True)) >= 12  # the grid's neighbours
+    return sum(len(J) for J in table.pair_candidates(True))
 
 
 def test_reduce_all_is_reduced_piece_by_piece() -> None:

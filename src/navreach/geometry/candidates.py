@@ -3,8 +3,9 @@
 Merging (:func:`~navreach.geometry.union.merge_pieces`) tries a pair of pieces with a
 vertex or hull computation of its own, so it first rules pairs out in floats, for one
 piece against all the others at once: bounding boxes that do not meet, no shared facet
-hyperplane (for interior-disjoint pieces) and :func:`clearly_not_convex`.  Each test only
-ever rules out pairs that merging would refuse, so none changes a result.  A
+hyperplane (for interior-disjoint pieces), above the plane :func:`facet_not_convex` (the
+facets on a hyperplane between the two differ), and :func:`clearly_not_convex`.  Each
+test only ever rules out pairs that merging would refuse, so none changes a result.  A
 :class:`PieceTable` holds the float data of the pieces, padded to common sizes, so that
 each test is a few array operations.
 """
@@ -18,7 +19,7 @@ import numpy as np
 from .. import tolerances
 from .polytope import BOX_SLACK, Polytope
 
-__all__ = ["PieceTable", "clearly_not_convex"]
+__all__ = ["PieceTable", "clearly_not_convex", "facet_not_convex"]
 
 #: The most floats one vectorized test builds at once; the candidates are taken in chunks
 #: below it, so that pieces with many vertices (in four or five dimensions) fit in memory.
@@ -174,11 +175,26 @@ class PieceTable:
         return out
 
 
+    def facets_differ(self, i: int, J: np.ndarray) -> np.ndarray:
+        """For each slot of *J*: is its union with slot *i* certainly not convex, by a facet?
+
+        :func:`facet_not_convex` for every pair ``(i, j)`` at once (see there): the test
+        that refuses two pieces on either side of a hyperplane whose facets there differ.
+        """
+        M, R = self.V.shape[1], self.A.shape[1]
+        out = np.zeros(len(J), dtype=bool)
+        done = 0
+        for chunk in self._chunks(J, max(M, self.corners[i]) * max(R, self.rows[i]) * self.dim):
+            out[done : done + len(chunk)] = self._facets_differ_pairs(np.full(len(chunk), i), chunk)
+            done += len(chunk)
+        return out
+
     def pair_candidates(self, disjoint: bool) -> list[np.ndarray]:
         """For every slot i, the slots j > i that pass all three tests with it, ascending.
 
-        The tests of :meth:`meeting`, :meth:`share_facet` (with *disjoint*) and
-        :meth:`not_convex` for every pair of slots at once, in a few array operations per
+        The tests of :meth:`meeting`, :meth:`share_facet` (with *disjoint*),
+        :meth:`facets_differ` (above the plane) and :meth:`not_convex` for every pair of
+        slots at once, in a few array operations per
         chunk of pairs rather than a few per slot: the first look of merging at each piece
         (against pieces that have not changed) takes its candidates from here.  Each test
         rules out only pairs that merging refuses, as there.
@@ -203,6 +219,10 @@ class PieceTable:
         if disjoint and len(I):
             cost = np.maximum(self.rows[I], self.rows[J])
             I, J = self._pairs_where(I, J, cost, cost * cost * self.dim, self._share_facet_pairs)
+        if self.dim > 2 and len(I):
+            cost = np.maximum(self.corners[I], self.corners[J])
+            size = cost * np.maximum(self.rows[I], self.rows[J]) * self.dim
+            I, J = self._pairs_where(I, J, cost, size, self._facets_differ_pairs, keep=False)
         if len(I):
             cost = np.maximum(self.corners[I], self.corners[J])
             size = cost * cost * np.maximum(np.maximum(self.rows[I], self.rows[J]), self.dim)
@@ -266,6 +286,63 @@ class PieceTable:
             witness = np.maximum(outside * rho_i / (rho_i + to_i), outside * rho_j / (rho_j + to_j)).max(axis=(1, 2))
         needed = n**1.5 * self.rows[I] * self.rows[J] * tolerances.INTERIOR_TOL
         return np.asarray(witness - tolerances.CONTAINS_TOL > needed, dtype=bool)
+
+
+    def _facets_differ_pairs(self, I: np.ndarray, J: np.ndarray) -> np.ndarray:
+        """:meth:`facets_differ` for the pairs ``(I[p], J[p])``, both ways round.
+
+        Padded rows (``0 x <= inf``) are tight at no vertex and violated by none, padded
+        vertices repeat a piece's first vertex.
+        """
+        return self._vertex_beyond(I, J) | self._vertex_beyond(J, I)
+
+    def _vertex_beyond(self, I: np.ndarray, J: np.ndarray) -> np.ndarray:
+        """The bound of :func:`facet_not_convex` from the vertices of ``I[p]`` and the ball of ``J[p]``."""
+        n, tol = self.dim, tolerances.CONTAINS_TOL
+        ri, rj, mi = int(self.rows[I].max()), int(self.rows[J].max()), int(self.corners[I].max())
+        VI, AI, bI = self.V[I, :mi], self.A[I, :ri], self.b[I, :ri]
+        cJ, rho_J = self.center[J], self.radius[J]
+        # How far the ball of J lies beyond each row of I (the smaller of that and its
+        # radius), kept for the rows each vertex of I is tight at: the best per vertex.
+        depth = np.minimum(np.einsum("prn,pn->pr", AI, cJ) - bI, rho_J[:, None])  # (p, ri)
+        tight = self.own[I, :ri, :mi] >= -tol  # (p, ri, mi)
+        rho = np.where(tight, depth[:, :, None], -np.inf).max(axis=1)  # (p, mi)
+        # How far each vertex of I lies outside J: its largest violation of a row of J.
+        outside = (np.einsum("prn,pvn->prv", self.A[J, :rj], VI) - self.b[J, :rj][:, :, None]).max(axis=1)  # (p, mi)
+        far = np.linalg.norm(VI - cJ[:, None, :], axis=2)  # (p, mi)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            witness = np.where((rho > 0) & (outside > 0), rho * outside / (rho + far), 0.0).max(axis=1)
+        needed = n**1.5 * self.rows[I] * self.rows[J] * tolerances.INTERIOR_TOL
+        return np.asarray(witness - 2 * tol > needed, dtype=bool)
+
+
+def facet_not_convex(P: Polytope, Q: Polytope) -> bool:
+    """Whether ``P u Q`` is certainly not convex, even up to slivers, by a vertex of a facet.
+
+    A test in floats, like :func:`clearly_not_convex`, for pieces that meet at a
+    hyperplane.  If ``P u Q`` is convex, each piece is that union cut by any hyperplane
+    that carries a facet of one and leaves the other beyond it, so the facets of the two
+    there coincide; this test refuses a pair where they clearly do not.  Let v be a vertex
+    of P on the hyperplane of a row of P that leaves the inner ball ``B(c, rho)`` of Q
+    (:attr:`Polytope.inner_ball`) beyond it by at least ``d`` (take ``rho' = min(rho,
+    d)``), and let ``s`` be v's largest violation of a row of Q, which bounds its distance
+    to Q from below.  The hull of ``P u Q`` holds the cone from v to that ball, and so
+    the ball of radius ``t rho'`` about ``m = v + t (c - v)``; for ``t = s / (rho' + |c -
+    v|)`` that ball lies beyond the row of P (outside P) and at least its radius away
+    from Q, so the ball of radius ``r' = s rho' / (rho' + |c - v|)`` lies in the hull
+    outside both.  From there the argument of :func:`clearly_not_convex` applies: ``r'``,
+    lowered by ``CONTAINS_TOL`` for rounding and by another ``CONTAINS_TOL`` (v may lie
+    that far inside its row), refuses the pair once it exceeds ``n^1.5 |P| |Q|
+    INTERIOR_TOL``.  Both ways round: vertices of P against the ball of Q, and back.
+
+    Where :func:`clearly_not_convex` looks at the midpoints of two vertices, this one
+    looks at the vertices of the shared facet itself, which the midpoints can miss: two
+    pieces side by side whose facets on their common hyperplane differ.  It costs one
+    slack per vertex and row rather than one per pair of vertices and row.
+    """
+    if len(P.vertices) == 0 or len(Q.vertices) == 0:
+        return False
+    return bool(PieceTable([P, Q]).facets_differ(0, np.array([1]))[0])
 
 
 def clearly_not_convex(P: Polytope, Q: Polytope) -> bool:

@@ -14,7 +14,7 @@ import numpy as np
 from .. import tolerances
 from ..errors import GeometryError
 from .arithmetic import FLOAT, Arithmetic
-from .candidates import PieceTable, clearly_not_convex
+from .candidates import PieceTable, clearly_not_convex, facet_not_convex
 from .planar import convex_hull, polygon_area
 from .polytope import BOX_SLACK, Polytope, boxes_overlap, exact_slack_signs, reduce_all
 
@@ -277,11 +277,12 @@ def try_merge(P: Polytope, Q: Polytope, disjoint: bool = False) -> Polytope | No
     INTERIOR_TOL, so the hull minus the union is slivers only, and the areas are exact
     sums in exact mode.
 
-    Before any enumeration: boxes apart refuse, :func:`clearly_not_convex` refuses the
-    pairs whose hull holds a ball outside both that is too large for the sliver rule,
-    and a piece that contains the other is the union (overlapping pieces only).
+    Before any enumeration: boxes apart refuse, :func:`clearly_not_convex` (and above
+    the plane :func:`~navreach.geometry.candidates.facet_not_convex`) refuses the pairs
+    whose hull holds a ball outside both that is too large for the sliver rule, and a
+    piece that contains the other is the union (overlapping pieces only).
     """
-    if not boxes_overlap(P, Q) or clearly_not_convex(P, Q):
+    if not boxes_overlap(P, Q) or clearly_not_convex(P, Q) or (P.dim > 2 and facet_not_convex(P, Q)):
         return None
     return _merge_pair(P, Q, disjoint)
 
@@ -390,8 +391,9 @@ def merge_pieces(pieces: list[Polytope], disjoint: bool = True) -> list[Polytope
     as one does; the union takes the earlier of the two places and is taken again at
     once.  The candidates of a piece are ruled out for all at once by the float tests of
     :class:`~navreach.geometry.candidates.PieceTable` (boxes that do not meet, with
-    *disjoint* (interior-disjoint pieces) no shared facet hyperplane, and
-    :func:`clearly_not_convex`), and every pair is tried once: a piece taken for the
+    *disjoint* (interior-disjoint pieces) no shared facet hyperplane, above the plane
+    facets that clearly differ (:func:`~navreach.geometry.candidates.facet_not_convex`),
+    and :func:`clearly_not_convex`), and every pair is tried once: a piece taken for the
     first time only meets those not taken yet, which have not met it.  So the cost
     follows the pairs of neighbours, not all pairs again after every merge.
     """
@@ -427,6 +429,8 @@ def merge_pieces(pieces: list[Polytope], disjoint: bool = True) -> list[Polytope
                 J = table.meeting(i, alive if grown else alive & ~taken)
                 if disjoint:
                     J = J[table.share_facet(i, J)]
+                if table.dim > 2:
+                    J = J[~table.facets_differ(i, J)]
                 J = J[~table.not_convex(i, J)]
             # The pieces after this one first, then those before, each in their order.
             P, merged = slots[i], None
