@@ -133,15 +133,28 @@ class PieceTable:
         float rows differ by rounding only); the caller confirms with the rationals.
         """
         r = self.rows[i]
-        FA, Fb = self.FA[i, :r], self.Fb[i, :r]
-        tol = tolerances.CONTAINS_TOL
         out = np.zeros(len(J), dtype=bool)
         done = 0
-        for chunk in self._chunks(J, r * self.FA.shape[1] * self.dim):
-            dA = np.abs(FA[None, :, None, :] + self.FA[chunk][:, None, :, :]).max(axis=3)
-            db = np.abs(Fb[None, :, None] + self.Fb[chunk][:, None, :])
-            out[done : done + len(chunk)] = ((dA <= tol) & (db <= tol)).any(axis=(1, 2))
+        for chunk in self._chunks(J, r * self.FA.shape[1]):
+            out[done : done + len(chunk)] = self._opposite_rows(self.FA[i, :r][None], self.Fb[i, :r][None], chunk)
             done += len(chunk)
+        return out
+
+    def _opposite_rows(self, FA: np.ndarray, Fb: np.ndarray, J: np.ndarray) -> np.ndarray:
+        """For each slot of *J*: has it a row within ``CONTAINS_TOL`` of minus a row of ``FA[p]``?
+
+        *FA* and *Fb* (the rows of the first pieces, one block per slot of *J* or one for
+        all) are compared by their right-hand sides first, which leaves few pairs of rows
+        for the normals.
+        """
+        tol = tolerances.CONTAINS_TOL
+        rj = int(self.rows[J].max()) if len(J) else 0
+        db = np.abs(Fb[:, :, None] + self.Fb[J, :rj][:, None, :])  # (p, r, rj)
+        p, k, l = np.nonzero(db <= tol)
+        pk = p if len(FA) == len(J) else np.zeros_like(p)
+        close = np.abs(FA[pk, k] + self.FA[J[p], l]).max(axis=1) <= tol
+        out = np.zeros(len(J), dtype=bool)
+        out[p[close]] = True
         return out
 
     def not_convex(self, i: int, J: np.ndarray) -> np.ndarray:
@@ -149,31 +162,7 @@ class PieceTable:
 
         :func:`clearly_not_convex` for every pair ``(i, j)`` at once (see there).
         """
-        n, r_i, m = self.dim, self.rows[i], self.corners[i]
-        Vi, Ai, bi = self.V[i, :m], self.A[i, :r_i], self.b[i, :r_i]
-        own_i = self.own[i, :r_i, :m].T  # (m, r_i): the slack of i's vertices in its rows, <= 0
-        ci, rho_i = self.center[i], max(self.radius[i], 0.0)
-        M, R = self.V.shape[1], self.A.shape[1]
-        out = np.zeros(len(J), dtype=bool)
-        done = 0
-        for chunk in self._chunks(J, m * M * max(R, r_i, n)):
-            VJ, AJ, bJ = self.V[chunk], self.A[chunk], self.b[chunk]
-            # A row's value at a midpoint (v + w) / 2 is the mean of its values at v and w.
-            at_j = VJ @ Ai.T - bi  # (c, M, r_i)
-            out_i = (own_i[None, :, None, :] + at_j[:, None, :, :]).max(axis=3)  # (c, m, M), doubled
-            on_i = np.einsum("crn,vn->crv", AJ, Vi) - bJ[:, :, None]  # (c, R, m)
-            out_j = (on_i[:, :, :, None] + self.own[chunk][:, :, None, :]).max(axis=1)  # (c, m, M), doubled
-            outside = np.maximum(np.minimum(out_i, out_j) / 2.0, 0.0)
-            mid = (Vi[None, :, None, :] + VJ[:, None, :, :]) / 2.0  # (c, m, M, n)
-            cj, rho_j = self.center[chunk], np.maximum(self.radius[chunk], 0.0)[:, None, None]
-            to_i = np.linalg.norm(mid - ci, axis=3)
-            to_j = np.linalg.norm(mid - cj[:, None, None, :], axis=3)
-            witness = np.maximum(outside * rho_i / (rho_i + to_i), outside * rho_j / (rho_j + to_j)).max(axis=(1, 2))
-            needed = n**1.5 * r_i * self.rows[chunk] * tolerances.INTERIOR_TOL
-            out[done : done + len(chunk)] = witness - tolerances.CONTAINS_TOL > needed
-            done += len(chunk)
-        return out
-
+        return self._by_size(np.full(len(J), i), J, self._not_convex_pairs)
 
     def facets_differ(self, i: int, J: np.ndarray) -> np.ndarray:
         """For each slot of *J*: is its union with slot *i* certainly not convex, by a facet?
@@ -181,13 +170,15 @@ class PieceTable:
         :func:`facet_not_convex` for every pair ``(i, j)`` at once (see there): the test
         that refuses two pieces on either side of a hyperplane whose facets there differ.
         """
-        M, R = self.V.shape[1], self.A.shape[1]
-        out = np.zeros(len(J), dtype=bool)
-        done = 0
-        for chunk in self._chunks(J, max(M, self.corners[i]) * max(R, self.rows[i]) * self.dim):
-            out[done : done + len(chunk)] = self._facets_differ_pairs(np.full(len(chunk), i), chunk)
-            done += len(chunk)
-        return out
+        return self._by_size(np.full(len(J), i), J, self._facets_differ_pairs)
+
+    def _by_size(self, I: np.ndarray, J: np.ndarray, test) -> np.ndarray:
+        """*test* of the pairs ``(I[p], J[p])``, in the chunks of :meth:`_where` keyed by
+        the larger piece's vertices: a piece with many vertices or rows pads only the
+        pairs of its own size (the padded arrays of the table would pad every pair)."""
+        corners = np.maximum(self.corners[I], self.corners[J])
+        size = corners * corners * np.maximum(np.maximum(self.rows[I], self.rows[J]), self.dim)
+        return self._where(I, J, corners, size, test)
 
     def pair_candidates(self, disjoint: bool) -> list[np.ndarray]:
         """For every slot i, the slots j > i that pass all three tests with it, ascending.
@@ -239,6 +230,14 @@ class PieceTable:
         is the floats one pair costs), so that a piece with many vertices or rows does not
         pad every other pair to its size.
         """
+        mask = self._where(I, J, key, size, test)
+        if not keep:
+            mask = ~mask
+        return I[mask], J[mask]
+
+    @staticmethod
+    def _where(I: np.ndarray, J: np.ndarray, key: np.ndarray, size: np.ndarray, test) -> np.ndarray:
+        """*test* of the pairs ``(I[p], J[p])``, in chunks of similar *key*, in their order."""
         order = np.argsort(key, kind="stable")
         I, J, size = I[order], J[order], size[order]
         mask = np.zeros(len(I), dtype=bool)
@@ -248,17 +247,14 @@ class PieceTable:
             stop = min(start + min(step, 256), len(I))
             mask[start:stop] = test(I[start:stop], J[start:stop])
             start = stop
-        if not keep:
-            mask = ~mask
-        return I[mask], J[mask]
+        out = np.empty_like(mask)
+        out[order] = mask
+        return out
 
     def _share_facet_pairs(self, I: np.ndarray, J: np.ndarray) -> np.ndarray:
         """:meth:`share_facet` for the pairs ``(I[p], J[p])`` (padded rows never match)."""
-        tol = tolerances.CONTAINS_TOL
-        ri, rj = int(self.rows[I].max()), int(self.rows[J].max())
-        dA = np.abs(self.FA[I, :ri][:, :, None, :] + self.FA[J, :rj][:, None, :, :]).max(axis=3)
-        db = np.abs(self.Fb[I, :ri][:, :, None] + self.Fb[J, :rj][:, None, :])
-        return np.asarray(((dA <= tol) & (db <= tol)).any(axis=(1, 2)), dtype=bool)
+        ri = int(self.rows[I].max())
+        return self._opposite_rows(self.FA[I, :ri], self.Fb[I, :ri], J)
 
     def _not_convex_pairs(self, I: np.ndarray, J: np.ndarray) -> np.ndarray:
         """:meth:`not_convex` for the pairs ``(I[p], J[p])``.
@@ -294,26 +290,36 @@ class PieceTable:
         Padded rows (``0 x <= inf``) are tight at no vertex and violated by none, padded
         vertices repeat a piece's first vertex.
         """
-        return self._vertex_beyond(I, J) | self._vertex_beyond(J, I)
+        ri, rj = int(self.rows[I].max()), int(self.rows[J].max())
+        mi, mj = int(self.corners[I].max()), int(self.corners[J].max())
+        first = (self.V[I, :mi], self.own[I, :ri, :mi], self.A[I, :ri], self.b[I, :ri])
+        second = (self.V[J, :mj], self.own[J, :rj, :mj], self.A[J, :rj], self.b[J, :rj])
+        witness = np.maximum(
+            _vertex_beyond(*first, self.center[J], self.radius[J], *second[2:]),
+            _vertex_beyond(*second, self.center[I], self.radius[I], *first[2:]),
+        )
+        needed = self.dim**1.5 * self.rows[I] * self.rows[J] * tolerances.INTERIOR_TOL
+        return np.asarray(witness - 2 * tolerances.CONTAINS_TOL > needed, dtype=bool)
 
-    def _vertex_beyond(self, I: np.ndarray, J: np.ndarray) -> np.ndarray:
-        """The bound of :func:`facet_not_convex` from the vertices of ``I[p]`` and the ball of ``J[p]``."""
-        n, tol = self.dim, tolerances.CONTAINS_TOL
-        ri, rj, mi = int(self.rows[I].max()), int(self.rows[J].max()), int(self.corners[I].max())
-        VI, AI, bI = self.V[I, :mi], self.A[I, :ri], self.b[I, :ri]
-        cJ, rho_J = self.center[J], self.radius[J]
-        # How far the ball of J lies beyond each row of I (the smaller of that and its
-        # radius), kept for the rows each vertex of I is tight at: the best per vertex.
-        depth = np.minimum(np.einsum("prn,pn->pr", AI, cJ) - bI, rho_J[:, None])  # (p, ri)
-        tight = self.own[I, :ri, :mi] >= -tol  # (p, ri, mi)
-        rho = np.where(tight, depth[:, :, None], -np.inf).max(axis=1)  # (p, mi)
-        # How far each vertex of I lies outside J: its largest violation of a row of J.
-        outside = (np.einsum("prn,pvn->prv", self.A[J, :rj], VI) - self.b[J, :rj][:, :, None]).max(axis=1)  # (p, mi)
-        far = np.linalg.norm(VI - cJ[:, None, :], axis=2)  # (p, mi)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            witness = np.where((rho > 0) & (outside > 0), rho * outside / (rho + far), 0.0).max(axis=1)
-        needed = n**1.5 * self.rows[I] * self.rows[J] * tolerances.INTERIOR_TOL
-        return np.asarray(witness - 2 * tol > needed, dtype=bool)
+
+def _vertex_beyond(V, own, A, b, center, radius, other_A, other_b) -> np.ndarray:
+    """The radius of :func:`facet_not_convex`'s ball from the vertices of one piece and the
+    inner ball of another, before the tolerances come off, per pair (arrays stacked by pair
+    or, with a leading axis of 1, one piece for all).
+
+    *V*, *own*, *A*, *b*: the first pieces' vertices, their slacks in their own rows and
+    those rows; *center*, *radius*: the second pieces' balls; *other_A*, *other_b*: their rows.
+    """
+    tol = tolerances.CONTAINS_TOL
+    # How far the ball lies beyond each row of the first piece (the smaller of that and
+    # its radius), kept for the rows each vertex is tight at: the best per vertex.
+    depth = np.minimum((A @ center[:, :, None])[:, :, 0] - b, radius[:, None])  # (p, r)
+    rho = np.where(own >= -tol, depth[:, :, None], -np.inf).max(axis=1)  # (p, m)
+    # How far each vertex lies outside the second piece: its largest violation of a row.
+    outside = (other_A @ np.swapaxes(V, 1, 2) - other_b[:, :, None]).max(axis=1)  # (p, m)
+    far = np.linalg.norm(V - center[:, None, :], axis=2)  # (p, m)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where((rho > 0) & (outside > 0), rho * outside / (rho + far), 0.0).max(axis=1)
 
 
 def facet_not_convex(P: Polytope, Q: Polytope) -> bool:
