@@ -1021,6 +1021,26 @@ def test_silent_float_cdd_failures_are_caught_and_redone_exactly(case) -> None:
     assert np.all(np.abs(np.sort(V, axis=0) - np.sort(exact, axis=0)) <= CLOSE * np.maximum(1.0, np.abs(exact).max()))
 
 
+def test_float_vertices_on_too_few_facets_are_redone_exactly() -> None:
+    """Recorded from the triple integrator at k = 5: float cdd returned 6 of a thin
+    fragment's 12 vertices, with no error and more than n of them, and the reduction then
+    kept four rows that bound a region 1e14 across (a merge of it covered 6.5 units of
+    volume outside the union).  Two of the rows the fragment needs were tight at only two
+    of the six vertices, which left four vertices on two facets each: the polytope redoes
+    such an enumeration exactly."""
+    A, b = (np.array(FAILURES["lost_vertices_3d"][key]) for key in ("A", "b"))
+    as_is = np.vectorize(Fraction, otypes=[object])
+    exact = enumeration.h_to_v(EXACT, as_is(A), as_is(b)).astype(float)
+    assert len(enumeration.h_to_v(FLOAT, A, b)) == 6  # float cdd as it is
+    before = exact_retries()
+    P = Polytope.from_arrays(A, b, FLOAT)
+    assert len(P.vertices) == len(exact) == 12 and exact_retries() - before == 1
+    assert np.all(np.abs(np.sort(P.vertices, axis=0) - np.sort(exact, axis=0)) <= CLOSE * np.abs(exact).max())
+    R = P.reduced()
+    again = enumeration.h_to_v(FLOAT, R.A, R.b)
+    assert len(again) == 12 and R.volume() == pytest.approx(float(Polytope(as_is(A), as_is(b), EXACT).volume()), rel=1e-9)
+
+
 @given(st.lists(st.tuples(st.integers(-4, 4), st.integers(-4, 4), st.integers(-8, 8)), min_size=3, max_size=8), st.integers(1, 6))
 def test_exact_slack_signs_are_the_signs_of_the_rational_slacks(rows: list, denominator: int) -> None:
     """Polytope.slack_signs (the float filter, rationals near zero) gives the signs of

@@ -122,7 +122,11 @@ def _nonzero(arith: Arithmetic, normal: list) -> bool:
     return max(abs(v) for v in normal) > tolerances.CDD_ZERO
 
 
-def h_to_v(arith: Arithmetic, A: np.ndarray, b: np.ndarray) -> np.ndarray:
+#: A test of float vertices against their rows: False sends the enumeration to rationals.
+Plausible = Callable[[np.ndarray, np.ndarray, np.ndarray], bool]
+
+
+def h_to_v(arith: Arithmetic, A: np.ndarray, b: np.ndarray, plausible: Plausible | None = None) -> np.ndarray:
     """Vertices of the bounded polytope ``A x <= b`` (vertex enumeration).
 
     Float mode redoes the enumeration with rationals when float cdd gives up, when it
@@ -130,25 +134,36 @@ def h_to_v(arith: Arithmetic, A: np.ndarray, b: np.ndarray) -> np.ndarray:
     returns at most n vertices (a set without interior) for a polytope that the
     interior LP finds a cube of half-width ``INTERIOR_TOL`` in: float cdd can lose
     vertices of a thin polytope with many rows without saying so (seen in five
-    dimensions).
+    dimensions).  With *plausible*, also when ``plausible(A, b, V)`` refuses the float
+    vertices *V* (float cdd has lost six of a thin 3-D polytope's twelve vertices, and
+    a third of its volume with them).
 
     Raises
     ------
     GeometryError
         If the polyhedron is unbounded (has rays or lines), or cdd fails in exact arithmetic.
     """
-    return _all_there(arith, A, b, _guarded("vertex enumeration", _h_to_v, arith, A, b))
+    V = _all_there(arith, A, b, _guarded("vertex enumeration", _h_to_v, arith, A, b))
+    return _confirmed(arith, A, b, V, plausible)
 
 
-def bounded_h_to_v(arith: Arithmetic, A: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+def _confirmed(arith: Arithmetic, A: np.ndarray, b: np.ndarray, V: np.ndarray, plausible: Plausible | None) -> np.ndarray:
+    """*V*, or the vertices enumerated again exactly when *plausible* refuses them."""
+    if arith.exact or plausible is None or len(V) == 0 or plausible(A, b, V):
+        return V
+    return _exactly("vertex enumeration", _h_to_v, A, b)  # type: ignore[no-any-return]
+
+
+def bounded_h_to_v(arith: Arithmetic, A: np.ndarray, b: np.ndarray, plausible: Plausible | None = None) -> np.ndarray | None:
     """:func:`h_to_v`, or None when cdd reports a ray or line.
 
     For callers that only skip work on an unbounded polyhedron (a merge envelope that is
     no merge): a float ray is taken as it is, without the exact confirmation that
-    :func:`h_to_v` spends on it, so a wrong float ray only costs a merge.
+    :func:`h_to_v` spends on it, so a wrong float ray only costs a merge.  Vertices go
+    through *plausible* as there.
     """
     V = _guarded("vertex enumeration", _h_to_v_or_none, arith, A, b)
-    return None if V is None else _all_there(arith, A, b, V)
+    return None if V is None else _confirmed(arith, A, b, _all_there(arith, A, b, V), plausible)
 
 
 def _all_there(arith: Arithmetic, A: np.ndarray, b: np.ndarray, V: np.ndarray) -> np.ndarray:

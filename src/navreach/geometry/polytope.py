@@ -109,7 +109,7 @@ class Polytope:
     def vertices(self) -> np.ndarray:
         """The vertices, one per row (2-D: in counter-clockwise order)."""
         if self._vertices is None:
-            V = h_to_v(self.arith, self.A, self.b)
+            V = h_to_v(self.arith, self.A, self.b, _vertex_figures_hold)
             if self.dim == 2 and len(V) > 2:
                 V = counter_clockwise(V)
             self._vertices = V
@@ -122,7 +122,7 @@ class Polytope:
         that :attr:`vertices` makes: for callers that only skip work on an unbounded set.
         """
         if self._vertices is None:
-            V = bounded_h_to_v(self.arith, self.A, self.b)
+            V = bounded_h_to_v(self.arith, self.A, self.b, _vertex_figures_hold)
             if V is None:
                 return False
             if self.dim == 2 and len(V) > 2:
@@ -484,6 +484,28 @@ def _maximal_rows(tight: np.ndarray, n: int) -> list[int]:
     facet = (counts >= n) & ~strictly.any(axis=1)
     repeated = np.tril(inside & inside.T, -1).any(axis=1)  # the same set as an earlier row
     return np.flatnonzero(facet & ~repeated).tolist()
+
+
+def _vertex_figures_hold(A: np.ndarray, b: np.ndarray, V: np.ndarray) -> bool:
+    """Whether float vertices *V* can be all the vertices of ``A x <= b`` (unit rows), above the plane.
+
+    Every vertex of a polytope lies on at least n of its facets, and the facets are the
+    rows that :func:`_maximal_rows` finds from the incidence of rows and vertices.  A
+    vertex set that float cdd returned short of some vertices leaves vertices on fewer
+    (the facets through the lost ones are tight at too few vertices to count), and a
+    reduction would then drop rows the set needs: a thin fragment of the triple
+    integrator was so left with four rows bounding a region 1e14 across.  Up to
+    ``CONTAINS_TOL``, as :meth:`Polytope.reduced` decides tightness; in the plane (and on
+    a line) the caller decides, so the planar path is unchanged.
+    """
+    n = V.shape[1]
+    if n <= 2 or len(V) <= n:
+        return True
+    tol = tolerances.CONTAINS_TOL
+    S = b[:, None] - A @ V.T
+    tight = (np.abs(S) <= tol) & np.any(A != 0, axis=1)[:, None]
+    facets = _maximal_rows(tight, n)
+    return bool(np.all(tight[facets].sum(axis=0) >= n))
 
 
 def _polygon_has_interior(V: np.ndarray, arith: Arithmetic) -> bool | None:
