@@ -325,7 +325,7 @@ def compute(
     """
     from .frame import scenario_warnings
     from .problem import check_problem
-    from .result import compute_reach
+    from .result import compute_reach, result_warnings
     from .scenario import load_scenario
     from .store import write_result
     from .summary import result_summary
@@ -354,6 +354,8 @@ def compute(
                 if str(exc).startswith(f"{scenario.source}:"):
                     raise
                 raise NavreachError(f"{scenario.source}: cannot compute the sets: {exc}") from None
+            for warning in result_warnings(result):
+                err.print(f"navreach: warning: {scenario.source}: {warning}", markup=False)
             write_result(result, target)
             if as_json:
                 _print_json(result_summary(result, None if streamed else target))
@@ -520,7 +522,7 @@ def _print_course_heights(result, out: Console = out) -> None:
                 f"leap area {stage.leap.volume():.6g}, avoid area {stage.avoid.volume():.6g}",
                 markup=False,
             )
-            out.print(_sets_table(mode.R, mode.P))
+            out.print(_sets_table(mode.R, mode.P, mode.E))
             out.print(
                 f"stage {s} at height {h} deadlock area {mode.deadlock.volume():.6g} ({len(mode.deadlock)} pieces), "
                 f"the course finished from {mode.won.volume():.6g}",
@@ -580,12 +582,17 @@ def info(
             return
         result = checked.result
         sc = result.scenario
+        from .result import result_warnings
+
+        for warning in result_warnings(result):
+            err.print(f"navreach: warning: {result_file}: {warning}", markup=False)
         if _is_course_heights(result):
             _print_course_heights(result)
             out.print(_stop_reason(result), markup=False)
             out.print(f"scenario: {sc.name} (hopper course with apex heights) from {sc.source}", markup=False)
             out.print(f"digest: {checked.status}", markup=False)
             out.print(f"arithmetic: {result.arithmetic}", markup=False)
+            out.print(f"sets: {_course_height_sets_kind(result)}", markup=False)
             return
         if _is_course(result):
             _print_course_info(result)
@@ -644,6 +651,21 @@ def _course_sets_kind(result) -> str:
     names = result.scenario.state_names
     box = ", ".join(f"{n} in [{lo:g}, {hi:g}]" for n, lo, hi in zip(names, V.min(axis=0), V.max(axis=0)))
     return f"robust course (C^(s)_k and E^(s)_k per stage), W: {box}"
+
+
+def _course_height_sets_kind(result) -> str:
+    if not result.robust:
+        if result.scenario.disturbance is not None:
+            return "nominal (R^(s,h)_k per stage and apex height; the scenario's disturbance was left out with --nominal)"
+        return "nominal (R^(s,h)_k per stage and apex height)"
+    return f"robust (C^(s,h)_k and E^(s,h)_k per stage and apex height), W: {_box_of(result)}"
+
+
+def _box_of(result) -> str:
+    """The bounding box of the result's disturbance set W, per state component."""
+    V = result.problem.disturbance.vertices.astype(float)
+    names = result.scenario.state_names
+    return ", ".join(f"{n} in [{lo:g}, {hi:g}]" for n, lo, hi in zip(names, V.min(axis=0), V.max(axis=0)))
 
 
 def _height_sets_kind(result) -> str:
@@ -723,7 +745,8 @@ def validate(
                 names = ", ".join(ob.name if ob.name is not None else f"obstacle {i + 1}" for i, ob in enumerate(scenario.course))
                 count = len(scenario.course)
                 stages = f"{count} obstacle{'' if count == 1 else 's'}: {names}"
-                out.print(f"{path}: ok (hopper course {scenario.name!r} of {stages}; K = {scenario.max_steps})", markup=False)
+                robust = ", robust to its disturbance W" if scenario.disturbance is not None else ""
+                out.print(f"{path}: ok (hopper course {scenario.name!r} of {stages}; K = {scenario.max_steps}{robust})", markup=False)
                 continue
             if scenario.heights is not None:
                 heights = ", ".join(f"{y:g}" for y in scenario.heights)
@@ -953,20 +976,22 @@ def simulate(
     report = _reporter(is_stdout(output))
 
     def action() -> None:
-        from .problem import CourseProblem
+        from .problem import CourseHeightProblem, CourseProblem
 
         refuse_inputs_as_outputs([output] if output is not None else [], [result_file])
         if output is not None:
             check_output_folder(output)
-        result = _read_for(result_file, "simulate")
-        course = isinstance(result.problem, CourseProblem)
-        count = len(result.problem.stages) if isinstance(result.problem, CourseProblem) else 1
+        from .store import read_result
+
+        result = read_result(result_file)
+        course = isinstance(result.problem, (CourseProblem, CourseHeightProblem))
+        count = len(result.problem.stages) if isinstance(result.problem, (CourseProblem, CourseHeightProblem)) else 1
         if stage is not None and not 0 <= stage < count:
             kind = f"a course of {count} obstacles has stages 0 to {count - 1}" if count > 1 else "a one-obstacle result has the one stage 0"
             raise typer.BadParameter(f"stage {stage} is out of range: {kind}", param_hint="--stage")
         names = result.scenario.state_names
         height: float | None = None
-        if start is not None and _is_heights(result):
+        if start is not None and (_is_heights(result) or _is_course_heights(result)):
             count = len(start.split(","))
             if count not in (len(names), len(names) + 1):
                 wanted = ",".join(names)
@@ -1258,14 +1283,20 @@ def export_firmware(
     result_file: Path = typer.Argument(..., metavar="RESULT", help="A result file (.h5) written by navreach compute."),
     output: Path = typer.Option(..., "-o", "--output", metavar="DIR", help="The folder for <prefix>.h, <prefix>.c and <prefix>_report.json (made if missing)."),
     prefix: str = typer.Option(
-        "navreach", "--prefix", metavar="NAME", help="Prefix of every C symbol and file name (lower-case letters, digits and single underscores, starting with a letter; at most 23 characters)."
+        "navreach",
+        "--prefix",
+        metavar="NAME",
+        help="Prefix of every C symbol and file name (lower-case letters, digits and single underscores, starting with a letter; at most 23 characters: "
+        "16 for a course or apex heights, 9 for a course with apex heights).",
     ),
     precision: Precision = typer.Option(Precision.FLOAT, "--precision", help="Arithmetic of the generated C: float or double."),
 ) -> None:
     """Write the sets and the robust controller as a self-contained C99 module (for an
     obstacle course: one controller per stage behind <prefix>_course_control; for apex-height
-    modes: one per apex height behind <prefix>_height_control)."""
+    modes: one per apex height behind <prefix>_height_control; for a course with apex
+    heights: one per stage and height behind <prefix>_course_height_control)."""
     from .firmware import export_firmware as _export
+    from .store import read_result
 
     _refuse_stdout(output, "the firmware is several files (<prefix>.h, <prefix>.c, <prefix>_report.json) in a folder")
 
@@ -1273,8 +1304,9 @@ def export_firmware(
         targets = [output / f"{prefix}{end}" for end in (".h", ".c", "_report.json")]
         refuse_inputs_as_outputs(targets, [result_file])
         check_output_folder(targets[0])
-        # A course exports navreach_course_control, apex heights navreach_height_control.
-        result = _read_for(result_file, "export-firmware")
+        # A course exports navreach_course_control, apex heights navreach_height_control,
+        # a course with apex heights navreach_course_height_control.
+        result = read_result(result_file)
         done = _export(result, output, prefix=prefix, precision=precision.value)
         out.print(f"{done.summary()} -> {output}", markup=False)
 

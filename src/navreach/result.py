@@ -32,6 +32,7 @@ from .problem import (
     build_course_problem,
     build_height_problem,
     build_problem,
+    missing_leaps,
 )
 from .reach import ReachSets, StepReport, reach_sets
 from .scenario import Scenario
@@ -48,6 +49,7 @@ __all__ = [
     "CourseHeightResult",
     "compute_course_heights",
     "refuse_course_heights",
+    "result_warnings",
 ]
 
 
@@ -307,6 +309,25 @@ class CourseResult:
         return self.sets.target(s, k, leap)
 
 
+class _HeightsView:
+    """What results with apex heights (:class:`HeightResult`, :class:`CourseHeightResult`)
+    read alike from their problem and sets."""
+
+    problem: Any
+    sets: Any
+
+    @property
+    def heights(self) -> tuple[float, ...]:
+        """``y_1 .. y_m``, lowest first."""
+        heights: tuple[float, ...] = self.problem.heights
+        return heights
+
+    @property
+    def robust(self) -> bool:
+        """Whether the sets are robust to the disturbance W (:attr:`HeightSets.robust`)."""
+        return bool(self.sets.robust)
+
+
 class ModeResult(_PartResult[HeightMode, ModeSets]):
     """Mode h of a height-mode result: its apex height, problem sets and computed sets.
 
@@ -341,7 +362,7 @@ class ModeResult(_PartResult[HeightMode, ModeSets]):
 
 
 @dataclass(eq=True)
-class HeightResult:
+class HeightResult(_HeightsView):
     """Everything computed for a scenario with apex-height modes, with its provenance.
 
     Attributes
@@ -377,19 +398,9 @@ class HeightResult:
     cache: dict[Any, Any] = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @property
-    def heights(self) -> tuple[float, ...]:
-        """``y_1 .. y_m``, lowest first."""
-        return self.problem.heights
-
-    @property
     def modes(self) -> tuple[ModeResult, ...]:
         """Mode h's problem and sets, for ``h = 0 .. m-1``."""
         return tuple(ModeResult(h, mode, sets) for h, (mode, sets) in enumerate(zip(self.problem.modes, self.sets.modes)))
-
-    @property
-    def robust(self) -> bool:
-        """Whether the sets are robust to the disturbance W of the modes."""
-        return self.sets.robust
 
     def target(self, h: int, k: int, h_next: int) -> Union:
         """Where ``f_{h,h'}(q, u)`` must land from a state of ``P^h_k`` (:meth:`HeightSets.target`)."""
@@ -432,7 +443,7 @@ def compute_heights(
 
 
 @dataclass(eq=True)
-class CourseHeightResult:
+class CourseHeightResult(_HeightsView):
     """Everything computed for an obstacle course with apex heights, with its provenance.
 
     Attributes
@@ -459,16 +470,6 @@ class CourseHeightResult:
     exact_retries: int = field(default=0, compare=False)
     cache: dict[Any, Any] = field(default_factory=dict, init=False, repr=False, compare=False)
 
-    @property
-    def heights(self) -> tuple[float, ...]:
-        """``y_1 .. y_m``, lowest first."""
-        return self.problem.heights
-
-    @property
-    def robust(self) -> bool:
-        """Always False: robust sets are not built for the combination yet."""
-        return False
-
     def target(self, s: int, h: int, k: int, h_next: int, leap: bool) -> Union:
         """Where ``f_{h,h'}(q, u)`` must land (:meth:`CourseHeightSets.target`)."""
         return self.sets.target(s, h, k, h_next, leap)
@@ -479,15 +480,19 @@ def compute_course_heights(
     arithmetic: str = "float",
     max_steps: int | None = None,
     progress: Callable[[CourseHeightStepReport], None] | None = None,
+    nominal: bool = False,
 ) -> CourseHeightResult:
     """Build the stages of a course at every apex height and compute the sets per mode
     (stage, height).
+
+    A course with a ``disturbance`` key gets the robust sets (see
+    :mod:`navreach.courseheights`) unless *nominal*.
 
     Parameters
     ----------
     scenario
         A course (``task.obstacles``) with ``hopper.apex_heights``.
-    arithmetic, max_steps
+    arithmetic, max_steps, nominal
         As for :func:`compute_reach`.
     progress
         Called after each step with a :class:`~navreach.courseheights.CourseHeightStepReport`.
@@ -499,9 +504,20 @@ def compute_course_heights(
     arith = _arithmetic(arithmetic)
     t0, retries = time.perf_counter(), exact_retries()
     problem = build_course_height_problem(scenario, arith)
+    if nominal:
+        problem = problem.without_disturbance()
     sets = course_height_sets(problem, scenario.max_steps, progress)
     seconds = time.perf_counter() - t0
     return CourseHeightResult(scenario, arith.name, problem, sets, scenario.max_steps, seconds, __version__, exact_retries() - retries)
+
+
+def result_warnings(result: ReachResult | CourseResult | HeightResult | CourseHeightResult) -> list[str]:
+    """The one-line notices about a computed or read result, which ``compute`` and
+    ``info`` print as warnings: the apex heights without a leap over an obstacle (its leap
+    set misses D there, :func:`navreach.problem.missing_leaps`)."""
+    if isinstance(result, (HeightResult, CourseHeightResult)):
+        return missing_leaps(result.problem)
+    return []
 
 
 def refuse_course_heights(result: object, action: str) -> None:
@@ -589,9 +605,7 @@ def compute_reach(
     from ._version import __version__
 
     if scenario.course is not None and scenario.heights is not None:
-        if scenario.disturbance is not None and not nominal:
-            raise UnsupportedError(f"{scenario.source}: robust sets (disturbance) are not yet supported for courses with apex heights")
-        return compute_course_heights(dataclasses.replace(scenario, disturbance=None), arithmetic, max_steps, progress)  # type: ignore[arg-type]
+        return compute_course_heights(scenario, arithmetic, max_steps, progress, nominal)  # type: ignore[arg-type]
     if scenario.course is not None:
         return compute_course(scenario, arithmetic, max_steps, progress, nominal)  # type: ignore[arg-type]
     if scenario.heights is not None:
