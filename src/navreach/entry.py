@@ -12,6 +12,7 @@ the run as one during a command does: one line, exit 128 + the signal.
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 
@@ -25,6 +26,10 @@ def main(argv: list[str] | None = None) -> int:
 
         sys.stdout.write(f"navreach {__version__}\n")
         return 0
+    # numpy's OpenBLAS starts a thread per core at import, and they spin while they wait:
+    # 0.1 s of CPU per start on two cores, for matrices far too small to share out.  A
+    # user's own setting wins.
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from .files import EXIT_SIGNAL_BASE, Interrupted, install_signal_handlers, interrupted_line, interruption, restore_signal_handlers
 
     # Imports take most of a start; Ctrl-C during them must not print a traceback.
