@@ -273,6 +273,9 @@ def run_command(
     DIR/<stem>.png.
     """
     from .pipeline import run_scenario
+    from .plotting.lean import lean_artists
+
+    lean_artists()  # before matplotlib's artists are made (start time), as plot does
 
     _refuse_stdout(output, "run writes several files (the result, the runs and the figure) into a folder")
 
