@@ -70,13 +70,14 @@ def _entry(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, st
         ("tiny", ["0.5", "1.0", "-0.25", "0", "9", "9", "1e-3", "-2.5"]),
         ("exact", ["0.5", "1.0", "0.1", "0.2"]),
         ("course", ["-0.5", "0.3", "2.0", "0.4"]),
+        ("tiny", ["--", "-0.5", "0.3"]),  # the README's form for negative states
     ],
 )
 def test_answers_as_the_command_line_does(files: dict[str, str], name: str, states: list[str], capsys: pytest.CaptureFixture[str]) -> None:
     code = answer([files[name], *states])
     captured = capsys.readouterr()
     expected = _full([files[name], *states])
-    assert expected[0] == 0 and expected[1].count("\n") == len(states) // 2
+    assert expected[0] == 0 and expected[1].count("\n") == len([s for s in states if s != "--"]) // 2
     assert (code, captured.out, captured.err) == expected
 
 
@@ -110,6 +111,7 @@ def test_declines_what_it_cannot_answer_cleanly(files: dict[str, str], name: str
         ["RESULT", "0.5", "--stage", "0"],
         ["RESULT", "--height", "0.65", "0.5", "1.0"],
         ["RESULT", "0.5", "one"],
+        ["RESULT", "--"],
         ["RESULT", "-x", "1.0"],
         ["--points", "RESULT"],
         ["-", "0.5", "1.0"],

@@ -30,10 +30,12 @@ def answer(args: Sequence[str]) -> int | None:
     """Answer ``navreach query ARGS`` and return its exit code, or None when the full
     command line must run it (nothing has been printed then).
 
-    *args* are the words after ``query``: a result file and one or more numbers, no
-    option; any other form returns None at once.
+    *args* are the words after ``query``: a result file, perhaps ``--``, and one or more
+    numbers, no option; any other form returns None at once.
     """
-    if len(args) < 2 or args[0].startswith("-") or not all(_is_number(token) for token in args[1:]):
+    # ``--`` straight after the file (how negative states are written) ends the options.
+    states = list(args[2:]) if args[1:2] == ["--"] else list(args[1:])
+    if not args or args[0].startswith("-") or not states or not all(_is_number(token) for token in states):
         return None
     if "_NAVREACH_COMPLETE" in os.environ:  # shell completion asks the command line
         return None
@@ -42,7 +44,7 @@ def answer(args: Sequence[str]) -> int | None:
     note_interruption(None)
     previous = install_signal_handlers()
     try:
-        text = _lines(args[0], args[1:])
+        text = _lines(args[0], states)
         if text is None:
             return None
         sys.stdout.write(text)
