@@ -162,6 +162,22 @@ def _exact_slacks(pts: list, a0: Any, a1: Any, beta: Any) -> list | None:
     return out
 
 
+def _kept_side(pts: list, s: list) -> list:
+    """One Sutherland-Hodgman step on the vertex list *pts* with slacks *s*: the vertices
+    of slack >= 0, and a new vertex where an edge's slack changes sign."""
+    out = []
+    m = len(pts)
+    for i in range(m):
+        p, sp = pts[i], s[i]
+        q, sq = pts[(i + 1) % m], s[(i + 1) % m]
+        if sp >= 0:
+            out.append(p)
+        if (sp > 0 > sq) or (sp < 0 < sq):
+            t = sp / (sp - sq)
+            out.append([p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])])
+    return out
+
+
 def clip_polygon(V: np.ndarray, a: Any, beta: Any, arith: Arithmetic, snap: float | None = None) -> np.ndarray:
     """The vertices (counter-clockwise) of the convex polygon *V* cut by ``a . x <= beta``.
 
@@ -184,16 +200,7 @@ def clip_polygon(V: np.ndarray, a: Any, beta: Any, arith: Arithmetic, snap: floa
         s = [0.0 if abs(v) <= tol else float(v) for v in s]
     if all(v >= 0 for v in s):
         return V
-    out = []
-    m = len(pts)
-    for i in range(m):
-        p, sp = pts[i], s[i]
-        q, sq = pts[(i + 1) % m], s[(i + 1) % m]
-        if sp >= 0:
-            out.append(p)
-        if (sp > 0 > sq) or (sp < 0 < sq):
-            t = sp / (sp - sq)
-            out.append([p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])])
+    out = _kept_side(pts, s)
     if not out:
         return arith.zeros((0, 2))
     if arith.exact:
@@ -228,17 +235,7 @@ def clip_polygon_rows(V: np.ndarray, A: np.ndarray, b: np.ndarray, arith: Arithm
         s = [0.0 if abs(v) <= tol else float(v) for v in s]
         if all(v >= 0 for v in s):
             continue
-        out = []
-        m = len(pts)
-        for i in range(m):
-            p, sp = pts[i], s[i]
-            q, sq = pts[(i + 1) % m], s[(i + 1) % m]
-            if sp >= 0:
-                out.append(p)
-            if (sp > 0 > sq) or (sp < 0 < sq):
-                t = sp / (sp - sq)
-                out.append([p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])])
-        pts, changed = out, True
+        pts, changed = _kept_side(pts, s), True
     if not changed:
         return V
     return np.array(pts, dtype=np.float64).reshape(-1, 2)
