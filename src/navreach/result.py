@@ -405,6 +405,42 @@ class HeightResult(_HeightsView):
         return self.sets.target(h, k, h_next)
 
 
+_R = TypeVar("_R")
+
+
+def _without_disturbance(problem: Any) -> Any:
+    """The nominal problem of *problem*: its W left out."""
+    return dataclasses.replace(problem, disturbance=None)
+
+
+def _computed(
+    kind: Callable[..., _R],
+    scenario: Scenario,
+    arithmetic: str,
+    max_steps: int | None,
+    build: Callable[[Scenario, Any], Any],
+    recursion: Callable[[Any, int, Any], Any],
+    progress: Any,
+    nominal: bool,
+    without: Callable[[Any], Any] = _without_disturbance,
+) -> _R:
+    """What every ``compute_*`` does: K from *max_steps*, the problem *build* gives, its
+    nominal problem (*without* W) when *nominal*, the sets of *recursion*, timed, and the
+    result *kind* with its provenance."""
+    from ._version import __version__
+
+    if max_steps is not None:
+        scenario = scenario.with_max_steps(max_steps)
+    arith = _arithmetic(arithmetic)
+    t0, retries = time.perf_counter(), exact_retries()
+    problem = build(scenario, arith)
+    if nominal:
+        problem = without(problem)
+    sets = recursion(problem, scenario.max_steps, progress)
+    seconds = time.perf_counter() - t0
+    return kind(scenario, arith.name, problem, sets, scenario.max_steps, seconds, __version__, exact_retries() - retries)
+
+
 def compute_heights(
     scenario: Scenario,
     arithmetic: str = "float",
@@ -426,18 +462,7 @@ def compute_heights(
     progress
         Called after each step with a :class:`~navreach.heights.HeightStepReport`.
     """
-    from ._version import __version__
-
-    if max_steps is not None:
-        scenario = scenario.with_max_steps(max_steps)
-    arith = _arithmetic(arithmetic)
-    t0, retries = time.perf_counter(), exact_retries()
-    problem = build_height_problem(scenario, arith)
-    if nominal:
-        problem = dataclasses.replace(problem, disturbance=None)
-    sets = height_sets(problem, scenario.max_steps, progress)
-    seconds = time.perf_counter() - t0
-    return HeightResult(scenario, arith.name, problem, sets, scenario.max_steps, seconds, __version__, exact_retries() - retries)
+    return _computed(HeightResult, scenario, arithmetic, max_steps, build_height_problem, height_sets, progress, nominal)
 
 
 @dataclass(eq=True)
@@ -495,18 +520,7 @@ def compute_course_heights(
     progress
         Called after each step with a :class:`~navreach.courseheights.CourseHeightStepReport`.
     """
-    from ._version import __version__
-
-    if max_steps is not None:
-        scenario = scenario.with_max_steps(max_steps)
-    arith = _arithmetic(arithmetic)
-    t0, retries = time.perf_counter(), exact_retries()
-    problem = build_course_height_problem(scenario, arith)
-    if nominal:
-        problem = problem.without_disturbance()
-    sets = course_height_sets(problem, scenario.max_steps, progress)
-    seconds = time.perf_counter() - t0
-    return CourseHeightResult(scenario, arith.name, problem, sets, scenario.max_steps, seconds, __version__, exact_retries() - retries)
+    return _computed(CourseHeightResult, scenario, arithmetic, max_steps, build_course_height_problem, course_height_sets, progress, nominal, CourseHeightProblem.without_disturbance)
 
 
 def result_warnings(result: ReachResult | CourseResult | HeightResult | CourseHeightResult) -> list[str]:
@@ -540,18 +554,7 @@ def compute_course(
         Called after each step of the course recursion with a
         :class:`~navreach.course.CourseStepReport`.
     """
-    from ._version import __version__
-
-    if max_steps is not None:
-        scenario = scenario.with_max_steps(max_steps)
-    arith = _arithmetic(arithmetic)
-    t0, retries = time.perf_counter(), exact_retries()
-    problem = build_course_problem(scenario, arith)
-    if nominal:
-        problem = dataclasses.replace(problem, disturbance=None)
-    sets = course_sets(problem, scenario.max_steps, progress)
-    seconds = time.perf_counter() - t0
-    return CourseResult(scenario, arith.name, problem, sets, scenario.max_steps, seconds, __version__, exact_retries() - retries)
+    return _computed(CourseResult, scenario, arithmetic, max_steps, build_course_problem, course_sets, progress, nominal)
 
 
 def compute_reach(
@@ -584,21 +587,10 @@ def compute_reach(
         Ignore the scenario's ``disturbance`` and compute the nominal sets (to compare
         them with the robust ones).  Without a disturbance the sets are nominal anyway.
     """
-    from ._version import __version__
-
     if scenario.course is not None and scenario.heights is not None:
         return compute_course_heights(scenario, arithmetic, max_steps, progress, nominal)  # type: ignore[arg-type]
     if scenario.course is not None:
         return compute_course(scenario, arithmetic, max_steps, progress, nominal)  # type: ignore[arg-type]
     if scenario.heights is not None:
         return compute_heights(scenario, arithmetic, max_steps, progress, nominal)  # type: ignore[arg-type]
-    if max_steps is not None:
-        scenario = scenario.with_max_steps(max_steps)
-    arith = _arithmetic(arithmetic)
-    t0, retries = time.perf_counter(), exact_retries()
-    problem: NavigationProblem = build_problem(scenario, arith)
-    if nominal:
-        problem = dataclasses.replace(problem, disturbance=None)
-    sets: ReachSets = reach_sets(problem, scenario.max_steps, progress)
-    seconds = time.perf_counter() - t0
-    return ReachResult(scenario, arith.name, problem, sets, scenario.max_steps, seconds, __version__, exact_retries() - retries)
+    return _computed(ReachResult, scenario, arithmetic, max_steps, build_problem, reach_sets, progress, nominal)
