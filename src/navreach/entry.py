@@ -30,9 +30,10 @@ def main(argv: list[str] | None = None) -> int:
     # 0.1 s of CPU per start on two cores, for matrices far too small to share out.  A
     # user's own setting wins.
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    from .files import EXIT_SIGNAL_BASE, Interrupted, install_signal_handlers, interrupted_line, interruption, restore_signal_handlers
+    from .files import EXIT_SIGNAL_BASE, Interrupted, install_signal_handlers, interrupted_line, interruption, note_interruption, restore_signal_handlers
 
     # Imports take most of a start; Ctrl-C during them must not print a traceback.
+    note_interruption(None)  # a new run: no signal of an earlier one in this process counts
     previous = install_signal_handlers()
     try:
         if args[:1] == ["query"]:

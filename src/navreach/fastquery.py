@@ -12,14 +12,14 @@ the one it gives: a command line of another form is declined before anything is 
 and when the answer cannot be given cleanly (a missing or damaged file, a state that is
 not one, a result with apex-height modes, whose query takes ``--height``, or any other
 exception) nothing has been printed and the full command line runs it again from the
-start, which fails, or answers, as it always does.  Only an interrupt (SIGINT, SIGTERM)
-is reported here, with the command line's line and exit code.
+start, which fails, or answers, as it always does.  An interrupt (SIGINT, SIGTERM) is
+reported by the entry point, whose signal handlers are set around this call, with the
+command line's line and exit code.
 """
 
 from __future__ import annotations
 
 import os
-import signal
 import sys
 from collections.abc import Sequence
 
@@ -39,25 +39,13 @@ def answer(args: Sequence[str]) -> int | None:
         return None
     if "_NAVREACH_COMPLETE" in os.environ:  # shell completion asks the command line
         return None
-    from .files import EXIT_SIGNAL_BASE, Interrupted, install_signal_handlers, interrupted_line, note_interruption, restore_signal_handlers
-
-    note_interruption(None)
-    previous = install_signal_handlers()
-    try:
-        text = _lines(args[0], states)
-        if text is None:
-            return None
-        sys.stdout.write(text)
-        sys.stdout.flush()
-        return 0
-    except KeyboardInterrupt:
-        signum = int(signal.SIGINT)
-    except Interrupted as exc:
-        signum = exc.signum
-    finally:
-        restore_signal_handlers(previous)
-    sys.stderr.write(interrupted_line(signum) + "\n")
-    return EXIT_SIGNAL_BASE + signum
+    # A signal meanwhile is the entry point's to report, as during its imports.
+    text = _lines(args[0], states)
+    if text is None:
+        return None
+    sys.stdout.write(text)
+    sys.stdout.flush()
+    return 0
 
 
 def _lines(path: str, tokens: Sequence[str]) -> str | None:
